@@ -1,0 +1,1 @@
+//! rewardbias: placeholder, replaced by the real crate docs.
