@@ -1,4 +1,16 @@
-fn main() {
-    eprintln!("error: not implemented yet");
-    std::process::exit(2);
+//! The `rewardbias` binary: a thin shell over the library.
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match rewardbias::cli::run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = e.to_string();
+            if !msg.is_empty() {
+                eprintln!("error: {msg}");
+            }
+            ExitCode::from(e.exit_code())
+        }
+    }
 }

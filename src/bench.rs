@@ -1,0 +1,92 @@
+//! `rewardbias bench`: single-threaded env throughput (steps/s with and without the
+//! observation encoding, and resets/s).
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+use crate::envs::obs::OBS_LEN;
+use crate::envs::{Action, Env, EnvSpec};
+
+/// One measured row, as written by `--format json`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BenchRow {
+    /// gymnasium id.
+    pub env: String,
+    /// `paper` or `reference`.
+    pub variant: String,
+    /// Whether each step also computed the egocentric 7x7x3 observation.
+    pub encode: bool,
+    /// Env steps per second (uniform random actions; a finished episode resets from the
+    /// continued RNG stream, and that reset is counted in the time).
+    pub steps_per_sec: f64,
+    /// `reset()` calls per second (continued stream, as between episodes).
+    pub resets_per_sec: f64,
+}
+
+/// Runs `f` in batches until `budget` has passed; returns calls per second.
+fn rate(budget: Duration, batch: u64, mut f: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut n = 0u64;
+    while start.elapsed() < budget {
+        for _ in 0..batch {
+            f();
+        }
+        n += batch;
+    }
+    n as f64 / start.elapsed().as_secs_f64()
+}
+
+fn steps_per_sec(spec: EnvSpec, encode: bool, budget: Duration) -> f64 {
+    let mut env = Env::new(spec);
+    env.reset(Some(0));
+    let mut rng = Pcg64Mcg::seed_from_u64(7);
+    let mut obs = [0u8; OBS_LEN];
+    // Actions are drawn in blocks so the RNG does not dominate the measurement.
+    let mut actions = [0u8; 4096];
+    let mut k = actions.len();
+    rate(budget, 1 << 16, || {
+        if k == actions.len() {
+            for a in actions.iter_mut() {
+                *a = rng.gen_range(0..Action::COUNT as u8);
+            }
+            k = 0;
+        }
+        let out = env.step(Action::ALL[actions[k] as usize]);
+        k += 1;
+        if encode {
+            env.obs_image(&mut obs);
+            black_box(&obs);
+        }
+        if out.terminated || out.truncated {
+            env.reset(None);
+        }
+    })
+}
+
+/// Measures every spec for `seconds` per measurement.
+pub fn run(specs: &[EnvSpec], seconds: f64, mut progress: impl FnMut(&BenchRow)) -> Vec<BenchRow> {
+    let budget = Duration::from_secs_f64(seconds);
+    let mut rows = Vec::new();
+    for &spec in specs {
+        let mut env = Env::new(spec);
+        let resets = rate(budget, 1024, || {
+            env.reset(None);
+            black_box(&env.state);
+        });
+        for encode in [true, false] {
+            let row = BenchRow {
+                env: spec.kind.gym_id().to_string(),
+                variant: spec.variant.name().to_string(),
+                encode,
+                steps_per_sec: steps_per_sec(spec, encode, budget),
+                resets_per_sec: resets,
+            };
+            progress(&row);
+            rows.push(row);
+        }
+    }
+    rows
+}

@@ -1,0 +1,162 @@
+//! `_gen_grid` of the five tasks, written once against the [`Draw`] trait so that the same
+//! code both samples a layout from a seed (bit-exact with the reference) and enumerates the
+//! exact support of `reset` (see [`super::support`]).
+
+use super::grid::{color, door, Cell, Grid};
+use super::rng::NumpyRng;
+use super::{EnvKind, EnvState, Pos, Variant};
+
+/// The random choices a layout generator makes.
+///
+/// Each method is one *decision* of the reference generator, at the granularity where the
+/// sampler and the enumerator differ: a rejection loop is one decision (uniform over the
+/// accepted cells), not an unbounded run of draws.
+pub trait Draw {
+    /// `integers(low, high)`: uniform in `[low, high)`.
+    fn int(&mut self, low: i64, high: i64) -> i64;
+    /// `place_obj(top, size)`: a cell uniform over the rectangle's cells that hold no object
+    /// and are not the agent's.
+    fn place(&mut self, grid: &Grid, agent: Option<Pos>, top: Pos, size: (usize, usize)) -> Pos;
+    /// GoToDoor's colour loop: 4 distinct colours, uniform over ordered 4-permutations of the
+    /// 6 colours; with `need_red`, redrawn until one of them is red (the paper's fork).
+    fn door_colors(&mut self, need_red: bool) -> [u8; 4];
+}
+
+/// The reference sampler: the exact draws of minigrid 3.2.0 from numpy's generator.
+impl Draw for NumpyRng {
+    fn int(&mut self, low: i64, high: i64) -> i64 {
+        self.integers(low, high)
+    }
+    fn place(&mut self, grid: &Grid, agent: Option<Pos>, top: Pos, size: (usize, usize)) -> Pos {
+        let (tx, ty) = (top.0 as i64, top.1 as i64);
+        let xe = (tx + size.0 as i64).min(grid.width as i64);
+        let ye = (ty + size.1 as i64).min(grid.height as i64);
+        loop {
+            let x = self.integers(tx, xe) as u8;
+            let y = self.integers(ty, ye) as u8;
+            if !grid.get(x as usize, y as usize).is_empty() || agent == Some((x, y)) {
+                continue;
+            }
+            return (x, y);
+        }
+    }
+    fn door_colors(&mut self, need_red: bool) -> [u8; 4] {
+        loop {
+            let mut got: Vec<u8> = Vec::with_capacity(4);
+            while got.len() < 4 {
+                let c = color::ALPHABETICAL[self.integers(0, 6) as usize];
+                if !got.contains(&c) {
+                    got.push(c);
+                }
+            }
+            if !need_red || got.contains(&color::RED) {
+                return [got[0], got[1], got[2], got[3]];
+            }
+        }
+    }
+}
+
+/// `place_agent(top, size)`: the position (with the agent not yet on the grid), then the
+/// direction, in that order.
+fn place_agent<D: Draw>(d: &mut D, g: &Grid, top: Pos, size: (usize, usize)) -> (Pos, u8) {
+    let pos = d.place(g, None, top, size);
+    let dir = d.int(0, 4) as u8;
+    (pos, dir)
+}
+
+/// Runs the task's `_gen_grid` with the choices of `d`.
+pub fn generate<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D) -> EnvState {
+    let (w, h) = kind.grid_size(variant);
+    let full = (w, h);
+    let mut g = Grid::new(w, h);
+    let mut st = EnvState::blank(Grid::new(0, 0));
+    match kind {
+        EnvKind::Empty => {
+            g.wall_rect(0, 0, w, h);
+            g.set(w - 2, h - 2, Cell::GOAL);
+            (st.agent_pos, st.agent_dir) = place_agent(d, &g, (0, 0), full);
+        }
+        EnvKind::DoorKey => {
+            g.wall_rect(0, 0, w, h);
+            g.set(w - 2, h - 2, Cell::GOAL);
+            let split = d.int(2, w as i64 - 2) as usize;
+            for y in 0..h {
+                g.set(split, y, Cell::WALL);
+            }
+            (st.agent_pos, st.agent_dir) = place_agent(d, &g, (0, 0), (split, h));
+            let door_y = d.int(1, h as i64 - 2) as usize;
+            g.set(split, door_y, Cell::door(color::YELLOW, door::LOCKED));
+            let k = d.place(&g, Some(st.agent_pos), (0, 0), (split, h));
+            g.set(k.0 as usize, k.1 as usize, Cell::key(color::YELLOW));
+        }
+        EnvKind::DistShift1 => {
+            g.wall_rect(0, 0, w, h);
+            st.agent_pos = (1, 1);
+            st.agent_dir = 0;
+            g.set(w - 2, 1, Cell::GOAL);
+            for i in 0..w - 6 {
+                g.set(3 + i, 1, Cell::LAVA);
+                g.set(3 + i, 2, Cell::LAVA);
+            }
+        }
+        EnvKind::GoToDoor => {
+            let paper = variant == Variant::Paper;
+            // The fork never resizes the room; the reference draws each side in {5, 6}.
+            let (rw, rh) = if paper {
+                (w, h)
+            } else {
+                (
+                    d.int(5, w as i64 + 1) as usize,
+                    d.int(5, h as i64 + 1) as usize,
+                )
+            };
+            g.wall_rect(0, 0, rw, rh);
+            let doors: [Pos; 4] = [
+                (d.int(2, rw as i64 - 2) as u8, 0),
+                (d.int(2, rw as i64 - 2) as u8, rh as u8 - 1),
+                (0, d.int(2, rh as i64 - 2) as u8),
+                (rw as u8 - 1, d.int(2, rh as i64 - 2) as u8),
+            ];
+            let colors = d.door_colors(paper);
+            let state = if paper { door::LOCKED } else { door::CLOSED };
+            for (p, &c) in doors.iter().zip(colors.iter()) {
+                g.set(p.0 as usize, p.1 as usize, Cell::door(c, state));
+            }
+            (st.agent_pos, st.agent_dir) = place_agent(d, &g, (0, 0), (rw, rh));
+            let t = if paper {
+                colors
+                    .iter()
+                    .position(|&c| c == color::RED)
+                    .expect("a red door was drawn")
+            } else {
+                d.int(0, 4) as usize
+            };
+            st.target = Some(doors[t]);
+            st.target_color = colors[t];
+        }
+        EnvKind::RedBlueDoors => {
+            g.wall_rect(0, 0, w, h);
+            let s = h; // the room is `size` x `size`, starting at x = size / 2
+            g.wall_rect(s / 2, 0, s, s);
+            (st.agent_pos, st.agent_dir) = place_agent(d, &g, (s as u8 / 2, 0), (s, s));
+            let ry = d.int(1, s as i64 - 1) as u8;
+            let red = (s as u8 / 2, ry);
+            g.set(
+                red.0 as usize,
+                ry as usize,
+                Cell::door(color::RED, door::CLOSED),
+            );
+            let by = d.int(1, s as i64 - 1) as u8;
+            let blue = (s as u8 / 2 + s as u8 - 1, by);
+            g.set(
+                blue.0 as usize,
+                by as usize,
+                Cell::door(color::BLUE, door::CLOSED),
+            );
+            st.red_door = Some(red);
+            st.blue_door = Some(blue);
+        }
+    }
+    st.grid = g;
+    st
+}

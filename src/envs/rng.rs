@@ -1,0 +1,126 @@
+//! numpy's `Generator(PCG64(SeedSequence(seed)))` and `Generator.integers`, bit for bit.
+//!
+//! minigrid 3.x draws every layout from this generator, so reproducing it is what makes
+//! `reset(seed)` give the reference's layout for the same seed (spec `minigrid.md` §7).
+
+use rand::RngCore;
+use rand_pcg::Lcg128Xsl64;
+
+/// numpy's SeedSequence entropy pool mixing, reduced to the 4 x u64 state words PCG64 needs.
+fn seed_sequence_state(seed: u64) -> [u64; 4] {
+    let mut entropy: Vec<u32> = vec![seed as u32];
+    if seed >> 32 != 0 {
+        entropy.push((seed >> 32) as u32);
+    }
+    let mut hc: u32 = 0x43b0_d7e5;
+    let mut hashmix = |v: u32| -> u32 {
+        let mut v = v ^ hc;
+        hc = hc.wrapping_mul(0x931e_8875);
+        v = v.wrapping_mul(hc);
+        v ^ (v >> 16)
+    };
+    let mix = |x: u32, y: u32| -> u32 {
+        let r = 0xca01_f9ddu32
+            .wrapping_mul(x)
+            .wrapping_sub(0x4973_f715u32.wrapping_mul(y));
+        r ^ (r >> 16)
+    };
+    let mut pool = [0u32; 4];
+    for (i, p) in pool.iter_mut().enumerate() {
+        *p = hashmix(entropy.get(i).copied().unwrap_or(0));
+    }
+    for src in 0..4 {
+        for dst in 0..4 {
+            if src != dst {
+                let h = hashmix(pool[src]);
+                pool[dst] = mix(pool[dst], h);
+            }
+        }
+    }
+    for &e in entropy.iter().skip(4) {
+        for dst in 0..4 {
+            let h = hashmix(e);
+            pool[dst] = mix(pool[dst], h);
+        }
+    }
+    let mut hb: u32 = 0x8b51_f9dd;
+    let mut out = [0u32; 8];
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut v = pool[i % 4] ^ hb;
+        hb = hb.wrapping_mul(0x58f3_8ded);
+        v = v.wrapping_mul(hb);
+        *o = v ^ (v >> 16);
+    }
+    std::array::from_fn(|k| out[2 * k] as u64 | (out[2 * k + 1] as u64) << 32)
+}
+
+/// The reference layout generator: PCG64 seeded through SeedSequence, with numpy's buffered
+/// 32-bit draws and Lemire's bounded integers.
+#[derive(Clone, Debug)]
+pub struct NumpyRng {
+    pcg: Lcg128Xsl64,
+    /// numpy keeps the upper half of a 64-bit draw for the next 32-bit request.
+    buffered: Option<u32>,
+}
+
+impl NumpyRng {
+    /// `Generator(PCG64(SeedSequence(seed)))`.
+    pub fn new(seed: u64) -> NumpyRng {
+        let w = seed_sequence_state(seed);
+        let initstate = (w[0] as u128) << 64 | w[1] as u128;
+        let initseq = (w[2] as u128) << 64 | w[3] as u128;
+        NumpyRng {
+            pcg: Lcg128Xsl64::new(initstate, initseq),
+            buffered: None,
+        }
+    }
+
+    /// The next 64-bit output.
+    pub fn next_u64(&mut self) -> u64 {
+        self.pcg.next_u64()
+    }
+
+    /// numpy's buffered `next_uint32` (not rand_pcg's, which truncates a fresh draw).
+    pub fn next_u32(&mut self) -> u32 {
+        if let Some(v) = self.buffered.take() {
+            return v;
+        }
+        let x = self.pcg.next_u64();
+        self.buffered = Some((x >> 32) as u32);
+        x as u32
+    }
+
+    /// `Generator.integers(low, high)`: uniform in `[low, high)`. A one-value range draws
+    /// nothing, exactly as numpy does (GoToDoor relies on this).
+    pub fn integers(&mut self, low: i64, high: i64) -> i64 {
+        let r = (high - low - 1) as u64;
+        if r == 0 {
+            return low;
+        }
+        debug_assert!(r < u32::MAX as u64, "only 32-bit ranges occur in minigrid");
+        let excl = r + 1;
+        let mut m = self.next_u32() as u64 * excl;
+        let mut leftover = m & 0xffff_ffff;
+        if leftover < excl {
+            let threshold = (0xffff_ffffu64 - r) % excl;
+            while leftover < threshold {
+                m = self.next_u32() as u64 * excl;
+                leftover = m & 0xffff_ffff;
+            }
+        }
+        low + (m >> 32) as i64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zero_width_range_draws_nothing() {
+        let mut a = NumpyRng::new(5);
+        let mut b = NumpyRng::new(5);
+        assert_eq!(a.integers(2, 3), 2);
+        assert_eq!(a.integers(0, 1000), b.integers(0, 1000));
+    }
+}
