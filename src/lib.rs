@@ -16,3 +16,4 @@ pub mod cli;
 pub mod conform;
 pub mod envs;
 pub mod error;
+pub mod mdp;

@@ -94,23 +94,37 @@ impl Draw for Odometer {
         ok[self.choose(ok.len())]
     }
     fn door_colors(&mut self, need_red: bool) -> [u8; 4] {
-        let mut perms: Vec<[u8; 4]> = Vec::with_capacity(360);
+        let perms = &color_perms()[need_red as usize];
+        perms[self.choose(perms.len())]
+    }
+}
+
+/// The ordered 4-permutations of the 6 colours (index 0), and those containing red (index 1),
+/// computed once: GoToDoor's enumeration asks for them at every one of its 2 million leaves.
+fn color_perms() -> &'static [Vec<[u8; 4]>; 2] {
+    static PERMS: std::sync::OnceLock<[Vec<[u8; 4]>; 2]> = std::sync::OnceLock::new();
+    PERMS.get_or_init(|| {
         let c = color::ALPHABETICAL;
+        let mut all = Vec::with_capacity(360);
         for a in c {
             for b in c {
                 for d in c {
                     for e in c {
                         let p = [a, b, d, e];
-                        let distinct = (0..4).all(|i| (i + 1..4).all(|j| p[i] != p[j]));
-                        if distinct && (!need_red || p.contains(&color::RED)) {
-                            perms.push(p);
+                        if (0..4).all(|i| (i + 1..4).all(|j| p[i] != p[j])) {
+                            all.push(p);
                         }
                     }
                 }
             }
         }
-        perms[self.choose(perms.len())]
-    }
+        let red = all
+            .iter()
+            .copied()
+            .filter(|p| p.contains(&color::RED))
+            .collect();
+        [all, red]
+    })
 }
 
 /// Calls `f` once for every initial state of `spec`, in a fixed order.
