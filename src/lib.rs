@@ -10,6 +10,14 @@
 //!   `reset(seed)` is bit-exact with the Python package. [`envs::support`] enumerates the exact
 //!   initial-state distribution.
 //! - [`conform`]: replays the reference package's recorded traces and compares every field.
+//! - [`mdp`]: every reachable state of a task, one [`mdp::Component`] per initial layout, and
+//!   the exact shortest-path expert.
+//! - [`rewards`]: the table of GAIL reward functions, each defined once from the
+//!   discriminator logit, with oracle and imperfect-discriminator rewards.
+//! - [`solve`]: certified optimal values of deterministic tabular MDP components
+//!   (`f64` policy iteration, exact evaluation, exact certificate), outcomes over all optimal
+//!   policies, discount thresholds, and Storm DRN export.
+#![warn(missing_docs)]
 
 pub mod bench;
 pub mod cli;
@@ -17,3 +25,5 @@ pub mod conform;
 pub mod envs;
 pub mod error;
 pub mod mdp;
+pub mod rewards;
+pub mod solve;
