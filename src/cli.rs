@@ -6,8 +6,13 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+
 use crate::envs::{support, Env, EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};
+use crate::rewards::RewardFn;
+use crate::verify;
 
 /// Exact and empirical checks of reward bias in adversarial imitation learning (GAIL).
 #[derive(Parser, Debug)]
@@ -55,9 +60,147 @@ fn parse_env(s: &str) -> std::result::Result<EnvKind, String> {
 
 #[derive(clap::Args, Debug)]
 struct VerifyArgs {
-    /// Discount factor, strictly between 0 and 1 (e.g. 0.99 or 99/100).
+    /// Discount factor, strictly between 0 and 1: a decimal (read exactly: 0.99 = 99/100) or a/b.
     #[arg(long, default_value = "0.99")]
     gamma: String,
+    /// Tasks to analyse (repeatable); all five by default.
+    #[arg(long, value_parser = parse_env)]
+    env: Vec<EnvKind>,
+    /// Reward rows (repeatable): positive, negative, neutral, const-positive, const-negative,
+    /// dac, bounded-neutral, fairl (fairl needs --eps); all by default.
+    #[arg(long, value_parser = parse_reward)]
+    reward: Vec<RewardFn>,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// `infinite` (discounted, time not in the state: the paper's analysis), `episode` (the
+    /// task's max_steps, time in the state) or a number of steps.
+    #[arg(long, default_value = "infinite")]
+    horizon: String,
+    /// Which shortest-path actions count as expert: the lowest-index one, or all of them.
+    #[arg(long, value_enum, default_value = "first")]
+    expert: ExpertArg,
+    /// Also find every discount factor in (0,1) where the verdict changes (certified intervals
+    /// of width <= 1e-6).
+    #[arg(long)]
+    thresholds: bool,
+    /// The oracle discriminator's reward magnitude R (and the constant rows' c), rational.
+    #[arg(long, default_value = "1")]
+    reward_scale: String,
+    /// Imperfect discriminator: D = 1 - eps on expert actions and eps elsewhere, eps in (0, 1/2).
+    #[arg(long)]
+    eps: Option<String>,
+    /// DAC's absorbing-state reward per step (default: the expert reward R).
+    #[arg(long)]
+    dac_absorbing: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    format: VerifyFormat,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ExpertArg {
+    /// The lowest-index action among the optimal ones.
+    First,
+    /// Every optimal action.
+    All,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum VerifyFormat {
+    /// Aligned columns for a person, with witnesses.
+    Table,
+    /// One flat row per task x reward.
+    Csv,
+    /// One object: {gamma, variant, horizon, expert, rows}.
+    Json,
+}
+
+fn parse_reward(s: &str) -> std::result::Result<RewardFn, String> {
+    s.parse::<RewardFn>().map_err(|e| e.to_string())
+}
+
+fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
+    crate::verify::parse_rational(s)
+        .ok_or_else(|| Error::Usage(format!("{flag} '{s}' is not a number: {hint}")))
+}
+
+/// Turns the raw verify arguments into validated options.
+fn verify_options(a: &VerifyArgs) -> Result<verify::Options> {
+    let ghint = "use a rational strictly between 0 and 1, e.g. --gamma 0.99 or --gamma 99/100";
+    let gamma = rational_arg("--gamma", &a.gamma, ghint)?;
+    if gamma <= BigRational::zero() || gamma >= BigRational::one() {
+        return Err(Error::Usage(format!(
+            "--gamma {} is outside (0, 1): {ghint}",
+            a.gamma
+        )));
+    }
+    let mut o = verify::Options::new(gamma);
+    if !a.env.is_empty() {
+        o.envs = a.env.clone();
+    }
+    if !a.reward.is_empty() {
+        o.rewards = a.reward.clone();
+    }
+    o.variant = a.variant.into();
+    o.horizon = match a.horizon.as_str() {
+        "infinite" => verify::Horizon::Infinite,
+        "episode" => verify::Horizon::Episode,
+        n => match n.parse::<u32>() {
+            Ok(n) if n > 0 => verify::Horizon::Steps(n),
+            _ => {
+                return Err(Error::Usage(format!(
+                    "--horizon '{n}': use infinite, episode, or a positive number of steps"
+                )))
+            }
+        },
+    };
+    o.expert = match a.expert {
+        ExpertArg::First => verify::ExpertMode::First,
+        ExpertArg::All => verify::ExpertMode::All,
+    };
+    o.thresholds = a.thresholds;
+    if o.thresholds && o.horizon != verify::Horizon::Infinite {
+        return Err(Error::Usage(
+            "--thresholds needs --horizon infinite (finite horizons are solved in floating point)"
+                .into(),
+        ));
+    }
+    o.scale = rational_arg(
+        "--reward-scale",
+        &a.reward_scale,
+        "use a positive rational, e.g. 1 or 1/2",
+    )?;
+    if o.scale <= BigRational::zero() {
+        return Err(Error::Usage(format!(
+            "--reward-scale {}: use a positive rational, e.g. 1",
+            a.reward_scale
+        )));
+    }
+    if let Some(e) = &a.eps {
+        let hint = "use a rational strictly between 0 and 1/2, e.g. --eps 1/10";
+        let eps = rational_arg("--eps", e, hint)?;
+        if eps <= BigRational::zero() || eps >= BigRational::new(1.into(), 2.into()) {
+            return Err(Error::Usage(format!(
+                "--eps {e} is outside (0, 1/2): {hint}"
+            )));
+        }
+        o.eps = Some(eps);
+    }
+    if let Some(d) = &a.dac_absorbing {
+        o.dac_absorbing = Some(rational_arg(
+            "--dac-absorbing",
+            d,
+            "use a rational, e.g. 1 or -1/2",
+        )?);
+    }
+    if a.reward.contains(&RewardFn::Fairl) && o.eps.is_none() {
+        return Err(Error::Usage(
+            "--reward fairl has no finite oracle-discriminator reward: add --eps (e.g. --eps 1/10)"
+                .into(),
+        ));
+    }
+    Ok(o)
 }
 
 #[derive(clap::Args, Debug)]
@@ -140,10 +283,32 @@ pub fn run() -> Result<()> {
     }
 }
 
-fn verify(_a: VerifyArgs) -> Result<()> {
-    Err(Error::Other(
-        "verify: not implemented yet (the exact analysis is being built)".into(),
-    ))
+fn verify(a: VerifyArgs) -> Result<()> {
+    let opts = verify_options(&a)?;
+    let bar = progress_spinner();
+    let report = verify::run(&opts, |msg| bar.set_message(msg.to_string()))?;
+    bar.finish_and_clear();
+    let text = match a.format {
+        VerifyFormat::Table => verify::output::table(&report),
+        VerifyFormat::Csv => verify::output::csv(&report),
+        VerifyFormat::Json => verify::output::json(&report) + "\n",
+    };
+    print_out(&text)
+}
+
+/// A spinner on stderr (hidden when stderr is not a terminal, e.g. in CI).
+fn progress_spinner() -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    bar
+}
+
+fn print_out(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .or_else(ignore_broken_pipe)
 }
 
 fn conform(a: ConformArgs) -> Result<()> {

@@ -27,3 +27,4 @@ pub mod error;
 pub mod mdp;
 pub mod rewards;
 pub mod solve;
+pub mod verify;

@@ -1,0 +1,1 @@
+//! The paper's theoretical claims, checked on the real MDPs.

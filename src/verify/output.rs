@@ -1,0 +1,310 @@
+//! The three renderings of a verify [`Report`]: a table for a person, CSV and JSON.
+
+use num_traits::{One, Zero};
+use serde::Serialize;
+
+use super::{ratio_string, to_f64, Report, Row, Threshold, Witness};
+use crate::rewards::RewardFn;
+use crate::solve::Guarantee;
+
+/// The outcome mix as fractions (JSON `outcomes`).
+#[derive(Serialize)]
+struct OutcomesJson {
+    success: f64,
+    failure: f64,
+    #[serde(rename = "loop")]
+    looping: f64,
+    timeout: f64,
+}
+
+/// One JSON row, with the documented fields first.
+#[derive(Serialize)]
+struct RowJson<'a> {
+    env: &'static str,
+    reward: &'static str,
+    initial_states: usize,
+    success_min: f64,
+    success_max: f64,
+    success_exact: Option<String>,
+    outcomes: OutcomesJson,
+    guarantee: &'static str,
+    witness: Option<&'a Witness>,
+    thresholds: &'a [Threshold],
+    /// The reward's formula, for people.
+    label: &'static str,
+    /// States in the MDP (all components).
+    states: usize,
+    /// DAC only: the absorbing state's reward per step used.
+    dac_absorbing_reward: Option<String>,
+    /// The paper's closed-form threshold where one applies (the positive reward).
+    paper_threshold: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct ReportJson<'a> {
+    gamma: String,
+    variant: &'static str,
+    horizon: String,
+    expert: &'static str,
+    reward_scale: String,
+    eps: Option<String>,
+    rows: Vec<RowJson<'a>>,
+}
+
+fn guarantee_name(g: Guarantee) -> &'static str {
+    match g {
+        Guarantee::Exact => "exact",
+        _ => "float",
+    }
+}
+
+/// Exact success when every optimal policy agrees and the numbers are exact.
+fn success_exact(r: &Row) -> Option<String> {
+    (r.eval.guarantee == Guarantee::Exact && r.eval.success_min == r.eval.success_max)
+        .then(|| ratio_string(&r.eval.success_min))
+}
+
+fn paper_threshold(r: &Row) -> Option<f64> {
+    (r.reward == RewardFn::Positive).then(crate::solve::golden_threshold)
+}
+
+fn row_json(r: &Row) -> RowJson<'_> {
+    let m = &r.eval.mix;
+    RowJson {
+        env: r.env.gym_id(),
+        reward: r.reward.name(),
+        initial_states: r.initial_states,
+        success_min: to_f64(&r.eval.success_min),
+        success_max: to_f64(&r.eval.success_max),
+        success_exact: success_exact(r),
+        outcomes: OutcomesJson {
+            success: to_f64(&m.success),
+            failure: to_f64(&m.failure),
+            looping: to_f64(&m.looping),
+            timeout: to_f64(&m.timeout),
+        },
+        guarantee: guarantee_name(r.eval.guarantee),
+        witness: r.eval.witness.as_ref(),
+        thresholds: &r.thresholds,
+        label: r.reward.label(),
+        states: r.states,
+        dac_absorbing_reward: r.absorbing.as_ref().map(ratio_string),
+        paper_threshold: paper_threshold(r),
+    }
+}
+
+/// The report as one JSON object.
+pub fn json(rep: &Report) -> String {
+    let o = &rep.opts;
+    let j = ReportJson {
+        gamma: ratio_string(&o.gamma),
+        variant: o.variant.name(),
+        horizon: o.horizon.name(),
+        expert: o.expert.name(),
+        reward_scale: ratio_string(&o.scale),
+        eps: o.eps.as_ref().map(ratio_string),
+        rows: rep.rows.iter().map(row_json).collect(),
+    };
+    serde_json::to_string_pretty(&j).expect("the report serialises")
+}
+
+/// One flat CSV row: the JSON fields with nested ones flattened.
+#[derive(Serialize)]
+struct RowCsv {
+    gamma: String,
+    variant: &'static str,
+    horizon: String,
+    expert: &'static str,
+    env: &'static str,
+    reward: &'static str,
+    initial_states: usize,
+    success_min: f64,
+    success_max: f64,
+    success_exact: Option<String>,
+    outcome_success: f64,
+    outcome_failure: f64,
+    outcome_loop: f64,
+    outcome_timeout: f64,
+    guarantee: &'static str,
+    witness_end: Option<&'static str>,
+    witness_actions: Option<String>,
+    witness_cycle_start: Option<usize>,
+    witness_return: Option<f64>,
+    expert_return: Option<f64>,
+    /// `lo_exact..hi_exact:below->above` per change, `;`-separated.
+    thresholds: String,
+}
+
+/// The report as CSV with a header.
+pub fn csv(rep: &Report) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let o = &rep.opts;
+    for r in &rep.rows {
+        let j = row_json(r);
+        let wit = r.eval.witness.as_ref();
+        w.serialize(RowCsv {
+            gamma: ratio_string(&o.gamma),
+            variant: o.variant.name(),
+            horizon: o.horizon.name(),
+            expert: o.expert.name(),
+            env: j.env,
+            reward: j.reward,
+            initial_states: j.initial_states,
+            success_min: j.success_min,
+            success_max: j.success_max,
+            success_exact: j.success_exact,
+            outcome_success: j.outcomes.success,
+            outcome_failure: j.outcomes.failure,
+            outcome_loop: j.outcomes.looping,
+            outcome_timeout: j.outcomes.timeout,
+            guarantee: j.guarantee,
+            witness_end: wit.map(|w| w.end),
+            witness_actions: wit.map(|w| w.actions.join(" ")),
+            witness_cycle_start: wit.and_then(|w| w.cycle_start),
+            witness_return: wit.map(|w| w.witness_return),
+            expert_return: wit.map(|w| w.expert_return),
+            thresholds: r
+                .thresholds
+                .iter()
+                .map(|t| {
+                    format!(
+                        "{}..{}:{}->{}",
+                        t.lo_exact, t.hi_exact, t.success_below, t.success_above
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(";"),
+        })
+        .expect("a row serialises");
+    }
+    String::from_utf8(w.into_inner().expect("in-memory writer")).expect("CSV is UTF-8")
+}
+
+/// The verdict in words.
+pub fn verdict(r: &Row) -> String {
+    let m = &r.eval.mix;
+    if r.eval.success_min.is_one() {
+        return "succeeds: no bias".into();
+    }
+    let pct = |q: &num_rational::BigRational| format!("{:.0}%", 100.0 * to_f64(q));
+    let mut parts = Vec::new();
+    if !m.looping.is_zero() {
+        parts.push(format!(
+            "survival bias: loops forever ({})",
+            pct(&m.looping)
+        ));
+    }
+    if !m.failure.is_zero() {
+        parts.push(format!(
+            "termination bias: ends in failure ({})",
+            pct(&m.failure)
+        ));
+    }
+    if !m.timeout.is_zero() {
+        parts.push(format!("survives to the time limit ({})", pct(&m.timeout)));
+    }
+    if parts.is_empty() {
+        // The canonical policy succeeds but a tied optimal policy does not.
+        parts.push("ties: some optimal policies fail".into());
+    }
+    parts.join("; ")
+}
+
+fn short_env(r: &Row) -> &'static str {
+    r.env
+        .gym_id()
+        .trim_start_matches("MiniGrid-")
+        .trim_end_matches("-v0")
+}
+
+/// The report as aligned columns for a person.
+pub fn table(rep: &Report) -> String {
+    let o = &rep.opts;
+    let mut s = format!(
+        "rewardbias verify: gamma = {} ({}), variant {}, horizon {}, expert {}, {}\n",
+        ratio_string(&o.gamma),
+        to_f64(&o.gamma),
+        o.variant.name(),
+        o.horizon.name(),
+        o.expert.name(),
+        match &o.eps {
+            None => format!("oracle discriminator (R = {})", ratio_string(&o.scale)),
+            Some(e) => format!("imperfect discriminator (eps = {})", ratio_string(e)),
+        }
+    );
+    let head = ["env", "reward", "success", "verdict", "gamma*", "guarantee"];
+    let mut lines: Vec<[String; 6]> = vec![head.map(String::from)];
+    for r in &rep.rows {
+        let (a, b) = (to_f64(&r.eval.success_min), to_f64(&r.eval.success_max));
+        let success = if r.eval.success_min == r.eval.success_max {
+            format!("{a:.3}")
+        } else {
+            format!("{a:.3}-{b:.3}")
+        };
+        let mut gstar: Vec<String> = r
+            .thresholds
+            .iter()
+            .map(|t| format!("{:.6}", (t.lo + t.hi) / 2.0))
+            .collect();
+        if let Some(p) = paper_threshold(r) {
+            gstar.push(format!("(paper {p:.6})"));
+        }
+        let mut reward = r.reward.label().to_string();
+        if let Some(a) = &r.absorbing {
+            reward = format!("{reward} [r_abs={}]", ratio_string(a));
+        }
+        lines.push([
+            short_env(r).to_string(),
+            reward,
+            success,
+            verdict(r),
+            gstar.join(" "),
+            guarantee_name(r.eval.guarantee).to_string(),
+        ]);
+    }
+    let widths: Vec<usize> = (0..6)
+        .map(|i| {
+            lines
+                .iter()
+                .map(|l| l[i].chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    for l in &lines {
+        let cells: Vec<String> = l
+            .iter()
+            .zip(&widths)
+            .map(|(c, w)| format!("{c:<w$}"))
+            .collect();
+        s.push_str(cells.join("  ").trim_end());
+        s.push('\n');
+    }
+    let wit: Vec<&Row> = rep
+        .rows
+        .iter()
+        .filter(|r| r.eval.witness.is_some())
+        .collect();
+    if !wit.is_empty() {
+        s.push_str("\nwitnesses (first initial state whose optimal policy does not succeed):\n");
+        for r in wit {
+            let w = r.eval.witness.as_ref().expect("filtered");
+            let mut acts = w.actions.clone();
+            if let Some(c) = w.cycle_start {
+                acts.insert(c, "[cycle:");
+                acts.push("]");
+            }
+            s.push_str(&format!(
+                "  {} / {}: {} after {}; return {:.6} vs expert {:.6} ({})\n",
+                short_env(r),
+                r.reward.label(),
+                w.end,
+                acts.join(" "),
+                w.witness_return,
+                w.expert_return,
+                w.expert_actions.join(" ")
+            ));
+        }
+    }
+    s
+}
