@@ -26,6 +26,8 @@ pub struct Cli {
 enum Command {
     /// Certified exact analysis: what an optimal agent does under each GAIL reward.
     Verify(VerifyArgs),
+    /// Check the paper's theoretical claims on the real MDPs (confirmed / refuted with a witness).
+    Claims(ClaimsArgs),
     /// Replay conformance traces of the reference Python package and compare every field.
     Conform(ConformArgs),
     /// List the exact initial-state distribution of an env (one state a line).
@@ -204,6 +206,36 @@ fn verify_options(a: &VerifyArgs) -> Result<verify::Options> {
 }
 
 #[derive(clap::Args, Debug)]
+struct ClaimsArgs {
+    /// Discount factor at which the claims are read (thresholds are searched over all of (0,1)).
+    #[arg(long, default_value = "0.99")]
+    gamma: String,
+    /// Tasks (repeatable); all five by default.
+    #[arg(long, value_parser = parse_env)]
+    env: Vec<EnvKind>,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Which shortest-path actions count as expert.
+    #[arg(long, value_enum, default_value = "first")]
+    expert: ExpertArg,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "markdown")]
+    format: ClaimsFormat,
+    /// Write to this file (atomically) instead of standard output.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ClaimsFormat {
+    /// The table RESULTS.md shows.
+    Markdown,
+    /// A JSON list of {claim, env, verdict, guarantee, evidence, witness, proof}.
+    Json,
+}
+
+#[derive(clap::Args, Debug)]
 struct ConformArgs {
     /// Trace files in the format of shared/conformance/FORMAT.md (JSON Lines, one episode a line).
     #[arg(required = true)]
@@ -276,6 +308,7 @@ pub fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Verify(a) => verify(a),
+        Command::Claims(a) => claims(a),
         Command::Conform(a) => conform(a),
         Command::States(a) => states(a),
         Command::Render(a) => render(a),
@@ -309,6 +342,37 @@ fn print_out(text: &str) -> Result<()> {
     out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
         .or_else(ignore_broken_pipe)
+}
+
+fn claims(a: ClaimsArgs) -> Result<()> {
+    let v = VerifyArgs {
+        gamma: a.gamma.clone(),
+        env: a.env.clone(),
+        reward: Vec::new(),
+        variant: a.variant,
+        horizon: "infinite".into(),
+        expert: a.expert,
+        thresholds: false,
+        reward_scale: "1".into(),
+        eps: None,
+        dac_absorbing: None,
+        format: VerifyFormat::Table,
+    };
+    let opts = verify_options(&v)?;
+    if let Some(p) = &a.output {
+        crate::atomic::check_writable(p)?;
+    }
+    let bar = progress_spinner();
+    let rows = verify::claims::check_all(&opts, |m| bar.set_message(format!("claims: {m}")))?;
+    bar.finish_and_clear();
+    let text = match a.format {
+        ClaimsFormat::Markdown => verify::claims::markdown(&rows, &opts),
+        ClaimsFormat::Json => serde_json::to_string_pretty(&rows).expect("rows serialise") + "\n",
+    };
+    match &a.output {
+        Some(p) => crate::atomic::write(p, text.as_bytes()),
+        None => print_out(&text),
+    }
 }
 
 fn conform(a: ConformArgs) -> Result<()> {

@@ -19,6 +19,7 @@
 //!   policies, discount thresholds, and Storm DRN export.
 #![warn(missing_docs)]
 
+pub mod atomic;
 pub mod bench;
 pub mod cli;
 pub mod conform;
