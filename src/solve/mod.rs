@@ -37,7 +37,7 @@ use rayon::prelude::*;
 
 pub use certificate::{check_certificate, CertificateViolation};
 pub use exact_eval::ExactValues;
-pub use outcomes::{analyse, trajectory, End, Outcome, Outcomes, Trajectory};
+pub use outcomes::{analyse, trajectory, trajectory_return, End, Outcome, Outcomes, Trajectory};
 pub use thresholds::{find_thresholds, golden_threshold, ChangePoint, ThresholdConfig};
 
 /// What a value (or a reward, or a verdict) is known to be.
