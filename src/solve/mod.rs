@@ -395,8 +395,8 @@ pub fn solve(
 ) -> Result<Solution, SolveError> {
     check_gamma(gamma)?;
     mdp.validate()?;
-    let gamma_f = gamma.to_f64().unwrap_or(f64::NAN);
-    let term_f: [f64; 3] = std::array::from_fn(|i| terminal.values[i].to_f64().unwrap_or(0.0));
+    let gamma_f = to_f64(gamma);
+    let term_f: [f64; 3] = std::array::from_fn(|i| to_f64(&terminal.values[i]));
     let fp = float_pi::policy_iteration(mdp, gamma_f, &term_f, mdp.expert_policy());
     let mut stats = SolveStats {
         float_rounds: fp.rounds,
@@ -454,7 +454,8 @@ fn lowest_actions(optimal: &[u8]) -> Vec<u8> {
         .collect()
 }
 
-/// Exact `f64` conversion helper used by the solvers: the nearest double, or 0 if unrepresentable.
+/// The nearest double to `q` (`num-rational` rounds correctly, also for huge numerators);
+/// NaN if conversion failed, so that the certificate's float filter defers to exact arithmetic.
 pub(crate) fn to_f64(q: &BigRational) -> f64 {
-    q.to_f64().unwrap_or(0.0)
+    q.to_f64().unwrap_or(f64::NAN)
 }
