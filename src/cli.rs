@@ -63,7 +63,7 @@ fn parse_env(s: &str) -> std::result::Result<EnvKind, String> {
 #[derive(clap::Args, Debug)]
 struct VerifyArgs {
     /// Discount factor, strictly between 0 and 1: a decimal (read exactly: 0.99 = 99/100) or a/b.
-    #[arg(long, default_value = "0.99")]
+    #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
     gamma: String,
     /// Tasks to analyse (repeatable); all five by default.
     #[arg(long, value_parser = parse_env)]
@@ -93,7 +93,7 @@ struct VerifyArgs {
     #[arg(long)]
     eps: Option<String>,
     /// DAC's absorbing-state reward per step (default: the expert reward R).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     dac_absorbing: Option<String>,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
@@ -208,7 +208,7 @@ fn verify_options(a: &VerifyArgs) -> Result<verify::Options> {
 #[derive(clap::Args, Debug)]
 struct ClaimsArgs {
     /// Discount factor at which the claims are read (thresholds are searched over all of (0,1)).
-    #[arg(long, default_value = "0.99")]
+    #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
     gamma: String,
     /// Tasks (repeatable); all five by default.
     #[arg(long, value_parser = parse_env)]
