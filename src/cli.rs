@@ -28,6 +28,8 @@ enum Command {
     Verify(VerifyArgs),
     /// Check the paper's theoretical claims on the real MDPs (confirmed / refuted with a witness).
     Claims(ClaimsArgs),
+    /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
+    Export(ExportArgs),
     /// Replay conformance traces of the reference Python package and compare every field.
     Conform(ConformArgs),
     /// List the exact initial-state distribution of an env (one state a line).
@@ -236,6 +238,38 @@ enum ClaimsFormat {
 }
 
 #[derive(clap::Args, Debug)]
+struct ExportArgs {
+    /// The task.
+    #[arg(long, value_parser = parse_env)]
+    env: EnvKind,
+    /// Reward rows to attach as reward models (repeatable); all oracle rows by default.
+    #[arg(long, value_parser = parse_reward)]
+    reward: Vec<RewardFn>,
+    /// Discount factor (it only enters DAC's absorbing reward; check the file with
+    /// `R{"name"}max=? [ Cdiscount=G ]`, written in the file's header).
+    #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
+    gamma: String,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Which shortest-path actions count as expert.
+    #[arg(long, value_enum, default_value = "first")]
+    expert: ExpertArg,
+    /// Output format (Storm's explicit DRN).
+    #[arg(long, value_enum, default_value = "drn")]
+    format: ExportFormat,
+    /// The file to write (atomically).
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ExportFormat {
+    /// Storm's explicit format, exact rationals.
+    Drn,
+}
+
+#[derive(clap::Args, Debug)]
 struct ConformArgs {
     /// Trace files in the format of shared/conformance/FORMAT.md (JSON Lines, one episode a line).
     #[arg(required = true)]
@@ -309,6 +343,7 @@ pub fn run() -> Result<()> {
     match cli.command {
         Command::Verify(a) => verify(a),
         Command::Claims(a) => claims(a),
+        Command::Export(a) => export(a),
         Command::Conform(a) => conform(a),
         Command::States(a) => states(a),
         Command::Render(a) => render(a),
@@ -373,6 +408,28 @@ fn claims(a: ClaimsArgs) -> Result<()> {
         Some(p) => crate::atomic::write(p, text.as_bytes()),
         None => print_out(&text),
     }
+}
+
+fn export(a: ExportArgs) -> Result<()> {
+    let ExportFormat::Drn = a.format;
+    let v = VerifyArgs {
+        gamma: a.gamma.clone(),
+        env: vec![a.env],
+        reward: a.reward.clone(),
+        variant: a.variant,
+        horizon: "infinite".into(),
+        expert: a.expert,
+        thresholds: false,
+        reward_scale: "1".into(),
+        eps: None,
+        dac_absorbing: None,
+        format: VerifyFormat::Table,
+    };
+    let mut opts = verify_options(&v)?;
+    opts.rewards.retain(|r| *r != RewardFn::Fairl);
+    crate::atomic::check_writable(&a.output)?;
+    let text = verify::export::drn(&opts, a.env)?;
+    crate::atomic::write(&a.output, text.as_bytes())
 }
 
 fn conform(a: ConformArgs) -> Result<()> {

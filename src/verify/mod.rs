@@ -13,6 +13,7 @@
 //! finite (`episode`/`N`) horizon is solved by f64 backward induction and reported as `float`.
 
 pub mod claims;
+pub mod export;
 pub mod finite;
 pub mod output;
 
