@@ -1,1 +1,3 @@
 //! rewardbias: placeholder, replaced by the real crate docs.
+
+pub mod gail;

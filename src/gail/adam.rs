@@ -1,0 +1,78 @@
+//! Dense Adam and global gradient-norm clipping, in PyTorch's formulation.
+//!
+//! Dense on purpose: a lazy/sparse Adam would skip the moment decay of untouched
+//! parameters and so change the algorithm. With a few thousand features x 8 outputs,
+//! a dense pass per minibatch costs a few percent of the sparse gradient work.
+
+/// Adam optimiser state for one flat parameter vector (`torch.optim.Adam` semantics:
+/// bias-corrected moments, `eps` added to the bias-corrected root of the second moment).
+#[derive(Clone, Debug)]
+pub struct Adam {
+    /// Step size; may be changed between steps (learning-rate annealing).
+    pub lr: f64,
+    /// Exponential decay of the first moment (0.9, as in PyTorch and TensorFlow).
+    pub beta1: f64,
+    /// Exponential decay of the second moment (0.999).
+    pub beta2: f64,
+    /// Denominator fuzz term.
+    pub eps: f64,
+    m: Vec<f64>,
+    v: Vec<f64>,
+    t: u64,
+}
+
+impl Adam {
+    /// A fresh optimiser for `n` parameters, moments zero.
+    pub fn new(n: usize, lr: f64, eps: f64) -> Self {
+        Self {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps,
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+            t: 0,
+        }
+    }
+
+    /// Number of steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.t
+    }
+
+    /// One descent step `params -= lr * m_hat / (sqrt(v_hat) + eps)`.
+    pub fn step(&mut self, params: &mut [f64], grad: &[f64]) {
+        assert_eq!(params.len(), self.m.len());
+        assert_eq!(grad.len(), self.m.len());
+        self.t += 1;
+        let (b1, b2) = (self.beta1, self.beta2);
+        let bc1 = 1.0 - b1.powi(self.t as i32);
+        let bc2_sqrt = (1.0 - b2.powi(self.t as i32)).sqrt();
+        let step_size = self.lr / bc1;
+        for (((p, &g), m), v) in params
+            .iter_mut()
+            .zip(grad)
+            .zip(self.m.iter_mut())
+            .zip(self.v.iter_mut())
+        {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            let denom = v.sqrt() / bc2_sqrt + self.eps;
+            *p -= step_size * *m / denom;
+        }
+    }
+}
+
+/// Scales `grad` in place so that its Euclidean norm is at most `max_norm`
+/// (`torch.nn.utils.clip_grad_norm_`: coefficient `max_norm / (norm + 1e-6)`, applied only
+/// when below 1). Returns the norm before clipping.
+pub fn clip_grad_norm(grad: &mut [f64], max_norm: f64) -> f64 {
+    let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+    let coef = max_norm / (norm + 1e-6);
+    if coef < 1.0 {
+        for g in grad.iter_mut() {
+            *g *= coef;
+        }
+    }
+    norm
+}

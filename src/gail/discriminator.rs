@@ -1,0 +1,147 @@
+//! Logistic-regression discriminator over (state, action) features.
+//!
+//! phi(s, a) = phi(s) (x) onehot(a) plus a bias per action, so
+//! h(s, a) = b_a + sum_{f active in s} W[f][a] and D(s, a) = sigmoid(h) is the probability
+//! that the pair is the expert's. Rewards are functions of the logit h (protocol §3).
+
+use super::N_ACTIONS;
+
+/// Discriminator parameters, row-major `(n_inputs + 1) x 7`, the last row being the
+/// per-action biases. Zero-initialised, so D = sigmoid(0) = 0.5 exactly until trained.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Discriminator {
+    n_inputs: usize,
+    /// Flat parameters, row `f` is `params[f * 7 .. f * 7 + 7]`.
+    pub params: Vec<f64>,
+}
+
+/// Summary of a discriminator over a data set (all fields are means over the pairs).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DiscEval {
+    /// Mean of D = sigmoid(h).
+    pub mean_d: f64,
+    /// Fraction classified correctly: h > 0 for expert pairs, h < 0 for learner pairs;
+    /// a tie (h = 0) counts one half, so the frozen D = 0.5 discriminator scores exactly 0.5.
+    pub accuracy: f64,
+}
+
+impl Discriminator {
+    /// A zero discriminator over `n_inputs` binary state features.
+    pub fn new(n_inputs: usize) -> Self {
+        Self {
+            n_inputs,
+            params: vec![0.0; (n_inputs + 1) * N_ACTIONS],
+        }
+    }
+
+    /// Number of binary state features (bias excluded).
+    pub fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+
+    /// The logit h(s, a) = log D - log(1 - D).
+    #[inline]
+    pub fn logit(&self, features: &[u32], action: u8) -> f64 {
+        logit(&self.params, features, action)
+    }
+
+    /// Mean D and accuracy over `n` pairs given by `pair(j)`, treating them as expert data
+    /// when `expert` (accumulated in index order, so the result is deterministic).
+    pub fn evaluate<'a>(
+        &self,
+        n: usize,
+        expert: bool,
+        pair: impl Fn(usize) -> (&'a [u32], u8),
+    ) -> DiscEval {
+        let (mut sd, mut sc) = (0.0, 0.0);
+        for j in 0..n {
+            let (f, a) = pair(j);
+            let h = self.logit(f, a);
+            sd += sigmoid(h);
+            sc += correct(h, expert);
+        }
+        let n = n.max(1) as f64;
+        DiscEval {
+            mean_d: sd / n,
+            accuracy: sc / n,
+        }
+    }
+}
+
+/// 1, 0 or 1/2: whether logit `h` classifies a pair from the given source correctly.
+#[inline]
+pub fn correct(h: f64, expert: bool) -> f64 {
+    if h == 0.0 {
+        0.5
+    } else if (h > 0.0) == expert {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// h(s, a) from flat parameters (see [`Discriminator`]).
+#[inline]
+pub fn logit(params: &[f64], features: &[u32], action: u8) -> f64 {
+    let a = action as usize;
+    let bias = params.len() - N_ACTIONS;
+    let mut h = params[bias + a];
+    for &f in features {
+        h += params[f as usize * N_ACTIONS + a];
+    }
+    h
+}
+
+/// Numerically stable log(1 + e^x).
+#[inline]
+pub fn softplus(x: f64) -> f64 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
+/// Numerically stable 1 / (1 + e^-x).
+#[inline]
+pub fn sigmoid(x: f64) -> f64 {
+    if x >= 0.0 {
+        1.0 / (1.0 + (-x).exp())
+    } else {
+        let e = x.exp();
+        e / (1.0 + e)
+    }
+}
+
+/// The logistic (sigmoid cross-entropy) loss with expert label 1 and learner label 0,
+/// each source averaged separately as in GAIL implementations:
+/// L = mean_expert softplus(-h) + mean_learner softplus(h).
+/// Adds dL/dparams to `grad` and returns L.
+pub fn loss_and_grad(
+    params: &[f64],
+    expert: &[(&[u32], u8)],
+    learner: &[(&[u32], u8)],
+    grad: &mut [f64],
+) -> f64 {
+    let bias = params.len() - N_ACTIONS;
+    let mut loss = 0.0;
+    for (data, is_expert) in [(expert, true), (learner, false)] {
+        if data.is_empty() {
+            continue;
+        }
+        let inv_n = 1.0 / data.len() as f64;
+        for &(f, a) in data {
+            let h = logit(params, f, a);
+            // d softplus(-h)/dh = sigmoid(h) - 1 and d softplus(h)/dh = sigmoid(h).
+            let (l, dh) = if is_expert {
+                (softplus(-h), sigmoid(h) - 1.0)
+            } else {
+                (softplus(h), sigmoid(h))
+            };
+            loss += l * inv_n;
+            let dh = dh * inv_n;
+            let a = a as usize;
+            grad[bias + a] += dh;
+            for &i in f {
+                grad[i as usize * N_ACTIONS + a] += dh;
+            }
+        }
+    }
+    loss
+}

@@ -1,0 +1,205 @@
+//! The PPO update, in the order of CleanRL's ppo.py L241-293 ("Optimizing the policy and
+//! value network"), for the linear actor-critic of [`super::policy`].
+//!
+//! Kept from the 13 core details: clipped surrogate, clipped value loss, per-minibatch
+//! advantage normalisation, one optimiser over actor and critic with global grad-norm
+//! clipping, Adam eps 1e-5, optional LR annealing (off by default: stable-baselines, the
+//! authors' stack, keeps 3e-4 constant). Orthogonal init does not apply (linear, zero init).
+
+use rand::seq::SliceRandom;
+use rand::Rng;
+
+use super::adam::{clip_grad_norm, Adam};
+use super::policy::{accumulate, forward, log_sum_exp, LinearPolicy, COLS};
+use super::rollout::Batch;
+use super::{GailConfig, N_ACTIONS};
+
+/// Diagnostics of one minibatch (means over its samples).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MinibatchStats {
+    /// Total loss pg_loss - ent_coef * entropy + vf_coef * value_loss.
+    pub loss: f64,
+    /// Clipped surrogate loss.
+    pub policy_loss: f64,
+    /// 0.5 * mean squared (possibly clipped) value error.
+    pub value_loss: f64,
+    /// Mean policy entropy (nats).
+    pub entropy: f64,
+    /// k3 estimator of KL(old || new): mean((ratio - 1) - log ratio).
+    pub approx_kl: f64,
+    /// Fraction of samples with |ratio - 1| > clip_coef.
+    pub clipfrac: f64,
+}
+
+/// Diagnostics of one PPO update: each a mean over all minibatches of all epochs
+/// (stable-baselines' convention), plus the explained variance of the rollout values.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PpoStats {
+    /// See [`MinibatchStats::policy_loss`].
+    pub policy_loss: f64,
+    /// See [`MinibatchStats::value_loss`].
+    pub value_loss: f64,
+    /// See [`MinibatchStats::entropy`].
+    pub entropy: f64,
+    /// See [`MinibatchStats::approx_kl`].
+    pub approx_kl: f64,
+    /// See [`MinibatchStats::clipfrac`].
+    pub clipfrac: f64,
+    /// 1 - Var(returns - values) / Var(returns) over the batch; `None` when Var(returns) = 0.
+    pub explained_variance: Option<f64>,
+}
+
+/// The PPO loss of the minibatch `mb` (indices into `batch`) at parameters `params`;
+/// adds its gradient to `grad` (same layout as `params`) and returns the diagnostics.
+///
+/// Advantages are normalised over the minibatch with the population standard deviation
+/// (`(A - mean) / (std + 1e-8)`, stable-baselines PPO2) when `cfg.norm_adv`. The normalised
+/// advantages do not depend on the parameters, so they are constants of the gradient.
+pub fn minibatch_loss_grad(
+    params: &[f64],
+    batch: &Batch,
+    mb: &[usize],
+    cfg: &GailConfig,
+    grad: &mut [f64],
+) -> MinibatchStats {
+    let m = mb.len() as f64;
+    let (adv_mean, adv_scale) = if cfg.norm_adv {
+        let mean = mb.iter().map(|&i| batch.advantages[i]).sum::<f64>() / m;
+        let var = mb
+            .iter()
+            .map(|&i| (batch.advantages[i] - mean).powi(2))
+            .sum::<f64>()
+            / m;
+        (mean, 1.0 / (var.sqrt() + 1e-8))
+    } else {
+        (0.0, 1.0)
+    };
+    let clip = cfg.clip_coef;
+    let mut s = MinibatchStats::default();
+    for &i in mb {
+        let feats = batch.obs.row(i);
+        let out = forward(params, feats);
+        let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
+        let newvalue = out[N_ACTIONS];
+        let lse = log_sum_exp(&logits);
+        let logp = logits.map(|z| z - lse);
+        let probs = logp.map(f64::exp);
+        let a = batch.actions[i] as usize;
+        let entropy = -probs.iter().zip(&logp).map(|(p, l)| p * l).sum::<f64>();
+
+        let logratio = logp[a] - batch.logprobs[i];
+        let ratio = logratio.exp();
+        s.approx_kl += (ratio - 1.0) - logratio;
+        s.clipfrac += f64::from(u8::from((ratio - 1.0).abs() > clip));
+
+        // Policy loss
+        let mb_adv = (batch.advantages[i] - adv_mean) * adv_scale;
+        let pg_loss1 = -mb_adv * ratio;
+        let pg_loss2 = -mb_adv * ratio.clamp(1.0 - clip, 1.0 + clip);
+        let pg_loss = pg_loss1.max(pg_loss2);
+        // The max picks the clipped term strictly only when the clip is active, where it is
+        // constant in the parameters; otherwise both terms equal -A * ratio.
+        let dpg_dlogp = if pg_loss1 >= pg_loss2 {
+            -mb_adv * ratio
+        } else {
+            0.0
+        };
+
+        // Value loss
+        let ret = batch.returns[i];
+        let v_loss_unclipped = (newvalue - ret).powi(2);
+        let (v_loss_max, dv) = if cfg.clip_vloss {
+            let old = batch.values[i];
+            let v_clipped = old + (newvalue - old).clamp(-clip, clip);
+            let v_loss_clipped = (v_clipped - ret).powi(2);
+            // As above: the clipped branch wins strictly only where it is flat.
+            if v_loss_unclipped >= v_loss_clipped {
+                (v_loss_unclipped, 2.0 * (newvalue - ret))
+            } else {
+                (v_loss_clipped, 0.0)
+            }
+        } else {
+            (v_loss_unclipped, 2.0 * (newvalue - ret))
+        };
+        let v_loss = 0.5 * v_loss_max;
+
+        s.policy_loss += pg_loss;
+        s.value_loss += v_loss;
+        s.entropy += entropy;
+        s.loss += pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss;
+
+        // d/dz_b: log pi(a) -> 1[b = a] - pi_b; entropy -> -pi_b (log pi_b + H).
+        let mut d = [0.0; COLS];
+        for b in 0..N_ACTIONS {
+            let dlogp = f64::from(u8::from(b == a)) - probs[b];
+            let dent = -probs[b] * (logp[b] + entropy);
+            d[b] = (dpg_dlogp * dlogp - cfg.ent_coef * dent) / m;
+        }
+        d[N_ACTIONS] = cfg.vf_coef * 0.5 * dv / m;
+        accumulate(grad, feats, &d);
+    }
+    s.loss /= m;
+    s.policy_loss /= m;
+    s.value_loss /= m;
+    s.entropy /= m;
+    s.approx_kl /= m;
+    s.clipfrac /= m;
+    s
+}
+
+/// One PPO update of `policy` on `batch`: `update_epochs` passes, each over a fresh random
+/// permutation split into `num_minibatches` minibatches; per minibatch one gradient, clipped
+/// to global norm `max_grad_norm`, and one Adam step.
+pub fn ppo_update(
+    policy: &mut LinearPolicy,
+    optimizer: &mut Adam,
+    batch: &Batch,
+    cfg: &GailConfig,
+    rng: &mut impl Rng,
+) -> PpoStats {
+    let batch_size = batch.len();
+    let minibatch_size = batch_size / cfg.num_minibatches;
+    let mut grad = vec![0.0; policy.params.len()];
+    let mut b_inds: Vec<usize> = (0..batch_size).collect();
+    let mut sum = MinibatchStats::default();
+    let mut n = 0.0;
+    for _epoch in 0..cfg.update_epochs {
+        b_inds.shuffle(rng);
+        for mb_inds in b_inds.chunks_exact(minibatch_size) {
+            grad.fill(0.0);
+            let s = minibatch_loss_grad(&policy.params, batch, mb_inds, cfg, &mut grad);
+            clip_grad_norm(&mut grad, cfg.max_grad_norm);
+            optimizer.step(&mut policy.params, &grad);
+            sum.policy_loss += s.policy_loss;
+            sum.value_loss += s.value_loss;
+            sum.entropy += s.entropy;
+            sum.approx_kl += s.approx_kl;
+            sum.clipfrac += s.clipfrac;
+            n += 1.0;
+        }
+    }
+    PpoStats {
+        policy_loss: sum.policy_loss / n,
+        value_loss: sum.value_loss / n,
+        entropy: sum.entropy / n,
+        approx_kl: sum.approx_kl / n,
+        clipfrac: sum.clipfrac / n,
+        explained_variance: explained_variance(&batch.values, &batch.returns),
+    }
+}
+
+/// 1 - Var(y - y_pred) / Var(y) (population variances); `None` when Var(y) = 0.
+pub fn explained_variance(y_pred: &[f64], y: &[f64]) -> Option<f64> {
+    let n = y.len() as f64;
+    let var = |it: &mut dyn Iterator<Item = f64>| {
+        let v: Vec<f64> = it.collect();
+        let mean = v.iter().sum::<f64>() / n;
+        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n
+    };
+    let var_y = var(&mut y.iter().copied());
+    if var_y == 0.0 || y.is_empty() {
+        return None;
+    }
+    let var_diff = var(&mut y.iter().zip(y_pred).map(|(a, b)| a - b));
+    Some(1.0 - var_diff / var_y)
+}

@@ -1,0 +1,392 @@
+//! The outer training loop and the evaluation of a trained policy.
+
+use std::time::Instant;
+
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::adam::Adam;
+use super::discriminator::{self, correct, sigmoid, DiscEval, Discriminator};
+use super::features::Demos;
+use super::policy::{self, LinearPolicy};
+use super::ppo::ppo_update;
+use super::rollout::{gae_into, Batch, Segment, Worker, WrapperSpec};
+use super::{GailConfig, GailError, LearnEnv, RewardSpec, N_ACTIONS};
+
+/// RNG streams of a run beyond the per-env ones (env `e` uses stream `e`).
+const STREAM_MINIBATCH: u64 = 1 << 32;
+const STREAM_DISC: u64 = (1 << 32) + 1;
+const STREAM_PADDING: u64 = (1 << 32) + 2;
+
+/// One row of the learning-curve CSV: the state of the run after one PPO update.
+/// Optional fields are empty cells when undefined (no finished episode, or no discriminator).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UpdateStats {
+    /// PPO update number, from 1.
+    pub update: u64,
+    /// Env frames consumed so far (update * batch_size; DAC padding steps count as frames).
+    pub frames: u64,
+    /// Env episodes that ended during this update's rollout (a DAC-padded episode counts
+    /// when its real part ends).
+    pub episodes: u64,
+    /// Mean env return of those episodes (the env's own reward, whatever PPO optimised).
+    pub env_return: Option<f64>,
+    /// Fraction of those episodes with env return > 0 (the env paid a reward: success).
+    pub success_rate: Option<f64>,
+    /// Mean real length (env steps) of those episodes.
+    pub episode_length: Option<f64>,
+    /// Mean per-step reward PPO optimised in this rollout (env or GAIL reward).
+    pub reward_mean: f64,
+    /// Mean D over all expert pairs (DAC-padded when DAC), with the discriminator that
+    /// produced this rollout's rewards, i.e. before this update's discriminator training.
+    pub d_expert: Option<f64>,
+    /// Mean D over all learner pairs of this rollout, same discriminator.
+    pub d_learner: Option<f64>,
+    /// Fraction of expert pairs with h > 0 (ties count 1/2), same discriminator.
+    pub disc_accuracy_expert: Option<f64>,
+    /// Fraction of learner pairs with h < 0 (ties count 1/2), same discriminator.
+    pub disc_accuracy_learner: Option<f64>,
+    /// Mean logistic loss over this update's discriminator steps (each measured before its
+    /// Adam step); empty when the discriminator is frozen or absent.
+    pub disc_loss: Option<f64>,
+    /// Mean policy entropy (nats) over all PPO minibatches of the update.
+    pub entropy: f64,
+    /// Mean k3 estimate of KL(old || new), mean((ratio - 1) - log ratio), over all minibatches.
+    pub approx_kl: f64,
+    /// Mean fraction of samples whose probability ratio was clipped, over all minibatches.
+    pub clipfrac: f64,
+    /// Mean (clipped) value loss 0.5 * (V - return)^2 over all minibatches.
+    pub value_loss: f64,
+    /// Mean clipped-surrogate policy loss over all minibatches.
+    pub policy_loss: f64,
+    /// 1 - Var(returns - values) / Var(returns) of the rollout's value predictions.
+    pub explained_variance: Option<f64>,
+    /// Frames per second of wall-clock time since the start of the run (the only column
+    /// that is not a deterministic function of config and seed).
+    pub fps: f64,
+}
+
+/// Everything a finished run returns.
+#[derive(Clone, Debug)]
+pub struct TrainResult {
+    /// One row per PPO update.
+    pub stats: Vec<UpdateStats>,
+    /// The final policy.
+    pub policy: LinearPolicy,
+    /// The final discriminator (all zeros for env-reward and frozen runs).
+    pub discriminator: Discriminator,
+}
+
+/// [`train_with_progress`] without a progress callback.
+pub fn train<E: LearnEnv>(
+    cfg: &GailConfig,
+    make_env: impl Fn() -> E,
+    reward: RewardSpec<'_>,
+    demos: &Demos,
+    seed: u64,
+) -> Result<TrainResult, GailError> {
+    train_with_progress(cfg, make_env, reward, demos, seed, |_| {})
+}
+
+/// Trains a linear PPO agent for `cfg.num_updates(cfg.frames)` updates on `cfg.num_envs`
+/// envs made by `make_env`, with the reward `reward` (demos are ignored for
+/// [`RewardSpec::Env`]); calls `on_update` after every update (progress bars).
+///
+/// Random streams of `seed`: env `e` (actions, layout seeds) stream `e`; minibatch
+/// permutations 2^32; discriminator sampling 2^32 + 1; DAC demo padding 2^32 + 2.
+pub fn train_with_progress<E: LearnEnv>(
+    cfg: &GailConfig,
+    make_env: impl Fn() -> E,
+    reward: RewardSpec<'_>,
+    demos: &Demos,
+    seed: u64,
+    mut on_update: impl FnMut(&UpdateStats),
+) -> Result<TrainResult, GailError> {
+    cfg.validate()?;
+    let start = Instant::now();
+    let stream = |s: u64| {
+        let mut r = ChaCha8Rng::seed_from_u64(seed);
+        r.set_stream(s);
+        r
+    };
+
+    // TRY NOT TO MODIFY: env setup
+    let mut workers: Vec<Worker<E>> = (0..cfg.num_envs)
+        .map(|e| Worker::new(make_env(), seed, e as u64))
+        .collect();
+    let n_features = workers[0].env.n_features();
+    let spec = WrapperSpec {
+        dac: matches!(reward, RewardSpec::Gail(g) if g.absorbing),
+        // One extra input no real state uses; always allocated so that every reward row
+        // has the same parameter shapes.
+        absorbing: u32::try_from(n_features).expect("feature count fits in u32"),
+        max_steps: workers[0].env.max_steps(),
+    };
+    let n_inputs = n_features + 1;
+    let gail = match reward {
+        RewardSpec::Env => None,
+        RewardSpec::Gail(g) => Some(g),
+    };
+    let expert = match gail {
+        None => Demos::new(),
+        Some(_) if demos.is_empty() => return Err(GailError::EmptyDemos),
+        Some(g) => {
+            demos.validate(n_features)?;
+            if g.absorbing {
+                demos.padded_with_absorbing(
+                    spec.absorbing,
+                    spec.max_steps,
+                    &mut stream(STREAM_PADDING),
+                )
+            } else {
+                demos.clone()
+            }
+        }
+    };
+    let disc_trains = gail.is_some_and(|g| !g.frozen) && cfg.disc_learning_rate != 0.0;
+
+    // ALGO LOGIC: model and optimiser setup
+    let mut policy = LinearPolicy::new(n_inputs);
+    let mut optimizer = Adam::new(policy.params.len(), cfg.learning_rate, cfg.adam_eps);
+    let mut disc = Discriminator::new(n_inputs);
+    let mut disc_optimizer =
+        Adam::new(disc.params.len(), cfg.disc_learning_rate, cfg.disc_adam_eps);
+    let mut mb_rng = stream(STREAM_MINIBATCH);
+    let mut disc_rng = stream(STREAM_DISC);
+    let mut expert_sampler = Sampler::new(expert.len(), &mut disc_rng);
+    let mut segments: Vec<Segment> = (0..cfg.num_envs).map(|_| Segment::default()).collect();
+    let mut batch = Batch::default();
+
+    let num_updates = cfg.num_updates(cfg.frames);
+    let mut stats = Vec::with_capacity(num_updates as usize);
+    for update in 1..=num_updates {
+        if cfg.anneal_lr {
+            let frac = 1.0 - (update - 1) as f64 / num_updates as f64;
+            optimizer.lr = frac * cfg.learning_rate;
+        }
+
+        // ALGO LOGIC: rollout (envs in parallel, each into its own segment)
+        workers
+            .par_iter_mut()
+            .zip(segments.par_iter_mut())
+            .for_each(|(w, seg)| w.collect(&policy, cfg.num_steps, spec, seg));
+
+        // ALGO LOGIC: rewards, with the discriminator that was current during the rollout
+        batch.clear();
+        let mut learner_eval = DiscEval::default();
+        for seg in &segments {
+            let base = batch.len();
+            batch.obs.extend_from(&seg.obs);
+            batch.actions.extend_from_slice(&seg.actions);
+            batch.logprobs.extend_from_slice(&seg.logprobs);
+            batch.values.extend_from_slice(&seg.values);
+            match gail {
+                None => batch.rewards.extend_from_slice(&seg.env_rewards),
+                Some(g) => {
+                    for t in 0..seg.actions.len() {
+                        let h = disc.logit(seg.obs.row(t), seg.actions[t]);
+                        learner_eval.mean_d += sigmoid(h);
+                        learner_eval.accuracy += correct(h, false);
+                        batch.rewards.push((g.from_logit)(h));
+                    }
+                }
+            }
+            // GAE per env: its segment is a contiguous slice of the batch.
+            let n = seg.actions.len();
+            batch.advantages.resize(base + n, 0.0);
+            batch.returns.resize(base + n, 0.0);
+            gae_into(
+                &batch.rewards[base..],
+                &seg.values,
+                &seg.dones,
+                seg.last_value,
+                seg.last_done,
+                cfg.gamma,
+                cfg.gae_lambda,
+                &mut batch.advantages[base..],
+                &mut batch.returns[base..],
+            );
+        }
+        let expert_eval = gail.map(|_| {
+            disc.evaluate(expert.len(), true, |j| {
+                (expert.features(j), expert.action(j))
+            })
+        });
+
+        // ALGO LOGIC: PPO update
+        let ppo = ppo_update(&mut policy, &mut optimizer, &batch, cfg, &mut mb_rng);
+
+        // ALGO LOGIC: discriminator update on this rollout vs the expert
+        let disc_loss = if disc_trains {
+            Some(train_discriminator(
+                &mut disc,
+                &mut disc_optimizer,
+                &batch,
+                &expert,
+                &mut expert_sampler,
+                cfg,
+                &mut disc_rng,
+            ))
+        } else {
+            None
+        };
+
+        // TRY NOT TO MODIFY: record statistics
+        let episodes: Vec<_> = segments.iter().flat_map(|s| s.episodes.iter()).collect();
+        let n_ep = episodes.len();
+        let mean_ep = |f: &dyn Fn(&super::rollout::EpisodeRecord) -> f64| {
+            (n_ep > 0).then(|| episodes.iter().map(|e| f(e)).sum::<f64>() / n_ep as f64)
+        };
+        let bs = batch.len() as f64;
+        let frames = update * cfg.batch_size() as u64;
+        let row = UpdateStats {
+            update,
+            frames,
+            episodes: n_ep as u64,
+            env_return: mean_ep(&|e| e.ret),
+            success_rate: mean_ep(&|e| f64::from(u8::from(e.ret > 0.0))),
+            episode_length: mean_ep(&|e| f64::from(e.len)),
+            reward_mean: batch.rewards.iter().sum::<f64>() / bs,
+            d_expert: expert_eval.map(|e| e.mean_d),
+            d_learner: gail.map(|_| learner_eval.mean_d / bs),
+            disc_accuracy_expert: expert_eval.map(|e| e.accuracy),
+            disc_accuracy_learner: gail.map(|_| learner_eval.accuracy / bs),
+            disc_loss,
+            entropy: ppo.entropy,
+            approx_kl: ppo.approx_kl,
+            clipfrac: ppo.clipfrac,
+            value_loss: ppo.value_loss,
+            policy_loss: ppo.policy_loss,
+            explained_variance: ppo.explained_variance,
+            fps: frames as f64 / start.elapsed().as_secs_f64(),
+        };
+        on_update(&row);
+        stats.push(row);
+    }
+    Ok(TrainResult {
+        stats,
+        policy,
+        discriminator: disc,
+    })
+}
+
+/// `disc_steps` Adam steps of the logistic loss, each on `disc_batch_size` learner pairs and
+/// as many expert pairs. Learner pairs: successive chunks of a random permutation of the
+/// rollout (each pair used once per pass, like stable-baselines' `iterbatches`). Expert pairs:
+/// a running cursor over a permutation of all demo pairs, reshuffled when exhausted.
+/// Returns the mean loss (each step's loss measured before its update).
+fn train_discriminator(
+    disc: &mut Discriminator,
+    optimizer: &mut Adam,
+    batch: &Batch,
+    expert: &Demos,
+    expert_sampler: &mut Sampler,
+    cfg: &GailConfig,
+    rng: &mut ChaCha8Rng,
+) -> f64 {
+    let mut learner_sampler = Sampler::new(batch.len(), rng);
+    let mut grad = vec![0.0; disc.params.len()];
+    let mut total = 0.0;
+    for _ in 0..cfg.disc_steps {
+        let ex: Vec<(&[u32], u8)> = (0..cfg.disc_batch_size)
+            .map(|_| {
+                let j = expert_sampler.next(rng);
+                (expert.features(j), expert.action(j))
+            })
+            .collect();
+        let le: Vec<(&[u32], u8)> = (0..cfg.disc_batch_size)
+            .map(|_| {
+                let j = learner_sampler.next(rng);
+                (batch.obs.row(j), batch.actions[j])
+            })
+            .collect();
+        grad.fill(0.0);
+        total += discriminator::loss_and_grad(&disc.params, &ex, &le, &mut grad);
+        optimizer.step(&mut disc.params, &grad);
+    }
+    total / cfg.disc_steps as f64
+}
+
+/// Draws indices 0..n without replacement, starting a new random permutation when one is used up.
+struct Sampler {
+    perm: Vec<u32>,
+    pos: usize,
+}
+
+impl Sampler {
+    fn new(n: usize, rng: &mut impl Rng) -> Self {
+        let mut perm: Vec<u32> = (0..n as u32).collect();
+        perm.shuffle(rng);
+        Self { perm, pos: 0 }
+    }
+
+    fn next(&mut self, rng: &mut impl Rng) -> usize {
+        if self.pos == self.perm.len() {
+            self.perm.shuffle(rng);
+            self.pos = 0;
+        }
+        self.pos += 1;
+        self.perm[self.pos - 1] as usize
+    }
+}
+
+/// Outcome of [`evaluate`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Episodes played.
+    pub episodes: u64,
+    /// Episodes with env return > 0.
+    pub successes: u64,
+    /// successes / episodes.
+    pub success_rate: f64,
+    /// Mean env return.
+    pub mean_return: f64,
+    /// Env return of each episode, in order.
+    pub returns: Vec<f64>,
+}
+
+/// Plays `n_episodes` episodes of `env` with `policy`, layouts and actions drawn from a
+/// `ChaCha8Rng` seeded with `seed`. Actions are *sampled* from the stochastic policy, not
+/// taken greedily: that is the policy PPO optimised and the one the authors evaluated
+/// (stable-baselines' `predict` is stochastic by default). No DAC padding: only the real
+/// episode matters. An episode also stops after `max_steps` steps should the env not
+/// truncate by itself.
+pub fn evaluate<E: LearnEnv>(
+    policy: &LinearPolicy,
+    env: &mut E,
+    n_episodes: usize,
+    seed: u64,
+) -> Evaluation {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut feats = Vec::new();
+    let mut returns = Vec::with_capacity(n_episodes);
+    for _ in 0..n_episodes {
+        env.reset(rng.gen());
+        let mut ret = 0.0;
+        for _ in 0..env.max_steps() {
+            feats.clear();
+            env.features(&mut feats);
+            let out = policy.forward(&feats);
+            let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
+            let (a, _) = policy::sample(&logits, rng.gen());
+            let (r, terminated, truncated) = env.step(a);
+            ret += r;
+            if terminated || truncated {
+                break;
+            }
+        }
+        returns.push(ret);
+    }
+    let successes = returns.iter().filter(|&&r| r > 0.0).count() as u64;
+    let n = n_episodes.max(1) as f64;
+    Evaluation {
+        episodes: n_episodes as u64,
+        successes,
+        success_rate: successes as f64 / n,
+        mean_return: returns.iter().sum::<f64>() / n,
+        returns,
+    }
+}
