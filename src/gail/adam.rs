@@ -67,7 +67,16 @@ impl Adam {
 /// (`torch.nn.utils.clip_grad_norm_`: coefficient `max_norm / (norm + 1e-6)`, applied only
 /// when below 1). Returns the norm before clipping.
 pub fn clip_grad_norm(grad: &mut [f64], max_norm: f64) -> f64 {
-    let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+    // Four partial sums in a fixed order: breaks the add-latency chain, stays deterministic.
+    let mut acc = [0.0; 4];
+    let mut chunks = grad.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            acc[k] += c[k] * c[k];
+        }
+    }
+    let tail: f64 = chunks.remainder().iter().map(|g| g * g).sum();
+    let norm = (((acc[0] + acc[1]) + (acc[2] + acc[3])) + tail).sqrt();
     let coef = max_norm / (norm + 1e-6);
     if coef < 1.0 {
         for g in grad.iter_mut() {

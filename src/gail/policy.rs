@@ -47,8 +47,7 @@ impl LinearPolicy {
     pub fn probs(&self, features: &[u32]) -> [f64; N_ACTIONS] {
         let out = self.forward(features);
         let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
-        let lse = log_sum_exp(&logits);
-        logits.map(|z| (z - lse).exp())
+        log_softmax(&logits).1
     }
 }
 
@@ -56,12 +55,29 @@ impl LinearPolicy {
 #[inline]
 pub fn forward(params: &[f64], features: &[u32]) -> [f64; COLS] {
     let (rows, _) = params.as_chunks::<COLS>();
-    let mut acc = rows[rows.len() - 1];
-    for &f in features {
-        let w = &rows[f as usize];
+    // Two interleaved accumulators halve the add-latency chain; the summation order is
+    // fixed (even-position features, odd-position features, then the bias), so results
+    // stay deterministic.
+    let mut even = [0.0; COLS];
+    let mut odd = [0.0; COLS];
+    let mut pairs = features.chunks_exact(2);
+    for p in &mut pairs {
+        let (w0, w1) = (&rows[p[0] as usize], &rows[p[1] as usize]);
         for k in 0..COLS {
-            acc[k] += w[k];
+            even[k] += w0[k];
+            odd[k] += w1[k];
         }
+    }
+    if let [f] = pairs.remainder() {
+        let w = &rows[*f as usize];
+        for k in 0..COLS {
+            even[k] += w[k];
+        }
+    }
+    let bias = &rows[rows.len() - 1];
+    let mut acc = [0.0; COLS];
+    for k in 0..COLS {
+        acc[k] = (even[k] + odd[k]) + bias[k];
     }
     acc
 }
@@ -91,22 +107,35 @@ pub fn log_sum_exp(z: &[f64; N_ACTIONS]) -> f64 {
     m + z.iter().map(|&x| (x - m).exp()).sum::<f64>().ln()
 }
 
+/// Log-probabilities and probabilities of softmax(`z`) with one `exp` per action
+/// (the hot loops call this once per sample per epoch).
+#[inline]
+pub fn log_softmax(z: &[f64; N_ACTIONS]) -> ([f64; N_ACTIONS], [f64; N_ACTIONS]) {
+    let m = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let e = z.map(|x| (x - m).exp());
+    let s: f64 = e.iter().sum();
+    let (ln_s, inv_s) = (s.ln(), 1.0 / s);
+    let logp = z.map(|x| (x - m) - ln_s);
+    let probs = e.map(|x| x * inv_s);
+    (logp, probs)
+}
+
 /// Draws an action from softmax(`logits`) by inverting the CDF at `u` in [0, 1); returns
 /// the action and its log-probability.
 #[inline]
 pub fn sample(logits: &[f64; N_ACTIONS], u: f64) -> (u8, f64) {
-    let lse = log_sum_exp(logits);
+    let (logp, probs) = log_softmax(logits);
     let mut cum = 0.0;
-    for (a, &z) in logits.iter().enumerate() {
-        cum += (z - lse).exp();
+    for a in 0..N_ACTIONS {
+        cum += probs[a];
         if u < cum {
-            return (a as u8, z - lse);
+            return (a as u8, logp[a]);
         }
     }
     // Rounding left the total just below 1 and u above it: take the last positive-probability action.
     let a = (0..N_ACTIONS)
         .rev()
-        .find(|&a| (logits[a] - lse).exp() > 0.0)
+        .find(|&a| probs[a] > 0.0)
         .unwrap_or(N_ACTIONS - 1);
-    (a as u8, logits[a] - lse)
+    (a as u8, logp[a])
 }

@@ -10,7 +10,7 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 
 use super::adam::{clip_grad_norm, Adam};
-use super::policy::{accumulate, forward, log_sum_exp, LinearPolicy, COLS};
+use super::policy::{accumulate, forward, log_softmax, LinearPolicy, COLS};
 use super::rollout::Batch;
 use super::{GailConfig, N_ACTIONS};
 
@@ -81,9 +81,7 @@ pub fn minibatch_loss_grad(
         let out = forward(params, feats);
         let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
         let newvalue = out[N_ACTIONS];
-        let lse = log_sum_exp(&logits);
-        let logp = logits.map(|z| z - lse);
-        let probs = logp.map(f64::exp);
+        let (logp, probs) = log_softmax(&logits);
         let a = batch.actions[i] as usize;
         let entropy = -probs.iter().zip(&logp).map(|(p, l)| p * l).sum::<f64>();
 
