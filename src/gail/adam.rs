@@ -49,16 +49,15 @@ impl Adam {
         let bc1 = 1.0 - b1.powi(self.t as i32);
         let bc2_sqrt = (1.0 - b2.powi(self.t as i32)).sqrt();
         let step_size = self.lr / bc1;
-        for (((p, &g), m), v) in params
-            .iter_mut()
-            .zip(grad)
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
-        {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            let denom = v.sqrt() / bc2_sqrt + self.eps;
-            *p -= step_size * *m / denom;
+        let n = params.len();
+        let (m, v, grad) = (&mut self.m[..n], &mut self.v[..n], &grad[..n]);
+        // Indexed loop over equal-length slices so the compiler vectorises it.
+        for i in 0..n {
+            let g = grad[i];
+            m[i] = b1 * m[i] + (1.0 - b1) * g;
+            v[i] = b2 * v[i] + (1.0 - b2) * g * g;
+            let denom = v[i].sqrt() / bc2_sqrt + self.eps;
+            params[i] -= step_size * m[i] / denom;
         }
     }
 }

@@ -161,7 +161,7 @@ impl GailConfig {
         if self.num_envs == 0 || self.num_steps == 0 {
             return bad("num_envs and num_steps must be positive");
         }
-        if self.num_minibatches == 0 || self.batch_size() % self.num_minibatches != 0 {
+        if self.num_minibatches == 0 || !self.batch_size().is_multiple_of(self.num_minibatches) {
             return bad("num_minibatches must divide num_envs * num_steps");
         }
         if self.disc_batch_size == 0 || self.disc_batch_size > self.batch_size() {

@@ -13,14 +13,33 @@ pub const COLS: usize = N_ACTIONS + 1;
 /// Policy pi(a|s) = softmax_a(z_a(s)) with z_a(s) = b_a + sum_{f active} W[f][a], and value
 /// V(s) = c + sum_{f active} W[f][7].
 ///
-/// `params` is row-major `(n_inputs + 1) x 8`; the last row holds the biases (an always-on
-/// input). Zero-initialised: a uniform policy and a zero value, the linear analogue of
-/// CleanRL's small-std output layers.
+/// The parameters are row-major `(n_inputs + 1) x 8`; the last row holds the biases (an
+/// always-on input). Zero-initialised: a uniform policy and a zero value, the linear
+/// analogue of CleanRL's small-std output layers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearPolicy {
     n_inputs: usize,
-    /// Flat parameters, row `f` is `params[f * 8 .. f * 8 + 8]`.
-    pub params: Vec<f64>,
+    rows: Vec<Row>,
+}
+
+/// One cache-line-aligned parameter row (8 f64 = 64 bytes). The sparse passes touch whole
+/// rows at random; with the allocator's 16-byte alignment most rows would straddle two
+/// cache lines, which measurably slows the memory-bound PPO update.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+pub struct Row(pub [f64; COLS]);
+
+/// The rows as one flat slice.
+pub fn flat(rows: &[Row]) -> &[f64] {
+    // SAFETY: `Row` is `repr(C)` around `[f64; 8]` with size 64 = 8 * 8 and no padding, so
+    // `rows` is `rows.len() * 8` contiguous, initialised, properly aligned f64s.
+    unsafe { std::slice::from_raw_parts(rows.as_ptr().cast::<f64>(), rows.len() * COLS) }
+}
+
+/// The rows as one flat mutable slice.
+pub fn flat_mut(rows: &mut [Row]) -> &mut [f64] {
+    // SAFETY: as in `flat`; the borrow is unique.
+    unsafe { std::slice::from_raw_parts_mut(rows.as_mut_ptr().cast::<f64>(), rows.len() * COLS) }
 }
 
 impl LinearPolicy {
@@ -28,8 +47,19 @@ impl LinearPolicy {
     pub fn new(n_inputs: usize) -> Self {
         Self {
             n_inputs,
-            params: vec![0.0; (n_inputs + 1) * COLS],
+            rows: vec![Row::default(); n_inputs + 1],
         }
+    }
+
+    /// Flat parameters: row `f` (feature `f`, the bias last) is `params[f * 8 .. f * 8 + 8]`,
+    /// columns 0..7 the action scores and column 7 the value.
+    pub fn params(&self) -> &[f64] {
+        flat(&self.rows)
+    }
+
+    /// Mutable flat parameters (same layout as [`Self::params`]).
+    pub fn params_mut(&mut self) -> &mut [f64] {
+        flat_mut(&mut self.rows)
     }
 
     /// Number of binary input features (bias excluded).
@@ -40,7 +70,7 @@ impl LinearPolicy {
     /// Action scores (entries 0..7) and value (entry 7) of the state with active `features`.
     #[inline]
     pub fn forward(&self, features: &[u32]) -> [f64; COLS] {
-        forward(&self.params, features)
+        forward(self.params(), features)
     }
 
     /// Action probabilities of the state with active `features`.

@@ -10,7 +10,9 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 
 use super::adam::{clip_grad_norm, Adam};
-use super::policy::{accumulate, forward, log_softmax, LinearPolicy, COLS};
+use rayon::prelude::*;
+
+use super::policy::{accumulate, flat, flat_mut, forward, log_softmax, LinearPolicy, Row, COLS};
 use super::rollout::Batch;
 use super::{GailConfig, N_ACTIONS};
 
@@ -55,6 +57,9 @@ pub struct PpoStats {
 /// Advantages are normalised over the minibatch with the population standard deviation
 /// (`(A - mean) / (std + 1e-8)`, stable-baselines PPO2) when `cfg.norm_adv`. The normalised
 /// advantages do not depend on the parameters, so they are constants of the gradient.
+///
+/// This is the reference (single-buffer) form; [`ppo_update`] computes the same sum split
+/// over [`GRAD_SHARDS`] buffers.
 pub fn minibatch_loss_grad(
     params: &[f64],
     batch: &Batch,
@@ -62,21 +67,84 @@ pub fn minibatch_loss_grad(
     cfg: &GailConfig,
     grad: &mut [f64],
 ) -> MinibatchStats {
-    let m = mb.len() as f64;
-    let (adv_mean, adv_scale) = if cfg.norm_adv {
+    let norm = AdvNorm::new(batch, mb, cfg);
+    let s = partial_loss_grad(params, batch, mb, mb.len(), norm, cfg, grad);
+    s.scaled(1.0 / mb.len() as f64)
+}
+
+/// Number of gradient buffers a minibatch is split over (contiguous parts of the
+/// minibatch, summed in part order afterwards). A constant, not the thread count, so the
+/// floating-point result is the same however many threads run the parts.
+pub const GRAD_SHARDS: usize = 2;
+
+/// Advantage normalisation constants of one minibatch.
+#[derive(Clone, Copy, Debug)]
+struct AdvNorm {
+    mean: f64,
+    scale: f64,
+}
+
+impl AdvNorm {
+    fn new(batch: &Batch, mb: &[usize], cfg: &GailConfig) -> Self {
+        if !cfg.norm_adv {
+            return Self {
+                mean: 0.0,
+                scale: 1.0,
+            };
+        }
+        let m = mb.len() as f64;
         let mean = mb.iter().map(|&i| batch.advantages[i]).sum::<f64>() / m;
         let var = mb
             .iter()
             .map(|&i| (batch.advantages[i] - mean).powi(2))
             .sum::<f64>()
             / m;
-        (mean, 1.0 / (var.sqrt() + 1e-8))
-    } else {
-        (0.0, 1.0)
-    };
+        Self {
+            mean,
+            scale: 1.0 / (var.sqrt() + 1e-8),
+        }
+    }
+}
+
+impl MinibatchStats {
+    fn scaled(self, k: f64) -> Self {
+        Self {
+            loss: self.loss * k,
+            policy_loss: self.policy_loss * k,
+            value_loss: self.value_loss * k,
+            entropy: self.entropy * k,
+            approx_kl: self.approx_kl * k,
+            clipfrac: self.clipfrac * k,
+        }
+    }
+
+    fn add(&mut self, o: &Self) {
+        self.loss += o.loss;
+        self.policy_loss += o.policy_loss;
+        self.value_loss += o.value_loss;
+        self.entropy += o.entropy;
+        self.approx_kl += o.approx_kl;
+        self.clipfrac += o.clipfrac;
+    }
+}
+
+/// The samples `part` of a minibatch of `mb_len` samples: adds their share of the
+/// minibatch-mean gradient to `grad`, returns their diagnostics summed (not averaged).
+#[allow(clippy::too_many_arguments)]
+fn partial_loss_grad(
+    params: &[f64],
+    batch: &Batch,
+    part: &[usize],
+    mb_len: usize,
+    norm: AdvNorm,
+    cfg: &GailConfig,
+    grad: &mut [f64],
+) -> MinibatchStats {
+    let m = mb_len as f64;
+    let (adv_mean, adv_scale) = (norm.mean, norm.scale);
     let clip = cfg.clip_coef;
     let mut s = MinibatchStats::default();
-    for &i in mb {
+    for &i in part {
         let feats = batch.obs.row(i);
         let out = forward(params, feats);
         let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
@@ -136,12 +204,6 @@ pub fn minibatch_loss_grad(
         d[N_ACTIONS] = cfg.vf_coef * 0.5 * dv / m;
         accumulate(grad, feats, &d);
     }
-    s.loss /= m;
-    s.policy_loss /= m;
-    s.value_loss /= m;
-    s.entropy /= m;
-    s.approx_kl /= m;
-    s.clipfrac /= m;
     s
 }
 
@@ -157,17 +219,20 @@ pub fn ppo_update(
 ) -> PpoStats {
     let batch_size = batch.len();
     let minibatch_size = batch_size / cfg.num_minibatches;
-    let mut grad = vec![0.0; policy.params.len()];
+    let n_rows = policy.params().len() / COLS;
+    let mut shards: Vec<Vec<Row>> = (0..GRAD_SHARDS)
+        .map(|_| vec![Row::default(); n_rows])
+        .collect();
     let mut b_inds: Vec<usize> = (0..batch_size).collect();
     let mut sum = MinibatchStats::default();
     let mut n = 0.0;
     for _epoch in 0..cfg.update_epochs {
         b_inds.shuffle(rng);
         for mb_inds in b_inds.chunks_exact(minibatch_size) {
-            grad.fill(0.0);
-            let s = minibatch_loss_grad(&policy.params, batch, mb_inds, cfg, &mut grad);
-            clip_grad_norm(&mut grad, cfg.max_grad_norm);
-            optimizer.step(&mut policy.params, &grad);
+            let s = sharded_loss_grad(policy.params(), batch, mb_inds, cfg, &mut shards);
+            let grad = flat_mut(&mut shards[0]);
+            clip_grad_norm(grad, cfg.max_grad_norm);
+            optimizer.step(policy.params_mut(), grad);
             sum.policy_loss += s.policy_loss;
             sum.value_loss += s.value_loss;
             sum.entropy += s.entropy;
@@ -186,6 +251,40 @@ pub fn ppo_update(
     }
 }
 
+/// [`minibatch_loss_grad`] with the minibatch split into `shards.len()` contiguous parts,
+/// each accumulated into its own buffer (in parallel), then summed in order into `shards[0]`.
+fn sharded_loss_grad(
+    params: &[f64],
+    batch: &Batch,
+    mb: &[usize],
+    cfg: &GailConfig,
+    shards: &mut [Vec<Row>],
+) -> MinibatchStats {
+    let norm = AdvNorm::new(batch, mb, cfg);
+    let part_len = mb.len().div_ceil(shards.len());
+    let parts: Vec<MinibatchStats> = mb
+        .par_chunks(part_len)
+        .zip(shards.par_iter_mut())
+        .map(|(part, g)| {
+            let g = flat_mut(g);
+            g.fill(0.0);
+            partial_loss_grad(params, batch, part, mb.len(), norm, cfg, g)
+        })
+        .collect();
+    let (first, rest) = shards.split_first_mut().unwrap();
+    let total = flat_mut(first);
+    for other in rest.iter().take(parts.len() - 1) {
+        for (t, o) in total.iter_mut().zip(flat(other)) {
+            *t += o;
+        }
+    }
+    let mut s = MinibatchStats::default();
+    for p in &parts {
+        s.add(p);
+    }
+    s.scaled(1.0 / mb.len() as f64)
+}
+
 /// 1 - Var(y - y_pred) / Var(y) (population variances); `None` when Var(y) = 0.
 pub fn explained_variance(y_pred: &[f64], y: &[f64]) -> Option<f64> {
     let n = y.len() as f64;
@@ -200,4 +299,43 @@ pub fn explained_variance(y_pred: &[f64], y: &[f64]) -> Option<f64> {
     }
     let var_diff = var(&mut y.iter().zip(y_pred).map(|(a, b)| a - b));
     Some(1.0 - var_diff / var_y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gail::policy::{flat, Row};
+
+    #[test]
+    fn sharded_gradient_equals_reference_up_to_summation_order() {
+        let n_inputs = 10;
+        let mut batch = Batch::default();
+        for i in 0..37u32 {
+            batch.obs.push_row(&[i % 10, (i * 7 + 3) % 10]);
+            batch.actions.push((i % 7) as u8);
+            batch.logprobs.push(-1.9 + 0.01 * f64::from(i % 5));
+            batch.values.push(0.1 * f64::from(i % 3));
+            batch.advantages.push(f64::from(i % 4) - 1.5);
+            batch.returns.push(0.2 * f64::from(i % 6));
+        }
+        let params: Vec<f64> = (0..(n_inputs + 1) * COLS)
+            .map(|j| 0.01 * ((j * 37 % 11) as f64 - 5.0))
+            .collect();
+        let mb: Vec<usize> = (0..batch.len()).rev().collect();
+        let cfg = GailConfig {
+            ent_coef: 0.01,
+            ..GailConfig::default()
+        };
+        let mut reference = vec![0.0; params.len()];
+        let want = minibatch_loss_grad(&params, &batch, &mb, &cfg, &mut reference);
+        let mut shards: Vec<Vec<Row>> = (0..GRAD_SHARDS)
+            .map(|_| vec![Row::default(); n_inputs + 1])
+            .collect();
+        let got = sharded_loss_grad(&params, &batch, &mb, &cfg, &mut shards);
+        for (a, b) in flat(&shards[0]).iter().zip(&reference) {
+            assert!((a - b).abs() <= 1e-14 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+        assert!((got.loss - want.loss).abs() < 1e-12);
+        assert!((got.clipfrac - want.clipfrac).abs() < 1e-12);
+    }
 }

@@ -21,6 +21,8 @@ pub struct ToyGrid {
     max_steps: u32,
     filler_active: u32,
     filler_block: u32,
+    /// Feature list of each cell, computed once so stepping costs no hashing.
+    cell_features: Vec<Vec<u32>>,
     pos: (u32, u32),
     steps: u32,
 }
@@ -49,9 +51,13 @@ impl ToyGrid {
             max_steps,
             filler_active,
             filler_block,
+            cell_features: Vec::new(),
             pos: (1, 0),
             steps: 0,
         };
+        g.cell_features = (0..width * height)
+            .map(|c| g.cell_features_uncached(c))
+            .collect();
         g.reset(0);
         g
     }
@@ -94,6 +100,16 @@ impl ToyGrid {
     fn cell(&self) -> u32 {
         self.pos.1 * self.width + self.pos.0
     }
+
+    fn cell_features_uncached(&self, c: u32) -> Vec<u32> {
+        let mut out = vec![c];
+        let base = self.width * self.height;
+        for k in 0..self.filler_active {
+            let h = splitmix64(u64::from(c) << 32 | u64::from(k)) % u64::from(self.filler_block);
+            out.push(base + k * self.filler_block + h as u32);
+        }
+        out
+    }
 }
 
 impl LearnEnv for ToyGrid {
@@ -133,13 +149,7 @@ impl LearnEnv for ToyGrid {
     }
 
     fn features(&self, out: &mut Vec<u32>) {
-        let c = self.cell();
-        out.push(c);
-        let base = self.width * self.height;
-        for k in 0..self.filler_active {
-            let h = splitmix64(u64::from(c) << 32 | u64::from(k)) % u64::from(self.filler_block);
-            out.push(base + k * self.filler_block + h as u32);
-        }
+        out.extend_from_slice(&self.cell_features[self.cell() as usize]);
     }
 
     fn max_steps(&self) -> u32 {

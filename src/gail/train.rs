@@ -150,7 +150,7 @@ pub fn train_with_progress<E: LearnEnv>(
 
     // ALGO LOGIC: model and optimiser setup
     let mut policy = LinearPolicy::new(n_inputs);
-    let mut optimizer = Adam::new(policy.params.len(), cfg.learning_rate, cfg.adam_eps);
+    let mut optimizer = Adam::new(policy.params().len(), cfg.learning_rate, cfg.adam_eps);
     let mut disc = Discriminator::new(n_inputs);
     let mut disc_optimizer =
         Adam::new(disc.params.len(), cfg.disc_learning_rate, cfg.disc_adam_eps);
