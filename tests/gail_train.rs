@@ -43,8 +43,10 @@ fn gail(from_logit: &(dyn Fn(f64) -> f64 + Sync), frozen: bool, absorbing: bool)
 fn without_fps(stats: &[UpdateStats]) -> Vec<UpdateStats> {
     stats
         .iter()
-        .cloned()
-        .map(|s| UpdateStats { fps: 0.0, ..s })
+        .map(|s| UpdateStats {
+            fps: 0.0,
+            ..s.clone()
+        })
         .collect()
 }
 

@@ -11,6 +11,22 @@
 //! rewards right after the rollout, with the discriminator not yet updated, is therefore
 //! exactly the authors' order.
 //!
+//! Fidelity to PPO (CleanRL's 13 core details, docs/rl-algorithms/ppo.md):
+//! - kept: Adam eps 1e-5; clipped surrogate; clipped value loss; advantage normalisation per
+//!   minibatch; one optimiser and one global grad-norm clip (0.5) over actor and critic;
+//!   GAE; minibatch shuffling; no bootstrap through time-outs (treated as terminal, as the
+//!   authors' 2020 gym did); entropy coefficient configurable (0 by default).
+//! - changed: learning-rate annealing off by default (stable-baselines keeps 3e-4 constant);
+//!   advantage std is the population std (numpy, as stable-baselines) rather than torch's
+//!   unbiased one; env-major storage.
+//! - not applicable: orthogonal init (linear models, zero init), shared network trunk,
+//!   vectorised env resets (each env resets itself when its episode ends).
+//!
+//! Discriminator: logistic regression, Adam (lr 1e-3, eps 1e-8), `disc_steps` steps of
+//! `disc_batch_size` learner + as many expert pairs, learner pairs from the latest rollout
+//! only (protocol §4). No entropy bonus on the discriminator (stable-baselines' GAIL has one,
+//! 1e-3; the protocol asks for the plain logistic loss).
+//!
 //! Determinism: every random draw comes from a `ChaCha8Rng` seeded from the run seed, one
 //! stream per consumer (env `e` uses stream `e`; see [`train`]). Envs step in parallel with
 //! rayon, but each writes its own segment and all reductions run in index order, so results
