@@ -1,7 +1,7 @@
 //! Logistic-regression discriminator over (state, action) features.
 //!
 //! phi(s, a) = phi(s) (x) onehot(a) plus a bias per action, so
-//! h(s, a) = b_a + sum_{f active in s} W[f][a] and D(s, a) = sigmoid(h) is the probability
+//! `h(s, a) = b_a + sum_{f active in s} W[f][a]` and `D(s, a) = sigmoid(h)` is the probability
 //! that the pair is the expert's. Rewards are functions of the logit h (protocol §3).
 
 use super::N_ACTIONS;

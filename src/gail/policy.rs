@@ -10,8 +10,8 @@ use super::N_ACTIONS;
 /// Columns per parameter row: 7 action scores, then the state value.
 pub const COLS: usize = N_ACTIONS + 1;
 
-/// Policy pi(a|s) = softmax_a(z_a(s)) with z_a(s) = b_a + sum_{f active} W[f][a], and value
-/// V(s) = c + sum_{f active} W[f][7].
+/// Policy `pi(a|s) = softmax_a(z_a(s))` with `z_a(s) = b_a + sum_{f active} W[f][a]`, and value
+/// `V(s) = c + sum_{f active} W[f][7]`.
 ///
 /// The parameters are row-major `(n_inputs + 1) x 8`; the last row holds the biases (an
 /// always-on input). Zero-initialised: a uniform policy and a zero value, the linear
