@@ -1,7 +1,8 @@
 //! Throughput of the learner on the toy grid with MiniGrid-sized features.
 //!
-//! `cargo run --release --example gail_bench -- [env|neutral|dac|frozen] [frames] [threads]`
-//! 6x6 cells, 60 active of 1,536 features (36 cell one-hot + 60 blocks of 25), max_steps 144.
+//! `cargo run --release --example gail_bench -- [env|neutral|dac|frozen] [frames] [threads] [filler_active] [filler_block]`
+//! 6x6 cells, max_steps 144; by default 60 active of 1,511 features (36 cell one-hot +
+//! 59 distractor blocks of 25).
 
 use rewardbias::gail::{evaluate, toy::ToyGrid, train, GailConfig, GailReward, RewardSpec};
 
@@ -10,7 +11,9 @@ fn main() {
     let mode = args.get(1).map_or("neutral", String::as_str).to_string();
     let frames: u64 = args.get(2).map_or(163_840, |s| s.parse().unwrap());
     let threads: usize = args.get(3).map_or(1, |s| s.parse().unwrap());
-    let make = || ToyGrid::new(6, 6, 144, 59, 25);
+    let active: u32 = args.get(4).map_or(59, |s| s.parse().unwrap());
+    let block: u32 = args.get(5).map_or(25, |s| s.parse().unwrap());
+    let make = || ToyGrid::new(6, 6, 144, active, block);
     let demos = make().expert_demos(1000, 1_000_000);
     let cfg = GailConfig {
         frames,
@@ -49,7 +52,9 @@ fn main() {
     let last = res.stats.last().unwrap();
     let ev = evaluate(&res.policy, &mut make(), 1000, 7);
     println!(
-        "mode={mode} threads={threads} frames={} time={secs:.2}s fps={:.0} train_success={:?} eval_success={:.3} d_expert={:?} d_learner={:?}",
+        "mode={mode} threads={threads} active={} features={} frames={} time={secs:.2}s fps={:.0} train_success={:?} eval_success={:.3} d_expert={:?} d_learner={:?}",
+        active + 1,
+        rewardbias::gail::LearnEnv::n_features(&make()),
         last.frames,
         last.frames as f64 / secs,
         last.success_rate,
