@@ -17,6 +17,10 @@
 //! - [`solve`]: certified optimal values of deterministic tabular MDP components
 //!   (`f64` policy iteration, exact evaluation, exact certificate), outcomes over all optimal
 //!   policies, discount thresholds, and Storm DRN export.
+//! - [`verify`]: the main job: per task and reward row, what an optimal agent does, with
+//!   witnesses, bias thresholds and the paper's claims checked on the real MDPs.
+//! - [`gail`]: linear PPO and GAIL (all reward rows, on-policy DAC) over sparse binary
+//!   features.
 #![warn(missing_docs)]
 
 pub mod atomic;
@@ -25,6 +29,7 @@ pub mod cli;
 pub mod conform;
 pub mod envs;
 pub mod error;
+pub mod gail;
 pub mod mdp;
 pub mod rewards;
 pub mod solve;

@@ -18,6 +18,11 @@ pub fn prop_config() -> ProptestConfig {
     }
 }
 
+/// The shared proptest configuration with a given number of cases.
+pub fn prop_config_with(cases: u32) -> ProptestConfig {
+    ProptestConfig { cases, ..prop_config() }
+}
+
 /// `n / d` as a rational.
 pub fn q(n: i64, d: i64) -> BigRational {
     BigRational::new(n.into(), d.into())
