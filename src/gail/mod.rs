@@ -36,6 +36,7 @@
 pub mod adam;
 pub mod discriminator;
 pub mod features;
+pub mod minigrid;
 pub mod policy;
 pub mod ppo;
 pub mod rollout;
