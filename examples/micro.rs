@@ -8,18 +8,38 @@ fn main() {
     gcd_bench();
     let gamma: BigRational = "99/100".parse().unwrap();
     let m = common::with_oracle(&common::grid_world(7, 6, 3, false), RewardFn::Positive);
-    let sol = solve(&m, &gamma, &TerminalValues::zero(), Method::ExactPolicyCertificate).unwrap();
+    let sol = solve(
+        &m,
+        &gamma,
+        &TerminalValues::zero(),
+        Method::ExactPolicyCertificate,
+    )
+    .unwrap();
     let t = Instant::now();
     let mut classes = 0;
     for _ in 0..1000 {
-        classes = exact_eval::evaluate(&m, &gamma, &TerminalValues::zero(), &sol.policy).n_classes();
+        classes =
+            exact_eval::evaluate(&m, &gamma, &TerminalValues::zero(), &sol.policy).n_classes();
     }
-    println!("evaluate: {:.1} us per component ({} states, {classes} classes)", t.elapsed().as_secs_f64() * 1e3, m.n_states);
+    println!(
+        "evaluate: {:.1} us per component ({} states, {classes} classes)",
+        t.elapsed().as_secs_f64() * 1e3,
+        m.n_states
+    );
     let t = Instant::now();
     for _ in 0..1000 {
-        let _ = solve(&m, &gamma, &TerminalValues::zero(), Method::ExactPolicyCertificate).unwrap();
+        let _ = solve(
+            &m,
+            &gamma,
+            &TerminalValues::zero(),
+            Method::ExactPolicyCertificate,
+        )
+        .unwrap();
     }
-    println!("solve: {:.1} us per component", t.elapsed().as_secs_f64() * 1e3);
+    println!(
+        "solve: {:.1} us per component",
+        t.elapsed().as_secs_f64() * 1e3
+    );
     let v = sol.exact.unwrap().class_value(10).clone();
     let r = BigRational::from_integer(1.into());
     let t = Instant::now();
@@ -27,7 +47,10 @@ fn main() {
     for _ in 0..100000 {
         x = &r + &gamma * &v;
     }
-    println!("r + g v: {:.3} us (v = {v}, x = {x})", t.elapsed().as_secs_f64() * 10.0);
+    println!(
+        "r + g v: {:.3} us (v = {v}, x = {x})",
+        t.elapsed().as_secs_f64() * 10.0
+    );
 }
 #[allow(dead_code)]
 fn gcd_bench() {
@@ -40,18 +63,28 @@ fn gcd_bench() {
     for _ in 0..100000 {
         g = a.gcd(&b);
     }
-    println!("gcd 60 bits: {:.3} us ({g})", t.elapsed().as_secs_f64() * 10.0);
+    println!(
+        "gcd 60 bits: {:.3} us ({g})",
+        t.elapsed().as_secs_f64() * 10.0
+    );
     let a2 = &a * &a * &a * &a;
     let b2 = &b * &b * &b * &b * BigInt::from(3);
     let t = Instant::now();
     for _ in 0..100000 {
         g = a2.gcd(&b2);
     }
-    println!("gcd 240 bits: {:.3} us ({g})", t.elapsed().as_secs_f64() * 10.0);
+    println!(
+        "gcd 240 bits: {:.3} us ({g})",
+        t.elapsed().as_secs_f64() * 10.0
+    );
     let t = Instant::now();
     let mut x = BigInt::from(0);
     for _ in 0..100000 {
         x = &a2 * &b + &b2 * &a;
     }
-    println!("mul+add 240x60: {:.3} us ({})", t.elapsed().as_secs_f64() * 10.0, x.bits());
+    println!(
+        "mul+add 240x60: {:.3} us ({})",
+        t.elapsed().as_secs_f64() * 10.0,
+        x.bits()
+    );
 }

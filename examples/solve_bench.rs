@@ -47,15 +47,35 @@ fn main() {
 /// Many small components (MiniGrid's one-component-per-layout shape), solved with solve_many.
 fn many_small(gamma: &BigRational) {
     use rewardbias::solve::solve_many;
-    let comps: Vec<_> = (0..1000).map(|i| common::grid_world(6 + i % 3, 6, 2 + i % 3, i % 2 == 0)).collect();
+    let comps: Vec<_> = (0..1000)
+        .map(|i| common::grid_world(6 + i % 3, 6, 2 + i % 3, i % 2 == 0))
+        .collect();
     let states: usize = comps.iter().map(|m| m.n_states).sum();
-    for rf in [RewardFn::Positive, RewardFn::Neutral, RewardFn::ConstNegative] {
+    for rf in [
+        RewardFn::Positive,
+        RewardFn::Neutral,
+        RewardFn::ConstNegative,
+    ] {
         let ms: Vec<_> = comps.iter().map(|m| common::with_oracle(m, rf)).collect();
         let t = Instant::now();
-        let fl = solve_many(&ms, gamma, &TerminalValues::zero(), Method::FloatPolicyIteration);
-        println!("  float only: {:8.1} ms ({} ok)", t.elapsed().as_secs_f64() * 1e3, fl.len());
+        let fl = solve_many(
+            &ms,
+            gamma,
+            &TerminalValues::zero(),
+            Method::FloatPolicyIteration,
+        );
+        println!(
+            "  float only: {:8.1} ms ({} ok)",
+            t.elapsed().as_secs_f64() * 1e3,
+            fl.len()
+        );
         let t = Instant::now();
-        let sols = solve_many(&ms, gamma, &TerminalValues::zero(), Method::ExactPolicyCertificate);
+        let sols = solve_many(
+            &ms,
+            gamma,
+            &TerminalValues::zero(),
+            Method::ExactPolicyCertificate,
+        );
         let (mut classes, mut cmps, mut rounds) = (0, 0, 0);
         for s in sols.iter().flatten() {
             classes += s.stats.value_classes;

@@ -31,7 +31,7 @@ fn gap_below_float_resolution() {
     };
     let sol = exact(&m, &q(99, 100), &TerminalValues::zero());
     assert_eq!(sol.optimal, vec![0b10]);
-    assert_eq!(sol.value(0).unwrap(), &(q(1, 1) + &tiny));
+    assert_eq!(sol.value(0).unwrap(), q(1, 1) + &tiny);
     let out = analyse(&m, &sol);
     assert!(!out.success_max[0]);
     // The float method cannot tell them apart and reports both as (near-)optimal.
@@ -86,7 +86,7 @@ fn exact_ties_through_long_loops() {
     let term = TerminalValues::zero();
     // Value of action 1 at state 0: 0 + gamma * V(cycle start).
     let probe = exact(&loop_vs_stop(q(0, 1)), &gamma, &term);
-    let v_loop = probe.value(0).unwrap().clone(); // x = 0 < loop value
+    let v_loop = probe.value(0).unwrap(); // x = 0 < loop value
     assert!(
         v_loop.denom().bits() > 300,
         "denominator {} bits",

@@ -115,7 +115,7 @@ proptest! {
             .map(|s| values.iter().map(|v| v[s].clone()).max().unwrap())
             .collect();
         for s in 0..m.n_states {
-            prop_assert_eq!(sol.value(s).unwrap(), &best[s], "state {}", s);
+            prop_assert_eq!(&sol.value(s).unwrap(), &best[s], "state {}", s);
         }
         // Optimal policies are those attaining the optimum everywhere.
         let optimal: Vec<&Vec<u8>> = policies.iter().zip(&values).filter(|(_, v)| **v == best).map(|(p, _)| p).collect();
@@ -191,7 +191,7 @@ proptest! {
         let outs = analyse(&m, &sol);
         for s in 0..m.n_states {
             let t = trajectory(&m, s, &sol.policy);
-            prop_assert_eq!(&trajectory_return(&m, &gamma, &term, &t), sol.value(s).unwrap());
+            prop_assert_eq!(trajectory_return(&m, &gamma, &term, &t), sol.value(s).unwrap());
             match (outs.canonical[s], t.end) {
                 (Outcome::Terminal(k), End::Terminal(k2)) => prop_assert_eq!(k, k2),
                 (Outcome::Loop { cycle_start }, End::Loop) => {

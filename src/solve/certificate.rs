@@ -22,7 +22,7 @@ use std::collections::HashMap;
 use num_rational::BigRational;
 use num_traits::Zero;
 
-use super::exact_eval::{evaluate, ExactValues, FxBuild};
+use super::exact_eval::{evaluate_scaled, ExactValues, FxBuild};
 use super::{to_f64, DetMdp, Next, SolveStats, TerminalValues};
 
 /// Evidence that a value vector is not the optimal value function.
@@ -138,7 +138,7 @@ pub(crate) fn certify(
     let rf: Vec<f64> = mdp.reward_values.iter().map(to_f64).collect();
     let gf = to_f64(gamma);
     loop {
-        let values = evaluate(mdp, gamma, terminal, &policy);
+        let (values, mut ar) = evaluate_scaled(mdp, gamma, terminal, &policy);
         stats.exact_rounds += 1;
         stats.value_classes = values.n_classes();
         let mut memo: HashMap<(u32, u16, u32), Ordering, FxBuild> = HashMap::default();
@@ -171,9 +171,8 @@ pub(crate) fn certify(
                     } else {
                         exact_comparisons += 1;
                         *memo.entry((cs, ra, nca)).or_insert_with(|| {
-                            let qx =
-                                &mdp.reward_values[ra as usize] + gamma * values.class_value(nca);
-                            qx.cmp(values.class_value(cs))
+                            let qx = ar.step(ra, values.scaled(nca));
+                            ar.cmp(&qx, values.scaled(cs))
                         })
                     }
                 };

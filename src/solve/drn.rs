@@ -305,7 +305,7 @@ mod tests {
         // Each action's successor probabilities sum to exactly 1; targets are valid states.
         let mut actions = 0;
         let mut sum: Option<BigRational> = None;
-        let mut check = |s: &mut Option<BigRational>| {
+        let check = |s: &mut Option<BigRational>| {
             if let Some(v) = s.take() {
                 assert_eq!(v, q(1, 1));
             }

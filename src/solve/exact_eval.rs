@@ -1,28 +1,162 @@
-//! Exact `BigRational` evaluation of a deterministic stationary policy, sharing equal values.
+//! Exact evaluation of a deterministic stationary policy, sharing equal values, without gcds.
 //!
 //! Along the policy, `V(s) = r(s) + gamma * V(next(s))`, and a cycle `c_0 -> ... -> c_{C-1}
-//! -> c_0` has `V(c_0) = (sum_{k<C} gamma^k r(c_k)) / (1 - gamma^C)`. Rational values at
-//! `gamma = 99/100` have denominators like `100^depth * (100^C - 99^C)`, so arithmetic is the
-//! cost. It is paid once per **value class**, not once per state: states are hash-consed by
-//! the structure that determines their value, `(reward index, class of successor)` off cycles
-//! and the rotated reward sequence on cycles. Equal keys imply equal values, so sharing is
-//! exact (never a heuristic); different keys may still have equal values, which the
-//! certificate compares exactly. In MiniGrid components the number of classes is typically a
-//! few hundred, against tens of thousands of states.
+//! -> c_0` has `V(c_0) = (sum_{k<C} gamma^k r(c_k)) / (1 - gamma^C)`.
+//!
+//! **Why not `BigRational` arithmetic.** Every `BigRational` operation normalises with a gcd,
+//! and `num-bigint`'s gcd costs about 40 multiplications at these sizes (measured: 7 us for
+//! one `r + gamma * v` on 60-bit numbers). Instead, with `gamma = p / q` in lowest terms and
+//! `D` the common denominator of all rewards and terminal values (`r_i = a_i / D`), every value
+//! is kept in the scaled form
+//!
+//! `V = N / (D * q^k * B)`
+//!
+//! where `B` belongs to the value's **root**: 1 for paths ending in a terminal, and
+//! `q^C - p^C` for paths ending in a cycle of length `C`; `k` is the distance to the root.
+//! One policy step is then pure integer arithmetic, `N = a * (q^k B) + p * N'` at depth
+//! `k = k' + 1`, with the powers `q^k B` cached per root. Values become normalised
+//! `BigRational`s only when asked for ([`ExactValues::get`]).
+//!
+//! **Sharing.** The cost is paid once per value class, not once per state: states are
+//! hash-consed by the structure that determines their value, `(reward index, class of
+//! successor)` off cycles and the rotated reward sequence on cycles. Equal keys imply equal
+//! values, so sharing is exact (never a heuristic); different keys may still have equal
+//! values, which the certificate compares exactly.
 //!
 //! # Complexity
-//! O(n_states) hash operations plus O(n_classes) rational operations (cycles of length
+//! O(n_states) hash operations plus O(n_classes) big-integer multiply-adds (cycles of length
 //! `C <= 64` also cost O(C^2) to build their keys; longer cycles get fresh classes).
 //! Auxiliary space O(n_states + n_classes).
 
+use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
+use num_bigint::BigInt;
+use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, Zero};
+use num_traits::{One, ToPrimitive, Zero};
 
 use super::policy_graph::{evaluation_order, Step};
 use super::{DetMdp, Next, TerminalKind, TerminalValues};
+
+/// A value in scaled form `n / (D * q^k * B_root)` (see the module docs).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct Scaled {
+    n: BigInt,
+    k: u32,
+    root: u32,
+}
+
+/// The integer arithmetic of one evaluation: `gamma = p / q`, the common denominator `D`,
+/// scaled rewards and terminal values, and per root the cached powers `q^k * B`.
+#[derive(Clone, Debug)]
+pub(crate) struct Arith {
+    p: BigInt,
+    q: BigInt,
+    den: BigInt,
+    rewards: Vec<BigInt>,
+    terminals: [BigInt; 3],
+    /// `qkb[root][k] = q^k * B_root`; root 0 has `B = 1`.
+    qkb: Vec<Vec<BigInt>>,
+}
+
+impl Arith {
+    pub(crate) fn new(mdp: &DetMdp, gamma: &BigRational, terminal: &TerminalValues) -> Self {
+        let mut den = BigInt::one();
+        for v in mdp.reward_values.iter().chain(terminal.values.iter()) {
+            den = den.lcm(v.denom());
+        }
+        let scale = |v: &BigRational| v.numer() * (&den / v.denom());
+        Arith {
+            p: gamma.numer().clone(),
+            q: gamma.denom().clone(),
+            rewards: mdp.reward_values.iter().map(scale).collect(),
+            terminals: std::array::from_fn(|i| scale(&terminal.values[i])),
+            den,
+            qkb: vec![vec![BigInt::one()]],
+        }
+    }
+
+    /// `q^k * B_root`, extending the cache as needed.
+    fn qkb(&mut self, root: u32, k: u32) -> &BigInt {
+        qkb_of(&mut self.qkb, &self.q, root, k)
+    }
+
+    fn terminal(&self, kind: TerminalKind) -> Scaled {
+        Scaled {
+            n: self.terminals[kind.index()].clone(),
+            k: 0,
+            root: 0,
+        }
+    }
+
+    /// `r_idx + gamma * next`, exactly.
+    pub(crate) fn step(&mut self, r_idx: u16, next: &Scaled) -> Scaled {
+        let k = next.k + 1;
+        let head = if self.rewards[r_idx as usize].is_zero() {
+            BigInt::zero()
+        } else {
+            &self.rewards[r_idx as usize] * qkb_of(&mut self.qkb, &self.q, next.root, k)
+        };
+        Scaled {
+            n: head + &self.p * &next.n,
+            k,
+            root: next.root,
+        }
+    }
+
+    /// Exact comparison of two scaled values (denominators are positive).
+    pub(crate) fn cmp(&mut self, x: &Scaled, y: &Scaled) -> Ordering {
+        if x.root == y.root && x.k == y.k {
+            return x.n.cmp(&y.n);
+        }
+        // x.n / (D q^kx Bx) vs y.n / (D q^ky By)  <=>  x.n q^ky By vs y.n q^kx Bx.
+        let (xs, ys) = (x.n.sign(), y.n.sign());
+        if xs != ys {
+            return xs.cmp(&ys);
+        }
+        let lhs = &x.n * qkb_of(&mut self.qkb, &self.q, y.root, y.k);
+        let rhs = &y.n * qkb_of(&mut self.qkb, &self.q, x.root, x.k);
+        lhs.cmp(&rhs)
+    }
+
+    /// Adds a cycle root with `B = q^C - p^C`.
+    fn cycle_root(&mut self, c: usize) -> u32 {
+        let b = num_traits::pow(self.q.clone(), c) - num_traits::pow(self.p.clone(), c);
+        self.qkb.push(vec![b]);
+        (self.qkb.len() - 1) as u32
+    }
+
+    /// The denominator `D q^k B` of `x`.
+    fn denom(&mut self, x: &Scaled) -> BigInt {
+        let d = self.qkb(x.root, x.k).clone();
+        if self.den.is_one() {
+            d
+        } else {
+            d * &self.den
+        }
+    }
+
+    /// Nearest `f64` (no gcd: `num-rational` converts unnormalised ratios correctly).
+    fn to_f64(&mut self, x: &Scaled) -> f64 {
+        let d = self.denom(x);
+        BigRational::new_raw(x.n.clone(), d)
+            .to_f64()
+            .unwrap_or(f64::NAN)
+    }
+}
+
+/// `cache[root][k] = q^k * B_root`, extended on demand (a free function so callers can borrow
+/// other fields of [`Arith`] at the same time).
+fn qkb_of<'a>(cache: &'a mut [Vec<BigInt>], q: &BigInt, root: u32, k: u32) -> &'a BigInt {
+    let v = &mut cache[root as usize];
+    while v.len() <= k as usize {
+        let next = v.last().expect("cache starts with B") * q;
+        v.push(next);
+    }
+    &v[k as usize]
+}
 
 /// Exact values of every state of a component, stored once per value class.
 ///
@@ -30,14 +164,21 @@ use super::{DetMdp, Next, TerminalKind, TerminalValues};
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExactValues {
     class: Vec<u32>,
-    class_values: Vec<BigRational>,
+    scaled: Vec<Scaled>,
     class_f64: Vec<f64>,
+    /// `B` per root, and the constants needed to turn a scaled value into a rational.
+    root_b: Vec<BigInt>,
+    q: BigInt,
+    den: BigInt,
 }
 
 impl ExactValues {
-    /// The exact value of state `s`.
-    pub fn get(&self, s: usize) -> &BigRational {
-        &self.class_values[self.class[s] as usize]
+    /// The exact value of state `s`, as a normalised rational.
+    ///
+    /// # Complexity
+    /// One big-integer gcd (the values are stored unnormalised; see the module docs).
+    pub fn get(&self, s: usize) -> BigRational {
+        self.class_value(self.class[s])
     }
 
     /// The value of state `s` rounded to the nearest `f64`.
@@ -55,9 +196,13 @@ impl ExactValues {
         kind.index() as u32
     }
 
-    /// The exact value of a class.
-    pub fn class_value(&self, c: u32) -> &BigRational {
-        &self.class_values[c as usize]
+    /// The exact value of a class, normalised.
+    pub fn class_value(&self, c: u32) -> BigRational {
+        let x = &self.scaled[c as usize];
+        let d = num_traits::pow(self.q.clone(), x.k as usize)
+            * &self.root_b[x.root as usize]
+            * &self.den;
+        BigRational::new(x.n.clone(), d)
     }
 
     /// The value of a class rounded to the nearest `f64`.
@@ -65,9 +210,13 @@ impl ExactValues {
         self.class_f64[c as usize]
     }
 
+    pub(crate) fn scaled(&self, c: u32) -> &Scaled {
+        &self.scaled[c as usize]
+    }
+
     /// Number of classes, terminal classes included.
     pub fn n_classes(&self) -> usize {
-        self.class_values.len()
+        self.scaled.len()
     }
 
     /// Number of states.
@@ -80,9 +229,15 @@ impl ExactValues {
         self.class.is_empty()
     }
 
-    /// Every state's value, cloned into a plain vector.
+    /// Every state's value, normalised (one gcd per class).
     pub fn to_vec(&self) -> Vec<BigRational> {
-        (0..self.len()).map(|s| self.get(s).clone()).collect()
+        let per_class: Vec<BigRational> = (0..self.n_classes() as u32)
+            .map(|c| self.class_value(c))
+            .collect();
+        self.class
+            .iter()
+            .map(|&c| per_class[c as usize].clone())
+            .collect()
     }
 
     /// The class `next` leads to: a terminal class or the successor's class.
@@ -137,9 +292,20 @@ pub fn evaluate(
     terminal: &TerminalValues,
     policy: &[u8],
 ) -> ExactValues {
+    evaluate_scaled(mdp, gamma, terminal, policy).0
+}
+
+/// [`evaluate`], also returning the arithmetic context for exact comparisons.
+pub(crate) fn evaluate_scaled(
+    mdp: &DetMdp,
+    gamma: &BigRational,
+    terminal: &TerminalValues,
+    policy: &[u8],
+) -> (ExactValues, Arith) {
+    let mut ar = Arith::new(mdp, gamma, terminal);
     let order = evaluation_order(mdp, policy);
     let mut class = vec![u32::MAX; mdp.n_states];
-    let mut class_values: Vec<BigRational> = terminal.values.to_vec();
+    let mut scaled: Vec<Scaled> = TerminalKind::ALL.iter().map(|&k| ar.terminal(k)).collect();
     let mut tree: HashMap<u64, u32, FxBuild> = HashMap::default();
     let mut cycles: HashMap<Vec<u16>, u32, FxBuild> = HashMap::default();
     let r_idx = |s: usize| mdp.reward_index(s, policy[s] as usize);
@@ -155,9 +321,9 @@ pub fn evaluate(
                 let (r, nc) = (r_idx(s), next_class(&class, s));
                 let key = ((r as u64) << 32) | nc as u64;
                 class[s] = *tree.entry(key).or_insert_with(|| {
-                    let v = &mdp.reward_values[r as usize] + gamma * &class_values[nc as usize];
-                    class_values.push(v);
-                    (class_values.len() - 1) as u32
+                    let v = ar.step(r, &scaled[nc as usize]);
+                    scaled.push(v);
+                    (scaled.len() - 1) as u32
                 });
             }
             Step::Cycle { start, len } => {
@@ -176,51 +342,63 @@ pub fn evaluate(
                         continue;
                     }
                 }
-                let vals = cycle_values(mdp, gamma, &seq);
+                let vals = cycle_values(&mut ar, &seq);
                 for (j, v) in vals.into_iter().enumerate() {
                     let c = if keyed {
                         let key = rotation(j);
                         if let Some(&c) = cycles.get(&key) {
                             c // a shorter period repeats a rotation within this cycle
                         } else {
-                            class_values.push(v);
-                            let c = (class_values.len() - 1) as u32;
+                            scaled.push(v);
+                            let c = (scaled.len() - 1) as u32;
                             cycles.insert(key, c);
                             c
                         }
                     } else {
-                        class_values.push(v);
-                        (class_values.len() - 1) as u32
+                        scaled.push(v);
+                        (scaled.len() - 1) as u32
                     };
                     class[cyc[j] as usize] = c;
                 }
             }
         }
     }
-    let class_f64 = class_values.iter().map(super::to_f64).collect();
-    ExactValues {
+    let class_f64 = scaled.iter().map(|x| ar.to_f64(x)).collect();
+    let values = ExactValues {
         class,
-        class_values,
+        scaled,
         class_f64,
-    }
+        root_b: ar.qkb.iter().map(|v| v[0].clone()).collect(),
+        q: ar.q.clone(),
+        den: ar.den.clone(),
+    };
+    (values, ar)
 }
 
-/// Values at every position of a cycle with reward indices `seq` (position 0 first).
-fn cycle_values(mdp: &DetMdp, gamma: &BigRational, seq: &[u16]) -> Vec<BigRational> {
-    let r = |j: usize| &mdp.reward_values[seq[j] as usize];
-    // Horner from the back: sum_{k<C} gamma^k r_k = r_0 + gamma (r_1 + gamma (...)).
-    let mut sum = BigRational::zero();
-    for j in (0..seq.len()).rev() {
-        sum = r(j) + gamma * &sum;
+/// Scaled values at every position of a cycle with reward indices `seq` (position 0 first).
+fn cycle_values(ar: &mut Arith, seq: &[u16]) -> Vec<Scaled> {
+    let c = seq.len();
+    // sum_{k<C} gamma^k r_k = N_C / (D q^C) by C steps from 0 on the terminal root (B = 1);
+    // dividing by 1 - gamma^C = (q^C - p^C) / q^C gives N_C / (D (q^C - p^C)).
+    let mut acc = Scaled {
+        n: BigInt::zero(),
+        k: 0,
+        root: 0,
+    };
+    for &r in seq.iter().rev() {
+        acc = ar.step(r, &acc);
     }
-    let denom = BigRational::one() - num_traits::pow(gamma.clone(), seq.len());
-    let v0 = sum / denom;
-    let mut vals = vec![BigRational::zero(); seq.len()];
-    let mut next = v0.clone();
-    for j in (1..seq.len()).rev() {
-        next = r(j) + gamma * &next;
+    let root = ar.cycle_root(c);
+    let v0 = Scaled {
+        n: acc.n,
+        k: 0,
+        root,
+    };
+    let mut vals = vec![v0.clone(); c];
+    let mut next = v0;
+    for j in (1..c).rev() {
+        next = ar.step(seq[j], &next);
         vals[j] = next.clone();
     }
-    vals[0] = v0;
     vals
 }

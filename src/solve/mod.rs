@@ -335,7 +335,7 @@ pub struct Solution {
 
 impl Solution {
     /// The exact value of state `s`, if certified.
-    pub fn value(&self, s: usize) -> Option<&BigRational> {
+    pub fn value(&self, s: usize) -> Option<BigRational> {
         self.exact.as_ref().map(|e| e.get(s))
     }
 }
@@ -384,7 +384,7 @@ pub fn check_gamma(gamma: &BigRational) -> Result<(), SolveError> {
 ///     expert: vec![1, 1],
 /// };
 /// let sol = solve(&mdp, &q(1, 2), &TerminalValues::zero(), Method::ExactPolicyCertificate).unwrap();
-/// assert_eq!(sol.value(0), Some(&q(3, 2))); // 1 + 1/2 * 1
+/// assert_eq!(sol.value(0), Some(q(3, 2))); // 1 + 1/2 * 1
 /// assert_eq!(sol.policy, vec![0, 0]);
 /// ```
 pub fn solve(
