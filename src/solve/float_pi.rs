@@ -74,8 +74,11 @@ fn evaluate_with(mdp: &DetMdp, rf: &[f64], gamma: f64, term: &[f64; 3], policy: 
                     sum += g * r_of(c as usize);
                     g *= gamma;
                 }
+                // 1 - gamma^C without cancellation: -expm1(C ln gamma), with ln gamma from
+                // ln_1p(gamma - 1) (the subtraction is exact for gamma in [1/2, 1]).
+                let denom = -(len as f64 * (gamma - 1.0).ln_1p()).exp_m1();
                 let c0 = cyc[0] as usize;
-                v[c0] = sum / (1.0 - g);
+                v[c0] = sum / denom;
                 for &c in cyc[1..].iter().rev() {
                     let c = c as usize;
                     v[c] = q_value(mdp, rf, gamma, term, &v, c, policy[c] as usize);
@@ -86,8 +89,63 @@ fn evaluate_with(mdp: &DetMdp, rf: &[f64], gamma: f64, term: &[f64; 3], policy: 
     v
 }
 
-/// Howard policy iteration from `policy`, switching a state only when an action beats its
-/// current value by more than a relative `1e-11`.
+/// States ordered by backward breadth-first distance from the terminal transitions (over all
+/// actions), the rest after them in index order.
+///
+/// Improving states in this order, in place, lets an improvement near a terminal reach its
+/// predecessors within the same sweep; plain Howard iteration on shortest-path-like problems
+/// needs one round per step of path length (82 rounds instead of a handful on a 158 x 158
+/// room with the constant negative reward).
+fn sweep_order(mdp: &DetMdp) -> Vec<u32> {
+    let n = mdp.n_states;
+    let mut offsets = vec![0u32; n + 1];
+    for i in 0..n * mdp.n_actions {
+        if let Next::State(t) = mdp.next[i] {
+            offsets[t as usize + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill = offsets.clone();
+    let mut preds = vec![0u32; offsets[n] as usize];
+    for i in 0..n * mdp.n_actions {
+        if let Next::State(t) = mdp.next[i] {
+            preds[fill[t as usize] as usize] = (i / mdp.n_actions) as u32;
+            fill[t as usize] += 1;
+        }
+    }
+    let mut seen = vec![false; n];
+    let mut order: Vec<u32> = Vec::with_capacity(n);
+    for s in 0..n {
+        if (0..mdp.n_actions).any(|a| matches!(mdp.next(s, a), Next::Terminal(_))) {
+            seen[s] = true;
+            order.push(s as u32);
+        }
+    }
+    let mut head = 0;
+    while head < order.len() {
+        let t = order[head] as usize;
+        head += 1;
+        for &p in &preds[offsets[t] as usize..offsets[t + 1] as usize] {
+            if !seen[p as usize] {
+                seen[p as usize] = true;
+                order.push(p);
+            }
+        }
+    }
+    order.extend((0..n as u32).filter(|&s| !seen[s as usize]));
+    order
+}
+
+/// Policy iteration from `policy`, switching a state only when an action beats the current
+/// action by more than a relative `1e-11` (so float noise cannot make ties oscillate).
+///
+/// The improvement sweep runs in [`sweep_order`] and updates values in place (Gauss-Seidel):
+/// every state's value becomes its best Q-value under the values updated so far. Values
+/// updated this way never exceed the new policy's true values (they only increase, and each
+/// is attained by the new policy's action against smaller values), so this only speeds up
+/// the search; each round still starts from a fresh path + cycle evaluation.
 ///
 /// # Complexity
 /// See the module docs.
@@ -98,14 +156,20 @@ pub fn policy_iteration(
     mut policy: Vec<u8>,
 ) -> FloatPolicy {
     let rf: Vec<f64> = mdp.reward_values.iter().map(super::to_f64).collect();
+    let order = sweep_order(mdp);
     let mut rounds = 0;
     loop {
-        let values = evaluate_with(mdp, &rf, gamma, term, &policy);
+        let mut values = evaluate_with(mdp, &rf, gamma, term, &policy);
         rounds += 1;
         let mut changed = false;
-        for s in 0..mdp.n_states {
-            let cur = values[s];
-            let mut best = (cur + SWITCH_TOL * (1.0 + cur.abs()), usize::MAX);
+        // Forward (outwards from the terminals), then backward: improvements that spread
+        // from terminals and those that spread from profitable cycles both travel far
+        // within one round.
+        for &s in order.iter().chain(order.iter().rev()) {
+            let s = s as usize;
+            let p = policy[s] as usize;
+            let qp = q_value(mdp, &rf, gamma, term, &values, s, p);
+            let mut best = (qp + SWITCH_TOL * (1.0 + qp.abs()), usize::MAX);
             for a in 0..mdp.n_actions {
                 let q = q_value(mdp, &rf, gamma, term, &values, s, a);
                 if q > best.0 {
@@ -114,10 +178,17 @@ pub fn policy_iteration(
             }
             if best.1 != usize::MAX {
                 policy[s] = best.1 as u8;
+                values[s] = best.0;
                 changed = true;
+            } else if qp > values[s] {
+                values[s] = qp;
             }
         }
         if !changed || rounds >= MAX_ROUNDS {
+            if changed {
+                // In-place updates mixed policies; report the final policy's own values.
+                values = evaluate_with(mdp, &rf, gamma, term, &policy);
+            }
             return FloatPolicy {
                 policy,
                 values,
