@@ -133,7 +133,7 @@ fn dac_absorbing_reward_decides_termination() {
         let term = TerminalValues::absorbing(&gamma, &r_abs);
         assert_eq!(
             term.get(TerminalKind::Failure),
-            &(&gamma * &r_abs / (q(1, 1) - &gamma))
+            &(&r_abs / (q(1, 1) - &gamma))
         );
         assert_eq!(
             exact(&m, &gamma, &term).optimal,
@@ -157,4 +157,30 @@ fn grid_world_all_rewards() {
         let vals = sol.exact.as_ref().unwrap().to_vec();
         rewardbias::solve::check_certificate(&m, &gamma, &TerminalValues::zero(), &vals).unwrap();
     }
+}
+
+/// DAC's absorbing reward as a free parameter: the optimal policy of the corridor with the
+/// positive oracle succeeds exactly when the absorbing state pays enough per step.
+#[test]
+fn dac_absorbing_interval() {
+    use rewardbias::solve::find_changes;
+    let m = common::with_oracle(
+        &common::corridor(4, common::Detour::Back),
+        rewardbias::rewards::RewardFn::Dac,
+    );
+    let gamma = q(99, 100);
+    let f = |r_abs: &BigRational| {
+        let term = TerminalValues::absorbing(&gamma, r_abs);
+        analyse(&m, &exact(&m, &gamma, &term)).success_min[0]
+    };
+    let grid: Vec<BigRational> = (-32..=32).map(|k| q(k, 16)).collect();
+    let found = find_changes(&grid, f, &q(1, 1_000_000));
+    assert_eq!(found.len(), 1, "{found:?}");
+    // At the last state: finish (1 + gamma r / (1 - gamma)) or alternate back/forward forever
+    // (gamma / (1 - gamma^2)); finishing wins iff r > (gamma^2 + gamma - 1) / (gamma (1 + gamma)).
+    let c = &found[0];
+    assert!(!c.success_below && c.success_above);
+    let one = q(1, 1);
+    let expected = (&gamma * &gamma + &gamma - &one) / (&gamma * (&one + &gamma));
+    assert!(c.lo < expected && expected <= c.hi, "{c:?}");
 }

@@ -97,7 +97,7 @@ pub fn check_certificate(
                     gap: q - vs,
                 });
             }
-            if best.as_ref().map_or(true, |b| &q > b) {
+            if !matches!(&best, Some(b) if &q <= b) {
                 best = Some(q);
             }
         }
@@ -179,7 +179,7 @@ pub(crate) fn certify(
                 match ord {
                     Ordering::Equal => mask |= 1 << a,
                     Ordering::Greater => {
-                        if improve.map_or(true, |(bq, _)| q > bq) {
+                        if !matches!(improve, Some((bq, _)) if q <= bq) {
                             improve = Some((q, a));
                         }
                     }

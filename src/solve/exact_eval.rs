@@ -139,7 +139,7 @@ impl Arith {
     }
 
     /// Nearest `f64` (no gcd: `num-rational` converts unnormalised ratios correctly).
-    fn to_f64(&mut self, x: &Scaled) -> f64 {
+    fn approx_f64(&mut self, x: &Scaled) -> f64 {
         let d = self.denom(x);
         BigRational::new_raw(x.n.clone(), d)
             .to_f64()
@@ -363,7 +363,7 @@ pub(crate) fn evaluate_scaled(
             }
         }
     }
-    let class_f64 = scaled.iter().map(|x| ar.to_f64(x)).collect();
+    let class_f64 = scaled.iter().map(|x| ar.approx_f64(x)).collect();
     let values = ExactValues {
         class,
         scaled,

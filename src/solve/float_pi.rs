@@ -141,7 +141,7 @@ fn sweep_order(mdp: &DetMdp) -> Vec<u32> {
 /// Policy iteration from `policy`, switching a state only when an action beats the current
 /// action by more than a relative `1e-11` (so float noise cannot make ties oscillate).
 ///
-/// The improvement sweep runs in [`sweep_order`] and updates values in place (Gauss-Seidel):
+/// The improvement sweep runs in backward-BFS order from the terminals, then in reverse, and updates values in place (Gauss-Seidel):
 /// every state's value becomes its best Q-value under the values updated so far. Values
 /// updated this way never exceed the new policy's true values (they only increase, and each
 /// is attained by the new policy's action against smaller values), so this only speeds up

@@ -38,7 +38,9 @@ use rayon::prelude::*;
 pub use certificate::{check_certificate, CertificateViolation};
 pub use exact_eval::ExactValues;
 pub use outcomes::{analyse, trajectory, trajectory_return, End, Outcome, Outcomes, Trajectory};
-pub use thresholds::{find_thresholds, golden_threshold, ChangePoint, ThresholdConfig};
+pub use thresholds::{
+    find_changes, find_thresholds, golden_threshold, ChangePoint, ThresholdConfig,
+};
 
 /// What a value (or a reward, or a verdict) is known to be.
 ///
@@ -119,9 +121,11 @@ impl TerminalKind {
 
 /// The value of being in a terminal, per kind (0 normally).
 ///
-/// For DAC with an absorbing reward `r_abs` per step, pass `gamma * r_abs / (1 - gamma)` (the
-/// discounted value of staying in the absorbing state forever, counted from the step after
-/// the terminal transition).
+/// The solver discounts it like any successor: a transition into terminal `k` is worth
+/// `r + gamma * values[k]`. For DAC, whose learned absorbing state pays `r_abs` at every step
+/// after the terminal transition, the terminal's value is `r_abs / (1 - gamma)`
+/// ([`TerminalValues::absorbing`]); the transition then collects `gamma * r_abs / (1 - gamma)`,
+/// the discounted value of staying in the absorbing state forever.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TerminalValues {
     /// Indexed by [`TerminalKind::index`].
@@ -141,10 +145,11 @@ impl TerminalValues {
         }
     }
 
-    /// The discounted value `gamma * r / (1 - gamma)` of an absorbing state paying `r` per step,
-    /// for every kind (DAC's learned absorbing state cannot tell terminals apart).
+    /// The value `r / (1 - gamma)` of an absorbing state paying `r` per step, for every kind
+    /// (DAC's learned absorbing state cannot tell terminals apart). Matches the DRN export,
+    /// where each terminal's self-loop pays `r`.
     pub fn absorbing(gamma: &BigRational, r: &BigRational) -> Self {
-        Self::uniform(gamma * r / (BigRational::one() - gamma))
+        Self::uniform(r / (BigRational::one() - gamma))
     }
 
     /// The value of terminal `kind`.

@@ -112,7 +112,23 @@ where
     T: PartialEq + Clone + Send + Sync,
     F: Fn(&BigRational) -> T + Sync,
 {
-    let pts = cfg.points();
+    find_changes(&cfg.points(), f, &cfg.tol)
+}
+
+/// Every change of `f` between consecutive `points` (sorted ascending), narrowed by exact
+/// bisection to width `<= tol`.
+///
+/// The same search as [`find_thresholds`] on any parameter, e.g. DAC's absorbing reward per
+/// step (an unbounded range: pass a grid such as `-8..=8` in steps of 1/16).
+///
+/// # Complexity
+/// `points.len() + changes * log2(spacing / tol)` evaluations of `f`.
+pub fn find_changes<T, F>(points: &[BigRational], f: F, tol: &BigRational) -> Vec<ChangePoint<T>>
+where
+    T: PartialEq + Clone + Send + Sync,
+    F: Fn(&BigRational) -> T + Sync,
+{
+    let pts = points;
     let vals: Vec<T> = pts.par_iter().map(&f).collect();
     let spans: Vec<usize> = (1..pts.len()).filter(|&i| vals[i - 1] != vals[i]).collect();
     let found: Vec<Vec<ChangePoint<T>>> = spans
@@ -121,7 +137,7 @@ where
             let mut out = Vec::new();
             bisect(
                 &f,
-                &cfg.tol,
+                tol,
                 (pts[i - 1].clone(), vals[i - 1].clone()),
                 (pts[i].clone(), vals[i].clone()),
                 &mut out,
