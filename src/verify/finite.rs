@@ -33,12 +33,13 @@ fn component(
     let mut optimal = vec![0u8; t_max * n];
     let mut q = [0.0f64; 7];
     for t in (0..t_max).rev() {
-        // Absorbing steps left after a terminal entered at step t + 1.
+        // Absorbing steps left after a terminal entered at step t + 1; the backup below
+        // multiplies by gamma once more.
         let left = (t_max - t - 1) as i32;
         let term = if absorbing == 0.0 {
             0.0
         } else {
-            absorbing * gamma * (1.0 - gamma.powi(left)) / (1.0 - gamma)
+            absorbing * (1.0 - gamma.powi(left)) / (1.0 - gamma)
         };
         for s in 0..n {
             let mut best = f64::NEG_INFINITY;

@@ -1,6 +1,6 @@
 //! Throughput of the learner on the toy grid with MiniGrid-sized features.
 //!
-//! `cargo run --release --example gail_bench -- [env|neutral|dac|frozen] [frames] [threads] [filler_active] [filler_block]`
+//! `cargo run --release --bench gail_bench -- [env|neutral|dac|frozen] [frames] [threads] [filler_active] [filler_block]`
 //! 6x6 cells, max_steps 144; by default 60 active of 1,511 features (36 cell one-hot +
 //! 59 distractor blocks of 25).
 

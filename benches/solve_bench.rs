@@ -1,6 +1,6 @@
 //! Timing of the certified solver on synthetic MiniGrid-like rooms.
 //!
-//! `cargo run --release --example solve_bench -- [side] [gamma_num/gamma_den]`
+//! `cargo run --release --bench solve_bench -- [side] [gamma_num/gamma_den]`
 #[path = "../tests/common/mod.rs"]
 mod common;
 
