@@ -332,60 +332,14 @@ fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     })
 }
 
-/// DAC's success as a function of its absorbing reward, at the run's gamma.
-#[derive(Clone, Debug, Serialize)]
-pub struct DacScan {
-    /// Absorbing rewards (per step) scanned, as multiples of R.
-    pub scanned: String,
-    /// Maximal runs of scanned values where every optimal policy succeeds from every start.
-    pub success_intervals: Vec<(String, String)>,
-    /// The smallest scanned absorbing reward at which some start ends in failure.
-    pub first_failure: Option<String>,
-}
-
-/// Scans DAC's absorbing reward over `k/8 · R` for `k = -16..=16`.
-pub fn dac_scan(prep: &Prepared, opts: &Options) -> Result<(DacScan, Option<Witness>)> {
-    let (pair, g) = row_rewards(RewardFn::Dac, opts)?;
-    let mut runs: Vec<(String, String)> = Vec::new();
-    let mut cur: Option<(String, String)> = None;
-    let mut first_failure = None;
-    let mut witness = None;
-    for k in -16..=16 {
-        let r = &opts.scale * q(k, 8);
-        let e = evaluate_infinite(prep, &pair, &r, &opts.gamma, g, first_failure.is_none())?;
-        if e.success_min.is_one() {
-            let s = ratio_string(&r);
-            cur = Some(match cur {
-                None => (s.clone(), s),
-                Some((a, _)) => (a, s),
-            });
-        } else if let Some(c) = cur.take() {
-            runs.push(c);
-        }
-        if first_failure.is_none() && !e.mix.failure.is_zero() {
-            first_failure = Some(ratio_string(&r));
-            witness = e.witness;
-        }
-    }
-    runs.extend(cur);
-    Ok((
-        DacScan {
-            scanned: "-2R .. 2R in steps of R/8".into(),
-            success_intervals: runs,
-            first_failure,
-        },
-        witness,
-    ))
-}
-
 fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
-    let (scan, witness) = dac_scan(prep, opts)?;
+    let (scan, witness) = super::dac_scan(prep, opts)?;
     let ivs = if scan.success_intervals.is_empty() {
         "none".to_string()
     } else {
         scan.success_intervals
             .iter()
-            .map(|(a, b)| format!("[{a}, {b}]"))
+            .map(|i| format!("[{:.6}, {:.6}]", i.from, i.to))
             .collect::<Vec<_>>()
             .join(" ")
     };
@@ -394,7 +348,7 @@ fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
         ratio_string(&opts.gamma),
         scan.scanned,
         ivs,
-        scan.first_failure.as_deref().unwrap_or("none")
+        scan.first_failure.map_or("none".to_string(), |f| format!("{f:.6}"))
     );
     if !has_failure(prep) {
         let mut r = not_applicable(5, prep, NO_FAILURE);

@@ -477,6 +477,93 @@ pub fn find_thresholds(prep: &Prepared, row: RewardFn, opts: &Options) -> Result
         .collect())
 }
 
+/// A run of absorbing rewards over which every start succeeds: `from` and `to` are
+/// certified success points (solved exactly); the true ends lie within 1e-6 outside them,
+/// or at the scanned range's ends.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DacInterval {
+    /// Lowest certified absorbing reward of the run.
+    pub from: f64,
+    /// Highest certified absorbing reward of the run.
+    pub to: f64,
+    /// `from`, exactly.
+    pub from_exact: String,
+    /// `to`, exactly.
+    pub to_exact: String,
+}
+
+/// DAC's success as a function of its absorbing reward per step, at the run's gamma.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DacScan {
+    /// The scanned range, in words.
+    pub scanned: String,
+    /// Runs of absorbing rewards where every optimal policy succeeds from every start.
+    pub success_intervals: Vec<DacInterval>,
+    /// The smallest absorbing reward (within 1e-6, from above) at which some start ends in
+    /// failure under the canonical optimal policy.
+    pub first_failure: Option<f64>,
+}
+
+/// Scans DAC's absorbing reward over `[-2R, 2R]` (grid `R/8`, then exact bisection of every
+/// change to width 1e-6), and returns the success runs and a failure witness if any.
+pub fn dac_scan(prep: &Prepared, opts: &Options) -> Result<(DacScan, Option<Witness>)> {
+    let (pair, g) = row_rewards(RewardFn::Dac, opts)?;
+    let q = |n: i64, d: i64| BigRational::new(n.into(), d.into());
+    let pts: Vec<BigRational> = (-16..=16).map(|k| &opts.scale * q(k, 8)).collect();
+    let f = |r: &BigRational| match evaluate_infinite(prep, &pair, r, &opts.gamma, g, false) {
+        Ok(e) => (e.success_min.is_one(), !e.mix.failure.is_zero()),
+        Err(_) => (false, false),
+    };
+    let tol = q(1, 1_000_000);
+    let changes = thresholds::find_changes(&pts, f, &tol);
+    // Walk the range: a success run starts at the range start or at a change's `hi`, and ends
+    // at a change's `lo` or the range end.
+    let mut ivs = Vec::new();
+    let first = pts[0].clone();
+    let last = pts[pts.len() - 1].clone();
+    let mut state = f(&first);
+    let mut run_from = state.0.then(|| first.clone());
+    let mut first_failure = state.1.then(|| first.clone());
+    for c in &changes {
+        if state.0 && !c.success_above.0 {
+            let from = run_from.take().unwrap_or_else(|| first.clone());
+            ivs.push((from, c.lo.clone()));
+        }
+        if !state.0 && c.success_above.0 {
+            run_from = Some(c.hi.clone());
+        }
+        if first_failure.is_none() && c.success_above.1 {
+            first_failure = Some(c.hi.clone());
+        }
+        state = c.success_above;
+    }
+    if let Some(from) = run_from {
+        ivs.push((from, last));
+    }
+    // Show the failure a quarter of R past its onset, where it is clear, not a near-tie.
+    let witness = match &first_failure {
+        Some(r) => {
+            let r = (r + &opts.scale * q(1, 4)).min(last.clone());
+            evaluate_infinite(prep, &pair, &r, &opts.gamma, g, true)?.witness
+        }
+        None => None,
+    };
+    let scan = DacScan {
+        scanned: format!("[-2R, 2R] with R = {}", ratio_string(&opts.scale)),
+        success_intervals: ivs
+            .into_iter()
+            .map(|(a, b)| DacInterval {
+                from: to_f64(&a),
+                to: to_f64(&b),
+                from_exact: ratio_string(&a),
+                to_exact: ratio_string(&b),
+            })
+            .collect(),
+        first_failure: first_failure.as_ref().map(to_f64),
+    };
+    Ok((scan, witness))
+}
+
 /// One output row: a task and a reward function.
 #[derive(Clone, Debug)]
 pub struct Row {
@@ -494,6 +581,8 @@ pub struct Row {
     pub absorbing: Option<BigRational>,
     /// Verdict changes in gamma (with `--thresholds`).
     pub thresholds: Vec<Threshold>,
+    /// DAC only: success as a function of the absorbing reward.
+    pub dac: Option<DacScan>,
 }
 
 /// The whole report of one verify run.
@@ -547,6 +636,10 @@ pub fn run(opts: &Options, mut progress: impl FnMut(&str)) -> Result<Report> {
                 eval,
                 absorbing: (reward == RewardFn::Dac).then_some(absorbing),
                 thresholds,
+                dac: match (reward, opts.horizon) {
+                    (RewardFn::Dac, Horizon::Infinite) => Some(dac_scan(&prep, opts)?.0),
+                    _ => None,
+                },
             });
         }
     }

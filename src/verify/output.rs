@@ -36,6 +36,8 @@ struct RowJson<'a> {
     states: usize,
     /// DAC only: the absorbing state's reward per step used.
     dac_absorbing_reward: Option<String>,
+    /// DAC only: absorbing rewards for which every start succeeds.
+    dac: Option<&'a super::DacScan>,
     /// The paper's closed-form threshold where one applies (the positive reward).
     paper_threshold: Option<f64>,
 }
@@ -89,6 +91,7 @@ fn row_json(r: &Row) -> RowJson<'_> {
         label: r.reward.label(),
         states: r.states,
         dac_absorbing_reward: r.absorbing.as_ref().map(ratio_string),
+        dac: r.dac.as_ref(),
         paper_threshold: paper_threshold(r),
     }
 }
@@ -133,6 +136,8 @@ struct RowCsv {
     expert_return: Option<f64>,
     /// `lo_exact..hi_exact:below->above` per change, `;`-separated.
     thresholds: String,
+    /// DAC only: `from..to` runs of absorbing rewards with full success, `;`-separated.
+    dac_success_intervals: String,
 }
 
 /// The report as CSV with a header.
@@ -174,6 +179,13 @@ pub fn csv(rep: &Report) -> String {
                 })
                 .collect::<Vec<_>>()
                 .join(";"),
+            dac_success_intervals: r.dac.as_ref().map_or(String::new(), |d| {
+                d.success_intervals
+                    .iter()
+                    .map(|i| format!("{}..{}", i.from_exact, i.to_exact))
+                    .collect::<Vec<_>>()
+                    .join(";")
+            }),
         })
         .expect("a row serialises");
     }
@@ -253,11 +265,25 @@ pub fn table(rep: &Report) -> String {
         if let Some(a) = &r.absorbing {
             reward = format!("{reward} [r_abs={}]", ratio_string(a));
         }
+        let mut verdict_text = verdict(r);
+        if let Some(d) = &r.dac {
+            let ivs: Vec<String> = d
+                .success_intervals
+                .iter()
+                .map(|i| format!("[{:.3}, {:.3}]", i.from, i.to))
+                .collect();
+            let ivs = if ivs.is_empty() {
+                "none".to_string()
+            } else {
+                ivs.join(" ")
+            };
+            verdict_text = format!("{verdict_text}; succeeds for r_abs in {ivs}");
+        }
         lines.push([
             short_env(r).to_string(),
             reward,
             success,
-            verdict(r),
+            verdict_text,
             gstar.join(" "),
             guarantee_name(r.eval.guarantee).to_string(),
         ]);
