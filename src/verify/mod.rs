@@ -538,7 +538,7 @@ pub fn dac_scan(prep: &Prepared, opts: &Options) -> Result<(DacScan, Option<Witn
         state = c.success_above;
     }
     if let Some(from) = run_from {
-        ivs.push((from, last));
+        ivs.push((from, last.clone()));
     }
     // Show the failure a quarter of R past its onset, where it is clear, not a near-tie.
     let witness = match &first_failure {
