@@ -599,36 +599,50 @@ pub struct Report {
 /// # Errors
 /// [`Error::Usage`] for a reward without a finite oracle (FAIRL without `--eps`) or an
 /// invalid eps.
-pub fn run(opts: &Options, mut progress: impl FnMut(&str)) -> Result<Report> {
+pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
     solve::check_gamma(&opts.gamma).map_err(|e| Error::Usage(e.to_string()))?;
-    let mut rows = Vec::new();
-    for &env in &opts.envs {
-        let spec = EnvSpec::new(env, opts.variant);
-        progress(&format!("{}: enumerating", env.gym_id()));
-        let prep = prepare(spec, opts.expert);
-        for &reward in &opts.rewards {
+    // Rows are independent: every (task, reward) pair is one job, run in parallel and
+    // collected in input order, so the report does not depend on the thread count.
+    let preps: Vec<Prepared> = opts
+        .envs
+        .par_iter()
+        .map(|&env| {
+            progress(&format!("{}: enumerating", env.gym_id()));
+            prepare(EnvSpec::new(env, opts.variant), opts.expert)
+        })
+        .collect();
+    let jobs: Vec<(usize, RewardFn)> = (0..opts.envs.len())
+        .flat_map(|e| opts.rewards.iter().map(move |&r| (e, r)))
+        // FAIRL has no finite oracle; it is analysed only with --eps.
+        .filter(|&(_, r)| r != RewardFn::Fairl || opts.eps.is_some())
+        .collect();
+    let rows: Vec<Result<Row>> = jobs
+        .par_iter()
+        .map(|&(e, reward)| {
+            let (env, prep) = (opts.envs[e], &preps[e]);
             progress(&format!("{}: {}", env.gym_id(), reward.name()));
-            if reward == RewardFn::Fairl && opts.eps.is_none() {
-                // FAIRL has no finite oracle; it is analysed only with --eps.
-                continue;
-            }
+            let max_steps = EnvSpec::new(env, opts.variant).max_steps();
             let (pair, g) = row_rewards(reward, opts)?;
             let absorbing = absorbing_reward(reward, &pair, opts);
             let eval = match opts.horizon {
                 Horizon::Infinite => {
-                    evaluate_infinite(&prep, &pair, &absorbing, &opts.gamma, g, true)?
+                    evaluate_infinite(prep, &pair, &absorbing, &opts.gamma, g, true)?
                 }
                 Horizon::Episode => {
-                    finite::evaluate(&prep, &pair, &absorbing, &opts.gamma, spec.max_steps())
+                    finite::evaluate(prep, &pair, &absorbing, &opts.gamma, max_steps)
                 }
-                Horizon::Steps(n) => finite::evaluate(&prep, &pair, &absorbing, &opts.gamma, n),
+                Horizon::Steps(n) => finite::evaluate(prep, &pair, &absorbing, &opts.gamma, n),
             };
             let thresholds = if opts.thresholds && opts.horizon == Horizon::Infinite {
-                find_thresholds(&prep, reward, opts)?
+                find_thresholds(prep, reward, opts)?
             } else {
                 Vec::new()
             };
-            rows.push(Row {
+            let dac = match (reward, opts.horizon) {
+                (RewardFn::Dac, Horizon::Infinite) => Some(dac_scan(prep, opts)?.0),
+                _ => None,
+            };
+            Ok(Row {
                 env,
                 reward,
                 initial_states: prep.mdp.initial_states,
@@ -636,16 +650,13 @@ pub fn run(opts: &Options, mut progress: impl FnMut(&str)) -> Result<Report> {
                 eval,
                 absorbing: (reward == RewardFn::Dac).then_some(absorbing),
                 thresholds,
-                dac: match (reward, opts.horizon) {
-                    (RewardFn::Dac, Horizon::Infinite) => Some(dac_scan(&prep, opts)?.0),
-                    _ => None,
-                },
-            });
-        }
-    }
+                dac,
+            })
+        })
+        .collect();
     Ok(Report {
         opts: opts.clone(),
-        rows,
+        rows: rows.into_iter().collect::<Result<Vec<Row>>>()?,
     })
 }
 
