@@ -88,6 +88,10 @@ struct VerifyArgs {
     /// of width <= 1e-6).
     #[arg(long)]
     thresholds: bool,
+    /// Sweep several discount factors instead of --gamma: a comma list (0.5,0.9,99/100) or
+    /// LO:HI:N for N evenly spaced values from LO to HI inclusive.
+    #[arg(long, allow_hyphen_values = true)]
+    gamma_grid: Option<String>,
     /// The oracle discriminator's reward magnitude R (and the constant rows' c), rational.
     #[arg(long, default_value = "1")]
     reward_scale: String,
@@ -353,15 +357,84 @@ pub fn run() -> Result<()> {
 
 fn verify(a: VerifyArgs) -> Result<()> {
     let opts = verify_options(&a)?;
+    let gammas = match &a.gamma_grid {
+        None => vec![opts.gamma.clone()],
+        Some(g) => gamma_grid(g)?,
+    };
     let bar = progress_spinner();
-    let report = verify::run(&opts, |msg| bar.set_message(msg.to_string()))?;
+    let mut reports = Vec::new();
+    for g in gammas {
+        let o = verify::Options {
+            gamma: g,
+            ..opts.clone()
+        };
+        reports.push(verify::run(&o, |msg| bar.set_message(msg.to_string()))?);
+    }
     bar.finish_and_clear();
     let text = match a.format {
-        VerifyFormat::Table => verify::output::table(&report),
-        VerifyFormat::Csv => verify::output::csv(&report),
-        VerifyFormat::Json => verify::output::json(&report) + "\n",
+        VerifyFormat::Table => reports
+            .iter()
+            .map(verify::output::table)
+            .collect::<Vec<_>>()
+            .join("\n"),
+        VerifyFormat::Csv => {
+            // One header, then every gamma's rows (the gamma column tells them apart).
+            let mut out = String::new();
+            for (i, r) in reports.iter().enumerate() {
+                let c = verify::output::csv(r);
+                out.push_str(if i == 0 {
+                    &c
+                } else {
+                    c.split_once('\n').map_or("", |x| x.1)
+                });
+            }
+            out
+        }
+        VerifyFormat::Json if a.gamma_grid.is_none() => verify::output::json(&reports[0]) + "\n",
+        VerifyFormat::Json => {
+            let items: Vec<String> = reports.iter().map(verify::output::json).collect();
+            format!("[\n{}\n]\n", items.join(",\n"))
+        }
     };
     print_out(&text)
+}
+
+/// Parses `--gamma-grid`: a comma list of rationals or `LO:HI:N`.
+fn gamma_grid(spec: &str) -> Result<Vec<BigRational>> {
+    let bad = |why: &str| {
+        Error::Usage(format!(
+            "--gamma-grid '{spec}': {why}; use a comma list like 0.5,0.9,0.99 or LO:HI:N like 0.5:0.99:8, all strictly between 0 and 1"
+        ))
+    };
+    let parts: Vec<&str> = spec.split(':').collect();
+    let values: Vec<BigRational> = if parts.len() == 3 {
+        let lo = verify::parse_rational(parts[0]).ok_or_else(|| bad("LO is not a number"))?;
+        let hi = verify::parse_rational(parts[1]).ok_or_else(|| bad("HI is not a number"))?;
+        let n: usize = parts[2]
+            .trim()
+            .parse()
+            .map_err(|_| bad("N is not a whole number"))?;
+        if !(2..=10_000).contains(&n) || hi <= lo {
+            return Err(bad("need LO < HI and 2 <= N <= 10000"));
+        }
+        let step = (&hi - &lo) / BigRational::from_integer((n as i64 - 1).into());
+        (0..n)
+            .map(|k| &lo + &step * BigRational::from_integer((k as i64).into()))
+            .collect()
+    } else if parts.len() == 1 {
+        spec.split(',')
+            .map(|x| verify::parse_rational(x).ok_or_else(|| bad("a value is not a number")))
+            .collect::<Result<_>>()?
+    } else {
+        return Err(bad("malformed"));
+    };
+    if values
+        .iter()
+        .any(|g| *g <= BigRational::zero() || *g >= BigRational::one())
+    {
+        return Err(bad("a value is outside (0, 1)"));
+    }
+    Ok(values)
 }
 
 /// A spinner on stderr (hidden when stderr is not a terminal, e.g. in CI).
@@ -388,6 +461,7 @@ fn claims(a: ClaimsArgs) -> Result<()> {
         horizon: "infinite".into(),
         expert: a.expert,
         thresholds: false,
+        gamma_grid: None,
         reward_scale: "1".into(),
         eps: None,
         dac_absorbing: None,
@@ -420,6 +494,7 @@ fn export(a: ExportArgs) -> Result<()> {
         horizon: "infinite".into(),
         expert: a.expert,
         thresholds: false,
+        gamma_grid: None,
         reward_scale: "1".into(),
         eps: None,
         dac_absorbing: None,

@@ -202,3 +202,43 @@ fn verify_does_not_depend_on_the_thread_count() {
     };
     assert_eq!(run(1), run(2));
 }
+
+#[test]
+fn gamma_grid_sweeps_and_rejects_bad_specs() {
+    let o = rb(&[
+        "verify",
+        "--env",
+        "empty",
+        "--reward",
+        "neutral",
+        "--gamma-grid",
+        "0.5,0.99",
+        "--format",
+        "csv",
+    ]);
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2);
+    assert!(rows[0].starts_with("1/2,") && rows[1].starts_with("99/100,"));
+    let j = rb(&[
+        "verify",
+        "--env",
+        "empty",
+        "--reward",
+        "neutral",
+        "--gamma-grid",
+        "0.5:0.9:3",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&j.stdout).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 3);
+    for bad in ["0.5:1:3", "x", "0.9:0.5:3", "0.5:0.9:1"] {
+        assert_eq!(
+            rb(&["verify", "--gamma-grid", bad]).status.code(),
+            Some(2),
+            "{bad}"
+        );
+    }
+}
