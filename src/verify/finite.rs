@@ -24,7 +24,7 @@ fn component(
     absorbing: f64,
     gamma: f64,
     horizon: u32,
-) -> (Mix, BigRational, BigRational) {
+) -> (Mix, BigRational, BigRational, f64) {
     let n = d.n_states;
     let t_max = horizon as usize;
     let mut v_next = vec![0.0f64; n];
@@ -88,10 +88,14 @@ fn component(
         std::mem::swap(&mut smin, &mut smin_next);
         std::mem::swap(&mut smax, &mut smax_next);
     }
+    // After the last swap, `v_next` holds V_0.
+    let v0 = v_next;
     let mut mix = Mix::default();
     let (mut wmin, mut wmax) = (BigRational::zero(), BigRational::zero());
+    let mut value = 0.0;
     for (s0, p) in initial {
         let s0 = *s0 as usize;
+        value += to_f64(p) * v0[s0];
         if smin_next[s0] {
             wmin += p;
         }
@@ -116,7 +120,7 @@ fn component(
             _ => mix.timeout += p,
         }
     }
-    (mix, wmin, wmax)
+    (mix, wmin, wmax, value)
 }
 
 /// The finite-horizon evaluation of every component (guarantee: float).
@@ -141,13 +145,17 @@ pub fn evaluate(
         mix: Mix::default(),
         guarantee: Guarantee::Float,
         witness: None,
+        value: BigRational::zero(),
     };
-    for (mix, a, b) in parts {
+    let mut value = 0.0;
+    for (mix, a, b, v) in parts {
+        value += v;
         ev.success_min += a;
         ev.success_max += b;
         ev.mix.success += mix.success;
         ev.mix.failure += mix.failure;
         ev.mix.timeout += mix.timeout;
     }
+    ev.value = BigRational::from_float(value).unwrap_or_else(BigRational::zero);
     ev
 }

@@ -266,6 +266,9 @@ pub struct Evaluation {
     pub guarantee: Guarantee,
     /// The first initial state whose canonical optimal policy does not succeed.
     pub witness: Option<Witness>,
+    /// The optimal value of the start, weighted by the initial distribution (exact in the
+    /// infinite horizon; the f64 value as a rational in the finite one).
+    pub value: BigRational,
 }
 
 /// An exact rational as `a/b` (or `a`).
@@ -317,7 +320,7 @@ pub fn evaluate_infinite(
         TerminalValues::absorbing(gamma, absorbing)
     };
     let values = vec![pair.other.clone(), pair.expert.clone()];
-    let per: Vec<Result<(Mix, BigRational, BigRational, Option<Witness>)>> = prep
+    let per: Vec<Result<(Mix, BigRational, BigRational, BigRational, Option<Witness>)>> = prep
         .dets
         .par_iter()
         .enumerate()
@@ -330,9 +333,13 @@ pub fn evaluate_infinite(
             let comp = &prep.mdp.components[ci];
             let mut mix = Mix::default();
             let (mut smin, mut smax) = (BigRational::zero(), BigRational::zero());
+            let mut value = BigRational::zero();
             let mut witness = None;
             for (s, p) in &comp.initial {
                 let s = *s as usize;
+                if let Some(v) = sol.value(s) {
+                    value += p * v;
+                }
                 if out.success_min[s] {
                     smin += p;
                 }
@@ -360,7 +367,7 @@ pub fn evaluate_infinite(
                     ));
                 }
             }
-            Ok((mix, smin, smax, witness))
+            Ok((mix, smin, smax, value, witness))
         })
         .collect();
     let mut ev = Evaluation {
@@ -369,9 +376,11 @@ pub fn evaluate_infinite(
         mix: Mix::default(),
         guarantee,
         witness: None,
+        value: BigRational::zero(),
     };
     for r in per {
-        let (mix, smin, smax, w) = r?;
+        let (mix, smin, smax, value, w) = r?;
+        ev.value += value;
         ev.success_min += smin;
         ev.success_max += smax;
         ev.mix.success += mix.success;

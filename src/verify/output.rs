@@ -32,6 +32,10 @@ struct RowJson<'a> {
     thresholds: &'a [Threshold],
     /// The reward's formula, for people.
     label: &'static str,
+    /// The optimal value of the start (probability-weighted), as f64.
+    initial_value: f64,
+    /// The same, exactly (null unless exact).
+    initial_value_exact: Option<String>,
     /// States in the MDP (all components).
     states: usize,
     /// DAC only: the absorbing state's reward per step used.
@@ -89,6 +93,9 @@ fn row_json(r: &Row) -> RowJson<'_> {
         witness: r.eval.witness.as_ref(),
         thresholds: &r.thresholds,
         label: r.reward.label(),
+        initial_value: to_f64(&r.eval.value),
+        initial_value_exact: (r.eval.guarantee == Guarantee::Exact)
+            .then(|| ratio_string(&r.eval.value)),
         states: r.states,
         dac_absorbing_reward: r.absorbing.as_ref().map(ratio_string),
         dac: r.dac.as_ref(),
