@@ -242,3 +242,35 @@ fn gamma_grid_sweeps_and_rejects_bad_specs() {
         );
     }
 }
+
+#[test]
+fn finite_horizons_and_expert_modes_are_labelled_and_consistent() {
+    for args in [
+        vec!["verify", "--env", "distshift1", "--horizon", "episode", "--format", "json"],
+        vec!["verify", "--env", "gotodoor", "--horizon", "30", "--format", "json"],
+        vec!["verify", "--env", "doorkey", "--expert", "all", "--format", "json"],
+    ] {
+        let o = rb(&args);
+        assert!(o.status.success(), "{args:?}");
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let finite = args.contains(&"--horizon");
+        for r in v["rows"].as_array().unwrap() {
+            assert_eq!(r["guarantee"], if finite { "float" } else { "exact" }, "{args:?}");
+            let m = &r["outcomes"];
+            let total: f64 = ["success", "failure", "loop", "timeout"].iter().map(|k| m[k].as_f64().unwrap()).sum();
+            assert!((total - 1.0).abs() < 1e-12, "outcomes sum to {total}");
+            if finite {
+                assert_eq!(m["loop"], 0.0, "a finite horizon cannot loop");
+            }
+            assert!(r["success_min"].as_f64().unwrap() <= r["success_max"].as_f64().unwrap());
+        }
+    }
+}
+
+#[test]
+fn the_shortest_horizon_times_out() {
+    // One step is too few to reach the goal from DistShift1's start.
+    let o = rb(&["verify", "--env", "distshift1", "--reward", "negative", "--horizon", "1", "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["rows"][0]["outcomes"]["timeout"], 1.0);
+}
