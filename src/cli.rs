@@ -38,6 +38,12 @@ enum Command {
     Render(RenderArgs),
     /// Measure single-threaded env throughput (steps/s, resets/s).
     Bench(BenchArgs),
+    /// Run every training run of a scenario (reward rows x envs x seeds): parallel, atomic
+    /// per run, resumable, shardable.
+    Reproduce(ReproduceArgs),
+    /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
+    /// reproduce directory's files.
+    Report(ReportArgs),
 }
 
 /// The env variant.
@@ -348,6 +354,8 @@ pub fn run() -> Result<()> {
         Command::States(a) => states(a),
         Command::Render(a) => render(a),
         Command::Bench(a) => bench(a),
+        Command::Reproduce(a) => reproduce(a),
+        Command::Report(a) => report(a),
     }
 }
 
@@ -556,5 +564,118 @@ fn bench(a: BenchArgs) -> Result<()> {
             serde_json::to_string_pretty(&rows).expect("rows serialise")
         );
     }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// reproduce and report (the experiments module).
+// ---------------------------------------------------------------------------------------------
+
+#[derive(clap::Args, Debug)]
+#[command(after_help = "\
+Scenario schema: see scenarios/table1.toml (and the docs of rewardbias::experiments::scenario).
+Output directory: DIR/scenario.toml (copy), DIR/summary.csv (one row per run),
+DIR/runs/<env>/<reward>/seed<S>/{curve.csv, eval.csv, timing.csv, done.json}.
+Split the grid over machines with --shard 1/3, 2/3, 3/3; gather the runs/ trees into one
+DIR and run `reproduce --resume` there once to rebuild summary.csv.")]
+struct ReproduceArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// The output directory.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Runs trained at the same time (default: the number of cores); results do not depend on it.
+    #[arg(short, long)]
+    jobs: Option<usize>,
+    /// Threads inside each run (default: cores / jobs, at least 1); results do not depend on it.
+    #[arg(long)]
+    threads_per_run: Option<usize>,
+    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1).
+    #[arg(long, default_value = "1/1")]
+    shard: String,
+    /// Keep the finished runs in the output directory, redo interrupted ones, run the rest.
+    #[arg(long)]
+    resume: bool,
+    /// Use an output directory that holds a different scenario: adopt the new one there,
+    /// keeping the runs whose settings did not change (implies --resume).
+    #[arg(long)]
+    force: bool,
+    /// For tests of the plumbing only: a deterministic stand-in learner (learns nothing).
+    #[arg(long, hide = true)]
+    fake_runner: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct ReportArgs {
+    /// The output directory of `rewardbias reproduce`.
+    dir: PathBuf,
+    /// The Markdown file: its generated section (between the markers) is replaced, the rest
+    /// kept; created if missing.
+    #[arg(short, long, default_value = "RESULTS.md")]
+    output: PathBuf,
+    /// The paper's Table 1 (a data file citing its source).
+    #[arg(long, default_value = "scenarios/paper_table1.csv")]
+    paper: PathBuf,
+}
+
+fn reproduce(a: ReproduceArgs) -> Result<()> {
+    use crate::experiments::{self, ReproduceOptions, Shard};
+    let shard: Shard = a.shard.parse().map_err(Error::Usage)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if a.jobs == Some(0) || a.threads_per_run == Some(0) {
+        return Err(Error::Usage(
+            "--jobs and --threads-per-run must be at least 1, e.g. --jobs 2".into(),
+        ));
+    }
+    let jobs = a.jobs.unwrap_or(cores);
+    let opts = ReproduceOptions {
+        scenario: a.scenario.clone(),
+        out: a.output.clone(),
+        jobs,
+        threads_per_run: a.threads_per_run.unwrap_or((cores / jobs).max(1)),
+        shard,
+        resume: a.resume || a.force,
+        force: a.force,
+        progress: true,
+    };
+    let outcome = if a.fake_runner {
+        experiments::reproduce_with(&opts, "fake", &|spec, cb| experiments::fake::run(spec, cb))?
+    } else {
+        experiments::reproduce(&opts)?
+    };
+    eprintln!(
+        "reproduce: shard {shard} has {} of the grid's {} runs: ran {}, skipped {} finished (of the ran, {} redone after an interruption or change); {} of {} runs of the grid are finished; summary in {}",
+        outcome.in_shard,
+        outcome.grid,
+        outcome.ran,
+        outcome.skipped,
+        outcome.redone,
+        outcome.done,
+        outcome.grid,
+        a.output.join("summary.csv").display()
+    );
+    if outcome.done == outcome.grid {
+        eprintln!(
+            "next: rewardbias report {} -o RESULTS.md",
+            a.output.display()
+        );
+    }
+    Ok(())
+}
+
+fn report(a: ReportArgs) -> Result<()> {
+    let out = crate::experiments::report(&crate::experiments::ReportOptions {
+        dir: a.dir,
+        output: a.output,
+        paper: a.paper,
+    })?;
+    for w in &out.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "report: wrote {} and {} plots",
+        out.output.display(),
+        out.plots.len()
+    );
     Ok(())
 }

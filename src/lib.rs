@@ -21,6 +21,8 @@
 //!   witnesses, bias thresholds and the paper's claims checked on the real MDPs.
 //! - [`gail`]: linear PPO and GAIL (all reward rows, on-policy DAC) over sparse binary
 //!   features.
+//! - [`experiments`]: scenario files, the parallel resumable grid of GAIL runs
+//!   (`reproduce`) and RESULTS.md with plots regenerated from its CSVs (`report`).
 #![warn(missing_docs)]
 
 pub mod atomic;
@@ -29,6 +31,7 @@ pub mod cli;
 pub mod conform;
 pub mod envs;
 pub mod error;
+pub mod experiments;
 pub mod gail;
 pub mod mdp;
 pub mod rewards;

@@ -39,5 +39,7 @@ pub struct RunOutput {
 /// Trains and evaluates one run, calling `on_update` after every PPO update.
 pub fn run(spec: &RunSpec, on_update: impl FnMut(&UpdateStats)) -> Result<RunOutput> {
     let _ = (spec, on_update);
-    Err(Error::Other("gail::minigrid::run is not written yet".into()))
+    Err(Error::Other(
+        "gail::minigrid::run is not written yet".into(),
+    ))
 }

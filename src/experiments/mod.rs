@@ -1,0 +1,37 @@
+//! The experiment grid: scenario files, `rewardbias reproduce` and `rewardbias report`.
+//!
+//! Read in this order: [`scenario`] (the TOML schema and the grid it defines),
+//! [`reproduce`] (every run, in parallel, atomic, resumable, shardable), [`report`] (RESULTS.md
+//! and the plots from the files alone), [`stats`] (mean ± std and the Wilson interval).
+//!
+//! # The output directory
+//! ```text
+//! DIR/
+//!   scenario.toml                 copy of the scenario the results belong to (reproduce refuses
+//!                                 a DIR holding another one unless --force)
+//!   summary.csv                   one row per run of the grid, grid order (rows::SummaryRow),
+//!                                 rewritten after every finished run
+//!   runs/<env>/<reward>/seed<S>/  one directory per run (<reward> = row name, e.g. env-reward)
+//!     curve.csv                   one row per PPO update: gail::UpdateStats without `fps`
+//!     eval.csv                    rows::EvalRow: the `protocol` and `large` evaluations
+//!     timing.csv                  rows::TimingRow: fps and seconds (machine-dependent)
+//!     done.json                   rows::RunRecord, written last: the completion marker
+//!   verify.csv                    you add: rewardbias verify --format csv > DIR/verify.csv
+//!   claims.json                   you add: rewardbias claims --format json -o DIR/claims.json
+//!   plots/<env>.svg               written by report
+//! ```
+//! Every file except `timing.csv` is a deterministic function of the scenario and the seed.
+
+pub mod export;
+#[doc(hidden)]
+pub mod fake;
+pub mod plots;
+pub mod report;
+pub mod reproduce;
+pub mod rows;
+pub mod scenario;
+pub mod stats;
+
+pub use report::{report, ReportOptions, ReportOutcome};
+pub use reproduce::{reproduce, reproduce_with, Outcome, ReproduceOptions, Runner};
+pub use scenario::{Row, RunKey, Scenario, Shard};

@@ -1,0 +1,952 @@
+//! Scenario files: one TOML file per experiment family (`scenarios/*.toml`), the grid of runs
+//! it defines, and errors that name the file, line and field.
+//!
+//! # Schema
+//! ```toml
+//! name = "table1"                  # id, cited in RESULTS.md (required)
+//! description = "..."              # free text (optional, ignored when comparing scenarios)
+//! variant = "paper"                # env rules: paper (default) or reference
+//! seeds = [1, 2, 4]                # seeds of every env without its own `seeds`
+//! # reward rows, in table order; `env-reward` is the PPO env-reward baseline row
+//! rewards = ["positive", "const-positive", "negative", "const-negative", "dac", "neutral", "env-reward"]
+//! demo_episodes = 1000             # expert episodes (default 1000)
+//! eval_episodes = [20, 1000]       # [the paper's protocol, the large evaluation] per seed
+//!
+//! [envs.empty]                     # one table per env: empty, doorkey, distshift1, gotodoor, redbluedoors
+//! frames = 200000                  # frame budget (required)
+//! seeds = [1, 2, 3]                # optional: this env's seeds
+//! [envs.redbluedoors]
+//! frames = 10000000
+//! num_steps = 4096                 # optional: protocol §4's one per-env override (32768 samples/update)
+//!
+//! [train]                          # gail::GailConfig, one set for every row and env;
+//! num_envs = 8                     # missing keys take protocol §4's defaults; `frames` is per env
+//! ```
+//!
+//! Unknown keys anywhere are errors. The grid is rows x envs x seeds in that nesting order
+//! (rows as listed, envs in [`EnvKind::ALL`] order, seeds as listed): [`Scenario::runs`].
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use serde::de::{MapAccess, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize};
+
+use crate::envs::{EnvKind, Variant};
+use crate::error::{Error, Result};
+use crate::gail::minigrid::RunSpec;
+use crate::gail::GailConfig;
+use crate::rewards::RewardFn;
+
+/// The schema of a scenario file, exactly as written (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Short id of the scenario, cited in RESULTS.md.
+    pub name: String,
+    /// What the scenario is for (free text).
+    #[serde(default)]
+    pub description: String,
+    /// The env rules.
+    #[serde(default)]
+    pub variant: Variant,
+    /// Seeds of every env that does not list its own.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
+    /// Reward rows in table order: reward names (`positive`, `const-positive`, `negative`,
+    /// `const-negative`, `dac`, `neutral`, ...) or `env-reward` (the PPO baseline).
+    pub rewards: Vec<String>,
+    /// Expert episodes given to GAIL.
+    #[serde(default = "default_demo_episodes")]
+    pub demo_episodes: usize,
+    /// Evaluation episodes per seed: `[protocol, large]`. The first is the paper's protocol
+    /// (mean ± std over all trajectories), the second the large one (95% Wilson interval).
+    #[serde(default = "default_eval_episodes")]
+    pub eval_episodes: Vec<usize>,
+    /// Per-env settings, keyed by the env's short name.
+    pub envs: BTreeMap<EnvKind, EnvEntry>,
+    /// Hyperparameters shared by every run (`frames` comes from `envs`).
+    #[serde(default)]
+    pub train: GailConfig,
+}
+
+fn default_demo_episodes() -> usize {
+    1000
+}
+
+fn default_eval_episodes() -> Vec<usize> {
+    vec![20, 1000]
+}
+
+/// One `[envs.<name>]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvEntry {
+    /// Frame budget of each run on this env.
+    pub frames: u64,
+    /// This env's seeds (default: the top-level `seeds`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
+    /// Steps per env per rollout, overriding `train.num_steps`: the protocol's one per-env
+    /// setting (RedBlueDoors: 4096, i.e. 32768 samples per update with 8 envs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub num_steps: Option<usize>,
+}
+
+/// A row of the results table: a GAIL reward function, or the PPO env-reward baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Row {
+    /// GAIL with this reward.
+    Gail(RewardFn),
+    /// PPO on the environment's own reward (the sanity baseline).
+    EnvReward,
+}
+
+impl Row {
+    /// The name used in scenario files, directory names and CSVs (`positive`, `env-reward`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Row::Gail(r) => r.name(),
+            Row::EnvReward => "env-reward",
+        }
+    }
+    /// The label of the results table (`-log(1-D)`, `env reward (PPO)`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Row::Gail(r) => r.label(),
+            Row::EnvReward => "env reward (PPO)",
+        }
+    }
+    /// The GAIL reward, `None` for the baseline.
+    pub fn reward(self) -> Option<RewardFn> {
+        match self {
+            Row::Gail(r) => Some(r),
+            Row::EnvReward => None,
+        }
+    }
+}
+
+impl fmt::Display for Row {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Row {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Row, String> {
+        if s == "env-reward" {
+            return Ok(Row::EnvReward);
+        }
+        s.parse::<RewardFn>()
+            .map(Row::Gail)
+            .map_err(|e| format!("{e}, or env-reward (the PPO env-reward baseline)"))
+    }
+}
+
+/// Everything one env contributes to the grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvPlan {
+    /// The task.
+    pub env: EnvKind,
+    /// Its seeds, in order.
+    pub seeds: Vec<u64>,
+    /// The run config: `[train]` with this env's frames (and num_steps override).
+    pub config: GailConfig,
+}
+
+/// One cell of the grid: which row, env and seed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RunKey {
+    /// The results row.
+    pub row: Row,
+    /// The task.
+    pub env: EnvKind,
+    /// The seed.
+    pub seed: u64,
+}
+
+impl RunKey {
+    /// `runs/<env>/<row>/seed<S>` relative to the output directory.
+    pub fn rel_dir(&self) -> PathBuf {
+        PathBuf::from("runs")
+            .join(self.env.short_name())
+            .join(self.row.name())
+            .join(format!("seed{}", self.seed))
+    }
+}
+
+impl fmt::Display for RunKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}/seed{}", self.env, self.row, self.seed)
+    }
+}
+
+/// A validated scenario: the file plus its resolved rows and per-env plans.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The file as parsed.
+    pub file: ScenarioFile,
+    /// The rows, in table order.
+    pub rows: Vec<Row>,
+    /// The envs, in [`EnvKind::ALL`] order.
+    pub envs: Vec<EnvPlan>,
+    /// `[protocol, large]` evaluation episodes per seed.
+    pub eval_episodes: [usize; 2],
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    ///
+    /// # Errors
+    /// [`Error::Io`] when the file cannot be read; [`Error::Malformed`] (file, line, field,
+    /// what to write instead) when it is not a valid scenario.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Scenario::parse(&text, path)
+    }
+
+    /// Parses and validates scenario text; `path` only names the file in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
+        let at = |field: &str, message: String| located(path, text, field, message);
+        let mut rows = Vec::new();
+        for (i, r) in file.rewards.iter().enumerate() {
+            let row: Row = r
+                .parse()
+                .map_err(|m: String| at(&format!("rewards[{i}]"), m))?;
+            if rows.contains(&row) {
+                return Err(at(
+                    &format!("rewards[{i}]"),
+                    format!("row `{r}` is listed twice: list each reward row once"),
+                ));
+            }
+            rows.push(row);
+        }
+        if rows.is_empty() {
+            return Err(at(
+                "rewards",
+                "no reward rows: list at least one, e.g. rewards = [\"neutral\", \"env-reward\"]"
+                    .into(),
+            ));
+        }
+        if file.envs.is_empty() {
+            return Err(at(
+                "envs",
+                "no envs: add at least one table such as [envs.empty] with frames = 200000".into(),
+            ));
+        }
+        check_seeds(&file.seeds, "seeds", &at)?;
+        if has_train_frames(text) {
+            return Err(at(
+                "train.frames",
+                "the frame budget is per env: remove it from [train] and set frames in each [envs.<env>] table"
+                    .into(),
+            ));
+        }
+        let eval_episodes = match file.eval_episodes[..] {
+            [a, b] if a > 0 && b > 0 => [a, b],
+            _ => {
+                return Err(at(
+                    "eval_episodes",
+                    "give two positive episode counts [protocol, large], e.g. [20, 1000]".into(),
+                ))
+            }
+        };
+        if file.demo_episodes == 0 && rows.iter().any(|r| r.reward().is_some()) {
+            return Err(at(
+                "demo_episodes",
+                "GAIL rows need expert demonstrations: use a positive count, e.g. 1000".into(),
+            ));
+        }
+        let mut envs = Vec::new();
+        for (&env, e) in &file.envs {
+            let key = format!("envs.{}", env.short_name());
+            let seeds = match &e.seeds {
+                Some(s) => {
+                    check_seeds(s, &format!("{key}.seeds"), &at)?;
+                    s.clone()
+                }
+                None => file.seeds.clone(),
+            };
+            if seeds.is_empty() {
+                return Err(at(
+                    &key,
+                    "no seeds: add seeds = [1, 2, 3] to this table or at the top of the file"
+                        .into(),
+                ));
+            }
+            if e.frames == 0 {
+                return Err(at(
+                    &format!("{key}.frames"),
+                    "the frame budget must be positive, e.g. frames = 200000".into(),
+                ));
+            }
+            let mut config = file.train.clone();
+            config.frames = e.frames;
+            if let Some(n) = e.num_steps {
+                config.num_steps = n;
+            }
+            if let Err(err) = config.validate() {
+                let field = if e.num_steps.is_some() {
+                    format!("{key}.num_steps")
+                } else {
+                    "train".to_string()
+                };
+                return Err(at(
+                    &field,
+                    format!("{err} (for env {}): fix [train] or this override", env),
+                ));
+            }
+            envs.push(EnvPlan { env, seeds, config });
+        }
+        Ok(Scenario {
+            file,
+            rows,
+            envs,
+            eval_episodes,
+        })
+    }
+
+    /// The scenario's id.
+    pub fn name(&self) -> &str {
+        &self.file.name
+    }
+
+    /// The plan of one env, if the scenario has it.
+    pub fn plan(&self, env: EnvKind) -> Option<&EnvPlan> {
+        self.envs.iter().find(|p| p.env == env)
+    }
+
+    /// Every run, in the fixed grid order: rows (as listed) x envs ([`EnvKind::ALL`] order)
+    /// x seeds (as listed).
+    pub fn runs(&self) -> Vec<RunKey> {
+        let mut v = Vec::new();
+        for &row in &self.rows {
+            for p in &self.envs {
+                for &seed in &p.seeds {
+                    v.push(RunKey {
+                        row,
+                        env: p.env,
+                        seed,
+                    });
+                }
+            }
+        }
+        v
+    }
+
+    /// What [`crate::gail::minigrid::run`] gets for one run.
+    ///
+    /// # Panics
+    /// If `key.env` is not in the scenario (keys come from [`Scenario::runs`]).
+    pub fn spec(&self, key: &RunKey) -> RunSpec {
+        let plan = self
+            .plan(key.env)
+            .expect("run keys come from Scenario::runs");
+        RunSpec {
+            env: key.env,
+            variant: self.file.variant,
+            reward: key.row.reward(),
+            seed: key.seed,
+            config: plan.config.clone(),
+            demo_episodes: self.file.demo_episodes,
+            eval_episodes: self.eval_episodes.to_vec(),
+        }
+    }
+
+    /// Frames a run of `env` really consumes: whole updates of `batch_size` samples.
+    pub fn run_frames(&self, env: EnvKind) -> u64 {
+        self.plan(env).map_or(0, |p| {
+            p.config.num_updates(p.config.frames) * p.config.batch_size() as u64
+        })
+    }
+
+    /// Everything that decides the results (the description is left out), as JSON: two
+    /// scenarios with equal values produce the same runs.
+    pub fn identity(&self) -> serde_json::Value {
+        let envs: Vec<serde_json::Value> = self
+            .envs
+            .iter()
+            .map(|p| {
+                serde_json::json!({
+                    "env": p.env.short_name(),
+                    "seeds": p.seeds,
+                    "config": p.config,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "name": self.file.name,
+            "variant": self.file.variant.name(),
+            "rows": self.rows.iter().map(|r| r.name()).collect::<Vec<_>>(),
+            "demo_episodes": self.file.demo_episodes,
+            "eval_episodes": self.eval_episodes,
+            "envs": envs,
+        })
+    }
+}
+
+/// The first place where two JSON values differ, as `path: a vs b`.
+pub fn first_difference(a: &serde_json::Value, b: &serde_json::Value) -> Option<String> {
+    use serde_json::Value;
+    fn go(a: &Value, b: &Value, path: &str) -> Option<String> {
+        match (a, b) {
+            (Value::Object(x), Value::Object(y)) => {
+                for (k, va) in x {
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    match y.get(k) {
+                        Some(vb) => {
+                            if let Some(d) = go(va, vb, &p) {
+                                return Some(d);
+                            }
+                        }
+                        None => return Some(format!("`{p}`: {va} vs (none)")),
+                    }
+                }
+                y.keys()
+                    .find(|k| !x.contains_key(*k))
+                    .map(|k| format!("`{path}.{k}`: (none) vs {}", y[k]))
+            }
+            (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+                .iter()
+                .zip(y)
+                .enumerate()
+                .find_map(|(i, (va, vb))| go(va, vb, &format!("{path}[{i}]"))),
+            _ if a == b => None,
+            _ => Some(format!("`{path}`: {a} vs {b}")),
+        }
+    }
+    go(a, b, "")
+}
+
+fn check_seeds(seeds: &[u64], field: &str, at: &dyn Fn(&str, String) -> Error) -> Result<()> {
+    for (i, s) in seeds.iter().enumerate() {
+        if seeds[..i].contains(s) {
+            return Err(at(
+                &format!("{field}[{i}]"),
+                format!("seed {s} is listed twice: list each seed once"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Whether the text sets `frames` inside `[train]` (serde's default hides that).
+fn has_train_frames(text: &str) -> bool {
+    let Ok(doc) = toml::from_str::<toml::Table>(text) else {
+        return false;
+    };
+    doc.get("train")
+        .and_then(|t| t.as_table())
+        .is_some_and(|t| t.contains_key("frames"))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors with file, line and field.
+// ---------------------------------------------------------------------------------------------
+
+/// An error at `field` (a path such as `envs.doorkey.frames` or `rewards[2]`) of the file.
+fn located(path: &Path, text: &str, field: &str, message: String) -> Error {
+    let line = SpanIndex::parse(text)
+        .and_then(|ix| ix.span_of(field))
+        .map_or(1, |span| line_of(text, span.start));
+    Error::Malformed {
+        path: path.to_path_buf(),
+        line,
+        field: field.to_string(),
+        message,
+    }
+}
+
+/// Maps a toml error to `FILE:LINE: field `x`: message`.
+fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
+    let message = e.message().trim().to_string();
+    let start = e.span().map(|s| s.start);
+    let line = start.map_or(1, |s| line_of(text, s));
+    let mut field = match (SpanIndex::parse(text), start) {
+        (Some(ix), Some(s)) => Some(ix.path_at(s)),
+        _ => start.and_then(|s| key_on_line(text, s)),
+    };
+    // "missing field `x`" points at the table that lacks it, "unknown field `x`" and
+    // "unknown variant `x`" (an unknown env table) at the key, which has no value span.
+    let named = ["missing field `", "unknown field `", "unknown variant `"]
+        .iter()
+        .find_map(|p| message.strip_prefix(p))
+        .and_then(|m| m.split('`').next());
+    if let Some(name) = named {
+        field = Some(match field {
+            Some(f) if !f.is_empty() && !f.ends_with(name) => format!("{f}.{name}"),
+            Some(f) if !f.is_empty() => f,
+            _ => name.to_string(),
+        });
+    }
+    let hint =
+        "see the schema in the docs of `rewardbias reproduce --help` or scenarios/table1.toml";
+    match field {
+        Some(field) if !field.is_empty() => Error::Malformed {
+            path: path.to_path_buf(),
+            line,
+            field,
+            message: format!("{message} ({hint})"),
+        },
+        _ => Error::Other(format!(
+            "{}:{line}: {message} (not valid TOML; {hint})",
+            path.display()
+        )),
+    }
+}
+
+/// 1-based line of a byte offset.
+fn line_of(text: &str, offset: usize) -> usize {
+    let end = offset.min(text.len());
+    1 + text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+}
+
+/// Fallback when the text is not even valid TOML: the key assigned on the error's line,
+/// prefixed by the table header above it.
+fn key_on_line(text: &str, offset: usize) -> Option<String> {
+    let line_no = line_of(text, offset);
+    let lines: Vec<&str> = text.lines().collect();
+    let line = lines.get(line_no - 1)?;
+    let key = line.split_once('=')?.0.trim();
+    if key.is_empty() || key.contains(['[', ']', '"', '#']) {
+        return None;
+    }
+    let table = lines[..line_no - 1]
+        .iter()
+        .rev()
+        .find_map(|l| {
+            let l = l.trim();
+            l.strip_prefix('[')
+                .and_then(|l| l.split(']').next())
+                .map(|t| t.trim_matches('[').trim().to_string())
+        })
+        .unwrap_or_default();
+    Some(if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    })
+}
+
+/// Byte spans of every key and value of a TOML document, to turn an error offset into a field
+/// path and a field path into a line.
+struct SpanIndex {
+    root: SpanNode,
+}
+
+struct SpanNode {
+    span: Range<usize>,
+    kind: SpanKind,
+}
+
+enum SpanKind {
+    Leaf,
+    Table(Vec<(String, SpanNode)>),
+    Array(Vec<SpanNode>),
+}
+
+impl SpanIndex {
+    /// `None` when the text is not valid TOML.
+    fn parse(text: &str) -> Option<SpanIndex> {
+        let kind: SpanKind = toml::from_str(text).ok()?;
+        Some(SpanIndex {
+            root: SpanNode {
+                span: 0..text.len(),
+                kind,
+            },
+        })
+    }
+
+    /// The path of the innermost value containing `offset`.
+    fn path_at(&self, offset: usize) -> String {
+        let mut path = String::new();
+        let mut node = &self.root;
+        loop {
+            match &node.kind {
+                SpanKind::Leaf => break,
+                SpanKind::Table(entries) => {
+                    match entries.iter().find(|(_, v)| v.span.contains(&offset)) {
+                        Some((key, v)) => {
+                            if !path.is_empty() {
+                                path.push('.');
+                            }
+                            path.push_str(key);
+                            node = v;
+                        }
+                        None => break,
+                    }
+                }
+                SpanKind::Array(items) => match items.iter().position(|v| v.span.contains(&offset))
+                {
+                    Some(i) => {
+                        path.push_str(&format!("[{i}]"));
+                        node = &items[i];
+                    }
+                    None => break,
+                },
+            }
+        }
+        path
+    }
+
+    /// The span of the value at `path` (`a.b[2].c`), or of its deepest existing ancestor.
+    fn span_of(&self, path: &str) -> Option<Range<usize>> {
+        let mut node = &self.root;
+        let mut span = None;
+        for part in path.split('.') {
+            let (key, indices) = match part.find('[') {
+                Some(i) => (&part[..i], &part[i..]),
+                None => (part, ""),
+            };
+            let SpanKind::Table(entries) = &node.kind else {
+                break;
+            };
+            let Some((_, v)) = entries.iter().find(|(k, _)| k == key) else {
+                break;
+            };
+            span = Some(v.span.clone());
+            node = v;
+            for idx in indices
+                .split(['[', ']'])
+                .filter(|s| !s.is_empty())
+                .filter_map(|s| s.parse::<usize>().ok())
+            {
+                let SpanKind::Array(items) = &node.kind else {
+                    break;
+                };
+                let Some(item) = items.get(idx) else { break };
+                span = Some(item.span.clone());
+                node = item;
+            }
+        }
+        span
+    }
+}
+
+// `toml::Spanned` fails on tables created implicitly by a dotted header (`[envs.empty]`
+// creates `envs` without a span). So spans are requested the way `toml::Spanned` requests them
+// (serde_spanned's private struct name and fields, stable within toml 0.8; the unit tests
+// below fail loudly should that change), and a value that answers without a span is read as a
+// plain table or value instead of failing.
+const SPANNED_NAME: &str = "$__serde_spanned_private_Spanned";
+const SPANNED_START: &str = "$__serde_spanned_private_start";
+const SPANNED_END: &str = "$__serde_spanned_private_end";
+const SPANNED_VALUE: &str = "$__serde_spanned_private_value";
+const SPANNED_FIELDS: &[&str] = &[SPANNED_START, SPANNED_END, SPANNED_VALUE];
+
+impl<'de> Deserialize<'de> for SpanNode {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<SpanNode, D::Error> {
+        d.deserialize_struct(SPANNED_NAME, SPANNED_FIELDS, NodeVisitor)
+    }
+}
+
+impl<'de> Deserialize<'de> for SpanKind {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<SpanKind, D::Error> {
+        d.deserialize_any(KindVisitor)
+    }
+}
+
+/// The span of a table without one: from its first to its last child.
+fn hull(entries: &[(String, SpanNode)]) -> Range<usize> {
+    let lo = entries.iter().map(|(_, v)| v.span.start).min().unwrap_or(0);
+    let hi = entries.iter().map(|(_, v)| v.span.end).max().unwrap_or(0);
+    lo..hi
+}
+
+fn unspanned(kind: SpanKind) -> SpanNode {
+    let span = match &kind {
+        SpanKind::Table(e) => hull(e),
+        _ => 0..0,
+    };
+    SpanNode { span, kind }
+}
+
+struct NodeVisitor;
+
+macro_rules! leaf {
+    ($($f:ident: $t:ty),*) => {
+        $(fn $f<E: serde::de::Error>(self, _: $t) -> std::result::Result<Self::Value, E> {
+            Ok(Self::Value::from(SpanKind::Leaf))
+        })*
+    };
+}
+
+impl From<SpanKind> for SpanNode {
+    fn from(k: SpanKind) -> SpanNode {
+        unspanned(k)
+    }
+}
+
+impl<'de> Visitor<'de> for NodeVisitor {
+    type Value = SpanNode;
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("any TOML value")
+    }
+    leaf!(visit_bool: bool, visit_i64: i64, visit_u64: u64, visit_f64: f64, visit_str: &str);
+    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<SpanNode, A::Error> {
+        KindVisitor.visit_seq(seq).map(unspanned)
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<SpanNode, A::Error> {
+        let Some(first) = map.next_key::<String>()? else {
+            return Ok(unspanned(SpanKind::Table(Vec::new())));
+        };
+        if first != SPANNED_START {
+            let mut entries = vec![(first, map.next_value::<SpanNode>()?)];
+            while let Some(k) = map.next_key::<String>()? {
+                entries.push((k, map.next_value::<SpanNode>()?));
+            }
+            return Ok(unspanned(SpanKind::Table(entries)));
+        }
+        let start: usize = map.next_value()?;
+        let mut end = start;
+        let mut kind = SpanKind::Leaf;
+        while let Some(k) = map.next_key::<String>()? {
+            if k == SPANNED_END {
+                end = map.next_value()?;
+            } else {
+                kind = map.next_value::<SpanKind>()?;
+            }
+        }
+        Ok(SpanNode {
+            span: start..end,
+            kind,
+        })
+    }
+}
+
+struct KindVisitor;
+
+impl<'de> Visitor<'de> for KindVisitor {
+    type Value = SpanKind;
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("any TOML value")
+    }
+    leaf!(visit_bool: bool, visit_i64: i64, visit_u64: u64, visit_f64: f64, visit_str: &str);
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<SpanKind, A::Error> {
+        let mut items = Vec::new();
+        while let Some(v) = seq.next_element::<SpanNode>()? {
+            items.push(v);
+        }
+        Ok(SpanKind::Array(items))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<SpanKind, A::Error> {
+        let mut entries = Vec::new();
+        while let Some(k) = map.next_key::<String>()? {
+            entries.push((k, map.next_value::<SpanNode>()?));
+        }
+        Ok(SpanKind::Table(entries))
+    }
+}
+
+/// `i/n`: the `i`-th of `n` interleaved parts of the grid (1-based): grid index `k` belongs to
+/// shard `i` iff `k % n == i - 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// 1..=count.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole grid.
+    pub const ALL: Shard = Shard { index: 1, count: 1 };
+
+    /// Whether grid index `k` belongs to this shard.
+    pub fn contains(self, k: usize) -> bool {
+        k % self.count == self.index - 1
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Shard, String> {
+        let bad = || format!("--shard '{s}': use i/n with 1 <= i <= n, e.g. --shard 1/3");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if index == 0 || count == 0 || index > count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = r#"
+name = "t"
+seeds = [1, 2]
+rewards = ["neutral", "env-reward"]
+
+[envs.empty]
+frames = 1000
+
+[envs.redbluedoors]
+frames = 2000
+num_steps = 64
+seeds = [4]
+
+[train]
+num_envs = 2
+num_steps = 32
+num_minibatches = 2
+disc_batch_size = 16
+"#;
+
+    fn err(text: &str) -> String {
+        Scenario::parse(text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn grid_order_and_overrides() {
+        let s = Scenario::parse(OK, Path::new("s.toml")).unwrap();
+        let runs: Vec<String> = s.runs().iter().map(|k| k.to_string()).collect();
+        assert_eq!(
+            runs,
+            [
+                "empty/neutral/seed1",
+                "empty/neutral/seed2",
+                "redbluedoors/neutral/seed4",
+                "empty/env-reward/seed1",
+                "empty/env-reward/seed2",
+                "redbluedoors/env-reward/seed4",
+            ]
+        );
+        let spec = s.spec(&s.runs()[2]);
+        assert_eq!(spec.config.num_steps, 64);
+        assert_eq!(spec.config.frames, 2000);
+        assert_eq!(spec.eval_episodes, vec![20, 1000]);
+        assert_eq!(s.spec(&s.runs()[0]).config.num_steps, 32);
+        assert_eq!(s.run_frames(EnvKind::Empty), 960);
+    }
+
+    #[test]
+    fn unknown_train_field_names_line_and_field() {
+        let e = err(&OK.replace("num_envs = 2", "num_envz = 2"));
+        assert!(
+            e.starts_with("s.toml:15: field `train.num_envz`: unknown field"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn wrong_type_names_line_and_field() {
+        let e = err(&OK.replace("frames = 2000", "frames = \"lots\""));
+        assert!(
+            e.starts_with("s.toml:10: field `envs.redbluedoors.frames`:"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unknown_reward_names_its_index() {
+        let e = err(&OK.replace("\"neutral\", ", "\"neutral\",\n  \"postive\", "));
+        assert!(
+            e.starts_with("s.toml:5: field `rewards[1]`: unknown reward `postive`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn span_index_finds_fields_under_dotted_headers() {
+        let ix = SpanIndex::parse(OK).expect("the span index reads valid TOML");
+        let line = |p: &str| line_of(OK, ix.span_of(p).unwrap().start);
+        assert_eq!(line("envs.redbluedoors.num_steps"), 11);
+        assert_eq!(line("seeds[1]"), 3);
+        assert_eq!(line("train.num_envs"), 15);
+        assert_eq!(
+            ix.path_at(OK.find("64").unwrap()),
+            "envs.redbluedoors.num_steps"
+        );
+        assert_eq!(ix.path_at(OK.find("\"env-reward\"").unwrap()), "rewards[1]");
+    }
+
+    #[test]
+    fn unknown_env_names_the_table() {
+        let e = err(&OK.replace("[envs.empty]", "[envs.emtpy]"));
+        assert!(
+            e.starts_with("s.toml:6: field `envs.emtpy`: unknown variant `emtpy`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn missing_frames_names_the_table() {
+        let e = err(&OK.replace("frames = 1000\n", ""));
+        assert!(
+            e.contains("field `envs.empty.frames`: missing field"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn frames_in_train_is_refused() {
+        let e = err(&OK.replace("num_envs = 2", "num_envs = 2\nframes = 5"));
+        assert!(
+            e.starts_with("s.toml:16: field `train.frames`: the frame budget is per env"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn bad_config_names_the_override() {
+        let e = err(&OK.replace("num_steps = 64", "num_steps = 7"));
+        assert!(e.contains("field `envs.redbluedoors.num_steps`"), "{e}");
+    }
+
+    #[test]
+    fn syntax_error_names_the_line() {
+        let e = err(&OK.replace("frames = 1000", "frames = = 1000"));
+        assert!(e.starts_with("s.toml:7: field `envs.empty.frames`:"), "{e}");
+    }
+
+    #[test]
+    fn shard_parsing_and_partition() {
+        assert_eq!("2/3".parse::<Shard>(), Ok(Shard { index: 2, count: 3 }));
+        assert!("0/3".parse::<Shard>().is_err());
+        assert!("4/3".parse::<Shard>().is_err());
+        assert!("x".parse::<Shard>().is_err());
+        for n in 1..6 {
+            for k in 0..40 {
+                let owners = (1..=n)
+                    .filter(|&i| Shard { index: i, count: n }.contains(k))
+                    .count();
+                assert_eq!(owners, 1);
+            }
+        }
+    }
+
+    #[test]
+    fn identity_ignores_the_description() {
+        let a = Scenario::parse(OK, Path::new("a")).unwrap();
+        let b = Scenario::parse(&format!("description = \"x\"\n{OK}"), Path::new("b")).unwrap();
+        assert_eq!(a.identity(), b.identity());
+        let c =
+            Scenario::parse(&OK.replace("frames = 1000", "frames = 999"), Path::new("c")).unwrap();
+        let d = first_difference(&a.identity(), &c.identity()).unwrap();
+        assert!(d.starts_with("`envs[0].config.frames`: 1000 vs 999"), "{d}");
+    }
+}
