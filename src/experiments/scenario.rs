@@ -468,7 +468,7 @@ fn located(path: &Path, text: &str, field: &str, message: String) -> Error {
 
 /// Maps a toml error to `FILE:LINE: field `x`: message`.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
-    let message = e.message().trim().to_string();
+    let message = e.message().trim().replace('\n', ": ");
     let start = e.span().map(|s| s.start);
     let line = start.map_or(1, |s| line_of(text, s));
     let mut field = match (SpanIndex::parse(text), start) {
@@ -489,7 +489,7 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         });
     }
     let hint =
-        "see the schema in the docs of `rewardbias reproduce --help` or scenarios/table1.toml";
+        "the schema is in `rewardbias reproduce --help`, a full example in scenarios/table1.toml";
     match field {
         Some(field) if !field.is_empty() => Error::Malformed {
             path: path.to_path_buf(),
