@@ -1,11 +1,38 @@
 //! The learner on the real MiniGrid tasks: features, expert demonstrations and one run.
 //!
 //! INTERFACE CONTRACT (shared by the `gail` and `experiments` work):
-//! [`RunSpec`] -> [`run`] -> [`RunOutput`]. The body of [`run`] is being written.
+//! [`RunSpec`] -> [`run`] -> [`RunOutput`].
+//!
+//! - [`features`]: the one feature map of every env and reward row ([`FeatureMap`]).
+//! - [`demos`]: the exact shortest-path expert, its JSONL file format, and [`Demos`].
+//! - [`MiniGridEnv`]: a MiniGrid env as a [`LearnEnv`].
+//! - [`run`]: one training run and its final evaluations.
+//!
+//! # Seeds
+//! - Learner: `gail::train` with the run seed (env `e` draws its actions and layout seeds
+//!   from ChaCha8 stream `e` of the run seed, see [`crate::gail::train`]).
+//! - Layouts: a drawn 64-bit seed `x` becomes the `reset` seed `2^63 | (x >> 2)` while
+//!   training and `2^63 | 2^62 | (x >> 2)` while evaluating ([`SeedUse`]); demonstrations use
+//!   `1_000_000 + i` ([`demos::DEMO_SEED_BASE`]). The three sets of seeds are disjoint by
+//!   construction (the layouts are not: the tasks have few).
+//! - Evaluation `k` (of `RunSpec::eval_episodes`) runs [`evaluate`] with the ChaCha8 seed
+//!   [`eval_seed`]`(seed, k)`, so the evaluations of a run are independent of each other and
+//!   of training.
 
-use crate::envs::{EnvKind, Variant};
+pub mod demos;
+pub mod features;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+pub use features::FeatureMap;
+
+use crate::envs::{Action, Env, EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};
-use crate::gail::{Evaluation, GailConfig, UpdateStats};
+use crate::gail::{
+    evaluate, train_with_progress, Demos, Evaluation, GailConfig, GailError, GailReward, LearnEnv,
+    RewardSpec, UpdateStats,
+};
 use crate::rewards::RewardFn;
 
 /// One training run.
@@ -36,8 +63,187 @@ pub struct RunOutput {
     pub evals: Vec<Evaluation>,
 }
 
+/// The paper's frame budget of a task (protocol §4): Empty 2e5, DoorKey 1e6, DistShift1 1e6,
+/// GoToDoor 5e6, RedBlueDoors 1e7.
+pub fn paper_frames(kind: EnvKind) -> u64 {
+    match kind {
+        EnvKind::Empty => 200_000,
+        EnvKind::DoorKey | EnvKind::DistShift1 => 1_000_000,
+        EnvKind::GoToDoor => 5_000_000,
+        EnvKind::RedBlueDoors => 10_000_000,
+    }
+}
+
+/// The paper's steps per env per rollout (protocol §4): 2048, RedBlueDoors 4096 (8 envs, so
+/// 16384 and 32768 samples per update).
+pub fn paper_num_steps(kind: EnvKind) -> usize {
+    match kind {
+        EnvKind::RedBlueDoors => 4096,
+        _ => 2048,
+    }
+}
+
+/// What a layout seed is used for; the reset seed is made from the drawn seed so that the
+/// uses never share a seed (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SeedUse {
+    /// Training rollouts: `2^63 | (x >> 2)`.
+    Train,
+    /// Evaluation episodes: `2^63 | 2^62 | (x >> 2)`.
+    Eval,
+}
+
+impl SeedUse {
+    /// The `reset` seed for a drawn 64-bit value `x`.
+    pub fn reset_seed(self, x: u64) -> u64 {
+        match self {
+            SeedUse::Train => (1 << 63) | (x >> 2),
+            SeedUse::Eval => (3 << 62) | (x >> 2),
+        }
+    }
+}
+
+/// The ChaCha8 seed of evaluation `k` of a run with seed `seed`: a splitmix64 hash of both,
+/// distinct for distinct `(seed, k)` in practice and unrelated to the training streams.
+pub fn eval_seed(seed: u64, k: usize) -> u64 {
+    let mut z = seed ^ 0xE7A1_0000_0000_0000u64.wrapping_add(k as u64);
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A MiniGrid env seen through the shared [`FeatureMap`].
+#[derive(Clone, Debug)]
+pub struct MiniGridEnv {
+    /// The env (its state is the current state of the episode).
+    pub env: Env,
+    map: Arc<FeatureMap>,
+    seeds: SeedUse,
+}
+
+impl MiniGridEnv {
+    /// An env of `spec` (with its shared feature map) whose layouts are drawn for `seeds`.
+    pub fn new(spec: EnvSpec, seeds: SeedUse) -> Self {
+        Self::with_map(FeatureMap::for_spec(spec), seeds)
+    }
+
+    /// An env of the map's spec.
+    pub fn with_map(map: Arc<FeatureMap>, seeds: SeedUse) -> Self {
+        Self {
+            env: Env::new(map.spec()),
+            map,
+            seeds,
+        }
+    }
+
+    /// The feature map.
+    pub fn map(&self) -> &Arc<FeatureMap> {
+        &self.map
+    }
+}
+
+impl LearnEnv for MiniGridEnv {
+    fn n_features(&self) -> usize {
+        self.map.n_features()
+    }
+
+    fn reset(&mut self, seed: u64) {
+        self.env.reset(Some(self.seeds.reset_seed(seed)));
+    }
+
+    #[inline]
+    fn step(&mut self, action: u8) -> (f64, bool, bool) {
+        let a = Action::from_index(action).expect("the learner draws actions 0..7");
+        let o = self.env.step(a);
+        (o.reward, o.terminated, o.truncated)
+    }
+
+    #[inline]
+    fn features(&self, out: &mut Vec<u32>) {
+        self.map.features(&self.env.state, out)
+    }
+
+    fn max_steps(&self) -> u32 {
+        self.env.spec.max_steps()
+    }
+}
+
+/// The learner's demonstrations of `spec`: the first `n` expert episodes
+/// ([`demos::expert_episodes`]) under the env's feature map, built once per process.
+pub fn expert_demos(spec: EnvSpec, n: usize) -> Arc<Demos> {
+    type Cache = Mutex<HashMap<(EnvSpec, usize), Arc<Demos>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let cache = CACHE.get_or_init(Default::default);
+    if let Some(d) = cache.lock().expect("demo cache").get(&(spec, n)) {
+        return d.clone();
+    }
+    let map = FeatureMap::for_spec(spec);
+    let d = Arc::new(demos::to_demos(&demos::expert_episodes(spec, n), &map));
+    cache
+        .lock()
+        .expect("demo cache")
+        .entry((spec, n))
+        .or_insert(d)
+        .clone()
+}
+
+fn gail_error(e: GailError) -> Error {
+    match e {
+        GailError::InvalidConfig(_) => Error::Usage(e.to_string()),
+        _ => Error::Other(e.to_string()),
+    }
+}
+
 /// Trains and evaluates one run, calling `on_update` after every PPO update.
+///
+/// - Env reward (`reward == None`): plain PPO on the env's reward.
+/// - GAIL rows: the reward of the logit from [`RewardFn::from_logit`]; the two constant rows
+///   freeze the zero-initialised discriminator (D = 0.5, learning rate 0); DAC trains with
+///   the positive reward and the on-policy absorbing state (protocol §3).
+/// - Demonstrations: [`expert_demos`]`(spec, demo_episodes)` (ignored by the env-reward run).
+/// - Evaluation: for each `eval_episodes[k]`, [`evaluate`] of the final policy with the
+///   ChaCha8 seed [`eval_seed`]`(seed, k)` on evaluation layouts ([`SeedUse::Eval`]).
 pub fn run(spec: &RunSpec, on_update: impl FnMut(&UpdateStats)) -> Result<RunOutput> {
-    let _ = (spec, on_update);
-    Err(Error::Other("gail::minigrid::run is not written yet".into()))
+    spec.config.validate().map_err(gail_error)?;
+    let env_spec = EnvSpec::new(spec.env, spec.variant);
+    if spec.reward.is_some() && spec.demo_episodes == 0 {
+        return Err(Error::Usage(
+            "a GAIL run needs expert demonstrations: set demo_episodes > 0 (e.g. 1000)".into(),
+        ));
+    }
+    let map = FeatureMap::for_spec(env_spec);
+    let demos = match spec.reward {
+        None => Arc::new(Demos::new()),
+        Some(_) => expert_demos(env_spec, spec.demo_episodes),
+    };
+    let from_logit = |h: f64| spec.reward.map_or(0.0, |r| r.from_logit(h));
+    let reward = match spec.reward {
+        None => RewardSpec::Env,
+        Some(r) => RewardSpec::Gail(GailReward {
+            from_logit: &from_logit,
+            frozen: r.frozen_discriminator(),
+            absorbing: r == RewardFn::Dac,
+        }),
+    };
+    let res = train_with_progress(
+        &spec.config,
+        || MiniGridEnv::with_map(map.clone(), SeedUse::Train),
+        reward,
+        &demos,
+        spec.seed,
+        on_update,
+    )
+    .map_err(gail_error)?;
+    let mut eval_env = MiniGridEnv::with_map(map.clone(), SeedUse::Eval);
+    let evals = spec
+        .eval_episodes
+        .iter()
+        .enumerate()
+        .map(|(k, &n)| evaluate(&res.policy, &mut eval_env, n, eval_seed(spec.seed, k)))
+        .collect();
+    Ok(RunOutput {
+        curve: res.stats,
+        evals,
+    })
 }

@@ -20,7 +20,10 @@ pub fn prop_config() -> ProptestConfig {
 
 /// The shared proptest configuration with a given number of cases.
 pub fn prop_config_with(cases: u32) -> ProptestConfig {
-    ProptestConfig { cases, ..prop_config() }
+    ProptestConfig {
+        cases,
+        ..prop_config()
+    }
 }
 
 /// `n / d` as a rational.

@@ -1,0 +1,485 @@
+//! The state features of the linear learner on the MiniGrid tasks: one definition for every
+//! env and every reward row.
+//!
+//! # Definition
+//! The input is the fully observed grid of protocol §2 (`FullyObsWrapper`: the grid with the
+//! agent's cell replaced by `(agent, 0, direction)`; the carried object and the mission are not
+//! shown). Write `(ax, ay, d)` for the agent's pose and `content(c) = (class, colour, state)`
+//! for cell `c` of that encoding. All features are binary; four groups:
+//!
+//! - **A. base one-hot (protocol §2)**, per cell `c`: `class(c) = k` for every class `k` but
+//!   *empty*; `colour(c) = col` for door cells, in the two colour envs (GoToDoor,
+//!   RedBlueDoors) only; `state(c) = s` for `s` in 1..=3 (door closed/locked, agent direction
+//!   south/west/north). Exact reductions of the one-hot, for a linear model with a bias:
+//!   *empty* and state 0 are the dropped reference categories of their one-hots, and the
+//!   colour of every non-door cell is fixed by its class (walls grey, goal green, lava red,
+//!   empty and agent 0), so its colour slots are linear combinations of class slots.
+//! - **B. egocentric objects x phase**: for every cell `c` that holds an *object* (any class
+//!   but empty, wall and agent: goal, lava, key, door here), the conjunction of its content
+//!   `(class, colour in the colour envs, state)`, its offset from the agent in the agent's frame
+//!   `(forward, right) = ((c - a) . f, (c - a) . r)` with `f = DIR_TO_VEC[d]` and `r = (-f.y,
+//!   f.x)` (so "one ahead" is `(1, 0)` whatever the direction), and the phase below. This is
+//!   what lets a linear policy steer towards (or away from) a goal, key or door wherever it is.
+//! - **C. pose x phase**: the agent's absolute `(ax, ay, d)` crossed with the phase.
+//! - **D. front x phase**: the content of the cell in front of the agent (any class, empty and
+//!   wall included) crossed with the phase.
+//!
+//! The **phase** summarises the progress of the task as seen on the grid, in three bits:
+//! `p = k + 2 o + 4 u` with `k` = the env has keys and none is on the grid (the key is
+//! carried), `o` = an open door is visible, `u` = fewer doors are visible than the env has
+//! (the agent stands in a doorway, hiding it).
+//!
+//! Nothing here depends on the reward row; the feature vector of a state is a function of the
+//! full-grid observation only.
+//!
+//! # Instantiation (exact, per env)
+//! The definition gives a *virtual* index space per env, sized by its grid (W x H cells,
+//! offsets in `[-R, R]^2` with `R = max(W, H) - 1`). [`FeatureMap::new`] enumerates every
+//! state the env can reach from its exact initial distribution (all layouts, breadth first
+//! with [`EnvState::step`], time excluded) and keeps the virtual features that are active in
+//! some but not all of them, numbered in virtual order. Both reductions are exact for a linear
+//! model with a per-action bias: a feature that is never active has no effect, and one that is
+//! always active (outer walls, the fixed goal of Empty and DoorKey, DistShift's lava) is the
+//! bias. The DAC absorbing input is the learner's extra index `n_features` (not part of the map).
+//!
+//! Sizes and active counts per env (paper variant; see the `learn_features` test and the
+//! module docs of [`super`] for the measured table).
+
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use crate::envs::grid::{obj, DIR_TO_VEC};
+use crate::envs::{support, Action, Cell, EnvKind, EnvSpec, EnvState};
+
+/// Number of phases (3 bits).
+pub const N_PHASES: usize = 8;
+/// Number of MiniGrid object classes (indices 0..=10).
+const N_CLASSES: usize = 11;
+/// Colours.
+const N_COLOURS: usize = 6;
+/// Base class slots: every class from wall (2) to agent (10); unseen and empty have none.
+const N_BASE_CLASSES: usize = 9;
+/// Object classes of group B, by class index (FLOOR..=LAVA minus WALL/EMPTY/AGENT).
+const OBJECT_CLASSES: [u8; 7] = [
+    obj::FLOOR,
+    obj::DOOR,
+    obj::KEY,
+    obj::BALL,
+    obj::BOX,
+    obj::GOAL,
+    obj::LAVA,
+];
+/// States of an object (door open/closed/locked; 0 for the others).
+const N_OBJ_STATES: usize = 3;
+
+/// The four feature groups, in virtual-index order.
+pub const GROUPS: [&str; 4] = [
+    "base",
+    "ego_object_x_phase",
+    "pose_x_phase",
+    "front_x_phase",
+];
+
+/// The feature map of one env: the definition (module docs) instantiated on its grid and
+/// reduced to the features its reachable states use.
+#[derive(Debug)]
+pub struct FeatureMap {
+    spec: EnvSpec,
+    width: usize,
+    height: usize,
+    colour_env: bool,
+    n_cols: usize,
+    env_has_key: bool,
+    env_doors: u8,
+    radius: i32,
+    obj_slot: [u8; N_CLASSES],
+    /// Start of each virtual group: base class, base colour, base state, ego, pose, front, end.
+    off: [usize; 7],
+    /// Virtual index -> feature index, `u32::MAX` for dropped features.
+    remap: Vec<u32>,
+    n_features: usize,
+    /// Kept features per group (base, ego, pose, front).
+    group_sizes: [usize; 4],
+    /// Reachable non-terminal states enumerated.
+    n_states: usize,
+}
+
+/// Summary of a feature map, for documentation and reports.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FeatureSummary {
+    /// Short env name.
+    pub env: String,
+    /// Variant name.
+    pub variant: String,
+    /// Kept features (the learner's `n_features`).
+    pub n_features: usize,
+    /// Kept features per group, in [`GROUPS`] order.
+    pub group_sizes: [usize; 4],
+    /// Size of the virtual index space before the exact reductions.
+    pub n_virtual: usize,
+    /// Reachable non-terminal states enumerated.
+    pub n_states: usize,
+    /// Fewest active features of a reachable state.
+    pub active_min: usize,
+    /// Mean active features over the reachable states (each counted once per layout it is
+    /// reached from).
+    pub active_mean: f64,
+    /// Most active features of a reachable state.
+    pub active_max: usize,
+}
+
+impl FeatureMap {
+    /// The map of `spec`, built once per process and shared.
+    pub fn for_spec(spec: EnvSpec) -> Arc<FeatureMap> {
+        static CACHE: OnceLock<Mutex<HashMap<EnvSpec, Arc<FeatureMap>>>> = OnceLock::new();
+        let cache = CACHE.get_or_init(Default::default);
+        if let Some(m) = cache.lock().expect("feature cache").get(&spec) {
+            return m.clone();
+        }
+        // Built outside the lock: two threads may both build, with identical results.
+        let m = Arc::new(FeatureMap::new(spec));
+        cache
+            .lock()
+            .expect("feature cache")
+            .entry(spec)
+            .or_insert(m)
+            .clone()
+    }
+
+    /// Instantiates the definition on `spec` (enumerating its reachable states).
+    pub fn new(spec: EnvSpec) -> FeatureMap {
+        let (width, height) = spec.grid_size();
+        let colour_env = matches!(spec.kind, EnvKind::GoToDoor | EnvKind::RedBlueDoors);
+        let n_cols = if colour_env { N_COLOURS } else { 1 };
+        let radius = width.max(height) as i32 - 1;
+        let side = (2 * radius + 1) as usize;
+        let mut obj_slot = [u8::MAX; N_CLASSES];
+        for (i, &k) in OBJECT_CLASSES.iter().enumerate() {
+            obj_slot[k as usize] = i as u8;
+        }
+        let cells = width * height;
+        let sizes = [
+            cells * N_BASE_CLASSES,
+            if colour_env { cells * N_COLOURS } else { 0 },
+            cells * 3,
+            OBJECT_CLASSES.len() * n_cols * N_OBJ_STATES * side * side * N_PHASES,
+            cells * 4 * N_PHASES,
+            N_CLASSES * n_cols * N_OBJ_STATES * N_PHASES,
+        ];
+        let mut off = [0usize; 7];
+        for g in 0..6 {
+            off[g + 1] = off[g] + sizes[g];
+        }
+        let n_virtual = off[6];
+        let mut map = FeatureMap {
+            spec,
+            width,
+            height,
+            colour_env,
+            n_cols,
+            env_has_key: false,
+            env_doors: 0,
+            radius,
+            obj_slot,
+            off,
+            remap: (0..n_virtual as u32).collect(),
+            n_features: n_virtual,
+            group_sizes: [0; 4],
+            n_states: 0,
+        };
+
+        // The env's object set, from its initial layouts.
+        let mut keys = 0u8;
+        let mut doors = 0u8;
+        support::for_each_initial_state(spec, |init| {
+            let count = |k: u8| init.state.grid.cells.iter().filter(|c| c.kind == k).count() as u8;
+            keys = keys.max(count(obj::KEY));
+            doors = doors.max(count(obj::DOOR));
+        });
+        map.env_has_key = keys > 0;
+        map.env_doors = doors;
+
+        // Count, per virtual feature, the reachable states where it is active.
+        let mut counts = vec![0u32; n_virtual];
+        let mut n_states = 0usize;
+        for_each_reachable_state(spec, |s| {
+            map.virtual_features(s, |v| counts[v] += 1);
+            n_states += 1;
+        });
+        let mut next = 0u32;
+        let mut group_sizes = [0usize; 4];
+        for (v, &c) in counts.iter().enumerate() {
+            if c > 0 && (c as usize) < n_states {
+                map.remap[v] = next;
+                next += 1;
+                let g = match v {
+                    _ if v < off[3] => 0,
+                    _ if v < off[4] => 1,
+                    _ if v < off[5] => 2,
+                    _ => 3,
+                };
+                group_sizes[g] += 1;
+            } else {
+                map.remap[v] = u32::MAX;
+            }
+        }
+        map.n_features = next as usize;
+        map.group_sizes = group_sizes;
+        map.n_states = n_states;
+        map
+    }
+
+    /// The env this map belongs to.
+    pub fn spec(&self) -> EnvSpec {
+        self.spec
+    }
+
+    /// Number of kept features (indices `0..n_features`).
+    pub fn n_features(&self) -> usize {
+        self.n_features
+    }
+
+    /// Sizes, state count and active counts (enumerates the reachable states again).
+    pub fn summary(&self) -> FeatureSummary {
+        let (mut amin, mut asum, mut amax) = (usize::MAX, 0usize, 0usize);
+        let mut f = Vec::new();
+        for_each_reachable_state(self.spec, |s| {
+            f.clear();
+            self.features(s, &mut f);
+            amin = amin.min(f.len());
+            amax = amax.max(f.len());
+            asum += f.len();
+        });
+        FeatureSummary {
+            env: self.spec.kind.short_name().to_string(),
+            variant: self.spec.variant.name().to_string(),
+            n_features: self.n_features,
+            group_sizes: self.group_sizes,
+            n_virtual: self.off[6],
+            n_states: self.n_states,
+            active_min: amin,
+            active_mean: asum as f64 / self.n_states.max(1) as f64,
+            active_max: amax,
+        }
+    }
+
+    /// Appends the active feature indices of `s` to `out`, in increasing group order, without
+    /// duplicates (each index below [`Self::n_features`]).
+    #[inline]
+    pub fn features(&self, s: &EnvState, out: &mut Vec<u32>) {
+        let remap = &self.remap;
+        self.virtual_features(s, |v| {
+            // Every state the env can reach was enumerated, so a feature the enumeration never
+            // saw is never active: skipping an unknown one is the same as it being dropped.
+            if let Some(&i) = remap.get(v) {
+                if i != u32::MAX {
+                    out.push(i);
+                }
+            }
+        });
+    }
+
+    /// Calls `emit` with every active virtual index of `s` (see the module docs).
+    #[inline]
+    fn virtual_features(&self, s: &EnvState, mut emit: impl FnMut(usize)) {
+        let (w, h) = (self.width, self.height);
+        let (ax, ay) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
+        let d = s.agent_dir as usize;
+        let agent = Cell {
+            kind: obj::AGENT,
+            color: 0,
+            state: s.agent_dir,
+        };
+        // Objects seen, for group B (at most a handful per state in these tasks).
+        let mut objects: [(u8, u8, Cell); 16] = [(0, 0, Cell::EMPTY); 16];
+        let mut n_obj = 0usize;
+        let (mut keys, mut doors, mut open_doors) = (0u8, 0u8, 0u8);
+        for y in 0..h {
+            for x in 0..w {
+                let c = if (x, y) == (ax, ay) {
+                    agent
+                } else {
+                    s.grid.get(x, y)
+                };
+                if c.kind <= obj::EMPTY {
+                    continue;
+                }
+                let cell = y * w + x;
+                // A. base one-hot.
+                emit(self.off[0] + cell * N_BASE_CLASSES + (c.kind - obj::WALL) as usize);
+                if self.colour_env && c.kind == obj::DOOR {
+                    emit(self.off[1] + cell * N_COLOURS + c.color as usize);
+                }
+                if c.state > 0 {
+                    emit(self.off[2] + cell * 3 + (c.state - 1) as usize);
+                }
+                match c.kind {
+                    obj::KEY => keys += 1,
+                    obj::DOOR => {
+                        doors += 1;
+                        open_doors += u8::from(c.state == crate::envs::grid::door::OPEN);
+                    }
+                    _ => {}
+                }
+                if self.obj_slot[c.kind as usize] != u8::MAX && n_obj < objects.len() {
+                    objects[n_obj] = (x as u8, y as u8, c);
+                    n_obj += 1;
+                }
+            }
+        }
+        let phase = usize::from(self.env_has_key && keys == 0)
+            + 2 * usize::from(open_doors > 0)
+            + 4 * usize::from(doors < self.env_doors);
+
+        // B. egocentric objects x phase.
+        let (fx, fy) = DIR_TO_VEC[d];
+        let (rx, ry) = (-fy, fx);
+        let r = self.radius;
+        let side = (2 * r + 1) as usize;
+        for &(x, y, c) in &objects[..n_obj] {
+            let (dx, dy) = (x as i32 - ax as i32, y as i32 - ay as i32);
+            let fwd = dx * fx + dy * fy;
+            let right = dx * rx + dy * ry;
+            let offset = (fwd + r) as usize * side + (right + r) as usize;
+            let col = if self.colour_env { c.color as usize } else { 0 };
+            let ty = (self.obj_slot[c.kind as usize] as usize * self.n_cols + col) * N_OBJ_STATES
+                + (c.state as usize).min(N_OBJ_STATES - 1);
+            emit(self.off[3] + (ty * side * side + offset) * N_PHASES + phase);
+        }
+
+        // C. pose x phase.
+        emit(self.off[4] + ((ay * w + ax) * 4 + d) * N_PHASES + phase);
+
+        // D. front x phase.
+        let front = s.grid.get_or_wall(ax as i32 + fx, ay as i32 + fy);
+        let col = if self.colour_env {
+            front.color as usize
+        } else {
+            0
+        };
+        let ty = (front.kind as usize * self.n_cols + col) * N_OBJ_STATES
+            + (front.state as usize).min(N_OBJ_STATES - 1);
+        emit(self.off[5] + ty * N_PHASES + phase);
+    }
+}
+
+/// Calls `f` once for every non-terminal state reachable from every initial state of `spec`,
+/// layout by layout (initial states that differ only in the agent's pose share one breadth-
+/// first search), with `step_count` zeroed. A state reachable from two layouts is visited once
+/// per layout.
+pub fn for_each_reachable_state(spec: EnvSpec, mut f: impl FnMut(&EnvState)) {
+    // Initial poses grouped by layout, in order of first appearance.
+    let mut index: FxMap<Vec<u8>, usize> = FxMap::default();
+    let mut layouts: Vec<(EnvState, Vec<((u8, u8), u8)>)> = Vec::new();
+    let mut key = Vec::new();
+    support::for_each_initial_state(spec, |init| {
+        let mut s = init.state;
+        let pose = (s.agent_pos, s.agent_dir);
+        s.agent_pos = (0, 0);
+        s.agent_dir = 0;
+        s.step_count = 0;
+        layout_key(&s, &mut key);
+        let i = match index.get(&key) {
+            Some(&i) => i,
+            None => {
+                index.insert(key.clone(), layouts.len());
+                layouts.push((s, Vec::new()));
+                layouts.len() - 1
+            }
+        };
+        layouts[i].1.push(pose);
+    });
+    drop(index);
+    // Within a layout only the grid, the pose and the carried object change.
+    let mut seen: FxMap<Vec<u8>, ()> = FxMap::default();
+    let mut queue: Vec<EnvState> = Vec::new();
+    for (layout, poses) in layouts {
+        seen.clear();
+        queue.clear();
+        for (pos, dir) in poses {
+            let mut s = layout.clone();
+            s.agent_pos = pos;
+            s.agent_dir = dir;
+            state_key(&s, &mut key);
+            if seen.insert(key.clone(), ()).is_none() {
+                queue.push(s);
+            }
+        }
+        let mut head = 0;
+        while head < queue.len() {
+            f(&queue[head]);
+            for a in Action::ALL {
+                let mut s = queue[head].clone();
+                if s.step(spec, a).terminated {
+                    continue;
+                }
+                s.step_count = 0;
+                state_key(&s, &mut key);
+                if !seen.contains_key(&key) {
+                    seen.insert(key.clone(), ());
+                    queue.push(s);
+                }
+            }
+            head += 1;
+        }
+    }
+}
+
+/// The bytes that tell two states of one layout apart: grid, pose, carried object.
+fn state_key(s: &EnvState, out: &mut Vec<u8>) {
+    out.clear();
+    for c in &s.grid.cells {
+        out.extend_from_slice(&c.encode());
+    }
+    out.extend_from_slice(&[s.agent_pos.0, s.agent_pos.1, s.agent_dir]);
+    match s.carrying {
+        Some(c) => out.extend_from_slice(&c.encode()),
+        None => out.extend_from_slice(&[0xFF; 3]),
+    }
+}
+
+/// [`state_key`] plus the task's fixed facts (which tell layouts apart).
+fn layout_key(s: &EnvState, out: &mut Vec<u8>) {
+    state_key(s, out);
+    for p in [s.target, s.red_door, s.blue_door] {
+        out.extend_from_slice(&p.map_or([0xFF; 2], |p| [p.0, p.1]));
+    }
+    out.push(s.target_color);
+    out.extend_from_slice(&(s.grid.width as u32).to_le_bytes());
+}
+
+/// A HashMap with the Fx hash (rustc's): byte keys of a few hundred bytes hash in a few
+/// nanoseconds instead of SipHash's byte-at-a-time cost. Not DoS resistant; the keys are ours.
+type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+#[derive(Default, Clone, Copy)]
+struct FxHasher(u64);
+
+impl Hasher for FxHasher {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            self.add(u64::from_le_bytes(c.try_into().unwrap()));
+        }
+        for &b in chunks.remainder() {
+            self.add(u64::from(b));
+        }
+    }
+    #[inline]
+    fn write_usize(&mut self, n: usize) {
+        self.add(n as u64);
+    }
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+impl FxHasher {
+    #[inline]
+    fn add(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
