@@ -38,6 +38,10 @@ enum Command {
     Render(RenderArgs),
     /// Measure single-threaded env throughput (steps/s, resets/s).
     Bench(BenchArgs),
+    /// Write expert demonstrations (the exact shortest-path planner) as JSON Lines.
+    Demos(DemosArgs),
+    /// Train one run (linear PPO on a GAIL reward or on the env reward) and evaluate it.
+    Train(TrainArgs),
 }
 
 /// The env variant.
@@ -348,6 +352,8 @@ pub fn run() -> Result<()> {
         Command::States(a) => states(a),
         Command::Render(a) => render(a),
         Command::Bench(a) => bench(a),
+        Command::Demos(a) => demos(a),
+        Command::Train(a) => train(a),
     }
 }
 
@@ -554,6 +560,142 @@ fn bench(a: BenchArgs) -> Result<()> {
         println!(
             "{}",
             serde_json::to_string_pretty(&rows).expect("rows serialise")
+        );
+    }
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+struct DemosArgs {
+    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
+    #[arg(long, value_parser = parse_env)]
+    env: EnvKind,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Number of (successful) episodes, from seeds 1000000, 1000001, ...
+    #[arg(short = 'n', long = "episodes", default_value_t = 1000)]
+    episodes: usize,
+    /// The JSONL file to write (atomically); format in `gail::minigrid::demos`.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+fn demos(a: DemosArgs) -> Result<()> {
+    crate::atomic::check_writable(&a.output)?;
+    let spec = EnvSpec::new(a.env, a.variant.into());
+    let eps = crate::gail::minigrid::demos::expert_episodes(spec, a.episodes);
+    crate::gail::minigrid::demos::write_jsonl(&a.output, &eps)
+}
+
+#[derive(clap::Args, Debug)]
+#[command(group(clap::ArgGroup::new("objective").required(true).args(["reward", "env_reward"])))]
+struct TrainArgs {
+    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
+    #[arg(long, value_parser = parse_env)]
+    env: EnvKind,
+    /// GAIL reward row: positive, negative, neutral, const-positive, const-negative, dac,
+    /// bounded-neutral, fairl.
+    #[arg(long, value_parser = parse_reward)]
+    reward: Option<RewardFn>,
+    /// Train PPO on the env's own reward instead (the sanity baseline).
+    #[arg(long)]
+    env_reward: bool,
+    /// The run seed.
+    #[arg(long)]
+    seed: u64,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Expert episodes used as demonstrations (GAIL rows).
+    #[arg(long, default_value_t = 1000)]
+    demo_episodes: usize,
+    /// Evaluation sizes, comma separated (one evaluation each, from separate seeds).
+    #[arg(long, value_delimiter = ',', default_value = "20,1000")]
+    eval_episodes: Vec<usize>,
+    #[command(flatten)]
+    config: crate::gail::GailConfig,
+    /// The output directory: curve.csv, timing.csv, eval.csv, config.toml.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+/// Whether `flag` of the `train` subcommand was left at its default on this command line
+/// (the paper's per-env frames and steps apply then). Re-reads the process arguments
+/// through clap, so it sees exactly what `Cli::parse` saw.
+fn train_flag_defaulted(flag: &str) -> bool {
+    use clap::CommandFactory;
+    let Ok(m) = Cli::command().try_get_matches_from(std::env::args_os()) else {
+        return false;
+    };
+    m.subcommand_matches("train")
+        .and_then(|t| t.value_source(flag))
+        .is_none_or(|s| s == clap::parser::ValueSource::DefaultValue)
+}
+
+fn train(mut a: TrainArgs) -> Result<()> {
+    use crate::gail::minigrid::{self, output, RunSpec};
+    // Protocol §4 per env when not given: the paper's budget, and RedBlueDoors' 4096 steps.
+    if train_flag_defaulted("frames") {
+        a.config.frames = minigrid::paper_frames(a.env);
+    }
+    if train_flag_defaulted("num_steps") {
+        a.config.num_steps = minigrid::paper_num_steps(a.env);
+    }
+    a.config
+        .validate()
+        .map_err(|e| Error::Usage(e.to_string()))?;
+    if a.eval_episodes.contains(&0) {
+        return Err(Error::Usage(
+            "--eval-episodes: every size must be positive, e.g. 20,1000".into(),
+        ));
+    }
+    std::fs::create_dir_all(&a.output).map_err(|e| {
+        Error::Other(format!(
+            "{}: cannot create the output directory ({e}): choose another -o DIR",
+            a.output.display()
+        ))
+    })?;
+    crate::atomic::check_writable(&a.output.join("curve.csv"))?;
+    let spec = RunSpec {
+        env: a.env,
+        variant: a.variant.into(),
+        reward: if a.env_reward { None } else { a.reward },
+        seed: a.seed,
+        config: a.config.clone(),
+        demo_episodes: a.demo_episodes,
+        eval_episodes: a.eval_episodes.clone(),
+    };
+    let total = a.config.num_updates(a.config.frames) * a.config.batch_size() as u64;
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {human_pos}/{human_len} frames, {per_sec}, ETA {eta} {msg}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(format!(
+        "{} {} seed {}",
+        a.env,
+        spec.reward.map_or("env-reward", |r| r.name()),
+        a.seed
+    ));
+    let out = minigrid::run(&spec, |s| {
+        bar.set_position(s.frames);
+        if let Some(sr) = s.success_rate {
+            bar.set_message(format!("success {sr:.3}"));
+        }
+    })?;
+    bar.finish_and_clear();
+    output::write_run(&a.output, &spec, &out)?;
+    for e in &out.evals {
+        eprintln!(
+            "eval {} episodes: success rate {:.3}, mean return {:.4}",
+            e.episodes, e.success_rate, e.mean_return
         );
     }
     Ok(())

@@ -6,7 +6,7 @@
 //! - [`features`]: the one feature map of every env and reward row ([`FeatureMap`]).
 //! - [`demos`]: the exact shortest-path expert, its JSONL file format, and [`Demos`].
 //! - [`MiniGridEnv`]: a MiniGrid env as a [`LearnEnv`].
-//! - [`run`]: one training run and its final evaluations.
+//! - [`run`]: one training run and its final evaluations; [`output`]: its files.
 //!
 //! # Seeds
 //! - Learner: `gail::train` with the run seed (env `e` draws its actions and layout seeds
@@ -21,6 +21,7 @@
 
 pub mod demos;
 pub mod features;
+pub mod output;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -111,6 +112,18 @@ pub fn eval_seed(seed: u64, k: usize) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+impl RunSpec {
+    /// The env spec of the run.
+    pub fn env_spec(&self) -> EnvSpec {
+        EnvSpec::new(self.env, self.variant)
+    }
+
+    /// An env of the run, as [`run`] builds it (the same feature map whatever the reward row).
+    pub fn learn_env(&self, seeds: SeedUse) -> MiniGridEnv {
+        MiniGridEnv::new(self.env_spec(), seeds)
+    }
 }
 
 /// A MiniGrid env seen through the shared [`FeatureMap`].
@@ -206,13 +219,13 @@ fn gail_error(e: GailError) -> Error {
 ///   ChaCha8 seed [`eval_seed`]`(seed, k)` on evaluation layouts ([`SeedUse::Eval`]).
 pub fn run(spec: &RunSpec, on_update: impl FnMut(&UpdateStats)) -> Result<RunOutput> {
     spec.config.validate().map_err(gail_error)?;
-    let env_spec = EnvSpec::new(spec.env, spec.variant);
+    let env_spec = spec.env_spec();
     if spec.reward.is_some() && spec.demo_episodes == 0 {
         return Err(Error::Usage(
             "a GAIL run needs expert demonstrations: set demo_episodes > 0 (e.g. 1000)".into(),
         ));
     }
-    let map = FeatureMap::for_spec(env_spec);
+    let map = spec.learn_env(SeedUse::Train).map().clone();
     let demos = match spec.reward {
         None => Arc::new(Demos::new()),
         Some(_) => expert_demos(env_spec, spec.demo_episodes),

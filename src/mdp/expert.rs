@@ -11,6 +11,7 @@
 //! O(|S| · |A|) time and space.
 
 use std::collections::{HashMap, VecDeque};
+use std::hash::{BuildHasherDefault, Hasher};
 
 use super::Transition;
 use crate::envs::{Action, Env, EnvSpec, EnvState};
@@ -97,11 +98,13 @@ pub fn shortest_paths(n: usize, next: &[Transition]) -> (Vec<u32>, Vec<u8>) {
 pub fn shortest_actions(spec: EnvSpec, start: &EnvState) -> Option<Vec<Action>> {
     let mut root = start.clone();
     root.step_count = 0;
-    let mut ids: HashMap<EnvState, u32> = HashMap::new();
-    let mut states = vec![root.clone()];
+    let mut key = Vec::new();
+    state_key(&root, &mut key);
+    let mut seen: FxMap<Vec<u8>, ()> = FxMap::default();
+    seen.insert(key.clone(), ());
+    let mut states = vec![root];
     // parent[i] = (predecessor id, action index); the root's entry is unused.
     let mut parent: Vec<(u32, u8)> = vec![(u32::MAX, 0)];
-    ids.insert(root, 0);
     let path_to = |parent: &[(u32, u8)], mut i: u32, last: u8| {
         let mut rev = vec![last];
         while i != 0 {
@@ -128,8 +131,9 @@ pub fn shortest_actions(spec: EnvSpec, start: &EnvState) -> Option<Vec<Action>> 
                 continue;
             }
             s.step_count = 0;
-            if !ids.contains_key(&s) {
-                ids.insert(s.clone(), states.len() as u32);
+            state_key(&s, &mut key);
+            if !seen.contains_key(&key) {
+                seen.insert(key.clone(), ());
                 states.push(s);
                 parent.push((i, a as u8));
             }
@@ -160,4 +164,53 @@ pub fn expert_episode(spec: EnvSpec, seed: u64) -> Option<(EnvState, Vec<Action>
         }
     }
     (reward > 0.0).then_some((start, actions, reward))
+}
+
+/// The bytes that tell two states of one layout apart: grid, pose, carried object.
+pub fn state_key(s: &EnvState, out: &mut Vec<u8>) {
+    out.clear();
+    for c in &s.grid.cells {
+        out.extend_from_slice(&c.encode());
+    }
+    out.extend_from_slice(&[s.agent_pos.0, s.agent_pos.1, s.agent_dir]);
+    match s.carrying {
+        Some(c) => out.extend_from_slice(&c.encode()),
+        None => out.extend_from_slice(&[0xFF; 3]),
+    }
+}
+
+/// A HashMap with the Fx hash (rustc's): byte keys of a few hundred bytes hash in a few
+/// nanoseconds instead of SipHash's byte-at-a-time cost. Not DoS resistant; the keys are ours.
+pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+/// rustc's Fx hash (multiply-rotate over 8-byte words), for [`FxMap`].
+#[derive(Default, Clone, Copy)]
+pub struct FxHasher(u64);
+
+impl Hasher for FxHasher {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            self.add(u64::from_le_bytes(c.try_into().unwrap()));
+        }
+        for &b in chunks.remainder() {
+            self.add(u64::from(b));
+        }
+    }
+    #[inline]
+    fn write_usize(&mut self, n: usize) {
+        self.add(n as u64);
+    }
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+impl FxHasher {
+    #[inline]
+    fn add(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
 }

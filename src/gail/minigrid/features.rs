@@ -46,11 +46,11 @@
 //! module docs of [`super`] for the measured table).
 
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::envs::grid::{obj, DIR_TO_VEC};
 use crate::envs::{support, Action, Cell, EnvKind, EnvSpec, EnvState};
+use crate::mdp::expert::{state_key, FxMap};
 
 /// Number of phases (3 bits).
 pub const N_PHASES: usize = 8;
@@ -103,6 +103,8 @@ pub struct FeatureMap {
     group_sizes: [usize; 4],
     /// Reachable non-terminal states enumerated.
     n_states: usize,
+    /// Virtual features dropped because they are active in every reachable state.
+    constant: Vec<usize>,
 }
 
 /// Summary of a feature map, for documentation and reports.
@@ -187,6 +189,7 @@ impl FeatureMap {
             n_features: n_virtual,
             group_sizes: [0; 4],
             n_states: 0,
+            constant: Vec::new(),
         };
 
         // The env's object set, from its initial layouts.
@@ -213,15 +216,12 @@ impl FeatureMap {
             if c > 0 && (c as usize) < n_states {
                 map.remap[v] = next;
                 next += 1;
-                let g = match v {
-                    _ if v < off[3] => 0,
-                    _ if v < off[4] => 1,
-                    _ if v < off[5] => 2,
-                    _ => 3,
-                };
-                group_sizes[g] += 1;
+                group_sizes[map.group_of(v)] += 1;
             } else {
                 map.remap[v] = u32::MAX;
+                if c as usize == n_states {
+                    map.constant.push(v);
+                }
             }
         }
         map.n_features = next as usize;
@@ -261,6 +261,34 @@ impl FeatureMap {
             active_min: amin,
             active_mean: asum as f64 / self.n_states.max(1) as f64,
             active_max: amax,
+        }
+    }
+
+    /// The active *virtual* indices of `s` (before the reductions), for checks.
+    pub fn virtual_indices(&self, s: &EnvState) -> Vec<usize> {
+        let mut v = Vec::new();
+        self.virtual_features(s, |i| v.push(i));
+        v
+    }
+
+    /// The feature index of virtual index `v`, `None` when it was dropped.
+    pub fn index_of(&self, v: usize) -> Option<u32> {
+        self.remap.get(v).copied().filter(|&i| i != u32::MAX)
+    }
+
+    /// The virtual indices dropped because they are active in every reachable state
+    /// (equivalent to the bias), in increasing order.
+    pub fn constant_indices(&self) -> &[usize] {
+        &self.constant
+    }
+
+    /// Which group ([`GROUPS`]) virtual index `v` belongs to.
+    pub fn group_of(&self, v: usize) -> usize {
+        match v {
+            _ if v < self.off[3] => 0,
+            _ if v < self.off[4] => 1,
+            _ if v < self.off[5] => 2,
+            _ => 3,
         }
     }
 
@@ -426,19 +454,6 @@ pub fn for_each_reachable_state(spec: EnvSpec, mut f: impl FnMut(&EnvState)) {
     }
 }
 
-/// The bytes that tell two states of one layout apart: grid, pose, carried object.
-fn state_key(s: &EnvState, out: &mut Vec<u8>) {
-    out.clear();
-    for c in &s.grid.cells {
-        out.extend_from_slice(&c.encode());
-    }
-    out.extend_from_slice(&[s.agent_pos.0, s.agent_pos.1, s.agent_dir]);
-    match s.carrying {
-        Some(c) => out.extend_from_slice(&c.encode()),
-        None => out.extend_from_slice(&[0xFF; 3]),
-    }
-}
-
 /// [`state_key`] plus the task's fixed facts (which tell layouts apart).
 fn layout_key(s: &EnvState, out: &mut Vec<u8>) {
     state_key(s, out);
@@ -447,39 +462,4 @@ fn layout_key(s: &EnvState, out: &mut Vec<u8>) {
     }
     out.push(s.target_color);
     out.extend_from_slice(&(s.grid.width as u32).to_le_bytes());
-}
-
-/// A HashMap with the Fx hash (rustc's): byte keys of a few hundred bytes hash in a few
-/// nanoseconds instead of SipHash's byte-at-a-time cost. Not DoS resistant; the keys are ours.
-type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
-
-#[derive(Default, Clone, Copy)]
-struct FxHasher(u64);
-
-impl Hasher for FxHasher {
-    #[inline]
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(8);
-        for c in &mut chunks {
-            self.add(u64::from_le_bytes(c.try_into().unwrap()));
-        }
-        for &b in chunks.remainder() {
-            self.add(u64::from(b));
-        }
-    }
-    #[inline]
-    fn write_usize(&mut self, n: usize) {
-        self.add(n as u64);
-    }
-    #[inline]
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
-
-impl FxHasher {
-    #[inline]
-    fn add(&mut self, w: u64) {
-        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
 }

@@ -1,0 +1,211 @@
+//! `rewardbias demos` and `rewardbias train` end to end: the files they write, and clear
+//! errors with a non-zero exit (never a panic) for bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rb(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("learn_cli")
+        .join(name)
+}
+
+const TINY: [&str; 12] = [
+    "--frames",
+    "1024",
+    "--num-envs",
+    "2",
+    "--num-steps",
+    "256",
+    "--num-minibatches",
+    "4",
+    "--disc-steps",
+    "2",
+    "--disc-batch-size",
+    "64",
+];
+
+fn train(extra: &[&str]) -> Output {
+    let mut args = vec!["train"];
+    args.extend_from_slice(extra);
+    rb(&args)
+}
+
+#[test]
+fn train_writes_the_run_files() {
+    let dir = tmp("run");
+    let d = dir.to_str().unwrap();
+    let mut args = vec![
+        "--env",
+        "doorkey",
+        "--reward",
+        "neutral",
+        "--seed",
+        "2",
+        "--demo-episodes",
+        "20",
+        "--eval-episodes",
+        "3,7",
+        "-o",
+        d,
+    ];
+    args.extend_from_slice(&TINY);
+    let o = train(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let curve = read("curve.csv");
+    assert_eq!(curve.lines().count(), 3, "{curve}");
+    assert!(curve.starts_with("update,frames,episodes,env_return,success_rate,"));
+    assert!(!curve.lines().next().unwrap().contains("fps"));
+    assert_eq!(read("timing.csv").lines().count(), 3);
+    let eval = read("eval.csv");
+    assert!(eval.lines().nth(1).unwrap().starts_with("3,"), "{eval}");
+    assert!(eval.lines().nth(2).unwrap().starts_with("7,"), "{eval}");
+    let cfg = read("config.toml");
+    assert!(cfg.contains("env = \"doorkey\"") && cfg.contains("reward = \"neutral\""));
+    assert!(
+        cfg.contains("[train]") && cfg.contains("frames = 1024"),
+        "{cfg}"
+    );
+
+    // Bit-reproducible: the same command gives the same curve.csv.
+    let again = tmp("run-again");
+    let mut args2 = args.clone();
+    let n = args2.len();
+    args2[n - TINY.len() - 1] = again.to_str().unwrap();
+    assert!(train(&args2).status.success());
+    assert_eq!(
+        std::fs::read(dir.join("curve.csv")).unwrap(),
+        std::fs::read(again.join("curve.csv")).unwrap()
+    );
+}
+
+#[test]
+fn train_uses_the_paper_budget_when_frames_is_not_given() {
+    // Empty's budget is 2e5 frames = 12 updates of 16384.
+    let dir = tmp("empty-default");
+    let o = train(&[
+        "--env",
+        "empty",
+        "--env-reward",
+        "--seed",
+        "1",
+        "--eval-episodes",
+        "5",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    assert!(cfg.contains("frames = 200000") && cfg.contains("num_steps = 2048"));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("curve.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        13
+    );
+}
+
+fn assert_fails(args: &[&str], code: i32, needle: &str) {
+    let o = train(args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {e}");
+    assert!(e.contains(needle), "{args:?}: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn train_rejects_bad_input_clearly() {
+    let d = tmp("bad");
+    let d = d.to_str().unwrap();
+    let base = ["--seed", "1", "-o", d];
+    let with = |extra: &[&'static str]| -> Vec<&str> {
+        let mut v: Vec<&str> = extra.to_vec();
+        v.extend_from_slice(&base);
+        v
+    };
+    assert_fails(
+        &with(&["--env", "nope", "--env-reward"]),
+        2,
+        "unknown env 'nope'",
+    );
+    assert_fails(
+        &with(&["--env", "empty", "--reward", "bogus"]),
+        2,
+        "unknown reward",
+    );
+    assert_fails(&with(&["--env", "empty"]), 2, "--env-reward");
+    assert_fails(
+        &with(&["--env", "empty", "--env-reward", "--reward", "neutral"]),
+        2,
+        "cannot be used with",
+    );
+    assert_fails(
+        &with(&["--env", "empty", "--env-reward", "--num-minibatches", "7"]),
+        2,
+        "num_minibatches must divide",
+    );
+    assert_fails(
+        &with(&["--env", "empty", "--env-reward", "--eval-episodes", "0"]),
+        2,
+        "--eval-episodes",
+    );
+    // An output directory that cannot be created.
+    let file = tmp("a-file");
+    std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+    std::fs::write(&file, "x").unwrap();
+    let under = file.join("dir");
+    assert_fails(
+        &[
+            "--env",
+            "empty",
+            "--env-reward",
+            "--seed",
+            "1",
+            "-o",
+            under.to_str().unwrap(),
+        ],
+        1,
+        "cannot create the output directory",
+    );
+}
+
+#[test]
+fn demos_writes_checked_jsonl() {
+    let f = tmp("gotodoor.jsonl");
+    let o = rb(&[
+        "demos",
+        "--env",
+        "gotodoor",
+        "-n",
+        "25",
+        "-o",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let eps = rewardbias::gail::minigrid::demos::read_jsonl(&f).unwrap();
+    assert_eq!(eps.len(), 25);
+    assert!(eps.iter().all(|e| e.env_return > 0.0));
+    let o = rb(&[
+        "demos",
+        "--env",
+        "nope",
+        "-n",
+        "2",
+        "-o",
+        f.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
