@@ -93,10 +93,21 @@ fn draw(
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
     for (i, s) in series.iter().enumerate() {
+        let c = color(i);
         if s.points.is_empty() {
+            // Keep the row in the legend (and the colours of the rows the same in every plot):
+            // no run finished, or no training episode ended.
+            chart
+                .draw_series(LineSeries::new(
+                    std::iter::empty::<(f64, f64)>(),
+                    c.stroke_width(2),
+                ))?
+                .label(format!("{} (no data)", s.label))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
             continue;
         }
-        let c = color(i);
         let mut band: Vec<(f64, f64)> = s.points.iter().map(|p| (p.x, p.hi)).collect();
         band.extend(s.points.iter().rev().map(|p| (p.x, p.lo)));
         chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15).filled())))?;

@@ -58,6 +58,8 @@ pub struct PaperTable {
     pub env_order: Vec<EnvKind>,
     /// `(mean, std)` per row and env.
     pub cells: BTreeMap<(Row, EnvKind), (f64, f64)>,
+    /// Trajectories behind each cell (the optional `trajectories` column; 60 in the paper).
+    pub trajectories: BTreeMap<(Row, EnvKind), u64>,
 }
 
 /// The exact analysis for one env x reward (a row of `verify.csv`).
@@ -214,8 +216,8 @@ impl ReportData {
         c
     }
 
-    /// The learning-curve series of one env, one per row with finished runs: per update
-    /// index, the mean, min and max over the seeds that have a value there.
+    /// The learning-curve series of one env, one per row (empty without finished runs): per
+    /// update index, the mean, min and max over the seeds that have a value there.
     pub fn series(&self, env: EnvKind) -> Vec<Series> {
         let mut out = Vec::new();
         for &row in &self.scenario.rows {
@@ -225,9 +227,6 @@ impl ReportData {
                 .filter(|(k, _)| k.env == env && k.row == row)
                 .map(|(_, v)| v)
                 .collect();
-            if runs.is_empty() {
-                continue;
-            }
             let len = runs.iter().map(|r| r.len()).max().unwrap_or(0);
             let mut points = Vec::new();
             for u in 0..len {
@@ -363,7 +362,8 @@ fn read(p: &Path) -> Result<String> {
     std::fs::read_to_string(p).map_err(|e| Error::io(p, e))
 }
 
-/// Parses the paper's table: `reward,env,mean,std` with `#` comment lines (the citation).
+/// Parses the paper's table: `reward,env,mean,std[,trajectories]` with `#` comment lines
+/// (the citation).
 pub fn load_paper(path: &Path) -> Result<PaperTable> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         Error::Other(format!(
@@ -383,9 +383,11 @@ pub fn parse_paper(text: &str, path: &Path) -> Result<PaperTable> {
         t.column("mean", path)?,
         t.column("std", path)?,
     );
+    let ti = t.column("trajectories", path).ok();
     let mut table = PaperTable {
         env_order: Vec::new(),
         cells: BTreeMap::new(),
+        trajectories: BTreeMap::new(),
     };
     // Data lines: the header is the first non-comment line; count lines for messages.
     let data_lines: Vec<usize> = text
@@ -413,6 +415,15 @@ pub fn parse_paper(text: &str, path: &Path) -> Result<PaperTable> {
         table
             .cells
             .insert((row, env), (num(mi, "mean")?, num(si, "std")?));
+        if let Some(ti) = ti {
+            let n = rec[ti].parse::<u64>().map_err(|_| {
+                bad(
+                    "trajectories",
+                    format!("`{}` is not a whole number", rec[ti]),
+                )
+            })?;
+            table.trajectories.insert((row, env), n);
+        }
         if !table.env_order.contains(&env) {
             table.env_order.push(env);
         }

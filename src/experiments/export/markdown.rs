@@ -88,6 +88,13 @@ pub fn merge(existing: Option<&str>, name: &str, section: &str, path: &Path) -> 
     }
 }
 
+/// The 95% Wilson interval of the paper's cell: round(mean x trajectories) successes.
+fn paper_interval(d: &ReportData, row: Row, env: EnvKind) -> Option<(f64, f64)> {
+    let (m, _) = d.paper.cells.get(&(row, env))?;
+    let n = *d.paper.trajectories.get(&(row, env))?;
+    stats::wilson((m * n as f64).round() as u64, n, stats::Z95)
+}
+
 fn cell_escape(s: &str) -> String {
     s.replace('|', "\\|")
 }
@@ -243,7 +250,10 @@ pub fn section(d: &ReportData, l: &Links) -> String {
     let _ = writeln!(
         o,
         "### Success rate over {} evaluation episodes per seed, 95% Wilson interval\n\n\
-         All seeds' episodes pooled. † marks a cell whose interval excludes the paper's mean.\n",
+         All seeds' episodes pooled. † marks a cell whose interval excludes the paper's mean; ‡ \
+         marks one where, moreover, our rate lies outside the 95% Wilson interval of the \
+         paper's own trajectories (its mean x trajectories successes), i.e. the difference is \
+         beyond the sampling noise of both.\n",
         sc.eval_episodes[1]
     );
     header(&mut o, &cols);
@@ -259,10 +269,17 @@ pub fn section(d: &ReportData, l: &Links) -> String {
                     let p = k as f64 / n as f64;
                     let paper = d.paper.cells.get(&(row, env));
                     let off = paper.is_some_and(|(m, _)| *m < lo || *m > hi);
+                    let beyond =
+                        off && paper_interval(d, row, env).is_some_and(|(a, b)| p < a || p > b);
                     if off {
-                        differs.push((row, env, p, lo, hi, n));
+                        differs.push((row, env, p, lo, hi, n, beyond));
                     }
-                    format!("{p:.3} [{lo:.3}, {hi:.3}]{}", if off { " †" } else { "" })
+                    let mark = match (off, beyond) {
+                        (true, true) => " ‡",
+                        (true, false) => " †",
+                        _ => "",
+                    };
+                    format!("{p:.3} [{lo:.3}, {hi:.3}]{mark}")
                 }
             };
             let _ = write!(o, " {text}{} |", seeds_note(c.done, c.planned));
@@ -310,8 +327,19 @@ pub fn section(d: &ReportData, l: &Links) -> String {
     if differs.is_empty() {
         o.push_str("None: in every finished cell the paper's mean lies inside our 95% Wilson interval.\n\n");
     } else {
-        for (row, env, p, lo, hi, n) in &differs {
+        for (row, env, p, lo, hi, n, beyond) in &differs {
             let (pm, ps) = d.paper.cells[&(*row, *env)];
+            let paper_ci = paper_interval(d, *row, *env).map_or(String::new(), |(a, b)| {
+                format!(
+                    " [{a:.3}, {b:.3}] over {} trajectories{}",
+                    d.paper.trajectories[&(*row, *env)],
+                    if *beyond {
+                        ", beyond both intervals"
+                    } else {
+                        ""
+                    }
+                )
+            });
             let exact = row
                 .reward()
                 .and_then(|r| d.verify.as_ref().and_then(|v| v.cells.get(&(r, *env))))
@@ -320,7 +348,7 @@ pub fn section(d: &ReportData, l: &Links) -> String {
                 });
             let _ = writeln!(
                 o,
-                "- {}, {}: ours {p:.3} [{lo:.3}, {hi:.3}] over {n} episodes, paper {pm:.2} ± {ps:.2}{exact}",
+                "- {}, {}: ours {p:.3} [{lo:.3}, {hi:.3}] over {n} episodes, paper {pm:.2} ± {ps:.2}{paper_ci}{exact}",
                 env_title(*env),
                 row_label(*row),
             );
