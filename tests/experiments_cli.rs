@@ -283,6 +283,62 @@ fn resume_redoes_only_interrupted_runs_and_gives_the_same_files() {
 }
 
 #[test]
+fn a_killed_reproduce_resumes_to_the_same_files() {
+    // The fake learner, slowed down, so that the process dies with runs in flight.
+    let d = scratch("kill");
+    let (a, b) = (d.join("a"), d.join("b"));
+    let args = |out: &Path| {
+        vec![
+            "reproduce".to_string(),
+            smoke(),
+            "-o".into(),
+            s(out).into(),
+            "--fake-runner".into(),
+            "--jobs".into(),
+            "2".into(),
+        ]
+    };
+    ok(Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(args(&a))
+        .output()
+        .unwrap());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(args(&b))
+        .env("REWARDBIAS_FAKE_DELAY_MS", "25")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // 35 runs x 4 updates x 25 ms on 2 workers: about 1.75 s; die after about a third.
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(
+        !status.success(),
+        "the run finished before the kill; raise the delay"
+    );
+    // Finished runs are those with a marker (the summary may lag one run behind).
+    let done_before = files(&b)
+        .keys()
+        .filter(|k| k.ends_with("done.json"))
+        .count();
+    assert!(done_before < 35);
+    let mut resume = args(&b);
+    resume.push("--resume".into());
+    let o = ok(Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(&resume)
+        .output()
+        .unwrap());
+    let (ran, skipped) = counts(&o);
+    assert_eq!(ran + skipped, 35);
+    assert_eq!(skipped, done_before, "{}", stderr(&o));
+    let diff = differences(&a, &b);
+    assert!(
+        diff.is_empty(),
+        "killed + resumed and uninterrupted differ in {diff:?}"
+    );
+}
+
+#[test]
 fn shards_cover_the_grid_exactly_once() {
     let d = scratch("shards");
     let (full, sharded) = (d.join("full"), d.join("sharded"));

@@ -2,7 +2,8 @@
 //! parallelism, resume, shards, report) in milliseconds. It learns nothing: its numbers are a
 //! smooth curve plus seeded noise. `rewardbias reproduce --fake-runner` (a hidden flag) uses
 //! it, and its runs are marked `runner = "fake"` in `done.json` so a real `--resume` redoes
-//! them.
+//! them. The environment variable `REWARDBIAS_FAKE_DELAY_MS` makes every update sleep that
+//! long, so that tests can kill a reproduce in the middle.
 
 use std::time::Instant;
 
@@ -41,8 +42,15 @@ pub fn run(spec: &RunSpec, on_update: &mut dyn FnMut(&UpdateStats)) -> Result<Ru
     let cfg = &spec.config;
     let n = cfg.num_updates(cfg.frames);
     let batch = cfg.batch_size() as u64;
+    let delay = std::env::var("REWARDBIAS_FAKE_DELAY_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+        .map(std::time::Duration::from_millis);
     let mut curve = Vec::with_capacity(n as usize);
     for u in 1..=n {
+        if let Some(d) = delay {
+            std::thread::sleep(d);
+        }
         let p = skill * u as f64 / n as f64;
         let episodes = rng.gen_range(0..8u64);
         let wins = (0..episodes).filter(|_| rng.gen::<f64>() < p).count() as f64;
