@@ -1,7 +1,7 @@
 //! The experiment grid: scenario files, `rewardbias reproduce` and `rewardbias report`.
 //!
 //! Read in this order: [`scenario`] (the TOML schema and the grid it defines),
-//! [`reproduce`] (every run, in parallel, atomic, resumable, shardable), [`report`] (RESULTS.md
+//! [`mod@reproduce`] (every run, in parallel, atomic, resumable, shardable), [`mod@report`] (RESULTS.md
 //! and the plots from the files alone), [`stats`] (mean ± std and the Wilson interval).
 //!
 //! # The output directory

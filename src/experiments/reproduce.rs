@@ -495,9 +495,15 @@ fn progress_bar(show: bool, frames: u64, runs: usize) -> indicatif::ProgressBar 
     );
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "[{elapsed_precise}] {bar:30} {msg} · {human_pos}/{human_len} frames · {per_sec} · ETA {eta}",
+            "[{elapsed_precise}] {bar:30} {msg} · {human_pos}/{human_len} frames · {fps} · ETA {eta}",
         )
-        .expect("a valid template"),
+        .expect("a valid template")
+        .with_key(
+            "fps",
+            |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0} frames/s", s.per_sec());
+            },
+        ),
     );
     bar.set_message(format!("runs 0/{runs}"));
     bar
