@@ -38,6 +38,16 @@ enum Command {
     Render(RenderArgs),
     /// Measure single-threaded env throughput (steps/s, resets/s).
     Bench(BenchArgs),
+    /// Write expert demonstrations (the exact shortest-path planner) as JSON Lines.
+    Demos(DemosArgs),
+    /// Train one run (linear PPO on a GAIL reward or on the env reward) and evaluate it.
+    Train(TrainArgs),
+    /// Run every training run of a scenario (reward rows x envs x seeds): parallel, atomic
+    /// per run, resumable, shardable.
+    Reproduce(ReproduceArgs),
+    /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
+    /// reproduce directory's files.
+    Report(ReportArgs),
 }
 
 /// The env variant.
@@ -352,6 +362,10 @@ pub fn run() -> Result<()> {
         Command::States(a) => states(a),
         Command::Render(a) => render(a),
         Command::Bench(a) => bench(a),
+        Command::Demos(a) => demos(a),
+        Command::Train(a) => train(a),
+        Command::Reproduce(a) => reproduce(a),
+        Command::Report(a) => report(a),
     }
 }
 
@@ -631,5 +645,266 @@ fn bench(a: BenchArgs) -> Result<()> {
             serde_json::to_string_pretty(&rows).expect("rows serialise")
         );
     }
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+struct DemosArgs {
+    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
+    #[arg(long, value_parser = parse_env)]
+    env: EnvKind,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Number of (successful) episodes, from seeds 1000000, 1000001, ...
+    #[arg(short = 'n', long = "episodes", default_value_t = 1000)]
+    episodes: usize,
+    /// The JSONL file to write (atomically); format in `gail::minigrid::demos`.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+fn demos(a: DemosArgs) -> Result<()> {
+    crate::atomic::check_writable(&a.output)?;
+    let spec = EnvSpec::new(a.env, a.variant.into());
+    let eps = crate::gail::minigrid::demos::expert_episodes(spec, a.episodes);
+    crate::gail::minigrid::demos::write_jsonl(&a.output, &eps)
+}
+
+#[derive(clap::Args, Debug)]
+#[command(group(clap::ArgGroup::new("objective").required(true).args(["reward", "env_reward"])))]
+struct TrainArgs {
+    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
+    #[arg(long, value_parser = parse_env)]
+    env: EnvKind,
+    /// GAIL reward row: positive, negative, neutral, const-positive, const-negative, dac,
+    /// bounded-neutral, fairl.
+    #[arg(long, value_parser = parse_reward)]
+    reward: Option<RewardFn>,
+    /// Train PPO on the env's own reward instead (the sanity baseline).
+    #[arg(long)]
+    env_reward: bool,
+    /// The run seed.
+    #[arg(long)]
+    seed: u64,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Expert episodes used as demonstrations (GAIL rows).
+    #[arg(long, default_value_t = 1000)]
+    demo_episodes: usize,
+    /// Evaluation sizes, comma separated (one evaluation each, from separate seeds).
+    #[arg(long, value_delimiter = ',', default_value = "20,1000")]
+    eval_episodes: Vec<usize>,
+    #[command(flatten)]
+    config: crate::gail::GailConfig,
+    /// The output directory: curve.csv, timing.csv, eval.csv, config.toml.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+/// Whether `flag` of the `train` subcommand was left at its default on this command line
+/// (the paper's per-env frames and steps apply then). Re-reads the process arguments
+/// through clap, so it sees exactly what `Cli::parse` saw.
+fn train_flag_defaulted(flag: &str) -> bool {
+    use clap::CommandFactory;
+    let Ok(m) = Cli::command().try_get_matches_from(std::env::args_os()) else {
+        return false;
+    };
+    m.subcommand_matches("train")
+        .and_then(|t| t.value_source(flag))
+        .is_none_or(|s| s == clap::parser::ValueSource::DefaultValue)
+}
+
+fn train(mut a: TrainArgs) -> Result<()> {
+    use crate::gail::minigrid::{self, output, RunSpec};
+    // Protocol §4 per env when not given: the paper's budget, and RedBlueDoors' 4096 steps.
+    if train_flag_defaulted("frames") {
+        a.config.frames = minigrid::paper_frames(a.env);
+    }
+    if train_flag_defaulted("num_steps") {
+        a.config.num_steps = minigrid::paper_num_steps(a.env);
+    }
+    a.config
+        .validate()
+        .map_err(|e| Error::Usage(e.to_string()))?;
+    if a.eval_episodes.contains(&0) {
+        return Err(Error::Usage(
+            "--eval-episodes: every size must be positive, e.g. 20,1000".into(),
+        ));
+    }
+    std::fs::create_dir_all(&a.output).map_err(|e| {
+        Error::Other(format!(
+            "{}: cannot create the output directory ({e}): choose another -o DIR",
+            a.output.display()
+        ))
+    })?;
+    crate::atomic::check_writable(&a.output.join("curve.csv"))?;
+    let spec = RunSpec {
+        env: a.env,
+        variant: a.variant.into(),
+        reward: if a.env_reward { None } else { a.reward },
+        seed: a.seed,
+        config: a.config.clone(),
+        demo_episodes: a.demo_episodes,
+        eval_episodes: a.eval_episodes.clone(),
+    };
+    let total = a.config.num_updates(a.config.frames) * a.config.batch_size() as u64;
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {human_pos}/{human_len} frames, {per_sec}, ETA {eta} {msg}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(format!(
+        "{} {} seed {}",
+        a.env,
+        spec.reward.map_or("env-reward", |r| r.name()),
+        a.seed
+    ));
+    let out = minigrid::run(&spec, |s| {
+        bar.set_position(s.frames);
+        if let Some(sr) = s.success_rate {
+            bar.set_message(format!("success {sr:.3}"));
+        }
+    })?;
+    bar.finish_and_clear();
+    output::write_run(&a.output, &spec, &out)?;
+    for e in &out.evals {
+        eprintln!(
+            "eval {} episodes: success rate {:.3}, mean return {:.4}",
+            e.episodes, e.success_rate, e.mean_return
+        );
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// reproduce and report (the experiments module).
+// ---------------------------------------------------------------------------------------------
+
+#[derive(clap::Args, Debug)]
+#[command(after_help = "\
+Scenario file (TOML; unknown keys are errors; full example: scenarios/table1.toml):
+  name = \"table1\"                   id, cited in RESULTS.md
+  variant = \"paper\"                 env rules: paper (default) or reference
+  seeds = [1, 2, 4]                 seeds of every env without its own
+  rewards = [\"positive\", ..., \"env-reward\"]   rows in table order; env-reward = PPO baseline
+  demo_episodes = 1000              expert episodes
+  eval_episodes = [20, 1000]        per seed: [the paper's protocol, the large evaluation]
+  [envs.<env>]                      empty, doorkey, distshift1, gotodoor, redbluedoors
+  frames = 200000                   frame budget (required); seeds = [..] optional;
+                                    num_steps = N optional (protocol: RedBlueDoors 4096)
+  [train]                           the learner's hyperparameters, one set for all runs:
+                                    the fields of gail::GailConfig except frames; missing
+                                    keys take protocol section 4's defaults
+Output directory: DIR/scenario.toml (copy), DIR/summary.csv (one row per run),
+DIR/runs/<env>/<reward>/seed<S>/{curve.csv, eval.csv, timing.csv, done.json}.
+Split the grid over machines with --shard 1/3, 2/3, 3/3; gather the runs/ trees into one
+DIR and run `reproduce --resume` there once to rebuild summary.csv.")]
+struct ReproduceArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// The output directory.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Runs trained at the same time (default: the number of cores); results do not depend on it.
+    #[arg(short, long)]
+    jobs: Option<usize>,
+    /// Threads inside each run (default: cores / jobs, at least 1); results do not depend on it.
+    #[arg(long)]
+    threads_per_run: Option<usize>,
+    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1).
+    #[arg(long, default_value = "1/1")]
+    shard: String,
+    /// Keep the finished runs in the output directory, redo interrupted ones, run the rest.
+    #[arg(long)]
+    resume: bool,
+    /// Use an output directory that holds a different scenario: adopt the new one there,
+    /// keeping the runs whose settings did not change (implies --resume).
+    #[arg(long)]
+    force: bool,
+    /// For tests of the plumbing only: a deterministic stand-in learner (learns nothing).
+    #[arg(long, hide = true)]
+    fake_runner: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct ReportArgs {
+    /// The output directory of `rewardbias reproduce`.
+    dir: PathBuf,
+    /// The Markdown file: its generated section (between the markers) is replaced, the rest
+    /// kept; created if missing.
+    #[arg(short, long, default_value = "RESULTS.md")]
+    output: PathBuf,
+    /// The paper's Table 1 (a data file citing its source).
+    #[arg(long, default_value = "scenarios/paper_table1.csv")]
+    paper: PathBuf,
+}
+
+fn reproduce(a: ReproduceArgs) -> Result<()> {
+    use crate::experiments::{self, ReproduceOptions, Shard};
+    let shard: Shard = a.shard.parse().map_err(Error::Usage)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if a.jobs == Some(0) || a.threads_per_run == Some(0) {
+        return Err(Error::Usage(
+            "--jobs and --threads-per-run must be at least 1, e.g. --jobs 2".into(),
+        ));
+    }
+    let jobs = a.jobs.unwrap_or(cores);
+    let opts = ReproduceOptions {
+        scenario: a.scenario.clone(),
+        out: a.output.clone(),
+        jobs,
+        threads_per_run: a.threads_per_run.unwrap_or((cores / jobs).max(1)),
+        shard,
+        resume: a.resume || a.force,
+        force: a.force,
+        progress: true,
+    };
+    let outcome = if a.fake_runner {
+        experiments::reproduce_with(&opts, "fake", &|spec, cb| experiments::fake::run(spec, cb))?
+    } else {
+        experiments::reproduce(&opts)?
+    };
+    eprintln!(
+        "reproduce: shard {shard} has {} of the grid's {} runs: ran {}, skipped {} finished (of the ran, {} redone after an interruption or change); {} of {} runs of the grid are finished; summary in {}",
+        outcome.in_shard,
+        outcome.grid,
+        outcome.ran,
+        outcome.skipped,
+        outcome.redone,
+        outcome.done,
+        outcome.grid,
+        a.output.join("summary.csv").display()
+    );
+    if outcome.done == outcome.grid {
+        eprintln!(
+            "next: rewardbias report {} -o RESULTS.md",
+            a.output.display()
+        );
+    }
+    Ok(())
+}
+
+fn report(a: ReportArgs) -> Result<()> {
+    let out = crate::experiments::report(&crate::experiments::ReportOptions {
+        dir: a.dir,
+        output: a.output,
+        paper: a.paper,
+    })?;
+    for w in &out.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "report: wrote {} and {} plots",
+        out.output.display(),
+        out.plots.len()
+    );
     Ok(())
 }
