@@ -134,9 +134,21 @@ fn opts(env: EnvKind) -> Options {
     o
 }
 
+/// The claims of one task, computed once per test binary (they take seconds).
 fn verdict(env: EnvKind, claim: u8) -> claims::ClaimRow {
-    let rows = claims::check_all(&opts(env), |_| {}).unwrap();
-    rows.into_iter().find(|r| r.claim == claim).unwrap()
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static CACHE: OnceLock<Mutex<HashMap<EnvKind, Arc<OnceLock<Vec<claims::ClaimRow>>>>>> =
+        OnceLock::new();
+    let cell = CACHE
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap()
+        .entry(env)
+        .or_default()
+        .clone();
+    let rows = cell.get_or_init(|| claims::check_all(&opts(env), |_| {}).unwrap());
+    rows.iter().find(|r| r.claim == claim).unwrap().clone()
 }
 
 /// proofs/claim1-positive-survival.md: the golden-ratio threshold holds on Empty, DoorKey,
@@ -246,18 +258,43 @@ fn gamma_grid_sweeps_and_rejects_bad_specs() {
 #[test]
 fn finite_horizons_and_expert_modes_are_labelled_and_consistent() {
     for args in [
-        vec!["verify", "--env", "distshift1", "--horizon", "episode", "--format", "json"],
-        vec!["verify", "--env", "gotodoor", "--horizon", "30", "--format", "json"],
-        vec!["verify", "--env", "doorkey", "--expert", "all", "--format", "json"],
+        vec![
+            "verify",
+            "--env",
+            "distshift1",
+            "--horizon",
+            "episode",
+            "--format",
+            "json",
+        ],
+        vec![
+            "verify",
+            "--env",
+            "gotodoor",
+            "--horizon",
+            "30",
+            "--format",
+            "json",
+        ],
+        vec![
+            "verify", "--env", "doorkey", "--expert", "all", "--format", "json",
+        ],
     ] {
         let o = rb(&args);
         assert!(o.status.success(), "{args:?}");
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let finite = args.contains(&"--horizon");
         for r in v["rows"].as_array().unwrap() {
-            assert_eq!(r["guarantee"], if finite { "float" } else { "exact" }, "{args:?}");
+            assert_eq!(
+                r["guarantee"],
+                if finite { "float" } else { "exact" },
+                "{args:?}"
+            );
             let m = &r["outcomes"];
-            let total: f64 = ["success", "failure", "loop", "timeout"].iter().map(|k| m[k].as_f64().unwrap()).sum();
+            let total: f64 = ["success", "failure", "loop", "timeout"]
+                .iter()
+                .map(|k| m[k].as_f64().unwrap())
+                .sum();
             assert!((total - 1.0).abs() < 1e-12, "outcomes sum to {total}");
             if finite {
                 assert_eq!(m["loop"], 0.0, "a finite horizon cannot loop");
@@ -270,7 +307,17 @@ fn finite_horizons_and_expert_modes_are_labelled_and_consistent() {
 #[test]
 fn the_shortest_horizon_times_out() {
     // One step is too few to reach the goal from DistShift1's start.
-    let o = rb(&["verify", "--env", "distshift1", "--reward", "negative", "--horizon", "1", "--format", "json"]);
+    let o = rb(&[
+        "verify",
+        "--env",
+        "distshift1",
+        "--reward",
+        "negative",
+        "--horizon",
+        "1",
+        "--format",
+        "json",
+    ]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["rows"][0]["outcomes"]["timeout"], 1.0);
 }
