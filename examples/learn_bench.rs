@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example learn_bench -- ENV [env|REWARD] [frames] [seed] [threads] [every]`
 //! ENV: empty, doorkey, distshift1, gotodoor, redbluedoors; REWARD: a `rewards` row name.
-//! frames defaults to the paper budget; threads to 1.
+//! frames defaults to (or `paper` is) the paper budget; seed to 1; threads to 1.
 
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::gail::minigrid::{self, FeatureMap, RunSpec};
@@ -17,9 +17,12 @@ fn main() {
         "env" => None,
         r => Some(r.parse().unwrap()),
     };
-    let frames: u64 = args.get(3).map_or(minigrid::paper_frames(env), |s| {
-        s.parse::<f64>().unwrap() as u64
-    });
+    let frames: u64 = args
+        .get(3)
+        .filter(|s| s.as_str() != "paper")
+        .map_or(minigrid::paper_frames(env), |s| {
+            s.parse::<f64>().unwrap() as u64
+        });
     let seed: u64 = args.get(4).map_or(1, |s| s.parse().unwrap());
     let threads: usize = args.get(5).map_or(1, |s| s.parse().unwrap());
     let every: u64 = args.get(6).map_or(5, |s| s.parse().unwrap());

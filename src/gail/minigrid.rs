@@ -8,6 +8,50 @@
 //! - [`MiniGridEnv`]: a MiniGrid env as a [`LearnEnv`].
 //! - [`run`]: one training run and its final evaluations; [`output`]: its files.
 //!
+//! # Feature map, measured
+//! One definition ([`features`]: base one-hot, egocentric objects x phase, pose x phase,
+//! front cell x phase), instantiated per env by enumerating its reachable states and keeping
+//! the features active in some but not all of them (exact). Paper variant
+//! (`cargo run --release --example learn_features`):
+//!
+//! | env | features | base | ego x phase | pose x phase | front x phase | reachable states | active per state min/mean/max |
+//! |---|---|---|---|---|---|---|---|
+//! | Empty | 171 | 60 | 48 | 60 | 3 | 60 | 4 / 4.8 / 5 |
+//! | DoorKey | 982 | 89 | 580 | 288 | 25 | 43,488 | 7 / 12.0 / 13 |
+//! | DistShift1 | 320 | 88 | 140 | 88 | 4 | 88 | 6 / 6.8 / 7 |
+//! | GoToDoor | 592 | 136 | 384 | 64 | 8 | 245,760 | 23 / 23.8 / 24 |
+//! | RedBlueDoors | 802 | 140 | 444 | 208 | 10 | 3,136 | 13 / 17.2 / 18 |
+//!
+//! (plus the learner's bias row and the DAC absorbing input). Building a map takes at most
+//! ~1 s (GoToDoor; ~5 s for the reference GoToDoor's 2M initial states) and happens once per
+//! process ([`FeatureMap::for_spec`]).
+//!
+//! # Sanity baseline, measured
+//! PPO on the env reward (`reward = None`), protocol hyperparameters (the [`GailConfig`]
+//! defaults; RedBlueDoors 4096 steps per env), paper budgets, seeds 1, 2, 3, 4: every one of
+//! the 20 runs evaluates at success rate **1.000** on 1000 episodes (and on 20). Wall time per
+//! run on the shared 2-core machine, one thread: Empty 0.4-0.7 s, DoorKey 3.4-3.8 s, DistShift1
+//! 2.5-3.6 s, GoToDoor 20-26 s, RedBlueDoors 36-44 s. The training success rate (episodes of
+//! one rollout) first reaches 0.9 after 65,536 frames (Empty), 163,840 (DoorKey), 98,304
+//! (DistShift1), 196,608 (GoToDoor) and 327,680 (RedBlueDoors), seed 1: 4-33% of the
+//! budgets. No hyperparameter was tuned; the feature map above is the first design tried.
+//!
+//! GAIL sanity (same budgets, 1000 demonstrations, 1000 evaluation episodes): the neutral and
+//! negative rows reach success 1.000 on Empty and DoorKey for seeds 1, 2, 4; the neutral row
+//! also reaches 1.000 on DistShift1 and RedBlueDoors and 0.995 on GoToDoor (seed 1), while
+//! the positive row ends at 0.08-0.14 (Empty), 0.002-0.014 (DoorKey) and at most 0.005
+//! elsewhere: the survival bias the paper reports.
+//!
+//! # Throughput, measured
+//! End to end (rollout + features + PPO + discriminator, feature map and demos built before
+//! the clock starts), one run, `cargo run --release --example learn_bench -- ENV ROW paper 1 1`
+//! on the shared 2-core machine (load average 3-5 from other users' builds while measuring):
+//! env reward / GAIL neutral, frames per second with one thread: Empty 400k / 396k,
+//! DoorKey 285k / 264k, DistShift1 361k / 257k, GoToDoor 190k / 148-194k, RedBlueDoors
+//! 209-282k / 240k. A second thread does not help a single run on the loaded machine; two
+//! runs side by side (one thread each, as `reproduce --jobs 2` would run them) are the way
+//! to use both cores.
+//!
 //! # Seeds
 //! - Learner: `gail::train` with the run seed (env `e` draws its actions and layout seeds
 //!   from ChaCha8 stream `e` of the run seed, see [`crate::gail::train`]).
