@@ -145,9 +145,8 @@ fn features_do_not_depend_on_the_reward_row() {
 
 #[test]
 fn egocentric_offsets_follow_the_agent_frame() {
-    // Empty: the goal is at (4, 4). An agent at (4, 2) facing south sees it 2 ahead; facing
-    // east, 2 to the right. Same feature as facing north from (4, ... ) is impossible, so
-    // compare against an agent at (2, 4) facing east (2 ahead).
+    // Empty: the goal is at (4, 4). From (4, 2) it is 2 ahead facing south and 2 to the right
+    // facing east; from (2, 4) it is 2 ahead facing east and 2 to the right facing north.
     let spec = EnvSpec::new(EnvKind::Empty, Variant::Paper);
     let map = FeatureMap::for_spec(spec);
     let mut env = Env::new(spec);

@@ -161,3 +161,19 @@ fn empty_is_learned_within_the_paper_budget() {
         );
     }
 }
+
+#[test]
+fn demo_training_and_evaluation_seeds_are_disjoint() {
+    use minigrid::demos::DEMO_SEED_BASE;
+    use minigrid::SeedUse;
+    for x in [0u64, 1, 12345, u64::MAX / 3, u64::MAX] {
+        let (t, e) = (SeedUse::Train.reset_seed(x), SeedUse::Eval.reset_seed(x));
+        assert!((1 << 63..3 << 62).contains(&t), "{t}");
+        assert!(e >= 3 << 62, "{e}");
+    }
+    assert!(DEMO_SEED_BASE + 1_000_000_000 < 1 << 63);
+    let seeds: std::collections::HashSet<u64> = (0..10)
+        .flat_map(|s| (0..3).map(move |k| minigrid::eval_seed(s, k)))
+        .collect();
+    assert_eq!(seeds.len(), 30);
+}

@@ -392,6 +392,9 @@ impl FeatureMap {
     }
 }
 
+/// An agent pose: position and direction.
+type Pose = ((u8, u8), u8);
+
 /// Calls `f` once for every non-terminal state reachable from every initial state of `spec`,
 /// layout by layout (initial states that differ only in the agent's pose share one breadth-
 /// first search), with `step_count` zeroed. A state reachable from two layouts is visited once
@@ -399,7 +402,7 @@ impl FeatureMap {
 pub fn for_each_reachable_state(spec: EnvSpec, mut f: impl FnMut(&EnvState)) {
     // Initial poses grouped by layout, in order of first appearance.
     let mut index: FxMap<Vec<u8>, usize> = FxMap::default();
-    let mut layouts: Vec<(EnvState, Vec<((u8, u8), u8)>)> = Vec::new();
+    let mut layouts: Vec<(EnvState, Vec<Pose>)> = Vec::new();
     let mut key = Vec::new();
     support::for_each_initial_state(spec, |init| {
         let mut s = init.state;
