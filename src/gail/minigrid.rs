@@ -148,10 +148,14 @@ impl SeedUse {
     }
 }
 
-/// The ChaCha8 seed of evaluation `k` of a run with seed `seed`: a splitmix64 hash of both,
-/// distinct for distinct `(seed, k)` in practice and unrelated to the training streams.
+/// The ChaCha8 seed of evaluation `k` of a run with seed `seed`:
+/// `splitmix64(splitmix64(seed) ^ (k + 1) * 0xE7A1_5EED_0000_0001)`, unrelated to the
+/// training streams (which seed ChaCha8 with `seed` itself).
 pub fn eval_seed(seed: u64, k: usize) -> u64 {
-    let mut z = seed ^ 0xE7A1_0000_0000_0000u64.wrapping_add(k as u64);
+    splitmix64(splitmix64(seed) ^ (k as u64 + 1).wrapping_mul(0xE7A1_5EED_0000_0001))
+}
+
+fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
