@@ -28,29 +28,35 @@
 //!
 //! # Sanity baseline, measured
 //! PPO on the env reward (`reward = None`), protocol hyperparameters (the [`GailConfig`]
-//! defaults; RedBlueDoors 4096 steps per env), paper budgets, seeds 1, 2, 3, 4: every one of
-//! the 20 runs evaluates at success rate **1.000** on 1000 episodes (and on 20). Wall time per
-//! run on the shared 2-core machine, one thread: Empty 0.4-0.7 s, DoorKey 3.4-3.8 s, DistShift1
-//! 2.5-3.6 s, GoToDoor 20-26 s, RedBlueDoors 36-44 s. The training success rate (episodes of
-//! one rollout) first reaches 0.9 after 65,536 frames (Empty), 163,840 (DoorKey), 98,304
-//! (DistShift1), 196,608 (GoToDoor) and 327,680 (RedBlueDoors), seed 1: 4-33% of the
-//! budgets. No hyperparameter was tuned; the feature map above is the first design tried.
+//! defaults; RedBlueDoors 4096 steps per env), paper budgets, seeds 1, 2, 3, 4: all 20 runs
+//! evaluate at success rate 1.000 on 20 episodes, and 19 of them at 1.000 on 1000 episodes
+//! (GoToDoor seed 3: 0.999). Wall time per run, one thread: Empty 0.44-0.49 s, DoorKey
+//! 3.2-3.4 s, DistShift1 2.4-2.5 s, GoToDoor 17.8-18.2 s, RedBlueDoors 32.9-33.9 s. The
+//! training success rate (episodes of one rollout) first reaches 0.9 after 65,536 frames
+//! (Empty), 163,840 (DoorKey), 98,304 (DistShift1), 196,608 (GoToDoor) and 327,680
+//! (RedBlueDoors), seed 1: 3-33% of the budgets. No hyperparameter was tuned; the feature map
+//! above is the first design tried.
 //!
-//! GAIL sanity (same budgets, 1000 demonstrations, 1000 evaluation episodes): the neutral and
-//! negative rows reach success 1.000 on Empty and DoorKey for seeds 1, 2, 4; the neutral row
-//! also reaches 1.000 on DistShift1 and RedBlueDoors and 0.995 on GoToDoor (seed 1), while
-//! the positive row ends at 0.08-0.14 (Empty), 0.002-0.014 (DoorKey) and at most 0.005
-//! elsewhere: the survival bias the paper reports.
+//! GAIL sanity (same budgets, 1000 demonstrations; success on 1000 evaluation episodes):
+//!
+//! | row | Empty (seeds 1, 2, 4) | DoorKey (1, 2, 4) | DistShift1 (1) | GoToDoor (1) | RedBlueDoors (1) |
+//! |---|---|---|---|---|---|
+//! | -log(1-D) | 0.12-0.14 | 0.003-0.006 | 0.005 | 0.003 | 0.003 |
+//! | -log 0.5 | 0.02-0.03 | 0.000 | | | |
+//! | log D | 1.000 | 1.000 | 1.000 | 0.966 | 0.968 |
+//! | log 0.5 | 1.000 | 1.000 | | | |
+//! | DAC | 0.97-0.98 | 1.000 | | | |
+//! | log D - log(1-D) | 1.000 | 1.000 | 1.000 | 0.995 | 1.000 |
 //!
 //! # Throughput, measured
-//! End to end (rollout + features + PPO + discriminator, feature map and demos built before
-//! the clock starts), one run, `cargo run --release --example learn_bench -- ENV ROW paper 1 1`
-//! on the shared 2-core machine (load average 3-5 from other users' builds while measuring):
-//! env reward / GAIL neutral, frames per second with one thread: Empty 400k / 396k,
-//! DoorKey 285k / 264k, DistShift1 361k / 257k, GoToDoor 190k / 148-194k, RedBlueDoors
-//! 209-282k / 240k. A second thread does not help a single run on the loaded machine; two
-//! runs side by side (one thread each, as `reproduce --jobs 2` would run them) are the way
-//! to use both cores.
+//! End to end (rollout + features + PPO + discriminator; the feature map and the demos are
+//! built before the clock starts), one run on one thread,
+//! `cargo run --release --example learn_bench -- ENV ROW paper SEED 1` on the shared 2-core
+//! machine (load average 1.4-2.7 from other users while measuring), frames per second over
+//! the paper budget, env reward / GAIL neutral: Empty 400-440k / 413k, DoorKey 297-314k /
+//! 281-288k, DistShift1 401-412k / 367k, GoToDoor 275-280k / 252k, RedBlueDoors 295-304k /
+//! 269k. A second rayon thread does not speed up a single run much on this machine; two runs
+//! side by side (one thread each, as `reproduce --jobs 2` runs them) use both cores.
 //!
 //! # Seeds
 //! - Learner: `gail::train` with the run seed (env `e` draws its actions and layout seeds
