@@ -12,7 +12,7 @@
 //! One definition ([`features`]: base one-hot, egocentric objects x phase, pose x phase,
 //! front cell x phase), instantiated per env by enumerating its reachable states and keeping
 //! the features active in some but not all of them (exact). Paper variant
-//! (`cargo run --release --example learn_features`):
+//! (`cargo run --release --bench learn_features`):
 //!
 //! | env | features | base | ego x phase | pose x phase | front x phase | reachable states | active per state min/mean/max |
 //! |---|---|---|---|---|---|---|---|
@@ -51,7 +51,7 @@
 //! # Throughput, measured
 //! End to end (rollout + features + PPO + discriminator; the feature map and the demos are
 //! built before the clock starts), one run on one thread,
-//! `cargo run --release --example learn_bench -- ENV ROW paper SEED 1` on the shared 2-core
+//! `cargo run --release --bench learn_bench -- ENV ROW paper SEED 1` on the shared 2-core
 //! machine (load average 1.4-2.7 from other users while measuring), frames per second over
 //! the paper budget, env reward / GAIL neutral: Empty 400-440k / 413k, DoorKey 297-314k /
 //! 281-288k, DistShift1 401-412k / 367k, GoToDoor 275-280k / 252k, RedBlueDoors 295-304k /
