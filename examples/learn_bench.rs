@@ -4,6 +4,8 @@
 //! `cargo run --release --example learn_bench -- ENV [env|REWARD] [frames] [seed] [threads] [every]`
 //! ENV: empty, doorkey, distshift1, gotodoor, redbluedoors; REWARD: a `rewards` row name.
 //! frames defaults to (or `paper` is) the paper budget; seed to 1; threads to 1.
+//! A 7th argument `n > 1` runs n seeds side by side (one pool of `threads` each) and prints
+//! the aggregate frames/s.
 
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::gail::minigrid::{self, FeatureMap, RunSpec};
@@ -26,6 +28,7 @@ fn main() {
     let seed: u64 = args.get(4).map_or(1, |s| s.parse().unwrap());
     let threads: usize = args.get(5).map_or(1, |s| s.parse().unwrap());
     let every: u64 = args.get(6).map_or(5, |s| s.parse().unwrap());
+    let side_by_side: usize = args.get(7).map_or(1, |s| s.parse().unwrap());
     let spec = RunSpec {
         env,
         variant: Variant::Paper,
@@ -45,6 +48,9 @@ fn main() {
         minigrid::expert_demos(map.spec(), 1000);
     }
     let prep = t0.elapsed().as_secs_f64();
+    if side_by_side > 1 {
+        return aggregate(&spec, side_by_side, threads);
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -82,5 +88,36 @@ fn main() {
         out.evals[0].success_rate,
         out.evals[1].success_rate,
         out.evals[1].mean_return
+    );
+}
+
+/// `n` runs (seeds `seed..seed + n`) side by side in this one process, each on its own pool
+/// of `threads` threads: the aggregate frames/s of a `reproduce --jobs n`.
+fn aggregate(spec: &RunSpec, n: usize, threads: usize) {
+    let t0 = std::time::Instant::now();
+    let outs: Vec<_> = std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..n)
+            .map(|i| {
+                let mut s = spec.clone();
+                s.seed += i as u64;
+                sc.spawn(move || {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap();
+                    pool.install(|| minigrid::run(&s, |_| {}).unwrap())
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let secs = t0.elapsed().as_secs_f64();
+    let frames: u64 = outs.iter().map(|o| o.curve.last().unwrap().frames).sum();
+    println!(
+        "env={} reward={} runs={n} frames={frames} time={secs:.2}s aggregate_fps={:.0} eval1000={:?}",
+        spec.env,
+        spec.reward.map_or("env", |r| r.name()),
+        frames as f64 / secs,
+        outs.iter().map(|o| o.evals[1].success_rate).collect::<Vec<_>>()
     );
 }
