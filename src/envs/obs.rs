@@ -3,23 +3,24 @@
 //!
 //! # How the fast path works
 //! The reference slices a 7x7 window out of the grid, rotates it, runs a row-by-row flood fill
-//! (`Grid.process_vis`) and encodes the visible cells. Here, instead:
-//! 1. The image starts as a copy of an all-wall window (cells outside the grid read as walls).
-//! 2. Only the world cells inside both the window and the grid are visited, row by row in the
-//!    grid's memory order; each one is written to its view cell, whose index is an affine
-//!    function of the world offset (one add per cell, no bounds test per cell).
-//! 3. With occlusion on, a first visit collects the transparent cells as seven 7-bit row
-//!    masks, and the reference's two passes per row are computed with bit operations: the
-//!    left-to-right pass is a carry-propagating add, the right-to-left one a 3-step
-//!    Kogge-Stone fill (see [`sweep_rows`]). The image is then written once: the visible
-//!    part of the all-wall window a view column at a time from a table, then the visible
-//!    in-grid cells (the image is only stored to, never read back, so no store has to wait
-//!    to be forwarded to a load).
+//! (`Grid.process_vis`) and encodes the visible cells. Here the direction is a const generic,
+//! so each of the four rotations is its own straight-line code, and only the world cells that
+//! lie inside both the window and the grid are read (cells outside the grid are walls):
+//! - **No occlusion** (Empty, DistShift1, GoToDoor): the image starts as an all-wall window and
+//!   the in-grid cells are written over it, one view column (a world line) at a time in
+//!   increasing image order, each cell with one 4-byte store whose fourth byte (the next
+//!   cell's type) is the wall's type 2, so it is either correct or rewritten next.
+//! - **Occlusion** (DoorKey, RedBlueDoors): the image starts all unseen and the view is swept
+//!   row by row from the agent's row outwards, as the reference does. A row's transparent
+//!   cells form a 7-bit mask; what the reference's two passes over the row make visible in the
+//!   row above is one table lookup, [`ABOVE`]`[t][m]`, and the row itself ends up visible
+//!   exactly on `m | ABOVE[t][m]` (checked exhaustively in the tests). Only the visible cells of
+//!   a row are written, and the sweep stops at the first row that nothing reaches.
 //!
 //! The result is identical to the direct transcription of the reference (kept under
 //! `#[cfg(test)]` and checked against it by proptests here and in `tests/env_props.rs`).
 
-use super::grid::{door, obj, Cell, DIR_TO_VEC};
+use super::grid::{door, obj, Cell, Grid, DIR_TO_VEC};
 use super::EnvState;
 
 /// Side of the agent's view.
@@ -27,237 +28,259 @@ pub const VIEW: usize = 7;
 /// Bytes in one observation image (7 x 7 x 3).
 pub const OBS_LEN: usize = VIEW * VIEW * 3;
 
-/// View cell index of the agent, `3 * 7 + 6`.
-const AGENT_K: usize = 3 * VIEW + 6;
+/// Byte offset of the agent's view cell `(3, 6)`.
+const AGENT_BYTE: usize = 3 * (3 * VIEW + 6);
 
-/// The image of a window that lies entirely outside the grid: every cell a wall `(2, 5, 0)`.
-const ALL_WALLS: [u8; OBS_LEN] = {
-    let mut a = [0u8; OBS_LEN];
+/// 48 bytes of walls `(2, 5, 0)` repeated: the all-wall image is three of these and one more
+/// wall.
+const WALLS_48: [u8; 48] = {
+    let mut a = [0u8; 48];
     let w = Cell::WALL.encode();
-    let mut k = 0;
-    while k < VIEW * VIEW {
-        a[3 * k] = w[0];
-        a[3 * k + 1] = w[1];
-        a[3 * k + 2] = w[2];
-        k += 1;
+    let mut i = 0;
+    while i < 48 {
+        a[i] = w[i % 3];
+        i += 1;
     }
     a
 };
 
-/// Per direction, the geometry of the window in world offsets `d = p - agent_pos`:
-/// the window spans `dx in [x_lo, x_hi]`, `dy in [y_lo, y_hi]`; the view cell of `d` is
-/// `k = 27 + kx*dx + ky*dy` (image order, `vx*7 + vy`) and its sweep index is
-/// `r = 45 + rx*dx + ry*dy` (row-major order `vy*7 + vx`, so a view row is 7 contiguous bits).
+/// `ROW[t][m]` packed as `ABOVE[t << 7 | m]`: for one row of the view whose transparent cells
+/// are the bits `t` (bit `vx`) and which starts with the visible cells `m`, the cells of the
+/// row above that the reference's two passes over this row make visible. (This row itself
+/// ends up visible exactly on `m | ABOVE[..]`.)
+static ABOVE: [u8; 1 << 14] = {
+    let mut table = [0u8; 1 << 14];
+    let mut t = 0;
+    while t < 128 {
+        let mut m = 0;
+        while m < 128 {
+            table[t << 7 | m] = row_passes(t as u8, m as u8).1;
+            m += 1;
+        }
+        t += 1;
+    }
+    table
+};
+
+/// The reference's two passes over one row, literally: returns `(row, above)` visibility for
+/// transparency `t` and starting visibility `m` (bit `i` = view column `vx = i`).
+const fn row_passes(t: u8, m: u8) -> (u8, u8) {
+    let (mut row, mut above) = (m, 0u8);
+    let mut i = 0;
+    while i < VIEW - 1 {
+        if row >> i & 1 == 1 && t >> i & 1 == 1 {
+            row |= 1 << (i + 1);
+            above |= 1 << (i + 1) | 1 << i;
+        }
+        i += 1;
+    }
+    let mut i = VIEW - 1;
+    while i >= 1 {
+        if row >> i & 1 == 1 && t >> i & 1 == 1 {
+            row |= 1 << (i - 1);
+            above |= 1 << (i - 1) | 1 << i;
+        }
+        i -= 1;
+    }
+    (row, above)
+}
+
+/// [`Cell::see_behind`] without branches (a mispredicted branch per cell would cost more than
+/// the rest of the observation).
+#[inline(always)]
+fn see_behind(c: Cell) -> u32 {
+    ((c.kind != obj::WALL) & ((c.kind != obj::DOOR) | (c.state == door::OPEN))) as u32
+}
+
+/// The cell as its three bytes in a little-endian word (fourth byte 0).
+#[inline(always)]
+fn word(c: Cell) -> u32 {
+    c.kind as u32 | (c.color as u32) << 8 | (c.state as u32) << 16
+}
+
+/// `lo..=hi` clipped to the `t` with `0 <= base + sign * t < dim`.
+#[inline(always)]
+fn clip(base: i32, sign: i32, dim: i32, lo: i32, hi: i32) -> (i32, i32) {
+    if sign > 0 {
+        (lo.max(-base), hi.min(dim - 1 - base))
+    } else {
+        (lo.max(base - (dim - 1)), hi.min(base))
+    }
+}
+
+/// The window of an agent facing `D`, in "ahead" `a` (0..=6, view row `vy = 6 - a`) and
+/// "side" `s` (-3..=3, view column `vx = s + 3`): world cell `agent + a*F + s*R`.
 #[derive(Clone, Copy)]
-struct Geometry {
-    x_lo: i32,
-    x_hi: i32,
-    y_lo: i32,
-    y_hi: i32,
-    kx: i32,
-    ky: i32,
-    rx: i32,
-    ry: i32,
+struct Window {
+    /// Ahead values inside the grid, inclusive (empty if `a_lo > a_hi`).
+    a_lo: i32,
+    a_hi: i32,
+    /// Side values inside the grid, inclusive (empty if `s_lo > s_hi`).
+    s_lo: i32,
+    s_hi: i32,
+    /// Index in `grid.cells` of the agent's cell (possibly outside the grid).
+    origin: i32,
+    /// Index steps for `a + 1` and `s + 1`.
+    step_a: i32,
+    step_s: i32,
 }
 
-/// From the window formula `p = a + F*(6 - vy) + R*(vx - 3)` with `R = (-fy, fx)`:
-/// `vx = 3 + d.R`, `vy = 6 - d.F`.
-const GEOMETRY: [Geometry; 4] = {
-    let mut g = [Geometry {
-        x_lo: 0,
-        x_hi: 0,
-        y_lo: 0,
-        y_hi: 0,
-        kx: 0,
-        ky: 0,
-        rx: 0,
-        ry: 0,
-    }; 4];
-    let mut d = 0;
-    while d < 4 {
-        let (fx, fy) = DIR_TO_VEC[d];
+impl Window {
+    #[inline(always)]
+    fn new<const D: usize>(s: &EnvState) -> Window {
+        let (fx, fy) = DIR_TO_VEC[D];
         let (rx, ry) = (-fy, fx);
-        // The window's corners: ahead 0..=6 along F, side -3..=3 along R.
-        let xa = 6 * fx;
-        let xs = 3 * if rx < 0 { -rx } else { rx };
-        let ya = 6 * fy;
-        let ys = 3 * if ry < 0 { -ry } else { ry };
-        g[d] = Geometry {
-            x_lo: (if xa < 0 { xa } else { 0 }) - xs,
-            x_hi: (if xa > 0 { xa } else { 0 }) + xs,
-            y_lo: (if ya < 0 { ya } else { 0 }) - ys,
-            y_hi: (if ya > 0 { ya } else { 0 }) + ys,
-            // k = 7*vx + vy = 27 + 7*(d.R) - d.F
-            kx: 7 * rx - fx,
-            ky: 7 * ry - fy,
-            // r = 7*vy + vx = 45 - 7*(d.F) + d.R
-            rx: -7 * fx + rx,
-            ry: -7 * fy + ry,
+        let (ax, ay) = (s.agent_pos.0 as i32, s.agent_pos.1 as i32);
+        let (w, h) = (s.grid.width as i32, s.grid.height as i32);
+        let (a_lo, a_hi) = if fx != 0 {
+            clip(ax, fx, w, 0, 6)
+        } else {
+            clip(ay, fy, h, 0, 6)
         };
-        d += 1;
-    }
-    g
-};
-
-/// `EXPAND[m]`: the 7-bit row mask `m` (bit `vx`) spread to image order (bit `7*vx`).
-const EXPAND: [u64; 128] = {
-    let mut t = [0u64; 128];
-    let mut m = 0;
-    while m < 128 {
-        let mut i = 0;
-        while i < VIEW {
-            if m >> i & 1 == 1 {
-                t[m] |= 1 << (7 * i);
-            }
-            i += 1;
+        let (s_lo, s_hi) = if rx != 0 {
+            clip(ax, rx, w, -3, 3)
+        } else {
+            clip(ay, ry, h, -3, 3)
+        };
+        Window {
+            a_lo,
+            a_hi,
+            s_lo,
+            s_hi,
+            origin: ay * w + ax,
+            step_a: fx + fy * w,
+            step_s: rx + ry * w,
         }
-        m += 1;
     }
-    t
-};
-
-/// `WALL_COLUMNS[m]`: the 21 image bytes of an all-wall view column whose visible cells are
-/// the bits `m` (bit `vy`), every other cell `(0, 0, 0)`; padded to 24 bytes.
-const WALL_COLUMNS: [[u8; 24]; 128] = {
-    let mut t = [[0u8; 24]; 128];
-    let w = Cell::WALL.encode();
-    let mut m = 0;
-    while m < 128 {
-        let mut j = 0;
-        while j < VIEW {
-            if m >> j & 1 == 1 {
-                t[m][3 * j] = w[0];
-                t[m][3 * j + 1] = w[1];
-                t[m][3 * j + 2] = w[2];
-            }
-            j += 1;
-        }
-        m += 1;
-    }
-    t
-};
-
-/// [`Cell::see_behind`] without branches (a mispredicted branch per cell costs more than the
-/// whole rest of the sweep).
-#[inline(always)]
-fn see_behind(c: Cell) -> bool {
-    (c.kind != obj::WALL) & ((c.kind != obj::DOOR) | (c.state == door::OPEN))
 }
 
-/// Calls `f(cell, k, r)` for every world cell inside both the window and the grid, row by row
-/// in memory order, with its image index `k = 7*vx + vy` and sweep index `r = 7*vy + vx`.
+/// Writes the all-wall image.
 #[inline(always)]
-fn for_each_in_grid(s: &EnvState, mut f: impl FnMut(Cell, i32, i32)) {
-    let geo = &GEOMETRY[s.agent_dir as usize];
-    let (ax, ay) = (s.agent_pos.0 as i32, s.agent_pos.1 as i32);
-    let (w, h) = (s.grid.width as i32, s.grid.height as i32);
-    // The window's world rectangle clipped to the grid, as offsets from the agent.
-    let dx0 = geo.x_lo.max(-ax);
-    let dx1 = geo.x_hi.min(w - 1 - ax);
-    let dy0 = geo.y_lo.max(-ay);
-    let dy1 = geo.y_hi.min(h - 1 - ay);
-    if dx0 > dx1 {
+fn fill_walls(out: &mut [u8; OBS_LEN]) {
+    for chunk in out[..144].chunks_exact_mut(48) {
+        chunk.copy_from_slice(&WALLS_48);
+    }
+    out[144..].copy_from_slice(&Cell::WALL.encode());
+}
+
+/// No occlusion: every cell of the window is shown.
+#[inline(always)]
+fn see_through<const D: usize>(s: &EnvState, out: &mut [u8; OBS_LEN]) {
+    fill_walls(out);
+    let win = Window::new::<D>(s);
+    if win.a_lo > win.a_hi || win.s_lo > win.s_hi {
         return;
     }
-    let n = (dx1 - dx0 + 1) as usize;
-    for dy in dy0..=dy1 {
-        let start = ((ay + dy) * w + ax + dx0) as usize;
-        let row = &s.grid.cells[start..start + n];
-        let mut k = 27 + geo.kx * dx0 + geo.ky * dy;
-        let mut r = 45 + geo.rx * dx0 + geo.ry * dy;
-        for &c in row {
-            f(c, k, r);
-            k += geo.kx;
-            r += geo.rx;
+    let cells = &s.grid.cells[..];
+    // Cells with a >= 1 take one 4-byte store each; the agent's row (a = 0, vy = 6) three
+    // bytes, since a 4-byte store there could run past the image.
+    let far = win.a_lo.max(1);
+    let n_far = (win.a_hi - far + 1).max(0) as usize;
+    let mut line = win.origin + win.s_lo * win.step_s + win.a_hi * win.step_a;
+    let mut line_o = 3 * (7 * (win.s_lo + 3) + 6 - win.a_hi) as usize;
+    for _ in 0..(win.s_hi - win.s_lo + 1) as usize {
+        // View column vx = side + 3, from the far end (vy = 6 - a_hi) towards the agent.
+        let mut i = line;
+        let mut o = line_o;
+        for _ in 0..n_far {
+            let v = word(cells[i as usize]) | (obj::WALL as u32) << 24;
+            out[o..o + 4].copy_from_slice(&v.to_le_bytes());
+            i -= win.step_a;
+            o += 3;
         }
+        if win.a_lo == 0 {
+            out[o..o + 3].copy_from_slice(&cells[i as usize].encode());
+        }
+        line += win.step_s;
+        line_o += 21;
     }
 }
 
-/// `Grid.process_vis` on bit rows: `transparent` holds row `j` (view row `vy = j`) in bits
-/// `7j..7j+7`, bit `i` of a row being view column `vx = i`. Returns the visible rows in the
-/// same layout.
-///
-/// Within row `j`, given the mask `m` it starts with (set by row `j + 1`):
-/// - left to right, cell `i < 6` passes visibility to `i + 1` (and to `i`, `i + 1` of the row
-///   above) iff it is visible and transparent. The cells that pass form, in each run of
-///   transparent cells, the stretch from the run's first visible cell to its end: with seeds
-///   `s = m & t`, that is `(t & !(t + s)) | s` (the add's carry runs along the run and stops
-///   at its end).
-/// - right to left, the same leftwards from the mask left by the first pass (cells `i >= 1`),
-///   computed with shifts by 1, 2 and 4.
+/// With occlusion: the reference's sweep, row by row from the agent outwards.
 #[inline(always)]
-pub(crate) fn sweep_rows(transparent: u64) -> u64 {
-    const ROW: u32 = 0x7f;
-    let mut visible = 0u64;
+fn occluded<const D: usize>(s: &EnvState, out: &mut [u8; OBS_LEN]) {
+    *out = [0; OBS_LEN];
+    let win = Window::new::<D>(s);
+    let cells = &s.grid.cells[..];
+    let in_grid_sides: u32 = if win.s_lo <= win.s_hi {
+        ((1u32 << (win.s_hi - win.s_lo + 1)) - 1) << (win.s_lo + 3)
+    } else {
+        0
+    };
     let mut m: u32 = 1 << 3; // the agent's cell
-    for j in (0..VIEW).rev() {
-        let t = (transparent >> (7 * j)) as u32 & ROW;
-        // Left-to-right pass (cells 0..=5 pass on).
-        let s = m & t;
-        let u = ((t & !(t.wrapping_add(s))) | s) & 0x3f;
-        let r = m | (u << 1);
-        let mut above = u | (u << 1);
-        // Right-to-left pass (cells 6..=1 pass on).
-        let mut v = r & t;
-        let mut p = t;
-        v |= (v >> 1) & p;
-        p &= p >> 1;
-        v |= (v >> 2) & p;
-        p &= p >> 2;
-        v |= (v >> 4) & p;
-        let v = v & 0x7e;
-        let row = r | (v >> 1);
-        above |= v | (v >> 1);
-        visible |= (row as u64) << (7 * j);
+    for a in 0..VIEW as i32 {
+        let vy = 6 - a;
+        let row_in_grid = win.a_lo <= a && a <= win.a_hi;
+        let first = win.origin + a * win.step_a + win.s_lo * win.step_s;
+        let mut t = 0u32;
+        if row_in_grid {
+            let mut i = first;
+            for side in win.s_lo..=win.s_hi {
+                t |= see_behind(cells[i as usize]) << (side + 3);
+                i += win.step_s;
+            }
+        }
+        let above = ABOVE[(t << 7 | m) as usize] as u32;
+        let visible = m | above;
+        let mut walls = visible; // visible cells outside the grid
+        if row_in_grid {
+            walls &= !in_grid_sides;
+            let mut i = first;
+            for side in win.s_lo..=win.s_hi {
+                let vx = side + 3;
+                let keep = 0u32.wrapping_sub(visible >> vx & 1);
+                let v = word(cells[i as usize]) & keep;
+                let k = (7 * vx + vy) as usize;
+                if vy > 0 {
+                    // A 4-byte store from the byte before the cell; that byte is the state of
+                    // the cell one row further out, written (or left unseen, 0) later.
+                    out[3 * k - 1..3 * k + 3].copy_from_slice(&(v << 8).to_le_bytes());
+                } else {
+                    out[3 * k..3 * k + 3].copy_from_slice(&v.to_le_bytes()[..3]);
+                }
+                i += win.step_s;
+            }
+        }
+        while walls != 0 {
+            let vx = walls.trailing_zeros() as usize;
+            walls &= walls - 1;
+            let k = 7 * vx + vy as usize;
+            out[3 * k..3 * k + 3].copy_from_slice(&Cell::WALL.encode());
+        }
         m = above;
+        if m == 0 {
+            break;
+        }
     }
-    visible
 }
 
 /// Writes the egocentric observation image of `s` into `out` (byte `(vx*7+vy)*3+c`).
 ///
 /// `see_through_walls` switches the occlusion sweep off, as in Empty, DistShift and GoToDoor.
+/// Panics if `s.agent_dir > 3`.
 #[inline]
 pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]) {
-    if see_through_walls {
-        *out = ALL_WALLS;
-        for_each_in_grid(s, |c, k, _| {
-            let o = 3 * k as usize;
-            out[o..o + 3].copy_from_slice(&c.encode());
-        });
-    } else {
-        // Pass 1: the transparent cells, in sweep order. Out-of-grid cells are opaque walls.
-        // The sweep sees the world content under the agent (always transparent); the carried
-        // object replaces that cell only afterwards, as in `gen_obs_grid`.
-        let mut transparent = 0u64;
-        for_each_in_grid(s, |c, _, r| transparent |= (see_behind(c) as u64) << r);
-        let visible = sweep_rows(transparent);
-        // Sweep order (7*vy + vx) to image order (7*vx + vy).
-        let mut image_order = 0u64;
-        for j in 0..VIEW {
-            image_order |= EXPAND[(visible >> (7 * j)) as usize & 0x7f] << j;
-        }
-        // Pass 2: the visible part of an all-wall window, then the visible in-grid cells over
-        // it (stores only: nothing written here is read back).
-        for (vx, col) in out.chunks_exact_mut(3 * VIEW).enumerate() {
-            let walls = &WALL_COLUMNS[(image_order >> (7 * vx)) as usize & 0x7f];
-            col[..16].copy_from_slice(&walls[..16]);
-            col[13..21].copy_from_slice(&walls[13..21]);
-        }
-        for_each_in_grid(s, |c, k, _| {
-            let keep = 0u8.wrapping_sub((image_order >> k) as u8 & 1);
-            let o = 3 * k as usize;
-            out[o..o + 3].copy_from_slice(&c.encode().map(|b| b & keep));
-        });
+    match (see_through_walls, s.agent_dir) {
+        (true, 0) => see_through::<0>(s, out),
+        (true, 1) => see_through::<1>(s, out),
+        (true, 2) => see_through::<2>(s, out),
+        (true, 3) => see_through::<3>(s, out),
+        (false, 0) => occluded::<0>(s, out),
+        (false, 1) => occluded::<1>(s, out),
+        (false, 2) => occluded::<2>(s, out),
+        (false, 3) => occluded::<3>(s, out),
+        (_, d) => panic!("agent_dir {d} is not a direction (0..=3)"),
     }
+    // The sweep saw the world content under the agent (always transparent); the carried object
+    // replaces that cell only afterwards, as in `gen_obs_grid`.
     let c = s.carrying.unwrap_or(Cell::EMPTY);
-    out[3 * AGENT_K..3 * AGENT_K + 3].copy_from_slice(&c.encode());
+    out[AGENT_BYTE..AGENT_BYTE + 3].copy_from_slice(&c.encode());
 }
 
 /// The `FullyObsWrapper` encoding: `W x H x 3` indexed `[x][y]`, with the agent's cell set to
 /// `(10, 0, agent_dir)`; the carried object is not shown.
 pub fn full_grid(s: &EnvState) -> Vec<u8> {
-    let g = &s.grid;
+    let g: &Grid = &s.grid;
     let mut out = vec![0u8; g.width * g.height * 3];
     for x in 0..g.width {
         for y in 0..g.height {
@@ -354,12 +377,37 @@ mod scalar {
 
 #[cfg(test)]
 mod tests {
-    use super::super::grid::Grid;
+    use super::super::grid::{door, Grid};
     use super::*;
     use proptest::prelude::*;
     use proptest::test_runner::FileFailurePersistence;
 
-    /// The bit sweep equals the scalar sweep on every 7x7 transparency pattern drawn.
+    /// The whole sweep through [`ABOVE`]: `transparent` and the result hold view row `vy = j`
+    /// in bits `7j..7j+7` (bit `vx` of the row).
+    fn sweep_rows(transparent: u64) -> u64 {
+        let mut visible = 0u64;
+        let mut m = 1u32 << 3;
+        for j in (0..VIEW).rev() {
+            let t = (transparent >> (7 * j)) as u32 & 0x7f;
+            let above = ABOVE[(t << 7 | m) as usize] as u32;
+            visible |= ((m | above) as u64) << (7 * j);
+            m = above;
+        }
+        visible
+    }
+
+    #[test]
+    fn a_row_ends_visible_on_m_or_above() {
+        for t in 0..128u8 {
+            for m in 0..128u8 {
+                let (row, above) = row_passes(t, m);
+                assert_eq!(row, m | above, "t={t:#09b} m={m:#09b}");
+                assert_eq!(ABOVE[(t as usize) << 7 | m as usize], above);
+            }
+        }
+    }
+
+    /// The table sweep equals the scalar sweep on the 7x7 transparency pattern `bits`.
     fn sweep_matches(bits: u64) {
         let mut sb = [false; VIEW * VIEW];
         for vx in 0..VIEW {
