@@ -19,8 +19,8 @@ pub struct BenchRow {
     pub variant: String,
     /// Whether each step also computed the egocentric 7x7x3 observation.
     pub encode: bool,
-    /// Env steps per second (uniform random actions; a finished episode resets from the
-    /// continued RNG stream, and that reset is counted in the time).
+    /// Env steps per second (uniform random actions, drawn beforehand; a finished episode
+    /// resets from the continued RNG stream, and that reset is counted in the time).
     pub steps_per_sec: f64,
     /// `reset()` calls per second (continued stream, as between episodes).
     pub resets_per_sec: f64,
@@ -39,23 +39,24 @@ fn rate(budget: Duration, batch: u64, mut f: impl FnMut()) -> f64 {
     n as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Uniform random actions, drawn before the clock starts and replayed in a cycle, so that
+/// drawing them is not part of the measurement.
+fn random_actions() -> Vec<Action> {
+    let mut rng = Pcg64Mcg::seed_from_u64(7);
+    (0..1 << 16)
+        .map(|_| Action::ALL[rng.gen_range(0..Action::COUNT)])
+        .collect()
+}
+
 fn steps_per_sec(spec: EnvSpec, encode: bool, budget: Duration) -> f64 {
     let mut env = Env::new(spec);
     env.reset(Some(0));
-    let mut rng = Pcg64Mcg::seed_from_u64(7);
     let mut obs = [0u8; OBS_LEN];
-    // Actions are drawn in blocks so the RNG does not dominate the measurement.
-    let mut actions = [0u8; 4096];
-    let mut k = actions.len();
+    let actions = random_actions();
+    let mut k = 0usize;
     rate(budget, 1 << 16, || {
-        if k == actions.len() {
-            for a in actions.iter_mut() {
-                *a = rng.gen_range(0..Action::COUNT as u8);
-            }
-            k = 0;
-        }
-        let out = env.step(Action::ALL[actions[k] as usize]);
-        k += 1;
+        let out = env.step(actions[k & 0xffff]);
+        k = k.wrapping_add(1);
         if encode {
             env.obs_image(&mut obs);
             black_box(&obs);

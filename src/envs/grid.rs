@@ -64,7 +64,11 @@ pub mod door {
 pub const DIR_TO_VEC: [(i32, i32); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
 
 /// One grid cell, stored as its reference encoding `(type, color, state)`.
+///
+/// `repr(C)`: three bytes in this order with no padding, so a slice of cells can be read as
+/// its encoding bytes (the observation code does, see `obs`).
 #[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug, Default)]
+#[repr(C)]
 pub struct Cell {
     /// Object type index ([`obj`]).
     pub kind: u8,

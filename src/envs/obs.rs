@@ -1,24 +1,34 @@
 //! Observations: the egocentric 7x7x3 image exactly as `MiniGridEnv.gen_obs` computes it,
 //! and the full-grid encoding of `FullyObsWrapper`.
 //!
-//! # How the fast path works
+//! # How it is made fast
 //! The reference slices a 7x7 window out of the grid, rotates it, runs a row-by-row flood fill
-//! (`Grid.process_vis`) and encodes the visible cells. Here the direction is a const generic,
-//! so each of the four rotations is its own straight-line code, and only the world cells that
-//! lie inside both the window and the grid are read (cells outside the grid are walls):
-//! - **No occlusion** (Empty, DistShift1, GoToDoor): the image starts as an all-wall window and
-//!   the in-grid cells are written over it, one view column (a world line) at a time in
-//!   increasing image order, each cell with one 4-byte store whose fourth byte (the next
-//!   cell's type) is the wall's type 2, so it is either correct or rewritten next.
-//! - **Occlusion** (DoorKey, RedBlueDoors): the image starts all unseen and the view is swept
-//!   row by row from the agent's row outwards, as the reference does. A row's transparent
-//!   cells form a 7-bit mask; what the reference's two passes over the row make visible in the
-//!   row above is one table lookup, [`ABOVE`]`[t][m]`, and the row itself ends up visible
-//!   exactly on `m | ABOVE[t][m]` (checked exhaustively in the tests). Only the visible cells of
-//!   a row are written, and the sweep stops at the first row that nothing reaches.
+//! (`Grid.process_vis`) and encodes the visible cells. Here there are two paths, both exact:
 //!
-//! The result is identical to the direct transcription of the reference (kept under
-//! `#[cfg(test)]` and checked against it by proptests here and in `tests/env_props.rs`).
+//! - **Prepared grid** (the usual case: many steps on one grid). Each thread keeps the last
+//!   grid it saw laid out once per direction ([`Rotation`]): rotated so that every view column
+//!   is 21 contiguous bytes, bordered with walls so the window never leaves it, and with its
+//!   transparency as one bit mask per view row. An observation is then seven 21-byte copies.
+//!   With occlusion, the sweep runs on the bit masks (below) and its result is remembered per
+//!   pose until a cell changes, and the copies are masked. The prepared grid is compared with
+//!   the whole grid on every call, and patched when a few cells changed (a step changes at most
+//!   one); a grid seen only once (another env interleaved on the thread) goes to the direct
+//!   path, and is prepared if it comes back on the next call.
+//! - **Direct** (everything else): the direction is a const generic, so each rotation is its
+//!   own code, and only the world cells inside both the window and the grid are read. Without
+//!   occlusion the image starts as an all-wall window and the in-grid cells are written over
+//!   it; with occlusion the image starts unseen, the view is swept row by row from the agent
+//!   outwards, only visible cells are written, and the sweep stops at the first row nothing
+//!   reaches.
+//!
+//! **The sweep on bits.** A row's transparent cells form a 7-bit mask `t`, and the cells it
+//! starts with visible a mask `m`; what the reference's two passes over the row (left to
+//! right, then right to left) make visible in the row above is one lookup, `ABOVE[t][m]`, and
+//! the row itself ends up visible exactly on `m | ABOVE[t][m]` (checked exhaustively in the
+//! tests).
+//!
+//! Both paths are checked against a direct transcription of the reference (kept under
+//! `#[cfg(test)]`) by proptests here and in `tests/env_props.rs`.
 
 use super::grid::{door, obj, Cell, Grid, DIR_TO_VEC};
 use super::EnvState;
@@ -254,27 +264,412 @@ fn occluded<const D: usize>(s: &EnvState, out: &mut [u8; OBS_LEN]) {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// The prepared grid: the last grid seen on this thread, laid out once per direction so that
+// an observation is seven 21-byte copies (plus the sweep when occlusion is on, itself
+// remembered per pose until the grid changes).
+// ---------------------------------------------------------------------------------------------
+
+/// The cells as their encoding bytes, `(type, color, state)` per cell.
+#[inline(always)]
+fn cell_bytes(cells: &[Cell]) -> &[u8] {
+    const _: () = assert!(std::mem::size_of::<Cell>() == 3 && std::mem::align_of::<Cell>() == 1);
+    // SAFETY: `Cell` is `#[repr(C)]` with three `u8` fields and (checked above) size 3 and
+    // alignment 1, so it has no padding: `cells` is `3 * cells.len()` initialised bytes, and
+    // every byte value is a valid `u8`. The result borrows `cells`, which cannot change
+    // meanwhile.
+    unsafe { std::slice::from_raw_parts(cells.as_ptr().cast::<u8>(), std::mem::size_of_val(cells)) }
+}
+
+/// `a == b` for byte strings, without a call or an early exit: 16 bytes at a time (the last
+/// block overlapping its predecessor), straight-line code for the grid sizes of the tasks.
+#[inline(always)]
+fn same_bytes(a: &[u8], b: &[u8]) -> bool {
+    #[inline(always)]
+    fn fixed<const N: usize>(a: &[u8], b: &[u8]) -> bool {
+        let (a, b): (&[u8; N], &[u8; N]) = (a.try_into().expect("N"), b.try_into().expect("N"));
+        let mut acc = [0u8; 16];
+        let mut i = 0;
+        while i < N {
+            let j = i.min(N - 16);
+            for k in 0..16 {
+                acc[k] |= a[j + k] ^ b[j + k];
+            }
+            i += 16;
+        }
+        acc == [0; 16]
+    }
+    if a.len() != b.len() {
+        return false;
+    }
+    match a.len() {
+        108 => fixed::<108>(a, b), // 6 x 6
+        147 => fixed::<147>(a, b), // 7 x 7
+        189 => fixed::<189>(a, b), // 9 x 7
+        216 => fixed::<216>(a, b), // 12 x 6
+        _ => a == b,
+    }
+}
+
+/// Up to `N` indices of the cells where the encodings `a` and `b` (same length) differ, and
+/// how many differ, counting no further than `N + 1`.
+fn changed_cells<const N: usize>(a: &[u8], b: &[u8]) -> ([usize; N], usize) {
+    let mut found = [0usize; N];
+    let mut n = 0;
+    let mut next = 0; // the first cell not looked at yet
+    for (k, (x, y)) in a.chunks(8).zip(b.chunks(8)).enumerate() {
+        if x == y {
+            continue;
+        }
+        // The cells overlapping bytes 8k..8k+8.
+        let last = ((8 * k + x.len() - 1) / 3).min(a.len() / 3 - 1);
+        for i in next.max(8 * k / 3)..=last {
+            if a[3 * i..3 * i + 3] != b[3 * i..3 * i + 3] {
+                if n == N {
+                    return (found, N + 1);
+                }
+                found[n] = i;
+                n += 1;
+            }
+        }
+        next = last + 1;
+    }
+    (found, n)
+}
+
+/// The grid as seen by an agent facing `d`, rotated so that every view column is 21
+/// contiguous bytes. With `F = DIR_TO_VEC[d]` and `R = (-F.y, F.x)`, world cell `p` sits at
+/// row `u = p.R - sigma_min + 3` and column `v = alpha_max - p.F + 6`; a border of walls
+/// (3 rows on each side, 6 columns on the far side) stands for everything outside the grid.
+/// An agent at `A` sees view column `vx` in row `su + vx`, columns `v0..v0 + 7`, where
+/// `su = A.R - sigma_min` and `v0 = alpha_max - A.F`.
+#[derive(Clone, Debug)]
+struct Rotation {
+    /// Cells per row.
+    v_len: usize,
+    sigma_min: i32,
+    alpha_max: i32,
+    /// `(side + 6) x (ahead + 6)` cells, 3 bytes each, row-major.
+    image: Vec<u8>,
+    /// `transparent[v]`: bit `u` set iff cell `(u, v)` lets light through (the border is
+    /// opaque).
+    transparent: Vec<u64>,
+}
+
+impl Rotation {
+    fn new(d: usize, w: usize, h: usize) -> Rotation {
+        let (fx, fy) = DIR_TO_VEC[d];
+        let (rx, ry) = (-fy, fx);
+        let (w1, h1) = (w as i32 - 1, h as i32 - 1);
+        let (s_len, a_len) = if rx != 0 { (w, h) } else { (h, w) };
+        let (u_len, v_len) = (s_len + 6, a_len + 6);
+        Rotation {
+            v_len,
+            sigma_min: (rx * w1).min(0) + (ry * h1).min(0),
+            alpha_max: (fx * w1).max(0) + (fy * h1).max(0),
+            image: Cell::WALL.encode().repeat(u_len * v_len),
+            transparent: vec![0; v_len],
+        }
+    }
+
+    fn set(&mut self, d: usize, x: usize, y: usize, c: Cell) {
+        let (fx, fy) = DIR_TO_VEC[d];
+        let (rx, ry) = (-fy, fx);
+        let (x, y) = (x as i32, y as i32);
+        let u = (rx * x + ry * y - self.sigma_min + 3) as usize;
+        let v = (self.alpha_max - (fx * x + fy * y) + 6) as usize;
+        let o = (u * self.v_len + v) * 3;
+        self.image[o..o + 3].copy_from_slice(&c.encode());
+        if c.see_behind() {
+            self.transparent[v] |= 1 << u;
+        } else {
+            self.transparent[v] &= !(1 << u);
+        }
+    }
+}
+
+/// Grids up to this many cells per side are prepared (a rotation's rows, the side plus 6, are
+/// the bits of one `u64`).
+const MAX_PREPARED_SIDE: usize = 58;
+
+/// At most this many changed cells are patched into the prepared grid straight away (a step
+/// changes at most one). A bigger change (a new episode, or another env on the same thread)
+/// is taken on only when the same grid comes twice in a row, so interleaving envs costs a
+/// comparison and a copy per call, not a rebuild.
+const MAX_PATCH: usize = 4;
+
+/// The prepared grid of one size, mirroring the grid whose bytes are `key`.
+#[derive(Clone, Debug)]
+struct Prepared {
+    width: usize,
+    height: usize,
+    key: Vec<u8>,
+    rotations: [Rotation; 4],
+    /// Bumped whenever a cell changes; never 0.
+    generation: u32,
+    /// Per pose `(d * height + y) * width + x`: the visible cells (image order) and the
+    /// generation they were computed at (0: never).
+    visible: Vec<(u32, u64)>,
+}
+
+impl Prepared {
+    fn new(g: &Grid) -> Prepared {
+        let mut p = Prepared {
+            width: g.width,
+            height: g.height,
+            key: Cell::WALL.encode().repeat(g.width * g.height),
+            rotations: std::array::from_fn(|d| Rotation::new(d, g.width, g.height)),
+            generation: 1,
+            visible: vec![(0, 0); 4 * g.width * g.height],
+        };
+        for (i, &c) in g.cells.iter().enumerate() {
+            p.patch(i, c);
+        }
+        p
+    }
+
+    /// Sets cell `i` (row-major) to `c`, which makes every remembered sweep stale.
+    fn patch(&mut self, i: usize, c: Cell) {
+        self.key[3 * i..3 * i + 3].copy_from_slice(&c.encode());
+        let (x, y) = (i % self.width, i / self.width);
+        for (d, r) in self.rotations.iter_mut().enumerate() {
+            r.set(d, x, y, c);
+        }
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            // After 2^32 changes: forget everything rather than trust an old generation.
+            self.visible.fill((0, 0));
+            self.generation = 1;
+        }
+    }
+
+    /// Brings the prepared grid to `g` (same size) by patching every cell that differs.
+    fn sync(&mut self, g: &Grid) {
+        for (i, &c) in g.cells.iter().enumerate() {
+            if self.key[3 * i..3 * i + 3] != c.encode() {
+                self.patch(i, c);
+            }
+        }
+    }
+}
+
+/// Per thread: the prepared grid, and the grid of the last call that did not match it.
+struct Cache {
+    prepared: Option<Prepared>,
+    pending: Vec<u8>,
+    pending_dims: (usize, usize),
+}
+
+thread_local! {
+    static CACHE: std::cell::RefCell<Cache> = const {
+        std::cell::RefCell::new(Cache {
+            prepared: None,
+            pending: Vec::new(),
+            pending_dims: (0, 0),
+        })
+    };
+}
+
+impl Cache {
+    /// The prepared grid for `g`, patched or rebuilt if that is cheap or the grid is back for
+    /// a second time; `None` if the caller should compute directly.
+    #[inline(always)]
+    fn get(&mut self, g: &Grid) -> Option<&mut Prepared> {
+        let bytes = cell_bytes(&g.cells);
+        if let Some(p) = &self.prepared {
+            if p.width == g.width && p.height == g.height && same_bytes(&p.key, bytes) {
+                return self.prepared.as_mut();
+            }
+        }
+        self.refresh(g)
+    }
+
+    #[cold]
+    fn refresh(&mut self, g: &Grid) -> Option<&mut Prepared> {
+        let bytes = cell_bytes(&g.cells);
+        let dims = (g.width, g.height);
+        if g.width > MAX_PREPARED_SIDE
+            || g.height > MAX_PREPARED_SIDE
+            || bytes.len() != g.width * g.height * 3
+        {
+            return None;
+        }
+        if let Some(p) = &mut self.prepared {
+            if (p.width, p.height) == dims {
+                let (cells, n) = changed_cells::<MAX_PATCH>(&p.key, bytes);
+                if n <= MAX_PATCH {
+                    for &i in &cells[..n] {
+                        p.patch(i, g.cells[i]);
+                    }
+                    return self.prepared.as_mut();
+                }
+            }
+        }
+        if self.pending_dims == dims && self.pending == bytes {
+            match &mut self.prepared {
+                Some(p) if (p.width, p.height) == dims => p.sync(g),
+                _ => self.prepared = Some(Prepared::new(g)),
+            }
+            return self.prepared.as_mut();
+        }
+        self.pending.clear();
+        self.pending.extend_from_slice(bytes);
+        self.pending_dims = dims;
+        None
+    }
+}
+
+/// The observation from the prepared grid, without the agent's own cell (the agent must be
+/// inside the grid).
+#[inline(always)]
+fn from_prepared<const D: usize>(
+    p: &mut Prepared,
+    s: &EnvState,
+    see_through: bool,
+    out: &mut [u8; OBS_LEN],
+) {
+    let r = &p.rotations[D];
+    let (ax, ay) = (s.agent_pos.0 as i32, s.agent_pos.1 as i32);
+    let (fx, fy) = DIR_TO_VEC[D];
+    let (rx, ry) = (-fy, fx);
+    let su = (rx * ax + ry * ay - r.sigma_min) as usize;
+    let v0 = (r.alpha_max - (fx * ax + fy * ay)) as usize;
+    let stride = 3 * r.v_len;
+    // The seven view columns: rows su..su+7 of the rotation, 21 bytes from column v0 each.
+    let start = su * stride + 3 * v0;
+    let region = &r.image[start..start + 6 * stride + 21];
+    if see_through {
+        for (vx, col) in out.chunks_exact_mut(21).enumerate() {
+            let src = &region[vx * stride..vx * stride + 21];
+            col[..16].copy_from_slice(&src[..16]);
+            col[13..].copy_from_slice(&src[13..]);
+        }
+        return;
+    }
+    let pose = (D * p.height + ay as usize) * p.width + ax as usize;
+    let visible = match p.visible[pose] {
+        (g, v) if g == p.generation => v,
+        _ => {
+            let rows = &r.transparent[v0..v0 + VIEW];
+            let mut m: u32 = 1 << 3; // the agent's cell
+            let mut visible = 0u64; // image order
+            for j in (0..VIEW).rev() {
+                let t = (rows[j] >> su) as u32 & 0x7f;
+                let above = ABOVE[(t << 7 | m) as usize] as u32;
+                visible |= EXPAND[(m | above) as usize] << j;
+                m = above;
+            }
+            p.visible[pose] = (p.generation, visible);
+            visible
+        }
+    };
+    for (vx, col) in out.chunks_exact_mut(21).enumerate() {
+        let src = &region[vx * stride..vx * stride + 21];
+        let mask = &COLUMN_BYTES[(visible >> (7 * vx)) as usize & 0x7f];
+        for (w, off) in [0usize, 8, 13].into_iter().enumerate() {
+            let x = u64::from_le_bytes(src[off..off + 8].try_into().expect("8")) & mask[w];
+            col[off..off + 8].copy_from_slice(&x.to_le_bytes());
+        }
+    }
+}
+
+/// `EXPAND[m]`: the 7-bit row mask `m` (bit `vx`) spread to image order (bit `7*vx`).
+const EXPAND: [u64; 128] = {
+    let mut t = [0u64; 128];
+    let mut m = 0;
+    while m < 128 {
+        let mut i = 0;
+        while i < VIEW {
+            if m >> i & 1 == 1 {
+                t[m] |= 1 << (7 * i);
+            }
+            i += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
+/// `COLUMN_BYTES[m]`: for a view column with visibility bits `m` (bit `vy`), the byte mask of
+/// its 21 image bytes, as three little-endian words at byte offsets 0, 8 and 13.
+const COLUMN_BYTES: [[u64; 3]; 128] = {
+    let mut t = [[0u64; 3]; 128];
+    let mut m = 0;
+    while m < 128 {
+        let mut bytes = [0u8; 21];
+        let mut j = 0;
+        while j < VIEW {
+            if m >> j & 1 == 1 {
+                bytes[3 * j] = 0xff;
+                bytes[3 * j + 1] = 0xff;
+                bytes[3 * j + 2] = 0xff;
+            }
+            j += 1;
+        }
+        let offs = [0, 8, 13];
+        let mut w = 0;
+        while w < 3 {
+            let mut b = 0;
+            while b < 8 {
+                t[m][w] |= (bytes[offs[w] + b] as u64) << (8 * b);
+                b += 1;
+            }
+            w += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
 /// Writes the egocentric observation image of `s` into `out` (byte `(vx*7+vy)*3+c`).
 ///
 /// `see_through_walls` switches the occlusion sweep off, as in Empty, DistShift and GoToDoor.
 /// Panics if `s.agent_dir > 3`.
+///
+/// The result depends on `s` alone. To be fast when it is called step after step on one grid,
+/// each thread keeps the last grid it saw prepared (see the module documentation); that cache
+/// is checked against the whole grid on every call, so it can never be stale.
 #[inline]
 pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]) {
-    match (see_through_walls, s.agent_dir) {
-        (true, 0) => see_through::<0>(s, out),
-        (true, 1) => see_through::<1>(s, out),
-        (true, 2) => see_through::<2>(s, out),
-        (true, 3) => see_through::<3>(s, out),
-        (false, 0) => occluded::<0>(s, out),
-        (false, 1) => occluded::<1>(s, out),
-        (false, 2) => occluded::<2>(s, out),
-        (false, 3) => occluded::<3>(s, out),
-        (_, d) => panic!("agent_dir {d} is not a direction (0..=3)"),
+    let d = s.agent_dir as usize;
+    assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
+    let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
+    let inside = x < s.grid.width && y < s.grid.height;
+    let done = inside
+        && CACHE.with(|c| {
+            let mut c = c.borrow_mut();
+            let Some(p) = c.get(&s.grid) else {
+                return false;
+            };
+            match d {
+                0 => from_prepared::<0>(p, s, see_through_walls, out),
+                1 => from_prepared::<1>(p, s, see_through_walls, out),
+                2 => from_prepared::<2>(p, s, see_through_walls, out),
+                _ => from_prepared::<3>(p, s, see_through_walls, out),
+            }
+            true
+        });
+    if !done {
+        direct(s, see_through_walls, out);
     }
     // The sweep saw the world content under the agent (always transparent); the carried object
     // replaces that cell only afterwards, as in `gen_obs_grid`.
     let c = s.carrying.unwrap_or(Cell::EMPTY);
     out[AGENT_BYTE..AGENT_BYTE + 3].copy_from_slice(&c.encode());
+}
+
+/// The observation computed from the grid directly, without the agent's own cell.
+fn direct(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]) {
+    match (see_through_walls, s.agent_dir) {
+        (true, 0) => see_through::<0>(s, out),
+        (true, 1) => see_through::<1>(s, out),
+        (true, 2) => see_through::<2>(s, out),
+        (true, _) => see_through::<3>(s, out),
+        (false, 0) => occluded::<0>(s, out),
+        (false, 1) => occluded::<1>(s, out),
+        (false, 2) => occluded::<2>(s, out),
+        (false, _) => occluded::<3>(s, out),
+    }
 }
 
 /// The `FullyObsWrapper` encoding: `W x H x 3` indexed `[x][y]`, with the agent's cell set to
@@ -491,6 +886,123 @@ mod tests {
         }
     }
 
+    /// What a sequence of calls does to the grid and the agent.
+    #[derive(Clone, Debug)]
+    enum Op {
+        /// Set one cell (a step's pickup, drop or toggle).
+        Set(usize, Cell),
+        /// Set a handful of cells (a new episode of the same task).
+        SetMany(Vec<(usize, Cell)>),
+        /// Move and turn the agent.
+        Pose(u8, u8, u8),
+        /// Swap in the other grid (another env on the same thread), possibly of another size.
+        Swap,
+        /// Change nothing.
+        Same,
+    }
+
+    fn op() -> impl Strategy<Value = Op> {
+        prop_oneof![
+            3 => (0usize..144, random_cell()).prop_map(|(i, c)| Op::Set(i, c)),
+            1 => proptest::collection::vec((0usize..144, random_cell()), 2..12).prop_map(Op::SetMany),
+            3 => (0u8..13, 0u8..13, 0u8..4).prop_map(|(x, y, d)| Op::Pose(x, y, d)),
+            1 => Just(Op::Swap),
+            2 => Just(Op::Same),
+        ]
+    }
+
+    fn grid_of(w: usize, h: usize, cells: &[Cell]) -> Grid {
+        let mut g = Grid::new(w, h);
+        g.cells.copy_from_slice(&cells[..w * h]);
+        g
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 512,
+            failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+            ..ProptestConfig::default()
+        })]
+
+        /// Call after call on grids that change by a cell, by many, or are swapped for another
+        /// one: every observation (each state is observed twice, so the prepared grid is built
+        /// and used) equals the transcription.
+        #[test]
+        fn cached_path_follows_every_change(
+            sizes in ((1usize..13, 1usize..13), (1usize..13, 1usize..13)),
+            cells in (proptest::collection::vec(random_cell(), 144), proptest::collection::vec(random_cell(), 144)),
+            ops in proptest::collection::vec(op(), 1..40),
+            carrying in proptest::option::of(random_cell()),
+            see_through in any::<bool>(),
+        ) {
+            let mut grids = [grid_of(sizes.0 .0, sizes.0 .1, &cells.0), grid_of(sizes.1 .0, sizes.1 .1, &cells.1)];
+            let mut s = EnvState::blank(grids[0].clone());
+            s.carrying = carrying;
+            for op in ops {
+                match op {
+                    Op::Set(i, c) => {
+                        let n = s.grid.cells.len();
+                        s.grid.cells[i % n] = c;
+                    }
+                    Op::SetMany(v) => {
+                        let n = s.grid.cells.len();
+                        for (i, c) in v {
+                            s.grid.cells[i % n] = c;
+                        }
+                    }
+                    Op::Pose(x, y, d) => {
+                        s.agent_pos = (x, y);
+                        s.agent_dir = d;
+                    }
+                    Op::Swap => {
+                        std::mem::swap(&mut grids[0], &mut s.grid);
+                        grids.swap(0, 1);
+                    }
+                    Op::Same => {}
+                }
+                let mut want = [0u8; OBS_LEN];
+                scalar::egocentric(&s, see_through, &mut want);
+                for _ in 0..2 {
+                    let mut got = [0u8; OBS_LEN];
+                    egocentric(&s, see_through, &mut got);
+                    prop_assert_eq!(want.to_vec(), got.to_vec(), "state {:?}", s);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn changed_cells_finds_every_difference() {
+        let a: Vec<u8> = (0..108).map(|i| i as u8).collect();
+        for i in 0..36 {
+            for j in i..36 {
+                let mut b = a.clone();
+                b[3 * i + 2] ^= 1;
+                b[3 * j] ^= 1;
+                let (found, n) = changed_cells::<4>(&a, &b);
+                let want: Vec<usize> = if i == j { vec![i] } else { vec![i, j] };
+                assert_eq!(&found[..n], &want[..]);
+            }
+        }
+        let b = vec![0u8; 108];
+        assert_eq!(changed_cells::<4>(&a, &b).1, 5);
+        assert_eq!(changed_cells::<4>(&a, &a).1, 0);
+    }
+
+    #[test]
+    fn same_bytes_at_every_size() {
+        for n in 0..250 {
+            let a: Vec<u8> = (0..n).map(|i| (i * 7) as u8).collect();
+            assert!(same_bytes(&a, &a.clone()));
+            for k in 0..n {
+                let mut b = a.clone();
+                b[k] ^= 0x80;
+                assert!(!same_bytes(&a, &b), "n={n} k={k}");
+            }
+            assert!(!same_bytes(&a, &a[..n.saturating_sub(1)]) || n == 0);
+        }
+    }
+
     #[test]
     fn doorkey_reset_seed0_test_vector() {
         // minigrid.md §5: type channel rows vy = 4..6 of DoorKey-6x6 reset(seed=0).
@@ -508,7 +1020,11 @@ mod tests {
         let mut img = [0u8; OBS_LEN];
         egocentric(&s, false, &mut img);
         let kind = |vx: usize, vy: usize| img[(vx * 7 + vy) * 3];
-        let rows: [[u8; 7]; 3] = [[0, 2, 2, 2, 2, 0, 0], [0, 2, 1, 1, 2, 0, 0], [0, 2, 5, 1, 2, 0, 0]];
+        let rows: [[u8; 7]; 3] = [
+            [0, 2, 2, 2, 2, 0, 0],
+            [0, 2, 1, 1, 2, 0, 0],
+            [0, 2, 5, 1, 2, 0, 0],
+        ];
         for (r, want) in rows.iter().enumerate() {
             let got: Vec<u8> = (0..7).map(|vx| kind(vx, 4 + r)).collect();
             assert_eq!(&got[..], &want[..], "row vy={}", 4 + r);
