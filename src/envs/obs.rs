@@ -396,7 +396,7 @@ const MAX_PREPARED_SIDE: usize = 58;
 /// changes at most one). A bigger change (a new episode, or another env on the same thread)
 /// is taken on only when the same grid comes twice in a row, so interleaving envs costs a
 /// comparison and a copy per call, not a rebuild.
-const MAX_PATCH: usize = 4;
+const MAX_PATCH: usize = 8;
 
 /// The prepared grid of one size, mirroring the grid whose bytes are `key`.
 #[derive(Clone, Debug)]
