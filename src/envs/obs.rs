@@ -520,33 +520,30 @@ impl Cache {
 }
 
 /// The observation from the prepared grid, without the agent's own cell (the agent must be
-/// inside the grid).
+/// inside the grid). One code path for the four directions: the direction only picks the
+/// rotation and the agent's coordinates in it.
 #[inline(always)]
-fn from_prepared<const D: usize>(
-    p: &mut Prepared,
-    s: &EnvState,
-    see_through: bool,
-    out: &mut [u8; OBS_LEN],
-) {
-    let r = &p.rotations[D];
+fn from_prepared(p: &mut Prepared, s: &EnvState, see_through: bool, out: &mut [u8; OBS_LEN]) {
+    let d = s.agent_dir as usize & 3;
+    let r = &p.rotations[d];
     let (ax, ay) = (s.agent_pos.0 as i32, s.agent_pos.1 as i32);
-    let (fx, fy) = DIR_TO_VEC[D];
+    let (fx, fy) = DIR_TO_VEC[d];
     let (rx, ry) = (-fy, fx);
     let su = (rx * ax + ry * ay - r.sigma_min) as usize;
     let v0 = (r.alpha_max - (fx * ax + fy * ay)) as usize;
     let stride = 3 * r.v_len;
-    // The seven view columns: rows su..su+7 of the rotation, 21 bytes from column v0 each.
-    let start = su * stride + 3 * v0;
-    let region = &r.image[start..start + 6 * stride + 21];
+    // View column vx: row su + vx of the rotation, 21 bytes from column v0.
+    let mut o = su * stride + 3 * v0;
     if see_through {
-        for (vx, col) in out.chunks_exact_mut(21).enumerate() {
-            let src = &region[vx * stride..vx * stride + 21];
+        for col in out.chunks_exact_mut(21) {
+            let src = &r.image[o..o + 21];
             col[..16].copy_from_slice(&src[..16]);
             col[13..].copy_from_slice(&src[13..]);
+            o += stride;
         }
         return;
     }
-    let pose = (D * p.height + ay as usize) * p.width + ax as usize;
+    let pose = (d * p.height + ay as usize) * p.width + ax as usize;
     let visible = match p.visible[pose] {
         (g, v) if g == p.generation => v,
         _ => {
@@ -564,12 +561,13 @@ fn from_prepared<const D: usize>(
         }
     };
     for (vx, col) in out.chunks_exact_mut(21).enumerate() {
-        let src = &region[vx * stride..vx * stride + 21];
+        let src = &r.image[o..o + 21];
         let mask = &COLUMN_BYTES[(visible >> (7 * vx)) as usize & 0x7f];
         for (w, off) in [0usize, 8, 13].into_iter().enumerate() {
             let x = u64::from_le_bytes(src[off..off + 8].try_into().expect("8")) & mask[w];
             col[off..off + 8].copy_from_slice(&x.to_le_bytes());
         }
+        o += stride;
     }
 }
 
@@ -641,12 +639,7 @@ pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]
             let Some(p) = c.get(&s.grid) else {
                 return false;
             };
-            match d {
-                0 => from_prepared::<0>(p, s, see_through_walls, out),
-                1 => from_prepared::<1>(p, s, see_through_walls, out),
-                2 => from_prepared::<2>(p, s, see_through_walls, out),
-                _ => from_prepared::<3>(p, s, see_through_walls, out),
-            }
+            from_prepared(p, s, see_through_walls, out);
             true
         });
     if !done {
