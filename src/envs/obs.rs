@@ -428,12 +428,24 @@ impl Prepared {
         p
     }
 
-    /// Sets cell `i` (row-major) to `c`, which makes every remembered sweep stale.
+    /// Sets cell `i` (row-major) to `c`; if that changes whether light passes there, every
+    /// remembered sweep goes stale.
     fn patch(&mut self, i: usize, c: Cell) {
-        self.key[3 * i..3 * i + 3].copy_from_slice(&c.encode());
+        let k = &mut self.key[3 * i..3 * i + 3];
+        let was = Cell {
+            kind: k[0],
+            color: k[1],
+            state: k[2],
+        }
+        .see_behind();
+        k.copy_from_slice(&c.encode());
         let (x, y) = (i % self.width, i / self.width);
         for (d, r) in self.rotations.iter_mut().enumerate() {
             r.set(d, x, y, c);
+        }
+        if was == c.see_behind() {
+            // The sweep only sees transparency: picking up or dropping a key changes nothing.
+            return;
         }
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
