@@ -274,11 +274,12 @@ fn occluded<const D: usize>(s: &EnvState, out: &mut [u8; OBS_LEN]) {
 #[inline(always)]
 fn cell_bytes(cells: &[Cell]) -> &[u8] {
     const _: () = assert!(std::mem::size_of::<Cell>() == 3 && std::mem::align_of::<Cell>() == 1);
+    let len = std::mem::size_of_val(cells);
     // SAFETY: `Cell` is `#[repr(C)]` with three `u8` fields and (checked above) size 3 and
-    // alignment 1, so it has no padding: `cells` is `3 * cells.len()` initialised bytes, and
-    // every byte value is a valid `u8`. The result borrows `cells`, which cannot change
+    // alignment 1, so it has no padding: `cells` is `len = 3 * cells.len()` initialised bytes,
+    // and every byte value is a valid `u8`. The result borrows `cells`, which cannot change
     // meanwhile.
-    unsafe { std::slice::from_raw_parts(cells.as_ptr().cast::<u8>(), std::mem::size_of_val(cells)) }
+    unsafe { std::slice::from_raw_parts(cells.as_ptr().cast::<u8>(), len) }
 }
 
 /// `a == b` for byte strings, without a call or an early exit: 16 bytes at a time (the last
@@ -393,8 +394,9 @@ impl Rotation {
 const MAX_PREPARED_SIDE: usize = 58;
 
 /// At most this many changed cells are patched into the prepared grid straight away (a step
-/// changes at most one). A bigger change (a new episode, or another env on the same thread)
-/// is taken on only when the same grid comes twice in a row, so interleaving envs costs a
+/// changes at most one, a new GoToDoor episode up to eight). A bigger change (a new DoorKey
+/// episode, or another env stepped on the same thread) is taken on only when the same grid
+/// comes on two calls in a row, so envs stepped in turn cost the one prepared grid's
 /// comparison and a copy per call, not a rebuild.
 const MAX_PATCH: usize = 8;
 
@@ -465,11 +467,13 @@ impl Prepared {
     }
 }
 
-/// Per thread: the prepared grid, and the grid of the last call that did not match it.
+/// Per thread: the prepared grid, and the grid of the last call if it did not match it.
 struct Cache {
     prepared: Option<Prepared>,
     pending: Vec<u8>,
     pending_dims: (usize, usize),
+    /// `pending` is the grid of the very last call (no call has come between).
+    pending_is_last: bool,
 }
 
 thread_local! {
@@ -478,6 +482,7 @@ thread_local! {
             prepared: None,
             pending: Vec::new(),
             pending_dims: (0, 0),
+            pending_is_last: false,
         })
     };
 }
@@ -490,6 +495,7 @@ impl Cache {
         let bytes = cell_bytes(&g.cells);
         if let Some(p) = &self.prepared {
             if p.width == g.width && p.height == g.height && same_bytes(&p.key, bytes) {
+                self.pending_is_last = false;
                 return self.prepared.as_mut();
             }
         }
@@ -513,20 +519,24 @@ impl Cache {
                     for &i in &cells[..n] {
                         p.patch(i, g.cells[i]);
                     }
+                    self.pending_is_last = false;
                     return self.prepared.as_mut();
                 }
             }
         }
-        if self.pending_dims == dims && self.pending == bytes {
+        if self.pending_is_last && self.pending_dims == dims && self.pending == bytes {
+            // The same new grid twice in a row: take it on.
             match &mut self.prepared {
                 Some(p) if (p.width, p.height) == dims => p.sync(g),
                 _ => self.prepared = Some(Prepared::new(g)),
             }
+            self.pending_is_last = false;
             return self.prepared.as_mut();
         }
         self.pending.clear();
         self.pending.extend_from_slice(bytes);
         self.pending_dims = dims;
+        self.pending_is_last = true;
         None
     }
 }
