@@ -39,11 +39,14 @@ fn rate(budget: Duration, batch: u64, mut f: impl FnMut()) -> f64 {
     n as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Length of the cycle of pre-drawn actions (a power of two).
+const ACTION_CYCLE: usize = 1 << 16;
+
 /// Uniform random actions, drawn before the clock starts and replayed in a cycle, so that
 /// drawing them is not part of the measurement.
 fn random_actions() -> Vec<Action> {
     let mut rng = Pcg64Mcg::seed_from_u64(7);
-    (0..1 << 16)
+    (0..ACTION_CYCLE)
         .map(|_| Action::ALL[rng.gen_range(0..Action::COUNT)])
         .collect()
 }
@@ -55,7 +58,7 @@ fn steps_per_sec(spec: EnvSpec, encode: bool, budget: Duration) -> f64 {
     let actions = random_actions();
     let mut k = 0usize;
     rate(budget, 1 << 16, || {
-        let out = env.step(actions[k & 0xffff]);
+        let out = env.step(actions[k & (ACTION_CYCLE - 1)]);
         k = k.wrapping_add(1);
         if encode {
             env.obs_image(&mut obs);
