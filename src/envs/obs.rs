@@ -312,28 +312,40 @@ fn same_bytes(a: &[u8], b: &[u8]) -> bool {
     }
 }
 
-/// Up to `N` indices of the cells where the encodings `a` and `b` (same length) differ, and
-/// how many differ, counting no further than `N + 1`.
+/// Up to `N` indices of the cells where the encodings `a` and `b` (same length) differ, in
+/// increasing order, and how many differ, counting no further than `N + 1`.
 fn changed_cells<const N: usize>(a: &[u8], b: &[u8]) -> ([usize; N], usize) {
     let mut found = [0usize; N];
     let mut n = 0;
-    let mut next = 0; // the first cell not looked at yet
-    for (k, (x, y)) in a.chunks(8).zip(b.chunks(8)).enumerate() {
-        if x == y {
-            continue;
+    // The differing bytes, in increasing order, eight at a time then the tail; each adds its
+    // cell unless it is the last one added.
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail = a.len() - ca.remainder().len();
+    let words = ca.zip(cb).enumerate().map(|(k, (x, y))| {
+        let word = |c: &[u8]| u64::from_le_bytes(c.try_into().expect("8 bytes"));
+        (8 * k, word(x) ^ word(y))
+    });
+    let last = std::iter::once((tail, {
+        let mut d = 0u64;
+        for (j, (x, y)) in a[tail..].iter().zip(&b[tail..]).enumerate() {
+            d |= ((x ^ y) as u64) << (8 * j);
         }
-        // The cells overlapping bytes 8k..8k+8.
-        let last = ((8 * k + x.len() - 1) / 3).min(a.len() / 3 - 1);
-        for i in next.max(8 * k / 3)..=last {
-            if a[3 * i..3 * i + 3] != b[3 * i..3 * i + 3] {
-                if n == N {
-                    return (found, N + 1);
-                }
-                found[n] = i;
-                n += 1;
+        d
+    }));
+    for (base, mut d) in words.chain(last) {
+        while d != 0 {
+            let byte = d.trailing_zeros() as usize / 8;
+            d &= !(0xff << (8 * byte));
+            let cell = (base + byte) / 3;
+            if n > 0 && found[n - 1] == cell {
+                continue;
             }
+            if n == N {
+                return (found, N + 1);
+            }
+            found[n] = cell;
+            n += 1;
         }
-        next = last + 1;
     }
     (found, n)
 }
