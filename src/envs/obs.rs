@@ -566,11 +566,13 @@ fn from_prepared(p: &mut Prepared, s: &EnvState, see_through: bool, out: &mut [u
     let su = (rx * ax + ry * ay - r.sigma_min) as usize;
     let v0 = (r.alpha_max - (fx * ax + fy * ay)) as usize;
     let stride = 3 * r.v_len;
-    // View column vx: row su + vx of the rotation, 21 bytes from column v0.
+    // View column vx: row su + vx of the rotation, 21 bytes from column v0. (A local slice, so
+    // that the stores to `out` do not make the compiler reload the image's address.)
+    let image: &[u8] = &r.image;
     let mut o = su * stride + 3 * v0;
     if see_through {
         for col in out.chunks_exact_mut(21) {
-            let src = &r.image[o..o + 21];
+            let src = &image[o..][..21];
             col[..16].copy_from_slice(&src[..16]);
             col[13..].copy_from_slice(&src[13..]);
             o += stride;
@@ -595,7 +597,7 @@ fn from_prepared(p: &mut Prepared, s: &EnvState, see_through: bool, out: &mut [u
         }
     };
     for (vx, col) in out.chunks_exact_mut(21).enumerate() {
-        let src = &r.image[o..o + 21];
+        let src = &image[o..][..21];
         let mask = &COLUMN_BYTES[(visible >> (7 * vx)) as usize & 0x7f];
         for (w, off) in [0usize, 8, 13].into_iter().enumerate() {
             let x = u64::from_le_bytes(src[off..off + 8].try_into().expect("8")) & mask[w];
