@@ -312,9 +312,10 @@ fn same_bytes(a: &[u8], b: &[u8]) -> bool {
     }
 }
 
-/// Up to `N` indices of the cells where the encodings `a` and `b` (same length) differ, in
-/// increasing order, and how many differ, counting no further than `N + 1`.
-fn changed_cells<const N: usize>(a: &[u8], b: &[u8]) -> ([usize; N], usize) {
+/// Up to `limit <= N` indices of the cells where the encodings `a` and `b` (same length)
+/// differ, in increasing order, and how many differ, counting no further than `limit + 1`.
+fn changed_cells<const N: usize>(a: &[u8], b: &[u8], limit: usize) -> ([usize; N], usize) {
+    let limit = limit.min(N);
     let mut found = [0usize; N];
     let mut n = 0;
     // The differing bytes, in increasing order, eight at a time then the tail; each adds its
@@ -340,14 +341,23 @@ fn changed_cells<const N: usize>(a: &[u8], b: &[u8]) -> ([usize; N], usize) {
             if n > 0 && found[n - 1] == cell {
                 continue;
             }
-            if n == N {
-                return (found, N + 1);
+            if n == limit {
+                return (found, limit + 1);
             }
             found[n] = cell;
             n += 1;
         }
     }
     (found, n)
+}
+
+/// How many cells differ between the encodings `a` and `b` (same length).
+fn count_changed(a: &[u8], b: &[u8]) -> usize {
+    let cell = |c: &[u8]| -> [u8; 3] { c.try_into().expect("3 bytes") };
+    a.chunks_exact(3)
+        .zip(b.chunks_exact(3))
+        .filter(|(x, y)| cell(x) != cell(y))
+        .count()
 }
 
 /// The grid as seen by an agent facing `d`, rotated so that every view column is 21
@@ -367,6 +377,9 @@ struct Rotation {
     /// `transparent[v]`: bit `u` set iff cell `(u, v)` lets light through (the border is
     /// opaque).
     transparent: Vec<u64>,
+    /// `u`, `v` of world cell `(x, y)` as `c[0] * x + c[1] * y + c[2]`.
+    u_of: [i32; 3],
+    v_of: [i32; 3],
 }
 
 impl Rotation {
@@ -376,28 +389,29 @@ impl Rotation {
         let (w1, h1) = (w as i32 - 1, h as i32 - 1);
         let (s_len, a_len) = if rx != 0 { (w, h) } else { (h, w) };
         let (u_len, v_len) = (s_len + 6, a_len + 6);
+        let sigma_min = (rx * w1).min(0) + (ry * h1).min(0);
+        let alpha_max = (fx * w1).max(0) + (fy * h1).max(0);
         Rotation {
             v_len,
-            sigma_min: (rx * w1).min(0) + (ry * h1).min(0),
-            alpha_max: (fx * w1).max(0) + (fy * h1).max(0),
+            sigma_min,
+            alpha_max,
             image: Cell::WALL.encode().repeat(u_len * v_len),
             transparent: vec![0; v_len],
+            u_of: [rx, ry, 3 - sigma_min],
+            v_of: [-fx, -fy, alpha_max + 6],
         }
     }
 
-    fn set(&mut self, d: usize, x: usize, y: usize, c: Cell) {
-        let (fx, fy) = DIR_TO_VEC[d];
-        let (rx, ry) = (-fy, fx);
+    #[inline(always)]
+    fn set(&mut self, x: usize, y: usize, c: Cell) {
         let (x, y) = (x as i32, y as i32);
-        let u = (rx * x + ry * y - self.sigma_min + 3) as usize;
-        let v = (self.alpha_max - (fx * x + fy * y) + 6) as usize;
+        let u = (self.u_of[0] * x + self.u_of[1] * y + self.u_of[2]) as usize;
+        let v = (self.v_of[0] * x + self.v_of[1] * y + self.v_of[2]) as usize;
         let o = (u * self.v_len + v) * 3;
         self.image[o..o + 3].copy_from_slice(&c.encode());
-        if c.see_behind() {
-            self.transparent[v] |= 1 << u;
-        } else {
-            self.transparent[v] &= !(1 << u);
-        }
+        let bit = 1u64 << u;
+        let t = &mut self.transparent[v];
+        *t = (*t & !bit) | if c.see_behind() { bit } else { 0 };
     }
 }
 
@@ -405,12 +419,14 @@ impl Rotation {
 /// the bits of one `u64`).
 const MAX_PREPARED_SIDE: usize = 58;
 
-/// At most this many changed cells are patched into the prepared grid straight away (a step
-/// changes at most one, a new GoToDoor episode up to eight). A bigger change (a new DoorKey
-/// episode, or another env stepped on the same thread) is taken on only when the same grid
-/// comes on two calls in a row, so envs stepped in turn cost the one prepared grid's
-/// comparison and a copy per call, not a rebuild.
-const MAX_PATCH: usize = 8;
+/// How many cells are worth patching into the prepared grid instead of one direct
+/// observation, without and with occlusion (set by timing the random-policy benchmark: a
+/// patch is about 100 instructions, a direct observation about 400 and 1100, but the direct
+/// path also branches much more).
+const PATCHES_PER_DIRECT: [usize; 2] = [8, 11];
+
+/// The most [`PATCHES_PER_DIRECT`].
+const MAX_PATCH: usize = 11;
 
 /// The prepared grid of one size, mirroring the grid whose bytes are `key`.
 #[derive(Clone, Debug)]
@@ -454,8 +470,8 @@ impl Prepared {
         .see_behind();
         k.copy_from_slice(&c.encode());
         let (x, y) = (i % self.width, i / self.width);
-        for (d, r) in self.rotations.iter_mut().enumerate() {
-            r.set(d, x, y, c);
+        for r in &mut self.rotations {
+            r.set(x, y, c);
         }
         if was == c.see_behind() {
             // The sweep only sees transparency: picking up or dropping a key changes nothing.
@@ -479,13 +495,24 @@ impl Prepared {
     }
 }
 
-/// Per thread: the prepared grid, and the grid of the last call if it did not match it.
+/// Per thread: the prepared grid, and the grid of the last calls if they did not match it.
+///
+/// A grid that differs from the prepared one in a few cells (what a step does) is patched in
+/// at once. A grid that differs more (a new episode; another env stepped on the same thread)
+/// is observed directly, and taken on (the prepared grid patched to it, or rebuilt) only once
+/// the direct observations it has had in a row cost as much as taking it on would: a
+/// ski-rental rule, so neither short episodes nor envs stepped in turn pay for preparations
+/// they do not use, and a long episode pays at most about twice the cheaper of the two.
 struct Cache {
     prepared: Option<Prepared>,
     pending: Vec<u8>,
     pending_dims: (usize, usize),
-    /// `pending` is the grid of the very last call (no call has come between).
-    pending_is_last: bool,
+    /// How many calls in a row (the last ones) had the grid `pending`; 0 if the last call hit.
+    pending_seen: usize,
+    /// What taking `pending` on would cost, in patches: exact, or (before it is needed) a
+    /// lower bound.
+    pending_cost: usize,
+    pending_cost_exact: bool,
 }
 
 thread_local! {
@@ -494,28 +521,31 @@ thread_local! {
             prepared: None,
             pending: Vec::new(),
             pending_dims: (0, 0),
-            pending_is_last: false,
+            pending_seen: 0,
+            pending_cost: 0,
+            pending_cost_exact: false,
         })
     };
 }
 
 impl Cache {
-    /// The prepared grid for `g`, patched or rebuilt if that is cheap or the grid is back for
-    /// a second time; `None` if the caller should compute directly.
+    /// The prepared grid for `g`, patched or rebuilt when that pays (see [`Cache`]); `None`
+    /// if the caller should compute directly. `occluded` says which observation the caller
+    /// would compute otherwise (its cost sets what a preparation may cost).
     #[inline(always)]
-    fn get(&mut self, g: &Grid) -> Option<&mut Prepared> {
+    fn get(&mut self, g: &Grid, occluded: bool) -> Option<&mut Prepared> {
         let bytes = cell_bytes(&g.cells);
         if let Some(p) = &self.prepared {
             if p.width == g.width && p.height == g.height && same_bytes(&p.key, bytes) {
-                self.pending_is_last = false;
+                self.pending_seen = 0;
                 return self.prepared.as_mut();
             }
         }
-        self.refresh(g)
+        self.refresh(g, occluded)
     }
 
     #[cold]
-    fn refresh(&mut self, g: &Grid) -> Option<&mut Prepared> {
+    fn refresh(&mut self, g: &Grid, occluded: bool) -> Option<&mut Prepared> {
         let bytes = cell_bytes(&g.cells);
         let dims = (g.width, g.height);
         if g.width > MAX_PREPARED_SIDE
@@ -524,32 +554,51 @@ impl Cache {
         {
             return None;
         }
-        if let Some(p) = &mut self.prepared {
-            if (p.width, p.height) == dims {
-                let (cells, n) = changed_cells::<MAX_PATCH>(&p.key, bytes);
-                if n <= MAX_PATCH {
+        let per_direct = PATCHES_PER_DIRECT[occluded as usize];
+        let same_size = matches!(&self.prepared, Some(p) if (p.width, p.height) == dims);
+        if self.pending_seen > 0 && self.pending_dims == dims && same_bytes(&self.pending, bytes) {
+            // The grid of the last call again: the prepared grid has not changed since, so it
+            // is still more than `per_direct` patches away.
+            self.pending_seen += 1;
+            let paid = (self.pending_seen - 1) * per_direct;
+            if !self.pending_cost_exact && paid >= self.pending_cost {
+                self.pending_cost = match &self.prepared {
+                    Some(p) if same_size => count_changed(&p.key, bytes),
+                    _ => g.width * g.height,
+                };
+                self.pending_cost_exact = true;
+            }
+            if paid < self.pending_cost {
+                return None;
+            }
+        } else {
+            // A grid unlike the last call's: patch it in if it is close, else start counting.
+            let mut bound = g.width * g.height;
+            if let (true, Some(p)) = (same_size, &mut self.prepared) {
+                let (cells, n) = changed_cells::<MAX_PATCH>(&p.key, bytes, per_direct);
+                if n <= per_direct {
                     for &i in &cells[..n] {
                         p.patch(i, g.cells[i]);
                     }
-                    self.pending_is_last = false;
+                    self.pending_seen = 0;
                     return self.prepared.as_mut();
                 }
+                bound = n;
             }
+            self.pending.clear();
+            self.pending.extend_from_slice(bytes);
+            self.pending_dims = dims;
+            self.pending_seen = 1;
+            self.pending_cost = bound;
+            self.pending_cost_exact = !same_size;
+            return None;
         }
-        if self.pending_is_last && self.pending_dims == dims && self.pending == bytes {
-            // The same new grid twice in a row: take it on.
-            match &mut self.prepared {
-                Some(p) if (p.width, p.height) == dims => p.sync(g),
-                _ => self.prepared = Some(Prepared::new(g)),
-            }
-            self.pending_is_last = false;
-            return self.prepared.as_mut();
+        match &mut self.prepared {
+            Some(p) if (p.width, p.height) == dims => p.sync(g),
+            _ => self.prepared = Some(Prepared::new(g)),
         }
-        self.pending.clear();
-        self.pending.extend_from_slice(bytes);
-        self.pending_dims = dims;
-        self.pending_is_last = true;
-        None
+        self.pending_seen = 0;
+        self.prepared.as_mut()
     }
 }
 
@@ -672,7 +721,7 @@ pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]
     let done = inside
         && CACHE.with(|c| {
             let mut c = c.borrow_mut();
-            let Some(p) = c.get(&s.grid) else {
+            let Some(p) = c.get(&s.grid, !see_through_walls) else {
                 return false;
             };
             from_prepared(p, s, see_through_walls, out);
@@ -954,8 +1003,9 @@ mod tests {
         })]
 
         /// Call after call on grids that change by a cell, by many, or are swapped for another
-        /// one: every observation (each state is observed twice, so the prepared grid is built
-        /// and used) equals the transcription.
+        /// one: every observation equals the transcription. Each state is observed once, a
+        /// few times or many times in a row, so the direct path, the patched prepared grid
+        /// and the rebuilt one all serve.
         #[test]
         fn cached_path_follows_every_change(
             sizes in ((1usize..13, 1usize..13), (1usize..13, 1usize..13)),
@@ -963,6 +1013,7 @@ mod tests {
             ops in proptest::collection::vec(op(), 1..40),
             carrying in proptest::option::of(random_cell()),
             see_through in any::<bool>(),
+            repeats in prop_oneof![Just(1usize), Just(2), Just(3), Just(40)],
         ) {
             let mut grids = [grid_of(sizes.0 .0, sizes.0 .1, &cells.0), grid_of(sizes.1 .0, sizes.1 .1, &cells.1)];
             let mut s = EnvState::blank(grids[0].clone());
@@ -991,7 +1042,9 @@ mod tests {
                 }
                 let mut want = [0u8; OBS_LEN];
                 scalar::egocentric(&s, see_through, &mut want);
-                for _ in 0..2 {
+                // Enough calls for the cache to take the grid on even from scratch (a rebuild
+                // costs one patch per cell, a direct call PATCHES_PER_DIRECT of them).
+                for _ in 0..repeats {
                     let mut got = [0u8; OBS_LEN];
                     egocentric(&s, see_through, &mut got);
                     prop_assert_eq!(want.to_vec(), got.to_vec(), "state {:?}", s);
@@ -1008,14 +1061,15 @@ mod tests {
                 let mut b = a.clone();
                 b[3 * i + 2] ^= 1;
                 b[3 * j] ^= 1;
-                let (found, n) = changed_cells::<4>(&a, &b);
+                let (found, n) = changed_cells::<4>(&a, &b, 4);
                 let want: Vec<usize> = if i == j { vec![i] } else { vec![i, j] };
                 assert_eq!(&found[..n], &want[..]);
             }
         }
         let b = vec![0u8; 108];
-        assert_eq!(changed_cells::<4>(&a, &b).1, 5);
-        assert_eq!(changed_cells::<4>(&a, &a).1, 0);
+        assert_eq!(changed_cells::<4>(&a, &b, 4).1, 5);
+        assert_eq!(changed_cells::<4>(&a, &b, 2).1, 3);
+        assert_eq!(changed_cells::<4>(&a, &a, 4).1, 0);
     }
 
     #[test]
