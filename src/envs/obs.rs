@@ -6,14 +6,15 @@
 //! (`Grid.process_vis`) and encodes the visible cells. Here there are two paths, both exact:
 //!
 //! - **Prepared grid** (the usual case: many steps on one grid). Each thread keeps the last
-//!   grid it saw laid out once per direction ([`Rotation`]): rotated so that every view column
+//!   grid it saw laid out once per direction (`Rotation`): rotated so that every view column
 //!   is 21 contiguous bytes, bordered with walls so the window never leaves it, and with its
 //!   transparency as one bit mask per view row. An observation is then seven 21-byte copies.
 //!   With occlusion, the sweep runs on the bit masks (below) and its result is remembered per
-//!   pose until a cell changes, and the copies are masked. The prepared grid is compared with
-//!   the whole grid on every call, and patched when a few cells changed (a step changes at most
-//!   one); a grid seen only once (another env interleaved on the thread) goes to the direct
-//!   path, and is prepared if it comes back on the next call.
+//!   pose until transparency changes, and the copies are masked. The prepared grid is
+//!   compared with the whole grid on every call and patched when a few cells changed (a step
+//!   changes at most one); a grid that differs more (a new episode, another env stepped on the
+//!   same thread) is observed directly until that has cost as much as preparing it would (see
+//!   `Cache`).
 //! - **Direct** (everything else): the direction is a const generic, so each rotation is its
 //!   own code, and only the world cells inside both the window and the grid are read. Without
 //!   occlusion the image starts as an all-wall window and the in-grid cells are written over
@@ -425,7 +426,7 @@ const MAX_PREPARED_SIDE: usize = 58;
 /// path also branches much more).
 const PATCHES_PER_DIRECT: [usize; 2] = [8, 11];
 
-/// The most [`PATCHES_PER_DIRECT`].
+/// The largest of [`PATCHES_PER_DIRECT`].
 const MAX_PATCH: usize = 11;
 
 /// The prepared grid of one size, mirroring the grid whose bytes are `key`.
