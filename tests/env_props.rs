@@ -203,11 +203,11 @@ proptest! {
 
     /// `EnvState::step` never panics, whatever the actions, and goes on stepping past the end
     /// of an episode (truncation stays on once reached); the observation never panics either.
-    /// The exception is GoToDoor-reference, which is reset when an episode ends: see
-    /// [`gotodoor_reference_step_in_an_outer_doorway_panics`].
+    /// Every second case resets when an episode ends, the others step on past the end (see
+    /// [`gotodoor_reference_step_in_an_outer_doorway`]).
     #[test]
     fn step_never_panics(spec in spec(), seed in 0u64..1 << 32, actions in actions(1200)) {
-        let past_the_end = spec != EnvSpec::new(EnvKind::GoToDoor, Variant::Reference);
+        let past_the_end = seed % 2 == 0;
         let mut env = Env::new(spec);
         env.reset(Some(seed));
         let mut img = [0u8; OBS_LEN];
@@ -222,17 +222,13 @@ proptest! {
     }
 }
 
-/// Known limit, kept as a record (run with `--ignored`): in GoToDoor-reference `toggle` opens
-/// the door in front and ends the episode. Stepping on after that, the agent can walk into the
-/// open door, which lies on the grid's edge (the room's top-left corner is the grid's), and
-/// every later step looks at the cell in front of it, outside the grid: facing up or left that
-/// panics, facing right or down `Grid::get` silently reads a cell of the neighbouring row.
-/// (The reference makes the same `grid.get(*front_pos)` and fails its bounds assertion, so this
-/// is only reachable by stepping an episode that has ended.) Found by `step_never_panics`,
-/// whose regression file keeps the case (seed 196497, ..., toggle, forward, left).
+/// Regression (found by `step_never_panics`, whose regression file keeps the case): in
+/// GoToDoor-reference `toggle` opens the door in front and ends the episode. Stepping on after
+/// that, the agent can walk into the open door, which lies on the grid's edge, and the cell in
+/// front of it is then outside the grid. The reference fails a bounds assertion there; we read
+/// outside cells as walls, so stepping on is total and the agent stays put.
 #[test]
-#[ignore = "EnvState::step panics past the end of a GoToDoor-reference episode (see doc)"]
-fn gotodoor_reference_step_in_an_outer_doorway_panics() {
+fn gotodoor_reference_step_in_an_outer_doorway() {
     let spec = EnvSpec::new(EnvKind::GoToDoor, Variant::Reference);
     let mut env = Env::new(spec);
     env.reset(Some(0));
@@ -244,7 +240,22 @@ fn gotodoor_reference_step_in_an_outer_doorway_panics() {
     s.grid.set(x, 0, Cell::door(c.color, door::OPEN));
     s.agent_pos = (x as u8, 0);
     s.agent_dir = 3; // facing up, out of the grid
-    s.step(spec, Action::Left);
+    let before = s.grid.clone();
+    for a in Action::ALL {
+        s.step(spec, a);
+        s.agent_dir = 3;
+    }
+    assert_eq!(
+        env.state.agent_pos,
+        (x as u8, 0),
+        "forward into the outside is blocked"
+    );
+    assert_eq!(
+        env.state.grid, before,
+        "nothing outside can be picked up, dropped on or toggled"
+    );
+    let mut img = [0u8; OBS_LEN];
+    env.obs_image(&mut img);
 }
 
 /// Any cell the generators or the dynamics can produce, and a few they cannot.

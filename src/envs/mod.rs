@@ -344,10 +344,13 @@ impl EnvState {
         let success = |sc: u32| 1.0 - 0.9 * (sc as f64 / max_steps as f64);
         let mut reward = 0.0;
         let mut terminated = false;
-        // None of the tasks lets the agent reach the outer wall, so the front cell is inside.
+        // During an episode the front cell is always inside the grid. Only after GoToDoor's
+        // toggle has ended an episode can a caller that keeps stepping walk into a doorway on
+        // the edge (the reference asserts there); outside cells read as walls, which no
+        // action can change, so `step` stays total.
         let (fx, fy) = self.front_pos();
+        let fwd = self.grid.get_or_wall(fx, fy);
         let (fx, fy) = (fx as usize, fy as usize);
-        let fwd = self.grid.get(fx, fy);
         match action {
             Action::Left => self.agent_dir = (self.agent_dir + 3) % 4,
             Action::Right => self.agent_dir = (self.agent_dir + 1) % 4,
