@@ -314,6 +314,28 @@ pub fn evaluate_infinite(
     guarantee: Guarantee,
     want_witness: bool,
 ) -> Result<Evaluation> {
+    evaluate_with(
+        prep,
+        pair,
+        absorbing,
+        gamma,
+        guarantee,
+        want_witness,
+        Method::ExactPolicyCertificate,
+    )
+}
+
+/// [`evaluate_infinite`] with the solver's method chosen: the float method is only used to
+/// *locate* changes on a grid, whose brackets are then solved exactly.
+fn evaluate_with(
+    prep: &Prepared,
+    pair: &RewardPair<BigRational>,
+    absorbing: &BigRational,
+    gamma: &BigRational,
+    guarantee: Guarantee,
+    want_witness: bool,
+    method: Method,
+) -> Result<Evaluation> {
     let terminal = if absorbing.is_zero() {
         TerminalValues::zero()
     } else {
@@ -327,7 +349,7 @@ pub fn evaluate_infinite(
         .map(|(ci, d)| {
             let mut d = d.clone();
             d.reward_values = values.clone();
-            let sol = solve::solve(&d, gamma, &terminal, Method::ExactPolicyCertificate)
+            let sol = solve::solve(&d, gamma, &terminal, method)
                 .map_err(|e| Error::Other(format!("solver: {e}")))?;
             let out = outcomes::analyse(&d, &sol);
             let comp = &prep.mdp.components[ci];
@@ -437,6 +459,35 @@ fn make_witness(
     }
 }
 
+/// Every change of `f_exact` over `points`: the grid is evaluated with the fast `f_float`, and
+/// each neighbouring pair where it changes is re-solved exactly at both ends and bisected
+/// exactly to width `tol`, so every reported interval is certified. A change the float grid
+/// does not see (a near-tie the float solver breaks the wrong way at both neighbours) is missed,
+/// the same limitation as two changes between neighbouring grid points.
+fn certified_changes<T, F, G>(
+    points: &[BigRational],
+    f_float: F,
+    f_exact: G,
+    tol: &BigRational,
+) -> Vec<thresholds::ChangePoint<T>>
+where
+    T: PartialEq + Clone + Send + Sync,
+    F: Fn(&BigRational) -> T + Sync,
+    G: Fn(&BigRational) -> T + Sync,
+{
+    let vals: Vec<T> = points.par_iter().map(&f_float).collect();
+    let spans: Vec<usize> = (1..points.len())
+        .filter(|&i| vals[i - 1] != vals[i])
+        .collect();
+    spans
+        .par_iter()
+        .map(|&i| thresholds::find_changes(&points[i - 1..=i], &f_exact, tol))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
 /// One change of the verdict in gamma.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Threshold {
@@ -463,14 +514,20 @@ pub struct Threshold {
 pub fn find_thresholds(prep: &Prepared, row: RewardFn, opts: &Options) -> Result<Vec<Threshold>> {
     let (pair, g) = row_rewards(row, opts)?;
     let absorbing = absorbing_reward(row, &pair, opts);
-    let f = |gamma: &BigRational| -> (BigRational, BigRational) {
-        match evaluate_infinite(prep, &pair, &absorbing, gamma, g, false) {
+    let f = |gamma: &BigRational, method: Method| -> (BigRational, BigRational) {
+        match evaluate_with(prep, &pair, &absorbing, gamma, g, false, method) {
             Ok(e) => (e.success_min, e.success_max),
             // A solver failure here is a bug; make it visible as an impossible value.
             Err(_) => (-BigRational::one(), -BigRational::one()),
         }
     };
-    let cps = thresholds::find_thresholds(f, &thresholds::ThresholdConfig::default());
+    let cfg = thresholds::ThresholdConfig::default();
+    let cps = certified_changes(
+        &cfg.points(),
+        |g| f(g, Method::FloatPolicyIteration),
+        |g| f(g, Method::ExactPolicyCertificate),
+        &cfg.tol,
+    );
     Ok(cps
         .into_iter()
         .map(|c| Threshold {
@@ -519,12 +576,21 @@ pub fn dac_scan(prep: &Prepared, opts: &Options) -> Result<(DacScan, Option<Witn
     let (pair, g) = row_rewards(RewardFn::Dac, opts)?;
     let q = |n: i64, d: i64| BigRational::new(n.into(), d.into());
     let pts: Vec<BigRational> = (-16..=16).map(|k| &opts.scale * q(k, 8)).collect();
-    let f = |r: &BigRational| match evaluate_infinite(prep, &pair, r, &opts.gamma, g, false) {
+    let fm = |r: &BigRational, method: Method| match evaluate_with(
+        prep,
+        &pair,
+        r,
+        &opts.gamma,
+        g,
+        false,
+        method,
+    ) {
         Ok(e) => (e.success_min.is_one(), !e.mix.failure.is_zero()),
         Err(_) => (false, false),
     };
+    let f = |r: &BigRational| fm(r, Method::ExactPolicyCertificate);
     let tol = q(1, 1_000_000);
-    let changes = thresholds::find_changes(&pts, f, &tol);
+    let changes = certified_changes(&pts, |r| fm(r, Method::FloatPolicyIteration), f, &tol);
     // Walk the range: a success run starts at the range start or at a change's `hi`, and ends
     // at a change's `lo` or the range end.
     let mut ivs = Vec::new();
