@@ -42,15 +42,17 @@ impl Draw for NumpyRng {
     }
     fn door_colors(&mut self, need_red: bool) -> [u8; 4] {
         loop {
-            let mut got: Vec<u8> = Vec::with_capacity(4);
-            while got.len() < 4 {
+            let mut got = [0u8; 4];
+            let mut n = 0;
+            while n < 4 {
                 let c = color::ALPHABETICAL[self.integers(0, 6) as usize];
-                if !got.contains(&c) {
-                    got.push(c);
+                if !got[..n].contains(&c) {
+                    got[n] = c;
+                    n += 1;
                 }
             }
             if !need_red || got.contains(&color::RED) {
-                return [got[0], got[1], got[2], got[3]];
+                return got;
             }
         }
     }
@@ -66,10 +68,23 @@ fn place_agent<D: Draw>(d: &mut D, g: &Grid, top: Pos, size: (usize, usize)) -> 
 
 /// Runs the task's `_gen_grid` with the choices of `d`.
 pub fn generate<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D) -> EnvState {
+    let mut st = EnvState::blank(Grid::new(0, 0));
+    generate_into(kind, variant, d, &mut st);
+    st
+}
+
+/// [`generate`] into an existing state, reusing its grid's memory: `reset` runs between every
+/// two episodes, and an allocation there is a visible share of a short episode's cost.
+pub fn generate_into<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D, out: &mut EnvState) {
     let (w, h) = kind.grid_size(variant);
     let full = (w, h);
-    let mut g = Grid::new(w, h);
-    let mut st = EnvState::blank(Grid::new(0, 0));
+    let mut g = std::mem::replace(&mut out.grid, Grid::new(0, 0));
+    g.width = w;
+    g.height = h;
+    g.cells.clear();
+    g.cells.resize(w * h, Cell::EMPTY);
+    *out = EnvState::blank(Grid::new(0, 0));
+    let st = out;
     match kind {
         EnvKind::Empty => {
             g.wall_rect(0, 0, w, h);
@@ -158,5 +173,4 @@ pub fn generate<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D) -> EnvState
         }
     }
     st.grid = g;
-    st
 }

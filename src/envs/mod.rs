@@ -490,7 +490,12 @@ impl Env {
         if let Some(s) = seed {
             self.rng = NumpyRng::new(s);
         }
-        self.state = layout::generate(self.spec.kind, self.spec.variant, &mut self.rng);
+        layout::generate_into(
+            self.spec.kind,
+            self.spec.variant,
+            &mut self.rng,
+            &mut self.state,
+        );
     }
 
     /// Applies an action.
