@@ -116,6 +116,33 @@ struct VerifyArgs {
     format: VerifyFormat,
 }
 
+impl VerifyArgs {
+    /// The arguments of an oracle-discriminator, infinite-horizon analysis (what `claims` and
+    /// `export` run), validated by the same [`verify_options`] as `verify`'s own.
+    fn oracle(
+        gamma: &str,
+        env: Vec<EnvKind>,
+        reward: Vec<RewardFn>,
+        variant: VariantArg,
+        expert: ExpertArg,
+    ) -> Self {
+        VerifyArgs {
+            gamma: gamma.to_string(),
+            env,
+            reward,
+            variant,
+            horizon: "infinite".into(),
+            expert,
+            thresholds: false,
+            gamma_grid: None,
+            reward_scale: "1".into(),
+            eps: None,
+            dac_absorbing: None,
+            format: VerifyFormat::Table,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum ExpertArg {
     /// The lowest-index action among the optimal ones.
@@ -467,21 +494,13 @@ fn print_out(text: &str) -> Result<()> {
 }
 
 fn claims(a: ClaimsArgs) -> Result<()> {
-    let v = VerifyArgs {
-        gamma: a.gamma.clone(),
-        env: a.env.clone(),
-        reward: Vec::new(),
-        variant: a.variant,
-        horizon: "infinite".into(),
-        expert: a.expert,
-        thresholds: false,
-        gamma_grid: None,
-        reward_scale: "1".into(),
-        eps: None,
-        dac_absorbing: None,
-        format: VerifyFormat::Table,
-    };
-    let opts = verify_options(&v)?;
+    let opts = verify_options(&VerifyArgs::oracle(
+        &a.gamma,
+        a.env.clone(),
+        Vec::new(),
+        a.variant,
+        a.expert,
+    ))?;
     if let Some(p) = &a.output {
         crate::atomic::check_writable(p)?;
     }
@@ -500,21 +519,13 @@ fn claims(a: ClaimsArgs) -> Result<()> {
 
 fn export(a: ExportArgs) -> Result<()> {
     let ExportFormat::Drn = a.format;
-    let v = VerifyArgs {
-        gamma: a.gamma.clone(),
-        env: vec![a.env],
-        reward: a.reward.clone(),
-        variant: a.variant,
-        horizon: "infinite".into(),
-        expert: a.expert,
-        thresholds: false,
-        gamma_grid: None,
-        reward_scale: "1".into(),
-        eps: None,
-        dac_absorbing: None,
-        format: VerifyFormat::Table,
-    };
-    let mut opts = verify_options(&v)?;
+    let mut opts = verify_options(&VerifyArgs::oracle(
+        &a.gamma,
+        vec![a.env],
+        a.reward.clone(),
+        a.variant,
+        a.expert,
+    ))?;
     opts.rewards.retain(|r| *r != RewardFn::Fairl);
     crate::atomic::check_writable(&a.output)?;
     let text = verify::export::drn(&opts, a.env)?;
