@@ -404,15 +404,10 @@ pub fn markdown(rows: &[ClaimRow], opts: &Options) -> String {
     );
     for r in rows {
         let w = r.witness.as_ref().map_or("—".to_string(), |w| {
-            let mut a = w.actions.clone();
-            if let Some(c) = w.cycle_start {
-                a.insert(c, "[cycle:");
-                a.push("]");
-            }
             format!(
                 "{} after `{}` (return {:.4} vs expert {:.4})",
                 w.end,
-                a.join(" "),
+                w.actions_text(),
                 w.witness_return,
                 w.expert_return
             )

@@ -253,6 +253,19 @@ pub struct Witness {
     pub expert_return_exact: Option<String>,
 }
 
+impl Witness {
+    /// The actions as words, with the repeating cycle of a loop bracketed:
+    /// `forward right [cycle: left forward left ]`.
+    pub fn actions_text(&self) -> String {
+        let mut a = self.actions.clone();
+        if let Some(c) = self.cycle_start {
+            a.insert(c, "[cycle:");
+            a.push("]");
+        }
+        a.join(" ")
+    }
+}
+
 /// The answer for one task and reward row at one discount factor.
 #[derive(Clone, Debug)]
 pub struct Evaluation {

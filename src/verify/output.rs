@@ -322,17 +322,12 @@ pub fn table(rep: &Report) -> String {
         s.push_str("\nwitnesses (first initial state whose optimal policy does not succeed):\n");
         for r in wit {
             let w = r.eval.witness.as_ref().expect("filtered");
-            let mut acts = w.actions.clone();
-            if let Some(c) = w.cycle_start {
-                acts.insert(c, "[cycle:");
-                acts.push("]");
-            }
             s.push_str(&format!(
                 "  {} / {}: {} after {}; return {:.6} vs expert {:.6} ({})\n",
                 short_env(r),
                 r.reward.label(),
                 w.end,
-                acts.join(" "),
+                w.actions_text(),
                 w.witness_return,
                 w.expert_return,
                 w.expert_actions.join(" ")
