@@ -329,6 +329,28 @@ impl EnvState {
     /// One step of the task's dynamics, in place. Pure in the sense that the result depends
     /// on nothing but `self`, the spec and the action: no step draws random numbers.
     pub fn step(&mut self, spec: EnvSpec, action: Action) -> StepOutcome {
+        // One copy of the dynamics per task and rules, each with its constants folded in.
+        use EnvKind as K;
+        use Variant as V;
+        match (spec.kind, spec.variant) {
+            (K::Empty, V::Paper) => self.step_as(K::Empty, V::Paper, action),
+            (K::Empty, V::Reference) => self.step_as(K::Empty, V::Reference, action),
+            (K::DoorKey, V::Paper) => self.step_as(K::DoorKey, V::Paper, action),
+            (K::DoorKey, V::Reference) => self.step_as(K::DoorKey, V::Reference, action),
+            (K::DistShift1, V::Paper) => self.step_as(K::DistShift1, V::Paper, action),
+            (K::DistShift1, V::Reference) => self.step_as(K::DistShift1, V::Reference, action),
+            (K::GoToDoor, V::Paper) => self.step_as(K::GoToDoor, V::Paper, action),
+            (K::GoToDoor, V::Reference) => self.step_as(K::GoToDoor, V::Reference, action),
+            (K::RedBlueDoors, V::Paper) => self.step_as(K::RedBlueDoors, V::Paper, action),
+            (K::RedBlueDoors, V::Reference) => self.step_as(K::RedBlueDoors, V::Reference, action),
+        }
+    }
+
+    /// [`EnvState::step`] for a task known at compile time (every call site passes
+    /// constants, so the step limit and the task's rules fold away).
+    #[inline(always)]
+    fn step_as(&mut self, kind: EnvKind, variant: Variant, action: Action) -> StepOutcome {
+        let spec = EnvSpec::new(kind, variant);
         let max_steps = spec.max_steps();
         let rb = spec.kind == EnvKind::RedBlueDoors;
         let (red_before, blue_before) = if rb {
