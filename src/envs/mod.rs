@@ -487,6 +487,8 @@ pub struct Env {
     /// The current state.
     pub state: EnvState,
     rng: NumpyRng,
+    /// The observation cache of this env (see [`obs`]).
+    obs_cache: obs::EnvCache,
 }
 
 impl Env {
@@ -494,7 +496,12 @@ impl Env {
     pub fn new(spec: EnvSpec) -> Env {
         let mut rng = NumpyRng::new(0);
         let state = layout::generate(spec.kind, spec.variant, &mut rng);
-        Env { spec, state, rng }
+        Env {
+            spec,
+            state,
+            rng,
+            obs_cache: obs::EnvCache::new(),
+        }
     }
 
     /// An env placed in a given state (for replaying a recorded trace).
@@ -503,6 +510,7 @@ impl Env {
             spec,
             state,
             rng: NumpyRng::new(0),
+            obs_cache: obs::EnvCache::new(),
         }
     }
 
@@ -529,7 +537,12 @@ impl Env {
     /// The egocentric observation image, byte `(vx * 7 + vy) * 3 + c` (numpy's C order).
     #[inline]
     pub fn obs_image(&self, out: &mut [u8; obs::OBS_LEN]) {
-        obs::egocentric(&self.state, self.spec.kind.see_through_walls(), out)
+        obs::egocentric_cached(
+            &self.obs_cache,
+            &self.state,
+            self.spec.kind.see_through_walls(),
+            out,
+        )
     }
 
     /// The mission string.

@@ -517,19 +517,45 @@ struct Cache {
 }
 
 thread_local! {
-    static CACHE: std::cell::RefCell<Cache> = const {
-        std::cell::RefCell::new(Cache {
-            prepared: None,
-            pending: Vec::new(),
-            pending_dims: (0, 0),
-            pending_seen: 0,
-            pending_cost: 0,
-            pending_cost_exact: false,
-        })
-    };
+    static CACHE: std::cell::RefCell<Cache> = const { std::cell::RefCell::new(Cache::EMPTY) };
+}
+
+/// A [`Cache`] owned by one [`super::Env`] (so that [`super::Env::obs_image`] needs no
+/// thread-local lookup, and envs stepped in turn on one thread do not evict each other).
+/// Like the thread's cache it is checked against the whole grid on every call, so it can
+/// never be stale; a clone starts empty.
+pub(crate) struct EnvCache(std::cell::RefCell<Cache>);
+
+impl EnvCache {
+    /// An empty cache.
+    pub(crate) const fn new() -> EnvCache {
+        EnvCache(std::cell::RefCell::new(Cache::EMPTY))
+    }
+}
+
+impl Clone for EnvCache {
+    fn clone(&self) -> EnvCache {
+        EnvCache::new()
+    }
+}
+
+impl std::fmt::Debug for EnvCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("EnvCache")
+    }
 }
 
 impl Cache {
+    /// Nothing prepared, nothing pending.
+    const EMPTY: Cache = Cache {
+        prepared: None,
+        pending: Vec::new(),
+        pending_dims: (0, 0),
+        pending_seen: 0,
+        pending_cost: 0,
+        pending_cost_exact: false,
+    };
+
     /// The prepared grid for `g`, patched or rebuilt when that pays (see [`Cache`]); `None`
     /// if the caller should compute directly. `occluded` says which observation the caller
     /// would compute otherwise (its cost sets what a preparation may cost).
@@ -717,17 +743,40 @@ const COLUMN_BYTES: [[u64; 3]; 128] = {
 pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]) {
     let d = s.agent_dir as usize;
     assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
+    CACHE.with(|c| egocentric_in(&mut c.borrow_mut(), s, see_through_walls, out));
+}
+
+/// [`egocentric`] with the env's own cache instead of the thread's.
+#[inline]
+pub(crate) fn egocentric_cached(
+    cache: &EnvCache,
+    s: &EnvState,
+    see_through_walls: bool,
+    out: &mut [u8; OBS_LEN],
+) {
+    let d = s.agent_dir as usize;
+    assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
+    egocentric_in(&mut cache.0.borrow_mut(), s, see_through_walls, out);
+}
+
+/// [`egocentric`] with the given cache (`agent_dir` already checked).
+#[inline(always)]
+fn egocentric_in(
+    cache: &mut Cache,
+    s: &EnvState,
+    see_through_walls: bool,
+    out: &mut [u8; OBS_LEN],
+) {
     let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
     let inside = x < s.grid.width && y < s.grid.height;
     let done = inside
-        && CACHE.with(|c| {
-            let mut c = c.borrow_mut();
-            let Some(p) = c.get(&s.grid, !see_through_walls) else {
-                return false;
-            };
-            from_prepared(p, s, see_through_walls, out);
-            true
-        });
+        && match cache.get(&s.grid, !see_through_walls) {
+            Some(p) => {
+                from_prepared(p, s, see_through_walls, out);
+                true
+            }
+            None => false,
+        };
     if !done {
         direct(s, see_through_walls, out);
     }
