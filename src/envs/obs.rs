@@ -747,7 +747,7 @@ pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]
 }
 
 /// [`egocentric`] with the env's own cache instead of the thread's.
-#[inline]
+#[inline(always)]
 pub(crate) fn egocentric_cached(
     cache: &EnvCache,
     s: &EnvState,
