@@ -328,6 +328,7 @@ impl EnvState {
 
     /// One step of the task's dynamics, in place. Pure in the sense that the result depends
     /// on nothing but `self`, the spec and the action: no step draws random numbers.
+    #[inline]
     pub fn step(&mut self, spec: EnvSpec, action: Action) -> StepOutcome {
         // One copy of the dynamics per task and rules, each with its constants folded in.
         use EnvKind as K;
