@@ -81,6 +81,7 @@ impl EnvKind {
         }
     }
     /// Width and height of the grid object.
+    #[inline]
     pub fn grid_size(self, v: Variant) -> (usize, usize) {
         match (self, v) {
             (EnvKind::DistShift1, Variant::Reference) => (9, 7),
@@ -90,6 +91,7 @@ impl EnvKind {
         }
     }
     /// The episode's step limit.
+    #[inline]
     pub fn max_steps(self, v: Variant) -> u32 {
         let (w, h) = self.grid_size(v);
         let area = (w * h) as u32;
@@ -105,6 +107,7 @@ impl EnvKind {
         }
     }
     /// Whether occlusion is off (`see_through_walls`).
+    #[inline]
     pub fn see_through_walls(self) -> bool {
         !matches!(self, EnvKind::DoorKey | EnvKind::RedBlueDoors)
     }
@@ -192,10 +195,12 @@ impl EnvSpec {
         EnvSpec { kind, variant }
     }
     /// The episode's step limit.
+    #[inline]
     pub fn max_steps(self) -> u32 {
         self.kind.max_steps(self.variant)
     }
     /// Width and height of the grid.
+    #[inline]
     pub fn grid_size(self) -> (usize, usize) {
         self.kind.grid_size(self.variant)
     }
