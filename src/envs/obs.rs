@@ -674,11 +674,16 @@ fn from_prepared(p: &mut Prepared, s: &EnvState, see_through: bool, out: &mut [u
     };
     for (vx, col) in out.chunks_exact_mut(21).enumerate() {
         let src = &image[o..][..21];
-        let mask = &COLUMN_BYTES[(visible >> (7 * vx)) as usize & 0x7f];
-        for (w, off) in [0usize, 8, 13].into_iter().enumerate() {
-            let x = u64::from_le_bytes(src[off..off + 8].try_into().expect("8")) & mask[w];
-            col[off..off + 8].copy_from_slice(&x.to_le_bytes());
+        let mask = &COLUMN_MASKS[(visible >> (7 * vx)) as usize & 0x7f];
+        // Bytes 0..16 as one 16-byte block (the loop is one vector `and`), then 13..21.
+        let lo: &[u8; 16] = src[..16].try_into().expect("16");
+        let mut x = [0u8; 16];
+        for k in 0..16 {
+            x[k] = lo[k] & mask.lo[k];
         }
+        col[..16].copy_from_slice(&x);
+        let hi = u64::from_le_bytes(src[13..21].try_into().expect("8")) & mask.hi;
+        col[13..].copy_from_slice(&hi.to_le_bytes());
         o += stride;
     }
 }
@@ -695,6 +700,32 @@ const EXPAND: [u64; 128] = {
             }
             i += 1;
         }
+        m += 1;
+    }
+    t
+};
+
+/// A view column's byte mask as [`from_prepared`] applies it: bytes 0..16, then 13..21.
+#[repr(C, align(16))]
+struct ColumnMask {
+    lo: [u8; 16],
+    hi: u64,
+}
+
+/// [`COLUMN_BYTES`] in the layout of [`ColumnMask`].
+static COLUMN_MASKS: [ColumnMask; 128] = {
+    const Z: ColumnMask = ColumnMask { lo: [0; 16], hi: 0 };
+    let mut t = [Z; 128];
+    let mut m = 0;
+    while m < 128 {
+        let w = COLUMN_BYTES[m];
+        let mut b = 0;
+        while b < 16 {
+            // Bytes 0..8 are word 0, bytes 8..16 word 1.
+            t[m].lo[b] = (w[b / 8] >> (8 * (b % 8))) as u8;
+            b += 1;
+        }
+        t[m].hi = w[2];
         m += 1;
     }
     t
