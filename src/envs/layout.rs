@@ -42,16 +42,18 @@ impl Draw for NumpyRng {
     }
     fn door_colors(&mut self, need_red: bool) -> [u8; 4] {
         loop {
+            // The colours drawn so far as a bit set, so that a repeat costs no branch: every
+            // draw is written to the next free slot, which only a new colour then claims.
             let mut got = [0u8; 4];
             let mut n = 0;
+            let mut seen = 0u32;
             while n < 4 {
                 let c = color::ALPHABETICAL[self.integers(0, 6) as usize];
-                if !got[..n].contains(&c) {
-                    got[n] = c;
-                    n += 1;
-                }
+                got[n] = c;
+                n += (seen >> c & 1 ^ 1) as usize;
+                seen |= 1 << c;
             }
-            if !need_red || got.contains(&color::RED) {
+            if !need_red || seen >> color::RED & 1 == 1 {
                 return got;
             }
         }

@@ -468,7 +468,29 @@ impl EnvState {
     }
 
     /// The door 4-adjacent to the agent, if any (no cell of these rooms touches two doors).
+    #[inline]
     pub fn adjacent_door(&self) -> Option<Pos> {
+        let (w, h) = (self.grid.width, self.grid.height);
+        let (ux, uy) = (self.agent_pos.0 as usize, self.agent_pos.1 as usize);
+        if ux >= 1 && uy >= 1 && ux + 1 < w && uy + 1 < h {
+            // All four neighbours inside the grid (always, during an episode): read them
+            // directly, in the order of `DIR_TO_VEC` (east, south, west, north).
+            let i = uy * w + ux;
+            let cells = &self.grid.cells;
+            let door = |k: usize| cells[k].kind == obj::DOOR;
+            let (x, y) = (self.agent_pos.0, self.agent_pos.1);
+            return if door(i + 1) {
+                Some((x + 1, y))
+            } else if door(i + w) {
+                Some((x, y + 1))
+            } else if door(i - 1) {
+                Some((x - 1, y))
+            } else if door(i - w) {
+                Some((x, y - 1))
+            } else {
+                None
+            };
+        }
         let (x, y) = (self.agent_pos.0 as i32, self.agent_pos.1 as i32);
         DIR_TO_VEC
             .iter()
