@@ -410,9 +410,8 @@ impl Rotation {
         let v = (self.v_of[0] * x + self.v_of[1] * y + self.v_of[2]) as usize;
         let o = (u * self.v_len + v) * 3;
         self.image[o..o + 3].copy_from_slice(&c.encode());
-        let bit = 1u64 << u;
         let t = &mut self.transparent[v];
-        *t = (*t & !bit) | if c.see_behind() { bit } else { 0 };
+        *t = (*t & !(1u64 << u)) | (see_behind(c) as u64) << u;
     }
 }
 
@@ -463,18 +462,17 @@ impl Prepared {
     /// remembered sweep goes stale.
     fn patch(&mut self, i: usize, c: Cell) {
         let k = &mut self.key[3 * i..3 * i + 3];
-        let was = Cell {
+        let was = see_behind(Cell {
             kind: k[0],
             color: k[1],
             state: k[2],
-        }
-        .see_behind();
+        });
         k.copy_from_slice(&c.encode());
         let (x, y) = (i % self.width, i / self.width);
         for r in &mut self.rotations {
             r.set(x, y, c);
         }
-        if was == c.see_behind() {
+        if was == see_behind(c) {
             // The sweep only sees transparency: picking up or dropping a key changes nothing.
             return;
         }
