@@ -5,8 +5,8 @@
 //! The reference slices a 7x7 window out of the grid, rotates it, runs a row-by-row flood fill
 //! (`Grid.process_vis`) and encodes the visible cells. Here there are two paths, both exact:
 //!
-//! - **Prepared grid** (the usual case: many steps on one grid). Each thread keeps the last
-//!   grid it saw laid out once per direction (`Rotation`): rotated so that every view column
+//! - **Prepared grid** (the usual case: many steps on one grid). A cache (`Cache`) keeps the
+//!   last grid it saw laid out once per direction (`Rotation`): rotated so that every view column
 //!   is 21 contiguous bytes, bordered with walls so the window never leaves it, and with its
 //!   transparency as one bit mask per view row. An observation is then seven 21-byte copies.
 //!   With occlusion, the sweep runs on the bit masks (below) and its result is remembered per
@@ -14,7 +14,9 @@
 //!   compared with the whole grid on every call and patched when a few cells changed (a step
 //!   changes at most one); a grid that differs more (a new episode, another env stepped on the
 //!   same thread) is observed directly until that has cost as much as preparing it would (see
-//!   `Cache`).
+//!   `Cache`). Each [`super::Env`] owns such a cache (`EnvCache`, used by `Env::obs_image`
+//!   without a thread-local lookup); [`egocentric`], which has only the state, uses one per
+//!   thread.
 //! - **Direct** (everything else): the direction is a const generic, so each rotation is its
 //!   own code, and only the world cells inside both the window and the grid are read. Without
 //!   occlusion the image starts as an all-wall window and the in-grid cells are written over
@@ -266,7 +268,7 @@ fn occluded<const D: usize>(s: &EnvState, out: &mut [u8; OBS_LEN]) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The prepared grid: the last grid seen on this thread, laid out once per direction so that
+// The prepared grid: the last grid its cache saw, laid out once per direction so that
 // an observation is seven 21-byte copies (plus the sweep when occlusion is on, itself
 // remembered per pose until the grid changes).
 // ---------------------------------------------------------------------------------------------
@@ -494,7 +496,8 @@ impl Prepared {
     }
 }
 
-/// Per thread: the prepared grid, and the grid of the last calls if they did not match it.
+/// Per thread or per env: the prepared grid, and the grid of the last calls if they did not
+/// match it.
 ///
 /// A grid that differs from the prepared one in a few cells (what a step does) is patched in
 /// at once. A grid that differs more (a new episode; another env stepped on the same thread)
