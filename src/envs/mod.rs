@@ -81,6 +81,7 @@ impl EnvKind {
         }
     }
     /// Width and height of the grid object.
+    #[inline]
     pub fn grid_size(self, v: Variant) -> (usize, usize) {
         match (self, v) {
             (EnvKind::DistShift1, Variant::Reference) => (9, 7),
@@ -90,6 +91,7 @@ impl EnvKind {
         }
     }
     /// The episode's step limit.
+    #[inline]
     pub fn max_steps(self, v: Variant) -> u32 {
         let (w, h) = self.grid_size(v);
         let area = (w * h) as u32;
@@ -105,6 +107,7 @@ impl EnvKind {
         }
     }
     /// Whether occlusion is off (`see_through_walls`).
+    #[inline]
     pub fn see_through_walls(self) -> bool {
         !matches!(self, EnvKind::DoorKey | EnvKind::RedBlueDoors)
     }
@@ -192,10 +195,12 @@ impl EnvSpec {
         EnvSpec { kind, variant }
     }
     /// The episode's step limit.
+    #[inline]
     pub fn max_steps(self) -> u32 {
         self.kind.max_steps(self.variant)
     }
     /// Width and height of the grid.
+    #[inline]
     pub fn grid_size(self) -> (usize, usize) {
         self.kind.grid_size(self.variant)
     }
@@ -328,7 +333,30 @@ impl EnvState {
 
     /// One step of the task's dynamics, in place. Pure in the sense that the result depends
     /// on nothing but `self`, the spec and the action: no step draws random numbers.
+    #[inline]
     pub fn step(&mut self, spec: EnvSpec, action: Action) -> StepOutcome {
+        // One copy of the dynamics per task and rules, each with its constants folded in.
+        use EnvKind as K;
+        use Variant as V;
+        match (spec.kind, spec.variant) {
+            (K::Empty, V::Paper) => self.step_as(K::Empty, V::Paper, action),
+            (K::Empty, V::Reference) => self.step_as(K::Empty, V::Reference, action),
+            (K::DoorKey, V::Paper) => self.step_as(K::DoorKey, V::Paper, action),
+            (K::DoorKey, V::Reference) => self.step_as(K::DoorKey, V::Reference, action),
+            (K::DistShift1, V::Paper) => self.step_as(K::DistShift1, V::Paper, action),
+            (K::DistShift1, V::Reference) => self.step_as(K::DistShift1, V::Reference, action),
+            (K::GoToDoor, V::Paper) => self.step_as(K::GoToDoor, V::Paper, action),
+            (K::GoToDoor, V::Reference) => self.step_as(K::GoToDoor, V::Reference, action),
+            (K::RedBlueDoors, V::Paper) => self.step_as(K::RedBlueDoors, V::Paper, action),
+            (K::RedBlueDoors, V::Reference) => self.step_as(K::RedBlueDoors, V::Reference, action),
+        }
+    }
+
+    /// [`EnvState::step`] for a task known at compile time (every call site passes
+    /// constants, so the step limit and the task's rules fold away).
+    #[inline(always)]
+    fn step_as(&mut self, kind: EnvKind, variant: Variant, action: Action) -> StepOutcome {
+        let spec = EnvSpec::new(kind, variant);
         let max_steps = spec.max_steps();
         let rb = spec.kind == EnvKind::RedBlueDoors;
         let (red_before, blue_before) = if rb {
@@ -440,7 +468,29 @@ impl EnvState {
     }
 
     /// The door 4-adjacent to the agent, if any (no cell of these rooms touches two doors).
+    #[inline]
     pub fn adjacent_door(&self) -> Option<Pos> {
+        let (w, h) = (self.grid.width, self.grid.height);
+        let (ux, uy) = (self.agent_pos.0 as usize, self.agent_pos.1 as usize);
+        if ux >= 1 && uy >= 1 && ux + 1 < w && uy + 1 < h {
+            // All four neighbours inside the grid (always, during an episode): read them
+            // directly, in the order of `DIR_TO_VEC` (east, south, west, north).
+            let i = uy * w + ux;
+            let cells = &self.grid.cells;
+            let door = |k: usize| cells[k].kind == obj::DOOR;
+            let (x, y) = (self.agent_pos.0, self.agent_pos.1);
+            return if door(i + 1) {
+                Some((x + 1, y))
+            } else if door(i + w) {
+                Some((x, y + 1))
+            } else if door(i - 1) {
+                Some((x - 1, y))
+            } else if door(i - w) {
+                Some((x, y - 1))
+            } else {
+                None
+            };
+        }
         let (x, y) = (self.agent_pos.0 as i32, self.agent_pos.1 as i32);
         DIR_TO_VEC
             .iter()
@@ -465,6 +515,8 @@ pub struct Env {
     /// The current state.
     pub state: EnvState,
     rng: NumpyRng,
+    /// The observation cache of this env (see [`obs`]).
+    obs_cache: obs::EnvCache,
 }
 
 impl Env {
@@ -472,7 +524,12 @@ impl Env {
     pub fn new(spec: EnvSpec) -> Env {
         let mut rng = NumpyRng::new(0);
         let state = layout::generate(spec.kind, spec.variant, &mut rng);
-        Env { spec, state, rng }
+        Env {
+            spec,
+            state,
+            rng,
+            obs_cache: obs::EnvCache::new(),
+        }
     }
 
     /// An env placed in a given state (for replaying a recorded trace).
@@ -481,6 +538,7 @@ impl Env {
             spec,
             state,
             rng: NumpyRng::new(0),
+            obs_cache: obs::EnvCache::new(),
         }
     }
 
@@ -507,7 +565,12 @@ impl Env {
     /// The egocentric observation image, byte `(vx * 7 + vy) * 3 + c` (numpy's C order).
     #[inline]
     pub fn obs_image(&self, out: &mut [u8; obs::OBS_LEN]) {
-        obs::egocentric(&self.state, self.spec.kind.see_through_walls(), out)
+        obs::egocentric_cached(
+            &self.obs_cache,
+            &self.state,
+            self.spec.kind.see_through_walls(),
+            out,
+        )
     }
 
     /// The mission string.

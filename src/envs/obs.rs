@@ -5,8 +5,8 @@
 //! The reference slices a 7x7 window out of the grid, rotates it, runs a row-by-row flood fill
 //! (`Grid.process_vis`) and encodes the visible cells. Here there are two paths, both exact:
 //!
-//! - **Prepared grid** (the usual case: many steps on one grid). Each thread keeps the last
-//!   grid it saw laid out once per direction (`Rotation`): rotated so that every view column
+//! - **Prepared grid** (the usual case: many steps on one grid). A cache (`Cache`) keeps the
+//!   last grid it saw laid out once per direction (`Rotation`): rotated so that every view column
 //!   is 21 contiguous bytes, bordered with walls so the window never leaves it, and with its
 //!   transparency as one bit mask per view row. An observation is then seven 21-byte copies.
 //!   With occlusion, the sweep runs on the bit masks (below) and its result is remembered per
@@ -14,7 +14,9 @@
 //!   compared with the whole grid on every call and patched when a few cells changed (a step
 //!   changes at most one); a grid that differs more (a new episode, another env stepped on the
 //!   same thread) is observed directly until that has cost as much as preparing it would (see
-//!   `Cache`).
+//!   `Cache`). Each [`super::Env`] owns such a cache (`EnvCache`, used by `Env::obs_image`
+//!   without a thread-local lookup); [`egocentric`], which has only the state, uses one per
+//!   thread.
 //! - **Direct** (everything else): the direction is a const generic, so each rotation is its
 //!   own code, and only the world cells inside both the window and the grid are read. Without
 //!   occlusion the image starts as an all-wall window and the in-grid cells are written over
@@ -266,7 +268,7 @@ fn occluded<const D: usize>(s: &EnvState, out: &mut [u8; OBS_LEN]) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The prepared grid: the last grid seen on this thread, laid out once per direction so that
+// The prepared grid: the last grid its cache saw, laid out once per direction so that
 // an observation is seven 21-byte copies (plus the sweep when occlusion is on, itself
 // remembered per pose until the grid changes).
 // ---------------------------------------------------------------------------------------------
@@ -410,9 +412,8 @@ impl Rotation {
         let v = (self.v_of[0] * x + self.v_of[1] * y + self.v_of[2]) as usize;
         let o = (u * self.v_len + v) * 3;
         self.image[o..o + 3].copy_from_slice(&c.encode());
-        let bit = 1u64 << u;
         let t = &mut self.transparent[v];
-        *t = (*t & !bit) | if c.see_behind() { bit } else { 0 };
+        *t = (*t & !(1u64 << u)) | (see_behind(c) as u64) << u;
     }
 }
 
@@ -463,18 +464,17 @@ impl Prepared {
     /// remembered sweep goes stale.
     fn patch(&mut self, i: usize, c: Cell) {
         let k = &mut self.key[3 * i..3 * i + 3];
-        let was = Cell {
+        let was = see_behind(Cell {
             kind: k[0],
             color: k[1],
             state: k[2],
-        }
-        .see_behind();
+        });
         k.copy_from_slice(&c.encode());
         let (x, y) = (i % self.width, i / self.width);
         for r in &mut self.rotations {
             r.set(x, y, c);
         }
-        if was == c.see_behind() {
+        if was == see_behind(c) {
             // The sweep only sees transparency: picking up or dropping a key changes nothing.
             return;
         }
@@ -496,7 +496,8 @@ impl Prepared {
     }
 }
 
-/// Per thread: the prepared grid, and the grid of the last calls if they did not match it.
+/// Per thread or per env: the prepared grid, and the grid of the last calls if they did not
+/// match it.
 ///
 /// A grid that differs from the prepared one in a few cells (what a step does) is patched in
 /// at once. A grid that differs more (a new episode; another env stepped on the same thread)
@@ -517,19 +518,45 @@ struct Cache {
 }
 
 thread_local! {
-    static CACHE: std::cell::RefCell<Cache> = const {
-        std::cell::RefCell::new(Cache {
-            prepared: None,
-            pending: Vec::new(),
-            pending_dims: (0, 0),
-            pending_seen: 0,
-            pending_cost: 0,
-            pending_cost_exact: false,
-        })
-    };
+    static CACHE: std::cell::RefCell<Cache> = const { std::cell::RefCell::new(Cache::EMPTY) };
+}
+
+/// A [`Cache`] owned by one [`super::Env`] (so that [`super::Env::obs_image`] needs no
+/// thread-local lookup, and envs stepped in turn on one thread do not evict each other).
+/// Like the thread's cache it is checked against the whole grid on every call, so it can
+/// never be stale; a clone starts empty.
+pub(crate) struct EnvCache(std::cell::RefCell<Cache>);
+
+impl EnvCache {
+    /// An empty cache.
+    pub(crate) const fn new() -> EnvCache {
+        EnvCache(std::cell::RefCell::new(Cache::EMPTY))
+    }
+}
+
+impl Clone for EnvCache {
+    fn clone(&self) -> EnvCache {
+        EnvCache::new()
+    }
+}
+
+impl std::fmt::Debug for EnvCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("EnvCache")
+    }
 }
 
 impl Cache {
+    /// Nothing prepared, nothing pending.
+    const EMPTY: Cache = Cache {
+        prepared: None,
+        pending: Vec::new(),
+        pending_dims: (0, 0),
+        pending_seen: 0,
+        pending_cost: 0,
+        pending_cost_exact: false,
+    };
+
     /// The prepared grid for `g`, patched or rebuilt when that pays (see [`Cache`]); `None`
     /// if the caller should compute directly. `occluded` says which observation the caller
     /// would compute otherwise (its cost sets what a preparation may cost).
@@ -648,11 +675,16 @@ fn from_prepared(p: &mut Prepared, s: &EnvState, see_through: bool, out: &mut [u
     };
     for (vx, col) in out.chunks_exact_mut(21).enumerate() {
         let src = &image[o..][..21];
-        let mask = &COLUMN_BYTES[(visible >> (7 * vx)) as usize & 0x7f];
-        for (w, off) in [0usize, 8, 13].into_iter().enumerate() {
-            let x = u64::from_le_bytes(src[off..off + 8].try_into().expect("8")) & mask[w];
-            col[off..off + 8].copy_from_slice(&x.to_le_bytes());
+        let mask = &COLUMN_MASKS[(visible >> (7 * vx)) as usize & 0x7f];
+        // Bytes 0..16 as one 16-byte block (the loop is one vector `and`), then 13..21.
+        let lo: &[u8; 16] = src[..16].try_into().expect("16");
+        let mut x = [0u8; 16];
+        for k in 0..16 {
+            x[k] = lo[k] & mask.lo[k];
         }
+        col[..16].copy_from_slice(&x);
+        let hi = u64::from_le_bytes(src[13..21].try_into().expect("8")) & mask.hi;
+        col[13..].copy_from_slice(&hi.to_le_bytes());
         o += stride;
     }
 }
@@ -669,6 +701,32 @@ const EXPAND: [u64; 128] = {
             }
             i += 1;
         }
+        m += 1;
+    }
+    t
+};
+
+/// A view column's byte mask as [`from_prepared`] applies it: bytes 0..16, then 13..21.
+#[repr(C, align(16))]
+struct ColumnMask {
+    lo: [u8; 16],
+    hi: u64,
+}
+
+/// [`COLUMN_BYTES`] in the layout of [`ColumnMask`].
+static COLUMN_MASKS: [ColumnMask; 128] = {
+    const Z: ColumnMask = ColumnMask { lo: [0; 16], hi: 0 };
+    let mut t = [Z; 128];
+    let mut m = 0;
+    while m < 128 {
+        let w = COLUMN_BYTES[m];
+        let mut b = 0;
+        while b < 16 {
+            // Bytes 0..8 are word 0, bytes 8..16 word 1.
+            t[m].lo[b] = (w[b / 8] >> (8 * (b % 8))) as u8;
+            b += 1;
+        }
+        t[m].hi = w[2];
         m += 1;
     }
     t
@@ -717,17 +775,40 @@ const COLUMN_BYTES: [[u64; 3]; 128] = {
 pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]) {
     let d = s.agent_dir as usize;
     assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
+    CACHE.with(|c| egocentric_in(&mut c.borrow_mut(), s, see_through_walls, out));
+}
+
+/// [`egocentric`] with the env's own cache instead of the thread's.
+#[inline(always)]
+pub(crate) fn egocentric_cached(
+    cache: &EnvCache,
+    s: &EnvState,
+    see_through_walls: bool,
+    out: &mut [u8; OBS_LEN],
+) {
+    let d = s.agent_dir as usize;
+    assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
+    egocentric_in(&mut cache.0.borrow_mut(), s, see_through_walls, out);
+}
+
+/// [`egocentric`] with the given cache (`agent_dir` already checked).
+#[inline(always)]
+fn egocentric_in(
+    cache: &mut Cache,
+    s: &EnvState,
+    see_through_walls: bool,
+    out: &mut [u8; OBS_LEN],
+) {
     let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
     let inside = x < s.grid.width && y < s.grid.height;
     let done = inside
-        && CACHE.with(|c| {
-            let mut c = c.borrow_mut();
-            let Some(p) = c.get(&s.grid, !see_through_walls) else {
-                return false;
-            };
-            from_prepared(p, s, see_through_walls, out);
-            true
-        });
+        && match cache.get(&s.grid, !see_through_walls) {
+            Some(p) => {
+                from_prepared(p, s, see_through_walls, out);
+                true
+            }
+            None => false,
+        };
     if !done {
         direct(s, see_through_walls, out);
     }
