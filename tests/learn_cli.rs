@@ -70,8 +70,19 @@ fn train_writes_the_run_files() {
     assert!(!curve.lines().next().unwrap().contains("fps"));
     assert_eq!(read("timing.csv").lines().count(), 3);
     let eval = read("eval.csv");
-    assert!(eval.lines().nth(1).unwrap().starts_with("3,"), "{eval}");
-    assert!(eval.lines().nth(2).unwrap().starts_with("7,"), "{eval}");
+    // The same rows as `reproduce` writes: the first evaluation is the paper's protocol.
+    assert!(
+        eval.starts_with("eval,episodes,successes,success_rate,mean_return,std_return\n"),
+        "{eval}"
+    );
+    assert!(
+        eval.lines().nth(1).unwrap().starts_with("protocol,3,"),
+        "{eval}"
+    );
+    assert!(
+        eval.lines().nth(2).unwrap().starts_with("large,7,"),
+        "{eval}"
+    );
     let cfg = read("config.toml");
     assert!(cfg.contains("env = \"doorkey\"") && cfg.contains("reward = \"neutral\""));
     assert!(
@@ -208,4 +219,32 @@ fn demos_writes_checked_jsonl() {
         f.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// `train -o DIR` writes the same bytes as the committed `reproduce` run of the same cell
+/// (results/table1), so a single cell of RESULTS.md can be checked on its own.
+#[test]
+fn train_reproduces_a_committed_table1_run() {
+    let dir = std::env::temp_dir().join(format!("rb-train-t1-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let o = train(&[
+        "--env", "empty", "--reward", "neutral", "--seed", "1", "-o", d,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ours = |f: &str| std::fs::read(dir.join(f)).unwrap();
+    let committed = |f: &str| {
+        std::fs::read(format!(
+            "{}/results/table1/runs/empty/neutral/seed1/{f}",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+    };
+    assert!(
+        ours("curve.csv") == committed("curve.csv"),
+        "curve.csv differs from the committed run"
+    );
+    assert!(
+        ours("eval.csv") == committed("eval.csv"),
+        "eval.csv differs from the committed run"
+    );
 }

@@ -420,7 +420,8 @@ fn remove_temp_files(dir: &Path) {
     }
 }
 
-fn eval_row(name: &str, e: &Evaluation) -> EvalRow {
+/// The `eval.csv` row of one evaluation.
+pub fn eval_row(name: &str, e: &Evaluation) -> EvalRow {
     let n = e.returns.len().max(1) as f64;
     let mean = e.returns.iter().sum::<f64>() / n;
     let var = e

@@ -5,8 +5,8 @@
 //!   except `fps` (each documented there); an undefined value (no finished episode, no
 //!   discriminator) is an empty cell. A deterministic function of config and seed.
 //! - `timing.csv`: `update,frames,fps`, the only machine-dependent numbers.
-//! - `eval.csv`: `episodes,successes,success_rate,mean_return`, one row per evaluation size
-//!   (in the order of `RunSpec::eval_episodes`).
+//! - `eval.csv`: `eval,episodes,successes,success_rate,mean_return,std_return`, one row per
+//!   evaluation size (in the order of `RunSpec::eval_episodes`).
 //! - `config.toml`: the resolved run ([`RunConfig`]).
 //!
 //! Floats are written in Rust's shortest round-trip form, so the CSVs read back bit-exactly.
@@ -39,39 +39,10 @@ pub const CURVE_COLUMNS: [&str; 19] = [
     "fps",
 ];
 
-fn opt(x: Option<f64>) -> String {
-    x.map_or(String::new(), |v| v.to_string())
-}
-
-/// `curve.csv` (module docs).
+/// `curve.csv`: the same writer as `reproduce`, so `train -o DIR` and a reproduced run give
+/// the same bytes.
 pub fn curve_csv(curve: &[UpdateStats]) -> String {
-    let mut s = CURVE_COLUMNS[..CURVE_COLUMNS.len() - 1].join(",");
-    s.push('\n');
-    for r in curve {
-        let cells = [
-            r.update.to_string(),
-            r.frames.to_string(),
-            r.episodes.to_string(),
-            opt(r.env_return),
-            opt(r.success_rate),
-            opt(r.episode_length),
-            r.reward_mean.to_string(),
-            opt(r.d_expert),
-            opt(r.d_learner),
-            opt(r.disc_accuracy_expert),
-            opt(r.disc_accuracy_learner),
-            opt(r.disc_loss),
-            r.entropy.to_string(),
-            r.approx_kl.to_string(),
-            r.clipfrac.to_string(),
-            r.value_loss.to_string(),
-            r.policy_loss.to_string(),
-            opt(r.explained_variance),
-        ];
-        s.push_str(&cells.join(","));
-        s.push('\n');
-    }
-    s
+    crate::experiments::export::csv::curve(curve)
 }
 
 /// `timing.csv` (module docs).
@@ -83,16 +54,22 @@ pub fn timing_csv(curve: &[UpdateStats]) -> String {
     s
 }
 
-/// `eval.csv` (module docs).
+/// `eval.csv`: the same rows as `reproduce` writes (`protocol` for the first evaluation,
+/// `large` for the second, `eval<k>` for any further one).
 pub fn eval_csv(evals: &[Evaluation]) -> String {
-    let mut s = String::from("episodes,successes,success_rate,mean_return\n");
-    for e in evals {
-        s.push_str(&format!(
-            "{},{},{},{}\n",
-            e.episodes, e.successes, e.success_rate, e.mean_return
-        ));
-    }
-    s
+    let rows: Vec<crate::experiments::rows::EvalRow> = evals
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let name = match k {
+                0 => "protocol".to_string(),
+                1 => "large".to_string(),
+                k => format!("eval{k}"),
+            };
+            crate::experiments::reproduce::eval_row(&name, e)
+        })
+        .collect();
+    crate::experiments::export::csv::rows(&rows)
 }
 
 /// The resolved configuration of one run, as written to `config.toml`.
