@@ -31,6 +31,29 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// Removes, below `dir`, the temporary files [`write`] leaves when it is interrupted between
+/// creating and renaming them (`.NAME.PID.tmp`). Call it only when no other writer is working
+/// in `dir`.
+pub fn remove_stale_temporaries(dir: &Path) -> Result<()> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(Error::io(dir, e)),
+    };
+    for entry in entries {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let kind = entry.file_type().map_err(|e| Error::io(&path, e))?;
+        if kind.is_dir() {
+            remove_stale_temporaries(&path)?;
+        } else if kind.is_file() && name.starts_with('.') && name.ends_with(".tmp") {
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+        }
+    }
+    Ok(())
+}
+
 /// Fails early, before long work, if `path` cannot be written.
 pub fn check_writable(path: &Path) -> Result<()> {
     let dir = match path.parent() {
@@ -50,5 +73,31 @@ pub fn check_writable(path: &Path) -> Result<()> {
             "{}: cannot write there ({e}): choose another output path",
             path.display()
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_replaces_and_stale_temporaries_are_removed() {
+        let dir = std::env::temp_dir().join(format!("rb-atomic-{}", std::process::id()));
+        let sub = dir.join("runs");
+        std::fs::create_dir_all(&sub).unwrap();
+        write(&sub.join("a.csv"), b"one").unwrap();
+        write(&sub.join("a.csv"), b"two").unwrap();
+        assert_eq!(std::fs::read(sub.join("a.csv")).unwrap(), b"two");
+        std::fs::write(sub.join(".a.csv.123.tmp"), b"half").unwrap();
+        std::fs::write(dir.join(".summary.csv.9.tmp"), b"half").unwrap();
+        remove_stale_temporaries(&dir).unwrap();
+        let mut left: Vec<String> = std::fs::read_dir(&sub)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        assert_eq!(left, vec!["a.csv"]);
+        assert!(!dir.join(".summary.csv.9.tmp").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

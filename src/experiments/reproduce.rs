@@ -138,6 +138,9 @@ pub fn reproduce_with(
     }
 
     crate::atomic::check_writable(&out.join(files::SUMMARY))?;
+    // An interrupted writer leaves its temporary file behind; no reader trusts one, so
+    // clear them before running, so that a resumed directory equals an uninterrupted one.
+    crate::atomic::remove_stale_temporaries(out)?;
     let copy = format!(
         "# Copy of {} made by `rewardbias reproduce`: the results in this directory belong to it.\n{text}",
         opts.scenario.display()
