@@ -358,16 +358,6 @@ impl EnvState {
     fn step_as(&mut self, kind: EnvKind, variant: Variant, action: Action) -> StepOutcome {
         let spec = EnvSpec::new(kind, variant);
         let max_steps = spec.max_steps();
-        let rb = spec.kind == EnvKind::RedBlueDoors;
-        let (red_before, blue_before) = if rb {
-            (
-                self.door_open(self.red_door),
-                self.door_open(self.blue_door),
-            )
-        } else {
-            (false, false)
-        };
-
         self.step_count += 1;
         let success = |sc: u32| 1.0 - 0.9 * (sc as f64 / max_steps as f64);
         let mut reward = 0.0;
@@ -379,6 +369,18 @@ impl EnvState {
         let (fx, fy) = self.front_pos();
         let fwd = self.grid.get_or_wall(fx, fy);
         let (fx, fy) = (fx as usize, fy as usize);
+        // A door's state changes only when the agent toggles the door in front of it (picking
+        // up and dropping never touch a door cell, and toggling a box empties a cell that is
+        // no door), so RedBlueDoors reads the doors before the step only then.
+        let doors_may_change = action == Action::Toggle && fwd.kind == obj::DOOR;
+        let (red_before, blue_before) = if spec.kind == EnvKind::RedBlueDoors && doors_may_change {
+            (
+                self.door_open(self.red_door),
+                self.door_open(self.blue_door),
+            )
+        } else {
+            (false, false)
+        };
         match action {
             Action::Left => self.agent_dir = (self.agent_dir + 3) % 4,
             Action::Right => self.agent_dir = (self.agent_dir + 1) % 4,
@@ -448,13 +450,22 @@ impl EnvState {
                 }
             }
             (EnvKind::RedBlueDoors, _) => {
-                if self.door_open(self.blue_door) {
+                if doors_may_change {
+                    if self.door_open(self.blue_door) {
+                        terminated = true;
+                        if red_before {
+                            reward = success(self.step_count);
+                        }
+                    } else if self.door_open(self.red_door) && blue_before {
+                        terminated = true;
+                    }
+                } else if self.door_open(self.blue_door) {
+                    // Both doors as they were: the blue one open ends the episode (again, for
+                    // a caller stepping on after the end), paying if the red one is open.
                     terminated = true;
-                    if red_before {
+                    if self.door_open(self.red_door) {
                         reward = success(self.step_count);
                     }
-                } else if self.door_open(self.red_door) && blue_before {
-                    terminated = true;
                 }
             }
             _ => {}
