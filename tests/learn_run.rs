@@ -92,7 +92,7 @@ fn outputs_have_the_documented_shape() {
     let eval = read("eval.csv");
     assert_eq!(
         eval.lines().next(),
-        Some("episodes,successes,success_rate,mean_return")
+        Some("eval,episodes,successes,success_rate,mean_return,std_return")
     );
     assert_eq!(eval.lines().count(), 3);
     let cfg: output::RunConfig = toml::from_str(&read("config.toml")).unwrap();
