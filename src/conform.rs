@@ -275,6 +275,23 @@ pub struct Mismatch {
     pub got: String,
 }
 
+impl Mismatch {
+    /// A mismatch from a `(field, expected, got)` triple.
+    fn at(
+        replay: &'static str,
+        step: usize,
+        (field, expected, got): (String, String, String),
+    ) -> Mismatch {
+        Mismatch {
+            replay,
+            step,
+            field,
+            expected,
+            got,
+        }
+    }
+}
+
 impl fmt::Display for Mismatch {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
@@ -348,26 +365,16 @@ fn compare_state(
     check(replay, step, "agent_pos", &pos, &env.state.agent_pos)?;
     check(replay, step, "agent_dir", &dir, &env.state.agent_dir)?;
     if grid != &env.state.grid {
-        let (field, expected, got) = first_cell_diff(grid, &env.state.grid);
-        return Err(Mismatch {
+        return Err(Mismatch::at(
             replay,
             step,
-            field,
-            expected,
-            got,
-        });
+            first_cell_diff(grid, &env.state.grid),
+        ));
     }
     let mut ours = [0u8; OBS_LEN];
     env.obs_image(&mut ours);
     if image != &ours {
-        let (field, expected, got) = first_image_diff(image, &ours);
-        return Err(Mismatch {
-            replay,
-            step,
-            field,
-            expected,
-            got,
-        });
+        return Err(Mismatch::at(replay, step, first_image_diff(image, &ours)));
     }
     check(
         replay,

@@ -128,6 +128,30 @@ fn describe(t: &[Threshold]) -> String {
         .join("; ")
 }
 
+/// A confirmed-or-refuted row of `claim` on `prep`'s task.
+fn decided(
+    claim: u8,
+    prep: &Prepared,
+    confirmed: bool,
+    guarantee: &'static str,
+    evidence: String,
+    witness: Option<Witness>,
+) -> ClaimRow {
+    ClaimRow {
+        claim,
+        env: prep.mdp.spec.kind.gym_id(),
+        verdict: if confirmed {
+            Verdict::Confirmed
+        } else {
+            Verdict::Refuted
+        },
+        guarantee,
+        evidence,
+        witness,
+        proof: PROOFS[claim as usize - 1],
+    }
+}
+
 fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     let t = find_thresholds(prep, RewardFn::Positive, opts)?;
     let golden_in = |c: &Threshold| {
@@ -154,44 +178,27 @@ fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
         };
         witness = eval(prep, RewardFn::Positive, opts, &g)?.witness;
     }
-    Ok(ClaimRow {
-        claim: 1,
-        env: prep.mdp.spec.kind.gym_id(),
-        verdict: if ok {
-            Verdict::Confirmed
-        } else {
-            Verdict::Refuted
-        },
-        guarantee: "exact",
-        evidence: format!("{} (paper: 0.6180340)", describe(&t)),
-        witness,
-        proof: PROOFS[0],
-    })
+    let evidence = format!(
+        "{} (paper: {:.7})",
+        describe(&t),
+        crate::solve::golden_threshold()
+    );
+    Ok(decided(1, prep, ok, "exact", evidence, witness))
 }
 
 fn claim2(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     let t = find_thresholds(prep, RewardFn::Neutral, opts)?;
     let at_run = eval(prep, RewardFn::Neutral, opts, &opts.gamma)?;
     let ok = t.is_empty() && at_run.success_min.is_one();
-    Ok(ClaimRow {
-        claim: 2,
-        env: prep.mdp.spec.kind.gym_id(),
-        verdict: if ok {
-            Verdict::Confirmed
-        } else {
-            Verdict::Refuted
-        },
-        guarantee: "exact",
-        evidence: format!(
-            "{}; at gamma = {}: success {:.3}, loops {:.3}",
-            describe(&t),
-            ratio_string(&opts.gamma),
-            to_f64(&at_run.success_min),
-            to_f64(&at_run.mix.looping)
-        ),
-        witness: if ok { None } else { at_run.witness },
-        proof: PROOFS[1],
-    })
+    let evidence = format!(
+        "{}; at gamma = {}: success {:.3}, loops {:.3}",
+        describe(&t),
+        ratio_string(&opts.gamma),
+        to_f64(&at_run.success_min),
+        to_f64(&at_run.mix.looping)
+    );
+    let witness = if ok { None } else { at_run.witness };
+    Ok(decided(2, prep, ok, "exact", evidence, witness))
 }
 
 /// The first γ of `gammas` at which the row's canonical optimal policy ends in failure.
@@ -239,14 +246,15 @@ fn claim3(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     let (pair, g) = row_rewards(RewardFn::Neutral, opts)?;
     let gammas = check_gammas(&opts.gamma);
     let found = first_failure(prep, &pair, &BigRational::zero(), &gammas, g)?;
-    let row = |verdict, evidence, witness| ClaimRow {
-        claim: 3,
-        env: prep.mdp.spec.kind.gym_id(),
-        verdict,
-        guarantee: "exact",
-        evidence,
-        witness,
-        proof: PROOFS[2],
+    let row = |verdict, evidence, witness| {
+        decided(
+            3,
+            prep,
+            verdict == Verdict::Confirmed,
+            "exact",
+            evidence,
+            witness,
+        )
     };
     Ok(match found {
         None => row(
@@ -313,23 +321,19 @@ fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
             }
         }
     }
-    Ok(ClaimRow {
-        claim: 4,
-        env: prep.mdp.spec.kind.gym_id(),
-        verdict: if confirmed {
-            Verdict::Confirmed
-        } else {
-            Verdict::Refuted
-        },
-        guarantee: if confirmed_exactly {
-            "exact"
-        } else {
-            guarantee
-        },
-        evidence: notes.join("; "),
+    let guarantee = if confirmed_exactly {
+        "exact"
+    } else {
+        guarantee
+    };
+    Ok(decided(
+        4,
+        prep,
+        confirmed,
+        guarantee,
+        notes.join("; "),
         witness,
-        proof: PROOFS[3],
-    })
+    ))
 }
 
 fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
@@ -356,19 +360,7 @@ fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
         return Ok(r);
     }
     let confirmed = scan.first_failure.is_some();
-    Ok(ClaimRow {
-        claim: 5,
-        env: prep.mdp.spec.kind.gym_id(),
-        verdict: if confirmed {
-            Verdict::Confirmed
-        } else {
-            Verdict::Refuted
-        },
-        guarantee: "exact",
-        evidence,
-        witness,
-        proof: PROOFS[4],
-    })
+    Ok(decided(5, prep, confirmed, "exact", evidence, witness))
 }
 
 /// Every claim on every task of `opts.envs`.
