@@ -30,7 +30,7 @@ enum Command {
     Claims(ClaimsArgs),
     /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
     Export(ExportArgs),
-    /// Replay conformance traces of the reference Python package and compare every field.
+    /// Replay conformance traces (reference package or the authors' fork) and compare every field.
     Conform(ConformArgs),
     /// List the exact initial-state distribution of an env (one state a line).
     States(StatesArgs),
@@ -315,6 +315,10 @@ struct ConformArgs {
     /// Trace files in the format of shared/conformance/FORMAT.md (JSON Lines, one episode a line).
     #[arg(required = true)]
     files: Vec<PathBuf>,
+    /// Check as this variant only (default: each episode's own `variant` field, reference
+    /// when absent); a file of the other variant is one variant-mismatch line.
+    #[arg(long, value_enum)]
+    variant: Option<VariantArg>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -537,7 +541,7 @@ fn conform(a: ConformArgs) -> Result<()> {
     let stdout = std::io::stdout();
     for f in &a.files {
         let mut out = stdout.lock();
-        match crate::conform::check_file(f, &mut |line| {
+        match crate::conform::check_file(f, a.variant.map(Variant::from), &mut |line| {
             let _ = writeln!(out, "{line}");
         }) {
             Ok(s) => {

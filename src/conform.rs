@@ -1,18 +1,25 @@
-//! Replays conformance traces recorded from the reference Python package
-//! (`shared/conformance/FORMAT.md`) and compares every recorded field bit-exactly.
+//! Replays conformance traces and compares every recorded field bit-exactly: traces of the
+//! reference Python package (the reference variant; format as in the traces' FORMAT.md) and traces of the
+//! paper authors' fork (the paper variant, marked by the episode field `"variant": "paper"`).
 //!
-//! Each episode is replayed twice: from `reset(seed)` (which also checks our layout RNG
-//! against the recorded `initial` state and `reset_obs`), and from the recorded `initial`
-//! state alone. Rewards are compared as IEEE-754 bit patterns.
+//! A reference episode is replayed twice: from `reset(seed)` (which also checks our layout
+//! RNG against the recorded `initial` state and `reset_obs`), and from the recorded `initial`
+//! state alone. A paper episode is replayed from its `initial` state only, since the fork
+//! seeds through old gym's RandomState, which we do not reproduce; instead its initial state
+//! must be one of the states our paper variant's `reset` can produce. The fork has one
+//! `done` flag; see [`compare_flags`] for how our two flags are checked against it.
+//! Rewards are compared as IEEE-754 bit patterns.
 
+use std::collections::HashSet;
 use std::fmt;
 use std::path::Path;
+use std::sync::OnceLock;
 
 use serde_json::Value;
 
 use crate::envs::grid::{color, obj, Cell, Grid};
 use crate::envs::obs::OBS_LEN;
-use crate::envs::{Action, Env, EnvKind, EnvSpec, EnvState, Pos, Variant};
+use crate::envs::{support, Action, Env, EnvKind, EnvSpec, EnvState, Pos, StepOutcome, Variant};
 use crate::error::{Error, Result};
 
 /// A malformed field: where it is and what is wrong.
@@ -149,6 +156,10 @@ struct Step {
     reward: f64,
     terminated: bool,
     truncated: bool,
+    /// Paper traces: the fork's single flag.
+    done: Option<bool>,
+    /// Paper traces, last step: whether the action ends the episode without the step limit.
+    terminated_without_limit: Option<bool>,
     image: [u8; OBS_LEN],
     direction: u8,
     agent_pos: Pos,
@@ -167,10 +178,24 @@ struct Episode {
     initial: EnvState,
     reset_image: [u8; OBS_LEN],
     reset_direction: u8,
+    /// GoToDoor paper traces: the fork's `doorPos` (top, bottom, left, right).
+    door_pos: Option<[Pos; 4]>,
     steps: Vec<Step>,
 }
 
-fn parse_episode(v: &Value) -> Parsed<Episode> {
+/// The variant an episode declares: its `variant` field, or reference when it has none (the
+/// reference traces carry no such field).
+fn declared_variant(v: &Value) -> Parsed<Variant> {
+    match v.get("variant") {
+        None => Ok(Variant::Reference),
+        Some(x) => match as_str(x, "variant")?.parse() {
+            Ok(var) => Ok(var),
+            Err(e) => bad("variant", e),
+        },
+    }
+}
+
+fn parse_episode(v: &Value, variant: Variant) -> Parsed<Episode> {
     let id = as_str(get(v, "env", "")?, "env")?;
     let kind: EnvKind = match id.parse() {
         Ok(k) => k,
@@ -179,8 +204,15 @@ fn parse_episode(v: &Value) -> Parsed<Episode> {
     let seed = as_u64(get(v, "seed", "")?, "seed")?;
     let w = as_u64(get(v, "width", "")?, "width")? as usize;
     let h = as_u64(get(v, "height", "")?, "height")? as usize;
-    if (w, h) != kind.grid_size(Variant::Reference) {
-        return bad("width", format!("{w}x{h} is not the size of {id}"));
+    if (w, h) != kind.grid_size(variant) {
+        let (ew, eh) = kind.grid_size(variant);
+        return bad(
+            "width",
+            format!(
+                "{w}x{h} is not the size of {id} in the {} variant ({ew}x{eh})",
+                variant.name()
+            ),
+        );
     }
     let max_steps = as_u64(get(v, "max_steps", "")?, "max_steps")? as u32;
     let mission = as_str(get(v, "mission", "")?, "mission")?.to_string();
@@ -189,6 +221,15 @@ fn parse_episode(v: &Value) -> Parsed<Episode> {
     let mut st = EnvState::blank(grid);
     st.agent_pos = as_pos(get(ini, "agent_pos", "initial")?, "initial.agent_pos")?;
     st.agent_dir = as_small(get(ini, "agent_dir", "initial")?, "initial.agent_dir", 3)?;
+    let mut door_pos = None;
+    if kind == EnvKind::GoToDoor && variant == Variant::Paper {
+        let a = as_array(get(v, "door_pos", "")?, "door_pos", Some(4))?;
+        let mut d = [(0, 0); 4];
+        for (i, p) in a.iter().enumerate() {
+            d[i] = as_pos(p, &format!("door_pos[{i}]"))?;
+        }
+        door_pos = Some(d);
+    }
     if kind == EnvKind::GoToDoor {
         st.target = Some(as_pos(get(v, "target_pos", "")?, "target_pos")?);
         let name = as_str(get(v, "target_color", "")?, "target_color")?;
@@ -219,10 +260,9 @@ fn parse_episode(v: &Value) -> Parsed<Episode> {
     let reset_image = as_image(get(ro, "image", "reset_obs")?, "reset_obs.image")?;
     let reset_direction = as_small(get(ro, "direction", "reset_obs")?, "reset_obs.direction", 3)?;
     let mut steps = Vec::new();
-    for (i, s) in as_array(get(v, "steps", "")?, "steps", None)?
-        .iter()
-        .enumerate()
-    {
+    let recorded = as_array(get(v, "steps", "")?, "steps", None)?;
+    let n_steps = recorded.len();
+    for (i, s) in recorded.iter().enumerate() {
         let p = format!("steps[{i}]");
         let a = as_small(get(s, "action", &p)?, &join(&p, "action"), 6)?;
         let reward = match get(s, "reward", &p)?.as_f64() {
@@ -235,11 +275,20 @@ fn parse_episode(v: &Value) -> Parsed<Episode> {
             Value::Null => None,
             c => Some(as_cell(c, &join(&p, "carrying"))?),
         };
+        let flag = |key: &str| as_bool(get(s, key, &p)?, &join(&p, key));
+        let last = i + 1 == n_steps;
+        let paper = variant == Variant::Paper;
         steps.push(Step {
             action: Action::from_index(a).expect("checked range"),
             reward,
-            terminated: as_bool(get(s, "terminated", &p)?, &join(&p, "terminated"))?,
-            truncated: as_bool(get(s, "truncated", &p)?, &join(&p, "truncated"))?,
+            terminated: flag("terminated")?,
+            truncated: flag("truncated")?,
+            done: if paper { Some(flag("done")?) } else { None },
+            terminated_without_limit: if paper && last {
+                Some(flag("terminated_without_limit")?)
+            } else {
+                None
+            },
             image: as_image(get(o, "image", &op)?, &join(&op, "image"))?,
             direction: as_small(get(o, "direction", &op)?, &join(&op, "direction"), 3)?,
             agent_pos: as_pos(get(s, "agent_pos", &p)?, &join(&p, "agent_pos"))?,
@@ -256,6 +305,7 @@ fn parse_episode(v: &Value) -> Parsed<Episode> {
         initial: st,
         reset_image,
         reset_direction,
+        door_pos,
         steps,
     })
 }
@@ -385,6 +435,83 @@ fn compare_state(
     )
 }
 
+/// The flags of one step. Reference traces record gymnasium's two flags, which we compare
+/// directly. The fork returns one `done` flag, set on the step-limit step whatever else
+/// happened; its traces record `truncated = step_count >= max_steps`, `terminated = done and
+/// not truncated`, and on the last step `terminated_without_limit`, what our `terminated` means.
+fn compare_flags(
+    replay: &'static str,
+    n: usize,
+    s: &Step,
+    out: &StepOutcome,
+    last: bool,
+) -> std::result::Result<(), Mismatch> {
+    let Some(done) = s.done else {
+        check(replay, n, "terminated", &s.terminated, &out.terminated)?;
+        return check(replay, n, "truncated", &s.truncated, &out.truncated);
+    };
+    check(replay, n, "done", &done, &(out.terminated || out.truncated))?;
+    check(replay, n, "truncated", &s.truncated, &out.truncated)?;
+    check(
+        replay,
+        n,
+        "terminated",
+        &s.terminated,
+        &(out.terminated && !out.truncated),
+    )?;
+    match s.terminated_without_limit {
+        Some(t) if last => check(replay, n, "terminated_without_limit", &t, &out.terminated),
+        _ => Ok(()),
+    }
+}
+
+/// The doors in the outer wall in the fork's `doorPos` order: top, bottom, left, right (the
+/// first found on each side; a side without one reads as (0, 0)).
+fn wall_doors(g: &Grid) -> [Pos; 4] {
+    let (w, h) = (g.width, g.height);
+    let first = |cells: Vec<(usize, usize)>| {
+        cells
+            .into_iter()
+            .find(|&(x, y)| g.get(x, y).kind == obj::DOOR)
+            .map_or((0, 0), |(x, y)| (x as u8, y as u8))
+    };
+    [
+        first((0..w).map(|x| (x, 0)).collect()),
+        first((0..w).map(|x| (x, h - 1)).collect()),
+        first((0..h).map(|y| (0, y)).collect()),
+        first((0..h).map(|y| (w - 1, y)).collect()),
+    ]
+}
+
+/// The paper variant's GoToDoor target: the red door (the fork redraws the colours until one
+/// is red and always targets it), whatever the trace's `target_pos` says.
+fn paper_target(g: &Grid) -> Option<Pos> {
+    (0..g.width)
+        .flat_map(|x| (0..g.height).map(move |y| (x, y)))
+        .find(|&(x, y)| {
+            let c = g.get(x, y);
+            c.kind == obj::DOOR && c.color == color::RED
+        })
+        .map(|(x, y)| (x as u8, y as u8))
+}
+
+/// Every initial state the paper variant's `reset` can produce, per task, built on first use
+/// (GoToDoor has 245,760).
+fn paper_support(kind: EnvKind) -> &'static HashSet<EnvState> {
+    static SETS: [OnceLock<HashSet<EnvState>>; 5] = [const { OnceLock::new() }; 5];
+    let i = EnvKind::ALL
+        .iter()
+        .position(|&k| k == kind)
+        .expect("ALL lists every kind");
+    SETS[i].get_or_init(|| {
+        let mut set = HashSet::new();
+        support::for_each_initial_state(EnvSpec::new(kind, Variant::Paper), |s| {
+            set.insert(s.state);
+        });
+        set
+    })
+}
+
 fn replay(ep: &Episode, mut env: Env, replay: &'static str) -> std::result::Result<(), Mismatch> {
     check(replay, 0, "mission", &ep.mission, &env.mission())?;
     check(replay, 0, "max_steps", &ep.max_steps, &env.spec.max_steps())?;
@@ -402,6 +529,9 @@ fn replay(ep: &Episode, mut env: Env, replay: &'static str) -> std::result::Resu
     if ep.kind == EnvKind::GoToDoor {
         check(replay, 0, "target_pos", &ini.target, &env.state.target)?;
     }
+    if let Some(doors) = ep.door_pos {
+        check(replay, 0, "door_pos", &doors, &wall_doors(&env.state.grid))?;
+    }
     for (i, s) in ep.steps.iter().enumerate() {
         let n = i + 1;
         let out = env.step(s.action);
@@ -417,8 +547,7 @@ fn replay(ep: &Episode, mut env: Env, replay: &'static str) -> std::result::Resu
             m.got = format!("{:?}", out.reward);
             m
         })?;
-        check(replay, n, "terminated", &s.terminated, &out.terminated)?;
-        check(replay, n, "truncated", &s.truncated, &out.truncated)?;
+        compare_flags(replay, n, s, &out, n == ep.steps.len())?;
         check(
             replay,
             n,
@@ -443,7 +572,7 @@ fn replay(ep: &Episode, mut env: Env, replay: &'static str) -> std::result::Resu
 /// The result of checking one trace line.
 #[derive(Debug)]
 pub enum LineResult {
-    /// Both replays matched every field.
+    /// Every replay matched every field.
     Passed,
     /// A replay differed.
     Failed {
@@ -452,12 +581,28 @@ pub enum LineResult {
         /// The first difference.
         mismatch: Mismatch,
     },
-    /// The line could not be read as an episode.
+    /// The line could not be read as an episode, or is of another variant than asked for.
     Malformed(Error),
 }
 
-/// Checks one trace line (an episode) in both replay modes.
-pub fn check_line(path: &Path, line_no: usize, text: &str) -> LineResult {
+/// The one-line message for a trace of variant `got` checked as variant `want`.
+fn variant_mismatch(want: Variant, got: Variant) -> String {
+    let how = match got {
+        Variant::Paper => "its `variant` field says paper (a trace of the authors' fork)",
+        Variant::Reference => "it has no `variant` field, so it is a reference-package trace",
+    };
+    format!(
+        "variant mismatch: checked as --variant {} but {how}; run conform with --variant {} \
+         or without --variant",
+        want.name(),
+        got.name()
+    )
+}
+
+/// Checks one trace line (an episode): a reference episode in both replay modes, a paper
+/// episode from its initial state. With `want`, an episode of another variant is reported as a
+/// variant mismatch instead of being replayed.
+pub fn check_line(path: &Path, line_no: usize, text: &str, want: Option<Variant>) -> LineResult {
     let malformed = |field: String, message: String| {
         LineResult::Malformed(Error::Malformed {
             path: path.to_path_buf(),
@@ -470,15 +615,48 @@ pub fn check_line(path: &Path, line_no: usize, text: &str) -> LineResult {
         Ok(v) => v,
         Err(e) => return malformed("(line)".into(), format!("not valid JSON: {e}")),
     };
-    let ep = match parse_episode(&v) {
+    let variant = match declared_variant(&v) {
+        Ok(var) => var,
+        Err(e) => return malformed(e.field, e.message),
+    };
+    if let Some(w) = want.filter(|&w| w != variant) {
+        return malformed("variant".into(), variant_mismatch(w, variant));
+    }
+    let ep = match parse_episode(&v, variant) {
         Ok(ep) => ep,
         Err(e) => return malformed(e.field, e.message),
     };
-    let spec = EnvSpec::new(ep.kind, Variant::Reference);
-    let mut seeded = Env::new(spec);
-    seeded.reset(Some(ep.seed));
-    let from_state = Env::from_state(spec, ep.initial.clone());
-    match replay(&ep, seeded, "seed").and_then(|()| replay(&ep, from_state, "state")) {
+    let spec = EnvSpec::new(ep.kind, variant);
+    let result = match variant {
+        Variant::Reference => {
+            let mut seeded = Env::new(spec);
+            seeded.reset(Some(ep.seed));
+            let from_state = Env::from_state(spec, ep.initial.clone());
+            replay(&ep, seeded, "seed").and_then(|()| replay(&ep, from_state, "state"))
+        }
+        Variant::Paper => {
+            let mut ini = ep.initial.clone();
+            if ep.kind == EnvKind::GoToDoor {
+                ini.target = paper_target(&ini.grid);
+                ini.target_color = color::RED;
+            }
+            if paper_support(ep.kind).contains(&ini) {
+                replay(&ep, Env::from_state(spec, ini), "state")
+            } else {
+                Err(Mismatch {
+                    replay: "state",
+                    step: 0,
+                    field: "initial".into(),
+                    expected: "a state the paper variant's reset can produce".into(),
+                    got: format!(
+                        "none of its {} initial states",
+                        paper_support(ep.kind).len()
+                    ),
+                })
+            }
+        }
+    };
+    match result {
         Ok(()) => LineResult::Passed,
         Err(mismatch) => LineResult::Failed {
             seed: ep.seed,
@@ -492,12 +670,18 @@ pub fn check_line(path: &Path, line_no: usize, text: &str) -> LineResult {
 pub struct Summary {
     /// Episodes that matched.
     pub passed: usize,
-    /// Episodes that differed or could not be read.
+    /// Episodes that differed or could not be read (a file of the wrong variant counts once).
     pub failed: usize,
 }
 
-/// Checks every line of a trace file, reporting each failure through `report`.
-pub fn check_file(path: &Path, report: &mut dyn FnMut(String)) -> Result<Summary> {
+/// Checks every line of a trace file, reporting each failure through `report`. Each episode is
+/// checked as the variant its `variant` field declares; with `want`, a file whose first episode
+/// declares another variant is reported in one line and counts as one failure.
+pub fn check_file(
+    path: &Path,
+    want: Option<Variant>,
+    report: &mut dyn FnMut(String),
+) -> Result<Summary> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let lines: Vec<(usize, &str)> = text
         .lines()
@@ -505,10 +689,28 @@ pub fn check_file(path: &Path, report: &mut dyn FnMut(String)) -> Result<Summary
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| (i + 1, l))
         .collect();
+    if let (Some(w), Some(&(n, first))) = (want, lines.first()) {
+        if let Ok(v) = serde_json::from_str::<Value>(first) {
+            if let Ok(got) = declared_variant(&v) {
+                if got != w {
+                    report(format!(
+                        "{}:{}: {}",
+                        path.display(),
+                        n,
+                        variant_mismatch(w, got)
+                    ));
+                    return Ok(Summary {
+                        passed: 0,
+                        failed: 1,
+                    });
+                }
+            }
+        }
+    }
     use rayon::prelude::*;
     let results: Vec<(usize, LineResult)> = lines
         .par_iter()
-        .map(|&(n, l)| (n, check_line(path, n, l)))
+        .map(|&(n, l)| (n, check_line(path, n, l, want)))
         .collect();
     let mut sum = Summary::default();
     for (n, r) in results {
