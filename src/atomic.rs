@@ -54,6 +54,52 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Runs `f` holding an exclusive lock on `dir/.lock` (an advisory `flock`, released when the
+/// process dies), so that several processes sharing `dir`, e.g. the tasks of a Slurm array on
+/// a shared filesystem, take turns at the files they all write.
+pub fn locked<T>(dir: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let path = dir.join(".lock");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| Error::io(&path, e))?;
+    file.lock().map_err(|e| {
+        Error::Other(format!(
+            "{}: cannot lock ({e}): the output directory needs a filesystem with file locks \
+             (on Lustre, mount with -o flock), or run one process per directory",
+            path.display()
+        ))
+    })?;
+    let out = f();
+    let _ = file.unlock();
+    out
+}
+
+/// [`remove_stale_temporaries`] for the files directly in `dir`, not below it.
+pub fn remove_stale_temporaries_here(dir: &Path) -> Result<()> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(Error::io(dir, e)),
+    };
+    for entry in entries {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let path = entry.path();
+        let is_file = entry
+            .file_type()
+            .map_err(|e| Error::io(&path, e))?
+            .is_file();
+        if is_file && name.starts_with('.') && name.ends_with(".tmp") {
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+        }
+    }
+    Ok(())
+}
+
 /// Fails early, before long work, if `path` cannot be written.
 pub fn check_writable(path: &Path) -> Result<()> {
     let dir = match path.parent() {

@@ -834,7 +834,8 @@ struct ReproduceArgs {
     /// Threads inside each run (default: cores / jobs, at least 1); results do not depend on it.
     #[arg(long)]
     threads_per_run: Option<usize>,
-    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1).
+    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1);
+    /// `slurm`: i and n from the Slurm array task's SLURM_ARRAY_TASK_* variables.
     #[arg(long, default_value = "1/1")]
     shard: String,
     /// Keep the finished runs in the output directory, redo interrupted ones, run the rest.
@@ -864,7 +865,7 @@ struct ReportArgs {
 
 fn reproduce(a: ReproduceArgs) -> Result<()> {
     use crate::experiments::{self, ReproduceOptions, Shard};
-    let shard: Shard = a.shard.parse().map_err(Error::Usage)?;
+    let shard: Shard = experiments::slurm::parse_shard_arg(&a.shard).map_err(Error::Usage)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if a.jobs == Some(0) || a.threads_per_run == Some(0) {
         return Err(Error::Usage(

@@ -573,3 +573,103 @@ fn malformed_scenarios_name_file_line_and_field() {
         );
     }
 }
+
+/// `reproduce --shard slurm` with the variables of task `id` of `sbatch --array=1-3`.
+fn slurm_task(out: &Path, id: usize, delay_ms: &str) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_rewardbias"));
+    c.args(["reproduce", &smoke(), "-o", s(out), "--fake-runner"])
+        .args(["--shard", "slurm", "--resume", "--jobs", "1"])
+        .env("SLURM_ARRAY_TASK_ID", id.to_string())
+        .env("SLURM_ARRAY_TASK_MIN", "1")
+        .env("SLURM_ARRAY_TASK_MAX", "3")
+        .env("SLURM_ARRAY_TASK_COUNT", "3")
+        .env("SLURM_ARRAY_TASK_STEP", "1")
+        .env("REWARDBIAS_FAKE_DELAY_MS", delay_ms);
+    c
+}
+
+#[test]
+fn concurrent_slurm_shards_in_one_directory_equal_one_run_and_a_killed_one_resumes() {
+    let d = scratch("slurm");
+    let (full, shared) = (d.join("full"), d.join("shared"));
+    ok(rb(&[
+        "reproduce",
+        &smoke(),
+        "-o",
+        s(&full),
+        "--fake-runner",
+        "--jobs",
+        "2",
+    ]));
+    // Three array tasks at once into one directory; task 2 is killed mid-run.
+    let spawn = |id| {
+        slurm_task(&shared, id, "10")
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (t1, mut t2, t3) = (spawn(1), spawn(2), spawn(3));
+    // 12 runs x 4 updates x 10 ms per task: about 0.5 s; kill task 2 after about a third.
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    t2.kill().unwrap();
+    assert!(
+        !t2.wait().unwrap().success(),
+        "task 2 finished before the kill; raise the delay"
+    );
+    // Tasks 1 and 3 are shards 1/3 and 3/3 of the 35-run grid: 12 and 11 runs.
+    for (t, runs) in [(t1, 12), (t3, 11)] {
+        let o = t.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(counts(&o), (runs, 0), "{}", stderr(&o));
+    }
+    // Task 2's finished runs are those with a marker; its restart redoes only the others.
+    let finished = |dir: &Path| -> Vec<usize> {
+        summary_rows(dir)
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.contains(",done,"))
+            .map(|(k, _)| k)
+            .collect()
+    };
+    let markers = files(&shared)
+        .keys()
+        .filter(|k| k.ends_with("done.json"))
+        .count();
+    assert!(markers < 35, "task 2 was not interrupted");
+    let task2_done = markers - 23;
+    let o = slurm_task(&shared, 2, "0").output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(counts(&o), (12 - task2_done, task2_done), "{}", stderr(&o));
+    assert!(stderr(&o).contains("shard 2/3"), "{}", stderr(&o));
+    assert_eq!(finished(&shared), (0..35).collect::<Vec<_>>());
+    let diff = differences(&full, &shared);
+    assert!(
+        diff.is_empty(),
+        "three concurrent shards and one unsharded run differ in {diff:?}"
+    );
+    // A task outside an array, or of an array that is no range, is told which variable.
+    let o = rb(&[
+        "reproduce",
+        &smoke(),
+        "-o",
+        s(&d.join("x")),
+        "--shard",
+        "slurm",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("SLURM_ARRAY_TASK_ID is not set"),
+        "{}",
+        stderr(&o)
+    );
+    let o = slurm_task(&d.join("y"), 2, "0")
+        .env("SLURM_ARRAY_TASK_COUNT", "2")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("SLURM_ARRAY_TASK_COUNT=2"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -30,6 +30,7 @@ pub mod report;
 pub mod reproduce;
 pub mod rows;
 pub mod scenario;
+pub mod slurm;
 pub mod stats;
 
 pub use report::{report, ReportOptions, ReportOutcome};

@@ -138,16 +138,25 @@ pub fn reproduce_with(
     }
 
     crate::atomic::check_writable(&out.join(files::SUMMARY))?;
-    // An interrupted writer leaves its temporary file behind; no reader trusts one, so
-    // clear them before running, so that a resumed directory equals an uninterrupted one.
-    crate::atomic::remove_stale_temporaries(out)?;
+    // An interrupted writer leaves its temporary file behind; no reader trusts one, so clear
+    // them before running, so that a resumed directory equals an uninterrupted one. Other
+    // shards may be writing in `out` at the same time: clear only this shard's unfinished
+    // runs, and the shared files' under the lock (see `write_summary`).
+    for &i in &in_shard {
+        if !matches!(states[i], RunState::Done(_)) {
+            crate::atomic::remove_stale_temporaries(&out.join(grid[i].rel_dir()))?;
+        }
+    }
     let copy = format!(
         "# Copy of {} made by `rewardbias reproduce`: the results in this directory belong to it.\n{text}",
         opts.scenario.display()
     );
-    crate::atomic::write(&out.join(files::SCENARIO), copy.as_bytes())?;
+    crate::atomic::locked(out, || {
+        crate::atomic::remove_stale_temporaries_here(out)?;
+        crate::atomic::write(&out.join(files::SCENARIO), copy.as_bytes())
+    })?;
 
-    let summary: Vec<SummaryRow> = grid
+    let mut summary: Vec<SummaryRow> = grid
         .iter()
         .zip(&states)
         .map(|(k, s)| match s {
@@ -155,7 +164,8 @@ pub fn reproduce_with(
             _ => SummaryRow::pending(k.env.short_name(), k.row.name(), k.seed),
         })
         .collect();
-    write_summary(out, &summary)?;
+    let shared = (&grid[..], &records[..]);
+    write_summary(out, shared, &mut summary)?;
 
     // Longest runs first, so that the last minutes are not one long run on one core.
     let mut todo: Vec<usize> = in_shard
@@ -207,7 +217,7 @@ pub fn reproduce_with(
                         Ok(row) => {
                             let mut sum = summary_lock.lock().expect("no poisoning");
                             sum[i] = row;
-                            let w = write_summary(out, &sum);
+                            let w = write_summary(out, shared, &mut sum);
                             drop(sum);
                             let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
                             bar.set_message(format!("runs {n}/{}", todo.len()));
@@ -274,7 +284,17 @@ fn check_directory(scenario: &Scenario, opts: &ReproduceOptions) -> Result<()> {
         }
         return Ok(());
     }
-    if let Ok(mut entries) = std::fs::read_dir(out) {
+    if let Ok(entries) = std::fs::read_dir(out) {
+        // Another shard starting in the same directory leaves only these before its copy of
+        // the scenario lands.
+        let transient = |n: &str| {
+            n == ".lock"
+                || n.starts_with(".rewardbias-probe.")
+                || n.starts_with('.') && n.ends_with(".tmp")
+        };
+        let mut entries = entries
+            .filter_map(|e| e.ok())
+            .filter(|e| !transient(&e.file_name().to_string_lossy()));
         if entries.next().is_some() {
             return Err(Error::Usage(format!(
                 "{} is not empty and has no {}, so it is not a reproduce directory: choose a new or empty -o DIR",
@@ -485,8 +505,25 @@ pub fn summary_row(key: &RunKey, curve: &str, eval: &str, dir: &Path) -> Result<
     Ok(row)
 }
 
-fn write_summary(out: &Path, rows: &[SummaryRow]) -> Result<()> {
-    csv::write(&out.join(files::SUMMARY), &csv::rows(rows))
+/// Rewrites summary.csv under the directory's lock, first taking in the runs other shards
+/// sharing `out` have finished since (their markers on disk), so that whichever shard writes
+/// last writes every finished run: the union of concurrent shards equals one unsharded run.
+fn write_summary(
+    out: &Path,
+    (grid, records): (&[RunKey], &[RunRecord]),
+    rows: &mut [SummaryRow],
+) -> Result<()> {
+    crate::atomic::locked(out, || {
+        for ((row, key), rec) in rows.iter_mut().zip(grid).zip(records) {
+            if !row.is_done() {
+                if let RunState::Done(r) = run_state(out, key, rec) {
+                    *row = r;
+                }
+            }
+        }
+        crate::atomic::remove_stale_temporaries_here(out)?;
+        csv::write(&out.join(files::SUMMARY), &csv::rows(rows))
+    })
 }
 
 fn progress_bar(show: bool, frames: u64, runs: usize) -> indicatif::ProgressBar {
