@@ -820,8 +820,9 @@ Scenario file (TOML; unknown keys are errors; full example: scenarios/table1.tom
                                     keys take protocol section 4's defaults
 Output directory: DIR/scenario.toml (copy), DIR/summary.csv (one row per run),
 DIR/runs/<env>/<reward>/seed<S>/{curve.csv, eval.csv, timing.csv, done.json}.
-Split the grid over machines with --shard 1/3, 2/3, 3/3; gather the runs/ trees into one
-DIR and run `reproduce --resume` there once to rebuild summary.csv.")]
+Split the grid over machines with --shard 1/3, 2/3, 3/3 (or --shard slurm in a Slurm array,
+scripts/slurm/): shards may write into one shared DIR at the same time (pass --resume);
+otherwise gather the runs/ trees into one DIR and run `reproduce --resume` there once.")]
 struct ReproduceArgs {
     /// The scenario file (TOML).
     scenario: PathBuf,
