@@ -1,6 +1,7 @@
 //! Replays conformance traces and compares every recorded field bit-exactly: traces of the
-//! reference Python package (the reference variant; format as in the traces' FORMAT.md) and traces of the
-//! paper authors' fork (the paper variant, marked by the episode field `"variant": "paper"`).
+//! reference Python package (checked as the reference variant; format as in the traces'
+//! FORMAT.md) and traces of the paper authors' fork (checked as the paper variant, marked by
+//! the episode field `"variant": "paper"`).
 //!
 //! A reference episode is replayed twice: from `reset(seed)` (which also checks our layout
 //! RNG against the recorded `initial` state and `reset_obs`), and from the recorded `initial`
