@@ -59,7 +59,15 @@ pub fn shard_from(var: impl Fn(&str) -> Option<String>) -> Result<Shard, String>
     let count = read("SLURM_ARRAY_TASK_COUNT")?;
     let max = match (read("SLURM_ARRAY_TASK_MAX")?, count) {
         (Some(max), _) => max,
-        (None, Some(c)) if c > 0 => min + (c - 1) * step,
+        (None, Some(c)) if c > 0 => (c - 1)
+            .checked_mul(step)
+            .and_then(|x| x.checked_add(min))
+            .ok_or_else(|| {
+                format!(
+                    "--shard slurm: SLURM_ARRAY_TASK_COUNT={c} with SLURM_ARRAY_TASK_STEP={step} \
+                     overflows"
+                )
+            })?,
         (None, _) => return Err(
             "--shard slurm: neither SLURM_ARRAY_TASK_MAX nor a positive SLURM_ARRAY_TASK_COUNT \
                  is set, so the array's size is unknown"
@@ -183,6 +191,11 @@ mod tests {
         err(&[(ID, "4"), (MIN, "1"), (MAX, "9"), (COUNT, "3")], &[COUNT]);
         err(&[(ID, "4"), (MIN, "1"), (MAX, "3")], &[ID]);
         err(&[(ID, "2"), (MIN, "1"), (MAX, "5"), (STEP, "2")], &[ID]);
+        let huge = u64::MAX.to_string();
+        err(
+            &[(ID, "1"), (MIN, "1"), (STEP, &huge), (COUNT, "3")],
+            &[COUNT, STEP],
+        );
     }
 
     #[test]
