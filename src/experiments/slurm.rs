@@ -85,7 +85,7 @@ pub fn shard_from(var: impl Fn(&str) -> Option<String>) -> Result<Shard, String>
              multiple of SLURM_ARRAY_TASK_STEP={step}; submit the array as one range MIN-MAX[:STEP]"
         ));
     }
-    let n = (max - min) / step + 1;
+    let n = ((max - min) / step).saturating_add(1);
     if let Some(c) = count.filter(|&c| c != n) {
         return Err(format!(
             "--shard slurm: SLURM_ARRAY_TASK_COUNT={c} but the range {min}-{max}:{step} has {n} \
