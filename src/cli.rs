@@ -30,7 +30,7 @@ enum Command {
     Claims(ClaimsArgs),
     /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
     Export(ExportArgs),
-    /// Replay conformance traces of the reference Python package and compare every field.
+    /// Replay conformance traces (reference package or the authors' fork) and compare every field.
     Conform(ConformArgs),
     /// List the exact initial-state distribution of an env (one state a line).
     States(StatesArgs),
@@ -315,6 +315,10 @@ struct ConformArgs {
     /// Trace files in the format of shared/conformance/FORMAT.md (JSON Lines, one episode a line).
     #[arg(required = true)]
     files: Vec<PathBuf>,
+    /// Check as this variant only (default: each episode's own `variant` field, reference
+    /// when absent); a file of the other variant is one variant-mismatch line.
+    #[arg(long, value_enum)]
+    variant: Option<VariantArg>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -537,7 +541,7 @@ fn conform(a: ConformArgs) -> Result<()> {
     let stdout = std::io::stdout();
     for f in &a.files {
         let mut out = stdout.lock();
-        match crate::conform::check_file(f, &mut |line| {
+        match crate::conform::check_file(f, a.variant.map(Variant::from), &mut |line| {
             let _ = writeln!(out, "{line}");
         }) {
             Ok(s) => {
@@ -816,8 +820,9 @@ Scenario file (TOML; unknown keys are errors; full example: scenarios/table1.tom
                                     keys take protocol section 4's defaults
 Output directory: DIR/scenario.toml (copy), DIR/summary.csv (one row per run),
 DIR/runs/<env>/<reward>/seed<S>/{curve.csv, eval.csv, timing.csv, done.json}.
-Split the grid over machines with --shard 1/3, 2/3, 3/3; gather the runs/ trees into one
-DIR and run `reproduce --resume` there once to rebuild summary.csv.")]
+Split the grid over machines with --shard 1/3, 2/3, 3/3 (or --shard slurm in a Slurm array,
+scripts/slurm/): shards may write into one shared DIR at the same time (pass --resume);
+otherwise gather the runs/ trees into one DIR and run `reproduce --resume` there once.")]
 struct ReproduceArgs {
     /// The scenario file (TOML).
     scenario: PathBuf,
@@ -830,7 +835,8 @@ struct ReproduceArgs {
     /// Threads inside each run (default: cores / jobs, at least 1); results do not depend on it.
     #[arg(long)]
     threads_per_run: Option<usize>,
-    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1).
+    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1);
+    /// `slurm`: i and n from the Slurm array task's SLURM_ARRAY_TASK_* variables.
     #[arg(long, default_value = "1/1")]
     shard: String,
     /// Keep the finished runs in the output directory, redo interrupted ones, run the rest.
@@ -860,7 +866,7 @@ struct ReportArgs {
 
 fn reproduce(a: ReproduceArgs) -> Result<()> {
     use crate::experiments::{self, ReproduceOptions, Shard};
-    let shard: Shard = a.shard.parse().map_err(Error::Usage)?;
+    let shard: Shard = experiments::slurm::parse_shard_arg(&a.shard).map_err(Error::Usage)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if a.jobs == Some(0) || a.threads_per_run == Some(0) {
         return Err(Error::Usage(
