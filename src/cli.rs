@@ -170,6 +170,92 @@ fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
         .ok_or_else(|| Error::Usage(format!("{flag} '{s}' is not a number: {hint}")))
 }
 
+/// `verify`'s flags as plain strings, for another front end than the command line (the
+/// Python package): [`verify_options_from_flags`] checks them with the command line's own code
+/// and messages.
+#[derive(Clone, Debug)]
+pub struct VerifyFlags {
+    /// `--gamma`.
+    pub gamma: String,
+    /// `--env`, repeatable (empty: all five).
+    pub env: Vec<String>,
+    /// `--reward`, repeatable (empty: all rows).
+    pub reward: Vec<String>,
+    /// `--variant`.
+    pub variant: String,
+    /// `--horizon`.
+    pub horizon: String,
+    /// `--expert`.
+    pub expert: String,
+    /// `--thresholds`.
+    pub thresholds: bool,
+    /// `--reward-scale`.
+    pub reward_scale: String,
+    /// `--eps`.
+    pub eps: Option<String>,
+    /// `--dac-absorbing`.
+    pub dac_absorbing: Option<String>,
+}
+
+impl Default for VerifyFlags {
+    /// The command line's defaults.
+    fn default() -> Self {
+        VerifyFlags {
+            gamma: "0.99".into(),
+            env: Vec::new(),
+            reward: Vec::new(),
+            variant: "paper".into(),
+            horizon: "infinite".into(),
+            expert: "first".into(),
+            thresholds: false,
+            reward_scale: "1".into(),
+            eps: None,
+            dac_absorbing: None,
+        }
+    }
+}
+
+/// The validated options of `verify` with these flags, or the command line's error message.
+pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<verify::Options> {
+    let env = f
+        .env
+        .iter()
+        .map(|e| parse_env(e).map_err(Error::Usage))
+        .collect::<Result<_>>()?;
+    let reward = f
+        .reward
+        .iter()
+        .map(|r| parse_reward(r).map_err(Error::Usage))
+        .collect::<Result<_>>()?;
+    let variant = match f.variant.parse::<Variant>().map_err(Error::Usage)? {
+        Variant::Paper => VariantArg::Paper,
+        Variant::Reference => VariantArg::Reference,
+    };
+    let expert = match f.expert.as_str() {
+        "first" => ExpertArg::First,
+        "all" => ExpertArg::All,
+        x => {
+            return Err(Error::Usage(format!(
+                "unknown expert '{x}': use first or all"
+            )))
+        }
+    };
+    verify_options(&VerifyArgs {
+        gamma: f.gamma.clone(),
+        env,
+        reward,
+        variant,
+        horizon: f.horizon.clone(),
+        expert,
+        thresholds: f.thresholds,
+        gamma_grid: None,
+        reward_scale: f.reward_scale.clone(),
+        eps: f.eps.clone(),
+        dac_absorbing: f.dac_absorbing.clone(),
+        format: VerifyFormat::Json,
+    })
+}
+
 /// Turns the raw verify arguments into validated options.
 fn verify_options(a: &VerifyArgs) -> Result<verify::Options> {
     let ghint = "use a rational strictly between 0 and 1, e.g. --gamma 0.99 or --gamma 99/100";

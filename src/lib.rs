@@ -34,6 +34,8 @@ pub mod error;
 pub mod experiments;
 pub mod gail;
 pub mod mdp;
+#[cfg(feature = "python")]
+pub mod pyext;
 pub mod rewards;
 pub mod solve;
 pub mod verify;

@@ -1,0 +1,44 @@
+//! `verify` from Python: the command line's option checks, `verify::run` and its JSON writer,
+//! so the result is the same bytes as `rewardbias verify --format json`.
+
+use pyo3::prelude::*;
+
+use crate::cli::{verify_options_from_flags, VerifyFlags};
+use crate::verify;
+
+/// `verify --format json` with these flags; the JSON text (one object, as the command prints
+/// it without the trailing newline). Runs without the GIL.
+#[pyfunction]
+#[pyo3(signature = (gamma, env, reward, variant, horizon, expert, thresholds, reward_scale, eps = None, dac_absorbing = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn verify_json(
+    py: Python<'_>,
+    gamma: String,
+    env: Vec<String>,
+    reward: Vec<String>,
+    variant: String,
+    horizon: String,
+    expert: String,
+    thresholds: bool,
+    reward_scale: String,
+    eps: Option<String>,
+    dac_absorbing: Option<String>,
+) -> PyResult<String> {
+    let flags = VerifyFlags {
+        gamma,
+        env,
+        reward,
+        variant,
+        horizon,
+        expert,
+        thresholds,
+        reward_scale,
+        eps,
+        dac_absorbing,
+    };
+    let opts = verify_options_from_flags(&flags).map_err(super::to_py)?;
+    let report = py
+        .detach(|| verify::run(&opts, |_| {}))
+        .map_err(super::to_py)?;
+    Ok(verify::output::json(&report))
+}

@@ -1,0 +1,334 @@
+//! N envs stepped in Rust per call, their observations, rewards and flags written straight
+//! into numpy arrays this object owns: no per-env Python work except where Gymnasium's
+//! `SAME_STEP` autoreset asks for each ended episode's final observation.
+//!
+//! The autoreset modes are Gymnasium's (`gymnasium.vector.AutoresetMode`), with
+//! `SyncVectorEnv`'s exact semantics, so a native vector env equals N single envs stepped by
+//! `SyncVectorEnv`.
+
+use std::sync::Mutex;
+
+use numpy::{PyArray1, PyArray4, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyString, PyTuple};
+
+use super::single::{image_len, mission_key, missions, write_image};
+use crate::envs::EnvSpec;
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Autoreset {
+    /// An ended env is reset by the next `step` (whose action it ignores).
+    NextStep,
+    /// An ended env is reset within the same `step`; the final observation goes to `info`.
+    SameStep,
+    /// The caller resets ended envs (`reset` with a mask).
+    Disabled,
+}
+
+/// The batched outputs, owned here and handed to Python as they are or copied.
+struct Buffers {
+    image: Py<PyArray4<u8>>,
+    direction: Py<PyArray1<i64>>,
+    reward: Py<PyArray1<f64>>,
+    terminated: Py<PyArray1<bool>>,
+    truncated: Py<PyArray1<bool>>,
+}
+
+/// N envs of one task.
+#[pyclass(module = "rewardbias._core")]
+pub struct VecEnv {
+    envs: Mutex<Vec<crate::envs::Env>>,
+    spec: EnvSpec,
+    full_obs: bool,
+    autoreset: Autoreset,
+    ended: Vec<bool>,
+    buf: Buffers,
+    missions: Vec<Py<PyString>>,
+    mission_keys: Vec<usize>,
+    mission_tuple: Py<PyTuple>,
+}
+
+/// What one batched call returns: `(image, direction, mission, reward, terminated,
+/// truncated, finals)`, `finals` being `SAME_STEP`'s `[(i, final_image, final_direction,
+/// final_mission)]`.
+type Batch<'py> = (
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Py<PyTuple>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Vec<(usize, Bound<'py, PyAny>, u8, Py<PyString>)>,
+);
+
+impl VecEnv {
+    fn image_shape(&self) -> (usize, usize) {
+        if self.full_obs {
+            self.spec.grid_size()
+        } else {
+            (7, 7)
+        }
+    }
+
+    /// Rebuilds the mission tuple if any env's mission changed.
+    fn refresh_missions(&mut self, py: Python<'_>, envs_changed: bool) -> PyResult<()> {
+        if envs_changed {
+            let items: Vec<&Py<PyString>> = self
+                .mission_keys
+                .iter()
+                .map(|&k| &self.missions[k])
+                .collect();
+            self.mission_tuple = PyTuple::new(py, items)?.unbind();
+        }
+        Ok(())
+    }
+
+    /// The outputs, copied when `copy` (the arrays are rewritten by the next call).
+    fn batch<'py>(
+        &self,
+        py: Python<'py>,
+        copy: bool,
+        finals: Vec<(usize, Bound<'py, PyAny>, u8, Py<PyString>)>,
+    ) -> PyResult<Batch<'py>> {
+        let out = |a: Bound<'py, PyAny>| -> PyResult<Bound<'py, PyAny>> {
+            if copy {
+                a.call_method0(pyo3::intern!(py, "copy"))
+            } else {
+                Ok(a)
+            }
+        };
+        Ok((
+            out(self.buf.image.bind(py).clone().into_any())?,
+            out(self.buf.direction.bind(py).clone().into_any())?,
+            self.mission_tuple.clone_ref(py),
+            out(self.buf.reward.bind(py).clone().into_any())?,
+            out(self.buf.terminated.bind(py).clone().into_any())?,
+            out(self.buf.truncated.bind(py).clone().into_any())?,
+            finals,
+        ))
+    }
+}
+
+#[pymethods]
+impl VecEnv {
+    /// `VecEnv(name, num_envs, variant="reference", full_obs=False, autoreset="next_step")`.
+    #[new]
+    #[pyo3(signature = (name, num_envs, variant = "reference", full_obs = false, autoreset = "next_step"))]
+    fn new(
+        py: Python<'_>,
+        name: &str,
+        num_envs: usize,
+        variant: &str,
+        full_obs: bool,
+        autoreset: &str,
+    ) -> PyResult<Self> {
+        let spec = super::spec_of(name, variant)?;
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs is 0: use at least one env"));
+        }
+        let autoreset = match autoreset {
+            "next_step" => Autoreset::NextStep,
+            "same_step" => Autoreset::SameStep,
+            "disabled" => Autoreset::Disabled,
+            x => {
+                return Err(PyValueError::new_err(format!(
+                    "unknown autoreset mode '{x}': use next_step, same_step or disabled"
+                )))
+            }
+        };
+        let (iw, ih) = if full_obs { spec.grid_size() } else { (7, 7) };
+        let envs: Vec<crate::envs::Env> =
+            (0..num_envs).map(|_| crate::envs::Env::new(spec)).collect();
+        let mission_keys = envs
+            .iter()
+            .map(|e| mission_key(spec.kind, &e.state))
+            .collect();
+        let buf = Buffers {
+            image: PyArray4::zeros(py, [num_envs, iw, ih, 3], false).unbind(),
+            direction: PyArray1::zeros(py, [num_envs], false).unbind(),
+            reward: PyArray1::zeros(py, [num_envs], false).unbind(),
+            terminated: PyArray1::from_vec(py, vec![false; num_envs]).unbind(),
+            truncated: PyArray1::from_vec(py, vec![false; num_envs]).unbind(),
+        };
+        let mut v = VecEnv {
+            envs: Mutex::new(envs),
+            spec,
+            full_obs,
+            autoreset,
+            ended: vec![false; num_envs],
+            buf,
+            missions: missions(py, spec.kind),
+            mission_keys,
+            mission_tuple: PyTuple::empty(py).unbind(),
+        };
+        v.refresh_missions(py, true)?;
+        Ok(v)
+    }
+
+    /// Resets the envs where `mask` is true (all without a mask), env `i` with `seeds[i]`
+    /// (`None`: its stream continued). Returns the batch (reward and flags of reset envs 0).
+    #[pyo3(signature = (seeds, mask = None, copy = true))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<Option<u64>>,
+        mask: Option<Vec<bool>>,
+        copy: bool,
+    ) -> PyResult<Batch<'py>> {
+        let n = self.ended.len();
+        if seeds.len() != n || mask.as_ref().is_some_and(|m| m.len() != n) {
+            return Err(PyValueError::new_err(format!(
+                "seeds and reset_mask need one entry per env ({n})"
+            )));
+        }
+        let len = image_len(self.spec, self.full_obs);
+        let full_obs = self.full_obs;
+        let kind = self.spec.kind;
+        let image = self.buf.image.bind(py).clone();
+        let direction = self.buf.direction.bind(py).clone();
+        let terminated = self.buf.terminated.bind(py).clone();
+        let truncated = self.buf.truncated.bind(py).clone();
+        let reward = self.buf.reward.bind(py).clone();
+        let mut img = image.readwrite();
+        let mut dir = direction.readwrite();
+        let mut term = terminated.readwrite();
+        let mut trunc = truncated.readwrite();
+        let mut rew = reward.readwrite();
+        let (img, dir, term, trunc, rew) = (
+            img.as_slice_mut()?,
+            dir.as_slice_mut()?,
+            term.as_slice_mut()?,
+            trunc.as_slice_mut()?,
+            rew.as_slice_mut()?,
+        );
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        let mut changed = false;
+        for i in 0..n {
+            if mask.as_ref().is_some_and(|m| !m[i]) {
+                continue;
+            }
+            let e = &mut envs[i];
+            e.reset(seeds[i]);
+            write_image(e, full_obs, &mut img[i * len..(i + 1) * len]);
+            dir[i] = e.state.agent_dir as i64;
+            term[i] = false;
+            trunc[i] = false;
+            rew[i] = 0.0;
+            self.ended[i] = false;
+            let k = mission_key(kind, &e.state);
+            changed |= k != self.mission_keys[i];
+            self.mission_keys[i] = k;
+        }
+        self.refresh_missions(py, changed)?;
+        self.batch(py, copy, Vec::new())
+    }
+
+    /// Steps every env with its action (`int64`, one per env, each 0..=6), resetting ended
+    /// ones by the autoreset mode. Returns the batch.
+    #[pyo3(signature = (actions, copy = true))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, i64>,
+        copy: bool,
+    ) -> PyResult<Batch<'py>> {
+        let n = self.ended.len();
+        if actions.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "got {} actions for {n} envs: pass one action per env",
+                actions.len()
+            )));
+        }
+        let acts = actions.as_slice()?;
+        let mut parsed = Vec::with_capacity(n);
+        for &a in acts {
+            parsed.push(super::action_of(py, a)?);
+        }
+        if self.autoreset == Autoreset::Disabled {
+            if let Some(i) = self.ended.iter().position(|&e| e) {
+                return Err(PyValueError::new_err(format!(
+                    "env {i} has ended and autoreset is disabled: reset it first \
+                     (reset(options={{'reset_mask': mask}}))"
+                )));
+            }
+        }
+        let len = image_len(self.spec, self.full_obs);
+        let (full_obs, kind, mode) = (self.full_obs, self.spec.kind, self.autoreset);
+        let image = self.buf.image.bind(py).clone();
+        let direction = self.buf.direction.bind(py).clone();
+        let terminated = self.buf.terminated.bind(py).clone();
+        let truncated = self.buf.truncated.bind(py).clone();
+        let reward = self.buf.reward.bind(py).clone();
+        let mut img_rw = image.readwrite();
+        let mut dir_rw = direction.readwrite();
+        let mut term_rw = terminated.readwrite();
+        let mut trunc_rw = truncated.readwrite();
+        let mut rew_rw = reward.readwrite();
+        let (img, dir, term, trunc, rew) = (
+            img_rw.as_slice_mut()?,
+            dir_rw.as_slice_mut()?,
+            term_rw.as_slice_mut()?,
+            trunc_rw.as_slice_mut()?,
+            rew_rw.as_slice_mut()?,
+        );
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        let ended = &mut self.ended;
+        let keys = &mut self.mission_keys;
+        // SAME_STEP: (env, final image, final direction, final mission key).
+        type Final = (usize, Vec<u8>, u8, usize);
+        let (changed, finals): (bool, Vec<Final>) = py.detach(|| {
+            let mut changed = false;
+            let mut finals = Vec::new();
+            for i in 0..n {
+                let e = &mut envs[i];
+                let im = &mut img[i * len..(i + 1) * len];
+                if mode == Autoreset::NextStep && ended[i] {
+                    e.reset(None);
+                    rew[i] = 0.0;
+                    term[i] = false;
+                    trunc[i] = false;
+                } else {
+                    let o = e.step(parsed[i]);
+                    rew[i] = o.reward;
+                    term[i] = o.terminated;
+                    trunc[i] = o.truncated;
+                    if mode == Autoreset::SameStep && (o.terminated || o.truncated) {
+                        write_image(e, full_obs, im);
+                        finals.push((
+                            i,
+                            im.to_vec(),
+                            e.state.agent_dir,
+                            mission_key(kind, &e.state),
+                        ));
+                        e.reset(None);
+                    }
+                }
+                ended[i] = mode != Autoreset::SameStep && (term[i] || trunc[i]);
+                write_image(e, full_obs, im);
+                dir[i] = e.state.agent_dir as i64;
+                let k = mission_key(kind, &e.state);
+                changed |= k != keys[i];
+                keys[i] = k;
+            }
+            (changed, finals)
+        });
+        drop((img_rw, dir_rw, term_rw, trunc_rw, rew_rw));
+        self.refresh_missions(py, changed)?;
+        let (iw, ih) = self.image_shape();
+        let finals = finals
+            .into_iter()
+            .map(|(i, im, d, k)| -> PyResult<_> {
+                let a = PyArray1::from_vec(py, im).reshape([iw, ih, 3])?;
+                Ok((i, a.into_any(), d, self.missions[k].clone_ref(py)))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        self.batch(py, copy, finals)
+    }
+
+    /// Number of envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.ended.len()
+    }
+}
