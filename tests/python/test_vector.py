@@ -1,0 +1,95 @@
+"""The native vector env equals Gymnasium's SyncVectorEnv over the single envs (which the
+differential test ties to minigrid), in every autoreset mode."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import rewardbias
+
+N = 8
+STEPS = 400
+
+
+def assert_same(a, b, where):
+    oa, ra, ta, ua, ia = a
+    ob, rb, tb, ub, ib = b
+    assert oa["image"].dtype == ob["image"].dtype and np.array_equal(oa["image"], ob["image"]), where
+    assert np.array_equal(oa["direction"], ob["direction"]), where
+    assert oa["direction"].dtype == ob["direction"].dtype, where
+    assert tuple(oa["mission"]) == tuple(ob["mission"]), where
+    assert ra.dtype == rb.dtype and np.array_equal(ra, rb), where
+    assert np.array_equal(ta, tb) and np.array_equal(ua, ub), where
+    assert set(ia) == set(ib), f"{where}: info keys {set(ia)} vs {set(ib)}"
+    if "final_obs" in ib:
+        assert np.array_equal(ia["_final_obs"], ib["_final_obs"]), where
+        for i in np.flatnonzero(ib["_final_obs"]):
+            fa, fb = ia["final_obs"][i], ib["final_obs"][i]
+            assert np.array_equal(fa["image"], fb["image"]), where
+            assert fa["direction"] == fb["direction"] and fa["mission"] == fb["mission"], where
+
+
+@pytest.mark.parametrize("eid", rewardbias.ENV_IDS)
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_vector_env_equals_sync_vector_env(eid, mode):
+    native = gym.make_vec(eid, num_envs=N, vectorization_mode="vector_entry_point", autoreset_mode=mode)
+    assert isinstance(native.unwrapped, rewardbias.MiniGridVectorEnv)
+    assert native.metadata["autoreset_mode"] == mode
+    sync = SyncVectorEnv([lambda: gym.make(eid) for _ in range(N)], autoreset_mode=mode)
+    assert native.single_observation_space["image"] == sync.single_observation_space["image"]
+    assert native.action_space == sync.action_space
+    a, b = native.reset(seed=7), sync.reset(seed=7)
+    assert_same((*[a[0]] * 1, np.zeros(N), np.zeros(N, bool), np.zeros(N, bool), a[1]),
+                (*[b[0]] * 1, np.zeros(N), np.zeros(N, bool), np.zeros(N, bool), b[1]), "reset")
+    rng = np.random.default_rng(3)
+    ends = 0
+    for t in range(STEPS):
+        acts = rng.integers(0, 7, N)
+        ra, rb = native.step(acts), sync.step(acts)
+        assert_same(ra, rb, f"{eid} step {t}")
+        ends += int(np.sum(rb[2] | rb[3]))
+    assert ends > 0, "no episode ended: the autoreset path was not exercised"
+
+
+def test_disabled_autoreset_with_a_reset_mask():
+    eid = "rewardbias/MiniGrid-GoToDoor-6x6-v0"
+    mode = AutoresetMode.DISABLED
+    native = gym.make_vec(eid, num_envs=N, vectorization_mode="vector_entry_point", autoreset_mode=mode)
+    sync = SyncVectorEnv([lambda: gym.make(eid) for _ in range(N)], autoreset_mode=mode)
+    native.reset(seed=1)
+    sync.reset(seed=1)
+    rng = np.random.default_rng(4)
+    for t in range(200):
+        acts = rng.integers(0, 7, N)
+        ra, rb = native.step(acts), sync.step(acts)
+        assert_same(ra, rb, f"step {t}")
+        done = rb[2] | rb[3]
+        if done.any():
+            ra = native.reset(options={"reset_mask": done})
+            rb = sync.reset(options={"reset_mask": done})
+            assert np.array_equal(ra[0]["image"], rb[0]["image"]), t
+
+
+def test_copy_false_returns_the_envs_own_buffers():
+    v = rewardbias.MiniGridVectorEnv("MiniGrid-DoorKey-6x6-v0", num_envs=4, copy=False)
+    o1, _ = v.reset(seed=0)
+    o2, *_ = v.step(np.full(4, 2))
+    assert o1["image"] is o2["image"]
+    w = rewardbias.MiniGridVectorEnv("MiniGrid-DoorKey-6x6-v0", num_envs=4)
+    p1, _ = w.reset(seed=0)
+    p2, *_ = w.step(np.full(4, 2))
+    assert p1["image"] is not p2["image"]
+    assert np.array_equal(o2["image"], p2["image"])
+
+
+def test_seeds_as_a_list_and_full_observation():
+    v = gym.make_vec("rewardbias/MiniGrid-DoorKey-6x6-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                     fully_observed=True)
+    obs, _ = v.reset(seed=[5, None, 9])
+    assert obs["image"].shape == (3, 6, 6, 3)
+    single = gym.make("rewardbias/MiniGrid-DoorKey-6x6-v0", fully_observed=True)
+    assert np.array_equal(obs["image"][2], single.reset(seed=9)[0]["image"])
+    assert np.array_equal(obs["image"][0], single.reset(seed=5)[0]["image"])

@@ -1,0 +1,62 @@
+"""`rewardbias.verify` returns the data `rewardbias verify --format json` prints."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from fractions import Fraction
+
+import pytest
+
+import rewardbias
+
+from conftest import rewardbias_bin
+
+
+def cli_json(*args: str):
+    p = subprocess.run([str(rewardbias_bin()), "verify", "--format", "json", *args],
+                       capture_output=True, text=True, check=True)
+    return json.loads(p.stdout)
+
+
+CASES = [
+    (dict(gamma="0.99", env="empty"), ["--gamma", "0.99", "--env", "empty"]),
+    (dict(gamma="9/10", env=["doorkey", "distshift1"], reward=["positive", "neutral", "dac"]),
+     ["--gamma", "9/10", "--env", "doorkey", "--env", "distshift1",
+      "--reward", "positive", "--reward", "neutral", "--reward", "dac"]),
+    (dict(gamma="0.99", env="empty", thresholds=True, reward="positive"),
+     ["--gamma", "0.99", "--env", "empty", "--thresholds", "--reward", "positive"]),
+    (dict(gamma=Fraction(19, 20), env="gotodoor", variant="reference", expert="all"),
+     ["--gamma", "19/20", "--env", "gotodoor", "--variant", "reference", "--expert", "all"]),
+    (dict(gamma="0.99", env="empty", eps="1/10", reward=["positive", "fairl", "bounded-neutral"]),
+     ["--gamma", "0.99", "--env", "empty", "--eps", "1/10",
+      "--reward", "positive", "--reward", "fairl", "--reward", "bounded-neutral"]),
+    (dict(gamma="0.99", env="doorkey", horizon="episode", reward="negative"),
+     ["--gamma", "0.99", "--env", "doorkey", "--horizon", "episode", "--reward", "negative"]),
+]
+
+
+@pytest.mark.parametrize("kwargs,args", CASES)
+def test_verify_equals_the_cli_json(kwargs, args):
+    ours = rewardbias.verify(**kwargs, rationals="str")
+    assert ours == cli_json(*args)
+
+
+def test_exact_rationals_become_fractions():
+    raw = rewardbias.verify(gamma="0.99", env="empty", reward=["positive", "dac"], rationals="str")
+    exact = rewardbias.verify(gamma="0.99", env="empty", reward=["positive", "dac"])
+    assert exact["gamma"] == Fraction(99, 100)
+    assert exact["reward_scale"] == 1
+    row = exact["rows"][0]
+    assert isinstance(row["initial_value_exact"], Fraction)
+    assert row["initial_value_exact"] == Fraction(raw["rows"][0]["initial_value_exact"])
+    assert abs(float(row["initial_value_exact"]) - row["initial_value"]) < 1e-9
+    assert isinstance(row["witness"]["probability"], Fraction)
+    assert isinstance(row["witness"]["witness_return_exact"], Fraction)
+    dac = exact["rows"][1]
+    assert isinstance(dac["dac_absorbing_reward"], Fraction)
+    for iv in dac["dac"]["success_intervals"]:
+        assert isinstance(iv["from_exact"], Fraction) and isinstance(iv["to_exact"], Fraction)
+    # Nothing else changed.
+    assert exact["rows"][0]["label"] == raw["rows"][0]["label"]
+    assert exact["variant"] == "paper"
