@@ -14,7 +14,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyString, PyTuple};
 
 use super::single::{image_len, mission_key, missions, write_image};
-use crate::envs::EnvSpec;
+use rayon::prelude::*;
+
+use crate::envs::{Action, EnvKind, EnvSpec};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Autoreset {
@@ -47,6 +49,8 @@ pub struct VecEnv {
     missions: Vec<Py<PyString>>,
     mission_keys: Vec<usize>,
     mission_tuple: Py<PyTuple>,
+    /// `num_threads > 1`: the threads that step the envs, in contiguous runs.
+    pool: Option<rayon::ThreadPool>,
 }
 
 /// What one batched call returns: `(image, direction, mission, reward, terminated,
@@ -110,11 +114,116 @@ impl VecEnv {
     }
 }
 
+/// SAME_STEP's record of an ended episode: (env, final image, final direction, mission key).
+type Final = (usize, Vec<u8>, u8, usize);
+
+/// What every env of a step shares.
+#[derive(Clone, Copy)]
+struct How {
+    len: usize,
+    full_obs: bool,
+    kind: EnvKind,
+    mode: Autoreset,
+}
+
+/// A run of envs with their slices of the outputs: what one thread steps.
+struct Chunk<'a> {
+    envs: &'a mut [crate::envs::Env],
+    img: &'a mut [u8],
+    dir: &'a mut [i64],
+    rew: &'a mut [f64],
+    term: &'a mut [bool],
+    trunc: &'a mut [bool],
+    ended: &'a mut [bool],
+    keys: &'a mut [usize],
+    acts: &'a [Action],
+}
+
+impl<'a> Chunk<'a> {
+    /// Consecutive chunks of `size` envs (the last may be shorter).
+    fn split(self, size: usize, len: usize) -> Vec<Chunk<'a>> {
+        // Every slice has one entry (or `len` bytes) per env, so all run out together.
+        fn next<T>(o: Option<T>) -> T {
+            o.expect("slices of one length per env")
+        }
+        let mut out = Vec::new();
+        let envs = self.envs.chunks_mut(size);
+        let mut img = self.img.chunks_mut(size * len);
+        let mut dir = self.dir.chunks_mut(size);
+        let mut rew = self.rew.chunks_mut(size);
+        let mut term = self.term.chunks_mut(size);
+        let mut trunc = self.trunc.chunks_mut(size);
+        let mut ended = self.ended.chunks_mut(size);
+        let mut keys = self.keys.chunks_mut(size);
+        let mut acts = self.acts.chunks(size);
+        for e in envs {
+            out.push(Chunk {
+                envs: e,
+                img: next(img.next()),
+                dir: next(dir.next()),
+                rew: next(rew.next()),
+                term: next(term.next()),
+                trunc: next(trunc.next()),
+                ended: next(ended.next()),
+                keys: next(keys.next()),
+                acts: next(acts.next()),
+            });
+        }
+        out
+    }
+
+    /// Steps (or autoresets) every env; `base` is the first env's index. Returns whether a
+    /// mission changed and SAME_STEP's final observations.
+    fn step(self, base: usize, how: How) -> (bool, Vec<Final>) {
+        let How {
+            len,
+            full_obs,
+            kind,
+            mode,
+        } = how;
+        let mut changed = false;
+        let mut finals = Vec::new();
+        for (i, e) in self.envs.iter_mut().enumerate() {
+            let im = &mut self.img[i * len..(i + 1) * len];
+            if mode == Autoreset::NextStep && self.ended[i] {
+                e.reset(None);
+                self.rew[i] = 0.0;
+                self.term[i] = false;
+                self.trunc[i] = false;
+            } else {
+                let o = e.step(self.acts[i]);
+                self.rew[i] = o.reward;
+                self.term[i] = o.terminated;
+                self.trunc[i] = o.truncated;
+                if mode == Autoreset::SameStep && (o.terminated || o.truncated) {
+                    write_image(e, full_obs, im);
+                    finals.push((
+                        base + i,
+                        im.to_vec(),
+                        e.state.agent_dir,
+                        mission_key(kind, &e.state),
+                    ));
+                    e.reset(None);
+                }
+            }
+            self.ended[i] = mode != Autoreset::SameStep && (self.term[i] || self.trunc[i]);
+            write_image(e, full_obs, im);
+            self.dir[i] = e.state.agent_dir as i64;
+            let k = mission_key(kind, &e.state);
+            changed |= k != self.keys[i];
+            self.keys[i] = k;
+        }
+        (changed, finals)
+    }
+}
+
 #[pymethods]
 impl VecEnv {
-    /// `VecEnv(name, num_envs, variant="reference", full_obs=False, autoreset="next_step")`.
+    /// `VecEnv(name, num_envs, variant="reference", full_obs=False, autoreset="next_step",
+    /// num_threads=1)`. Each env is stepped on its own state only, so the results do not
+    /// depend on `num_threads`.
     #[new]
-    #[pyo3(signature = (name, num_envs, variant = "reference", full_obs = false, autoreset = "next_step"))]
+    #[pyo3(signature = (name, num_envs, variant = "reference", full_obs = false, autoreset = "next_step", num_threads = 1))]
     fn new(
         py: Python<'_>,
         name: &str,
@@ -122,6 +231,7 @@ impl VecEnv {
         variant: &str,
         full_obs: bool,
         autoreset: &str,
+        num_threads: usize,
     ) -> PyResult<Self> {
         let spec = super::spec_of(name, variant)?;
         if num_envs == 0 {
@@ -136,6 +246,23 @@ impl VecEnv {
                     "unknown autoreset mode '{x}': use next_step, same_step or disabled"
                 )))
             }
+        };
+        if num_threads == 0 {
+            return Err(PyValueError::new_err(
+                "num_threads is 0: use 1 (step in the calling thread) or more",
+            ));
+        }
+        let pool = if num_threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(num_threads)
+                    .build()
+                    .map_err(|e| {
+                        PyValueError::new_err(format!("num_threads {num_threads}: {e}"))
+                    })?,
+            )
+        } else {
+            None
         };
         let (iw, ih) = if full_obs { spec.grid_size() } else { (7, 7) };
         let envs: Vec<crate::envs::Env> =
@@ -161,6 +288,7 @@ impl VecEnv {
             missions: missions(py, spec.kind),
             mission_keys,
             mission_tuple: PyTuple::empty(py).unbind(),
+            pool,
         };
         v.refresh_missions(py, true)?;
         Ok(v)
@@ -273,45 +401,39 @@ impl VecEnv {
             rew_rw.as_slice_mut()?,
         );
         let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
-        let ended = &mut self.ended;
-        let keys = &mut self.mission_keys;
-        // SAME_STEP: (env, final image, final direction, final mission key).
-        type Final = (usize, Vec<u8>, u8, usize);
-        let (changed, finals): (bool, Vec<Final>) = py.detach(|| {
-            let mut changed = false;
-            let mut finals = Vec::new();
-            for i in 0..n {
-                let e = &mut envs[i];
-                let im = &mut img[i * len..(i + 1) * len];
-                if mode == Autoreset::NextStep && ended[i] {
-                    e.reset(None);
-                    rew[i] = 0.0;
-                    term[i] = false;
-                    trunc[i] = false;
-                } else {
-                    let o = e.step(parsed[i]);
-                    rew[i] = o.reward;
-                    term[i] = o.terminated;
-                    trunc[i] = o.truncated;
-                    if mode == Autoreset::SameStep && (o.terminated || o.truncated) {
-                        write_image(e, full_obs, im);
-                        finals.push((
-                            i,
-                            im.to_vec(),
-                            e.state.agent_dir,
-                            mission_key(kind, &e.state),
-                        ));
-                        e.reset(None);
-                    }
-                }
-                ended[i] = mode != Autoreset::SameStep && (term[i] || trunc[i]);
-                write_image(e, full_obs, im);
-                dir[i] = e.state.agent_dir as i64;
-                let k = mission_key(kind, &e.state);
-                changed |= k != keys[i];
-                keys[i] = k;
+        let chunk = Chunk {
+            envs,
+            img,
+            dir,
+            rew,
+            term,
+            trunc,
+            ended: &mut self.ended,
+            keys: &mut self.mission_keys,
+            acts: &parsed,
+        };
+        let how = How {
+            len,
+            full_obs,
+            kind,
+            mode,
+        };
+        let pool = self.pool.as_ref();
+        let (changed, finals) = py.detach(|| match pool {
+            None => chunk.step(0, how),
+            Some(pool) => {
+                let parts = chunk.split(n.div_ceil(pool.current_num_threads()), len);
+                let size = parts[0].envs.len();
+                let results: Vec<(bool, Vec<Final>)> = pool.install(|| {
+                    parts
+                        .into_par_iter()
+                        .enumerate()
+                        .map(|(j, c)| c.step(j * size, how))
+                        .collect()
+                });
+                let changed = results.iter().any(|r| r.0);
+                (changed, results.into_iter().flat_map(|r| r.1).collect())
             }
-            (changed, finals)
         });
         drop((img_rw, dir_rw, term_rw, trunc_rw, rew_rw));
         self.refresh_missions(py, changed)?;

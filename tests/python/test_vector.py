@@ -93,3 +93,17 @@ def test_seeds_as_a_list_and_full_observation():
     single = gym.make("rewardbias/MiniGrid-DoorKey-6x6-v0", fully_observed=True)
     assert np.array_equal(obs["image"][2], single.reset(seed=9)[0]["image"])
     assert np.array_equal(obs["image"][0], single.reset(seed=5)[0]["image"])
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_threads_do_not_change_results(mode):
+    n = 37
+    one = rewardbias.MiniGridVectorEnv("MiniGrid-RedBlueDoors-6x6-v0", num_envs=n, autoreset_mode=mode)
+    two = rewardbias.MiniGridVectorEnv("MiniGrid-RedBlueDoors-6x6-v0", num_envs=n, autoreset_mode=mode,
+                                       num_threads=3)
+    a, b = one.reset(seed=2), two.reset(seed=2)
+    assert np.array_equal(a[0]["image"], b[0]["image"])
+    rng = np.random.default_rng(5)
+    for t in range(300):
+        acts = rng.integers(0, 7, n)
+        assert_same(one.step(acts), two.step(acts), f"step {t}")

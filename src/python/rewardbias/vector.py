@@ -26,6 +26,8 @@ class MiniGridVectorEnv(VectorEnv):
 
     ``autoreset_mode`` is Gymnasium's (``NEXT_STEP`` by default, ``SAME_STEP``, ``DISABLED``).
     ``copy=False`` returns the env's own arrays, rewritten by the next call (faster).
+    ``num_threads > 1`` steps contiguous runs of envs on that many threads (the results are
+    the same: each env only touches its own state).
     Observations are ``{"image": uint8 (N, 7, 7, 3), "direction": int64 (N,), "mission":
     tuple of N str}``.
     """
@@ -39,11 +41,14 @@ class MiniGridVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         copy: bool = True,
         render_mode: str | None = None,
+        num_threads: int = 1,
     ) -> None:
         mode = AutoresetMode(autoreset_mode)
         if render_mode is not None:
             raise ValueError("the vector env does not render: use render_mode=None")
-        self._core = _core.VecEnv(env_id, num_envs, variant, fully_observed, _MODES[mode])
+        self._core = _core.VecEnv(
+            env_id, num_envs, variant, fully_observed, _MODES[mode], num_threads
+        )
         self.metadata = {"autoreset_mode": mode, "render_modes": []}
         self.render_mode = None
         self.num_envs = num_envs
