@@ -97,8 +97,6 @@ class MiniGridVectorEnv(VectorEnv):
                     f"`options['reset_mask']` must be a numpy bool array of shape ({self.num_envs},)"
                 )
             mask = [bool(x) for x in m]
-        if seed is not None:
-            self._np_random, self._np_random_seed = np.random.default_rng(seeds[0]), seeds[0]
         batch = self._core.reset([None if s is None else int(s) for s in seeds], mask, self.copy)
         obs, _, _, _, infos = self._pack(batch)
         return obs, infos
