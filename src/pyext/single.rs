@@ -194,6 +194,20 @@ impl Env {
             .into_pyobject(py)
     }
 
+    /// A copy that continues identically (state and RNG stream).
+    fn __copy__(&mut self, py: Python<'_>) -> Self {
+        Env {
+            env: Mutex::new(self.env_mut().clone()),
+            full_obs: self.full_obs,
+            missions: self.missions.iter().map(|m| m.clone_ref(py)).collect(),
+        }
+    }
+
+    /// The same as `__copy__`: the env holds no Python objects but its interned missions.
+    fn __deepcopy__(&mut self, py: Python<'_>, _memo: &Bound<'_, PyAny>) -> Self {
+        self.__copy__(py)
+    }
+
     /// The current observation.
     fn observation<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.current_obs(py)

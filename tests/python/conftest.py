@@ -15,7 +15,8 @@ CONFORMANCE = REPO.parent / "shared" / "conformance"
 
 def rewardbias_bin() -> Path:
     """The command-line tool the Python results are compared with (built by cargo)."""
-    p = Path(os.environ.get("REWARDBIAS_BIN", REPO / "target" / "release" / "rewardbias"))
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    p = Path(os.environ.get("REWARDBIAS_BIN", target / "release" / "rewardbias"))
     if not p.exists():
         pytest.fail(f"{p} is missing: run `cargo build --release` first (scripts/test-all does)")
     return p

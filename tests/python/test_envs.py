@@ -98,3 +98,20 @@ def test_set_state_rejects_bad_states_with_the_field_named():
     g.reset(seed=0)
     with pytest.raises(ValueError, match="needs target_pos"):
         g.set_state(**{**g.get_state(), "target_pos": None})
+
+
+def test_a_deep_copy_continues_identically():
+    import copy
+
+    env = gym.make("rewardbias/MiniGrid-GoToDoor-6x6-v0").unwrapped
+    env.reset(seed=4)
+    env.step(2)
+    twin = copy.deepcopy(env)
+    for _ in range(3):
+        env.step(1)
+    assert twin.step_count == 1 and env.step_count == 4
+    for _ in range(3):
+        twin.step(1)
+    for ep in range(20):
+        a, b = env.reset(), twin.reset()
+        assert np.array_equal(a[0]["image"], b[0]["image"]) and a[0]["mission"] == b[0]["mission"], ep
