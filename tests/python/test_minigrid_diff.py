@@ -6,6 +6,7 @@ continued)."""
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import gymnasium as gym
@@ -14,7 +15,11 @@ import pytest
 
 import rewardbias
 
-minigrid = pytest.importorskip("minigrid", reason="pip install minigrid==3.2.0 (scripts/test-all does)")
+if os.environ.get("REWARDBIAS_REQUIRE_MINIGRID"):
+    # scripts/test-all installs minigrid: there a missing one is a failure, not a skip.
+    import minigrid
+else:
+    minigrid = pytest.importorskip("minigrid", reason="pip install minigrid==3.2.0 (scripts/test-all does)")
 
 from conftest import assert_obs_equal, same_reward  # noqa: E402
 
