@@ -115,3 +115,15 @@ def test_a_deep_copy_continues_identically():
     for ep in range(20):
         a, b = env.reset(), twin.reset()
         assert np.array_equal(a[0]["image"], b[0]["image"]) and a[0]["mission"] == b[0]["mission"], ep
+
+
+def test_the_python_example_runs():
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    p = subprocess.run([sys.executable, str(REPO / "examples" / "python_quickstart.py")],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "vector env: (1024, 7, 7, 3)" in p.stdout
