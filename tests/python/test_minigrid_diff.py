@@ -46,6 +46,10 @@ def test_same_as_minigrid(task, fully_observed):
     if fully_observed:
         ref = FullyObsWrapper(ref)
     ours = gym.make(rewardbias.env_id(task), fully_observed=fully_observed)
+    assert list(ours.observation_space.keys()) == list(ref.observation_space.keys())
+    assert ours.observation_space["image"] == ref.observation_space["image"]
+    assert ours.observation_space["direction"] == ref.observation_space["direction"]
+    assert ours.action_space == ref.action_space
     rng = np.random.default_rng(20261215 + len(task) + fully_observed)
     episodes = EPISODES if not fully_observed else EPISODES // 4
     steps = 0
