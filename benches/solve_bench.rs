@@ -7,6 +7,7 @@ mod common;
 use std::time::Instant;
 
 use num_rational::BigRational;
+use rewardbias::rational::Gamma;
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::{analyse, solve, Method, TerminalValues};
 
@@ -18,6 +19,7 @@ fn main() {
         .map_or("99/100".to_string(), |s| s.clone())
         .parse()
         .unwrap();
+    let gamma = Gamma::new(gamma).expect("gamma in (0, 1)");
     let base = common::grid_world(side, side, 3, false);
     many_small(&gamma);
     println!("states: {}, gamma = {gamma}", base.n_states);
@@ -45,7 +47,7 @@ fn main() {
 }
 
 /// Many small components (MiniGrid's one-component-per-layout shape), solved with solve_many.
-fn many_small(gamma: &BigRational) {
+fn many_small(gamma: &Gamma) {
     use rewardbias::solve::solve_many;
     let comps: Vec<_> = (0..1000)
         .map(|i| common::grid_world(6 + i % 3, 6, 2 + i % 3, i % 2 == 0))

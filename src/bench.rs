@@ -94,3 +94,24 @@ pub fn run(specs: &[EnvSpec], seconds: f64, mut progress: impl FnMut(&BenchRow))
     }
     rows
 }
+
+/// The header line of `--format table`.
+pub fn table_header() -> String {
+    format!(
+        "{:<30} {:<9} {:<6} {:>14} {:>14}",
+        "env", "variant", "encode", "steps/s", "resets/s"
+    )
+}
+
+/// One line of `--format table`.
+pub fn table_row(r: &BenchRow) -> String {
+    format!(
+        "{:<30} {:<9} {:<6} {:>14.0} {:>14.0}",
+        r.env, r.variant, r.encode, r.steps_per_sec, r.resets_per_sec
+    )
+}
+
+/// `--format json`: the rows as a JSON list.
+pub fn json(rows: &[BenchRow]) -> String {
+    serde_json::to_string_pretty(rows).expect("rows serialise")
+}

@@ -34,6 +34,7 @@ pub mod error;
 pub mod experiments;
 pub mod gail;
 pub mod mdp;
+pub mod rational;
 pub mod rewards;
 pub mod solve;
 pub mod verify;

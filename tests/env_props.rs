@@ -36,60 +36,11 @@ fn config(cases: u32) -> ProptestConfig {
     }
 }
 
-/// The reference's `gen_obs` image, transcribed from `minigrid.md` §5 without any of the fast
-/// path's tricks: the 7x7 window (cells outside the grid are walls), `process_vis` with its
-/// two passes per row, then the carried object (or empty) in the agent's cell.
+/// The reference's `gen_obs` image: the library's direct transcription of `minigrid.md` §5
+/// (the same oracle `envs::obs`'s unit tests use), without any of the fast path's tricks.
 fn reference_image(s: &EnvState, see_through_walls: bool) -> [u8; OBS_LEN] {
-    let (fx, fy) = DIR_TO_VEC[s.agent_dir as usize];
-    let (rx, ry) = (-fy, fx);
-    let (ax, ay) = (s.agent_pos.0 as i32, s.agent_pos.1 as i32);
-    let mut cells = [[Cell::UNSEEN; VIEW]; VIEW]; // [vx][vy]
-    for (vx, col) in cells.iter_mut().enumerate() {
-        for (vy, c) in col.iter_mut().enumerate() {
-            let (ahead, side) = (6 - vy as i32, vx as i32 - 3);
-            *c = s
-                .grid
-                .get_or_wall(ax + fx * ahead + rx * side, ay + fy * ahead + ry * side);
-        }
-    }
-    let mut mask = [[see_through_walls; VIEW]; VIEW];
-    if !see_through_walls {
-        mask[3][6] = true;
-        for j in (0..VIEW).rev() {
-            for i in 0..VIEW - 1 {
-                if !mask[i][j] || !cells[i][j].see_behind() {
-                    continue;
-                }
-                mask[i + 1][j] = true;
-                if j > 0 {
-                    mask[i + 1][j - 1] = true;
-                    mask[i][j - 1] = true;
-                }
-            }
-            for i in (1..VIEW).rev() {
-                if !mask[i][j] || !cells[i][j].see_behind() {
-                    continue;
-                }
-                mask[i - 1][j] = true;
-                if j > 0 {
-                    mask[i - 1][j - 1] = true;
-                    mask[i][j - 1] = true;
-                }
-            }
-        }
-    }
-    cells[3][6] = s.carrying.unwrap_or(Cell::EMPTY);
     let mut out = [0u8; OBS_LEN];
-    for vx in 0..VIEW {
-        for vy in 0..VIEW {
-            let c = if mask[vx][vy] {
-                cells[vx][vy]
-            } else {
-                Cell::UNSEEN
-            };
-            out[(vx * VIEW + vy) * 3..][..3].copy_from_slice(&c.encode());
-        }
-    }
+    rewardbias::envs::obs::scalar::egocentric(s, see_through_walls, &mut out);
     out
 }
 

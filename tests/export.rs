@@ -27,7 +27,7 @@ fn export(env: &str, extra: &[&str]) -> String {
 }
 
 fn parse_q(s: &str) -> BigRational {
-    rewardbias::verify::parse_rational(s).unwrap_or_else(|| panic!("not a rational: {s}"))
+    rewardbias::rational::parse(s).unwrap_or_else(|| panic!("not a rational: {s}"))
 }
 
 #[test]

@@ -3,7 +3,8 @@
 
 use rewardbias::envs::{EnvKind, Variant};
 use rewardbias::error::Error;
-use rewardbias::gail::minigrid::{self, output, RunOutput, RunSpec};
+use rewardbias::experiments::run_files as output;
+use rewardbias::gail::minigrid::{self, RunOutput, RunSpec};
 use rewardbias::gail::{GailConfig, UpdateStats};
 use rewardbias::rewards::RewardFn;
 
@@ -80,7 +81,7 @@ fn outputs_have_the_documented_shape() {
     assert_eq!(out.evals[1].returns.len(), 30);
 
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("learn_run_out");
-    output::write_run(&dir, &spec, &out).unwrap();
+    output::write_train_run(&dir, &spec, &out).unwrap();
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
     let curve = read("curve.csv");
     let header: Vec<&str> = curve.lines().next().unwrap().split(',').collect();

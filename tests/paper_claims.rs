@@ -8,6 +8,7 @@ use common::{corridor, prop_config, q, with_oracle, Detour};
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 use proptest::prelude::*;
+use rewardbias::rational::Gamma;
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::thresholds::beats_golden;
 use rewardbias::solve::{
@@ -61,7 +62,7 @@ fn corridor_terminate(p: usize) -> DetMdp {
 fn value_and_success(m: &DetMdp, gamma: &BigRational) -> (BigRational, bool, bool) {
     let sol = solve(
         m,
-        gamma,
+        &Gamma::new(gamma.clone()).unwrap(),
         &TerminalValues::zero(),
         Method::ExactPolicyCertificate,
     )

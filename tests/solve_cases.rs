@@ -6,12 +6,14 @@ mod common;
 use common::q;
 use num_bigint::BigInt;
 use num_rational::BigRational;
+use rewardbias::rational::Gamma;
 use rewardbias::solve::{
     analyse, solve, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues,
 };
 
 fn exact(m: &DetMdp, gamma: &BigRational, term: &TerminalValues) -> rewardbias::solve::Solution {
-    solve(m, gamma, term, Method::ExactPolicyCertificate).unwrap()
+    let gamma = Gamma::new(gamma.clone()).unwrap();
+    solve(m, &gamma, term, Method::ExactPolicyCertificate).unwrap()
 }
 
 /// Two ways to succeed whose rewards differ by 1e-20: only the better one is optimal.
@@ -37,7 +39,7 @@ fn gap_below_float_resolution() {
     // The float method cannot tell them apart and reports both as (near-)optimal.
     let fl = solve(
         &m,
-        &q(99, 100),
+        &Gamma::new(q(99, 100)).unwrap(),
         &TerminalValues::zero(),
         Method::FloatPolicyIteration,
     )

@@ -6,13 +6,14 @@ use common::{arb_mdp, prop_config, q};
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 use proptest::prelude::*;
+use rewardbias::rational::Gamma;
 use rewardbias::solve::{
     analyse, check_certificate, exact_eval, solve, solve_many, trajectory, trajectory_return,
     CertificateViolation, DetMdp, End, Guarantee, Method, Next, Outcome, TerminalKind,
     TerminalValues,
 };
 
-fn arb_gamma() -> impl Strategy<Value = BigRational> {
+fn arb_gamma() -> impl Strategy<Value = Gamma> {
     prop_oneof![
         Just(q(1, 2)),
         Just(q(9, 10)),
@@ -22,6 +23,7 @@ fn arb_gamma() -> impl Strategy<Value = BigRational> {
         Just(q(999, 1000)),
         (1i64..100).prop_map(|k| q(k, 100)),
     ]
+    .prop_map(|g| Gamma::new(g).unwrap())
 }
 
 fn arb_terminal() -> impl Strategy<Value = TerminalValues> {
@@ -229,7 +231,7 @@ fn thread_count_independence() {
     let mdps: Vec<DetMdp> = (0..40)
         .map(|_| arb_mdp(60, 7).new_tree(&mut runner).unwrap().current())
         .collect();
-    let gamma = q(99, 100);
+    let gamma = Gamma::new(q(99, 100)).unwrap();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -267,20 +269,15 @@ fn thread_count_independence() {
 fn bad_input_is_an_error() {
     let m = common::corridor(3, common::Detour::Stay);
     for g in [q(0, 1), q(1, 1), q(-1, 2), q(3, 2)] {
-        let e = solve(
-            &m,
-            &g,
-            &TerminalValues::zero(),
-            Method::ExactPolicyCertificate,
-        )
-        .unwrap_err();
+        let e = Gamma::new(g).unwrap_err();
         assert!(e.to_string().contains("strictly between 0 and 1"), "{e}");
     }
+    let half = Gamma::new(q(1, 2)).unwrap();
     let mut bad = m.clone();
     bad.next[1] = Next::State(7);
     assert!(solve(
         &bad,
-        &q(1, 2),
+        &half,
         &TerminalValues::zero(),
         Method::ExactPolicyCertificate
     )
@@ -289,7 +286,7 @@ fn bad_input_is_an_error() {
     bad.reward[0] = 5;
     assert!(solve(
         &bad,
-        &q(1, 2),
+        &half,
         &TerminalValues::zero(),
         Method::ExactPolicyCertificate
     )

@@ -3,7 +3,6 @@
 
 use std::process::{Command, Output};
 
-use num_rational::BigRational;
 use rewardbias::envs::EnvKind;
 use rewardbias::rewards::RewardFn;
 use rewardbias::verify::{self, claims, claims::Verdict, Options};
@@ -15,9 +14,7 @@ fn rb(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
-fn q(n: i64, d: i64) -> BigRational {
-    BigRational::new(n.into(), d.into())
-}
+use rewardbias::rational::{q, Gamma};
 
 #[test]
 fn json_has_the_documented_fields() {
@@ -121,15 +118,15 @@ fn bad_env_reward_and_eps_are_errors_with_exit_code_2() {
 
 #[test]
 fn gamma_decimal_is_read_exactly() {
-    assert_eq!(verify::parse_rational("0.99"), Some(q(99, 100)));
-    assert_eq!(verify::parse_rational("99/100"), Some(q(99, 100)));
-    assert_eq!(verify::parse_rational(".5"), Some(q(1, 2)));
-    assert_eq!(verify::parse_rational("NaN"), None);
-    assert_eq!(verify::parse_rational("1e-3"), None);
+    assert_eq!(rewardbias::rational::parse("0.99"), Some(q(99, 100)));
+    assert_eq!(rewardbias::rational::parse("99/100"), Some(q(99, 100)));
+    assert_eq!(rewardbias::rational::parse(".5"), Some(q(1, 2)));
+    assert_eq!(rewardbias::rational::parse("NaN"), None);
+    assert_eq!(rewardbias::rational::parse("1e-3"), None);
 }
 
 fn opts(env: EnvKind) -> Options {
-    let mut o = Options::new(q(99, 100));
+    let mut o = Options::new(Gamma::new(q(99, 100)).unwrap());
     o.envs = vec![env];
     o
 }
@@ -175,8 +172,8 @@ fn claim2_neutral_loops_on_the_real_mdps() {
         assert_eq!(w.end, "loop");
         assert!(w.cycle_start.is_some());
         let (wr, er) = (
-            verify::parse_rational(w.witness_return_exact.as_ref().unwrap()).unwrap(),
-            verify::parse_rational(w.expert_return_exact.as_ref().unwrap()).unwrap(),
+            rewardbias::rational::parse(w.witness_return_exact.as_ref().unwrap()).unwrap(),
+            rewardbias::rational::parse(w.expert_return_exact.as_ref().unwrap()).unwrap(),
         );
         assert!(wr > er, "the loop's exact return beats the expert's");
     }

@@ -855,9 +855,10 @@ pub fn full_grid(s: &EnvState) -> Vec<u8> {
     out
 }
 
-/// The direct transcription of the reference, kept to check the fast path against.
-#[cfg(test)]
-mod scalar {
+/// The direct transcription of the reference's `gen_obs` (no fast-path tricks), the oracle
+/// both the unit tests here and `tests/env_props.rs` check the fast path against.
+#[doc(hidden)]
+pub mod scalar {
     use super::super::grid::{Cell, DIR_TO_VEC};
     use super::super::EnvState;
     use super::{OBS_LEN, VIEW};
@@ -911,6 +912,8 @@ mod scalar {
         mask
     }
 
+    /// The image of `s`: the 7x7 window, `process_vis` (unless `see_through_walls`), then
+    /// the carried object (or empty) in the agent's cell.
     pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]) {
         let mut cells = window(s);
         let mask = if see_through_walls {

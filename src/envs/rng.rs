@@ -112,6 +112,15 @@ impl NumpyRng {
     }
 }
 
+/// SplitMix64's output function (Steele, Lea and Flood 2014): a bijective 64-bit mixer that
+/// turns structured inputs (a seed and an index) into well-spread seeds.
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

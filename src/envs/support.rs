@@ -162,3 +162,82 @@ pub fn count(spec: EnvSpec) -> usize {
     for_each_initial_state(spec, |_| n += 1);
     n
 }
+
+/// A state as `states` lists it and as witnesses show it: the grid (`[type, colour, state]`
+/// per cell, column-major as `encode_xy`), the agent's pose and the mission.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StateRecord {
+    /// `grid[x][y]` = the cell's `[type, colour, state]`.
+    pub grid: Vec<Vec<[u8; 3]>>,
+    /// `[x, y]`.
+    pub agent_pos: Pos,
+    /// 0 = east, 1 = south, 2 = west, 3 = north.
+    pub agent_dir: u8,
+    /// The mission text.
+    pub mission: String,
+}
+
+impl StateRecord {
+    /// The record of `s`, a state of a task of `kind`.
+    pub fn of(kind: super::EnvKind, s: &EnvState) -> StateRecord {
+        StateRecord {
+            grid: s.grid.encode_xy(),
+            agent_pos: s.agent_pos,
+            agent_dir: s.agent_dir,
+            mission: s.mission(kind),
+        }
+    }
+}
+
+/// How [`write_initial_states`] lists the states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ListFormat {
+    /// One JSON object a line: the [`StateRecord`] fields, then `p` (`"1/N"`).
+    Jsonl,
+    /// `grid,agent_x,agent_y,agent_dir,mission,p` with a header; the grid is a JSON string.
+    Csv,
+}
+
+/// Writes every initial state of `spec` with its exact probability, one a line, streamed.
+pub fn write_initial_states(
+    spec: EnvSpec,
+    format: ListFormat,
+    out: &mut impl std::io::Write,
+) -> std::io::Result<()> {
+    #[derive(serde::Serialize)]
+    struct Line {
+        #[serde(flatten)]
+        state: StateRecord,
+        p: String,
+    }
+    if format == ListFormat::Csv {
+        writeln!(out, "grid,agent_x,agent_y,agent_dir,mission,p")?;
+    }
+    let mut res = Ok(());
+    for_each_initial_state(spec, |s| {
+        if res.is_err() {
+            return;
+        }
+        let p = format!("1/{}", s.denominator);
+        let rec = StateRecord::of(spec.kind, &s.state);
+        res = match format {
+            ListFormat::Jsonl => {
+                let line =
+                    serde_json::to_string(&Line { state: rec, p }).expect("a state serialises");
+                writeln!(out, "{line}")
+            }
+            ListFormat::Csv => {
+                let g = serde_json::to_string(&rec.grid).expect("a grid serialises");
+                let (x, y) = rec.agent_pos;
+                writeln!(
+                    out,
+                    "\"{}\",{x},{y},{},{},{p}",
+                    g.replace('"', "\"\""),
+                    rec.agent_dir,
+                    rec.mission
+                )
+            }
+        };
+    });
+    res
+}

@@ -4,18 +4,18 @@
 //! [`mod@reproduce`] (every run, in parallel, atomic, resumable, shardable), [`mod@report`] (RESULTS.md
 //! and the plots from the files alone), [`stats`] (mean ± std and the Wilson interval).
 //!
-//! # The output directory
+//! # The output directory ([`run_files`] owns every name and row type below)
 //! ```text
 //! DIR/
 //!   scenario.toml                 copy of the scenario the results belong to (reproduce refuses
 //!                                 a DIR holding another one unless --force)
-//!   summary.csv                   one row per run of the grid, grid order (rows::SummaryRow),
+//!   summary.csv                   one row per run of the grid, grid order (run_files::SummaryRow),
 //!                                 rewritten after every finished run
 //!   runs/<env>/<reward>/seed<S>/  one directory per run (<reward> = row name, e.g. env-reward)
 //!     curve.csv                   one row per PPO update: gail::UpdateStats without `fps`
-//!     eval.csv                    rows::EvalRow: the `protocol` and `large` evaluations
-//!     timing.csv                  rows::TimingRow: fps and seconds (machine-dependent)
-//!     done.json                   rows::RunRecord, written last: the completion marker
+//!     eval.csv                    run_files::EvalRow: the `protocol` and `large` evaluations
+//!     timing.csv                  run_files::TimingRow: fps and seconds (machine-dependent)
+//!     done.json                   run_files::RunRecord, written last: the completion marker
 //!   verify.csv                    you add: rewardbias verify --format csv > DIR/verify.csv
 //!   claims.json                   you add: rewardbias claims --format json -o DIR/claims.json
 //!   plots/<env>.svg               written by report
@@ -28,7 +28,7 @@ pub mod fake;
 pub mod plots;
 pub mod report;
 pub mod reproduce;
-pub mod rows;
+pub mod run_files;
 pub mod scenario;
 pub mod stats;
 

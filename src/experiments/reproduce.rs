@@ -16,29 +16,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use super::export::csv;
-use super::rows::{EvalRow, RunRecord, SummaryRow, TimingRow};
+use super::run_files::{self, files, RunRecord, SummaryRow, TimingRow};
 use super::scenario::{first_difference, RunKey, Scenario, Shard};
-use super::stats;
 use crate::error::{Error, Result};
 use crate::gail::minigrid::{RunOutput, RunSpec};
-use crate::gail::{Evaluation, UpdateStats};
-
-/// File names inside a run directory and the output directory.
-pub mod files {
-    /// The learning curve (one row per PPO update, no machine-dependent column).
-    pub const CURVE: &str = "curve.csv";
-    /// The final evaluations.
-    pub const EVAL: &str = "eval.csv";
-    /// Machine-dependent speed and time.
-    pub const TIMING: &str = "timing.csv";
-    /// The completion marker, written last.
-    pub const DONE: &str = "done.json";
-    /// One row per run of the grid.
-    pub const SUMMARY: &str = "summary.csv";
-    /// The copy of the scenario the directory belongs to.
-    pub const SCENARIO: &str = "scenario.toml";
-}
+use crate::gail::UpdateStats;
 
 /// What `reproduce` was asked to do (the resolved command line).
 #[derive(Clone, Debug)]
@@ -79,6 +61,32 @@ pub struct Outcome {
     pub done: usize,
 }
 
+impl Outcome {
+    /// The summary `rewardbias reproduce` prints on stderr, with the next command once the
+    /// grid is complete.
+    pub fn describe(&self, opts: &ReproduceOptions) -> String {
+        let mut s = format!(
+            "reproduce: shard {} has {} of the grid's {} runs: ran {}, skipped {} finished (of the ran, {} redone after an interruption or change); {} of {} runs of the grid are finished; summary in {}",
+            opts.shard,
+            self.in_shard,
+            self.grid,
+            self.ran,
+            self.skipped,
+            self.redone,
+            self.done,
+            self.grid,
+            opts.out.join(files::SUMMARY).display()
+        );
+        if self.done == self.grid {
+            s.push_str(&format!(
+                "\nnext: rewardbias report {} -o RESULTS.md",
+                opts.out.display()
+            ));
+        }
+        s
+    }
+}
+
 /// The learner: one run, calling the callback after every PPO update.
 pub type Runner<'a> =
     dyn Fn(&RunSpec, &mut dyn FnMut(&UpdateStats)) -> Result<RunOutput> + Sync + 'a;
@@ -110,7 +118,7 @@ pub fn reproduce_with(
     let grid = scenario.runs();
     let records: Vec<RunRecord> = grid
         .iter()
-        .map(|k| record(&scenario, k, runner_name))
+        .map(|k| RunRecord::new(runner_name, k, &scenario.spec(k)))
         .collect();
     let states: Vec<RunState> = grid
         .iter()
@@ -155,7 +163,7 @@ pub fn reproduce_with(
             _ => SummaryRow::pending(k.env.short_name(), k.row.name(), k.seed),
         })
         .collect();
-    write_summary(out, &summary)?;
+    run_files::write_summary(out, &summary)?;
 
     // Longest runs first, so that the last minutes are not one long run on one core.
     let mut todo: Vec<usize> = in_shard
@@ -207,7 +215,7 @@ pub fn reproduce_with(
                         Ok(row) => {
                             let mut sum = summary_lock.lock().expect("no poisoning");
                             sum[i] = row;
-                            let w = write_summary(out, &sum);
+                            let w = run_files::write_summary(out, &sum);
                             drop(sum);
                             let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
                             bar.set_message(format!("runs {n}/{}", todo.len()));
@@ -296,43 +304,14 @@ enum RunState {
     Absent,
 }
 
-fn record(s: &Scenario, k: &RunKey, runner: &str) -> RunRecord {
-    let spec = s.spec(k);
-    RunRecord {
-        runner: runner.to_string(),
-        env: k.env.short_name().to_string(),
-        variant: spec.variant.name().to_string(),
-        reward: k.row.name().to_string(),
-        seed: k.seed,
-        demo_episodes: spec.demo_episodes,
-        eval_episodes: spec.eval_episodes,
-        config: spec.config,
-    }
-}
-
-fn marker_text(r: &RunRecord) -> String {
-    serde_json::to_string_pretty(r).expect("a record serialises") + "\n"
-}
-
 fn run_state(out: &Path, key: &RunKey, rec: &RunRecord) -> RunState {
     let dir = out.join(key.rel_dir());
     if !dir.exists() {
         return RunState::Absent;
     }
-    let marker = std::fs::read_to_string(dir.join(files::DONE)).ok();
-    let ok = marker
-        .and_then(|m| serde_json::from_str::<RunRecord>(&m).ok())
-        .is_some_and(|m| &m == rec);
-    if !ok {
-        return RunState::Partial;
-    }
-    let read = |f: &str| std::fs::read_to_string(dir.join(f)).ok();
-    match (read(files::CURVE), read(files::EVAL)) {
-        (Some(c), Some(e)) => match summary_row(key, &c, &e, &dir) {
-            Ok(row) => RunState::Done(row),
-            Err(_) => RunState::Partial,
-        },
-        _ => RunState::Partial,
+    match run_files::finished_run(&dir, key, rec) {
+        Some(row) => RunState::Done(row),
+        None => RunState::Partial,
     }
 }
 
@@ -348,14 +327,7 @@ fn execute(
     on_frames: &(dyn Fn(u64) + Sync),
 ) -> Result<SummaryRow> {
     let dir = out.join(key.rel_dir());
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    // The marker goes first: from here on the directory is an unfinished run.
-    match std::fs::remove_file(dir.join(files::DONE)) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(Error::io(dir.join(files::DONE), e)),
-    }
-    remove_temp_files(&dir);
+    run_files::begin_reproduced_run(&dir)?;
 
     let start = Instant::now();
     let mut last = 0u64;
@@ -384,13 +356,6 @@ fn execute(
             spec.eval_episodes.len()
         )));
     }
-    let curve_text = csv::curve(&output.curve);
-    let evals: Vec<EvalRow> = ["protocol", "large"]
-        .iter()
-        .zip(&output.evals)
-        .map(|(name, e)| eval_row(name, e))
-        .collect();
-    let eval_text = csv::rows(&evals);
     let lastu = output.curve.last().expect("checked non-empty");
     let timing = TimingRow {
         updates: lastu.update,
@@ -404,89 +369,7 @@ fn execute(
         wall_seconds: wall,
         threads: pool.current_num_threads(),
     };
-    csv::write(&dir.join(files::CURVE), &curve_text)?;
-    csv::write(&dir.join(files::EVAL), &eval_text)?;
-    csv::write(&dir.join(files::TIMING), &csv::rows(&[timing]))?;
-    let row = summary_row(key, &curve_text, &eval_text, &dir)?;
-    csv::write(&dir.join(files::DONE), &marker_text(rec))?;
-    Ok(row)
-}
-
-fn remove_temp_files(dir: &Path) {
-    if let Ok(entries) = std::fs::read_dir(dir) {
-        for e in entries.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') && name.ends_with(".tmp") {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-}
-
-/// The `eval.csv` row of one evaluation.
-pub fn eval_row(name: &str, e: &Evaluation) -> EvalRow {
-    let n = e.returns.len().max(1) as f64;
-    let mean = e.returns.iter().sum::<f64>() / n;
-    let var = e
-        .returns
-        .iter()
-        .map(|r| (r - mean) * (r - mean))
-        .sum::<f64>()
-        / n;
-    EvalRow {
-        eval: name.to_string(),
-        episodes: e.episodes,
-        successes: e.successes,
-        success_rate: e.success_rate,
-        mean_return: e.mean_return,
-        std_return: var.sqrt(),
-    }
-}
-
-/// The summary row of a finished run, from the text of its `curve.csv` and `eval.csv`.
-pub fn summary_row(key: &RunKey, curve: &str, eval: &str, dir: &Path) -> Result<SummaryRow> {
-    let eval_path = dir.join(files::EVAL);
-    let curve_path = dir.join(files::CURVE);
-    let evals: Vec<EvalRow> = csv::read_rows(eval, &eval_path)?;
-    let find = |name: &str| {
-        evals.iter().find(|e| e.eval == name).ok_or_else(|| Error::Malformed {
-            path: eval_path.clone(),
-            line: 1,
-            field: "eval".into(),
-            message: format!("no `{name}` evaluation row: rerun this run (delete its done.json, then --resume)"),
-        })
-    };
-    let (p, l) = (find("protocol")?, find("large")?);
-    let t = csv::Table::parse(curve, &curve_path)?;
-    let last = t.records().last().ok_or_else(|| Error::Malformed {
-        path: curve_path.clone(),
-        line: 1,
-        field: "(rows)".into(),
-        message: "no update rows: rerun this run (delete its done.json, then --resume)".into(),
-    })?;
-    let col = |name: &str| -> Result<&str> { Ok(&last[t.column(name, &curve_path)?]) };
-    let wil = stats::wilson(l.successes, l.episodes, stats::Z95);
-    let mut row = SummaryRow::pending(key.env.short_name(), key.row.name(), key.seed);
-    row.status = "done".into();
-    row.frames = col("frames")?.parse().ok();
-    row.updates = col("update")?.parse().ok();
-    row.protocol_episodes = Some(p.episodes);
-    row.protocol_successes = Some(p.successes);
-    row.protocol_rate = Some(p.success_rate);
-    row.large_episodes = Some(l.episodes);
-    row.large_successes = Some(l.successes);
-    row.large_rate = Some(l.success_rate);
-    row.large_wilson_lo = wil.map(|w| w.0);
-    row.large_wilson_hi = wil.map(|w| w.1);
-    row.large_mean_return = Some(l.mean_return);
-    row.final_train_success_rate = csv::opt_f64(col("success_rate")?);
-    row.final_d_expert = csv::opt_f64(col("d_expert")?);
-    row.final_d_learner = csv::opt_f64(col("d_learner")?);
-    Ok(row)
-}
-
-fn write_summary(out: &Path, rows: &[SummaryRow]) -> Result<()> {
-    csv::write(&out.join(files::SUMMARY), &csv::rows(rows))
+    run_files::finish_reproduced_run(&dir, key, &output, &timing, rec)
 }
 
 fn progress_bar(show: bool, frames: u64, runs: usize) -> indicatif::ProgressBar {

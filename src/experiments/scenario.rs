@@ -26,6 +26,26 @@
 //! Unknown keys anywhere are errors. The grid is rows x envs x seeds in that nesting order
 //! (rows as listed, envs in [`EnvKind::ALL`] order, seeds as listed): [`Scenario::runs`].
 
+/// The scenario format and the output directory in brief: `rewardbias reproduce --help`.
+pub const HELP: &str = "\
+Scenario file (TOML; unknown keys are errors; full example: scenarios/table1.toml):
+  name = \"table1\"                   id, cited in RESULTS.md
+  variant = \"paper\"                 env rules: paper (default) or reference
+  seeds = [1, 2, 4]                 seeds of every env without its own
+  rewards = [\"positive\", ..., \"env-reward\"]   rows in table order; env-reward = PPO baseline
+  demo_episodes = 1000              expert episodes
+  eval_episodes = [20, 1000]        per seed: [the paper's protocol, the large evaluation]
+  [envs.<env>]                      empty, doorkey, distshift1, gotodoor, redbluedoors
+  frames = 200000                   frame budget (required); seeds = [..] optional;
+                                    num_steps = N optional (protocol: RedBlueDoors 4096)
+  [train]                           the learner's hyperparameters, one set for all runs:
+                                    the fields of gail::GailConfig except frames; missing
+                                    keys take protocol section 4's defaults
+Output directory: DIR/scenario.toml (copy), DIR/summary.csv (one row per run),
+DIR/runs/<env>/<reward>/seed<S>/{curve.csv, eval.csv, timing.csv, done.json}.
+Split the grid over machines with --shard 1/3, 2/3, 3/3; gather the runs/ trees into one
+DIR and run `reproduce --resume` there once to rebuild summary.csv.";
+
 use std::collections::BTreeMap;
 use std::fmt;
 use std::ops::Range;

@@ -6,7 +6,8 @@
 //! - [`features`]: the one feature map of every env and reward row ([`FeatureMap`]).
 //! - [`demos`]: the exact shortest-path expert, its JSONL file format, and [`Demos`].
 //! - [`MiniGridEnv`]: a MiniGrid env as a [`LearnEnv`].
-//! - [`run`]: one training run and its final evaluations; [`output`]: its files.
+//! - [`run`]: one training run and its final evaluations (its files are written by
+//!   `experiments::run_files`).
 //!
 //! # Feature map, measured
 //! One definition ([`features`]: base one-hot, egocentric objects x phase, pose x phase,
@@ -71,7 +72,6 @@
 
 pub mod demos;
 pub mod features;
-pub mod output;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -125,6 +125,22 @@ pub fn paper_frames(kind: EnvKind) -> u64 {
     }
 }
 
+/// Puts protocol §4's per-task budget into `config` where the caller did not choose one:
+/// [`paper_frames`] unless `frames_given`, [`paper_num_steps`] unless `num_steps_given`.
+pub fn apply_paper_budget(
+    config: &mut GailConfig,
+    kind: EnvKind,
+    frames_given: bool,
+    num_steps_given: bool,
+) {
+    if !frames_given {
+        config.frames = paper_frames(kind);
+    }
+    if !num_steps_given {
+        config.num_steps = paper_num_steps(kind);
+    }
+}
+
 /// The paper's steps per env per rollout (protocol §4): 2048, RedBlueDoors 4096 (8 envs, so
 /// 16384 and 32768 samples per update).
 pub fn paper_num_steps(kind: EnvKind) -> usize {
@@ -158,14 +174,8 @@ impl SeedUse {
 /// `splitmix64(splitmix64(seed) ^ (k + 1) * 0xE7A1_5EED_0000_0001)`, unrelated to the
 /// training streams (which seed ChaCha8 with `seed` itself).
 pub fn eval_seed(seed: u64, k: usize) -> u64 {
+    use crate::envs::rng::splitmix64;
     splitmix64(splitmix64(seed) ^ (k as u64 + 1).wrapping_mul(0xE7A1_5EED_0000_0001))
-}
-
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 impl RunSpec {

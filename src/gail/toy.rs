@@ -27,13 +27,6 @@ pub struct ToyGrid {
     steps: u32,
 }
 
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 impl ToyGrid {
     /// A `width` x `height` grid (width >= 2) with `filler_active` distractor features, each
     /// drawn from its own block of `filler_block` indices.
@@ -105,7 +98,8 @@ impl ToyGrid {
         let mut out = vec![c];
         let base = self.width * self.height;
         for k in 0..self.filler_active {
-            let h = splitmix64(u64::from(c) << 32 | u64::from(k)) % u64::from(self.filler_block);
+            let h = crate::envs::rng::splitmix64(u64::from(c) << 32 | u64::from(k))
+                % u64::from(self.filler_block);
             out.push(base + k * self.filler_block + h as u32);
         }
         out
@@ -120,7 +114,7 @@ impl LearnEnv for ToyGrid {
     fn reset(&mut self, seed: u64) {
         // Cells 1..w-1 of row 0 and every cell of the lower rows: all but lava and goal.
         let n_start = self.width * self.height - 2;
-        let k = (splitmix64(seed) % u64::from(n_start)) as u32 + 1;
+        let k = (crate::envs::rng::splitmix64(seed) % u64::from(n_start)) as u32 + 1;
         let c = if k >= self.width - 1 { k + 1 } else { k };
         self.pos = (c % self.width, c / self.width);
         self.steps = 0;

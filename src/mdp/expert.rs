@@ -10,10 +10,10 @@
 //! # Complexity
 //! O(|S| · |A|) time and space.
 
-use std::collections::{HashMap, VecDeque};
-use std::hash::{BuildHasherDefault, Hasher};
+use std::collections::VecDeque;
+use std::ops::ControlFlow;
 
-use super::Transition;
+use super::{reachable, Transition};
 use crate::envs::{Action, Env, EnvSpec, EnvState};
 
 /// Distances to success and, per state, the bitmask of actions on a shortest path.
@@ -85,7 +85,8 @@ pub fn shortest_paths(n: usize, next: &[Transition]) -> (Vec<u32>, Vec<u8>) {
 /// bit of [`super::Component::shortest`]), because that greedy choice is lexicographic
 /// minimisation one step at a time.
 ///
-/// Method: breadth-first search forward from `start` over the states reachable in its layout,
+/// Method: breadth-first search ([`reachable::explore`]) forward from `start` over the states
+/// reachable in its layout,
 /// expanding each state's actions in index order and stopping at the first success
 /// transition. Nodes of each BFS level are dequeued in lexicographic order of their smallest
 /// path (by induction: level k+1 is discovered from level k in order, actions in order), so
@@ -96,50 +97,33 @@ pub fn shortest_paths(n: usize, next: &[Transition]) -> (Vec<u32>, Vec<u8>) {
 /// # Complexity
 /// O(|S_reach| · |A|) steps and hashes of the layout's reachable states, in the worst case.
 pub fn shortest_actions(spec: EnvSpec, start: &EnvState) -> Option<Vec<Action>> {
-    let mut root = start.clone();
-    root.step_count = 0;
-    let mut key = Vec::new();
-    state_key(&root, &mut key);
-    let mut seen: FxMap<Vec<u8>, ()> = FxMap::default();
-    seen.insert(key.clone(), ());
-    let mut states = vec![root];
     // parent[i] = (predecessor id, action index); the root's entry is unused.
     let mut parent: Vec<(u32, u8)> = vec![(u32::MAX, 0)];
-    let path_to = |parent: &[(u32, u8)], mut i: u32, last: u8| {
-        let mut rev = vec![last];
-        while i != 0 {
-            let (p, a) = parent[i as usize];
-            rev.push(a);
-            i = p;
+    let mut last = None;
+    reachable::explore(spec, [start.clone()], |from, a, t, new| match t {
+        Transition::Success => {
+            last = Some((from, a as u8));
+            ControlFlow::Break(())
         }
-        rev.reverse();
+        Transition::State(_) if new => {
+            parent.push((from, a as u8));
+            ControlFlow::Continue(())
+        }
+        _ => ControlFlow::Continue(()),
+    });
+    let (mut i, last) = last?;
+    let mut rev = vec![last];
+    while i != 0 {
+        let (p, a) = parent[i as usize];
+        rev.push(a);
+        i = p;
+    }
+    rev.reverse();
+    Some(
         rev.into_iter()
             .map(|a| Action::from_index(a).expect("an action index below 7"))
-            .collect::<Vec<_>>()
-    };
-    let mut head = 0usize;
-    while head < states.len() {
-        let i = head as u32;
-        head += 1;
-        for a in Action::ALL {
-            let mut s = states[i as usize].clone();
-            let out = s.step(spec, a);
-            if out.terminated {
-                if out.reward > 0.0 {
-                    return Some(path_to(&parent, i, a as u8));
-                }
-                continue;
-            }
-            s.step_count = 0;
-            state_key(&s, &mut key);
-            if !seen.contains_key(&key) {
-                seen.insert(key.clone(), ());
-                states.push(s);
-                parent.push((i, a as u8));
-            }
-        }
-    }
-    None
+            .collect(),
+    )
 }
 
 /// One expert episode played from `reset(seed)` by [`shortest_actions`]: the actions and
@@ -164,53 +148,4 @@ pub fn expert_episode(spec: EnvSpec, seed: u64) -> Option<(EnvState, Vec<Action>
         }
     }
     (reward > 0.0).then_some((start, actions, reward))
-}
-
-/// The bytes that tell two states of one layout apart: grid, pose, carried object.
-pub fn state_key(s: &EnvState, out: &mut Vec<u8>) {
-    out.clear();
-    for c in &s.grid.cells {
-        out.extend_from_slice(&c.encode());
-    }
-    out.extend_from_slice(&[s.agent_pos.0, s.agent_pos.1, s.agent_dir]);
-    match s.carrying {
-        Some(c) => out.extend_from_slice(&c.encode()),
-        None => out.extend_from_slice(&[0xFF; 3]),
-    }
-}
-
-/// A HashMap with the Fx hash (rustc's): byte keys of a few hundred bytes hash in a few
-/// nanoseconds instead of SipHash's byte-at-a-time cost. Not DoS resistant; the keys are ours.
-pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
-
-/// rustc's Fx hash (multiply-rotate over 8-byte words), for [`FxMap`].
-#[derive(Default, Clone, Copy)]
-pub struct FxHasher(u64);
-
-impl Hasher for FxHasher {
-    #[inline]
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(8);
-        for c in &mut chunks {
-            self.add(u64::from_le_bytes(c.try_into().unwrap()));
-        }
-        for &b in chunks.remainder() {
-            self.add(u64::from(b));
-        }
-    }
-    #[inline]
-    fn write_usize(&mut self, n: usize) {
-        self.add(n as u64);
-    }
-    #[inline]
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
-
-impl FxHasher {
-    #[inline]
-    fn add(&mut self, w: u64) {
-        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
 }

@@ -12,6 +12,7 @@
 
 pub mod builder;
 pub mod expert;
+pub mod reachable;
 
 use num_rational::BigRational;
 

@@ -261,14 +261,14 @@ impl RewardFn {
     /// # Errors
     /// [`BadEps`] unless `0 < eps < 1/2`.
     pub fn imperfect(self, eps: &BigRational) -> Result<RewardPair<Enclosure>, BadEps> {
-        let half = BigRational::new(1.into(), 2.into());
+        let half = crate::rational::q(1, 2);
         if !eps.is_positive() || eps >= &half {
             return Err(BadEps(eps.clone()));
         }
         let one = BigRational::one();
         let two = BigRational::from_integer(2.into());
         let de = &one - eps; // D on expert actions
-        let eps_f = eps.to_f64().unwrap_or(f64::NAN);
+        let eps_f = crate::rational::to_f64(eps);
         let h_f = eps_f.ln_1p_neg_logit();
         let odds = &de / eps; // e^h on expert actions
                               // Each reward is `factor * ln(arg)` or an exact rational.
@@ -373,10 +373,7 @@ pub fn ln_enclosure(x: &BigRational) -> (BigRational, BigRational) {
     let mut k = x.numer().bits() as i64 - x.denom().bits() as i64;
     let two = BigRational::from_integer(2.into());
     let mut m = x / pow2(k);
-    let (lo_m, hi_m) = (
-        BigRational::new(2.into(), 3.into()),
-        BigRational::new(4.into(), 3.into()),
-    );
+    let (lo_m, hi_m) = (crate::rational::q(2, 3), crate::rational::q(4, 3));
     while m > hi_m {
         m /= &two;
         k += 1;
@@ -468,10 +465,7 @@ impl FromStr for RewardFn {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn q(n: i64, d: i64) -> BigRational {
-        BigRational::new(n.into(), d.into())
-    }
+    use crate::rational::q;
 
     #[test]
     fn stable_at_extreme_logits() {

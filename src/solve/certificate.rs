@@ -23,7 +23,8 @@ use num_rational::BigRational;
 use num_traits::Zero;
 
 use super::exact_eval::{evaluate_scaled, ExactValues, FxBuild};
-use super::{to_f64, DetMdp, Next, SolveStats, TerminalValues};
+use super::{DetMdp, Next, SolveStats, TerminalValues};
+use crate::rational::to_f64;
 
 /// Evidence that a value vector is not the optimal value function.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]

@@ -229,11 +229,8 @@ fn validate(model: &DrnModel) -> Result<BTreeMap<(usize, u32), BigRational>, Drn
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rational::q;
     use std::str::FromStr;
-
-    fn q(n: i64, d: i64) -> BigRational {
-        BigRational::new(n.into(), d.into())
-    }
 
     fn corridor(len: usize) -> DetMdp {
         // action 0: forward (reward index 1), action 1: stay (reward index 0)

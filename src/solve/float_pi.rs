@@ -53,7 +53,11 @@ fn q_value(
 /// # Complexity
 /// O(n_states) time and space.
 pub fn evaluate(mdp: &DetMdp, gamma: f64, term: &[f64; 3], policy: &[u8]) -> Vec<f64> {
-    let rf: Vec<f64> = mdp.reward_values.iter().map(super::to_f64).collect();
+    let rf: Vec<f64> = mdp
+        .reward_values
+        .iter()
+        .map(crate::rational::to_f64)
+        .collect();
     evaluate_with(mdp, &rf, gamma, term, policy)
 }
 
@@ -155,7 +159,11 @@ pub fn policy_iteration(
     term: &[f64; 3],
     mut policy: Vec<u8>,
 ) -> FloatPolicy {
-    let rf: Vec<f64> = mdp.reward_values.iter().map(super::to_f64).collect();
+    let rf: Vec<f64> = mdp
+        .reward_values
+        .iter()
+        .map(crate::rational::to_f64)
+        .collect();
     let order = sweep_order(mdp);
     let mut rounds = 0;
     loop {
@@ -200,7 +208,11 @@ pub fn policy_iteration(
 
 /// Bitmask of the actions within a relative `1e-9` of the best Q-value (float ties).
 pub fn near_optimal_actions(mdp: &DetMdp, gamma: f64, term: &[f64; 3], values: &[f64]) -> Vec<u8> {
-    let rf: Vec<f64> = mdp.reward_values.iter().map(super::to_f64).collect();
+    let rf: Vec<f64> = mdp
+        .reward_values
+        .iter()
+        .map(crate::rational::to_f64)
+        .collect();
     (0..mdp.n_states)
         .map(|s| {
             let qs: Vec<f64> = (0..mdp.n_actions)

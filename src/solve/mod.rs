@@ -32,7 +32,10 @@ pub mod thresholds;
 use std::fmt;
 
 use num_rational::BigRational;
-use num_traits::{One, Signed, ToPrimitive, Zero};
+
+use crate::rational::to_f64;
+pub use crate::rational::Gamma;
+use num_traits::{One, Zero};
 use rayon::prelude::*;
 
 pub use certificate::{check_certificate, CertificateViolation};
@@ -224,9 +227,6 @@ pub enum MdpError {
 /// Why [`solve`] refused to run.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum SolveError {
-    /// The discount factor is not in the open interval `(0, 1)`.
-    #[error("gamma = {0} must lie strictly between 0 and 1 (pass e.g. --gamma 0.99)")]
-    BadGamma(BigRational),
     /// The MDP is malformed.
     #[error(transparent)]
     Mdp(#[from] MdpError),
@@ -345,18 +345,10 @@ impl Solution {
     }
 }
 
-/// Checks `0 < gamma < 1`.
-pub fn check_gamma(gamma: &BigRational) -> Result<(), SolveError> {
-    if !gamma.is_positive() || gamma >= &BigRational::one() {
-        return Err(SolveError::BadGamma(gamma.clone()));
-    }
-    Ok(())
-}
-
 /// Optimal discounted values of `mdp` at discount `gamma`.
 ///
 /// # Arguments
-/// * `gamma`: the discount factor, `0 < gamma < 1`.
+/// * `gamma`: the discount factor, checked to lie in `(0, 1)` when the [`Gamma`] was made.
 /// * `terminal`: the value of each terminal kind (see [`TerminalValues`]).
 /// * `method`: [`Method::ExactPolicyCertificate`] for certified values,
 ///   [`Method::FloatPolicyIteration`] for a fast float answer.
@@ -367,7 +359,7 @@ pub fn check_gamma(gamma: &BigRational) -> Result<(), SolveError> {
 /// optimal actions.
 ///
 /// # Errors
-/// [`SolveError::BadGamma`] or [`SolveError::Mdp`] for invalid input.
+/// [`SolveError::Mdp`] for a malformed MDP.
 ///
 /// # Complexity
 /// Each float round and each exact round costs O(n_states * n_actions) hash and `f64`
@@ -377,9 +369,8 @@ pub fn check_gamma(gamma: &BigRational) -> Result<(), SolveError> {
 /// # Example
 /// A corridor `0 -> 1 -> goal` where action 0 moves on (reward 1) and action 1 stays (reward 0):
 /// ```
-/// use num_rational::BigRational;
+/// use rewardbias::rational::{q, Gamma};
 /// use rewardbias::solve::*;
-/// let q = |n: i64, d: i64| BigRational::new(n.into(), d.into());
 /// let mdp = DetMdp {
 ///     n_states: 2,
 ///     n_actions: 2,
@@ -388,17 +379,17 @@ pub fn check_gamma(gamma: &BigRational) -> Result<(), SolveError> {
 ///     reward_values: vec![q(0, 1), q(1, 1)],
 ///     expert: vec![1, 1],
 /// };
-/// let sol = solve(&mdp, &q(1, 2), &TerminalValues::zero(), Method::ExactPolicyCertificate).unwrap();
+/// let half = Gamma::new(q(1, 2)).unwrap();
+/// let sol = solve(&mdp, &half, &TerminalValues::zero(), Method::ExactPolicyCertificate).unwrap();
 /// assert_eq!(sol.value(0), Some(q(3, 2))); // 1 + 1/2 * 1
 /// assert_eq!(sol.policy, vec![0, 0]);
 /// ```
 pub fn solve(
     mdp: &DetMdp,
-    gamma: &BigRational,
+    gamma: &Gamma,
     terminal: &TerminalValues,
     method: Method,
 ) -> Result<Solution, SolveError> {
-    check_gamma(gamma)?;
     mdp.validate()?;
     let gamma_f = to_f64(gamma);
     let term_f: [f64; 3] = std::array::from_fn(|i| to_f64(&terminal.values[i]));
@@ -440,7 +431,7 @@ pub fn solve(
 /// is solved sequentially and deterministically.
 pub fn solve_many(
     mdps: &[DetMdp],
-    gamma: &BigRational,
+    gamma: &Gamma,
     terminal: &TerminalValues,
     method: Method,
 ) -> Vec<Result<Solution, SolveError>> {
@@ -457,10 +448,4 @@ fn lowest_actions(optimal: &[u8]) -> Vec<u8> {
             m.trailing_zeros() as u8
         })
         .collect()
-}
-
-/// The nearest double to `q` (`num-rational` rounds correctly, also for huge numerators);
-/// NaN if conversion failed, so that the certificate's float filter defers to exact arithmetic.
-pub(crate) fn to_f64(q: &BigRational) -> f64 {
-    q.to_f64().unwrap_or(f64::NAN)
 }

@@ -54,7 +54,7 @@ impl Default for ThresholdConfig {
             grid: 64,
             golden_points: 32,
             near_one: 12,
-            tol: BigRational::new(1.into(), 1_000_000.into()),
+            tol: crate::rational::q(1, 1_000_000),
         }
     }
 }
@@ -75,7 +75,7 @@ pub struct ChangePoint<T> {
 impl ThresholdConfig {
     /// The sorted, deduplicated grid in `(0, 1)`.
     pub fn points(&self) -> Vec<BigRational> {
-        let q = |n: i64, d: i64| BigRational::new(n.into(), d.into());
+        let q = crate::rational::q;
         let mut pts: Vec<BigRational> = (1..=self.grid as i64)
             .map(|k| q(k, self.grid as i64 + 1))
             .collect();
@@ -146,6 +146,36 @@ where
         })
         .collect();
     found.into_iter().flatten().collect()
+}
+
+/// Every change of `f_exact` over `points`, located by the fast `f_float`: the grid is evaluated
+/// with `f_float`, and
+/// each neighbouring pair where it changes is re-solved exactly at both ends and bisected
+/// exactly to width `tol`, so every reported interval is certified. A change the float grid
+/// does not see (a near-tie the float solver breaks the wrong way at both neighbours) is missed,
+/// the same limitation as two changes between neighbouring grid points.
+pub fn certified_changes<T, F, G>(
+    points: &[BigRational],
+    f_float: F,
+    f_exact: G,
+    tol: &BigRational,
+) -> Vec<ChangePoint<T>>
+where
+    T: PartialEq + Clone + Send + Sync,
+    F: Fn(&BigRational) -> T + Sync,
+    G: Fn(&BigRational) -> T + Sync,
+{
+    let vals: Vec<T> = points.par_iter().map(&f_float).collect();
+    let spans: Vec<usize> = (1..points.len())
+        .filter(|&i| vals[i - 1] != vals[i])
+        .collect();
+    spans
+        .par_iter()
+        .map(|&i| find_changes(&points[i - 1..=i], &f_exact, tol))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect()
 }
 
 /// Narrows `(lo, hi)` with `f(lo) != f(hi)`; if the midpoint differs from both ends, both

@@ -15,20 +15,21 @@
 
 use num_rational::BigRational;
 use num_traits::{One, Zero};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{
-    evaluate_infinite, find_thresholds, prepare, ratio_string, row_rewards, to_f64, Evaluation,
-    Options, Prepared, Threshold, Witness,
+    evaluate_infinite, prepare, row_rewards, verdict_thresholds, Evaluation, Options, Prepared,
+    Threshold, Witness,
 };
 use crate::envs::{EnvKind, EnvSpec};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::mdp::Transition;
+use crate::rational::{format, q, to_f64, Gamma};
 use crate::rewards::{RewardFn, RewardPair};
 use crate::solve::Guarantee;
 
 /// A claim's verdict on one task.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
     /// The real MDP behaves as the claim says.
@@ -50,23 +51,26 @@ impl Verdict {
     }
 }
 
-/// One claim on one task.
-#[derive(Clone, Debug, Serialize)]
+/// One claim on one task: one element of `claims --format json`, which `rewardbias report`
+/// reads back with this same type.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ClaimRow {
     /// 1..=5, as numbered in `protocol.md` §6.
     pub claim: u8,
     /// gymnasium id.
-    pub env: &'static str,
+    pub env: String,
     /// The verdict.
     pub verdict: Verdict,
     /// `exact` when every solve behind the verdict was certified.
-    pub guarantee: &'static str,
+    pub guarantee: String,
     /// What was measured, in words and numbers.
     pub evidence: String,
     /// The trajectory that shows it, where one exists.
+    #[serde(default)]
     pub witness: Option<Witness>,
     /// The `proofs/` file that discusses the claim.
-    pub proof: &'static str,
+    #[serde(default)]
+    pub proof: String,
 }
 
 /// Short statements of the claims.
@@ -86,15 +90,16 @@ const PROOFS: [&str; 5] = [
     "proofs/claim5-dac-absorbing.md",
 ];
 
-fn q(n: i64, d: i64) -> BigRational {
-    BigRational::new(n.into(), d.into())
-}
-
 /// The γ values at which the termination claims are checked: a spread over (0, 1) and the
 /// values practitioners use.
-fn check_gammas(run: &BigRational) -> Vec<BigRational> {
-    let mut v: Vec<BigRational> = (1..10).map(|k| q(k, 10)).collect();
-    v.extend([q(95, 100), q(99, 100), q(999, 1000), run.clone()]);
+fn check_gammas(run: &Gamma) -> Vec<Gamma> {
+    let fixed = (1..10)
+        .map(|k| q(k, 10))
+        .chain([q(95, 100), q(99, 100), q(999, 1000)]);
+    let mut v: Vec<Gamma> = fixed
+        .map(|g| Gamma::new(g).expect("constants in (0, 1)"))
+        .collect();
+    v.push(run.clone());
     v.sort();
     v.dedup();
     v
@@ -107,7 +112,7 @@ fn has_failure(prep: &Prepared) -> bool {
         .any(|c| c.next.iter().any(|t| *t == Transition::Failure))
 }
 
-fn eval(prep: &Prepared, row: RewardFn, opts: &Options, gamma: &BigRational) -> Result<Evaluation> {
+fn eval(prep: &Prepared, row: RewardFn, opts: &Options, gamma: &Gamma) -> Result<Evaluation> {
     let (pair, g) = row_rewards(row, opts)?;
     let abs = super::absorbing_reward(row, &pair, opts);
     evaluate_infinite(prep, &pair, &abs, gamma, g, true)
@@ -139,24 +144,24 @@ fn decided(
 ) -> ClaimRow {
     ClaimRow {
         claim,
-        env: prep.mdp.spec.kind.gym_id(),
+        env: prep.mdp.spec.kind.gym_id().to_string(),
         verdict: if confirmed {
             Verdict::Confirmed
         } else {
             Verdict::Refuted
         },
-        guarantee,
+        guarantee: guarantee.to_string(),
         evidence,
         witness,
-        proof: PROOFS[claim as usize - 1],
+        proof: PROOFS[claim as usize - 1].to_string(),
     }
 }
 
 fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
-    let t = find_thresholds(prep, RewardFn::Positive, opts)?;
+    let t = verdict_thresholds(prep, RewardFn::Positive, opts)?;
     let golden_in = |c: &Threshold| {
-        let lo = crate::verify::parse_rational(&c.lo_exact).expect("our own output");
-        let hi = crate::verify::parse_rational(&c.hi_exact).expect("our own output");
+        let lo = crate::rational::parse(&c.lo_exact).expect("our own output");
+        let hi = crate::rational::parse(&c.hi_exact).expect("our own output");
         !crate::solve::thresholds::beats_golden(&lo) && crate::solve::thresholds::beats_golden(&hi)
     };
     let ok = t.len() == 1
@@ -171,11 +176,12 @@ fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
             Some(c) if c.hi < crate::solve::golden_threshold() => {
                 // Halfway between the measured change and the paper's threshold, so the
                 // witness's advantage over the expert is visible, not a near-tie.
-                let hi = crate::verify::parse_rational(&c.hi_exact).expect("our own output");
+                let hi = crate::rational::parse(&c.hi_exact).expect("our own output");
                 (hi + q(618, 1000)) / q(2, 1)
             }
             _ => q(6180, 10000),
         };
+        let g = Gamma::new(g).map_err(|e| Error::Other(format!("claim 1: {e}")))?;
         witness = eval(prep, RewardFn::Positive, opts, &g)?.witness;
     }
     let evidence = format!(
@@ -187,13 +193,13 @@ fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
 }
 
 fn claim2(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
-    let t = find_thresholds(prep, RewardFn::Neutral, opts)?;
+    let t = verdict_thresholds(prep, RewardFn::Neutral, opts)?;
     let at_run = eval(prep, RewardFn::Neutral, opts, &opts.gamma)?;
     let ok = t.is_empty() && at_run.success_min.is_one();
     let evidence = format!(
         "{}; at gamma = {}: success {:.3}, loops {:.3}",
         describe(&t),
-        ratio_string(&opts.gamma),
+        format(&opts.gamma),
         to_f64(&at_run.success_min),
         to_f64(&at_run.mix.looping)
     );
@@ -206,9 +212,9 @@ fn first_failure(
     prep: &Prepared,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
-    gammas: &[BigRational],
+    gammas: &[Gamma],
     g: Guarantee,
-) -> Result<Option<(BigRational, Evaluation)>> {
+) -> Result<Option<(Gamma, Evaluation)>> {
     for gamma in gammas {
         let e = evaluate_infinite(prep, pair, absorbing, gamma, g, false)?;
         if !e.mix.failure.is_zero() {
@@ -228,12 +234,12 @@ fn first_failure(
 fn not_applicable(claim: u8, prep: &Prepared, why: &str) -> ClaimRow {
     ClaimRow {
         claim,
-        env: prep.mdp.spec.kind.gym_id(),
+        env: prep.mdp.spec.kind.gym_id().to_string(),
         verdict: Verdict::NotApplicable,
-        guarantee: "exact",
+        guarantee: "exact".to_string(),
         evidence: why.to_string(),
         witness: None,
-        proof: PROOFS[claim as usize - 1],
+        proof: PROOFS[claim as usize - 1].to_string(),
     }
 }
 
@@ -269,7 +275,7 @@ fn claim3(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
             Verdict::Refuted,
             format!(
                 "at gamma = {}: {:.3} of starts end in failure",
-                ratio_string(&gamma),
+                format(&gamma),
                 to_f64(&e.mix.failure)
             ),
             e.witness,
@@ -277,8 +283,8 @@ fn claim3(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     })
 }
 
-fn list(g: &[BigRational]) -> String {
-    g.iter().map(ratio_string).collect::<Vec<_>>().join(", ")
+fn list(g: &[Gamma]) -> String {
+    g.iter().map(|g| format(g)).collect::<Vec<_>>().join(", ")
 }
 
 fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
@@ -313,7 +319,7 @@ fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
                 notes.push(format!(
                     "{name}: {:.3} of starts end in failure at gamma = {}",
                     to_f64(&ev.mix.failure),
-                    ratio_string(&gamma)
+                    format(&gamma)
                 ));
                 if witness.is_none() {
                     witness = ev.witness;
@@ -349,7 +355,7 @@ fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     };
     let evidence = format!(
         "at gamma = {}, absorbing reward per step scanned over {}: every start succeeds for r_abs in {}; first failure at r_abs = {}",
-        ratio_string(&opts.gamma),
+        format(&opts.gamma),
         scan.scanned,
         ivs,
         scan.first_failure.map_or("none".to_string(), |f| format!("{f:.6}"))
@@ -384,9 +390,9 @@ pub fn markdown(rows: &[ClaimRow], opts: &Options) -> String {
     s.push_str(&format!(
         "Variant `{}`, oracle discriminator with R = {}, expert `{}`, checks at gamma = {} unless stated.\n\n",
         opts.variant.name(),
-        ratio_string(&opts.scale),
+        format(&opts.scale),
         opts.expert.name(),
-        ratio_string(&opts.gamma)
+        format(&opts.gamma)
     ));
     for (i, c) in CLAIMS.iter().enumerate() {
         s.push_str(&format!("{}. {c}\n", i + 1));
@@ -417,6 +423,11 @@ pub fn markdown(rows: &[ClaimRow], opts: &Options) -> String {
         ));
     }
     s
+}
+
+/// The rows as `claims --format json` writes them (read back by `rewardbias report`).
+pub fn json(rows: &[ClaimRow]) -> String {
+    serde_json::to_string_pretty(rows).expect("rows serialise") + "\n"
 }
 
 /// Which tasks have a failure terminal (for documentation and tests).

@@ -3,9 +3,10 @@
 
 use num_rational::BigRational;
 
-use super::{absorbing_reward, prepare, ratio_string, row_rewards, Options};
+use super::{absorbing_reward, prepare, row_rewards, Options};
 use crate::envs::{EnvKind, EnvSpec};
 use crate::error::{Error, Result};
+use crate::rational::format;
 use crate::solve::drn::{write_drn, DrnModel, RewardModel, MINIGRID_ACTIONS};
 use crate::solve::DetMdp;
 
@@ -54,13 +55,13 @@ pub fn drn(opts: &Options, env: EnvKind) -> Result<String> {
         action_names: &MINIGRID_ACTIONS,
     };
     let mut out = Vec::new();
-    let g = ratio_string(&opts.gamma);
+    let g = format(&opts.gamma);
     let header = format!(
         "// rewardbias export: {} ({} variant), oracle discriminator R = {}, expert {}\n\
          // check a reward model with Storm: R{{\"{}\"}}max=? [ Cdiscount={} ] (value of the initial state = gamma * mean start value)\n",
         env.gym_id(),
         opts.variant.name(),
-        ratio_string(&opts.scale),
+        format(&opts.scale),
         opts.expert.name(),
         per_row.first().map_or("positive", |r| r.0.as_str()),
         g

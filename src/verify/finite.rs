@@ -12,7 +12,9 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
-use super::{to_f64, Evaluation, Mix, Prepared};
+use super::evaluate::{Evaluation, Mix};
+use super::prepare::Prepared;
+use crate::rational::to_f64;
 use crate::rewards::RewardPair;
 use crate::solve::{Guarantee, Next, TerminalKind};
 

@@ -1,9 +1,10 @@
 //! The three renderings of a verify [`Report`]: a table for a person, CSV and JSON.
 
 use num_traits::{One, Zero};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use super::{ratio_string, to_f64, Report, Row, Threshold, Witness};
+use super::{Report, Row, Threshold, Witness};
+use crate::rational::{format, to_f64};
 use crate::rewards::RewardFn;
 use crate::solve::Guarantee;
 
@@ -67,7 +68,7 @@ fn guarantee_name(g: Guarantee) -> &'static str {
 /// Exact success when every optimal policy agrees and the numbers are exact.
 fn success_exact(r: &Row) -> Option<String> {
     (r.eval.guarantee == Guarantee::Exact && r.eval.success_min == r.eval.success_max)
-        .then(|| ratio_string(&r.eval.success_min))
+        .then(|| format(&r.eval.success_min))
 }
 
 fn paper_threshold(r: &Row) -> Option<f64> {
@@ -94,10 +95,9 @@ fn row_json(r: &Row) -> RowJson<'_> {
         thresholds: &r.thresholds,
         label: r.reward.label(),
         initial_value: to_f64(&r.eval.value),
-        initial_value_exact: (r.eval.guarantee == Guarantee::Exact)
-            .then(|| ratio_string(&r.eval.value)),
+        initial_value_exact: (r.eval.guarantee == Guarantee::Exact).then(|| format(&r.eval.value)),
         states: r.states,
-        dac_absorbing_reward: r.absorbing.as_ref().map(ratio_string),
+        dac_absorbing_reward: r.absorbing.as_ref().map(format),
         dac: r.dac.as_ref(),
         paper_threshold: paper_threshold(r),
     }
@@ -107,96 +107,151 @@ fn row_json(r: &Row) -> RowJson<'_> {
 pub fn json(rep: &Report) -> String {
     let o = &rep.opts;
     let j = ReportJson {
-        gamma: ratio_string(&o.gamma),
+        gamma: format(&o.gamma),
         variant: o.variant.name(),
         horizon: o.horizon.name(),
         expert: o.expert.name(),
-        reward_scale: ratio_string(&o.scale),
-        eps: o.eps.as_ref().map(ratio_string),
+        reward_scale: format(&o.scale),
+        eps: o.eps.as_ref().map(format),
         rows: rep.rows.iter().map(row_json).collect(),
     };
     serde_json::to_string_pretty(&j).expect("the report serialises")
 }
 
-/// One flat CSV row: the JSON fields with nested ones flattened.
-#[derive(Serialize)]
-struct RowCsv {
-    gamma: String,
-    variant: &'static str,
-    horizon: String,
-    expert: &'static str,
-    env: &'static str,
-    reward: &'static str,
-    initial_states: usize,
-    success_min: f64,
-    success_max: f64,
-    success_exact: Option<String>,
-    outcome_success: f64,
-    outcome_failure: f64,
-    outcome_loop: f64,
-    outcome_timeout: f64,
-    guarantee: &'static str,
-    witness_end: Option<&'static str>,
-    witness_actions: Option<String>,
-    witness_cycle_start: Option<usize>,
-    witness_return: Option<f64>,
-    expert_return: Option<f64>,
+/// One row of `verify --format csv`: the JSON fields with nested ones flattened. The same
+/// type reads the file back (`rewardbias report` reads `verify.csv` with it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CsvRow {
+    /// The discount factor, exactly.
+    pub gamma: String,
+    /// Env rules.
+    pub variant: String,
+    /// `infinite`, `episode` or a number of steps.
+    pub horizon: String,
+    /// `first` or `all`.
+    pub expert: String,
+    /// gymnasium id.
+    pub env: String,
+    /// The reward row's name.
+    pub reward: String,
+    /// Distinct initial states of `reset`.
+    pub initial_states: usize,
+    /// Weighted success of the worst optimal policy.
+    pub success_min: f64,
+    /// Weighted success of the best optimal policy.
+    pub success_max: f64,
+    /// The success, exactly, when every optimal policy agrees and it is exact.
+    pub success_exact: Option<String>,
+    /// Outcome mix of the canonical optimal policy: success.
+    pub outcome_success: f64,
+    /// ... failure.
+    pub outcome_failure: f64,
+    /// ... loop.
+    pub outcome_loop: f64,
+    /// ... timeout.
+    pub outcome_timeout: f64,
+    /// `exact` or `float`.
+    pub guarantee: String,
+    /// The witness's end: `loop`, `failure` or `timeout`.
+    pub witness_end: Option<String>,
+    /// The witness's actions, space-separated.
+    pub witness_actions: Option<String>,
+    /// Where its cycle starts, for loops.
+    pub witness_cycle_start: Option<usize>,
+    /// Its discounted return.
+    pub witness_return: Option<f64>,
+    /// The expert's.
+    pub expert_return: Option<f64>,
     /// `lo_exact..hi_exact:below->above` per change, `;`-separated.
-    thresholds: String,
+    pub thresholds: String,
     /// DAC only: `from..to` runs of absorbing rewards with full success, `;`-separated.
-    dac_success_intervals: String,
+    pub dac_success_intervals: String,
 }
 
 /// The report as CSV with a header.
 pub fn csv(rep: &Report) -> String {
+    csv_of(std::slice::from_ref(rep))
+}
+
+/// Several reports as one CSV: one header, then every report's rows (the `gamma` column tells
+/// them apart).
+pub fn csv_of(reps: &[Report]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let o = &rep.opts;
-    for r in &rep.rows {
-        let j = row_json(r);
-        let wit = r.eval.witness.as_ref();
-        w.serialize(RowCsv {
-            gamma: ratio_string(&o.gamma),
-            variant: o.variant.name(),
-            horizon: o.horizon.name(),
-            expert: o.expert.name(),
-            env: j.env,
-            reward: j.reward,
-            initial_states: j.initial_states,
-            success_min: j.success_min,
-            success_max: j.success_max,
-            success_exact: j.success_exact,
-            outcome_success: j.outcomes.success,
-            outcome_failure: j.outcomes.failure,
-            outcome_loop: j.outcomes.looping,
-            outcome_timeout: j.outcomes.timeout,
-            guarantee: j.guarantee,
-            witness_end: wit.map(|w| w.end),
-            witness_actions: wit.map(|w| w.actions.join(" ")),
-            witness_cycle_start: wit.and_then(|w| w.cycle_start),
-            witness_return: wit.map(|w| w.witness_return),
-            expert_return: wit.map(|w| w.expert_return),
-            thresholds: r
-                .thresholds
-                .iter()
-                .map(|t| {
-                    format!(
-                        "{}..{}:{}->{}",
-                        t.lo_exact, t.hi_exact, t.success_below, t.success_above
-                    )
-                })
-                .collect::<Vec<_>>()
-                .join(";"),
-            dac_success_intervals: r.dac.as_ref().map_or(String::new(), |d| {
-                d.success_intervals
+    for rep in reps {
+        let o = &rep.opts;
+        for r in &rep.rows {
+            let j = row_json(r);
+            let wit = r.eval.witness.as_ref();
+            w.serialize(CsvRow {
+                gamma: format(&o.gamma),
+                variant: o.variant.name().to_string(),
+                horizon: o.horizon.name(),
+                expert: o.expert.name().to_string(),
+                env: j.env.to_string(),
+                reward: j.reward.to_string(),
+                initial_states: j.initial_states,
+                success_min: j.success_min,
+                success_max: j.success_max,
+                success_exact: j.success_exact,
+                outcome_success: j.outcomes.success,
+                outcome_failure: j.outcomes.failure,
+                outcome_loop: j.outcomes.looping,
+                outcome_timeout: j.outcomes.timeout,
+                guarantee: j.guarantee.to_string(),
+                witness_end: wit.map(|w| w.end.clone()),
+                witness_actions: wit.map(|w| w.actions.join(" ")),
+                witness_cycle_start: wit.and_then(|w| w.cycle_start),
+                witness_return: wit.map(|w| w.witness_return),
+                expert_return: wit.map(|w| w.expert_return),
+                thresholds: r
+                    .thresholds
                     .iter()
-                    .map(|i| format!("{}..{}", i.from_exact, i.to_exact))
+                    .map(|t| {
+                        format!(
+                            "{}..{}:{}->{}",
+                            t.lo_exact, t.hi_exact, t.success_below, t.success_above
+                        )
+                    })
                     .collect::<Vec<_>>()
-                    .join(";")
-            }),
-        })
-        .expect("a row serialises");
+                    .join(";"),
+                dac_success_intervals: r.dac.as_ref().map_or(String::new(), |d| {
+                    d.success_intervals
+                        .iter()
+                        .map(|i| format!("{}..{}", i.from_exact, i.to_exact))
+                        .collect::<Vec<_>>()
+                        .join(";")
+                }),
+            })
+            .expect("a row serialises");
+        }
     }
     String::from_utf8(w.into_inner().expect("in-memory writer")).expect("CSV is UTF-8")
+}
+
+/// How [`render`] writes a list of reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// [`table`] per report, separated by blank lines.
+    Table,
+    /// [`csv_of`].
+    Csv,
+    /// The one report's [`json`] object.
+    Json,
+    /// A JSON list of the reports' objects (a `--gamma-grid` sweep).
+    JsonList,
+}
+
+/// The reports of one `verify` invocation, as the command prints them.
+pub fn render(reps: &[Report], format: Format) -> String {
+    match format {
+        Format::Table => reps.iter().map(table).collect::<Vec<_>>().join("\n"),
+        Format::Csv => csv_of(reps),
+        Format::Json => reps.iter().map(json).collect::<Vec<_>>().join("\n") + "\n",
+        Format::JsonList => {
+            let items: Vec<String> = reps.iter().map(json).collect();
+            format!("[\n{}\n]\n", items.join(",\n"))
+        }
+    }
 }
 
 /// The verdict in words.
@@ -241,14 +296,14 @@ pub fn table(rep: &Report) -> String {
     let o = &rep.opts;
     let mut s = format!(
         "rewardbias verify: gamma = {} ({}), variant {}, horizon {}, expert {}, {}\n",
-        ratio_string(&o.gamma),
+        format(&o.gamma),
         to_f64(&o.gamma),
         o.variant.name(),
         o.horizon.name(),
         o.expert.name(),
         match &o.eps {
-            None => format!("oracle discriminator (R = {})", ratio_string(&o.scale)),
-            Some(e) => format!("imperfect discriminator (eps = {})", ratio_string(e)),
+            None => format!("oracle discriminator (R = {})", format(&o.scale)),
+            Some(e) => format!("imperfect discriminator (eps = {})", format(e)),
         }
     );
     let head = ["env", "reward", "success", "verdict", "gamma*", "guarantee"];
@@ -270,7 +325,7 @@ pub fn table(rep: &Report) -> String {
         }
         let mut reward = r.reward.label().to_string();
         if let Some(a) = &r.absorbing {
-            reward = format!("{reward} [r_abs={}]", ratio_string(a));
+            reward = format!("{reward} [r_abs={}]", format(a));
         }
         let mut verdict_text = verdict(r);
         if let Some(d) = &r.dac {

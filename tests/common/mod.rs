@@ -3,7 +3,6 @@
 
 use std::collections::VecDeque;
 
-use num_rational::BigRational;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
 use rewardbias::rewards::RewardFn;
@@ -26,10 +25,7 @@ pub fn prop_config_with(cases: u32) -> ProptestConfig {
     }
 }
 
-/// `n / d` as a rational.
-pub fn q(n: i64, d: i64) -> BigRational {
-    BigRational::new(n.into(), d.into())
-}
+pub use rewardbias::rational::q;
 
 /// Random valid DetMdps with `1..=max_s` states, `1..=max_a` actions and rewards in
 /// `{-2, -1, -1/2, 0, 1/3, 1, 2}`, built (not filtered) from drawn indices.

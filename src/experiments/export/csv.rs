@@ -1,4 +1,4 @@
-//! CSV: writing the row types of [`super::super::rows`] and reading CSVs back by column name.
+//! CSV: writing the row types of [`super::super::run_files`] and reading CSVs back by column name.
 
 use std::path::Path;
 
@@ -138,7 +138,7 @@ pub fn write(path: &Path, text: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiments::rows::EvalRow;
+    use crate::experiments::run_files::EvalRow;
 
     #[test]
     fn eval_rows_round_trip_exactly() {

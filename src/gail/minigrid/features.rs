@@ -49,8 +49,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::envs::grid::{obj, DIR_TO_VEC};
-use crate::envs::{support, Action, Cell, EnvKind, EnvSpec, EnvState};
-use crate::mdp::expert::{state_key, FxMap};
+use crate::envs::{support, Cell, EnvKind, EnvSpec, EnvState};
 
 /// Number of phases (3 bits).
 pub const N_PHASES: usize = 8;
@@ -392,77 +391,6 @@ impl FeatureMap {
     }
 }
 
-/// An agent pose: position and direction.
-type Pose = ((u8, u8), u8);
-
-/// Calls `f` once for every non-terminal state reachable from every initial state of `spec`,
-/// layout by layout (initial states that differ only in the agent's pose share one breadth-
-/// first search), with `step_count` zeroed. A state reachable from two layouts is visited once
-/// per layout.
-pub fn for_each_reachable_state(spec: EnvSpec, mut f: impl FnMut(&EnvState)) {
-    // Initial poses grouped by layout, in order of first appearance.
-    let mut index: FxMap<Vec<u8>, usize> = FxMap::default();
-    let mut layouts: Vec<(EnvState, Vec<Pose>)> = Vec::new();
-    let mut key = Vec::new();
-    support::for_each_initial_state(spec, |init| {
-        let mut s = init.state;
-        let pose = (s.agent_pos, s.agent_dir);
-        s.agent_pos = (0, 0);
-        s.agent_dir = 0;
-        s.step_count = 0;
-        layout_key(&s, &mut key);
-        let i = match index.get(&key) {
-            Some(&i) => i,
-            None => {
-                index.insert(key.clone(), layouts.len());
-                layouts.push((s, Vec::new()));
-                layouts.len() - 1
-            }
-        };
-        layouts[i].1.push(pose);
-    });
-    drop(index);
-    // Within a layout only the grid, the pose and the carried object change.
-    let mut seen: FxMap<Vec<u8>, ()> = FxMap::default();
-    let mut queue: Vec<EnvState> = Vec::new();
-    for (layout, poses) in layouts {
-        seen.clear();
-        queue.clear();
-        for (pos, dir) in poses {
-            let mut s = layout.clone();
-            s.agent_pos = pos;
-            s.agent_dir = dir;
-            state_key(&s, &mut key);
-            if seen.insert(key.clone(), ()).is_none() {
-                queue.push(s);
-            }
-        }
-        let mut head = 0;
-        while head < queue.len() {
-            f(&queue[head]);
-            for a in Action::ALL {
-                let mut s = queue[head].clone();
-                if s.step(spec, a).terminated {
-                    continue;
-                }
-                s.step_count = 0;
-                state_key(&s, &mut key);
-                if !seen.contains_key(&key) {
-                    seen.insert(key.clone(), ());
-                    queue.push(s);
-                }
-            }
-            head += 1;
-        }
-    }
-}
-
-/// [`state_key`] plus the task's fixed facts (which tell layouts apart).
-fn layout_key(s: &EnvState, out: &mut Vec<u8>) {
-    state_key(s, out);
-    for p in [s.target, s.red_door, s.blue_door] {
-        out.extend_from_slice(&p.map_or([0xFF; 2], |p| [p.0, p.1]));
-    }
-    out.push(s.target_color);
-    out.extend_from_slice(&(s.grid.width as u32).to_le_bytes());
-}
+/// Every non-terminal state reachable from every initial state, layout by layout: the
+/// shared enumerator, without colour merging.
+pub use crate::mdp::reachable::for_each_reachable_state;

@@ -1,0 +1,268 @@
+//! `verify`, `claims` and `export`: the exact analysis.
+
+use std::path::PathBuf;
+
+use clap::ValueEnum;
+use num_rational::BigRational;
+use num_traits::Zero;
+
+use super::common::{parse_env, parse_reward, print_out, progress_spinner, write_out, VariantArg};
+use crate::envs::EnvKind;
+use crate::error::{Error, Result};
+use crate::rational::{q, Gamma};
+use crate::rewards::RewardFn;
+use crate::verify::{self, output::Format};
+
+#[derive(clap::Args, Debug)]
+pub(super) struct VerifyArgs {
+    /// Discount factor, strictly between 0 and 1: a decimal (read exactly: 0.99 = 99/100) or a/b.
+    #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
+    gamma: String,
+    /// Tasks to analyse (repeatable); all five by default.
+    #[arg(long, value_parser = parse_env)]
+    env: Vec<EnvKind>,
+    /// Reward rows (repeatable): positive, negative, neutral, const-positive, const-negative,
+    /// dac, bounded-neutral, fairl (fairl needs --eps); all by default.
+    #[arg(long, value_parser = parse_reward)]
+    reward: Vec<RewardFn>,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// `infinite` (discounted, time not in the state: the paper's analysis), `episode` (the
+    /// task's max_steps, time in the state) or a number of steps.
+    #[arg(long, default_value = "infinite")]
+    horizon: String,
+    /// Which shortest-path actions count as expert: the lowest-index one, or all of them.
+    #[arg(long, value_enum, default_value = "first")]
+    expert: ExpertArg,
+    /// Also find every discount factor in (0,1) where the verdict changes (certified intervals
+    /// of width <= 1e-6).
+    #[arg(long)]
+    thresholds: bool,
+    /// Sweep several discount factors instead of --gamma: a comma list (0.5,0.9,99/100) or
+    /// LO:HI:N for N evenly spaced values from LO to HI inclusive.
+    #[arg(long, allow_hyphen_values = true)]
+    gamma_grid: Option<String>,
+    /// The oracle discriminator's reward magnitude R (and the constant rows' c), rational.
+    #[arg(long, default_value = "1")]
+    reward_scale: String,
+    /// Imperfect discriminator: D = 1 - eps on expert actions and eps elsewhere, eps in (0, 1/2).
+    #[arg(long)]
+    eps: Option<String>,
+    /// DAC's absorbing-state reward per step (default: the expert reward R).
+    #[arg(long, allow_hyphen_values = true)]
+    dac_absorbing: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    format: VerifyFormat,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ExpertArg {
+    /// The lowest-index action among the optimal ones.
+    First,
+    /// Every optimal action.
+    All,
+}
+
+impl From<ExpertArg> for verify::ExpertMode {
+    fn from(e: ExpertArg) -> verify::ExpertMode {
+        match e {
+            ExpertArg::First => verify::ExpertMode::First,
+            ExpertArg::All => verify::ExpertMode::All,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum VerifyFormat {
+    /// Aligned columns for a person, with witnesses.
+    Table,
+    /// One flat row per task x reward.
+    Csv,
+    /// One object: {gamma, variant, horizon, expert, rows}.
+    Json,
+}
+
+fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
+    crate::rational::parse(s)
+        .ok_or_else(|| Error::Usage(format!("{flag} '{s}' is not a number: {hint}")))
+}
+
+fn gamma_arg(s: &str) -> Result<Gamma> {
+    Gamma::parse(s).map_err(|e| Error::Usage(e.to_string()))
+}
+
+/// Turns the raw verify arguments into validated options.
+fn verify_options(a: &VerifyArgs) -> Result<verify::Options> {
+    let mut o = verify::Options::new(gamma_arg(&a.gamma)?);
+    if !a.env.is_empty() {
+        o.envs = a.env.clone();
+    }
+    if !a.reward.is_empty() {
+        o.rewards = a.reward.clone();
+    }
+    o.variant = a.variant.into();
+    o.horizon = verify::Horizon::parse(&a.horizon)?;
+    o.expert = a.expert.into();
+    o.thresholds = a.thresholds;
+    if o.thresholds && o.horizon != verify::Horizon::Infinite {
+        return Err(Error::Usage(
+            "--thresholds needs --horizon infinite (finite horizons are solved in floating point)"
+                .into(),
+        ));
+    }
+    o.scale = rational_arg(
+        "--reward-scale",
+        &a.reward_scale,
+        "use a positive rational, e.g. 1 or 1/2",
+    )?;
+    if o.scale <= BigRational::zero() {
+        return Err(Error::Usage(format!(
+            "--reward-scale {}: use a positive rational, e.g. 1",
+            a.reward_scale
+        )));
+    }
+    if let Some(e) = &a.eps {
+        let hint = "use a rational strictly between 0 and 1/2, e.g. --eps 1/10";
+        let eps = rational_arg("--eps", e, hint)?;
+        if eps <= BigRational::zero() || eps >= q(1, 2) {
+            return Err(Error::Usage(format!(
+                "--eps {e} is outside (0, 1/2): {hint}"
+            )));
+        }
+        o.eps = Some(eps);
+    }
+    if let Some(d) = &a.dac_absorbing {
+        o.dac_absorbing = Some(rational_arg(
+            "--dac-absorbing",
+            d,
+            "use a rational, e.g. 1 or -1/2",
+        )?);
+    }
+    o.check_rewards(&a.reward)?;
+    Ok(o)
+}
+
+pub(super) fn verify(a: VerifyArgs) -> Result<()> {
+    let opts = verify_options(&a)?;
+    let gammas = match &a.gamma_grid {
+        None => vec![opts.gamma.clone()],
+        Some(g) => Gamma::parse_grid(g).map_err(Error::Usage)?,
+    };
+    let bar = progress_spinner();
+    let mut reports = Vec::new();
+    for g in gammas {
+        let o = verify::Options {
+            gamma: g,
+            ..opts.clone()
+        };
+        reports.push(verify::run(&o, |msg| bar.set_message(msg.to_string()))?);
+    }
+    bar.finish_and_clear();
+    let format = match a.format {
+        VerifyFormat::Table => Format::Table,
+        VerifyFormat::Csv => Format::Csv,
+        VerifyFormat::Json if a.gamma_grid.is_none() => Format::Json,
+        VerifyFormat::Json => Format::JsonList,
+    };
+    print_out(&verify::output::render(&reports, format))
+}
+
+#[derive(clap::Args, Debug)]
+pub(super) struct ClaimsArgs {
+    /// Discount factor at which the claims are read (thresholds are searched over all of (0,1)).
+    #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
+    gamma: String,
+    /// Tasks (repeatable); all five by default.
+    #[arg(long, value_parser = parse_env)]
+    env: Vec<EnvKind>,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Which shortest-path actions count as expert.
+    #[arg(long, value_enum, default_value = "first")]
+    expert: ExpertArg,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "markdown")]
+    format: ClaimsFormat,
+    /// Write to this file (atomically) instead of standard output.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ClaimsFormat {
+    /// The table RESULTS.md shows.
+    Markdown,
+    /// A JSON list of {claim, env, verdict, guarantee, evidence, witness, proof}.
+    Json,
+}
+
+pub(super) fn claims(a: ClaimsArgs) -> Result<()> {
+    let opts = verify::Options::oracle(
+        gamma_arg(&a.gamma)?,
+        a.env.clone(),
+        Vec::new(),
+        a.variant.into(),
+        a.expert.into(),
+    )?;
+    if let Some(p) = &a.output {
+        crate::atomic::check_writable(p)?;
+    }
+    let bar = progress_spinner();
+    let rows = verify::claims::check_all(&opts, |m| bar.set_message(format!("claims: {m}")))?;
+    bar.finish_and_clear();
+    let text = match a.format {
+        ClaimsFormat::Markdown => verify::claims::markdown(&rows, &opts),
+        ClaimsFormat::Json => verify::claims::json(&rows),
+    };
+    write_out(a.output.as_deref(), &text)
+}
+
+#[derive(clap::Args, Debug)]
+pub(super) struct ExportArgs {
+    /// The task.
+    #[arg(long, value_parser = parse_env)]
+    env: EnvKind,
+    /// Reward rows to attach as reward models (repeatable); all oracle rows by default.
+    #[arg(long, value_parser = parse_reward)]
+    reward: Vec<RewardFn>,
+    /// Discount factor (it only enters DAC's absorbing reward; check the file with
+    /// `R{"name"}max=? [ Cdiscount=G ]`, written in the file's header).
+    #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
+    gamma: String,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Which shortest-path actions count as expert.
+    #[arg(long, value_enum, default_value = "first")]
+    expert: ExpertArg,
+    /// Output format (Storm's explicit DRN).
+    #[arg(long, value_enum, default_value = "drn")]
+    format: ExportFormat,
+    /// The file to write (atomically).
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ExportFormat {
+    /// Storm's explicit format, exact rationals.
+    Drn,
+}
+
+pub(super) fn export(a: ExportArgs) -> Result<()> {
+    let ExportFormat::Drn = a.format;
+    let mut opts = verify::Options::oracle(
+        gamma_arg(&a.gamma)?,
+        vec![a.env],
+        a.reward.clone(),
+        a.variant.into(),
+        a.expert.into(),
+    )?;
+    opts.rewards.retain(|r| *r != RewardFn::Fairl);
+    crate::atomic::check_writable(&a.output)?;
+    let text = verify::export::drn(&opts, a.env)?;
+    crate::atomic::write(&a.output, text.as_bytes())
+}

@@ -1,0 +1,225 @@
+//! `train`, `reproduce` and `report`: the learner and the experiment grid.
+
+use std::path::PathBuf;
+
+use clap::parser::ValueSource;
+use clap::ArgMatches;
+
+use super::common::{parse_env, parse_reward, VariantArg};
+use crate::envs::EnvKind;
+use crate::error::{Error, Result};
+use crate::experiments::{self, ReproduceOptions, Shard};
+use crate::gail::minigrid::{self, RunSpec};
+use crate::rewards::RewardFn;
+
+#[derive(clap::Args, Debug)]
+#[command(group(clap::ArgGroup::new("objective").required(true).args(["reward", "env_reward"])))]
+pub(super) struct TrainArgs {
+    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
+    #[arg(long, value_parser = parse_env)]
+    env: EnvKind,
+    /// GAIL reward row: positive, negative, neutral, const-positive, const-negative, dac,
+    /// bounded-neutral, fairl.
+    #[arg(long, value_parser = parse_reward)]
+    reward: Option<RewardFn>,
+    /// Train PPO on the env's own reward instead (the sanity baseline).
+    #[arg(long)]
+    env_reward: bool,
+    /// The run seed.
+    #[arg(long)]
+    seed: u64,
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
+    variant: VariantArg,
+    /// Expert episodes used as demonstrations (GAIL rows).
+    #[arg(long, default_value_t = 1000)]
+    demo_episodes: usize,
+    /// Evaluation sizes, comma separated (one evaluation each, from separate seeds).
+    #[arg(long, value_delimiter = ',', default_value = "20,1000")]
+    eval_episodes: Vec<usize>,
+    #[command(flatten)]
+    config: crate::gail::GailConfig,
+    /// The output directory: curve.csv, timing.csv, eval.csv, config.toml.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+/// Which of `train`'s defaulted flags were typed on the command line (the paper's per-env
+/// budget applies to the others).
+pub(super) struct Given {
+    frames: bool,
+    num_steps: bool,
+}
+
+impl Given {
+    /// Read from the subcommand's matches, the same parse that produced the arguments.
+    pub(super) fn of(m: Option<&ArgMatches>) -> Given {
+        let typed = |id: &str| {
+            m.and_then(|m| m.value_source(id))
+                .is_some_and(|s| s != ValueSource::DefaultValue)
+        };
+        Given {
+            frames: typed("frames"),
+            num_steps: typed("num_steps"),
+        }
+    }
+}
+
+/// Turns the raw train arguments into a validated run.
+fn run_spec(mut a: TrainArgs, given: &Given) -> Result<(RunSpec, PathBuf)> {
+    minigrid::apply_paper_budget(&mut a.config, a.env, given.frames, given.num_steps);
+    a.config
+        .validate()
+        .map_err(|e| Error::Usage(e.to_string()))?;
+    if a.eval_episodes.contains(&0) {
+        return Err(Error::Usage(
+            "--eval-episodes: every size must be positive, e.g. 20,1000".into(),
+        ));
+    }
+    let spec = RunSpec {
+        env: a.env,
+        variant: a.variant.into(),
+        reward: if a.env_reward { None } else { a.reward },
+        seed: a.seed,
+        config: a.config,
+        demo_episodes: a.demo_episodes,
+        eval_episodes: a.eval_episodes,
+    };
+    Ok((spec, a.output))
+}
+
+pub(super) fn train(a: TrainArgs, given: &Given) -> Result<()> {
+    let (spec, output) = run_spec(a, given)?;
+    std::fs::create_dir_all(&output).map_err(|e| {
+        Error::Other(format!(
+            "{}: cannot create the output directory ({e}): choose another -o DIR",
+            output.display()
+        ))
+    })?;
+    crate::atomic::check_writable(&output.join(experiments::run_files::files::CURVE))?;
+    let total = spec.config.num_updates(spec.config.frames) * spec.config.batch_size() as u64;
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {human_pos}/{human_len} frames, {per_sec}, ETA {eta} {msg}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(format!(
+        "{} {} seed {}",
+        spec.env,
+        spec.reward.map_or("env-reward", |r| r.name()),
+        spec.seed
+    ));
+    let out = minigrid::run(&spec, |s| {
+        bar.set_position(s.frames);
+        if let Some(sr) = s.success_rate {
+            bar.set_message(format!("success {sr:.3}"));
+        }
+    })?;
+    bar.finish_and_clear();
+    experiments::run_files::write_train_run(&output, &spec, &out)?;
+    for e in &out.evals {
+        eprintln!(
+            "eval {} episodes: success rate {:.3}, mean return {:.4}",
+            e.episodes, e.success_rate, e.mean_return
+        );
+    }
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+#[command(after_help = experiments::scenario::HELP)]
+pub(super) struct ReproduceArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// The output directory.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Runs trained at the same time (default: the number of cores); results do not depend on it.
+    #[arg(short, long)]
+    jobs: Option<usize>,
+    /// Threads inside each run (default: cores / jobs, at least 1); results do not depend on it.
+    #[arg(long)]
+    threads_per_run: Option<usize>,
+    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1).
+    #[arg(long, default_value = "1/1")]
+    shard: String,
+    /// Keep the finished runs in the output directory, redo interrupted ones, run the rest.
+    #[arg(long)]
+    resume: bool,
+    /// Use an output directory that holds a different scenario: adopt the new one there,
+    /// keeping the runs whose settings did not change (implies --resume).
+    #[arg(long)]
+    force: bool,
+    /// For tests of the plumbing only: a deterministic stand-in learner (learns nothing).
+    #[arg(long, hide = true)]
+    fake_runner: bool,
+}
+
+/// Turns the raw reproduce arguments into validated options.
+fn reproduce_options(a: &ReproduceArgs) -> Result<ReproduceOptions> {
+    let shard: Shard = a.shard.parse().map_err(Error::Usage)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if a.jobs == Some(0) || a.threads_per_run == Some(0) {
+        return Err(Error::Usage(
+            "--jobs and --threads-per-run must be at least 1, e.g. --jobs 2".into(),
+        ));
+    }
+    let jobs = a.jobs.unwrap_or(cores);
+    Ok(ReproduceOptions {
+        scenario: a.scenario.clone(),
+        out: a.output.clone(),
+        jobs,
+        threads_per_run: a.threads_per_run.unwrap_or((cores / jobs).max(1)),
+        shard,
+        resume: a.resume || a.force,
+        force: a.force,
+        progress: true,
+    })
+}
+
+pub(super) fn reproduce(a: ReproduceArgs) -> Result<()> {
+    let opts = reproduce_options(&a)?;
+    let outcome = if a.fake_runner {
+        experiments::reproduce_with(&opts, "fake", &|spec, cb| experiments::fake::run(spec, cb))?
+    } else {
+        experiments::reproduce(&opts)?
+    };
+    eprintln!("{}", outcome.describe(&opts));
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+pub(super) struct ReportArgs {
+    /// The output directory of `rewardbias reproduce`.
+    dir: PathBuf,
+    /// The Markdown file: its generated section (between the markers) is replaced, the rest
+    /// kept; created if missing.
+    #[arg(short, long, default_value = "RESULTS.md")]
+    output: PathBuf,
+    /// The paper's Table 1 (a data file citing its source).
+    #[arg(long, default_value = "scenarios/paper_table1.csv")]
+    paper: PathBuf,
+}
+
+pub(super) fn report(a: ReportArgs) -> Result<()> {
+    let out = experiments::report(&experiments::ReportOptions {
+        dir: a.dir,
+        output: a.output,
+        paper: a.paper,
+    })?;
+    for w in &out.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "report: wrote {} and {} plots",
+        out.output.display(),
+        out.plots.len()
+    );
+    Ok(())
+}

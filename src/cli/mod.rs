@@ -1,0 +1,81 @@
+//! The command line: clap types live here and nowhere else. Each subcommand turns its raw
+//! arguments into validated library options once, then calls the library; output formats are
+//! the library's.
+//!
+//! - [`analysis`]: `verify`, `claims`, `export` (the exact analysis).
+//! - [`envs`]: `conform`, `states`, `render`, `bench`, `demos` (the environments).
+//! - [`learn`]: `train`, `reproduce`, `report` (the learner and the experiment grid).
+
+mod analysis;
+mod common;
+mod envs;
+mod learn;
+
+use std::ffi::OsString;
+
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+
+use crate::error::Result;
+
+/// Exact and empirical checks of reward bias in adversarial imitation learning (GAIL).
+#[derive(Parser, Debug)]
+#[command(name = "rewardbias", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Certified exact analysis: what an optimal agent does under each GAIL reward.
+    Verify(analysis::VerifyArgs),
+    /// Check the paper's theoretical claims on the real MDPs (confirmed / refuted with a witness).
+    Claims(analysis::ClaimsArgs),
+    /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
+    Export(analysis::ExportArgs),
+    /// Replay conformance traces of the reference Python package and compare every field.
+    Conform(envs::ConformArgs),
+    /// List the exact initial-state distribution of an env (one state a line).
+    States(envs::StatesArgs),
+    /// Print an env's layout after reset(seed) as text (the reference's ASCII letters).
+    Render(envs::RenderArgs),
+    /// Measure single-threaded env throughput (steps/s, resets/s).
+    Bench(envs::BenchArgs),
+    /// Write expert demonstrations (the exact shortest-path planner) as JSON Lines.
+    Demos(envs::DemosArgs),
+    /// Train one run (linear PPO on a GAIL reward or on the env reward) and evaluate it.
+    Train(learn::TrainArgs),
+    /// Run every training run of a scenario (reward rows x envs x seeds): parallel, atomic
+    /// per run, resumable, shardable.
+    Reproduce(learn::ReproduceArgs),
+    /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
+    /// reproduce directory's files.
+    Report(learn::ReportArgs),
+}
+
+/// Parses `args` (the program name first, as in `std::env::args_os()`) and runs the command.
+/// `--help`, `--version` and malformed arguments print clap's message and exit, as clap does.
+pub fn run<I, T>(args: I) -> Result<()>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let matches = Cli::command()
+        .try_get_matches_from(args)
+        .unwrap_or_else(|e| e.exit());
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let sub = matches.subcommand().map(|(_, m)| m);
+    match cli.command {
+        Command::Verify(a) => analysis::verify(a),
+        Command::Claims(a) => analysis::claims(a),
+        Command::Export(a) => analysis::export(a),
+        Command::Conform(a) => envs::conform(a),
+        Command::States(a) => envs::states(a),
+        Command::Render(a) => envs::render(a),
+        Command::Bench(a) => envs::bench(a),
+        Command::Demos(a) => envs::demos(a),
+        Command::Train(a) => learn::train(a, &learn::Given::of(sub)),
+        Command::Reproduce(a) => learn::reproduce(a),
+        Command::Report(a) => learn::report(a),
+    }
+}

@@ -1,0 +1,251 @@
+//! Reading a reproduce directory and the paper's table into [`ReportData`]. The files the
+//! tool writes itself are read back with their writers' own row types.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::super::export::csv;
+use super::super::run_files::{files, SummaryRow, TimingRow};
+use super::super::scenario::{Row, Scenario};
+use super::model::{ExactCell, PaperTable, ReportData, VerifyTable};
+use crate::envs::EnvKind;
+use crate::error::{Error, Result};
+use crate::rewards::RewardFn;
+use crate::verify::claims::ClaimRow;
+use crate::verify::output::CsvRow;
+
+/// Reads everything the report needs from `dir` and the paper's table from `paper`;
+/// missing optional inputs are reported in the second value with the command that makes them.
+pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
+    let copy = dir.join(files::SCENARIO);
+    if !copy.exists() {
+        return Err(Error::Usage(format!(
+            "{} has no {}: it is not a reproduce directory; run `rewardbias reproduce SCENARIO.toml -o {}` first",
+            dir.display(),
+            files::SCENARIO,
+            dir.display()
+        )));
+    }
+    let copy_text = read(&copy)?;
+    let scenario = Scenario::parse(&copy_text, &copy)?;
+    let source = copy_text
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("# Copy of "))
+        .and_then(|l| l.split(" made by `rewardbias reproduce`").next())
+        .map(String::from);
+
+    let summary_path = dir.join(files::SUMMARY);
+    let summary: Vec<SummaryRow> = csv::read_rows(&read(&summary_path)?, &summary_path)?;
+    let mut curves = BTreeMap::new();
+    let mut timings = BTreeMap::new();
+    let known = scenario.runs();
+    for r in summary.iter().filter(|r| r.is_done()) {
+        let Some(key) = known
+            .iter()
+            .find(|k| k.env.short_name() == r.env && k.row.name() == r.reward && k.seed == r.seed)
+        else {
+            continue;
+        };
+        let rd = dir.join(key.rel_dir());
+        let cp = rd.join(files::CURVE);
+        let t = csv::Table::parse(&read(&cp)?, &cp)?;
+        let (fx, sx) = (t.column("frames", &cp)?, t.column("success_rate", &cp)?);
+        let pts = t
+            .records()
+            .iter()
+            .map(|rec| {
+                (
+                    rec[fx].parse::<f64>().unwrap_or(f64::NAN),
+                    csv::opt_f64(&rec[sx]),
+                )
+            })
+            .collect();
+        curves.insert(*key, pts);
+        let tp = rd.join(files::TIMING);
+        if let Ok(text) = std::fs::read_to_string(&tp) {
+            if let Some(row) = csv::read_rows::<TimingRow>(&text, &tp)?.into_iter().next() {
+                timings.insert(*key, row);
+            }
+        }
+    }
+
+    let paper = load_paper(paper)?;
+    let mut warnings = Vec::new();
+    let vp = dir.join(files::VERIFY);
+    let verify = if vp.exists() {
+        Some(load_verify(&read(&vp)?, &vp)?)
+    } else {
+        warnings.push(format!(
+            "{} is missing: the exact-analysis table needs it; run `rewardbias verify --format csv > {}`",
+            vp.display(),
+            vp.display()
+        ));
+        None
+    };
+    let cp = dir.join(files::CLAIMS);
+    let claims = if cp.exists() {
+        let rows: Vec<ClaimRow> =
+            serde_json::from_str(&read(&cp)?).map_err(|e| Error::Malformed {
+                path: cp.clone(),
+                line: e.line(),
+                field: "(claims)".into(),
+                message: format!(
+                    "{e}: regenerate it with `rewardbias claims --format json -o {}`",
+                    cp.display()
+                ),
+            })?;
+        Some(rows)
+    } else {
+        warnings.push(format!(
+            "{} is missing: the claims table needs it; run `rewardbias claims --format json -o {}`",
+            cp.display(),
+            cp.display()
+        ));
+        None
+    };
+    Ok((
+        ReportData {
+            scenario,
+            source,
+            summary,
+            curves,
+            timings,
+            paper,
+            verify,
+            claims,
+        },
+        warnings,
+    ))
+}
+
+fn read(p: &Path) -> Result<String> {
+    std::fs::read_to_string(p).map_err(|e| Error::io(p, e))
+}
+
+/// Parses the paper's table: `reward,env,mean,std[,trajectories]` with `#` comment lines
+/// (the citation).
+pub fn load_paper(path: &Path) -> Result<PaperTable> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::Other(format!(
+            "{}: {e}: the paper's Table 1 lives in scenarios/paper_table1.csv; run from the repository root or pass --paper FILE",
+            path.display()
+        ))
+    })?;
+    parse_paper(&text, path)
+}
+
+/// [`load_paper`] on text.
+pub fn parse_paper(text: &str, path: &Path) -> Result<PaperTable> {
+    let t = csv::Table::parse(text, path)?;
+    let (ri, ei, mi, si) = (
+        t.column("reward", path)?,
+        t.column("env", path)?,
+        t.column("mean", path)?,
+        t.column("std", path)?,
+    );
+    let ti = t.column("trajectories", path).ok();
+    let mut table = PaperTable {
+        env_order: Vec::new(),
+        cells: BTreeMap::new(),
+        trajectories: BTreeMap::new(),
+    };
+    // Data lines: the header is the first non-comment line; count lines for messages.
+    let data_lines: Vec<usize> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|(i, _)| i + 1)
+        .skip(1)
+        .collect();
+    for (n, rec) in t.records().iter().enumerate() {
+        let line = data_lines.get(n).copied().unwrap_or(1);
+        let bad = |field: &str, message: String| Error::Malformed {
+            path: path.to_path_buf(),
+            line,
+            field: field.into(),
+            message,
+        };
+        let row: Row = rec[ri].parse().map_err(|m| bad("reward", m))?;
+        let env: EnvKind = rec[ei].parse().map_err(|m| bad("env", m))?;
+        let num = |i: usize, f: &str| {
+            rec[i]
+                .parse::<f64>()
+                .map_err(|_| bad(f, format!("`{}` is not a number", rec[i])))
+        };
+        table
+            .cells
+            .insert((row, env), (num(mi, "mean")?, num(si, "std")?));
+        if let Some(ti) = ti {
+            let n = rec[ti].parse::<u64>().map_err(|_| {
+                bad(
+                    "trajectories",
+                    format!("`{}` is not a whole number", rec[ti]),
+                )
+            })?;
+            table.trajectories.insert((row, env), n);
+        }
+        if !table.env_order.contains(&env) {
+            table.env_order.push(env);
+        }
+    }
+    Ok(table)
+}
+
+/// Parses `verify.csv` (as written by `rewardbias verify --format csv`, read with its
+/// writer's row type); of several rows of one task and reward (a `--gamma-grid` file) the
+/// first counts.
+pub fn load_verify(text: &str, path: &Path) -> Result<VerifyTable> {
+    let rows: Vec<CsvRow> = csv::read_rows(text, path)?;
+    let mut cells = BTreeMap::new();
+    let mut flags = String::new();
+    for r in rows {
+        let (Ok(env), Ok(reward)) = (r.env.parse::<EnvKind>(), r.reward.parse::<RewardFn>()) else {
+            continue;
+        };
+        if flags.is_empty() {
+            flags = format!(
+                "--gamma {} --horizon {} --expert {} --variant {}",
+                r.gamma, r.horizon, r.expert, r.variant
+            );
+        }
+        cells.entry((reward, env)).or_insert(ExactCell {
+            success_min: r.success_min,
+            success_max: r.success_max,
+            looping: r.outcome_loop,
+            failure: r.outcome_failure,
+            timeout: r.outcome_timeout,
+            guarantee: r.guarantee,
+        });
+    }
+    Ok(VerifyTable { flags, cells })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_table_parses_with_its_citation() {
+        let t = parse_paper(
+            "# source: the paper's Table 1\nreward,env,mean,std\nneutral,gotodoor,0.97,0.15\nneutral,empty,1.0,0.0\n",
+            Path::new("p.csv"),
+        )
+        .unwrap();
+        assert_eq!(t.env_order, vec![EnvKind::GoToDoor, EnvKind::Empty]);
+        assert_eq!(
+            t.cells[&(Row::Gail(RewardFn::Neutral), EnvKind::GoToDoor)],
+            (0.97, 0.15)
+        );
+        let e = parse_paper(
+            "# c\nreward,env,mean,std\nneutral,empty,1,0\nneutral,nowhere,1,0\n",
+            Path::new("p.csv"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("p.csv:4: field `env`: unknown env 'nowhere'"),
+            "{e}"
+        );
+    }
+}

@@ -1,0 +1,475 @@
+//! RESULTS.md's generated section: one function per section, in the order they appear.
+
+use std::fmt::Write as _;
+
+use super::super::export::markdown::{begin_marker, cell_escape, end_marker};
+use super::super::plots::frames_label;
+use super::super::scenario::Row;
+use super::super::stats;
+use super::model::{env_title, ExactCell, Links, ReportData};
+use crate::envs::EnvKind;
+
+/// The generated section, markers included.
+pub fn section(d: &ReportData, l: &Links) -> String {
+    let name = d.scenario.name();
+    let cols = d.columns();
+    let mut o = String::new();
+    let _ = writeln!(o, "{}", begin_marker(name));
+    commands(&mut o, d, l);
+    status(&mut o, d, l, &cols);
+    protocol_table(&mut o, d, l, &cols);
+    large_table(&mut o, d, &cols);
+    exact_table(&mut o, d, l, &cols);
+    differences(&mut o, d, &cols);
+    learning_curves(&mut o, l, &cols);
+    throughput(&mut o, d, &cols);
+    claims(&mut o, d, l);
+    let _ = writeln!(o, "{}", end_marker(name));
+    o
+}
+
+/// The title and the commands that regenerate the section.
+fn commands(o: &mut String, d: &ReportData, l: &Links) {
+    let name = d.scenario.name();
+    let dir = &l.dir;
+    let _ = writeln!(o, "## Results of scenario `{name}`\n");
+    let _ = writeln!(
+        o,
+        "Everything between the markers is generated from the files in `{dir}` by the commands \
+         below (run from this file's directory); the results do not depend on `--jobs`.\n"
+    );
+    let source = d
+        .source
+        .clone()
+        .unwrap_or_else(|| format!("{dir}/scenario.toml"));
+    let verify_flags = d
+        .verify
+        .as_ref()
+        .map_or(String::new(), |v| format!("{} ", v.flags));
+    let paper_flag = if l.paper == "scenarios/paper_table1.csv" {
+        String::new()
+    } else {
+        format!(" --paper {}", l.paper)
+    };
+    let _ = writeln!(
+        o,
+        "```sh\nrewardbias reproduce {source} -o {dir}\n\
+         rewardbias verify {verify_flags}--format csv > {dir}/verify.csv\n\
+         rewardbias claims --format json -o {dir}/claims.json\n\
+         rewardbias report {dir} -o {}{paper_flag}\n```\n",
+        l.output
+    );
+}
+
+/// Runs finished, the protocol, and the budget per env.
+fn status(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
+    let sc = &d.scenario;
+    let dir = &l.dir;
+    let done = d.summary.iter().filter(|r| r.is_done()).count();
+    let _ = writeln!(
+        o,
+        "Runs finished: **{done} of {}** (per-run numbers in [`{dir}/summary.csv`]({dir}/summary.csv)). \
+         Variant `{}`; {} expert demonstration episodes; evaluation per seed: {} episodes (the \
+         paper's protocol) and {} episodes (the large evaluation); one set of hyperparameters \
+         (`[train]` of the scenario) for every row.\n",
+        d.summary.len(),
+        sc.file.variant.name(),
+        sc.file.demo_episodes,
+        sc.eval_episodes[0],
+        sc.eval_episodes[1],
+    );
+    o.push_str(
+        "| env | frames per run | samples per update | updates | seeds |\n|---|---|---|---|---|\n",
+    );
+    for &env in cols {
+        if let Some(p) = sc.plan(env) {
+            let seeds: Vec<String> = p.seeds.iter().map(u64::to_string).collect();
+            let _ = writeln!(
+                o,
+                "| {} | {} | {} | {} | {} |",
+                env_title(env),
+                sc.run_frames(env),
+                p.config.batch_size(),
+                p.config.num_updates(p.config.frames),
+                seeds.join(", ")
+            );
+        }
+    }
+    o.push('\n');
+}
+
+/// Table 1: the protocol evaluation next to the paper's numbers.
+fn protocol_table(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
+    let _ = writeln!(
+        o,
+        "### Table 1: success rate, the paper's protocol\n\n\
+         Ours: mean ± std over all {} trajectories x seeds of a cell (binary success, population \
+         std, as in the paper's caption); in parentheses the paper's Table 1 (`{}`).\n",
+        d.scenario.eval_episodes[0], l.paper
+    );
+    header(o, cols);
+    for &row in &d.scenario.rows {
+        let _ = write!(o, "| {} |", row_label(row));
+        for &env in cols {
+            let c = d.cell(row, env);
+            let ours = stats::binary_mean_std(c.protocol.0, c.protocol.1)
+                .map_or("—".to_string(), |(m, s)| format!("**{m:.2} ± {s:.2}**"));
+            let paper = d
+                .paper
+                .cells
+                .get(&(row, env))
+                .map_or(String::new(), |(m, s)| format!(" (paper {m:.2} ± {s:.2})"));
+            let _ = write!(o, " {ours}{paper}{} |", seeds_note(c.done, c.planned));
+        }
+        o.push('\n');
+    }
+    o.push('\n');
+}
+
+/// The large evaluation of one cell against the paper's mean.
+struct LargeCell {
+    /// Our success rate.
+    p: f64,
+    /// Our 95% Wilson interval.
+    lo: f64,
+    hi: f64,
+    /// Episodes pooled.
+    n: u64,
+    /// The paper's mean lies outside our interval.
+    off: bool,
+    /// ... and our rate outside the paper's own interval.
+    beyond: bool,
+}
+
+fn large_cell(d: &ReportData, row: Row, env: EnvKind) -> Option<LargeCell> {
+    let (k, n) = d.cell(row, env).large;
+    let (lo, hi) = stats::wilson(k, n, stats::Z95)?;
+    let p = k as f64 / n as f64;
+    let paper = d.paper.cells.get(&(row, env));
+    let off = paper.is_some_and(|(m, _)| *m < lo || *m > hi);
+    let beyond = off && paper_interval(d, row, env).is_some_and(|(a, b)| p < a || p > b);
+    Some(LargeCell {
+        p,
+        lo,
+        hi,
+        n,
+        off,
+        beyond,
+    })
+}
+
+/// The large evaluation with Wilson intervals, marking cells that differ from the paper.
+fn large_table(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
+    let _ = writeln!(
+        o,
+        "### Success rate over {} evaluation episodes per seed, 95% Wilson interval\n\n\
+         All seeds' episodes pooled. † marks a cell whose interval excludes the paper's mean; ‡ \
+         marks one where, moreover, our rate lies outside the 95% Wilson interval of the \
+         paper's own trajectories (its mean x trajectories successes), i.e. the difference is \
+         beyond the sampling noise of both.\n",
+        d.scenario.eval_episodes[1]
+    );
+    header(o, cols);
+    for &row in &d.scenario.rows {
+        let _ = write!(o, "| {} |", row_label(row));
+        for &env in cols {
+            let c = d.cell(row, env);
+            let text = match large_cell(d, row, env) {
+                None => "—".to_string(),
+                Some(x) => {
+                    let mark = match (x.off, x.beyond) {
+                        (true, true) => " ‡",
+                        (true, false) => " †",
+                        _ => "",
+                    };
+                    format!("{:.3} [{:.3}, {:.3}]{mark}", x.p, x.lo, x.hi)
+                }
+            };
+            let _ = write!(o, " {text}{} |", seeds_note(c.done, c.planned));
+        }
+        o.push('\n');
+    }
+    o.push('\n');
+}
+
+/// What the exact analysis (`verify.csv`) predicts per cell.
+fn exact_table(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
+    let dir = &l.dir;
+    o.push_str("### What the exact analysis predicts\n\n");
+    let Some(v) = &d.verify else {
+        let _ = writeln!(
+            o,
+            "`{dir}/verify.csv` is missing: produce it with `rewardbias verify --format csv > {dir}/verify.csv` and run report again.\n"
+        );
+        return;
+    };
+    let _ = writeln!(
+        o,
+        "Success rate of the optimal policies under an oracle discriminator (`rewardbias verify {}`): \
+         min–max over all optimal policies, weighted over the initial states, with where the \
+         other episodes end. * = floating point, not certified. The env-reward row has no \
+         discriminator.\n",
+        v.flags
+    );
+    header(o, cols);
+    for &row in &d.scenario.rows {
+        let _ = write!(o, "| {} |", row_label(row));
+        for &env in cols {
+            let text = row
+                .reward()
+                .and_then(|r| v.cells.get(&(r, env)))
+                .map_or("—".to_string(), exact_text);
+            let _ = write!(o, " {text} |");
+        }
+        o.push('\n');
+    }
+    o.push('\n');
+}
+
+/// Every cell whose large-evaluation interval excludes the paper's mean.
+fn differences(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
+    o.push_str("### Cells where our result and the paper's differ\n\n");
+    let differs: Vec<(Row, EnvKind, LargeCell)> = d
+        .scenario
+        .rows
+        .iter()
+        .flat_map(|&row| cols.iter().map(move |&env| (row, env)))
+        .filter_map(|(row, env)| large_cell(d, row, env).map(|x| (row, env, x)))
+        .filter(|(_, _, x)| x.off)
+        .collect();
+    if differs.is_empty() {
+        o.push_str("None: in every finished cell the paper's mean lies inside our 95% Wilson interval.\n\n");
+        return;
+    }
+    for (row, env, x) in &differs {
+        let (pm, ps) = d.paper.cells[&(*row, *env)];
+        let paper_ci = paper_interval(d, *row, *env).map_or(String::new(), |(a, b)| {
+            format!(
+                " [{a:.3}, {b:.3}] over {} trajectories{}",
+                d.paper.trajectories[&(*row, *env)],
+                if x.beyond {
+                    ", beyond both intervals"
+                } else {
+                    ""
+                }
+            )
+        });
+        let exact = row
+            .reward()
+            .and_then(|r| d.verify.as_ref().and_then(|v| v.cells.get(&(r, *env))))
+            .map_or(String::new(), |c| {
+                format!("; exact analysis: {}", exact_text(c))
+            });
+        let _ = writeln!(
+            o,
+            "- {}, {}: ours {:.3} [{:.3}, {:.3}] over {} episodes, paper {pm:.2} ± {ps:.2}{paper_ci}{exact}",
+            env_title(*env),
+            row_label(*row),
+            x.p,
+            x.lo,
+            x.hi,
+            x.n,
+        );
+    }
+    o.push('\n');
+}
+
+/// Links to the SVG learning curves.
+fn learning_curves(o: &mut String, l: &Links, cols: &[EnvKind]) {
+    let dir = &l.dir;
+    let _ = writeln!(
+        o,
+        "### Learning curves\n\n\
+         Success rate of the training episodes that ended in each rollout, against frames: mean \
+         over seeds (line) and min–max over seeds (band).\n"
+    );
+    for &env in cols {
+        let _ = writeln!(
+            o,
+            "![{}]({dir}/plots/{}.svg)\n",
+            env_title(env),
+            env.short_name()
+        );
+    }
+}
+
+/// Machine-dependent speed, pooled per env from the runs' `timing.csv`.
+fn throughput(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
+    o.push_str("### Throughput\n\n");
+    if d.timings.is_empty() {
+        o.push_str("No `timing.csv` files.\n\n");
+        return;
+    }
+    o.push_str(
+        "Machine-dependent (from the runs' `timing.csv`; not part of the determinism checks). \
+         Train frames/s = frames / training seconds, pooled over the env's runs (env + PPO + \
+         discriminator).\n\n\
+         | env | runs | frames per run | train frames/s | train seconds | wall seconds | threads per run |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    let (mut tf, mut ts, mut tw, mut tr) = (0u64, 0f64, 0f64, 0usize);
+    for &env in cols {
+        let ts_env: Vec<_> = d
+            .timings
+            .iter()
+            .filter(|(k, _)| k.env == env)
+            .map(|(_, t)| t)
+            .collect();
+        if ts_env.is_empty() {
+            continue;
+        }
+        let frames: u64 = ts_env.iter().map(|t| t.frames).sum();
+        let secs: f64 = ts_env.iter().map(|t| t.train_seconds).sum();
+        let wall: f64 = ts_env.iter().map(|t| t.wall_seconds).sum();
+        let mut threads: Vec<usize> = ts_env.iter().map(|t| t.threads).collect();
+        threads.sort_unstable();
+        threads.dedup();
+        let threads: Vec<String> = threads.iter().map(usize::to_string).collect();
+        let fps = if secs > 0.0 {
+            frames as f64 / secs
+        } else {
+            0.0
+        };
+        let _ = writeln!(
+            o,
+            "| {} | {} | {} | {:.0} | {:.1} | {:.1} | {} |",
+            env_title(env),
+            ts_env.len(),
+            frames_label(d.scenario.run_frames(env) as f64),
+            fps,
+            secs,
+            wall,
+            threads.join(", ")
+        );
+        tf += frames;
+        ts += secs;
+        tw += wall;
+        tr += ts_env.len();
+    }
+    let fps = if ts > 0.0 { tf as f64 / ts } else { 0.0 };
+    let _ = writeln!(
+        o,
+        "| all | {tr} | {} in total | {fps:.0} | {ts:.1} | {tw:.1} | |\n",
+        frames_label(tf as f64)
+    );
+}
+
+/// The paper's claims (`claims.json`) with their verdicts and witnesses.
+fn claims(o: &mut String, d: &ReportData, l: &Links) {
+    let dir = &l.dir;
+    o.push_str("### The paper's claims on the real MDPs\n\n");
+    let Some(rows) = &d.claims else {
+        let _ = writeln!(
+            o,
+            "`{dir}/claims.json` is missing: produce it with `rewardbias claims --format json -o {dir}/claims.json` and run report again.\n"
+        );
+        return;
+    };
+    let _ = writeln!(
+        o,
+        "From `{dir}/claims.json`; the claims as `protocol.md` §6 numbers them:\n"
+    );
+    for (i, c) in crate::verify::claims::CLAIMS.iter().enumerate() {
+        let _ = writeln!(o, "{}. {c}", i + 1);
+    }
+    o.push_str("\n| claim | env | verdict | guarantee | evidence | witness | proof |\n|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let w = r.witness.as_ref().map_or("—".to_string(), |w| {
+            let mut a = w.actions.clone();
+            if let Some(c) = w.cycle_start {
+                if c <= a.len() {
+                    a.insert(c, "[cycle:".into());
+                    a.push("]".into());
+                }
+            }
+            format!(
+                "{} after `{}` (return {:.4} vs expert {:.4})",
+                w.end,
+                a.join(" "),
+                w.witness_return,
+                w.expert_return
+            )
+        });
+        let env = r
+            .env
+            .trim_start_matches("MiniGrid-")
+            .trim_end_matches("-v0")
+            .to_string();
+        let proof = if r.proof.is_empty() {
+            "—".to_string()
+        } else {
+            format!("[{0}]({0})", r.proof)
+        };
+        let _ = writeln!(
+            o,
+            "| {} | {} | **{}** | {} | {} | {} | {} |",
+            r.claim,
+            cell_escape(&env),
+            cell_escape(r.verdict.name()),
+            cell_escape(&r.guarantee),
+            cell_escape(&r.evidence),
+            cell_escape(&w),
+            proof
+        );
+    }
+    o.push('\n');
+}
+
+/// The 95% Wilson interval of the paper's cell: round(mean x trajectories) successes.
+fn paper_interval(d: &ReportData, row: Row, env: EnvKind) -> Option<(f64, f64)> {
+    let (m, _) = d.paper.cells.get(&(row, env))?;
+    let n = *d.paper.trajectories.get(&(row, env))?;
+    stats::wilson((m * n as f64).round() as u64, n, stats::Z95)
+}
+
+fn row_label(row: Row) -> String {
+    match row {
+        Row::Gail(_) => format!("`{}`", row.label()),
+        Row::EnvReward => row.label().to_string(),
+    }
+}
+
+/// The header of a row x env table.
+fn header(out: &mut String, cols: &[EnvKind]) {
+    out.push_str("| reward |");
+    for &c in cols {
+        let _ = write!(out, " {} |", env_title(c));
+    }
+    out.push_str("\n|---|");
+    for _ in cols {
+        out.push_str("---|");
+    }
+    out.push('\n');
+}
+
+fn seeds_note(done: usize, planned: usize) -> String {
+    if done == planned {
+        String::new()
+    } else {
+        format!(" ({done}/{planned} seeds)")
+    }
+}
+
+fn exact_text(c: &ExactCell) -> String {
+    let mut s = if (c.success_max - c.success_min).abs() < 1e-12 {
+        format!("{:.2}", c.success_min)
+    } else {
+        format!("{:.2}–{:.2}", c.success_min, c.success_max)
+    };
+    let ends: Vec<String> = [
+        ("loop", c.looping),
+        ("failure", c.failure),
+        ("timeout", c.timeout),
+    ]
+    .iter()
+    .filter(|(_, v)| *v > 0.0)
+    .map(|(n, v)| format!("{n} {v:.2}"))
+    .collect();
+    if !ends.is_empty() {
+        let _ = write!(s, " ({})", ends.join(", "));
+    }
+    if c.guarantee != "exact" {
+        s.push_str(" *");
+    }
+    s
+}

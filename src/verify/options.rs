@@ -1,0 +1,148 @@
+//! The validated options of one verify run.
+
+use num_rational::BigRational;
+use num_traits::One;
+
+use crate::envs::{EnvKind, Variant};
+use crate::error::{Error, Result};
+use crate::rational::Gamma;
+use crate::rewards::RewardFn;
+
+/// How long an episode lasts in the analysis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Horizon {
+    /// Discounted, infinite horizon, time not part of the state (the paper's analysis).
+    Infinite,
+    /// The task's `max_steps`, with time in the state; truncation ends the episode.
+    Episode,
+    /// A fixed number of steps, with time in the state.
+    Steps(u32),
+}
+
+impl Horizon {
+    /// Parses `--horizon`: `infinite`, `episode` or a positive number of steps.
+    pub fn parse(s: &str) -> Result<Horizon> {
+        match s {
+            "infinite" => Ok(Horizon::Infinite),
+            "episode" => Ok(Horizon::Episode),
+            n => match n.parse::<u32>() {
+                Ok(n) if n > 0 => Ok(Horizon::Steps(n)),
+                _ => Err(Error::Usage(format!(
+                    "--horizon '{n}': use infinite, episode, or a positive number of steps"
+                ))),
+            },
+        }
+    }
+
+    /// `infinite`, `episode` or the number.
+    pub fn name(self) -> String {
+        match self {
+            Horizon::Infinite => "infinite".into(),
+            Horizon::Episode => "episode".into(),
+            Horizon::Steps(n) => n.to_string(),
+        }
+    }
+}
+
+/// Which actions the oracle discriminator calls expert.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExpertMode {
+    /// The lowest-index action among the shortest-path actions (the planner's tie-break).
+    First,
+    /// Every action on some shortest path.
+    All,
+}
+
+impl ExpertMode {
+    /// `first` or `all`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ExpertMode::First => "first",
+            ExpertMode::All => "all",
+        }
+    }
+}
+
+/// Validated options of one verify run.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Discount factor.
+    pub gamma: Gamma,
+    /// Tasks, in output order.
+    pub envs: Vec<EnvKind>,
+    /// Reward rows, in output order.
+    pub rewards: Vec<RewardFn>,
+    /// Rules.
+    pub variant: Variant,
+    /// Horizon semantics.
+    pub horizon: Horizon,
+    /// Expert tie-break.
+    pub expert: ExpertMode,
+    /// The oracle's reward magnitude R (and the constant rows' c).
+    pub scale: BigRational,
+    /// Imperfect discriminator: D = 1 - eps on expert actions, eps elsewhere.
+    pub eps: Option<BigRational>,
+    /// DAC's absorbing-state reward per step (default: the expert reward, as an oracle that
+    /// recognises the expert's padded absorbing states would pay).
+    pub dac_absorbing: Option<BigRational>,
+    /// Also search the discount factors where the verdict changes.
+    pub thresholds: bool,
+}
+
+impl Options {
+    /// The defaults of `rewardbias verify`: all tasks, all rows, paper variant, infinite
+    /// horizon, first-action expert, R = 1.
+    pub fn new(gamma: Gamma) -> Options {
+        Options {
+            gamma,
+            envs: EnvKind::ALL.to_vec(),
+            rewards: RewardFn::all().to_vec(),
+            variant: Variant::Paper,
+            horizon: Horizon::Infinite,
+            expert: ExpertMode::First,
+            scale: BigRational::one(),
+            eps: None,
+            dac_absorbing: None,
+            thresholds: false,
+        }
+    }
+}
+
+impl Options {
+    /// The options of an oracle-discriminator, infinite-horizon analysis (what `claims` and
+    /// `export` run): `envs` and `rewards` empty mean all of them.
+    ///
+    /// # Errors
+    /// A requested reward without a finite oracle reward (FAIRL).
+    pub fn oracle(
+        gamma: Gamma,
+        envs: Vec<EnvKind>,
+        rewards: Vec<RewardFn>,
+        variant: Variant,
+        expert: ExpertMode,
+    ) -> Result<Options> {
+        let mut o = Options::new(gamma);
+        if !envs.is_empty() {
+            o.envs = envs;
+        }
+        if !rewards.is_empty() {
+            o.rewards = rewards.clone();
+        }
+        o.variant = variant;
+        o.expert = expert;
+        o.check_rewards(&rewards)?;
+        Ok(o)
+    }
+
+    /// Refuses a reward row the user `asked` for that these options cannot analyse: FAIRL
+    /// without an imperfect discriminator (its oracle reward is infinite).
+    pub fn check_rewards(&self, asked: &[RewardFn]) -> Result<()> {
+        if asked.contains(&RewardFn::Fairl) && self.eps.is_none() {
+            return Err(Error::Usage(
+                "--reward fairl has no finite oracle-discriminator reward: add --eps (e.g. --eps 1/10)"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+}
