@@ -7,7 +7,7 @@
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 
-use rewardbias::envs::grid::{color, door, obj, DIR_TO_VEC};
+use rewardbias::envs::grid::{color, door, obj};
 use rewardbias::envs::obs::{egocentric, OBS_LEN, VIEW};
 use rewardbias::envs::{Action, Cell, Env, EnvKind, EnvSpec, EnvState, StepOutcome, Variant};
 
