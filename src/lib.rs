@@ -36,6 +36,7 @@ pub mod gail;
 pub mod mdp;
 #[cfg(feature = "python")]
 pub mod pyext;
+pub mod rational;
 pub mod rewards;
 pub mod solve;
 pub mod verify;
