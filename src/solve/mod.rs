@@ -27,6 +27,7 @@ pub mod exact_eval;
 pub mod float_pi;
 pub mod outcomes;
 pub mod policy_graph;
+pub mod poly;
 pub mod thresholds;
 
 use std::fmt;
