@@ -26,8 +26,10 @@ pub mod drn;
 pub mod exact_eval;
 pub mod float_pi;
 pub mod outcomes;
+pub mod parametric;
 pub mod policy_graph;
 pub mod poly;
+pub mod step_fn;
 pub mod thresholds;
 
 use std::fmt;

@@ -450,14 +450,15 @@ fn vca(current: &mut Poly, q: Poly, c: BigInt, k: u32, out: &mut Vec<Root>) {
         left = left.div_exact(&Poly::from_i64(&[-1, 1]));
         right = Poly::new(right.c[1..].to_vec());
         let lin = Poly::new(vec![-mid_num.clone(), BigInt::one() << k2 as usize]);
+        // Deflate first, so that the left half's roots get a polynomial nonzero at m.
+        *current = current.div_exact(&lin);
         vca(current, left, c2.clone(), k2, out);
         out.push(Root {
-            poly: lin.clone(),
+            poly: lin,
             lo: m.clone(),
             hi: m,
             sign_lo: Ordering::Equal,
         });
-        *current = current.div_exact(&lin);
         vca(current, right, mid_num, k2, out);
     } else {
         vca(current, left, c2.clone(), k2, out);
@@ -540,6 +541,19 @@ impl Root {
             lo: x.clone(),
             hi: x,
             sign_lo: Ordering::Equal,
+        }
+    }
+
+    /// The root of `poly` (square-free, a divisor of a polynomial isolated on `(lo, hi)`) in
+    /// the open interval `(lo, hi)`: the caller guarantees it is the only one there.
+    pub(crate) fn with_poly(poly: Poly, lo: BigRational, hi: BigRational) -> Root {
+        let sign_lo = poly.sign_at(&lo);
+        debug_assert!(sign_lo != Ordering::Equal && poly.sign_at(&hi) != sign_lo);
+        Root {
+            poly,
+            lo,
+            hi,
+            sign_lo,
         }
     }
 

@@ -1,0 +1,611 @@
+//! Parametric analysis in the discount factor: every `gamma` in `(0, 1)` where the set of
+//! optimal policies of a deterministic component changes, exactly and completely.
+//!
+//! For a fixed stationary deterministic policy, each state's value is a rational function of
+//! `gamma` (a path sum ending in a terminal or in a cycle, `sum_{t<k} g^t r_t + g^k C / (1 -
+//! g^L)`), so every action's advantage `r + g V(next) - V(s)` is a rational function whose
+//! denominator, a product of `D (1 - g^L)` factors, is positive on `(0, 1)`; its sign is the sign
+//! of an integer polynomial `N(g)` ([`super::poly`]).
+//!
+//! **Sweep.** Left to right over `(0, 1)`: at a rational sample `x` just above the frontier,
+//! the certified solver ([`super::solve`]) gives a policy `pi` optimal at `x`; the closed
+//! interval `[a, b]` around `x` on which `pi` stays optimal is bounded by the nearest roots of
+//! the `N`'s where one of them turns positive (found from each `N`'s isolated roots and its
+//! sign on the gaps between them). If `a` is at or below the frontier, `(frontier, b]` is
+//! covered and the frontier moves to `b`; otherwise a sample between the frontier and `a` is
+//! tried. Inside `[a, b]` every `N` is `<= 0`, so the optimal set is `Z` (the actions whose `N`
+//! is identically zero: ties for every gamma) on every open gap, and `Z` plus the actions whose
+//! `N` vanishes at a root in `[a, b]` at that root. Every breakpoint of the optimal set is thus
+//! a root of some `N`, and none can be missed: the result is complete by construction.
+//!
+//! Policy iteration in the classical parametric form (Smallwood 1966; Hordijk, Dekker and
+//! Kallenberg 1985) moves from breakpoint to breakpoint by pivoting at the algebraic point
+//! itself; sampling a rational just right of it instead reuses the certified fixed-gamma
+//! solver and keeps all arithmetic rational.
+//!
+//! # Complexity
+//! Per sample: one certified solve, O(n_states) hash-consed polynomial steps for the policy's
+//! values (one per value class), one advantage polynomial per distinct (class, reward, class)
+//! key, and root isolation of each distinct polynomial once per call (cached by its
+//! normalized coefficients). Samples: one per maximal interval of a canonical optimal policy,
+//! plus a few where two breakpoints lie closer than `2^-SAMPLE_BITS`.
+
+use std::cmp::Ordering;
+use std::collections::HashMap;
+
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+
+use super::exact_eval::FxBuild;
+use super::policy_graph::{evaluation_order, Step};
+use super::poly::{Poly, Root};
+use super::{solve, DetMdp, Method, Next, SolveError, TerminalValues};
+
+/// Bits to which every root is refined right after isolation (then most comparisons are
+/// decided by disjoint intervals, without a gcd).
+const ROOT_BITS: u32 = 64;
+
+/// A sample is taken `2^-SAMPLE_BITS` above the frontier (narrower gaps are bisected).
+const SAMPLE_BITS: u32 = 40;
+
+/// Cycles longer than this get fresh classes instead of O(L^2) rotation keys.
+const MAX_KEYED_CYCLE: usize = 64;
+
+/// One breakpoint of the optimal policy set.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GammaBreakpoint {
+    /// The discount factor, exactly.
+    pub root: Root,
+    /// Bitmask of the optimal actions per state at exactly this discount factor.
+    pub optimal: Vec<u8>,
+}
+
+/// Counters of one [`analyse_gamma`] run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ParamStats {
+    /// Rational samples solved with the certified solver.
+    pub samples: usize,
+    /// Distinct advantage polynomials (normalized) whose roots were isolated.
+    pub polys: usize,
+    /// Largest degree among them.
+    pub max_degree: usize,
+}
+
+/// The optimal policy sets of one component as a function of the discount factor.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GammaAnalysis {
+    /// Every discount factor in `(0, 1)` where the optimal set changes, increasing.
+    pub breakpoints: Vec<GammaBreakpoint>,
+    /// `pieces[i]`: the optimal sets on the open interval between breakpoint `i - 1` and
+    /// breakpoint `i` (with 0 and 1 as the outer ends); `breakpoints.len() + 1` entries.
+    pub pieces: Vec<Vec<u8>>,
+    /// Counters.
+    pub stats: ParamStats,
+}
+
+impl GammaAnalysis {
+    /// The Blackwell-optimal actions: the optimal sets on the last piece, i.e. for every gamma
+    /// above the last breakpoint (and below 1).
+    pub fn blackwell(&self) -> &[u8] {
+        self.pieces.last().expect("at least one piece")
+    }
+
+    /// The optimal sets as gamma tends to 0 from above (the first piece).
+    pub fn myopic(&self) -> &[u8] {
+        &self.pieces[0]
+    }
+}
+
+/// The sign of an advantage polynomial on `(0, 1)`, summarised.
+#[derive(Clone, Debug)]
+struct PolyInfo {
+    /// Roots in `(0, 1)`, increasing, refined and separated so that `roots[i].hi <
+    /// roots[i+1].lo`.
+    roots: Vec<Root>,
+    /// Sign of the (normalized) polynomial on each gap: before root 0, between roots, after
+    /// the last.
+    gaps: Vec<Ordering>,
+}
+
+/// Sign of an advantage: identically zero, or the normalized polynomial (index) times a sign.
+#[derive(Clone, Copy, Debug)]
+enum Adv {
+    Zero,
+    Poly { id: u32, flip: bool },
+}
+
+/// Cache of the root structure of advantage polynomials (by normalized coefficients).
+#[derive(Default)]
+struct PolyCache {
+    index: HashMap<Poly, u32>,
+    infos: Vec<PolyInfo>,
+    max_degree: usize,
+}
+
+impl PolyCache {
+    fn classify(&mut self, n: Poly) -> Adv {
+        if n.is_zero() {
+            return Adv::Zero;
+        }
+        let norm = n.normalized();
+        let flip = norm != n.primitive();
+        if let Some(&id) = self.index.get(&norm) {
+            return Adv::Poly { id, flip };
+        }
+        self.max_degree = self.max_degree.max(norm.degree().unwrap_or(0));
+        let info = poly_info(&norm);
+        let id = self.infos.len() as u32;
+        self.infos.push(info);
+        self.index.insert(norm, id);
+        Adv::Poly { id, flip }
+    }
+}
+
+fn half() -> BigRational {
+    BigRational::new(BigInt::one(), BigInt::from(2))
+}
+
+/// Isolates, refines and separates the roots of `p`, and finds its sign on every gap.
+fn poly_info(p: &Poly) -> PolyInfo {
+    let mut roots = p.roots_unit();
+    for r in roots.iter_mut() {
+        r.refine_bits(ROOT_BITS);
+    }
+    let zero = BigRational::zero();
+    let one = BigRational::one();
+    // Separate: strictly positive first lo, strictly increasing, last hi below 1.
+    if let Some(r) = roots.first_mut() {
+        while r.lo() <= &zero {
+            r.bisect();
+        }
+    }
+    if let Some(r) = roots.last_mut() {
+        while r.hi() >= &one {
+            r.bisect();
+        }
+    }
+    for i in 1..roots.len() {
+        let (a, b) = roots.split_at_mut(i);
+        let (x, y) = (&mut a[i - 1], &mut b[0]);
+        while x.hi() >= y.lo() {
+            if x.hi() - x.lo() >= y.hi() - y.lo() && x.as_rational().is_none() {
+                x.bisect();
+            } else {
+                y.bisect();
+            }
+        }
+    }
+    let mut gaps = Vec::with_capacity(roots.len() + 1);
+    if roots.is_empty() {
+        gaps.push(p.sign_at(&half()));
+    } else {
+        gaps.push(p.sign_at(&(roots[0].lo() * half())));
+        for i in 0..roots.len() {
+            let right = roots.get(i + 1).map_or(one.clone(), |r| r.lo().clone());
+            let pt = (roots[i].hi() + right) * half();
+            gaps.push(p.sign_at(&pt));
+        }
+    }
+    PolyInfo { roots, gaps }
+}
+
+/// Exact comparison of two roots without mutating them (refines clones if needed).
+pub fn cmp_roots(a: &Root, b: &Root) -> Ordering {
+    match (a.as_rational(), b.as_rational()) {
+        (Some(x), Some(y)) => return x.cmp(y),
+        (Some(x), None) => return b.cmp_rational(x).reverse(),
+        (None, Some(y)) => return a.cmp_rational(y),
+        (None, None) => {}
+    }
+    // Each root lies strictly inside its open interval.
+    if a.hi() <= b.lo() {
+        return Ordering::Less;
+    }
+    if b.hi() <= a.lo() {
+        return Ordering::Greater;
+    }
+    a.clone().cmp(&mut b.clone())
+}
+
+/// Values of one policy as `n(g) / (D B_L(g))`, `B_0 = 1`, `B_L = 1 - g^L`, hash-consed by
+/// structure like [`super::exact_eval`].
+struct ParamValues {
+    /// Per class: numerator and root length `L`.
+    classes: Vec<(Poly, usize)>,
+    /// Per state: its class.
+    class: Vec<u32>,
+}
+
+/// Integer scaling of rewards and the absorbing terminal value.
+struct Scaled {
+    rewards: Vec<BigInt>,
+    /// `(numerator, L)` of the terminal value `absorbing / (1 - g)` (or 0).
+    terminal: (Poly, usize),
+    b: Vec<Poly>,
+}
+
+impl Scaled {
+    fn new(mdp: &DetMdp, absorbing: &BigRational) -> Scaled {
+        let mut den = BigInt::one();
+        for v in mdp.reward_values.iter().chain(std::iter::once(absorbing)) {
+            den = den.lcm(v.denom());
+        }
+        let scale = |v: &BigRational| v.numer() * (&den / v.denom());
+        let terminal = if absorbing.is_zero() {
+            (Poly::zero(), 0)
+        } else {
+            (Poly::constant(scale(absorbing)), 1)
+        };
+        Scaled {
+            rewards: mdp.reward_values.iter().map(scale).collect(),
+            terminal,
+            b: vec![Poly::constant(BigInt::one())],
+        }
+    }
+
+    fn b(&mut self, l: usize) -> &Poly {
+        while self.b.len() <= l {
+            let k = self.b.len();
+            self.b.push(Poly::one_minus_x_pow(k));
+        }
+        &self.b[l]
+    }
+
+    /// Numerator of `r + g * next` over the same root.
+    fn step(&mut self, r: u16, next: &(Poly, usize)) -> (Poly, usize) {
+        let a = self.rewards[r as usize].clone();
+        let head = self.b(next.1).scale(&a);
+        (head.add(&next.0.shift(1)), next.1)
+    }
+}
+
+fn param_values(mdp: &DetMdp, sc: &mut Scaled, policy: &[u8]) -> ParamValues {
+    let order = evaluation_order(mdp, policy);
+    // Class 0: every terminal (one value for all kinds).
+    let mut classes: Vec<(Poly, usize)> = vec![sc.terminal.clone()];
+    let mut class = vec![u32::MAX; mdp.n_states];
+    let mut tree: HashMap<(u16, u32), u32, FxBuild> = HashMap::default();
+    let mut cycles: HashMap<Vec<u16>, u32, FxBuild> = HashMap::default();
+    let r_idx = |s: usize| mdp.reward_index(s, policy[s] as usize);
+    for step in &order.steps {
+        match *step {
+            Step::Tree(s) => {
+                let s = s as usize;
+                let nc = match mdp.next(s, policy[s] as usize) {
+                    Next::State(t) => class[t as usize],
+                    Next::Terminal(_) => 0,
+                };
+                let key = (r_idx(s), nc);
+                class[s] = match tree.get(&key) {
+                    Some(&c) => c,
+                    None => {
+                        let v = sc.step(key.0, &classes[nc as usize]);
+                        classes.push(v);
+                        let c = (classes.len() - 1) as u32;
+                        tree.insert(key, c);
+                        c
+                    }
+                };
+            }
+            Step::Cycle { start, len } => {
+                let cyc = &order.cycle_states[start..start + len];
+                let seq: Vec<u16> = cyc.iter().map(|&c| r_idx(c as usize)).collect();
+                let rot =
+                    |j: usize| -> Vec<u16> { seq[j..].iter().chain(&seq[..j]).copied().collect() };
+                // Position 0: sum_k a_k g^k over 1 - g^len; earlier positions by steps.
+                let mut vals = vec![(Poly::zero(), len); len];
+                let n0 = Poly::new(
+                    seq.iter()
+                        .map(|&r| sc.rewards[r as usize].clone())
+                        .collect(),
+                );
+                vals[0] = (n0, len);
+                for j in (1..len).rev() {
+                    let next = vals[(j + 1) % len].clone();
+                    vals[j] = sc.step(seq[j], &next);
+                }
+                for (j, v) in vals.into_iter().enumerate() {
+                    if len > MAX_KEYED_CYCLE {
+                        classes.push(v);
+                        class[cyc[j] as usize] = (classes.len() - 1) as u32;
+                        continue;
+                    }
+                    let key = rot(j);
+                    let c = match cycles.get(&key) {
+                        Some(&c) => c,
+                        None => {
+                            classes.push(v);
+                            let c = (classes.len() - 1) as u32;
+                            cycles.insert(key, c);
+                            c
+                        }
+                    };
+                    class[cyc[j] as usize] = c;
+                }
+            }
+        }
+    }
+    ParamValues { classes, class }
+}
+
+/// The advantage numerator of taking reward `r` into class `ct` from class `cs`.
+fn advantage(sc: &mut Scaled, pv: &ParamValues, cs: u32, r: u16, ct: u32) -> Poly {
+    let (ns, ls) = pv.classes[cs as usize].clone();
+    let t = &pv.classes[ct as usize];
+    let lt = t.1;
+    let (q, _) = sc.step(r, t);
+    if ls == lt {
+        q.sub(&ns)
+    } else {
+        let bs = sc.b(ls).clone();
+        let bt = sc.b(lt).clone();
+        q.mul(&bs).sub(&ns.mul(&bt))
+    }
+}
+
+/// The sign of an advantage on the gap after root `i` (gap 0 is before root 0).
+fn gap_sign(info: &PolyInfo, flip: bool, gap: usize) -> Ordering {
+    let s = info.gaps[gap];
+    if flip {
+        s.reverse()
+    } else {
+        s
+    }
+}
+
+/// Where a rational `x` lies among sorted roots: (number of roots below `x`, `x` is a root).
+fn locate(roots: &[Root], x: &BigRational) -> (usize, bool) {
+    let mut below = 0;
+    for r in roots {
+        match r.cmp_rational(x) {
+            Ordering::Less => below += 1,
+            Ordering::Equal => return (below, true),
+            Ordering::Greater => break,
+        }
+    }
+    (below, false)
+}
+
+/// The interval of optimality of one policy and its root events.
+struct Interval {
+    /// Left end (`None`: 0).
+    a: Option<Root>,
+    /// Right end (`None`: 1).
+    b: Option<Root>,
+    /// Per `(s, a)`: its advantage.
+    adv: Vec<Adv>,
+    /// Bitmask per state of the identically-tied actions.
+    zero_mask: Vec<u8>,
+}
+
+fn interval_at(
+    mdp: &DetMdp,
+    sc: &mut Scaled,
+    cache: &mut PolyCache,
+    policy: &[u8],
+    x: &BigRational,
+) -> Interval {
+    let pv = param_values(mdp, sc, policy);
+    let na = mdp.n_actions;
+    let mut memo: HashMap<(u32, u16, u32), Adv, FxBuild> = HashMap::default();
+    let mut adv = Vec::with_capacity(mdp.n_states * na);
+    let mut zero_mask = vec![0u8; mdp.n_states];
+    // Per distinct polynomial id and flip: whether it has been located already.
+    let mut seen: HashMap<(u32, bool), (), FxBuild> = HashMap::default();
+    let mut a: Option<Root> = None;
+    let mut b: Option<Root> = None;
+    for s in 0..mdp.n_states {
+        let cs = pv.class[s];
+        for act in 0..na {
+            let ct = match mdp.next(s, act) {
+                Next::State(t) => pv.class[t as usize],
+                Next::Terminal(_) => 0,
+            };
+            let r = mdp.reward_index(s, act);
+            let key = (cs, r, ct);
+            let v = match memo.get(&key) {
+                Some(&v) => v,
+                None => {
+                    let v = cache.classify(advantage(sc, &pv, cs, r, ct));
+                    memo.insert(key, v);
+                    v
+                }
+            };
+            adv.push(v);
+            match v {
+                Adv::Zero => zero_mask[s] |= 1 << act,
+                Adv::Poly { id, flip } => {
+                    if seen.insert((id, flip), ()).is_some() {
+                        continue;
+                    }
+                    let info = &cache.infos[id as usize];
+                    let (below, on) = locate(&info.roots, x);
+                    // Right end: first root >= x after which the advantage is positive.
+                    let first = below;
+                    for j in first..info.roots.len() {
+                        if gap_sign(info, flip, j + 1) == Ordering::Greater {
+                            if b.as_ref()
+                                .map_or(true, |bb| cmp_roots(&info.roots[j], bb) == Ordering::Less)
+                            {
+                                b = Some(info.roots[j].clone());
+                            }
+                            break;
+                        }
+                    }
+                    // Left end: last root <= x before which it is positive.
+                    let last = if on { below + 1 } else { below };
+                    for j in (0..last).rev() {
+                        if gap_sign(info, flip, j) == Ordering::Greater {
+                            if a.as_ref().map_or(true, |aa| {
+                                cmp_roots(&info.roots[j], aa) == Ordering::Greater
+                            }) {
+                                a = Some(info.roots[j].clone());
+                            }
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Interval {
+        a,
+        b,
+        adv,
+        zero_mask,
+    }
+}
+
+/// A rational strictly between `lo` (or 0) and `hi` (or 1), `lo < hi`.
+fn rational_between(lo: Option<&Root>, hi: Option<&Root>) -> BigRational {
+    let mut l = lo.cloned();
+    let mut h = hi.cloned();
+    loop {
+        // lo <= lv and hv <= hi, so a midpoint of lv < hv is strictly between.
+        let lv = l.as_ref().map_or(BigRational::zero(), |r| r.hi().clone());
+        let hv = h.as_ref().map_or(BigRational::one(), |r| r.lo().clone());
+        if lv < hv {
+            return (lv + hv) * half();
+        }
+        if let Some(r) = l.as_mut() {
+            r.bisect();
+        }
+        if let Some(r) = h.as_mut() {
+            r.bisect();
+        }
+    }
+}
+
+/// Exactly every discount factor in `(0, 1)` where the optimal policy set of `mdp` changes,
+/// with the optimal sets on and between them.
+///
+/// Every terminal is worth `absorbing / (1 - gamma)` (DAC's absorbing state paying
+/// `absorbing` per step; pass 0 for the plain tasks), as in [`TerminalValues::absorbing`].
+///
+/// # Errors
+/// [`SolveError::Mdp`] for a malformed MDP.
+///
+/// # Complexity
+/// See the module docs.
+pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<GammaAnalysis, SolveError> {
+    mdp.validate()?;
+    let mut sc = Scaled::new(mdp, absorbing);
+    let mut cache = PolyCache::default();
+    let mut stats = ParamStats::default();
+    let terminal = |g: &BigRational| {
+        if absorbing.is_zero() {
+            TerminalValues::zero()
+        } else {
+            TerminalValues::absorbing(g, absorbing)
+        }
+    };
+    let step = BigRational::new(BigInt::one(), BigInt::one() << SAMPLE_BITS as usize);
+    let mut breakpoints: Vec<GammaBreakpoint> = Vec::new();
+    let mut pieces: Vec<Vec<u8>> = Vec::new();
+    // The covered range is (0, frontier]; None is 0.
+    let mut frontier: Option<Root> = None;
+    let mut gap_end: Option<Root> = None;
+    loop {
+        let x = match &gap_end {
+            Some(a) => rational_between(frontier.as_ref(), Some(a)),
+            None => {
+                let base = frontier
+                    .as_ref()
+                    .map_or(BigRational::zero(), |f| f.hi().clone());
+                let x = &base + &step;
+                if x >= BigRational::one() {
+                    rational_between(frontier.as_ref(), None)
+                } else {
+                    x
+                }
+            }
+        };
+        stats.samples += 1;
+        let sol = solve(mdp, &x, &terminal(&x), Method::ExactPolicyCertificate)?;
+        let iv = interval_at(mdp, &mut sc, &mut cache, &sol.policy, &x);
+        let covers = match (&iv.a, &frontier) {
+            (None, _) => true,
+            (Some(_), None) => false,
+            (Some(a), Some(f)) => cmp_roots(a, f) != Ordering::Greater,
+        };
+        if !covers {
+            gap_end = iv.a.clone();
+            continue;
+        }
+        gap_end = None;
+        // Root events in (frontier, b]: every root of a nonzero advantage there.
+        let mut events: Vec<(Root, u32, bool)> = Vec::new();
+        let mut seen: HashMap<(u32, bool), (), FxBuild> = HashMap::default();
+        for v in &iv.adv {
+            if let Adv::Poly { id, flip } = *v {
+                if seen.insert((id, flip), ()).is_some() {
+                    continue;
+                }
+                for r in &cache.infos[id as usize].roots {
+                    let above = frontier
+                        .as_ref()
+                        .map_or(true, |f| cmp_roots(r, f) == Ordering::Greater);
+                    let within =
+                        iv.b.as_ref()
+                            .map_or(true, |b| cmp_roots(r, b) != Ordering::Greater);
+                    if above && within {
+                        events.push((r.clone(), id, flip));
+                    }
+                }
+            }
+        }
+        events.sort_by(|x, y| cmp_roots(&x.0, &y.0));
+        let na = mdp.n_actions;
+        let mut i = 0;
+        while i < events.len() {
+            let mut j = i + 1;
+            while j < events.len() && cmp_roots(&events[i].0, &events[j].0) == Ordering::Equal {
+                j += 1;
+            }
+            let ids: Vec<(u32, bool)> = events[i..j].iter().map(|e| (e.1, e.2)).collect();
+            let mut optimal = iv.zero_mask.clone();
+            for (k, v) in iv.adv.iter().enumerate() {
+                if let Adv::Poly { id, flip } = *v {
+                    if ids.contains(&(id, flip)) {
+                        optimal[k / na] |= 1 << (k % na);
+                    }
+                }
+            }
+            let mut root = events[i].0.clone();
+            // A smaller polynomial for the same number: the gcd of the group's polynomials.
+            for e in &events[i + 1..j] {
+                let g = root.poly().gcd(e.0.poly());
+                if g.degree() < root.poly().degree() {
+                    root = shrink(&root, &g);
+                }
+            }
+            pieces.push(iv.zero_mask.clone());
+            breakpoints.push(GammaBreakpoint { root, optimal });
+            i = j;
+        }
+        match iv.b {
+            None => {
+                pieces.push(iv.zero_mask);
+                break;
+            }
+            Some(b) => frontier = Some(b),
+        }
+    }
+    stats.polys = cache.infos.len();
+    stats.max_degree = cache.max_degree;
+    Ok(GammaAnalysis {
+        breakpoints,
+        pieces,
+        stats,
+    })
+}
+
+/// The same number as a root of `g`, a divisor of its polynomial that vanishes there.
+fn shrink(r: &Root, g: &Poly) -> Root {
+    match r.as_rational() {
+        Some(x) => Root::rational(x.clone()),
+        None => Root::with_poly(g.clone(), r.lo().clone(), r.hi().clone()),
+    }
+}
