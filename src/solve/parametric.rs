@@ -50,9 +50,6 @@ const ROOT_BITS: u32 = 64;
 /// A sample is taken `2^-SAMPLE_BITS` above the frontier (narrower gaps are bisected).
 const SAMPLE_BITS: u32 = 40;
 
-/// Cycles longer than this get fresh classes instead of O(L^2) rotation keys.
-const MAX_KEYED_CYCLE: usize = 64;
-
 /// One breakpoint of the optimal policy set.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GammaBreakpoint {
@@ -193,11 +190,17 @@ fn poly_info(p: &Poly) -> PolyInfo {
 
 /// Exact comparison of two roots without mutating them (refines clones if needed).
 pub fn cmp_roots(a: &Root, b: &Root) -> Ordering {
+    if let Some(o) = a.cmp_approx(b) {
+        return o;
+    }
     match (a.as_rational(), b.as_rational()) {
         (Some(x), Some(y)) => return x.cmp(y),
         (Some(x), None) => return b.cmp_rational(x).reverse(),
         (None, Some(y)) => return a.cmp_rational(y),
         (None, None) => {}
+    }
+    if let Some(o) = a.cmp_approx(b) {
+        return o;
     }
     // Each root lies strictly inside its open interval.
     if a.hi() <= b.lo() {
@@ -209,13 +212,29 @@ pub fn cmp_roots(a: &Root, b: &Root) -> Ordering {
     a.clone().cmp(&mut b.clone())
 }
 
-/// Values of one policy as `n(g) / (D B_L(g))`, `B_0 = 1`, `B_L = 1 - g^L`, hash-consed by
-/// structure like [`super::exact_eval`].
-struct ParamValues {
-    /// Per class: numerator and root length `L`.
-    classes: Vec<(Poly, usize)>,
-    /// Per state: its class.
-    class: Vec<u32>,
+/// Every value polynomial met so far, as `n(g) / (D B_L(g))` with `B_0 = 1`, `B_L = 1 - g^L`,
+/// interned: equal values get one id across all samples of a run, so the value of a tree
+/// state (`r + g * next`), of a cycle position (its rotated reward sequence) and every
+/// advantage are computed once per run, not once per sample.
+#[derive(Default)]
+struct Interner {
+    values: Vec<(Poly, usize)>,
+    index: HashMap<(Poly, usize), u32>,
+    tree: HashMap<(u16, u32), u32, FxBuild>,
+    cycles: HashMap<Vec<u16>, Vec<u32>, FxBuild>,
+    adv: HashMap<(u32, u16, u32), Adv, FxBuild>,
+}
+
+impl Interner {
+    fn intern(&mut self, v: (Poly, usize)) -> u32 {
+        if let Some(&id) = self.index.get(&v) {
+            return id;
+        }
+        let id = self.values.len() as u32;
+        self.values.push(v.clone());
+        self.index.insert(v, id);
+        id
+    }
 }
 
 /// Integer scaling of rewards and the absorbing terminal value.
@@ -261,13 +280,16 @@ impl Scaled {
     }
 }
 
-fn param_values(mdp: &DetMdp, sc: &mut Scaled, policy: &[u8]) -> ParamValues {
+/// The interned value id of every state under `policy` (terminals: the id of `terminal`).
+fn param_values(
+    mdp: &DetMdp,
+    sc: &mut Scaled,
+    it: &mut Interner,
+    terminal: u32,
+    policy: &[u8],
+) -> Vec<u32> {
     let order = evaluation_order(mdp, policy);
-    // Class 0: every terminal (one value for all kinds).
-    let mut classes: Vec<(Poly, usize)> = vec![sc.terminal.clone()];
     let mut class = vec![u32::MAX; mdp.n_states];
-    let mut tree: HashMap<(u16, u32), u32, FxBuild> = HashMap::default();
-    let mut cycles: HashMap<Vec<u16>, u32, FxBuild> = HashMap::default();
     let r_idx = |s: usize| mdp.reward_index(s, policy[s] as usize);
     for step in &order.steps {
         match *step {
@@ -275,16 +297,15 @@ fn param_values(mdp: &DetMdp, sc: &mut Scaled, policy: &[u8]) -> ParamValues {
                 let s = s as usize;
                 let nc = match mdp.next(s, policy[s] as usize) {
                     Next::State(t) => class[t as usize],
-                    Next::Terminal(_) => 0,
+                    Next::Terminal(_) => terminal,
                 };
                 let key = (r_idx(s), nc);
-                class[s] = match tree.get(&key) {
+                class[s] = match it.tree.get(&key) {
                     Some(&c) => c,
                     None => {
-                        let v = sc.step(key.0, &classes[nc as usize]);
-                        classes.push(v);
-                        let c = (classes.len() - 1) as u32;
-                        tree.insert(key, c);
+                        let v = sc.step(key.0, &it.values[nc as usize].clone());
+                        let c = it.intern(v);
+                        it.tree.insert(key, c);
                         c
                     }
                 };
@@ -292,54 +313,45 @@ fn param_values(mdp: &DetMdp, sc: &mut Scaled, policy: &[u8]) -> ParamValues {
             Step::Cycle { start, len } => {
                 let cyc = &order.cycle_states[start..start + len];
                 let seq: Vec<u16> = cyc.iter().map(|&c| r_idx(c as usize)).collect();
-                let rot =
-                    |j: usize| -> Vec<u16> { seq[j..].iter().chain(&seq[..j]).copied().collect() };
-                // Position 0: sum_k a_k g^k over 1 - g^len; earlier positions by steps.
-                let mut vals = vec![(Poly::zero(), len); len];
-                let n0 = Poly::new(
-                    seq.iter()
-                        .map(|&r| sc.rewards[r as usize].clone())
-                        .collect(),
-                );
-                vals[0] = (n0, len);
-                for j in (1..len).rev() {
-                    let next = vals[(j + 1) % len].clone();
-                    vals[j] = sc.step(seq[j], &next);
-                }
-                for (j, v) in vals.into_iter().enumerate() {
-                    if len > MAX_KEYED_CYCLE {
-                        classes.push(v);
-                        class[cyc[j] as usize] = (classes.len() - 1) as u32;
-                        continue;
-                    }
-                    let key = rot(j);
-                    let c = match cycles.get(&key) {
-                        Some(&c) => c,
-                        None => {
-                            classes.push(v);
-                            let c = (classes.len() - 1) as u32;
-                            cycles.insert(key, c);
-                            c
+                let ids = match it.cycles.get(&seq) {
+                    Some(ids) => ids.clone(),
+                    None => {
+                        // Position 0: sum_k a_k g^k over 1 - g^len; earlier positions by steps.
+                        let mut vals = vec![(Poly::zero(), len); len];
+                        let n0 = Poly::new(
+                            seq.iter()
+                                .map(|&r| sc.rewards[r as usize].clone())
+                                .collect(),
+                        );
+                        vals[0] = (n0, len);
+                        for j in (1..len).rev() {
+                            let next = vals[(j + 1) % len].clone();
+                            vals[j] = sc.step(seq[j], &next);
                         }
-                    };
+                        let ids: Vec<u32> = vals.into_iter().map(|v| it.intern(v)).collect();
+                        it.cycles.insert(seq, ids.clone());
+                        ids
+                    }
+                };
+                for (j, &c) in ids.iter().enumerate() {
                     class[cyc[j] as usize] = c;
                 }
             }
         }
     }
-    ParamValues { classes, class }
+    class
 }
 
-/// The advantage numerator of taking reward `r` into class `ct` from class `cs`.
-fn advantage(sc: &mut Scaled, pv: &ParamValues, cs: u32, r: u16, ct: u32) -> Poly {
-    let (ns, ls) = pv.classes[cs as usize].clone();
-    let t = &pv.classes[ct as usize];
+/// The advantage numerator of taking reward `r` into value `ct` from value `cs`.
+fn advantage(sc: &mut Scaled, it: &Interner, cs: u32, r: u16, ct: u32) -> Poly {
+    let (ns, ls) = &it.values[cs as usize];
+    let t = &it.values[ct as usize];
     let lt = t.1;
     let (q, _) = sc.step(r, t);
-    if ls == lt {
-        q.sub(&ns)
+    if *ls == lt {
+        q.sub(ns)
     } else {
-        let bs = sc.b(ls).clone();
+        let bs = sc.b(*ls).clone();
         let bt = sc.b(lt).clone();
         q.mul(&bs).sub(&ns.mul(&bt))
     }
@@ -356,10 +368,10 @@ fn gap_sign(info: &PolyInfo, flip: bool, gap: usize) -> Ordering {
 }
 
 /// Where a rational `x` lies among sorted roots: (number of roots below `x`, `x` is a root).
-fn locate(roots: &[Root], x: &BigRational) -> (usize, bool) {
+fn locate(roots: &[Root], x: &BigRational, xf: f64) -> (usize, bool) {
     let mut below = 0;
     for r in roots {
-        match r.cmp_rational(x) {
+        match r.cmp_rational_approx(x, xf) {
             Ordering::Less => below += 1,
             Ordering::Equal => return (below, true),
             Ordering::Greater => break,
@@ -383,13 +395,15 @@ struct Interval {
 fn interval_at(
     mdp: &DetMdp,
     sc: &mut Scaled,
+    it: &mut Interner,
+    terminal: u32,
     cache: &mut PolyCache,
     policy: &[u8],
     x: &BigRational,
 ) -> Interval {
-    let pv = param_values(mdp, sc, policy);
+    let class = param_values(mdp, sc, it, terminal, policy);
+    let xf = super::to_f64(x);
     let na = mdp.n_actions;
-    let mut memo: HashMap<(u32, u16, u32), Adv, FxBuild> = HashMap::default();
     let mut adv = Vec::with_capacity(mdp.n_states * na);
     let mut zero_mask = vec![0u8; mdp.n_states];
     // Per distinct polynomial id and flip: whether it has been located already.
@@ -397,19 +411,19 @@ fn interval_at(
     let mut a: Option<Root> = None;
     let mut b: Option<Root> = None;
     for s in 0..mdp.n_states {
-        let cs = pv.class[s];
+        let cs = class[s];
         for act in 0..na {
             let ct = match mdp.next(s, act) {
-                Next::State(t) => pv.class[t as usize],
-                Next::Terminal(_) => 0,
+                Next::State(t) => class[t as usize],
+                Next::Terminal(_) => terminal,
             };
             let r = mdp.reward_index(s, act);
             let key = (cs, r, ct);
-            let v = match memo.get(&key) {
+            let v = match it.adv.get(&key) {
                 Some(&v) => v,
                 None => {
-                    let v = cache.classify(advantage(sc, &pv, cs, r, ct));
-                    memo.insert(key, v);
+                    let v = cache.classify(advantage(sc, it, cs, r, ct));
+                    it.adv.insert(key, v);
                     v
                 }
             };
@@ -421,7 +435,7 @@ fn interval_at(
                         continue;
                     }
                     let info = &cache.infos[id as usize];
-                    let (below, on) = locate(&info.roots, x);
+                    let (below, on) = locate(&info.roots, x, xf);
                     // Right end: first root >= x after which the advantage is positive.
                     let first = below;
                     for j in first..info.roots.len() {
@@ -493,6 +507,8 @@ pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<GammaAnaly
     mdp.validate()?;
     let mut sc = Scaled::new(mdp, absorbing);
     let mut cache = PolyCache::default();
+    let mut it = Interner::default();
+    let terminal_id = it.intern(sc.terminal.clone());
     let mut stats = ParamStats::default();
     let terminal = |g: &BigRational| {
         if absorbing.is_zero() {
@@ -524,7 +540,15 @@ pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<GammaAnaly
         };
         stats.samples += 1;
         let sol = solve(mdp, &x, &terminal(&x), Method::ExactPolicyCertificate)?;
-        let iv = interval_at(mdp, &mut sc, &mut cache, &sol.policy, &x);
+        let iv = interval_at(
+            mdp,
+            &mut sc,
+            &mut it,
+            terminal_id,
+            &mut cache,
+            &sol.policy,
+            &x,
+        );
         let covers = match (&iv.a, &frontier) {
             (None, _) => true,
             (Some(_), None) => false,

@@ -427,6 +427,7 @@ fn vca(current: &mut Poly, q: Poly, c: BigInt, k: u32, out: &mut Vec<Root>) {
             debug_assert!(sign_lo != Ordering::Equal);
             out.push(Root {
                 poly: current.clone(),
+                approx: (approx(&lo), approx(&hi)),
                 lo,
                 hi,
                 sign_lo,
@@ -455,6 +456,7 @@ fn vca(current: &mut Poly, q: Poly, c: BigInt, k: u32, out: &mut Vec<Root>) {
         vca(current, left, c2.clone(), k2, out);
         out.push(Root {
             poly: lin,
+            approx: (approx(&m), approx(&m)),
             lo: m.clone(),
             hi: m,
             sign_lo: Ordering::Equal,
@@ -525,12 +527,46 @@ fn mod_gcd_is_one(a: &Poly, b: &Poly) -> bool {
 ///
 /// Invariant for `lo < hi`: `poly` is square-free, nonzero at `lo` and `hi` with opposite
 /// signs, and has exactly one root in between.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug)]
 pub struct Root {
     poly: Poly,
     lo: BigRational,
     hi: BigRational,
     sign_lo: Ordering,
+    /// `lo` and `hi` rounded to nearest, for comparisons decided without big integers.
+    approx: (f64, f64),
+}
+
+impl PartialEq for Root {
+    fn eq(&self, o: &Root) -> bool {
+        (&self.poly, &self.lo, &self.hi) == (&o.poly, &o.lo, &o.hi)
+    }
+}
+impl Eq for Root {}
+
+/// Rounding slack of [`Root::approx`]: two values in `[0, 1]` whose roundings differ by more
+/// than this are ordered as their roundings are (each rounding errs by at most 2^-53).
+const APPROX_SLACK: f64 = 1e-14;
+
+fn approx(x: &BigRational) -> f64 {
+    x.to_f64().unwrap_or(f64::NAN)
+}
+
+/// The midpoint of two rationals, cheaply when both are dyadic (the usual case here).
+fn midpoint(a: &BigRational, b: &BigRational) -> BigRational {
+    let dyadic_exp = |d: &BigInt| {
+        let tz = d.trailing_zeros().unwrap_or(0);
+        (d.bits() == tz + 1).then_some(tz)
+    };
+    if let (Some(ka), Some(kb)) = (dyadic_exp(a.denom()), dyadic_exp(b.denom())) {
+        let k = ka.max(kb);
+        let n: BigInt = (a.numer() << (k - ka) as usize) + (b.numer() << (k - kb) as usize);
+        let mut e = k + 1;
+        let tz = n.trailing_zeros().unwrap_or(0).min(e);
+        e -= tz;
+        return BigRational::new_raw(n >> tz as usize, BigInt::one() << e as usize);
+    }
+    (a + b) / BigRational::from_integer(2.into())
 }
 
 impl Root {
@@ -538,6 +574,7 @@ impl Root {
     pub fn rational(x: BigRational) -> Root {
         Root {
             poly: Poly::new(vec![-x.numer().clone(), x.denom().clone()]),
+            approx: (approx(&x), approx(&x)),
             lo: x.clone(),
             hi: x,
             sign_lo: Ordering::Equal,
@@ -551,6 +588,7 @@ impl Root {
         debug_assert!(sign_lo != Ordering::Equal && poly.sign_at(&hi) != sign_lo);
         Root {
             poly,
+            approx: (approx(&lo), approx(&hi)),
             lo,
             hi,
             sign_lo,
@@ -582,7 +620,7 @@ impl Root {
         if self.lo == self.hi {
             return;
         }
-        let m = (&self.lo + &self.hi) / BigRational::from_integer(2.into());
+        let m = midpoint(&self.lo, &self.hi);
         self.split_at(m);
     }
 
@@ -596,6 +634,29 @@ impl Root {
             }
             s if s == self.sign_lo => self.lo = m,
             _ => self.hi = m,
+        }
+        self.approx = (approx(&self.lo), approx(&self.hi));
+    }
+
+    /// [`Root::cmp_rational`] with `xf`, the rounding of `x`, deciding most cases in `f64`.
+    pub fn cmp_rational_approx(&self, x: &BigRational, xf: f64) -> Ordering {
+        if xf < self.approx.0 - APPROX_SLACK {
+            return Ordering::Greater;
+        }
+        if xf > self.approx.1 + APPROX_SLACK {
+            return Ordering::Less;
+        }
+        self.cmp_rational(x)
+    }
+
+    /// The order of two roots if their `f64` roundings decide it.
+    pub fn cmp_approx(&self, o: &Root) -> Option<Ordering> {
+        if self.approx.1 + APPROX_SLACK < o.approx.0 {
+            Some(Ordering::Less)
+        } else if o.approx.1 + APPROX_SLACK < self.approx.0 {
+            Some(Ordering::Greater)
+        } else {
+            None
         }
     }
 
@@ -653,6 +714,9 @@ impl Root {
         }
         if let Some(y) = other.as_rational().cloned() {
             return self.cmp_rational(&y);
+        }
+        if let Some(o) = self.cmp_approx(other) {
+            return o;
         }
         let mut gcd: Option<Poly> = None;
         loop {
@@ -738,6 +802,7 @@ impl Root {
                     self.lo = upper;
                 }
             }
+            self.approx = (approx(&self.lo), approx(&self.hi));
         }
     }
 }
