@@ -9,7 +9,7 @@ use num_rational::BigRational;
 use num_traits::{One, Zero};
 use proptest::prelude::*;
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::parametric::{analyse_gamma, GammaAnalysis};
+use rewardbias::solve::parametric::{analyse_gamma, ParamAnalysis};
 use rewardbias::solve::poly::Poly;
 use rewardbias::solve::step_fn::{success_step, StepFn};
 use rewardbias::solve::{solve, DetMdp, Method, TerminalValues};

@@ -21,6 +21,7 @@
 //! ([`Guarantee`]); a failed check is a small error carrying its counterexample
 //! ([`CertificateViolation`]).
 
+pub mod absorbing_window;
 pub mod certificate;
 pub mod drn;
 pub mod exact_eval;

@@ -50,9 +50,12 @@ const ROOT_BITS: u32 = 64;
 /// A sample is taken `2^-SAMPLE_BITS` above the frontier (narrower gaps are bisected).
 const SAMPLE_BITS: u32 = 40;
 
-/// One breakpoint of the optimal policy set.
+/// [`ParamAnalysis`] in the discount factor.
+pub type GammaAnalysis = ParamAnalysis;
+
+/// One breakpoint of the optimal policy set (in gamma, or in another parameter).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct GammaBreakpoint {
+pub struct Breakpoint {
     /// The discount factor, exactly.
     pub root: Root,
     /// Bitmask of the optimal actions per state at exactly this discount factor.
@@ -70,11 +73,12 @@ pub struct ParamStats {
     pub max_degree: usize,
 }
 
-/// The optimal policy sets of one component as a function of the discount factor.
+/// The optimal policy sets of one component as a function of one parameter (the discount
+/// factor here, DAC's absorbing reward in [`super::absorbing_window`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct GammaAnalysis {
+pub struct ParamAnalysis {
     /// Every discount factor in `(0, 1)` where the optimal set changes, increasing.
-    pub breakpoints: Vec<GammaBreakpoint>,
+    pub breakpoints: Vec<Breakpoint>,
     /// `pieces[i]`: the optimal sets on the open interval between breakpoint `i - 1` and
     /// breakpoint `i` (with 0 and 1 as the outer ends); `breakpoints.len() + 1` entries.
     pub pieces: Vec<Vec<u8>>,
@@ -82,10 +86,22 @@ pub struct GammaAnalysis {
     pub stats: ParamStats,
 }
 
-impl GammaAnalysis {
+impl ParamAnalysis {
     /// The Blackwell-optimal actions: the optimal sets on the last piece, i.e. for every gamma
     /// above the last breakpoint (and below 1).
     pub fn blackwell(&self) -> &[u8] {
+        self.pieces.last().expect("at least one piece")
+    }
+
+    /// The optimal sets at a rational value of the parameter.
+    pub fn optimal_at(&self, x: &BigRational) -> &[u8] {
+        for (i, b) in self.breakpoints.iter().enumerate() {
+            match b.root.cmp_rational(x) {
+                Ordering::Greater => return &self.pieces[i],
+                Ordering::Equal => return &b.optimal,
+                Ordering::Less => {}
+            }
+        }
         self.pieces.last().expect("at least one piece")
     }
 
@@ -503,7 +519,7 @@ fn rational_between(lo: Option<&Root>, hi: Option<&Root>) -> BigRational {
 ///
 /// # Complexity
 /// See the module docs.
-pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<GammaAnalysis, SolveError> {
+pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<ParamAnalysis, SolveError> {
     mdp.validate()?;
     let mut sc = Scaled::new(mdp, absorbing);
     let mut cache = PolyCache::default();
@@ -518,7 +534,7 @@ pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<GammaAnaly
         }
     };
     let step = BigRational::new(BigInt::one(), BigInt::one() << SAMPLE_BITS as usize);
-    let mut breakpoints: Vec<GammaBreakpoint> = Vec::new();
+    let mut breakpoints: Vec<Breakpoint> = Vec::new();
     let mut pieces: Vec<Vec<u8>> = Vec::new();
     // The covered range is (0, frontier]; None is 0.
     let mut frontier: Option<Root> = None;
@@ -606,7 +622,7 @@ pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<GammaAnaly
                 }
             }
             pieces.push(iv.zero_mask.clone());
-            breakpoints.push(GammaBreakpoint { root, optimal });
+            breakpoints.push(Breakpoint { root, optimal });
             i = j;
         }
         match iv.b {
@@ -619,7 +635,7 @@ pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<GammaAnaly
     }
     stats.polys = cache.infos.len();
     stats.max_degree = cache.max_degree;
-    Ok(GammaAnalysis {
+    Ok(ParamAnalysis {
         breakpoints,
         pieces,
         stats,

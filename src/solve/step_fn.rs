@@ -3,7 +3,7 @@
 //!
 //! A [`StepFn`] has breakpoints `p_0 < ... < p_{m-1}` in `(0, 1)`, a value on each open gap
 //! (`between`, `m + 1` entries) and a value at each breakpoint (`at`). [`success_step`] builds
-//! one from a component's [`GammaAnalysis`] with the outcome code ([`super::outcomes`]);
+//! one from a component's [`ParamAnalysis`] with the outcome code ([`super::outcomes`]);
 //! [`StepFn::sum`] adds many by one exact merge of their breakpoints (equal algebraic numbers
 //! found exactly, see [`super::poly::Root::cmp`]), and [`StepFn::compress`] drops breakpoints
 //! where nothing changes, so the result's breakpoints are exactly the thresholds.
@@ -20,7 +20,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 
 use super::outcomes::{success_max, success_min};
-use super::parametric::{cmp_roots, GammaAnalysis};
+use super::parametric::{cmp_roots, ParamAnalysis};
 use super::poly::Root;
 use super::DetMdp;
 
@@ -82,7 +82,7 @@ pub fn success_range(mdp: &DetMdp, optimal: &[u8], initial: &[(u32, BigRational)
 /// The success range of a component as a function of gamma (compressed).
 pub fn success_step(
     mdp: &DetMdp,
-    analysis: &GammaAnalysis,
+    analysis: &ParamAnalysis,
     initial: &[(u32, BigRational)],
 ) -> StepFn<SuccessRange> {
     StepFn {
