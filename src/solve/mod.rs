@@ -25,6 +25,7 @@ pub mod absorbing_window;
 pub mod certificate;
 pub mod drn;
 pub mod exact_eval;
+pub mod finite_exact;
 pub mod float_pi;
 pub mod outcomes;
 pub mod parametric;
