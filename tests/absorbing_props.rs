@@ -73,11 +73,11 @@ fn windows_agree_with_the_scan() {
                 .unwrap_or_else(|| panic!("{env:?}: no window holds {from}: {windows:?}"));
             assert!(w.contains(&to), "{env:?}: {w:?} vs [{from}, {to}]");
             match &w.lo {
-                Some(lo) => assert!(from == range_lo || &(&from - lo) <= &tol, "{env:?}: {w:?}"),
+                Some(lo) => assert!(from == range_lo || (&from - lo) <= tol, "{env:?}: {w:?}"),
                 None => assert_eq!(from, range_lo),
             }
             match &w.hi {
-                Some(hi) => assert!(to == range_hi || &(hi - &to) <= &tol, "{env:?}: {w:?}"),
+                Some(hi) => assert!(to == range_hi || (hi - &to) <= tol, "{env:?}: {w:?}"),
                 None => assert_eq!(to, range_hi),
             }
         }

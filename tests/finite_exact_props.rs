@@ -8,7 +8,11 @@ use proptest::prelude::*;
 use rewardbias::solve::finite_exact::solve_finite;
 use rewardbias::solve::{DetMdp, Next, TerminalKind};
 
-/// Every action sequence from `s` with `left` steps to go: (return, end, actions).
+/// One action sequence: its return, how it ends, its actions.
+type Sequence = (BigRational, Option<TerminalKind>, Vec<u8>);
+
+/// Every action sequence from `s` at time `t`.
+#[allow(clippy::too_many_arguments)]
 fn sequences(
     m: &DetMdp,
     g: &BigRational,
@@ -16,7 +20,7 @@ fn sequences(
     horizon: usize,
     s: usize,
     t: usize,
-    out: &mut Vec<(BigRational, Option<TerminalKind>, Vec<u8>)>,
+    out: &mut Vec<Sequence>,
     prefix: &mut Vec<u8>,
     ret: BigRational,
     disc: BigRational,
@@ -70,7 +74,7 @@ proptest! {
             let best = all.iter().map(|x| x.0.clone()).max().unwrap();
             prop_assert_eq!(&sol.values[s], &best, "state {}", s);
             let opt: Vec<_> = all.iter().filter(|x| x.0 == best).collect();
-            let succ = |x: &&(BigRational, Option<TerminalKind>, Vec<u8>)| x.1 == Some(TerminalKind::Success);
+            let succ = |x: &&Sequence| x.1 == Some(TerminalKind::Success);
             prop_assert_eq!(sol.success_min[s], opt.iter().all(succ));
             prop_assert_eq!(sol.success_max[s], opt.iter().any(succ));
             // The canonical policy is the lexicographically first optimal sequence.

@@ -3,7 +3,7 @@ mod common;
 
 use std::cmp::Ordering;
 
-use common::{arb_mdp, corridor, prop_config, q, with_oracle, Detour};
+use common::{arb_mdp, corridor, q, with_oracle, Detour};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
@@ -25,24 +25,12 @@ fn optimal_at(m: &DetMdp, g: &BigRational, absorbing: &BigRational) -> Vec<u8> {
         .optimal
 }
 
-/// The analysis' optimal sets at a rational gamma.
-fn mask_at(an: &GammaAnalysis, x: &BigRational) -> Vec<u8> {
-    for (i, b) in an.breakpoints.iter().enumerate() {
-        match b.root.cmp_rational(x) {
-            Ordering::Greater => return an.pieces[i].clone(),
-            Ordering::Equal => return b.optimal.clone(),
-            Ordering::Less => {}
-        }
-    }
-    an.pieces.last().unwrap().clone()
-}
-
 fn pow2(k: usize) -> BigRational {
     BigRational::new(BigInt::one(), BigInt::one() << k)
 }
 
 /// Grid points and points just around every breakpoint.
-fn probe_points(an: &GammaAnalysis) -> Vec<BigRational> {
+fn probe_points(an: &ParamAnalysis) -> Vec<BigRational> {
     let mut pts: Vec<BigRational> = (1..64).map(|k| q(k, 64)).collect();
     for b in &an.breakpoints {
         let mut r = b.root.clone();
@@ -67,7 +55,7 @@ fn check_against_solver(m: &DetMdp, absorbing: &BigRational) -> Result<(), TestC
     prop_assert_eq!(an.pieces.len(), an.breakpoints.len() + 1);
     for x in probe_points(&an) {
         let want = optimal_at(m, &x, absorbing);
-        prop_assert_eq!(mask_at(&an, &x), want, "gamma = {}", x);
+        prop_assert_eq!(an.optimal_at(&x).to_vec(), want, "gamma = {}", x);
     }
     for (i, b) in an.breakpoints.iter().enumerate() {
         // A true root: a sign change of its square-free polynomial, or an exact rational zero.

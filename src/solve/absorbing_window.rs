@@ -135,10 +135,10 @@ fn interval_of(mdp: &DetMdp, gamma: &BigRational, policy: &[u8]) -> Interval {
                         let root = -&a0 / &a1;
                         // A1 > 0: optimal only while r <= root; A1 < 0: while r >= root.
                         if a1.is_positive() {
-                            if b.as_ref().map_or(true, |x| &root < x) {
+                            if b.as_ref().is_none_or(|x| &root < x) {
                                 b = Some(root);
                             }
-                        } else if a.as_ref().map_or(true, |x| &root > x) {
+                        } else if a.as_ref().is_none_or(|x| &root > x) {
                             a = Some(root);
                         }
                     }

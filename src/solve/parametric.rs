@@ -457,7 +457,7 @@ fn interval_at(
                     for j in first..info.roots.len() {
                         if gap_sign(info, flip, j + 1) == Ordering::Greater {
                             if b.as_ref()
-                                .map_or(true, |bb| cmp_roots(&info.roots[j], bb) == Ordering::Less)
+                                .is_none_or(|bb| cmp_roots(&info.roots[j], bb) == Ordering::Less)
                             {
                                 b = Some(info.roots[j].clone());
                             }
@@ -468,9 +468,9 @@ fn interval_at(
                     let last = if on { below + 1 } else { below };
                     for j in (0..last).rev() {
                         if gap_sign(info, flip, j) == Ordering::Greater {
-                            if a.as_ref().map_or(true, |aa| {
-                                cmp_roots(&info.roots[j], aa) == Ordering::Greater
-                            }) {
+                            if a.as_ref()
+                                .is_none_or(|aa| cmp_roots(&info.roots[j], aa) == Ordering::Greater)
+                            {
                                 a = Some(info.roots[j].clone());
                             }
                             break;
@@ -586,10 +586,10 @@ pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<ParamAnaly
                 for r in &cache.infos[id as usize].roots {
                     let above = frontier
                         .as_ref()
-                        .map_or(true, |f| cmp_roots(r, f) == Ordering::Greater);
+                        .is_none_or(|f| cmp_roots(r, f) == Ordering::Greater);
                     let within =
                         iv.b.as_ref()
-                            .map_or(true, |b| cmp_roots(r, b) != Ordering::Greater);
+                            .is_none_or(|b| cmp_roots(r, b) != Ordering::Greater);
                     if above && within {
                         events.push((r.clone(), id, flip));
                     }
