@@ -45,7 +45,7 @@ use super::{solve, DetMdp, Method, Next, SolveError, TerminalValues};
 
 /// Bits to which every root is refined right after isolation (then most comparisons are
 /// decided by disjoint intervals, without a gcd).
-const ROOT_BITS: u32 = 64;
+const ROOT_BITS: u32 = 40;
 
 /// A sample is taken `2^-SAMPLE_BITS` above the frontier (narrower gaps are bisected).
 const SAMPLE_BITS: u32 = 40;

@@ -338,9 +338,14 @@ impl Poly {
         if self.degree().unwrap_or(0) == 0 {
             return Vec::new();
         }
-        let mut p = self.square_free();
-        // Roots at 0 and 1 are outside the open interval; dividing them out keeps every
-        // isolating interval's ends off the polynomial's roots.
+        // No sign variation: no root in (0, 1), even counted with multiplicity.
+        if descartes_unit(&self.c) == 0 {
+            return Vec::new();
+        }
+        // Roots at 0 and 1 are outside the open interval; dividing them out first keeps every
+        // isolating interval's ends off the polynomial's roots, and makes the square-free
+        // test cheap more often (the factor 1 - x recurs in advantages).
+        let mut p = self.clone();
         while p.c[0].is_zero() {
             p = Poly::new(p.c[1..].to_vec());
         }
@@ -351,6 +356,7 @@ impl Poly {
         if p.degree().unwrap_or(0) == 0 {
             return Vec::new();
         }
+        let p = p.square_free();
         let mut out = Vec::new();
         let mut current = p.clone();
         vca(&mut current, p, BigInt::zero(), 0, &mut out);
@@ -667,10 +673,70 @@ impl Root {
         }
     }
 
-    /// Bisects until the width is at most `2^-bits` (cheaper than [`Root::refine_to`]).
+    /// Narrows the interval to width at most `2^-bits`.
+    ///
+    /// A root found in `f64` (bisection on the rounded coefficients) proposes a bracket of
+    /// that width, accepted only if the exact signs at its ends prove it (two exact sign
+    /// evaluations instead of `bits`); otherwise exact bisection does the work.
     pub fn refine_bits(&mut self, bits: u32) {
         let w = BigRational::new(BigInt::one(), BigInt::one() << bits as usize);
+        if &self.hi - &self.lo > w && bits < 1000 {
+            self.try_float_bracket(bits);
+        }
         self.refine_to(&w);
+    }
+
+    fn try_float_bracket(&mut self, bits: u32) {
+        let c: Vec<f64> = self
+            .poly
+            .c
+            .iter()
+            .map(|x| x.to_f64().unwrap_or(f64::NAN))
+            .collect();
+        if c.iter().any(|x| !x.is_finite()) {
+            return;
+        }
+        let f = |x: f64| c.iter().rev().fold(0.0, |acc, &ci| acc * x + ci);
+        let (mut a, mut b) = self.approx;
+        let fa_neg = f(a) < 0.0;
+        for _ in 0..60 {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                break;
+            }
+            if (f(m) < 0.0) == fa_neg {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        let guess = 0.5 * (a + b);
+        if !guess.is_finite() {
+            return;
+        }
+        // Bracket [k - 1, k + 1] * 2^-(bits+1) around the guess, as exact dyadics.
+        let scale = (bits + 1) as i32;
+        let k = (guess * 2f64.powi(scale)).floor();
+        if !k.is_finite() || k.abs() > 2f64.powi(52) {
+            return;
+        }
+        let k = BigInt::from(k as i64);
+        let den = BigInt::one() << (bits + 1) as usize;
+        let lo = BigRational::new(&k - 1, den.clone());
+        let hi = BigRational::new(&k + 1, den);
+        if lo <= self.lo || hi >= self.hi {
+            return;
+        }
+        let (sl, sh) = (self.poly.sign_at(&lo), self.poly.sign_at(&hi));
+        if sl == Ordering::Equal {
+            self.split_at(lo);
+        } else if sh == Ordering::Equal {
+            self.split_at(hi);
+        } else if sl == self.sign_lo && sh != self.sign_lo {
+            self.lo = lo;
+            self.hi = hi;
+            self.approx = (approx(&self.lo), approx(&self.hi));
+        }
     }
 
     /// Exact comparison with a rational.
