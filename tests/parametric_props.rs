@@ -131,3 +131,47 @@ fn golden_ratio_on_the_paper_loop_family() {
         assert_eq!(s.between[0].min, q(2, 1));
     }
 }
+
+/// On real tasks, the exact thresholds are the grid-and-bisection scan's: as many, each inside
+/// the scan's certified interval, with the same success on both sides.
+#[test]
+fn real_tasks_agree_with_the_scan() {
+    use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+    use rewardbias::verify::{
+        find_thresholds, parse_rational, prepare, to_f64, ExpertMode, Options,
+    };
+    for env in [EnvKind::GoToDoor, EnvKind::RedBlueDoors] {
+        let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
+        for row in [RewardFn::Positive, RewardFn::Neutral] {
+            let pair = row.oracle(&BigRational::one()).unwrap();
+            let steps: Vec<_> = prep
+                .dets
+                .iter()
+                .zip(&prep.mdp.components)
+                .map(|(d, c)| {
+                    let mut d = d.clone();
+                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+                    let an = analyse_gamma(&d, &BigRational::zero()).unwrap();
+                    success_step(&d, &an, &c.initial)
+                })
+                .collect();
+            let exact = StepFn::sum(&steps);
+            let mut opts = Options::new(parse_rational("0.99").unwrap());
+            opts.envs = vec![env];
+            let scan = find_thresholds(&prep, row, &opts).unwrap();
+            assert_eq!(exact.points.len(), scan.len(), "{env:?} {row:?}");
+            for (i, (p, s)) in exact.points.iter().zip(&scan).enumerate() {
+                let lo = parse_rational(&s.lo_exact).unwrap();
+                let hi = parse_rational(&s.hi_exact).unwrap();
+                assert_eq!(
+                    p.cmp_rational(&lo),
+                    Ordering::Greater,
+                    "{env:?} {row:?} {i}"
+                );
+                assert_eq!(p.cmp_rational(&hi), Ordering::Less, "{env:?} {row:?} {i}");
+                assert_eq!(to_f64(&exact.between[i].min), s.success_below);
+                assert_eq!(to_f64(&exact.between[i + 1].min), s.success_above);
+            }
+        }
+    }
+}
