@@ -8,7 +8,7 @@ use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::parametric::analyse_gamma;
+use rewardbias::solve::parametric::{analyse_gamma_with, RootCache};
 use rewardbias::solve::step_fn::{success_step, StepFn};
 use rewardbias::verify::{prepare, ExpertMode};
 
@@ -45,6 +45,7 @@ fn main() {
                 BigRational::zero()
             };
             let t = Instant::now();
+            let roots = RootCache::new();
             let parts: Vec<_> = prep
                 .dets
                 .par_iter()
@@ -52,7 +53,7 @@ fn main() {
                 .map(|(d, c)| {
                     let mut d = d.clone();
                     d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
-                    let an = analyse_gamma(&d, &absorbing).expect("valid MDP");
+                    let an = analyse_gamma_with(&d, &absorbing, &roots).expect("valid MDP");
                     (
                         success_step(&d, &an, &c.initial),
                         an.stats,

@@ -32,6 +32,7 @@
 
 use std::cmp::Ordering;
 use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 
 use num_bigint::BigInt;
 use num_integer::Integer;
@@ -129,15 +130,44 @@ enum Adv {
     Poly { id: u32, flip: bool },
 }
 
-/// Cache of the root structure of advantage polynomials (by normalized coefficients).
+/// Root structures of advantage polynomials shared by many analyses (e.g. every component of
+/// a task, analysed in parallel): the same advantage polynomials recur across layouts, and a
+/// polynomial's roots do not depend on where it came from, so sharing never changes a result.
 #[derive(Default)]
-struct PolyCache {
+pub struct RootCache {
+    map: Mutex<HashMap<Poly, Arc<PolyInfo>>>,
+}
+
+impl RootCache {
+    /// An empty cache.
+    pub fn new() -> RootCache {
+        RootCache::default()
+    }
+
+    fn get(&self, p: &Poly) -> Arc<PolyInfo> {
+        if let Some(i) = self.map.lock().expect("cache lock").get(p) {
+            return i.clone();
+        }
+        // Isolate outside the lock; a concurrent duplicate computes the same value.
+        let info = Arc::new(poly_info(p));
+        self.map
+            .lock()
+            .expect("cache lock")
+            .entry(p.clone())
+            .or_insert(info)
+            .clone()
+    }
+}
+
+/// The polynomials of one analysis, numbered, with their shared root structures.
+struct PolyCache<'a> {
+    shared: &'a RootCache,
     index: HashMap<Poly, u32>,
-    infos: Vec<PolyInfo>,
+    infos: Vec<Arc<PolyInfo>>,
     max_degree: usize,
 }
 
-impl PolyCache {
+impl PolyCache<'_> {
     fn classify(&mut self, n: Poly) -> Adv {
         if n.is_zero() {
             return Adv::Zero;
@@ -148,7 +178,7 @@ impl PolyCache {
             return Adv::Poly { id, flip };
         }
         self.max_degree = self.max_degree.max(norm.degree().unwrap_or(0));
-        let info = poly_info(&norm);
+        let info = self.shared.get(&norm);
         let id = self.infos.len() as u32;
         self.infos.push(info);
         self.index.insert(norm, id);
@@ -520,9 +550,24 @@ fn rational_between(lo: Option<&Root>, hi: Option<&Root>) -> BigRational {
 /// # Complexity
 /// See the module docs.
 pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<ParamAnalysis, SolveError> {
+    analyse_gamma_with(mdp, absorbing, &RootCache::new())
+}
+
+/// [`analyse_gamma`] with root structures shared through `roots` (same result, less work
+/// when many components with similar structure are analysed).
+pub fn analyse_gamma_with(
+    mdp: &DetMdp,
+    absorbing: &BigRational,
+    roots: &RootCache,
+) -> Result<ParamAnalysis, SolveError> {
     mdp.validate()?;
     let mut sc = Scaled::new(mdp, absorbing);
-    let mut cache = PolyCache::default();
+    let mut cache = PolyCache {
+        shared: roots,
+        index: HashMap::new(),
+        infos: Vec::new(),
+        max_degree: 0,
+    };
     let mut it = Interner::default();
     let terminal_id = it.intern(sc.terminal.clone());
     let mut stats = ParamStats::default();
