@@ -14,7 +14,7 @@ use rewardbias::verify::{prepare, ExpertMode};
 
 fn main() {
     let filter = std::env::args().nth(1).filter(|a| !a.starts_with('-'));
-    let row_filter = std::env::args().nth(2);
+    let row_filter = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
     let one = BigRational::from_integer(1.into());
     let t_all = Instant::now();
     let mut t_solve = 0.0;

@@ -661,9 +661,8 @@ pub fn analyse_gamma_with(
             let mut root = events[i].0.clone();
             // A smaller polynomial for the same number: the gcd of the group's polynomials.
             for e in &events[i + 1..j] {
-                let g = root.poly().gcd(e.0.poly());
-                if g.degree() < root.poly().degree() {
-                    root = shrink(&root, &g);
+                if e.0.poly() != root.poly() {
+                    root = root.shrink_to_gcd(e.0.poly());
                 }
             }
             pieces.push(iv.zero_mask.clone());
@@ -685,12 +684,4 @@ pub fn analyse_gamma_with(
         pieces,
         stats,
     })
-}
-
-/// The same number as a root of `g`, a divisor of its polynomial that vanishes there.
-fn shrink(r: &Root, g: &Poly) -> Root {
-    match r.as_rational() {
-        Some(x) => Root::rational(x.clone()),
-        None => Root::with_poly(g.clone(), r.lo().clone(), r.hi().clone()),
-    }
 }

@@ -601,6 +601,19 @@ impl Root {
         }
     }
 
+    /// The same number as a root of `gcd(self.poly, other)`, where `other` is known to vanish
+    /// here too (a smaller polynomial when the two differ).
+    pub fn shrink_to_gcd(&self, other: &Poly) -> Root {
+        if let Some(x) = self.as_rational() {
+            return Root::rational(x.clone());
+        }
+        let g = self.poly.gcd(other);
+        if g.degree() >= self.poly.degree() || g.degree().unwrap_or(0) == 0 {
+            return self.clone();
+        }
+        Root::with_poly(g, self.lo.clone(), self.hi.clone())
+    }
+
     /// A square-free integer polynomial with this root, normalized.
     pub fn poly(&self) -> &Poly {
         &self.poly

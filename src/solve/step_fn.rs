@@ -182,7 +182,14 @@ where
                 at = at - part.between[k].clone() + part.at[k].clone();
                 after = after - part.between[k].clone() + part.between[k + 1].clone();
             }
-            out.points.push(events[i].0.clone());
+            // The smallest polynomial at hand for this number: the gcd over the group.
+            let mut root = events[i].0.clone();
+            for e in &events[i + 1..j] {
+                if e.0.poly() != root.poly() {
+                    root = root.shrink_to_gcd(e.0.poly());
+                }
+            }
+            out.points.push(root);
             out.at.push(at);
             out.between.push(after.clone());
             total = after;
