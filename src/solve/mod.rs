@@ -21,12 +21,17 @@
 //! ([`Guarantee`]); a failed check is a small error carrying its counterexample
 //! ([`CertificateViolation`]).
 
+pub mod absorbing_window;
 pub mod certificate;
 pub mod drn;
 pub mod exact_eval;
+pub mod finite_exact;
 pub mod float_pi;
 pub mod outcomes;
+pub mod parametric;
 pub mod policy_graph;
+pub mod poly;
+pub mod step_fn;
 pub mod thresholds;
 
 use std::fmt;
