@@ -31,7 +31,8 @@ use super::parametric::{Breakpoint, ParamAnalysis, ParamStats};
 use super::policy_graph::{evaluation_order, Step};
 use super::poly::Root;
 use super::step_fn::{StepFn, SuccessRange};
-use super::{check_gamma, solve, DetMdp, Method, Next, SolveError, TerminalValues};
+use super::{solve, DetMdp, Method, Next, SolveError, TerminalValues};
+use crate::rational::Gamma;
 
 /// `c0 + c1 r`.
 type Affine = (BigRational, BigRational);
@@ -170,7 +171,7 @@ fn mask_at(iv: &Interval, na: usize, x: &BigRational) -> Vec<u8> {
     m
 }
 
-fn solve_at(mdp: &DetMdp, gamma: &BigRational, r: &BigRational) -> Result<Interval, SolveError> {
+fn solve_at(mdp: &DetMdp, gamma: &Gamma, r: &BigRational) -> Result<Interval, SolveError> {
     let sol = solve(
         mdp,
         gamma,
@@ -188,8 +189,7 @@ fn solve_at(mdp: &DetMdp, gamma: &BigRational, r: &BigRational) -> Result<Interv
 ///
 /// # Complexity
 /// See the module docs.
-pub fn analyse_absorbing(mdp: &DetMdp, gamma: &BigRational) -> Result<ParamAnalysis, SolveError> {
-    check_gamma(gamma)?;
+pub fn analyse_absorbing(mdp: &DetMdp, gamma: &Gamma) -> Result<ParamAnalysis, SolveError> {
     mdp.validate()?;
     let na = mdp.n_actions;
     let mut stats = ParamStats::default();

@@ -26,7 +26,8 @@ use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 
-use super::{check_gamma, DetMdp, Next, SolveError, TerminalKind};
+use super::{DetMdp, Next, SolveError, TerminalKind};
+use crate::rational::Gamma;
 
 /// The exact finite-horizon answer for one component.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -56,11 +57,10 @@ pub struct FiniteSolution {
 /// See the module docs.
 pub fn solve_finite(
     mdp: &DetMdp,
-    gamma: &BigRational,
+    gamma: &Gamma,
     absorbing: &BigRational,
     horizon: u32,
 ) -> Result<FiniteSolution, SolveError> {
-    check_gamma(gamma)?;
     mdp.validate()?;
     let n = mdp.n_states;
     let na = mdp.n_actions;

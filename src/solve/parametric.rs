@@ -43,6 +43,7 @@ use super::exact_eval::FxBuild;
 use super::policy_graph::{evaluation_order, Step};
 use super::poly::{Poly, Root};
 use super::{solve, DetMdp, Method, Next, SolveError, TerminalValues};
+use crate::rational::Gamma;
 
 /// Bits to which every root is refined right after isolation (then most comparisons are
 /// decided by disjoint intervals, without a gcd).
@@ -600,7 +601,9 @@ pub fn analyse_gamma_with(
             }
         };
         stats.samples += 1;
-        let sol = solve(mdp, &x, &terminal(&x), Method::ExactPolicyCertificate)?;
+        // Every sample lies strictly inside (0, 1) by construction.
+        let g = Gamma::new(x.clone()).expect("samples lie in (0, 1)");
+        let sol = solve(mdp, &g, &terminal(&x), Method::ExactPolicyCertificate)?;
         let iv = interval_at(
             mdp,
             &mut sc,
