@@ -49,7 +49,9 @@ use serde::{Deserialize, Serialize};
 pub use discriminator::Discriminator;
 pub use features::{Demos, SparseRows};
 pub use policy::LinearPolicy;
-pub use train::{evaluate, train, train_with_progress, Evaluation, TrainResult, UpdateStats};
+pub use train::{
+    evaluate, train, train_with_progress, Evaluation, PhaseTimes, TrainResult, UpdateStats,
+};
 
 /// Size of the action space (MiniGrid's 7 actions, all kept, as in the authors' code).
 pub const N_ACTIONS: usize = 7;

@@ -78,6 +78,32 @@ pub struct TrainResult {
     pub policy: LinearPolicy,
     /// The final discriminator (all zeros for env-reward and frozen runs).
     pub discriminator: Discriminator,
+    /// Wall-clock seconds per phase (machine-dependent, never written to a run file).
+    pub phases: PhaseTimes,
+}
+
+/// Wall-clock seconds spent in each phase of [`train`], for the benches and profiles.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Demo validation and DAC padding of the expert data, model setup.
+    pub setup: f64,
+    /// Env stepping, features and the rollout policy's forward passes and sampling.
+    pub rollout: f64,
+    /// Batch assembly, GAIL rewards of the rollout, GAE, and the expert-side D evaluation.
+    pub advantage: f64,
+    /// The PPO epochs (forward, backward, grad clip and Adam per minibatch).
+    pub ppo: f64,
+    /// The discriminator's Adam steps.
+    pub discriminator: f64,
+    /// The per-update statistics row.
+    pub stats: f64,
+}
+
+impl PhaseTimes {
+    /// Sum over all phases.
+    pub fn total(&self) -> f64 {
+        self.setup + self.rollout + self.advantage + self.ppo + self.discriminator + self.stats
+    }
 }
 
 /// [`train_with_progress`] without a progress callback.
@@ -107,6 +133,13 @@ pub fn train_with_progress<E: LearnEnv>(
 ) -> Result<TrainResult, GailError> {
     cfg.validate()?;
     let start = Instant::now();
+    let mut phases = PhaseTimes::default();
+    let mut lap = Instant::now();
+    let mut clock = |slot: &mut f64| {
+        let now = Instant::now();
+        *slot += (now - lap).as_secs_f64();
+        lap = now;
+    };
     let stream = |s: u64| {
         let mut r = ChaCha8Rng::seed_from_u64(seed);
         r.set_stream(s);
@@ -162,6 +195,7 @@ pub fn train_with_progress<E: LearnEnv>(
 
     let num_updates = cfg.num_updates(cfg.frames);
     let mut stats = Vec::with_capacity(num_updates as usize);
+    clock(&mut phases.setup);
     for update in 1..=num_updates {
         if cfg.anneal_lr {
             let frac = 1.0 - (update - 1) as f64 / num_updates as f64;
@@ -173,6 +207,7 @@ pub fn train_with_progress<E: LearnEnv>(
             .par_iter_mut()
             .zip(segments.par_iter_mut())
             .for_each(|(w, seg)| w.collect(&policy, cfg.num_steps, spec, seg));
+        clock(&mut phases.rollout);
 
         // ALGO LOGIC: rewards, with the discriminator that was current during the rollout
         batch.clear();
@@ -216,8 +251,11 @@ pub fn train_with_progress<E: LearnEnv>(
             })
         });
 
+        clock(&mut phases.advantage);
+
         // ALGO LOGIC: PPO update
         let ppo = ppo_update(&mut policy, &mut optimizer, &batch, cfg, &mut mb_rng);
+        clock(&mut phases.ppo);
 
         // ALGO LOGIC: discriminator update on this rollout vs the expert
         let disc_loss = if disc_trains {
@@ -233,6 +271,7 @@ pub fn train_with_progress<E: LearnEnv>(
         } else {
             None
         };
+        clock(&mut phases.discriminator);
 
         // TRY NOT TO MODIFY: record statistics
         let episodes: Vec<_> = segments.iter().flat_map(|s| s.episodes.iter()).collect();
@@ -265,11 +304,13 @@ pub fn train_with_progress<E: LearnEnv>(
         };
         on_update(&row);
         stats.push(row);
+        clock(&mut phases.stats);
     }
     Ok(TrainResult {
         stats,
         policy,
         discriminator: disc,
+        phases,
     })
 }
 
