@@ -4,6 +4,7 @@
 //! `h(s, a) = b_a + sum_{f active in s} W[f][a]` and `D(s, a) = sigmoid(h)` is the probability
 //! that the pair is the expert's. Rewards are functions of the logit h (protocol §3).
 
+use super::simd::{ExpImpl, ScalarExp};
 use super::N_ACTIONS;
 
 /// Discriminator parameters, row-major `(n_inputs + 1) x 7`, the last row being the
@@ -119,20 +120,53 @@ pub fn loss_and_grad(
     learner: &[(&[u32], u8)],
     grad: &mut [f64],
 ) -> f64 {
+    loss_and_grad_with(ScalarExp, params, expert, learner, grad, &mut Vec::new())
+}
+
+/// [`loss_and_grad`] with `exp` from `x` and a reusable buffer: the logits of a source first,
+/// their `exp(-|h|)` batched, then the losses and gradient in pair order. `softplus(+-h)` and
+/// `sigmoid(h)` both take `exp(-|h|)` (for h >= 0 sigmoid's `exp(-h)`, else its `exp(h)`), so
+/// one `exp` per pair gives the same bits as [`softplus`] and [`sigmoid`] with two.
+#[inline(always)]
+pub fn loss_and_grad_with<X: ExpImpl>(
+    x: X,
+    params: &[f64],
+    expert: &[(&[u32], u8)],
+    learner: &[(&[u32], u8)],
+    grad: &mut [f64],
+    buf: &mut Vec<[f64; 2]>,
+) -> f64 {
     let bias = params.len() - N_ACTIONS;
     let mut loss = 0.0;
+    let mut e = [0.0; 64];
     for (data, is_expert) in [(expert, true), (learner, false)] {
         if data.is_empty() {
             continue;
         }
+        buf.clear();
+        buf.extend(data.iter().map(|&(f, a)| [logit(params, f, a), 0.0]));
+        for chunk in buf.chunks_mut(64) {
+            let n = chunk.len();
+            for (e, hb) in e.iter_mut().zip(chunk.iter()) {
+                *e = -hb[0].abs();
+            }
+            x.exp_slice(&mut e[..n]);
+            for (e, hb) in e.iter().zip(chunk.iter_mut()) {
+                hb[1] = *e;
+            }
+        }
         let inv_n = 1.0 / data.len() as f64;
-        for &(f, a) in data {
-            let h = logit(params, f, a);
+        for (&(f, a), &[h, e]) in data.iter().zip(buf.iter()) {
+            let sig = if h >= 0.0 {
+                1.0 / (1.0 + e)
+            } else {
+                e / (1.0 + e)
+            };
             // d softplus(-h)/dh = sigmoid(h) - 1 and d softplus(h)/dh = sigmoid(h).
             let (l, dh) = if is_expert {
-                (softplus(-h), sigmoid(h) - 1.0)
+                ((-h).max(0.0) + e.ln_1p(), sig - 1.0)
             } else {
-                (softplus(h), sigmoid(h))
+                (h.max(0.0) + e.ln_1p(), sig)
             };
             loss += l * inv_n;
             let dh = dh * inv_n;

@@ -40,6 +40,7 @@ pub mod minigrid;
 pub mod policy;
 pub mod ppo;
 pub mod rollout;
+pub mod simd;
 pub mod toy;
 mod train;
 
@@ -50,7 +51,8 @@ pub use discriminator::Discriminator;
 pub use features::{Demos, SparseRows};
 pub use policy::LinearPolicy;
 pub use train::{
-    evaluate, train, train_with_progress, Evaluation, PhaseTimes, TrainResult, UpdateStats,
+    evaluate, phase_clock, train, train_with_progress, Evaluation, PhaseTimes, TrainResult,
+    UpdateStats,
 };
 
 /// Size of the action space (MiniGrid's 7 actions, all kept, as in the authors' code).

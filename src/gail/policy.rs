@@ -5,6 +5,7 @@
 //! feature is one contiguous 64-byte block, and a single Adam/grad-norm covers the
 //! "shared optimiser" of CleanRL's `Agent` (actor and critic clipped together).
 
+use super::simd::{ExpImpl, ScalarExp};
 use super::N_ACTIONS;
 
 /// Columns per parameter row: 7 action scores, then the state value.
@@ -82,7 +83,7 @@ impl LinearPolicy {
 }
 
 /// Scores and value from flat parameters (see [`LinearPolicy`]); the bias row is the last.
-#[inline]
+#[inline(always)]
 pub fn forward(params: &[f64], features: &[u32]) -> [f64; COLS] {
     let (rows, _) = params.as_chunks::<COLS>();
     // Two interleaved accumulators halve the add-latency chain; the summation order is
@@ -141,8 +142,22 @@ pub fn log_sum_exp(z: &[f64; N_ACTIONS]) -> f64 {
 /// (the hot loops call this once per sample per epoch).
 #[inline]
 pub fn log_softmax(z: &[f64; N_ACTIONS]) -> ([f64; N_ACTIONS], [f64; N_ACTIONS]) {
+    log_softmax_with(ScalarExp, z)
+}
+
+/// [`log_softmax`] with the 7 `exp`s from `x` (the same bits whatever `x`).
+#[inline(always)]
+pub fn log_softmax_with<X: ExpImpl>(
+    x: X,
+    z: &[f64; N_ACTIONS],
+) -> ([f64; N_ACTIONS], [f64; N_ACTIONS]) {
     let m = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let e = z.map(|x| (x - m).exp());
+    let mut shifted = [0.0; 8];
+    for a in 0..N_ACTIONS {
+        shifted[a] = z[a] - m;
+    }
+    let e8 = x.exp8(shifted);
+    let e: [f64; N_ACTIONS] = e8[..N_ACTIONS].try_into().unwrap();
     let s: f64 = e.iter().sum();
     let (ln_s, inv_s) = (s.ln(), 1.0 / s);
     let logp = z.map(|x| (x - m) - ln_s);
@@ -154,7 +169,13 @@ pub fn log_softmax(z: &[f64; N_ACTIONS]) -> ([f64; N_ACTIONS], [f64; N_ACTIONS])
 /// the action and its log-probability.
 #[inline]
 pub fn sample(logits: &[f64; N_ACTIONS], u: f64) -> (u8, f64) {
-    let (logp, probs) = log_softmax(logits);
+    sample_with(ScalarExp, logits, u)
+}
+
+/// [`sample`] with the softmax's `exp`s from `x` (the same bits whatever `x`).
+#[inline(always)]
+pub fn sample_with<X: ExpImpl>(x: X, logits: &[f64; N_ACTIONS], u: f64) -> (u8, f64) {
+    let (logp, probs) = log_softmax_with(x, logits);
     let mut cum = 0.0;
     for a in 0..N_ACTIONS {
         cum += probs[a];

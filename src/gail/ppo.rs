@@ -9,11 +9,10 @@
 use rand::seq::SliceRandom;
 use rand::Rng;
 
-use super::adam::{clip_grad_norm, Adam};
-use rayon::prelude::*;
-
-use super::policy::{accumulate, flat, flat_mut, forward, log_softmax, LinearPolicy, Row, COLS};
+use super::adam::{clip_coef, Adam};
+use super::policy::{flat, flat_mut, forward, log_softmax_with, LinearPolicy, Row, COLS};
 use super::rollout::Batch;
+use super::simd::{ExpImpl, ScalarExp};
 use super::{GailConfig, N_ACTIONS};
 
 /// Diagnostics of one minibatch (means over its samples).
@@ -85,7 +84,8 @@ struct AdvNorm {
 }
 
 impl AdvNorm {
-    fn new(batch: &Batch, mb: &[usize], cfg: &GailConfig) -> Self {
+    #[inline(always)]
+    fn new(batch: &impl Samples, mb: &[usize], cfg: &GailConfig) -> Self {
         if !cfg.norm_adv {
             return Self {
                 mean: 0.0,
@@ -93,10 +93,10 @@ impl AdvNorm {
             };
         }
         let m = mb.len() as f64;
-        let mean = mb.iter().map(|&i| batch.advantages[i]).sum::<f64>() / m;
+        let mean = mb.iter().map(|&i| batch.advantage(i)).sum::<f64>() / m;
         let var = mb
             .iter()
-            .map(|&i| (batch.advantages[i] - mean).powi(2))
+            .map(|&i| (batch.advantage(i) - mean).powi(2))
             .sum::<f64>()
             / m;
         Self {
@@ -140,26 +140,89 @@ fn partial_loss_grad(
     cfg: &GailConfig,
     grad: &mut [f64],
 ) -> MinibatchStats {
+    let mut scratch = Vec::new();
+    partial_loss_grad_with(
+        ScalarExp,
+        params,
+        batch,
+        part,
+        mb_len,
+        norm,
+        cfg,
+        grad,
+        &mut scratch,
+    )
+}
+
+/// What the forward pass of one sample leaves for its backward pass.
+#[derive(Clone, Copy, Debug, Default)]
+struct Forward {
+    logp: [f64; N_ACTIONS],
+    probs: [f64; N_ACTIONS],
+    entropy: f64,
+    newvalue: f64,
+    /// log pi_new(a) - log pi_old(a), then (after the batched exp) the ratio.
+    ratio: f64,
+}
+
+/// [`partial_loss_grad`] in three passes over `part` (forward and softmax; the probability
+/// ratios' `exp` batched across samples; losses and backward), with `exp` from `x`. Each value
+/// is computed by the same operations in the same order as in the one-pass form, so the
+/// results are the same bits; the passes only let the `exp`s run four lanes at a time.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn partial_loss_grad_with<X: ExpImpl, S: Samples>(
+    x: X,
+    params: &[f64],
+    batch: &S,
+    part: &[usize],
+    mb_len: usize,
+    norm: AdvNorm,
+    cfg: &GailConfig,
+    grad: &mut [f64],
+    scratch: &mut Vec<Forward>,
+) -> MinibatchStats {
     let m = mb_len as f64;
+    // x / m equals x * (1 / m) bit for bit when m is a power of two (both are the exact
+    // quotient rounded once); otherwise divide.
+    let inv_m = (mb_len.is_power_of_two()).then(|| 1.0 / m);
+    let over_m = |v: f64| match inv_m {
+        Some(k) => v * k,
+        None => v / m,
+    };
     let (adv_mean, adv_scale) = (norm.mean, norm.scale);
     let clip = cfg.clip_coef;
-    let mut s = MinibatchStats::default();
+    scratch.clear();
     for &i in part {
-        let feats = batch.obs.row(i);
-        let out = forward(params, feats);
+        let out = forward(params, batch.features(i));
         let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
-        let newvalue = out[N_ACTIONS];
-        let (logp, probs) = log_softmax(&logits);
-        let a = batch.actions[i] as usize;
+        let (logp, probs) = log_softmax_with(x, &logits);
+        let a = batch.action(i) as usize;
         let entropy = -probs.iter().zip(&logp).map(|(p, l)| p * l).sum::<f64>();
+        scratch.push(Forward {
+            logp,
+            probs,
+            entropy,
+            newvalue: out[N_ACTIONS],
+            ratio: logp[a] - batch.logprob(i),
+        });
+    }
+    exp_ratios(x, scratch);
 
-        let logratio = logp[a] - batch.logprobs[i];
-        let ratio = logratio.exp();
+    let mut s = MinibatchStats::default();
+    let (rows, _) = grad.as_chunks_mut::<COLS>();
+    let last = rows.len() - 1;
+    for (k, &i) in part.iter().enumerate() {
+        let fw = &scratch[k];
+        let (logp, probs, entropy, newvalue) = (&fw.logp, &fw.probs, fw.entropy, fw.newvalue);
+        let a = batch.action(i) as usize;
+        let ratio = fw.ratio;
+        let logratio = logp[a] - batch.logprob(i);
         s.approx_kl += (ratio - 1.0) - logratio;
         s.clipfrac += f64::from(u8::from((ratio - 1.0).abs() > clip));
 
         // Policy loss
-        let mb_adv = (batch.advantages[i] - adv_mean) * adv_scale;
+        let mb_adv = (batch.advantage(i) - adv_mean) * adv_scale;
         let pg_loss1 = -mb_adv * ratio;
         let pg_loss2 = -mb_adv * ratio.clamp(1.0 - clip, 1.0 + clip);
         let pg_loss = pg_loss1.max(pg_loss2);
@@ -172,10 +235,10 @@ fn partial_loss_grad(
         };
 
         // Value loss
-        let ret = batch.returns[i];
+        let ret = batch.ret(i);
         let v_loss_unclipped = (newvalue - ret).powi(2);
         let (v_loss_max, dv) = if cfg.clip_vloss {
-            let old = batch.values[i];
+            let old = batch.value(i);
             let v_clipped = old + (newvalue - old).clamp(-clip, clip);
             let v_loss_clipped = (v_clipped - ret).powi(2);
             // As above: the clipped branch wins strictly only where it is flat.
@@ -199,12 +262,167 @@ fn partial_loss_grad(
         for b in 0..N_ACTIONS {
             let dlogp = f64::from(u8::from(b == a)) - probs[b];
             let dent = -probs[b] * (logp[b] + entropy);
-            d[b] = (dpg_dlogp * dlogp - cfg.ent_coef * dent) / m;
+            d[b] = over_m(dpg_dlogp * dlogp - cfg.ent_coef * dent);
         }
-        d[N_ACTIONS] = cfg.vf_coef * 0.5 * dv / m;
-        accumulate(grad, feats, &d);
+        d[N_ACTIONS] = over_m(cfg.vf_coef * 0.5 * dv);
+        for &f in batch.features(i) {
+            let g = &mut rows[f as usize];
+            for c in 0..COLS {
+                g[c] += d[c];
+            }
+        }
+        let g = &mut rows[last];
+        for c in 0..COLS {
+            g[c] += d[c];
+        }
     }
     s
+}
+
+/// Replaces each sample's log-ratio by its `exp`, four samples at a time.
+#[inline(always)]
+fn exp_ratios<X: ExpImpl>(x: X, scratch: &mut [Forward]) {
+    let mut buf = [0.0; 64];
+    for chunk in scratch.chunks_mut(64) {
+        let n = chunk.len();
+        for (b, f) in buf.iter_mut().zip(chunk.iter()) {
+            *b = f.ratio;
+        }
+        x.exp_slice(&mut buf[..n]);
+        for (b, f) in buf.iter().zip(chunk.iter_mut()) {
+            f.ratio = *b;
+        }
+    }
+}
+
+/// Reusable buffers of [`ppo_update`]: the gradient shards and the per-sample forward results.
+#[derive(Debug, Default)]
+pub struct PpoScratch {
+    shards: Vec<Vec<Row>>,
+    forward: Vec<Forward>,
+    packed: Packed,
+}
+
+/// Read access to the samples of a batch, by index.
+trait Samples {
+    fn features(&self, i: usize) -> &[u32];
+    fn action(&self, i: usize) -> u8;
+    fn logprob(&self, i: usize) -> f64;
+    fn value(&self, i: usize) -> f64;
+    fn advantage(&self, i: usize) -> f64;
+    fn ret(&self, i: usize) -> f64;
+}
+
+impl Samples for Batch {
+    #[inline(always)]
+    fn features(&self, i: usize) -> &[u32] {
+        self.obs.row(i)
+    }
+    #[inline(always)]
+    fn action(&self, i: usize) -> u8 {
+        self.actions[i]
+    }
+    #[inline(always)]
+    fn logprob(&self, i: usize) -> f64 {
+        self.logprobs[i]
+    }
+    #[inline(always)]
+    fn value(&self, i: usize) -> f64 {
+        self.values[i]
+    }
+    #[inline(always)]
+    fn advantage(&self, i: usize) -> f64 {
+        self.advantages[i]
+    }
+    #[inline(always)]
+    fn ret(&self, i: usize) -> f64 {
+        self.returns[i]
+    }
+}
+
+/// The batch one record per sample: advantage, return, value, old log-probability, then
+/// action, feature count and the feature indices, in whole 64-byte lines. Minibatches visit
+/// samples in random order; with [`Batch`]'s column layout each sample costs about eight
+/// cache misses (one per column and the CSR offsets), here one or two adjacent lines.
+#[derive(Debug, Default)]
+struct Packed {
+    /// Record `i` is `data[i * lines..(i + 1) * lines]`.
+    data: Vec<Row>,
+    lines: usize,
+}
+
+/// f64 words before the integer part of a record.
+const HEADER_F64: usize = 4;
+
+impl Packed {
+    fn pack(&mut self, batch: &Batch) {
+        let n = batch.len();
+        let max_nnz = (0..n).map(|i| batch.obs.row(i).len()).max().unwrap_or(0);
+        // 32 bytes of floats, 8 of action and count, then 4 per feature.
+        self.lines = (HEADER_F64 * 8 + 8 + 4 * max_nnz).div_ceil(64);
+        self.data.clear();
+        self.data.resize(n * self.lines, Row::default());
+        for i in 0..n {
+            let rec = flat_mut(&mut self.data[i * self.lines..(i + 1) * self.lines]);
+            rec[0] = batch.advantages[i];
+            rec[1] = batch.returns[i];
+            rec[2] = batch.values[i];
+            rec[3] = batch.logprobs[i];
+            let feats = batch.obs.row(i);
+            let ints = Self::ints_mut(rec);
+            ints[0] = u32::from(batch.actions[i]);
+            ints[1] = feats.len() as u32;
+            ints[2..2 + feats.len()].copy_from_slice(feats);
+        }
+    }
+
+    #[inline(always)]
+    fn rec(&self, i: usize) -> &[f64] {
+        flat(&self.data[i * self.lines..(i + 1) * self.lines])
+    }
+
+    /// The integer part of a record (after the header floats).
+    #[inline(always)]
+    fn ints(rec: &[f64]) -> &[u32] {
+        let tail = &rec[HEADER_F64..];
+        // SAFETY: f64 storage reinterpreted as twice as many u32s (alignment 8 >= 4, every
+        // bit pattern valid, same lifetime and length in bytes).
+        unsafe { std::slice::from_raw_parts(tail.as_ptr().cast::<u32>(), tail.len() * 2) }
+    }
+
+    fn ints_mut(rec: &mut [f64]) -> &mut [u32] {
+        let tail = &mut rec[HEADER_F64..];
+        // SAFETY: as in `ints`; the borrow is unique.
+        unsafe { std::slice::from_raw_parts_mut(tail.as_mut_ptr().cast::<u32>(), tail.len() * 2) }
+    }
+}
+
+impl Samples for Packed {
+    #[inline(always)]
+    fn features(&self, i: usize) -> &[u32] {
+        let ints = Self::ints(self.rec(i));
+        &ints[2..2 + ints[1] as usize]
+    }
+    #[inline(always)]
+    fn action(&self, i: usize) -> u8 {
+        Self::ints(self.rec(i))[0] as u8
+    }
+    #[inline(always)]
+    fn logprob(&self, i: usize) -> f64 {
+        self.rec(i)[3]
+    }
+    #[inline(always)]
+    fn value(&self, i: usize) -> f64 {
+        self.rec(i)[2]
+    }
+    #[inline(always)]
+    fn advantage(&self, i: usize) -> f64 {
+        self.rec(i)[0]
+    }
+    #[inline(always)]
+    fn ret(&self, i: usize) -> f64 {
+        self.rec(i)[1]
+    }
 }
 
 /// One PPO update of `policy` on `batch`: `update_epochs` passes, each over a fresh random
@@ -217,22 +435,42 @@ pub fn ppo_update(
     cfg: &GailConfig,
     rng: &mut impl Rng,
 ) -> PpoStats {
+    ppo_update_with(
+        policy,
+        optimizer,
+        batch,
+        cfg,
+        rng,
+        &mut PpoScratch::default(),
+    )
+}
+
+/// [`ppo_update`] reusing `scratch` across updates.
+pub fn ppo_update_with(
+    policy: &mut LinearPolicy,
+    optimizer: &mut Adam,
+    batch: &Batch,
+    cfg: &GailConfig,
+    rng: &mut impl Rng,
+    scratch: &mut PpoScratch,
+) -> PpoStats {
     let batch_size = batch.len();
     let minibatch_size = batch_size / cfg.num_minibatches;
     let n_rows = policy.params().len() / COLS;
-    let mut shards: Vec<Vec<Row>> = (0..GRAD_SHARDS)
-        .map(|_| vec![Row::default(); n_rows])
-        .collect();
+    if scratch.shards.len() != GRAD_SHARDS || scratch.shards[0].len() != n_rows {
+        scratch.shards = (0..GRAD_SHARDS)
+            .map(|_| vec![Row::default(); n_rows])
+            .collect();
+    }
+    scratch.packed.pack(batch);
     let mut b_inds: Vec<usize> = (0..batch_size).collect();
     let mut sum = MinibatchStats::default();
     let mut n = 0.0;
     for _epoch in 0..cfg.update_epochs {
         b_inds.shuffle(rng);
         for mb_inds in b_inds.chunks_exact(minibatch_size) {
-            let s = sharded_loss_grad(policy.params(), batch, mb_inds, cfg, &mut shards);
-            let grad = flat_mut(&mut shards[0]);
-            clip_grad_norm(grad, cfg.max_grad_norm);
-            optimizer.step(policy.params_mut(), grad);
+            let s =
+                crate::with_exp!(|x| minibatch_step(x, policy, optimizer, mb_inds, cfg, scratch));
             sum.policy_loss += s.policy_loss;
             sum.value_loss += s.value_loss;
             sum.entropy += s.entropy;
@@ -251,8 +489,54 @@ pub fn ppo_update(
     }
 }
 
+/// One minibatch: the gradient in [`GRAD_SHARDS`] contiguous parts (each into its own
+/// zeroed shard), the shards summed in order, clipped, one Adam step; leaves the shards zero.
+#[inline(always)]
+fn minibatch_step<X: ExpImpl>(
+    x: X,
+    policy: &mut LinearPolicy,
+    optimizer: &mut Adam,
+    mb: &[usize],
+    cfg: &GailConfig,
+    scratch: &mut PpoScratch,
+) -> MinibatchStats {
+    let batch = &scratch.packed;
+    let norm = AdvNorm::new(batch, mb, cfg);
+    let part_len = mb.len().div_ceil(GRAD_SHARDS);
+    let mut s = MinibatchStats::default();
+    let mut used = 0;
+    for (part, g) in mb.chunks(part_len).zip(scratch.shards.iter_mut()) {
+        let p = partial_loss_grad_with(
+            x,
+            policy.params(),
+            batch,
+            part,
+            mb.len(),
+            norm,
+            cfg,
+            flat_mut(g),
+            &mut scratch.forward,
+        );
+        s.add(&p);
+        used += 1;
+    }
+    let (first, rest) = scratch.shards.split_first_mut().unwrap();
+    let total = flat_mut(first);
+    for other in rest.iter_mut().take(used - 1) {
+        let o = flat_mut(other);
+        for (t, o) in total.iter_mut().zip(o.iter_mut()) {
+            *t += *o;
+            *o = 0.0;
+        }
+    }
+    let coef = clip_coef(total, cfg.max_grad_norm);
+    optimizer.step_scaled_clear(policy.params_mut(), total, coef);
+    s.scaled(1.0 / mb.len() as f64)
+}
+
 /// [`minibatch_loss_grad`] with the minibatch split into `shards.len()` contiguous parts,
-/// each accumulated into its own buffer (in parallel), then summed in order into `shards[0]`.
+/// each accumulated into its own buffer, then summed in order into `shards[0]`.
+#[cfg(test)]
 fn sharded_loss_grad(
     params: &[f64],
     batch: &Batch,
@@ -263,8 +547,8 @@ fn sharded_loss_grad(
     let norm = AdvNorm::new(batch, mb, cfg);
     let part_len = mb.len().div_ceil(shards.len());
     let parts: Vec<MinibatchStats> = mb
-        .par_chunks(part_len)
-        .zip(shards.par_iter_mut())
+        .chunks(part_len)
+        .zip(shards.iter_mut())
         .map(|(part, g)| {
             let g = flat_mut(g);
             g.fill(0.0);

@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::features::SparseRows;
 use super::policy::{self, LinearPolicy};
+use super::simd::ExpImpl;
 use super::{LearnEnv, N_ACTIONS};
 
 /// One finished env episode (real steps only; DAC padding excluded).
@@ -116,6 +117,18 @@ impl<E: LearnEnv> Worker<E> {
         spec: WrapperSpec,
         seg: &mut Segment,
     ) {
+        crate::with_exp!(|x| self.collect_with(x, policy, num_steps, spec, seg))
+    }
+
+    #[inline(always)]
+    fn collect_with<X: ExpImpl>(
+        &mut self,
+        x: X,
+        policy: &LinearPolicy,
+        num_steps: usize,
+        spec: WrapperSpec,
+        seg: &mut Segment,
+    ) {
         seg.clear();
         for _ in 0..num_steps {
             // ALGO LOGIC: action logic
@@ -130,7 +143,7 @@ impl<E: LearnEnv> Worker<E> {
             });
             let out = policy.forward(seg.obs.row(row));
             let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
-            let (action, logprob) = policy::sample(&logits, self.rng.gen());
+            let (action, logprob) = policy::sample_with(x, &logits, self.rng.gen());
             seg.actions.push(action);
             seg.logprobs.push(logprob);
             seg.values.push(out[N_ACTIONS]);

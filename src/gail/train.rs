@@ -12,7 +12,7 @@ use super::adam::Adam;
 use super::discriminator::{self, correct, sigmoid, DiscEval, Discriminator};
 use super::features::Demos;
 use super::policy::{self, LinearPolicy};
-use super::ppo::ppo_update;
+use super::ppo::{ppo_update_with, PpoScratch};
 use super::rollout::{gae_into, Batch, Segment, Worker, WrapperSpec};
 use super::{GailConfig, GailError, LearnEnv, RewardSpec, N_ACTIONS};
 
@@ -78,11 +78,36 @@ pub struct TrainResult {
     pub policy: LinearPolicy,
     /// The final discriminator (all zeros for env-reward and frozen runs).
     pub discriminator: Discriminator,
-    /// Wall-clock seconds per phase (machine-dependent, never written to a run file).
+    /// Seconds per phase (machine-dependent, never written to a run file).
     pub phases: PhaseTimes,
 }
 
-/// Wall-clock seconds spent in each phase of [`train`], for the benches and profiles.
+/// Seconds this thread has run on a CPU (`CLOCK_THREAD_CPUTIME_ID` on 64-bit Linux, so a
+/// loaded machine does not inflate the phases), else wall-clock seconds since the first call.
+pub fn phase_clock() -> f64 {
+    #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+    {
+        #[repr(C)]
+        struct Timespec {
+            sec: i64,
+            nsec: i64,
+        }
+        extern "C" {
+            fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+        }
+        const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+        let mut ts = Timespec { sec: 0, nsec: 0 };
+        // SAFETY: `ts` is a valid timespec (two 64-bit fields on 64-bit Linux).
+        if unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0 {
+            return ts.sec as f64 + ts.nsec as f64 * 1e-9;
+        }
+    }
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+}
+
+/// Seconds spent in each phase of [`train`] (on-CPU time of the training thread where the
+/// OS reports it, see [`phase_clock`]), for the benches and profiles.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PhaseTimes {
     /// Demo validation and DAC padding of the expert data, model setup.
@@ -134,10 +159,10 @@ pub fn train_with_progress<E: LearnEnv>(
     cfg.validate()?;
     let start = Instant::now();
     let mut phases = PhaseTimes::default();
-    let mut lap = Instant::now();
+    let mut lap = phase_clock();
     let mut clock = |slot: &mut f64| {
-        let now = Instant::now();
-        *slot += (now - lap).as_secs_f64();
+        let now = phase_clock();
+        *slot += now - lap;
         lap = now;
     };
     let stream = |s: u64| {
@@ -192,6 +217,7 @@ pub fn train_with_progress<E: LearnEnv>(
     let mut expert_sampler = Sampler::new(expert.len(), &mut disc_rng);
     let mut segments: Vec<Segment> = (0..cfg.num_envs).map(|_| Segment::default()).collect();
     let mut batch = Batch::default();
+    let mut ppo_scratch = PpoScratch::default();
 
     let num_updates = cfg.num_updates(cfg.frames);
     let mut stats = Vec::with_capacity(num_updates as usize);
@@ -254,7 +280,14 @@ pub fn train_with_progress<E: LearnEnv>(
         clock(&mut phases.advantage);
 
         // ALGO LOGIC: PPO update
-        let ppo = ppo_update(&mut policy, &mut optimizer, &batch, cfg, &mut mb_rng);
+        let ppo = ppo_update_with(
+            &mut policy,
+            &mut optimizer,
+            &batch,
+            cfg,
+            &mut mb_rng,
+            &mut ppo_scratch,
+        );
         clock(&mut phases.ppo);
 
         // ALGO LOGIC: discriminator update on this rollout vs the expert
@@ -331,22 +364,26 @@ fn train_discriminator(
     let mut learner_sampler = Sampler::new(batch.len(), rng);
     let mut grad = vec![0.0; disc.params.len()];
     let mut total = 0.0;
+    let mut ex: Vec<(&[u32], u8)> = Vec::with_capacity(cfg.disc_batch_size);
+    let mut le: Vec<(&[u32], u8)> = Vec::with_capacity(cfg.disc_batch_size);
+    let mut buf = Vec::with_capacity(cfg.disc_batch_size);
     for _ in 0..cfg.disc_steps {
-        let ex: Vec<(&[u32], u8)> = (0..cfg.disc_batch_size)
-            .map(|_| {
-                let j = expert_sampler.next(rng);
-                (expert.features(j), expert.action(j))
-            })
-            .collect();
-        let le: Vec<(&[u32], u8)> = (0..cfg.disc_batch_size)
-            .map(|_| {
-                let j = learner_sampler.next(rng);
-                (batch.obs.row(j), batch.actions[j])
-            })
-            .collect();
-        grad.fill(0.0);
-        total += discriminator::loss_and_grad(&disc.params, &ex, &le, &mut grad);
-        optimizer.step(&mut disc.params, &grad);
+        ex.clear();
+        ex.extend((0..cfg.disc_batch_size).map(|_| {
+            let j = expert_sampler.next(rng);
+            (expert.features(j), expert.action(j))
+        }));
+        le.clear();
+        le.extend((0..cfg.disc_batch_size).map(|_| {
+            let j = learner_sampler.next(rng);
+            (batch.obs.row(j), batch.actions[j])
+        }));
+        total += crate::with_exp!(|x| {
+            let l =
+                discriminator::loss_and_grad_with(x, &disc.params, &ex, &le, &mut grad, &mut buf);
+            optimizer.step_scaled_clear(&mut disc.params, &mut grad, 1.0);
+            l
+        });
     }
     total / cfg.disc_steps as f64
 }
