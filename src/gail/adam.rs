@@ -114,6 +114,11 @@ impl Adam {
 
 /// The element loop of [`Adam::step_scaled_clear`], with the gradient scaling and the bias
 /// correction of the root as closures so that each combination compiles branch-free.
+///
+/// Rows that stop receiving gradient decay their first moment by `b1` per step until it is
+/// subnormal (after about 6,700 steps at `b1` = 0.9; half the DoorKey rows do), and every
+/// float operation on a subnormal costs a microcode assist of ~100 cycles. Those elements
+/// take [`decayed_element`] instead, which gives the same bits with integer arithmetic.
 #[inline(always)]
 fn adam_loop(
     params: &mut [f64],
@@ -123,6 +128,85 @@ fn adam_loop(
     (b1, b2, step_size, eps): (f64, f64, f64, f64),
     scale: impl Fn(f64) -> f64,
     unbias: impl Fn(f64) -> f64,
+) {
+    let n = params.len();
+    let (grad, m, v) = (&mut grad[..n], &mut m[..n], &mut v[..n]);
+    let consts = (b1, b2, step_size, eps);
+    let shortcut = Decay::new(b1, step_size, eps);
+    // Runs of 4-element chunks without a subnormal moment go through the plain (vectorised)
+    // loop; a chunk with one goes element by element.
+    let mut start = 0;
+    let mut i = 0;
+    while i < n {
+        let end = (i + 4).min(n);
+        // Branch-free test (`|`, not `||`) so it compiles to vector compares.
+        let dirty = m[i..end]
+            .iter()
+            .fold(false, |acc, x| acc | is_subnormal_bits(*x));
+        if dirty {
+            let r = start..i;
+            adam_plain(
+                &mut params[r.clone()],
+                &mut grad[r.clone()],
+                &mut m[r.clone()],
+                &mut v[r],
+                consts,
+                &scale,
+                &unbias,
+            );
+            for k in i..end {
+                if !decayed_element(
+                    &shortcut,
+                    &mut params[k],
+                    &mut grad[k],
+                    &mut m[k],
+                    &mut v[k],
+                    b2,
+                ) {
+                    let r = k..k + 1;
+                    adam_plain(
+                        &mut params[r.clone()],
+                        &mut grad[r.clone()],
+                        &mut m[r.clone()],
+                        &mut v[r],
+                        consts,
+                        &scale,
+                        &unbias,
+                    );
+                }
+            }
+            start = end;
+        }
+        i = end;
+    }
+    let r = start..n;
+    adam_plain(
+        &mut params[r.clone()],
+        &mut grad[r.clone()],
+        &mut m[r.clone()],
+        &mut v[r],
+        consts,
+        &scale,
+        &unbias,
+    );
+}
+
+#[inline(always)]
+fn is_subnormal_bits(x: f64) -> bool {
+    let b = x.to_bits();
+    (b & 0x7ff0_0000_0000_0000 == 0) & (b << 1 != 0)
+}
+
+/// The Adam formula over equal-length slices (indexed loop so the compiler vectorises it).
+#[inline(always)]
+fn adam_plain(
+    params: &mut [f64],
+    grad: &mut [f64],
+    m: &mut [f64],
+    v: &mut [f64],
+    (b1, b2, step_size, eps): (f64, f64, f64, f64),
+    scale: &impl Fn(f64) -> f64,
+    unbias: &impl Fn(f64) -> f64,
 ) {
     let n = params.len();
     let (grad, m, v) = (&mut grad[..n], &mut m[..n], &mut v[..n]);
@@ -136,11 +220,99 @@ fn adam_loop(
     }
 }
 
+/// What [`decayed_element`] needs of one step: `b1` as `mant * 2^-shift`, and whether the
+/// parameter update of a subnormal moment is provably below half an ulp of any parameter of
+/// magnitude at least 2^-900.
+#[derive(Clone, Copy)]
+struct Decay {
+    mant: u128,
+    shift: u32,
+    enabled: bool,
+}
+
+impl Decay {
+    #[inline(always)]
+    fn new(b1: f64, step_size: f64, eps: f64) -> Self {
+        let bits = b1.to_bits();
+        let exp = ((bits >> 52) & 0x7ff) as u32;
+        // |update| <= step_size * |m| / eps * (1 + 2^-52)^2 < (step_size / eps) * 2^-1021 for
+        // a subnormal m, since the denominator sqrt(v_hat) + eps is at least eps.
+        let ratio_ok = eps > 0.0 && step_size.is_finite() && step_size.abs() / eps < 2f64.powi(60);
+        Self {
+            mant: u128::from((bits & ((1 << 52) - 1)) | (1 << 52)),
+            shift: 1075u32.saturating_sub(exp),
+            enabled: b1 > 0.0 && b1 < 1.0 && exp >= 1 && 1075 - exp < 100 && ratio_ok,
+        }
+    }
+}
+
+/// The Adam step of one element whose first moment `m` is subnormal and whose gradient is
+/// +0 (a row no sample touched), bit-identical to the float formula; returns false (doing
+/// nothing) for any other element.
+///
+/// - `m <- b1 * m + (1 - b1) * 0`: a subnormal `m` is `n * 2^-1074`, so `b1 * m` rounded is
+///   `round_half_even(mant * n / 2^shift) * 2^-1074`, whose bit pattern is that integer
+///   (also when it reaches the normal range); adding +0 changes nothing unless it is zero.
+/// - `v <- b2 * v + 0` in floats as usual (v is not subnormal in practice; if it is, the
+///   hardware still gives the right bits).
+/// - `p <- p - step_size * m / denom`: with |p| >= 2^-900 the update (< 2^-961, see
+///   [`Decay::new`]) is below half an ulp of p, so p keeps its bits.
+#[inline(always)]
+fn decayed_element(d: &Decay, p: &mut f64, g: &mut f64, m: &mut f64, v: &mut f64, b2: f64) -> bool {
+    let v_ok = *v >= 0.0 && v.is_finite();
+    if !(d.enabled && v_ok && m.is_subnormal() && g.to_bits() == 0 && p.abs() >= 2f64.powi(-900)) {
+        return false;
+    }
+    let bits = m.to_bits();
+    let sign = bits & (1 << 63);
+    let n = u128::from(bits & ((1 << 52) - 1));
+    let prod = d.mant * n;
+    let mut q = prod >> d.shift;
+    let rem = prod & ((1u128 << d.shift) - 1);
+    let half = 1u128 << (d.shift - 1);
+    if rem > half || (rem == half && q & 1 == 1) {
+        q += 1;
+    }
+    *m = if q == 0 {
+        // b1 * m rounded to a signed zero, plus (1 - b1) * (+0) = +0.
+        f64::from_bits(sign) + 0.0
+    } else {
+        f64::from_bits(sign | q as u64)
+    };
+    *v = b2 * *v + 0.0;
+    *g = 0.0;
+    true
+}
+
 /// The coefficient [`clip_grad_norm`] would scale `grad` by (`max_norm / (norm + 1e-6)`;
 /// applied only when below 1), without scaling.
 #[inline(always)]
 pub fn clip_coef(grad: &[f64], max_norm: f64) -> f64 {
     max_norm / (grad_norm(grad) + 1e-6)
+}
+
+/// `total += other` (then `other` zeroed), returning the Euclidean norm of the new `total`
+/// with exactly the summation of [`clip_grad_norm`], in one pass.
+#[inline(always)]
+pub fn add_into_and_norm(total: &mut [f64], other: &mut [f64]) -> f64 {
+    assert_eq!(total.len(), other.len());
+    let mut acc = [0.0; 4];
+    let mut t4 = total.chunks_exact_mut(4);
+    let mut o4 = other.chunks_exact_mut(4);
+    for (t, o) in (&mut t4).zip(&mut o4) {
+        for k in 0..4 {
+            t[k] += o[k];
+            o[k] = 0.0;
+            acc[k] += t[k] * t[k];
+        }
+    }
+    let (tr, or) = (t4.into_remainder(), o4.into_remainder());
+    for (t, o) in tr.iter_mut().zip(or.iter_mut()) {
+        *t += *o;
+        *o = 0.0;
+    }
+    let tail: f64 = tr.iter().map(|g| g * g).sum();
+    (((acc[0] + acc[1]) + (acc[2] + acc[3])) + tail).sqrt()
 }
 
 #[inline(always)]

@@ -9,7 +9,7 @@
 use rand::seq::SliceRandom;
 use rand::Rng;
 
-use super::adam::{clip_coef, Adam};
+use super::adam::{add_into_and_norm, clip_coef, Adam};
 use super::policy::{flat, flat_mut, forward, log_softmax_with, LinearPolicy, Row, COLS};
 use super::rollout::Batch;
 use super::simd::{ExpImpl, ScalarExp};
@@ -522,14 +522,23 @@ fn minibatch_step<X: ExpImpl>(
     }
     let (first, rest) = scratch.shards.split_first_mut().unwrap();
     let total = flat_mut(first);
-    for other in rest.iter_mut().take(used - 1) {
-        let o = flat_mut(other);
-        for (t, o) in total.iter_mut().zip(o.iter_mut()) {
-            *t += *o;
-            *o = 0.0;
+    let coef = match rest {
+        // The usual case: the second shard summed in and the norm taken in one pass.
+        [second, ..] if used == 2 && GRAD_SHARDS == 2 => {
+            let norm = add_into_and_norm(total, flat_mut(second));
+            cfg.max_grad_norm / (norm + 1e-6)
         }
-    }
-    let coef = clip_coef(total, cfg.max_grad_norm);
+        _ => {
+            for other in rest.iter_mut().take(used - 1) {
+                let o = flat_mut(other);
+                for (t, o) in total.iter_mut().zip(o.iter_mut()) {
+                    *t += *o;
+                    *o = 0.0;
+                }
+            }
+            clip_coef(total, cfg.max_grad_norm)
+        }
+    };
     optimizer.step_scaled_clear(policy.params_mut(), total, coef);
     s.scaled(1.0 / mb.len() as f64)
 }
