@@ -117,7 +117,7 @@ impl<E: LearnEnv> Worker<E> {
         spec: WrapperSpec,
         seg: &mut Segment,
     ) {
-        crate::with_exp!(|x| self.collect_with(x, policy, num_steps, spec, seg))
+        self.collect_with(super::simd::ScalarExp, policy, num_steps, spec, seg)
     }
 
     #[inline(always)]
