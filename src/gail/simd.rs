@@ -73,7 +73,7 @@ pub fn exp_replica(x: f64) -> f64 {
     if ax < f64::from_bits(0x3c90_0000_0000_0000) {
         return 1.0 + x;
     }
-    if !(ax < 512.0) {
+    if ax >= 512.0 || ax.is_nan() {
         return x.exp();
     }
     let tab = table();
