@@ -8,16 +8,17 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+use rewardbias::rational::{to_f64, Gamma};
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::finite_exact::solve_finite;
-use rewardbias::verify::{finite, parse_rational, prepare, to_f64, ExpertMode};
+use rewardbias::verify::{finite, prepare, ExpertMode};
 
 fn main() {
     let gamma = std::env::args()
         .nth(1)
         .filter(|a| !a.starts_with('-'))
-        .and_then(|a| parse_rational(&a))
-        .unwrap_or_else(|| parse_rational("0.99").expect("literal"));
+        .and_then(|a| Gamma::parse(&a).ok())
+        .unwrap_or_else(|| Gamma::parse("0.99").expect("literal"));
     let one = BigRational::from_integer(1.into());
     let mut total = 0.0;
     let only = std::env::args().nth(2).filter(|a| !a.starts_with('-'));

@@ -65,7 +65,7 @@ proptest! {
 
     #[test]
     fn equals_brute_force(m in arb_mdp(4, 3), horizon in 0usize..6, g in 1i64..10, abs in -2i64..=2) {
-        let gamma = q(g, 10);
+        let gamma = rewardbias::rational::Gamma::new(q(g, 10)).unwrap();
         let absorbing = q(abs, 3);
         let sol = solve_finite(&m, &gamma, &absorbing, horizon as u32).unwrap();
         for s in 0..m.n_states {
@@ -127,7 +127,7 @@ fn decides_a_gap_far_below_f64() {
         reward_values: vec![&two - tiny(71), q(1, 1)],
         expert: vec![1; n],
     };
-    let gamma = q(1, 2);
+    let gamma = rewardbias::rational::Gamma::new(q(1, 2)).unwrap();
     let sol = solve_finite(&m, &gamma, &BigRational::zero(), 100).unwrap();
     let survive = &two - tiny(70); // sum_{j <= 70} 2^-j
     let dash = &two - tiny(71);

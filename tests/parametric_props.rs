@@ -20,7 +20,8 @@ fn optimal_at(m: &DetMdp, g: &BigRational, absorbing: &BigRational) -> Vec<u8> {
     } else {
         TerminalValues::absorbing(g, absorbing)
     };
-    solve(m, g, &t, Method::ExactPolicyCertificate)
+    let g = rewardbias::rational::Gamma::new(g.clone()).unwrap();
+    solve(m, &g, &t, Method::ExactPolicyCertificate)
         .unwrap()
         .optimal
 }
@@ -137,9 +138,8 @@ fn golden_ratio_on_the_paper_loop_family() {
 #[test]
 fn real_tasks_agree_with_the_scan() {
     use rewardbias::envs::{EnvKind, EnvSpec, Variant};
-    use rewardbias::verify::{
-        find_thresholds, parse_rational, prepare, to_f64, ExpertMode, Options,
-    };
+    use rewardbias::rational::{parse as parse_rational, to_f64, Gamma};
+    use rewardbias::verify::{prepare, verdict_thresholds as find_thresholds, ExpertMode, Options};
     for env in [EnvKind::GoToDoor, EnvKind::RedBlueDoors] {
         let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
         for row in [RewardFn::Positive, RewardFn::Neutral] {
@@ -156,7 +156,7 @@ fn real_tasks_agree_with_the_scan() {
                 })
                 .collect();
             let exact = StepFn::sum(&steps);
-            let mut opts = Options::new(parse_rational("0.99").unwrap());
+            let mut opts = Options::new(Gamma::parse("0.99").unwrap());
             opts.envs = vec![env];
             let scan = find_thresholds(&prep, row, &opts).unwrap();
             assert_eq!(exact.points.len(), scan.len(), "{env:?} {row:?}");
