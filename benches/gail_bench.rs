@@ -4,7 +4,8 @@
 //! 6x6 cells, max_steps 144; by default 60 active of 1,511 features (36 cell one-hot +
 //! 59 distractor blocks of 25).
 
-use rewardbias::gail::{evaluate, toy::ToyGrid, train, GailConfig, GailReward, RewardSpec};
+use rewardbias::gail::{evaluate, train, GailConfig, GailReward, RewardSpec};
+use rewardbias::testing::toy::ToyGrid;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

@@ -7,7 +7,7 @@
 //! ## How the main types fit together
 //! - [`envs`]: MiniGrid in Rust. An [`envs::EnvSpec`] (task + variant) and an
 //!   [`envs::EnvState`] define an episode; [`envs::Env`] adds the reference RNG so that
-//!   `reset(seed)` is bit-exact with the Python package. [`envs::support`] enumerates the exact
+//!   `reset(seed)` is bit-exact with the Python package. [`envs::initial_states`] enumerates the exact
 //!   initial-state distribution.
 //! - [`conform`]: replays the reference package's recorded traces and compares every field.
 //! - [`mdp`]: every reachable state of a task, one [`mdp::Component`] per initial layout, and
@@ -25,16 +25,18 @@
 //!   (`reproduce`) and RESULTS.md with plots regenerated from its CSVs (`report`).
 #![warn(missing_docs)]
 
-pub mod atomic;
 pub mod bench;
 pub mod cli;
 pub mod conform;
 pub mod envs;
 pub mod error;
 pub mod experiments;
+pub mod fsutil;
 pub mod gail;
 pub mod mdp;
 pub mod rational;
 pub mod rewards;
 pub mod solve;
+#[doc(hidden)]
+pub mod testing;
 pub mod verify;

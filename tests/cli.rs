@@ -134,7 +134,7 @@ fn states_jsonl_has_the_documented_fields() {
 fn render_shows_the_reference_layout() {
     let o = rb(&["render", "--env", "doorkey", "--seed", "0"]);
     assert!(o.status.success());
-    // minigrid.md §5: seed 0 puts the agent at (1,3) facing down, the key at (2,3).
+    // docs/minigrid.md §5: seed 0 puts the agent at (1,3) facing down, the key at (2,3).
     assert_eq!(stdout(&o).lines().nth(3), Some("WGVVKYWG  WG"));
 }
 

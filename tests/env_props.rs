@@ -2,7 +2,7 @@
 //! where the agent can stand, step counting, truncation, the reward formula, the observation's
 //! shape, codes and agent cell, determinism per seed, that `step` never panics, and that the
 //! fast observation (`obs::egocentric`, with its per-thread prepared grid) equals a direct
-//! transcription of the reference (`minigrid.md` §5) on reachable and on arbitrary states.
+//! transcription of the reference (`docs/minigrid.md` §5) on reachable and on arbitrary states.
 
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
@@ -36,7 +36,7 @@ fn config(cases: u32) -> ProptestConfig {
     }
 }
 
-/// The reference's `gen_obs` image: the library's direct transcription of `minigrid.md` §5
+/// The reference's `gen_obs` image: the library's direct transcription of `docs/minigrid.md` §5
 /// (the same oracle `envs::obs`'s unit tests use), without any of the fast path's tricks.
 fn reference_image(s: &EnvState, see_through_walls: bool) -> [u8; OBS_LEN] {
     let mut out = [0u8; OBS_LEN];
@@ -261,7 +261,7 @@ proptest! {
     }
 }
 
-/// minigrid.md §5 test vectors: DistShift1's first observation, and DoorKey-6x6
+/// docs/minigrid.md §5 test vectors: DistShift1's first observation, and DoorKey-6x6
 /// `reset(seed=0)` with its occlusion.
 #[test]
 fn spec_test_vectors() {

@@ -304,7 +304,7 @@ fn a_killed_reproduce_resumes_to_the_same_files() {
         .unwrap());
     let mut child = Command::new(env!("CARGO_BIN_EXE_rewardbias"))
         .args(args(&b))
-        .env("REWARDBIAS_FAKE_DELAY_MS", "25")
+        .args(["--fake-delay-ms", "25"])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();

@@ -3,11 +3,11 @@
 //! D = 0.5 exactly, the DAC wrapper pads episodes, and the config is the protocol's.
 
 use clap::Parser;
-use rewardbias::gail::toy::ToyGrid;
 use rewardbias::gail::{
     evaluate, train, Demos, GailConfig, GailError, GailReward, LearnEnv, RewardSpec, TrainResult,
     UpdateStats,
 };
+use rewardbias::testing::toy::ToyGrid;
 
 fn small_cfg(frames: u64) -> GailConfig {
     GailConfig {

@@ -1,4 +1,4 @@
-//! The exact support of `reset` (`envs::support`): for every task and variant the
+//! The exact support of `reset` (`envs::initial_states`): for every task and variant the
 //! probabilities are exact and sum to exactly 1, the support has the known size, its states are
 //! distinct, every seeded `reset` lands in it, and the probabilities are the right ones where
 //! they can be checked independently (Empty by sampling, DoorKey by its two wall positions).
@@ -11,7 +11,7 @@ use num_rational::BigRational;
 use num_traits::One;
 
 use rewardbias::envs::grid::obj;
-use rewardbias::envs::support::{for_each_initial_state, initial_states};
+use rewardbias::envs::initial_states::{for_each_initial_state, initial_states};
 use rewardbias::envs::{Env, EnvKind, EnvSpec, EnvState, Variant};
 
 const VARIANTS: [Variant; 2] = [Variant::Paper, Variant::Reference];

@@ -208,7 +208,7 @@ pub(super) fn claims(a: ClaimsArgs) -> Result<()> {
         a.expert.into(),
     )?;
     if let Some(p) = &a.output {
-        crate::atomic::check_writable(p)?;
+        crate::fsutil::check_writable(p)?;
     }
     let bar = progress_spinner();
     let rows = verify::claims::check_all(&opts, |m| bar.set_message(format!("claims: {m}")))?;
@@ -262,7 +262,7 @@ pub(super) fn export(a: ExportArgs) -> Result<()> {
         a.expert.into(),
     )?;
     opts.rewards.retain(|r| *r != RewardFn::Fairl);
-    crate::atomic::check_writable(&a.output)?;
+    crate::fsutil::check_writable(&a.output)?;
     let text = verify::export::drn(&opts, a.env)?;
-    crate::atomic::write(&a.output, text.as_bytes())
+    crate::fsutil::write(&a.output, text.as_bytes())
 }

@@ -11,7 +11,7 @@ use crate::rewards::RewardFn;
 /// The env variant.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub(super) enum VariantArg {
-    /// The paper authors' fork (protocol.md §1).
+    /// The paper authors' fork (docs/protocol.md §1).
     Paper,
     /// minigrid 3.2.0 exactly.
     Reference,
@@ -61,7 +61,7 @@ pub(super) fn ignore_broken_pipe(e: std::io::Error) -> Result<()> {
 /// Writes `text` atomically to `path`, or to standard output without one.
 pub(super) fn write_out(path: Option<&std::path::Path>, text: &str) -> Result<()> {
     match path {
-        Some(p) => crate::atomic::write(p, text.as_bytes()),
+        Some(p) => crate::fsutil::write(p, text.as_bytes()),
         None => print_out(text),
     }
 }

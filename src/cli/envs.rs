@@ -6,12 +6,12 @@ use std::path::PathBuf;
 use clap::ValueEnum;
 
 use super::common::{ignore_broken_pipe, parse_env, VariantArg};
-use crate::envs::{support, Env, EnvKind, EnvSpec};
+use crate::envs::{initial_states, Env, EnvKind, EnvSpec};
 use crate::error::{Error, Result};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct ConformArgs {
-    /// Trace files in the format of shared/conformance/FORMAT.md (JSON Lines, one episode a line).
+    /// Trace files in the format of docs/conformance.md (JSON Lines, one episode a line).
     #[arg(required = true)]
     files: Vec<PathBuf>,
 }
@@ -69,16 +69,16 @@ pub(super) struct StatesArgs {
 pub(super) fn states(a: StatesArgs) -> Result<()> {
     let spec = EnvSpec::new(a.env, a.variant.into());
     if a.count {
-        println!("{}", support::count(spec));
+        println!("{}", initial_states::count(spec));
         return Ok(());
     }
     let format = match a.format {
-        StatesFormat::Jsonl => support::ListFormat::Jsonl,
-        StatesFormat::Csv => support::ListFormat::Csv,
+        StatesFormat::Jsonl => initial_states::ListFormat::Jsonl,
+        StatesFormat::Csv => initial_states::ListFormat::Csv,
     };
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    support::write_initial_states(spec, format, &mut out)
+    initial_states::write_initial_states(spec, format, &mut out)
         .and_then(|()| out.flush())
         .or_else(ignore_broken_pipe)
 }
@@ -177,7 +177,7 @@ pub(super) struct DemosArgs {
 }
 
 pub(super) fn demos(a: DemosArgs) -> Result<()> {
-    crate::atomic::check_writable(&a.output)?;
+    crate::fsutil::check_writable(&a.output)?;
     let spec = EnvSpec::new(a.env, a.variant.into());
     let eps = crate::gail::minigrid::demos::expert_episodes(spec, a.episodes);
     crate::gail::minigrid::demos::write_jsonl(&a.output, &eps)

@@ -96,7 +96,7 @@ pub(super) fn train(a: TrainArgs, given: &Given) -> Result<()> {
             output.display()
         ))
     })?;
-    crate::atomic::check_writable(&output.join(experiments::run_files::files::CURVE))?;
+    crate::fsutil::check_writable(&output.join(experiments::run_files::files::CURVE))?;
     let total = spec.config.num_updates(spec.config.frames) * spec.config.batch_size() as u64;
     let bar = indicatif::ProgressBar::with_draw_target(
         Some(total),
@@ -159,6 +159,10 @@ pub(super) struct ReproduceArgs {
     /// For tests of the plumbing only: a deterministic stand-in learner (learns nothing).
     #[arg(long, hide = true)]
     fake_runner: bool,
+    /// With --fake-runner: sleep this many milliseconds before every update (tests kill a
+    /// reproduce in the middle with it).
+    #[arg(long, hide = true, requires = "fake_runner")]
+    fake_delay_ms: Option<u64>,
 }
 
 /// Turns the raw reproduce arguments into validated options.
@@ -186,7 +190,10 @@ fn reproduce_options(a: &ReproduceArgs) -> Result<ReproduceOptions> {
 pub(super) fn reproduce(a: ReproduceArgs) -> Result<()> {
     let opts = reproduce_options(&a)?;
     let outcome = if a.fake_runner {
-        experiments::reproduce_with(&opts, "fake", &|spec, cb| experiments::fake::run(spec, cb))?
+        let delay = a.fake_delay_ms.map(std::time::Duration::from_millis);
+        experiments::reproduce_with(&opts, "fake", &|spec, cb| {
+            crate::testing::fake_runner::run(spec, delay, cb)
+        })?
     } else {
         experiments::reproduce(&opts)?
     };

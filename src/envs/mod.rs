@@ -11,16 +11,16 @@
 //!   `reset(seed)` is bit-exact with `gymnasium.make(id).reset(seed=seed)`.
 //! - [`layout`]: each task's `_gen_grid`, written once over a [`layout::Draw`] trait that is
 //!   implemented both by the numpy sampler ([`rng::NumpyRng`]) and by the exact support
-//!   enumerator ([`support`]).
+//!   enumerator ([`initial_states`]).
 //! - [`obs`]: the egocentric 7x7x3 observation with the reference's occlusion sweep, and the
 //!   full-grid encoding.
 
 pub mod grid;
+pub mod initial_states;
 pub mod layout;
 pub mod obs;
 pub mod render;
 pub mod rng;
-pub mod support;
 
 use std::fmt;
 use std::str::FromStr;
@@ -100,7 +100,7 @@ impl EnvKind {
             (EnvKind::DoorKey, _) => 10 * area,
             (EnvKind::DistShift1, _) => 4 * area,
             (EnvKind::GoToDoor, Variant::Reference) => 4 * area,
-            // gym-minigrid 2020 used 5 * size^2 (minigrid.md §9).
+            // gym-minigrid 2020 used 5 * size^2 (docs/minigrid.md §9).
             (EnvKind::GoToDoor, Variant::Paper) => 5 * area,
             // 20 * size^2 with size = 6 (the grid is 2 * size wide).
             (EnvKind::RedBlueDoors, _) => 20 * 36,
@@ -150,7 +150,7 @@ impl FromStr for EnvKind {
 )]
 #[serde(rename_all = "lowercase")]
 pub enum Variant {
-    /// The paper authors' fork (`protocol.md` §1): `done` is a no-op except in GoToDoor;
+    /// The paper authors' fork (`docs/protocol.md` §1): `done` is a no-op except in GoToDoor;
     /// GoToDoor has a fixed room, locked doors, a red target and `done` ending next to any
     /// door; DistShift1 is 7x7.
     #[default]

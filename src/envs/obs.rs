@@ -1173,7 +1173,7 @@ mod tests {
 
     #[test]
     fn doorkey_reset_seed0_test_vector() {
-        // minigrid.md §5: type channel rows vy = 4..6 of DoorKey-6x6 reset(seed=0).
+        // docs/minigrid.md §5: type channel rows vy = 4..6 of DoorKey-6x6 reset(seed=0).
         let mut g = Grid::new(6, 6);
         g.wall_rect(0, 0, 6, 6);
         for y in 0..6 {

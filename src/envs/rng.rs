@@ -1,7 +1,7 @@
 //! numpy's `Generator(PCG64(SeedSequence(seed)))` and `Generator.integers`, bit for bit.
 //!
 //! minigrid 3.x draws every layout from this generator, so reproducing it is what makes
-//! `reset(seed)` give the reference's layout for the same seed (spec `minigrid.md` §7).
+//! `reset(seed)` give the reference's layout for the same seed (spec `docs/minigrid.md` §7).
 
 use rand::RngCore;
 use rand_pcg::Lcg128Xsl64;

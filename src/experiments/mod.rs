@@ -23,8 +23,6 @@
 //! Every file except `timing.csv` is a deterministic function of the scenario and the seed.
 
 pub mod export;
-#[doc(hidden)]
-pub mod fake;
 pub mod plots;
 pub mod report;
 pub mod reproduce;

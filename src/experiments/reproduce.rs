@@ -1,7 +1,7 @@
 //! `rewardbias reproduce`: every run of a scenario, in parallel, written atomically per run,
 //! resumable and shardable.
 //!
-//! Each run's files are written to temporary names and renamed ([`crate::atomic`]); its marker
+//! Each run's files are written to temporary names and renamed ([`crate::fsutil`]); its marker
 //! `done.json` goes last, so a run directory without a marker is an interrupted run and is
 //! redone by `--resume`. `summary.csv` is rewritten (atomically) after every finished run, so
 //! partial results survive a crash (hyperfine's intermediate exports).
@@ -145,15 +145,15 @@ pub fn reproduce_with(
         )));
     }
 
-    crate::atomic::check_writable(&out.join(files::SUMMARY))?;
+    crate::fsutil::check_writable(&out.join(files::SUMMARY))?;
     // An interrupted writer leaves its temporary file behind; no reader trusts one, so
     // clear them before running, so that a resumed directory equals an uninterrupted one.
-    crate::atomic::remove_stale_temporaries(out)?;
+    crate::fsutil::remove_stale_temporaries(out)?;
     let copy = format!(
         "# Copy of {} made by `rewardbias reproduce`: the results in this directory belong to it.\n{text}",
         opts.scenario.display()
     );
-    crate::atomic::write(&out.join(files::SCENARIO), copy.as_bytes())?;
+    crate::fsutil::write(&out.join(files::SCENARIO), copy.as_bytes())?;
 
     let summary: Vec<SummaryRow> = grid
         .iter()

@@ -342,7 +342,7 @@ pub fn begin_reproduced_run(dir: &Path) -> Result<()> {
         Err(e) => return Err(Error::io(dir.join(files::DONE), e)),
     }
     // Best effort: a temporary file that cannot be removed is never read anyway.
-    let _ = crate::atomic::remove_stale_temporaries(dir);
+    let _ = crate::fsutil::remove_stale_temporaries(dir);
     Ok(())
 }
 

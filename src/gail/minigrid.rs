@@ -3,61 +3,18 @@
 //! INTERFACE CONTRACT (shared by the `gail` and `experiments` work):
 //! [`RunSpec`] -> [`run`] -> [`RunOutput`].
 //!
-//! - [`features`]: the one feature map of every env and reward row ([`FeatureMap`]).
+//! - [`feature_map`]: the one feature map of every env and reward row ([`FeatureMap`]).
 //! - [`demos`]: the exact shortest-path expert, its JSONL file format, and [`Demos`].
 //! - [`MiniGridEnv`]: a MiniGrid env as a [`LearnEnv`].
 //! - [`run`]: one training run and its final evaluations (its files are written by
 //!   `experiments::run_files`).
 //!
-//! # Feature map, measured
-//! One definition ([`features`]: base one-hot, egocentric objects x phase, pose x phase,
+//! # Feature map
+//! One definition ([`feature_map`]: base one-hot, egocentric objects x phase, pose x phase,
 //! front cell x phase), instantiated per env by enumerating its reachable states and keeping
-//! the features active in some but not all of them (exact). Paper variant
-//! (`cargo run --release --bench learn_features`):
-//!
-//! | env | features | base | ego x phase | pose x phase | front x phase | reachable states | active per state min/mean/max |
-//! |---|---|---|---|---|---|---|---|
-//! | Empty | 171 | 60 | 48 | 60 | 3 | 60 | 4 / 4.8 / 5 |
-//! | DoorKey | 982 | 89 | 580 | 288 | 25 | 43,488 | 7 / 12.0 / 13 |
-//! | DistShift1 | 320 | 88 | 140 | 88 | 4 | 88 | 6 / 6.8 / 7 |
-//! | GoToDoor | 592 | 136 | 384 | 64 | 8 | 245,760 | 23 / 23.8 / 24 |
-//! | RedBlueDoors | 802 | 140 | 444 | 208 | 10 | 3,136 | 13 / 17.2 / 18 |
-//!
-//! (plus the learner's bias row and the DAC absorbing input). Building a map takes at most
-//! ~1 s (GoToDoor; ~5 s for the reference GoToDoor's 2M initial states) and happens once per
-//! process ([`FeatureMap::for_spec`]).
-//!
-//! # Sanity baseline, measured
-//! PPO on the env reward (`reward = None`), protocol hyperparameters (the [`GailConfig`]
-//! defaults; RedBlueDoors 4096 steps per env), paper budgets, seeds 1, 2, 3, 4: all 20 runs
-//! evaluate at success rate 1.000 on 20 episodes, and 19 of them at 1.000 on 1000 episodes
-//! (GoToDoor seed 3: 0.999). Wall time per run, one thread: Empty 0.44-0.49 s, DoorKey
-//! 3.2-3.4 s, DistShift1 2.4-2.5 s, GoToDoor 17.8-18.2 s, RedBlueDoors 32.9-33.9 s. The
-//! training success rate (episodes of one rollout) first reaches 0.9 after 65,536 frames
-//! (Empty), 163,840 (DoorKey), 98,304 (DistShift1), 196,608 (GoToDoor) and 327,680
-//! (RedBlueDoors), seed 1: 3-33% of the budgets. No hyperparameter was tuned; the feature map
-//! above is the first design tried.
-//!
-//! GAIL sanity (same budgets, 1000 demonstrations; success on 1000 evaluation episodes):
-//!
-//! | row | Empty (seeds 1, 2, 4) | DoorKey (1, 2, 4) | DistShift1 (1) | GoToDoor (1) | RedBlueDoors (1) |
-//! |---|---|---|---|---|---|
-//! | -log(1-D) | 0.12-0.14 | 0.003-0.006 | 0.005 | 0.003 | 0.003 |
-//! | -log 0.5 | 0.02-0.03 | 0.000 | | | |
-//! | log D | 1.000 | 1.000 | 1.000 | 0.966 | 0.968 |
-//! | log 0.5 | 1.000 | 1.000 | | | |
-//! | DAC | 0.97-0.98 | 1.000 | | | |
-//! | log D - log(1-D) | 1.000 | 1.000 | 1.000 | 0.995 | 1.000 |
-//!
-//! # Throughput, measured
-//! End to end (rollout + features + PPO + discriminator; the feature map and the demos are
-//! built before the clock starts), one run on one thread,
-//! `cargo run --release --bench learn_bench -- ENV ROW paper SEED 1` on the shared 2-core
-//! machine (load average 1.4-2.7 from other users while measuring), frames per second over
-//! the paper budget, env reward / GAIL neutral: Empty 400-440k / 413k, DoorKey 297-314k /
-//! 281-288k, DistShift1 401-412k / 367k, GoToDoor 275-280k / 252k, RedBlueDoors 295-304k /
-//! 269k. A second rayon thread does not speed up a single run much on this machine; two runs
-//! side by side (one thread each, as `reproduce --jobs 2` runs them) use both cores.
+//! the features active in some but not all of them (exact); built once per process
+//! ([`FeatureMap::for_spec`]). Its sizes per env, the sanity baselines and the learner's
+//! throughput, as measured, are in the README ("The learner, measured").
 //!
 //! # Seeds
 //! - Learner: `gail::train` with the run seed (env `e` draws its actions and layout seeds
@@ -71,12 +28,12 @@
 //!   of training.
 
 pub mod demos;
-pub mod features;
+pub mod feature_map;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
-pub use features::FeatureMap;
+pub use feature_map::FeatureMap;
 
 use crate::envs::{Action, Env, EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};

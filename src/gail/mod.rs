@@ -40,7 +40,6 @@ pub mod minigrid;
 pub mod policy;
 pub mod ppo;
 pub mod rollout;
-pub mod toy;
 mod train;
 
 use clap::Parser;

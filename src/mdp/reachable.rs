@@ -22,7 +22,7 @@ use num_rational::BigRational;
 
 use super::Transition;
 use crate::envs::grid::{obj, Cell};
-use crate::envs::{support, Action, EnvSpec, EnvState};
+use crate::envs::{initial_states, Action, EnvSpec, EnvState};
 
 /// An agent pose: position and direction.
 pub type Pose = ((u8, u8), u8);
@@ -97,7 +97,7 @@ pub fn layout_classes(spec: EnvSpec, merge_colours: bool) -> (Vec<LayoutClass>, 
     // Per class: pose -> probability as (numerator, denominator).
     let mut pose_p: Vec<HashMap<Pose, (u64, u64)>> = Vec::new();
     let mut n = 0usize;
-    support::for_each_initial_state(spec, |init| {
+    initial_states::for_each_initial_state(spec, |init| {
         n += 1;
         let raw = fingerprint(&init.state);
         let mut key = init.state;

@@ -3,7 +3,7 @@
 //! The discriminator outputs `D(s, a)`, its probability that `(s, a)` is an expert pair. Every
 //! reward here is written in terms of the logit `h = log D - log(1 - D)` so that no formula ever
 //! evaluates `log(D + eps)` or `log(1 - D)` at a rounded `D`: `-log(1 - D) = softplus(h)` and
-//! `log D = -softplus(-h)` are both finite for every finite `h` (see `../shared/spec/protocol.md`
+//! `log D = -softplus(-h)` are both finite for every finite `h` (see `docs/protocol.md`
 //! §3).
 //!
 //! Besides the float formula, each row knows its **oracle discriminator** rewards (the paper's

@@ -1,6 +1,6 @@
 //! Export of deterministic MDP components to Storm's explicit DRN format.
 //!
-//! Conventions (`../shared/spec/storm.md`): `@type: MDP`, `@value_type: rational`, every number
+//! Conventions (`docs/storm.md`): `@type: MDP`, `@value_type: rational`, every number
 //! an integer or `p/q` (a decimal would be read as exactly that decimal). DRN has one initial
 //! state, so state 0 is a fresh `init` state with a single zero-reward action `start` that
 //! goes to each real initial state with its exact probability; its optimal value is then

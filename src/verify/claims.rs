@@ -1,4 +1,4 @@
-//! The paper's theoretical claims (`protocol.md` §6), checked on the real MDPs.
+//! The paper's theoretical claims (`docs/protocol.md` §6), checked on the real MDPs.
 //!
 //! The paper argues with particular deviation families (an alternating loop after `p - 1`
 //! expert steps; an early non-expert termination). The optimal policy of the real MDP is the
@@ -55,7 +55,7 @@ impl Verdict {
 /// reads back with this same type.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ClaimRow {
-    /// 1..=5, as numbered in `protocol.md` §6.
+    /// 1..=5, as numbered in `docs/protocol.md` §6.
     pub claim: u8,
     /// gymnasium id.
     pub env: String,

@@ -95,7 +95,7 @@ fn action_names(actions: &[u8]) -> Vec<String> {
 
 /// The initial state as the `states` command prints it (without its probability).
 pub fn state_json(spec: EnvSpec, s: &crate::envs::EnvState) -> serde_json::Value {
-    serde_json::to_value(crate::envs::support::StateRecord::of(spec.kind, s))
+    serde_json::to_value(crate::envs::initial_states::StateRecord::of(spec.kind, s))
         .expect("a state serialises")
 }
 

@@ -1,5 +1,5 @@
 //! The exported model: a task's exact MDP with one reward model per reward row, in Storm's
-//! DRN format (see `solve::drn` and `shared/spec/storm.md`).
+//! DRN format (see `solve::drn` and `docs/storm.md`).
 
 use num_rational::BigRational;
 

@@ -132,7 +132,7 @@ pub fn opt_f64(s: &str) -> Option<f64> {
 
 /// Writes `text` atomically to `path`.
 pub fn write(path: &Path, text: &str) -> Result<()> {
-    crate::atomic::write(path, text.as_bytes())
+    crate::fsutil::write(path, text.as_bytes())
 }
 
 #[cfg(test)]

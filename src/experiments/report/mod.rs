@@ -68,7 +68,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    crate::atomic::check_writable(&opts.output)?;
+    crate::fsutil::check_writable(&opts.output)?;
     let links = Links {
         dir: relative(&out_dir, &opts.dir),
         output: opts
@@ -81,7 +81,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
     let mut plot_paths = Vec::new();
     for (name, svg) in &rendered.plots {
         let p = opts.dir.join(files::PLOTS).join(name);
-        crate::atomic::write(&p, svg.as_bytes())?;
+        crate::fsutil::write(&p, svg.as_bytes())?;
         plot_paths.push(p);
     }
     let existing = match std::fs::read_to_string(&opts.output) {
@@ -95,7 +95,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
         &rendered.section,
         &opts.output,
     )?;
-    crate::atomic::write(&opts.output, merged.as_bytes())?;
+    crate::fsutil::write(&opts.output, merged.as_bytes())?;
     Ok(ReportOutcome {
         output: opts.output.clone(),
         plots: plot_paths,

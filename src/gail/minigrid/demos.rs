@@ -29,7 +29,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::features::FeatureMap;
+use super::feature_map::FeatureMap;
 use crate::envs::{obs, Action, Env, EnvKind, EnvSpec, EnvState, Variant};
 use crate::error::{Error, Result};
 use crate::gail::Demos;
@@ -128,7 +128,7 @@ pub fn to_jsonl(episodes: &[DemoEpisode]) -> String {
 
 /// Writes the episodes to `path` atomically.
 pub fn write_jsonl(path: &Path, episodes: &[DemoEpisode]) -> Result<()> {
-    crate::atomic::write(path, to_jsonl(episodes).as_bytes())
+    crate::fsutil::write(path, to_jsonl(episodes).as_bytes())
 }
 
 /// Parses JSON Lines text (named `path` in errors), replaying and checking every episode.

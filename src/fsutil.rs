@@ -1,4 +1,5 @@
-//! Results are written atomically: to a temporary file beside the target, then renamed, so a
+//! File-system helpers for results. Results are written atomically: to a temporary file
+//! beside the target, then renamed, so a
 //! crash never leaves a half-written result that a later run would trust.
 
 use std::io::Write;

@@ -2,10 +2,10 @@
 //! parallelism, resume, shards, report) in milliseconds. It learns nothing: its numbers are a
 //! smooth curve plus seeded noise. `rewardbias reproduce --fake-runner` (a hidden flag) uses
 //! it, and its runs are marked `runner = "fake"` in `done.json` so a real `--resume` redoes
-//! them. The environment variable `REWARDBIAS_FAKE_DELAY_MS` makes every update sleep that
-//! long, so that tests can kill a reproduce in the middle.
+//! them. An optional delay (`--fake-delay-ms`) makes every update sleep that long, so that tests
+//! can kill a reproduce in the middle.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -22,8 +22,13 @@ fn fnv(bytes: &[u8]) -> u64 {
 }
 
 /// Plays a fake run: `config.num_updates(frames)` rows, then one evaluation per entry of
-/// `eval_episodes`. Depends only on `spec` (not on threads or timing, except `fps`).
-pub fn run(spec: &RunSpec, on_update: &mut dyn FnMut(&UpdateStats)) -> Result<RunOutput> {
+/// `eval_episodes`, sleeping `delay` before each update. Depends only on `spec` (not on
+/// threads or timing, except `fps`).
+pub fn run(
+    spec: &RunSpec,
+    delay: Option<Duration>,
+    on_update: &mut dyn FnMut(&UpdateStats),
+) -> Result<RunOutput> {
     spec.config
         .validate()
         .map_err(|e| Error::Other(e.to_string()))?;
@@ -42,10 +47,6 @@ pub fn run(spec: &RunSpec, on_update: &mut dyn FnMut(&UpdateStats)) -> Result<Ru
     let cfg = &spec.config;
     let n = cfg.num_updates(cfg.frames);
     let batch = cfg.batch_size() as u64;
-    let delay = std::env::var("REWARDBIAS_FAKE_DELAY_MS")
-        .ok()
-        .and_then(|v| v.parse::<u64>().ok())
-        .map(std::time::Duration::from_millis);
     let mut curve = Vec::with_capacity(n as usize);
     for u in 1..=n {
         if let Some(d) = delay {

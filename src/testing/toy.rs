@@ -11,7 +11,7 @@
 //! features (one per block of `filler_block` indices, chosen by hashing the cell) to mimic
 //! the ~40-200 active features of the real observation.
 
-use super::{Demos, LearnEnv};
+use crate::gail::{Demos, LearnEnv};
 
 /// See the module docs.
 #[derive(Clone, Debug)]

@@ -43,13 +43,13 @@
 //! bias. The DAC absorbing input is the learner's extra index `n_features` (not part of the map).
 //!
 //! Sizes and active counts per env (paper variant; see the `learn_features` test and the
-//! module docs of [`super`] for the measured table).
+//! README, "The learner, measured", for the measured table).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::envs::grid::{obj, DIR_TO_VEC};
-use crate::envs::{support, Cell, EnvKind, EnvSpec, EnvState};
+use crate::envs::{initial_states, Cell, EnvKind, EnvSpec, EnvState};
 
 /// Number of phases (3 bits).
 pub const N_PHASES: usize = 8;
@@ -194,7 +194,7 @@ impl FeatureMap {
         // The env's object set, from its initial layouts.
         let mut keys = 0u8;
         let mut doors = 0u8;
-        support::for_each_initial_state(spec, |init| {
+        initial_states::for_each_initial_state(spec, |init| {
             let count = |k: u8| init.state.grid.cells.iter().filter(|c| c.kind == k).count() as u8;
             keys = keys.max(count(obj::KEY));
             doors = doors.max(count(obj::DOOR));
