@@ -31,7 +31,7 @@
 //! tests).
 //!
 //! Both paths are checked against a direct transcription of the reference (kept under
-//! `#[cfg(test)]`) by proptests here and in `tests/env_props.rs`.
+//! `#[cfg(test)]`) by proptests here and in `tests/all/env_props.rs`.
 
 use super::grid::{door, obj, Cell, Grid, DIR_TO_VEC};
 use super::EnvState;
@@ -856,7 +856,7 @@ pub fn full_grid(s: &EnvState) -> Vec<u8> {
 }
 
 /// The direct transcription of the reference's `gen_obs` (no fast-path tricks), the oracle
-/// both the unit tests here and `tests/env_props.rs` check the fast path against.
+/// both the unit tests here and `tests/all/env_props.rs` check the fast path against.
 #[doc(hidden)]
 pub mod scalar {
     use super::super::grid::{Cell, DIR_TO_VEC};

@@ -8,7 +8,7 @@ use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::{DetMdp, Next, TerminalKind};
 
-/// The shared proptest configuration: 64 cases, regressions in `tests/<suite>.regressions`.
+/// The shared proptest configuration: 64 cases, regressions in `tests/all/<suite>.regressions`.
 pub fn prop_config() -> ProptestConfig {
     ProptestConfig {
         failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),

@@ -1,7 +1,7 @@
 //! Hand-built cases: value gaps far below `f64` resolution, exact ties through long loops at
 //! `gamma = 0.99`, and DAC's absorbing reward.
 
-mod common;
+use crate::common;
 
 use common::q;
 use num_bigint::BigInt;

@@ -1,6 +1,6 @@
 //! Properties of the certified solver on random small deterministic MDPs.
 
-mod common;
+use crate::common;
 
 use common::{arb_mdp, prop_config, q};
 use num_rational::BigRational;

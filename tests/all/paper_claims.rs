@@ -2,7 +2,7 @@
 //! (a corridor: the expert action moves forward, the last one succeeds; the non-expert action
 //! stays, steps back, or ends the episode) across discount factors.
 
-mod common;
+use crate::common;
 
 use common::{corridor, prop_config, q, with_oracle, Detour};
 use num_rational::BigRational;

@@ -1,7 +1,7 @@
 //! Property tests of the learner's pure pieces: GAE against its definition, and every
 //! hand-written gradient against central finite differences.
 
-mod common;
+use crate::common;
 
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};

@@ -1,0 +1,28 @@
+//! The integration tests: one test crate whose modules are the suites, so the whole suite
+//! links once. Run one suite with `cargo test --release --test all SUITE::`, e.g.
+//! `cargo test --release --test all verify::`.
+//!
+//! Proptest suites keep their failure seeds next to their source, `tests/all/<suite>.regressions`
+//! (committed; see `common::prop_config`).
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod cli;
+mod conformance;
+mod env_props;
+mod experiments_cli;
+mod export;
+mod gail_props;
+mod gail_train;
+mod initial_states;
+mod learn_cli;
+mod learn_demos;
+mod learn_features;
+mod learn_run;
+mod mdp;
+mod paper_claims;
+mod regression;
+mod solve_cases;
+mod solve_props;
+mod verify;
