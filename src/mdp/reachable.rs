@@ -142,7 +142,7 @@ pub fn layout_classes(spec: EnvSpec, merge_colours: bool) -> (Vec<LayoutClass>, 
                 (pose, BigRational::new(BigInt::from(num), BigInt::from(den)))
             })
             .collect();
-        poses.sort_by(|a, b| a.0.cmp(&b.0));
+        poses.sort_by_key(|p| p.0);
         class.poses = poses;
     }
     (classes, n)
