@@ -20,7 +20,9 @@ use serde_json::Value;
 
 use crate::envs::grid::{color, obj, Cell, Grid};
 use crate::envs::obs::OBS_LEN;
-use crate::envs::{support, Action, Env, EnvKind, EnvSpec, EnvState, Pos, StepOutcome, Variant};
+use crate::envs::{
+    initial_states, Action, Env, EnvKind, EnvSpec, EnvState, Pos, StepOutcome, Variant,
+};
 use crate::error::{Error, Result};
 
 /// A malformed field: where it is and what is wrong.
@@ -506,7 +508,7 @@ fn paper_support(kind: EnvKind) -> &'static HashSet<EnvState> {
         .expect("ALL lists every kind");
     SETS[i].get_or_init(|| {
         let mut set = HashSet::new();
-        support::for_each_initial_state(EnvSpec::new(kind, Variant::Paper), |s| {
+        initial_states::for_each_initial_state(EnvSpec::new(kind, Variant::Paper), |s| {
             set.insert(s.state);
         });
         set

@@ -1,7 +1,7 @@
 //! `rewardbias reproduce`: every run of a scenario, in parallel, written atomically per run,
 //! resumable and shardable.
 //!
-//! Each run's files are written to temporary names and renamed ([`crate::atomic`]); its marker
+//! Each run's files are written to temporary names and renamed ([`crate::fsutil`]); its marker
 //! `done.json` goes last, so a run directory without a marker is an interrupted run and is
 //! redone by `--resume`. `summary.csv` is rewritten (atomically) after every finished run, so
 //! partial results survive a crash (hyperfine's intermediate exports).
@@ -145,23 +145,23 @@ pub fn reproduce_with(
         )));
     }
 
-    crate::atomic::check_writable(&out.join(files::SUMMARY))?;
+    crate::fsutil::check_writable(&out.join(files::SUMMARY))?;
     // An interrupted writer leaves its temporary file behind; no reader trusts one, so clear
     // them before running, so that a resumed directory equals an uninterrupted one. Other
     // shards may be writing in `out` at the same time: clear only this shard's unfinished
     // runs, and the shared files' under the lock (see `write_summary`).
     for &i in &in_shard {
         if !matches!(states[i], RunState::Done(_)) {
-            crate::atomic::remove_stale_temporaries(&out.join(grid[i].rel_dir()))?;
+            crate::fsutil::remove_stale_temporaries(&out.join(grid[i].rel_dir()))?;
         }
     }
     let copy = format!(
         "# Copy of {} made by `rewardbias reproduce`: the results in this directory belong to it.\n{text}",
         opts.scenario.display()
     );
-    crate::atomic::locked(out, || {
-        crate::atomic::remove_stale_temporaries_here(out)?;
-        crate::atomic::write(&out.join(files::SCENARIO), copy.as_bytes())
+    crate::fsutil::locked(out, || {
+        crate::fsutil::remove_stale_temporaries_here(out)?;
+        crate::fsutil::write(&out.join(files::SCENARIO), copy.as_bytes())
     })?;
 
     let mut summary: Vec<SummaryRow> = grid
@@ -424,7 +424,7 @@ fn write_summary(
     (grid, records): (&[RunKey], &[RunRecord]),
     rows: &mut [SummaryRow],
 ) -> Result<()> {
-    crate::atomic::locked(out, || {
+    crate::fsutil::locked(out, || {
         for ((row, key), rec) in rows.iter_mut().zip(grid).zip(records) {
             if !row.is_done() {
                 if let RunState::Done(r) = run_state(out, key, rec) {
@@ -432,7 +432,7 @@ fn write_summary(
                 }
             }
         }
-        crate::atomic::remove_stale_temporaries_here(out)?;
+        crate::fsutil::remove_stale_temporaries_here(out)?;
         run_files::write_summary(out, rows)
     })
 }

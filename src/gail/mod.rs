@@ -41,7 +41,6 @@ pub mod policy;
 pub mod ppo;
 pub mod rollout;
 pub mod simd;
-pub mod toy;
 mod train;
 
 use clap::Parser;

@@ -1,5 +1,5 @@
 //! Exact finite-horizon backward induction against brute force over all action sequences.
-mod common;
+use crate::common;
 
 use common::{arb_mdp, q};
 use num_rational::BigRational;

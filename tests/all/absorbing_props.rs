@@ -1,6 +1,6 @@
 //! DAC's absorbing-reward window: the exact parametric analysis against the certified solver
 //! and against verify's scan.
-mod common;
+use crate::common;
 
 use common::{arb_mdp, prop_config, q};
 use num_rational::BigRational;

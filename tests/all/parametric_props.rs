@@ -1,5 +1,5 @@
 //! The parametric analysis in gamma against the fixed-gamma certified solver.
-mod common;
+use crate::common;
 
 use std::cmp::Ordering;
 
