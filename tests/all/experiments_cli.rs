@@ -584,7 +584,7 @@ fn slurm_task(out: &Path, id: usize, delay_ms: &str) -> Command {
         .env("SLURM_ARRAY_TASK_MAX", "3")
         .env("SLURM_ARRAY_TASK_COUNT", "3")
         .env("SLURM_ARRAY_TASK_STEP", "1")
-        .env("REWARDBIAS_FAKE_DELAY_MS", delay_ms);
+        .args(["--fake-delay-ms", delay_ms]);
     c
 }
 
