@@ -14,7 +14,14 @@
 //!
 //! The result is a [`Solution`] whose [`Guarantee`] says what was proved. [`outcomes`] then
 //! says what optimal agents do (terminate how, or loop forever), over *all* optimal policies,
-//! and [`thresholds`] finds the discount factors where that changes. [`drn`] writes the model
+//! and [`thresholds`] finds the discount factors where that changes on a grid.
+//!
+//! Exact parametric analyses, complete by construction: [`parametric`] finds every discount
+//! factor in `(0, 1)` where the optimal policy set changes, as roots of integer polynomials
+//! ([`poly`]), with the Blackwell-optimal set above the last one; [`step_fn`] turns them into
+//! success as a step function of gamma and sums it over components; [`absorbing_window`]
+//! does the same in DAC's absorbing reward at a fixed gamma (rational breakpoints); and
+//! [`finite_exact`] is exact finite-horizon backward induction. [`drn`] writes the model
 //! in Storm's DRN format so an independent checker can confirm the values.
 //!
 //! Vocabulary follows Storm: a *method* ([`Method`]) produces values with a *guarantee*
