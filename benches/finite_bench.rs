@@ -8,9 +8,10 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+use rewardbias::rational::{parse as parse_rational, to_f64, Gamma};
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::finite_exact::solve_finite;
-use rewardbias::verify::{finite, parse_rational, prepare, to_f64, ExpertMode};
+use rewardbias::verify::{finite, prepare, ExpertMode};
 
 fn main() {
     let gamma = std::env::args()
@@ -18,6 +19,7 @@ fn main() {
         .filter(|a| !a.starts_with('-'))
         .and_then(|a| parse_rational(&a))
         .unwrap_or_else(|| parse_rational("0.99").expect("literal"));
+    let g = Gamma::new(gamma.clone()).expect("gamma in (0, 1)");
     let one = BigRational::from_integer(1.into());
     let mut total = 0.0;
     let only = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
@@ -46,7 +48,7 @@ fn main() {
                 .map(|(d, c)| {
                     let mut d = d.clone();
                     d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
-                    let sol = solve_finite(&d, &gamma, &absorbing, horizon).expect("valid");
+                    let sol = solve_finite(&d, &g, &absorbing, horizon).expect("valid");
                     let (mut lo, mut hi) = (BigRational::zero(), BigRational::zero());
                     for (s, p) in &c.initial {
                         if sol.success_min[*s as usize] {

@@ -16,6 +16,8 @@ fn main() {
     let filter = std::env::args().nth(1).filter(|a| !a.starts_with('-'));
     let row_filter = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
     let one = BigRational::from_integer(1.into());
+    // PARAM_DUMP=file: every component's breakpoints and pieces, for before/after comparisons.
+    let mut dump = std::env::var("PARAM_DUMP").ok().map(|_| String::new());
     let t_all = Instant::now();
     let mut t_solve = 0.0;
     for env in EnvKind::ALL {
@@ -54,14 +56,39 @@ fn main() {
                     let mut d = d.clone();
                     d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
                     let an = analyse_gamma_with(&d, &absorbing, &roots).expect("valid MDP");
+                    let text: String = an
+                        .breakpoints
+                        .iter()
+                        .map(|b| {
+                            format!(
+                                "  bp {:?} ({}, {}) {:?}\n",
+                                b.root.poly().coeff_strings(),
+                                b.root.lo(),
+                                b.root.hi(),
+                                b.optimal
+                            )
+                        })
+                        .chain(an.pieces.iter().map(|p| format!("  piece {p:?}\n")))
+                        .collect();
                     (
                         success_step(&d, &an, &c.initial),
                         an.stats,
                         an.breakpoints.len(),
+                        text,
                     )
                 })
                 .collect();
             let steps: Vec<_> = parts.iter().map(|p| p.0.clone()).collect();
+            if let Some(out) = dump.as_mut() {
+                for (k, p) in parts.iter().enumerate() {
+                    out.push_str(&format!(
+                        "{} {} component {k}\n{}",
+                        env.gym_id(),
+                        row.name(),
+                        p.3
+                    ));
+                }
+            }
             let total = StepFn::sum(&steps);
             let dt = t.elapsed().as_secs_f64();
             t_solve += dt;
@@ -69,7 +96,7 @@ fn main() {
             let polys: usize = parts.iter().map(|p| p.1.polys).sum();
             let deg = parts.iter().map(|p| p.1.max_degree).max().unwrap_or(0);
             let bps: usize = parts.iter().map(|p| p.2).sum();
-            let f = |q: &BigRational| rewardbias::verify::to_f64(q);
+            let f = |q: &BigRational| rewardbias::rational::to_f64(q);
             let mut desc = Vec::new();
             for (i, p) in total.points.iter().enumerate() {
                 let mut r = p.clone();
@@ -90,6 +117,9 @@ fn main() {
                 desc.join(", ")
             );
         }
+    }
+    if let (Some(out), Ok(path)) = (dump, std::env::var("PARAM_DUMP")) {
+        std::fs::write(&path, out).expect("writable PARAM_DUMP");
     }
     println!(
         "parametric total {:.2} s (all {:.2} s with MDP building)",

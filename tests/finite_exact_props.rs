@@ -5,6 +5,7 @@ use common::{arb_mdp, q};
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 use proptest::prelude::*;
+use rewardbias::rational::Gamma;
 use rewardbias::solve::finite_exact::solve_finite;
 use rewardbias::solve::{DetMdp, Next, TerminalKind};
 
@@ -67,7 +68,7 @@ proptest! {
     fn equals_brute_force(m in arb_mdp(4, 3), horizon in 0usize..6, g in 1i64..10, abs in -2i64..=2) {
         let gamma = q(g, 10);
         let absorbing = q(abs, 3);
-        let sol = solve_finite(&m, &gamma, &absorbing, horizon as u32).unwrap();
+        let sol = solve_finite(&m, &Gamma::new(gamma.clone()).unwrap(), &absorbing, horizon as u32).unwrap();
         for s in 0..m.n_states {
             let mut all = Vec::new();
             sequences(&m, &gamma, &absorbing, horizon, s, 0, &mut all, &mut Vec::new(), BigRational::zero(), BigRational::one());
@@ -128,7 +129,13 @@ fn decides_a_gap_far_below_f64() {
         expert: vec![1; n],
     };
     let gamma = q(1, 2);
-    let sol = solve_finite(&m, &gamma, &BigRational::zero(), 100).unwrap();
+    let sol = solve_finite(
+        &m,
+        &Gamma::new(gamma.clone()).unwrap(),
+        &BigRational::zero(),
+        100,
+    )
+    .unwrap();
     let survive = &two - tiny(70); // sum_{j <= 70} 2^-j
     let dash = &two - tiny(71);
     assert!(dash > survive);

@@ -8,6 +8,7 @@ use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 use proptest::prelude::*;
+use rewardbias::rational::Gamma;
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::parametric::{analyse_gamma, ParamAnalysis};
 use rewardbias::solve::poly::Poly;
@@ -20,9 +21,14 @@ fn optimal_at(m: &DetMdp, g: &BigRational, absorbing: &BigRational) -> Vec<u8> {
     } else {
         TerminalValues::absorbing(g, absorbing)
     };
-    solve(m, g, &t, Method::ExactPolicyCertificate)
-        .unwrap()
-        .optimal
+    solve(
+        m,
+        &Gamma::new(g.clone()).unwrap(),
+        &t,
+        Method::ExactPolicyCertificate,
+    )
+    .unwrap()
+    .optimal
 }
 
 fn pow2(k: usize) -> BigRational {
@@ -137,9 +143,8 @@ fn golden_ratio_on_the_paper_loop_family() {
 #[test]
 fn real_tasks_agree_with_the_scan() {
     use rewardbias::envs::{EnvKind, EnvSpec, Variant};
-    use rewardbias::verify::{
-        find_thresholds, parse_rational, prepare, to_f64, ExpertMode, Options,
-    };
+    use rewardbias::rational::{parse as parse_rational, to_f64};
+    use rewardbias::verify::{prepare, verdict_thresholds, ExpertMode, Options};
     for env in [EnvKind::GoToDoor, EnvKind::RedBlueDoors] {
         let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
         for row in [RewardFn::Positive, RewardFn::Neutral] {
@@ -156,9 +161,9 @@ fn real_tasks_agree_with_the_scan() {
                 })
                 .collect();
             let exact = StepFn::sum(&steps);
-            let mut opts = Options::new(parse_rational("0.99").unwrap());
+            let mut opts = Options::new(Gamma::parse("0.99").unwrap());
             opts.envs = vec![env];
-            let scan = find_thresholds(&prep, row, &opts).unwrap();
+            let scan = verdict_thresholds(&prep, row, &opts).unwrap();
             assert_eq!(exact.points.len(), scan.len(), "{env:?} {row:?}");
             for (i, (p, s)) in exact.points.iter().zip(&scan).enumerate() {
                 let lo = parse_rational(&s.lo_exact).unwrap();

@@ -7,28 +7,30 @@
 //! denominator, a product of `D (1 - g^L)` factors, is positive on `(0, 1)`; its sign is the sign
 //! of an integer polynomial `N(g)` ([`super::poly`]).
 //!
-//! **Sweep.** Left to right over `(0, 1)`: at a rational sample `x` just above the frontier,
-//! the certified solver ([`super::solve`]) gives a policy `pi` optimal at `x`; the closed
-//! interval `[a, b]` around `x` on which `pi` stays optimal is bounded by the nearest roots of
-//! the `N`'s where one of them turns positive (found from each `N`'s isolated roots and its
-//! sign on the gaps between them). If `a` is at or below the frontier, `(frontier, b]` is
-//! covered and the frontier moves to `b`; otherwise a sample between the frontier and `a` is
-//! tried. Inside `[a, b]` every `N` is `<= 0`, so the optimal set is `Z` (the actions whose `N`
-//! is identically zero: ties for every gamma) on every open gap, and `Z` plus the actions whose
-//! `N` vanishes at a root in `[a, b]` at that root. Every breakpoint of the optimal set is thus
-//! a root of some `N`, and none can be missed: the result is complete by construction.
+//! **Sweep.** Left to right over `(0, 1)`, with a frontier `f` (first 0) below which
+//! everything is decided. Each advantage polynomial's roots are isolated once, with its sign on
+//! every gap between them, so its sign on `(f, f + eps)` for every small enough `eps` (its
+//! *germ* right of `f`) is read off where `f` falls among its roots. Policy iteration on these
+//! germs (switch every state to an action whose advantage is positive right of `f`) is exact
+//! policy iteration at any gamma in `(f, f + eps)`, so it ends with a policy `pi` optimal there.
+//! `pi` stays optimal up to `b`, the first root above `f` after which one of its advantages
+//! turns positive; `(f, b]` is covered and the frontier moves to `b`. Inside `(f, b]` every
+//! `N` is `<= 0`, so the optimal set is `Z` (the actions whose `N` is identically zero: ties
+//! for every gamma) on every open gap, and `Z` plus the actions whose `N` vanishes at a root in
+//! `(f, b]` at that root. Every breakpoint of the optimal set is thus a root of some `N`, and
+//! none can be missed: the result is complete by construction.
 //!
-//! Policy iteration in the classical parametric form (Smallwood 1966; Hordijk, Dekker and
-//! Kallenberg 1985) moves from breakpoint to breakpoint by pivoting at the algebraic point
-//! itself; sampling a rational just right of it instead reuses the certified fixed-gamma
-//! solver and keeps all arithmetic rational.
+//! This is policy iteration in the classical parametric form (Smallwood 1966; Hordijk, Dekker
+//! and Kallenberg 1985): it pivots at the algebraic breakpoint itself, from the policy optimal
+//! just left of it, so only the first policy comes from the certified fixed-gamma solver (at
+//! `2^-SAMPLE_BITS`); all later arithmetic is on integer polynomials and isolated roots.
 //!
 //! # Complexity
-//! Per sample: one certified solve, O(n_states) hash-consed polynomial steps for the policy's
-//! values (one per value class), one advantage polynomial per distinct (class, reward, class)
-//! key, and root isolation of each distinct polynomial once per call (cached by its
-//! normalized coefficients). Samples: one per maximal interval of a canonical optimal policy,
-//! plus a few where two breakpoints lie closer than `2^-SAMPLE_BITS`.
+//! Per pivot step: O(n_states) hash-consed polynomial steps for the policy's values (one per
+//! new value class), one advantage polynomial per new (class, reward, class) key, root
+//! isolation of each distinct polynomial once per run (shared across components through
+//! [`RootCache`]), and one location of the frontier among each distinct polynomial's roots.
+//! Pivot steps: one or a few per breakpoint of a canonical optimal policy.
 
 use std::cmp::Ordering;
 use std::collections::HashMap;
@@ -49,7 +51,7 @@ use crate::rational::Gamma;
 /// decided by disjoint intervals, without a gcd).
 const ROOT_BITS: u32 = 40;
 
-/// A sample is taken `2^-SAMPLE_BITS` above the frontier (narrower gaps are bisected).
+/// The first policy is the certified solver's at `2^-SAMPLE_BITS`.
 const SAMPLE_BITS: u32 = 40;
 
 /// [`ParamAnalysis`] in the discount factor.
@@ -67,7 +69,7 @@ pub struct Breakpoint {
 /// Counters of one [`analyse_gamma`] run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ParamStats {
-    /// Rational samples solved with the certified solver.
+    /// Rational samples solved with the certified solver (one per run: the first policy).
     pub samples: usize,
     /// Distinct advantage polynomials (normalized) whose roots were isolated.
     pub polys: usize,
@@ -414,11 +416,13 @@ fn gap_sign(info: &PolyInfo, flip: bool, gap: usize) -> Ordering {
     }
 }
 
-/// Where a rational `x` lies among sorted roots: (number of roots below `x`, `x` is a root).
-fn locate(roots: &[Root], x: &BigRational, xf: f64) -> (usize, bool) {
+/// Where the frontier `f` (`None`: 0) lies among sorted roots: (number of roots below `f`,
+/// `f` is one of them).
+fn locate(roots: &[Root], f: Option<&Root>) -> (usize, bool) {
+    let Some(f) = f else { return (0, false) };
     let mut below = 0;
     for r in roots {
-        match r.cmp_rational_approx(x, xf) {
+        match cmp_roots(r, f) {
             Ordering::Less => below += 1,
             Ordering::Equal => return (below, true),
             Ordering::Greater => break,
@@ -427,36 +431,37 @@ fn locate(roots: &[Root], x: &BigRational, xf: f64) -> (usize, bool) {
     (below, false)
 }
 
-/// The interval of optimality of one policy and its root events.
-struct Interval {
-    /// Left end (`None`: 0).
-    a: Option<Root>,
-    /// Right end (`None`: 1).
-    b: Option<Root>,
+/// A policy's advantages seen just right of the frontier.
+struct Germ {
     /// Per `(s, a)`: its advantage.
     adv: Vec<Adv>,
     /// Bitmask per state of the identically-tied actions.
     zero_mask: Vec<u8>,
+    /// Per distinct `(polynomial, flip)` met: the index of its first root above the frontier.
+    first_above: Vec<((u32, bool), usize)>,
+    /// Per state: an action whose advantage is positive just right of the frontier.
+    improve: Vec<Option<u8>>,
 }
 
-fn interval_at(
+/// The advantages of `policy` and their signs on `(f, f + eps)` for every small enough `eps`
+/// (the sign on the gap after the frontier), located once per distinct polynomial.
+fn germ_at(
     mdp: &DetMdp,
     sc: &mut Scaled,
     it: &mut Interner,
     terminal: u32,
     cache: &mut PolyCache,
     policy: &[u8],
-    x: &BigRational,
-) -> Interval {
+    frontier: Option<&Root>,
+    located: &mut HashMap<u32, (usize, bool), FxBuild>,
+) -> Germ {
     let class = param_values(mdp, sc, it, terminal, policy);
-    let xf = super::to_f64(x);
     let na = mdp.n_actions;
     let mut adv = Vec::with_capacity(mdp.n_states * na);
     let mut zero_mask = vec![0u8; mdp.n_states];
-    // Per distinct polynomial id and flip: whether it has been located already.
-    let mut seen: HashMap<(u32, bool), (), FxBuild> = HashMap::default();
-    let mut a: Option<Root> = None;
-    let mut b: Option<Root> = None;
+    let mut improve = vec![None; mdp.n_states];
+    let mut first_above = Vec::new();
+    let mut seen: HashMap<(u32, bool), Ordering, FxBuild> = HashMap::default();
     for s in 0..mdp.n_states {
         let cs = class[s];
         for act in 0..na {
@@ -478,64 +483,27 @@ fn interval_at(
             match v {
                 Adv::Zero => zero_mask[s] |= 1 << act,
                 Adv::Poly { id, flip } => {
-                    if seen.insert((id, flip), ()).is_some() {
-                        continue;
-                    }
-                    let info = &cache.infos[id as usize];
-                    let (below, on) = locate(&info.roots, x, xf);
-                    // Right end: first root >= x after which the advantage is positive.
-                    let first = below;
-                    for j in first..info.roots.len() {
-                        if gap_sign(info, flip, j + 1) == Ordering::Greater {
-                            if b.as_ref()
-                                .is_none_or(|bb| cmp_roots(&info.roots[j], bb) == Ordering::Less)
-                            {
-                                b = Some(info.roots[j].clone());
-                            }
-                            break;
-                        }
-                    }
-                    // Left end: last root <= x before which it is positive.
-                    let last = if on { below + 1 } else { below };
-                    for j in (0..last).rev() {
-                        if gap_sign(info, flip, j) == Ordering::Greater {
-                            if a.as_ref()
-                                .is_none_or(|aa| cmp_roots(&info.roots[j], aa) == Ordering::Greater)
-                            {
-                                a = Some(info.roots[j].clone());
-                            }
-                            break;
-                        }
+                    let sign = *seen.entry((id, flip)).or_insert_with(|| {
+                        let info = &cache.infos[id as usize];
+                        let (below, on) = *located
+                            .entry(id)
+                            .or_insert_with(|| locate(&info.roots, frontier));
+                        let gap = below + usize::from(on);
+                        first_above.push(((id, flip), gap));
+                        gap_sign(info, flip, gap)
+                    });
+                    if sign == Ordering::Greater && improve[s].is_none() {
+                        improve[s] = Some(act as u8);
                     }
                 }
             }
         }
     }
-    Interval {
-        a,
-        b,
+    Germ {
         adv,
         zero_mask,
-    }
-}
-
-/// A rational strictly between `lo` (or 0) and `hi` (or 1), `lo < hi`.
-fn rational_between(lo: Option<&Root>, hi: Option<&Root>) -> BigRational {
-    let mut l = lo.cloned();
-    let mut h = hi.cloned();
-    loop {
-        // lo <= lv and hv <= hi, so a midpoint of lv < hv is strictly between.
-        let lv = l.as_ref().map_or(BigRational::zero(), |r| r.hi().clone());
-        let hv = h.as_ref().map_or(BigRational::one(), |r| r.lo().clone());
-        if lv < hv {
-            return (lv + hv) * half();
-        }
-        if let Some(r) = l.as_mut() {
-            r.bisect();
-        }
-        if let Some(r) = h.as_mut() {
-            r.bisect();
-        }
+        first_above,
+        improve,
     }
 }
 
@@ -579,69 +547,65 @@ pub fn analyse_gamma_with(
             TerminalValues::absorbing(g, absorbing)
         }
     };
-    let step = BigRational::new(BigInt::one(), BigInt::one() << SAMPLE_BITS as usize);
+    // One certified solve, near 0; every later policy comes from pivoting.
+    let x0 = BigRational::new(BigInt::one(), BigInt::one() << SAMPLE_BITS as usize);
+    stats.samples += 1;
+    let g0 = Gamma::new(x0.clone()).expect("2^-SAMPLE_BITS lies in (0, 1)");
+    let mut policy = solve(mdp, &g0, &terminal(&x0), Method::ExactPolicyCertificate)?.policy;
     let mut breakpoints: Vec<Breakpoint> = Vec::new();
     let mut pieces: Vec<Vec<u8>> = Vec::new();
     // The covered range is (0, frontier]; None is 0.
     let mut frontier: Option<Root> = None;
-    let mut gap_end: Option<Root> = None;
     loop {
-        let x = match &gap_end {
-            Some(a) => rational_between(frontier.as_ref(), Some(a)),
-            None => {
-                let base = frontier
-                    .as_ref()
-                    .map_or(BigRational::zero(), |f| f.hi().clone());
-                let x = &base + &step;
-                if x >= BigRational::one() {
-                    rational_between(frontier.as_ref(), None)
-                } else {
-                    x
+        // Policy iteration on the germ right of the frontier: for all gamma in (f, f + eps)
+        // the signs are those of the gaps after f, so this is exact policy iteration at any
+        // such gamma, and it ends with a policy optimal on (f, f + eps).
+        let mut located = HashMap::default();
+        let iv = loop {
+            let g = germ_at(
+                mdp,
+                &mut sc,
+                &mut it,
+                terminal_id,
+                &mut cache,
+                &policy,
+                frontier.as_ref(),
+                &mut located,
+            );
+            if g.improve.iter().all(Option::is_none) {
+                break g;
+            }
+            for (p, a) in policy.iter_mut().zip(&g.improve) {
+                if let Some(a) = a {
+                    *p = *a;
                 }
             }
         };
-        stats.samples += 1;
-        // Every sample lies strictly inside (0, 1) by construction.
-        let g = Gamma::new(x.clone()).expect("samples lie in (0, 1)");
-        let sol = solve(mdp, &g, &terminal(&x), Method::ExactPolicyCertificate)?;
-        let iv = interval_at(
-            mdp,
-            &mut sc,
-            &mut it,
-            terminal_id,
-            &mut cache,
-            &sol.policy,
-            &x,
-        );
-        let covers = match (&iv.a, &frontier) {
-            (None, _) => true,
-            (Some(_), None) => false,
-            (Some(a), Some(f)) => cmp_roots(a, f) != Ordering::Greater,
-        };
-        if !covers {
-            gap_end = iv.a.clone();
-            continue;
+        // Right end: the first root above f after which some advantage is positive.
+        let mut b: Option<Root> = None;
+        for &((id, flip), first) in &iv.first_above {
+            let info = &cache.infos[id as usize];
+            for j in first..info.roots.len() {
+                if gap_sign(info, flip, j + 1) == Ordering::Greater {
+                    if b.as_ref()
+                        .is_none_or(|bb| cmp_roots(&info.roots[j], bb) == Ordering::Less)
+                    {
+                        b = Some(info.roots[j].clone());
+                    }
+                    break;
+                }
+            }
         }
-        gap_end = None;
         // Root events in (frontier, b]: every root of a nonzero advantage there.
         let mut events: Vec<(Root, u32, bool)> = Vec::new();
-        let mut seen: HashMap<(u32, bool), (), FxBuild> = HashMap::default();
-        for v in &iv.adv {
-            if let Adv::Poly { id, flip } = *v {
-                if seen.insert((id, flip), ()).is_some() {
-                    continue;
+        for &((id, flip), first) in &iv.first_above {
+            for r in &cache.infos[id as usize].roots[first..] {
+                if b.as_ref()
+                    .is_some_and(|b| cmp_roots(r, b) == Ordering::Greater)
+                {
+                    break;
                 }
-                for r in &cache.infos[id as usize].roots {
-                    let above = frontier
-                        .as_ref()
-                        .is_none_or(|f| cmp_roots(r, f) == Ordering::Greater);
-                    let within =
-                        iv.b.as_ref()
-                            .is_none_or(|b| cmp_roots(r, b) != Ordering::Greater);
-                    if above && within {
-                        events.push((r.clone(), id, flip));
-                    }
-                }
+                events.push((r.clone(), id, flip));
             }
         }
         events.sort_by(|x, y| cmp_roots(&x.0, &y.0));
@@ -672,7 +636,7 @@ pub fn analyse_gamma_with(
             breakpoints.push(Breakpoint { root, optimal });
             i = j;
         }
-        match iv.b {
+        match b {
             None => {
                 pieces.push(iv.zero_mask);
                 break;
