@@ -48,6 +48,7 @@ fn main() {
             };
             let t = Instant::now();
             let roots = RootCache::new();
+            let dumping = dump.is_some();
             let parts: Vec<_> = prep
                 .dets
                 .par_iter()
@@ -56,20 +57,23 @@ fn main() {
                     let mut d = d.clone();
                     d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
                     let an = analyse_gamma_with(&d, &absorbing, &roots).expect("valid MDP");
-                    let text: String = an
-                        .breakpoints
-                        .iter()
-                        .map(|b| {
-                            format!(
-                                "  bp {:?} ({}, {}) {:?}\n",
-                                b.root.poly().coeff_strings(),
-                                b.root.lo(),
-                                b.root.hi(),
-                                b.optimal
-                            )
-                        })
-                        .chain(an.pieces.iter().map(|p| format!("  piece {p:?}\n")))
-                        .collect();
+                    let text: String = if !dumping {
+                        String::new()
+                    } else {
+                        an.breakpoints
+                            .iter()
+                            .map(|b| {
+                                format!(
+                                    "  bp {:?} ({}, {}) {:?}\n",
+                                    b.root.poly().coeff_strings(),
+                                    b.root.lo(),
+                                    b.root.hi(),
+                                    b.optimal
+                                )
+                            })
+                            .chain(an.pieces.iter().map(|p| format!("  piece {p:?}\n")))
+                            .collect()
+                    };
                     (
                         success_step(&d, &an, &c.initial),
                         an.stats,

@@ -433,6 +433,8 @@ fn locate(roots: &[Root], f: Option<&Root>) -> (usize, bool) {
 
 /// A policy's advantages seen just right of the frontier.
 struct Germ {
+    /// Value class of every state.
+    class: Vec<u32>,
     /// Per `(s, a)`: its advantage.
     adv: Vec<Adv>,
     /// Bitmask per state of the identically-tied actions.
@@ -443,8 +445,22 @@ struct Germ {
     improve: Vec<Option<u8>>,
 }
 
+/// Per polynomial id, where the current frontier lies among its roots (`below + on`), and
+/// per `(id, flip)` the germ sign met in the current [`germ_at`] call; dense, reset by
+/// generation stamps rather than by clearing.
+#[derive(Default)]
+struct Located {
+    gap: Vec<(u32, usize)>,
+    seen: Vec<(u32, Ordering)>,
+    frontier_gen: u32,
+    call_gen: u32,
+}
+
 /// The advantages of `policy` and their signs on `(f, f + eps)` for every small enough `eps`
-/// (the sign on the gap after the frontier), located once per distinct polynomial.
+/// (the sign on the gap after the frontier), located once per distinct polynomial. `prev` is
+/// the previous pivot step's germ: a state whose class and successors' classes are unchanged
+/// keeps its advantages without a lookup.
+#[allow(clippy::too_many_arguments)]
 fn germ_at(
     mdp: &DetMdp,
     sc: &mut Scaled,
@@ -453,7 +469,8 @@ fn germ_at(
     cache: &mut PolyCache,
     policy: &[u8],
     frontier: Option<&Root>,
-    located: &mut HashMap<u32, (usize, bool), FxBuild>,
+    loc: &mut Located,
+    prev: Option<&Germ>,
 ) -> Germ {
     let class = param_values(mdp, sc, it, terminal, policy);
     let na = mdp.n_actions;
@@ -461,7 +478,7 @@ fn germ_at(
     let mut zero_mask = vec![0u8; mdp.n_states];
     let mut improve = vec![None; mdp.n_states];
     let mut first_above = Vec::new();
-    let mut seen: HashMap<(u32, bool), Ordering, FxBuild> = HashMap::default();
+    loc.call_gen += 1;
     for s in 0..mdp.n_states {
         let cs = class[s];
         for act in 0..na {
@@ -469,29 +486,53 @@ fn germ_at(
                 Next::State(t) => class[t as usize],
                 Next::Terminal(_) => terminal,
             };
-            let r = mdp.reward_index(s, act);
-            let key = (cs, r, ct);
-            let v = match it.adv.get(&key) {
-                Some(&v) => v,
+            let reuse = prev.filter(|p| {
+                p.class[s] == cs
+                    && match mdp.next(s, act) {
+                        Next::State(t) => p.class[t as usize] == ct,
+                        Next::Terminal(_) => true,
+                    }
+            });
+            let v = match reuse {
+                Some(p) => p.adv[s * na + act],
                 None => {
-                    let v = cache.classify(advantage(sc, it, cs, r, ct));
-                    it.adv.insert(key, v);
-                    v
+                    let r = mdp.reward_index(s, act);
+                    let key = (cs, r, ct);
+                    match it.adv.get(&key) {
+                        Some(&v) => v,
+                        None => {
+                            let v = cache.classify(advantage(sc, it, cs, r, ct));
+                            it.adv.insert(key, v);
+                            v
+                        }
+                    }
                 }
             };
             adv.push(v);
             match v {
                 Adv::Zero => zero_mask[s] |= 1 << act,
                 Adv::Poly { id, flip } => {
-                    let sign = *seen.entry((id, flip)).or_insert_with(|| {
+                    let k = 2 * id as usize + usize::from(flip);
+                    if loc.seen.len() <= k {
+                        loc.seen
+                            .resize(2 * cache.infos.len() + 2, (0, Ordering::Equal));
+                        loc.gap.resize(cache.infos.len() + 1, (0, 0));
+                    }
+                    let sign = if loc.seen[k].0 == loc.call_gen {
+                        loc.seen[k].1
+                    } else {
                         let info = &cache.infos[id as usize];
-                        let (below, on) = *located
-                            .entry(id)
-                            .or_insert_with(|| locate(&info.roots, frontier));
-                        let gap = below + usize::from(on);
+                        let g = &mut loc.gap[id as usize];
+                        if g.0 != loc.frontier_gen {
+                            let (below, on) = locate(&info.roots, frontier);
+                            *g = (loc.frontier_gen, below + usize::from(on));
+                        }
+                        let gap = g.1;
                         first_above.push(((id, flip), gap));
-                        gap_sign(info, flip, gap)
-                    });
+                        let sign = gap_sign(info, flip, gap);
+                        loc.seen[k] = (loc.call_gen, sign);
+                        sign
+                    };
                     if sign == Ordering::Greater && improve[s].is_none() {
                         improve[s] = Some(act as u8);
                     }
@@ -500,6 +541,7 @@ fn germ_at(
         }
     }
     Germ {
+        class,
         adv,
         zero_mask,
         first_above,
@@ -556,11 +598,15 @@ pub fn analyse_gamma_with(
     let mut pieces: Vec<Vec<u8>> = Vec::new();
     // The covered range is (0, frontier]; None is 0.
     let mut frontier: Option<Root> = None;
+    let mut loc = Located::default();
+    let mut last: Option<Germ> = None;
     loop {
         // Policy iteration on the germ right of the frontier: for all gamma in (f, f + eps)
         // the signs are those of the gaps after f, so this is exact policy iteration at any
         // such gamma, and it ends with a policy optimal on (f, f + eps).
-        let mut located = HashMap::default();
+        loc.frontier_gen += 1;
+        // The policy is the last frontier's: its classes and advantages carry over.
+        let mut prev: Option<Germ> = last.take();
         let iv = loop {
             let g = germ_at(
                 mdp,
@@ -570,7 +616,8 @@ pub fn analyse_gamma_with(
                 &mut cache,
                 &policy,
                 frontier.as_ref(),
-                &mut located,
+                &mut loc,
+                prev.as_ref(),
             );
             if g.improve.iter().all(Option::is_none) {
                 break g;
@@ -580,6 +627,7 @@ pub fn analyse_gamma_with(
                     *p = *a;
                 }
             }
+            prev = Some(g);
         };
         // Right end: the first root above f after which some advantage is positive.
         let mut b: Option<Root> = None;
@@ -641,7 +689,10 @@ pub fn analyse_gamma_with(
                 pieces.push(iv.zero_mask);
                 break;
             }
-            Some(b) => frontier = Some(b),
+            Some(b) => {
+                frontier = Some(b);
+                last = Some(iv);
+            }
         }
     }
     stats.polys = cache.infos.len();

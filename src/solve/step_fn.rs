@@ -14,6 +14,7 @@
 //! intervals), plus O(M * k) value additions for k functions' changes.
 
 use std::cmp::Ordering;
+use std::collections::{HashMap, VecDeque};
 use std::ops::{Add, Sub};
 
 use num_rational::BigRational;
@@ -22,7 +23,7 @@ use num_traits::Zero;
 use super::outcomes::{success_max, success_min};
 use super::parametric::{cmp_roots, ParamAnalysis};
 use super::poly::Root;
-use super::DetMdp;
+use super::{DetMdp, Next, TerminalKind};
 
 /// A piecewise-constant function on `(0, 1)` with breakpoints at algebraic numbers.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -80,29 +81,151 @@ pub fn success_range(mdp: &DetMdp, optimal: &[u8], initial: &[(u32, BigRational)
 }
 
 /// The success range of a component as a function of gamma (compressed).
+///
+/// # Complexity
+/// Per *distinct* optimal set, O(|R| * n_actions) for the states `R` reachable from the
+/// initial states through optimal actions (both success fixed points depend on nothing
+/// else), usually a few short paths; plus O(n_states) once.
 pub fn success_step(
     mdp: &DetMdp,
     analysis: &ParamAnalysis,
     initial: &[(u32, BigRational)],
 ) -> StepFn<SuccessRange> {
+    let mut memo: HashMap<&[u8], SuccessRange> = HashMap::new();
+    let mut local = vec![u32::MAX; mdp.n_states];
+    let mut range = |optimal| -> SuccessRange {
+        memo.entry(optimal)
+            .or_insert_with(|| initial_range(mdp, optimal, initial, &mut local))
+            .clone()
+    };
+    let at = analysis
+        .breakpoints
+        .iter()
+        .map(|b| range(b.optimal.as_slice()))
+        .collect();
+    let between = analysis
+        .pieces
+        .iter()
+        .map(|p| range(p.as_slice()))
+        .collect();
     StepFn {
         points: analysis
             .breakpoints
             .iter()
             .map(|b| b.root.clone())
             .collect(),
-        at: analysis
-            .breakpoints
-            .iter()
-            .map(|b| success_range(mdp, &b.optimal, initial))
-            .collect(),
-        between: analysis
-            .pieces
-            .iter()
-            .map(|p| success_range(mdp, p, initial))
-            .collect(),
+        at,
+        between,
     }
     .compress()
+}
+
+/// [`success_range`] computed on the states reachable from `initial` through optimal actions
+/// only, with the same two fixed points as [`success_max`] and [`success_min`]. `local` is
+/// all `u32::MAX` on entry and on return (scratch: the local index of each state).
+fn initial_range(
+    mdp: &DetMdp,
+    optimal: &[u8],
+    initial: &[(u32, BigRational)],
+    local: &mut [u32],
+) -> SuccessRange {
+    let mut states: Vec<u32> = Vec::new();
+    // Optimal edges: (source, local target or u32::MAX for a terminal, into success).
+    let mut edges: Vec<(u32, u32, bool)> = Vec::new();
+    for (s, _) in initial {
+        if local[*s as usize] == u32::MAX {
+            local[*s as usize] = states.len() as u32;
+            states.push(*s);
+        }
+    }
+    let mut i = 0;
+    while i < states.len() {
+        let s = states[i] as usize;
+        for a in 0..mdp.n_actions {
+            if optimal[s] >> a & 1 == 0 {
+                continue;
+            }
+            match mdp.next(s, a) {
+                Next::Terminal(k) => edges.push((i as u32, u32::MAX, k == TerminalKind::Success)),
+                Next::State(t) => {
+                    if local[t as usize] == u32::MAX {
+                        local[t as usize] = states.len() as u32;
+                        states.push(t);
+                    }
+                    edges.push((i as u32, local[t as usize], false));
+                }
+            }
+        }
+        i += 1;
+    }
+    let m = states.len();
+    // Reverse edges in CSR form.
+    let mut offsets = vec![0u32; m + 1];
+    for &(_, t, _) in &edges {
+        if t != u32::MAX {
+            offsets[t as usize + 1] += 1;
+        }
+    }
+    for j in 0..m {
+        offsets[j + 1] += offsets[j];
+    }
+    let mut fill = offsets.clone();
+    let mut preds = vec![0u32; offsets[m] as usize];
+    let mut remaining = vec![0u32; m];
+    let mut reach = vec![false; m];
+    let mut must = vec![false; m];
+    for &(src, t, success) in &edges {
+        if t != u32::MAX {
+            preds[fill[t as usize] as usize] = src;
+            fill[t as usize] += 1;
+        }
+        if success {
+            reach[src as usize] = true;
+        } else {
+            remaining[src as usize] += 1;
+        }
+    }
+    let mut queue: VecDeque<usize> = (0..m).filter(|&j| reach[j]).collect();
+    while let Some(t) = queue.pop_front() {
+        for &p in &preds[offsets[t] as usize..offsets[t + 1] as usize] {
+            if !reach[p as usize] {
+                reach[p as usize] = true;
+                queue.push_back(p as usize);
+            }
+        }
+    }
+    for j in 0..m {
+        if remaining[j] == 0 {
+            must[j] = true;
+            queue.push_back(j);
+        }
+    }
+    while let Some(t) = queue.pop_front() {
+        for &p in &preds[offsets[t] as usize..offsets[t + 1] as usize] {
+            let p = p as usize;
+            if !must[p] {
+                remaining[p] -= 1;
+                if remaining[p] == 0 {
+                    must[p] = true;
+                    queue.push_back(p);
+                }
+            }
+        }
+    }
+    let mut r = SuccessRange::default();
+    for (s, p) in initial {
+        let j = local[*s as usize] as usize;
+        if must[j] {
+            r.min += p;
+        }
+        if reach[j] {
+            r.max += p;
+        }
+    }
+    for &s in &states {
+        local[s as usize] = u32::MAX;
+    }
+    r
 }
 
 impl<T: Clone + PartialEq> StepFn<T> {
