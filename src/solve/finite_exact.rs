@@ -18,7 +18,8 @@
 //!
 //! # Complexity
 //! O(T * (n_states * n_actions + K log K)) time for `K` distinct Q-keys per step (a few
-//! hundred on the tasks), with one big-integer multiply-add per key; O(T * n_states) bytes for
+//! hundred on the tasks), with one big-integer multiply-add per key, and a big gcd only for
+//! final values not already in lowest terms; O(T * n_states) bytes for
 //! the canonical (lowest optimal) action per step, O(n_states + K) big integers at a time.
 
 use num_bigint::BigInt;
@@ -179,11 +180,20 @@ pub fn solve_finite(
         class_next = class_now;
     }
     // After the loop, level_vals/class_next describe V_0 over D q^T.
-    // One gcd per class, not per state (the numbers have O(T log q) bits).
+    // One gcd per class, not per state (the numbers have O(T log q) bits). `D q^T` has the
+    // primes of `D q` only, so `v / (D q^T)` is already in lowest terms when `gcd(v, D q) =
+    // 1`, decided by one remainder by a small number; the big gcd runs only otherwise.
     let denom = &den * &q_pow;
+    let dq = &den * &q;
     let per_class: Vec<BigRational> = level_vals
         .iter()
-        .map(|v| BigRational::new(v.clone(), denom.clone()))
+        .map(|v| {
+            if (v % &dq).gcd(&dq).is_one() {
+                BigRational::new_raw(v.clone(), denom.clone())
+            } else {
+                BigRational::new(v.clone(), denom.clone())
+            }
+        })
         .collect();
     let values = (0..n)
         .map(|s| per_class[class_next[s] as usize].clone())
