@@ -107,14 +107,17 @@ pub fn solve_finite(
                 key_of[s * na + a] = k as u32;
             }
         }
+        // One product per reward and per successor class, not per key: a key is one addition.
+        let head: Vec<BigInt> = rewards.iter().map(|a| a * &q_pow).collect();
+        let mut tail: Vec<Option<BigInt>> = vec![None; c];
         let mut keys: Vec<(BigInt, u32)> = Vec::new();
         for (k, _) in used.iter().enumerate().filter(|(_, &u)| u) {
             let (r, cn) = (k / c, k % c);
-            let v = &rewards[r] * &q_pow + &p * &level_vals[cn];
-            keys.push((v, k as u32));
+            let t = tail[cn].get_or_insert_with(|| &p * &level_vals[cn]);
+            keys.push((&head[r] + &*t, k as u32));
         }
         keys_total += keys.len();
-        keys.sort();
+        keys.sort_unstable();
         // Rank by value; equal values share a rank.
         let mut rank_of_key = vec![u32::MAX; nr * c];
         let mut vals: Vec<BigInt> = Vec::with_capacity(keys.len() + 1);
