@@ -18,7 +18,8 @@
 //!
 //! # Complexity
 //! O(T * (n_states * n_actions + K log K)) time for `K` distinct Q-keys per step (a few
-//! hundred on the tasks), with one big-integer multiply-add per key; O(T * n_states) bytes for
+//! hundred on the tasks), with one big-integer multiply-add per key, and a big gcd only for
+//! final values not already in lowest terms; O(T * n_states) bytes for
 //! the canonical (lowest optimal) action per step, O(n_states + K) big integers at a time.
 
 use num_bigint::BigInt;
@@ -106,14 +107,17 @@ pub fn solve_finite(
                 key_of[s * na + a] = k as u32;
             }
         }
+        // One product per reward and per successor class, not per key: a key is one addition.
+        let head: Vec<BigInt> = rewards.iter().map(|a| a * &q_pow).collect();
+        let mut tail: Vec<Option<BigInt>> = vec![None; c];
         let mut keys: Vec<(BigInt, u32)> = Vec::new();
         for (k, _) in used.iter().enumerate().filter(|(_, &u)| u) {
             let (r, cn) = (k / c, k % c);
-            let v = &rewards[r] * &q_pow + &p * &level_vals[cn];
-            keys.push((v, k as u32));
+            let t = tail[cn].get_or_insert_with(|| &p * &level_vals[cn]);
+            keys.push((&head[r] + &*t, k as u32));
         }
         keys_total += keys.len();
-        keys.sort();
+        keys.sort_unstable();
         // Rank by value; equal values share a rank.
         let mut rank_of_key = vec![u32::MAX; nr * c];
         let mut vals: Vec<BigInt> = Vec::with_capacity(keys.len() + 1);
@@ -179,11 +183,20 @@ pub fn solve_finite(
         class_next = class_now;
     }
     // After the loop, level_vals/class_next describe V_0 over D q^T.
-    // One gcd per class, not per state (the numbers have O(T log q) bits).
+    // One gcd per class, not per state (the numbers have O(T log q) bits). `D q^T` has the
+    // primes of `D q` only, so `v / (D q^T)` is already in lowest terms when `gcd(v, D q) =
+    // 1`, decided by one remainder by a small number; the big gcd runs only otherwise.
     let denom = &den * &q_pow;
+    let dq = &den * &q;
     let per_class: Vec<BigRational> = level_vals
         .iter()
-        .map(|v| BigRational::new(v.clone(), denom.clone()))
+        .map(|v| {
+            if (v % &dq).gcd(&dq).is_one() {
+                BigRational::new_raw(v.clone(), denom.clone())
+            } else {
+                BigRational::new(v.clone(), denom.clone())
+            }
+        })
         .collect();
     let values = (0..n)
         .map(|s| per_class[class_next[s] as usize].clone())
