@@ -18,7 +18,8 @@ use crate::envs::{support, Action, EnvSpec, EnvState};
 /// Renames colours in order of first appearance (grid row-major, then the carried object),
 /// so colour-equivalent layouts get one key. The renaming is consistent, so every colour
 /// comparison the dynamics make (key fits door) is preserved; positions are untouched.
-fn canonical_colors(s: &mut EnvState) {
+/// Returns the renaming, real colour -> canonical colour (`u8::MAX` for colours not renamed).
+fn canonical_colors(s: &mut EnvState) -> [u8; 6] {
     let mut map = [u8::MAX; 6];
     let mut next = 0u8;
     let mut rename = |c: &mut Cell| {
@@ -41,6 +42,66 @@ fn canonical_colors(s: &mut EnvState) {
     if map[s.target_color as usize] != u8::MAX {
         s.target_color = map[s.target_color as usize];
     }
+    map
+}
+
+/// Recolours a state of a class's component into the state of one raw layout of that class:
+/// the inverse of [`canonical_colors`] (`colors[canonical] = real`) on every recoloured
+/// object, grid and carried, and the layout's own target colour.
+pub fn real_colors(s: &mut EnvState, colors: &[u8; 6], target_color: u8) {
+    let paint = |c: &mut Cell| {
+        if matches!(c.kind, obj::DOOR | obj::KEY | obj::BALL | obj::BOX) {
+            c.color = colors[c.color as usize];
+        }
+    };
+    for c in s.grid.cells.iter_mut() {
+        paint(c);
+    }
+    if let Some(c) = s.carrying.as_mut() {
+        paint(c);
+    }
+    s.target_color = target_color;
+}
+
+/// One initial layout of `reset` as it really is (with its own colours), inside the class
+/// that [`build`] merged it into.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RawLayout {
+    /// Index of its component in [`TaskMdp::components`].
+    pub component: usize,
+    /// Canonical colour -> this layout's colour (`u8::MAX` where the class uses no such
+    /// colour); see [`real_colors`].
+    pub colors: [u8; 6],
+    /// This layout's target colour (GoToDoor's mission; the state's field elsewhere).
+    pub target_color: u8,
+    /// Its initial agent poses with their exact probability under `reset` (not conditional
+    /// on the layout): `(pos, dir, p)`, sorted by pose.
+    pub poses: Vec<((u8, u8), u8, BigRational)>,
+}
+
+/// Adds probability `1 / den` to the exact fraction `e = (numerator, denominator)`.
+fn add_inverse(e: &mut (u64, u64), den: u64) {
+    if e.1 == den {
+        e.0 += 1;
+    } else {
+        // Through a common denominator (not needed by the five tasks, whose denominators are
+        // equal within a class, but kept exact regardless).
+        let l = num_integer::lcm(e.1, den);
+        e.0 = e.0 * (l / e.1) + l / den;
+        e.1 = l;
+    }
+}
+
+/// Pose probabilities as sorted exact rationals.
+fn sorted_poses(m: &HashMap<((u8, u8), u8), (u64, u64)>) -> Vec<((u8, u8), u8, BigRational)> {
+    let mut poses: Vec<_> = m
+        .iter()
+        .map(|(&(p, d), &(num, den))| {
+            (p, d, BigRational::new(BigInt::from(num), BigInt::from(den)))
+        })
+        .collect();
+    poses.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    poses
 }
 
 /// One layout class with its initial agent poses and their probabilities.
@@ -59,19 +120,26 @@ fn fingerprint(s: &EnvState) -> u64 {
     h.finish()
 }
 
-/// Groups the support of `reset` into colour-equivalence classes of layouts.
-fn layout_classes(spec: EnvSpec) -> (Vec<LayoutClass>, usize) {
+/// Raw layouts keyed by (class, canonical -> real colours, target colour), with their poses.
+type RawIndex = HashMap<(usize, [u8; 6], u8), usize>;
+
+/// Groups the support of `reset` into colour-equivalence classes of layouts; with `raw`, also
+/// lists every raw layout in order of first appearance.
+fn layout_classes(spec: EnvSpec, raw: bool) -> (Vec<LayoutClass>, usize, Vec<RawLayout>) {
     let mut index: HashMap<EnvState, usize> = HashMap::new();
     let mut classes: Vec<LayoutClass> = Vec::new();
     let mut raw_layouts: Vec<std::collections::HashSet<u64>> = Vec::new();
     // Per class: pose -> probability as (numerator, denominator).
     let mut pose_p: Vec<HashMap<((u8, u8), u8), (u64, u64)>> = Vec::new();
+    let mut raw_index: RawIndex = HashMap::new();
+    let mut raw_poses: Vec<(usize, [u8; 6], u8, HashMap<((u8, u8), u8), (u64, u64)>)> = Vec::new();
     let mut n = 0usize;
     support::for_each_initial_state(spec, |init| {
         n += 1;
-        let raw = fingerprint(&init.state);
+        let print = fingerprint(&init.state);
+        let real_target = init.state.target_color;
         let mut key = init.state;
-        canonical_colors(&mut key);
+        let map = canonical_colors(&mut key);
         let pose = (key.agent_pos, key.agent_dir);
         key.agent_pos = (0, 0);
         key.agent_dir = 0;
@@ -89,30 +157,44 @@ fn layout_classes(spec: EnvSpec) -> (Vec<LayoutClass>, usize) {
                 classes.len() - 1
             }
         };
-        raw_layouts[c].insert(raw);
-        let e = pose_p[c].entry(pose).or_insert((0, init.denominator));
-        if e.1 == init.denominator {
-            e.0 += 1;
-        } else {
-            // Exact addition through a common denominator (not needed by the five tasks,
-            // whose denominators are equal within a class, but kept exact regardless).
-            let l = num_integer::lcm(e.1, init.denominator);
-            e.0 = e.0 * (l / e.1) + l / init.denominator;
-            e.1 = l;
+        raw_layouts[c].insert(print);
+        add_inverse(
+            pose_p[c].entry(pose).or_insert((0, init.denominator)),
+            init.denominator,
+        );
+        if raw {
+            let mut colors = [u8::MAX; 6];
+            for (real, &canon) in map.iter().enumerate() {
+                if canon != u8::MAX {
+                    colors[canon as usize] = real as u8;
+                }
+            }
+            let r = *raw_index
+                .entry((c, colors, real_target))
+                .or_insert_with(|| {
+                    raw_poses.push((c, colors, real_target, HashMap::new()));
+                    raw_poses.len() - 1
+                });
+            add_inverse(
+                raw_poses[r].3.entry(pose).or_insert((0, init.denominator)),
+                init.denominator,
+            );
         }
     });
     for (c, class) in classes.iter_mut().enumerate() {
         class.merged = raw_layouts[c].len();
-        let mut poses: Vec<_> = pose_p[c]
-            .iter()
-            .map(|(&(p, d), &(num, den))| {
-                (p, d, BigRational::new(BigInt::from(num), BigInt::from(den)))
-            })
-            .collect();
-        poses.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
-        class.poses = poses;
+        class.poses = sorted_poses(&pose_p[c]);
     }
-    (classes, n)
+    let raws = raw_poses
+        .iter()
+        .map(|(c, colors, t, poses)| RawLayout {
+            component: *c,
+            colors: *colors,
+            target_color: *t,
+            poses: sorted_poses(poses),
+        })
+        .collect();
+    (classes, n, raws)
 }
 
 /// Breadth-first enumeration of one layout class.
@@ -173,7 +255,17 @@ fn build_component(spec: EnvSpec, class: LayoutClass) -> Component {
 /// Builds the task's MDP: every state reachable from its exact initial distribution, one
 /// component per colour-equivalence class of initial layouts, built in parallel.
 pub fn build(spec: EnvSpec) -> TaskMdp {
-    let (classes, initial_states) = layout_classes(spec);
+    build_inner(spec, false).0
+}
+
+/// [`build`], also returning every raw initial layout (in order of first appearance in the
+/// support enumeration), which says how each component's states look with their real colours.
+pub fn build_with_layouts(spec: EnvSpec) -> (TaskMdp, Vec<RawLayout>) {
+    build_inner(spec, true)
+}
+
+fn build_inner(spec: EnvSpec, raw: bool) -> (TaskMdp, Vec<RawLayout>) {
+    let (classes, initial_states, raws) = layout_classes(spec, raw);
     let components: Vec<Component> = classes
         .into_par_iter()
         .map(|c| build_component(spec, c))
@@ -185,9 +277,10 @@ pub fn build(spec: EnvSpec) -> TaskMdp {
             .sum();
         total == BigRational::from_integer(1.into()) || total.is_zero()
     });
-    TaskMdp {
+    let mdp = TaskMdp {
         spec,
         components,
         initial_states,
-    }
+    };
+    (mdp, raws)
 }

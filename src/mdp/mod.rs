@@ -9,9 +9,12 @@
 //!
 //! - [`builder`]: enumeration (breadth first from the exact initial distribution).
 //! - [`expert`]: the exact shortest-path planner to success.
+//! - [`pairs`]: every reachable state-action pair with its real colours and observations,
+//!   with stable ids (the table format of a user's own discriminator).
 
 pub mod builder;
 pub mod expert;
+pub mod pairs;
 
 use num_rational::BigRational;
 

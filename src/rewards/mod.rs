@@ -10,6 +10,11 @@
 //! analysis: one exact rational for the expert action, another for any other action) and its
 //! **imperfect discriminator** rewards (`D = 1 - eps` on expert actions, `eps` elsewhere), the
 //! latter with a rigorous rational enclosure.
+//!
+//! [`table`] reads a user's own per-pair table (`D`, logit or reward) and converts it to exact
+//! per-pair rewards of a row.
+
+pub mod table;
 
 use std::fmt;
 use std::str::FromStr;

@@ -1,0 +1,459 @@
+//! A user's own reward table: one value per state-action pair of
+//! [`crate::mdp::pairs::Pairs`], read from JSONL or CSV and turned into exact rational rewards
+//! of a reward row.
+//!
+//! **Formats.** JSONL, one object a line: `{"id": 17, "value": 0.25}` (other keys ignored;
+//! `value` a JSON number or a string holding a decimal or `a/b`). CSV: `id,value` per line,
+//! an optional header `id,value`. Blank lines are skipped. The format is chosen by the file's
+//! extension (`.csv` is CSV, anything else JSONL).
+//!
+//! **Kinds.** `d`: the discriminator's probability `D(s, a)` in `(0, 1)`; `logit`: its logit
+//! `h = log D - log(1 - D)`; `reward`: the per-step reward itself.
+//!
+//! **Guarantees.** For `d` and `logit` the row's formula is applied in `f64` (through the
+//! stable logit of [`super::logit`] and [`RewardFn::from_logit`]), and each resulting double
+//! is converted to the rational it exactly is: the solve is exact *for these doubles*
+//! ([`TableGuarantee::ExactForDoubles`]). For `reward` the values are taken exactly as
+//! written, decimals included (`0.1` is 1/10) ([`TableGuarantee::Exact`]).
+//!
+//! # Complexity
+//! Reading: O(file size). Conversion: O(n_pairs) hash operations plus one exact conversion
+//! per distinct value.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{ToPrimitive, Zero};
+
+use super::{logit, RewardFn};
+use crate::error::{Error, Result};
+
+/// What a table's values are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TableKind {
+    /// The discriminator's probability of "expert", in `(0, 1)`.
+    D,
+    /// Its logit `log D - log(1 - D)`, any finite number.
+    Logit,
+    /// The per-step reward.
+    Reward,
+}
+
+impl TableKind {
+    /// `d`, `logit` or `reward`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TableKind::D => "d",
+            TableKind::Logit => "logit",
+            TableKind::Reward => "reward",
+        }
+    }
+}
+
+impl fmt::Display for TableKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for TableKind {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "d" | "D" => Ok(TableKind::D),
+            "logit" => Ok(TableKind::Logit),
+            "reward" => Ok(TableKind::Reward),
+            _ => Err(format!(
+                "unknown table kind '{s}': use d (the discriminator's probability), logit or reward"
+            )),
+        }
+    }
+}
+
+/// What the rewards of a table are known to be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum TableGuarantee {
+    /// Exactly the values written (kind `reward`).
+    #[serde(rename = "exact")]
+    Exact,
+    /// The row's `f64` formula applied to the inputs, each resulting double taken exactly
+    /// (kinds `d` and `logit`).
+    #[serde(rename = "exact-for-doubles")]
+    ExactForDoubles,
+}
+
+impl TableGuarantee {
+    /// `exact` or `exact-for-doubles`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TableGuarantee::Exact => "exact",
+            TableGuarantee::ExactForDoubles => "exact-for-doubles",
+        }
+    }
+}
+
+/// One value as written: a double (kinds `d`, `logit`) or an exact rational (`reward`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum TableValue {
+    /// Parsed to the nearest double (a decimal) or the double nearest `a/b`.
+    Float(f64),
+    /// Exactly the decimal or fraction written.
+    Exact(BigRational),
+}
+
+/// A validated table: one value per pair id `0..n_pairs`.
+#[derive(Clone, Debug)]
+pub struct Table {
+    /// The file it came from (for messages).
+    pub path: PathBuf,
+    /// What the values are.
+    pub kind: TableKind,
+    /// Per pair id; for kind `reward` every value is [`TableValue::Exact`], otherwise
+    /// [`TableValue::Float`].
+    pub values: Vec<TableValue>,
+    /// Per pair id, the line it was read from (1-based).
+    pub lines: Vec<u32>,
+}
+
+/// Per-pair exact rewards, with equal rewards shared.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairRewards {
+    /// The distinct rewards.
+    pub values: Vec<BigRational>,
+    /// Per pair id, an index into `values`.
+    pub index: Vec<u32>,
+    /// What they are known to be.
+    pub guarantee: TableGuarantee,
+}
+
+impl PairRewards {
+    /// The reward of pair `id`.
+    pub fn get(&self, id: usize) -> &BigRational {
+        &self.values[self.index[id] as usize]
+    }
+
+    /// Rewards given exactly per pair, equal ones shared.
+    pub fn from_exact(per_pair: impl IntoIterator<Item = BigRational>) -> PairRewards {
+        let mut intern: HashMap<BigRational, u32> = HashMap::new();
+        let mut values = Vec::new();
+        let index = per_pair
+            .into_iter()
+            .map(|v| {
+                *intern.entry(v).or_insert_with_key(|v| {
+                    values.push(v.clone());
+                    values.len() as u32 - 1
+                })
+            })
+            .collect();
+        PairRewards {
+            values,
+            index,
+            guarantee: TableGuarantee::Exact,
+        }
+    }
+}
+
+/// Reads and validates a table for a task with `n_pairs` pairs.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be read; [`Error::Malformed`] naming the line and field
+/// for a bad line, a duplicate or unknown id, a non-finite value or a `D` outside `(0, 1)`;
+/// [`Error::Usage`] naming the file for missing ids.
+pub fn read_table(path: &Path, kind: TableKind, n_pairs: usize) -> Result<Table> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let csv = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    parse_table(path, &text, csv, kind, n_pairs)
+}
+
+/// [`read_table`] on text already in memory (`csv` selects the format).
+///
+/// # Errors
+/// As [`read_table`].
+pub fn parse_table(
+    path: &Path,
+    text: &str,
+    csv: bool,
+    kind: TableKind,
+    n_pairs: usize,
+) -> Result<Table> {
+    let mut values: Vec<Option<TableValue>> = vec![None; n_pairs];
+    let mut line_of: Vec<u32> = vec![0; n_pairs];
+    for (i, line) in text.lines().enumerate() {
+        let ln = i + 1;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let bad = |field: &str, message: String| Error::Malformed {
+            path: path.to_path_buf(),
+            line: ln,
+            field: field.to_string(),
+            message,
+        };
+        let (id_text, value_text) = if csv {
+            match split_csv(line) {
+                Some(("id", _)) if ln == 1 => continue,
+                Some(p) => p,
+                None => {
+                    return Err(bad(
+                        "value",
+                        format!("expected `id,value`, got `{line}`; write one `id,value` a line"),
+                    ))
+                }
+            }
+        } else {
+            jsonl_fields(line).map_err(|(f, m)| bad(f, m))?
+        };
+        let id: usize = id_text.parse().map_err(|_| {
+            bad(
+                "id",
+                format!("`{id_text}` is not a pair id; use the integer `id` of `states --pairs`"),
+            )
+        })?;
+        if id >= n_pairs {
+            return Err(bad(
+                "id",
+                format!(
+                    "id {id} does not exist (this task has ids 0..{}); regenerate the table from `states --pairs` of the same env and variant",
+                    n_pairs.saturating_sub(1)
+                ),
+            ));
+        }
+        if values[id].is_some() {
+            return Err(bad(
+                "id",
+                format!(
+                    "id {id} appears twice (first on line {}); keep one value per pair",
+                    line_of[id]
+                ),
+            ));
+        }
+        let v = parse_value(value_text, kind).map_err(|m| bad("value", m))?;
+        values[id] = Some(v);
+        line_of[id] = ln as u32;
+    }
+    let missing: Vec<usize> = (0..n_pairs).filter(|&k| values[k].is_none()).collect();
+    if let Some(&first) = missing.first() {
+        let shown: Vec<String> = missing.iter().take(5).map(|k| k.to_string()).collect();
+        return Err(Error::Usage(format!(
+            "{}: field `id`: {} of {n_pairs} pairs have no value (ids {}{}); write one line for every pair of `states --pairs` (first missing: {first})",
+            path.display(),
+            missing.len(),
+            shown.join(", "),
+            if missing.len() > 5 { ", ..." } else { "" }
+        )));
+    }
+    Ok(Table {
+        path: path.to_path_buf(),
+        kind,
+        values: values.into_iter().flatten().collect(),
+        lines: line_of,
+    })
+}
+
+/// `id` and `value` of a CSV line (quotes around either are allowed).
+fn split_csv(line: &str) -> Option<(&str, &str)> {
+    let (a, b) = line.split_once(',')?;
+    Some((unquote(a), unquote(b)))
+}
+
+fn unquote(s: &str) -> &str {
+    let s = s.trim();
+    s.strip_prefix('"')
+        .and_then(|s| s.strip_suffix('"'))
+        .unwrap_or(s)
+}
+
+#[derive(serde::Deserialize)]
+struct Line<'a> {
+    #[serde(borrow)]
+    id: Option<&'a serde_json::value::RawValue>,
+    #[serde(borrow)]
+    value: Option<&'a serde_json::value::RawValue>,
+}
+
+/// `id` and `value` of a JSONL line as text (a string value without its quotes).
+fn jsonl_fields(line: &str) -> std::result::Result<(&str, &str), (&'static str, String)> {
+    let l: Line = serde_json::from_str(line).map_err(|e| {
+        if line.contains("NaN") || line.contains("Infinity") {
+            (
+                "value",
+                "not finite (NaN or Infinity); every value must be a finite number".to_string(),
+            )
+        } else {
+            (
+                "value",
+                format!("not a JSON object ({e}); write {{\"id\": N, \"value\": X}} a line"),
+            )
+        }
+    })?;
+    let id =
+        l.id.ok_or(("id", "missing; write {\"id\": N, \"value\": X}".to_string()))?
+            .get();
+    let value = l
+        .value
+        .ok_or((
+            "value",
+            "missing; write {\"id\": N, \"value\": X}".to_string(),
+        ))?
+        .get();
+    let value = match value.strip_prefix('"').and_then(|v| v.strip_suffix('"')) {
+        Some(v) if v.contains('\\') => {
+            return Err((
+                "value",
+                format!("`{v}`: write the number without escapes, e.g. \"1/3\""),
+            ))
+        }
+        Some(v) => v,
+        None => value,
+    };
+    Ok((id, value))
+}
+
+/// One value of a table of the given kind.
+fn parse_value(text: &str, kind: TableKind) -> std::result::Result<TableValue, String> {
+    let text = text.trim();
+    let exact = parse_exact(text);
+    let non_finite = || {
+        format!("`{text}` is not finite; every value must be a finite number (a decimal or a/b)")
+    };
+    match kind {
+        TableKind::Reward => match exact {
+            Some(q) => Ok(TableValue::Exact(q)),
+            None if is_non_finite(text) => Err(non_finite()),
+            None => Err(format!(
+                "`{text}` is not a number; write a decimal (0.25, 1e-3) or a fraction a/b"
+            )),
+        },
+        TableKind::D | TableKind::Logit => {
+            let x = if text.contains('/') {
+                exact.map(|q| q.to_f64().unwrap_or(f64::NAN))
+            } else {
+                text.parse::<f64>().ok()
+            };
+            let x = match x {
+                Some(x) if x.is_finite() => x,
+                Some(_) => return Err(non_finite()),
+                None if is_non_finite(text) => return Err(non_finite()),
+                None => {
+                    return Err(format!(
+                        "`{text}` is not a number; write a decimal (0.25, 1e-3) or a fraction a/b"
+                    ))
+                }
+            };
+            if kind == TableKind::D && !(x > 0.0 && x < 1.0) {
+                return Err(format!(
+                    "D = {text} is outside (0, 1), where the logit is infinite; clip D (e.g. to [1e-12, 1 - 1e-12]) or write the logit with --table-kind logit"
+                ));
+            }
+            Ok(TableValue::Float(x))
+        }
+    }
+}
+
+fn is_non_finite(text: &str) -> bool {
+    let t = text.trim_start_matches(['+', '-']).to_ascii_lowercase();
+    matches!(t.as_str(), "nan" | "inf" | "infinity")
+}
+
+/// A decimal (`-0.25`, `1e-3`, `2.5E+2`) or a fraction `a/b`, exactly.
+pub fn parse_exact(s: &str) -> Option<BigRational> {
+    let s = s.trim();
+    if let Some((a, b)) = s.split_once('/') {
+        let a: BigInt = a.trim().parse().ok()?;
+        let b: BigInt = b.trim().parse().ok()?;
+        return (!b.is_zero()).then(|| BigRational::new(a, b));
+    }
+    let (neg, body) = match s.strip_prefix('-') {
+        Some(r) => (true, r),
+        None => (false, s.strip_prefix('+').unwrap_or(s)),
+    };
+    let (mantissa, exp) = match body.find(['e', 'E']) {
+        Some(k) => (&body[..k], body[k + 1..].parse::<i32>().ok()?),
+        None => (body, 0),
+    };
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    if int.is_empty() && frac.is_empty() {
+        return None;
+    }
+    if !int.bytes().all(|c| c.is_ascii_digit()) || !frac.bytes().all(|c| c.is_ascii_digit()) {
+        return None;
+    }
+    // Far beyond any f64 or sensible reward: refuse rather than build a huge integer.
+    if exp.unsigned_abs() > 4000 {
+        return None;
+    }
+    let n: BigInt = format!("{int}{frac}").parse().ok()?;
+    let e10 = exp - frac.len() as i32;
+    let p = num_traits::pow(BigInt::from(10), e10.unsigned_abs() as usize);
+    let q = if e10 >= 0 {
+        BigRational::from_integer(n * p)
+    } else {
+        BigRational::new(n, p)
+    };
+    Some(if neg { -q } else { q })
+}
+
+/// The table's exact per-pair rewards under `row`.
+///
+/// For kinds `d` and `logit`, each pair's reward is `row.from_logit(h)` in `f64` (with
+/// `h = logit(D)` for kind `d`), converted exactly; for kind `reward`, the values themselves
+/// (the row does not enter). DAC's absorbing-state reward is not part of the table: pass it to
+/// the solver separately.
+///
+/// # Errors
+/// [`Error::Malformed`] when the row's formula is not finite at some value (FAIRL's `-h e^h`
+/// overflows for `h > 709`), naming the pair id.
+pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
+    if table.kind == TableKind::Reward {
+        return Ok(PairRewards::from_exact(table.values.iter().map(
+            |v| match v {
+                TableValue::Exact(q) => q.clone(),
+                TableValue::Float(x) => BigRational::from_float(*x).unwrap_or_default(),
+            },
+        )));
+    }
+    // Equal doubles share one exact conversion.
+    let mut intern: HashMap<u64, u32> = HashMap::new();
+    let mut values = Vec::new();
+    let mut index = Vec::with_capacity(table.values.len());
+    for (id, v) in table.values.iter().enumerate() {
+        let x = match v {
+            TableValue::Float(x) => *x,
+            TableValue::Exact(q) => q.to_f64().unwrap_or(f64::NAN),
+        };
+        let h = match table.kind {
+            TableKind::D => logit(x),
+            _ => x,
+        };
+        let r = row.from_logit(h);
+        let q = BigRational::from_float(r).ok_or_else(|| Error::Malformed {
+            path: table.path.clone(),
+            line: table.lines[id] as usize,
+            field: "value".to_string(),
+            message: format!(
+                "id {id}: reward `{}` is not finite at {} = {x} (it gives {r}); use a smaller logit or another row",
+                row.name(),
+                table.kind
+            ),
+        })?;
+        // -0.0 and 0.0 are one reward.
+        let key = if r == 0.0 { 0 } else { r.to_bits() };
+        let k = *intern.entry(key).or_insert_with(|| {
+            values.push(q);
+            values.len() as u32 - 1
+        });
+        index.push(k);
+    }
+    Ok(PairRewards {
+        values,
+        index,
+        guarantee: TableGuarantee::ExactForDoubles,
+    })
+}
