@@ -15,7 +15,8 @@
 //! The result is a [`Solution`] whose [`Guarantee`] says what was proved. [`outcomes`] then
 //! says what optimal agents do (terminate how, or loop forever), over *all* optimal policies,
 //! and [`thresholds`] finds the discount factors where that changes. [`drn`] writes the model
-//! in Storm's DRN format so an independent checker can confirm the values.
+//! in Storm's DRN format so an independent checker can confirm the values. [`per_pair`] solves
+//! a task under per-pair rewards (a user's table, a learned `D`), one problem per raw layout.
 //!
 //! Vocabulary follows Storm: a *method* ([`Method`]) produces values with a *guarantee*
 //! ([`Guarantee`]); a failed check is a small error carrying its counterexample
@@ -26,6 +27,7 @@ pub mod drn;
 pub mod exact_eval;
 pub mod float_pi;
 pub mod outcomes;
+pub mod per_pair;
 pub mod policy_graph;
 pub mod thresholds;
 

@@ -1,0 +1,290 @@
+//! Certified optimal behaviour under per-pair rewards (a user's table, a learned `D`).
+//!
+//! The merged components of [`crate::mdp`] share one transition structure among
+//! colour-equivalent layouts, but per-pair rewards of real observations may differ between
+//! those layouts. So each raw layout ([`LayoutStates`]) is solved as its component's
+//! transitions with its own rewards (those of the real pairs its component states map to);
+//! layouts whose rewards coincide (always, for a colour-blind reward such as the oracle's)
+//! share one solve. Component states a layout cannot reach get an arbitrary reward (the first
+//! value): they cannot influence the values, the optimal actions or the outcomes of the states
+//! the layout can reach.
+//!
+//! The result is what `verify` reports for a row (success over all optimal policies, the
+//! canonical optimal policy's outcome mix, a witness), with the same solver
+//! ([`super::solve`], [`super::outcomes`]).
+//!
+//! # Complexity
+//! One [`super::solve`] per distinct (component, reward vector), run in parallel, plus
+//! O(Σ_layouts |component pairs|) hashing to find the distinct ones.
+
+use std::collections::HashMap;
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::Zero;
+use rayon::prelude::*;
+
+use super::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
+use crate::mdp::pairs::{LayoutStates, Pairs};
+use crate::mdp::Transition;
+use crate::rewards::table::PairRewards;
+
+/// Probabilities of the four ways an episode can go, exact.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct OutcomeMix {
+    /// Ends with the env's reward.
+    pub success: BigRational,
+    /// Ends without it.
+    pub failure: BigRational,
+    /// Never ends.
+    pub looping: BigRational,
+    /// Cut by the step limit (finite horizons only; 0 here).
+    pub timeout: BigRational,
+}
+
+/// A trajectory of the canonical optimal policy that does not succeed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PairWitness {
+    /// The initial state (global id of [`Pairs`]).
+    pub state: u32,
+    /// Its probability under `reset`.
+    pub probability: BigRational,
+    /// The states visited (global ids), `states[i]` where `actions[i]` is taken.
+    pub states: Vec<u32>,
+    /// The actions taken.
+    pub actions: Vec<u8>,
+    /// For a loop, the index in `actions` where the repeating cycle begins.
+    pub cycle_start: Option<usize>,
+    /// `loop`, `failure` (or `success`, never reported here).
+    pub end: &'static str,
+}
+
+/// The optimum under per-pair rewards, at one discount factor, infinite horizon.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PairEvaluation {
+    /// Initial-probability-weighted success of the worst optimal policy.
+    pub success_min: BigRational,
+    /// ... of the best optimal policy.
+    pub success_max: BigRational,
+    /// Outcome mix of the canonical optimal policy (lowest-index optimal action).
+    pub mix: OutcomeMix,
+    /// The first initial state (layouts in order) whose canonical policy does not succeed.
+    pub witness: Option<PairWitness>,
+    /// How many distinct (component, rewards) problems were solved.
+    pub solves: usize,
+}
+
+/// Why [`evaluate`] could not run.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PairSolveError {
+    /// The rewards do not cover the task's pairs.
+    #[error("{got} rewards for {expected} pairs; the table must have one value per pair of `states --pairs`")]
+    WrongLength {
+        /// Pairs of the task.
+        expected: usize,
+        /// Rewards given.
+        got: usize,
+    },
+    /// A component needs more distinct rewards than the solver's `u16` indices hold.
+    #[error("component {0} has more than 65,536 distinct rewards")]
+    TooManyValues(usize),
+    /// The solver refused (bad gamma).
+    #[error(transparent)]
+    Solve(#[from] super::SolveError),
+}
+
+/// Solves the task exactly under per-pair `rewards` (indexed by [`Pairs`] pair ids) at
+/// `gamma`; `absorbing` is DAC's per-step reward after any terminal (`None` for other rows).
+///
+/// The guarantee is the solver's ([`super::Guarantee::Exact`] for the given rationals); what
+/// the rationals are is `rewards.guarantee`.
+///
+/// # Errors
+/// [`PairSolveError`] for a reward vector of the wrong length, a component with too many
+/// distinct rewards, or an invalid gamma.
+pub fn evaluate(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    gamma: &BigRational,
+    absorbing: Option<&BigRational>,
+) -> Result<PairEvaluation, PairSolveError> {
+    if rewards.index.len() != pairs.n_pairs() {
+        return Err(PairSolveError::WrongLength {
+            expected: pairs.n_pairs(),
+            got: rewards.index.len(),
+        });
+    }
+    super::check_gamma(gamma)?;
+    let terminal = match absorbing {
+        Some(r) if !r.is_zero() => TerminalValues::absorbing(gamma, r),
+        _ => TerminalValues::zero(),
+    };
+    // Distinct problems: (component, reward index of every component pair).
+    let mut problem_of: HashMap<(usize, Vec<u32>), usize> = HashMap::new();
+    let mut problems: Vec<(usize, Vec<u32>)> = Vec::new();
+    let layout_problem: Vec<usize> = pairs
+        .layouts
+        .iter()
+        .map(|lay| {
+            let key = (lay.component, layout_rewards(lay, rewards));
+            *problem_of.entry(key).or_insert_with_key(|k| {
+                problems.push(k.clone());
+                problems.len() - 1
+            })
+        })
+        .collect();
+    let solved: Vec<Result<Solved, PairSolveError>> = problems
+        .par_iter()
+        .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
+        .collect();
+    let solved: Vec<Solved> = solved.into_iter().collect::<Result<_, _>>()?;
+    let mut acc = [(); 6].map(|_| ExactSum::default());
+    let mut witness = None;
+    for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
+        let sol = &solved[p];
+        for (l, prob) in &lay.initial {
+            let l = *l as usize;
+            if sol.out.success_min[l] {
+                acc[0].add(prob);
+            }
+            if sol.out.success_max[l] {
+                acc[1].add(prob);
+            }
+            let k = match sol.out.canonical[l] {
+                Outcome::Terminal(TerminalKind::Success) => 2,
+                Outcome::Terminal(TerminalKind::Failure) => 3,
+                Outcome::Loop { .. } => 4,
+                Outcome::Terminal(TerminalKind::Timeout) => 5,
+            };
+            acc[k].add(prob);
+            if witness.is_none() && k != 2 {
+                let t = outcomes::trajectory(&sol.det, l, &sol.policy);
+                witness = Some(PairWitness {
+                    state: lay.global[l],
+                    probability: prob.clone(),
+                    states: t.states.iter().map(|&x| lay.global[x as usize]).collect(),
+                    actions: t.actions,
+                    cycle_start: t.cycle_start,
+                    end: match t.end {
+                        outcomes::End::Loop => "loop",
+                        outcomes::End::Terminal(k) => k.name(),
+                    },
+                });
+            }
+        }
+    }
+    let [smin, smax, success, failure, looping, timeout] = acc.map(ExactSum::total);
+    Ok(PairEvaluation {
+        success_min: smin,
+        success_max: smax,
+        mix: OutcomeMix {
+            success,
+            failure,
+            looping,
+            timeout,
+        },
+        witness,
+        solves: problems.len(),
+    })
+}
+
+/// The reward index of every pair of the layout's component, as the layout sees it.
+fn layout_rewards(lay: &LayoutStates, rewards: &PairRewards) -> Vec<u32> {
+    let mut v = Vec::with_capacity(lay.global.len() * 7);
+    for &g in &lay.global {
+        for a in 0..7 {
+            v.push(if g == u32::MAX {
+                0
+            } else {
+                rewards.index[Pairs::pair_id(g, a)]
+            });
+        }
+    }
+    v
+}
+
+struct Solved {
+    det: DetMdp,
+    policy: Vec<u8>,
+    out: outcomes::Outcomes,
+}
+
+fn solve_one(
+    pairs: &Pairs,
+    c: usize,
+    idx: &[u32],
+    rewards: &PairRewards,
+    gamma: &BigRational,
+    terminal: &TerminalValues,
+) -> Result<Solved, PairSolveError> {
+    let comp = &pairs.mdp.components[c];
+    // Local reward indices, in order of first use.
+    let mut local: HashMap<u32, u16> = HashMap::new();
+    let mut reward_values = Vec::new();
+    let mut reward = Vec::with_capacity(idx.len());
+    for &g in idx {
+        let k = match local.get(&g) {
+            Some(&k) => k,
+            None => {
+                let k = u16::try_from(reward_values.len())
+                    .map_err(|_| PairSolveError::TooManyValues(c))?;
+                local.insert(g, k);
+                reward_values.push(rewards.values[g as usize].clone());
+                k
+            }
+        };
+        reward.push(k);
+    }
+    let next = comp
+        .next
+        .iter()
+        .map(|t| match *t {
+            Transition::State(j) => Next::State(j),
+            Transition::Success => Next::Terminal(TerminalKind::Success),
+            Transition::Failure => Next::Terminal(TerminalKind::Failure),
+        })
+        .collect();
+    // The expert only seeds the float policy iteration; any start gives the same optimum.
+    let expert = comp
+        .shortest
+        .iter()
+        .map(|&m| if m == 0 { 0 } else { 1 << m.trailing_zeros() })
+        .collect();
+    let det = DetMdp {
+        n_states: comp.len(),
+        n_actions: 7,
+        next,
+        reward,
+        reward_values,
+        expert,
+    };
+    let sol = super::solve(&det, gamma, terminal, Method::ExactPolicyCertificate)?;
+    let out = outcomes::analyse(&det, &sol);
+    Ok(Solved {
+        det,
+        policy: sol.policy,
+        out,
+    })
+}
+
+/// An exact sum of many probabilities, added without a gcd each time: numerators are summed
+/// per denominator and combined once at the end.
+#[derive(Default)]
+struct ExactSum {
+    by_denom: HashMap<BigInt, BigInt>,
+}
+
+impl ExactSum {
+    fn add(&mut self, p: &BigRational) {
+        *self.by_denom.entry(p.denom().clone()).or_default() += p.numer();
+    }
+
+    fn total(self) -> BigRational {
+        let mut parts: Vec<(BigInt, BigInt)> = self.by_denom.into_iter().collect();
+        // Sum in a fixed order (the result is exact either way; this keeps work reproducible).
+        parts.sort();
+        parts
+            .into_iter()
+            .fold(BigRational::zero(), |s, (d, n)| s + BigRational::new(n, d))
+    }
+}

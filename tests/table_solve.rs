@@ -1,0 +1,167 @@
+//! A table written from the oracle's own discriminator gives exactly `verify`'s results.
+
+use std::fmt::Write;
+use std::path::Path;
+
+use num_rational::BigRational;
+use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+use rewardbias::mdp::pairs::Pairs;
+use rewardbias::rewards::table::{parse_table, table_rewards, TableGuarantee, TableKind};
+use rewardbias::rewards::RewardFn;
+use rewardbias::solve::per_pair;
+use rewardbias::verify::{self, ExpertMode, Options};
+
+fn q(n: i64, d: i64) -> BigRational {
+    BigRational::new(n.into(), d.into())
+}
+
+/// One JSONL line per pair: `expert` on the oracle's expert action, `other` elsewhere.
+fn oracle_table(pairs: &Pairs, expert: &str, other: &str) -> String {
+    let mut t = String::new();
+    for s in 0..pairs.n_states() as u32 {
+        let e = pairs.first_expert(s);
+        for a in 0..7 {
+            let v = if e == Some(a) { expert } else { other };
+            writeln!(t, "{{\"id\":{},\"value\":{v}}}", Pairs::pair_id(s, a)).unwrap();
+        }
+    }
+    t
+}
+
+fn check_env(env: EnvKind) {
+    let spec = EnvSpec::new(env, Variant::Paper);
+    let pairs = Pairs::build(spec);
+    let prep = verify::prepare(spec, ExpertMode::First);
+    let gamma = q(99, 100);
+    let opts = Options::new(gamma.clone());
+    let path = Path::new("oracle.jsonl");
+    for row in [
+        RewardFn::Positive,
+        RewardFn::Negative,
+        RewardFn::Neutral,
+        RewardFn::ConstPositive,
+        RewardFn::ConstNegative,
+        RewardFn::Dac,
+    ] {
+        let (pair, g) = verify::row_rewards(row, &opts).unwrap();
+        let absorbing = verify::absorbing_reward(row, &pair, &opts);
+        let want = verify::evaluate_infinite(&prep, &pair, &absorbing, &gamma, g, false).unwrap();
+        let text = oracle_table(
+            &pairs,
+            &format!("\"{}\"", verify::ratio_string(&pair.expert)),
+            &format!("\"{}\"", verify::ratio_string(&pair.other)),
+        );
+        let table = parse_table(path, &text, false, TableKind::Reward, pairs.n_pairs()).unwrap();
+        let rewards = table_rewards(&table, row).unwrap();
+        assert_eq!(rewards.guarantee, TableGuarantee::Exact);
+        let dac = (row == RewardFn::Dac).then_some(&absorbing);
+        let got = per_pair::evaluate(&pairs, &rewards, &gamma, dac).unwrap();
+        let ctx = format!("{env} {row}");
+        assert_eq!(got.success_min, want.success_min, "{ctx}");
+        assert_eq!(got.success_max, want.success_max, "{ctx}");
+        assert_eq!(got.mix.success, want.mix.success, "{ctx}");
+        assert_eq!(got.mix.failure, want.mix.failure, "{ctx}");
+        assert_eq!(got.mix.looping, want.mix.looping, "{ctx}");
+        assert_eq!(got.mix.timeout, want.mix.timeout, "{ctx}");
+        // The oracle is colour-blind: one solve per component, not per raw layout.
+        assert_eq!(got.solves, pairs.mdp.components.len(), "{ctx}");
+    }
+    // An imperfect oracle written as logits: exactly `verify --eps` (whose rewards are the
+    // same doubles).
+    let eps_opts = Options {
+        eps: Some(q(1, 100)),
+        ..Options::new(gamma.clone())
+    };
+    let h = (-0.01f64).ln_1p() - 0.01f64.ln();
+    for row in [RewardFn::Positive, RewardFn::Neutral, RewardFn::Negative] {
+        let (pair, g) = verify::row_rewards(row, &eps_opts).unwrap();
+        let zero = BigRational::from_integer(0.into());
+        let want = verify::evaluate_infinite(&prep, &pair, &zero, &gamma, g, false).unwrap();
+        let text = oracle_table(&pairs, &format!("{h}"), &format!("{}", -h));
+        let table = parse_table(path, &text, false, TableKind::Logit, pairs.n_pairs()).unwrap();
+        let rewards = table_rewards(&table, row).unwrap();
+        assert_eq!(rewards.guarantee, TableGuarantee::ExactForDoubles);
+        let got = per_pair::evaluate(&pairs, &rewards, &gamma, None).unwrap();
+        let ctx = format!("{env} {row} eps");
+        assert_eq!(got.success_min, want.success_min, "{ctx}");
+        assert_eq!(got.success_max, want.success_max, "{ctx}");
+        assert_eq!(got.mix.looping, want.mix.looping, "{ctx}");
+        assert_eq!(got.mix.failure, want.mix.failure, "{ctx}");
+    }
+}
+
+#[test]
+fn oracle_table_matches_verify_empty() {
+    check_env(EnvKind::Empty);
+}
+#[test]
+fn oracle_table_matches_verify_doorkey() {
+    check_env(EnvKind::DoorKey);
+}
+#[test]
+fn oracle_table_matches_verify_distshift1() {
+    check_env(EnvKind::DistShift1);
+}
+#[test]
+fn oracle_table_matches_verify_gotodoor() {
+    check_env(EnvKind::GoToDoor);
+}
+#[test]
+fn oracle_table_matches_verify_redbluedoors() {
+    check_env(EnvKind::RedBlueDoors);
+}
+
+/// Rewards that differ between colour-equivalent layouts are solved per layout. In paper
+/// GoToDoor every component merges the same number m of equally likely layouts (checked), so
+/// paying the neutral oracle in the first layout of each component and -1 everywhere else
+/// must give exactly `A / m + B (m - 1) / m`, with A the all-oracle and B the all -1 answer.
+#[test]
+fn per_layout_rewards_are_solved_per_layout() {
+    let pairs = Pairs::build(EnvSpec::new(EnvKind::GoToDoor, Variant::Paper));
+    let m = pairs.mdp.components[0].merged_layouts;
+    assert!(pairs.mdp.components.iter().all(|c| c.merged_layouts == m));
+    let p0 = &pairs.layouts[0].initial;
+    assert!(pairs
+        .layouts
+        .iter()
+        .all(|l| l.initial.len() == p0.len() && l.initial.iter().zip(p0).all(|(a, b)| a.1 == b.1)));
+    let mut first_of = vec![usize::MAX; pairs.mdp.components.len()];
+    for (i, l) in pairs.layouts.iter().enumerate() {
+        if first_of[l.component] == usize::MAX {
+            first_of[l.component] = i;
+        }
+    }
+    let mut paid = vec![false; pairs.n_states()];
+    for &i in &first_of {
+        for &g in &pairs.layouts[i].global {
+            if g != u32::MAX {
+                paid[g as usize] = true;
+            }
+        }
+    }
+    let table = |pay: &dyn Fn(usize) -> bool| {
+        rewardbias::rewards::table::PairRewards::from_exact((0..pairs.n_pairs()).map(|id| {
+            let s = (id / 7) as u32;
+            if pay(s as usize) && pairs.first_expert(s) == Some(id % 7) {
+                q(1, 1)
+            } else {
+                q(-1, 1)
+            }
+        }))
+    };
+    let gamma = q(99, 100);
+    let run = |r| per_pair::evaluate(&pairs, &r, &gamma, None).unwrap();
+    let a = run(table(&|_| true));
+    let b = run(table(&|_| false));
+    let mixed = run(table(&|s| paid[s]));
+    assert_eq!(mixed.solves, 2 * pairs.mdp.components.len());
+    let w = q(1, m as i64);
+    let expect = |x: &BigRational, y: &BigRational| x * &w + y * (q(1, 1) - &w);
+    assert_eq!(mixed.success_min, expect(&a.success_min, &b.success_min));
+    assert_eq!(mixed.success_max, expect(&a.success_max, &b.success_max));
+    assert_eq!(mixed.mix.looping, expect(&a.mix.looping, &b.mix.looping));
+    assert_ne!(
+        a.mix, b.mix,
+        "the two tables must differ for the test to mean anything"
+    );
+}
