@@ -16,13 +16,15 @@
 //! says what optimal agents do (terminate how, or loop forever), over *all* optimal policies,
 //! and [`thresholds`] finds the discount factors where that changes. [`drn`] writes the model
 //! in Storm's DRN format so an independent checker can confirm the values. [`per_pair`] solves
-//! a task under per-pair rewards (a user's table, a learned `D`), one problem per raw layout.
+//! a task under per-pair rewards (a user's table, a learned `D`), one problem per raw layout;
+//! [`chain`] evaluates a stochastic policy (the learner's own) within the step limit.
 //!
 //! Vocabulary follows Storm: a *method* ([`Method`]) produces values with a *guarantee*
 //! ([`Guarantee`]); a failed check is a small error carrying its counterexample
 //! ([`CertificateViolation`]).
 
 pub mod certificate;
+pub mod chain;
 pub mod drn;
 pub mod exact_eval;
 pub mod float_pi;
