@@ -1,0 +1,162 @@
+//! Reading a user's reward table: formats, kinds, exact values and one-line errors.
+
+use std::path::Path;
+
+use num_rational::BigRational;
+use rewardbias::rewards::table::{
+    parse_exact, parse_table, read_table, table_rewards, TableGuarantee, TableKind, TableValue,
+};
+use rewardbias::rewards::RewardFn;
+
+fn q(n: i64, d: i64) -> BigRational {
+    BigRational::new(n.into(), d.into())
+}
+
+fn jsonl(values: &[&str]) -> String {
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| format!("{{\"id\":{i},\"value\":{v}}}\n"))
+        .collect()
+}
+
+fn err(text: &str, csv: bool, kind: TableKind, n: usize) -> String {
+    parse_table(Path::new("t.jsonl"), text, csv, kind, n)
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn exact_decimals_and_fractions() {
+    assert_eq!(parse_exact("0.1"), Some(q(1, 10)));
+    assert_eq!(parse_exact("-2.5e-3"), Some(q(-1, 400)));
+    assert_eq!(parse_exact("1E+2"), Some(q(100, 1)));
+    assert_eq!(parse_exact(" 3/6 "), Some(q(1, 2)));
+    assert_eq!(parse_exact(".5"), Some(q(1, 2)));
+    for bad in ["", "1/0", "abc", "1e", "--1", "1.2.3", "nan", "inf"] {
+        assert_eq!(parse_exact(bad), None, "{bad}");
+    }
+}
+
+#[test]
+fn kinds_and_formats() {
+    let t = parse_table(
+        Path::new("t.jsonl"),
+        &jsonl(&["0.1", "\"1/3\"", "-2"]),
+        false,
+        TableKind::Reward,
+        3,
+    )
+    .unwrap();
+    assert_eq!(t.values[1], TableValue::Exact(q(1, 3)));
+    let r = table_rewards(&t, RewardFn::Neutral).unwrap();
+    assert_eq!(r.guarantee, TableGuarantee::Exact);
+    assert_eq!(
+        [r.get(0), r.get(1), r.get(2)],
+        [&q(1, 10), &q(1, 3), &q(-2, 1)]
+    );
+
+    // CSV with a header, in any order, and blank lines.
+    let csv = "id,value\n2,0.75\n\n0,0.5\n1,\"1/4\"\n";
+    let t = parse_table(Path::new("t.csv"), csv, true, TableKind::D, 3).unwrap();
+    let r = table_rewards(&t, RewardFn::Neutral).unwrap();
+    assert_eq!(r.guarantee, TableGuarantee::ExactForDoubles);
+    // Neutral at D = 1/2 is logit 0; at 3/4 it is ln 3 as the double the formula gives.
+    assert_eq!(r.get(0), &q(0, 1));
+    assert_eq!(
+        r.get(2),
+        &BigRational::from_float(0.75f64.ln() - 0.25f64.ln()).unwrap()
+    );
+    // Equal doubles share one value.
+    let t = parse_table(
+        Path::new("t"),
+        &jsonl(&["1.5", "1.5", "-1.5"]),
+        false,
+        TableKind::Logit,
+        3,
+    )
+    .unwrap();
+    let r = table_rewards(&t, RewardFn::Positive).unwrap();
+    assert_eq!(r.values.len(), 2);
+    let sp = |h: f64| BigRational::from_float(rewardbias::rewards::softplus(h)).unwrap();
+    assert_eq!(r.get(1), &sp(1.5));
+    assert_eq!(r.get(2), &sp(-1.5));
+}
+
+#[test]
+fn bad_tables_name_file_line_field_and_fix() {
+    let e = err(&jsonl(&["0.5", "0.5"]), false, TableKind::D, 3);
+    assert!(
+        e.starts_with("t.jsonl: field `id`") && e.contains("1 of 3") && e.contains("2"),
+        "{e}"
+    );
+    let e = err(
+        "{\"id\":0,\"value\":1}\n{\"id\":0,\"value\":2}\n",
+        false,
+        TableKind::Reward,
+        2,
+    );
+    assert!(
+        e.starts_with("t.jsonl:2: field `id`") && e.contains("twice (first on line 1)"),
+        "{e}"
+    );
+    let e = err("{\"id\":5,\"value\":1}\n", false, TableKind::Reward, 2);
+    assert!(
+        e.starts_with("t.jsonl:1: field `id`") && e.contains("does not exist"),
+        "{e}"
+    );
+    let e = err("{\"id\":0,\"value\":NaN}\n", false, TableKind::Logit, 1);
+    assert!(
+        e.starts_with("t.jsonl:1: field `value`") && e.contains("not finite"),
+        "{e}"
+    );
+    let e = err(
+        "{\"id\":0,\"value\":\"inf\"}\n",
+        false,
+        TableKind::Reward,
+        1,
+    );
+    assert!(
+        e.contains("field `value`") && e.contains("not finite"),
+        "{e}"
+    );
+    let e = err("{\"id\":0,\"value\":1e400}\n", false, TableKind::Logit, 1);
+    assert!(e.contains("not finite"), "{e}");
+    for d in ["0", "1", "1.5", "-0.1"] {
+        let e = err(&jsonl(&[d]), false, TableKind::D, 1);
+        assert!(e.contains("outside (0, 1)") && e.contains("clip"), "{e}");
+    }
+    let e = err("{\"id\":\"x\",\"value\":1}\n", false, TableKind::Reward, 1);
+    assert!(
+        e.contains("field `id`") && e.contains("states --pairs"),
+        "{e}"
+    );
+    let e = err("{\"value\":1}\n", false, TableKind::Reward, 1);
+    assert!(e.contains("field `id`: missing"), "{e}");
+    let e = err("0;1\n", true, TableKind::Reward, 1);
+    assert!(
+        e.starts_with("t.jsonl:1: field `value`") && e.contains("id,value"),
+        "{e}"
+    );
+    let e = err("not json\n", false, TableKind::Reward, 1);
+    assert!(e.contains("not a JSON object"), "{e}");
+    // FAIRL overflows at large logits: named, with the pair's line.
+    let t = parse_table(
+        Path::new("t"),
+        &jsonl(&["0", "800"]),
+        false,
+        TableKind::Logit,
+        2,
+    )
+    .unwrap();
+    let e = table_rewards(&t, RewardFn::Fairl).unwrap_err().to_string();
+    assert!(
+        e.starts_with("t:2: field `value`") && e.contains("id 1") && e.contains("fairl"),
+        "{e}"
+    );
+    // A missing file: named.
+    let e = read_table(Path::new("/nonexistent/t.jsonl"), TableKind::D, 1)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("/nonexistent/t.jsonl"), "{e}");
+}
