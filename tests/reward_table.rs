@@ -39,6 +39,54 @@ fn exact_decimals_and_fractions() {
 }
 
 #[test]
+fn doubles_convert_exactly() {
+    use rewardbias::rewards::table::exact_double;
+    for x in [
+        0.0,
+        -0.0,
+        1.0,
+        -1.5,
+        0.1,
+        1e-300,
+        5e-324,
+        -2.2250738585072014e-308,
+        1e300,
+        3.0e15,
+        123456.789,
+        f64::MAX,
+        f64::MIN_POSITIVE,
+    ] {
+        let q = exact_double(x).unwrap();
+        assert_eq!(q, BigRational::from_float(x).unwrap(), "{x}");
+        // Lowest terms without a gcd: normalising changes nothing.
+        assert_eq!(
+            BigRational::new(q.numer().clone(), q.denom().clone()).denom(),
+            q.denom()
+        );
+    }
+    assert_eq!(exact_double(f64::NAN), None);
+    assert_eq!(exact_double(f64::INFINITY), None);
+}
+
+#[test]
+fn python_style_lines() {
+    // json.dumps puts spaces after separators; other keys are ignored.
+    let text = "{\"id\": 1, \"value\": -0.5, \"state\": 0}\n{\"value\": \"1/3\", \"id\": 0}\n";
+    let t = parse_table(Path::new("t"), text, false, TableKind::Reward, 2).unwrap();
+    assert_eq!(
+        t.values,
+        vec![TableValue::Exact(q(1, 3)), TableValue::Exact(q(-1, 2))]
+    );
+    let e = err(
+        "{\"id\": \"1\", \"value\": 1}\n",
+        false,
+        TableKind::Reward,
+        2,
+    );
+    assert!(e.contains("field `id`"), "{e}");
+}
+
+#[test]
 fn kinds_and_formats() {
     let t = parse_table(
         Path::new("t.jsonl"),

@@ -278,8 +278,98 @@ struct Line<'a> {
     value: Option<&'a serde_json::value::RawValue>,
 }
 
+/// `id` and `value` of a flat JSON object whose values are numbers or strings without escapes
+/// (what every writer of such a table produces); `None` sends the line to the full parser.
+///
+/// Why: serde's borrowed parse of 1.7M lines (GoToDoor) cost most of the table's reading.
+fn flat_fields(line: &str) -> Option<(&str, &str)> {
+    let b = line.as_bytes();
+    let ws = |i: &mut usize| {
+        while *i < b.len() && b[*i].is_ascii_whitespace() {
+            *i += 1;
+        }
+    };
+    let mut i = 0;
+    ws(&mut i);
+    if b.get(i) != Some(&b'{') {
+        return None;
+    }
+    i += 1;
+    let (mut id, mut value) = (None, None);
+    loop {
+        ws(&mut i);
+        if b.get(i) != Some(&b'"') {
+            return None;
+        }
+        let k0 = i + 1;
+        let k1 = k0 + line[k0..].find('"')?;
+        let key = &line[k0..k1];
+        i = k1 + 1;
+        ws(&mut i);
+        if b.get(i) != Some(&b':') {
+            return None;
+        }
+        i += 1;
+        ws(&mut i);
+        let (v, end) = if b.get(i) == Some(&b'"') {
+            if key == "id" {
+                return None;
+            }
+            let v0 = i + 1;
+            let v1 = v0 + line[v0..].find('"')?;
+            (&line[v0..v1], v1 + 1)
+        } else {
+            let v1 =
+                i + line[i..].find(|c: char| c == ',' || c == '}' || c.is_ascii_whitespace())?;
+            let v = &line[i..v1];
+            if v.is_empty()
+                || !v
+                    .bytes()
+                    .all(|c| c.is_ascii_alphanumeric() || b"+-.".contains(&c))
+            {
+                return None;
+            }
+            (v, v1)
+        };
+        if v.contains('\\') {
+            return None;
+        }
+        let slot = match key {
+            "id" => &mut id,
+            "value" => &mut value,
+            _ => &mut None,
+        };
+        if slot.is_some() {
+            return None;
+        }
+        *slot = Some(v);
+        i = end;
+        ws(&mut i);
+        match b.get(i) {
+            Some(b',') => i += 1,
+            Some(b'}') => {
+                i += 1;
+                ws(&mut i);
+                // JSON literals that are not numbers go to the full parser and its messages.
+                let numeric = |t: &str| {
+                    t.bytes()
+                        .all(|c| c.is_ascii_digit() || b"+-.eE/".contains(&c))
+                };
+                return match (id, value) {
+                    (Some(a), Some(v)) if i == b.len() && numeric(a) && numeric(v) => Some((a, v)),
+                    _ => None,
+                };
+            }
+            _ => return None,
+        }
+    }
+}
+
 /// `id` and `value` of a JSONL line as text (a string value without its quotes).
 fn jsonl_fields(line: &str) -> std::result::Result<(&str, &str), (&'static str, String)> {
+    if let Some(f) = flat_fields(line) {
+        return Ok(f);
+    }
     let l: Line = serde_json::from_str(line).map_err(|e| {
         if line.contains("NaN") || line.contains("Infinity") {
             (
@@ -400,6 +490,40 @@ pub fn parse_exact(s: &str) -> Option<BigRational> {
     Some(if neg { -q } else { q })
 }
 
+/// The rational a finite double is exactly, in lowest terms without a gcd: `m 2^e` with the
+/// common factors of two cancelled by counting trailing zeros (`None` if not finite).
+pub fn exact_double(x: f64) -> Option<BigRational> {
+    if !x.is_finite() {
+        return None;
+    }
+    if x == 0.0 {
+        return Some(BigRational::zero());
+    }
+    let bits = x.to_bits();
+    let neg = bits >> 63 == 1;
+    let exp_bits = ((bits >> 52) & 0x7ff) as i64;
+    let frac = bits & ((1u64 << 52) - 1);
+    // Subnormals have no implicit leading one and the minimum exponent.
+    let (mut m, mut e) = if exp_bits == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), exp_bits - 1075)
+    };
+    let tz = (m.trailing_zeros() as i64).min(if e < 0 { -e } else { 0 });
+    m >>= tz;
+    e += tz;
+    let n = if neg {
+        -BigInt::from(m)
+    } else {
+        BigInt::from(m)
+    };
+    Some(if e >= 0 {
+        BigRational::from_integer(n << e as usize)
+    } else {
+        BigRational::new_raw(n, BigInt::from(1) << (-e) as usize)
+    })
+}
+
 /// The table's exact per-pair rewards under `row`.
 ///
 /// For kinds `d` and `logit`, each pair's reward is `row.from_logit(h)` in `f64` (with
@@ -433,7 +557,8 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
             _ => x,
         };
         let r = row.from_logit(h);
-        let q = BigRational::from_float(r).ok_or_else(|| Error::Malformed {
+        if !r.is_finite() {
+            return Err(Error::Malformed {
             path: table.path.clone(),
             line: table.lines[id] as usize,
             field: "value".to_string(),
@@ -442,13 +567,19 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
                 row.name(),
                 table.kind
             ),
-        })?;
+        });
+        }
         // -0.0 and 0.0 are one reward.
         let key = if r == 0.0 { 0 } else { r.to_bits() };
-        let k = *intern.entry(key).or_insert_with(|| {
-            values.push(q);
-            values.len() as u32 - 1
-        });
+        let k = match intern.get(&key) {
+            Some(&k) => k,
+            None => {
+                values.push(exact_double(r).unwrap_or_default());
+                let k = values.len() as u32 - 1;
+                intern.insert(key, k);
+                k
+            }
+        };
         index.push(k);
     }
     Ok(PairRewards {
