@@ -361,7 +361,7 @@ impl Pairs {
 /// second copy of every state cost most of the enumeration of GoToDoor's 245,760 states.
 #[derive(Default)]
 struct StateIndex {
-    by_hash: HashMap<u64, u32, BuildHasherDefault<Identity>>,
+    by_hash: FibMap<u64, u32>,
     collided: HashMap<EnvState, u32>,
 }
 
@@ -408,23 +408,34 @@ impl Hasher for Mix {
     }
 }
 
-/// The keys of [`StateIndex::by_hash`] are hashes already.
+/// A hasher for integer keys (state hashes, value indices, f64 bits): Fibonacci hashing, one
+/// multiply, so the high bits the table uses depend on every key bit. SipHash would dominate
+/// the loops that intern millions of keys; the keys are not attacker-controlled.
 #[derive(Default)]
-struct Identity(u64);
+pub(crate) struct FibHasher(u64);
 
-impl Hasher for Identity {
+impl Hasher for FibHasher {
     fn finish(&self) -> u64 {
         self.0
     }
     fn write(&mut self, bytes: &[u8]) {
         for &b in bytes {
-            self.0 = (self.0 << 8) | b as u64;
+            self.write_u64(self.0 ^ b as u64);
         }
     }
     fn write_u64(&mut self, x: u64) {
-        self.0 = x;
+        self.0 = (self.0 ^ x).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+    fn write_u32(&mut self, x: u32) {
+        self.write_u64(x as u64)
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64)
     }
 }
+
+/// A `HashMap` with [`FibHasher`].
+pub(crate) type FibMap<K, V> = HashMap<K, V, BuildHasherDefault<FibHasher>>;
 
 /// The layout's initial poses as component state ids.
 fn initial_ids(mdp: &TaskMdp, raw: &RawLayout) -> Vec<(u32, BigRational)> {

@@ -28,9 +28,11 @@ use std::str::FromStr;
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
+use rayon::prelude::*;
 
 use super::{logit, RewardFn};
 use crate::error::{Error, Result};
+use crate::mdp::pairs::FibMap;
 
 /// What a table's values are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -182,61 +184,38 @@ pub fn parse_table(
     kind: TableKind,
     n_pairs: usize,
 ) -> Result<Table> {
+    // Lines are parsed in parallel chunks, then merged in file order, so the first error
+    // reported is the one a sequential reader would meet first.
+    let chunks = line_chunks(text, 64);
+    let parsed: Vec<(Vec<LineOut>, Option<Error>)> = chunks
+        .par_iter()
+        .map(|&(first_line, chunk)| parse_chunk(path, chunk, first_line, csv, kind, n_pairs))
+        .collect();
     let mut values: Vec<Option<TableValue>> = vec![None; n_pairs];
     let mut line_of: Vec<u32> = vec![0; n_pairs];
-    for (i, line) in text.lines().enumerate() {
-        let ln = i + 1;
-        let line = line.trim();
-        if line.is_empty() {
-            continue;
-        }
-        let bad = |field: &str, message: String| Error::Malformed {
-            path: path.to_path_buf(),
-            line: ln,
-            field: field.to_string(),
-            message,
-        };
-        let (id_text, value_text) = if csv {
-            match split_csv(line) {
-                Some(("id", _)) if ln == 1 => continue,
-                Some(p) => p,
-                None => {
-                    return Err(bad(
-                        "value",
-                        format!("expected `id,value`, got `{line}`; write one `id,value` a line"),
-                    ))
-                }
+    for (outs, err) in parsed {
+        for o in outs {
+            let bad = |field: &str, message: String| Error::Malformed {
+                path: path.to_path_buf(),
+                line: o.line,
+                field: field.to_string(),
+                message,
+            };
+            if values[o.id].is_some() {
+                return Err(bad(
+                    "id",
+                    format!(
+                        "id {} appears twice (first on line {}); keep one value per pair",
+                        o.id, line_of[o.id]
+                    ),
+                ));
             }
-        } else {
-            jsonl_fields(line).map_err(|(f, m)| bad(f, m))?
-        };
-        let id: usize = id_text.parse().map_err(|_| {
-            bad(
-                "id",
-                format!("`{id_text}` is not a pair id; use the integer `id` of `states --pairs`"),
-            )
-        })?;
-        if id >= n_pairs {
-            return Err(bad(
-                "id",
-                format!(
-                    "id {id} does not exist (this task has ids 0..{}); regenerate the table from `states --pairs` of the same env and variant",
-                    n_pairs.saturating_sub(1)
-                ),
-            ));
+            values[o.id] = Some(o.value.map_err(|m| bad("value", m))?);
+            line_of[o.id] = o.line as u32;
         }
-        if values[id].is_some() {
-            return Err(bad(
-                "id",
-                format!(
-                    "id {id} appears twice (first on line {}); keep one value per pair",
-                    line_of[id]
-                ),
-            ));
+        if let Some(e) = err {
+            return Err(e);
         }
-        let v = parse_value(value_text, kind).map_err(|m| bad("value", m))?;
-        values[id] = Some(v);
-        line_of[id] = ln as u32;
     }
     let missing: Vec<usize> = (0..n_pairs).filter(|&k| values[k].is_none()).collect();
     if let Some(&first) = missing.first() {
@@ -255,6 +234,100 @@ pub fn parse_table(
         values: values.into_iter().flatten().collect(),
         lines: line_of,
     })
+}
+
+/// One parsed line: its id (checked in range) and its value or what is wrong with it.
+struct LineOut {
+    line: usize,
+    id: usize,
+    value: std::result::Result<TableValue, String>,
+}
+
+/// `text` cut at line ends into about `n` pieces, each with the number of its first line.
+fn line_chunks(text: &str, n: usize) -> Vec<(usize, &str)> {
+    let target = text.len() / n + 1;
+    let mut out = Vec::new();
+    let (mut start, mut line) = (0, 1);
+    while start < text.len() {
+        let mut end = (start + target).min(text.len());
+        while end < text.len() && !text.is_char_boundary(end) {
+            end += 1;
+        }
+        end = match text[end..].find('\n') {
+            Some(k) if end < text.len() => end + k + 1,
+            _ => text.len(),
+        };
+        let piece = &text[start..end];
+        out.push((line, piece));
+        line += piece.bytes().filter(|&c| c == b'\n').count();
+        start = end;
+    }
+    out
+}
+
+/// Parses the lines of one chunk until the first error that ends reading (a line that is
+/// not a table line, a bad or unknown id); value errors are kept per line, to be reported
+/// after the duplicate check, as a sequential reader would.
+fn parse_chunk(
+    path: &Path,
+    chunk: &str,
+    first_line: usize,
+    csv: bool,
+    kind: TableKind,
+    n_pairs: usize,
+) -> (Vec<LineOut>, Option<Error>) {
+    let mut outs = Vec::new();
+    for (i, line) in chunk.lines().enumerate() {
+        let ln = first_line + i;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let bad = |field: &str, message: String| Error::Malformed {
+            path: path.to_path_buf(),
+            line: ln,
+            field: field.to_string(),
+            message,
+        };
+        let fields = if csv {
+            match split_csv(line) {
+                Some(("id", _)) if ln == 1 => continue,
+                Some(p) => Ok(p),
+                None => Err(bad(
+                    "value",
+                    format!("expected `id,value`, got `{line}`; write one `id,value` a line"),
+                )),
+            }
+        } else {
+            jsonl_fields(line).map_err(|(f, m)| bad(f, m))
+        };
+        let (id_text, value_text) = match fields {
+            Ok(f) => f,
+            Err(e) => return (outs, Some(e)),
+        };
+        let id: usize = match id_text.parse() {
+            Ok(id) => id,
+            Err(_) => {
+                let m = format!(
+                    "`{id_text}` is not a pair id; use the integer `id` of `states --pairs`"
+                );
+                return (outs, Some(bad("id", m)));
+            }
+        };
+        if id >= n_pairs {
+            let m = format!(
+                "id {id} does not exist (this task has ids 0..{}); regenerate the table from `states --pairs` of the same env and variant",
+                n_pairs.saturating_sub(1)
+            );
+            return (outs, Some(bad("id", m)));
+        }
+        outs.push(LineOut {
+            line: ln,
+            id,
+            value: parse_value(value_text, kind),
+        });
+    }
+    (outs, None)
 }
 
 /// `id` and `value` of a CSV line (quotes around either are allowed).
@@ -409,7 +482,12 @@ fn jsonl_fields(line: &str) -> std::result::Result<(&str, &str), (&'static str, 
 /// One value of a table of the given kind.
 fn parse_value(text: &str, kind: TableKind) -> std::result::Result<TableValue, String> {
     let text = text.trim();
-    let exact = parse_exact(text);
+    // Exact parsing costs a big-integer gcd: only for the kind and form that need it.
+    let exact = if kind == TableKind::Reward || text.contains('/') {
+        parse_exact(text)
+    } else {
+        None
+    };
     let non_finite = || {
         format!("`{text}` is not finite; every value must be a finite number (a decimal or a/b)")
     };
@@ -544,7 +622,7 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
         )));
     }
     // Equal doubles share one exact conversion.
-    let mut intern: HashMap<u64, u32> = HashMap::new();
+    let mut intern: FibMap<u64, u32> = FibMap::default();
     let mut values = Vec::new();
     let mut index = Vec::with_capacity(table.values.len());
     for (id, v) in table.values.iter().enumerate() {

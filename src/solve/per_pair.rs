@@ -25,7 +25,7 @@ use num_traits::Zero;
 use rayon::prelude::*;
 
 use super::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
-use crate::mdp::pairs::{LayoutStates, Pairs};
+use crate::mdp::pairs::{FibMap, LayoutStates, Pairs};
 use crate::mdp::Transition;
 use crate::rewards::table::PairRewards;
 
@@ -120,7 +120,7 @@ pub fn evaluate(
         _ => TerminalValues::zero(),
     };
     // Distinct problems: (component, reward index of every component pair).
-    let mut problem_of: HashMap<(usize, Vec<u32>), usize> = HashMap::new();
+    let mut problem_of: FibMap<(usize, Vec<u32>), usize> = FibMap::default();
     let mut problems: Vec<(usize, Vec<u32>)> = Vec::new();
     let layout_problem: Vec<usize> = pairs
         .layouts
@@ -219,7 +219,7 @@ fn solve_one(
 ) -> Result<Solved, PairSolveError> {
     let comp = &pairs.mdp.components[c];
     // Local reward indices, in order of first use.
-    let mut local: HashMap<u32, u16> = HashMap::new();
+    let mut local: FibMap<u32, u16> = FibMap::default();
     let mut reward_values = Vec::new();
     let mut reward = Vec::with_capacity(idx.len());
     for &g in idx {
