@@ -92,15 +92,18 @@ fn add_inverse(e: &mut (u64, u64), den: u64) {
     }
 }
 
+/// Initial agent poses `(pos, dir)` with their probability as `(numerator, denominator)`.
+type PoseMap = HashMap<((u8, u8), u8), (u64, u64)>;
+
 /// Pose probabilities as sorted exact rationals.
-fn sorted_poses(m: &HashMap<((u8, u8), u8), (u64, u64)>) -> Vec<((u8, u8), u8, BigRational)> {
+fn sorted_poses(m: &PoseMap) -> Vec<((u8, u8), u8, BigRational)> {
     let mut poses: Vec<_> = m
         .iter()
         .map(|(&(p, d), &(num, den))| {
             (p, d, BigRational::new(BigInt::from(num), BigInt::from(den)))
         })
         .collect();
-    poses.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    poses.sort_by_key(|p| (p.0, p.1));
     poses
 }
 
@@ -130,9 +133,9 @@ fn layout_classes(spec: EnvSpec, raw: bool) -> (Vec<LayoutClass>, usize, Vec<Raw
     let mut classes: Vec<LayoutClass> = Vec::new();
     let mut raw_layouts: Vec<std::collections::HashSet<u64>> = Vec::new();
     // Per class: pose -> probability as (numerator, denominator).
-    let mut pose_p: Vec<HashMap<((u8, u8), u8), (u64, u64)>> = Vec::new();
+    let mut pose_p: Vec<PoseMap> = Vec::new();
     let mut raw_index: RawIndex = HashMap::new();
-    let mut raw_poses: Vec<(usize, [u8; 6], u8, HashMap<((u8, u8), u8), (u64, u64)>)> = Vec::new();
+    let mut raw_poses: Vec<(usize, [u8; 6], u8, PoseMap)> = Vec::new();
     let mut n = 0usize;
     support::for_each_initial_state(spec, |init| {
         n += 1;

@@ -375,10 +375,13 @@ impl StateIndex {
     }
 
     fn insert(&mut self, s: &EnvState, h: u64, g: u32) {
-        if self.by_hash.contains_key(&h) {
-            self.collided.insert(s.clone(), g);
-        } else {
-            self.by_hash.insert(h, g);
+        match self.by_hash.entry(h) {
+            std::collections::hash_map::Entry::Occupied(_) => {
+                self.collided.insert(s.clone(), g);
+            }
+            std::collections::hash_map::Entry::Vacant(v) => {
+                v.insert(g);
+            }
         }
     }
 }
