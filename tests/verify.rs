@@ -122,7 +122,8 @@ fn gamma_decimal_is_read_exactly() {
     assert_eq!(rewardbias::rational::parse("99/100"), Some(q(99, 100)));
     assert_eq!(rewardbias::rational::parse(".5"), Some(q(1, 2)));
     assert_eq!(rewardbias::rational::parse("NaN"), None);
-    assert_eq!(rewardbias::rational::parse("1e-3"), None);
+    assert_eq!(rewardbias::rational::parse("1e-3"), Some(q(1, 1000)));
+    assert_eq!(rewardbias::rational::parse("1e99999"), None);
 }
 
 fn opts(env: EnvKind) -> Options {

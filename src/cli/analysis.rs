@@ -52,9 +52,29 @@ pub(super) struct VerifyArgs {
     /// DAC's absorbing-state reward per step (default: the expert reward R).
     #[arg(long, allow_hyphen_values = true)]
     dac_absorbing: Option<String>,
+    /// Which pairs the oracle discriminator scores as expert: `action` (the expert's action in
+    /// every state, the paper's oracle) or `occupancy` (only the pairs the expert visits from
+    /// the initial states; everything else gets the non-expert value).
+    #[arg(long, value_enum, default_value = "action")]
+    discriminator: DiscriminatorArg,
+    /// Solve under your own per-pair table instead of an oracle: JSONL {"id","value"} or CSV
+    /// id,value (.csv), ids of `states --pairs` for the same --env and --variant.
+    #[arg(long)]
+    reward_table: Option<PathBuf>,
+    /// What the table's values are: d (the discriminator's probability), logit, or reward.
+    #[arg(long)]
+    table_kind: Option<String>,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     format: VerifyFormat,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum DiscriminatorArg {
+    /// The expert's action in every state.
+    Action,
+    /// Only the state-action pairs the expert's trajectories visit.
+    Occupancy,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -118,6 +138,8 @@ pub struct VerifyFlags {
     pub eps: Option<String>,
     /// `--dac-absorbing`.
     pub dac_absorbing: Option<String>,
+    /// `--discriminator`.
+    pub discriminator: String,
 }
 
 impl Default for VerifyFlags {
@@ -134,6 +156,7 @@ impl Default for VerifyFlags {
             reward_scale: "1".into(),
             eps: None,
             dac_absorbing: None,
+            discriminator: "action".into(),
         }
     }
 }
@@ -175,6 +198,17 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<verify::Options> {
         reward_scale: f.reward_scale.clone(),
         eps: f.eps.clone(),
         dac_absorbing: f.dac_absorbing.clone(),
+        discriminator: match f.discriminator.as_str() {
+            "action" => DiscriminatorArg::Action,
+            "occupancy" => DiscriminatorArg::Occupancy,
+            x => {
+                return Err(Error::Usage(format!(
+                    "unknown discriminator '{x}': use action or occupancy"
+                )))
+            }
+        },
+        reward_table: None,
+        table_kind: None,
         format: VerifyFormat::Json,
     })
 }
@@ -226,8 +260,56 @@ fn verify_options(a: &VerifyArgs) -> Result<verify::Options> {
             "use a rational, e.g. 1 or -1/2",
         )?);
     }
-    o.check_rewards(&a.reward)?;
+    o.discriminator = match a.discriminator {
+        DiscriminatorArg::Action => verify::Discriminator::Action,
+        DiscriminatorArg::Occupancy => verify::Discriminator::Occupancy,
+    };
+    match (&a.reward_table, &a.table_kind) {
+        (None, None) => o.check_rewards(&a.reward)?,
+        (None, Some(_)) => {
+            return Err(Error::Usage(
+                "--table-kind needs --reward-table FILE (the table it describes)".into(),
+            ))
+        }
+        (Some(p), None) => {
+            return Err(Error::Usage(format!(
+                "--reward-table {}: add --table-kind d, logit or reward (what the values are)",
+                p.display()
+            )))
+        }
+        (Some(p), Some(k)) => {
+            let kind = k
+                .parse::<crate::rewards::table::TableKind>()
+                .map_err(|e| Error::Usage(format!("--table-kind: {e}")))?;
+            table_conflicts(a, &o)
+                .map_err(|why| Error::Usage(format!("--reward-table {}: {why}", p.display())))?;
+            if kind == crate::rewards::table::TableKind::Reward && a.reward.is_empty() {
+                return Err(Error::Usage(format!(
+                    "--reward-table {} --table-kind reward: add --reward ROW (the row it is reported as; for dac it also adds the absorbing reward)",
+                    p.display()
+                )));
+            }
+            o.table = Some(verify::TableSource {
+                path: p.clone(),
+                kind,
+            });
+        }
+    }
     Ok(o)
+}
+
+/// What a user's table cannot be combined with, as the fix to make.
+fn table_conflicts(a: &VerifyArgs, o: &verify::Options) -> std::result::Result<(), String> {
+    if a.env.len() != 1 {
+        return Err("a table's ids belong to one task: give exactly one --env".into());
+    }
+    if o.horizon != verify::Horizon::Infinite || o.thresholds {
+        return Err("only the infinite horizon at fixed gammas is solved under a table: drop --horizon and --thresholds".into());
+    }
+    if o.eps.is_some() || o.discriminator != verify::Discriminator::Action {
+        return Err("the table replaces the oracle: drop --eps and --discriminator".into());
+    }
+    Ok(())
 }
 
 pub(super) fn verify(a: VerifyArgs) -> Result<()> {

@@ -54,8 +54,10 @@ pub(super) fn conform(a: ConformArgs) -> Result<()> {
 enum StatesFormat {
     /// One JSON object a line.
     Jsonl,
-    /// CSV with a header; the grid is a JSON string.
+    /// CSV with a header; the grid is a JSON string (initial states only).
     Csv,
+    /// numpy's .npz arrays (with --pairs; needs -o).
+    Npz,
 }
 
 #[derive(clap::Args, Debug)]
@@ -63,19 +65,30 @@ pub(super) struct StatesArgs {
     /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
     #[arg(long, value_parser = parse_env)]
     env: EnvKind,
-    /// Rules to follow (reference by default here, to compare with the Python package).
-    #[arg(long, value_enum, default_value = "reference")]
-    variant: VariantArg,
+    /// Rules to follow: reference by default for the initial states (to compare with the
+    /// Python package), paper with --pairs (as `verify`, whose --reward-table reads the ids).
+    #[arg(long, value_enum)]
+    variant: Option<VariantArg>,
     /// Output format.
     #[arg(long, value_enum, default_value = "jsonl")]
     format: StatesFormat,
-    /// Print only the number of initial states.
+    /// Print only the number of initial states (with --pairs: of pairs).
     #[arg(long)]
     count: bool,
+    /// Every reachable state-action pair instead of the initial states (docs/pairs.md).
+    #[arg(long)]
+    pairs: bool,
+    /// Write to this file (atomically) instead of standard output.
+    #[arg(short, long)]
+    output: Option<std::path::PathBuf>,
 }
 
 pub(super) fn states(a: StatesArgs) -> Result<()> {
-    let spec = EnvSpec::new(a.env, a.variant.into());
+    if a.pairs {
+        return pairs(a);
+    }
+    let variant = a.variant.unwrap_or(VariantArg::Reference);
+    let spec = EnvSpec::new(a.env, variant.into());
     if a.count {
         println!("{}", support::count(spec));
         return Ok(());
@@ -83,12 +96,62 @@ pub(super) fn states(a: StatesArgs) -> Result<()> {
     let format = match a.format {
         StatesFormat::Jsonl => support::ListFormat::Jsonl,
         StatesFormat::Csv => support::ListFormat::Csv,
+        StatesFormat::Npz => {
+            return Err(Error::Usage(
+                "--format npz is for --pairs; list initial states as jsonl or csv".into(),
+            ))
+        }
     };
+    if let Some(p) = &a.output {
+        let mut buf = Vec::new();
+        support::write_initial_states(spec, format, &mut buf).map_err(|e| Error::io(p, e))?;
+        return crate::atomic::write(p, &buf);
+    }
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     support::write_initial_states(spec, format, &mut out)
         .and_then(|()| out.flush())
         .or_else(ignore_broken_pipe)
+}
+
+/// `states --pairs`: every reachable state-action pair of the task, in id order.
+fn pairs(a: StatesArgs) -> Result<()> {
+    let variant = a.variant.unwrap_or(VariantArg::Paper);
+    let pairs = crate::mdp::pairs::Pairs::build(EnvSpec::new(a.env, variant.into()));
+    if a.count {
+        println!("{}", pairs.n_pairs());
+        return Ok(());
+    }
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let name = a
+        .output
+        .as_deref()
+        .map_or("<stdout>".into(), |p| p.display().to_string());
+    match a.format {
+        StatesFormat::Jsonl => pairs.write_jsonl(&mut buf),
+        StatesFormat::Npz if a.output.is_some() => pairs.write_npz(&mut buf),
+        StatesFormat::Npz => {
+            return Err(Error::Usage(
+                "--format npz writes a binary archive: add -o FILE.npz".into(),
+            ))
+        }
+        StatesFormat::Csv => {
+            return Err(Error::Usage(
+                "--pairs writes jsonl or npz: use --format jsonl or --format npz -o FILE.npz"
+                    .into(),
+            ))
+        }
+    }
+    .map_err(|e| Error::io(&name, e))?;
+    match &a.output {
+        Some(p) => crate::atomic::write(p, buf.get_ref()),
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(buf.get_ref())
+                .and_then(|()| out.flush())
+                .or_else(ignore_broken_pipe)
+        }
+    }
 }
 
 #[derive(clap::Args, Debug)]

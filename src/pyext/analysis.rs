@@ -35,6 +35,7 @@ pub fn verify_json(
         reward_scale,
         eps,
         dac_absorbing,
+        discriminator: "action".into(),
     };
     let opts = verify_options_from_flags(&flags).map_err(super::to_py)?;
     let report = py

@@ -58,6 +58,14 @@ pub struct PairWitness {
     pub cycle_start: Option<usize>,
     /// `loop`, `failure` (or `success`, never reported here).
     pub end: &'static str,
+    /// The merged component the layout belongs to.
+    pub component: usize,
+    /// The witness's discounted return under the rewards, exactly.
+    pub witness_return: BigRational,
+    /// The expert's actions (lowest-index shortest-path action) from the same state.
+    pub expert_actions: Vec<u8>,
+    /// The expert's discounted return under the rewards, exactly.
+    pub expert_return: BigRational,
 }
 
 /// The optimum under per-pair rewards, at one discount factor, infinite horizon.
@@ -73,6 +81,8 @@ pub struct PairEvaluation {
     pub witness: Option<PairWitness>,
     /// How many distinct (component, rewards) problems were solved.
     pub solves: usize,
+    /// The optimal value of the start, weighted by the initial distribution, exactly.
+    pub value: BigRational,
 }
 
 /// Why [`evaluate`] could not run.
@@ -138,54 +148,117 @@ pub fn evaluate(
         .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
         .collect();
     let solved: Vec<Solved> = solved.into_iter().collect::<Result<_, _>>()?;
-    let mut acc = [(); 6].map(|_| ExactSum::default());
+    let mut tally = Tally::default();
     let mut witness = None;
     for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
-        let sol = &solved[p];
+        let solved = &solved[p];
         for (l, prob) in &lay.initial {
             let l = *l as usize;
-            if sol.out.success_min[l] {
-                acc[0].add(prob);
-            }
-            if sol.out.success_max[l] {
-                acc[1].add(prob);
-            }
-            let k = match sol.out.canonical[l] {
-                Outcome::Terminal(TerminalKind::Success) => 2,
-                Outcome::Terminal(TerminalKind::Failure) => 3,
-                Outcome::Loop { .. } => 4,
-                Outcome::Terminal(TerminalKind::Timeout) => 5,
-            };
-            acc[k].add(prob);
-            if witness.is_none() && k != 2 {
-                let t = outcomes::trajectory(&sol.det, l, &sol.policy);
+            let fails = tally.add(&solved.out, &solved.sol, l, prob);
+            if witness.is_none() && fails {
+                let det = &solved.det;
+                let t = outcomes::trajectory(det, l, &solved.sol.policy);
+                let e = outcomes::trajectory(det, l, &first_expert_policy(det));
                 witness = Some(PairWitness {
                     state: lay.global[l],
                     probability: prob.clone(),
                     states: t.states.iter().map(|&x| lay.global[x as usize]).collect(),
+                    witness_return: outcomes::trajectory_return(det, gamma, &terminal, &t),
+                    expert_return: outcomes::trajectory_return(det, gamma, &terminal, &e),
+                    expert_actions: e.actions,
                     actions: t.actions,
                     cycle_start: t.cycle_start,
                     end: match t.end {
                         outcomes::End::Loop => "loop",
                         outcomes::End::Terminal(k) => k.name(),
                     },
+                    component: lay.component,
                 });
             }
         }
     }
-    let [smin, smax, success, failure, looping, timeout] = acc.map(ExactSum::total);
+    let (mix, success_min, success_max, value) = tally.finish();
     Ok(PairEvaluation {
-        success_min: smin,
-        success_max: smax,
-        mix: OutcomeMix {
-            success,
-            failure,
-            looping,
-            timeout,
-        },
+        success_min,
+        success_max,
+        mix,
         witness,
         solves: problems.len(),
+        value,
     })
+}
+
+/// The expert's policy as one action per state: the lowest-index shortest-path action (0
+/// where the state has none).
+pub fn first_expert_policy(d: &DetMdp) -> Vec<u8> {
+    d.expert
+        .iter()
+        .map(|&m| if m == 0 { 0 } else { m.trailing_zeros() as u8 })
+        .collect()
+}
+
+/// What a row reports, summed over initial states: the success of the worst and the best
+/// optimal policy, the canonical policy's outcome mix and the optimal value, each weighted by
+/// the state's exact initial probability. Shared by `verify`'s oracle rows and [`evaluate`].
+#[derive(Default)]
+pub struct Tally {
+    sums: [ExactSum; 7],
+}
+
+impl Tally {
+    /// Adds initial state `s` of probability `p`; returns whether its canonical optimal policy
+    /// does not succeed (a witness candidate).
+    pub fn add(
+        &mut self,
+        out: &outcomes::Outcomes,
+        sol: &super::Solution,
+        s: usize,
+        p: &BigRational,
+    ) -> bool {
+        if out.success_min[s] {
+            self.sums[0].add(p);
+        }
+        if out.success_max[s] {
+            self.sums[1].add(p);
+        }
+        let k = match out.canonical[s] {
+            Outcome::Terminal(TerminalKind::Success) => 2,
+            Outcome::Terminal(TerminalKind::Failure) => 3,
+            Outcome::Loop { .. } => 4,
+            Outcome::Terminal(TerminalKind::Timeout) => 5,
+        };
+        self.sums[k].add(p);
+        if let Some(v) = sol.value(s) {
+            self.sums[6].add(&(p * v));
+        }
+        k != 2
+    }
+
+    /// Merges another tally (of other initial states) into this one.
+    pub fn merge(&mut self, other: Tally) {
+        for (a, b) in self.sums.iter_mut().zip(other.sums) {
+            for (d, n) in b.by_denom {
+                *a.by_denom.entry(d).or_default() += n;
+            }
+        }
+    }
+
+    /// `(mix, success_min, success_max, value)`.
+    pub fn finish(self) -> (OutcomeMix, BigRational, BigRational, BigRational) {
+        let [smin, smax, success, failure, looping, timeout, value] =
+            self.sums.map(ExactSum::total);
+        (
+            OutcomeMix {
+                success,
+                failure,
+                looping,
+                timeout,
+            },
+            smin,
+            smax,
+            value,
+        )
+    }
 }
 
 /// The reward index of every pair of the layout's component, as the layout sees it.
@@ -205,7 +278,7 @@ fn layout_rewards(lay: &LayoutStates, rewards: &PairRewards) -> Vec<u32> {
 
 struct Solved {
     det: DetMdp,
-    policy: Vec<u8>,
+    sol: super::Solution,
     out: outcomes::Outcomes,
 }
 
@@ -260,11 +333,7 @@ fn solve_one(
     };
     let sol = super::solve(&det, gamma, terminal, Method::ExactPolicyCertificate)?;
     let out = outcomes::analyse(&det, &sol);
-    Ok(Solved {
-        det,
-        policy: sol.policy,
-        out,
-    })
+    Ok(Solved { det, sol, out })
 }
 
 /// An exact sum of many probabilities, added without a gcd each time: numerators are summed

@@ -11,22 +11,11 @@ use crate::envs::{Action, EnvSpec};
 use crate::error::{Error, Result};
 use crate::rational::{format, to_f64, Gamma};
 use crate::rewards::RewardPair;
-use crate::solve::{
-    self, outcomes, DetMdp, Guarantee, Method, Outcome, TerminalKind, TerminalValues,
-};
+use crate::solve::per_pair::{first_expert_policy, Tally};
+use crate::solve::{self, outcomes, DetMdp, Guarantee, Method, TerminalKind, TerminalValues};
 
-/// One outcome mix, as exact probabilities.
-#[derive(Clone, Debug, PartialEq, Eq, Default)]
-pub struct Mix {
-    /// Episodes that end with the env's reward.
-    pub success: BigRational,
-    /// Episodes that end without it (lava, wrong door, blue first).
-    pub failure: BigRational,
-    /// Episodes that never end.
-    pub looping: BigRational,
-    /// Episodes cut by the step limit (finite horizons only).
-    pub timeout: BigRational,
-}
+/// One outcome mix, as exact probabilities (the solver's type: one owner).
+pub use crate::solve::per_pair::OutcomeMix as Mix;
 
 /// A trajectory that shows what goes wrong, with both returns.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -86,7 +75,7 @@ pub struct Evaluation {
     pub value: BigRational,
 }
 
-fn action_names(actions: &[u8]) -> Vec<String> {
+pub(crate) fn action_names(actions: &[u8]) -> Vec<String> {
     actions
         .iter()
         .map(|&a| Action::ALL[a as usize].name().to_string())
@@ -139,7 +128,7 @@ pub(crate) fn evaluate_with(
         TerminalValues::absorbing(gamma, absorbing)
     };
     let values = vec![pair.other.clone(), pair.expert.clone()];
-    let per: Vec<Result<(Mix, BigRational, BigRational, BigRational, Option<Witness>)>> = prep
+    let per: Vec<Result<(Tally, Option<Witness>)>> = prep
         .dets
         .par_iter()
         .enumerate()
@@ -149,29 +138,11 @@ pub(crate) fn evaluate_with(
             let sol = solve::solve(&d, gamma, &terminal, method)
                 .map_err(|e| Error::Other(format!("solver: {e}")))?;
             let out = outcomes::analyse(&d, &sol);
-            let comp = &prep.mdp.components[ci];
-            let mut mix = Mix::default();
-            let (mut smin, mut smax) = (BigRational::zero(), BigRational::zero());
-            let mut value = BigRational::zero();
+            let mut tally = Tally::default();
             let mut witness = None;
-            for (s, p) in &comp.initial {
+            for (s, p) in &prep.mdp.components[ci].initial {
                 let s = *s as usize;
-                if let Some(v) = sol.value(s) {
-                    value += p * v;
-                }
-                if out.success_min[s] {
-                    smin += p;
-                }
-                if out.success_max[s] {
-                    smax += p;
-                }
-                match out.canonical[s] {
-                    Outcome::Terminal(TerminalKind::Success) => mix.success += p,
-                    Outcome::Terminal(TerminalKind::Failure) => mix.failure += p,
-                    Outcome::Terminal(TerminalKind::Timeout) => mix.timeout += p,
-                    Outcome::Loop { .. } => mix.looping += p,
-                }
-                let fails = !matches!(out.canonical[s], Outcome::Terminal(TerminalKind::Success));
+                let fails = tally.add(&out, &sol, s, p);
                 if want_witness && witness.is_none() && fails {
                     witness = Some(make_witness(
                         prep,
@@ -186,30 +157,27 @@ pub(crate) fn evaluate_with(
                     ));
                 }
             }
-            Ok((mix, smin, smax, value, witness))
+            Ok((tally, witness))
         })
         .collect();
-    let mut ev = Evaluation {
-        success_min: BigRational::zero(),
-        success_max: BigRational::zero(),
-        mix: Mix::default(),
-        guarantee,
-        witness: None,
-        value: BigRational::zero(),
-    };
+    let mut total = Tally::default();
+    let mut witness = None;
     for r in per {
-        let (mix, smin, smax, value, w) = r?;
-        ev.value += value;
-        ev.success_min += smin;
-        ev.success_max += smax;
-        ev.mix.success += mix.success;
-        ev.mix.failure += mix.failure;
-        ev.mix.looping += mix.looping;
-        ev.mix.timeout += mix.timeout;
-        if ev.witness.is_none() {
-            ev.witness = w;
+        let (t, w) = r?;
+        total.merge(t);
+        if witness.is_none() {
+            witness = w;
         }
     }
+    let (mix, success_min, success_max, value) = total.finish();
+    let ev = Evaluation {
+        success_min,
+        success_max,
+        mix,
+        guarantee,
+        witness,
+        value,
+    };
     Ok(ev)
 }
 
@@ -227,12 +195,7 @@ fn make_witness(
 ) -> Witness {
     let comp = &prep.mdp.components[ci];
     let t = outcomes::trajectory(d, s, policy);
-    let expert_policy: Vec<u8> = d
-        .expert
-        .iter()
-        .map(|&m| if m == 0 { 0 } else { m.trailing_zeros() as u8 })
-        .collect();
-    let e = outcomes::trajectory(d, s, &expert_policy);
+    let e = outcomes::trajectory(d, s, &first_expert_policy(d));
     let wr = outcomes::trajectory_return(d, gamma, terminal, &t);
     let er = outcomes::trajectory_return(d, gamma, terminal, &e);
     let exact = guarantee == Guarantee::Exact;

@@ -20,6 +20,7 @@ mod options;
 pub mod output;
 mod prepare;
 mod scans;
+mod table;
 
 use rayon::prelude::*;
 
@@ -29,8 +30,8 @@ use crate::rewards::RewardFn;
 use num_rational::BigRational;
 
 pub use evaluate::{evaluate_infinite, state_json, Evaluation, Mix, Witness};
-pub use options::{ExpertMode, Horizon, Options};
-pub use prepare::{absorbing_reward, prepare, row_rewards, Prepared};
+pub use options::{Discriminator, ExpertMode, Horizon, Options, TableSource};
+pub use prepare::{absorbing_reward, oracle_det, prepare, prepare_with, row_rewards, Prepared};
 pub use scans::{dac_scan, verdict_thresholds, DacInterval, DacScan, Threshold};
 
 /// One output row: a task and a reward function.
@@ -52,6 +53,9 @@ pub struct Row {
     pub thresholds: Vec<Threshold>,
     /// DAC only: success as a function of the absorbing reward.
     pub dac: Option<DacScan>,
+    /// The guarantee's name where it is not the solver's (a user's table: `exact` or
+    /// `exact-for-doubles`).
+    pub guarantee_tag: Option<&'static str>,
 }
 
 /// The whole report of one verify run.
@@ -69,6 +73,21 @@ pub struct Report {
 /// [`Error::Usage`] for a reward without a finite oracle (FAIRL without `--eps`) or an
 /// invalid eps.
 pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
+    if let Some(src) = &opts.table {
+        let mut rows = Vec::new();
+        for &env in &opts.envs {
+            progress(&format!(
+                "{}: solving under {}",
+                env.gym_id(),
+                src.path.display()
+            ));
+            rows.extend(table::rows(opts, env, src)?);
+        }
+        return Ok(Report {
+            opts: opts.clone(),
+            rows,
+        });
+    }
     // Rows are independent: every (task, reward) pair is one job, run in parallel and
     // collected in input order, so the report does not depend on the thread count.
     let preps: Vec<Prepared> = opts
@@ -76,7 +95,11 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
         .par_iter()
         .map(|&env| {
             progress(&format!("{}: enumerating", env.gym_id()));
-            prepare(EnvSpec::new(env, opts.variant), opts.expert)
+            prepare_with(
+                EnvSpec::new(env, opts.variant),
+                opts.expert,
+                opts.discriminator,
+            )
         })
         .collect();
     let jobs: Vec<(usize, RewardFn)> = (0..opts.envs.len())
@@ -119,6 +142,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 absorbing: (reward == RewardFn::Dac).then_some(absorbing),
                 thresholds,
                 dac,
+                guarantee_tag: None,
             })
         })
         .collect();

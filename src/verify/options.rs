@@ -63,6 +63,36 @@ impl ExpertMode {
     }
 }
 
+/// Which state-action pairs the oracle discriminator scores as expert.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Discriminator {
+    /// The expert's actions in every state (the paper's oracle): `D` depends on the action.
+    Action,
+    /// Only the pairs the expert's trajectories visit from the exact initial distribution:
+    /// GAIL's optimal discriminator against a learner that leaves the expert's support
+    /// (an expert action in a state the expert never visits gets the non-expert value).
+    Occupancy,
+}
+
+impl Discriminator {
+    /// `action` or `occupancy`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Discriminator::Action => "action",
+            Discriminator::Occupancy => "occupancy",
+        }
+    }
+}
+
+/// A user's per-pair table (`verify --reward-table`), read instead of the oracle.
+#[derive(Clone, Debug)]
+pub struct TableSource {
+    /// The file (JSONL or CSV, ids of `states --pairs`).
+    pub path: std::path::PathBuf,
+    /// What its values are.
+    pub kind: crate::rewards::table::TableKind,
+}
+
 /// Validated options of one verify run.
 #[derive(Clone, Debug)]
 pub struct Options {
@@ -87,6 +117,10 @@ pub struct Options {
     pub dac_absorbing: Option<BigRational>,
     /// Also search the discount factors where the verdict changes.
     pub thresholds: bool,
+    /// The oracle's support.
+    pub discriminator: Discriminator,
+    /// Solve under a user's table instead of an oracle.
+    pub table: Option<TableSource>,
 }
 
 impl Options {
@@ -104,6 +138,8 @@ impl Options {
             eps: None,
             dac_absorbing: None,
             thresholds: false,
+            discriminator: Discriminator::Action,
+            table: None,
         }
     }
 }

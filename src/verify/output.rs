@@ -55,6 +55,11 @@ struct ReportJson<'a> {
     expert: &'static str,
     reward_scale: String,
     eps: Option<String>,
+    /// `action`, `occupancy`, or `table` (a user's `--reward-table`).
+    discriminator: &'static str,
+    /// The table's file and kind, with `--reward-table`.
+    reward_table: Option<String>,
+    table_kind: Option<&'static str>,
     rows: Vec<RowJson<'a>>,
 }
 
@@ -63,6 +68,12 @@ fn guarantee_name(g: Guarantee) -> &'static str {
         Guarantee::Exact => "exact",
         _ => "float",
     }
+}
+
+/// The row's guarantee: its own tag (a user's table) or the solver's.
+fn row_guarantee(r: &Row) -> &'static str {
+    r.guarantee_tag
+        .unwrap_or_else(|| guarantee_name(r.eval.guarantee))
 }
 
 /// Exact success when every optimal policy agrees and the numbers are exact.
@@ -90,7 +101,7 @@ fn row_json(r: &Row) -> RowJson<'_> {
             looping: to_f64(&m.looping),
             timeout: to_f64(&m.timeout),
         },
-        guarantee: guarantee_name(r.eval.guarantee),
+        guarantee: row_guarantee(r),
         witness: r.eval.witness.as_ref(),
         thresholds: &r.thresholds,
         label: r.reward.label(),
@@ -113,6 +124,12 @@ pub fn json(rep: &Report) -> String {
         expert: o.expert.name(),
         reward_scale: format(&o.scale),
         eps: o.eps.as_ref().map(format),
+        discriminator: match o.table {
+            Some(_) => "table",
+            None => o.discriminator.name(),
+        },
+        reward_table: o.table.as_ref().map(|t| t.path.display().to_string()),
+        table_kind: o.table.as_ref().map(|t| t.kind.name()),
         rows: rep.rows.iter().map(row_json).collect(),
     };
     serde_json::to_string_pretty(&j).expect("the report serialises")
@@ -347,7 +364,7 @@ pub fn table(rep: &Report) -> String {
             success,
             verdict_text,
             gstar.join(" "),
-            guarantee_name(r.eval.guarantee).to_string(),
+            row_guarantee(r).to_string(),
         ]);
     }
     let widths: Vec<usize> = (0..6)

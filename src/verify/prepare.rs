@@ -5,7 +5,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
-use super::options::{ExpertMode, Options};
+use super::options::{Discriminator, ExpertMode, Options};
 use crate::envs::EnvSpec;
 use crate::error::{Error, Result};
 use crate::mdp::{builder, Component, TaskMdp, Transition};
@@ -21,18 +21,49 @@ pub struct Prepared {
     pub dets: Vec<DetMdp>,
 }
 
-/// Enumerates `spec` and marks the expert actions.
+/// Enumerates `spec` and marks the expert actions (the action oracle).
 pub fn prepare(spec: EnvSpec, expert: ExpertMode) -> Prepared {
+    prepare_with(spec, expert, Discriminator::Action)
+}
+
+/// [`prepare`] for either oracle: with [`Discriminator::Occupancy`] only the expert pairs of
+/// states the expert visits from the initial states are paid the expert value.
+pub fn prepare_with(spec: EnvSpec, expert: ExpertMode, disc: Discriminator) -> Prepared {
     let mdp = builder::build(spec);
     let dets = mdp
         .components
         .par_iter()
-        .map(|c| det_of(c, expert))
+        .map(|c| oracle_det(c, expert, disc))
         .collect();
     Prepared { mdp, dets }
 }
 
-fn det_of(c: &Component, mode: ExpertMode) -> DetMdp {
+/// The states the expert's trajectories visit from the component's initial states: a
+/// breadth-first search along the actions of `expert`'s masks. O(|S| · |A|).
+fn expert_visited(c: &Component, expert: &[u8]) -> Vec<bool> {
+    let mut seen = vec![false; c.len()];
+    let mut queue: std::collections::VecDeque<u32> = c.initial.iter().map(|&(s, _)| s).collect();
+    for &s in &queue {
+        seen[s as usize] = true;
+    }
+    while let Some(s) = queue.pop_front() {
+        for a in 0..7 {
+            if expert[s as usize] >> a & 1 == 1 {
+                if let Transition::State(j) = c.next[s as usize * 7 + a] {
+                    if !seen[j as usize] {
+                        seen[j as usize] = true;
+                        queue.push_back(j);
+                    }
+                }
+            }
+        }
+    }
+    seen
+}
+
+/// One component as a solver input for an oracle: reward index 1 on the pairs the oracle
+/// scores as expert (under `disc`), 0 elsewhere; `reward_values` is left for the row to fill.
+pub fn oracle_det(c: &Component, mode: ExpertMode, disc: Discriminator) -> DetMdp {
     let expert: Vec<u8> = c
         .shortest
         .iter()
@@ -51,8 +82,12 @@ fn det_of(c: &Component, mode: ExpertMode) -> DetMdp {
             Transition::Failure => Next::Terminal(TerminalKind::Failure),
         })
         .collect();
+    let paid = match disc {
+        Discriminator::Action => vec![true; c.len()],
+        Discriminator::Occupancy => expert_visited(c, &expert),
+    };
     let reward = (0..c.len() * 7)
-        .map(|k| (expert[k / 7] >> (k % 7) & 1) as u16)
+        .map(|k| (paid[k / 7] && expert[k / 7] >> (k % 7) & 1 == 1) as u16)
         .collect();
     DetMdp {
         n_states: c.len(),
