@@ -84,7 +84,7 @@ fn main() {
             "  table (distinct logits, neutral): read {t_read:.3} s, to rationals {t_conv:.3} s, certified solve {t_solve:.3} s ({} solves); read+convert+solve {:.3} s; success_min {:.4}",
             ev.solves,
             t_read + t_conv + t_solve,
-            rewardbias::verify::to_f64(&ev.success_min)
+            rewardbias::rational::to_f64(&ev.success_min)
         );
 
         // A learner-like stochastic policy: softmax of random logits per state.

@@ -1,8 +1,8 @@
 """Bring your own discriminator: score every state-action pair of a task and write a table.
 
-Draft for the wiring phase (the CLI commands below are not wired yet):
+Run:
 
-    rewardbias states --env doorkey --variant paper --pairs pairs.npz
+    rewardbias states --env doorkey --pairs --format npz -o pairs.npz
     python3 examples/byo_discriminator.py pairs.npz table.jsonl
     rewardbias verify --env doorkey --reward-table table.jsonl --table-kind logit --reward neutral
 
