@@ -180,7 +180,13 @@ fn classes_inner(
     let mut n = 0usize;
     support::for_each_initial_state(spec, |init| {
         n += 1;
-        let print = fingerprint(&init.state);
+        // With raw recording the raw layouts are counted exactly below; the fingerprint (a
+        // tenth of GoToDoor's enumeration) is only needed without it.
+        let print = if record_raw {
+            0
+        } else {
+            fingerprint(&init.state)
+        };
         let real_target = init.state.target_color;
         let mut key = init.state;
         let map = if merge_colours {
@@ -230,8 +236,16 @@ fn classes_inner(
             );
         }
     });
+    let mut raw_count = vec![0usize; classes.len()];
+    for r in &raw_poses {
+        raw_count[r.0] += 1;
+    }
     for (c, class) in classes.iter_mut().enumerate() {
-        class.merged = raw_layouts[c].len();
+        class.merged = if record_raw {
+            raw_count[c]
+        } else {
+            raw_layouts[c].len()
+        };
         class.poses = sorted_poses(&pose_p[c]);
     }
     let raws = raw_poses

@@ -148,13 +148,19 @@ pub fn evaluate(
         .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
         .collect();
     let solved: Vec<Solved> = solved.into_iter().collect::<Result<_, _>>()?;
-    let mut tally = Tally::default();
+    // Colour-equivalent layouts start in the same component states of one problem: sum their
+    // probabilities first, so each (problem, state) is tallied (and its exact value read) once.
+    let mut start_p: std::collections::BTreeMap<(usize, u32), ExactSum> = Default::default();
     let mut witness = None;
     for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
         let solved = &solved[p];
         for (l, prob) in &lay.initial {
+            start_p.entry((p, *l)).or_default().add(prob);
             let l = *l as usize;
-            let fails = tally.add(&solved.out, &solved.sol, l, prob);
+            let fails = !matches!(
+                solved.out.canonical[l],
+                Outcome::Terminal(TerminalKind::Success)
+            );
             if witness.is_none() && fails {
                 let det = &solved.det;
                 let t = outcomes::trajectory(det, l, &solved.sol.policy);
@@ -176,6 +182,10 @@ pub fn evaluate(
                 });
             }
         }
+    }
+    let mut tally = Tally::default();
+    for ((p, l), prob) in start_p {
+        tally.add(&solved[p].out, &solved[p].sol, l as usize, &prob.total());
     }
     let (mix, success_min, success_max, value) = tally.finish();
     Ok(PairEvaluation {
