@@ -113,7 +113,7 @@ fn sorted_poses(m: &PoseMap) -> Vec<(Pose, BigRational)> {
         .iter()
         .map(|(&pose, &(num, den))| (pose, BigRational::new(BigInt::from(num), BigInt::from(den))))
         .collect();
-    poses.sort_by(|a, b| a.0.cmp(&b.0));
+    poses.sort_by_key(|a| a.0);
     poses
 }
 
