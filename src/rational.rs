@@ -16,38 +16,78 @@ pub fn q(n: i64, d: i64) -> BigRational {
     BigRational::new(n.into(), d.into())
 }
 
-/// Parses a rational: a decimal (`0.99`, `-1.5`, `.5`; exact) or `a/b`. No exponents, no
-/// `NaN`/`inf`; `None` for anything else.
+/// Parses a rational exactly: a decimal with an optional exponent (`0.99`, `-1.5`, `.5`,
+/// `-2.5e-3`, `1E+2`; `0.99` is 99/100, no binary rounding) or `a/b`. No `NaN`/`inf`, no
+/// exponent beyond ±4000 (far past any double; refused rather than building a huge integer);
+/// `None` for anything else.
 pub fn parse(s: &str) -> Option<BigRational> {
     let s = s.trim();
     if let Some((a, b)) = s.split_once('/') {
         let a: BigInt = a.trim().parse().ok()?;
         let b: BigInt = b.trim().parse().ok()?;
-        if b.is_zero() {
-            return None;
-        }
-        return Some(BigRational::new(a, b));
+        return (!b.is_zero()).then(|| BigRational::new(a, b));
     }
     let (neg, body) = match s.strip_prefix('-') {
         Some(r) => (true, r),
         None => (false, s.strip_prefix('+').unwrap_or(s)),
     };
-    let (int, frac) = body.split_once('.').unwrap_or((body, ""));
+    let (mantissa, exp) = match body.find(['e', 'E']) {
+        Some(k) => (&body[..k], body[k + 1..].parse::<i32>().ok()?),
+        None => (body, 0),
+    };
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
     if int.is_empty() && frac.is_empty() {
         return None;
     }
-    if !int.chars().all(|c| c.is_ascii_digit()) || !frac.chars().all(|c| c.is_ascii_digit()) {
+    if !int.bytes().all(|c| c.is_ascii_digit()) || !frac.bytes().all(|c| c.is_ascii_digit()) {
         return None;
     }
-    let digits = format!("{int}{frac}");
-    let n: BigInt = if digits.is_empty() {
-        BigInt::zero()
+    if exp.unsigned_abs() > 4000 {
+        return None;
+    }
+    let n: BigInt = format!("{int}{frac}").parse().ok()?;
+    let e10 = exp - frac.len() as i32;
+    let p = num_traits::pow(BigInt::from(10), e10.unsigned_abs() as usize);
+    let q = if e10 >= 0 {
+        BigRational::from_integer(n * p)
     } else {
-        digits.parse().ok()?
+        BigRational::new(n, p)
     };
-    let d = num_traits::pow(BigInt::from(10), frac.len());
-    let q = BigRational::new(n, d);
     Some(if neg { -q } else { q })
+}
+
+/// The rational a finite double is exactly, in lowest terms without a gcd: `m 2^e` with the
+/// common factors of two cancelled by counting trailing zeros (`None` if not finite).
+pub fn exact_double(x: f64) -> Option<BigRational> {
+    if !x.is_finite() {
+        return None;
+    }
+    if x == 0.0 {
+        return Some(BigRational::zero());
+    }
+    let bits = x.to_bits();
+    let neg = bits >> 63 == 1;
+    let exp_bits = ((bits >> 52) & 0x7ff) as i64;
+    let frac = bits & ((1u64 << 52) - 1);
+    // Subnormals have no implicit leading one and the minimum exponent.
+    let (mut m, mut e) = if exp_bits == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), exp_bits - 1075)
+    };
+    let tz = (m.trailing_zeros() as i64).min(if e < 0 { -e } else { 0 });
+    m >>= tz;
+    e += tz;
+    let n = if neg {
+        -BigInt::from(m)
+    } else {
+        BigInt::from(m)
+    };
+    Some(if e >= 0 {
+        BigRational::from_integer(n << e as usize)
+    } else {
+        BigRational::new_raw(n, BigInt::from(1) << (-e) as usize)
+    })
 }
 
 /// An exact rational as `a/b` (or `a` for an integer).

@@ -11,7 +11,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
-use super::reachable::{self, LayoutClass};
+use super::reachable::{self, LayoutClass, RawLayout};
 use super::{expert, Component, TaskMdp};
 use crate::envs::EnvSpec;
 
@@ -44,6 +44,17 @@ fn build_component(spec: EnvSpec, class: LayoutClass) -> Component {
 /// component per colour-equivalence class of initial layouts, built in parallel.
 pub fn build(spec: EnvSpec) -> TaskMdp {
     let (classes, initial_states) = reachable::layout_classes(spec, true);
+    assemble(spec, classes, initial_states)
+}
+
+/// [`build`], also returning every raw initial layout (in order of first appearance in the
+/// support enumeration), which says how each component's states look with their real colours.
+pub fn build_with_layouts(spec: EnvSpec) -> (TaskMdp, Vec<RawLayout>) {
+    let (classes, initial_states, raws) = reachable::layout_classes_with_raw(spec);
+    (assemble(spec, classes, initial_states), raws)
+}
+
+fn assemble(spec: EnvSpec, classes: Vec<LayoutClass>, initial_states: usize) -> TaskMdp {
     let components: Vec<Component> = classes
         .into_par_iter()
         .map(|c| build_component(spec, c))

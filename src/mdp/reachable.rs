@@ -30,7 +30,8 @@ pub type Pose = ((u8, u8), u8);
 /// Renames colours in order of first appearance (grid row-major, then the carried object),
 /// so colour-equivalent layouts get one key. The renaming is consistent, so every colour
 /// comparison the dynamics make (key fits door) is preserved; positions are untouched.
-fn canonical_colors(s: &mut EnvState) {
+/// Returns the renaming, real colour -> canonical colour (`u8::MAX` for colours not renamed).
+fn canonical_colors(s: &mut EnvState) -> [u8; 6] {
     let mut map = [u8::MAX; 6];
     let mut next = 0u8;
     let mut rename = |c: &mut Cell| {
@@ -53,6 +54,67 @@ fn canonical_colors(s: &mut EnvState) {
     if map[s.target_color as usize] != u8::MAX {
         s.target_color = map[s.target_color as usize];
     }
+    map
+}
+
+/// Recolours a state of a class's component into the state of one raw layout of that class:
+/// the inverse of [`canonical_colors`] (`colors[canonical] = real`) on every recoloured
+/// object, grid and carried, and the layout's own target colour.
+pub fn real_colors(s: &mut EnvState, colors: &[u8; 6], target_color: u8) {
+    let paint = |c: &mut Cell| {
+        if matches!(c.kind, obj::DOOR | obj::KEY | obj::BALL | obj::BOX) {
+            c.color = colors[c.color as usize];
+        }
+    };
+    for c in s.grid.cells.iter_mut() {
+        paint(c);
+    }
+    if let Some(c) = s.carrying.as_mut() {
+        paint(c);
+    }
+    s.target_color = target_color;
+}
+
+/// One initial layout of `reset` as it really is (with its own colours), inside the class
+/// that [`layout_classes`] merged it into.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RawLayout {
+    /// Index of its class (= its component in [`super::TaskMdp::components`]).
+    pub component: usize,
+    /// Canonical colour -> this layout's colour (`u8::MAX` where the class uses no such
+    /// colour); see [`real_colors`].
+    pub colors: [u8; 6],
+    /// This layout's target colour (GoToDoor's mission; the state's field elsewhere).
+    pub target_color: u8,
+    /// Its initial agent poses with their exact probability under `reset` (not conditional
+    /// on the layout), sorted by pose.
+    pub poses: Vec<(Pose, BigRational)>,
+}
+
+/// Adds probability `1 / den` to the exact fraction `e = (numerator, denominator)`.
+fn add_inverse(e: &mut (u64, u64), den: u64) {
+    if e.1 == den {
+        e.0 += 1;
+    } else {
+        // Through a common denominator (not needed by the five tasks, whose denominators are
+        // equal within a class, but kept exact regardless).
+        let l = num_integer::lcm(e.1, den);
+        e.0 = e.0 * (l / e.1) + l / den;
+        e.1 = l;
+    }
+}
+
+/// Initial agent poses with their probability as `(numerator, denominator)`.
+type PoseMap = HashMap<Pose, (u64, u64)>;
+
+/// Pose probabilities as exact rationals, sorted by pose.
+fn sorted_poses(m: &PoseMap) -> Vec<(Pose, BigRational)> {
+    let mut poses: Vec<(Pose, BigRational)> = m
+        .iter()
+        .map(|(&pose, &(num, den))| (pose, BigRational::new(BigInt::from(num), BigInt::from(den))))
+        .collect();
+    poses.sort_by_key(|a| a.0);
+    poses
 }
 
 /// One layout (or class of colour-equivalent layouts) with its initial agent poses.
@@ -91,19 +153,47 @@ fn fingerprint(s: &EnvState) -> u64 {
 /// returns them with the number of initial states. With `merge_colours`, layouts equal up to
 /// a consistent renaming of colours form one class (whose layout has the canonical colours).
 pub fn layout_classes(spec: EnvSpec, merge_colours: bool) -> (Vec<LayoutClass>, usize) {
+    let (classes, n, _) = classes_inner(spec, merge_colours, false);
+    (classes, n)
+}
+
+/// [`layout_classes`] with colour merging, also listing every raw layout (with its real
+/// colours) in order of first appearance: how each class's states look to a user.
+pub fn layout_classes_with_raw(spec: EnvSpec) -> (Vec<LayoutClass>, usize, Vec<RawLayout>) {
+    classes_inner(spec, true, true)
+}
+
+/// Raw layouts keyed by (class, canonical -> real colours, target colour).
+type RawIndex = HashMap<(usize, [u8; 6], u8), usize>;
+
+fn classes_inner(
+    spec: EnvSpec,
+    merge_colours: bool,
+    record_raw: bool,
+) -> (Vec<LayoutClass>, usize, Vec<RawLayout>) {
     let mut index: HashMap<EnvState, usize> = HashMap::new();
     let mut classes: Vec<LayoutClass> = Vec::new();
     let mut raw_layouts: Vec<std::collections::HashSet<u64>> = Vec::new();
-    // Per class: pose -> probability as (numerator, denominator).
-    let mut pose_p: Vec<HashMap<Pose, (u64, u64)>> = Vec::new();
+    let mut pose_p: Vec<PoseMap> = Vec::new();
+    let mut raw_index: RawIndex = HashMap::new();
+    let mut raw_poses: Vec<(usize, [u8; 6], u8, PoseMap)> = Vec::new();
     let mut n = 0usize;
     initial_states::for_each_initial_state(spec, |init| {
         n += 1;
-        let raw = fingerprint(&init.state);
+        // With raw recording the raw layouts are counted exactly below; the fingerprint (a
+        // tenth of GoToDoor's enumeration) is only needed without it.
+        let print = if record_raw {
+            0
+        } else {
+            fingerprint(&init.state)
+        };
+        let real_target = init.state.target_color;
         let mut key = init.state;
-        if merge_colours {
-            canonical_colors(&mut key);
-        }
+        let map = if merge_colours {
+            canonical_colors(&mut key)
+        } else {
+            [0, 1, 2, 3, 4, 5]
+        };
         let pose = (key.agent_pos, key.agent_dir);
         key.agent_pos = (0, 0);
         key.agent_dir = 0;
@@ -122,30 +212,52 @@ pub fn layout_classes(spec: EnvSpec, merge_colours: bool) -> (Vec<LayoutClass>, 
                 classes.len() - 1
             }
         };
-        raw_layouts[c].insert(raw);
-        let e = pose_p[c].entry(pose).or_insert((0, init.denominator));
-        if e.1 == init.denominator {
-            e.0 += 1;
-        } else {
-            // Exact addition through a common denominator (not needed by the five tasks,
-            // whose denominators are equal within a class, but kept exact regardless).
-            let l = num_integer::lcm(e.1, init.denominator);
-            e.0 = e.0 * (l / e.1) + l / init.denominator;
-            e.1 = l;
+        raw_layouts[c].insert(print);
+        add_inverse(
+            pose_p[c].entry(pose).or_insert((0, init.denominator)),
+            init.denominator,
+        );
+        if record_raw {
+            let mut colors = [u8::MAX; 6];
+            for (real, &canon) in map.iter().enumerate() {
+                if canon != u8::MAX {
+                    colors[canon as usize] = real as u8;
+                }
+            }
+            let r = *raw_index
+                .entry((c, colors, real_target))
+                .or_insert_with(|| {
+                    raw_poses.push((c, colors, real_target, HashMap::new()));
+                    raw_poses.len() - 1
+                });
+            add_inverse(
+                raw_poses[r].3.entry(pose).or_insert((0, init.denominator)),
+                init.denominator,
+            );
         }
     });
-    for (c, class) in classes.iter_mut().enumerate() {
-        class.merged = raw_layouts[c].len();
-        let mut poses: Vec<(Pose, BigRational)> = pose_p[c]
-            .iter()
-            .map(|(&pose, &(num, den))| {
-                (pose, BigRational::new(BigInt::from(num), BigInt::from(den)))
-            })
-            .collect();
-        poses.sort_by_key(|p| p.0);
-        class.poses = poses;
+    let mut raw_count = vec![0usize; classes.len()];
+    for r in &raw_poses {
+        raw_count[r.0] += 1;
     }
-    (classes, n)
+    for (c, class) in classes.iter_mut().enumerate() {
+        class.merged = if record_raw {
+            raw_count[c]
+        } else {
+            raw_layouts[c].len()
+        };
+        class.poses = sorted_poses(&pose_p[c]);
+    }
+    let raws = raw_poses
+        .iter()
+        .map(|(c, colors, t, poses)| RawLayout {
+            component: *c,
+            colors: *colors,
+            target_color: *t,
+            poses: sorted_poses(poses),
+        })
+        .collect();
+    (classes, n, raws)
 }
 
 /// What [`explore`] found.

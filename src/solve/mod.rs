@@ -22,7 +22,9 @@
 //! success as a step function of gamma and sums it over components; [`absorbing_window`]
 //! does the same in DAC's absorbing reward at a fixed gamma (rational breakpoints); and
 //! [`finite_exact`] is exact finite-horizon backward induction. [`drn`] writes the model
-//! in Storm's DRN format so an independent checker can confirm the values.
+//! in Storm's DRN format so an independent checker can confirm the values. [`per_pair`] solves
+//! a task under per-pair rewards (a user's table, a learned `D`), one problem per raw layout;
+//! [`chain`] evaluates a stochastic policy (the learner's own) within the step limit.
 //!
 //! Vocabulary follows Storm: a *method* ([`Method`]) produces values with a *guarantee*
 //! ([`Guarantee`]); a failed check is a small error carrying its counterexample
@@ -30,12 +32,14 @@
 
 pub mod absorbing_window;
 pub mod certificate;
+pub mod chain;
 pub mod drn;
 pub mod exact_eval;
 pub mod finite_exact;
 pub mod float_pi;
 pub mod outcomes;
 pub mod parametric;
+pub mod per_pair;
 pub mod policy_graph;
 pub mod poly;
 pub mod step_fn;

@@ -9,6 +9,8 @@
 mod common;
 
 mod absorbing_props;
+mod byo_cli;
+mod chain;
 mod cli;
 mod conformance;
 mod env_props;
@@ -23,9 +25,12 @@ mod learn_demos;
 mod learn_features;
 mod learn_run;
 mod mdp;
+mod pairs;
 mod paper_claims;
 mod parametric_props;
 mod regression;
+mod reward_table;
 mod solve_cases;
 mod solve_props;
+mod table_solve;
 mod verify;
