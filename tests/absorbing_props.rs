@@ -44,9 +44,13 @@ proptest! {
 #[test]
 fn windows_agree_with_the_scan() {
     let gamma = parse_rational("0.99").unwrap();
-    for env in [EnvKind::Empty, EnvKind::DistShift1, EnvKind::RedBlueDoors] {
+    // Both absorbing rows: the paper's `dac` (positive reward) and published DAC (`dac-logit`).
+    for (env, row) in [EnvKind::Empty, EnvKind::DistShift1, EnvKind::RedBlueDoors]
+        .into_iter()
+        .flat_map(|e| [(e, RewardFn::Dac), (e, RewardFn::DacLogit)])
+    {
         let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
-        let pair = RewardFn::Dac.oracle(&BigRational::one()).unwrap();
+        let pair = row.oracle(&BigRational::one()).unwrap();
         let steps: Vec<_> = prep
             .dets
             .iter()
@@ -61,7 +65,7 @@ fn windows_agree_with_the_scan() {
         let windows = full_success_windows(&StepFn::sum(&steps), &BigRational::one());
         let mut opts = Options::new(gamma.clone());
         opts.envs = vec![env];
-        let (scan, _) = dac_scan(&prep, &opts).unwrap();
+        let (scan, _) = dac_scan(&prep, row, &opts).unwrap();
         let tol = q(1, 1_000_000);
         let (range_lo, range_hi) = (q(-2, 1), q(2, 1));
         for run in &scan.success_intervals {
@@ -96,6 +100,6 @@ fn windows_agree_with_the_scan() {
                 );
             }
         }
-        eprintln!("{env:?}: {windows:?}");
+        eprintln!("{env:?} {row}: {windows:?}");
     }
 }

@@ -22,7 +22,7 @@ pub(super) struct VerifyArgs {
     #[arg(long, value_parser = parse_env)]
     env: Vec<EnvKind>,
     /// Reward rows (repeatable): positive, negative, neutral, const-positive, const-negative,
-    /// dac, bounded-neutral, fairl (fairl needs --eps); all by default.
+    /// dac, dac-logit, bounded-neutral, fairl (fairl needs --eps); all by default.
     #[arg(long, value_parser = parse_reward)]
     reward: Vec<RewardFn>,
     /// Rules to follow.
@@ -49,7 +49,8 @@ pub(super) struct VerifyArgs {
     /// Imperfect discriminator: D = 1 - eps on expert actions and eps elsewhere, eps in (0, 1/2).
     #[arg(long)]
     eps: Option<String>,
-    /// DAC's absorbing-state reward per step (default: the expert reward R).
+    /// The DAC rows' (dac, dac-logit) absorbing-state reward per step (default: the expert
+    /// reward R).
     #[arg(long, allow_hyphen_values = true)]
     dac_absorbing: Option<String>,
     /// Output format.

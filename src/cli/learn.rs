@@ -18,7 +18,8 @@ pub(super) struct TrainArgs {
     /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
     #[arg(long, value_parser = parse_env)]
     env: EnvKind,
-    /// GAIL reward row: positive, negative, neutral, const-positive, const-negative, dac,
+    /// GAIL reward row: positive, negative, neutral, const-positive, const-negative, dac (the
+    /// paper's -log(1-D) + absorbing), dac-logit (published DAC: the logit + absorbing),
     /// bounded-neutral, fairl.
     #[arg(long, value_parser = parse_reward)]
     reward: Option<RewardFn>,

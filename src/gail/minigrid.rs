@@ -276,8 +276,8 @@ fn gail_error(e: GailError) -> Error {
 ///
 /// - Env reward (`reward == None`): plain PPO on the env's reward.
 /// - GAIL rows: the reward of the logit from [`RewardFn::from_logit`]; the two constant rows
-///   freeze the zero-initialised discriminator (D = 0.5, learning rate 0); DAC trains with
-///   the positive reward and the on-policy absorbing state (protocol §3).
+///   freeze the zero-initialised discriminator (D = 0.5, learning rate 0); `dac` (positive
+///   reward) and `dac-logit` (neutral reward) add the on-policy absorbing state (protocol §3).
 /// - Demonstrations: [`expert_demos`]`(spec, demo_episodes)` (ignored by the env-reward run).
 /// - Evaluation: for each `eval_episodes[k]`, [`evaluate`] of the final policy with the
 ///   ChaCha8 seed [`eval_seed`]`(seed, k)` on evaluation layouts ([`SeedUse::Eval`]).
@@ -300,7 +300,7 @@ pub fn run(spec: &RunSpec, on_update: impl FnMut(&UpdateStats)) -> Result<RunOut
         Some(r) => RewardSpec::Gail(GailReward {
             from_logit: &from_logit,
             frozen: r.frozen_discriminator(),
-            absorbing: r == RewardFn::Dac,
+            absorbing: r.absorbing(),
         }),
     };
     let res = train_with_progress(

@@ -36,9 +36,15 @@ pub enum RewardFn {
     ConstPositive,
     /// `log 0.5 = -log 2`: the negative reward with a frozen discriminator at `D = 0.5`.
     ConstNegative,
-    /// DAC: the positive reward plus a learned absorbing state whose per-step reward the
-    /// caller supplies (see [`RewardFn::oracle`]).
+    /// The paper authors' on-policy "DAC" (their Table 1's DAC row): the *positive* reward
+    /// `-log(1 - D)` plus a learned absorbing state that pads episodes, whose per-step reward the
+    /// caller supplies (see [`RewardFn::oracle`]). Not Kostrikov et al.'s DAC, which rewards
+    /// the logit: that is [`RewardFn::DacLogit`].
     Dac,
+    /// DAC as published (Kostrikov et al., 2019): the neutral reward `h = log D - log(1 - D)`
+    /// with the same learned absorbing state and padding as [`RewardFn::Dac`] (not in the
+    /// paper's Table 1).
+    DacLogit,
     /// Bounded neutral `2D - 1 = tanh(h / 2)`, in `(-1, 1)` (beyond the paper).
     BoundedNeutral,
     /// FAIRL's `-h e^h` (beyond the paper).
@@ -110,7 +116,7 @@ pub fn logit(d: f64) -> f64 {
 
 impl RewardFn {
     /// Every reward function, in declaration order.
-    pub fn all() -> [RewardFn; 8] {
+    pub fn all() -> [RewardFn; 9] {
         use RewardFn::*;
         [
             Positive,
@@ -119,6 +125,7 @@ impl RewardFn {
             ConstPositive,
             ConstNegative,
             Dac,
+            DacLogit,
             BoundedNeutral,
             Fairl,
         ]
@@ -146,6 +153,7 @@ impl RewardFn {
             RewardFn::ConstPositive => "const-positive",
             RewardFn::ConstNegative => "const-negative",
             RewardFn::Dac => "dac",
+            RewardFn::DacLogit => "dac-logit",
             RewardFn::BoundedNeutral => "bounded-neutral",
             RewardFn::Fairl => "fairl",
         }
@@ -159,7 +167,8 @@ impl RewardFn {
             RewardFn::Neutral => "log(D)-log(1-D)",
             RewardFn::ConstPositive => "-log(0.5)",
             RewardFn::ConstNegative => "log(0.5)",
-            RewardFn::Dac => "DAC",
+            RewardFn::Dac => "-log(1-D)+absorbing",
+            RewardFn::DacLogit => "log(D)-log(1-D)+absorbing",
             RewardFn::BoundedNeutral => "2D-1",
             RewardFn::Fairl => "-h*e^h",
         }
@@ -168,6 +177,11 @@ impl RewardFn {
     /// A name without `+` or `-`, usable as a Storm reward-model name (`const_positive`).
     pub fn model_name(self) -> String {
         self.name().replace('-', "_")
+    }
+
+    /// `true` for the rows that pad episodes with DAC's learned absorbing state.
+    pub fn absorbing(self) -> bool {
+        matches!(self, RewardFn::Dac | RewardFn::DacLogit)
     }
 
     /// `true` for the two constant rows, which train with a frozen discriminator (`D = 0.5`).
@@ -191,13 +205,14 @@ impl RewardFn {
     ///
     /// Stable for every finite `h` (no overflow at `|h| = 700`). The constant rows ignore `h`:
     /// they equal the positive / negative reward at `h = 0` (`D = 0.5`). FAIRL's `-h e^h`
-    /// overflows to `-inf` only once `e^h` does (`h > 709`). DAC's per-step reward on real
-    /// states is the positive reward; its absorbing-state reward is not a function of `h`.
+    /// overflows to `-inf` only once `e^h` does (`h > 709`). On real states `dac` rewards like
+    /// the positive row and `dac-logit` like the neutral one; their absorbing state is scored
+    /// by the same discriminator, so its reward is this formula at the absorbing input's logit.
     pub fn from_logit(self, h: f64) -> f64 {
         match self {
             RewardFn::Positive | RewardFn::Dac => softplus(h),
             RewardFn::Negative => -softplus(-h),
-            RewardFn::Neutral => h,
+            RewardFn::Neutral | RewardFn::DacLogit => h,
             RewardFn::ConstPositive => std::f64::consts::LN_2,
             RewardFn::ConstNegative => -std::f64::consts::LN_2,
             RewardFn::BoundedNeutral => (0.5 * h).tanh(),
@@ -224,13 +239,13 @@ impl RewardFn {
     /// |---|---|---|
     /// | positive, dac | `r` | `0` |
     /// | negative | `0` | `-r` |
-    /// | neutral, bounded-neutral | `r` | `-r` |
+    /// | neutral, dac-logit, bounded-neutral | `r` | `-r` |
     /// | const-positive | `r` | `r` |
     /// | const-negative | `-r` | `-r` |
     ///
     /// The oracle is the limit `D -> 1` on expert actions and `D -> 0` elsewhere with the
-    /// reward's unbounded end replaced by `±r`, as the paper does. DAC additionally has an
-    /// absorbing state whose per-step reward is a free parameter: the caller passes its
+    /// reward's unbounded end replaced by `±r`, as the paper does. The two DAC rows additionally
+    /// have an absorbing state whose per-step reward is a free parameter: the caller passes its
     /// discounted value as the terminal value of [`crate::solve`].
     ///
     /// # Errors
@@ -242,7 +257,7 @@ impl RewardFn {
         let (expert, other) = match self {
             RewardFn::Positive | RewardFn::Dac => (r.clone(), zero),
             RewardFn::Negative => (zero, -r),
-            RewardFn::Neutral | RewardFn::BoundedNeutral => (r.clone(), -r),
+            RewardFn::Neutral | RewardFn::DacLogit | RewardFn::BoundedNeutral => (r.clone(), -r),
             RewardFn::ConstPositive => (r.clone(), r.clone()),
             RewardFn::ConstNegative => (-r, -r),
             RewardFn::Fairl => return Err(NoFiniteOracle(self)),
@@ -280,7 +295,9 @@ impl RewardFn {
                 ln_pair((eps.recip(), one.clone()), (de.recip(), one.clone()))
             }
             RewardFn::Negative => ln_pair((de.clone(), one.clone()), (eps.clone(), one.clone())),
-            RewardFn::Neutral => ln_pair((odds.clone(), one.clone()), (odds.recip(), one.clone())),
+            RewardFn::Neutral | RewardFn::DacLogit => {
+                ln_pair((odds.clone(), one.clone()), (odds.recip(), one.clone()))
+            }
             RewardFn::ConstPositive => {
                 ln_pair((two.clone(), one.clone()), (two.clone(), one.clone()))
             }
@@ -511,6 +528,7 @@ mod tests {
         for h in [-30.0, -1.0, -1e-3, 1e-3, 1.0, 30.0] {
             assert!(RewardFn::Positive.from_logit(h) > 0.0);
             assert!(RewardFn::Dac.from_logit(h) > 0.0);
+            assert_eq!(RewardFn::DacLogit.from_logit(h), h);
             assert!(RewardFn::Negative.from_logit(h) < 0.0);
             assert_eq!(RewardFn::Neutral.from_logit(h).signum(), h.signum());
             assert_eq!(RewardFn::BoundedNeutral.from_logit(h).signum(), h.signum());
@@ -559,6 +577,7 @@ mod tests {
         };
         assert_eq!(pair(RewardFn::Positive), (q(3, 2), q(0, 1)));
         assert_eq!(pair(RewardFn::Dac), (q(3, 2), q(0, 1)));
+        assert_eq!(pair(RewardFn::DacLogit), (q(3, 2), q(-3, 2)));
         assert_eq!(pair(RewardFn::Negative), (q(0, 1), q(-3, 2)));
         assert_eq!(pair(RewardFn::Neutral), (q(3, 2), q(-3, 2)));
         assert_eq!(pair(RewardFn::BoundedNeutral), (q(3, 2), q(-3, 2)));

@@ -107,7 +107,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 Vec::new()
             };
             let dac = match (reward, opts.horizon) {
-                (RewardFn::Dac, Horizon::Infinite) => Some(dac_scan(prep, opts)?.0),
+                (r, Horizon::Infinite) if r.absorbing() => Some(dac_scan(prep, r, opts)?.0),
                 _ => None,
             };
             Ok(Row {
@@ -116,7 +116,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 initial_states: prep.mdp.initial_states,
                 states: prep.mdp.n_states(),
                 eval,
-                absorbing: (reward == RewardFn::Dac).then_some(absorbing),
+                absorbing: reward.absorbing().then_some(absorbing),
                 thresholds,
                 dac,
             })

@@ -94,13 +94,13 @@ pub fn row_rewards(row: RewardFn, opts: &Options) -> Result<(RewardPair<BigRatio
     }
 }
 
-/// The per-step reward of DAC's absorbing state for this run (0 for every other row).
+/// The per-step reward of the DAC rows' absorbing state for this run (0 for every other row).
 pub fn absorbing_reward(
     row: RewardFn,
     pair: &RewardPair<BigRational>,
     opts: &Options,
 ) -> BigRational {
-    if row != RewardFn::Dac {
+    if !row.absorbing() {
         return BigRational::zero();
     }
     opts.dac_absorbing

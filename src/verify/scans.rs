@@ -102,10 +102,15 @@ pub struct DacScan {
     pub first_failure: Option<f64>,
 }
 
-/// Scans DAC's absorbing reward over `[-2R, 2R]` (grid `R/8`, then exact bisection of every
-/// change to width 1e-6), and returns the success runs and a failure witness if any.
-pub fn dac_scan(prep: &Prepared, opts: &Options) -> Result<(DacScan, Option<Witness>)> {
-    let (pair, g) = row_rewards(RewardFn::Dac, opts)?;
+/// Scans the absorbing reward of a DAC row (`dac` or `dac-logit`) over `[-2R, 2R]` (grid
+/// `R/8`, then exact bisection of every change to width 1e-6), and returns the success runs
+/// and a failure witness if any.
+pub fn dac_scan(
+    prep: &Prepared,
+    row: RewardFn,
+    opts: &Options,
+) -> Result<(DacScan, Option<Witness>)> {
+    let (pair, g) = row_rewards(row, opts)?;
     let pts: Vec<BigRational> = (-16..=16).map(|k| &opts.scale * q(k, 8)).collect();
     let fm = |r: &BigRational, method: Method| match evaluate_with(
         prep,
