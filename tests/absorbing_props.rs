@@ -7,18 +7,19 @@ use num_rational::BigRational;
 use num_traits::One;
 use proptest::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+use rewardbias::rational::{parse as parse_rational, Gamma};
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::absorbing_window::{analyse_absorbing, full_success_windows};
 use rewardbias::solve::step_fn::{success_step, StepFn};
 use rewardbias::solve::{solve, Method, TerminalValues};
-use rewardbias::verify::{dac_scan, parse_rational, prepare, ExpertMode, Options};
+use rewardbias::verify::{dac_scan, prepare, ExpertMode, Options};
 
 proptest! {
     #![proptest_config(prop_config())]
 
     #[test]
     fn breakpoints_match_fixed_reward_solver(m in arb_mdp(6, 3), g in 1i64..20) {
-        let gamma = q(g, 20);
+        let gamma = Gamma::new(q(g, 20)).unwrap();
         let an = analyse_absorbing(&m, &gamma).unwrap();
         let mut pts: Vec<BigRational> = (-40..=40).map(|k| q(k, 8)).collect();
         for b in &an.breakpoints {
@@ -43,14 +44,10 @@ proptest! {
 /// within the scan's 1e-6 bracket outside them (or beyond the scanned range).
 #[test]
 fn windows_agree_with_the_scan() {
-    let gamma = parse_rational("0.99").unwrap();
-    // Both absorbing rows: the paper's `dac` (positive reward) and published DAC (`dac-logit`).
-    for (env, row) in [EnvKind::Empty, EnvKind::DistShift1, EnvKind::RedBlueDoors]
-        .into_iter()
-        .flat_map(|e| [(e, RewardFn::Dac), (e, RewardFn::DacLogit)])
-    {
+    let gamma = Gamma::parse("0.99").unwrap();
+    for env in [EnvKind::Empty, EnvKind::DistShift1, EnvKind::RedBlueDoors] {
         let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
-        let pair = row.oracle(&BigRational::one()).unwrap();
+        let pair = RewardFn::Dac.oracle(&BigRational::one()).unwrap();
         let steps: Vec<_> = prep
             .dets
             .iter()
@@ -65,7 +62,7 @@ fn windows_agree_with_the_scan() {
         let windows = full_success_windows(&StepFn::sum(&steps), &BigRational::one());
         let mut opts = Options::new(gamma.clone());
         opts.envs = vec![env];
-        let (scan, _) = dac_scan(&prep, row, &opts).unwrap();
+        let (scan, _) = dac_scan(&prep, &opts).unwrap();
         let tol = q(1, 1_000_000);
         let (range_lo, range_hi) = (q(-2, 1), q(2, 1));
         for run in &scan.success_intervals {
@@ -100,6 +97,6 @@ fn windows_agree_with_the_scan() {
                 );
             }
         }
-        eprintln!("{env:?} {row}: {windows:?}");
+        eprintln!("{env:?}: {windows:?}");
     }
 }

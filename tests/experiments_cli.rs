@@ -151,9 +151,9 @@ fn smoke_scenario_end_to_end() {
     let d = scratch("e2e");
     let out = d.join("smoke");
     let o = ok(reproduce(&smoke(), &out, &["--jobs", "2"]));
-    assert_eq!(counts(&o), (35, 0));
+    assert_eq!(counts(&o), (40, 0));
     let rows = summary_rows(&out);
-    assert_eq!(rows.len(), 35);
+    assert_eq!(rows.len(), 40);
     assert!(rows.iter().all(|r| r.contains(",done,")), "{rows:?}");
     for f in ["curve.csv", "eval.csv", "timing.csv", "done.json"] {
         assert!(
@@ -198,9 +198,13 @@ fn smoke_scenario_end_to_end() {
         "| `-log(0.5)` |",
         "| `log(D)` |",
         "| `log(0.5)` |",
-        "| `DAC` |",
+        "| `-log(1-D)+absorbing` (the paper's DAC) |",
+        "| `log(D)-log(1-D)+absorbing` (published DAC, *not in the paper*) |",
+        "**11 of the 14 cells with a non-zero std (11 of all 30) have no such k**",
+        "| `log(D)-log(1-D)` | GoToDoor-6x6 | 0.97 ± 0.15 | 60 | 58/60 = 0.9667 (0.1795) |",
+        "seed-level 95% t-interval",
         "| `log(D)-log(1-D)` |",
-        "| env reward (PPO) |",
+        "| env reward (PPO) (*not in the paper*) |",
         "| reward | Empty-Random-6x6 | DoorKey-6x6 | GoToDoor-6x6 | RedBlueDoors-6x6 | DistShift1 |",
         "(paper 0.97 ± 0.15)",
         "95% Wilson interval",
@@ -208,7 +212,7 @@ fn smoke_scenario_end_to_end() {
         "0.00 (loop 1.00)",
         "![RedBlueDoors-6x6](smoke/plots/redbluedoors.svg)",
         "| 1 | Empty-Random-6x6 | **",
-        "Runs finished: **35 of 35**",
+        "Runs finished: **40 of 40**",
     ] {
         assert!(md.contains(needle), "RESULTS.md lacks {needle:?}:\n{md}");
     }
@@ -232,7 +236,7 @@ fn jobs_1_and_jobs_2_give_identical_files() {
     ));
     let diff = differences(&d.join("a"), &d.join("b"));
     assert!(diff.is_empty(), "--jobs 1 and --jobs 2 differ in {diff:?}");
-    assert!(files(&d.join("a")).len() >= 1 + 1 + 35 * 3);
+    assert!(files(&d.join("a")).len() >= 1 + 1 + 40 * 3);
 }
 
 #[test]
@@ -263,7 +267,7 @@ fn resume_redoes_only_interrupted_runs_and_gives_the_same_files() {
     assert!(stderr(&o).contains("pass --resume"), "{}", stderr(&o));
 
     let o = ok(reproduce(&smoke(), &b, &["--jobs", "2", "--resume"]));
-    assert_eq!(counts(&o), (2, 33), "{}", stderr(&o));
+    assert_eq!(counts(&o), (2, 38), "{}", stderr(&o));
     assert!(!r2.join(".eval.csv.123.tmp").exists());
     assert_eq!(std::fs::read(&kept).unwrap(), kept_bytes);
     assert_eq!(
@@ -278,7 +282,7 @@ fn resume_redoes_only_interrupted_runs_and_gives_the_same_files() {
 
     // Nothing left to do: a second resume runs nothing and changes nothing.
     let o = ok(reproduce(&smoke(), &b, &["--resume"]));
-    assert_eq!(counts(&o), (0, 35));
+    assert_eq!(counts(&o), (0, 40));
     assert!(differences(&a, &b).is_empty());
 }
 
@@ -308,7 +312,7 @@ fn a_killed_reproduce_resumes_to_the_same_files() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // 35 runs x 4 updates x 25 ms on 2 workers: about 1.75 s; die after about a third.
+    // 40 runs x 4 updates x 25 ms on 2 workers: about 2 s; die after about a third.
     std::thread::sleep(std::time::Duration::from_millis(600));
     child.kill().unwrap();
     let status = child.wait().unwrap();
@@ -321,7 +325,7 @@ fn a_killed_reproduce_resumes_to_the_same_files() {
         .keys()
         .filter(|k| k.ends_with("done.json"))
         .count();
-    assert!(done_before < 35);
+    assert!(done_before < 40);
     let mut resume = args(&b);
     resume.push("--resume".into());
     let o = ok(Command::new(env!("CARGO_BIN_EXE_rewardbias"))
@@ -329,7 +333,7 @@ fn a_killed_reproduce_resumes_to_the_same_files() {
         .output()
         .unwrap());
     let (ran, skipped) = counts(&o);
-    assert_eq!(ran + skipped, 35);
+    assert_eq!(ran + skipped, 40);
     assert_eq!(skipped, done_before, "{}", stderr(&o));
     let diff = differences(&a, &b);
     assert!(
@@ -349,8 +353,8 @@ fn shards_cover_the_grid_exactly_once() {
         let o = ok(reproduce(&smoke(), &sharded, &["--shard", &shard]));
         let (r, skipped) = counts(&o);
         assert_eq!(skipped, 0);
-        // 35 runs: shards of 12, 12, 11, and grid index k belongs to shard k mod 3 + 1.
-        assert_eq!(r, if i < 3 { 12 } else { 11 }, "shard {shard}");
+        // 40 runs: shards of 14, 13, 13, and grid index k belongs to shard k mod 3 + 1.
+        assert_eq!(r, if i == 1 { 14 } else { 13 }, "shard {shard}");
         let done: Vec<usize> = summary_rows(&sharded)
             .iter()
             .enumerate()
@@ -360,7 +364,7 @@ fn shards_cover_the_grid_exactly_once() {
         assert!(done.iter().all(|k| k % 3 < i), "shard {shard}: {done:?}");
         ran += r;
     }
-    assert_eq!(ran, 35);
+    assert_eq!(ran, 40);
     assert!(differences(&full, &sharded).is_empty());
     let o = rb(&["reproduce", &smoke(), "-o", s(&sharded), "--shard", "4/3"]);
     assert_eq!(o.status.code(), Some(2));
@@ -392,9 +396,9 @@ fn a_different_scenario_is_refused_unless_forced() {
         "{e}"
     );
     assert!(e.contains("`envs[0].config.frames`: 512 vs 384"), "{e}");
-    // Forced: only the seven Empty runs are redone.
+    // Forced: only the eight Empty runs are redone.
     let o = ok(reproduce(s(&changed), &out, &["--force"]));
-    assert_eq!(counts(&o), (7, 28), "{}", stderr(&o));
+    assert_eq!(counts(&o), (8, 32), "{}", stderr(&o));
     // A directory that is not a reproduce directory is refused.
     let other = d.join("other");
     std::fs::create_dir_all(&other).unwrap();
@@ -609,15 +613,15 @@ fn concurrent_slurm_shards_in_one_directory_equal_one_run_and_a_killed_one_resum
             .unwrap()
     };
     let (t1, mut t2, t3) = (spawn(1), spawn(2), spawn(3));
-    // 12 runs x 4 updates x 10 ms per task: about 0.5 s; kill task 2 after about a third.
+    // 13 or 14 runs x 4 updates x 10 ms per task: about 0.5 s; kill task 2 after about a third.
     std::thread::sleep(std::time::Duration::from_millis(200));
     t2.kill().unwrap();
     assert!(
         !t2.wait().unwrap().success(),
         "task 2 finished before the kill; raise the delay"
     );
-    // Tasks 1 and 3 are shards 1/3 and 3/3 of the 35-run grid: 12 and 11 runs.
-    for (t, runs) in [(t1, 12), (t3, 11)] {
+    // Tasks 1 and 3 are shards 1/3 and 3/3 of the 40-run grid: 14 and 13 runs.
+    for (t, runs) in [(t1, 14), (t3, 13)] {
         let o = t.wait_with_output().unwrap();
         assert!(o.status.success(), "{}", stderr(&o));
         assert_eq!(counts(&o), (runs, 0), "{}", stderr(&o));
@@ -635,13 +639,13 @@ fn concurrent_slurm_shards_in_one_directory_equal_one_run_and_a_killed_one_resum
         .keys()
         .filter(|k| k.ends_with("done.json"))
         .count();
-    assert!(markers < 35, "task 2 was not interrupted");
-    let task2_done = markers - 23;
+    assert!(markers < 40, "task 2 was not interrupted");
+    let task2_done = markers - 27;
     let o = slurm_task(&shared, 2, "0").output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(counts(&o), (12 - task2_done, task2_done), "{}", stderr(&o));
+    assert_eq!(counts(&o), (13 - task2_done, task2_done), "{}", stderr(&o));
     assert!(stderr(&o).contains("shard 2/3"), "{}", stderr(&o));
-    assert_eq!(finished(&shared), (0..35).collect::<Vec<_>>());
+    assert_eq!(finished(&shared), (0..40).collect::<Vec<_>>());
     let diff = differences(&full, &shared);
     assert!(
         diff.is_empty(),

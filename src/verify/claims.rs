@@ -343,7 +343,7 @@ fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
 }
 
 fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
-    let (scan, witness) = super::dac_scan(prep, RewardFn::Dac, opts)?;
+    let (scan, witness) = super::dac_scan(prep, opts)?;
     let ivs = if scan.success_intervals.is_empty() {
         "none".to_string()
     } else {

@@ -31,7 +31,7 @@ use num_rational::BigRational;
 pub use evaluate::{evaluate_infinite, state_json, Evaluation, Mix, Witness};
 pub use options::{ExpertMode, Horizon, Options};
 pub use prepare::{absorbing_reward, prepare, row_rewards, Prepared};
-pub use scans::{dac_scan, verdict_thresholds, DacInterval, DacScan, Threshold};
+pub use scans::{absorbing_scan, dac_scan, verdict_thresholds, DacInterval, DacScan, Threshold};
 
 /// One output row: a task and a reward function.
 #[derive(Clone, Debug)]
@@ -107,7 +107,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 Vec::new()
             };
             let dac = match (reward, opts.horizon) {
-                (r, Horizon::Infinite) if r.absorbing() => Some(dac_scan(prep, r, opts)?.0),
+                (r, Horizon::Infinite) if r.absorbing() => Some(absorbing_scan(prep, r, opts)?.0),
                 _ => None,
             };
             Ok(Row {

@@ -102,10 +102,15 @@ pub struct DacScan {
     pub first_failure: Option<f64>,
 }
 
+/// [`absorbing_scan`] of the paper's `dac` row.
+pub fn dac_scan(prep: &Prepared, opts: &Options) -> Result<(DacScan, Option<Witness>)> {
+    absorbing_scan(prep, RewardFn::Dac, opts)
+}
+
 /// Scans the absorbing reward of a DAC row (`dac` or `dac-logit`) over `[-2R, 2R]` (grid
 /// `R/8`, then exact bisection of every change to width 1e-6), and returns the success runs
 /// and a failure witness if any.
-pub fn dac_scan(
+pub fn absorbing_scan(
     prep: &Prepared,
     row: RewardFn,
     opts: &Options,

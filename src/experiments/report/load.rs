@@ -38,6 +38,8 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
     let summary_path = dir.join(files::SUMMARY);
     let summary: Vec<SummaryRow> = csv::read_rows(&read(&summary_path)?, &summary_path)?;
     let mut curves = BTreeMap::new();
+    let mut curves_real = true;
+    let mut frame_split = BTreeMap::new();
     let mut timings = BTreeMap::new();
     let known = scenario.runs();
     for r in summary.iter().filter(|r| r.is_done()) {
@@ -50,7 +52,18 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
         let rd = dir.join(key.rel_dir());
         let cp = rd.join(files::CURVE);
         let t = csv::Table::parse(&read(&cp)?, &cp)?;
-        let (fx, sx) = (t.column("frames", &cp)?, t.column("success_rate", &cp)?);
+        let real = t.column("real_frames", &cp).ok();
+        let padding = t.column("padding_frames", &cp).ok();
+        curves_real &= real.is_some();
+        let fx = match real {
+            Some(i) => i,
+            None => t.column("frames", &cp)?,
+        };
+        let sx = t.column("success_rate", &cp)?;
+        if let (Some(ri), Some(pi), Some(last)) = (real, padding, t.records().last()) {
+            let num = |i: usize| last[i].parse::<f64>().unwrap_or(f64::NAN);
+            frame_split.insert(*key, (num(ri), num(pi)));
+        }
         let pts = t
             .records()
             .iter()
@@ -70,8 +83,29 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
         }
     }
 
+    let pending_rows = source
+        .as_deref()
+        .map(Path::new)
+        .filter(|p| p.exists())
+        .and_then(|p| Scenario::load(p).ok())
+        .map_or(Vec::new(), |s| {
+            s.rows
+                .into_iter()
+                .filter(|r| !scenario.rows.contains(r))
+                .collect()
+        });
+    let curves_real = curves_real && !curves.is_empty();
     let paper = load_paper(paper)?;
     let mut warnings = Vec::new();
+    if let (false, Some(src)) = (pending_rows.is_empty(), &source) {
+        let names: Vec<&str> = pending_rows.iter().map(|r| r.name()).collect();
+        warnings.push(format!(
+            "{src} has rows {} has no runs for ({}): they are shown as pending; run `rewardbias reproduce {src} -o {} --force` to add them",
+            dir.display(),
+            names.join(", "),
+            dir.display()
+        ));
+    }
     let vp = dir.join(files::VERIFY);
     let verify = if vp.exists() {
         Some(load_verify(&read(&vp)?, &vp)?)
@@ -110,6 +144,9 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
             source,
             summary,
             curves,
+            curves_real,
+            frame_split,
+            pending_rows,
             timings,
             paper,
             verify,

@@ -46,13 +46,17 @@ pub fn render(data: &ReportData, links: &Links) -> Result<Rendered> {
     let mut plots = Vec::new();
     for env in data.columns() {
         let x_max = data.scenario.run_frames(env) as f64;
-        let title = format!("{}: success rate while training", env_title(env));
-        let svg = plots::learning_curves(
-            &title,
-            "success rate (training episodes)",
-            x_max,
-            &data.series(env),
-        )?;
+        let title = if data.curves_real {
+            format!(
+                "{}: success rate while training (real env frames)",
+                env_title(env)
+            )
+        } else {
+            format!("{}: success rate while training", env_title(env))
+        };
+        let series = data.series(env);
+        let svg =
+            plots::learning_curves(&title, "success rate (training episodes)", x_max, &series)?;
         plots.push((format!("{}.svg", env.short_name()), svg));
     }
     Ok(Rendered {

@@ -56,8 +56,18 @@ pub struct ReportData {
     pub source: Option<String>,
     /// `summary.csv`, in grid order.
     pub summary: Vec<SummaryRow>,
-    /// `(frames, training success rate)` per update, per finished run.
+    /// `(frames, training success rate)` per update, per finished run. The frames are the
+    /// real env frames (`curve.csv`'s `real_frames`) where the run recorded them, so that the
+    /// DAC rows' absorbing padding does not stretch their curves; otherwise `frames`.
     pub curves: BTreeMap<RunKey, Vec<(f64, Option<f64>)>>,
+    /// `true` when every finished run's curve has the `real_frames` column.
+    pub curves_real: bool,
+    /// `(real env frames, padding frames)` at the last update, per finished run that records
+    /// them (`curve.csv`'s `real_frames` and `padding_frames`).
+    pub frame_split: BTreeMap<RunKey, (f64, f64)>,
+    /// Rows of the scenario file the directory was made from (when it is readable) that the
+    /// directory's copy lacks: shown as pending until `reproduce --force` adopts the file.
+    pub pending_rows: Vec<Row>,
     /// `timing.csv` per finished run (where present).
     pub timings: BTreeMap<RunKey, TimingRow>,
     /// The paper's numbers.
@@ -99,6 +109,8 @@ pub struct Cell {
     pub protocol: (u64, u64),
     /// Large evaluation: (successes, episodes) pooled over seeds.
     pub large: (u64, u64),
+    /// Large evaluation: each finished seed's success rate, in `summary.csv` order.
+    pub large_rates: Vec<f64>,
 }
 
 impl ReportData {
@@ -120,6 +132,13 @@ impl ReportData {
         cols
     }
 
+    /// The table rows: the scenario's, then the [`ReportData::pending_rows`].
+    pub fn rows(&self) -> Vec<Row> {
+        let mut rows = self.scenario.rows.clone();
+        rows.extend(self.pending_rows.iter().copied());
+        rows
+    }
+
     /// The aggregates of one cell.
     pub fn cell(&self, row: Row, env: EnvKind) -> Cell {
         let mut c = Cell {
@@ -133,22 +152,31 @@ impl ReportData {
                 c.protocol.1 += r.protocol_episodes.unwrap_or(0);
                 c.large.0 += r.large_successes.unwrap_or(0);
                 c.large.1 += r.large_episodes.unwrap_or(0);
+                if let (Some(k), Some(n)) = (r.large_successes, r.large_episodes) {
+                    if n > 0 {
+                        c.large_rates.push(k as f64 / n as f64);
+                    }
+                }
             }
         }
         c
     }
 
-    /// The learning-curve series of one env, one per row (empty without finished runs): per
+    /// The learning-curve series of one env, one per row with finished runs: per
     /// update index, the mean, min and max over the seeds that have a value there.
     pub fn series(&self, env: EnvKind) -> Vec<Series> {
         let mut out = Vec::new();
-        for &row in &self.scenario.rows {
+        for row in self.rows() {
             let runs: Vec<&Vec<(f64, Option<f64>)>> = self
                 .curves
                 .iter()
                 .filter(|(k, _)| k.env == env && k.row == row)
                 .map(|(_, v)| v)
                 .collect();
+            // A row without finished runs (pending) gets no legend entry.
+            if runs.is_empty() {
+                continue;
+            }
             let len = runs.iter().map(|r| r.len()).max().unwrap_or(0);
             let mut points = Vec::new();
             for u in 0..len {
@@ -159,7 +187,8 @@ impl ReportData {
                 if vals.is_empty() {
                     continue;
                 }
-                let x = vals[0].0;
+                // Seeds differ in real frames per update when padding is excluded.
+                let x = vals.iter().map(|v| v.0).sum::<f64>() / vals.len() as f64;
                 let ys = vals.iter().map(|v| v.1);
                 let mean = ys.clone().sum::<f64>() / vals.len() as f64;
                 let lo = ys.clone().fold(f64::INFINITY, f64::min);

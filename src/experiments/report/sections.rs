@@ -18,10 +18,12 @@ pub fn section(d: &ReportData, l: &Links) -> String {
     commands(&mut o, d, l);
     status(&mut o, d, l, &cols);
     protocol_table(&mut o, d, l, &cols);
+    paper_consistency(&mut o, d, l);
     large_table(&mut o, d, &cols);
     exact_table(&mut o, d, l, &cols);
     differences(&mut o, d, &cols);
-    learning_curves(&mut o, l, &cols);
+    learning_curves(&mut o, d, l, &cols);
+    frame_split(&mut o, d, &cols);
     throughput(&mut o, d, &cols);
     claims(&mut o, d, l);
     let _ = writeln!(o, "{}", end_marker(name));
@@ -78,6 +80,21 @@ fn status(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
         sc.eval_episodes[0],
         sc.eval_episodes[1],
     );
+    if !d.pending_rows.is_empty() {
+        let names: Vec<String> = d
+            .pending_rows
+            .iter()
+            .map(|r| format!("`{}`", r.name()))
+            .collect();
+        let src = d.source.clone().unwrap_or_default();
+        let _ = writeln!(
+            o,
+            "Pending: `{src}` now also has the rows {}, which this directory has no runs for \
+             (`rewardbias reproduce {src} -o {dir} --force` adds them and keeps the finished \
+             runs); their cells read *pending*.\n",
+            names.join(", ")
+        );
+    }
     o.push_str(
         "| env | frames per run | samples per update | updates | seeds |\n|---|---|---|---|---|\n",
     );
@@ -104,16 +121,22 @@ fn protocol_table(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
         o,
         "### Table 1: success rate, the paper's protocol\n\n\
          Ours: mean ± std over all {} trajectories x seeds of a cell (binary success, population \
-         std, as in the paper's caption); in parentheses the paper's Table 1 (`{}`).\n",
+         std, as in the paper's caption); in parentheses the paper's Table 1 (`{}`). Rows marked \
+         *not in the paper* have no paper numbers. The paper's DAC row is its authors' on-policy \
+         variant: the positive reward `-log(1-D)` with a learned absorbing state padding each \
+         episode. DAC as published (Kostrikov et al., 2019) rewards the logit \
+         `log(D)-log(1-D)` with the same absorbing state: that is the row \
+         `log(D)-log(1-D)+absorbing` (`dac-logit`), so the neutral reward is measured with and \
+         without it.\n",
         d.scenario.eval_episodes[0], l.paper
     );
     header(o, cols);
-    for &row in &d.scenario.rows {
+    for row in d.rows() {
         let _ = write!(o, "| {} |", row_label(row));
         for &env in cols {
             let c = d.cell(row, env);
             let ours = stats::binary_mean_std(c.protocol.0, c.protocol.1)
-                .map_or("—".to_string(), |(m, s)| format!("**{m:.2} ± {s:.2}**"));
+                .map_or(missing(&c), |(m, s)| format!("**{m:.2} ± {s:.2}**"));
             let paper = d
                 .paper
                 .cells
@@ -137,7 +160,9 @@ struct LargeCell {
     n: u64,
     /// The paper's mean lies outside our interval.
     off: bool,
-    /// ... and our rate outside the paper's own interval.
+    /// The seed-level interval, with 2 or more finished seeds.
+    seeds: Option<stats::SeedInterval>,
+    /// The seed-level interval lies entirely outside the paper's mean ± its std.
     beyond: bool,
 }
 
@@ -147,13 +172,18 @@ fn large_cell(d: &ReportData, row: Row, env: EnvKind) -> Option<LargeCell> {
     let p = k as f64 / n as f64;
     let paper = d.paper.cells.get(&(row, env));
     let off = paper.is_some_and(|(m, _)| *m < lo || *m > hi);
-    let beyond = off && paper_interval(d, row, env).is_some_and(|(a, b)| p < a || p > b);
+    let seeds = stats::seed_interval(&d.cell(row, env).large_rates);
+    let beyond = match (paper, seeds) {
+        (Some((m, sd)), Some(si)) => si.hi < m - sd || si.lo > m + sd,
+        _ => false,
+    };
     Some(LargeCell {
         p,
         lo,
         hi,
         n,
         off,
+        seeds,
         beyond,
     })
 }
@@ -162,27 +192,34 @@ fn large_cell(d: &ReportData, row: Row, env: EnvKind) -> Option<LargeCell> {
 fn large_table(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
     let _ = writeln!(
         o,
-        "### Success rate over {} evaluation episodes per seed, 95% Wilson interval\n\n\
-         All seeds' episodes pooled. † marks a cell whose interval excludes the paper's mean; ‡ \
-         marks one where, moreover, our rate lies outside the 95% Wilson interval of the \
-         paper's own trajectories (its mean x trajectories successes), i.e. the difference is \
-         beyond the sampling noise of both.\n",
+        "### Success rate over {} evaluation episodes per seed: pooled 95% Wilson interval and seed-level 95% t-interval\n\n\
+         Each cell: first the success rate of all seeds' episodes pooled with its 95% Wilson \
+         interval (episodes as independent trials: it ignores how much training seeds differ); \
+         then, after *seeds*, the mean over seeds of each seed's success rate with a 95% \
+         t-interval over the seeds, `mean ± t(0.975, n-1) · sd / sqrt(n)` with the sample sd \
+         (`ddof = 1`) of the n per-seed rates, clipped to [0, 1] (a t-interval, not a \
+         bootstrap; with 3 seeds t = 4.303, and seeds that all agree give a zero-width \
+         interval). † marks a cell whose Wilson interval excludes the paper's mean m. § marks a \
+         cell whose seed-level interval lies entirely outside [m - s, m + s], the paper's mean \
+         ± its own printed std s: the difference is larger than the spread the paper itself \
+         reports. (The paper's cells cannot be turned into a sample of 60 outcomes, see the \
+         check above, so no interval is built for them.)\n",
         d.scenario.eval_episodes[1]
     );
     header(o, cols);
-    for &row in &d.scenario.rows {
+    for row in d.rows() {
         let _ = write!(o, "| {} |", row_label(row));
         for &env in cols {
             let c = d.cell(row, env);
             let text = match large_cell(d, row, env) {
-                None => "—".to_string(),
+                None => missing(&c),
                 Some(x) => {
-                    let mark = match (x.off, x.beyond) {
-                        (true, true) => " ‡",
-                        (true, false) => " †",
-                        _ => "",
-                    };
-                    format!("{:.3} [{:.3}, {:.3}]{mark}", x.p, x.lo, x.hi)
+                    let dagger = if x.off { " †" } else { "" };
+                    let seeds = x.seeds.map_or(String::new(), |si| {
+                        let sect = if x.beyond { " §" } else { "" };
+                        format!("; seeds {:.3} [{:.3}, {:.3}]{sect}", si.mean, si.lo, si.hi)
+                    });
+                    format!("{:.3} [{:.3}, {:.3}]{dagger}{seeds}", x.p, x.lo, x.hi)
                 }
             };
             let _ = write!(o, " {text}{} |", seeds_note(c.done, c.planned));
@@ -212,7 +249,7 @@ fn exact_table(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
         v.flags
     );
     header(o, cols);
-    for &row in &d.scenario.rows {
+    for row in d.rows() {
         let _ = write!(o, "| {} |", row_label(row));
         for &env in cols {
             let text = row
@@ -230,10 +267,9 @@ fn exact_table(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
 fn differences(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
     o.push_str("### Cells where our result and the paper's differ\n\n");
     let differs: Vec<(Row, EnvKind, LargeCell)> = d
-        .scenario
-        .rows
-        .iter()
-        .flat_map(|&row| cols.iter().map(move |&env| (row, env)))
+        .rows()
+        .into_iter()
+        .flat_map(|row| cols.iter().map(move |&env| (row, env)))
         .filter_map(|(row, env)| large_cell(d, row, env).map(|x| (row, env, x)))
         .filter(|(_, _, x)| x.off)
         .collect();
@@ -243,12 +279,15 @@ fn differences(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
     }
     for (row, env, x) in &differs {
         let (pm, ps) = d.paper.cells[&(*row, *env)];
-        let paper_ci = paper_interval(d, *row, *env).map_or(String::new(), |(a, b)| {
+        let seeds = x.seeds.map_or(String::new(), |si| {
             format!(
-                " [{a:.3}, {b:.3}] over {} trajectories{}",
-                d.paper.trajectories[&(*row, *env)],
+                "; seed-level {:.3} [{:.3}, {:.3}] over {} seeds{}",
+                si.mean,
+                si.lo,
+                si.hi,
+                si.n,
                 if x.beyond {
-                    ", beyond both intervals"
+                    ", outside the paper's mean ± std (§)"
                 } else {
                     ""
                 }
@@ -262,7 +301,7 @@ fn differences(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
             });
         let _ = writeln!(
             o,
-            "- {}, {}: ours {:.3} [{:.3}, {:.3}] over {} episodes, paper {pm:.2} ± {ps:.2}{paper_ci}{exact}",
+            "- {}, {}: ours {:.3} [{:.3}, {:.3}] over {} episodes, paper {pm:.2} ± {ps:.2}{seeds}{exact}",
             env_title(*env),
             row_label(*row),
             x.p,
@@ -275,12 +314,18 @@ fn differences(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
 }
 
 /// Links to the SVG learning curves.
-fn learning_curves(o: &mut String, l: &Links, cols: &[EnvKind]) {
+fn learning_curves(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
     let dir = &l.dir;
+    let x = if d.curves_real {
+        "real env frames (the DAC rows' absorbing padding steps excluded)"
+    } else {
+        "frames (these runs' `curve.csv` has no `real_frames` column, so for the two DAC rows \
+         the frames include the absorbing padding steps, which count against their budget)"
+    };
     let _ = writeln!(
         o,
         "### Learning curves\n\n\
-         Success rate of the training episodes that ended in each rollout, against frames: mean \
+         Success rate of the training episodes that ended in each rollout, against {x}: mean \
          over seeds (line) and min–max over seeds (band).\n"
     );
     for &env in cols {
@@ -415,17 +460,141 @@ fn claims(o: &mut String, d: &ReportData, l: &Links) {
     o.push('\n');
 }
 
-/// The 95% Wilson interval of the paper's cell: round(mean x trajectories) successes.
-fn paper_interval(d: &ReportData, row: Row, env: EnvKind) -> Option<(f64, f64)> {
-    let (m, _) = d.paper.cells.get(&(row, env))?;
-    let n = *d.paper.trajectories.get(&(row, env))?;
-    stats::wilson((m * n as f64).round() as u64, n, stats::Z95)
+/// Can the paper's printed mean ± std come from its caption's binary outcomes? Generated
+/// from the paper's table: no number of it is typed here.
+fn paper_consistency(o: &mut String, d: &ReportData, l: &Links) {
+    o.push_str("### Are the paper's cells binary success rates of their trajectories?\n\n");
+    let mut cells: Vec<_> = d
+        .paper
+        .cells
+        .iter()
+        .filter_map(|(k, &(m, s))| d.paper.trajectories.get(k).map(|&n| (*k, m, s, n)))
+        .collect();
+    // The paper's order: its rows, then its columns.
+    let paper_rows = crate::rewards::RewardFn::paper_rows();
+    cells.sort_by_key(|((row, env), ..)| {
+        (
+            row.reward()
+                .and_then(|r| paper_rows.iter().position(|&p| p == r))
+                .unwrap_or(usize::MAX),
+            d.paper.env_order.iter().position(|e| e == env),
+        )
+    });
+    if cells.is_empty() {
+        let _ = writeln!(
+            o,
+            "`{}` gives no trajectory counts, so there is nothing to check.\n",
+            l.paper
+        );
+        return;
+    }
+    let fails: Vec<_> = cells
+        .iter()
+        .filter(|(_, m, s, n)| stats::binary_witness(*m, *s, *n, 2).is_none())
+        .collect();
+    let spread = cells.iter().filter(|(_, _, s, _)| *s != 0.0).count();
+    let _ = writeln!(
+        o,
+        "The caption says each cell is the mean and std over 3 seeds x 20 trajectories of a \
+         binary success. Then a cell over n trajectories is k/n for some k in 0..n with \
+         population std sqrt(p (1 - p)), p = k/n. For each cell of `{}` the check looks for a k \
+         whose k/n rounds to the printed mean and whose sqrt(p (1 - p)) rounds to the printed \
+         std (2 decimals, within half a unit of the last place). **{} of the {} cells with a \
+         non-zero std ({} of all {}) have no such k**: the paper's std is not the one its \
+         caption describes, so its cells cannot be read as samples of binary outcomes. Failing \
+         cells:\n",
+        l.paper,
+        fails.iter().filter(|(_, _, s, _)| *s != 0.0).count(),
+        spread,
+        fails.len(),
+        cells.len(),
+    );
+    o.push_str(
+        "| reward | env | paper mean ± std | n | nearest k/n (its std) |\n|---|---|---|---|---|\n",
+    );
+    for ((row, env), m, s, n) in fails {
+        let k = (m * *n as f64).round() as u64;
+        let near = stats::binary_mean_std(k.min(*n), *n).map_or("—".to_string(), |(p, sd)| {
+            format!("{}/{n} = {p:.4} ({sd:.4})", k.min(*n))
+        });
+        let _ = writeln!(
+            o,
+            "| {} | {} | {m:.2} ± {s:.2} | {n} | {near} |",
+            row_label(*row),
+            env_title(*env)
+        );
+    }
+    o.push('\n');
+}
+
+/// Real env frames and absorbing padding frames of the DAC rows, where the runs record them.
+fn frame_split(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
+    let dac_rows: Vec<Row> = d
+        .rows()
+        .into_iter()
+        .filter(|r| r.reward().is_some_and(|f| f.absorbing()))
+        .collect();
+    if dac_rows.is_empty() {
+        return;
+    }
+    o.push_str("### The DAC rows' frames: real env steps and absorbing padding\n\n");
+    if d.frame_split.is_empty() {
+        o.push_str(
+            "These runs' `curve.csv` has no `real_frames` / `padding_frames` columns: the DAC rows' \
+             frame budget includes their absorbing padding steps, and how many there were is not \
+             recorded.\n\n",
+        );
+        return;
+    }
+    o.push_str(
+        "Mean over seeds at the last update, from `curve.csv`'s `real_frames` and \
+         `padding_frames`: a padding step is an absorbing-state step after a real terminal, \
+         counted in the frame budget but not an env step.\n\n",
+    );
+    header(o, cols);
+    for row in dac_rows {
+        let _ = write!(o, "| {} |", row_label(row));
+        for &env in cols {
+            let v: Vec<(f64, f64)> = d
+                .frame_split
+                .iter()
+                .filter(|(k, _)| k.env == env && k.row == row)
+                .map(|(_, &v)| v)
+                .collect();
+            if v.is_empty() {
+                o.push_str(" — |");
+                continue;
+            }
+            let n = v.len() as f64;
+            let real = v.iter().map(|x| x.0).sum::<f64>() / n;
+            let pad = v.iter().map(|x| x.1).sum::<f64>() / n;
+            let _ = write!(o, " real {real:.0}, padding {pad:.0} |");
+        }
+        o.push('\n');
+    }
+    o.push('\n');
+}
+
+/// A cell without finished seeds: planned but not run, or not planned at all.
+fn missing(c: &super::model::Cell) -> String {
+    if c.done == 0 {
+        "*pending*".to_string()
+    } else {
+        "—".to_string()
+    }
 }
 
 fn row_label(row: Row) -> String {
-    match row {
-        Row::Gail(_) => format!("`{}`", row.label()),
-        Row::EnvReward => row.label().to_string(),
+    match row.reward() {
+        Some(crate::rewards::RewardFn::Dac) => format!("`{}` (the paper's DAC)", row.label()),
+        Some(crate::rewards::RewardFn::DacLogit) => {
+            format!("`{}` (published DAC, *not in the paper*)", row.label())
+        }
+        Some(r) if !crate::rewards::RewardFn::paper_rows().contains(&r) => {
+            format!("`{}` (*not in the paper*)", row.label())
+        }
+        Some(_) => format!("`{}`", row.label()),
+        None => format!("{} (*not in the paper*)", row.label()),
     }
 }
 
