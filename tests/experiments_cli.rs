@@ -49,7 +49,7 @@ fn runner_flags() -> &'static [&'static str] {
         let scen = d.join("one.toml");
         let text = std::fs::read_to_string(smoke())
             .unwrap()
-            .replace("rewards = [\"positive\", \"const-positive\", \"negative\", \"const-negative\", \"dac\", \"neutral\", \"env-reward\"]", "rewards = [\"neutral\"]");
+            .replace("rewards = [\"positive\", \"const-positive\", \"negative\", \"const-negative\", \"dac\", \"neutral\", \"dac-logit\", \"env-reward\"]", "rewards = [\"neutral\"]");
         std::fs::write(&scen, text).unwrap();
         let o = rb(&["reproduce", s(&scen), "-o", s(&d.join("out")), "--jobs", "1"]);
         if o.status.success() {

@@ -1,0 +1,118 @@
+//! `report` on directories the scenario has outgrown and on runs that record real and padding
+//! frames: pending rows, the DAC frame split and real-frame curves, through the real binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rb(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(o: Output) -> Output {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rb-rows-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A two-env, one-seed scenario with the given rows (the smoke budgets).
+fn scenario(rows: &str) -> String {
+    format!(
+        "name = \"rows\"\ndescription = \"report rows test\"\nvariant = \"paper\"\nseeds = [1]\n\
+         rewards = [{rows}]\ndemo_episodes = 20\neval_episodes = [5, 20]\n\n\
+         [envs.empty]\nframes = 256\n\n[envs.doorkey]\nframes = 256\n\n\
+         [train]\nnum_envs = 2\nnum_steps = 64\nnum_minibatches = 4\nupdate_epochs = 2\n\
+         disc_steps = 2\ndisc_batch_size = 64\n"
+    )
+}
+
+fn paper() -> String {
+    format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn rows_added_to_the_scenario_file_are_pending_not_an_error() {
+    let d = scratch("pending");
+    let file = d.join("rows.toml");
+    std::fs::write(&file, scenario("\"dac\", \"neutral\"")).unwrap();
+    let out = d.join("out");
+    ok(rb(&["reproduce", s(&file), "-o", s(&out), "--jobs", "1"]));
+    // The file gains published DAC after the runs were made.
+    std::fs::write(&file, scenario("\"dac\", \"neutral\", \"dac-logit\"")).unwrap();
+    let md = d.join("RESULTS.md");
+    let o = ok(rb(&["report", s(&out), "-o", s(&md), "--paper", &paper()]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("dac-logit") && err.contains("--force"),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&md).unwrap();
+    for needle in [
+        "Pending: ",
+        "| `log(D)-log(1-D)+absorbing` (published DAC, *not in the paper*) | *pending* (0/1 seeds) | *pending* (0/1 seeds) |",
+        "| `-log(1-D)+absorbing` (the paper's DAC) | **",
+        "no `real_frames` column",
+    ] {
+        assert!(text.contains(needle), "lacks {needle:?}:\n{text}");
+    }
+    // With one seed there is no seed-level interval, only the pooled one.
+    assert!(!text.contains("; seeds "), "{text}");
+}
+
+#[test]
+fn recorded_real_and_padding_frames_are_reported_and_plotted() {
+    let d = scratch("frames");
+    let file = d.join("rows.toml");
+    std::fs::write(&file, scenario("\"dac\", \"dac-logit\"")).unwrap();
+    let out = d.join("out");
+    ok(rb(&["reproduce", s(&file), "-o", s(&out), "--jobs", "1"]));
+    // Give every curve the two columns, as runs that record them have: padding = update * 10.
+    let mut padded = 0;
+    for env in ["empty", "doorkey"] {
+        for row in ["dac", "dac-logit"] {
+            let p = out.join(format!("runs/{env}/{row}/seed1/curve.csv"));
+            let text = std::fs::read_to_string(&p).unwrap();
+            let mut lines = text.lines();
+            let header = lines.next().unwrap();
+            let fi = header.split(',').position(|c| c == "frames").unwrap();
+            let mut new = format!("{header},real_frames,padding_frames\n");
+            for (u, l) in lines.enumerate() {
+                let frames: u64 = l.split(',').nth(fi).unwrap().parse().unwrap();
+                let pad = 10 * (u as u64 + 1);
+                new.push_str(&format!("{l},{},{pad}\n", frames - pad));
+                padded = pad;
+            }
+            std::fs::write(&p, new).unwrap();
+        }
+    }
+    let md = d.join("RESULTS.md");
+    ok(rb(&["report", s(&out), "-o", s(&md), "--paper", &paper()]));
+    let text = std::fs::read_to_string(&md).unwrap();
+    // 256 frames at 128 per update: 2 updates, last padding 20, real 256 - 20.
+    assert_eq!(padded, 20);
+    for needle in [
+        "against real env frames (the DAC rows' absorbing padding steps excluded)",
+        "| `-log(1-D)+absorbing` (the paper's DAC) | real 236, padding 20 | real 236, padding 20 |",
+    ] {
+        assert!(text.contains(needle), "lacks {needle:?}:\n{text}");
+    }
+    let svg = std::fs::read_to_string(out.join("plots/empty.svg")).unwrap();
+    assert!(svg.contains("(real env frames)"), "{svg}");
+}
