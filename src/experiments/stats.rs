@@ -53,8 +53,8 @@ pub fn wilson(k: u64, n: u64, z: f64) -> Option<(f64, f64)> {
 /// `P(|T| < t)` for Student's t with `df` degrees of freedom (`df >= 1`, `t >= 0`).
 ///
 /// The closed forms of Abramowitz & Stegun 26.7.3 (odd `df`) and 26.7.4 (even `df`) with
-/// `theta = atan(t / sqrt(df))`: finite sums of `df / 2` terms, so no special function is
-/// needed and the value is accurate to a few ulps for the small `df` seed counts give.
+/// `theta = atan(t / sqrt(df))`: finite sums of about `df / 2` terms, so no special function
+/// is needed (the quantiles it gives match the reference table to 1e-9, see the tests).
 ///
 /// # Complexity
 /// O(df).
@@ -63,13 +63,13 @@ pub fn t_two_sided_cdf(t: f64, df: u32) -> f64 {
     let (s, c) = theta.sin_cos();
     let c2 = c * c;
     if df % 2 == 1 {
-        // 2/pi [theta + sin(theta) (cos + 2/3 cos^3 + 2·4/(3·5) cos^5 + ...)], df - 2 terms' cosines.
+        // 2/pi [theta + sin(theta) (cos + 2/3 cos^3 + 2·4/(3·5) cos^5 + ...)], up to cos^(df-2).
         let mut sum = 0.0;
         if df > 1 {
             let mut term = c;
             sum = term;
             let mut j = 1;
-            while j + 2 <= df - 1 {
+            while j + 2 < df {
                 term *= c2 * f64::from(j + 1) / f64::from(j + 2);
                 sum += term;
                 j += 2;
@@ -81,7 +81,7 @@ pub fn t_two_sided_cdf(t: f64, df: u32) -> f64 {
         let mut term = 1.0;
         let mut sum = 1.0;
         let mut j = 1;
-        while j + 1 <= df - 1 {
+        while j + 1 < df {
             term *= c2 * f64::from(j) / f64::from(j + 1);
             sum += term;
             j += 2;
