@@ -253,6 +253,16 @@ pub fn load_verify(text: &str, path: &Path) -> Result<VerifyTable> {
             failure: r.outcome_failure,
             timeout: r.outcome_timeout,
             guarantee: r.guarantee,
+            absorbing_window: r
+                .dac_success_intervals
+                .split(';')
+                .filter_map(|run| {
+                    let (a, b) = run.split_once("..")?;
+                    let num =
+                        |t: &str| crate::rational::parse(t).map(|q| crate::rational::to_f64(&q));
+                    Some((num(a)?, num(b)?))
+                })
+                .collect(),
         });
     }
     Ok(VerifyTable { flags, cells })

@@ -36,6 +36,9 @@ pub struct ExactCell {
     pub timeout: f64,
     /// `exact` or `float`.
     pub guarantee: String,
+    /// DAC rows: the absorbing rewards per step for which every start succeeds, as
+    /// `(from, to)` runs (from `verify.csv`'s `dac_success_intervals`; empty otherwise).
+    pub absorbing_window: Vec<(f64, f64)>,
 }
 
 /// `verify.csv`.

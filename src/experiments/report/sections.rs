@@ -245,7 +245,10 @@ fn exact_table(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
         "Success rate of the optimal policies under an oracle discriminator (`rewardbias verify {}`): \
          min–max over all optimal policies, weighted over the initial states, with where the \
          other episodes end. * = floating point, not certified. The env-reward row has no \
-         discriminator.\n",
+         discriminator. The DAC rows are solved at an absorbing reward per step of R; beside \
+         that, the absorbing rewards in [-2R, 2R] for which every start succeeds (exact ends \
+         in `verify.csv`, printed to 2 decimals; an end at ±2R is where the scan stops, not \
+         where success does).\n",
         v.flags
     );
     header(o, cols);
@@ -639,6 +642,14 @@ fn exact_text(c: &ExactCell) -> String {
     }
     if c.guarantee != "exact" {
         s.push_str(" *");
+    }
+    if !c.absorbing_window.is_empty() {
+        let runs: Vec<String> = c
+            .absorbing_window
+            .iter()
+            .map(|(a, b)| format!("[{a:.2}, {b:.2}]"))
+            .collect();
+        let _ = write!(s, "; succeeds for r_abs in {}", runs.join(" "));
     }
     s
 }
