@@ -7,19 +7,18 @@ use num_rational::BigRational;
 use num_traits::One;
 use proptest::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
-use rewardbias::rational::{parse as parse_rational, Gamma};
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::absorbing_window::{analyse_absorbing, full_success_windows};
 use rewardbias::solve::step_fn::{success_step, StepFn};
 use rewardbias::solve::{solve, Method, TerminalValues};
-use rewardbias::verify::{dac_scan, prepare, ExpertMode, Options};
+use rewardbias::verify::{dac_scan, parse_rational, prepare, ExpertMode, Options};
 
 proptest! {
     #![proptest_config(prop_config())]
 
     #[test]
     fn breakpoints_match_fixed_reward_solver(m in arb_mdp(6, 3), g in 1i64..20) {
-        let gamma = Gamma::new(q(g, 20)).unwrap();
+        let gamma = q(g, 20);
         let an = analyse_absorbing(&m, &gamma).unwrap();
         let mut pts: Vec<BigRational> = (-40..=40).map(|k| q(k, 8)).collect();
         for b in &an.breakpoints {
@@ -44,7 +43,7 @@ proptest! {
 /// within the scan's 1e-6 bracket outside them (or beyond the scanned range).
 #[test]
 fn windows_agree_with_the_scan() {
-    let gamma = Gamma::parse("0.99").unwrap();
+    let gamma = parse_rational("0.99").unwrap();
     for env in [EnvKind::Empty, EnvKind::DistShift1, EnvKind::RedBlueDoors] {
         let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
         let pair = RewardFn::Dac.oracle(&BigRational::one()).unwrap();
