@@ -40,7 +40,7 @@ pub mod minigrid;
 pub mod policy;
 pub mod ppo;
 pub mod rollout;
-pub mod toy;
+pub mod simd;
 mod train;
 
 use clap::Parser;
@@ -49,7 +49,10 @@ use serde::{Deserialize, Serialize};
 pub use discriminator::Discriminator;
 pub use features::{Demos, SparseRows};
 pub use policy::LinearPolicy;
-pub use train::{evaluate, train, train_with_progress, Evaluation, TrainResult, UpdateStats};
+pub use train::{
+    evaluate, phase_clock, train, train_with_progress, Evaluation, PhaseTimes, TrainResult,
+    UpdateStats,
+};
 
 /// Size of the action space (MiniGrid's 7 actions, all kept, as in the authors' code).
 pub const N_ACTIONS: usize = 7;

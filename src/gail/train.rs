@@ -12,7 +12,7 @@ use super::adam::Adam;
 use super::discriminator::{self, correct, sigmoid, DiscEval, Discriminator};
 use super::features::Demos;
 use super::policy::{self, LinearPolicy};
-use super::ppo::ppo_update;
+use super::ppo::{ppo_update_with, PpoScratch};
 use super::rollout::{gae_into, Batch, Segment, Worker, WrapperSpec};
 use super::{GailConfig, GailError, LearnEnv, RewardSpec, N_ACTIONS};
 
@@ -78,6 +78,57 @@ pub struct TrainResult {
     pub policy: LinearPolicy,
     /// The final discriminator (all zeros for env-reward and frozen runs).
     pub discriminator: Discriminator,
+    /// Seconds per phase (machine-dependent, never written to a run file).
+    pub phases: PhaseTimes,
+}
+
+/// Seconds this thread has run on a CPU (`CLOCK_THREAD_CPUTIME_ID` on 64-bit Linux, so a
+/// loaded machine does not inflate the phases), else wall-clock seconds since the first call.
+pub fn phase_clock() -> f64 {
+    #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+    {
+        #[repr(C)]
+        struct Timespec {
+            sec: i64,
+            nsec: i64,
+        }
+        extern "C" {
+            fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+        }
+        const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+        let mut ts = Timespec { sec: 0, nsec: 0 };
+        // SAFETY: `ts` is a valid timespec (two 64-bit fields on 64-bit Linux).
+        if unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0 {
+            return ts.sec as f64 + ts.nsec as f64 * 1e-9;
+        }
+    }
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+}
+
+/// Seconds spent in each phase of [`train`] (on-CPU time of the training thread where the
+/// OS reports it, see [`phase_clock`]), for the benches and profiles.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Demo validation and DAC padding of the expert data, model setup.
+    pub setup: f64,
+    /// Env stepping, features and the rollout policy's forward passes and sampling.
+    pub rollout: f64,
+    /// Batch assembly, GAIL rewards of the rollout, GAE, and the expert-side D evaluation.
+    pub advantage: f64,
+    /// The PPO epochs (forward, backward, grad clip and Adam per minibatch).
+    pub ppo: f64,
+    /// The discriminator's Adam steps.
+    pub discriminator: f64,
+    /// The per-update statistics row.
+    pub stats: f64,
+}
+
+impl PhaseTimes {
+    /// Sum over all phases.
+    pub fn total(&self) -> f64 {
+        self.setup + self.rollout + self.advantage + self.ppo + self.discriminator + self.stats
+    }
 }
 
 /// [`train_with_progress`] without a progress callback.
@@ -107,6 +158,13 @@ pub fn train_with_progress<E: LearnEnv>(
 ) -> Result<TrainResult, GailError> {
     cfg.validate()?;
     let start = Instant::now();
+    let mut phases = PhaseTimes::default();
+    let mut lap = phase_clock();
+    let mut clock = |slot: &mut f64| {
+        let now = phase_clock();
+        *slot += now - lap;
+        lap = now;
+    };
     let stream = |s: u64| {
         let mut r = ChaCha8Rng::seed_from_u64(seed);
         r.set_stream(s);
@@ -159,9 +217,11 @@ pub fn train_with_progress<E: LearnEnv>(
     let mut expert_sampler = Sampler::new(expert.len(), &mut disc_rng);
     let mut segments: Vec<Segment> = (0..cfg.num_envs).map(|_| Segment::default()).collect();
     let mut batch = Batch::default();
+    let mut ppo_scratch = PpoScratch::default();
 
     let num_updates = cfg.num_updates(cfg.frames);
     let mut stats = Vec::with_capacity(num_updates as usize);
+    clock(&mut phases.setup);
     for update in 1..=num_updates {
         if cfg.anneal_lr {
             let frac = 1.0 - (update - 1) as f64 / num_updates as f64;
@@ -173,6 +233,7 @@ pub fn train_with_progress<E: LearnEnv>(
             .par_iter_mut()
             .zip(segments.par_iter_mut())
             .for_each(|(w, seg)| w.collect(&policy, cfg.num_steps, spec, seg));
+        clock(&mut phases.rollout);
 
         // ALGO LOGIC: rewards, with the discriminator that was current during the rollout
         batch.clear();
@@ -216,8 +277,18 @@ pub fn train_with_progress<E: LearnEnv>(
             })
         });
 
+        clock(&mut phases.advantage);
+
         // ALGO LOGIC: PPO update
-        let ppo = ppo_update(&mut policy, &mut optimizer, &batch, cfg, &mut mb_rng);
+        let ppo = ppo_update_with(
+            &mut policy,
+            &mut optimizer,
+            &batch,
+            cfg,
+            &mut mb_rng,
+            &mut ppo_scratch,
+        );
+        clock(&mut phases.ppo);
 
         // ALGO LOGIC: discriminator update on this rollout vs the expert
         let disc_loss = if disc_trains {
@@ -233,6 +304,7 @@ pub fn train_with_progress<E: LearnEnv>(
         } else {
             None
         };
+        clock(&mut phases.discriminator);
 
         // TRY NOT TO MODIFY: record statistics
         let episodes: Vec<_> = segments.iter().flat_map(|s| s.episodes.iter()).collect();
@@ -265,11 +337,13 @@ pub fn train_with_progress<E: LearnEnv>(
         };
         on_update(&row);
         stats.push(row);
+        clock(&mut phases.stats);
     }
     Ok(TrainResult {
         stats,
         policy,
         discriminator: disc,
+        phases,
     })
 }
 
@@ -290,22 +364,26 @@ fn train_discriminator(
     let mut learner_sampler = Sampler::new(batch.len(), rng);
     let mut grad = vec![0.0; disc.params.len()];
     let mut total = 0.0;
+    let mut ex: Vec<(&[u32], u8)> = Vec::with_capacity(cfg.disc_batch_size);
+    let mut le: Vec<(&[u32], u8)> = Vec::with_capacity(cfg.disc_batch_size);
+    let mut buf = Vec::with_capacity(cfg.disc_batch_size);
     for _ in 0..cfg.disc_steps {
-        let ex: Vec<(&[u32], u8)> = (0..cfg.disc_batch_size)
-            .map(|_| {
-                let j = expert_sampler.next(rng);
-                (expert.features(j), expert.action(j))
-            })
-            .collect();
-        let le: Vec<(&[u32], u8)> = (0..cfg.disc_batch_size)
-            .map(|_| {
-                let j = learner_sampler.next(rng);
-                (batch.obs.row(j), batch.actions[j])
-            })
-            .collect();
-        grad.fill(0.0);
-        total += discriminator::loss_and_grad(&disc.params, &ex, &le, &mut grad);
-        optimizer.step(&mut disc.params, &grad);
+        ex.clear();
+        ex.extend((0..cfg.disc_batch_size).map(|_| {
+            let j = expert_sampler.next(rng);
+            (expert.features(j), expert.action(j))
+        }));
+        le.clear();
+        le.extend((0..cfg.disc_batch_size).map(|_| {
+            let j = learner_sampler.next(rng);
+            (batch.obs.row(j), batch.actions[j])
+        }));
+        total += crate::with_exp!(|x| {
+            let l =
+                discriminator::loss_and_grad_with(x, &disc.params, &ex, &le, &mut grad, &mut buf);
+            optimizer.step_scaled_clear(&mut disc.params, &mut grad, 1.0);
+            l
+        });
     }
     total / cfg.disc_steps as f64
 }

@@ -308,7 +308,7 @@ fn a_killed_reproduce_resumes_to_the_same_files() {
         .unwrap());
     let mut child = Command::new(env!("CARGO_BIN_EXE_rewardbias"))
         .args(args(&b))
-        .env("REWARDBIAS_FAKE_DELAY_MS", "25")
+        .args(["--fake-delay-ms", "25"])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -588,7 +588,7 @@ fn slurm_task(out: &Path, id: usize, delay_ms: &str) -> Command {
         .env("SLURM_ARRAY_TASK_MAX", "3")
         .env("SLURM_ARRAY_TASK_COUNT", "3")
         .env("SLURM_ARRAY_TASK_STEP", "1")
-        .env("REWARDBIAS_FAKE_DELAY_MS", delay_ms);
+        .args(["--fake-delay-ms", delay_ms]);
     c
 }
 
