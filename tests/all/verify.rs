@@ -34,7 +34,7 @@ fn json_has_the_documented_fields() {
     assert_eq!(v["horizon"], "infinite");
     assert_eq!(v["expert"], "first");
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 7, "all rows but FAIRL, which needs --eps");
+    assert_eq!(rows.len(), 8, "all rows but FAIRL, which needs --eps");
     for r in rows {
         for f in [
             "env",
