@@ -32,7 +32,7 @@ use num_rational::BigRational;
 pub use evaluate::{evaluate_infinite, state_json, Evaluation, Mix, Witness};
 pub use options::{Discriminator, ExpertMode, Horizon, Options, TableSource};
 pub use prepare::{absorbing_reward, oracle_det, prepare, prepare_with, row_rewards, Prepared};
-pub use scans::{dac_scan, verdict_thresholds, DacInterval, DacScan, Threshold};
+pub use scans::{absorbing_scan, dac_scan, verdict_thresholds, DacInterval, DacScan, Threshold};
 
 /// One output row: a task and a reward function.
 #[derive(Clone, Debug)]
@@ -130,7 +130,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 Vec::new()
             };
             let dac = match (reward, opts.horizon) {
-                (RewardFn::Dac, Horizon::Infinite) => Some(dac_scan(prep, opts)?.0),
+                (r, Horizon::Infinite) if r.absorbing() => Some(absorbing_scan(prep, r, opts)?.0),
                 _ => None,
             };
             Ok(Row {
@@ -139,7 +139,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 initial_states: prep.mdp.initial_states,
                 states: prep.mdp.n_states(),
                 eval,
-                absorbing: (reward == RewardFn::Dac).then_some(absorbing),
+                absorbing: reward.absorbing().then_some(absorbing),
                 thresholds,
                 dac,
                 guarantee_tag: None,

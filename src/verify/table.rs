@@ -19,7 +19,6 @@ use crate::error::{Error, Result};
 use crate::mdp::pairs::Pairs;
 use crate::rational::{format, to_f64};
 use crate::rewards::table::{read_table, table_rewards};
-use crate::rewards::RewardFn;
 use crate::solve::per_pair::{self, PairWitness};
 use crate::solve::Guarantee;
 
@@ -36,7 +35,8 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
         .map(|&reward| {
             let rewards = table_rewards(&table, reward)?;
             // DAC's absorbing reward is not a pair's: the same default as the oracle rows.
-            let absorbing = (reward == RewardFn::Dac)
+            let absorbing = reward
+                .absorbing()
                 .then(|| row_rewards(reward, opts).map(|(p, _)| absorbing_reward(reward, &p, opts)))
                 .transpose()?;
             let ev = per_pair::evaluate(&pairs, &rewards, &opts.gamma, absorbing.as_ref())
