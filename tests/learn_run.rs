@@ -85,10 +85,10 @@ fn outputs_have_the_documented_shape() {
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
     let curve = read("curve.csv");
     let header: Vec<&str> = curve.lines().next().unwrap().split(',').collect();
-    assert_eq!(header, output::CURVE_COLUMNS[..18].to_vec());
+    assert_eq!(header, output::CURVE_COLUMNS.to_vec());
     assert!(!header.contains(&"fps"));
     assert_eq!(curve.lines().count(), 4);
-    assert!(curve.lines().skip(1).all(|l| l.split(',').count() == 18));
+    assert!(curve.lines().skip(1).all(|l| l.split(',').count() == 22));
     assert_eq!(read("timing.csv").lines().next(), Some("update,frames,fps"));
     let eval = read("eval.csv");
     assert_eq!(

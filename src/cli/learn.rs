@@ -39,7 +39,8 @@ pub(super) struct TrainArgs {
     eval_episodes: Vec<usize>,
     #[command(flatten)]
     config: crate::gail::GailConfig,
-    /// The output directory: curve.csv, timing.csv, eval.csv, config.toml.
+    /// The output directory: curve.csv, timing.csv, eval.csv, checkpoints/, config.toml,
+    /// done.json.
     #[arg(short, long)]
     output: PathBuf,
 }

@@ -77,6 +77,10 @@ pub fn run(spec: &RunSpec, on_update: &mut dyn FnMut(&UpdateStats)) -> Result<Ru
             policy_loss: rng.gen_range(-0.1..0.1),
             explained_variance: Some(rng.gen_range(-1.0..1.0)),
             fps: frames as f64 / secs,
+            reward_expert: spec.reward.map(|_| rng.gen_range(-1.0..1.0)),
+            reward_learner: spec.reward.map(|_| rng.gen_range(-1.0..1.0)),
+            real_frames: frames,
+            padding_frames: 0,
         };
         on_update(&s);
         curve.push(s);
@@ -104,5 +108,10 @@ pub fn run(spec: &RunSpec, on_update: &mut dyn FnMut(&UpdateStats)) -> Result<Ru
             }
         })
         .collect();
-    Ok(RunOutput { curve, evals })
+    // No parameters: the stand-in has none, and `diagnose` refuses its runs.
+    Ok(RunOutput {
+        curve,
+        evals,
+        checkpoints: Vec::new(),
+    })
 }

@@ -389,7 +389,7 @@ fn execute(
         wall_seconds: wall,
         threads: pool.current_num_threads(),
     };
-    run_files::finish_reproduced_run(&dir, key, &output, &timing, rec)
+    run_files::finish_reproduced_run(&dir, key, spec, &output, &timing, rec)
 }
 
 fn progress_bar(show: bool, frames: u64, runs: usize) -> indicatif::ProgressBar {

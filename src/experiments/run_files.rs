@@ -10,23 +10,28 @@
 //! - `timing.csv`: `update,frames,fps`, the only machine-dependent numbers.
 //! - `eval.csv`: [`EvalRow`], one row per evaluation size (in the order of
 //!   `RunSpec::eval_episodes`).
-//! - `config.toml`: the resolved run ([`RunConfig`]), written last.
+//! - `checkpoints/`: the weights at K + 1 updates ([`checkpoints`], docs/checkpoints.md).
+//! - `config.toml`: the resolved run ([`RunConfig`]).
+//! - `done.json`: the completion record ([`RunRecord`]: the run, the crate version, the git
+//!   commit and the runner), written last.
 //!
-//! A run written by `reproduce` (`runs/<env>/<reward>/seed<S>/`): the same `curve.csv` and
-//! `eval.csv`, a one-row `timing.csv` ([`TimingRow`]) and the completion marker `done.json`
-//! ([`RunRecord`]), written last. The directory around the runs holds `summary.csv`
+//! A run written by `reproduce` (`runs/<env>/<reward>/seed<S>/`): the same `curve.csv`,
+//! `eval.csv`, `checkpoints/` and `done.json` (same schema, written last), and a one-row
+//! `timing.csv` ([`TimingRow`]). The directory around the runs holds `summary.csv`
 //! ([`SummaryRow`]) and `scenario.toml`.
 //!
 //! Floats are written in Rust's shortest round-trip form, so the CSVs read back bit-exactly;
 //! every row type is flat (no maps, no vectors in the CSV rows), so `csv::Writer::serialize`
 //! works straight from the derive.
 
+pub mod checkpoints;
+
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::export::csv;
-use super::scenario::RunKey;
+use super::scenario::{Row, RunKey};
 use super::stats;
 use crate::error::{Error, Result};
 use crate::gail::minigrid::{RunOutput, RunSpec};
@@ -56,8 +61,10 @@ pub mod files {
     pub const PLOTS: &str = "plots";
 }
 
-/// Columns of `curve.csv` (without `fps`, the last one) and of `UpdateStats`.
-pub const CURVE_COLUMNS: [&str; 19] = [
+/// Columns of `curve.csv`, in order: the fields of `UpdateStats` in declaration order
+/// without `fps` (which goes to `timing.csv`). The last four were added later; a reader of
+/// older runs finds only the first 18.
+pub const CURVE_COLUMNS: [&str; 22] = [
     "update",
     "frames",
     "episodes",
@@ -76,7 +83,10 @@ pub const CURVE_COLUMNS: [&str; 19] = [
     "value_loss",
     "policy_loss",
     "explained_variance",
-    "fps",
+    "reward_expert",
+    "reward_learner",
+    "real_frames",
+    "padding_frames",
 ];
 
 /// One row of a run's `eval.csv`: one evaluation of the final policy.
@@ -188,10 +198,36 @@ impl SummaryRow {
     }
 }
 
-/// A run's completion marker `done.json`, written last: everything that decides the run's
-/// results. `--resume` trusts a run directory only if its marker equals the run's record.
+/// The crate version the binary was built from.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The git commit the binary was built from (`build.rs`; "unknown" outside a checkout).
+pub const COMMIT: &str = env!("REWARDBIAS_COMMIT");
+
+/// The runner name of the real learner (`crate::gail::minigrid::run`).
+pub const REAL_RUNNER: &str = "gail";
+
+/// What a record field missing from an older run's `done.json` reads as.
+pub const UNKNOWN: &str = "unknown";
+
+fn unknown() -> String {
+    UNKNOWN.to_string()
+}
+
+/// A run's completion marker `done.json`, written last by both `train -o` and `reproduce`:
+/// everything that decides the run's results, plus where the code came from.
+/// `--resume` trusts a run directory only if its marker equals the run's record except for
+/// `version` and `commit` (a run finished by an older build is kept; `report` warns when the
+/// runs of a directory come from different commits).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
+    /// The crate version of the binary that wrote the run ("unknown" in older runs).
+    #[serde(default = "unknown")]
+    pub version: String,
+    /// The git commit of the binary that wrote the run ("unknown" in older runs or when built
+    /// outside a git checkout).
+    #[serde(default = "unknown")]
+    pub commit: String,
     /// Which learner produced the files: `gail` (the real one) or `fake` (tests only).
     pub runner: String,
     /// The env's short name.
@@ -214,6 +250,8 @@ impl RunRecord {
     /// The record of run `key` of a scenario, whose resolved run is `spec`, played by `runner`.
     pub fn new(runner: &str, key: &RunKey, spec: &RunSpec) -> RunRecord {
         RunRecord {
+            version: VERSION.to_string(),
+            commit: COMMIT.to_string(),
             runner: runner.to_string(),
             env: key.env.short_name().to_string(),
             variant: spec.variant.name().to_string(),
@@ -223,6 +261,16 @@ impl RunRecord {
             eval_episodes: spec.eval_episodes.clone(),
             config: spec.config.clone(),
         }
+    }
+
+    /// Whether `self` and `other` describe the same run, whichever build wrote them.
+    pub fn same_run(&self, other: &RunRecord) -> bool {
+        let strip = |r: &RunRecord| RunRecord {
+            version: String::new(),
+            commit: String::new(),
+            ..r.clone()
+        };
+        strip(self) == strip(other)
     }
 
     /// The text of `done.json`.
@@ -326,10 +374,27 @@ pub fn eval_csv(evals: &[Evaluation]) -> String {
 /// Writes the files of a finished `train -o` run into `dir`, each atomically (`config.toml`
 /// last, so its presence marks a complete run).
 pub fn write_train_run(dir: &Path, spec: &RunSpec, out: &RunOutput) -> Result<()> {
+    let key = RunKey {
+        row: spec.reward.map_or(Row::EnvReward, Row::Gail),
+        env: spec.env,
+        seed: spec.seed,
+    };
     csv::write(&dir.join(files::CURVE), &curve_csv(&out.curve))?;
     csv::write(&dir.join(files::TIMING), &train_timing_csv(&out.curve))?;
     csv::write(&dir.join(files::EVAL), &eval_csv(&out.evals))?;
-    csv::write(&dir.join(files::CONFIG), &RunConfig::of(spec).to_toml())
+    write_checkpoints(dir, &key, spec, out)?;
+    csv::write(&dir.join(files::CONFIG), &RunConfig::of(spec).to_toml())?;
+    csv::write(
+        &dir.join(files::DONE),
+        &RunRecord::new(REAL_RUNNER, &key, spec).to_json(),
+    )
+}
+
+fn write_checkpoints(dir: &Path, key: &RunKey, spec: &RunSpec, out: &RunOutput) -> Result<()> {
+    if out.checkpoints.is_empty() {
+        return Ok(());
+    }
+    checkpoints::write(dir, spec, key.row.name(), &out.checkpoints, &out.curve)
 }
 
 /// Makes `dir` an unfinished reproduced run: creates it, removes its marker (first: from
@@ -351,6 +416,7 @@ pub fn begin_reproduced_run(dir: &Path) -> Result<()> {
 pub fn finish_reproduced_run(
     dir: &Path,
     key: &RunKey,
+    spec: &RunSpec,
     out: &RunOutput,
     timing: &TimingRow,
     rec: &RunRecord,
@@ -360,6 +426,7 @@ pub fn finish_reproduced_run(
     csv::write(&dir.join(files::CURVE), &curve_text)?;
     csv::write(&dir.join(files::EVAL), &eval_text)?;
     csv::write(&dir.join(files::TIMING), &csv::rows(&[timing]))?;
+    write_checkpoints(dir, key, spec, out)?;
     let row = summary_row(key, &curve_text, &eval_text, dir)?;
     csv::write(&dir.join(files::DONE), &rec.to_json())?;
     Ok(row)
@@ -370,7 +437,12 @@ pub fn finish_reproduced_run(
 pub fn finished_run(dir: &Path, key: &RunKey, rec: &RunRecord) -> Option<SummaryRow> {
     let marker = std::fs::read_to_string(dir.join(files::DONE)).ok()?;
     let m: RunRecord = serde_json::from_str(&marker).ok()?;
-    if &m != rec {
+    if !m.same_run(rec) {
+        return None;
+    }
+    // A run finished before checkpoints existed is redone.
+    let index = dir.join(checkpoints::DIR).join(checkpoints::INDEX);
+    if m.runner == REAL_RUNNER && !index.exists() {
         return None;
     }
     let read = |f: &str| std::fs::read_to_string(dir.join(f)).ok();

@@ -81,8 +81,8 @@ pub use features::FeatureMap;
 use crate::envs::{Action, Env, EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};
 use crate::gail::{
-    evaluate, train_with_progress, Demos, Evaluation, GailConfig, GailError, GailReward, LearnEnv,
-    RewardSpec, UpdateStats,
+    evaluate, train_with_checkpoints, Demos, Discriminator, Evaluation, GailConfig, GailError,
+    GailReward, LearnEnv, LinearPolicy, RewardSpec, UpdateStats,
 };
 use crate::rewards::RewardFn;
 
@@ -112,6 +112,33 @@ pub struct RunOutput {
     pub curve: Vec<UpdateStats>,
     /// One evaluation per entry of `RunSpec::eval_episodes`, in the same order.
     pub evals: Vec<Evaluation>,
+    /// The parameters at the updates of [`checkpoint_updates`], in update order.
+    pub checkpoints: Vec<Checkpoint>,
+}
+
+/// The learner's parameters after one PPO update (update 0: the zero initialisation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    /// Updates made.
+    pub update: u64,
+    /// The policy and value weights.
+    pub policy: LinearPolicy,
+    /// The discriminator weights (zero for the env-reward and frozen rows).
+    pub discriminator: Discriminator,
+}
+
+/// The updates after which a run of `num_updates` updates saves a checkpoint with `k`
+/// checkpoints asked for: 0 and floor(i * num_updates / k) for i = 1..k (so the last update
+/// always), without repeats; `k = 0`: the last update only.
+pub fn checkpoint_updates(num_updates: u64, k: usize) -> Vec<u64> {
+    let k = k as u64;
+    let mut out: Vec<u64> = if k == 0 {
+        vec![num_updates]
+    } else {
+        (0..=k).map(|i| i * num_updates / k).collect()
+    };
+    out.dedup();
+    out
 }
 
 /// The paper's frame budget of a task (protocol §4): Empty 2e5, DoorKey 1e6, DistShift1 1e6,
@@ -303,13 +330,27 @@ pub fn run(spec: &RunSpec, on_update: impl FnMut(&UpdateStats)) -> Result<RunOut
             absorbing: r == RewardFn::Dac,
         }),
     };
-    let res = train_with_progress(
+    let wanted = checkpoint_updates(
+        spec.config.num_updates(spec.config.frames),
+        spec.config.checkpoints,
+    );
+    let mut checkpoints = Vec::with_capacity(wanted.len());
+    let res = train_with_checkpoints(
         &spec.config,
         || MiniGridEnv::with_map(map.clone(), SeedUse::Train),
         reward,
         &demos,
         spec.seed,
         on_update,
+        |update, policy, discriminator| {
+            if wanted.binary_search(&update).is_ok() {
+                checkpoints.push(Checkpoint {
+                    update,
+                    policy: policy.clone(),
+                    discriminator: discriminator.clone(),
+                });
+            }
+        },
     )
     .map_err(gail_error)?;
     let mut eval_env = MiniGridEnv::with_map(map.clone(), SeedUse::Eval);
@@ -322,5 +363,6 @@ pub fn run(spec: &RunSpec, on_update: impl FnMut(&UpdateStats)) -> Result<RunOut
     Ok(RunOutput {
         curve: res.stats,
         evals,
+        checkpoints,
     })
 }

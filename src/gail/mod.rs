@@ -49,7 +49,10 @@ use serde::{Deserialize, Serialize};
 pub use discriminator::Discriminator;
 pub use features::{Demos, SparseRows};
 pub use policy::LinearPolicy;
-pub use train::{evaluate, train, train_with_progress, Evaluation, TrainResult, UpdateStats};
+pub use train::{
+    evaluate, train, train_with_checkpoints, train_with_progress, Evaluation, TrainResult,
+    UpdateStats,
+};
 
 /// Size of the action space (MiniGrid's 7 actions, all kept, as in the authors' code).
 pub const N_ACTIONS: usize = 7;
@@ -140,6 +143,11 @@ pub struct GailConfig {
     /// Learner pairs per discriminator step, and as many expert pairs.
     #[arg(long, default_value_t = 512)]
     pub disc_batch_size: usize,
+    /// Checkpoints of the policy, value and discriminator weights to save over the run, K:
+    /// before the first update, after updates floor(i * updates / K) for i = 1..K (the last
+    /// one is the end), docs/checkpoints.md. Does not change the run.
+    #[arg(long, default_value_t = 10)]
+    pub checkpoints: usize,
 }
 
 /// Wraps the config so clap can parse it alone: the clap defaults are the single source of

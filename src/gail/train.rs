@@ -67,6 +67,16 @@ pub struct UpdateStats {
     /// Frames per second of wall-clock time since the start of the run (the only column
     /// that is not a deterministic function of config and seed).
     pub fps: f64,
+    /// Mean GAIL reward over all expert pairs (DAC-padded when DAC), same discriminator as
+    /// `d_expert`; empty for the env-reward baseline.
+    pub reward_expert: Option<f64>,
+    /// Mean GAIL reward over all learner pairs of this rollout (equal to `reward_mean` for a
+    /// GAIL row); empty for the env-reward baseline.
+    pub reward_learner: Option<f64>,
+    /// Real env frames consumed so far (`frames` without the DAC padding steps).
+    pub real_frames: u64,
+    /// DAC padding frames (absorbing-state steps) consumed so far; 0 for every other row.
+    pub padding_frames: u64,
 }
 
 /// Everything a finished run returns.
@@ -103,7 +113,22 @@ pub fn train_with_progress<E: LearnEnv>(
     reward: RewardSpec<'_>,
     demos: &Demos,
     seed: u64,
+    on_update: impl FnMut(&UpdateStats),
+) -> Result<TrainResult, GailError> {
+    train_with_checkpoints(cfg, make_env, reward, demos, seed, on_update, |_, _, _| {})
+}
+
+/// [`train_with_progress`] that also shows `on_params(update, policy, discriminator)` the
+/// parameters before the first update (update 0) and after every update, so the caller can
+/// save checkpoints; the callback cannot change the run.
+pub fn train_with_checkpoints<E: LearnEnv>(
+    cfg: &GailConfig,
+    make_env: impl Fn() -> E,
+    reward: RewardSpec<'_>,
+    demos: &Demos,
+    seed: u64,
     mut on_update: impl FnMut(&UpdateStats),
+    mut on_params: impl FnMut(u64, &LinearPolicy, &Discriminator),
 ) -> Result<TrainResult, GailError> {
     cfg.validate()?;
     let start = Instant::now();
@@ -162,6 +187,8 @@ pub fn train_with_progress<E: LearnEnv>(
 
     let num_updates = cfg.num_updates(cfg.frames);
     let mut stats = Vec::with_capacity(num_updates as usize);
+    on_params(0, &policy, &disc);
+    let mut padding_frames = 0u64;
     for update in 1..=num_updates {
         if cfg.anneal_lr {
             let frac = 1.0 - (update - 1) as f64 / num_updates as f64;
@@ -187,6 +214,7 @@ pub fn train_with_progress<E: LearnEnv>(
                 None => batch.rewards.extend_from_slice(&seg.env_rewards),
                 Some(g) => {
                     for t in 0..seg.actions.len() {
+                        padding_frames += u64::from(spec.dac && seg.obs.row(t) == [spec.absorbing]);
                         let h = disc.logit(seg.obs.row(t), seg.actions[t]);
                         learner_eval.mean_d += sigmoid(h);
                         learner_eval.accuracy += correct(h, false);
@@ -214,6 +242,12 @@ pub fn train_with_progress<E: LearnEnv>(
             disc.evaluate(expert.len(), true, |j| {
                 (expert.features(j), expert.action(j))
             })
+        });
+        let reward_expert = gail.map(|g| {
+            let total: f64 = (0..expert.len())
+                .map(|j| (g.from_logit)(disc.logit(expert.features(j), expert.action(j))))
+                .sum();
+            total / expert.len() as f64
         });
 
         // ALGO LOGIC: PPO update
@@ -262,8 +296,13 @@ pub fn train_with_progress<E: LearnEnv>(
             policy_loss: ppo.policy_loss,
             explained_variance: ppo.explained_variance,
             fps: frames as f64 / start.elapsed().as_secs_f64(),
+            reward_expert,
+            reward_learner: gail.map(|_| batch.rewards.iter().sum::<f64>() / bs),
+            real_frames: frames - padding_frames,
+            padding_frames,
         };
         on_update(&row);
+        on_params(update, &policy, &disc);
         stats.push(row);
     }
     Ok(TrainResult {

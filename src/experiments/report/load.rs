@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::super::export::csv;
-use super::super::run_files::{files, SummaryRow, TimingRow};
+use super::super::run_files::{self, files, SummaryRow, TimingRow};
 use super::super::scenario::{Row, Scenario};
 use super::model::{ExactCell, PaperTable, ReportData, VerifyTable};
 use crate::envs::EnvKind;
@@ -39,6 +39,7 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
     let summary: Vec<SummaryRow> = csv::read_rows(&read(&summary_path)?, &summary_path)?;
     let mut curves = BTreeMap::new();
     let mut timings = BTreeMap::new();
+    let mut commits: BTreeMap<String, usize> = BTreeMap::new();
     let known = scenario.runs();
     for r in summary.iter().filter(|r| r.is_done()) {
         let Some(key) = known
@@ -48,6 +49,8 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
             continue;
         };
         let rd = dir.join(key.rel_dir());
+        let commit = provenance(&rd.join(files::DONE))?;
+        *commits.entry(commit).or_default() += 1;
         let cp = rd.join(files::CURVE);
         let t = csv::Table::parse(&read(&cp)?, &cp)?;
         let (fx, sx) = (t.column("frames", &cp)?, t.column("success_rate", &cp)?);
@@ -72,6 +75,15 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
 
     let paper = load_paper(paper)?;
     let mut warnings = Vec::new();
+    if commits.len() > 1 {
+        warnings.push(format!(
+            "the runs in {} come from {} different commits ({}): re-run them at one commit \
+             (`rewardbias reproduce SCENARIO -o DIR --resume` after deleting the older runs' done.json)",
+            dir.display(),
+            commits.len(),
+            commits.keys().cloned().collect::<Vec<_>>().join(", ")
+        ));
+    }
     let vp = dir.join(files::VERIFY);
     let verify = if vp.exists() {
         Some(load_verify(&read(&vp)?, &vp)?)
@@ -114,9 +126,36 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
             paper,
             verify,
             claims,
+            commits,
         },
         warnings,
     ))
+}
+
+/// The commit a finished run's `done.json` says wrote it ("unknown" for runs older than the
+/// field); an error for a run not written by the real learner, whose numbers mean nothing.
+fn provenance(path: &Path) -> Result<String> {
+    let text = read(path)?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Malformed {
+        path: path.to_path_buf(),
+        line: e.line(),
+        field: "(record)".into(),
+        message: format!("{e}: re-run this run (delete its done.json, then reproduce --resume)"),
+    })?;
+    let field = |k: &str| v.get(k).and_then(|x| x.as_str());
+    let runner = field("runner").unwrap_or(run_files::UNKNOWN);
+    if runner != run_files::REAL_RUNNER {
+        return Err(Error::Malformed {
+            path: path.to_path_buf(),
+            line: 1,
+            field: "runner".into(),
+            message: format!(
+                "this run was written by the `{runner}` runner, not the real learner `{}`: its numbers are not results; re-run the scenario without --fake-runner",
+                run_files::REAL_RUNNER
+            ),
+        });
+    }
+    Ok(field("commit").unwrap_or(run_files::UNKNOWN).to_string())
 }
 
 fn read(p: &Path) -> Result<String> {

@@ -66,6 +66,9 @@ pub struct ReportData {
     pub verify: Option<VerifyTable>,
     /// The claims, if `claims.json` is there.
     pub claims: Option<Vec<ClaimRow>>,
+    /// The git commits the finished runs were written by (`done.json`'s `commit`, "unknown"
+    /// for older runs), with how many runs each.
+    pub commits: BTreeMap<String, usize>,
 }
 
 /// How the generated text names files: paths relative to the Markdown file's directory.

@@ -78,6 +78,7 @@ fn status(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
         sc.eval_episodes[0],
         sc.eval_episodes[1],
     );
+    provenance(o, d);
     o.push_str(
         "| env | frames per run | samples per update | updates | seeds |\n|---|---|---|---|---|\n",
     );
@@ -96,6 +97,34 @@ fn status(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
         }
     }
     o.push('\n');
+}
+
+/// The commits the finished runs come from (their `done.json`), and a warning when several.
+fn provenance(o: &mut String, d: &ReportData) {
+    let list: Vec<String> = d
+        .commits
+        .iter()
+        .map(|(c, n)| format!("`{c}` ({n} run{})", if *n == 1 { "" } else { "s" }))
+        .collect();
+    match list.len() {
+        0 => {}
+        1 => {
+            let _ = writeln!(
+                o,
+                "Code: every finished run was written at commit {}.\n",
+                list[0]
+            );
+        }
+        _ => {
+            let _ = writeln!(
+                o,
+                "**Warning: the finished runs come from {} different commits**: {}. Results \
+                 from different code are not comparable; re-run the older ones.\n",
+                list.len(),
+                list.join(", ")
+            );
+        }
+    }
 }
 
 /// Table 1: the protocol evaluation next to the paper's numbers.

@@ -1,0 +1,316 @@
+//! A run's checkpoints: the linear policy, value and discriminator weights at a few updates,
+//! in the format of `docs/checkpoints.md`, reloaded bit-exactly.
+//!
+//! `checkpoints/index.json` ([`CheckpointIndex`]) says what the weights belong to (env,
+//! variant, reward row, feature count, the DAC absorbing input) and lists one binary file per
+//! checkpoint, `checkpoints/update-NNNNNN.bin`, little-endian:
+//!
+//! ```text
+//! magic        8 bytes   "RBCKPT01"
+//! update       u64
+//! n_inputs     u32       state features + the absorbing input (the bias row is extra)
+//! policy rows  u32 P, then P x (row u32, 8 x f64)   columns: 7 action scores, value
+//! disc rows    u32 Q, then Q x (row u32, 7 x f64)   columns: the 7 actions
+//! ```
+//!
+//! Row `r` in `0..=n_inputs` (the last one the biases). Rows whose every weight has the bit
+//! pattern of +0.0 are left out (the learner's parameters start at zero, and a feature never
+//! seen keeps its zero row), so a row absent from the file is zero. Raw IEEE doubles, so the
+//! reload is bit-exact.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::gail::minigrid::{Checkpoint, RunSpec};
+use crate::gail::policy::COLS;
+use crate::gail::{Discriminator, LinearPolicy, UpdateStats, N_ACTIONS};
+
+/// The checkpoints' subdirectory of a run directory.
+pub const DIR: &str = "checkpoints";
+/// Its index file.
+pub const INDEX: &str = "index.json";
+/// The first bytes of a checkpoint file.
+pub const MAGIC: &[u8; 8] = b"RBCKPT01";
+
+/// `checkpoints/index.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointIndex {
+    /// Format version (1).
+    pub format: u32,
+    /// The env's short name.
+    pub env: String,
+    /// Its rules.
+    pub variant: String,
+    /// The reward row (`env-reward` for the baseline).
+    pub reward: String,
+    /// The run seed.
+    pub seed: u64,
+    /// The discount the learner used.
+    pub gamma: f64,
+    /// The feature map: `minigrid-features-v1` (`gail::minigrid::features`) of env and variant.
+    pub feature_map: String,
+    /// Its number of state features.
+    pub n_features: usize,
+    /// The DAC absorbing state's input index (`n_features`; allocated in every row, used only
+    /// by `dac`).
+    pub absorbing_input: usize,
+    /// Whether the run used the absorbing state (the `dac` row).
+    pub absorbing: bool,
+    /// The checkpoints, in update order.
+    pub checkpoints: Vec<CheckpointEntry>,
+}
+
+/// One checkpoint of the index.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointEntry {
+    /// Updates made (0: the initial parameters).
+    pub update: u64,
+    /// Frames consumed by then (DAC padding included).
+    pub frames: u64,
+    /// Real env frames consumed by then (DAC padding excluded).
+    pub real_frames: u64,
+    /// The file, relative to `checkpoints/`.
+    pub file: String,
+}
+
+/// The name of the feature map the weights are over.
+pub const FEATURE_MAP: &str = "minigrid-features-v1";
+
+/// The file name of the checkpoint after `update` updates.
+pub fn file_name(update: u64) -> String {
+    format!("update-{update:06}.bin")
+}
+
+/// The bytes of one checkpoint file (module docs).
+pub fn encode(c: &Checkpoint) -> Vec<u8> {
+    let n_inputs = c.policy.n_inputs();
+    let mut out = Vec::new();
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&c.update.to_le_bytes());
+    out.extend_from_slice(&(n_inputs as u32).to_le_bytes());
+    rows(&mut out, c.policy.params(), COLS);
+    rows(&mut out, &c.discriminator.params, N_ACTIONS);
+    out
+}
+
+fn rows(out: &mut Vec<u8>, params: &[f64], cols: usize) {
+    let kept: Vec<usize> = (0..params.len() / cols)
+        .filter(|&r| {
+            params[r * cols..(r + 1) * cols]
+                .iter()
+                .any(|w| w.to_bits() != 0)
+        })
+        .collect();
+    out.extend_from_slice(&(kept.len() as u32).to_le_bytes());
+    for r in kept {
+        out.extend_from_slice(&(r as u32).to_le_bytes());
+        for w in &params[r * cols..(r + 1) * cols] {
+            out.extend_from_slice(&w.to_le_bytes());
+        }
+    }
+}
+
+/// Reads the bytes of a checkpoint file back; `expect_inputs` is the index's
+/// `n_features + 1`.
+///
+/// # Errors
+/// A file that is not a checkpoint, truncated, or over another input count.
+pub fn decode(bytes: &[u8], expect_inputs: usize, path: &Path) -> Result<Checkpoint> {
+    let bad = |field: &str, message: String| Error::Malformed {
+        path: path.to_path_buf(),
+        line: 1,
+        field: field.into(),
+        message,
+    };
+    let mut r = Reader { bytes, pos: 0 };
+    let truncated = || {
+        bad(
+            "(bytes)",
+            "truncated checkpoint: re-run this run with this version".into(),
+        )
+    };
+    if r.take(8).ok_or_else(truncated)? != MAGIC {
+        return Err(bad(
+            "magic",
+            "not a rewardbias checkpoint (format RBCKPT01): re-run this run with this version"
+                .into(),
+        ));
+    }
+    let update = r.u64().ok_or_else(truncated)?;
+    let n_inputs = r.u32().ok_or_else(truncated)? as usize;
+    if n_inputs != expect_inputs {
+        return Err(bad(
+            "n_inputs",
+            format!(
+                "the checkpoint has {n_inputs} inputs but the env's feature map has {expect_inputs} (features + absorbing input): it was written for another feature map; re-run this run with this version"
+            ),
+        ));
+    }
+    let mut policy = LinearPolicy::new(n_inputs);
+    read_rows(&mut r, policy.params_mut(), COLS).map_err(|m| bad("policy", m))?;
+    let mut discriminator = Discriminator::new(n_inputs);
+    read_rows(&mut r, &mut discriminator.params, N_ACTIONS).map_err(|m| bad("discriminator", m))?;
+    if r.pos != bytes.len() {
+        return Err(bad(
+            "(bytes)",
+            format!("{} bytes after the discriminator rows", bytes.len() - r.pos),
+        ));
+    }
+    Ok(Checkpoint {
+        update,
+        policy,
+        discriminator,
+    })
+}
+
+fn read_rows(
+    r: &mut Reader<'_>,
+    params: &mut [f64],
+    cols: usize,
+) -> std::result::Result<(), String> {
+    let n_rows = params.len() / cols;
+    let truncated = || "truncated checkpoint: re-run this run with this version".to_string();
+    let count = r.u32().ok_or_else(truncated)? as usize;
+    let mut last: Option<usize> = None;
+    for _ in 0..count {
+        let row = r.u32().ok_or_else(truncated)? as usize;
+        if row >= n_rows || last.is_some_and(|l| row <= l) {
+            return Err(format!("row {row} out of order or outside 0..{n_rows}"));
+        }
+        last = Some(row);
+        for w in &mut params[row * cols..(row + 1) * cols] {
+            *w = f64::from_le_bytes(
+                r.take(8)
+                    .ok_or_else(truncated)?
+                    .try_into()
+                    .expect("8 bytes"),
+            );
+        }
+    }
+    Ok(())
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let s = self.bytes.get(self.pos..self.pos.checked_add(n)?)?;
+        self.pos += n;
+        Some(s)
+    }
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+}
+
+/// The index of the checkpoints of a run of `spec` (reward row `reward`).
+pub fn index(
+    spec: &RunSpec,
+    reward: &str,
+    checkpoints: &[Checkpoint],
+    curve: &[UpdateStats],
+) -> CheckpointIndex {
+    let n_features = checkpoints
+        .first()
+        .map_or(0, |c| c.policy.n_inputs().saturating_sub(1));
+    let batch = spec.config.batch_size() as u64;
+    CheckpointIndex {
+        format: 1,
+        env: spec.env.short_name().to_string(),
+        variant: spec.variant.name().to_string(),
+        reward: reward.to_string(),
+        seed: spec.seed,
+        gamma: spec.config.gamma,
+        feature_map: FEATURE_MAP.to_string(),
+        n_features,
+        absorbing_input: n_features,
+        absorbing: spec.reward == Some(crate::rewards::RewardFn::Dac),
+        checkpoints: checkpoints
+            .iter()
+            .map(|c| CheckpointEntry {
+                update: c.update,
+                frames: c.update * batch,
+                real_frames: curve
+                    .iter()
+                    .find(|u| u.update == c.update)
+                    .map_or(0, |u| u.real_frames),
+                file: file_name(c.update),
+            })
+            .collect(),
+    }
+}
+
+/// Writes `checkpoints/` of a run into `dir`: every file atomically, the index last.
+pub fn write(
+    dir: &Path,
+    spec: &RunSpec,
+    reward: &str,
+    checkpoints: &[Checkpoint],
+    curve: &[UpdateStats],
+) -> Result<()> {
+    let cdir = dir.join(DIR);
+    std::fs::create_dir_all(&cdir).map_err(|e| Error::io(&cdir, e))?;
+    for c in checkpoints {
+        crate::atomic::write(&cdir.join(file_name(c.update)), &encode(c))?;
+    }
+    let idx = index(spec, reward, checkpoints, curve);
+    let text = serde_json::to_string_pretty(&idx).expect("an index serialises") + "\n";
+    crate::atomic::write(&cdir.join(INDEX), text.as_bytes())
+}
+
+/// The checkpoints of the run in `dir`, with their index.
+///
+/// # Errors
+/// No `checkpoints/` (a run older than checkpoints: the message says to re-run it), a
+/// malformed index or file.
+pub fn read(dir: &Path) -> Result<(CheckpointIndex, Vec<Checkpoint>)> {
+    let ip: PathBuf = dir.join(DIR).join(INDEX);
+    let text = match std::fs::read_to_string(&ip) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(Error::Usage(format!(
+                "{}: no checkpoints ({} missing): an older run; re-run it with this version",
+                dir.display(),
+                ip.display()
+            )))
+        }
+        Err(e) => return Err(Error::io(&ip, e)),
+    };
+    let idx: CheckpointIndex = serde_json::from_str(&text).map_err(|e| Error::Malformed {
+        path: ip.clone(),
+        line: e.line(),
+        field: "(index)".into(),
+        message: format!("{e}: re-run this run with this version"),
+    })?;
+    let mut out = Vec::with_capacity(idx.checkpoints.len());
+    for (k, entry) in idx.checkpoints.iter().enumerate() {
+        let p = dir.join(DIR).join(&entry.file);
+        let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
+        let c = decode(&bytes, idx.n_features + 1, &p)?;
+        if c.update != entry.update {
+            return Err(Error::Malformed {
+                path: ip.clone(),
+                line: 1,
+                field: format!("checkpoints[{k}].update"),
+                message: format!(
+                    "the index says update {} but {} holds update {}",
+                    entry.update,
+                    p.display(),
+                    c.update
+                ),
+            });
+        }
+        out.push(c);
+    }
+    Ok((idx, out))
+}

@@ -1,0 +1,247 @@
+//! A run's record and checkpoints: bit-exact checkpoint reload, the provenance fields of
+//! `done.json`, `report` refusing a stand-in runner's runs and still reading runs older than
+//! the provenance fields.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rewardbias::envs::{EnvKind, Variant};
+use rewardbias::experiments::run_files::{self, checkpoints};
+use rewardbias::gail::minigrid::{self, Checkpoint, RunSpec};
+use rewardbias::gail::{Discriminator, GailConfig, LinearPolicy};
+use rewardbias::rewards::RewardFn;
+
+fn rb(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rb-record-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn checkpoint_bytes_reload_bit_exactly() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let n_inputs = 40;
+    let mut policy = LinearPolicy::new(n_inputs);
+    let mut disc = Discriminator::new(n_inputs);
+    // Arbitrary bit patterns (subnormals, -0.0, huge), with some all-zero rows left out.
+    for (i, w) in policy.params_mut().iter_mut().enumerate() {
+        if (i / 8) % 3 != 0 {
+            *w = f64::from_bits(
+                rng.gen::<u64>() & !(0x7ff << 52) | (rng.gen_range(0..0x7ffu64) << 52),
+            );
+        }
+    }
+    policy.params_mut()[8 * 3] = -0.0;
+    for (i, w) in disc.params.iter_mut().enumerate() {
+        if (i / 7) % 2 == 0 {
+            *w = rng.gen_range(-1e3..1e3);
+        }
+    }
+    let c = Checkpoint {
+        update: 12,
+        policy,
+        discriminator: disc,
+    };
+    let bytes = checkpoints::encode(&c);
+    let back = checkpoints::decode(&bytes, n_inputs, Path::new("x.bin")).unwrap();
+    assert_eq!(back.update, 12);
+    assert_eq!(bits(back.policy.params()), bits(c.policy.params()));
+    assert_eq!(
+        bits(&back.discriminator.params),
+        bits(&c.discriminator.params)
+    );
+    // Another input count, a truncated file and a foreign file are one-line errors.
+    let e = checkpoints::decode(&bytes, n_inputs + 1, Path::new("x.bin")).unwrap_err();
+    assert!(e.to_string().contains("inputs"), "{e}");
+    assert!(checkpoints::decode(&bytes[..bytes.len() - 3], n_inputs, Path::new("x.bin")).is_err());
+    assert!(checkpoints::decode(b"not a checkpoint", n_inputs, Path::new("x.bin")).is_err());
+}
+
+fn tiny(env: EnvKind, reward: Option<RewardFn>) -> RunSpec {
+    RunSpec {
+        env,
+        variant: Variant::Paper,
+        reward,
+        seed: 3,
+        config: GailConfig {
+            frames: 5 * 2 * 64,
+            num_envs: 2,
+            num_steps: 64,
+            num_minibatches: 4,
+            update_epochs: 2,
+            disc_steps: 2,
+            disc_batch_size: 32,
+            checkpoints: 2,
+            ..GailConfig::default()
+        },
+        demo_episodes: 10,
+        eval_episodes: vec![2, 3],
+    }
+}
+
+#[test]
+fn a_train_run_writes_its_record_and_checkpoints_that_reload_bit_exactly() {
+    let spec = tiny(EnvKind::Empty, Some(RewardFn::Dac));
+    let out = minigrid::run(&spec, |_| {}).unwrap();
+    // Updates 0, floor(5/2) = 2 and 5.
+    let updates: Vec<u64> = out.checkpoints.iter().map(|c| c.update).collect();
+    assert_eq!(updates, vec![0, 2, 5]);
+    assert_eq!(minigrid::checkpoint_updates(5, 2), vec![0, 2, 5]);
+    assert_eq!(minigrid::checkpoint_updates(3, 10), vec![0, 1, 2, 3]);
+    let dir = scratch("train");
+    run_files::write_train_run(&dir, &spec, &out).unwrap();
+    let (idx, back) = checkpoints::read(&dir).unwrap();
+    assert_eq!(
+        (idx.env.as_str(), idx.reward.as_str(), idx.absorbing),
+        ("empty", "dac", true)
+    );
+    assert_eq!(idx.n_features + 1, out.checkpoints[0].policy.n_inputs());
+    for (a, b) in out.checkpoints.iter().zip(&back) {
+        assert_eq!(a.update, b.update);
+        assert_eq!(bits(a.policy.params()), bits(b.policy.params()));
+        assert_eq!(bits(&a.discriminator.params), bits(&b.discriminator.params));
+    }
+    // The last checkpoint is the trained discriminator, not the zero one.
+    assert!(back
+        .last()
+        .unwrap()
+        .discriminator
+        .params
+        .iter()
+        .any(|&w| w != 0.0));
+    // DAC: real and padding frames add up to the frames, and the index repeats them.
+    let last = out.curve.last().unwrap();
+    assert_eq!(last.real_frames + last.padding_frames, last.frames);
+    assert_eq!(
+        idx.checkpoints.last().unwrap().real_frames,
+        last.real_frames
+    );
+    assert!(last.reward_expert.is_some() && last.reward_learner == Some(last.reward_mean));
+
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("done.json")).unwrap()).unwrap();
+    assert_eq!(rec["runner"], "gail");
+    assert_eq!(rec["version"], env!("CARGO_PKG_VERSION"));
+    let commit = rec["commit"].as_str().unwrap();
+    assert!(
+        commit == "unknown"
+            || (commit.len() == 40 && commit.bytes().all(|b| b.is_ascii_hexdigit())),
+        "{commit}"
+    );
+    assert_eq!(commit, run_files::COMMIT);
+}
+
+#[test]
+fn an_env_reward_run_has_no_padding_and_no_gail_rewards() {
+    let out = minigrid::run(&tiny(EnvKind::Empty, None), |_| {}).unwrap();
+    for u in &out.curve {
+        assert_eq!((u.real_frames, u.padding_frames), (u.frames, 0));
+        assert_eq!((u.reward_expert, u.reward_learner), (None, None));
+    }
+}
+
+fn smoke_one_row(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(format!(
+        "{}/scenarios/smoke.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let start = text.find("rewards = [").unwrap();
+    let end = start + text[start..].find('\n').unwrap();
+    let text = format!("{}rewards = [\"neutral\"]{}", &text[..start], &text[end..]);
+    let p = dir.join("one.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn report(dir: &Path) -> Output {
+    let paper = format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"));
+    rb(&[
+        "report",
+        s(dir),
+        "-o",
+        s(&dir.join("RESULTS.md")),
+        "--paper",
+        &paper,
+    ])
+}
+
+#[test]
+fn report_refuses_a_stand_in_runner_and_reads_older_records() {
+    let d = scratch("fake");
+    let scen = smoke_one_row(&d);
+    let out = d.join("out");
+    let o = rb(&[
+        "reproduce",
+        s(&scen),
+        "-o",
+        s(&out),
+        "--fake-runner",
+        "--jobs",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = report(&out);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("`fake` runner") && err.contains("done.json"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+
+    // The same runs as an older version of the real learner wrote them: no version, no
+    // commit. The report reads them and says the commit is unknown.
+    let runs = out.join("runs");
+    let mut dones = Vec::new();
+    for env in std::fs::read_dir(&runs).unwrap() {
+        let p = env
+            .unwrap()
+            .path()
+            .join("neutral")
+            .join("seed1")
+            .join("done.json");
+        dones.push(p);
+    }
+    for (k, p) in dones.iter().enumerate() {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        let m = v.as_object_mut().unwrap();
+        m.insert("runner".into(), "gail".into());
+        m.remove("version");
+        if k == 0 {
+            m.remove("commit");
+        } else {
+            m.insert("commit".into(), "abc".into());
+        }
+        std::fs::write(p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    }
+    let r = report(&out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let md = std::fs::read_to_string(out.join("RESULTS.md")).unwrap();
+    assert!(
+        md.contains("`unknown` (1 run)") && md.contains("`abc` (4 runs)"),
+        "{md}"
+    );
+    assert!(md.contains("different commits"));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("different commits"));
+}
