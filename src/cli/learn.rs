@@ -225,3 +225,57 @@ pub(super) fn report(a: ReportArgs) -> Result<()> {
     );
     Ok(())
 }
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum DiagnoseFormat {
+    Table,
+    Csv,
+    Json,
+}
+
+#[derive(clap::Args, Debug)]
+pub(super) struct DiagnoseArgs {
+    /// Run directories (`train -o DIR`, `runs/<env>/<row>/seed<S>` of a reproduce output) or
+    /// whole reproduce output directories.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    format: DiagnoseFormat,
+    /// Write to this file (atomically) instead of standard output.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+}
+
+pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
+    use experiments::diagnose;
+    if let Some(o) = &a.output {
+        crate::atomic::check_writable(o)?;
+    }
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(diagnose::count_checkpoints(&a.dirs)),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let d = diagnose::diagnose(&a.dirs, &|n| bar.inc(n));
+    bar.finish_and_clear();
+    let format = match a.format {
+        DiagnoseFormat::Table => diagnose::Format::Table,
+        DiagnoseFormat::Csv => diagnose::Format::Csv,
+        DiagnoseFormat::Json => diagnose::Format::Json,
+    };
+    let text = diagnose::render(&d?, format);
+    match &a.output {
+        Some(o) => crate::atomic::write(o, text.as_bytes()),
+        None => {
+            print!("{text}");
+            Ok(())
+        }
+    }
+}

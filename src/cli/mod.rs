@@ -50,6 +50,9 @@ enum Command {
     /// Run every training run of a scenario (reward rows x envs x seeds): parallel, atomic
     /// per run, resumable, shardable.
     Reproduce(learn::ReproduceArgs),
+    /// Solve each task exactly under the discriminator each run learned, checkpoint by
+    /// checkpoint, and attribute the run's outcome (biased, optimisation, not-converged, ok).
+    Diagnose(learn::DiagnoseArgs),
     /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
     /// reproduce directory's files.
     Report(learn::ReportArgs),
@@ -79,5 +82,6 @@ where
         Command::Train(a) => learn::train(a, &learn::Given::of(sub)),
         Command::Reproduce(a) => learn::reproduce(a),
         Command::Report(a) => learn::report(a),
+        Command::Diagnose(a) => learn::diagnose(a),
     }
 }

@@ -15,6 +15,7 @@
 //!     curve.csv                   one row per PPO update: gail::UpdateStats without `fps`
 //!     eval.csv                    run_files::EvalRow: the `protocol` and `large` evaluations
 //!     timing.csv                  run_files::TimingRow: fps and seconds (machine-dependent)
+//!     checkpoints/                the weights at K + 1 updates (docs/checkpoints.md)
 //!     done.json                   run_files::RunRecord, written last: the completion marker
 //!   verify.csv                    you add: rewardbias verify --format csv > DIR/verify.csv
 //!   claims.json                   you add: rewardbias claims --format json -o DIR/claims.json
@@ -22,6 +23,7 @@
 //! ```
 //! Every file except `timing.csv` is a deterministic function of the scenario and the seed.
 
+pub mod diagnose;
 pub mod export;
 #[doc(hidden)]
 pub mod fake;

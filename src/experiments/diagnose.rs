@@ -1,0 +1,680 @@
+//! `rewardbias diagnose RUN_DIR...`: the task solved exactly under the discriminator that
+//! learning produced, checkpoint by checkpoint, and why a run ends where it does.
+//!
+//! For each checkpoint of a run (`run_files::checkpoints`): the checkpoint's logit `h(s, a)`
+//! on every reachable state-action pair ([`Pairs`], un-merged real colours) through the run's
+//! own feature map (DAC: the absorbing input too), the run's reward row applied in `f64` and
+//! each double converted to the rational it is ([`table_rewards`]), then
+//! - **optimum** (infinite horizon): [`per_pair::evaluate`] at the run's gamma (the decimal
+//!   the run was configured with, e.g. 0.99 = 99/100): success over all optimal policies
+//!   (`success_min`, `success_max`) and the canonical optimal policy's outcome mix, with a
+//!   witness trajectory when it does not succeed. Guarantee `exact-for-learned`: exact for the
+//!   learned doubles.
+//! - **optimum_episode** (the episode's step limit): not computed yet (`null`).
+//! - **learner**: the checkpoint's own stochastic policy evaluated on the MDP from the exact
+//!   initial distribution within the step limit ([`chain::evaluate_pairs`], `f64` with a
+//!   rigorous error bound).
+//! - **D on the oracle's loop**: the mean learned `D` over the pairs of the cycle that the
+//!   oracle discriminator's optimum loops on (the witness of `verify`'s row, if it loops),
+//!   against the mean learned `D` over the expert's pairs (every state's first shortest-path
+//!   action).
+//!
+//! **Attribution**, with "succeeds" meaning a success probability of at least 1/2 (the
+//! optimum: `success_min`, every optimal policy): `biased` (neither the optimum nor the
+//! learner succeeds), `optimisation` (the optimum succeeds, the learner does not),
+//! `not-converged` (the learner succeeds although the optimum of its own reward does not),
+//! `ok` (both succeed). A run's attribution is its final checkpoint's.
+//!
+//! # Complexity
+//! Per checkpoint: O(|pairs| · active features) for the logits, one exact solve per distinct
+//! (component, reward vector) (a learned, colour-sensitive `D` gives one per raw layout), and
+//! O(T · |pairs|) for the learner's chain over T steps. Pairs, features and the oracle's
+//! witness are built once per env and row.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use num_rational::BigRational;
+use num_traits::ToPrimitive;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::run_files::{checkpoints, files, RunRecord, REAL_RUNNER};
+use crate::envs::{EnvKind, EnvSpec, Variant};
+use crate::error::{Error, Result};
+use crate::gail::minigrid::{Checkpoint, FeatureMap};
+use crate::gail::N_ACTIONS;
+use crate::mdp::pairs::Pairs;
+use crate::rational::{self, Gamma};
+use crate::rewards::table::{table_rewards, PairRewards, Table, TableKind, TableValue};
+use crate::rewards::RewardFn;
+use crate::solve::{chain, per_pair};
+
+/// The guarantee of every optimum reported.
+pub const GUARANTEE: &str = "exact-for-learned";
+
+/// How `diagnose` prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// One aligned line per checkpoint.
+    Table,
+    /// One CSV row per checkpoint.
+    Csv,
+    /// One JSON document (module docs).
+    Json,
+}
+
+/// The outcome mix of an optimum, as probabilities.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Outcomes {
+    /// Ends with the env's reward.
+    pub success: f64,
+    /// Ends without it.
+    pub failure: f64,
+    /// Never ends.
+    #[serde(rename = "loop")]
+    pub looping: f64,
+    /// Cut by the step limit.
+    pub timeout: f64,
+}
+
+/// The optimum under the learned reward.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Optimum {
+    /// Success of the worst optimal policy (exact value as a double).
+    pub success_min: f64,
+    /// ... of the best.
+    pub success_max: f64,
+    /// `success_min` exactly, `a/b`.
+    pub success_min_exact: String,
+    /// `success_max` exactly.
+    pub success_max_exact: String,
+    /// The canonical optimal policy's outcome mix.
+    pub outcomes: Outcomes,
+    /// `exact-for-learned`.
+    pub guarantee: &'static str,
+}
+
+/// A trajectory of the canonical optimal policy that does not succeed.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Witness {
+    /// `loop` or `failure`.
+    pub end: &'static str,
+    /// Initial state (pair-space state id, `states --pairs`).
+    pub state: u32,
+    /// Its initial probability, `a/b`.
+    pub probability: String,
+    /// The states visited.
+    pub states: Vec<u32>,
+    /// The actions taken.
+    pub actions: Vec<u8>,
+    /// For a loop, where the cycle begins in `actions`.
+    pub cycle_start: Option<usize>,
+}
+
+/// The learner's own policy, evaluated exactly on the chain.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Learner {
+    /// Probability of success within the step limit.
+    pub success: f64,
+    /// ... of failure.
+    pub failure: f64,
+    /// ... of running out of steps.
+    pub timeout: f64,
+    /// Rigorous bound on the rounding error of each.
+    pub error_bound: f64,
+}
+
+/// One checkpoint's diagnosis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CheckpointReport {
+    /// Updates made.
+    pub update: u64,
+    /// Frames consumed (DAC padding included).
+    pub frames: u64,
+    /// Real env frames consumed.
+    pub real_frames: u64,
+    /// The optimum, infinite horizon.
+    pub optimum: Optimum,
+    /// The optimum within the episode's step limit (not computed yet: `null`).
+    pub optimum_episode: Option<Optimum>,
+    /// The learner's success probability (`learner.success`).
+    pub learner_success: f64,
+    /// The learner's outcome probabilities.
+    pub learner: Learner,
+    /// A witness when the canonical optimum does not succeed.
+    pub witness: Option<Witness>,
+    /// Mean learned D over the expert's pairs.
+    pub d_expert: f64,
+    /// Mean learned D over the pairs of the oracle optimum's loop (`null` if it does not loop).
+    pub d_oracle_loop: Option<f64>,
+    /// `biased`, `optimisation`, `not-converged` or `ok`.
+    pub attribution: &'static str,
+}
+
+/// One run's diagnosis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunReport {
+    /// The run directory, as given or found.
+    pub dir: String,
+    /// The env's short name.
+    pub env: String,
+    /// Its rules.
+    pub variant: String,
+    /// The reward row.
+    pub reward: String,
+    /// The seed.
+    pub seed: u64,
+    /// The discount, exactly (`a/b`).
+    pub gamma: String,
+    /// The commit that wrote the run.
+    pub commit: String,
+    /// The final checkpoint's attribution.
+    pub attribution: &'static str,
+    /// The checkpoints, in update order.
+    pub checkpoints: Vec<CheckpointReport>,
+}
+
+/// The whole output.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Diagnosis {
+    /// `exact-for-learned`.
+    pub guarantee: &'static str,
+    /// The success probability from which the optimum and the learner count as succeeding.
+    pub success_threshold: f64,
+    /// Runs skipped (the env-reward baseline has no discriminator), as directories.
+    pub skipped: Vec<String>,
+    /// The runs.
+    pub runs: Vec<RunReport>,
+}
+
+/// The attribution of a checkpoint (module docs).
+pub fn attribution(optimum_success_min: f64, learner_success: f64) -> &'static str {
+    match (optimum_success_min >= 0.5, learner_success >= 0.5) {
+        (false, false) => "biased",
+        (true, false) => "optimisation",
+        (false, true) => "not-converged",
+        (true, true) => "ok",
+    }
+}
+
+/// Run directories under `path`: itself if it holds `done.json`, else every
+/// `runs/<env>/<row>/seed<S>/` of a reproduce output that does, in sorted order.
+///
+/// # Errors
+/// Neither a run nor a reproduce directory.
+pub fn run_dirs(path: &Path) -> Result<Vec<PathBuf>> {
+    if path.join(files::DONE).is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let runs = path.join("runs");
+    if !runs.is_dir() {
+        return Err(Error::Usage(format!(
+            "{}: neither a finished run (no {}) nor a reproduce output (no runs/): pass a run directory or a reproduce -o directory",
+            path.display(),
+            files::DONE
+        )));
+    }
+    let mut out = Vec::new();
+    let list = |d: &Path| -> Result<Vec<PathBuf>> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
+            .map_err(|e| Error::io(d, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_dir())
+            .collect();
+        v.sort();
+        Ok(v)
+    };
+    for env in list(&runs)? {
+        for row in list(&env)? {
+            for seed in list(&row)? {
+                if seed.join(files::DONE).is_file() {
+                    out.push(seed);
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// What every checkpoint of one (env, variant, row, gamma) shares.
+struct Task {
+    pairs: Pairs,
+    /// Active features of every state.
+    features: Vec<Vec<u32>>,
+    n_features: usize,
+    /// The oracle optimum's loop pairs (state, action), if it loops.
+    oracle_loop: Option<Vec<(u32, u8)>>,
+    /// Expert pairs (state, first shortest-path action).
+    expert: Vec<(u32, u8)>,
+}
+
+impl Task {
+    fn build(spec: EnvSpec, row: RewardFn, gamma: &Gamma) -> Result<Task> {
+        let pairs = Pairs::build(spec);
+        let map: Arc<FeatureMap> = FeatureMap::for_spec(spec);
+        let features: Vec<Vec<u32>> = pairs
+            .states
+            .par_iter()
+            .map(|s| {
+                let mut v = Vec::new();
+                map.features(s, &mut v);
+                v
+            })
+            .collect();
+        let expert: Vec<(u32, u8)> = (0..pairs.n_states() as u32)
+            .filter_map(|s| pairs.first_expert(s).map(|a| (s, a as u8)))
+            .collect();
+        let oracle_loop = oracle_loop(&pairs, row, gamma)?;
+        Ok(Task {
+            n_features: map.n_features(),
+            pairs,
+            features,
+            oracle_loop,
+            expert,
+        })
+    }
+}
+
+/// The cycle of the oracle optimum's witness (`verify`'s row), if that witness loops.
+fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec<(u32, u8)>>> {
+    let opts = crate::verify::Options::new(gamma.clone());
+    let (pair, _) = crate::verify::row_rewards(row, &opts)?;
+    let absorbing = crate::verify::absorbing_reward(row, &pair, &opts);
+    let rewards = PairRewards::from_exact((0..pairs.n_pairs()).map(|id| {
+        let s = (id / N_ACTIONS) as u32;
+        if pairs.first_expert(s) == Some(id % N_ACTIONS) {
+            pair.expert.clone()
+        } else {
+            pair.other.clone()
+        }
+    }));
+    let dac = (row == RewardFn::Dac).then_some(&absorbing);
+    let ev = per_pair::evaluate(pairs, &rewards, gamma, dac)
+        .map_err(|e| Error::Other(format!("the oracle solve failed: {e}")))?;
+    Ok(ev.witness.and_then(|w| {
+        let start = w.cycle_start?;
+        Some(
+            w.states[start..]
+                .iter()
+                .zip(&w.actions[start..])
+                .map(|(&s, &a)| (s, a))
+                .collect(),
+        )
+    }))
+}
+
+/// The learned rewards of a checkpoint: per pair, the row's reward of the checkpoint's logit
+/// (exact rationals of the doubles), and DAC's absorbing reward (the best action's there).
+pub fn learned_rewards(
+    pairs: &Pairs,
+    features: &[Vec<u32>],
+    c: &Checkpoint,
+    row: RewardFn,
+    absorbing_input: u32,
+    path: &Path,
+) -> Result<(PairRewards, Option<BigRational>)> {
+    let logits: Vec<f64> = (0..pairs.n_pairs())
+        .into_par_iter()
+        .map(|id| {
+            c.discriminator
+                .logit(&features[id / N_ACTIONS], (id % N_ACTIONS) as u8)
+        })
+        .collect();
+    let table = Table {
+        path: path.to_path_buf(),
+        kind: TableKind::Logit,
+        values: logits.into_iter().map(TableValue::Float).collect(),
+        lines: vec![0; pairs.n_pairs()],
+    };
+    let rewards = table_rewards(&table, row)?;
+    let absorbing = (row == RewardFn::Dac).then(|| {
+        let best = (0..N_ACTIONS as u8)
+            .map(|a| row.from_logit(c.discriminator.logit(&[absorbing_input], a)))
+            .fold(f64::NEG_INFINITY, f64::max);
+        rational::exact_double(best).unwrap_or_default()
+    });
+    Ok((rewards, absorbing))
+}
+
+/// The checkpoint's policy as `pi(a|s)` per pair id.
+pub fn learner_policy(pairs: &Pairs, features: &[Vec<u32>], c: &Checkpoint) -> Vec<f64> {
+    let per_state: Vec<[f64; N_ACTIONS]> = (0..pairs.n_states())
+        .into_par_iter()
+        .map(|s| c.policy.probs(&features[s]))
+        .collect();
+    per_state.into_iter().flatten().collect()
+}
+
+/// The optimum under `rewards` and the learner's chain, as a checkpoint report (without the
+/// D statistics, which need the discriminator).
+pub fn diagnose_rewards(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    absorbing: Option<&BigRational>,
+    gamma: &Gamma,
+    policy: &[f64],
+) -> Result<(Optimum, Option<Witness>, Learner)> {
+    let ev = per_pair::evaluate(pairs, rewards, gamma, absorbing)
+        .map_err(|e| Error::Other(format!("exact solve failed: {e}")))?;
+    let f = |q: &BigRational| q.to_f64().unwrap_or(f64::NAN);
+    let optimum = Optimum {
+        success_min: f(&ev.success_min),
+        success_max: f(&ev.success_max),
+        success_min_exact: rational::format(&ev.success_min),
+        success_max_exact: rational::format(&ev.success_max),
+        outcomes: Outcomes {
+            success: f(&ev.mix.success),
+            failure: f(&ev.mix.failure),
+            looping: f(&ev.mix.looping),
+            timeout: f(&ev.mix.timeout),
+        },
+        guarantee: GUARANTEE,
+    };
+    let witness = ev.witness.map(|w| Witness {
+        end: w.end,
+        state: w.state,
+        probability: rational::format(&w.probability),
+        states: w.states,
+        actions: w.actions,
+        cycle_start: w.cycle_start,
+    });
+    let ch = chain::evaluate_pairs(pairs, policy)
+        .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
+    let learner = Learner {
+        success: ch.success,
+        failure: ch.failure,
+        timeout: ch.timeout,
+        error_bound: ch.error_bound,
+    };
+    Ok((optimum, witness, learner))
+}
+
+fn mean_d(c: &Checkpoint, features: &[Vec<u32>], pairs: &[(u32, u8)]) -> f64 {
+    if pairs.is_empty() {
+        return f64::NAN;
+    }
+    let total: f64 = pairs
+        .iter()
+        .map(|&(s, a)| {
+            crate::gail::discriminator::sigmoid(c.discriminator.logit(&features[s as usize], a))
+        })
+        .sum();
+    total / pairs.len() as f64
+}
+
+fn read_record(dir: &Path) -> Result<RunRecord> {
+    let p = dir.join(files::DONE);
+    let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
+    let rec: RunRecord = serde_json::from_str(&text).map_err(|e| Error::Malformed {
+        path: p.clone(),
+        line: e.line(),
+        field: "(record)".into(),
+        message: format!("{e}: an older or damaged run; re-run it with this version"),
+    })?;
+    if rec.runner != REAL_RUNNER {
+        return Err(Error::Malformed {
+            path: p,
+            line: 1,
+            field: "runner".into(),
+            message: format!(
+                "written by the `{}` runner, not the real learner: nothing to diagnose; re-run without --fake-runner",
+                rec.runner
+            ),
+        });
+    }
+    Ok(rec)
+}
+
+/// The run's discount as the exact decimal it was written as (0.99 -> 99/100).
+fn run_gamma(rec: &RunRecord, dir: &Path) -> Result<Gamma> {
+    let text = format!("{}", rec.config.gamma);
+    Gamma::parse(&text).map_err(|e| Error::Malformed {
+        path: dir.join(files::DONE),
+        line: 1,
+        field: "config.gamma".into(),
+        message: format!("{e}: re-run with a gamma in (0, 1)"),
+    })
+}
+
+/// Diagnoses every run under `paths` (module docs); `on_checkpoint` is called after each
+/// checkpoint (progress). Everything is read and checked before any solve.
+///
+/// # Errors
+/// A path that is neither a run nor a reproduce output; a run of the stand-in runner; a run
+/// without checkpoints (older than them); a checkpoint over another feature count; I/O.
+pub fn diagnose(paths: &[PathBuf], on_checkpoint: &(dyn Fn(u64) + Sync)) -> Result<Diagnosis> {
+    struct Loaded {
+        dir: PathBuf,
+        rec: RunRecord,
+        gamma: Gamma,
+        index: checkpoints::CheckpointIndex,
+        cps: Vec<Checkpoint>,
+    }
+    let mut loaded = Vec::new();
+    let mut skipped = Vec::new();
+    for p in paths {
+        for dir in run_dirs(p)? {
+            let rec = read_record(&dir)?;
+            if rec.reward == "env-reward" {
+                skipped.push(dir.display().to_string());
+                continue;
+            }
+            let gamma = run_gamma(&rec, &dir)?;
+            let (index, cps) = checkpoints::read(&dir)?;
+            if cps.is_empty() {
+                return Err(Error::Usage(format!(
+                    "{}: the checkpoint index lists no checkpoints: re-run it with this version",
+                    dir.display()
+                )));
+            }
+            loaded.push(Loaded {
+                dir,
+                rec,
+                gamma,
+                index,
+                cps,
+            });
+        }
+    }
+    let mut tasks: HashMap<(EnvSpec, RewardFn, String), Arc<Task>> = HashMap::new();
+    let mut runs = Vec::with_capacity(loaded.len());
+    for l in loaded {
+        let bad = |field: &str, message: String| Error::Malformed {
+            path: l.dir.join(files::DONE),
+            line: 1,
+            field: field.into(),
+            message,
+        };
+        let env: EnvKind = l.rec.env.parse().map_err(|m| bad("env", m))?;
+        let variant: Variant = l.rec.variant.parse().map_err(|m| bad("variant", m))?;
+        let row: RewardFn = l
+            .rec
+            .reward
+            .parse()
+            .map_err(|e: <RewardFn as std::str::FromStr>::Err| bad("reward", e.to_string()))?;
+        let spec = EnvSpec::new(env, variant);
+        let key = (spec, row, rational::format(l.gamma.get()));
+        let task = match tasks.get(&key) {
+            Some(t) => t.clone(),
+            None => {
+                let t = Arc::new(Task::build(spec, row, &l.gamma)?);
+                tasks.insert(key, t.clone());
+                t
+            }
+        };
+        if l.index.n_features != task.n_features {
+            return Err(Error::Malformed {
+                path: l.dir.join(checkpoints::DIR).join(checkpoints::INDEX),
+                line: 1,
+                field: "n_features".into(),
+                message: format!(
+                    "the checkpoints have {} features but {env} ({}) has {} in this version's feature map: re-run it with this version",
+                    l.index.n_features,
+                    variant.name(),
+                    task.n_features
+                ),
+            });
+        }
+        let mut reports = Vec::with_capacity(l.cps.len());
+        for (c, entry) in l.cps.iter().zip(&l.index.checkpoints) {
+            let (rewards, absorbing) = learned_rewards(
+                &task.pairs,
+                &task.features,
+                c,
+                row,
+                l.index.absorbing_input as u32,
+                &l.dir,
+            )?;
+            let policy = learner_policy(&task.pairs, &task.features, c);
+            let (optimum, witness, learner) =
+                diagnose_rewards(&task.pairs, &rewards, absorbing.as_ref(), &l.gamma, &policy)?;
+            let attr = attribution(optimum.success_min, learner.success);
+            reports.push(CheckpointReport {
+                update: entry.update,
+                frames: entry.frames,
+                real_frames: entry.real_frames,
+                optimum,
+                optimum_episode: None,
+                learner_success: learner.success,
+                learner,
+                witness,
+                d_expert: mean_d(c, &task.features, &task.expert),
+                d_oracle_loop: task
+                    .oracle_loop
+                    .as_ref()
+                    .map(|p| mean_d(c, &task.features, p)),
+                attribution: attr,
+            });
+            on_checkpoint(1);
+        }
+        runs.push(RunReport {
+            dir: l.dir.display().to_string(),
+            env: l.rec.env.clone(),
+            variant: l.rec.variant.clone(),
+            reward: l.rec.reward.clone(),
+            seed: l.rec.seed,
+            gamma: rational::format(l.gamma.get()),
+            commit: l.rec.commit.clone(),
+            attribution: reports.last().map_or("ok", |r| r.attribution),
+            checkpoints: reports,
+        });
+    }
+    Ok(Diagnosis {
+        guarantee: GUARANTEE,
+        success_threshold: 0.5,
+        skipped,
+        runs,
+    })
+}
+
+/// The number of checkpoints `diagnose` will solve under `paths` (for a progress bar);
+/// unreadable runs count 0 (`diagnose` reports them).
+pub fn count_checkpoints(paths: &[PathBuf]) -> u64 {
+    let mut n = 0;
+    for p in paths {
+        for dir in run_dirs(p).unwrap_or_default() {
+            let ip = dir.join(checkpoints::DIR).join(checkpoints::INDEX);
+            if let Ok(t) = std::fs::read_to_string(ip) {
+                if let Ok(i) = serde_json::from_str::<checkpoints::CheckpointIndex>(&t) {
+                    if i.reward != "env-reward" {
+                        n += i.checkpoints.len() as u64;
+                    }
+                }
+            }
+        }
+    }
+    n
+}
+
+/// The text of `d` in `format`.
+pub fn render(d: &Diagnosis, format: Format) -> String {
+    match format {
+        Format::Json => serde_json::to_string_pretty(d).expect("a diagnosis serialises") + "\n",
+        Format::Csv => {
+            let mut s = String::from(
+                "env,reward,seed,update,frames,real_frames,optimum_success_min,optimum_success_max,optimum_success,optimum_failure,optimum_loop,optimum_timeout,learner_success,learner_error_bound,d_expert,d_oracle_loop,witness_end,attribution,run_attribution\n",
+            );
+            for r in &d.runs {
+                for c in &r.checkpoints {
+                    let o = &c.optimum;
+                    let _ = writeln!(
+                        s,
+                        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                        r.env,
+                        r.reward,
+                        r.seed,
+                        c.update,
+                        c.frames,
+                        c.real_frames,
+                        o.success_min,
+                        o.success_max,
+                        o.outcomes.success,
+                        o.outcomes.failure,
+                        o.outcomes.looping,
+                        o.outcomes.timeout,
+                        c.learner_success,
+                        c.learner.error_bound,
+                        c.d_expert,
+                        c.d_oracle_loop.map_or(String::new(), |x| x.to_string()),
+                        c.witness.as_ref().map_or("", |w| w.end),
+                        c.attribution,
+                        r.attribution
+                    );
+                }
+            }
+            s
+        }
+        Format::Table => {
+            let mut s = format!(
+                "guarantee: {GUARANTEE} (optimum exact for the learned doubles; learner: exact chain in f64 within its error bound)\n"
+            );
+            let _ = writeln!(
+                s,
+                "{:<12} {:<15} {:>4} {:>7} {:>9} {:>17} {:>6} {:>8} {:>8} {:>8} {:<13}",
+                "env",
+                "reward",
+                "seed",
+                "update",
+                "frames",
+                "optimum success",
+                "loop",
+                "learner",
+                "D exp",
+                "D loop",
+                "attribution"
+            );
+            for r in &d.runs {
+                for c in &r.checkpoints {
+                    let o = &c.optimum;
+                    let _ = writeln!(
+                        s,
+                        "{:<12} {:<15} {:>4} {:>7} {:>9} {:>17} {:>6.3} {:>8.3} {:>8.3} {:>8} {:<13}",
+                        r.env,
+                        r.reward,
+                        r.seed,
+                        c.update,
+                        c.frames,
+                        format!("{:.3}-{:.3}", o.success_min, o.success_max),
+                        o.outcomes.looping,
+                        c.learner_success,
+                        c.d_expert,
+                        c.d_oracle_loop.map_or("-".to_string(), |x| format!("{x:.3}")),
+                        c.attribution
+                    );
+                }
+                let _ = writeln!(
+                    s,
+                    "{:<12} {:<15} {:>4} run attribution: {}",
+                    r.env, r.reward, r.seed, r.attribution
+                );
+            }
+            for k in &d.skipped {
+                let _ = writeln!(s, "skipped (no discriminator): {k}");
+            }
+            s
+        }
+    }
+}
