@@ -1,0 +1,217 @@
+//! `rewardbias diagnose`: identical bytes on a second run, the oracle's D reproduces
+//! `verify`'s row exactly, a frozen discriminator is attributed `biased` with a loop witness,
+//! and bad input is a one-line error with nothing written.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use num_rational::BigRational;
+use num_traits::ToPrimitive;
+use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+use rewardbias::experiments::diagnose;
+use rewardbias::experiments::run_files;
+use rewardbias::gail::minigrid::{self, RunSpec};
+use rewardbias::gail::GailConfig;
+use rewardbias::mdp::pairs::Pairs;
+use rewardbias::rational::Gamma;
+use rewardbias::rewards::table::PairRewards;
+use rewardbias::rewards::RewardFn;
+use rewardbias::verify::{self, ExpertMode, Options};
+
+fn rb(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rb-diag-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A tiny real run written as `train -o` writes it.
+fn train(dir: &Path, env: EnvKind, reward: RewardFn) -> PathBuf {
+    let spec = RunSpec {
+        env,
+        variant: Variant::Paper,
+        reward: Some(reward),
+        seed: 1,
+        config: GailConfig {
+            frames: 4 * 2 * 64,
+            num_envs: 2,
+            num_steps: 64,
+            num_minibatches: 4,
+            update_epochs: 2,
+            disc_steps: 2,
+            disc_batch_size: 32,
+            checkpoints: 2,
+            ..GailConfig::default()
+        },
+        demo_episodes: 10,
+        eval_episodes: vec![2, 2],
+    };
+    let out = minigrid::run(&spec, |_| {}).unwrap();
+    let d = dir.join(format!("{env}-{}", reward.name()));
+    std::fs::create_dir_all(&d).unwrap();
+    run_files::write_train_run(&d, &spec, &out).unwrap();
+    d
+}
+
+#[test]
+fn diagnose_twice_gives_identical_bytes_in_every_format() {
+    let d = scratch("twice");
+    let a = train(&d, EnvKind::Empty, RewardFn::Neutral);
+    let b = train(&d, EnvKind::DoorKey, RewardFn::Dac);
+    for format in ["json", "csv", "table"] {
+        let run = || {
+            let o = rb(&["diagnose", s(&a), s(&b), "--format", format]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            o.stdout
+        };
+        let first = run();
+        assert_eq!(first, run(), "{format}");
+        assert!(!first.is_empty());
+    }
+    let o = rb(&["diagnose", s(&a), "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let run = &v["runs"][0];
+    assert_eq!(
+        (run["env"].as_str(), run["reward"].as_str()),
+        (Some("empty"), Some("neutral"))
+    );
+    assert_eq!(run["seed"], 1);
+    let cps = run["checkpoints"].as_array().unwrap();
+    assert_eq!(cps.len(), 3);
+    for c in cps {
+        for k in [
+            "update",
+            "frames",
+            "optimum",
+            "optimum_episode",
+            "learner_success",
+            "attribution",
+        ] {
+            assert!(c.get(k).is_some(), "{k}");
+        }
+        for k in ["success_min", "success_max", "outcomes"] {
+            assert!(c["optimum"].get(k).is_some(), "{k}");
+        }
+    }
+    assert_eq!(run["attribution"], cps[2]["attribution"]);
+}
+
+#[test]
+fn the_oracles_d_gives_verifys_row_exactly() {
+    let gamma = Gamma::parse("0.99").unwrap();
+    for env in [EnvKind::Empty, EnvKind::DoorKey] {
+        let spec = EnvSpec::new(env, Variant::Paper);
+        let pairs = Pairs::build(spec);
+        let prep = verify::prepare(spec, ExpertMode::First);
+        let opts = Options::new(gamma.clone());
+        // Any policy will do for the chain; the uniform one.
+        let uniform = vec![1.0 / 7.0; pairs.n_pairs()];
+        for row in [
+            RewardFn::Positive,
+            RewardFn::Negative,
+            RewardFn::Neutral,
+            RewardFn::Dac,
+        ] {
+            let (pair, g) = verify::row_rewards(row, &opts).unwrap();
+            let absorbing = verify::absorbing_reward(row, &pair, &opts);
+            let want =
+                verify::evaluate_infinite(&prep, &pair, &absorbing, &gamma, g, false).unwrap();
+            let rewards = PairRewards::from_exact((0..pairs.n_pairs()).map(|id| {
+                if pairs.first_expert((id / 7) as u32) == Some(id % 7) {
+                    pair.expert.clone()
+                } else {
+                    pair.other.clone()
+                }
+            }));
+            let dac = (row == RewardFn::Dac).then_some(&absorbing);
+            let (opt, _, _) =
+                diagnose::diagnose_rewards(&pairs, &rewards, dac, &gamma, &uniform).unwrap();
+            let f = |q: &BigRational| q.to_f64().unwrap();
+            let ctx = format!("{env} {row}");
+            assert_eq!(
+                opt.success_min_exact,
+                rewardbias::rational::format(&want.success_min),
+                "{ctx}"
+            );
+            assert_eq!(
+                opt.success_max_exact,
+                rewardbias::rational::format(&want.success_max),
+                "{ctx}"
+            );
+            assert_eq!(opt.outcomes.looping, f(&want.mix.looping), "{ctx}");
+            assert_eq!(opt.outcomes.failure, f(&want.mix.failure), "{ctx}");
+            assert_eq!(opt.outcomes.success, f(&want.mix.success), "{ctx}");
+        }
+    }
+}
+
+#[test]
+fn a_frozen_discriminator_is_biased_with_a_loop_witness() {
+    let d = scratch("frozen");
+    let run = train(&d, EnvKind::DoorKey, RewardFn::ConstPositive);
+    let o = rb(&["diagnose", s(&run), "--format", "json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = &v["runs"][0];
+    assert_eq!(r["attribution"], "biased", "{r}");
+    for c in r["checkpoints"].as_array().unwrap() {
+        assert_eq!(c["attribution"], "biased");
+        assert_eq!(c["optimum"]["success_max"], 0.0);
+        assert_eq!(c["witness"]["end"], "loop");
+        assert!(c["witness"]["cycle_start"].is_u64());
+        // D = 0.5 exactly everywhere: the oracle's loop and the expert look alike.
+        assert_eq!(c["d_expert"], 0.5);
+    }
+}
+
+#[test]
+fn bad_input_is_one_line_and_writes_nothing() {
+    let d = scratch("bad");
+    let good = train(&d, EnvKind::Empty, RewardFn::Neutral);
+    let out = d.join("out.json");
+    let check = |dir: &Path, needle: &str| {
+        let o = rb(&["diagnose", s(dir), "--format", "json", "-o", s(&out)]);
+        assert_eq!(o.status.code(), Some(2), "{needle}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(needle), "{e}");
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+        assert!(!out.exists());
+    };
+    // An older run: no checkpoints.
+    let old = d.join("old");
+    std::fs::create_dir_all(&old).unwrap();
+    for f in ["done.json", "curve.csv", "eval.csv"] {
+        std::fs::copy(good.join(f), old.join(f)).unwrap();
+    }
+    check(&old, "re-run it with this version");
+    // Checkpoints over another feature count.
+    let other = d.join("other");
+    std::fs::create_dir_all(other.join("checkpoints")).unwrap();
+    for f in ["done.json", "curve.csv", "eval.csv"] {
+        std::fs::copy(good.join(f), other.join(f)).unwrap();
+    }
+    for e in std::fs::read_dir(good.join("checkpoints")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, other.join("checkpoints").join(p.file_name().unwrap())).unwrap();
+    }
+    let ip = other.join("checkpoints/index.json");
+    let text = std::fs::read_to_string(&ip)
+        .unwrap()
+        .replace("\"n_features\": 171", "\"n_features\": 170");
+    std::fs::write(&ip, text).unwrap();
+    check(&other, "inputs");
+    // Neither a run nor a reproduce output.
+    check(&d.join("nothing-here"), "neither a finished run");
+}
