@@ -15,7 +15,10 @@ use rewardbias::gail::GailConfig;
 use rewardbias::rewards::RewardFn;
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
     let envs: Vec<EnvKind> = if args.is_empty() {
         EnvKind::ALL.to_vec()
     } else {

@@ -316,7 +316,9 @@ fn stats_serialise_as_one_flat_csv_row() {
     let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
     let header = text.lines().next().unwrap();
     assert!(header.starts_with("update,frames,episodes,env_return,success_rate"));
-    assert!(header.ends_with("explained_variance,fps"));
+    assert!(header.ends_with(
+        "explained_variance,fps,reward_expert,reward_learner,real_frames,padding_frames"
+    ));
     let mut r = csv::Reader::from_reader(text.as_bytes());
     let back: Vec<UpdateStats> = r.deserialize().map(Result::unwrap).collect();
     assert_eq!(without_fps(&back), without_fps(&res.stats));
