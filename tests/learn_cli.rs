@@ -239,8 +239,22 @@ fn train_reproduces_a_committed_table1_run() {
         ))
         .unwrap()
     };
+    // The committed run predates the four columns appended to curve.csv; the older 18
+    // columns must match byte for byte, and a re-run committed later matches whole.
+    let cols = |b: Vec<u8>, n: usize| -> Vec<String> {
+        String::from_utf8(b)
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').take(n).collect::<Vec<_>>().join(","))
+            .collect()
+    };
+    let theirs = committed("curve.csv");
+    let n = String::from_utf8_lossy(&theirs)
+        .lines()
+        .next()
+        .map_or(0, |h| h.split(',').count());
     assert!(
-        ours("curve.csv") == committed("curve.csv"),
+        cols(ours("curve.csv"), n) == cols(theirs, n),
         "curve.csv differs from the committed run"
     );
     assert!(
