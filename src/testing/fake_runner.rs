@@ -78,6 +78,10 @@ pub fn run(
             policy_loss: rng.gen_range(-0.1..0.1),
             explained_variance: Some(rng.gen_range(-1.0..1.0)),
             fps: frames as f64 / secs,
+            reward_expert: spec.reward.map(|_| rng.gen_range(-1.0..1.0)),
+            reward_learner: spec.reward.map(|_| rng.gen_range(-1.0..1.0)),
+            real_frames: frames,
+            padding_frames: 0,
         };
         on_update(&s);
         curve.push(s);
@@ -105,5 +109,10 @@ pub fn run(
             }
         })
         .collect();
-    Ok(RunOutput { curve, evals })
+    // No parameters: the stand-in has none, and `diagnose` refuses its runs.
+    Ok(RunOutput {
+        curve,
+        evals,
+        checkpoints: Vec::new(),
+    })
 }
