@@ -68,7 +68,8 @@ fn rows_added_to_the_scenario_file_are_pending_not_an_error() {
         "Pending: ",
         "| `log(D)-log(1-D)+absorbing` (published DAC, *not in the paper*) | *pending* (0/1 seeds) | *pending* (0/1 seeds) |",
         "| `-log(1-D)+absorbing` (the paper's DAC) | **",
-        "no `real_frames` column",
+        // Runs record their real and padding frames, so the curves are against real frames.
+        "against real env frames (the DAC rows' absorbing padding steps excluded)",
     ] {
         assert!(text.contains(needle), "lacks {needle:?}:\n{text}");
     }
@@ -83,33 +84,24 @@ fn recorded_real_and_padding_frames_are_reported_and_plotted() {
     std::fs::write(&file, scenario("\"dac\", \"dac-logit\"")).unwrap();
     let out = d.join("out");
     ok(rb(&["reproduce", s(&file), "-o", s(&out), "--jobs", "1"]));
-    // Give every curve the two columns, as runs that record them have: padding = update * 10.
-    let mut padded = 0;
-    for env in ["empty", "doorkey"] {
-        for row in ["dac", "dac-logit"] {
-            let p = out.join(format!("runs/{env}/{row}/seed1/curve.csv"));
-            let text = std::fs::read_to_string(&p).unwrap();
-            let mut lines = text.lines();
-            let header = lines.next().unwrap();
-            let fi = header.split(',').position(|c| c == "frames").unwrap();
-            let mut new = format!("{header},real_frames,padding_frames\n");
-            for (u, l) in lines.enumerate() {
-                let frames: u64 = l.split(',').nth(fi).unwrap().parse().unwrap();
-                let pad = 10 * (u as u64 + 1);
-                new.push_str(&format!("{l},{},{pad}\n", frames - pad));
-                padded = pad;
-            }
-            std::fs::write(&p, new).unwrap();
-        }
-    }
+    // The runs record their real and padding frames; the report splits DAC's frames by them.
+    let curve = std::fs::read_to_string(out.join("runs/empty/dac/seed1/curve.csv")).unwrap();
+    let header: Vec<&str> = curve.lines().next().unwrap().split(',').collect();
+    let last: Vec<&str> = curve.lines().last().unwrap().split(',').collect();
+    let col = |name: &str| last[header.iter().position(|c| *c == name).unwrap()];
+    let (real, padding) = (col("real_frames"), col("padding_frames"));
+    assert_eq!(
+        real.parse::<u64>().unwrap() + padding.parse::<u64>().unwrap(),
+        col("frames").parse::<u64>().unwrap()
+    );
     let md = d.join("RESULTS.md");
     ok(rb(&["report", s(&out), "-o", s(&md), "--paper", &paper()]));
     let text = std::fs::read_to_string(&md).unwrap();
-    // 256 frames at 128 per update: 2 updates, last padding 20, real 256 - 20.
-    assert_eq!(padded, 20);
+    let split =
+        format!("| `-log(1-D)+absorbing` (the paper's DAC) | real {real}, padding {padding} |");
     for needle in [
         "against real env frames (the DAC rows' absorbing padding steps excluded)",
-        "| `-log(1-D)+absorbing` (the paper's DAC) | real 236, padding 20 | real 236, padding 20 |",
+        split.as_str(),
     ] {
         assert!(text.contains(needle), "lacks {needle:?}:\n{text}");
     }
