@@ -69,7 +69,7 @@ fn main() {
             let polys: usize = parts.iter().map(|p| p.1.polys).sum();
             let deg = parts.iter().map(|p| p.1.max_degree).max().unwrap_or(0);
             let bps: usize = parts.iter().map(|p| p.2).sum();
-            let f = |q: &BigRational| rewardbias::verify::to_f64(q);
+            let f = |q: &BigRational| rewardbias::rational::to_f64(q);
             let mut desc = Vec::new();
             for (i, p) in total.points.iter().enumerate() {
                 let mut r = p.clone();

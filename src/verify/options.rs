@@ -85,8 +85,6 @@ pub struct Options {
     /// DAC's absorbing-state reward per step (default: the expert reward, as an oracle that
     /// recognises the expert's padded absorbing states would pay).
     pub dac_absorbing: Option<BigRational>,
-    /// Also search the discount factors where the verdict changes.
-    pub thresholds: bool,
 }
 
 impl Options {
@@ -103,7 +101,6 @@ impl Options {
             scale: BigRational::one(),
             eps: None,
             dac_absorbing: None,
-            thresholds: false,
         }
     }
 }
