@@ -21,7 +21,7 @@ proptest! {
     #[test]
     fn breakpoints_match_fixed_reward_solver(m in arb_mdp(6, 3), g in 1i64..20) {
         let gamma = q(g, 20);
-        let an = analyse_absorbing(&m, &gamma).unwrap();
+        let an = analyse_absorbing(&m, &Gamma::new(gamma.clone()).unwrap()).unwrap();
         let mut pts: Vec<BigRational> = (-40..=40).map(|k| q(k, 8)).collect();
         for b in &an.breakpoints {
             let x = b.root.as_rational().unwrap().clone();
@@ -30,7 +30,7 @@ proptest! {
             pts.push(x);
         }
         for x in pts {
-            let want = solve(&m, &gamma, &TerminalValues::absorbing(&gamma, &x), Method::ExactPolicyCertificate)
+            let want = solve(&m, &Gamma::new(gamma.clone()).unwrap(), &TerminalValues::absorbing(&gamma, &x), Method::ExactPolicyCertificate)
                 .unwrap()
                 .optimal;
             prop_assert_eq!(an.optimal_at(&x), &want[..], "r_abs = {}", x);

@@ -387,7 +387,12 @@ fn finite_horizons_and_expert_modes_are_labelled_and_consistent() {
         let finite = args.contains(&"--horizon");
         for r in v["rows"].as_array().unwrap() {
             assert_eq!(r["guarantee"], "exact", "{args:?}");
-            assert_eq!(r["thresholds"].as_array().unwrap().is_empty(), finite);
+            if finite {
+                assert!(r["thresholds"].as_array().unwrap().is_empty());
+                assert!(r["blackwell"].is_null());
+            } else {
+                assert!(r["blackwell"].is_object());
+            }
             let m = &r["outcomes"];
             let total: f64 = ["success", "failure", "loop", "timeout"]
                 .iter()
@@ -435,12 +440,12 @@ fn thresholds_flag_is_a_no_op_and_polynomials_print_on_request() {
     assert!(text.contains("[-1, 1, 1]"), "{text}");
 }
 
-/// Empty's last-steps dash (positive reward, gamma = 7/10, the episode's 144 steps): the
-/// agent loops, then dashes to the goal when the steps left match the distance, so at time 0
-/// the choices differ only through what happens ~140 steps later, by about 0.7^140 ~ 1e-22
-/// relative: below f64 resolution. An independent plain BigRational backward induction here
-/// must agree with the shared-structure solver on every value and optimal set at time 0, and
-/// such a sub-f64 decision must occur.
+/// Empty over its whole episode (positive reward, gamma = 7/10, 144 steps: the agent loops,
+/// then dashes to the goal in the last steps): an independent plain BigRational backward
+/// induction here must agree with the shared-structure solver on every value and every
+/// optimal set at time 0, ties included. (The sub-f64 decision itself is tested on a
+/// hand-built corridor in `tests/finite_exact_props.rs`; at time 0 on Empty the smallest
+/// positive gap is printed, not asserted.)
 #[test]
 fn finite_horizon_decides_gaps_below_f64_on_empty() {
     use num_rational::BigRational;
@@ -488,10 +493,6 @@ fn finite_horizon_decides_gaps_below_f64_on_empty() {
                     let rel = (gap / v[s].abs()).to_f64().unwrap();
                     if smallest_gap.is_none_or(|g| rel < g) {
                         smallest_gap = Some(rel);
-                    }
-                    if rel < 1e-17 {
-                        // f64 cannot tell these two actions apart.
-                        assert_eq!(v[s].to_f64(), q0[s][a].to_f64());
                     }
                 }
             }
