@@ -216,6 +216,9 @@ pub fn load_verify(text: &str, path: &Path) -> Result<VerifyTable> {
             failure: r.outcome_failure,
             timeout: r.outcome_timeout,
             guarantee: r.guarantee,
+            thresholds: r.thresholds,
+            blackwell: r.blackwell_min.zip(r.blackwell_max),
+            dac_windows: r.dac_success_intervals,
         });
     }
     Ok(VerifyTable { flags, cells })

@@ -36,6 +36,13 @@ pub struct ExactCell {
     pub timeout: f64,
     /// `exact` or `float`.
     pub guarantee: String,
+    /// Every gamma where the success changes, as `verify.csv` writes them
+    /// (`decimal:min_below->min_above`, `;`-separated; empty: none).
+    pub thresholds: String,
+    /// Success range for every gamma above the last threshold (absent in older files).
+    pub blackwell: Option<(f64, f64)>,
+    /// DAC only: the exact windows of absorbing rewards with full success.
+    pub dac_windows: String,
 }
 
 /// `verify.csv`.
