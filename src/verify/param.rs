@@ -181,11 +181,13 @@ pub fn gamma_picture(
 /// every start; ends are exact rationals (`None`: infinite).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DacWindow {
-    /// Lower end, exactly.
+    /// Lower end, exactly (JSON `lo_exact`).
+    #[serde(rename = "lo_exact")]
     pub lo: Option<String>,
     /// Whether `lo` belongs to the window.
     pub lo_closed: bool,
-    /// Upper end, exactly.
+    /// Upper end, exactly (JSON `hi_exact`).
+    #[serde(rename = "hi_exact")]
     pub hi: Option<String>,
     /// Whether `hi` belongs to the window.
     pub hi_closed: bool,
