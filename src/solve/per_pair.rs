@@ -318,15 +318,7 @@ fn solve_one(
         };
         reward.push(k);
     }
-    let next = comp
-        .next
-        .iter()
-        .map(|t| match *t {
-            Transition::State(j) => Next::State(j),
-            Transition::Success => Next::Terminal(TerminalKind::Success),
-            Transition::Failure => Next::Terminal(TerminalKind::Failure),
-        })
-        .collect();
+    let next = comp.next.iter().map(|&t| solver_next(t)).collect();
     // The expert only seeds the float policy iteration; any start gives the same optimum.
     let expert = comp
         .shortest
@@ -365,5 +357,15 @@ impl ExactSum {
         parts
             .into_iter()
             .fold(BigRational::zero(), |s, (d, n)| s + BigRational::new(n, d))
+    }
+}
+
+/// A component's transition as the solver's successor: the one translation from `mdp` to
+/// `solve`, shared by every place that builds a [`DetMdp`] from a component.
+pub fn solver_next(t: Transition) -> Next {
+    match t {
+        Transition::State(j) => Next::State(j),
+        Transition::Success => Next::Terminal(TerminalKind::Success),
+        Transition::Failure => Next::Terminal(TerminalKind::Failure),
     }
 }

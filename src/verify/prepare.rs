@@ -10,7 +10,7 @@ use crate::envs::EnvSpec;
 use crate::error::{Error, Result};
 use crate::mdp::{builder, Component, TaskMdp, Transition};
 use crate::rewards::{RewardFn, RewardPair};
-use crate::solve::{DetMdp, Guarantee, Next, TerminalKind};
+use crate::solve::{DetMdp, Guarantee};
 
 /// A task's MDP with each component turned into a solver input (reward indices: 1 = expert
 /// action, 0 = any other), built once and shared by every reward row.
@@ -76,11 +76,7 @@ pub fn oracle_det(c: &Component, mode: ExpertMode, disc: Discriminator) -> DetMd
     let next = c
         .next
         .iter()
-        .map(|t| match *t {
-            Transition::State(j) => Next::State(j),
-            Transition::Success => Next::Terminal(TerminalKind::Success),
-            Transition::Failure => Next::Terminal(TerminalKind::Failure),
-        })
+        .map(|&t| crate::solve::per_pair::solver_next(t))
         .collect();
     let paid = match disc {
         Discriminator::Action => vec![true; c.len()],
