@@ -1,0 +1,252 @@
+//! The caches that decide when an observation is read from a prepared grid
+//! ([`super::prepared`]) and when it is computed directly ([`super::direct`]): one per thread
+//! (for [`super::egocentric`], which has only the state) and one per env ([`EnvCache`]).
+//!
+//! The prepared grid is compared with the whole grid on every call and patched when a few
+//! cells changed (a step changes at most one); a grid that differs more (a new episode,
+//! another env stepped on the same thread) is observed directly until that has cost as much
+//! as preparing it would (see `Cache`).
+//!
+//! # Complexity
+//! A hit: one comparison of the grid's bytes. A miss: O(W H) to find the changed cells, then
+//! their patches or a direct observation.
+
+use super::super::grid::{Cell, Grid};
+use super::prepared::{Prepared, MAX_PREPARED_SIDE};
+
+/// The cells as their encoding bytes, `(type, color, state)` per cell.
+#[inline(always)]
+pub(super) fn cell_bytes(cells: &[Cell]) -> &[u8] {
+    const _: () = assert!(std::mem::size_of::<Cell>() == 3 && std::mem::align_of::<Cell>() == 1);
+    let len = std::mem::size_of_val(cells);
+    // SAFETY: `Cell` is `#[repr(C)]` with three `u8` fields and (checked above) size 3 and
+    // alignment 1, so it has no padding: `cells` is `len = 3 * cells.len()` initialised bytes,
+    // and every byte value is a valid `u8`. The result borrows `cells`, which cannot change
+    // meanwhile.
+    unsafe { std::slice::from_raw_parts(cells.as_ptr().cast::<u8>(), len) }
+}
+
+/// `a == b` for byte strings, without a call or an early exit: 16 bytes at a time (the last
+/// block overlapping its predecessor), straight-line code for the grid sizes of the tasks.
+#[inline(always)]
+pub(super) fn same_bytes(a: &[u8], b: &[u8]) -> bool {
+    #[inline(always)]
+    fn fixed<const N: usize>(a: &[u8], b: &[u8]) -> bool {
+        let (a, b): (&[u8; N], &[u8; N]) = (a.try_into().expect("N"), b.try_into().expect("N"));
+        let mut acc = [0u8; 16];
+        let mut i = 0;
+        while i < N {
+            let j = i.min(N - 16);
+            for k in 0..16 {
+                acc[k] |= a[j + k] ^ b[j + k];
+            }
+            i += 16;
+        }
+        acc == [0; 16]
+    }
+    if a.len() != b.len() {
+        return false;
+    }
+    match a.len() {
+        108 => fixed::<108>(a, b), // 6 x 6
+        147 => fixed::<147>(a, b), // 7 x 7
+        189 => fixed::<189>(a, b), // 9 x 7
+        216 => fixed::<216>(a, b), // 12 x 6
+        _ => a == b,
+    }
+}
+
+/// Up to `limit <= N` indices of the cells where the encodings `a` and `b` (same length)
+/// differ, in increasing order, and how many differ, counting no further than `limit + 1`.
+pub(super) fn changed_cells<const N: usize>(
+    a: &[u8],
+    b: &[u8],
+    limit: usize,
+) -> ([usize; N], usize) {
+    let limit = limit.min(N);
+    let mut found = [0usize; N];
+    let mut n = 0;
+    // The differing bytes, in increasing order, eight at a time then the tail; each adds its
+    // cell unless it is the last one added.
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail = a.len() - ca.remainder().len();
+    let words = ca.zip(cb).enumerate().map(|(k, (x, y))| {
+        let word = |c: &[u8]| u64::from_le_bytes(c.try_into().expect("8 bytes"));
+        (8 * k, word(x) ^ word(y))
+    });
+    let last = std::iter::once((tail, {
+        let mut d = 0u64;
+        for (j, (x, y)) in a[tail..].iter().zip(&b[tail..]).enumerate() {
+            d |= ((x ^ y) as u64) << (8 * j);
+        }
+        d
+    }));
+    for (base, mut d) in words.chain(last) {
+        while d != 0 {
+            let byte = d.trailing_zeros() as usize / 8;
+            d &= !(0xff << (8 * byte));
+            let cell = (base + byte) / 3;
+            if n > 0 && found[n - 1] == cell {
+                continue;
+            }
+            if n == limit {
+                return (found, limit + 1);
+            }
+            found[n] = cell;
+            n += 1;
+        }
+    }
+    (found, n)
+}
+
+/// How many cells differ between the encodings `a` and `b` (same length).
+pub(super) fn count_changed(a: &[u8], b: &[u8]) -> usize {
+    let cell = |c: &[u8]| -> [u8; 3] { c.try_into().expect("3 bytes") };
+    a.chunks_exact(3)
+        .zip(b.chunks_exact(3))
+        .filter(|(x, y)| cell(x) != cell(y))
+        .count()
+}
+
+/// How many cells are worth patching into the prepared grid instead of one direct
+/// observation, without and with occlusion (set by timing the random-policy benchmark: a
+/// patch is about 100 instructions, a direct observation about 400 and 1100, but the direct
+/// path also branches much more).
+const PATCHES_PER_DIRECT: [usize; 2] = [8, 11];
+
+/// The largest of [`PATCHES_PER_DIRECT`].
+const MAX_PATCH: usize = 11;
+
+/// Per thread or per env: the prepared grid, and the grid of the last calls if they did not
+/// match it.
+///
+/// A grid that differs from the prepared one in a few cells (what a step does) is patched in
+/// at once. A grid that differs more (a new episode; another env stepped on the same thread)
+/// is observed directly, and taken on (the prepared grid patched to it, or rebuilt) only once
+/// the direct observations it has had in a row cost as much as taking it on would: a
+/// ski-rental rule, so neither short episodes nor envs stepped in turn pay for preparations
+/// they do not use, and a long episode pays at most about twice the cheaper of the two.
+pub(super) struct Cache {
+    prepared: Option<Prepared>,
+    pending: Vec<u8>,
+    pending_dims: (usize, usize),
+    /// How many calls in a row (the last ones) had the grid `pending`; 0 if the last call hit.
+    pending_seen: usize,
+    /// What taking `pending` on would cost, in patches: exact, or (before it is needed) a
+    /// lower bound.
+    pending_cost: usize,
+    pending_cost_exact: bool,
+}
+
+thread_local! {
+    pub(super) static CACHE: std::cell::RefCell<Cache> = const { std::cell::RefCell::new(Cache::EMPTY) };
+}
+
+/// A [`Cache`] owned by one [`crate::envs::Env`] (so that [`crate::envs::Env::obs_image`] needs no
+/// thread-local lookup, and envs stepped in turn on one thread do not evict each other).
+/// Like the thread's cache it is checked against the whole grid on every call, so it can
+/// never be stale; a clone starts empty.
+pub(crate) struct EnvCache(pub(super) std::cell::RefCell<Cache>);
+
+impl EnvCache {
+    /// An empty cache.
+    pub(crate) const fn new() -> EnvCache {
+        EnvCache(std::cell::RefCell::new(Cache::EMPTY))
+    }
+}
+
+impl Clone for EnvCache {
+    fn clone(&self) -> EnvCache {
+        EnvCache::new()
+    }
+}
+
+impl std::fmt::Debug for EnvCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("EnvCache")
+    }
+}
+
+impl Cache {
+    /// Nothing prepared, nothing pending.
+    pub(super) const EMPTY: Cache = Cache {
+        prepared: None,
+        pending: Vec::new(),
+        pending_dims: (0, 0),
+        pending_seen: 0,
+        pending_cost: 0,
+        pending_cost_exact: false,
+    };
+
+    /// The prepared grid for `g`, patched or rebuilt when that pays (see [`Cache`]); `None`
+    /// if the caller should compute directly. `occluded` says which observation the caller
+    /// would compute otherwise (its cost sets what a preparation may cost).
+    #[inline(always)]
+    pub(super) fn get(&mut self, g: &Grid, occluded: bool) -> Option<&mut Prepared> {
+        let bytes = cell_bytes(&g.cells);
+        if let Some(p) = &self.prepared {
+            if p.width == g.width && p.height == g.height && same_bytes(&p.key, bytes) {
+                self.pending_seen = 0;
+                return self.prepared.as_mut();
+            }
+        }
+        self.refresh(g, occluded)
+    }
+
+    #[cold]
+    fn refresh(&mut self, g: &Grid, occluded: bool) -> Option<&mut Prepared> {
+        let bytes = cell_bytes(&g.cells);
+        let dims = (g.width, g.height);
+        if g.width > MAX_PREPARED_SIDE
+            || g.height > MAX_PREPARED_SIDE
+            || bytes.len() != g.width * g.height * 3
+        {
+            return None;
+        }
+        let per_direct = PATCHES_PER_DIRECT[occluded as usize];
+        let same_size = matches!(&self.prepared, Some(p) if (p.width, p.height) == dims);
+        if self.pending_seen > 0 && self.pending_dims == dims && same_bytes(&self.pending, bytes) {
+            // The grid of the last call again: the prepared grid has not changed since, so it
+            // is still more than `per_direct` patches away.
+            self.pending_seen += 1;
+            let paid = (self.pending_seen - 1) * per_direct;
+            if !self.pending_cost_exact && paid >= self.pending_cost {
+                self.pending_cost = match &self.prepared {
+                    Some(p) if same_size => count_changed(&p.key, bytes),
+                    _ => g.width * g.height,
+                };
+                self.pending_cost_exact = true;
+            }
+            if paid < self.pending_cost {
+                return None;
+            }
+        } else {
+            // A grid unlike the last call's: patch it in if it is close, else start counting.
+            let mut bound = g.width * g.height;
+            if let (true, Some(p)) = (same_size, &mut self.prepared) {
+                let (cells, n) = changed_cells::<MAX_PATCH>(&p.key, bytes, per_direct);
+                if n <= per_direct {
+                    for &i in &cells[..n] {
+                        p.patch(i, g.cells[i]);
+                    }
+                    self.pending_seen = 0;
+                    return self.prepared.as_mut();
+                }
+                bound = n;
+            }
+            self.pending.clear();
+            self.pending.extend_from_slice(bytes);
+            self.pending_dims = dims;
+            self.pending_seen = 1;
+            self.pending_cost = bound;
+            self.pending_cost_exact = !same_size;
+            return None;
+        }
+        match &mut self.prepared {
+            Some(p) if (p.width, p.height) == dims => p.sync(g),
+            _ => self.prepared = Some(Prepared::new(g)),
+        }
+        self.pending_seen = 0;
+        self.prepared.as_mut()
+    }
+}

@@ -1,0 +1,202 @@
+//! The prepared grid: the last grid a cache saw, laid out once per direction (`Rotation`):
+//! rotated so that every view column is 21 contiguous bytes, bordered with walls so the window
+//! never leaves it, and with its transparency as one bit mask per view row. An observation is
+//! then seven 21-byte copies; with occlusion the sweep runs on the bit masks and its result is
+//! remembered per pose until transparency changes, and the copies are masked.
+//!
+//! # Complexity
+//! Building: O(W H) patches of 4 rotations each. Patching a cell: O(1). An observation:
+//! 7 copies of 21 bytes, plus a 7-lookup sweep when the pose's remembered one is stale.
+
+use super::super::grid::{Cell, Grid, DIR_TO_VEC};
+use super::super::EnvState;
+use super::sweep::{see_behind, ABOVE, COLUMN_MASKS, EXPAND};
+use super::{OBS_LEN, VIEW};
+
+/// The grid as seen by an agent facing `d`, rotated so that every view column is 21
+/// contiguous bytes. With `F = DIR_TO_VEC[d]` and `R = (-F.y, F.x)`, world cell `p` sits at
+/// row `u = p.R - sigma_min + 3` and column `v = alpha_max - p.F + 6`; a border of walls
+/// (3 rows on each side, 6 columns on the far side) stands for everything outside the grid.
+/// An agent at `A` sees view column `vx` in row `su + vx`, columns `v0..v0 + 7`, where
+/// `su = A.R - sigma_min` and `v0 = alpha_max - A.F`.
+#[derive(Clone, Debug)]
+struct Rotation {
+    /// Cells per row.
+    v_len: usize,
+    sigma_min: i32,
+    alpha_max: i32,
+    /// `(side + 6) x (ahead + 6)` cells, 3 bytes each, row-major.
+    image: Vec<u8>,
+    /// `transparent[v]`: bit `u` set iff cell `(u, v)` lets light through (the border is
+    /// opaque).
+    transparent: Vec<u64>,
+    /// `u`, `v` of world cell `(x, y)` as `c[0] * x + c[1] * y + c[2]`.
+    u_of: [i32; 3],
+    v_of: [i32; 3],
+}
+
+impl Rotation {
+    fn new(d: usize, w: usize, h: usize) -> Rotation {
+        let (fx, fy) = DIR_TO_VEC[d];
+        let (rx, ry) = (-fy, fx);
+        let (w1, h1) = (w as i32 - 1, h as i32 - 1);
+        let (s_len, a_len) = if rx != 0 { (w, h) } else { (h, w) };
+        let (u_len, v_len) = (s_len + 6, a_len + 6);
+        let sigma_min = (rx * w1).min(0) + (ry * h1).min(0);
+        let alpha_max = (fx * w1).max(0) + (fy * h1).max(0);
+        Rotation {
+            v_len,
+            sigma_min,
+            alpha_max,
+            image: Cell::WALL.encode().repeat(u_len * v_len),
+            transparent: vec![0; v_len],
+            u_of: [rx, ry, 3 - sigma_min],
+            v_of: [-fx, -fy, alpha_max + 6],
+        }
+    }
+
+    #[inline(always)]
+    fn set(&mut self, x: usize, y: usize, c: Cell) {
+        let (x, y) = (x as i32, y as i32);
+        let u = (self.u_of[0] * x + self.u_of[1] * y + self.u_of[2]) as usize;
+        let v = (self.v_of[0] * x + self.v_of[1] * y + self.v_of[2]) as usize;
+        let o = (u * self.v_len + v) * 3;
+        self.image[o..o + 3].copy_from_slice(&c.encode());
+        let t = &mut self.transparent[v];
+        *t = (*t & !(1u64 << u)) | (see_behind(c) as u64) << u;
+    }
+}
+
+/// Grids up to this many cells per side are prepared (a rotation's rows, the side plus 6, are
+/// the bits of one `u64`).
+pub(super) const MAX_PREPARED_SIDE: usize = 58;
+
+/// The prepared grid of one size, mirroring the grid whose bytes are `key`.
+#[derive(Clone, Debug)]
+pub(super) struct Prepared {
+    pub(super) width: usize,
+    pub(super) height: usize,
+    pub(super) key: Vec<u8>,
+    rotations: [Rotation; 4],
+    /// Bumped whenever a cell changes; never 0.
+    generation: u32,
+    /// Per pose `(d * height + y) * width + x`: the visible cells (image order) and the
+    /// generation they were computed at (0: never).
+    visible: Vec<(u32, u64)>,
+}
+
+impl Prepared {
+    pub(super) fn new(g: &Grid) -> Prepared {
+        let mut p = Prepared {
+            width: g.width,
+            height: g.height,
+            key: Cell::WALL.encode().repeat(g.width * g.height),
+            rotations: std::array::from_fn(|d| Rotation::new(d, g.width, g.height)),
+            generation: 1,
+            visible: vec![(0, 0); 4 * g.width * g.height],
+        };
+        for (i, &c) in g.cells.iter().enumerate() {
+            p.patch(i, c);
+        }
+        p
+    }
+
+    /// Sets cell `i` (row-major) to `c`; if that changes whether light passes there, every
+    /// remembered sweep goes stale.
+    pub(super) fn patch(&mut self, i: usize, c: Cell) {
+        let k = &mut self.key[3 * i..3 * i + 3];
+        let was = see_behind(Cell {
+            kind: k[0],
+            color: k[1],
+            state: k[2],
+        });
+        k.copy_from_slice(&c.encode());
+        let (x, y) = (i % self.width, i / self.width);
+        for r in &mut self.rotations {
+            r.set(x, y, c);
+        }
+        if was == see_behind(c) {
+            // The sweep only sees transparency: picking up or dropping a key changes nothing.
+            return;
+        }
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            // After 2^32 changes: forget everything rather than trust an old generation.
+            self.visible.fill((0, 0));
+            self.generation = 1;
+        }
+    }
+
+    /// Brings the prepared grid to `g` (same size) by patching every cell that differs.
+    pub(super) fn sync(&mut self, g: &Grid) {
+        for (i, &c) in g.cells.iter().enumerate() {
+            if self.key[3 * i..3 * i + 3] != c.encode() {
+                self.patch(i, c);
+            }
+        }
+    }
+}
+
+/// The observation from the prepared grid, without the agent's own cell (the agent must be
+/// inside the grid). One code path for the four directions: the direction only picks the
+/// rotation and the agent's coordinates in it.
+#[inline(always)]
+pub(super) fn from_prepared(
+    p: &mut Prepared,
+    s: &EnvState,
+    see_through: bool,
+    out: &mut [u8; OBS_LEN],
+) {
+    let d = s.agent_dir as usize & 3;
+    let r = &p.rotations[d];
+    let (ax, ay) = (s.agent_pos.0 as i32, s.agent_pos.1 as i32);
+    let (fx, fy) = DIR_TO_VEC[d];
+    let (rx, ry) = (-fy, fx);
+    let su = (rx * ax + ry * ay - r.sigma_min) as usize;
+    let v0 = (r.alpha_max - (fx * ax + fy * ay)) as usize;
+    let stride = 3 * r.v_len;
+    // View column vx: row su + vx of the rotation, 21 bytes from column v0. (A local slice, so
+    // that the stores to `out` do not make the compiler reload the image's address.)
+    let image: &[u8] = &r.image;
+    let mut o = su * stride + 3 * v0;
+    if see_through {
+        for col in out.chunks_exact_mut(21) {
+            let src = &image[o..][..21];
+            col[..16].copy_from_slice(&src[..16]);
+            col[13..].copy_from_slice(&src[13..]);
+            o += stride;
+        }
+        return;
+    }
+    let pose = (d * p.height + ay as usize) * p.width + ax as usize;
+    let visible = match p.visible[pose] {
+        (g, v) if g == p.generation => v,
+        _ => {
+            let rows = &r.transparent[v0..v0 + VIEW];
+            let mut m: u32 = 1 << 3; // the agent's cell
+            let mut visible = 0u64; // image order
+            for j in (0..VIEW).rev() {
+                let t = (rows[j] >> su) as u32 & 0x7f;
+                let above = ABOVE[(t << 7 | m) as usize] as u32;
+                visible |= EXPAND[(m | above) as usize] << j;
+                m = above;
+            }
+            p.visible[pose] = (p.generation, visible);
+            visible
+        }
+    };
+    for (vx, col) in out.chunks_exact_mut(21).enumerate() {
+        let src = &image[o..][..21];
+        let mask = &COLUMN_MASKS[(visible >> (7 * vx)) as usize & 0x7f];
+        // Bytes 0..16 as one 16-byte block (the loop is one vector `and`), then 13..21.
+        let lo: &[u8; 16] = src[..16].try_into().expect("16");
+        let mut x = [0u8; 16];
+        for k in 0..16 {
+            x[k] = lo[k] & mask.lo[k];
+        }
+        col[..16].copy_from_slice(&x);
+        let hi = u64::from_le_bytes(src[13..21].try_into().expect("8")) & mask.hi;
+        col[13..].copy_from_slice(&hi.to_le_bytes());
+        o += stride;
+    }
+}
