@@ -141,6 +141,10 @@ pub struct VerifyFlags {
     pub dac_absorbing: Option<String>,
     /// `--discriminator`.
     pub discriminator: String,
+    /// `--reward-table`.
+    pub reward_table: Option<PathBuf>,
+    /// `--table-kind`.
+    pub table_kind: Option<String>,
 }
 
 impl Default for VerifyFlags {
@@ -158,6 +162,8 @@ impl Default for VerifyFlags {
             eps: None,
             dac_absorbing: None,
             discriminator: "action".into(),
+            reward_table: None,
+            table_kind: None,
         }
     }
 }
@@ -208,8 +214,8 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<verify::Options> {
                 )))
             }
         },
-        reward_table: None,
-        table_kind: None,
+        reward_table: f.reward_table.clone(),
+        table_kind: f.table_kind.clone(),
         format: VerifyFormat::Json,
     })
 }

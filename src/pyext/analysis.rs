@@ -1,5 +1,7 @@
 //! `verify` from Python: the command line's option checks, `verify::run` and its JSON writer,
-//! so the result is the same bytes as `rewardbias verify --format json`.
+//! so the result is the same bytes as `rewardbias verify --format json` (with
+//! `--reward-table FILE --table-kind K` for `solve_table`, which writes a user's in-memory table
+//! to a file first).
 
 use pyo3::prelude::*;
 
@@ -9,7 +11,7 @@ use crate::verify;
 /// `verify --format json` with these flags; the JSON text (one object, as the command prints
 /// it without the trailing newline). Runs without the GIL.
 #[pyfunction]
-#[pyo3(signature = (gamma, env, reward, variant, horizon, expert, thresholds, reward_scale, eps = None, dac_absorbing = None))]
+#[pyo3(signature = (gamma, env, reward, variant, horizon, expert, thresholds, reward_scale, eps = None, dac_absorbing = None, reward_table = None, table_kind = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_json(
     py: Python<'_>,
@@ -23,6 +25,8 @@ pub fn verify_json(
     reward_scale: String,
     eps: Option<String>,
     dac_absorbing: Option<String>,
+    reward_table: Option<std::path::PathBuf>,
+    table_kind: Option<String>,
 ) -> PyResult<String> {
     let flags = VerifyFlags {
         gamma,
@@ -36,6 +40,8 @@ pub fn verify_json(
         eps,
         dac_absorbing,
         discriminator: "action".into(),
+        reward_table,
+        table_kind,
     };
     let opts = verify_options_from_flags(&flags).map_err(super::to_py)?;
     let report = py

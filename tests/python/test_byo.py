@@ -48,3 +48,21 @@ def test_example_round_trip(tmp_path):
         assert abs(total - 1.0) < 1e-12
         # A failing optimum comes with its witness.
         assert (r["witness"] is None) == (r["outcomes"]["success"] == 1.0)
+
+
+def test_python_api_example_runs():
+    """examples/byo_python.py: a numpy model of D over pairs() observations, read through
+    solve_table(); deterministic output with a row per reward."""
+    example = REPO / "examples" / "byo_python.py"
+    outs = []
+    for _ in range(2):
+        p = subprocess.run([sys.executable, str(example), "doorkey", "--steps", "60"],
+                           capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+        outs.append(p.stdout)
+    assert outs[0] == outs[1]
+    lines = outs[0].splitlines()
+    assert lines[0].startswith("doorkey: ")
+    for row in ("positive", "negative", "neutral"):
+        assert any(line.startswith(f"| {row} ") and "exact-for-doubles" in line
+                   for line in lines), outs[0]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import gymnasium
 
 from . import _core
-from .analysis import verify
+from .analysis import Pairs, pairs, solve_table, verify
 from .env import MiniGridEnv
 from .errors import InvalidAction
 from .vector import MiniGridVectorEnv
@@ -61,6 +61,9 @@ __all__ = [
     "InvalidAction",
     "MiniGridEnv",
     "MiniGridVectorEnv",
+    "Pairs",
     "env_id",
+    "pairs",
+    "solve_table",
     "verify",
 ]

@@ -1,0 +1,107 @@
+//! What the Python vector env does per call, without Python: N envs of one task stepped in
+//! turn with random actions (drawn beforehand), each observation written into one contiguous
+//! buffer, an ended episode reset by the next step (Gymnasium's `NEXT_STEP`).
+//!
+//! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S] [ENV...]`
+//! (all five tasks by default, reference variant). Prints steps per second of wall time and
+//! per second of this thread's CPU time (`/proc/thread-self/schedstat`), which is what to
+//! compare on a loaded machine.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use rewardbias::envs::obs::OBS_LEN;
+use rewardbias::envs::{Action, Env, EnvKind, EnvSpec, Variant};
+
+/// This thread's CPU time so far, in seconds (0 where the kernel does not say).
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or(0.0, |ns| ns as f64 * 1e-9)
+}
+
+/// Steps per second of wall time and of CPU time.
+fn steps_per_sec(spec: EnvSpec, num_envs: usize, budget: Duration) -> (f64, f64) {
+    let mut envs: Vec<Env> = (0..num_envs)
+        .map(|i| {
+            let mut e = Env::new(spec);
+            e.reset(Some(i as u64));
+            e
+        })
+        .collect();
+    let mut ended = vec![false; num_envs];
+    let mut img = vec![0u8; num_envs * OBS_LEN];
+    // A cheap deterministic stream of actions (xorshift), 64 calls' worth.
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    let actions: Vec<Action> = (0..64 * num_envs)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            Action::ALL[(x % 7) as usize]
+        })
+        .collect();
+    let start = Instant::now();
+    let cpu0 = cpu_seconds();
+    let mut calls = 0usize;
+    while start.elapsed() < budget {
+        for _ in 0..16 {
+            let acts = &actions[(calls % 64) * num_envs..][..num_envs];
+            for i in 0..num_envs {
+                let e = &mut envs[i];
+                if ended[i] {
+                    e.reset(None);
+                    ended[i] = false;
+                } else {
+                    let o = e.step(acts[i]);
+                    ended[i] = o.terminated || o.truncated;
+                }
+                let out: &mut [u8; OBS_LEN] = (&mut img[i * OBS_LEN..(i + 1) * OBS_LEN])
+                    .try_into()
+                    .expect("an OBS_LEN slice");
+                e.obs_image(out);
+            }
+            black_box(&img);
+            calls += 1;
+        }
+    }
+    let n = (calls * num_envs) as f64;
+    (
+        n / start.elapsed().as_secs_f64(),
+        n / (cpu_seconds() - cpu0),
+    )
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
+    let (mut num_envs, mut seconds, mut kinds) = (1024usize, 2.0f64, Vec::new());
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--num-envs" => {
+                num_envs = args
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .expect("--num-envs N")
+            }
+            "--seconds" => {
+                seconds = args
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .expect("--seconds S")
+            }
+            name => kinds.push(name.parse::<EnvKind>().expect("a task name")),
+        }
+    }
+    if kinds.is_empty() {
+        kinds = EnvKind::ALL.to_vec();
+    }
+    for k in kinds {
+        let spec = EnvSpec::new(k, Variant::Reference);
+        let (wall, cpu) = steps_per_sec(spec, num_envs, Duration::from_secs_f64(seconds));
+        println!(
+            "{:<28} x{num_envs}: {wall:>12.0} steps/s wall, {cpu:>12.0} steps/s of CPU time",
+            k.gym_id()
+        );
+    }
+}
