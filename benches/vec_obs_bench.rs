@@ -2,7 +2,10 @@
 //! turn with random actions (drawn beforehand), each observation written into one contiguous
 //! buffer, an ended episode reset by the next step (Gymnasium's `NEXT_STEP`).
 //!
-//! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S] [ENV...]`
+//! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S] [--direct] [ENV...]`
+//! (`--direct`: observations without occlusion computed directly,
+//! `Env::set_direct_see_through_obs`, as the Python vector env does for GoToDoor and from 768
+//! envs per thread)
 //! (all five tasks by default, reference variant). Prints steps per second of wall time and
 //! per second of this thread's CPU time (`/proc/thread-self/schedstat`), which is what to
 //! compare on a loaded machine.
@@ -22,10 +25,11 @@ fn cpu_seconds() -> f64 {
 }
 
 /// Steps per second of wall time and of CPU time.
-fn steps_per_sec(spec: EnvSpec, num_envs: usize, budget: Duration) -> (f64, f64) {
+fn steps_per_sec(spec: EnvSpec, num_envs: usize, direct: bool, budget: Duration) -> (f64, f64) {
     let mut envs: Vec<Env> = (0..num_envs)
         .map(|i| {
             let mut e = Env::new(spec);
+            e.set_direct_see_through_obs(direct);
             e.reset(Some(i as u64));
             e
         })
@@ -76,8 +80,10 @@ fn steps_per_sec(spec: EnvSpec, num_envs: usize, budget: Duration) -> (f64, f64)
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
     let (mut num_envs, mut seconds, mut kinds) = (1024usize, 2.0f64, Vec::new());
+    let mut direct = false;
     while let Some(a) = args.next() {
         match a.as_str() {
+            "--direct" => direct = true,
             "--num-envs" => {
                 num_envs = args
                     .next()
@@ -98,7 +104,7 @@ fn main() {
     }
     for k in kinds {
         let spec = EnvSpec::new(k, Variant::Reference);
-        let (wall, cpu) = steps_per_sec(spec, num_envs, Duration::from_secs_f64(seconds));
+        let (wall, cpu) = steps_per_sec(spec, num_envs, direct, Duration::from_secs_f64(seconds));
         println!(
             "{:<28} x{num_envs}: {wall:>12.0} steps/s wall, {cpu:>12.0} steps/s of CPU time",
             k.gym_id()

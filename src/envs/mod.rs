@@ -584,6 +584,14 @@ impl Env {
         )
     }
 
+    /// With `on`, observations of tasks without occlusion (Empty, DistShift, GoToDoor) are
+    /// always computed from the grid directly instead of from this env's prepared copy of it:
+    /// the same bytes, faster when many envs are stepped in turn (a vector env), slower for
+    /// one env stepped alone (see `obs::EnvCache::set_direct_see_through`). Off by default.
+    pub fn set_direct_see_through_obs(&mut self, on: bool) {
+        self.obs_cache.set_direct_see_through(on);
+    }
+
     /// The mission string.
     pub fn mission(&self) -> String {
         self.state.mission(self.spec.kind)

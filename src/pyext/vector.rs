@@ -114,6 +114,22 @@ impl VecEnv {
     }
 }
 
+/// Envs per thread from which observations without occlusion are computed from the grid
+/// directly (`Env::set_direct_see_through_obs`): each env's prepared grid no longer stays in
+/// the core's caches until its next turn. Set from `cargo bench --bench vec_obs_bench --
+/// --num-envs N` (one thread, steps per CPU second, this 2-core machine): Empty and
+/// DistShift1 gain from the prepared grid at 32 to 512 envs (1.1x to 1.5x) and lose at 1024
+/// (direct 1.1x and 1.4x faster).
+const DIRECT_SEE_THROUGH_FROM: usize = 768;
+
+/// Whether a vector env computes observations without occlusion directly: GoToDoor always (a
+/// new layout every few steps, so preparing grids does not pay: direct was 1.8x faster at
+/// every size measured, 1 to 1024 envs), the others from [`DIRECT_SEE_THROUGH_FROM`] envs per
+/// thread. Tasks with occlusion keep the prepared grid (1.1x to 1.4x faster at 1024 envs).
+fn direct_see_through(kind: EnvKind, envs_per_thread: usize) -> bool {
+    kind == EnvKind::GoToDoor || envs_per_thread >= DIRECT_SEE_THROUGH_FROM
+}
+
 /// SAME_STEP's record of an ended episode: (env, final image, final direction, mission key).
 type Final = (usize, Vec<u8>, u8, usize);
 
@@ -265,8 +281,14 @@ impl VecEnv {
             None
         };
         let (iw, ih) = if full_obs { spec.grid_size() } else { (7, 7) };
-        let envs: Vec<crate::envs::Env> =
-            (0..num_envs).map(|_| crate::envs::Env::new(spec)).collect();
+        let direct = direct_see_through(spec.kind, num_envs.div_ceil(num_threads));
+        let envs: Vec<crate::envs::Env> = (0..num_envs)
+            .map(|_| {
+                let mut e = crate::envs::Env::new(spec);
+                e.set_direct_see_through_obs(direct);
+                e
+            })
+            .collect();
         let mission_keys = envs
             .iter()
             .map(|e| mission_key(spec.kind, &e.state))

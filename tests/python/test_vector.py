@@ -107,3 +107,19 @@ def test_threads_do_not_change_results(mode):
     for t in range(300):
         acts = rng.integers(0, 7, n)
         assert_same(one.step(acts), two.step(acts), f"step {t}")
+
+
+@pytest.mark.parametrize("task", ["MiniGrid-Empty-Random-6x6-v0", "MiniGrid-DistShift1-v0"])
+def test_many_envs_direct_observations_equal_prepared_ones(task):
+    """From 768 envs per thread the vector env computes observations without occlusion
+    directly (src/pyext/vector.rs); 800 envs on one thread (direct) must equal the same 800
+    envs on two threads (400 each: the prepared grid)."""
+    n = 800
+    one = rewardbias.MiniGridVectorEnv(task, num_envs=n)
+    two = rewardbias.MiniGridVectorEnv(task, num_envs=n, num_threads=2)
+    a, b = one.reset(seed=11), two.reset(seed=11)
+    assert np.array_equal(a[0]["image"], b[0]["image"])
+    rng = np.random.default_rng(9)
+    for t in range(60):
+        acts = rng.integers(0, 7, n)
+        assert_same(one.step(acts), two.step(acts), f"{task} step {t}")

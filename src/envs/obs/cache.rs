@@ -136,6 +136,9 @@ pub(super) struct Cache {
     /// lower bound.
     pending_cost: usize,
     pending_cost_exact: bool,
+    /// Observations without occlusion are always computed directly (see
+    /// [`EnvCache::set_direct_see_through`]).
+    pub(super) direct_see_through: bool,
 }
 
 thread_local! {
@@ -153,11 +156,31 @@ impl EnvCache {
     pub(crate) const fn new() -> EnvCache {
         EnvCache(std::cell::RefCell::new(Cache::EMPTY))
     }
+
+    /// With `on`, observations without occlusion are always computed from the grid directly
+    /// and nothing is prepared for them. Why: the prepared grid pays off while it stays in
+    /// the core's caches between calls; with many envs stepped in turn (a vector env) it does
+    /// not, and the direct path reads only the grid, which the step has just read. Measured
+    /// at 1024 envs (`cargo bench --bench vec_obs_bench`): GoToDoor about 2.2x, DistShift1
+    /// 1.4x, Empty 1.1x faster; with occlusion the prepared grid stays faster, so it is kept.
+    pub(crate) fn set_direct_see_through(&self, on: bool) {
+        let mut c = self.0.borrow_mut();
+        c.direct_see_through = on;
+        if on {
+            // Nothing prepared is read again: give the memory back.
+            c.prepared = None;
+            c.pending = Vec::new();
+            c.pending_seen = 0;
+        }
+    }
 }
 
 impl Clone for EnvCache {
+    /// An empty cache in the same mode.
     fn clone(&self) -> EnvCache {
-        EnvCache::new()
+        let c = EnvCache::new();
+        c.set_direct_see_through(self.0.borrow().direct_see_through);
+        c
     }
 }
 
@@ -176,6 +199,7 @@ impl Cache {
         pending_seen: 0,
         pending_cost: 0,
         pending_cost_exact: false,
+        direct_see_through: false,
     };
 
     /// The prepared grid for `g`, patched or rebuilt when that pays (see [`Cache`]); `None`

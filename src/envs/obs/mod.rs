@@ -104,6 +104,7 @@ fn egocentric_in(
     let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
     let inside = x < s.grid.width && y < s.grid.height;
     let done = inside
+        && !(see_through_walls && cache.direct_see_through)
         && match cache.get(&s.grid, !see_through_walls) {
             Some(p) => {
                 from_prepared(p, s, see_through_walls, out);

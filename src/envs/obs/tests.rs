@@ -270,3 +270,38 @@ fn doorkey_reset_seed0_test_vector() {
         assert!((0..7).all(|vx| kind(vx, vy) == 0));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 1024,
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+        ..ProptestConfig::default()
+    })]
+
+    /// An env's cache in either mode (the prepared grid allowed or, without occlusion, always
+    /// the direct path) gives the transcription's bytes, call after call on one grid.
+    #[test]
+    fn env_cache_modes_equal_scalar(
+        w in 1usize..13,
+        h in 1usize..13,
+        cells in proptest::collection::vec(random_cell(), 144),
+        poses in proptest::collection::vec((0u8..14, 0u8..14, 0u8..4), 1..30),
+        see_through in any::<bool>(),
+        direct in any::<bool>(),
+    ) {
+        let mut s = EnvState::blank(grid_of(w, h, &cells));
+        let cache = EnvCache::new();
+        cache.set_direct_see_through(direct);
+        let cache = if direct { cache.clone() } else { cache };
+        prop_assert_eq!(cache.0.borrow().direct_see_through, direct);
+        for (x, y, d) in poses {
+            s.agent_pos = (x, y);
+            s.agent_dir = d;
+            let mut want = [0u8; OBS_LEN];
+            let mut got = [0u8; OBS_LEN];
+            scalar::egocentric(&s, see_through, &mut want);
+            egocentric_cached(&cache, &s, see_through, &mut got);
+            prop_assert_eq!(want.to_vec(), got.to_vec());
+        }
+    }
+}
