@@ -15,7 +15,7 @@ mod pairs;
 mod single;
 mod vector;
 
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyType;
@@ -27,10 +27,12 @@ use crate::error::Error;
 /// subclass of both `ValueError` and `gymnasium.error.InvalidAction`).
 static INVALID_ACTION: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
-/// A crate error as a Python exception: bad input is a `ValueError`.
+/// A crate error as a Python exception: bad input is a `ValueError`, a file that cannot be
+/// read (a table's path) an `OSError`.
 fn to_py(e: Error) -> PyErr {
     match e {
         Error::Usage(_) | Error::Malformed { .. } => PyValueError::new_err(e.to_string()),
+        Error::Io { .. } => PyOSError::new_err(e.to_string()),
         _ => PyRuntimeError::new_err(e.to_string()),
     }
 }

@@ -183,3 +183,8 @@ def test_solve_table_bad_input_raises_the_commands_messages():
         rewardbias.pairs("empty", variant="nope")
     with pytest.raises(ValueError):
         rewardbias.pairs("nope")
+
+
+def test_solve_table_missing_file_is_an_os_error(tmp_path):
+    with pytest.raises(OSError, match="no-such-table.jsonl"):
+        rewardbias.solve_table("empty", tmp_path / "no-such-table.jsonl")
