@@ -8,7 +8,8 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
 use crate::envs::obs::OBS_LEN;
-use crate::envs::{Action, Env, EnvSpec};
+use crate::envs::{Action, Env, EnvKind, EnvSpec, Variant};
+use crate::error::{Error, Result};
 
 /// One measured row, as written by `--format json`.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -93,6 +94,41 @@ pub fn run(specs: &[EnvSpec], seconds: f64, mut progress: impl FnMut(&BenchRow))
         }
     }
     rows
+}
+
+/// `rewardbias bench`: checks `seconds`, measures `kinds` (all five when empty) under
+/// `variant`, and hands each output line to `print`: the table row by row as measured, or
+/// the JSON list at the end.
+pub fn measure(
+    kinds: &[EnvKind],
+    variant: Variant,
+    seconds: f64,
+    table: bool,
+    print: &mut dyn FnMut(&str),
+) -> Result<()> {
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err(Error::Usage(format!(
+            "--seconds {seconds}: use a positive number of seconds, e.g. 1"
+        )));
+    }
+    let kinds = if kinds.is_empty() {
+        EnvKind::ALL.as_slice()
+    } else {
+        kinds
+    };
+    let specs: Vec<EnvSpec> = kinds.iter().map(|&k| EnvSpec::new(k, variant)).collect();
+    if table {
+        print(&table_header());
+    }
+    let rows = run(&specs, seconds, |r| {
+        if table {
+            print(&table_row(r));
+        }
+    });
+    if !table {
+        print(&json(&rows));
+    }
+    Ok(())
 }
 
 /// The header line of `--format table`.

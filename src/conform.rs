@@ -677,6 +677,36 @@ pub struct Summary {
     pub failed: usize,
 }
 
+impl fmt::Display for Summary {
+    /// The closing line of `rewardbias conform`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} passed, {} failed", self.passed, self.failed)
+    }
+}
+
+/// Checks every file in order, as [`check_file`] does; a file that cannot be read is reported
+/// and counts as one failure, and the others are still checked.
+pub fn check_files(
+    files: &[std::path::PathBuf],
+    want: Option<Variant>,
+    report: &mut dyn FnMut(String),
+) -> Summary {
+    let mut total = Summary::default();
+    for f in files {
+        match check_file(f, want, report) {
+            Ok(s) => {
+                total.passed += s.passed;
+                total.failed += s.failed;
+            }
+            Err(e) => {
+                report(e.to_string());
+                total.failed += 1;
+            }
+        }
+    }
+    total
+}
+
 /// Checks every line of a trace file, reporting each failure through `report`. Each episode is
 /// checked as the variant its `variant` field declares; with `want`, a file whose first episode
 /// declares another variant is reported in one line and counts as one failure.

@@ -101,6 +101,29 @@ pub fn remove_stale_temporaries_here(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Writes `bytes` to standard output; a closed pipe (`| head`) is the reader's choice, not an
+/// error.
+pub fn print(bytes: &[u8]) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| out.flush())
+        .or_else(|e| {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                Ok(())
+            } else {
+                Err(Error::io("<stdout>", e))
+            }
+        })
+}
+
+/// Writes `bytes` atomically to `path`, or to standard output without one.
+pub fn write_or_print(path: Option<&Path>, bytes: &[u8]) -> Result<()> {
+    match path {
+        Some(p) => write(p, bytes),
+        None => print(bytes),
+    }
+}
+
 /// Fails early, before long work, if `path` cannot be written.
 pub fn check_writable(path: &Path) -> Result<()> {
     let dir = match path.parent() {

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use super::common::{ignore_broken_pipe, parse_env, VariantArg};
-use crate::envs::{initial_states, Env, EnvKind, EnvSpec};
+use super::common::{parse_env, VariantArg};
+use crate::envs::{initial_states, EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};
 
 #[derive(clap::Args, Debug)]
@@ -21,29 +21,11 @@ pub(super) struct ConformArgs {
 }
 
 pub(super) fn conform(a: ConformArgs) -> Result<()> {
-    let mut total = crate::conform::Summary::default();
     let stdout = std::io::stdout();
-    for f in &a.files {
-        let mut out = stdout.lock();
-        match crate::conform::check_file(
-            f,
-            a.variant.map(crate::envs::Variant::from),
-            &mut |line| {
-                let _ = writeln!(out, "{line}");
-            },
-        ) {
-            Ok(s) => {
-                total.passed += s.passed;
-                total.failed += s.failed;
-            }
-            Err(e) => {
-                // An unreadable file counts as one failure; the others are still checked.
-                let _ = writeln!(out, "{e}");
-                total.failed += 1;
-            }
-        }
-    }
-    println!("{} passed, {} failed", total.passed, total.failed);
+    let total = crate::conform::check_files(&a.files, a.variant.map(Variant::from), &mut |line| {
+        let _ = writeln!(stdout.lock(), "{line}");
+    });
+    println!("{total}");
     if total.failed > 0 {
         return Err(Error::Other(String::new()));
     }
@@ -102,17 +84,8 @@ pub(super) fn states(a: StatesArgs) -> Result<()> {
             ))
         }
     };
-    if let Some(p) = &a.output {
-        let mut buf = Vec::new();
-        initial_states::write_initial_states(spec, format, &mut buf)
-            .map_err(|e| Error::io(p, e))?;
-        return crate::fsutil::write(p, &buf);
-    }
-    let stdout = std::io::stdout();
-    let mut out = std::io::BufWriter::new(stdout.lock());
-    initial_states::write_initial_states(spec, format, &mut out)
-        .and_then(|()| out.flush())
-        .or_else(ignore_broken_pipe)
+    let text = initial_states::listing(spec, format);
+    crate::fsutil::write_or_print(a.output.as_deref(), &text)
 }
 
 /// `states --pairs`: every reachable state-action pair of the task, in id order.
@@ -144,15 +117,7 @@ fn pairs(a: StatesArgs) -> Result<()> {
         }
     }
     .map_err(|e| Error::io(&name, e))?;
-    match &a.output {
-        Some(p) => crate::fsutil::write(p, buf.get_ref()),
-        None => {
-            let mut out = std::io::stdout().lock();
-            out.write_all(buf.get_ref())
-                .and_then(|()| out.flush())
-                .or_else(ignore_broken_pipe)
-        }
-    }
+    crate::fsutil::write_or_print(a.output.as_deref(), buf.get_ref())
 }
 
 #[derive(clap::Args, Debug)]
@@ -170,11 +135,7 @@ pub(super) struct RenderArgs {
 
 pub(super) fn render(a: RenderArgs) -> Result<()> {
     let spec = EnvSpec::new(a.env, a.variant.into());
-    let mut env = Env::new(spec);
-    env.reset(Some(a.seed));
-    println!("{}", crate::envs::render::ascii(&env.state));
-    println!("mission: {}", env.mission());
-    Ok(())
+    crate::fsutil::print(crate::envs::render::after_reset(spec, a.seed).as_bytes())
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -202,34 +163,10 @@ pub(super) struct BenchArgs {
 }
 
 pub(super) fn bench(a: BenchArgs) -> Result<()> {
-    if !(a.seconds.is_finite() && a.seconds > 0.0) {
-        return Err(Error::Usage(format!(
-            "--seconds {}: use a positive number of seconds, e.g. 1",
-            a.seconds
-        )));
-    }
-    let kinds = if a.env.is_empty() {
-        EnvKind::ALL.to_vec()
-    } else {
-        a.env.clone()
-    };
-    let specs: Vec<EnvSpec> = kinds
-        .into_iter()
-        .map(|k| EnvSpec::new(k, a.variant.into()))
-        .collect();
     let table = matches!(a.format, BenchFormat::Table);
-    if table {
-        println!("{}", crate::bench::table_header());
-    }
-    let rows = crate::bench::run(&specs, a.seconds, |r| {
-        if table {
-            println!("{}", crate::bench::table_row(r));
-        }
-    });
-    if !table {
-        println!("{}", crate::bench::json(&rows));
-    }
-    Ok(())
+    crate::bench::measure(&a.env, a.variant.into(), a.seconds, table, &mut |line| {
+        println!("{line}");
+    })
 }
 
 #[derive(clap::Args, Debug)]

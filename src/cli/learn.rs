@@ -7,9 +7,8 @@ use clap::ArgMatches;
 
 use super::common::{parse_env, parse_reward, VariantArg};
 use crate::envs::EnvKind;
-use crate::error::{Error, Result};
-use crate::experiments::{self, ReproduceOptions, Shard};
-use crate::gail::minigrid::{self, RunSpec};
+use crate::error::Result;
+use crate::experiments::{self, train::TrainFlags, ReproduceOptions};
 use crate::rewards::RewardFn;
 
 #[derive(clap::Args, Debug)]
@@ -46,90 +45,27 @@ pub(super) struct TrainArgs {
     output: PathBuf,
 }
 
-/// Which of `train`'s defaulted flags were typed on the command line (the paper's per-env
-/// budget applies to the others).
-pub(super) struct Given {
-    frames: bool,
-    num_steps: bool,
-}
-
-impl Given {
-    /// Read from the subcommand's matches, the same parse that produced the arguments.
-    pub(super) fn of(m: Option<&ArgMatches>) -> Given {
-        let typed = |id: &str| {
-            m.and_then(|m| m.value_source(id))
-                .is_some_and(|s| s != ValueSource::DefaultValue)
-        };
-        Given {
-            frames: typed("frames"),
-            num_steps: typed("num_steps"),
-        }
-    }
-}
-
-/// Turns the raw train arguments into a validated run.
-fn run_spec(mut a: TrainArgs, given: &Given) -> Result<(RunSpec, PathBuf)> {
-    minigrid::apply_paper_budget(&mut a.config, a.env, given.frames, given.num_steps);
-    a.config
-        .validate()
-        .map_err(|e| Error::Usage(e.to_string()))?;
-    if a.eval_episodes.contains(&0) {
-        return Err(Error::Usage(
-            "--eval-episodes: every size must be positive, e.g. 20,1000".into(),
-        ));
-    }
-    let spec = RunSpec {
+/// Runs `train`; `m` are its matches, the same parse that produced `a`, which say whether
+/// `--frames` and `--num-steps` were typed (the paper's per-task budget applies otherwise).
+pub(super) fn train(a: TrainArgs, m: Option<&ArgMatches>) -> Result<()> {
+    let typed = |id: &str| {
+        m.and_then(|m| m.value_source(id))
+            .is_some_and(|s| s != ValueSource::DefaultValue)
+    };
+    let spec = TrainFlags {
         env: a.env,
         variant: a.variant.into(),
         reward: if a.env_reward { None } else { a.reward },
         seed: a.seed,
-        config: a.config,
         demo_episodes: a.demo_episodes,
         eval_episodes: a.eval_episodes,
-    };
-    Ok((spec, a.output))
-}
-
-pub(super) fn train(a: TrainArgs, given: &Given) -> Result<()> {
-    let (spec, output) = run_spec(a, given)?;
-    std::fs::create_dir_all(&output).map_err(|e| {
-        Error::Other(format!(
-            "{}: cannot create the output directory ({e}): choose another -o DIR",
-            output.display()
-        ))
-    })?;
-    crate::fsutil::check_writable(&output.join(experiments::run_files::files::CURVE))?;
-    let total = spec.config.num_updates(spec.config.frames) * spec.config.batch_size() as u64;
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(total),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {human_pos}/{human_len} frames, {per_sec}, ETA {eta} {msg}",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(format!(
-        "{} {} seed {}",
-        spec.env,
-        spec.reward.map_or("env-reward", |r| r.name()),
-        spec.seed
-    ));
-    let out = minigrid::run(&spec, |s| {
-        bar.set_position(s.frames);
-        if let Some(sr) = s.success_rate {
-            bar.set_message(format!("success {sr:.3}"));
-        }
-    })?;
-    bar.finish_and_clear();
-    experiments::run_files::write_train_run(&output, &spec, &out)?;
-    for e in &out.evals {
-        eprintln!(
-            "eval {} episodes: success rate {:.3}, mean return {:.4}",
-            e.episodes, e.success_rate, e.mean_return
-        );
+        config: a.config,
+        frames_given: typed("frames"),
+        num_steps_given: typed("num_steps"),
+    }
+    .resolve()?;
+    for line in experiments::train::train(&spec, &a.output)? {
+        eprintln!("{line}");
     }
     Ok(())
 }
@@ -168,30 +104,15 @@ pub(super) struct ReproduceArgs {
     fake_delay_ms: Option<u64>,
 }
 
-/// Turns the raw reproduce arguments into validated options.
-fn reproduce_options(a: &ReproduceArgs) -> Result<ReproduceOptions> {
-    let shard: Shard = experiments::slurm::parse_shard_arg(&a.shard).map_err(Error::Usage)?;
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if a.jobs == Some(0) || a.threads_per_run == Some(0) {
-        return Err(Error::Usage(
-            "--jobs and --threads-per-run must be at least 1, e.g. --jobs 2".into(),
-        ));
-    }
-    let jobs = a.jobs.unwrap_or(cores);
-    Ok(ReproduceOptions {
-        scenario: a.scenario.clone(),
-        out: a.output.clone(),
-        jobs,
-        threads_per_run: a.threads_per_run.unwrap_or((cores / jobs).max(1)),
-        shard,
-        resume: a.resume || a.force,
-        force: a.force,
-        progress: true,
-    })
-}
-
 pub(super) fn reproduce(a: ReproduceArgs) -> Result<()> {
-    let opts = reproduce_options(&a)?;
+    let opts = ReproduceOptions::from_flags(
+        a.scenario,
+        a.output,
+        (a.jobs, a.threads_per_run),
+        &a.shard,
+        a.resume,
+        a.force,
+    )?;
     let outcome = if a.fake_runner {
         let delay = a.fake_delay_ms.map(std::time::Duration::from_millis);
         experiments::reproduce_with(&opts, "fake", &|spec, cb| {
@@ -260,16 +181,9 @@ pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
     if let Some(o) = &a.output {
         crate::fsutil::check_writable(o)?;
     }
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(diagnose::count_checkpoints(&a.dirs)),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
+    let bar = crate::progress::bar(
+        diagnose::count_checkpoints(&a.dirs),
+        "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
     );
     let d = diagnose::diagnose(&a.dirs, &|n| bar.inc(n));
     bar.finish_and_clear();
@@ -279,11 +193,5 @@ pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
         DiagnoseFormat::Json => diagnose::Format::Json,
     };
     let text = diagnose::render(&d?, format);
-    match &a.output {
-        Some(o) => crate::fsutil::write(o, text.as_bytes()),
-        None => {
-            print!("{text}");
-            Ok(())
-        }
-    }
+    crate::fsutil::write_or_print(a.output.as_deref(), text.as_bytes())
 }

@@ -11,8 +11,6 @@ mod common;
 mod envs;
 mod learn;
 
-pub use analysis::{verify_options_from_flags, VerifyFlags};
-
 use std::ffi::OsString;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
@@ -79,7 +77,7 @@ where
         Command::Render(a) => envs::render(a),
         Command::Bench(a) => envs::bench(a),
         Command::Demos(a) => envs::demos(a),
-        Command::Train(a) => learn::train(a, &learn::Given::of(sub)),
+        Command::Train(a) => learn::train(a, sub),
         Command::Reproduce(a) => learn::reproduce(a),
         Command::Report(a) => learn::report(a),
         Command::Diagnose(a) => learn::diagnose(a),

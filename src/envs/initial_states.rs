@@ -198,6 +198,13 @@ pub enum ListFormat {
     Csv,
 }
 
+/// Every initial state of `spec` listed as [`write_initial_states`] writes them, in memory.
+pub fn listing(spec: EnvSpec, format: ListFormat) -> Vec<u8> {
+    let mut buf = Vec::new();
+    write_initial_states(spec, format, &mut buf).expect("writing to memory cannot fail");
+    buf
+}
+
 /// Writes every initial state of `spec` with its exact probability, one a line, streamed.
 pub fn write_initial_states(
     spec: EnvSpec,

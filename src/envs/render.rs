@@ -3,6 +3,14 @@
 use super::grid::{color, door, obj};
 use super::EnvState;
 
+/// What `rewardbias render` prints: the layout after `reset(seed)` as [`ascii`], then the
+/// mission.
+pub fn after_reset(spec: super::EnvSpec, seed: u64) -> String {
+    let mut env = super::Env::new(spec);
+    env.reset(Some(seed));
+    format!("{}\nmission: {}\n", ascii(&env.state), env.mission())
+}
+
 /// Two characters a cell; the agent as `>>`, `VV`, `<<` or `^^`; rows separated by newlines.
 pub fn ascii(s: &EnvState) -> String {
     let g = &s.grid;

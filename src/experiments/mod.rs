@@ -32,6 +32,7 @@ pub mod run_files;
 pub mod scenario;
 pub mod slurm;
 pub mod stats;
+pub mod train;
 
 pub use report::{report, ReportOptions, ReportOutcome};
 pub use reproduce::{reproduce, reproduce_with, Outcome, ReproduceOptions, Runner};

@@ -44,6 +44,38 @@ pub struct ReproduceOptions {
     pub progress: bool,
 }
 
+impl ReproduceOptions {
+    /// The options of the command line's flags: `jobs` defaults to the number of cores and
+    /// `threads_per_run` to cores / jobs (at least 1); `shard` is `i/n` or `slurm`.
+    pub fn from_flags(
+        scenario: PathBuf,
+        out: PathBuf,
+        (jobs, threads_per_run): (Option<usize>, Option<usize>),
+        shard: &str,
+        resume: bool,
+        force: bool,
+    ) -> Result<ReproduceOptions> {
+        let shard: Shard = super::slurm::parse_shard_arg(shard).map_err(Error::Usage)?;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if jobs == Some(0) || threads_per_run == Some(0) {
+            return Err(Error::Usage(
+                "--jobs and --threads-per-run must be at least 1, e.g. --jobs 2".into(),
+            ));
+        }
+        let jobs = jobs.unwrap_or(cores);
+        Ok(ReproduceOptions {
+            scenario,
+            out,
+            jobs,
+            threads_per_run: threads_per_run.unwrap_or((cores / jobs).max(1)),
+            shard,
+            resume: resume || force,
+            force,
+            progress: true,
+        })
+    }
+}
+
 /// What `reproduce` did.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Outcome {

@@ -3,8 +3,8 @@
 
 use pyo3::prelude::*;
 
-use crate::cli::{verify_options_from_flags, VerifyFlags};
 use crate::verify;
+use crate::verify::flags::{verify_options_from_flags, VerifyFlags};
 
 /// `verify --format json` with these flags; the JSON text (one object, as the command prints
 /// it without the trailing newline). Runs without the GIL.

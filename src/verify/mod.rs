@@ -16,6 +16,7 @@ pub mod claims;
 mod evaluate;
 pub mod export;
 pub mod finite;
+pub mod flags;
 mod options;
 pub mod output;
 mod prepare;

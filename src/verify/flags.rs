@@ -1,0 +1,302 @@
+//! `verify`'s flags as given -> validated [`Options`]: every check of the command line and its
+//! message, in one place for every front end (the command line, the Python package), and the
+//! runs the command makes of them.
+
+use std::path::{Path, PathBuf};
+
+use num_rational::BigRational;
+use num_traits::Zero;
+
+use super::{Discriminator, ExpertMode, Horizon, Options, Report, TableSource};
+use crate::envs::{EnvKind, Variant};
+use crate::error::{Error, Result};
+use crate::rational::{q, Gamma};
+use crate::rewards::table::TableKind;
+use crate::rewards::RewardFn;
+
+/// `verify`'s flags, typed where the command line's parser types them; the rest as written.
+#[derive(Clone, Debug)]
+pub struct Flags {
+    /// `--gamma`.
+    pub gamma: String,
+    /// `--env`, repeatable (empty: all five).
+    pub env: Vec<EnvKind>,
+    /// `--reward`, repeatable (empty: all rows).
+    pub reward: Vec<RewardFn>,
+    /// `--variant`.
+    pub variant: Variant,
+    /// `--horizon`.
+    pub horizon: String,
+    /// `--expert`.
+    pub expert: ExpertMode,
+    /// `--thresholds`.
+    pub thresholds: bool,
+    /// `--reward-scale`.
+    pub reward_scale: String,
+    /// `--eps`.
+    pub eps: Option<String>,
+    /// `--dac-absorbing`.
+    pub dac_absorbing: Option<String>,
+    /// `--discriminator`.
+    pub discriminator: Discriminator,
+    /// `--reward-table`.
+    pub reward_table: Option<PathBuf>,
+    /// `--table-kind`.
+    pub table_kind: Option<String>,
+}
+
+fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
+    crate::rational::parse(s)
+        .ok_or_else(|| Error::Usage(format!("{flag} '{s}' is not a number: {hint}")))
+}
+
+/// Reads `--gamma` (a decimal read exactly, or a/b, strictly between 0 and 1).
+pub fn gamma_arg(s: &str) -> Result<Gamma> {
+    Gamma::parse(s).map_err(|e| Error::Usage(e.to_string()))
+}
+
+impl Flags {
+    /// The validated options, or the first problem as a one-line usage error naming the flag.
+    pub fn resolve(&self) -> Result<Options> {
+        let mut o = Options::new(gamma_arg(&self.gamma)?);
+        if !self.env.is_empty() {
+            o.envs = self.env.clone();
+        }
+        if !self.reward.is_empty() {
+            o.rewards = self.reward.clone();
+        }
+        o.variant = self.variant;
+        o.horizon = Horizon::parse(&self.horizon)?;
+        o.expert = self.expert;
+        o.thresholds = self.thresholds;
+        if o.thresholds && o.horizon != Horizon::Infinite {
+            return Err(Error::Usage(
+                "--thresholds needs --horizon infinite (finite horizons are solved in floating point)"
+                    .into(),
+            ));
+        }
+        o.scale = rational_arg(
+            "--reward-scale",
+            &self.reward_scale,
+            "use a positive rational, e.g. 1 or 1/2",
+        )?;
+        if o.scale <= BigRational::zero() {
+            return Err(Error::Usage(format!(
+                "--reward-scale {}: use a positive rational, e.g. 1",
+                self.reward_scale
+            )));
+        }
+        if let Some(e) = &self.eps {
+            let hint = "use a rational strictly between 0 and 1/2, e.g. --eps 1/10";
+            let eps = rational_arg("--eps", e, hint)?;
+            if eps <= BigRational::zero() || eps >= q(1, 2) {
+                return Err(Error::Usage(format!(
+                    "--eps {e} is outside (0, 1/2): {hint}"
+                )));
+            }
+            o.eps = Some(eps);
+        }
+        if let Some(d) = &self.dac_absorbing {
+            o.dac_absorbing = Some(rational_arg(
+                "--dac-absorbing",
+                d,
+                "use a rational, e.g. 1 or -1/2",
+            )?);
+        }
+        o.discriminator = self.discriminator;
+        match (&self.reward_table, &self.table_kind) {
+            (None, None) => o.check_rewards(&self.reward)?,
+            (None, Some(_)) => {
+                return Err(Error::Usage(
+                    "--table-kind needs --reward-table FILE (the table it describes)".into(),
+                ))
+            }
+            (Some(p), None) => {
+                return Err(Error::Usage(format!(
+                    "--reward-table {}: add --table-kind d, logit or reward (what the values are)",
+                    p.display()
+                )))
+            }
+            (Some(p), Some(k)) => {
+                let kind = k
+                    .parse::<TableKind>()
+                    .map_err(|e| Error::Usage(format!("--table-kind: {e}")))?;
+                self.table_conflicts(&o).map_err(|why| {
+                    Error::Usage(format!("--reward-table {}: {why}", p.display()))
+                })?;
+                if kind == TableKind::Reward && self.reward.is_empty() {
+                    return Err(Error::Usage(format!(
+                        "--reward-table {} --table-kind reward: add --reward ROW (the row it is reported as; for dac it also adds the absorbing reward)",
+                        p.display()
+                    )));
+                }
+                o.table = Some(TableSource {
+                    path: p.clone(),
+                    kind,
+                });
+            }
+        }
+        Ok(o)
+    }
+
+    /// What a user's table cannot be combined with, as the fix to make.
+    fn table_conflicts(&self, o: &Options) -> std::result::Result<(), String> {
+        if self.env.len() != 1 {
+            return Err("a table's ids belong to one task: give exactly one --env".into());
+        }
+        if o.horizon != Horizon::Infinite || o.thresholds {
+            return Err("only the infinite horizon at fixed gammas is solved under a table: drop --horizon and --thresholds".into());
+        }
+        if o.eps.is_some() || o.discriminator != Discriminator::Action {
+            return Err("the table replaces the oracle: drop --eps and --discriminator".into());
+        }
+        Ok(())
+    }
+}
+
+/// Runs `opts` once per discount factor of `gamma_grid` (`--gamma-grid`: a comma list or
+/// LO:HI:N), or once at `opts.gamma` without one; the reports in grid order.
+pub fn run_grid(
+    opts: &Options,
+    gamma_grid: Option<&str>,
+    progress: impl Fn(&str) + Sync,
+) -> Result<Vec<Report>> {
+    let gammas = match gamma_grid {
+        None => vec![opts.gamma.clone()],
+        Some(g) => Gamma::parse_grid(g).map_err(Error::Usage)?,
+    };
+    let mut reports = Vec::new();
+    for g in gammas {
+        let o = Options {
+            gamma: g,
+            ..opts.clone()
+        };
+        reports.push(super::run(&o, &progress)?);
+    }
+    Ok(reports)
+}
+
+/// `rewardbias export`: the DRN file of `env` with a reward model per oracle row of `opts`
+/// (FAIRL has no finite oracle reward and is left out), written atomically to `output`.
+pub fn export_drn(mut opts: Options, env: EnvKind, output: &Path) -> Result<()> {
+    opts.rewards.retain(|r| *r != RewardFn::Fairl);
+    crate::fsutil::check_writable(output)?;
+    let text = super::export::drn(&opts, env)?;
+    crate::fsutil::write(output, text.as_bytes())
+}
+
+/// `rewardbias claims`: checks every claim under `opts` and writes the table RESULTS.md shows
+/// (`markdown`) or the JSON list, atomically to `output` or to standard output.
+pub fn write_claims(opts: &Options, markdown: bool, output: Option<&Path>) -> Result<()> {
+    if let Some(p) = output {
+        crate::fsutil::check_writable(p)?;
+    }
+    let bar = crate::progress::spinner();
+    let rows = super::claims::check_all(opts, |m| bar.set_message(format!("claims: {m}")))?;
+    bar.finish_and_clear();
+    let text = if markdown {
+        super::claims::markdown(&rows, opts)
+    } else {
+        super::claims::json(&rows)
+    };
+    crate::fsutil::write_or_print(output, text.as_bytes())
+}
+
+/// `verify`'s flags as plain strings, for another front end than the command line (the
+/// Python package): [`verify_options_from_flags`] checks them with the command line's own code
+/// and messages.
+#[derive(Clone, Debug)]
+pub struct VerifyFlags {
+    /// `--gamma`.
+    pub gamma: String,
+    /// `--env`, repeatable (empty: all five).
+    pub env: Vec<String>,
+    /// `--reward`, repeatable (empty: all rows).
+    pub reward: Vec<String>,
+    /// `--variant`.
+    pub variant: String,
+    /// `--horizon`.
+    pub horizon: String,
+    /// `--expert`.
+    pub expert: String,
+    /// `--thresholds`.
+    pub thresholds: bool,
+    /// `--reward-scale`.
+    pub reward_scale: String,
+    /// `--eps`.
+    pub eps: Option<String>,
+    /// `--dac-absorbing`.
+    pub dac_absorbing: Option<String>,
+    /// `--discriminator`.
+    pub discriminator: String,
+}
+
+impl Default for VerifyFlags {
+    /// The command line's defaults.
+    fn default() -> Self {
+        VerifyFlags {
+            gamma: "0.99".into(),
+            env: Vec::new(),
+            reward: Vec::new(),
+            variant: "paper".into(),
+            horizon: "infinite".into(),
+            expert: "first".into(),
+            thresholds: false,
+            reward_scale: "1".into(),
+            eps: None,
+            dac_absorbing: None,
+            discriminator: "action".into(),
+        }
+    }
+}
+
+/// The validated options of `verify` with these flags, or the command line's error message.
+pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<Options> {
+    let env = f
+        .env
+        .iter()
+        .map(|e| e.parse::<EnvKind>().map_err(Error::Usage))
+        .collect::<Result<_>>()?;
+    let reward = f
+        .reward
+        .iter()
+        .map(|r| {
+            r.parse::<RewardFn>()
+                .map_err(|e| Error::Usage(e.to_string()))
+        })
+        .collect::<Result<_>>()?;
+    let variant = f.variant.parse::<Variant>().map_err(Error::Usage)?;
+    let expert = match f.expert.as_str() {
+        "first" => ExpertMode::First,
+        "all" => ExpertMode::All,
+        x => {
+            return Err(Error::Usage(format!(
+                "unknown expert '{x}': use first or all"
+            )))
+        }
+    };
+    Flags {
+        gamma: f.gamma.clone(),
+        env,
+        reward,
+        variant,
+        horizon: f.horizon.clone(),
+        expert,
+        thresholds: f.thresholds,
+        reward_scale: f.reward_scale.clone(),
+        eps: f.eps.clone(),
+        dac_absorbing: f.dac_absorbing.clone(),
+        discriminator: match f.discriminator.as_str() {
+            "action" => Discriminator::Action,
+            "occupancy" => Discriminator::Occupancy,
+            x => {
+                return Err(Error::Usage(format!(
+                    "unknown discriminator '{x}': use action or occupancy"
+                )))
+            }
+        },
+        reward_table: None,
+        table_kind: None,
+    }
+    .resolve()
+}
