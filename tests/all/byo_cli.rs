@@ -3,9 +3,9 @@
 
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
-use std::path::PathBuf;
-use std::process::{Command, Output};
 
+use crate::binary::{ok_stdout, rb, scratch_file};
+use crate::common::oracle_table;
 use num_rational::BigRational;
 use num_traits::Zero;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
@@ -13,42 +13,6 @@ use rewardbias::mdp::pairs::Pairs;
 use rewardbias::rational::{self, Gamma};
 use rewardbias::rewards::RewardFn;
 use rewardbias::verify::{self, Discriminator, ExpertMode, Options};
-
-fn bin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let o = bin(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).expect("utf-8")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rewardbias-byo-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d.join(name)
-}
-
-/// One JSONL line per pair: `expert` on the oracle's expert action, `other` elsewhere.
-fn oracle_table(pairs: &Pairs, expert: &str, other: &str) -> String {
-    let mut t = String::new();
-    for s in 0..pairs.n_states() as u32 {
-        let e = pairs.first_expert(s);
-        for a in 0..7 {
-            let v = if e == Some(a) { expert } else { other };
-            writeln!(t, "{{\"id\":{},\"value\":{v}}}", Pairs::pair_id(s, a)).unwrap();
-        }
-    }
-    t
-}
 
 /// The fields of a verify JSON row that say what optimal agents do.
 fn verdict(row: &serde_json::Value) -> Vec<serde_json::Value> {
@@ -80,17 +44,17 @@ fn oracle_table_gives_verify_results_on_every_task() {
         for r in &rows {
             args.extend(["--reward", r.name()]);
         }
-        let want = json(&ok(&args));
+        let want = json(&ok_stdout(&args));
         for (k, row) in rows.iter().enumerate() {
             let (pair, _) = verify::row_rewards(*row, &opts).unwrap();
-            let path = scratch(&format!("{name}-{}.jsonl", row.name()));
+            let path = scratch_file(&format!("byo-{name}-{}.jsonl", row.name()));
             let text = oracle_table(
                 &pairs,
                 &format!("\"{}\"", rational::format(&pair.expert)),
                 &format!("\"{}\"", rational::format(&pair.other)),
             );
             std::fs::write(&path, text).unwrap();
-            let got = json(&ok(&[
+            let got = json(&ok_stdout(&[
                 "verify",
                 "--env",
                 name,
@@ -125,17 +89,17 @@ fn logit_and_d_tables_give_the_imperfect_oracle() {
     for env in [EnvKind::Empty, EnvKind::DoorKey] {
         let pairs = Pairs::build(EnvSpec::new(env, Variant::Paper));
         let name = env.gym_id();
-        let want = json(&ok(&[
+        let want = json(&ok_stdout(&[
             "verify", "--env", name, "--format", "json", "--eps", "1/100", "--reward", "positive",
             "--reward", "neutral", "--reward", "negative",
         ]));
-        let logit = scratch(&format!("{name}-logit.jsonl"));
+        let logit = scratch_file(&format!("byo-{name}-logit.jsonl"));
         std::fs::write(
             &logit,
             oracle_table(&pairs, &format!("{h}"), &format!("{}", -h)),
         )
         .unwrap();
-        let d = scratch(&format!("{name}-d.csv"));
+        let d = scratch_file(&format!("byo-{name}-d.csv"));
         let mut csv = String::from("id,value\n");
         for line in oracle_table(&pairs, "0.99", "0.01").lines() {
             let v: serde_json::Value = serde_json::from_str(line).unwrap();
@@ -143,7 +107,7 @@ fn logit_and_d_tables_give_the_imperfect_oracle() {
         }
         std::fs::write(&d, csv).unwrap();
         for (path, kind) in [(&logit, "logit"), (&d, "d")] {
-            let got = json(&ok(&[
+            let got = json(&ok_stdout(&[
                 "verify",
                 "--env",
                 name,
@@ -218,9 +182,9 @@ fn bad_tables_are_one_line_errors() {
         ),
     ];
     for (name, text, kind, needles) in cases {
-        let path = scratch(&format!("{name}.jsonl"));
+        let path = scratch_file(&format!("byo-{name}.jsonl"));
         std::fs::write(&path, text).unwrap();
-        let o = bin(&[
+        let o = rb(&[
             "verify",
             "--env",
             "empty",
@@ -240,7 +204,7 @@ fn bad_tables_are_one_line_errors() {
         }
     }
     // Flag combinations the table cannot honour.
-    let path = scratch("flags.jsonl");
+    let path = scratch_file("byo-flags.jsonl");
     std::fs::write(&path, good.join("\n")).unwrap();
     let p = path.to_str().unwrap();
     for args in [
@@ -266,7 +230,7 @@ fn bad_tables_are_one_line_errors() {
         ],
         vec!["verify", "--env", "empty", "--table-kind", "d"],
     ] {
-        let o = bin(&args);
+        let o = rb(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
             !o.status.success() && !err.contains("panicked"),
@@ -279,12 +243,12 @@ fn bad_tables_are_one_line_errors() {
 #[test]
 fn states_pairs_round_trip_jsonl_and_npz() {
     let pairs = Pairs::build(EnvSpec::new(EnvKind::DoorKey, Variant::Paper));
-    let count: usize = ok(&["states", "--env", "doorkey", "--pairs", "--count"])
+    let count: usize = ok_stdout(&["states", "--env", "doorkey", "--pairs", "--count"])
         .trim()
         .parse()
         .unwrap();
     assert_eq!(count, pairs.n_pairs());
-    let text = ok(&["states", "--env", "doorkey", "--pairs"]);
+    let text = ok_stdout(&["states", "--env", "doorkey", "--pairs"]);
     let keys: BTreeSet<&str> = ["id", "state", "action", "next", "end", "initial_p", "obs"].into();
     let mut total = BigRational::zero();
     let mut lines = 0;
@@ -305,8 +269,8 @@ fn states_pairs_round_trip_jsonl_and_npz() {
     }
     assert_eq!(lines, pairs.n_pairs());
     assert_eq!(total, BigRational::from_integer(1.into()));
-    let npz = scratch("doorkey.npz");
-    ok(&[
+    let npz = scratch_file("byo-doorkey.npz");
+    ok_stdout(&[
         "states",
         "--env",
         "doorkey",
@@ -327,12 +291,12 @@ fn states_pairs_round_trip_jsonl_and_npz() {
     }
     // npz needs a file, and csv is not a pairs format.
     assert!(
-        !bin(&["states", "--env", "doorkey", "--pairs", "--format", "npz"])
+        !rb(&["states", "--env", "doorkey", "--pairs", "--format", "npz"])
             .status
             .success()
     );
     assert!(
-        !bin(&["states", "--env", "doorkey", "--pairs", "--format", "csv"])
+        !rb(&["states", "--env", "doorkey", "--pairs", "--format", "csv"])
             .status
             .success()
     );
@@ -403,10 +367,10 @@ fn occupancy_pays_only_the_expert_support() {
 
 #[test]
 fn occupancy_flag_reaches_the_report() {
-    let a = json(&ok(&[
+    let a = json(&ok_stdout(&[
         "verify", "--env", "doorkey", "--reward", "positive", "--format", "json",
     ]));
-    let o = json(&ok(&[
+    let o = json(&ok_stdout(&[
         "verify",
         "--env",
         "doorkey",

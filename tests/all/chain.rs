@@ -3,16 +3,13 @@
 
 use std::collections::HashMap;
 
+use crate::common::q;
 use num_rational::BigRational;
 use rand::{Rng, SeedableRng};
 use rewardbias::envs::{Action, Env, EnvKind, EnvSpec, EnvState, Variant};
 use rewardbias::mdp::pairs::Pairs;
 use rewardbias::mdp::Transition;
 use rewardbias::solve::chain::{evaluate, evaluate_exact, evaluate_pairs, ChainError};
-
-fn q(n: i64, d: i64) -> BigRational {
-    BigRational::new(n.into(), d.into())
-}
 
 /// s0: a0 succeeds (1/2), a1 goes to s1 (1/2); s1: a0 fails (1/4), a1 back to s0 (3/4).
 fn tiny() -> (Vec<Transition>, Vec<BigRational>, Vec<f64>) {

@@ -1,21 +1,6 @@
 //! The binary end to end: exit codes and messages for good and bad input.
 
-use std::process::{Command, Output};
-
-fn rb(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use crate::binary::{rb, stderr, stdout};
 
 fn shared(p: &str) -> String {
     format!("{}/../shared/{p}", env!("CARGO_MANIFEST_DIR"))

@@ -3,8 +3,8 @@
 //! and bad input is a one-line error with nothing written.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use crate::binary::{rb, s, scratch};
 use num_rational::BigRational;
 use num_traits::ToPrimitive;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
@@ -17,25 +17,6 @@ use rewardbias::rational::Gamma;
 use rewardbias::rewards::table::PairRewards;
 use rewardbias::rewards::RewardFn;
 use rewardbias::verify::{self, ExpertMode, Options};
-
-fn rb(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rb-diag-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// A tiny real run written as `train -o` writes it.
 fn train(dir: &Path, env: EnvKind, reward: RewardFn) -> PathBuf {
@@ -67,7 +48,7 @@ fn train(dir: &Path, env: EnvKind, reward: RewardFn) -> PathBuf {
 
 #[test]
 fn diagnose_twice_gives_identical_bytes_in_every_format() {
-    let d = scratch("twice");
+    let d = scratch("diag-twice");
     let a = train(&d, EnvKind::Empty, RewardFn::Neutral);
     let b = train(&d, EnvKind::DoorKey, RewardFn::Dac);
     for format in ["json", "csv", "table"] {
@@ -159,7 +140,7 @@ fn the_oracles_d_gives_verifys_row_exactly() {
 
 #[test]
 fn a_frozen_discriminator_is_biased_with_a_loop_witness() {
-    let d = scratch("frozen");
+    let d = scratch("diag-frozen");
     let run = train(&d, EnvKind::DoorKey, RewardFn::ConstPositive);
     let o = rb(&["diagnose", s(&run), "--format", "json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -178,7 +159,7 @@ fn a_frozen_discriminator_is_biased_with_a_loop_witness() {
 
 #[test]
 fn bad_input_is_one_line_and_writes_nothing() {
-    let d = scratch("bad");
+    let d = scratch("diag-bad");
     let good = train(&d, EnvKind::Empty, RewardFn::Neutral);
     let out = d.join("out.json");
     let check = |dir: &Path, needle: &str| {

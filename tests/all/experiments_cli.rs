@@ -7,45 +7,20 @@
 //! `--fake-runner` (a deterministic stand-in), so the plumbing is tested either way; the
 //! fallback is printed on stderr.
 
-use std::collections::BTreeMap;
+use crate::binary::{ok, rb, result_files as files, s, scratch, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-fn rb(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: Output) -> Output {
-    assert!(o.status.success(), "failed: {}", stderr(&o));
-    o
-}
-
 fn smoke() -> String {
     format!("{}/scenarios/smoke.toml", env!("CARGO_MANIFEST_DIR"))
-}
-
-/// A fresh directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rb-exp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 /// `[]` when the real learner works, `["--fake-runner"]` until it lands.
 fn runner_flags() -> &'static [&'static str] {
     static FLAGS: OnceLock<Vec<&'static str>> = OnceLock::new();
     FLAGS.get_or_init(|| {
-        let d = scratch("probe");
+        let d = scratch("exp-probe");
         let scen = d.join("one.toml");
         let text = std::fs::read_to_string(smoke())
             .unwrap()
@@ -63,35 +38,11 @@ fn runner_flags() -> &'static [&'static str] {
     })
 }
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
 fn reproduce(scenario: &str, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec!["reproduce", scenario, "-o", s(out)];
     args.extend_from_slice(runner_flags());
     args.extend_from_slice(extra);
     rb(&args)
-}
-
-/// Every file under `dir` (relative path -> bytes), without the machine-dependent ones.
-fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else if p.file_name().unwrap() != "timing.csv" {
-                out.insert(
-                    p.strip_prefix(root).unwrap().to_path_buf(),
-                    std::fs::read(&p).unwrap(),
-                );
-            }
-        }
-    }
-    let mut m = BTreeMap::new();
-    walk(dir, dir, &mut m);
-    m
 }
 
 /// The files two result directories differ in (scenario.toml names its source, so it is
@@ -148,7 +99,7 @@ fn counts(o: &Output) -> (usize, usize) {
 
 #[test]
 fn smoke_scenario_end_to_end() {
-    let d = scratch("e2e");
+    let d = scratch("exp-e2e");
     let out = d.join("smoke");
     let o = ok(reproduce(&smoke(), &out, &["--jobs", "2"]));
     assert_eq!(counts(&o), (40, 0));
@@ -227,7 +178,7 @@ fn smoke_scenario_end_to_end() {
 
 #[test]
 fn jobs_1_and_jobs_2_give_identical_files() {
-    let d = scratch("jobs");
+    let d = scratch("exp-jobs");
     ok(reproduce(&smoke(), &d.join("a"), &["--jobs", "1"]));
     ok(reproduce(
         &smoke(),
@@ -241,7 +192,7 @@ fn jobs_1_and_jobs_2_give_identical_files() {
 
 #[test]
 fn resume_redoes_only_interrupted_runs_and_gives_the_same_files() {
-    let d = scratch("resume");
+    let d = scratch("exp-resume");
     let (a, b) = (d.join("a"), d.join("b"));
     ok(reproduce(&smoke(), &a, &["--jobs", "2"]));
     ok(reproduce(&smoke(), &b, &["--jobs", "2"]));
@@ -289,7 +240,7 @@ fn resume_redoes_only_interrupted_runs_and_gives_the_same_files() {
 #[test]
 fn a_killed_reproduce_resumes_to_the_same_files() {
     // The fake learner, slowed down, so that the process dies with runs in flight.
-    let d = scratch("kill");
+    let d = scratch("exp-kill");
     let (a, b) = (d.join("a"), d.join("b"));
     let args = |out: &Path| {
         vec![
@@ -344,7 +295,7 @@ fn a_killed_reproduce_resumes_to_the_same_files() {
 
 #[test]
 fn shards_cover_the_grid_exactly_once() {
-    let d = scratch("shards");
+    let d = scratch("exp-shards");
     let (full, sharded) = (d.join("full"), d.join("sharded"));
     ok(reproduce(&smoke(), &full, &["--jobs", "2"]));
     let mut ran = 0;
@@ -377,7 +328,7 @@ fn shards_cover_the_grid_exactly_once() {
 
 #[test]
 fn a_different_scenario_is_refused_unless_forced() {
-    let d = scratch("force");
+    let d = scratch("exp-force");
     let out = d.join("out");
     ok(reproduce(&smoke(), &out, &[]));
     let changed = d.join("changed.toml");
@@ -414,7 +365,7 @@ fn a_different_scenario_is_refused_unless_forced() {
 
 #[test]
 fn report_is_a_pure_function_of_the_files_and_keeps_the_prose() {
-    let d = scratch("report");
+    let d = scratch("exp-report");
     let a = d.join("a");
     ok(reproduce(&smoke(), &a, &["--jobs", "2"]));
     let v = ok(rb(&["verify", "--format", "csv"]));
@@ -492,7 +443,7 @@ fn copy_timings(from: &Path, to: &Path) {
 
 #[test]
 fn report_names_what_is_missing() {
-    let d = scratch("report-missing");
+    let d = scratch("exp-report-missing");
     let o = rb(&["report", s(&d), "-o", s(&d.join("R.md"))]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
@@ -505,7 +456,7 @@ fn report_names_what_is_missing() {
 
 #[test]
 fn malformed_scenarios_name_file_line_and_field() {
-    let d = scratch("malformed");
+    let d = scratch("exp-malformed");
     let base = std::fs::read_to_string(smoke()).unwrap();
     let line_of =
         |text: &str, needle: &str| 1 + text[..text.find(needle).unwrap()].matches('\n').count();
@@ -594,7 +545,7 @@ fn slurm_task(out: &Path, id: usize, delay_ms: &str) -> Command {
 
 #[test]
 fn concurrent_slurm_shards_in_one_directory_equal_one_run_and_a_killed_one_resumes() {
-    let d = scratch("slurm");
+    let d = scratch("exp-slurm");
     let (full, shared) = (d.join("full"), d.join("shared"));
     ok(rb(&[
         "reproduce",

@@ -1,25 +1,8 @@
 //! `rewardbias demos` and `rewardbias train` end to end: the files they write, and clear
 //! errors with a non-zero exit (never a panic) for bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn rb(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("learn_cli")
-        .join(name)
-}
+use crate::binary::{rb, scratch_file, stderr};
+use std::process::Output;
 
 const TINY: [&str; 12] = [
     "--frames",
@@ -44,7 +27,7 @@ fn train(extra: &[&str]) -> Output {
 
 #[test]
 fn train_writes_the_run_files() {
-    let dir = tmp("run");
+    let dir = scratch_file("learn-run");
     let d = dir.to_str().unwrap();
     let mut args = vec![
         "--env",
@@ -91,7 +74,7 @@ fn train_writes_the_run_files() {
     );
 
     // Bit-reproducible: the same command gives the same curve.csv.
-    let again = tmp("run-again");
+    let again = scratch_file("learn-run-again");
     let mut args2 = args.clone();
     let n = args2.len();
     args2[n - TINY.len() - 1] = again.to_str().unwrap();
@@ -105,7 +88,7 @@ fn train_writes_the_run_files() {
 #[test]
 fn train_uses_the_paper_budget_when_frames_is_not_given() {
     // Empty's budget is 2e5 frames = 12 updates of 16384.
-    let dir = tmp("empty-default");
+    let dir = scratch_file("learn-empty-default");
     let o = train(&[
         "--env",
         "empty",
@@ -139,7 +122,7 @@ fn assert_fails(args: &[&str], code: i32, needle: &str) {
 
 #[test]
 fn train_rejects_bad_input_clearly() {
-    let d = tmp("bad");
+    let d = scratch_file("learn-bad");
     let d = d.to_str().unwrap();
     let base = ["--seed", "1", "-o", d];
     let with = |extra: &[&'static str]| -> Vec<&str> {
@@ -174,7 +157,7 @@ fn train_rejects_bad_input_clearly() {
         "--eval-episodes",
     );
     // An output directory that cannot be created.
-    let file = tmp("a-file");
+    let file = scratch_file("learn-a-file");
     std::fs::create_dir_all(file.parent().unwrap()).unwrap();
     std::fs::write(&file, "x").unwrap();
     let under = file.join("dir");
@@ -195,7 +178,7 @@ fn train_rejects_bad_input_clearly() {
 
 #[test]
 fn demos_writes_checked_jsonl() {
-    let f = tmp("gotodoor.jsonl");
+    let f = scratch_file("learn-gotodoor.jsonl");
     let o = rb(&[
         "demos",
         "--env",

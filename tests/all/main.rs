@@ -9,6 +9,7 @@
 mod common;
 
 mod absorbing_props;
+mod binary;
 mod byo_cli;
 mod chain;
 mod cli;

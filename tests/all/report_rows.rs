@@ -1,36 +1,7 @@
 //! `report` on directories the scenario has outgrown and on runs that record real and padding
 //! frames: pending rows, the DAC frame split and real-frame curves, through the real binary.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn rb(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(o: Output) -> Output {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rb-rows-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use crate::binary::{ok, rb, s, scratch};
 
 /// A two-env, one-seed scenario with the given rows (the smoke budgets).
 fn scenario(rows: &str) -> String {
@@ -49,7 +20,7 @@ fn paper() -> String {
 
 #[test]
 fn rows_added_to_the_scenario_file_are_pending_not_an_error() {
-    let d = scratch("pending");
+    let d = scratch("rows-pending");
     let file = d.join("rows.toml");
     std::fs::write(&file, scenario("\"dac\", \"neutral\"")).unwrap();
     let out = d.join("out");
@@ -79,7 +50,7 @@ fn rows_added_to_the_scenario_file_are_pending_not_an_error() {
 
 #[test]
 fn recorded_real_and_padding_frames_are_reported_and_plotted() {
-    let d = scratch("frames");
+    let d = scratch("rows-frames");
     let file = d.join("rows.toml");
     std::fs::write(&file, scenario("\"dac\", \"dac-logit\"")).unwrap();
     let out = d.join("out");

@@ -2,16 +2,13 @@
 
 use std::path::Path;
 
+use crate::common::q;
 use num_rational::BigRational;
 use rewardbias::rational;
 use rewardbias::rewards::table::{
     parse_table, read_table, table_rewards, TableGuarantee, TableKind, TableValue,
 };
 use rewardbias::rewards::RewardFn;
-
-fn q(n: i64, d: i64) -> BigRational {
-    BigRational::new(n.into(), d.into())
-}
 
 fn jsonl(values: &[&str]) -> String {
     values

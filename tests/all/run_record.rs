@@ -3,8 +3,9 @@
 //! the provenance fields.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
+use crate::binary::{rb, s, scratch};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rewardbias::envs::{EnvKind, Variant};
@@ -12,25 +13,6 @@ use rewardbias::experiments::run_files::{self, checkpoints};
 use rewardbias::gail::minigrid::{self, Checkpoint, RunSpec};
 use rewardbias::gail::{Discriminator, GailConfig, LinearPolicy};
 use rewardbias::rewards::RewardFn;
-
-fn rb(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rb-record-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
@@ -107,7 +89,7 @@ fn a_train_run_writes_its_record_and_checkpoints_that_reload_bit_exactly() {
     assert_eq!(updates, vec![0, 2, 5]);
     assert_eq!(minigrid::checkpoint_updates(5, 2), vec![0, 2, 5]);
     assert_eq!(minigrid::checkpoint_updates(3, 10), vec![0, 1, 2, 3]);
-    let dir = scratch("train");
+    let dir = scratch("record-train");
     run_files::write_train_run(&dir, &spec, &out).unwrap();
     let (idx, back) = checkpoints::read(&dir).unwrap();
     assert_eq!(
@@ -187,7 +169,7 @@ fn report(dir: &Path) -> Output {
 
 #[test]
 fn report_refuses_a_stand_in_runner_and_reads_older_records() {
-    let d = scratch("fake");
+    let d = scratch("record-fake");
     let scen = smoke_one_row(&d);
     let out = d.join("out");
     let o = rb(&[

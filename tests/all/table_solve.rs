@@ -1,8 +1,8 @@
 //! A table written from the oracle's own discriminator gives exactly `verify`'s results.
 
-use std::fmt::Write;
 use std::path::Path;
 
+use crate::common::{oracle_table, q};
 use num_rational::BigRational;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::mdp::pairs::Pairs;
@@ -11,23 +11,6 @@ use rewardbias::rewards::table::{parse_table, table_rewards, TableGuarantee, Tab
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::per_pair;
 use rewardbias::verify::{self, ExpertMode, Options};
-
-fn q(n: i64, d: i64) -> BigRational {
-    BigRational::new(n.into(), d.into())
-}
-
-/// One JSONL line per pair: `expert` on the oracle's expert action, `other` elsewhere.
-fn oracle_table(pairs: &Pairs, expert: &str, other: &str) -> String {
-    let mut t = String::new();
-    for s in 0..pairs.n_states() as u32 {
-        let e = pairs.first_expert(s);
-        for a in 0..7 {
-            let v = if e == Some(a) { expert } else { other };
-            writeln!(t, "{{\"id\":{},\"value\":{v}}}", Pairs::pair_id(s, a)).unwrap();
-        }
-    }
-    t
-}
 
 fn check_env(env: EnvKind) {
     let spec = EnvSpec::new(env, Variant::Paper);

@@ -1,19 +1,11 @@
 //! The main job end to end: `verify` output contract, bad input, and the claims on the real
 //! MDPs (each `proofs/claim*.md` names the test here that checks it).
 
-use std::process::{Command, Output};
-
 use rewardbias::envs::EnvKind;
 use rewardbias::rewards::RewardFn;
 use rewardbias::verify::{self, claims, claims::Verdict, Options};
 
-fn rb(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
+use crate::binary::rb;
 use rewardbias::rational::{q, Gamma};
 
 #[test]

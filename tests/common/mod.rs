@@ -5,6 +5,7 @@ use std::collections::VecDeque;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
+use rewardbias::mdp::pairs::Pairs;
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::{DetMdp, Next, TerminalKind};
 
@@ -203,4 +204,19 @@ pub fn shortest_path_expert(m: &DetMdp, all: bool) -> Vec<u8> {
             mask
         })
         .collect()
+}
+
+/// A per-pair table (`verify --reward-table`) of the oracle discriminator: one JSONL line per
+/// pair, `expert` on the oracle's expert action, `other` elsewhere.
+pub fn oracle_table(pairs: &Pairs, expert: &str, other: &str) -> String {
+    use std::fmt::Write;
+    let mut t = String::new();
+    for s in 0..pairs.n_states() as u32 {
+        let e = pairs.first_expert(s);
+        for a in 0..7 {
+            let v = if e == Some(a) { expert } else { other };
+            writeln!(t, "{{\"id\":{},\"value\":{v}}}", Pairs::pair_id(s, a)).unwrap();
+        }
+    }
+    t
 }
