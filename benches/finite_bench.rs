@@ -9,44 +9,32 @@ use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::rational::{to_f64, Gamma};
-use rewardbias::rewards::RewardFn;
 use rewardbias::solve::finite_exact::solve_finite;
 use rewardbias::verify::{finite, prepare, ExpertMode};
 
+mod setup;
+
 fn main() {
-    let gamma = std::env::args()
-        .nth(1)
-        .filter(|a| !a.starts_with('-'))
+    let gamma = setup::positional(1)
         .and_then(|a| Gamma::parse(&a).ok())
         .unwrap_or_else(|| Gamma::parse("0.99").expect("literal"));
-    let one = BigRational::from_integer(1.into());
     let mut total = 0.0;
-    let only = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
+    let only = setup::positional(2);
     for env in EnvKind::ALL {
-        if only
-            .as_ref()
-            .is_some_and(|o| !env.gym_id().contains(o.as_str()))
-        {
+        if !setup::selected(env, only.as_ref()) {
             continue;
         }
         let spec = EnvSpec::new(env, Variant::Paper);
         let prep = prepare(spec, ExpertMode::First);
         let horizon = spec.max_steps();
-        for row in RewardFn::all() {
-            let Ok(pair) = row.oracle(&one) else { continue };
-            let absorbing = if row == RewardFn::Dac {
-                pair.expert.clone()
-            } else {
-                BigRational::zero()
-            };
+        for (row, pair, absorbing) in setup::oracle_rows() {
             let t = Instant::now();
             let parts: Vec<_> = prep
                 .dets
                 .par_iter()
                 .zip(prep.mdp.components.par_iter())
                 .map(|(d, c)| {
-                    let mut d = d.clone();
-                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+                    let d = setup::with_pair(d, &pair);
                     let sol = solve_finite(&d, &gamma, &absorbing, horizon).expect("valid");
                     let (mut lo, mut hi) = (BigRational::zero(), BigRational::zero());
                     for (s, p) in &c.initial {

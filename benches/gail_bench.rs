@@ -7,6 +7,8 @@
 use rewardbias::gail::{evaluate, train, GailConfig, GailReward, RewardSpec};
 use rewardbias::testing::toy::ToyGrid;
 
+mod setup;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mode = args.get(1).map_or("neutral", String::as_str).to_string();
@@ -41,10 +43,7 @@ fn main() {
         }),
         m => panic!("unknown mode {m}"),
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
+    let pool = setup::pool(threads);
     let t0 = std::time::Instant::now();
     let res = pool
         .install(|| train(&cfg, make, reward, &demos, 1))

@@ -12,6 +12,8 @@ use rewardbias::gail::minigrid::{self, FeatureMap, RunSpec};
 use rewardbias::gail::GailConfig;
 use rewardbias::rewards::RewardFn;
 
+mod setup;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let env: EnvKind = args.get(1).map_or("empty", String::as_str).parse().unwrap();
@@ -51,10 +53,7 @@ fn main() {
     if side_by_side > 1 {
         return aggregate(&spec, side_by_side, threads);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
+    let pool = setup::pool(threads);
     let t1 = std::time::Instant::now();
     let out = pool
         .install(|| {
@@ -101,11 +100,7 @@ fn aggregate(spec: &RunSpec, n: usize, threads: usize) {
                 let mut s = spec.clone();
                 s.seed += i as u64;
                 sc.spawn(move || {
-                    let pool = rayon::ThreadPoolBuilder::new()
-                        .num_threads(threads)
-                        .build()
-                        .unwrap();
-                    pool.install(|| minigrid::run(&s, |_| {}).unwrap())
+                    setup::pool(threads).install(|| minigrid::run(&s, |_| {}).unwrap())
                 })
             })
             .collect();

@@ -26,6 +26,8 @@ const ROWS: [&str; 7] = [
     "env",
 ];
 
+mod setup;
+
 fn main() {
     let args: Vec<String> = std::env::args()
         .skip(1)
@@ -46,11 +48,7 @@ fn main() {
     let seed: u64 = args.get(3).map_or(1, |s| s.parse().expect("seed"));
     // One thread per run, as `reproduce --threads-per-run 1` runs it; everything runs on that
     // thread so that its CPU clock sees all the work.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .expect("rayon pool");
-    pool.install(|| run(&envs, &rows, frames, seed));
+    setup::pool(1).install(|| run(&envs, &rows, frames, seed));
 }
 
 fn run(envs: &[&str], rows: &[&str], frames: Option<&String>, seed: u64) {

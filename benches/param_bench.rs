@@ -4,27 +4,23 @@
 use std::time::Instant;
 
 use num_rational::BigRational;
-use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
-use rewardbias::rewards::RewardFn;
 use rewardbias::solve::parametric::{analyse_gamma_with, RootCache};
 use rewardbias::solve::step_fn::{success_step, StepFn};
 use rewardbias::verify::{prepare, ExpertMode};
 
+mod setup;
+
 fn main() {
-    let filter = std::env::args().nth(1).filter(|a| !a.starts_with('-'));
-    let row_filter = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
-    let one = BigRational::from_integer(1.into());
+    let filter = setup::positional(1);
+    let row_filter = setup::positional(2);
     // PARAM_DUMP=file: every component's breakpoints and pieces, for before/after comparisons.
     let mut dump = std::env::var("PARAM_DUMP").ok().map(|_| String::new());
     let t_all = Instant::now();
     let mut t_solve = 0.0;
     for env in EnvKind::ALL {
-        if filter
-            .as_ref()
-            .is_some_and(|f| !env.gym_id().contains(f.as_str()))
-        {
+        if !setup::selected(env, filter.as_ref()) {
             continue;
         }
         let t = Instant::now();
@@ -36,16 +32,10 @@ fn main() {
             prep.mdp.n_states(),
             t.elapsed().as_secs_f64() * 1e3
         );
-        for row in RewardFn::all() {
+        for (row, pair, absorbing) in setup::oracle_rows() {
             if row_filter.as_ref().is_some_and(|f| row.name() != f) {
                 continue;
             }
-            let Ok(pair) = row.oracle(&one) else { continue };
-            let absorbing = if row == RewardFn::Dac {
-                pair.expert.clone()
-            } else {
-                BigRational::zero()
-            };
             let t = Instant::now();
             let roots = RootCache::new();
             let dumping = dump.is_some();
@@ -54,8 +44,7 @@ fn main() {
                 .par_iter()
                 .zip(prep.mdp.components.par_iter())
                 .map(|(d, c)| {
-                    let mut d = d.clone();
-                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+                    let d = setup::with_pair(d, &pair);
                     let an = analyse_gamma_with(&d, &absorbing, &roots).expect("valid MDP");
                     let text: String = if !dumping {
                         String::new()
