@@ -36,6 +36,10 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 /// creating and renaming them (`.NAME.PID.tmp`). Call it only when no other writer is working
 /// in `dir`.
 pub fn remove_stale_temporaries(dir: &Path) -> Result<()> {
+    remove_temporaries(dir, true)
+}
+
+fn remove_temporaries(dir: &Path, below: bool) -> Result<()> {
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
@@ -46,8 +50,8 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<()> {
         let path = entry.path();
         let name = entry.file_name().to_string_lossy().into_owned();
         let kind = entry.file_type().map_err(|e| Error::io(&path, e))?;
-        if kind.is_dir() {
-            remove_stale_temporaries(&path)?;
+        if kind.is_dir() && below {
+            remove_temporaries(&path, true)?;
         } else if kind.is_file() && name.starts_with('.') && name.ends_with(".tmp") {
             std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
         }
@@ -81,24 +85,7 @@ pub fn locked<T>(dir: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
 
 /// [`remove_stale_temporaries`] for the files directly in `dir`, not below it.
 pub fn remove_stale_temporaries_here(dir: &Path) -> Result<()> {
-    let entries = match std::fs::read_dir(dir) {
-        Ok(e) => e,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(Error::io(dir, e)),
-    };
-    for entry in entries {
-        let entry = entry.map_err(|e| Error::io(dir, e))?;
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let path = entry.path();
-        let is_file = entry
-            .file_type()
-            .map_err(|e| Error::io(&path, e))?
-            .is_file();
-        if is_file && name.starts_with('.') && name.ends_with(".tmp") {
-            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
-        }
-    }
-    Ok(())
+    remove_temporaries(dir, false)
 }
 
 /// Writes `bytes` to standard output; a closed pipe (`| head`) is the reader's choice, not an

@@ -1,5 +1,6 @@
 //! Exact numbers: the one place rationals are built, parsed, printed and rounded, and the
-//! validated discount factor [`Gamma`] that the solver trusts.
+//! validated discount factor [`Gamma`] that the solver trusts, and the [`Guarantee`] every
+//! value is tagged with.
 //!
 //! Text form: a decimal is read exactly (`0.99` is 99/100, no binary rounding), `a/b` as the
 //! fraction; [`format`] writes `a/b`, or `a` for an integer, so that [`parse`] reads it back.
@@ -203,6 +204,30 @@ impl Deref for Gamma {
 impl fmt::Display for Gamma {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&format(&self.0))
+    }
+}
+
+/// What a value (or a reward, or a verdict) is known to be.
+///
+/// Storm's `SolverGuarantee` distinguishes sound bounds from plain numbers; we need three.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Guarantee {
+    /// Exactly the mathematical value (exact rational arithmetic throughout).
+    Exact,
+    /// A certified enclosure: the true value lies within the stated rational bounds.
+    Enclosed,
+    /// A floating-point result with no certified error bound.
+    Float,
+}
+
+impl fmt::Display for Guarantee {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Guarantee::Exact => "exact",
+            Guarantee::Enclosed => "enclosed",
+            Guarantee::Float => "float",
+        })
     }
 }
 

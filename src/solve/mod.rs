@@ -45,8 +45,6 @@ pub mod poly;
 pub mod step_fn;
 pub mod thresholds;
 
-use std::fmt;
-
 use num_rational::BigRational;
 
 use crate::rational::to_f64;
@@ -61,29 +59,7 @@ pub use thresholds::{
     find_changes, find_thresholds, golden_threshold, ChangePoint, ThresholdConfig,
 };
 
-/// What a value (or a reward, or a verdict) is known to be.
-///
-/// Storm's `SolverGuarantee` distinguishes sound bounds from plain numbers; we need three.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Guarantee {
-    /// Exactly the mathematical value (exact rational arithmetic throughout).
-    Exact,
-    /// A certified enclosure: the true value lies within the stated rational bounds.
-    Enclosed,
-    /// A floating-point result with no certified error bound.
-    Float,
-}
-
-impl fmt::Display for Guarantee {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Guarantee::Exact => "exact",
-            Guarantee::Enclosed => "enclosed",
-            Guarantee::Float => "float",
-        })
-    }
-}
+pub use crate::rational::Guarantee;
 
 /// How [`solve`] computes the values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -121,17 +121,21 @@ fn reverse_edges(mdp: &DetMdp, optimal: &[u8]) -> (Vec<u32>, Vec<u32>) {
 /// `true` where some path of optimal actions reaches the success terminal.
 pub fn success_max(mdp: &DetMdp, optimal: &[u8]) -> Vec<bool> {
     let (offsets, preds) = reverse_edges(mdp, optimal);
-    let mut reach = vec![false; mdp.n_states];
-    let mut queue = VecDeque::new();
-    for s in 0..mdp.n_states {
-        let hits = (0..mdp.n_actions).any(|a| {
-            optimal[s] >> a & 1 == 1 && mdp.next(s, a) == Next::Terminal(TerminalKind::Success)
-        });
-        if hits {
-            reach[s] = true;
-            queue.push_back(s);
-        }
-    }
+    let mut reach: Vec<bool> = (0..mdp.n_states)
+        .map(|s| {
+            (0..mdp.n_actions).any(|a| {
+                optimal[s] >> a & 1 == 1 && mdp.next(s, a) == Next::Terminal(TerminalKind::Success)
+            })
+        })
+        .collect();
+    close_backward(&offsets, &preds, &mut reach);
+    reach
+}
+
+/// Marks every state with a path to a marked one: the backward closure of `reach` over the
+/// reverse edges `preds[offsets[t]..offsets[t + 1]]` of each state `t`. O(states + edges).
+pub(crate) fn close_backward(offsets: &[u32], preds: &[u32], reach: &mut [bool]) {
+    let mut queue: VecDeque<usize> = (0..reach.len()).filter(|&s| reach[s]).collect();
     while let Some(t) = queue.pop_front() {
         for &p in &preds[offsets[t] as usize..offsets[t + 1] as usize] {
             if !reach[p as usize] {
@@ -140,31 +144,16 @@ pub fn success_max(mdp: &DetMdp, optimal: &[u8]) -> Vec<bool> {
             }
         }
     }
-    reach
 }
 
-/// `true` where every policy using only optimal actions reaches the success terminal.
-pub fn success_min(mdp: &DetMdp, optimal: &[u8]) -> Vec<bool> {
-    let (offsets, preds) = reverse_edges(mdp, optimal);
-    // remaining[s]: optimal actions of s not yet known to force success.
-    let mut remaining = vec![0u32; mdp.n_states];
-    let mut must = vec![false; mdp.n_states];
-    let mut queue = VecDeque::new();
-    for s in 0..mdp.n_states {
-        let mut left = 0;
-        for a in 0..mdp.n_actions {
-            if optimal[s] >> a & 1 == 1 && mdp.next(s, a) != Next::Terminal(TerminalKind::Success) {
-                left += 1;
-            }
-        }
-        remaining[s] = left;
-        if left == 0 {
-            must[s] = true;
-            queue.push_back(s);
-        }
-    }
+/// The states that cannot avoid the marked ones: `remaining[s]` counts the edges of `s` not
+/// yet known to lead there (0: `s` is marked), and a state is marked once every edge is. Each
+/// reverse edge `preds[offsets[t]..offsets[t + 1]]` is one (predecessor, action) pair, so
+/// parallel actions count separately. O(states + edges).
+pub(crate) fn close_forced(offsets: &[u32], preds: &[u32], remaining: &mut [u32]) -> Vec<bool> {
+    let mut must: Vec<bool> = remaining.iter().map(|&r| r == 0).collect();
+    let mut queue: VecDeque<usize> = (0..must.len()).filter(|&s| must[s]).collect();
     while let Some(t) = queue.pop_front() {
-        // Each reverse edge is one (pred, action) pair, so parallel actions count separately.
         for &p in &preds[offsets[t] as usize..offsets[t + 1] as usize] {
             let p = p as usize;
             if !must[p] {
@@ -177,6 +166,23 @@ pub fn success_min(mdp: &DetMdp, optimal: &[u8]) -> Vec<bool> {
         }
     }
     must
+}
+
+/// `true` where every policy using only optimal actions reaches the success terminal.
+pub fn success_min(mdp: &DetMdp, optimal: &[u8]) -> Vec<bool> {
+    let (offsets, preds) = reverse_edges(mdp, optimal);
+    // remaining[s]: optimal actions of s not yet known to force success.
+    let mut remaining: Vec<u32> = (0..mdp.n_states)
+        .map(|s| {
+            (0..mdp.n_actions)
+                .filter(|&a| {
+                    optimal[s] >> a & 1 == 1
+                        && mdp.next(s, a) != Next::Terminal(TerminalKind::Success)
+                })
+                .count() as u32
+        })
+        .collect();
+    close_forced(&offsets, &preds, &mut remaining)
 }
 
 /// How a [`Trajectory`] ends.

@@ -14,7 +14,7 @@
 //! intervals), plus O(M * k) value additions for k functions' changes.
 
 use std::cmp::Ordering;
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::ops::{Add, Sub};
 
 use num_rational::BigRational;
@@ -173,7 +173,6 @@ fn initial_range(
     let mut preds = vec![0u32; offsets[m] as usize];
     let mut remaining = vec![0u32; m];
     let mut reach = vec![false; m];
-    let mut must = vec![false; m];
     for &(src, t, success) in &edges {
         if t != u32::MAX {
             preds[fill[t as usize] as usize] = src;
@@ -185,33 +184,8 @@ fn initial_range(
             remaining[src as usize] += 1;
         }
     }
-    let mut queue: VecDeque<usize> = (0..m).filter(|&j| reach[j]).collect();
-    while let Some(t) = queue.pop_front() {
-        for &p in &preds[offsets[t] as usize..offsets[t + 1] as usize] {
-            if !reach[p as usize] {
-                reach[p as usize] = true;
-                queue.push_back(p as usize);
-            }
-        }
-    }
-    for j in 0..m {
-        if remaining[j] == 0 {
-            must[j] = true;
-            queue.push_back(j);
-        }
-    }
-    while let Some(t) = queue.pop_front() {
-        for &p in &preds[offsets[t] as usize..offsets[t + 1] as usize] {
-            let p = p as usize;
-            if !must[p] {
-                remaining[p] -= 1;
-                if remaining[p] == 0 {
-                    must[p] = true;
-                    queue.push_back(p);
-                }
-            }
-        }
-    }
+    super::outcomes::close_backward(&offsets, &preds, &mut reach);
+    let must = super::outcomes::close_forced(&offsets, &preds, &mut remaining);
     let mut r = SuccessRange::default();
     for (s, p) in initial {
         let j = local[*s as usize] as usize;
