@@ -53,8 +53,7 @@ fn windows_agree_with_the_scan() {
             .iter()
             .zip(&prep.mdp.components)
             .map(|(d, c)| {
-                let mut d = d.clone();
-                d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+                let d = common::with_pair(d, &pair);
                 let an = analyse_absorbing(&d, &gamma).unwrap();
                 success_step(&d, &an, &c.initial)
             })

@@ -5,13 +5,14 @@
 use std::path::{Path, PathBuf};
 
 use crate::binary::{rb, s, scratch};
+use crate::common;
 use num_rational::BigRational;
 use num_traits::ToPrimitive;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::experiments::diagnose;
 use rewardbias::experiments::run_files;
 use rewardbias::gail::minigrid::{self, RunSpec};
-use rewardbias::gail::GailConfig;
+
 use rewardbias::mdp::pairs::Pairs;
 use rewardbias::rational::Gamma;
 use rewardbias::rewards::table::PairRewards;
@@ -25,17 +26,7 @@ fn train(dir: &Path, env: EnvKind, reward: RewardFn) -> PathBuf {
         variant: Variant::Paper,
         reward: Some(reward),
         seed: 1,
-        config: GailConfig {
-            frames: 4 * 2 * 64,
-            num_envs: 2,
-            num_steps: 64,
-            num_minibatches: 4,
-            update_epochs: 2,
-            disc_steps: 2,
-            disc_batch_size: 32,
-            checkpoints: 2,
-            ..GailConfig::default()
-        },
+        config: common::tiny_config(4),
         demo_episodes: 10,
         eval_episodes: vec![2, 2],
     };

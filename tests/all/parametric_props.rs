@@ -149,8 +149,7 @@ fn real_tasks_agree_with_the_scan() {
                 .iter()
                 .zip(&prep.mdp.components)
                 .map(|(d, c)| {
-                    let mut d = d.clone();
-                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+                    let d = common::with_pair(d, &pair);
                     let an = analyse_gamma(&d, &BigRational::zero()).unwrap();
                     success_step(&d, &an, &c.initial)
                 })

@@ -6,12 +6,13 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use crate::binary::{rb, s, scratch};
+use crate::common;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rewardbias::envs::{EnvKind, Variant};
 use rewardbias::experiments::run_files::{self, checkpoints};
 use rewardbias::gail::minigrid::{self, Checkpoint, RunSpec};
-use rewardbias::gail::{Discriminator, GailConfig, LinearPolicy};
+use rewardbias::gail::{Discriminator, LinearPolicy};
 use rewardbias::rewards::RewardFn;
 
 fn bits(v: &[f64]) -> Vec<u64> {
@@ -64,17 +65,7 @@ fn tiny(env: EnvKind, reward: Option<RewardFn>) -> RunSpec {
         variant: Variant::Paper,
         reward,
         seed: 3,
-        config: GailConfig {
-            frames: 5 * 2 * 64,
-            num_envs: 2,
-            num_steps: 64,
-            num_minibatches: 4,
-            update_epochs: 2,
-            disc_steps: 2,
-            disc_batch_size: 32,
-            checkpoints: 2,
-            ..GailConfig::default()
-        },
+        config: common::tiny_config(5),
         demo_episodes: 10,
         eval_episodes: vec![2, 3],
     }

@@ -3,10 +3,12 @@
 
 use std::collections::VecDeque;
 
+use num_rational::BigRational;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
+use rewardbias::gail::GailConfig;
 use rewardbias::mdp::pairs::Pairs;
-use rewardbias::rewards::RewardFn;
+use rewardbias::rewards::{RewardFn, RewardPair};
 use rewardbias::solve::{DetMdp, Next, TerminalKind};
 
 /// The shared proptest configuration: 64 cases, regressions in `tests/all/<suite>.regressions`.
@@ -219,4 +221,27 @@ pub fn oracle_table(pairs: &Pairs, expert: &str, other: &str) -> String {
         }
     }
     t
+}
+
+/// `d` with the oracle's two rewards (index 0: non-expert, 1: expert).
+pub fn with_pair(d: &DetMdp, pair: &RewardPair<BigRational>) -> DetMdp {
+    let mut d = d.clone();
+    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+    d
+}
+
+/// A learner configuration small enough for a test: `updates` PPO updates of 2 envs x 64
+/// steps, a small discriminator batch, two checkpoints.
+pub fn tiny_config(updates: u64) -> GailConfig {
+    GailConfig {
+        frames: updates * 2 * 64,
+        num_envs: 2,
+        num_steps: 64,
+        num_minibatches: 4,
+        update_epochs: 2,
+        disc_steps: 2,
+        disc_batch_size: 32,
+        checkpoints: 2,
+        ..GailConfig::default()
+    }
 }
