@@ -1,24 +1,23 @@
-//! Exact finite-horizon backward induction on the five tasks' real MDPs, next to the `f64`
-//! version, at `gamma` (default 0.99) over each task's episode length.
+//! Exact finite-horizon backward induction on the five tasks' real MDPs, at `gamma` (default
+//! 0.99) over each task's episode length, per reward row.
 //!
-//! `cargo bench --bench finite_bench -- [gamma]`
+//! `cargo bench --bench finite_bench -- [gamma] [env-name-substring]`
 use std::time::Instant;
 
 use num_rational::BigRational;
 use num_traits::Zero;
-use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::rational::{to_f64, Gamma};
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::finite_exact::solve_finite;
+use rewardbias::solve::Guarantee;
 use rewardbias::verify::{finite, prepare, ExpertMode};
 
 fn main() {
     let gamma = std::env::args()
         .nth(1)
         .filter(|a| !a.starts_with('-'))
-        .and_then(|a| Gamma::parse(&a).ok())
-        .unwrap_or_else(|| Gamma::parse("0.99").expect("literal"));
+        .map_or_else(|| Gamma::parse("0.99"), |a| Gamma::parse(&a))
+        .expect("a gamma in (0, 1)");
     let one = BigRational::from_integer(1.into());
     let mut total = 0.0;
     let only = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
@@ -40,49 +39,17 @@ fn main() {
                 BigRational::zero()
             };
             let t = Instant::now();
-            let parts: Vec<_> = prep
-                .dets
-                .par_iter()
-                .zip(prep.mdp.components.par_iter())
-                .map(|(d, c)| {
-                    let mut d = d.clone();
-                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
-                    let sol = solve_finite(&d, &gamma, &absorbing, horizon).expect("valid");
-                    let (mut lo, mut hi) = (BigRational::zero(), BigRational::zero());
-                    for (s, p) in &c.initial {
-                        if sol.success_min[*s as usize] {
-                            lo += p;
-                        }
-                        if sol.success_max[*s as usize] {
-                            hi += p;
-                        }
-                    }
-                    (lo, hi, sol.keys)
-                })
-                .collect();
+            let ev = finite::evaluate(&prep, &pair, &absorbing, &gamma, horizon, Guarantee::Exact)
+                .expect("valid MDP");
             let dt = t.elapsed().as_secs_f64();
             total += dt;
-            let (mut lo, mut hi, mut keys) = (BigRational::zero(), BigRational::zero(), 0);
-            for (a, b, k) in parts {
-                lo += a;
-                hi += b;
-                keys += k;
-            }
-            let t = Instant::now();
-            let fl = finite::evaluate(&prep, &pair, &absorbing, &gamma, horizon);
-            let df = t.elapsed().as_secs_f64();
-            let differ = fl.success_min != lo || fl.success_max != hi;
             println!(
-                "{:30} {:15} T={horizon:3} exact {:7.1} ms (keys {keys:8}) success [{:.4}, {:.4}]   f64 {:6.1} ms [{:.4}, {:.4}]{}",
+                "{:30} {:15} T={horizon:3} exact {:7.1} ms success [{:.4}, {:.4}]",
                 env.gym_id(),
                 row.name(),
                 dt * 1e3,
-                to_f64(&lo),
-                to_f64(&hi),
-                df * 1e3,
-                to_f64(&fl.success_min),
-                to_f64(&fl.success_max),
-                if differ { "  DIFFERS" } else { "" }
+                to_f64(&ev.success_min),
+                to_f64(&ev.success_max),
             );
         }
     }

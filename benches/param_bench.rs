@@ -7,10 +7,11 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+use rewardbias::rational::Gamma;
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::parametric::{analyse_gamma_with, RootCache};
 use rewardbias::solve::step_fn::{success_step, StepFn};
-use rewardbias::verify::{prepare, ExpertMode};
+use rewardbias::verify::{dac_windows, prepare, ExpertMode};
 
 fn main() {
     let filter = std::env::args().nth(1).filter(|a| !a.starts_with('-'));
@@ -122,6 +123,37 @@ fn main() {
             );
         }
     }
+    // DAC's exact absorbing-reward windows at gamma = 0.99 (what verify's DAC rows add).
+    let gamma = Gamma::parse("0.99").expect("literal");
+    let mut t_dac = 0.0;
+    for env in EnvKind::ALL {
+        if filter
+            .as_ref()
+            .is_some_and(|f| !env.gym_id().contains(f.as_str()))
+        {
+            continue;
+        }
+        let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
+        for row in RewardFn::all().into_iter().filter(|r| r.absorbing()) {
+            if row_filter.as_ref().is_some_and(|f| row.name() != f) {
+                continue;
+            }
+            let Ok(pair) = row.oracle(&one) else { continue };
+            let t = Instant::now();
+            let scan = dac_windows(&prep, &pair, &gamma).expect("valid MDP");
+            let dt = t.elapsed().as_secs_f64();
+            t_dac += dt;
+            let w: Vec<String> = scan.success_windows.iter().map(|w| w.text(None)).collect();
+            println!(
+                "{:30} {:15} absorbing windows {:7.1} ms  [{}]",
+                env.gym_id(),
+                row.name(),
+                dt * 1e3,
+                w.join(" ")
+            );
+        }
+    }
+    println!("absorbing windows total {t_dac:.2} s");
     if let (Some(out), Ok(path)) = (dump, std::env::var("PARAM_DUMP")) {
         std::fs::write(&path, out).expect("writable PARAM_DUMP");
     }

@@ -35,10 +35,12 @@ pub(super) struct VerifyArgs {
     /// Which shortest-path actions count as expert: the lowest-index one, or all of them.
     #[arg(long, value_enum, default_value = "first")]
     expert: ExpertArg,
-    /// Also find every discount factor in (0,1) where the verdict changes (certified intervals
-    /// of width <= 1e-6).
-    #[arg(long)]
+    /// No-op, kept for compatibility: every threshold in (0, 1) is always computed exactly.
+    #[arg(long, hide = true)]
     thresholds: bool,
+    /// Print each threshold's integer polynomial and isolating interval in the table.
+    #[arg(long)]
+    show_polynomials: bool,
     /// Sweep several discount factors instead of --gamma: a comma list (0.5,0.9,99/100) or
     /// LO:HI:N for N evenly spaced values from LO to HI inclusive.
     #[arg(long, allow_hyphen_values = true)]
@@ -131,7 +133,7 @@ pub struct VerifyFlags {
     pub horizon: String,
     /// `--expert`.
     pub expert: String,
-    /// `--thresholds`.
+    /// `--thresholds` (a no-op, kept for compatibility).
     pub thresholds: bool,
     /// `--reward-scale`.
     pub reward_scale: String,
@@ -195,6 +197,7 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<verify::Options> {
         horizon: f.horizon.clone(),
         expert,
         thresholds: f.thresholds,
+        show_polynomials: false,
         gamma_grid: None,
         reward_scale: f.reward_scale.clone(),
         eps: f.eps.clone(),
@@ -226,13 +229,8 @@ fn verify_options(a: &VerifyArgs) -> Result<verify::Options> {
     o.variant = a.variant.into();
     o.horizon = verify::Horizon::parse(&a.horizon)?;
     o.expert = a.expert.into();
-    o.thresholds = a.thresholds;
-    if o.thresholds && o.horizon != verify::Horizon::Infinite {
-        return Err(Error::Usage(
-            "--thresholds needs --horizon infinite (finite horizons are solved in floating point)"
-                .into(),
-        ));
-    }
+    // `--thresholds` is a no-op: the thresholds are always computed (infinite horizon).
+    let _ = a.thresholds;
     o.scale = rational_arg(
         "--reward-scale",
         &a.reward_scale,
@@ -304,8 +302,11 @@ fn table_conflicts(a: &VerifyArgs, o: &verify::Options) -> std::result::Result<(
     if a.env.len() != 1 {
         return Err("a table's ids belong to one task: give exactly one --env".into());
     }
-    if o.horizon != verify::Horizon::Infinite || o.thresholds {
-        return Err("only the infinite horizon at fixed gammas is solved under a table: drop --horizon and --thresholds".into());
+    if o.horizon != verify::Horizon::Infinite {
+        return Err(
+            "only the infinite horizon at fixed gammas is solved under a table: drop --horizon"
+                .into(),
+        );
     }
     if o.eps.is_some() || o.discriminator != verify::Discriminator::Action {
         return Err("the table replaces the oracle: drop --eps and --discriminator".into());
@@ -330,6 +331,7 @@ pub(super) fn verify(a: VerifyArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     let format = match a.format {
+        VerifyFormat::Table if a.show_polynomials => Format::TablePolynomials,
         VerifyFormat::Table => Format::Table,
         VerifyFormat::Csv => Format::Csv,
         VerifyFormat::Json if a.gamma_grid.is_none() => Format::Json,

@@ -7,26 +7,36 @@
 //!
 //! | claim | decided by |
 //! |---|---|
-//! | 1. positive reward: survival bias iff γ ≥ (√5−1)/2 | every γ where the positive row's success changes; confirmed iff the only change is 1 → 0 inside an interval containing (√5−1)/2 |
-//! | 2. neutral: the loop never beats the expert | the neutral row succeeds from every initial state at every γ searched |
-//! | 3. neutral: no early non-expert termination beats the expert | no optimal policy of the neutral row ends in failure, at the γ values checked |
-//! | 4. negative: may prefer a faster non-goal termination | some discriminator of the negative family (oracle, D = 0.5, or imperfect) makes failure optimal |
-//! | 5. DAC: the absorbing reward does not tell terminals apart | some absorbing reward makes the optimal policy end in failure, while the success interval shows what it would take |
+//! | 1. positive reward: survival bias iff γ ≥ (√5−1)/2 | the complete, exact set of γ in (0, 1) where the positive row's success changes; confirmed iff it is one change, 1 → 0, exactly at the root of γ² + γ − 1 |
+//! | 2. neutral: the loop never beats the expert | the complete set of changes of the neutral row is empty and every start succeeds |
+//! | 3. neutral: no early non-expert termination beats the expert | a lemma for every γ (below) whose premises are checked on each MDP by code, plus the exact solve at the run's γ |
+//! | 4. negative: may prefer a faster non-goal termination | each discriminator of the negative family (oracle, D = 0.5, eps = 1/4) solved at the run's γ |
+//! | 5. DAC: the absorbing reward does not tell terminals apart | the exact windows of absorbing rewards with full success, and a failure witness outside them |
+//!
+//! **Claim 3's lemma.** With neutral rewards (R on expert actions, −R elsewhere) and terminals
+//! worth 0: if every state from which success is reachable has an expert action, every expert
+//! action leads to success or to such a state, no other state has one, and every start has one,
+//! then following expert actions earns R per step, so V*(s) ≥ 0 wherever an expert action
+//! exists and Q*(s, a_E) = R + γ V*(s') ≥ R. A non-expert action into failure has Q = −R, and
+//! one into the region where success is unreachable (only −R rewards) has Q ≤ −R; both lose for
+//! every γ in (0, 1). So from every start no optimal policy ever leaves the region where
+//! success is reachable, in particular never ends in failure.
 
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 use serde::{Deserialize, Serialize};
 
 use super::{
-    evaluate_infinite, prepare, row_rewards, verdict_thresholds, Evaluation, Options, Prepared,
-    Threshold, Witness,
+    evaluate_infinite, gamma_picture, prepare, row_rewards, Evaluation, GammaPicture, Options,
+    Prepared, Witness,
 };
 use crate::envs::{EnvKind, EnvSpec};
 use crate::error::{Error, Result};
 use crate::mdp::Transition;
 use crate::rational::{format, q, to_f64, Gamma};
-use crate::rewards::{RewardFn, RewardPair};
-use crate::solve::Guarantee;
+use crate::rewards::RewardFn;
+use crate::solve::step_fn::SuccessRange;
+use crate::solve::{DetMdp, Guarantee, Next, TerminalKind};
 
 /// A claim's verdict on one task.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -90,21 +100,6 @@ const PROOFS: [&str; 5] = [
     "proofs/claim5-dac-absorbing.md",
 ];
 
-/// The γ values at which the termination claims are checked: a spread over (0, 1) and the
-/// values practitioners use.
-fn check_gammas(run: &Gamma) -> Vec<Gamma> {
-    let fixed = (1..10)
-        .map(|k| q(k, 10))
-        .chain([q(95, 100), q(99, 100), q(999, 1000)]);
-    let mut v: Vec<Gamma> = fixed
-        .map(|g| Gamma::new(g).expect("constants in (0, 1)"))
-        .collect();
-    v.push(run.clone());
-    v.sort();
-    v.dedup();
-    v
-}
-
 fn has_failure(prep: &Prepared) -> bool {
     prep.mdp
         .components
@@ -116,21 +111,6 @@ fn eval(prep: &Prepared, row: RewardFn, opts: &Options, gamma: &Gamma) -> Result
     let (pair, g) = row_rewards(row, opts)?;
     let abs = super::absorbing_reward(row, &pair, opts);
     evaluate_infinite(prep, &pair, &abs, gamma, g, true)
-}
-
-fn describe(t: &[Threshold]) -> String {
-    if t.is_empty() {
-        return "no change of the verdict in (0, 1)".into();
-    }
-    t.iter()
-        .map(|t| {
-            format!(
-                "success {:.3}->{:.3} at gamma in [{:.7}, {:.7}]",
-                t.success_below, t.success_above, t.lo, t.hi
-            )
-        })
-        .collect::<Vec<_>>()
-        .join("; ")
 }
 
 /// A confirmed-or-refuted row of `claim` on `prep`'s task.
@@ -157,80 +137,6 @@ fn decided(
     }
 }
 
-fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
-    let t = verdict_thresholds(prep, RewardFn::Positive, opts)?;
-    let golden_in = |c: &Threshold| {
-        let lo = crate::rational::parse(&c.lo_exact).expect("our own output");
-        let hi = crate::rational::parse(&c.hi_exact).expect("our own output");
-        !crate::solve::thresholds::beats_golden(&lo) && crate::solve::thresholds::beats_golden(&hi)
-    };
-    let ok = t.len() == 1
-        && golden_in(&t[0])
-        && t[0].success_below == 1.0
-        && t[0].success_max_above == 0.0;
-    let mut witness = None;
-    if !ok {
-        // Show the behaviour at a gamma where it contradicts the claim: just above the first
-        // change if that lies below the golden ratio, else just below the golden ratio.
-        let g = match t.first() {
-            Some(c) if c.hi < crate::solve::golden_threshold() => {
-                // Halfway between the measured change and the paper's threshold, so the
-                // witness's advantage over the expert is visible, not a near-tie.
-                let hi = crate::rational::parse(&c.hi_exact).expect("our own output");
-                (hi + q(618, 1000)) / q(2, 1)
-            }
-            _ => q(6180, 10000),
-        };
-        let g = Gamma::new(g).map_err(|e| Error::Other(format!("claim 1: {e}")))?;
-        witness = eval(prep, RewardFn::Positive, opts, &g)?.witness;
-    }
-    let evidence = format!(
-        "{} (paper: {:.7})",
-        describe(&t),
-        crate::solve::golden_threshold()
-    );
-    Ok(decided(1, prep, ok, "exact", evidence, witness))
-}
-
-fn claim2(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
-    let t = verdict_thresholds(prep, RewardFn::Neutral, opts)?;
-    let at_run = eval(prep, RewardFn::Neutral, opts, &opts.gamma)?;
-    let ok = t.is_empty() && at_run.success_min.is_one();
-    let evidence = format!(
-        "{}; at gamma = {}: success {:.3}, loops {:.3}",
-        describe(&t),
-        format(&opts.gamma),
-        to_f64(&at_run.success_min),
-        to_f64(&at_run.mix.looping)
-    );
-    let witness = if ok { None } else { at_run.witness };
-    Ok(decided(2, prep, ok, "exact", evidence, witness))
-}
-
-/// The first γ of `gammas` at which the row's canonical optimal policy ends in failure.
-fn first_failure(
-    prep: &Prepared,
-    pair: &RewardPair<BigRational>,
-    absorbing: &BigRational,
-    gammas: &[Gamma],
-    g: Guarantee,
-) -> Result<Option<(Gamma, Evaluation)>> {
-    for gamma in gammas {
-        let e = evaluate_infinite(prep, pair, absorbing, gamma, g, false)?;
-        if !e.mix.failure.is_zero() {
-            // Recompute with the witness of a failing start.
-            let mut w = evaluate_infinite(prep, pair, absorbing, gamma, g, true)?;
-            if w.witness.as_ref().is_some_and(|x| x.end != "failure") {
-                // The first non-success start loops; keep the numbers, drop the misleading
-                // witness (the failure mix is the evidence).
-                w.witness = None;
-            }
-            return Ok(Some((gamma.clone(), w)));
-        }
-    }
-    Ok(None)
-}
-
 fn not_applicable(claim: u8, prep: &Prepared, why: &str) -> ClaimRow {
     ClaimRow {
         claim,
@@ -245,127 +151,338 @@ fn not_applicable(claim: u8, prep: &Prepared, why: &str) -> ClaimRow {
 
 const NO_FAILURE: &str = "the task has no failure terminal (success is its only way to end)";
 
+/// The row's complete picture in gamma, with oracle rewards (terminals worth 0).
+fn picture(prep: &Prepared, row: RewardFn, opts: &Options) -> Result<GammaPicture> {
+    let (pair, _) = row_rewards(row, opts)?;
+    gamma_picture(prep, &pair, &BigRational::zero())
+}
+
+/// The changes in words: `0.618033988750 (root of -1 + g + g^2): success 1 -> 0`.
+fn describe(p: &GammaPicture) -> String {
+    let range = |r: &super::param::Success| {
+        if r.min_exact == r.max_exact {
+            r.min_exact.clone()
+        } else {
+            format!("{}..{}", r.min_exact, r.max_exact)
+        }
+    };
+    let changes = if p.thresholds.is_empty() {
+        "no change of the success in (0, 1)".to_string()
+    } else {
+        let list: Vec<String> = p
+            .thresholds
+            .iter()
+            .map(|t| {
+                format!(
+                    "gamma* = {}{}: success {} -> {}",
+                    t.decimal,
+                    if t.is_paper_threshold {
+                        " (= (sqrt5-1)/2)"
+                    } else {
+                        ""
+                    },
+                    range(&t.success_below),
+                    range(&t.success_above)
+                )
+            })
+            .collect();
+        format!(
+            "{} change(s) in (0, 1), complete: {}",
+            p.thresholds.len(),
+            list.join("; ")
+        )
+    };
+    let b = &p.blackwell;
+    let bw = if b.success_min_exact == b.success_max_exact {
+        b.success_min_exact.clone()
+    } else {
+        format!("{}..{}", b.success_min_exact, b.success_max_exact)
+    };
+    format!("{changes}; Blackwell (every gamma above the last change): success {bw}")
+}
+
+/// A rational strictly inside piece `i` of the picture (between thresholds `i - 1` and `i`).
+fn inside_piece(p: &GammaPicture, i: usize) -> BigRational {
+    let lo = if i == 0 {
+        BigRational::zero()
+    } else {
+        crate::rational::parse(&p.thresholds[i - 1].interval[1]).expect("our own output")
+    };
+    let hi = if i == p.thresholds.len() {
+        BigRational::one()
+    } else {
+        crate::rational::parse(&p.thresholds[i].interval[0]).expect("our own output")
+    };
+    (lo + hi) / q(2, 1)
+}
+
+fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
+    let p = picture(prep, RewardFn::Positive, opts)?;
+    let all = |v: &SuccessRange, x: bool| {
+        if x {
+            v.min.is_one()
+        } else {
+            v.max.is_zero()
+        }
+    };
+    let ok = p.thresholds.len() == 1
+        && p.thresholds[0].is_paper_threshold
+        && all(&p.step.between[0], true)
+        && all(&p.step.between[1], false);
+    let mut witness = None;
+    let mut evidence = describe(&p);
+    if !ok {
+        // The first open interval of gamma where success differs from the claim's prediction
+        // (1 below the golden ratio, 0 above), at a rational inside it on the wrong side.
+        let golden = crate::solve::thresholds::beats_golden;
+        let bad = (0..p.step.between.len()).find_map(|i| {
+            let x = inside_piece(&p, i);
+            let v = &p.step.between[i];
+            (!all(v, !golden(&x))).then_some((x, v.clone()))
+        });
+        if let Some((x, v)) = bad {
+            let g = Gamma::new(x).map_err(|e| Error::Other(format!("claim 1: {e}")))?;
+            evidence = format!(
+                "{evidence}; at gamma = {:.6} the paper predicts success {} but every optimal policy succeeds from {:.3} of starts and the best from {:.3}",
+                to_f64(&g),
+                if golden(&g) { 0 } else { 1 },
+                to_f64(&v.min),
+                to_f64(&v.max)
+            );
+            witness = eval(prep, RewardFn::Positive, opts, &g)?.witness;
+        }
+    }
+    Ok(decided(1, prep, ok, "exact", evidence, witness))
+}
+
+fn claim2(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
+    let p = picture(prep, RewardFn::Neutral, opts)?;
+    let ok = p.thresholds.is_empty() && p.step.between[0].min.is_one();
+    let witness = if ok {
+        None
+    } else {
+        let x = inside_piece(
+            &p,
+            p.step
+                .between
+                .iter()
+                .position(|v| !v.min.is_one())
+                .unwrap_or(0),
+        );
+        let g = Gamma::new(x).map_err(|e| Error::Other(format!("claim 2: {e}")))?;
+        eval(prep, RewardFn::Neutral, opts, &g)?.witness
+    };
+    Ok(decided(2, prep, ok, "exact", describe(&p), witness))
+}
+
+/// Success-reachability per state: some path of actions reaches the success terminal.
+fn success_reachable(d: &DetMdp) -> Vec<bool> {
+    let n = d.n_states;
+    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut ok = vec![false; n];
+    let mut stack = Vec::new();
+    for s in 0..n {
+        for a in 0..d.n_actions {
+            match d.next(s, a) {
+                Next::State(j) => preds[j as usize].push(s as u32),
+                Next::Terminal(TerminalKind::Success) if !ok[s] => {
+                    ok[s] = true;
+                    stack.push(s);
+                }
+                Next::Terminal(_) => {}
+            }
+        }
+    }
+    while let Some(s) = stack.pop() {
+        for &p in &preds[s] {
+            if !ok[p as usize] {
+                ok[p as usize] = true;
+                stack.push(p as usize);
+            }
+        }
+    }
+    ok
+}
+
+/// The first premise of claim 3's lemma that fails on a component, in words.
+fn lemma3_violation(d: &DetMdp, initial: &[(u32, BigRational)]) -> Option<String> {
+    let reach = success_reachable(d);
+    for s in 0..d.n_states {
+        let has = d.expert[s] != 0;
+        if has != reach[s] {
+            return Some(format!(
+                "state {s}: success {} reachable but it {} an expert action",
+                if reach[s] { "is" } else { "is not" },
+                if has { "has" } else { "lacks" }
+            ));
+        }
+        for a in 0..d.n_actions {
+            if d.expert[s] >> a & 1 == 0 {
+                continue;
+            }
+            match d.next(s, a) {
+                Next::Terminal(TerminalKind::Success) => {}
+                Next::State(j) if d.expert[j as usize] != 0 => {}
+                _ => {
+                    return Some(format!(
+                        "state {s}: expert action {a} leads neither to success nor to a state with an expert action"
+                    ))
+                }
+            }
+        }
+    }
+    initial
+        .iter()
+        .find(|(s, _)| d.expert[*s as usize] == 0)
+        .map(|(s, _)| format!("initial state {s} has no expert action"))
+}
+
 fn claim3(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     if !has_failure(prep) {
         return Ok(not_applicable(3, prep, NO_FAILURE));
     }
-    let (pair, g) = row_rewards(RewardFn::Neutral, opts)?;
-    let gammas = check_gammas(&opts.gamma);
-    let found = first_failure(prep, &pair, &BigRational::zero(), &gammas, g)?;
-    let row = |verdict, evidence, witness| {
-        decided(
-            3,
-            prep,
-            verdict == Verdict::Confirmed,
-            "exact",
-            evidence,
-            witness,
-        )
+    let violation = prep
+        .dets
+        .iter()
+        .zip(&prep.mdp.components)
+        .enumerate()
+        .find_map(|(i, (d, c))| {
+            lemma3_violation(d, &c.initial).map(|v| format!("component {i}, {v}"))
+        });
+    let at_run = eval(prep, RewardFn::Neutral, opts, &opts.gamma)?;
+    let ok = violation.is_none() && at_run.mix.failure.is_zero();
+    let evidence = match &violation {
+        None => format!(
+            "proved for every gamma in (0, 1): the lemma's premises hold on all {} components (an expert action exactly where success is reachable, each leading to success or to a state with one, every start with one); at gamma = {} the exact solve agrees: {:.3} of starts end in failure",
+            prep.dets.len(),
+            format(&opts.gamma),
+            to_f64(&at_run.mix.failure)
+        ),
+        Some(v) => format!(
+            "the lemma does not apply ({v}); at gamma = {}: {:.3} of starts end in failure",
+            format(&opts.gamma),
+            to_f64(&at_run.mix.failure)
+        ),
     };
-    Ok(match found {
-        None => row(
-            Verdict::Confirmed,
-            format!(
-                "no optimal policy ends in failure at gamma in {{{}}}",
-                list(&gammas)
-            ),
-            None,
-        ),
-        Some((gamma, e)) => row(
-            Verdict::Refuted,
-            format!(
-                "at gamma = {}: {:.3} of starts end in failure",
-                format(&gamma),
-                to_f64(&e.mix.failure)
-            ),
-            e.witness,
-        ),
-    })
-}
-
-fn list(g: &[Gamma]) -> String {
-    g.iter().map(|g| format(g)).collect::<Vec<_>>().join(", ")
+    let witness = if ok { None } else { at_run.witness };
+    Ok(decided(3, prep, ok, "exact", evidence, witness))
 }
 
 fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
     if !has_failure(prep) {
         return Ok(not_applicable(4, prep, NO_FAILURE));
     }
-    let gammas = check_gammas(&opts.gamma);
-    let mut notes = Vec::new();
-    let mut witness = None;
-    let mut confirmed = false;
-    // The negative family: the oracle, D = 0.5 everywhere, and an imperfect discriminator.
-    let eps = q(1, 4);
+    // The negative family at the run's gamma (the paper's): the oracle, D = 0.5 everywhere, and
+    // an imperfect discriminator.
     let families: [(&str, RewardFn, Option<BigRational>); 3] = [
-        ("oracle log D (0 / -R)", RewardFn::Negative, None),
-        ("log 0.5 (D = 0.5)", RewardFn::ConstNegative, None),
-        ("log D with eps = 1/4", RewardFn::Negative, Some(eps)),
+        ("the oracle (0 / -R)", RewardFn::Negative, None),
+        ("D = 0.5", RewardFn::ConstNegative, None),
+        ("eps = 1/4", RewardFn::Negative, Some(q(1, 4))),
     ];
+    let (mut yes, mut no, mut notes) = (Vec::new(), Vec::new(), Vec::new());
+    let mut witness = None;
     let mut guarantee = "exact";
-    let mut confirmed_exactly = false;
     for (name, row, e) in families {
         let mut o = opts.clone();
         o.eps = e;
         let (pair, g) = row_rewards(row, &o)?;
-        if g != Guarantee::Exact {
-            guarantee = "float";
-        }
-        match first_failure(prep, &pair, &BigRational::zero(), &gammas, g)? {
-            None => notes.push(format!("{name}: never ends in failure")),
-            Some((gamma, ev)) => {
-                confirmed = true;
-                confirmed_exactly |= g == Guarantee::Exact;
-                notes.push(format!(
-                    "{name}: {:.3} of starts end in failure at gamma = {}",
-                    to_f64(&ev.mix.failure),
-                    format(&gamma)
-                ));
-                if witness.is_none() {
-                    witness = ev.witness;
+        let ev = evaluate_infinite(prep, &pair, &BigRational::zero(), &opts.gamma, g, true)?;
+        let fails = !ev.mix.failure.is_zero();
+        let exactness = if g == Guarantee::Exact {
+            "exact"
+        } else {
+            "exact for its f64 rewards"
+        };
+        notes.push(format!(
+            "{name}: {:.3} of starts end in failure ({exactness})",
+            to_f64(&ev.mix.failure)
+        ));
+        if fails {
+            yes.push(name);
+            if witness.is_none() {
+                witness = ev.witness.filter(|w| w.end == "failure");
+                if g != Guarantee::Exact {
+                    guarantee = "float";
                 }
             }
+        } else {
+            no.push(name);
         }
     }
-    let guarantee = if confirmed_exactly {
-        "exact"
-    } else {
-        guarantee
+    let label = match (yes.is_empty(), no.is_empty()) {
+        (false, false) => format!(
+            "confirmed for {}, false under {}",
+            yes.join(" / for "),
+            no.join(", ")
+        ),
+        (false, true) => "confirmed for every discriminator checked".to_string(),
+        _ => "false for every discriminator checked".to_string(),
     };
+    let evidence = format!(
+        "{label}; at gamma = {}: {}",
+        format(&opts.gamma),
+        notes.join("; ")
+    );
     Ok(decided(
         4,
         prep,
-        confirmed,
+        !yes.is_empty(),
         guarantee,
-        notes.join("; "),
+        evidence,
         witness,
     ))
 }
 
 fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
-    let (scan, witness) = super::dac_scan(prep, opts)?;
-    let ivs = if scan.success_intervals.is_empty() {
+    let (pair, g) = row_rewards(RewardFn::Dac, opts)?;
+    let scan = super::dac_windows(prep, &pair, &opts.gamma)?;
+    let ivs = if scan.success_windows.is_empty() {
         "none".to_string()
     } else {
-        scan.success_intervals
+        scan.success_windows
             .iter()
-            .map(|i| format!("[{:.6}, {:.6}]", i.from, i.to))
+            .map(|w| w.text(None))
             .collect::<Vec<_>>()
             .join(" ")
     };
+    // A failure witness just outside a window (a quarter of R past its end, clear of the tie),
+    // or at +-2R when nothing succeeds everywhere.
+    let quarter = &opts.scale * q(1, 4);
+    let mut candidates = Vec::new();
+    for w in &scan.windows {
+        if let Some(h) = &w.hi {
+            candidates.push(h + &quarter);
+        }
+        if let Some(l) = &w.lo {
+            candidates.push(l - &quarter);
+        }
+    }
+    candidates.push(&opts.scale * q(2, 1));
+    candidates.push(&opts.scale * q(-2, 1));
+    let mut failure = None;
+    for r in candidates {
+        let ev = evaluate_infinite(prep, &pair, &r, &opts.gamma, g, true)?;
+        if !ev.mix.failure.is_zero() {
+            failure = Some((r, ev));
+            break;
+        }
+    }
     let evidence = format!(
-        "at gamma = {}, absorbing reward per step scanned over {}: every start succeeds for r_abs in {}; first failure at r_abs = {}",
+        "the model gives every terminal, success or failure, the same absorbing value r_abs/(1-gamma), so the claim holds by construction here; at gamma = {}, over every real r_abs, every start succeeds exactly for r_abs in {ivs}{}",
         format(&opts.gamma),
-        scan.scanned,
-        ivs,
-        scan.first_failure.map_or("none".to_string(), |f| format!("{f:.6}"))
+        failure.as_ref().map_or(String::new(), |(r, ev)| format!(
+            "; at r_abs = {}: {:.3} of starts end in failure",
+            format(r),
+            to_f64(&ev.mix.failure)
+        ))
     );
     if !has_failure(prep) {
         let mut r = not_applicable(5, prep, NO_FAILURE);
         r.evidence = format!("{NO_FAILURE}; {evidence}");
         return Ok(r);
     }
-    let confirmed = scan.first_failure.is_some();
+    let confirmed = failure.is_some();
+    let witness = failure.and_then(|(_, ev)| ev.witness.filter(|w| w.end == "failure"));
     Ok(decided(5, prep, confirmed, "exact", evidence, witness))
 }
 

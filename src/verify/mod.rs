@@ -4,13 +4,14 @@
 //! state-action pair the oracle (or imperfect) discriminator's reward ([`crate::rewards`]),
 //! solve it with certified exact values ([`crate::solve`]), and report the
 //! initial-probability-weighted success of the optimal policies, the outcome mix of the
-//! canonical one, a witness trajectory where it goes wrong, and optionally the discount
-//! factors where the verdict changes.
+//! canonical one, a witness trajectory where it goes wrong, and, for the infinite horizon,
+//! every discount factor in (0, 1) where the success changes with the Blackwell verdict as
+//! gamma -> 1 ([`param`]), and DAC's exact absorbing-reward window.
 //!
-//! Guarantees: in the infinite-horizon analysis every number is exact (BigRational values
-//! checked by the certificate) for rational rewards; with `--eps` the log-based rewards are the
-//! f64 values of their formulas (exact rationals of those doubles), reported as `float`. The
-//! finite (`episode`/`N`) horizon is solved by f64 backward induction and reported as `float`.
+//! Guarantees: every number is exact (BigRational values checked by the certificate, or by
+//! construction in the parametric and finite-horizon solvers) for the rewards used. With
+//! `--eps` the log-based rewards are the f64 values of their formulas: everything is then
+//! exact *for those doubles*, and the row is tagged `float` with `rewards: "f64"`.
 
 pub mod claims;
 mod evaluate;
@@ -18,8 +19,8 @@ pub mod export;
 pub mod finite;
 mod options;
 pub mod output;
+pub mod param;
 mod prepare;
-mod scans;
 mod table;
 
 use rayon::prelude::*;
@@ -31,8 +32,10 @@ use num_rational::BigRational;
 
 pub use evaluate::{evaluate_infinite, state_json, Evaluation, Mix, Witness};
 pub use options::{Discriminator, ExpertMode, Horizon, Options, TableSource};
+pub use param::{
+    dac_windows, gamma_picture, Blackwell, DacScan, DacWindow, GammaPicture, Threshold,
+};
 pub use prepare::{absorbing_reward, oracle_det, prepare, prepare_with, row_rewards, Prepared};
-pub use scans::{absorbing_scan, dac_scan, verdict_thresholds, DacInterval, DacScan, Threshold};
 
 /// One output row: a task and a reward function.
 #[derive(Clone, Debug)]
@@ -49,9 +52,9 @@ pub struct Row {
     pub eval: Evaluation,
     /// DAC's absorbing reward per step used for this row (DAC only).
     pub absorbing: Option<BigRational>,
-    /// Verdict changes in gamma (with `--thresholds`).
-    pub thresholds: Vec<Threshold>,
-    /// DAC only: success as a function of the absorbing reward.
+    /// Every change of the success in gamma and the Blackwell verdict (infinite horizon).
+    pub picture: Option<GammaPicture>,
+    /// DAC only (infinite horizon): success as a function of the absorbing reward, exactly.
     pub dac: Option<DacScan>,
     /// The guarantee's name where it is not the solver's (a user's table: `exact` or
     /// `exact-for-doubles`).
@@ -120,18 +123,29 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                     evaluate_infinite(prep, &pair, &absorbing, &opts.gamma, g, true)?
                 }
                 Horizon::Episode => {
-                    finite::evaluate(prep, &pair, &absorbing, &opts.gamma, max_steps)
+                    finite::evaluate(prep, &pair, &absorbing, &opts.gamma, max_steps, g)?
                 }
-                Horizon::Steps(n) => finite::evaluate(prep, &pair, &absorbing, &opts.gamma, n),
+                Horizon::Steps(n) => finite::evaluate(prep, &pair, &absorbing, &opts.gamma, n, g)?,
             };
-            let thresholds = if opts.thresholds && opts.horizon == Horizon::Infinite {
-                verdict_thresholds(prep, reward, opts)?
+            let (picture, dac) = if opts.horizon == Horizon::Infinite {
+                let pic = gamma_picture(prep, &pair, &absorbing)?;
+                // Two independent exact answers at the run's gamma must agree.
+                let at = pic.step.value_at(&opts.gamma);
+                if at.min != eval.success_min || at.max != eval.success_max {
+                    return Err(crate::error::Error::Other(format!(
+                        "{} / {}: the parametric analysis and the certified solver disagree at gamma = {} (a bug)",
+                        env.gym_id(),
+                        reward.name(),
+                        crate::rational::format(&opts.gamma)
+                    )));
+                }
+                let dac = reward
+                    .absorbing()
+                    .then(|| dac_windows(prep, &pair, &opts.gamma))
+                    .transpose()?;
+                (Some(pic), dac)
             } else {
-                Vec::new()
-            };
-            let dac = match (reward, opts.horizon) {
-                (r, Horizon::Infinite) if r.absorbing() => Some(absorbing_scan(prep, r, opts)?.0),
-                _ => None,
+                (None, None)
             };
             Ok(Row {
                 env,
@@ -140,7 +154,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 states: prep.mdp.n_states(),
                 eval,
                 absorbing: reward.absorbing().then_some(absorbing),
-                thresholds,
+                picture,
                 dac,
                 guarantee_tag: None,
             })

@@ -115,8 +115,6 @@ pub struct Options {
     /// DAC's absorbing-state reward per step (default: the expert reward, as an oracle that
     /// recognises the expert's padded absorbing states would pay).
     pub dac_absorbing: Option<BigRational>,
-    /// Also search the discount factors where the verdict changes.
-    pub thresholds: bool,
     /// The oracle's support.
     pub discriminator: Discriminator,
     /// Solve under a user's table instead of an oracle.
@@ -137,7 +135,6 @@ impl Options {
             scale: BigRational::one(),
             eps: None,
             dac_absorbing: None,
-            thresholds: false,
             discriminator: Discriminator::Action,
             table: None,
         }

@@ -3,7 +3,7 @@
 use num_traits::{One, Zero};
 use serde::{Deserialize, Serialize};
 
-use super::{Report, Row, Threshold, Witness};
+use super::{Blackwell, Report, Row, Threshold, Witness};
 use crate::rational::{format, to_f64};
 use crate::rewards::RewardFn;
 use crate::solve::Guarantee;
@@ -29,8 +29,15 @@ struct RowJson<'a> {
     success_exact: Option<String>,
     outcomes: OutcomesJson,
     guarantee: &'static str,
+    /// `exact` for rational rewards, `f64` for rewards that are doubles (`--eps` log rows):
+    /// every number is then exact for those doubles.
+    rewards: &'static str,
     witness: Option<&'a Witness>,
+    /// Every gamma in (0, 1) where the success range changes (infinite horizon; empty for
+    /// finite ones).
     thresholds: &'a [Threshold],
+    /// The success range for every gamma above the last threshold (infinite horizon).
+    blackwell: Option<&'a Blackwell>,
     /// The reward's formula, for people.
     label: &'static str,
     /// The optimal value of the start (probability-weighted), as f64.
@@ -41,10 +48,12 @@ struct RowJson<'a> {
     states: usize,
     /// DAC only: the absorbing state's reward per step used.
     dac_absorbing_reward: Option<String>,
-    /// DAC only: absorbing rewards for which every start succeeds.
+    /// DAC only: the exact windows of absorbing rewards for which every start succeeds.
     dac: Option<&'a super::DacScan>,
     /// The paper's closed-form threshold where one applies (the positive reward).
     paper_threshold: Option<f64>,
+    /// The same, as the root in (0, 1) of this polynomial (lowest degree first).
+    paper_threshold_polynomial: Option<[&'static str; 3]>,
 }
 
 #[derive(Serialize)]
@@ -86,6 +95,18 @@ fn paper_threshold(r: &Row) -> Option<f64> {
     (r.reward == RewardFn::Positive).then(crate::solve::golden_threshold)
 }
 
+fn rewards_kind(r: &Row) -> &'static str {
+    match (r.guarantee_tag, r.eval.guarantee) {
+        (Some("exact-for-doubles"), _) => "f64",
+        (_, Guarantee::Exact) => "exact",
+        _ => "f64",
+    }
+}
+
+fn thresholds(r: &Row) -> &[Threshold] {
+    r.picture.as_ref().map_or(&[], |p| &p.thresholds[..])
+}
+
 fn row_json(r: &Row) -> RowJson<'_> {
     let m = &r.eval.mix;
     RowJson {
@@ -102,8 +123,10 @@ fn row_json(r: &Row) -> RowJson<'_> {
             timeout: to_f64(&m.timeout),
         },
         guarantee: row_guarantee(r),
+        rewards: rewards_kind(r),
         witness: r.eval.witness.as_ref(),
-        thresholds: &r.thresholds,
+        thresholds: thresholds(r),
+        blackwell: r.picture.as_ref().map(|p| &p.blackwell),
         label: r.reward.label(),
         initial_value: to_f64(&r.eval.value),
         initial_value_exact: (r.eval.guarantee == Guarantee::Exact).then(|| format(&r.eval.value)),
@@ -111,6 +134,7 @@ fn row_json(r: &Row) -> RowJson<'_> {
         dac_absorbing_reward: r.absorbing.as_ref().map(format),
         dac: r.dac.as_ref(),
         paper_threshold: paper_threshold(r),
+        paper_threshold_polynomial: (r.reward == RewardFn::Positive).then_some(["-1", "1", "1"]),
     }
 }
 
@@ -179,9 +203,17 @@ pub struct CsvRow {
     pub witness_return: Option<f64>,
     /// The expert's.
     pub expert_return: Option<f64>,
-    /// `lo_exact..hi_exact:below->above` per change, `;`-separated.
+    /// `decimal:min_below->min_above` per change of the success in gamma, `;`-separated
+    /// (exact and complete; the JSON has each one's polynomial and interval).
     pub thresholds: String,
-    /// DAC only: `from..to` runs of absorbing rewards with full success, `;`-separated.
+    /// The worst optimal policy's success for every gamma above the last threshold.
+    #[serde(default)]
+    pub blackwell_min: Option<f64>,
+    /// The best optimal policy's.
+    #[serde(default)]
+    pub blackwell_max: Option<f64>,
+    /// DAC only: the exact windows of absorbing rewards with full success, `;`-separated
+    /// (`[a, b]`, `(a, b)`, `(-inf, b]`, ...).
     pub dac_success_intervals: String,
 }
 
@@ -220,21 +252,22 @@ pub fn csv_of(reps: &[Report]) -> String {
                 witness_cycle_start: wit.and_then(|w| w.cycle_start),
                 witness_return: wit.map(|w| w.witness_return),
                 expert_return: wit.map(|w| w.expert_return),
-                thresholds: r
-                    .thresholds
+                thresholds: thresholds(r)
                     .iter()
                     .map(|t| {
                         format!(
-                            "{}..{}:{}->{}",
-                            t.lo_exact, t.hi_exact, t.success_below, t.success_above
+                            "{}:{}->{}",
+                            t.decimal, t.success_below.min_exact, t.success_above.min_exact
                         )
                     })
                     .collect::<Vec<_>>()
                     .join(";"),
+                blackwell_min: j.blackwell.map(|b| b.success_min),
+                blackwell_max: j.blackwell.map(|b| b.success_max),
                 dac_success_intervals: r.dac.as_ref().map_or(String::new(), |d| {
-                    d.success_intervals
+                    d.success_windows
                         .iter()
-                        .map(|i| format!("{}..{}", i.from_exact, i.to_exact))
+                        .map(|w| w.text(None))
                         .collect::<Vec<_>>()
                         .join(";")
                 }),
@@ -250,6 +283,8 @@ pub fn csv_of(reps: &[Report]) -> String {
 pub enum Format {
     /// [`table`] per report, separated by blank lines.
     Table,
+    /// The same with every threshold's polynomial and isolating interval.
+    TablePolynomials,
     /// [`csv_of`].
     Csv,
     /// The one report's [`json`] object.
@@ -261,7 +296,16 @@ pub enum Format {
 /// The reports of one `verify` invocation, as the command prints them.
 pub fn render(reps: &[Report], format: Format) -> String {
     match format {
-        Format::Table => reps.iter().map(table).collect::<Vec<_>>().join("\n"),
+        Format::Table => reps
+            .iter()
+            .map(|r| table(r, false))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        Format::TablePolynomials => reps
+            .iter()
+            .map(|r| table(r, true))
+            .collect::<Vec<_>>()
+            .join("\n"),
         Format::Csv => csv_of(reps),
         Format::Json => reps.iter().map(json).collect::<Vec<_>>().join("\n") + "\n",
         Format::JsonList => {
@@ -308,8 +352,21 @@ fn short_env(r: &Row) -> &'static str {
         .trim_end_matches("-v0")
 }
 
-/// The report as aligned columns for a person.
-pub fn table(rep: &Report) -> String {
+fn pct(q: &str) -> String {
+    crate::rational::parse(q).map_or_else(|| q.to_string(), |v| format!("{:.3}", to_f64(&v)))
+}
+
+fn range_text(min: &str, max: &str) -> String {
+    if min == max {
+        pct(min)
+    } else {
+        format!("{}-{}", pct(min), pct(max))
+    }
+}
+
+/// The report as aligned columns for a person; `polynomials` adds each threshold's
+/// polynomial and isolating interval below the table.
+pub fn table(rep: &Report, polynomials: bool) -> String {
     let o = &rep.opts;
     let mut s = format!(
         "rewardbias verify: gamma = {} ({}), variant {}, horizon {}, expert {}, {}\n",
@@ -323,8 +380,16 @@ pub fn table(rep: &Report) -> String {
             Some(e) => format!("imperfect discriminator (eps = {})", format(e)),
         }
     );
-    let head = ["env", "reward", "success", "verdict", "gamma*", "guarantee"];
-    let mut lines: Vec<[String; 6]> = vec![head.map(String::from)];
+    let head = [
+        "env",
+        "reward",
+        "success",
+        "verdict",
+        "gamma* (success below->above)",
+        "gamma->1",
+        "guarantee",
+    ];
+    let mut lines: Vec<[String; 7]> = vec![head.map(String::from)];
     for r in &rep.rows {
         let (a, b) = (to_f64(&r.eval.success_min), to_f64(&r.eval.success_max));
         let success = if r.eval.success_min == r.eval.success_max {
@@ -332,25 +397,38 @@ pub fn table(rep: &Report) -> String {
         } else {
             format!("{a:.3}-{b:.3}")
         };
-        let mut gstar: Vec<String> = r
-            .thresholds
+        let mut gstar: Vec<String> = thresholds(r)
             .iter()
-            .map(|t| format!("{:.6}", (t.lo + t.hi) / 2.0))
+            .map(|t| {
+                format!(
+                    "{} ({}->{})",
+                    t.decimal,
+                    range_text(&t.success_below.min_exact, &t.success_below.max_exact),
+                    range_text(&t.success_above.min_exact, &t.success_above.max_exact)
+                )
+            })
             .collect();
-        if let Some(p) = paper_threshold(r) {
-            gstar.push(format!("(paper {p:.6})"));
+        if r.picture.is_some() && gstar.is_empty() {
+            gstar.push("none".into());
         }
+        if let Some(p) = paper_threshold(r) {
+            gstar.push(format!("[paper (sqrt5-1)/2 = {p:.12}]"));
+        }
+        let blackwell = r.picture.as_ref().map_or(String::new(), |p| {
+            let b = &p.blackwell;
+            let v = range_text(&b.success_min_exact, &b.success_max_exact);
+            match &b.above {
+                Some(g) => format!("{v} for gamma > {g}"),
+                None => format!("{v} for every gamma"),
+            }
+        });
         let mut reward = r.reward.label().to_string();
         if let Some(a) = &r.absorbing {
             reward = format!("{reward} [r_abs={}]", format(a));
         }
         let mut verdict_text = verdict(r);
         if let Some(d) = &r.dac {
-            let ivs: Vec<String> = d
-                .success_intervals
-                .iter()
-                .map(|i| format!("[{:.3}, {:.3}]", i.from, i.to))
-                .collect();
+            let ivs: Vec<String> = d.success_windows.iter().map(|w| w.text(Some(6))).collect();
             let ivs = if ivs.is_empty() {
                 "none".to_string()
             } else {
@@ -364,10 +442,15 @@ pub fn table(rep: &Report) -> String {
             success,
             verdict_text,
             gstar.join(" "),
-            row_guarantee(r).to_string(),
+            blackwell,
+            match (r.guarantee_tag, rewards_kind(r)) {
+                (Some(tag), _) => tag.to_string(),
+                (None, "f64") => "exact for f64 rewards".to_string(),
+                (None, _) => guarantee_name(r.eval.guarantee).to_string(),
+            },
         ]);
     }
-    let widths: Vec<usize> = (0..6)
+    let widths: Vec<usize> = (0..7)
         .map(|i| {
             lines
                 .iter()
@@ -384,6 +467,22 @@ pub fn table(rep: &Report) -> String {
             .collect();
         s.push_str(cells.join("  ").trim_end());
         s.push('\n');
+    }
+    if polynomials {
+        s.push_str("\nthresholds (integer polynomial, lowest degree first; its only root in the interval):\n");
+        for r in &rep.rows {
+            for t in thresholds(r) {
+                s.push_str(&format!(
+                    "  {} / {}: {}  [{}]  in [{}, {}]\n",
+                    short_env(r),
+                    r.reward.label(),
+                    t.decimal,
+                    t.polynomial.join(", "),
+                    t.interval[0],
+                    t.interval[1]
+                ));
+            }
+        }
     }
     let wit: Vec<&Row> = rep
         .rows

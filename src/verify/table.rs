@@ -55,7 +55,7 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
                     value: ev.value,
                 },
                 absorbing,
-                thresholds: Vec::new(),
+                picture: None,
                 dac: None,
                 guarantee_tag: Some(rewards.guarantee.name()),
             })

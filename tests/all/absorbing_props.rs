@@ -7,12 +7,12 @@ use num_rational::BigRational;
 use num_traits::One;
 use proptest::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
-use rewardbias::rational::{parse as parse_rational, Gamma};
+use rewardbias::rational::Gamma;
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::absorbing_window::{analyse_absorbing, full_success_windows};
-use rewardbias::solve::step_fn::{success_step, StepFn};
+use rewardbias::solve::absorbing_window::analyse_absorbing;
+use rewardbias::solve::Guarantee;
 use rewardbias::solve::{solve, Method, TerminalValues};
-use rewardbias::verify::{dac_scan, prepare, ExpertMode, Options};
+use rewardbias::verify::{dac_windows, evaluate_infinite, prepare, ExpertMode};
 
 proptest! {
     #![proptest_config(prop_config())]
@@ -40,63 +40,40 @@ proptest! {
     }
 }
 
-/// The exact windows contain the scan's certified success runs, and each finite end lies
-/// within the scan's 1e-6 bracket outside them (or beyond the scanned range).
+/// Verify's exact windows on real tasks, checked against the certified fixed-reward solver:
+/// every start succeeds inside each window (at its middle and its closed ends), and not just
+/// outside each finite end.
 #[test]
-fn windows_agree_with_the_scan() {
+fn windows_agree_with_the_certified_solver() {
     let gamma = Gamma::parse("0.99").unwrap();
+    let tiny = q(1, 1 << 30);
     for env in [EnvKind::Empty, EnvKind::DistShift1, EnvKind::RedBlueDoors] {
         let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
         let pair = RewardFn::Dac.oracle(&BigRational::one()).unwrap();
-        let steps: Vec<_> = prep
-            .dets
-            .iter()
-            .zip(&prep.mdp.components)
-            .map(|(d, c)| {
-                let mut d = d.clone();
-                d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
-                let an = analyse_absorbing(&d, &gamma).unwrap();
-                success_step(&d, &an, &c.initial)
-            })
-            .collect();
-        let windows = full_success_windows(&StepFn::sum(&steps), &BigRational::one());
-        let mut opts = Options::new(gamma.clone());
-        opts.envs = vec![env];
-        let (scan, _) = dac_scan(&prep, &opts).unwrap();
-        let tol = q(1, 1_000_000);
-        let (range_lo, range_hi) = (q(-2, 1), q(2, 1));
-        for run in &scan.success_intervals {
-            let from = parse_rational(&run.from_exact).unwrap();
-            let to = parse_rational(&run.to_exact).unwrap();
-            let w = windows
-                .iter()
-                .find(|w| w.contains(&from))
-                .unwrap_or_else(|| panic!("{env:?}: no window holds {from}: {windows:?}"));
-            assert!(w.contains(&to), "{env:?}: {w:?} vs [{from}, {to}]");
-            match &w.lo {
-                Some(lo) => assert!(from == range_lo || (&from - lo) <= tol, "{env:?}: {w:?}"),
-                None => assert_eq!(from, range_lo),
+        let scan = dac_windows(&prep, &pair, &gamma).unwrap();
+        let full = |r: &BigRational| {
+            evaluate_infinite(&prep, &pair, r, &gamma, Guarantee::Exact, false)
+                .unwrap()
+                .success_min
+                .is_one()
+        };
+        assert!(!scan.windows.is_empty(), "{env:?}: DAC succeeds somewhere");
+        for w in &scan.windows {
+            let mid = match (&w.lo, &w.hi) {
+                (Some(a), Some(b)) => (a + b) / q(2, 1),
+                (Some(a), None) => a + q(1, 1),
+                (None, Some(b)) => b - q(1, 1),
+                (None, None) => q(0, 1),
+            };
+            assert!(full(&mid), "{env:?}: {w:?} at {mid}");
+            if let Some(a) = &w.lo {
+                assert_eq!(full(a), w.lo_closed, "{env:?}: {w:?} at its lower end");
+                assert!(!full(&(a - &tiny)), "{env:?}: {w:?} below its lower end");
             }
-            match &w.hi {
-                Some(hi) => assert!(to == range_hi || (hi - &to) <= tol, "{env:?}: {w:?}"),
-                None => assert_eq!(to, range_hi),
+            if let Some(b) = &w.hi {
+                assert_eq!(full(b), w.hi_closed, "{env:?}: {w:?} at its upper end");
+                assert!(!full(&(b + &tiny)), "{env:?}: {w:?} above its upper end");
             }
         }
-        // Conversely, every window meeting the scanned range holds one of the scan's runs.
-        for w in &windows {
-            if w.contains(&q(0, 1))
-                || w.lo
-                    .as_ref()
-                    .is_some_and(|l| l > &range_lo && l < &range_hi)
-            {
-                assert!(
-                    scan.success_intervals
-                        .iter()
-                        .any(|r| w.contains(&parse_rational(&r.from_exact).unwrap())),
-                    "{env:?}: {w:?}"
-                );
-            }
-        }
-        eprintln!("{env:?}: {windows:?}");
     }
 }

@@ -8,6 +8,7 @@ use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 use proptest::prelude::*;
+use rewardbias::rational::Gamma;
 use rewardbias::rewards::RewardFn;
 use rewardbias::solve::parametric::{analyse_gamma, ParamAnalysis};
 use rewardbias::solve::poly::Poly;
@@ -20,7 +21,7 @@ fn optimal_at(m: &DetMdp, g: &BigRational, absorbing: &BigRational) -> Vec<u8> {
     } else {
         TerminalValues::absorbing(g, absorbing)
     };
-    let g = rewardbias::rational::Gamma::new(g.clone()).unwrap();
+    let g = Gamma::new(g.clone()).unwrap();
     solve(m, &g, &t, Method::ExactPolicyCertificate)
         .unwrap()
         .optimal
@@ -133,44 +134,41 @@ fn golden_ratio_on_the_paper_loop_family() {
     }
 }
 
-/// On real tasks, the exact thresholds are the grid-and-bisection scan's: as many, each inside
-/// the scan's certified interval, with the same success on both sides.
+/// On real tasks, the exact success step function is what the certified fixed-gamma solver
+/// finds on a grid of gammas and at both ends of every threshold's isolating interval (the
+/// grid-and-bisection scan that used to answer, reduced to this cross-check).
 #[test]
-fn real_tasks_agree_with_the_scan() {
+fn real_tasks_agree_with_the_fixed_gamma_solver() {
     use rewardbias::envs::{EnvKind, EnvSpec, Variant};
-    use rewardbias::rational::{parse as parse_rational, to_f64, Gamma};
-    use rewardbias::verify::{prepare, verdict_thresholds as find_thresholds, ExpertMode, Options};
+    use rewardbias::solve::Guarantee;
+    use rewardbias::verify::{evaluate_infinite, gamma_picture, prepare, ExpertMode};
     for env in [EnvKind::GoToDoor, EnvKind::RedBlueDoors] {
         let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
         for row in [RewardFn::Positive, RewardFn::Neutral] {
             let pair = row.oracle(&BigRational::one()).unwrap();
-            let steps: Vec<_> = prep
-                .dets
-                .iter()
-                .zip(&prep.mdp.components)
-                .map(|(d, c)| {
-                    let mut d = d.clone();
-                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
-                    let an = analyse_gamma(&d, &BigRational::zero()).unwrap();
-                    success_step(&d, &an, &c.initial)
-                })
-                .collect();
-            let exact = StepFn::sum(&steps);
-            let mut opts = Options::new(Gamma::parse("0.99").unwrap());
-            opts.envs = vec![env];
-            let scan = find_thresholds(&prep, row, &opts).unwrap();
-            assert_eq!(exact.points.len(), scan.len(), "{env:?} {row:?}");
-            for (i, (p, s)) in exact.points.iter().zip(&scan).enumerate() {
-                let lo = parse_rational(&s.lo_exact).unwrap();
-                let hi = parse_rational(&s.hi_exact).unwrap();
+            let pic = gamma_picture(&prep, &pair, &BigRational::zero()).unwrap();
+            let mut pts: Vec<BigRational> = (1..50).map(|k| q(k, 50)).collect();
+            for p in &pic.step.points {
+                assert!(p.lo() < p.hi());
+                pts.push(p.lo().clone());
+                pts.push(p.hi().clone());
+            }
+            for x in pts {
+                let want = evaluate_infinite(
+                    &prep,
+                    &pair,
+                    &BigRational::zero(),
+                    &Gamma::new(x.clone()).unwrap(),
+                    Guarantee::Exact,
+                    false,
+                )
+                .unwrap();
+                let got = pic.step.value_at(&x);
                 assert_eq!(
-                    p.cmp_rational(&lo),
-                    Ordering::Greater,
-                    "{env:?} {row:?} {i}"
+                    (&got.min, &got.max),
+                    (&want.success_min, &want.success_max),
+                    "{env:?} {row:?} gamma = {x}"
                 );
-                assert_eq!(p.cmp_rational(&hi), Ordering::Less, "{env:?} {row:?} {i}");
-                assert_eq!(to_f64(&exact.between[i].min), s.success_below);
-                assert_eq!(to_f64(&exact.between[i + 1].min), s.success_above);
             }
         }
     }

@@ -60,8 +60,10 @@ def test_exact_rationals_become_fractions():
     assert isinstance(row["witness"]["witness_return_exact"], Fraction)
     dac = exact["rows"][1]
     assert isinstance(dac["dac_absorbing_reward"], Fraction)
-    for iv in dac["dac"]["success_intervals"]:
-        assert isinstance(iv["from_exact"], Fraction) and isinstance(iv["to_exact"], Fraction)
+    assert dac["dac"]["success_windows"]
+    for w in dac["dac"]["success_windows"]:
+        for end in ("lo_exact", "hi_exact"):
+            assert w[end] is None or isinstance(w[end], Fraction)
     # Nothing else changed.
     assert exact["rows"][0]["label"] == raw["rows"][0]["label"]
     assert exact["variant"] == "paper"

@@ -268,6 +268,28 @@ pub fn parse_paper(text: &str, path: &Path) -> Result<PaperTable> {
     Ok(table)
 }
 
+/// DAC's full-success windows of `verify.csv` (`[a, b]`, `(a, b)`, `(-inf, b]`, ... with exact
+/// ends, `;`-separated; older files wrote `a..b` runs) for a person, ends to 2 decimals.
+fn window_texts(field: &str) -> Vec<String> {
+    let num = |t: &str| match t.trim() {
+        "-inf" | "inf" => Some(t.trim().to_string()),
+        t => crate::rational::parse(t).map(|q| format!("{:.2}", crate::rational::to_f64(&q))),
+    };
+    field
+        .split(';')
+        .filter_map(|w| {
+            let w = w.trim();
+            if let Some((a, b)) = w.split_once("..") {
+                return Some(format!("[{}, {}]", num(a)?, num(b)?));
+            }
+            let (open, rest) = w.split_at(w.find(|c| c != '[' && c != '(')?);
+            let (body, close) = rest.split_at(rest.rfind(|c| c != ']' && c != ')')? + 1);
+            let (a, b) = body.split_once(',')?;
+            Some(format!("{open}{}, {}{close}", num(a)?, num(b)?))
+        })
+        .collect()
+}
+
 /// Parses `verify.csv` (as written by `rewardbias verify --format csv`, read with its
 /// writer's row type); of several rows of one task and reward (a `--gamma-grid` file) the
 /// first counts.
@@ -292,16 +314,10 @@ pub fn load_verify(text: &str, path: &Path) -> Result<VerifyTable> {
             failure: r.outcome_failure,
             timeout: r.outcome_timeout,
             guarantee: r.guarantee,
-            absorbing_window: r
-                .dac_success_intervals
-                .split(';')
-                .filter_map(|run| {
-                    let (a, b) = run.split_once("..")?;
-                    let num =
-                        |t: &str| crate::rational::parse(t).map(|q| crate::rational::to_f64(&q));
-                    Some((num(a)?, num(b)?))
-                })
-                .collect(),
+            absorbing_window: window_texts(&r.dac_success_intervals),
+            thresholds: r.thresholds,
+            blackwell: r.blackwell_min.zip(r.blackwell_max),
+            dac_windows: r.dac_success_intervals,
         });
     }
     Ok(VerifyTable { flags, cells })

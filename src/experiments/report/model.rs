@@ -36,9 +36,17 @@ pub struct ExactCell {
     pub timeout: f64,
     /// `exact` or `float`.
     pub guarantee: String,
-    /// DAC rows: the absorbing rewards per step for which every start succeeds, as
-    /// `(from, to)` runs (from `verify.csv`'s `dac_success_intervals`; empty otherwise).
-    pub absorbing_window: Vec<(f64, f64)>,
+    /// DAC rows: the windows of absorbing rewards per step for which every start succeeds,
+    /// for a person (`[a, b]`, `(a, b)`, ..., ends to 2 decimals; from `verify.csv`'s
+    /// `dac_success_intervals`; empty otherwise).
+    pub absorbing_window: Vec<String>,
+    /// Every gamma where the success changes, as `verify.csv` writes them
+    /// (`decimal:min_below->min_above`, `;`-separated; empty: none).
+    pub thresholds: String,
+    /// Success range for every gamma above the last threshold (absent in older files).
+    pub blackwell: Option<(f64, f64)>,
+    /// DAC only: the exact windows of absorbing rewards with full success.
+    pub dac_windows: String,
 }
 
 /// `verify.csv`.

@@ -6,8 +6,9 @@ use super::super::export::markdown::{begin_marker, cell_escape, end_marker};
 use super::super::plots::frames_label;
 use super::super::scenario::Row;
 use super::super::stats;
-use super::model::{env_title, ExactCell, Links, ReportData};
+use super::model::{env_title, ExactCell, Links, ReportData, VerifyTable};
 use crate::envs::EnvKind;
+use crate::rewards::RewardFn;
 
 /// The generated section, markers included.
 pub fn section(d: &ReportData, l: &Links) -> String {
@@ -293,6 +294,78 @@ fn exact_table(o: &mut String, d: &ReportData, l: &Links, cols: &[EnvKind]) {
         o.push('\n');
     }
     o.push('\n');
+    thresholds_table(o, v, cols);
+}
+
+/// Every gamma in (0, 1) where each row's success changes, and the Blackwell verdict, from
+/// `verify.csv`; then DAC's exact absorbing-reward windows.
+fn thresholds_table(o: &mut String, v: &VerifyTable, cols: &[EnvKind]) {
+    if !v.cells.values().any(|c| c.blackwell.is_some()) {
+        return;
+    }
+    o.push_str(
+        "Every discount factor in (0, 1) where the success of the worst optimal policy changes \
+         (exact and complete: each is a root of an integer polynomial, given with its isolating \
+         interval by `verify --format json`; shown to 12 decimals as `gamma*: before -> after`), \
+         and the success range for every gamma above the last one (the Blackwell-optimal \
+         policies). The paper's closed form for the positive row is (sqrt5-1)/2 = 0.618033988750.\n\n",
+    );
+    o.push_str("| env | reward | thresholds | gamma -> 1 |\n|---|---|---|---|\n");
+    for &env in cols {
+        for (&(reward, e), c) in &v.cells {
+            if e != env {
+                continue;
+            }
+            let Some((lo, hi)) = c.blackwell else {
+                continue;
+            };
+            let t = if c.thresholds.is_empty() {
+                "none".to_string()
+            } else {
+                c.thresholds.replace(';', "; ")
+            };
+            let b = if lo == hi {
+                format!("{lo:.3}")
+            } else {
+                format!("{lo:.3}–{hi:.3}")
+            };
+            let _ = writeln!(
+                o,
+                "| {} | {} | {} | {} |",
+                env.short_name(),
+                reward.label(),
+                t,
+                b
+            );
+        }
+    }
+    o.push('\n');
+    let dac: Vec<_> = cols
+        .iter()
+        .flat_map(|&env| {
+            [RewardFn::Dac, RewardFn::DacLogit]
+                .into_iter()
+                .filter_map(move |r| v.cells.get(&(r, env)).map(|c| (env, r, c)))
+        })
+        .filter(|(_, _, c)| !c.dac_windows.is_empty())
+        .collect();
+    if !dac.is_empty() {
+        o.push_str(
+            "DAC: the absorbing rewards per step for which every optimal policy succeeds from every \
+             start, over every real value, with exact rational ends (at the run's gamma):\n\n\
+             | env | reward | windows |\n|---|---|---|\n",
+        );
+        for (env, r, c) in dac {
+            let _ = writeln!(
+                o,
+                "| {} | {} | {} |",
+                env.short_name(),
+                r.name(),
+                c.dac_windows.replace(';', " ")
+            );
+        }
+        o.push('\n');
+    }
 }
 
 /// Every cell whose large-evaluation interval excludes the paper's mean.
@@ -673,12 +746,11 @@ fn exact_text(c: &ExactCell) -> String {
         s.push_str(" *");
     }
     if !c.absorbing_window.is_empty() {
-        let runs: Vec<String> = c
-            .absorbing_window
-            .iter()
-            .map(|(a, b)| format!("[{a:.2}, {b:.2}]"))
-            .collect();
-        let _ = write!(s, "; succeeds for r_abs in {}", runs.join(" "));
+        let _ = write!(
+            s,
+            "; succeeds for r_abs in {}",
+            c.absorbing_window.join(" ")
+        );
     }
     s
 }
