@@ -110,6 +110,32 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
         // FAIRL has no finite oracle; it is analysed only with --eps.
         .filter(|&(_, r)| r != RewardFn::Fairl || opts.eps.is_some())
         .collect();
+    // Rows with the same rewards (e.g. `neutral` and `2D-1` at any scale) have the same
+    // picture in gamma: each distinct (task, rewards, absorbing) is analysed once.
+    type Key = (usize, BigRational, BigRational, BigRational);
+    let mut keys: Vec<Key> = Vec::new();
+    if opts.horizon == Horizon::Infinite {
+        for &(e, reward) in &jobs {
+            let Ok((pair, _)) = row_rewards(reward, opts) else {
+                continue;
+            };
+            let absorbing = absorbing_reward(reward, &pair, opts);
+            let key = (e, pair.other, pair.expert, absorbing);
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+    }
+    let pictures: Vec<Result<GammaPicture>> = keys
+        .par_iter()
+        .map(|(e, other, expert, absorbing)| {
+            let pair = crate::rewards::RewardPair {
+                other: other.clone(),
+                expert: expert.clone(),
+            };
+            gamma_picture(&preps[*e], &pair, absorbing)
+        })
+        .collect();
     let rows: Vec<Result<Row>> = jobs
         .par_iter()
         .map(|&(e, reward)| {
@@ -128,7 +154,15 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 Horizon::Steps(n) => finite::evaluate(prep, &pair, &absorbing, &opts.gamma, n, g)?,
             };
             let (picture, dac) = if opts.horizon == Horizon::Infinite {
-                let pic = gamma_picture(prep, &pair, &absorbing)?;
+                let key = (e, pair.other.clone(), pair.expert.clone(), absorbing.clone());
+                let i = keys
+                    .iter()
+                    .position(|k| *k == key)
+                    .expect("every infinite-horizon row's rewards have a picture");
+                let pic = pictures[i]
+                    .as_ref()
+                    .map_err(|e| crate::error::Error::Other(e.to_string()))?
+                    .clone();
                 // Two independent exact answers at the run's gamma must agree.
                 let at = pic.step.value_at(&opts.gamma);
                 if at.min != eval.success_min || at.max != eval.success_max {
