@@ -138,7 +138,7 @@ enum Adv {
 /// polynomial's roots do not depend on where it came from, so sharing never changes a result.
 #[derive(Default)]
 pub struct RootCache {
-    map: Mutex<HashMap<Poly, Arc<PolyInfo>>>,
+    map: Mutex<HashMap<Poly, Arc<PolyInfo>, FxBuild>>,
 }
 
 impl RootCache {
@@ -165,7 +165,7 @@ impl RootCache {
 /// The polynomials of one analysis, numbered, with their shared root structures.
 struct PolyCache<'a> {
     shared: &'a RootCache,
-    index: HashMap<Poly, u32>,
+    index: HashMap<Poly, u32, FxBuild>,
     infos: Vec<Arc<PolyInfo>>,
     max_degree: usize,
 }
@@ -268,7 +268,7 @@ pub fn cmp_roots(a: &Root, b: &Root) -> Ordering {
 #[derive(Default)]
 struct Interner {
     values: Vec<(Poly, usize)>,
-    index: HashMap<(Poly, usize), u32>,
+    index: HashMap<(Poly, usize), u32, FxBuild>,
     tree: HashMap<(u16, u32), u32, FxBuild>,
     cycles: HashMap<Vec<u16>, Vec<u32>, FxBuild>,
     adv: HashMap<(u32, u16, u32), Adv, FxBuild>,
@@ -575,7 +575,7 @@ pub fn analyse_gamma_with(
     let mut sc = Scaled::new(mdp, absorbing);
     let mut cache = PolyCache {
         shared: roots,
-        index: HashMap::new(),
+        index: HashMap::default(),
         infos: Vec::new(),
         max_degree: 0,
     };
