@@ -4,23 +4,28 @@
 use std::time::Instant;
 
 use num_rational::BigRational;
+use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+use rewardbias::rational::Gamma;
+use rewardbias::rewards::RewardFn;
 use rewardbias::solve::parametric::{analyse_gamma_with, RootCache};
 use rewardbias::solve::step_fn::{success_step, StepFn};
-use rewardbias::verify::{prepare, ExpertMode};
-
-mod setup;
+use rewardbias::verify::{dac_windows, prepare, ExpertMode};
 
 fn main() {
-    let filter = setup::positional(1);
-    let row_filter = setup::positional(2);
+    let filter = std::env::args().nth(1).filter(|a| !a.starts_with('-'));
+    let row_filter = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
+    let one = BigRational::from_integer(1.into());
     // PARAM_DUMP=file: every component's breakpoints and pieces, for before/after comparisons.
     let mut dump = std::env::var("PARAM_DUMP").ok().map(|_| String::new());
     let t_all = Instant::now();
     let mut t_solve = 0.0;
     for env in EnvKind::ALL {
-        if !setup::selected(env, filter.as_ref()) {
+        if filter
+            .as_ref()
+            .is_some_and(|f| !env.gym_id().contains(f.as_str()))
+        {
             continue;
         }
         let t = Instant::now();
@@ -32,10 +37,16 @@ fn main() {
             prep.mdp.n_states(),
             t.elapsed().as_secs_f64() * 1e3
         );
-        for (row, pair, absorbing) in setup::oracle_rows() {
+        for row in RewardFn::all() {
             if row_filter.as_ref().is_some_and(|f| row.name() != f) {
                 continue;
             }
+            let Ok(pair) = row.oracle(&one) else { continue };
+            let absorbing = if row == RewardFn::Dac {
+                pair.expert.clone()
+            } else {
+                BigRational::zero()
+            };
             let t = Instant::now();
             let roots = RootCache::new();
             let dumping = dump.is_some();
@@ -44,7 +55,8 @@ fn main() {
                 .par_iter()
                 .zip(prep.mdp.components.par_iter())
                 .map(|(d, c)| {
-                    let d = setup::with_pair(d, &pair);
+                    let mut d = d.clone();
+                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
                     let an = analyse_gamma_with(&d, &absorbing, &roots).expect("valid MDP");
                     let text: String = if !dumping {
                         String::new()
@@ -111,6 +123,37 @@ fn main() {
             );
         }
     }
+    // DAC's exact absorbing-reward windows at gamma = 0.99 (what verify's DAC rows add).
+    let gamma = Gamma::parse("0.99").expect("literal");
+    let mut t_dac = 0.0;
+    for env in EnvKind::ALL {
+        if filter
+            .as_ref()
+            .is_some_and(|f| !env.gym_id().contains(f.as_str()))
+        {
+            continue;
+        }
+        let prep = prepare(EnvSpec::new(env, Variant::Paper), ExpertMode::First);
+        for row in RewardFn::all().into_iter().filter(|r| r.absorbing()) {
+            if row_filter.as_ref().is_some_and(|f| row.name() != f) {
+                continue;
+            }
+            let Ok(pair) = row.oracle(&one) else { continue };
+            let t = Instant::now();
+            let scan = dac_windows(&prep, &pair, &gamma).expect("valid MDP");
+            let dt = t.elapsed().as_secs_f64();
+            t_dac += dt;
+            let w: Vec<String> = scan.success_windows.iter().map(|w| w.text(None)).collect();
+            println!(
+                "{:30} {:15} absorbing windows {:7.1} ms  [{}]",
+                env.gym_id(),
+                row.name(),
+                dt * 1e3,
+                w.join(" ")
+            );
+        }
+    }
+    println!("absorbing windows total {t_dac:.2} s");
     if let (Some(out), Ok(path)) = (dump, std::env::var("PARAM_DUMP")) {
         std::fs::write(&path, out).expect("writable PARAM_DUMP");
     }

@@ -34,10 +34,12 @@ pub(super) struct VerifyArgs {
     /// Which shortest-path actions count as expert: the lowest-index one, or all of them.
     #[arg(long, value_enum, default_value = "first")]
     expert: ExpertArg,
-    /// Also find every discount factor in (0,1) where the verdict changes (certified intervals
-    /// of width <= 1e-6).
-    #[arg(long)]
+    /// No-op, kept for compatibility: every threshold in (0, 1) is always computed exactly.
+    #[arg(long, hide = true)]
     thresholds: bool,
+    /// Print each threshold's integer polynomial and isolating interval in the table.
+    #[arg(long)]
+    show_polynomials: bool,
     /// Sweep several discount factors instead of --gamma: a comma list (0.5,0.9,99/100) or
     /// LO:HI:N for N evenly spaced values from LO to HI inclusive.
     #[arg(long, allow_hyphen_values = true)]
@@ -135,6 +137,7 @@ pub(super) fn verify(a: VerifyArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
     let format = match a.format {
+        VerifyFormat::Table if a.show_polynomials => Format::TablePolynomials,
         VerifyFormat::Table => Format::Table,
         VerifyFormat::Csv => Format::Csv,
         VerifyFormat::Json if a.gamma_grid.is_none() => Format::Json,

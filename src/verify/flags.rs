@@ -29,7 +29,7 @@ pub struct Flags {
     pub horizon: String,
     /// `--expert`.
     pub expert: ExpertMode,
-    /// `--thresholds`.
+    /// `--thresholds` (a no-op, kept for compatibility).
     pub thresholds: bool,
     /// `--reward-scale`.
     pub reward_scale: String,
@@ -68,13 +68,8 @@ impl Flags {
         o.variant = self.variant;
         o.horizon = Horizon::parse(&self.horizon)?;
         o.expert = self.expert;
-        o.thresholds = self.thresholds;
-        if o.thresholds && o.horizon != Horizon::Infinite {
-            return Err(Error::Usage(
-                "--thresholds needs --horizon infinite (finite horizons are solved in floating point)"
-                    .into(),
-            ));
-        }
+        // `--thresholds` is a no-op: the thresholds are always computed (infinite horizon).
+        let _ = self.thresholds;
         o.scale = rational_arg(
             "--reward-scale",
             &self.reward_scale,
@@ -144,8 +139,11 @@ impl Flags {
         if self.env.len() != 1 {
             return Err("a table's ids belong to one task: give exactly one --env".into());
         }
-        if o.horizon != Horizon::Infinite || o.thresholds {
-            return Err("only the infinite horizon at fixed gammas is solved under a table: drop --horizon and --thresholds".into());
+        if o.horizon != Horizon::Infinite {
+            return Err(
+                "only the infinite horizon at fixed gammas is solved under a table: drop --horizon"
+                    .into(),
+            );
         }
         if o.eps.is_some() || o.discriminator != Discriminator::Action {
             return Err("the table replaces the oracle: drop --eps and --discriminator".into());
@@ -219,7 +217,7 @@ pub struct VerifyFlags {
     pub horizon: String,
     /// `--expert`.
     pub expert: String,
-    /// `--thresholds`.
+    /// `--thresholds` (a no-op, kept for compatibility).
     pub thresholds: bool,
     /// `--reward-scale`.
     pub reward_scale: String,
