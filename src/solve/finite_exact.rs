@@ -27,6 +27,8 @@ use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 
+mod sequences;
+
 use super::{DetMdp, Next, SolveError, TerminalKind};
 use crate::rational::Gamma;
 
@@ -48,11 +50,44 @@ pub struct FiniteSolution {
     pub keys: usize,
 }
 
+/// One level of the induction: the distinct values of the level (numerators over
+/// `D q^(T - t)`), increasing; each state's class (index into `vals`); the terminal's class.
+struct Level {
+    vals: Vec<BigInt>,
+    class: Vec<u32>,
+    term: u32,
+}
+
+/// Everything a step decided except the numbers: when the next step reads a level with the
+/// same classes, it has the same keys, and if their values still sort the same way with the
+/// same ties, it decides exactly the same (see the module docs).
+struct Shape {
+    /// Classes of the level read (a key id is reward index * `c` + class of the successor).
+    c: usize,
+    /// The distinct keys, by increasing value.
+    order: Vec<u32>,
+    /// `tie[i]`: key `order[i]` is worth exactly as much as `order[i - 1]`.
+    tie: Vec<bool>,
+    /// Where the terminal's value went among the distinct key values, and whether it
+    /// equalled one of them.
+    term: (u32, bool),
+    /// Optimal actions per state.
+    masks: Vec<u8>,
+}
+
+/// The numbers one step needs besides the level it reads: the reward numerators scaled to
+/// the step's denominator, `p`, and the terminal's numerator at the new level.
+struct StepInput<'a> {
+    head: &'a [BigInt],
+    p: &'a BigInt,
+    term_val: BigInt,
+}
+
 /// Solves `mdp` over `horizon` steps at `gamma` exactly; every terminal is worth the
 /// absorbing value described in the module docs (pass 0 except for DAC).
 ///
 /// # Errors
-/// [`SolveError::BadGamma`] or [`SolveError::Mdp`].
+/// [`SolveError::Mdp`] for a malformed MDP.
 ///
 /// # Complexity
 /// See the module docs.
@@ -63,8 +98,25 @@ pub fn solve_finite(
     horizon: u32,
 ) -> Result<FiniteSolution, SolveError> {
     mdp.validate()?;
+    match sequences::solve(mdp, gamma, absorbing, horizon) {
+        Some(sol) => Ok(sol),
+        None => solve_finite_by_values(mdp, gamma, absorbing, horizon),
+    }
+}
+
+/// [`solve_finite`] by the general path only (exact big-integer values at every step),
+/// whatever the rewards and `gamma`; the same answer, for cross-checks.
+///
+/// # Errors
+/// [`SolveError::Mdp`] for a malformed MDP.
+pub fn solve_finite_by_values(
+    mdp: &DetMdp,
+    gamma: &Gamma,
+    absorbing: &BigRational,
+    horizon: u32,
+) -> Result<FiniteSolution, SolveError> {
+    mdp.validate()?;
     let n = mdp.n_states;
-    let na = mdp.n_actions;
     let t_max = horizon as usize;
     let mut den = BigInt::one();
     for v in mdp.reward_values.iter().chain(std::iter::once(absorbing)) {
@@ -74,157 +126,324 @@ pub fn solve_finite(
     let rewards: Vec<BigInt> = mdp.reward_values.iter().map(scale).collect();
     let a_abs = scale(absorbing);
     let (p, q) = (gamma.numer().clone(), gamma.denom().clone());
-    let nr = rewards.len();
 
-    // Level t+1 (starting at T): class numerators over D q^(T-t-1), increasing; the state's
-    // class; the terminal's class.
-    let mut level_vals: Vec<BigInt> = vec![BigInt::zero()];
-    let mut class_next: Vec<u32> = vec![0; n];
-    let mut term_next: u32 = 0;
+    // Level T: every value 0, one class, the terminal in it.
+    let mut level = Level {
+        vals: vec![BigInt::zero()],
+        class: vec![0; n],
+        term: 0,
+    };
+    let mut shape: Option<Shape> = None;
+    // The last step's shape applies to the next one (its level has the same classes).
+    let mut stable = false;
     // S_left = sum_{j<left} p^j q^(left-j): the absorbing numerator after `left` steps.
     let mut s_left = BigInt::zero();
     let mut q_pow = BigInt::one(); // q^(T - t)
-    let mut canonical = vec![0u8; t_max * n];
-    let mut smin_next = vec![false; n];
-    let mut smax_next = vec![false; n];
     let (mut smin, mut smax) = (vec![false; n], vec![false; n]);
+    // Success flags of the level below changed in the last step (so they must be recomputed
+    // even when the decisions repeat).
+    let mut success_dirty = true;
     let mut keys_total = 0usize;
-    let mut optimal0 = vec![0u8; n];
-    let mut key_of = vec![0u32; n * na];
+    // The canonical policy, one entry per distinct policy, and which one applies at each t.
+    let mut canon: Vec<Vec<u8>> = Vec::new();
+    let mut canon_at = vec![0u32; t_max];
     for t in (0..t_max).rev() {
         q_pow *= &q;
-        let c = level_vals.len();
-        // Dense key id: reward index * c + class of the successor.
-        let mut used = vec![false; nr * c];
-        for s in 0..n {
-            for a in 0..na {
-                let cn = match mdp.next(s, a) {
-                    Next::State(j) => class_next[j as usize],
-                    Next::Terminal(_) => term_next,
-                } as usize;
-                let k = mdp.reward_index(s, a) as usize * c + cn;
-                used[k] = true;
-                key_of[s * na + a] = k as u32;
-            }
-        }
-        // One product per reward and per successor class, not per key: a key is one addition.
-        let head: Vec<BigInt> = rewards.iter().map(|a| a * &q_pow).collect();
-        let mut tail: Vec<Option<BigInt>> = vec![None; c];
-        let mut keys: Vec<(BigInt, u32)> = Vec::new();
-        for (k, _) in used.iter().enumerate().filter(|(_, &u)| u) {
-            let (r, cn) = (k / c, k % c);
-            let t = tail[cn].get_or_insert_with(|| &p * &level_vals[cn]);
-            keys.push((&head[r] + &*t, k as u32));
-        }
-        keys_total += keys.len();
-        keys.sort_unstable();
-        // Rank by value; equal values share a rank.
-        let mut rank_of_key = vec![u32::MAX; nr * c];
-        let mut vals: Vec<BigInt> = Vec::with_capacity(keys.len() + 1);
-        for (v, k) in keys {
-            if vals.last() != Some(&v) {
-                vals.push(v);
-            }
-            rank_of_key[k as usize] = (vals.len() - 1) as u32;
-        }
-        let mut class_now = vec![0u32; n];
-        for s in 0..n {
-            let ranks = &key_of[s * na..(s + 1) * na];
-            let best = ranks
-                .iter()
-                .map(|&k| rank_of_key[k as usize])
-                .max()
-                .expect("at least one action");
-            let mut mask = 0u8;
-            for (a, &k) in ranks.iter().enumerate() {
-                if rank_of_key[k as usize] == best {
-                    mask |= 1 << a;
-                }
-            }
-            class_now[s] = best;
-            canonical[t * n + s] = mask.trailing_zeros() as u8;
-            if t == 0 {
-                optimal0[s] = mask;
-            }
-            let (mut all, mut any) = (true, false);
-            for a in 0..na {
-                if mask >> a & 1 == 0 {
-                    continue;
-                }
-                let (lo, hi) = match mdp.next(s, a) {
-                    Next::Terminal(k) => (k == TerminalKind::Success, k == TerminalKind::Success),
-                    Next::State(j) => (smin_next[j as usize], smax_next[j as usize]),
-                };
-                all &= lo;
-                any |= hi;
-            }
-            smin[s] = all;
-            smax[s] = any;
-        }
-        std::mem::swap(&mut smin, &mut smin_next);
-        std::mem::swap(&mut smax, &mut smax_next);
         // The terminal at level t (entered by an action at t - 1): `left = T - t` absorbing
-        // steps, numerator a_abs * S_left over D q^(T-t); it joins the level's classes.
-        let left_num = &q_pow + &p * &s_left; // S_{T-t} = q^(T-t) + p S_{T-t-1}
-        s_left = left_num;
-        let term_val = &a_abs * &s_left;
-        let (tc, merged) = insert_sorted(&mut vals, term_val);
-        if merged {
-            term_next = tc;
-        } else {
-            for c in class_now.iter_mut() {
-                if *c >= tc {
-                    *c += 1;
-                }
+        // steps, numerator a_abs * S_left over D q^(T-t).
+        s_left = &q_pow + &p * &s_left;
+        let head: Vec<BigInt> = rewards.iter().map(|a| a * &q_pow).collect();
+        let input = StepInput {
+            head: &head,
+            p: &p,
+            term_val: &a_abs * &s_left,
+        };
+        let repeated = match (&shape, stable) {
+            (Some(sh), true) => reuse_step(sh, &level, &input),
+            _ => None,
+        };
+        let decided_anew = repeated.is_none();
+        match repeated {
+            Some(vals) => {
+                keys_total += vals.len();
+                level.vals = vals;
             }
-            term_next = tc;
+            None => {
+                let (sh, next) = full_step(mdp, &level, &input);
+                keys_total += sh.order.len();
+                stable = next.class == level.class
+                    && next.term == level.term
+                    && next.vals.len() == level.vals.len();
+                level = next;
+                let policy: Vec<u8> = sh.masks.iter().map(|m| m.trailing_zeros() as u8).collect();
+                if canon.last() != Some(&policy) {
+                    canon.push(policy);
+                }
+                shape = Some(sh);
+            }
         }
-        level_vals = vals;
-        class_next = class_now;
+        canon_at[t] = (canon.len() - 1) as u32;
+        if decided_anew || success_dirty {
+            let masks = &shape.as_ref().expect("set by the first step").masks;
+            let (lo, hi) = success_step(mdp, masks, &smin, &smax);
+            success_dirty = lo != smin || hi != smax;
+            smin = lo;
+            smax = hi;
+        }
     }
-    // After the loop, level_vals/class_next describe V_0 over D q^T.
-    // One gcd per class, not per state (the numbers have O(T log q) bits). `D q^T` has the
-    // primes of `D q` only, so `v / (D q^T)` is already in lowest terms when `gcd(v, D q) =
-    // 1`, decided by one remainder by a small number; the big gcd runs only otherwise.
+    // level describes V_0 over D q^T; only the classes some state is in are reduced.
     let denom = &den * &q_pow;
     let dq = &den * &q;
-    let per_class: Vec<BigRational> = level_vals
-        .iter()
-        .map(|v| {
-            if (v % &dq).gcd(&dq).is_one() {
-                BigRational::new_raw(v.clone(), denom.clone())
-            } else {
-                BigRational::new(v.clone(), denom.clone())
-            }
-        })
-        .collect();
+    let mut per_class: Vec<Option<BigRational>> = vec![None; level.vals.len()];
     let values = (0..n)
-        .map(|s| per_class[class_next[s] as usize].clone())
-        .collect();
-    let canonical_end = (0..n)
-        .map(|s0| {
-            let mut s = s0;
-            for t in 0..t_max {
-                match mdp.next(s, canonical[t * n + s] as usize) {
-                    Next::Terminal(k) => return Some(k),
-                    Next::State(j) => s = j as usize,
-                }
-            }
-            None
+        .map(|s| {
+            let c = level.class[s] as usize;
+            per_class[c]
+                .get_or_insert_with(|| lowest_terms(&level.vals[c], &denom, &dq))
+                .clone()
         })
         .collect();
-    if t_max == 0 {
-        smin_next = vec![false; n];
-        smax_next = vec![false; n];
-    }
+    let optimal0 = match (&shape, t_max) {
+        (Some(sh), 1..) => sh.masks.clone(),
+        _ => vec![0; n],
+    };
     Ok(FiniteSolution {
         values,
         optimal0,
-        success_min: smin_next,
-        success_max: smax_next,
-        canonical_end,
+        success_min: smin,
+        success_max: smax,
+        canonical_end: canonical_ends(mdp, &canon, &canon_at),
         keys: keys_total,
     })
+}
+
+/// One step decided from scratch: every `(s, a)` mapped to its key, the distinct keys valued
+/// and sorted, each state's best rank and optimal set read off.
+///
+/// O(n_states * n_actions + K log K) with `K` big-integer additions.
+fn full_step(mdp: &DetMdp, level: &Level, input: &StepInput) -> (Shape, Level) {
+    let (n, na) = (mdp.n_states, mdp.n_actions);
+    let c = level.vals.len();
+    let nr = input.head.len();
+    let mut used = vec![false; nr * c];
+    let mut key_of = vec![0u32; n * na];
+    for s in 0..n {
+        for a in 0..na {
+            let cn = match mdp.next(s, a) {
+                Next::State(j) => level.class[j as usize],
+                Next::Terminal(_) => level.term,
+            } as usize;
+            let k = mdp.reward_index(s, a) as usize * c + cn;
+            used[k] = true;
+            key_of[s * na + a] = k as u32;
+        }
+    }
+    // One product per successor class, not per key: a key is one addition.
+    let mut tail: Vec<Option<BigInt>> = vec![None; c];
+    let mut keys: Vec<(BigInt, u32)> = Vec::new();
+    for (k, _) in used.iter().enumerate().filter(|(_, &u)| u) {
+        let (r, cn) = (k / c, k % c);
+        let t = tail[cn].get_or_insert_with(|| input.p * &level.vals[cn]);
+        keys.push((&input.head[r] + &*t, k as u32));
+    }
+    keys.sort_unstable();
+    // Rank by value; equal values share a rank.
+    let mut rank_of_key = vec![u32::MAX; nr * c];
+    let mut vals: Vec<BigInt> = Vec::with_capacity(keys.len() + 1);
+    let mut order = Vec::with_capacity(keys.len());
+    let mut tie = Vec::with_capacity(keys.len());
+    for (v, k) in keys {
+        let same = vals.last() == Some(&v);
+        if !same {
+            vals.push(v);
+        }
+        tie.push(same);
+        order.push(k);
+        rank_of_key[k as usize] = (vals.len() - 1) as u32;
+    }
+    let mut class = vec![0u32; n];
+    let mut masks = vec![0u8; n];
+    for s in 0..n {
+        let ranks = &key_of[s * na..(s + 1) * na];
+        let best = ranks
+            .iter()
+            .map(|&k| rank_of_key[k as usize])
+            .max()
+            .expect("at least one action");
+        let mut mask = 0u8;
+        for (a, &k) in ranks.iter().enumerate() {
+            if rank_of_key[k as usize] == best {
+                mask |= 1 << a;
+            }
+        }
+        class[s] = best;
+        masks[s] = mask;
+    }
+    // The terminal joins the level's classes.
+    let (tc, merged) = insert_sorted(&mut vals, input.term_val.clone());
+    if !merged {
+        for x in class.iter_mut() {
+            if *x >= tc {
+                *x += 1;
+            }
+        }
+    }
+    let shape = Shape {
+        c,
+        order,
+        tie,
+        term: (tc, merged),
+        masks,
+    };
+    (
+        shape,
+        Level {
+            vals,
+            class,
+            term: tc,
+        },
+    )
+}
+
+/// The step again with the last step's decisions, if they still hold: the keys (the same,
+/// since the level read has the same classes) valued, and checked to sort in the same order
+/// with the same ties and the terminal landing in the same place. Returns the new level's
+/// values, or `None` when anything moved.
+///
+/// O(K) big-integer additions and comparisons; nothing per state.
+fn reuse_step(shape: &Shape, level: &Level, input: &StepInput) -> Option<Vec<BigInt>> {
+    let c = shape.c;
+    debug_assert_eq!(c, level.vals.len());
+    let mut tail: Vec<Option<BigInt>> = vec![None; c];
+    let mut vals: Vec<BigInt> = Vec::with_capacity(shape.order.len() + 1);
+    for (&k, &tie) in shape.order.iter().zip(&shape.tie) {
+        let (r, cn) = (k as usize / c, k as usize % c);
+        let t = tail[cn].get_or_insert_with(|| input.p * &level.vals[cn]);
+        let v = &input.head[r] + &*t;
+        match vals.last() {
+            None => vals.push(v),
+            Some(last) => match (last.cmp(&v), tie) {
+                (std::cmp::Ordering::Equal, true) => {}
+                (std::cmp::Ordering::Less, false) => vals.push(v),
+                _ => return None,
+            },
+        }
+    }
+    let (tc, merged) = shape.term;
+    let tc = tc as usize;
+    let tv = &input.term_val;
+    if merged {
+        (vals.get(tc) == Some(tv)).then_some(())?;
+    } else {
+        let above = tc == 0 || &vals[tc - 1] < tv;
+        let below = tc == vals.len() || tv < &vals[tc];
+        (above && below).then_some(())?;
+        vals.insert(tc, input.term_val.clone());
+    }
+    Some(vals)
+}
+
+/// Success flags at one level from the optimal sets and the flags of the level below:
+/// every optimal action ends in success (`min`), some does (`max`). O(n_states * n_actions).
+fn success_step(
+    mdp: &DetMdp,
+    masks: &[u8],
+    min_next: &[bool],
+    max_next: &[bool],
+) -> (Vec<bool>, Vec<bool>) {
+    let n = mdp.n_states;
+    let (mut lo, mut hi) = (vec![false; n], vec![false; n]);
+    for s in 0..n {
+        let (mut all, mut any) = (true, false);
+        for a in 0..mdp.n_actions {
+            if masks[s] >> a & 1 == 0 {
+                continue;
+            }
+            let (l, h) = match mdp.next(s, a) {
+                Next::Terminal(k) => (k == TerminalKind::Success, k == TerminalKind::Success),
+                Next::State(j) => (min_next[j as usize], max_next[j as usize]),
+            };
+            all &= l;
+            any |= h;
+        }
+        lo[s] = all;
+        hi[s] = any;
+    }
+    (lo, hi)
+}
+
+/// How the canonical policy ends from every state at time 0: all starts walked forward
+/// together, one walker per distinct occupied state (walks that meet stay merged), then the
+/// ends resolved backwards. O(sum over t of the occupied states) time and memory.
+fn canonical_ends(mdp: &DetMdp, canon: &[Vec<u8>], canon_at: &[u32]) -> Vec<Option<TerminalKind>> {
+    const END: u32 = u32::MAX - 3; // END + kind index: the walker ended in that terminal
+    let n = mdp.n_states;
+    let mut walkers: Vec<u32> = (0..n as u32).collect();
+    let mut fates: Vec<Vec<u32>> = Vec::with_capacity(canon_at.len());
+    let mut slot = vec![0u32; n];
+    let mut stamp = vec![usize::MAX; n];
+    for (t, &ci) in canon_at.iter().enumerate() {
+        if walkers.is_empty() {
+            break;
+        }
+        let policy = &canon[ci as usize];
+        let mut next_walkers = Vec::new();
+        let fate = walkers
+            .iter()
+            .map(
+                |&s| match mdp.next(s as usize, policy[s as usize] as usize) {
+                    Next::Terminal(k) => END + k.index() as u32,
+                    Next::State(j) => {
+                        let j = j as usize;
+                        if stamp[j] != t {
+                            stamp[j] = t;
+                            slot[j] = next_walkers.len() as u32;
+                            next_walkers.push(j as u32);
+                        }
+                        slot[j]
+                    }
+                },
+            )
+            .collect();
+        fates.push(fate);
+        walkers = next_walkers;
+    }
+    // Walkers alive after the last recorded step time out.
+    let mut ends: Vec<Option<TerminalKind>> = vec![None; walkers.len()];
+    for fate in fates.iter().rev() {
+        ends = fate
+            .iter()
+            .map(|&f| {
+                if f >= END {
+                    Some(TerminalKind::ALL[(f - END) as usize])
+                } else {
+                    ends[f as usize]
+                }
+            })
+            .collect();
+    }
+    ends
+}
+
+/// `v / denom` in lowest terms, where every prime of `denom` divides `dq` (here `D q^T`
+/// and `D q`). A big gcd of numbers with O(T log q) bits would dominate the whole solve;
+/// instead each round finds a common factor through `v mod dq` (a small number) and divides
+/// it out, until `v` is coprime to `dq`, hence to `denom`. Each round is a division by a
+/// small number, and there are at most as many rounds as `denom` has prime factors.
+fn lowest_terms(v: &BigInt, denom: &BigInt, dq: &BigInt) -> BigRational {
+    if v.is_zero() {
+        return BigRational::zero();
+    }
+    let (mut num, mut den) = (v.clone(), denom.clone());
+    loop {
+        let g = (&num % dq).gcd(dq);
+        let g = (&den % &g).gcd(&g);
+        if g.is_one() {
+            return BigRational::new_raw(num, den);
+        }
+        num /= &g;
+        den /= &g;
+    }
 }
 
 /// Inserts `v` into the increasing `vals`; returns its index and whether it was present.

@@ -5,7 +5,7 @@ use common::{arb_mdp, q};
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 use proptest::prelude::*;
-use rewardbias::solve::finite_exact::solve_finite;
+use rewardbias::solve::finite_exact::{solve_finite, solve_finite_by_values, FiniteSolution};
 use rewardbias::solve::{DetMdp, Next, TerminalKind};
 
 /// One action sequence: its return, how it ends, its actions.
@@ -60,17 +60,30 @@ fn sequences(
     }
 }
 
-proptest! {
-    #![proptest_config(common::prop_config_with(256))]
-
-    #[test]
-    fn equals_brute_force(m in arb_mdp(4, 3), horizon in 0usize..6, g in 1i64..10, abs in -2i64..=2) {
-        let gamma = rewardbias::rational::Gamma::new(q(g, 10)).unwrap();
-        let absorbing = q(abs, 3);
-        let sol = solve_finite(&m, &gamma, &absorbing, horizon as u32).unwrap();
+/// Checks `sol` against every action sequence from every state.
+fn check_brute_force(
+    m: &DetMdp,
+    gamma: &BigRational,
+    absorbing: &BigRational,
+    horizon: usize,
+    sol: &FiniteSolution,
+) -> Result<(), TestCaseError> {
+    {
+        let (gamma, absorbing) = (gamma.clone(), absorbing.clone());
         for s in 0..m.n_states {
             let mut all = Vec::new();
-            sequences(&m, &gamma, &absorbing, horizon, s, 0, &mut all, &mut Vec::new(), BigRational::zero(), BigRational::one());
+            sequences(
+                &m,
+                &gamma,
+                &absorbing,
+                horizon,
+                s,
+                0,
+                &mut all,
+                &mut Vec::new(),
+                BigRational::zero(),
+                BigRational::one(),
+            );
             let best = all.iter().map(|x| x.0.clone()).max().unwrap();
             prop_assert_eq!(&sol.values[s], &best, "state {}", s);
             let opt: Vec<_> = all.iter().filter(|x| x.0 == best).collect();
@@ -86,6 +99,185 @@ proptest! {
                     mask |= 1 << x.2[0];
                 }
                 prop_assert_eq!(sol.optimal0[s], mask);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `arb_mdp` with its seven reward values redrawn from `{-1, 0, 1}`: every coefficient
+/// difference is at most 2, below `p` for the discounts used with it, so `solve_finite` takes
+/// its sequence path (the plain `arb_mdp` rewards differ by up to 24 in sixths, which sends
+/// most discounts to the general path).
+fn arb_small_reward_mdp(max_s: usize, max_a: usize) -> impl Strategy<Value = DetMdp> {
+    (
+        arb_mdp(max_s, max_a),
+        proptest::collection::vec(-1i64..=1, 7),
+    )
+        .prop_map(|(mut m, r)| {
+            m.reward_values = r.into_iter().map(|x| q(x, 1)).collect();
+            m
+        })
+}
+
+/// Discounts with numerator above 2 (the sequence path for rewards in {-1, 0, 1}).
+const BIG_NUMERATOR: [(i64, i64); 5] = [(99, 100), (9, 10), (3, 4), (5, 7), (7, 8)];
+
+/// Everything but the work counter.
+fn same_answer(a: &FiniteSolution, b: &FiniteSolution) -> Result<(), TestCaseError> {
+    prop_assert_eq!(&a.values, &b.values);
+    prop_assert_eq!(&a.optimal0, &b.optimal0);
+    prop_assert_eq!(&a.success_min, &b.success_min);
+    prop_assert_eq!(&a.success_max, &b.success_max);
+    prop_assert_eq!(&a.canonical_end, &b.canonical_end);
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(common::prop_config_with(256))]
+
+    #[test]
+    fn equals_brute_force(m in arb_mdp(4, 3), horizon in 0usize..6, g in 1i64..10, abs in -2i64..=2) {
+        let gamma = rewardbias::rational::Gamma::new(q(g, 10)).unwrap();
+        let absorbing = q(abs, 3);
+        let sol = solve_finite(&m, &gamma, &absorbing, horizon as u32).unwrap();
+        check_brute_force(&m, &gamma, &absorbing, horizon, &sol)?;
+        let general = solve_finite_by_values(&m, &gamma, &absorbing, horizon as u32).unwrap();
+        check_brute_force(&m, &gamma, &absorbing, horizon, &general)?;
+    }
+
+    #[test]
+    fn sequence_path_equals_brute_force(
+        m in arb_small_reward_mdp(4, 3),
+        horizon in 0usize..7,
+        g in 0usize..BIG_NUMERATOR.len(),
+        abs in -1i64..=1,
+    ) {
+        let (gn, gd) = BIG_NUMERATOR[g];
+        let gamma = rewardbias::rational::Gamma::new(q(gn, gd)).unwrap();
+        let sol = solve_finite(&m, &gamma, &q(abs, 1), horizon as u32).unwrap();
+        check_brute_force(&m, &gamma, &q(abs, 1), horizon, &sol)?;
+    }
+
+    /// Long horizons, where the decisions repeat from step to step and the sequences get
+    /// long: the sequence path against the general one.
+    #[test]
+    fn sequence_path_equals_general_path(
+        m in arb_small_reward_mdp(8, 4),
+        horizon in 0u32..120,
+        g in 0usize..BIG_NUMERATOR.len(),
+        abs in -1i64..=1,
+    ) {
+        let (gn, gd) = BIG_NUMERATOR[g];
+        let gamma = rewardbias::rational::Gamma::new(q(gn, gd)).unwrap();
+        let fast = solve_finite(&m, &gamma, &q(abs, 1), horizon).unwrap();
+        let general = solve_finite_by_values(&m, &gamma, &q(abs, 1), horizon).unwrap();
+        same_answer(&fast, &general)?;
+    }
+}
+
+/// The sequence path at a gap far below `f64`: at gamma 2/3 with rewards in {0, 1}, state 0
+/// can end in success now (reward 1, value 1) or walk a corridor whose rewards are the greedy
+/// expansion of 1 in powers of 2/3 after a first 0, then fail: a value below 1 by less than
+/// `(2/3)^L`. The floats cannot separate them, so the exact comparison decides.
+#[test]
+fn sequence_path_decides_a_gap_far_below_f64() {
+    use num_traits::ToPrimitive;
+    let len = 120usize;
+    let g = q(2, 3);
+    let mut left = q(1, 1);
+    let mut pow = q(1, 1);
+    let mut corridor = vec![0u16]; // reward index at corridor step i (0: reward 0, 1: reward 1)
+    let mut survive = BigRational::zero();
+    for _ in 1..len {
+        pow = &pow * &g;
+        if pow <= left {
+            left -= &pow;
+            survive += &pow;
+            corridor.push(1);
+        } else {
+            corridor.push(0);
+        }
+    }
+    let dash = q(1, 1);
+    assert!(survive < dash);
+    assert!(
+        (&dash - &survive).to_f64().unwrap() < 1e-20,
+        "a gap far below f64"
+    );
+    assert_eq!(
+        survive.to_f64(),
+        dash.to_f64(),
+        "the values round to the same double"
+    );
+    // State 0: action 0 -> success (reward 1), action 1 -> state 1 (corridor step 0).
+    // State i in 1..=len: both actions take corridor step i - 1, to state i + 1 or failure.
+    let n = len + 1;
+    let (mut next, mut reward) = (Vec::new(), Vec::new());
+    for s in 0..n {
+        for a in 0..2 {
+            let (t, r) = if s == 0 && a == 0 {
+                (Next::Terminal(TerminalKind::Success), 1u16)
+            } else if s == 0 {
+                (Next::State(1), corridor[0])
+            } else if s == len {
+                (Next::Terminal(TerminalKind::Failure), 0)
+            } else {
+                (Next::State(s as u32 + 1), corridor[s])
+            };
+            next.push(t);
+            reward.push(r);
+        }
+    }
+    let m = DetMdp {
+        n_states: n,
+        n_actions: 2,
+        next,
+        reward,
+        reward_values: vec![q(0, 1), q(1, 1)],
+        expert: vec![1; n],
+    };
+    let gamma = rewardbias::rational::Gamma::new(g).unwrap();
+    let sol = solve_finite(&m, &gamma, &BigRational::zero(), 200).unwrap();
+    assert_eq!(sol.values[0], dash);
+    assert_eq!(sol.optimal0[0], 0b01);
+    assert!(sol.success_min[0] && sol.success_max[0]);
+    assert_eq!(sol.canonical_end[0], Some(TerminalKind::Success));
+    assert_eq!(sol.values[1], &survive / q(2, 3));
+    let general = solve_finite_by_values(&m, &gamma, &BigRational::zero(), 200).unwrap();
+    assert_eq!(sol.values, general.values);
+    assert_eq!(sol.optimal0, general.optimal0);
+}
+
+/// The five tasks' real MDPs at their episode length, every oracle row: the sequence path
+/// (which `solve_finite` takes there) against the general path, component by component.
+#[test]
+fn real_tasks_both_paths_agree() {
+    use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+    use rewardbias::rewards::RewardFn;
+    use rewardbias::verify::{prepare, ExpertMode};
+    let gamma = rewardbias::rational::Gamma::parse("0.99").unwrap();
+    let one = q(1, 1);
+    for env in [EnvKind::ALL[0], EnvKind::ALL[2]] {
+        let spec = EnvSpec::new(env, Variant::Paper);
+        let prep = prepare(spec, ExpertMode::First);
+        for row in RewardFn::all() {
+            let Ok(pair) = row.oracle(&one) else { continue };
+            let absorbing = if row == RewardFn::Dac {
+                pair.expert.clone()
+            } else {
+                BigRational::zero()
+            };
+            for d in &prep.dets {
+                let mut d = d.clone();
+                d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+                let a = solve_finite(&d, &gamma, &absorbing, spec.max_steps()).unwrap();
+                let b = solve_finite_by_values(&d, &gamma, &absorbing, spec.max_steps()).unwrap();
+                assert_eq!(a.values, b.values, "{} {}", env.gym_id(), row.name());
+                assert_eq!(a.optimal0, b.optimal0, "{} {}", env.gym_id(), row.name());
+                assert_eq!(a.success_min, b.success_min);
+                assert_eq!(a.success_max, b.success_max);
+                assert_eq!(a.canonical_end, b.canonical_end);
             }
         }
     }

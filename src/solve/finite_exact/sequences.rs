@@ -1,0 +1,398 @@
+//! The fast path of [`super::solve_finite`]: value classes as reward sequences, ordered in
+//! `f64` with a certified error bound, compared exactly only when two are too close to tell.
+//!
+//! **Why equal values are equal sequences.** Scaled by the common denominator `D`, the value
+//! of a state with `k` steps to go is `sum_{i<k} c_i gamma^i`: `c_i` is the reward collected
+//! at step `i`, or the absorbing reward once a terminal is entered. Let `gamma = p / q` in
+//! lowest terms. If two such sums are equal with coefficient differences `d_i`, not all 0,
+//! take the lowest `i0` with `d_i0 != 0`; multiplying by `q^m / p^i0` gives
+//! `d_i0 q^(m - i0) = 0 (mod p)`, so `p | d_i0`. When every difference between two
+//! coefficients is below `p` in absolute value (on the tasks: rewards in {-1, 0, 1}, `p = 99`)
+//! that is impossible: **equal values have identical coefficient sequences**. So a class
+//! with `k` steps to go is a pair (coefficient, class with `k - 1` to go), hash-consed, and
+//! no arithmetic is needed to find ties: two actions tie exactly iff their pairs are equal.
+//! The caller checks the condition and takes the general path otherwise.
+//!
+//! **Order.** Classes are sorted by an `f64` value computed by the same recurrence
+//! `v = c + gamma v'`; its error after `k` steps is at most `16 u A k (k + 1)` (`u = 2^-53`, `A`
+//! the largest coefficient in absolute value; with the coefficients and `gamma` rounded to
+//! within `4u`, each step adds at most `10.1 u A (k + 1)` and scales the old error by
+//! `1 + 6u`, as `|v| <= A k`). Two keys whose `f64` values differ
+//! by more than twice that are ordered as the floats say; closer ones are compared exactly,
+//! by walking both sequences down until they reach the same class (everything after that
+//! is common and cancels) and evaluating the sign of the difference with integers.
+//!
+//! **Repeated steps.** As in the general path, when a level has the same classes as the one
+//! before, the next step has the same keys; if they still sort the same way, every decision
+//! repeats and nothing per state is touched (the class definitions are even shared).
+//!
+//! # Complexity
+//! Per step decided anew: O(n_states * n_actions + K log K) `f64` work for `K` distinct
+//! keys; per repeated step O(K). Plus O(m^2 log q / 64) word operations per exact
+//! comparison of sequences that differ over their first `m` steps (rare: only for gaps
+//! near `f64` resolution), and one big-integer multiply-add per class on the sequences of
+//! the final classes. Memory: O(T K) for the class definitions.
+
+use std::cmp::Ordering;
+use std::collections::HashMap;
+
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_rational::BigRational;
+use num_traits::{One, Signed, Zero};
+
+use super::{canonical_ends, lowest_terms, success_step, FiniteSolution};
+use crate::rational::{to_f64, Gamma};
+use crate::solve::{DetMdp, Next};
+
+/// The classes of one level: (coefficient index, class one level down), by increasing value.
+type Defs = Vec<(u16, u32)>;
+
+/// The distinct coefficients, scaled by `den` to integers, and their `f64` values.
+struct Coeffs {
+    ints: Vec<BigInt>,
+    f: Vec<f64>,
+}
+
+/// What a step decided besides the numbers, to try again on the next step.
+struct Shape {
+    /// Every distinct key, by increasing value.
+    order: Vec<u32>,
+    masks: Vec<u8>,
+}
+
+/// Every level's class definitions (levels with the same definitions share one entry).
+struct Levels {
+    store: Vec<Defs>,
+    at: Vec<u32>,
+}
+
+impl Levels {
+    fn defs(&self, k: usize) -> &Defs {
+        &self.store[self.at[k] as usize]
+    }
+}
+
+/// The fast path, or `None` when some two coefficients differ by `p` or more (then equal
+/// values need not be equal sequences) or do not fit an `f64`.
+pub(super) fn solve(
+    mdp: &DetMdp,
+    gamma: &Gamma,
+    absorbing: &BigRational,
+    horizon: u32,
+) -> Option<FiniteSolution> {
+    let (n, na) = (mdp.n_states, mdp.n_actions);
+    let t_max = horizon as usize;
+    let mut den = BigInt::one();
+    for v in mdp.reward_values.iter().chain(std::iter::once(absorbing)) {
+        den = den.lcm(v.denom());
+    }
+    let scale = |v: &BigRational| v.numer() * (&den / v.denom());
+    let mut ints: Vec<BigInt> = Vec::new();
+    let mut index = |x: BigInt| -> u16 {
+        match ints.iter().position(|y| *y == x) {
+            Some(i) => i as u16,
+            None => {
+                ints.push(x);
+                (ints.len() - 1) as u16
+            }
+        }
+    };
+    let of_reward: Vec<u16> = mdp.reward_values.iter().map(|v| index(scale(v))).collect();
+    let abs = index(scale(absorbing));
+    let (p, q) = (gamma.numer().clone(), gamma.denom().clone());
+    let lo = ints.iter().min().expect("the absorbing value at least");
+    let hi = ints.iter().max().expect("the absorbing value at least");
+    if hi - lo >= p {
+        return None;
+    }
+    let coeffs = Coeffs {
+        f: ints
+            .iter()
+            .map(|a| to_f64(&BigRational::new(a.clone(), den.clone())))
+            .collect(),
+        ints,
+    };
+    if coeffs.f.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let nv = coeffs.ints.len();
+    let a_max = coeffs.f.iter().fold(0.0f64, |m, x| m.max(x.abs())) * (1.0 + 1e-12);
+    let g = to_f64(gamma);
+    let tol = |k: usize| {
+        let u = f64::EPSILON / 2.0;
+        let kf = k as f64;
+        2.0 * 16.0 * u * a_max * kf * (kf + 1.0) * (1.0 + 1e-9) + f64::MIN_POSITIVE
+    };
+
+    // Level 0: one class (the empty sequence), which the terminal is in too.
+    let mut levels = Levels {
+        store: vec![Vec::new()],
+        at: vec![0],
+    };
+    let mut val: Vec<f64> = vec![0.0];
+    let mut class: Vec<u32> = vec![0; n];
+    let mut term: u32 = 0;
+    let mut shape: Option<Shape> = None;
+    let mut stable = false;
+    let (mut smin, mut smax) = (vec![false; n], vec![false; n]);
+    let mut success_dirty = true;
+    let mut keys_total = 0usize;
+    let mut canon: Vec<Vec<u8>> = Vec::new();
+    let mut canon_at = vec![0u32; t_max];
+    // Per (s, a): coefficient index, and the successor state (u32::MAX: a terminal).
+    let coef_of: Vec<u16> = mdp.reward.iter().map(|&r| of_reward[r as usize]).collect();
+    let succ: Vec<u32> = mdp
+        .next
+        .iter()
+        .map(|x| match x {
+            Next::State(j) => *j,
+            Next::Terminal(_) => u32::MAX,
+        })
+        .collect();
+    for k in 1..=t_max {
+        let t = t_max - k;
+        let c = val.len();
+        let key_val = |key: u32| {
+            let (v, cl) = (key as usize / c, key as usize % c);
+            coeffs.f[v] + g * val[cl]
+        };
+        let cmp = |x: u32, y: u32| {
+            let (fx, fy) = (key_val(x), key_val(y));
+            if fy - fx > tol(k) {
+                Ordering::Less
+            } else if fx - fy > tol(k) {
+                Ordering::Greater
+            } else {
+                exact_cmp(&levels, &coeffs, &p, &q, k, c, x, y)
+            }
+        };
+        let repeated = match (&shape, stable) {
+            (Some(sh), true) => sh
+                .order
+                .windows(2)
+                .all(|w| cmp(w[0], w[1]) == Ordering::Less),
+            _ => false,
+        };
+        if repeated {
+            let sh = shape.as_ref().expect("checked");
+            keys_total += sh.order.len();
+            // Same keys in the same order: the same classes, defined alike.
+            let same = levels.at[k - 1];
+            levels.at.push(same);
+        } else {
+            let term_key = abs as u32 * c as u32 + term;
+            let mut used = vec![false; nv * c];
+            let mut key_of = vec![0u32; n * na];
+            used[term_key as usize] = true;
+            for i in 0..n * na {
+                let cl = match succ[i] {
+                    u32::MAX => term,
+                    j => class[j as usize],
+                };
+                let key = coef_of[i] as u32 * c as u32 + cl;
+                used[key as usize] = true;
+                key_of[i] = key;
+            }
+            let mut order: Vec<(f64, u32)> = used
+                .iter()
+                .enumerate()
+                .filter(|(_, &u)| u)
+                .map(|(key, _)| (key_val(key as u32), key as u32))
+                .collect();
+            order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+            // Runs of keys closer than the error bound are sorted exactly; keys in
+            // different runs are ordered by their floats.
+            let mut order: Vec<u32> = {
+                let mut out: Vec<u32> = Vec::with_capacity(order.len());
+                let mut i = 0;
+                while i < order.len() {
+                    let mut j = i + 1;
+                    while j < order.len() && order[j].0 - order[j - 1].0 <= tol(k) {
+                        j += 1;
+                    }
+                    let mut run: Vec<u32> = order[i..j].iter().map(|x| x.1).collect();
+                    if run.len() > 1 {
+                        run.sort_by(|&x, &y| exact_cmp(&levels, &coeffs, &p, &q, k, c, x, y));
+                    }
+                    out.extend(run);
+                    i = j;
+                }
+                out
+            };
+            let mut rank = vec![0u32; nv * c];
+            for (r, &key) in order.iter().enumerate() {
+                rank[key as usize] = r as u32;
+            }
+            let mut attained = vec![false; nv * c];
+            attained[term_key as usize] = true;
+            let mut masks = vec![0u8; n];
+            let mut best_key = vec![0u32; n];
+            for s in 0..n {
+                let keys = &key_of[s * na..(s + 1) * na];
+                let best = *keys
+                    .iter()
+                    .max_by_key(|&&key| rank[key as usize])
+                    .expect("at least one action");
+                let mut mask = 0u8;
+                for (a, &key) in keys.iter().enumerate() {
+                    if key == best {
+                        mask |= 1 << a;
+                    }
+                }
+                masks[s] = mask;
+                best_key[s] = best;
+                attained[best as usize] = true;
+            }
+            // The new classes: the attained keys, by increasing value.
+            let mut id = vec![u32::MAX; nv * c];
+            let mut defs: Defs = Vec::new();
+            for &key in &order {
+                if attained[key as usize] {
+                    id[key as usize] = defs.len() as u32;
+                    defs.push(((key as usize / c) as u16, (key as usize % c) as u32));
+                }
+            }
+            let new_class: Vec<u32> = best_key.iter().map(|&b| id[b as usize]).collect();
+            let new_term = id[term_key as usize];
+            stable = new_class == class && new_term == term && defs.len() == c;
+            class = new_class;
+            term = new_term;
+            keys_total += order.len();
+            levels.store.push(defs);
+            levels.at.push((levels.store.len() - 1) as u32);
+            let policy: Vec<u8> = masks.iter().map(|m| m.trailing_zeros() as u8).collect();
+            if canon.last() != Some(&policy) {
+                canon.push(policy);
+            }
+            order.shrink_to_fit();
+            shape = Some(Shape { order, masks });
+        }
+        // The new level's floats, from its definitions.
+        let new_val: Vec<f64> = levels
+            .defs(k)
+            .iter()
+            .map(|&(v, cl)| coeffs.f[v as usize] + g * val[cl as usize])
+            .collect();
+        val = new_val;
+        canon_at[t] = (canon.len() - 1) as u32;
+        if !repeated || success_dirty {
+            let masks = &shape.as_ref().expect("set by the first step").masks;
+            let (lo, hi) = success_step(mdp, masks, &smin, &smax);
+            success_dirty = lo != smin || hi != smax;
+            smin = lo;
+            smax = hi;
+        }
+    }
+    let values = exact_values(&levels, &coeffs, &p, &q, &den, t_max, &class);
+    let optimal0 = match (&shape, t_max) {
+        (Some(sh), 1..) => sh.masks.clone(),
+        _ => vec![0; n],
+    };
+    Some(FiniteSolution {
+        values,
+        optimal0,
+        success_min: smin,
+        success_max: smax,
+        canonical_end: canonical_ends(mdp, &canon, &canon_at),
+        keys: keys_total,
+    })
+}
+
+/// The exact order of two distinct keys with `k` steps to go (never equal: see the module
+/// docs). Walks both sequences down to where they join and evaluates the difference of
+/// their prefixes, `sum_{i<m} d_i gamma^i`, by Horner's rule in integers:
+/// `H_m = 0, H_i = d_i q^(m - i) + p H_(i+1)`, whose sign is the sign of the difference.
+#[allow(clippy::too_many_arguments)]
+fn exact_cmp(
+    levels: &Levels,
+    coeffs: &Coeffs,
+    p: &BigInt,
+    q: &BigInt,
+    k: usize,
+    c: usize,
+    x: u32,
+    y: u32,
+) -> Ordering {
+    if x == y {
+        return Ordering::Equal;
+    }
+    let (vx, mut a) = (x as usize / c, (x as usize % c) as u32);
+    let (vy, mut b) = (y as usize / c, (y as usize % c) as u32);
+    let mut d: Vec<BigInt> = vec![&coeffs.ints[vx] - &coeffs.ints[vy]];
+    let mut lvl = k - 1;
+    while a != b {
+        // Level 0 has one class, so the walk ends by lvl = 0.
+        let defs = levels.defs(lvl);
+        let (va, ca) = defs[a as usize];
+        let (vb, cb) = defs[b as usize];
+        d.push(&coeffs.ints[va as usize] - &coeffs.ints[vb as usize]);
+        a = ca;
+        b = cb;
+        lvl -= 1;
+    }
+    let mut h = BigInt::zero();
+    let mut q_pow = q.clone();
+    for di in d.iter().rev() {
+        h = di * &q_pow + p * &h;
+        q_pow *= q;
+    }
+    let sign = h.sign();
+    debug_assert!(!h.is_zero(), "distinct sequences have distinct values");
+    match sign {
+        num_bigint::Sign::Minus => Ordering::Less,
+        num_bigint::Sign::NoSign => Ordering::Equal,
+        num_bigint::Sign::Plus => Ordering::Greater,
+    }
+}
+
+/// `V_0` of every state exactly: the numerator over `D q^T` of each class the states are in
+/// with `T` steps to go, `N = c q^k + p N'` down its sequence, shared between classes whose
+/// sequences join (memoised per level and class).
+fn exact_values(
+    levels: &Levels,
+    coeffs: &Coeffs,
+    p: &BigInt,
+    q: &BigInt,
+    den: &BigInt,
+    t_max: usize,
+    class: &[u32],
+) -> Vec<BigRational> {
+    let mut q_pows = vec![BigInt::one()];
+    for k in 1..=t_max {
+        let next = &q_pows[k - 1] * q;
+        q_pows.push(next);
+    }
+    let mut memo: Vec<HashMap<u32, BigInt>> = vec![HashMap::new(); t_max + 1];
+    memo[0].insert(0, BigInt::zero());
+    let denom = den * &q_pows[t_max];
+    let dq = den * q;
+    let mut per_class: HashMap<u32, BigRational> = HashMap::new();
+    let mut path: Vec<u32> = Vec::new();
+    class
+        .iter()
+        .map(|&top| {
+            per_class
+                .entry(top)
+                .or_insert_with(|| {
+                    // Down to the first known class, then back up.
+                    path.clear();
+                    let (mut lvl, mut cl) = (t_max, top);
+                    while !memo[lvl].contains_key(&cl) {
+                        path.push(cl);
+                        cl = levels.defs(lvl)[cl as usize].1;
+                        lvl -= 1;
+                    }
+                    for &up in path.iter().rev() {
+                        let (v, child) = levels.defs(lvl + 1)[up as usize];
+                        let below = &memo[lvl][&child];
+                        let num = &coeffs.ints[v as usize] * &q_pows[lvl + 1] + p * below;
+                        lvl += 1;
+                        memo[lvl].insert(up, num);
+                    }
+                    lowest_terms(&memo[t_max][&top], &denom, &dq)
+                })
+                .clone()
+        })
+        .collect()
+}
