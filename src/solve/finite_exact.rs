@@ -7,20 +7,34 @@
 //! ties are exact: an action is optimal iff its value equals the best one exactly, however
 //! small the gap (values here differ by as little as `gamma^T`, far below `f64` resolution).
 //!
-//! **Shared structure.** With `gamma = p / q` and `D` the common denominator of the rewards
-//! and `r_abs`, every value at time `t` is an integer over the same denominator
-//! `D q^(T - t)`: `N_t = a_r q^(T-t) + p N_{t+1}` (`r = a_r / D`). So at each time step the
-//! values are integers to compare, and states with equal values share one *class*: the
-//! distinct Q-keys `(reward index, class of the successor)` are evaluated once per step (one
-//! multiply-add each), sorted, and ranked; a state's value class is the best rank among its
-//! actions and its optimal set is the actions attaining that rank. Everything per state is
-//! array indexing on ranks; big integers are touched once per distinct key per step.
+//! Two exact paths, one answer (a proptest checks they agree, and both against brute force):
+//!
+//! - **Sequences** ([`sequences`], taken whenever every two coefficients, the rewards and
+//!   `r_abs` over their common denominator `D`, differ by less than the numerator `p` of
+//!   `gamma = p / q`; on the tasks always). Equal values then have identical reward
+//!   sequences, so classes of equal value are hash-consed pairs (reward, class one step
+//!   later), ordered by `f64` values with a certified error bound and compared exactly only
+//!   when closer than that bound. No big integers per step; the final values are evaluated
+//!   once per class, big numbers only where the sequences differ.
+//! - **Values** ([`solve_finite_by_values`], otherwise). Every value at time `t` is an
+//!   integer over the same denominator `D q^(T - t)`: `N_t = a_r q^(T-t) + p N_{t+1}`
+//!   (`r = a_r / D`). The distinct Q-keys `(reward index, class of the successor)` are
+//!   evaluated once per step (one multiply-add each), sorted, and ranked; a state's value
+//!   class is the best rank among its actions and its optimal set is the actions attaining
+//!   that rank.
+//!
+//! **Shared across time steps (both paths).** When a level has the same classes as the one
+//! before, the next step has the same keys; if their values still sort the same way with the
+//! same ties (checked exactly), every decision repeats, and the step costs O(K) with nothing
+//! per state. On the tasks most rows settle after a few dozen steps (the rows that keep
+//! collecting rewards on a loop do not: their classes reorder every step).
 //!
 //! # Complexity
 //! O(T * (n_states * n_actions + K log K)) time for `K` distinct Q-keys per step (a few
-//! hundred on the tasks), with one big-integer multiply-add per key, and a big gcd only for
-//! final values not already in lowest terms; O(T * n_states) bytes for
-//! the canonical (lowest optimal) action per step, O(n_states + K) big integers at a time.
+//! hundred on the tasks) on the steps decided anew, O(K) on repeated steps; the values path
+//! adds one big-integer multiply-add per key and step. Final values reduced without big
+//! gcds ([`lowest_terms`]). The canonical (lowest optimal) policy is stored once per distinct
+//! policy; O(n_states + K) numbers per level at a time.
 
 use num_bigint::BigInt;
 use num_integer::Integer;

@@ -34,19 +34,68 @@
 //! the final classes. Memory: O(T K) for the class definitions.
 
 use std::cmp::Ordering;
-use std::collections::HashMap;
 
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
 
-use super::{canonical_ends, lowest_terms, success_step, FiniteSolution};
+use super::{canonical_ends, lowest_terms, FiniteSolution};
 use crate::rational::{to_f64, Gamma};
-use crate::solve::{DetMdp, Next};
+use crate::solve::{DetMdp, Next, TerminalKind};
 
 /// The classes of one level: (coefficient index, class one level down), by increasing value.
 type Defs = Vec<(u16, u32)>;
+
+/// Successor codes for terminals (states are `0..n_states`, far below).
+const SUCCESS: u32 = u32::MAX;
+const OTHER_END: u32 = u32::MAX - 1;
+
+/// `x`'s bits as an integer with the same order (for a plain integer sort of the floats).
+fn ordered_bits(x: f64) -> u64 {
+    let b = x.to_bits();
+    if b >> 63 == 1 {
+        !b
+    } else {
+        b | 1 << 63
+    }
+}
+
+/// The inverse of [`ordered_bits`].
+fn from_ordered_bits(o: u64) -> f64 {
+    f64::from_bits(if o >> 63 == 1 { o & !(1 << 63) } else { !o })
+}
+
+/// Success flags at one level from the optimal sets and the flags of the level below:
+/// every optimal action ends in success (`min`), some does (`max`). O(n_states * n_actions).
+fn success_step(
+    succ: &[u32],
+    na: usize,
+    masks: &[u8],
+    min_next: &[bool],
+    max_next: &[bool],
+) -> (Vec<bool>, Vec<bool>) {
+    let n = masks.len();
+    let (mut lo, mut hi) = (vec![false; n], vec![false; n]);
+    for s in 0..n {
+        let (mut all, mut any) = (true, false);
+        let mut m = masks[s];
+        while m != 0 {
+            let a = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (l, h) = match succ[s * na + a] {
+                SUCCESS => (true, true),
+                OTHER_END => (false, false),
+                j => (min_next[j as usize], max_next[j as usize]),
+            };
+            all &= l;
+            any |= h;
+        }
+        lo[s] = all;
+        hi[s] = any;
+    }
+    (lo, hi)
+}
 
 /// The distinct coefficients, scaled by `den` to integers, and their `f64` values.
 struct Coeffs {
@@ -140,14 +189,15 @@ pub(super) fn solve(
     let mut keys_total = 0usize;
     let mut canon: Vec<Vec<u8>> = Vec::new();
     let mut canon_at = vec![0u32; t_max];
-    // Per (s, a): coefficient index, and the successor state (u32::MAX: a terminal).
+    // Per (s, a): coefficient index, and the successor state (or SUCCESS, OTHER_END).
     let coef_of: Vec<u16> = mdp.reward.iter().map(|&r| of_reward[r as usize]).collect();
     let succ: Vec<u32> = mdp
         .next
         .iter()
         .map(|x| match x {
             Next::State(j) => *j,
-            Next::Terminal(_) => u32::MAX,
+            Next::Terminal(TerminalKind::Success) => SUCCESS,
+            Next::Terminal(_) => OTHER_END,
         })
         .collect();
     for k in 1..=t_max {
@@ -187,39 +237,42 @@ pub(super) fn solve(
             used[term_key as usize] = true;
             for i in 0..n * na {
                 let cl = match succ[i] {
-                    u32::MAX => term,
+                    SUCCESS | OTHER_END => term,
                     j => class[j as usize],
                 };
                 let key = coef_of[i] as u32 * c as u32 + cl;
                 used[key as usize] = true;
                 key_of[i] = key;
             }
-            let mut order: Vec<(f64, u32)> = used
+            // Sorted by the floats (as order-preserving integers), then runs of keys closer
+            // than the error bound sorted exactly; keys in different runs are ordered by
+            // their floats.
+            let mut by_float: Vec<(u64, u32)> = used
                 .iter()
                 .enumerate()
                 .filter(|(_, &u)| u)
-                .map(|(key, _)| (key_val(key as u32), key as u32))
+                .map(|(key, _)| (ordered_bits(key_val(key as u32)), key as u32))
                 .collect();
-            order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-            // Runs of keys closer than the error bound are sorted exactly; keys in
-            // different runs are ordered by their floats.
-            let mut order: Vec<u32> = {
-                let mut out: Vec<u32> = Vec::with_capacity(order.len());
-                let mut i = 0;
-                while i < order.len() {
-                    let mut j = i + 1;
-                    while j < order.len() && order[j].0 - order[j - 1].0 <= tol(k) {
-                        j += 1;
-                    }
-                    let mut run: Vec<u32> = order[i..j].iter().map(|x| x.1).collect();
-                    if run.len() > 1 {
-                        run.sort_by(|&x, &y| exact_cmp(&levels, &coeffs, &p, &q, k, c, x, y));
-                    }
-                    out.extend(run);
-                    i = j;
+            by_float.sort_unstable();
+            let tol_k = tol(k);
+            let mut order: Vec<u32> = Vec::with_capacity(by_float.len());
+            let mut i = 0;
+            while i < by_float.len() {
+                let mut j = i + 1;
+                while j < by_float.len()
+                    && from_ordered_bits(by_float[j].0) - from_ordered_bits(by_float[j - 1].0)
+                        <= tol_k
+                {
+                    j += 1;
                 }
-                out
-            };
+                let start = order.len();
+                order.extend(by_float[i..j].iter().map(|x| x.1));
+                if j - i > 1 {
+                    order[start..]
+                        .sort_by(|&x, &y| exact_cmp(&levels, &coeffs, &p, &q, k, c, x, y));
+                }
+                i = j;
+            }
             let mut rank = vec![0u32; nv * c];
             for (r, &key) in order.iter().enumerate() {
                 rank[key as usize] = r as u32;
@@ -230,13 +283,14 @@ pub(super) fn solve(
             let mut best_key = vec![0u32; n];
             for s in 0..n {
                 let keys = &key_of[s * na..(s + 1) * na];
-                let best = *keys
-                    .iter()
-                    .max_by_key(|&&key| rank[key as usize])
-                    .expect("at least one action");
-                let mut mask = 0u8;
-                for (a, &key) in keys.iter().enumerate() {
-                    if key == best {
+                // Distinct keys have distinct ranks, so the optimal actions are those with
+                // the best key itself.
+                let (mut best, mut best_rank, mut mask) = (keys[0], rank[keys[0] as usize], 1u8);
+                for (a, &key) in keys.iter().enumerate().skip(1) {
+                    let r = rank[key as usize];
+                    if r > best_rank {
+                        (best, best_rank, mask) = (key, r, 1 << a);
+                    } else if key == best {
                         mask |= 1 << a;
                     }
                 }
@@ -278,7 +332,7 @@ pub(super) fn solve(
         canon_at[t] = (canon.len() - 1) as u32;
         if !repeated || success_dirty {
             let masks = &shape.as_ref().expect("set by the first step").masks;
-            let (lo, hi) = success_step(mdp, masks, &smin, &smax);
+            let (lo, hi) = success_step(&succ, na, masks, &smin, &smax);
             success_dirty = lo != smin || hi != smax;
             smin = lo;
             smax = hi;
@@ -346,9 +400,12 @@ fn exact_cmp(
     }
 }
 
-/// `V_0` of every state exactly: the numerator over `D q^T` of each class the states are in
-/// with `T` steps to go, `N = c q^k + p N'` down its sequence, shared between classes whose
-/// sequences join (memoised per level and class).
+/// `V_0` of every state exactly, as numerators over `D q^T` of the classes the states are
+/// in with `T` steps to go. The first class is evaluated down its whole sequence; every
+/// later one walks down its own until it meets a class an earlier one went through (each
+/// class marks the classes it passes), and adds to that one's numerator the difference of
+/// their prefixes, `H q^(T - m)` for prefixes of length `m`: big numbers only as long as the
+/// sequences differ, and marks (not numbers) on the shared parts.
 fn exact_values(
     levels: &Levels,
     coeffs: &Coeffs,
@@ -363,34 +420,59 @@ fn exact_values(
         let next = &q_pows[k - 1] * q;
         q_pows.push(next);
     }
-    let mut memo: Vec<HashMap<u32, BigInt>> = vec![HashMap::new(); t_max + 1];
-    memo[0].insert(0, BigInt::zero());
+    // sum_{i<m} d_i p^i q^(m-i) by Horner's rule, for m = d.len().
+    let horner = |d: &[BigInt]| {
+        let mut h = BigInt::zero();
+        for (i, di) in d.iter().enumerate().rev() {
+            h = di * &q_pows[d.len() - i] + p * &h;
+        }
+        h
+    };
+    let mut owner: Vec<Vec<u32>> = (0..=t_max)
+        .map(|l| vec![u32::MAX; levels.defs(l).len().max(1)])
+        .collect();
+    let n_top = owner[t_max].len();
+    let mut nums: Vec<Option<BigInt>> = vec![None; n_top];
     let denom = den * &q_pows[t_max];
     let dq = den * q;
-    let mut per_class: HashMap<u32, BigRational> = HashMap::new();
-    let mut path: Vec<u32> = Vec::new();
+    let mut per_class: Vec<Option<BigRational>> = vec![None; n_top];
+    for &x in class {
+        if nums[x as usize].is_some() {
+            continue;
+        }
+        let mut coefs: Vec<BigInt> = Vec::new();
+        let (mut lvl, mut cl) = (t_max, x);
+        while lvl > 0 && owner[lvl][cl as usize] == u32::MAX {
+            owner[lvl][cl as usize] = x;
+            let (v, child) = levels.defs(lvl)[cl as usize];
+            coefs.push(coeffs.ints[v as usize].clone());
+            cl = child;
+            lvl -= 1;
+        }
+        let num = if lvl == 0 && owner[0][0] == u32::MAX {
+            owner[0][0] = x;
+            horner(&coefs)
+        } else {
+            let y = owner[lvl][cl as usize];
+            let m = coefs.len();
+            let mut cy = y;
+            for (l, d) in (t_max - m + 1..=t_max).rev().zip(coefs.iter_mut()) {
+                let (v, child) = levels.defs(l)[cy as usize];
+                *d -= &coeffs.ints[v as usize];
+                cy = child;
+            }
+            let base = nums[y as usize].as_ref().expect("evaluated first");
+            base + horner(&coefs) * &q_pows[t_max - m]
+        };
+        nums[x as usize] = Some(num);
+    }
     class
         .iter()
-        .map(|&top| {
-            per_class
-                .entry(top)
-                .or_insert_with(|| {
-                    // Down to the first known class, then back up.
-                    path.clear();
-                    let (mut lvl, mut cl) = (t_max, top);
-                    while !memo[lvl].contains_key(&cl) {
-                        path.push(cl);
-                        cl = levels.defs(lvl)[cl as usize].1;
-                        lvl -= 1;
-                    }
-                    for &up in path.iter().rev() {
-                        let (v, child) = levels.defs(lvl + 1)[up as usize];
-                        let below = &memo[lvl][&child];
-                        let num = &coeffs.ints[v as usize] * &q_pows[lvl + 1] + p * below;
-                        lvl += 1;
-                        memo[lvl].insert(up, num);
-                    }
-                    lowest_terms(&memo[t_max][&top], &denom, &dq)
+        .map(|&x| {
+            per_class[x as usize]
+                .get_or_insert_with(|| {
+                    let num = nums[x as usize].as_ref().expect("evaluated above");
+                    lowest_terms(num, &denom, &dq)
                 })
                 .clone()
         })
