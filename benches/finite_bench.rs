@@ -1,7 +1,12 @@
-//! Exact finite-horizon backward induction on the five tasks' real MDPs, next to the `f64`
-//! version, at `gamma` (default 0.99) over each task's episode length.
+//! Exact finite-horizon backward induction ([`solve_finite`]) on the five tasks' real MDPs at
+//! `gamma` (default 0.99) over each task's episode length, for every oracle reward row:
+//! wall time per row (components in parallel), keys evaluated, success range.
 //!
-//! `cargo bench --bench finite_bench -- [gamma]`
+//! `cargo bench --bench finite_bench -- [gamma] [env-name-substring] [--check]`
+//!
+//! `--check` also runs the general path ([`solve_finite_by_values`], much slower) and
+//! reports any row where the two disagree. The load average is printed before and after,
+//! since the machine is shared and wall times depend on it.
 use std::time::Instant;
 
 use num_rational::BigRational;
@@ -10,23 +15,30 @@ use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::rational::{to_f64, Gamma};
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::finite_exact::solve_finite;
-use rewardbias::verify::{finite, prepare, ExpertMode};
+use rewardbias::solve::finite_exact::{solve_finite, solve_finite_by_values, FiniteSolution};
+use rewardbias::verify::{prepare, ExpertMode};
+
+fn load() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
 
 fn main() {
-    let gamma = std::env::args()
-        .nth(1)
-        .filter(|a| !a.starts_with('-'))
-        .and_then(|a| Gamma::parse(&a).ok())
-        .unwrap_or_else(|| Gamma::parse("0.99").expect("literal"));
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let check = args.iter().any(|a| a == "--check");
+    let mut plain = args.iter().filter(|a| !a.starts_with('-'));
+    let gamma = plain
+        .next()
+        .map_or_else(|| Gamma::parse("0.99"), |a| Gamma::parse(a))
+        .expect("a gamma in (0, 1)");
+    let only = plain.next();
     let one = BigRational::from_integer(1.into());
+    println!("load average before: {}", load());
     let mut total = 0.0;
-    let only = std::env::args().nth(2).filter(|a| !a.starts_with('-'));
+    let mut disagree = 0;
     for env in EnvKind::ALL {
-        if only
-            .as_ref()
-            .is_some_and(|o| !env.gym_id().contains(o.as_str()))
-        {
+        if only.is_some_and(|o| !env.gym_id().contains(o.as_str())) {
             continue;
         }
         let spec = EnvSpec::new(env, Variant::Paper);
@@ -39,52 +51,74 @@ fn main() {
             } else {
                 BigRational::zero()
             };
-            let t = Instant::now();
-            let parts: Vec<_> = prep
+            let dets: Vec<_> = prep
                 .dets
-                .par_iter()
-                .zip(prep.mdp.components.par_iter())
-                .map(|(d, c)| {
+                .iter()
+                .map(|d| {
                     let mut d = d.clone();
                     d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
-                    let sol = solve_finite(&d, &gamma, &absorbing, horizon).expect("valid");
-                    let (mut lo, mut hi) = (BigRational::zero(), BigRational::zero());
-                    for (s, p) in &c.initial {
-                        if sol.success_min[*s as usize] {
-                            lo += p;
-                        }
-                        if sol.success_max[*s as usize] {
-                            hi += p;
-                        }
-                    }
-                    (lo, hi, sol.keys)
+                    d
                 })
+                .collect();
+            let t = Instant::now();
+            let sols: Vec<FiniteSolution> = dets
+                .par_iter()
+                .map(|d| solve_finite(d, &gamma, &absorbing, horizon).expect("valid"))
                 .collect();
             let dt = t.elapsed().as_secs_f64();
             total += dt;
             let (mut lo, mut hi, mut keys) = (BigRational::zero(), BigRational::zero(), 0);
-            for (a, b, k) in parts {
-                lo += a;
-                hi += b;
-                keys += k;
+            for (sol, c) in sols.iter().zip(&prep.mdp.components) {
+                keys += sol.keys;
+                for (s, p) in &c.initial {
+                    if sol.success_min[*s as usize] {
+                        lo += p;
+                    }
+                    if sol.success_max[*s as usize] {
+                        hi += p;
+                    }
+                }
             }
-            let t = Instant::now();
-            let fl = finite::evaluate(&prep, &pair, &absorbing, &gamma, horizon);
-            let df = t.elapsed().as_secs_f64();
-            let differ = fl.success_min != lo || fl.success_max != hi;
+            let verdict = if check {
+                let same = dets.par_iter().zip(&sols).all(|(d, a)| {
+                    let b = solve_finite_by_values(d, &gamma, &absorbing, horizon).expect("valid");
+                    (
+                        &a.values,
+                        &a.optimal0,
+                        &a.success_min,
+                        &a.success_max,
+                        &a.canonical_end,
+                    ) == (
+                        &b.values,
+                        &b.optimal0,
+                        &b.success_min,
+                        &b.success_max,
+                        &b.canonical_end,
+                    )
+                });
+                disagree += usize::from(!same);
+                if same {
+                    "  general path agrees"
+                } else {
+                    "  GENERAL PATH DISAGREES"
+                }
+            } else {
+                ""
+            };
             println!(
-                "{:30} {:15} T={horizon:3} exact {:7.1} ms (keys {keys:8}) success [{:.4}, {:.4}]   f64 {:6.1} ms [{:.4}, {:.4}]{}",
+                "{:30} {:15} T={horizon:3} {:8.1} ms (keys {keys:8}) success [{:.4}, {:.4}]{verdict}",
                 env.gym_id(),
                 row.name(),
                 dt * 1e3,
                 to_f64(&lo),
                 to_f64(&hi),
-                df * 1e3,
-                to_f64(&fl.success_min),
-                to_f64(&fl.success_max),
-                if differ { "  DIFFERS" } else { "" }
             );
         }
     }
     println!("exact finite total {total:.2} s");
+    println!("load average after: {}", load());
+    if disagree > 0 {
+        eprintln!("{disagree} rows where the two paths disagree");
+        std::process::exit(1);
+    }
 }
