@@ -69,13 +69,12 @@ fn check_brute_force(
     sol: &FiniteSolution,
 ) -> Result<(), TestCaseError> {
     {
-        let (gamma, absorbing) = (gamma.clone(), absorbing.clone());
         for s in 0..m.n_states {
             let mut all = Vec::new();
             sequences(
-                &m,
-                &gamma,
-                &absorbing,
+                m,
+                gamma,
+                absorbing,
                 horizon,
                 s,
                 0,
