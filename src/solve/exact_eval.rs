@@ -205,6 +205,16 @@ impl ExactValues {
         BigRational::new(x.n.clone(), d)
     }
 
+    /// The exact value of state `s` as an unnormalised ratio `n / (D q^k B)` (no gcd): for
+    /// exact sums that normalise once at the end.
+    pub fn get_raw(&self, s: usize) -> BigRational {
+        let x = &self.scaled[self.class[s] as usize];
+        let d = num_traits::pow(self.q.clone(), x.k as usize)
+            * &self.root_b[x.root as usize]
+            * &self.den;
+        BigRational::new_raw(x.n.clone(), d)
+    }
+
     /// The value of a class rounded to the nearest `f64`.
     pub fn class_value_f64(&self, c: u32) -> f64 {
         self.class_f64[c as usize]

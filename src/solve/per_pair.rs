@@ -238,8 +238,12 @@ impl Tally {
             Outcome::Terminal(TerminalKind::Timeout) => 5,
         };
         self.sums[k].add(p);
-        if let Some(v) = sol.value(s) {
-            self.sums[6].add(&(p * v));
+        // Unnormalised product: a gcd per initial state would dominate a learned-D solve.
+        if let Some(v) = sol.exact.as_ref().map(|e| e.get_raw(s)) {
+            self.sums[6].add(&BigRational::new_raw(
+                p.numer() * v.numer(),
+                p.denom() * v.denom(),
+            ));
         }
         k != 2
     }
