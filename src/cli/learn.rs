@@ -253,6 +253,10 @@ pub(super) struct DiagnoseArgs {
     /// Write to this file (atomically) instead of standard output.
     #[arg(short, long)]
     output: Option<PathBuf>,
+    /// Also solve each checkpoint exactly within the episode's step limit (`optimum_episode`;
+    /// much slower under a learned D: see docs/diagnose.md).
+    #[arg(long)]
+    episode: bool,
 }
 
 pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
@@ -271,7 +275,7 @@ pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
         .expect("a valid template")
         .progress_chars("=> "),
     );
-    let d = diagnose::diagnose(&a.dirs, &|n| bar.inc(n));
+    let d = diagnose::diagnose_with(&a.dirs, a.episode, &|n| bar.inc(n));
     bar.finish_and_clear();
     let format = match a.format {
         DiagnoseFormat::Table => diagnose::Format::Table,

@@ -50,6 +50,7 @@ use crate::mdp::pairs::Pairs;
 use crate::rational::{self, Gamma};
 use crate::rewards::table::{table_rewards, PairRewards, Table, TableKind, TableValue};
 use crate::rewards::RewardFn;
+use crate::solve::per_pair::OutcomeMix;
 use crate::solve::{chain, per_pair};
 
 /// The guarantee of every optimum reported.
@@ -249,6 +250,8 @@ struct Task {
     oracle_loop: Option<Vec<(u32, u8)>>,
     /// Expert pairs (state, first shortest-path action).
     expert: Vec<(u32, u8)>,
+    /// The learner's chain (predecessor lists), shared by every checkpoint.
+    chain: chain::ChainModel,
 }
 
 impl Task {
@@ -268,7 +271,10 @@ impl Task {
             .filter_map(|s| pairs.first_expert(s).map(|a| (s, a as u8)))
             .collect();
         let oracle_loop = oracle_loop(&pairs, row, gamma)?;
+        let chain = chain::ChainModel::new(&pairs.next, N_ACTIONS, &pairs.initial_p)
+            .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
         Ok(Task {
+            chain,
             n_features: map.n_features(),
             pairs,
             features,
@@ -348,31 +354,55 @@ pub fn learner_policy(pairs: &Pairs, features: &[Vec<u32>], c: &Checkpoint) -> V
     per_state.into_iter().flatten().collect()
 }
 
-/// The optimum under `rewards` and the learner's chain, as a checkpoint report (without the
-/// D statistics, which need the discriminator).
+/// What [`diagnose_rewards`] finds for one checkpoint.
+pub struct Diagnosed {
+    /// The infinite-horizon optimum.
+    pub optimum: Optimum,
+    /// The optimum within the episode's step limit (when asked for).
+    pub optimum_episode: Option<Optimum>,
+    /// A witness when the canonical infinite-horizon optimum does not succeed.
+    pub witness: Option<Witness>,
+    /// The learner's own policy on the chain.
+    pub learner: Learner,
+}
+
+fn optimum_of(success_min: &BigRational, success_max: &BigRational, mix: &OutcomeMix) -> Optimum {
+    let f = |q: &BigRational| q.to_f64().unwrap_or(f64::NAN);
+    Optimum {
+        success_min: f(success_min),
+        success_max: f(success_max),
+        success_min_exact: rational::format(success_min),
+        success_max_exact: rational::format(success_max),
+        outcomes: Outcomes {
+            success: f(&mix.success),
+            failure: f(&mix.failure),
+            looping: f(&mix.looping),
+            timeout: f(&mix.timeout),
+        },
+        guarantee: GUARANTEE,
+    }
+}
+
+/// The optimum under `rewards` (infinite horizon and within the step limit) and the
+/// learner's chain, as a checkpoint report (without the D statistics, which need the
+/// discriminator).
 pub fn diagnose_rewards(
     pairs: &Pairs,
     rewards: &PairRewards,
     absorbing: Option<&BigRational>,
     gamma: &Gamma,
+    chain: &chain::ChainModel,
     policy: &[f64],
-) -> Result<(Optimum, Option<Witness>, Learner)> {
+    episode: bool,
+) -> Result<Diagnosed> {
     let ev = per_pair::evaluate(pairs, rewards, gamma, absorbing)
         .map_err(|e| Error::Other(format!("exact solve failed: {e}")))?;
-    let f = |q: &BigRational| q.to_f64().unwrap_or(f64::NAN);
-    let optimum = Optimum {
-        success_min: f(&ev.success_min),
-        success_max: f(&ev.success_max),
-        success_min_exact: rational::format(&ev.success_min),
-        success_max_exact: rational::format(&ev.success_max),
-        outcomes: Outcomes {
-            success: f(&ev.mix.success),
-            failure: f(&ev.mix.failure),
-            looping: f(&ev.mix.looping),
-            timeout: f(&ev.mix.timeout),
-        },
-        guarantee: GUARANTEE,
-    };
+    let fin = episode
+        .then(|| {
+            per_pair::evaluate_finite(pairs, rewards, gamma, absorbing, pairs.spec().max_steps())
+                .map_err(|e| Error::Other(format!("exact finite-horizon solve failed: {e}")))
+        })
+        .transpose()?;
     let witness = ev.witness.map(|w| Witness {
         end: w.end,
         state: w.state,
@@ -381,15 +411,44 @@ pub fn diagnose_rewards(
         actions: w.actions,
         cycle_start: w.cycle_start,
     });
-    let ch = chain::evaluate_pairs(pairs, policy)
+    let ch = chain
+        .evaluate(policy, pairs.spec().max_steps())
         .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
-    let learner = Learner {
-        success: ch.success,
-        failure: ch.failure,
-        timeout: ch.timeout,
-        error_bound: ch.error_bound,
-    };
-    Ok((optimum, witness, learner))
+    Ok(Diagnosed {
+        optimum: optimum_of(&ev.success_min, &ev.success_max, &ev.mix),
+        optimum_episode: fin.map(|f| optimum_of(&f.success_min, &f.success_max, &f.mix)),
+        witness,
+        learner: Learner {
+            success: ch.success,
+            failure: ch.failure,
+            timeout: ch.timeout,
+            error_bound: ch.error_bound,
+        },
+    })
+}
+
+/// One checkpoint: its learned rewards and policy, then [`diagnose_rewards`].
+fn diagnose_checkpoint(
+    task: &Task,
+    row: RewardFn,
+    absorbing_input: u32,
+    gamma: &Gamma,
+    c: &Checkpoint,
+    dir: &Path,
+    episode: bool,
+) -> Result<Diagnosed> {
+    let (rewards, absorbing) =
+        learned_rewards(&task.pairs, &task.features, c, row, absorbing_input, dir)?;
+    let policy = learner_policy(&task.pairs, &task.features, c);
+    diagnose_rewards(
+        &task.pairs,
+        &rewards,
+        absorbing.as_ref(),
+        gamma,
+        &task.chain,
+        &policy,
+        episode,
+    )
 }
 
 fn mean_d(c: &Checkpoint, features: &[Vec<u32>], pairs: &[(u32, u8)]) -> f64 {
@@ -446,6 +505,20 @@ fn run_gamma(rec: &RunRecord, dir: &Path) -> Result<Gamma> {
 /// A path that is neither a run nor a reproduce output; a run of the stand-in runner; a run
 /// without checkpoints (older than them); a checkpoint over another feature count; I/O.
 pub fn diagnose(paths: &[PathBuf], on_checkpoint: &(dyn Fn(u64) + Sync)) -> Result<Diagnosis> {
+    diagnose_with(paths, false, on_checkpoint)
+}
+
+/// [`diagnose`], with `episode` also solving each checkpoint within the episode's step limit
+/// (`optimum_episode`, the exact finite-horizon solver: far slower than the rest under a
+/// learned D, see docs/diagnose.md).
+///
+/// # Errors
+/// As [`diagnose`].
+pub fn diagnose_with(
+    paths: &[PathBuf],
+    episode: bool,
+    on_checkpoint: &(dyn Fn(u64) + Sync),
+) -> Result<Diagnosis> {
     struct Loaded {
         dir: PathBuf,
         rec: RunRecord,
@@ -479,9 +552,11 @@ pub fn diagnose(paths: &[PathBuf], on_checkpoint: &(dyn Fn(u64) + Sync)) -> Resu
             });
         }
     }
+    // Per-task data once per (env, variant, row, gamma), shared by every run and checkpoint.
     let mut tasks: HashMap<(EnvSpec, RewardFn, String), Arc<Task>> = HashMap::new();
-    let mut runs = Vec::with_capacity(loaded.len());
-    for l in loaded {
+    let mut jobs: Vec<(usize, usize)> = Vec::new();
+    let mut run_task = Vec::with_capacity(loaded.len());
+    for (ri, l) in loaded.iter().enumerate() {
         let bad = |field: &str, message: String| Error::Malformed {
             path: l.dir.join(files::DONE),
             line: 1,
@@ -518,38 +593,51 @@ pub fn diagnose(paths: &[PathBuf], on_checkpoint: &(dyn Fn(u64) + Sync)) -> Resu
                 ),
             });
         }
-        let mut reports = Vec::with_capacity(l.cps.len());
-        for (c, entry) in l.cps.iter().zip(&l.index.checkpoints) {
-            let (rewards, absorbing) = learned_rewards(
-                &task.pairs,
-                &task.features,
-                c,
-                row,
+        jobs.extend((0..l.cps.len()).map(|ci| (ri, ci)));
+        run_task.push((task, row));
+    }
+    // Checkpoints in parallel; results are collected in (run, checkpoint) order, and each is
+    // a deterministic function of its inputs, so the output does not depend on the threads.
+    let reports: Vec<Result<CheckpointReport>> = jobs
+        .par_iter()
+        .map(|&(ri, ci)| {
+            let l = &loaded[ri];
+            let (task, row) = &run_task[ri];
+            let (c, entry) = (&l.cps[ci], &l.index.checkpoints[ci]);
+            let r = diagnose_checkpoint(
+                task,
+                *row,
                 l.index.absorbing_input as u32,
+                &l.gamma,
+                c,
                 &l.dir,
-            )?;
-            let policy = learner_policy(&task.pairs, &task.features, c);
-            let (optimum, witness, learner) =
-                diagnose_rewards(&task.pairs, &rewards, absorbing.as_ref(), &l.gamma, &policy)?;
-            let attr = attribution(optimum.success_min, learner.success);
-            reports.push(CheckpointReport {
+                episode,
+            )
+            .map(|d| CheckpointReport {
                 update: entry.update,
                 frames: entry.frames,
                 real_frames: entry.real_frames,
-                optimum,
-                optimum_episode: None,
-                learner_success: learner.success,
-                learner,
-                witness,
+                attribution: attribution(d.optimum.success_min, d.learner.success),
+                optimum: d.optimum,
+                optimum_episode: d.optimum_episode,
+                learner_success: d.learner.success,
+                learner: d.learner,
+                witness: d.witness,
                 d_expert: mean_d(c, &task.features, &task.expert),
                 d_oracle_loop: task
                     .oracle_loop
                     .as_ref()
                     .map(|p| mean_d(c, &task.features, p)),
-                attribution: attr,
             });
             on_checkpoint(1);
-        }
+            r
+        })
+        .collect();
+    let mut reports = reports.into_iter();
+    let mut runs = Vec::with_capacity(loaded.len());
+    for l in &loaded {
+        let cps: Vec<CheckpointReport> =
+            reports.by_ref().take(l.cps.len()).collect::<Result<_>>()?;
         runs.push(RunReport {
             dir: l.dir.display().to_string(),
             env: l.rec.env.clone(),
@@ -558,8 +646,8 @@ pub fn diagnose(paths: &[PathBuf], on_checkpoint: &(dyn Fn(u64) + Sync)) -> Resu
             seed: l.rec.seed,
             gamma: rational::format(l.gamma.get()),
             commit: l.rec.commit.clone(),
-            attribution: reports.last().map_or("ok", |r| r.attribution),
-            checkpoints: reports,
+            attribution: cps.last().map_or("ok", |r| r.attribution),
+            checkpoints: cps,
         });
     }
     Ok(Diagnosis {

@@ -2,9 +2,10 @@
 //! success, failure and timeout within the step limit, from the exact initial distribution
 //! (an absorbing Markov chain unrolled backward over T steps, not sampling).
 //!
-//! With `x_t(s)` the probability of each outcome within `t` more steps from `s`,
-//! `x_t(s) = Σ_a π(a|s) · [next is that terminal ? 1 : x_{t-1}(next)]`, `x_0 = 0` for success
-//! and failure, and `timeout_0 = 1`; the answer is `Σ_s p0(s) x_T(s)`.
+//! With `m_t(s)` the probability of being in `s` after `t` steps (`m_0` the initial
+//! distribution), `m_{t+1}(s') = Σ_{(s,a) -> s'} m_t(s) π(a|s)`; success within `T` steps is
+//! `Σ_{t<T} Σ_s m_t(s) π(success actions | s)` (failure alike), timeout `Σ_s m_T(s)`
+//! ([`ChainModel`]).
 //!
 //! **Why `f64`, and what it guarantees.** The policy's probabilities are doubles (softmax
 //! outputs), i.e. dyadic rationals, so the exact chain values are dyadic too, but their
@@ -18,9 +19,10 @@
 //! chains and tests.
 //!
 //! # Complexity
-//! [`evaluate`]: O(T · n_states · n_actions) time, O(n_states) space; the states of one step
-//! are computed in parallel, each by a fixed sequential sum, so the result does not depend on
-//! the thread count.
+//! [`evaluate`]: O(T · n_states · n_actions) time (one multiply-add per pair and step),
+//! O(n_states · n_actions) space for the predecessor lists of [`ChainModel`]; the states of one
+//! step are computed in parallel, each by a fixed sequential sum, and totals are summed in
+//! fixed chunks, so the result does not depend on the thread count.
 
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
@@ -87,24 +89,34 @@ fn gamma_n(n: usize) -> f64 {
     nu / (1.0 - nu)
 }
 
-/// The a-priori error bound of [`evaluate`].
+/// The a-priori error bound of [`ChainModel::evaluate`].
 ///
-/// Let `S >= max_s Σ_a π(a|s)` (exactly; the computed maximum times `1 + gamma_{A}`), `A` the
-/// number of actions and `m = gamma_A` (each state's value is an A-term dot product of
-/// non-negative terms, whose computed value is within `m` times the exact sum of the computed
-/// terms). Computed values satisfy `|x̂_t| <= M_t := (S (1 + m))^t` (timeout starts at 1), and
-/// the error `E_t = max_s |x̂_t(s) - x_t(s)|` obeys `E_t <= S E_{t-1} + m S M_{t-1}`, so
-/// `E_T <= T m S^T (1 + m)^T`. The initial-distribution sum over `n0` initial states adds the
-/// rounding of each `p0` to a double (`u`) and an `n0`-term sum (`gamma_{n0}`), each relative
-/// to `M_T`. The bound is evaluated with a 1 % margin, far more than its own rounding.
-pub fn error_bound(steps: u32, n_actions: usize, max_row_sum: f64, n_initial: usize) -> f64 {
-    let m = gamma_n(n_actions);
+/// Let `S >= max_s Σ_a π(a|s)` exactly (the computed maximum times `1 + gamma_A` for `A`
+/// actions), `d` the largest number of predecessor entries of a state, `G = min(n, CHUNK) +
+/// ceil(n / CHUNK) + A + 1` (a chunked sum of products of `A`-term sums), and `E_t = Σ_s |m̂_t(s) - m_t(s)|`
+/// the error of the computed mass. Rounding `p0` gives `E_0 <= u`. A pull step is a `d`-term
+/// dot product of non-negative terms, so `E_{t+1} <= S E_t + gamma_d S M̂_t`, where the
+/// computed mass `M̂_t = Σ_s m̂_t(s) <= B_t := (1 + u) (S (1 + gamma_d))^t`; hence `E_t <=
+/// B_t (u + t gamma_d)`. Each step's success (failure) increment is off by at most `S E_t`
+/// (propagated) plus `gamma_G S B_t` (its own rounding), and summing the `T` increments adds
+/// `gamma_T` of their total; the timeout, a chunked sum of `m̂_T`, is off by `E_T + gamma_G
+/// B_T`. With `B_t <= B_T` every output is within
+/// `B_T [S (T + 1)(u + T gamma_d) + (gamma_G + 2 gamma_T)(S T + 1)]`, evaluated with a 1 % margin
+/// (far more than the rounding of the bound itself).
+pub fn error_bound(
+    steps: u32,
+    n_actions: usize,
+    max_in: usize,
+    max_row_sum: f64,
+    n_states: usize,
+) -> f64 {
     let s = max_row_sum.max(1.0) * (1.0 + gamma_n(n_actions));
+    let gd = gamma_n(max_in.max(1));
+    let gg = gamma_n(n_states.min(CHUNK) + n_states.div_ceil(CHUNK) + n_actions + 1);
+    let gt = gamma_n(steps.max(1) as usize);
     let t = steps as f64;
-    let growth = (s * (1.0 + m)).powf(t);
-    let chain = t * m * growth;
-    let init = (U + gamma_n(n_initial.max(1)) * (1.0 + U)) * growth;
-    (chain + init) * 1.01
+    let b = (1.0 + U) * (s * (1.0 + gd)).powf(t);
+    b * (s * (t + 1.0) * (U + t * gd) + (gg + 2.0 * gt) * (s * t + 1.0)) * 1.01
 }
 
 fn check(
@@ -114,17 +126,25 @@ fn check(
     policy: &[f64],
 ) -> Result<f64, ChainError> {
     let n = initial.len();
-    for (what, got, expected) in [
-        ("next", next.len(), n * n_actions),
-        ("policy", policy.len(), n * n_actions),
-    ] {
-        if got != expected {
-            return Err(ChainError::BadLength {
-                what,
-                got,
-                expected,
-            });
-        }
+    if next.len() != n * n_actions {
+        return Err(ChainError::BadLength {
+            what: "next",
+            got: next.len(),
+            expected: n * n_actions,
+        });
+    }
+    check_policy(n, n_actions, policy)
+}
+
+/// Checks that `policy` holds a probability distribution per state; returns the largest row
+/// sum as computed.
+fn check_policy(n: usize, n_actions: usize, policy: &[f64]) -> Result<f64, ChainError> {
+    if policy.len() != n * n_actions {
+        return Err(ChainError::BadLength {
+            what: "policy",
+            got: policy.len(),
+            expected: n * n_actions,
+        });
     }
     let mut max_sum = 0.0f64;
     for s in 0..n {
@@ -152,7 +172,8 @@ fn check(
 ///
 /// `next[s * n_actions + a]` is the transition of pair `(s, a)`, `initial[s]` the exact
 /// initial probability of `s`, `policy[s * n_actions + a] = π(a|s)` (each row summing to 1
-/// within 1e-9; the doubles are taken as given, not renormalised).
+/// within 1e-9; the doubles are taken as given, not renormalised). For many policies on one
+/// chain, build the [`ChainModel`] once.
 ///
 /// # Errors
 /// [`ChainError`] for inconsistent lengths or a row that is not a probability distribution.
@@ -163,54 +184,173 @@ pub fn evaluate(
     policy: &[f64],
     steps: u32,
 ) -> Result<ChainOutcome, ChainError> {
-    let max_sum = check(next, n_actions, initial, policy)?;
-    let n = initial.len();
-    // [success, failure, timeout] per state, interleaved.
-    let mut cur = vec![[0.0, 0.0, 1.0]; n];
-    let mut new = vec![[0.0f64; 3]; n];
-    for _ in 0..steps {
-        new.par_iter_mut()
-            .with_min_len(1024)
-            .enumerate()
-            .for_each(|(s, out)| {
-                let mut acc = [0.0f64; 3];
-                for a in 0..n_actions {
-                    let k = s * n_actions + a;
-                    let p = policy[k];
-                    match next[k] {
-                        Transition::State(t) => {
-                            let v = &cur[t as usize];
-                            acc[0] += p * v[0];
-                            acc[1] += p * v[1];
-                            acc[2] += p * v[2];
-                        }
-                        Transition::Success => acc[0] += p,
-                        Transition::Failure => acc[1] += p,
+    ChainModel::new(next, n_actions, initial)?.evaluate(policy, steps)
+}
+
+/// States summed per chunk, then chunks in order: the sums are deterministic for any
+/// thread count, and their rounding grows with `CHUNK + n / CHUNK`, not with `n`.
+const CHUNK: usize = 1024;
+
+/// A chain's structure, for evaluating many policies on it: the predecessors of every state
+/// (pull form, so each step is one parallel pass with a fixed sum order per state) and the
+/// initial distribution.
+///
+/// **Forward, not backward.** [`ChainModel::evaluate`] pushes the initial mass forward:
+/// `m_0 = p0`, `m_{t+1}(s') = Σ_{(s,a) -> s'} m_t(s) π(a|s)`; success (failure) within `T`
+/// steps is `Σ_{t<T} Σ_s m_t(s) π(success actions | s)`, timeout `Σ_s m_T(s)`. One scalar per
+/// state and step instead of the three values per state of the backward recursion, for the
+/// same exact answer.
+#[derive(Clone, Debug)]
+pub struct ChainModel {
+    n_actions: usize,
+    next: Vec<Transition>,
+    /// `pred_start[s'] .. pred_start[s' + 1]` index `pred_pair` / `pred_src`.
+    pred_start: Vec<u32>,
+    /// The pair `(s, a)` (id `s * n_actions + a`) of each predecessor entry.
+    pred_pair: Vec<u32>,
+    /// Its state `s`.
+    pred_src: Vec<u32>,
+    /// The largest number of predecessor entries of a state.
+    max_in: usize,
+    /// Initial probability of every state, rounded to nearest.
+    initial: Vec<f64>,
+}
+
+impl ChainModel {
+    /// The model of the chain with transitions `next` (row-major, `n_actions` per state) and
+    /// exact initial probabilities `initial`.
+    ///
+    /// # Errors
+    /// [`ChainError::BadLength`] when `next` is not `initial.len() * n_actions` long.
+    pub fn new(
+        next: &[Transition],
+        n_actions: usize,
+        initial: &[BigRational],
+    ) -> Result<ChainModel, ChainError> {
+        let n = initial.len();
+        if next.len() != n * n_actions {
+            return Err(ChainError::BadLength {
+                what: "next",
+                got: next.len(),
+                expected: n * n_actions,
+            });
+        }
+        let mut count = vec![0u32; n + 1];
+        for t in next {
+            if let Transition::State(j) = *t {
+                count[j as usize + 1] += 1;
+            }
+        }
+        let max_in = count.iter().copied().max().unwrap_or(0) as usize;
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let mut fill = count.clone();
+        let total = count[n] as usize;
+        let (mut pred_pair, mut pred_src) = (vec![0u32; total], vec![0u32; total]);
+        for (k, t) in next.iter().enumerate() {
+            if let Transition::State(j) = *t {
+                let e = fill[j as usize] as usize;
+                pred_pair[e] = k as u32;
+                pred_src[e] = (k / n_actions) as u32;
+                fill[j as usize] += 1;
+            }
+        }
+        Ok(ChainModel {
+            n_actions,
+            next: next.to_vec(),
+            pred_start: count,
+            pred_pair,
+            pred_src,
+            max_in,
+            initial: initial
+                .iter()
+                .map(|p| p.to_f64().unwrap_or(f64::NAN))
+                .collect(),
+        })
+    }
+
+    /// [`evaluate`] of `policy` on this chain.
+    ///
+    /// # Errors
+    /// As [`evaluate`].
+    pub fn evaluate(&self, policy: &[f64], steps: u32) -> Result<ChainOutcome, ChainError> {
+        let n = self.initial.len();
+        let na = self.n_actions;
+        let max_sum = check_policy(n, na, policy)?;
+        // Per state: the probability of stepping into success, into failure.
+        let ends: Vec<[f64; 2]> = (0..n)
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .map(|s| {
+                let mut e = [0.0f64; 2];
+                for a in 0..na {
+                    match self.next[s * na + a] {
+                        Transition::Success => e[0] += policy[s * na + a],
+                        Transition::Failure => e[1] += policy[s * na + a],
+                        Transition::State(_) => {}
                     }
                 }
-                *out = acc;
-            });
-        std::mem::swap(&mut cur, &mut new);
-    }
-    let mut total = [0.0f64; 3];
-    let mut n_initial = 0;
-    for (s, p0) in initial.iter().enumerate() {
-        if p0.is_zero() {
-            continue;
+                e
+            })
+            .collect();
+        let weight: Vec<f64> = self
+            .pred_pair
+            .par_iter()
+            .with_min_len(4 * CHUNK)
+            .map(|&k| policy[k as usize])
+            .collect();
+        let mut mass = self.initial.clone();
+        let mut new = vec![0.0f64; n];
+        let (mut success, mut failure) = (0.0f64, 0.0f64);
+        for _ in 0..steps {
+            let [s_inc, f_inc] = chunked_sum(&mass, |s, m| [m * ends[s][0], m * ends[s][1]]);
+            success += s_inc;
+            failure += f_inc;
+            new.par_iter_mut()
+                .with_min_len(CHUNK)
+                .enumerate()
+                .for_each(|(t, out)| {
+                    let (lo, hi) = (self.pred_start[t] as usize, self.pred_start[t + 1] as usize);
+                    let mut acc = 0.0f64;
+                    for e in lo..hi {
+                        acc += mass[self.pred_src[e] as usize] * weight[e];
+                    }
+                    *out = acc;
+                });
+            std::mem::swap(&mut mass, &mut new);
         }
-        n_initial += 1;
-        let p = p0.to_f64().unwrap_or(f64::NAN);
-        for k in 0..3 {
-            total[k] += p * cur[s][k];
-        }
+        let [timeout, _] = chunked_sum(&mass, |_, m| [m, 0.0]);
+        Ok(ChainOutcome {
+            success,
+            failure,
+            timeout,
+            error_bound: error_bound(steps, na, self.max_in, max_sum, n),
+            steps,
+        })
     }
-    Ok(ChainOutcome {
-        success: total[0],
-        failure: total[1],
-        timeout: total[2],
-        error_bound: error_bound(steps, n_actions, max_sum, n_initial),
-        steps,
-    })
+}
+
+/// `Σ_s f(s, x[s])` in fixed chunks of [`CHUNK`] states, then the chunk sums in order.
+fn chunked_sum(x: &[f64], f: impl Fn(usize, f64) -> [f64; 2] + Sync) -> [f64; 2] {
+    let parts: Vec<[f64; 2]> = x
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(c, xs)| {
+            let mut acc = [0.0f64; 2];
+            for (i, &m) in xs.iter().enumerate() {
+                if m != 0.0 {
+                    let v = f(c * CHUNK + i, m);
+                    acc[0] += v[0];
+                    acc[1] += v[1];
+                }
+            }
+            acc
+        })
+        .collect();
+    parts
+        .iter()
+        .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]])
 }
 
 /// [`evaluate`] on a task's real states and pairs (`policy` indexed by pair id), within the

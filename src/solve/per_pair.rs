@@ -129,20 +129,7 @@ pub fn evaluate(
         Some(r) if !r.is_zero() => TerminalValues::absorbing(gamma, r),
         _ => TerminalValues::zero(),
     };
-    // Distinct problems: (component, reward index of every component pair).
-    let mut problem_of: FibMap<(usize, Vec<u32>), usize> = FibMap::default();
-    let mut problems: Vec<(usize, Vec<u32>)> = Vec::new();
-    let layout_problem: Vec<usize> = pairs
-        .layouts
-        .iter()
-        .map(|lay| {
-            let key = (lay.component, layout_rewards(lay, rewards));
-            *problem_of.entry(key).or_insert_with_key(|k| {
-                problems.push(k.clone());
-                problems.len() - 1
-            })
-        })
-        .collect();
+    let (layout_problem, problems) = distinct_problems(pairs, rewards);
     let solved: Vec<Result<Solved, PairSolveError>> = problems
         .par_iter()
         .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
@@ -195,6 +182,109 @@ pub fn evaluate(
         witness,
         solves: problems.len(),
         value,
+    })
+}
+
+/// Distinct problems, (component, reward index of every component pair), and the problem of
+/// every layout.
+fn distinct_problems(pairs: &Pairs, rewards: &PairRewards) -> (Vec<usize>, Vec<(usize, Vec<u32>)>) {
+    let mut problem_of: FibMap<(usize, Vec<u32>), usize> = FibMap::default();
+    let mut problems: Vec<(usize, Vec<u32>)> = Vec::new();
+    let layout_problem: Vec<usize> = pairs
+        .layouts
+        .iter()
+        .map(|lay| {
+            let key = (lay.component, layout_rewards(lay, rewards));
+            *problem_of.entry(key).or_insert_with_key(|k| {
+                problems.push(k.clone());
+                problems.len() - 1
+            })
+        })
+        .collect();
+    (layout_problem, problems)
+}
+
+/// The optimum under per-pair rewards within a finite horizon (time in the state).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FiniteEvaluation {
+    /// Initial-probability-weighted success of the worst optimal (time-dependent) policy.
+    pub success_min: BigRational,
+    /// ... of the best.
+    pub success_max: BigRational,
+    /// Outcome mix of the canonical optimal policy (lowest optimal action at every step);
+    /// `looping` is 0: an episode that does not end is cut at the horizon (`timeout`).
+    pub mix: OutcomeMix,
+    /// How many distinct (component, rewards) problems were solved.
+    pub solves: usize,
+}
+
+/// [`evaluate`] within `horizon` steps: the exact finite-horizon optimum
+/// ([`super::finite_exact::solve_finite`]) of every distinct (component, rewards) problem,
+/// tallied over the initial states. `absorbing` is DAC's per-step reward after a terminal.
+///
+/// # Errors
+/// As [`evaluate`].
+///
+/// # Complexity
+/// One finite-horizon solve per distinct problem, O(horizon · (pairs + K log K)) each for
+/// `K` distinct Q-keys per step, run in parallel.
+pub fn evaluate_finite(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    gamma: &Gamma,
+    absorbing: Option<&BigRational>,
+    horizon: u32,
+) -> Result<FiniteEvaluation, PairSolveError> {
+    if rewards.index.len() != pairs.n_pairs() {
+        return Err(PairSolveError::WrongLength {
+            expected: pairs.n_pairs(),
+            got: rewards.index.len(),
+        });
+    }
+    let zero = BigRational::zero();
+    let r_abs = absorbing.unwrap_or(&zero);
+    let (layout_problem, problems) = distinct_problems(pairs, rewards);
+    let solved: Vec<Result<super::finite_exact::FiniteSolution, PairSolveError>> = problems
+        .par_iter()
+        .map(|(c, idx)| {
+            let det = problem_mdp(pairs, *c, idx, rewards)?;
+            Ok(super::finite_exact::solve_finite(
+                &det, gamma, r_abs, horizon,
+            )?)
+        })
+        .collect();
+    let solved: Vec<_> = solved.into_iter().collect::<Result<_, _>>()?;
+    // [success_min, success_max, success, failure, timeout]
+    let mut sums: [ExactSum; 5] = Default::default();
+    for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
+        let sol = &solved[p];
+        for (l, prob) in &lay.initial {
+            let l = *l as usize;
+            if sol.success_min[l] {
+                sums[0].add(prob);
+            }
+            if sol.success_max[l] {
+                sums[1].add(prob);
+            }
+            let k = match sol.canonical_end[l] {
+                Some(TerminalKind::Success) => 2,
+                Some(TerminalKind::Failure) => 3,
+                Some(TerminalKind::Timeout) | None => 4,
+            };
+            sums[k].add(prob);
+        }
+    }
+    let [success_min, success_max, success, failure, timeout] = sums.map(ExactSum::total);
+    Ok(FiniteEvaluation {
+        success_min,
+        success_max,
+        mix: OutcomeMix {
+            success,
+            failure,
+            looping: BigRational::zero(),
+            timeout,
+        },
+        solves: problems.len(),
     })
 }
 
@@ -304,6 +394,19 @@ fn solve_one(
     gamma: &Gamma,
     terminal: &TerminalValues,
 ) -> Result<Solved, PairSolveError> {
+    let det = problem_mdp(pairs, c, idx, rewards)?;
+    let sol = super::solve(&det, gamma, terminal, Method::ExactPolicyCertificate)?;
+    let out = outcomes::analyse(&det, &sol);
+    Ok(Solved { det, sol, out })
+}
+
+/// Component `c`'s transitions with the rewards `idx` (indices into `rewards`, per pair).
+fn problem_mdp(
+    pairs: &Pairs,
+    c: usize,
+    idx: &[u32],
+    rewards: &PairRewards,
+) -> Result<DetMdp, PairSolveError> {
     let comp = &pairs.mdp.components[c];
     // Local reward indices, in order of first use.
     let mut local: FibMap<u32, u16> = FibMap::default();
@@ -329,17 +432,14 @@ fn solve_one(
         .iter()
         .map(|&m| if m == 0 { 0 } else { 1 << m.trailing_zeros() })
         .collect();
-    let det = DetMdp {
+    Ok(DetMdp {
         n_states: comp.len(),
         n_actions: 7,
         next,
         reward,
         reward_values,
         expert,
-    };
-    let sol = super::solve(&det, gamma, terminal, Method::ExactPolicyCertificate)?;
-    let out = outcomes::analyse(&det, &sol);
-    Ok(Solved { det, sol, out })
+    })
 }
 
 /// An exact sum of many probabilities, added without a gcd each time: numerators are summed

@@ -16,6 +16,7 @@ use rewardbias::mdp::pairs::Pairs;
 use rewardbias::rational::Gamma;
 use rewardbias::rewards::table::PairRewards;
 use rewardbias::rewards::RewardFn;
+use rewardbias::solve::chain::ChainModel;
 use rewardbias::verify::{self, ExpertMode, Options};
 
 fn rb(args: &[&str]) -> Output {
@@ -118,6 +119,7 @@ fn the_oracles_d_gives_verifys_row_exactly() {
         let opts = Options::new(gamma.clone());
         // Any policy will do for the chain; the uniform one.
         let uniform = vec![1.0 / 7.0; pairs.n_pairs()];
+        let chain = ChainModel::new(&pairs.next, 7, &pairs.initial_p).unwrap();
         for row in [
             RewardFn::Positive,
             RewardFn::Negative,
@@ -136,8 +138,16 @@ fn the_oracles_d_gives_verifys_row_exactly() {
                 }
             }));
             let dac = (row == RewardFn::Dac).then_some(&absorbing);
-            let (opt, _, _) =
-                diagnose::diagnose_rewards(&pairs, &rewards, dac, &gamma, &uniform).unwrap();
+            let d =
+                diagnose::diagnose_rewards(&pairs, &rewards, dac, &gamma, &chain, &uniform, true)
+                    .unwrap();
+            let opt = d.optimum;
+            // Within the episode the canonical optimum cannot loop: it times out instead.
+            let ep = d.optimum_episode.expect("asked for");
+            assert_eq!(ep.outcomes.looping, 0.0);
+            assert!(ep.success_min <= ep.success_max);
+            let sum = ep.outcomes.success + ep.outcomes.failure + ep.outcomes.timeout;
+            assert!((sum - 1.0).abs() < 1e-12, "{sum}");
             let f = |q: &BigRational| q.to_f64().unwrap();
             let ctx = format!("{env} {row}");
             assert_eq!(
