@@ -30,6 +30,7 @@ mod pairs;
 mod paper_claims;
 mod parametric_props;
 mod regression;
+mod report_attribution;
 mod report_rows;
 mod reward_table;
 mod run_record;

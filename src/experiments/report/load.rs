@@ -150,8 +150,18 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
         ));
         None
     };
+    let diagnosis = super::attribution::load(dir)?;
+    if diagnosis.is_none() {
+        warnings.push(format!(
+            "{} is missing: the attribution section needs it; run `rewardbias diagnose {} --format json -o {}`",
+            dir.join(super::attribution::FILE).display(),
+            dir.display(),
+            dir.join(super::attribution::FILE).display()
+        ));
+    }
     Ok((
         ReportData {
+            diagnosis,
             scenario,
             source,
             summary,

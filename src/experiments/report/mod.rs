@@ -5,6 +5,7 @@
 //! (plus the paths it prints), so the same files give byte-identical output; [`report`] writes
 //! the results atomically and replaces only the part of RESULTS.md between the markers.
 
+pub mod attribution;
 mod load;
 mod model;
 mod sections;
@@ -59,6 +60,7 @@ pub fn render(data: &ReportData, links: &Links) -> Result<Rendered> {
             plots::learning_curves(&title, "success rate (training episodes)", x_max, &series)?;
         plots.push((format!("{}.svg", env.short_name()), svg));
     }
+    plots.extend(attribution::plots(data, &data.columns())?);
     Ok(Rendered {
         section: sections::section(data, links),
         plots,

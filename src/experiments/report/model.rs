@@ -79,6 +79,8 @@ pub struct ReportData {
     pub verify: Option<VerifyTable>,
     /// The claims, if `claims.json` is there.
     pub claims: Option<Vec<ClaimRow>>,
+    /// The `diagnose` output, if `diagnose.json` is there ([`super::attribution`]).
+    pub diagnosis: Option<super::attribution::DiagnosisIn>,
     /// The git commits the finished runs were written by (`done.json`'s `commit`, "unknown"
     /// for older runs), with how many runs each.
     pub commits: BTreeMap<String, usize>,

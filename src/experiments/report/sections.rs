@@ -26,6 +26,7 @@ pub fn section(d: &ReportData, l: &Links) -> String {
     frame_split(&mut o, d, &cols);
     throughput(&mut o, d, &cols);
     claims(&mut o, d, l);
+    super::attribution::section(&mut o, d, &cols);
     let _ = writeln!(o, "{}", end_marker(name));
     o
 }
