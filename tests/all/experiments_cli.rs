@@ -175,6 +175,14 @@ fn smoke_scenario_end_to_end() {
         "-o",
         s(&out.join("claims.json")),
     ]));
+    ok(rb(&[
+        "diagnose",
+        s(&out),
+        "--format",
+        "json",
+        "-o",
+        s(&out.join("diagnose.json")),
+    ]));
     let results = d.join("RESULTS.md");
     let paper = format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"));
     let r = ok(rb(&[
@@ -187,6 +195,16 @@ fn smoke_scenario_end_to_end() {
     ]));
     assert!(!stderr(&r).contains("warning"), "{}", stderr(&r));
     let md = std::fs::read_to_string(&results).unwrap();
+    // The attribution section comes from the diagnose output of these runs.
+    let diag: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagnose.json")).unwrap()).unwrap();
+    let first = &diag["runs"][0];
+    assert!(md.contains("### Attribution: the optimum under the learned reward"));
+    assert!(!md.contains("No `diagnose.json`"), "{md}");
+    assert!(
+        md.contains(&format!("{} 1", first["attribution"].as_str().unwrap())),
+        "{md}"
+    );
     for needle in [
         "<!-- BEGIN GENERATED: smoke",
         "<!-- END GENERATED: smoke -->",
