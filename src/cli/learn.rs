@@ -174,6 +174,10 @@ pub(super) struct DiagnoseArgs {
     /// Write to this file (atomically) instead of standard output.
     #[arg(short, long)]
     output: Option<PathBuf>,
+    /// Also solve each checkpoint exactly within the episode's step limit (`optimum_episode`;
+    /// much slower under a learned D: see docs/diagnose.md).
+    #[arg(long)]
+    episode: bool,
 }
 
 pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
@@ -185,7 +189,7 @@ pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
         diagnose::count_checkpoints(&a.dirs),
         "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
     );
-    let d = diagnose::diagnose(&a.dirs, &|n| bar.inc(n));
+    let d = diagnose::diagnose_with(&a.dirs, a.episode, &|n| bar.inc(n));
     bar.finish_and_clear();
     let format = match a.format {
         DiagnoseFormat::Table => diagnose::Format::Table,
