@@ -321,10 +321,12 @@ impl ChainModel {
             std::mem::swap(&mut mass, &mut new);
         }
         let [timeout, _] = chunked_sum(&mass, |_, m| [m, 0.0]);
+        // Rounding can put a sum a few ulps outside [0, 1]; the exact probability is inside, so
+        // clamping only brings the estimate closer to it (the bound still holds).
         Ok(ChainOutcome {
-            success,
-            failure,
-            timeout,
+            success: success.clamp(0.0, 1.0),
+            failure: failure.clamp(0.0, 1.0),
+            timeout: timeout.clamp(0.0, 1.0),
             error_bound: error_bound(steps, na, self.max_in, max_sum, n),
             steps,
         })

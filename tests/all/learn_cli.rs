@@ -204,44 +204,57 @@ fn demos_writes_checked_jsonl() {
     assert_eq!(o.status.code(), Some(2));
 }
 
-/// `train -o DIR` writes the same bytes as the committed `reproduce` run of the same cell
-/// (results/table1), so a single cell of RESULTS.md can be checked on its own.
+/// `train -o DIR` writes the same bytes as the committed `reproduce` runs of the cheapest
+/// cell of every reward row (results/table1, Empty, seed 1: about 1.5 M frames in all), so a
+/// code change that alters any row's results cannot land without re-running the scenario.
+/// Compared whole: `curve.csv`, `eval.csv`, every checkpoint file and `done.json` except its
+/// `commit` line (which names the binary, not the results); `timing.csv` is machine time.
 #[test]
-fn train_reproduces_a_committed_table1_run() {
-    let dir = std::env::temp_dir().join(format!("rb-train-t1-{}", std::process::id()));
-    let d = dir.to_str().unwrap();
-    let o = train(&[
-        "--env", "empty", "--reward", "neutral", "--seed", "1", "-o", d,
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let ours = |f: &str| std::fs::read(dir.join(f)).unwrap();
-    let committed = |f: &str| {
-        std::fs::read(format!(
-            "{}/results/table1/runs/empty/neutral/seed1/{f}",
-            env!("CARGO_MANIFEST_DIR")
-        ))
+fn train_reproduces_the_committed_table1_runs_of_every_row() {
+    let base = std::env::temp_dir().join(format!("rb-train-t1-{}", std::process::id()));
+    let committed_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/table1/runs/empty");
+    let mut rows: Vec<String> = std::fs::read_dir(&committed_dir)
         .unwrap()
-    };
-    // The committed run predates the four columns appended to curve.csv; the older 18
-    // columns must match byte for byte, and a re-run committed later matches whole.
-    let cols = |b: Vec<u8>, n: usize| -> Vec<String> {
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    rows.sort();
+    assert!(rows.len() >= 8, "results/table1 has every row of table1: {rows:?}");
+    let without_commit = |b: Vec<u8>| -> String {
         String::from_utf8(b)
             .unwrap()
             .lines()
-            .map(|l| l.split(',').take(n).collect::<Vec<_>>().join(","))
-            .collect()
+            .filter(|l| !l.trim_start().starts_with("\"commit\""))
+            .collect::<Vec<_>>()
+            .join("\n")
     };
-    let theirs = committed("curve.csv");
-    let n = String::from_utf8_lossy(&theirs)
-        .lines()
-        .next()
-        .map_or(0, |h| h.split(',').count());
-    assert!(
-        cols(ours("curve.csv"), n) == cols(theirs, n),
-        "curve.csv differs from the committed run"
-    );
-    assert!(
-        ours("eval.csv") == committed("eval.csv"),
-        "eval.csv differs from the committed run"
-    );
+    for row in &rows {
+        let dir = base.join(row);
+        let d = dir.to_str().unwrap();
+        let mut args = vec!["--env", "empty", "--seed", "1", "-o", d];
+        if row == "env-reward" {
+            args.push("--env-reward");
+        } else {
+            args.extend(["--reward", row.as_str()]);
+        }
+        let o = train(&args);
+        assert!(o.status.success(), "{row}: {}", stderr(&o));
+        let theirs = committed_dir.join(row).join("seed1");
+        let mut files = vec!["curve.csv".to_string(), "eval.csv".to_string()];
+        for e in std::fs::read_dir(theirs.join("checkpoints")).unwrap() {
+            files.push(format!("checkpoints/{}", e.unwrap().file_name().to_string_lossy()));
+        }
+        for f in &files {
+            let ours = std::fs::read(dir.join(f)).unwrap_or_default();
+            assert!(
+                ours == std::fs::read(theirs.join(f)).unwrap(),
+                "{row}: {f} differs from results/table1/runs/empty/{row}/seed1/{f}"
+            );
+        }
+        assert_eq!(
+            without_commit(std::fs::read(dir.join("done.json")).unwrap()),
+            without_commit(std::fs::read(theirs.join("done.json")).unwrap()),
+            "{row}: done.json differs from the committed run"
+        );
+    }
+    std::fs::remove_dir_all(&base).ok();
 }

@@ -31,6 +31,12 @@ pub struct CheckpointIn {
     pub optimum: OptimumIn,
     /// `biased`, `optimisation`, `not-converged` or `ok`.
     pub attribution: String,
+    /// Mean learned D over the expert's state-action pairs.
+    pub d_expert: f64,
+    /// Mean learned D over the pairs of the oracle's witness loop (none when the oracle's
+    /// optimum does not loop).
+    #[serde(default)]
+    pub d_oracle_loop: Option<f64>,
 }
 
 /// The optimum's success range.
@@ -167,7 +173,7 @@ fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
 }
 
 /// The section's Markdown.
-pub fn section(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
+pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
     let _ = writeln!(o, "### Attribution: the optimum under the learned reward\n");
     let Some(diag) = &d.diagnosis else {
         let _ = writeln!(
@@ -221,16 +227,61 @@ pub fn section(o: &mut String, d: &ReportData, cols: &[EnvKind]) {
         let _ = writeln!(o);
     }
     let _ = writeln!(o);
+    loop_vs_expert(o, diag, &rows, cols);
     disagreements(o, d, diag, &rows, cols);
     let _ = writeln!(
         o,
-        "Plots over training (learner's exact success and the optimum's `success_min` under the learned \
-         reward, mean and seed range): {}.\n",
-        cols.iter()
-            .map(|e| format!("`plots/{}`", plot_name(*e)))
-            .collect::<Vec<_>>()
-            .join(", ")
+        "Over training (x: frames at each checkpoint, DAC padding included), per env and reward row, \
+         two series: `<row> learner`, the learner's exact success, and `<row> optimum`, the success \
+         (`success_min`) of the optimum under the reward it had learned by then; mean over seeds \
+         (line) and min–max over seeds (band).\n"
     );
+    for &env in cols {
+        let _ = writeln!(
+            o,
+            "![attribution, {}]({dir}/plots/{})\n",
+            env_title(env),
+            plot_name(env)
+        );
+    }
+}
+
+/// The direct test of "a learned D is low on the oracle's loop": mean D on the pairs of the
+/// oracle's witness loop against mean D on the expert's pairs, final checkpoint, mean over
+/// seeds; only the rows whose oracle optimum loops have a loop to score.
+fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvKind]) {
+    let _ = writeln!(
+        o,
+        "Learned D on the oracle's witness loop against learned D on the expert's pairs (final \
+         checkpoint, mean over seeds, `d_oracle_loop` / `d_expert` of `{FILE}`); a row whose oracle \
+         optimum does not loop has no loop to score (—):\n"
+    );
+    let _ = write!(o, "| reward |");
+    for e in cols {
+        let _ = write!(o, " {} |", env_title(*e));
+    }
+    let _ = write!(o, "\n|---|");
+    for _ in cols {
+        let _ = write!(o, "---|");
+    }
+    let _ = writeln!(o);
+    for &row in rows {
+        let _ = write!(o, "| {} |", row.label());
+        for &env in cols {
+            let runs = runs_of(diag, env, row);
+            let finals: Vec<&CheckpointIn> =
+                runs.iter().filter_map(|r| r.checkpoints.last()).collect();
+            let expert = mean(finals.iter().map(|c| c.d_expert));
+            let on_loop = mean(finals.iter().filter_map(|c| c.d_oracle_loop));
+            let _ = match (on_loop, expert) {
+                (Some(l), Some(e)) => write!(o, " loop {l:.3} / expert {e:.3} |"),
+                (None, Some(e)) => write!(o, " — / expert {e:.3} |"),
+                _ => write!(o, " (no diagnosis) |"),
+            };
+        }
+        let _ = writeln!(o);
+    }
+    let _ = writeln!(o);
 }
 
 /// Every cell where the oracle prediction and the learner's success differ by >= 0.5.

@@ -27,7 +27,7 @@ pub fn section(d: &ReportData, l: &Links) -> String {
     frame_split(&mut o, d, &cols);
     throughput(&mut o, d, &cols);
     claims(&mut o, d, l);
-    super::attribution::section(&mut o, d, &cols);
+    super::attribution::section(&mut o, d, &l.dir, &cols);
     let _ = writeln!(o, "{}", end_marker(name));
     o
 }
@@ -60,6 +60,7 @@ fn commands(o: &mut String, d: &ReportData, l: &Links) {
         "```sh\nrewardbias reproduce {source} -o {dir}\n\
          rewardbias verify {verify_flags}--format csv > {dir}/verify.csv\n\
          rewardbias claims --format json -o {dir}/claims.json\n\
+         rewardbias diagnose {dir} --format json -o {dir}/diagnose.json\n\
          rewardbias report {dir} -o {}{paper_flag}\n```\n",
         l.output
     );
