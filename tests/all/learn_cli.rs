@@ -212,13 +212,17 @@ fn demos_writes_checked_jsonl() {
 #[test]
 fn train_reproduces_the_committed_table1_runs_of_every_row() {
     let base = std::env::temp_dir().join(format!("rb-train-t1-{}", std::process::id()));
-    let committed_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/table1/runs/empty");
+    let committed_dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/table1/runs/empty");
     let mut rows: Vec<String> = std::fs::read_dir(&committed_dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     rows.sort();
-    assert!(rows.len() >= 8, "results/table1 has every row of table1: {rows:?}");
+    assert!(
+        rows.len() >= 8,
+        "results/table1 has every row of table1: {rows:?}"
+    );
     let without_commit = |b: Vec<u8>| -> String {
         String::from_utf8(b)
             .unwrap()
@@ -241,7 +245,10 @@ fn train_reproduces_the_committed_table1_runs_of_every_row() {
         let theirs = committed_dir.join(row).join("seed1");
         let mut files = vec!["curve.csv".to_string(), "eval.csv".to_string()];
         for e in std::fs::read_dir(theirs.join("checkpoints")).unwrap() {
-            files.push(format!("checkpoints/{}", e.unwrap().file_name().to_string_lossy()));
+            files.push(format!(
+                "checkpoints/{}",
+                e.unwrap().file_name().to_string_lossy()
+            ));
         }
         for f in &files {
             let ours = std::fs::read(dir.join(f)).unwrap_or_default();

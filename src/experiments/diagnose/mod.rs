@@ -10,7 +10,8 @@
 //!   (`success_min`, `success_max`) and the canonical optimal policy's outcome mix, with a
 //!   witness trajectory when it does not succeed. Guarantee `exact-for-learned`: exact for the
 //!   learned doubles.
-//! - **optimum_episode** (the episode's step limit): not computed yet (`null`).
+//! - **optimum_episode** (the episode's step limit, `diagnose --episode` only, `null` without):
+//!   the same fields from the exact finite-horizon solve ([`per_pair::evaluate_finite`]).
 //! - **learner**: the checkpoint's own stochastic policy evaluated on the MDP from the exact
 //!   initial distribution within the step limit ([`chain::evaluate_pairs`], `f64` with a
 //!   rigorous error bound).
@@ -32,14 +33,12 @@
 //! witness are built once per env and row.
 
 use std::collections::HashMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use num_rational::BigRational;
 use num_traits::ToPrimitive;
 use rayon::prelude::*;
-use serde::Serialize;
 
 use super::run_files::{checkpoints, files, RunRecord, REAL_RUNNER};
 use crate::envs::{EnvKind, EnvSpec, Variant};
@@ -53,143 +52,13 @@ use crate::rewards::RewardFn;
 use crate::solve::per_pair::OutcomeMix;
 use crate::solve::{chain, per_pair};
 
+mod model;
+mod output;
+pub use model::*;
+pub use output::{render, Format};
+
 /// The guarantee of every optimum reported.
 pub const GUARANTEE: &str = "exact-for-learned";
-
-/// How `diagnose` prints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    /// One aligned line per checkpoint.
-    Table,
-    /// One CSV row per checkpoint.
-    Csv,
-    /// One JSON document (module docs).
-    Json,
-}
-
-/// The outcome mix of an optimum, as probabilities.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Outcomes {
-    /// Ends with the env's reward.
-    pub success: f64,
-    /// Ends without it.
-    pub failure: f64,
-    /// Never ends.
-    #[serde(rename = "loop")]
-    pub looping: f64,
-    /// Cut by the step limit.
-    pub timeout: f64,
-}
-
-/// The optimum under the learned reward.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Optimum {
-    /// Success of the worst optimal policy (exact value as a double).
-    pub success_min: f64,
-    /// ... of the best.
-    pub success_max: f64,
-    /// `success_min` exactly, `a/b`.
-    pub success_min_exact: String,
-    /// `success_max` exactly.
-    pub success_max_exact: String,
-    /// The canonical optimal policy's outcome mix.
-    pub outcomes: Outcomes,
-    /// `exact-for-learned`.
-    pub guarantee: &'static str,
-}
-
-/// A trajectory of the canonical optimal policy that does not succeed.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Witness {
-    /// `loop` or `failure`.
-    pub end: &'static str,
-    /// Initial state (pair-space state id, `states --pairs`).
-    pub state: u32,
-    /// Its initial probability, `a/b`.
-    pub probability: String,
-    /// The states visited.
-    pub states: Vec<u32>,
-    /// The actions taken.
-    pub actions: Vec<u8>,
-    /// For a loop, where the cycle begins in `actions`.
-    pub cycle_start: Option<usize>,
-}
-
-/// The learner's own policy, evaluated exactly on the chain.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Learner {
-    /// Probability of success within the step limit.
-    pub success: f64,
-    /// ... of failure.
-    pub failure: f64,
-    /// ... of running out of steps.
-    pub timeout: f64,
-    /// Rigorous bound on the rounding error of each.
-    pub error_bound: f64,
-}
-
-/// One checkpoint's diagnosis.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct CheckpointReport {
-    /// Updates made.
-    pub update: u64,
-    /// Frames consumed (DAC padding included).
-    pub frames: u64,
-    /// Real env frames consumed.
-    pub real_frames: u64,
-    /// The optimum, infinite horizon.
-    pub optimum: Optimum,
-    /// The optimum within the episode's step limit (not computed yet: `null`).
-    pub optimum_episode: Option<Optimum>,
-    /// The learner's success probability (`learner.success`).
-    pub learner_success: f64,
-    /// The learner's outcome probabilities.
-    pub learner: Learner,
-    /// A witness when the canonical optimum does not succeed.
-    pub witness: Option<Witness>,
-    /// Mean learned D over the expert's pairs.
-    pub d_expert: f64,
-    /// Mean learned D over the pairs of the oracle optimum's loop (`null` if it does not loop).
-    pub d_oracle_loop: Option<f64>,
-    /// `biased`, `optimisation`, `not-converged` or `ok`.
-    pub attribution: &'static str,
-}
-
-/// One run's diagnosis.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct RunReport {
-    /// The run directory, as given or found.
-    pub dir: String,
-    /// The env's short name.
-    pub env: String,
-    /// Its rules.
-    pub variant: String,
-    /// The reward row.
-    pub reward: String,
-    /// The seed.
-    pub seed: u64,
-    /// The discount, exactly (`a/b`).
-    pub gamma: String,
-    /// The commit that wrote the run.
-    pub commit: String,
-    /// The final checkpoint's attribution.
-    pub attribution: &'static str,
-    /// The checkpoints, in update order.
-    pub checkpoints: Vec<CheckpointReport>,
-}
-
-/// The whole output.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Diagnosis {
-    /// `exact-for-learned`.
-    pub guarantee: &'static str,
-    /// The success probability from which the optimum and the learner count as succeeding.
-    pub success_threshold: f64,
-    /// Runs skipped (the env-reward baseline has no discriminator), as directories.
-    pub skipped: Vec<String>,
-    /// The runs.
-    pub runs: Vec<RunReport>,
-}
 
 /// The attribution of a checkpoint (module docs).
 pub fn attribution(optimum_success_min: f64, learner_success: f64) -> &'static str {
@@ -675,94 +544,4 @@ pub fn count_checkpoints(paths: &[PathBuf]) -> u64 {
         }
     }
     n
-}
-
-/// The text of `d` in `format`.
-pub fn render(d: &Diagnosis, format: Format) -> String {
-    match format {
-        Format::Json => serde_json::to_string_pretty(d).expect("a diagnosis serialises") + "\n",
-        Format::Csv => {
-            let mut s = String::from(
-                "env,reward,seed,update,frames,real_frames,optimum_success_min,optimum_success_max,optimum_success,optimum_failure,optimum_loop,optimum_timeout,learner_success,learner_error_bound,d_expert,d_oracle_loop,witness_end,attribution,run_attribution\n",
-            );
-            for r in &d.runs {
-                for c in &r.checkpoints {
-                    let o = &c.optimum;
-                    let _ = writeln!(
-                        s,
-                        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                        r.env,
-                        r.reward,
-                        r.seed,
-                        c.update,
-                        c.frames,
-                        c.real_frames,
-                        o.success_min,
-                        o.success_max,
-                        o.outcomes.success,
-                        o.outcomes.failure,
-                        o.outcomes.looping,
-                        o.outcomes.timeout,
-                        c.learner_success,
-                        c.learner.error_bound,
-                        c.d_expert,
-                        c.d_oracle_loop.map_or(String::new(), |x| x.to_string()),
-                        c.witness.as_ref().map_or("", |w| w.end),
-                        c.attribution,
-                        r.attribution
-                    );
-                }
-            }
-            s
-        }
-        Format::Table => {
-            let mut s = format!(
-                "guarantee: {GUARANTEE} (optimum exact for the learned doubles; learner: exact chain in f64 within its error bound)\n"
-            );
-            let _ = writeln!(
-                s,
-                "{:<12} {:<15} {:>4} {:>7} {:>9} {:>17} {:>6} {:>8} {:>8} {:>8} {:<13}",
-                "env",
-                "reward",
-                "seed",
-                "update",
-                "frames",
-                "optimum success",
-                "loop",
-                "learner",
-                "D exp",
-                "D loop",
-                "attribution"
-            );
-            for r in &d.runs {
-                for c in &r.checkpoints {
-                    let o = &c.optimum;
-                    let _ = writeln!(
-                        s,
-                        "{:<12} {:<15} {:>4} {:>7} {:>9} {:>17} {:>6.3} {:>8.3} {:>8.3} {:>8} {:<13}",
-                        r.env,
-                        r.reward,
-                        r.seed,
-                        c.update,
-                        c.frames,
-                        format!("{:.3}-{:.3}", o.success_min, o.success_max),
-                        o.outcomes.looping,
-                        c.learner_success,
-                        c.d_expert,
-                        c.d_oracle_loop.map_or("-".to_string(), |x| format!("{x:.3}")),
-                        c.attribution
-                    );
-                }
-                let _ = writeln!(
-                    s,
-                    "{:<12} {:<15} {:>4} run attribution: {}",
-                    r.env, r.reward, r.seed, r.attribution
-                );
-            }
-            for k in &d.skipped {
-                let _ = writeln!(s, "skipped (no discriminator): {k}");
-            }
-            s
-        }
-    }
 }

@@ -1,0 +1,128 @@
+//! What `diagnose` reports: per run, per checkpoint (the JSON document's schema,
+//! docs/diagnose.md).
+
+use serde::Serialize;
+
+/// The outcome mix of an optimum, as probabilities.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Outcomes {
+    /// Ends with the env's reward.
+    pub success: f64,
+    /// Ends without it.
+    pub failure: f64,
+    /// Never ends.
+    #[serde(rename = "loop")]
+    pub looping: f64,
+    /// Cut by the step limit.
+    pub timeout: f64,
+}
+
+/// The optimum under the learned reward.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Optimum {
+    /// Success of the worst optimal policy (exact value as a double).
+    pub success_min: f64,
+    /// ... of the best.
+    pub success_max: f64,
+    /// `success_min` exactly, `a/b`.
+    pub success_min_exact: String,
+    /// `success_max` exactly.
+    pub success_max_exact: String,
+    /// The canonical optimal policy's outcome mix.
+    pub outcomes: Outcomes,
+    /// `exact-for-learned`.
+    pub guarantee: &'static str,
+}
+
+/// A trajectory of the canonical optimal policy that does not succeed.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Witness {
+    /// `loop` or `failure`.
+    pub end: &'static str,
+    /// Initial state (pair-space state id, `states --pairs`).
+    pub state: u32,
+    /// Its initial probability, `a/b`.
+    pub probability: String,
+    /// The states visited.
+    pub states: Vec<u32>,
+    /// The actions taken.
+    pub actions: Vec<u8>,
+    /// For a loop, where the cycle begins in `actions`.
+    pub cycle_start: Option<usize>,
+}
+
+/// The learner's own policy, evaluated exactly on the chain.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Learner {
+    /// Probability of success within the step limit.
+    pub success: f64,
+    /// ... of failure.
+    pub failure: f64,
+    /// ... of running out of steps.
+    pub timeout: f64,
+    /// Rigorous bound on the rounding error of each.
+    pub error_bound: f64,
+}
+
+/// One checkpoint's diagnosis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CheckpointReport {
+    /// Updates made.
+    pub update: u64,
+    /// Frames consumed (DAC padding included).
+    pub frames: u64,
+    /// Real env frames consumed.
+    pub real_frames: u64,
+    /// The optimum, infinite horizon.
+    pub optimum: Optimum,
+    /// The optimum within the episode's step limit (not computed yet: `null`).
+    pub optimum_episode: Option<Optimum>,
+    /// The learner's success probability (`learner.success`).
+    pub learner_success: f64,
+    /// The learner's outcome probabilities.
+    pub learner: Learner,
+    /// A witness when the canonical optimum does not succeed.
+    pub witness: Option<Witness>,
+    /// Mean learned D over the expert's pairs.
+    pub d_expert: f64,
+    /// Mean learned D over the pairs of the oracle optimum's loop (`null` if it does not loop).
+    pub d_oracle_loop: Option<f64>,
+    /// `biased`, `optimisation`, `not-converged` or `ok`.
+    pub attribution: &'static str,
+}
+
+/// One run's diagnosis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunReport {
+    /// The run directory, as given or found.
+    pub dir: String,
+    /// The env's short name.
+    pub env: String,
+    /// Its rules.
+    pub variant: String,
+    /// The reward row.
+    pub reward: String,
+    /// The seed.
+    pub seed: u64,
+    /// The discount, exactly (`a/b`).
+    pub gamma: String,
+    /// The commit that wrote the run.
+    pub commit: String,
+    /// The final checkpoint's attribution.
+    pub attribution: &'static str,
+    /// The checkpoints, in update order.
+    pub checkpoints: Vec<CheckpointReport>,
+}
+
+/// The whole output.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Diagnosis {
+    /// `exact-for-learned`.
+    pub guarantee: &'static str,
+    /// The success probability from which the optimum and the learner count as succeeding.
+    pub success_threshold: f64,
+    /// Runs skipped (the env-reward baseline has no discriminator), as directories.
+    pub skipped: Vec<String>,
+    /// The runs.
+    pub runs: Vec<RunReport>,
+}
