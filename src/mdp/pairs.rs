@@ -270,6 +270,36 @@ impl Pairs {
         out.flush()
     }
 
+    /// Every state's observations in state-id order, flattened: the egocentric image
+    /// (`OBS_LEN` bytes a state), the fully observed grid (`w * h * 3` bytes a state), and the
+    /// mission as an index into `missions` (in order of first appearance). The npz writer and
+    /// the Python package's arrays both read these.
+    pub fn state_observations(&self) -> StateObservations {
+        let n = self.n_states();
+        let kind = self.spec().kind;
+        let (w, h) = self.spec().grid_size();
+        let mut out = StateObservations {
+            image: Vec::with_capacity(n * obs::OBS_LEN),
+            full_image: Vec::with_capacity(n * w * h * 3),
+            missions: Vec::new(),
+            mission_id: Vec::with_capacity(n),
+        };
+        for (s, st) in self.states.iter().enumerate() {
+            out.image.extend_from_slice(&self.image(s as u32));
+            out.full_image.extend_from_slice(&obs::full_grid(st));
+            let m = st.mission(kind);
+            let k = match out.missions.iter().position(|x| *x == m) {
+                Some(k) => k,
+                None => {
+                    out.missions.push(m);
+                    out.missions.len() - 1
+                }
+            };
+            out.mission_id.push(k as u8);
+        }
+        out
+    }
+
     /// Writes the pairs as a numpy `.npz` archive (uncompressed, as `numpy.savez`); the arrays
     /// are listed in `docs/pairs.md`: per pair `state`, `action`, `next` (-1: the episode
     /// ends), `end` (0 none, 1 success, 2 failure); per state `image` (S, 7, 7, 3),
@@ -284,7 +314,6 @@ impl Pairs {
         let n = self.n_states();
         let na = Action::COUNT;
         let (w, h) = self.spec().grid_size();
-        let kind = self.spec().kind;
         let state: Array1<u32> = (0..n * na).map(|k| (k / na) as u32).collect();
         let action: Array1<u8> = (0..n * na).map(|k| (k % na) as u8).collect();
         let next: Array1<i64> = (0..n * na)
@@ -297,23 +326,12 @@ impl Pairs {
                 Some(End::Failure) => 2,
             })
             .collect();
-        let mut image = Vec::with_capacity(n * obs::OBS_LEN);
-        let mut full = Vec::with_capacity(n * w * h * 3);
-        let mut missions: Vec<String> = Vec::new();
-        let mut mission_id = Vec::with_capacity(n);
-        for (s, st) in self.states.iter().enumerate() {
-            image.extend_from_slice(&self.image(s as u32));
-            full.extend_from_slice(&obs::full_grid(st));
-            let m = st.mission(kind);
-            let k = match missions.iter().position(|x| *x == m) {
-                Some(k) => k,
-                None => {
-                    missions.push(m);
-                    missions.len() - 1
-                }
-            };
-            mission_id.push(k as u8);
-        }
+        let StateObservations {
+            image,
+            full_image: full,
+            missions,
+            mission_id,
+        } = self.state_observations();
         let bad = |what: &str| io::Error::other(format!("{what} does not fit the npz layout"));
         let image = Array4::from_shape_vec((n, obs::VIEW, obs::VIEW, 3), image)
             .map_err(|_| bad("image"))?;
@@ -489,4 +507,17 @@ fn nested_bytes(out: &mut Vec<u8>, bytes: &[u8], d0: usize, d1: usize) {
         out.push(b']');
     }
     out.push(b']');
+}
+
+/// Every state's observations, flattened in state-id order ([`Pairs::state_observations`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StateObservations {
+    /// The egocentric 7x7x3 images, `OBS_LEN` bytes a state.
+    pub image: Vec<u8>,
+    /// The fully observed grids (`FullyObsWrapper`), `w * h * 3` bytes a state.
+    pub full_image: Vec<u8>,
+    /// The distinct missions, in order of first appearance.
+    pub missions: Vec<String>,
+    /// Each state's mission, an index into `missions`.
+    pub mission_id: Vec<u8>,
 }

@@ -6,7 +6,7 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::envs::obs::{self, OBS_LEN, VIEW};
+use crate::envs::obs::VIEW;
 use crate::envs::Action;
 use crate::mdp::pairs::{End, Pairs};
 
@@ -29,27 +29,13 @@ struct Flat {
 
 fn flatten(p: &Pairs) -> Flat {
     let n = p.n_states();
-    let kind = p.spec().kind;
     let (w, h) = p.spec().grid_size();
-    let see_through = kind.see_through_walls();
-    let mut image = vec![0u8; n * OBS_LEN];
-    let mut full_image = Vec::with_capacity(n * w * h * 3);
-    let mut missions: Vec<String> = Vec::new();
-    let mut mission_id = Vec::with_capacity(n);
-    for (st, out) in p.states.iter().zip(image.chunks_exact_mut(OBS_LEN)) {
-        let out: &mut [u8; OBS_LEN] = out.try_into().expect("an OBS_LEN chunk");
-        obs::egocentric(st, see_through, out);
-        full_image.extend_from_slice(&obs::full_grid(st));
-        let m = st.mission(kind);
-        let k = match missions.iter().position(|x| *x == m) {
-            Some(k) => k,
-            None => {
-                missions.push(m);
-                missions.len() - 1
-            }
-        };
-        mission_id.push(k as u8);
-    }
+    let crate::mdp::pairs::StateObservations {
+        image,
+        full_image,
+        missions,
+        mission_id,
+    } = p.state_observations();
     let n_pairs = p.n_pairs();
     Flat {
         n,
