@@ -172,19 +172,6 @@ fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
-/// A table's header: the reward column, then one column per env.
-fn env_header(o: &mut String, cols: &[EnvKind]) {
-    let _ = write!(o, "| reward |");
-    for e in cols {
-        let _ = write!(o, " {} |", env_title(*e));
-    }
-    let _ = write!(o, "\n|---|");
-    for _ in cols {
-        let _ = write!(o, "---|");
-    }
-    let _ = writeln!(o);
-}
-
 /// The section's Markdown.
 pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
     let _ = writeln!(o, "### Attribution: the optimum under the learned reward\n");
@@ -206,7 +193,7 @@ pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
         diag.guarantee
     );
     let rows = gail_rows(d);
-    env_header(o, cols);
+    super::sections::header(o, cols);
     for &row in &rows {
         let _ = write!(o, "| {} |", row.label());
         for &env in cols {
@@ -261,7 +248,7 @@ fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvK
          checkpoint, mean over seeds, `d_oracle_loop` / `d_expert` of `{FILE}`); a row whose oracle \
          optimum does not loop has no loop to score (—):\n"
     );
-    env_header(o, cols);
+    super::sections::header(o, cols);
     for &row in rows {
         let _ = write!(o, "| {} |", row.label());
         for &env in cols {

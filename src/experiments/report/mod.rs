@@ -6,6 +6,7 @@
 //! the results atomically and replaces only the part of RESULTS.md between the markers.
 
 pub mod attribution;
+mod exact;
 mod load;
 mod model;
 mod sections;
