@@ -119,13 +119,8 @@ pub fn error_bound(
     b * (s * (t + 1.0) * (U + t * gd) + (gg + 2.0 * gt) * (s * t + 1.0)) * 1.01
 }
 
-fn check(
-    next: &[Transition],
-    n_actions: usize,
-    initial: &[BigRational],
-    policy: &[f64],
-) -> Result<f64, ChainError> {
-    let n = initial.len();
+/// `next` holds one transition per (state, action) of `n` states.
+fn check_next(next: &[Transition], n_actions: usize, n: usize) -> Result<(), ChainError> {
     if next.len() != n * n_actions {
         return Err(ChainError::BadLength {
             what: "next",
@@ -133,6 +128,17 @@ fn check(
             expected: n * n_actions,
         });
     }
+    Ok(())
+}
+
+fn check(
+    next: &[Transition],
+    n_actions: usize,
+    initial: &[BigRational],
+    policy: &[f64],
+) -> Result<f64, ChainError> {
+    let n = initial.len();
+    check_next(next, n_actions, n)?;
     check_policy(n, n_actions, policy)
 }
 
@@ -228,13 +234,7 @@ impl ChainModel {
         initial: &[BigRational],
     ) -> Result<ChainModel, ChainError> {
         let n = initial.len();
-        if next.len() != n * n_actions {
-            return Err(ChainError::BadLength {
-                what: "next",
-                got: next.len(),
-                expected: n * n_actions,
-            });
-        }
+        check_next(next, n_actions, n)?;
         let mut count = vec![0u32; n + 1];
         for t in next {
             if let Transition::State(j) = *t {
