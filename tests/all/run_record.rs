@@ -44,19 +44,79 @@ fn checkpoint_bytes_reload_bit_exactly() {
         policy,
         discriminator: disc,
     };
-    let bytes = checkpoints::encode(&c);
-    let back = checkpoints::decode(&bytes, n_inputs, Path::new("x.bin")).unwrap();
+    let x = Path::new("x.bin");
+    let bytes = checkpoints::encode(&c, None);
+    let back = checkpoints::decode(&bytes, n_inputs, None, x).unwrap();
     assert_eq!(back.update, 12);
     assert_eq!(bits(back.policy.params()), bits(c.policy.params()));
     assert_eq!(
         bits(&back.discriminator.params),
         bits(&c.discriminator.params)
     );
+    // Stored against a base: every weight of the next checkpoint perturbed in its low bits,
+    // some flipped in sign, some set to zero.
+    let mut next = c.clone();
+    next.update = 13;
+    for (i, w) in next.policy.params_mut().iter_mut().enumerate() {
+        *w = match i % 5 {
+            0 => -*w,
+            1 => 0.0,
+            _ => f64::from_bits(w.to_bits() ^ rng.gen_range(0..1u64 << 20)),
+        };
+    }
+    for w in &mut next.discriminator.params {
+        *w += 1e-9;
+    }
+    let delta = checkpoints::encode(&next, Some(&c));
+    let back = checkpoints::decode(&delta, n_inputs, Some(&c), x).unwrap();
+    assert_eq!(back.update, 13);
+    assert_eq!(bits(back.policy.params()), bits(next.policy.params()));
+    assert_eq!(
+        bits(&back.discriminator.params),
+        bits(&next.discriminator.params)
+    );
+    // Read against another base (or none) it is refused, naming both.
+    let e = checkpoints::decode(&delta, n_inputs, None, x).unwrap_err();
+    assert!(
+        e.to_string().contains("update 12") && e.to_string().contains("none"),
+        "{e}"
+    );
     // Another input count, a truncated file and a foreign file are one-line errors.
-    let e = checkpoints::decode(&bytes, n_inputs + 1, Path::new("x.bin")).unwrap_err();
+    let e = checkpoints::decode(&bytes, n_inputs + 1, None, x).unwrap_err();
     assert!(e.to_string().contains("inputs"), "{e}");
-    assert!(checkpoints::decode(&bytes[..bytes.len() - 3], n_inputs, Path::new("x.bin")).is_err());
-    assert!(checkpoints::decode(b"not a checkpoint", n_inputs, Path::new("x.bin")).is_err());
+    assert!(checkpoints::decode(&bytes[..bytes.len() - 3], n_inputs, None, x).is_err());
+    assert!(checkpoints::decode(b"not a checkpoint", n_inputs, None, x).is_err());
+}
+
+/// Format 1 (standalone sparse rows of raw doubles, written before format 2) still reads.
+#[test]
+fn a_format_1_checkpoint_still_reads() {
+    let n_inputs = 3;
+    let mut b = b"RBCKPT01".to_vec();
+    b.extend_from_slice(&6u64.to_le_bytes());
+    b.extend_from_slice(&(n_inputs as u32).to_le_bytes());
+    // One policy row (row 1) and one discriminator row (row 3, the biases).
+    b.extend_from_slice(&1u32.to_le_bytes());
+    b.extend_from_slice(&1u32.to_le_bytes());
+    for k in 0..8 {
+        b.extend_from_slice(&(k as f64 + 0.5).to_le_bytes());
+    }
+    b.extend_from_slice(&1u32.to_le_bytes());
+    b.extend_from_slice(&3u32.to_le_bytes());
+    for k in 0..7 {
+        b.extend_from_slice(&(-(k as f64)).to_le_bytes());
+    }
+    let c = checkpoints::decode(&b, n_inputs, None, Path::new("old.bin")).unwrap();
+    assert_eq!(c.update, 6);
+    assert_eq!(c.policy.params()[8 + 2], 2.5);
+    assert_eq!(c.policy.params()[0], 0.0);
+    assert_eq!(c.discriminator.params[3 * 7 + 6], -6.0);
+    b.push(0);
+    let e = checkpoints::decode(&b, n_inputs, None, Path::new("old.bin")).unwrap_err();
+    assert!(
+        e.to_string().contains("after the discriminator rows"),
+        "{e}"
+    );
 }
 
 fn tiny(env: EnvKind, reward: Option<RewardFn>) -> RunSpec {

@@ -6,19 +6,27 @@
 //! checkpoint, `checkpoints/update-NNNNNN.bin`, little-endian:
 //!
 //! ```text
-//! magic        8 bytes   "RBCKPT01"
+//! magic        8 bytes   "RBCKPT02"
 //! update       u64
 //! n_inputs     u32       state features + the absorbing input (the bias row is extra)
-//! policy rows  u32 P, then P x (row u32, 8 x f64)   columns: 7 action scores, value
-//! disc rows    u32 Q, then Q x (row u32, 7 x f64)   columns: the 7 actions
+//! base         u64       the update of the checkpoint before it in the index (u64::MAX: none)
+//! weights      zlib      (n_inputs + 1) x 15 bit patterns, XORed with the base's, by byte plane
 //! ```
 //!
-//! Row `r` in `0..=n_inputs` (the last one the biases). Rows whose every weight has the bit
-//! pattern of +0.0 are left out (the learner's parameters start at zero, and a feature never
-//! seen keeps its zero row), so a row absent from the file is zero. Raw IEEE doubles, so the
-//! reload is bit-exact.
+//! The weights are the policy's 8 columns (7 action scores, value) and the discriminator's 7,
+//! each column over the rows `0..=n_inputs` (the last one the biases), as u64 bit patterns.
+//! A checkpoint differs from the one before it mostly in the low mantissa bytes, so the XOR
+//! laid out by byte plane (every most significant byte first) is mostly zero in its first
+//! planes, which is what lets zlib halve a trained run's checkpoints (raw doubles of trained
+//! weights do not compress). Bit patterns throughout, so the reload is bit-exact. Format 1
+//! (`RBCKPT01`: standalone sparse rows of raw doubles) is still read.
 
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+
+use flate2::read::ZlibDecoder;
+use flate2::write::ZlibEncoder;
+use flate2::Compression;
 
 use serde::{Deserialize, Serialize};
 
@@ -32,13 +40,15 @@ pub const DIR: &str = "checkpoints";
 /// Its index file.
 pub const INDEX: &str = "index.json";
 /// The first bytes of a checkpoint file.
-pub const MAGIC: &[u8; 8] = b"RBCKPT01";
+pub const MAGIC: &[u8; 8] = b"RBCKPT02";
+/// The first bytes of a format-1 checkpoint file (read, no longer written).
+pub const MAGIC_V1: &[u8; 8] = b"RBCKPT01";
 
 /// `checkpoints/index.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CheckpointIndex {
-    /// Format version (1).
+    /// Format version: 2 (1, written before, is still read).
     pub format: u32,
     /// The env's short name.
     pub env: String,
@@ -85,41 +95,64 @@ pub fn file_name(update: u64) -> String {
     format!("update-{update:06}.bin")
 }
 
-/// The bytes of one checkpoint file (module docs).
-pub fn encode(c: &Checkpoint) -> Vec<u8> {
+/// The bytes of the checkpoint file of `c`, its weights XORed with those of `base`, the
+/// checkpoint before it in the index (`None` for the first: XORed with zeros).
+pub fn encode(c: &Checkpoint, base: Option<&Checkpoint>) -> Vec<u8> {
     let n_inputs = c.policy.n_inputs();
+    let mut bits = columns(c);
+    if let Some(b) = base {
+        for (w, v) in bits.iter_mut().zip(columns(b)) {
+            *w ^= v;
+        }
+    }
+    // Byte planes, most significant first: sign, exponent and the leading mantissa bits of
+    // successive checkpoints mostly agree, so the first planes are nearly all zero.
+    let mut planes = Vec::with_capacity(bits.len() * 8);
+    for k in (0..8).rev() {
+        planes.extend(bits.iter().map(|w| (w >> (8 * k)) as u8));
+    }
     let mut out = Vec::new();
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&c.update.to_le_bytes());
     out.extend_from_slice(&(n_inputs as u32).to_le_bytes());
-    rows(&mut out, c.policy.params(), COLS);
-    rows(&mut out, &c.discriminator.params, N_ACTIONS);
+    out.extend_from_slice(&base.map_or(NO_BASE, |b| b.update).to_le_bytes());
+    let mut z = ZlibEncoder::new(out, Compression::best());
+    z.write_all(&planes).expect("writing to memory");
+    z.finish().expect("writing to memory")
+}
+
+/// The weights of `c` as bit patterns, column by column: the policy's 8 columns (7 action
+/// scores, value), then the discriminator's 7; each column runs over the rows `0..=n_inputs`.
+fn columns(c: &Checkpoint) -> Vec<u64> {
+    let n_rows = c.policy.n_inputs() + 1;
+    let mut out = Vec::with_capacity(n_rows * (COLS + N_ACTIONS));
+    for (params, cols) in [
+        (c.policy.params(), COLS),
+        (&c.discriminator.params[..], N_ACTIONS),
+    ] {
+        for col in 0..cols {
+            out.extend((0..n_rows).map(|r| params[r * cols + col].to_bits()));
+        }
+    }
     out
 }
 
-fn rows(out: &mut Vec<u8>, params: &[f64], cols: usize) {
-    let kept: Vec<usize> = (0..params.len() / cols)
-        .filter(|&r| {
-            params[r * cols..(r + 1) * cols]
-                .iter()
-                .any(|w| w.to_bits() != 0)
-        })
-        .collect();
-    out.extend_from_slice(&(kept.len() as u32).to_le_bytes());
-    for r in kept {
-        out.extend_from_slice(&(r as u32).to_le_bytes());
-        for w in &params[r * cols..(r + 1) * cols] {
-            out.extend_from_slice(&w.to_le_bytes());
-        }
-    }
-}
+/// The update the first checkpoint's header names as its base: none.
+const NO_BASE: u64 = u64::MAX;
 
 /// Reads the bytes of a checkpoint file back; `expect_inputs` is the index's
-/// `n_features + 1`.
+/// `n_features + 1` and `base` the checkpoint before it in the index (format 2 stores the
+/// difference to it; format 1 files stand alone and ignore it).
 ///
 /// # Errors
-/// A file that is not a checkpoint, truncated, or over another input count.
-pub fn decode(bytes: &[u8], expect_inputs: usize, path: &Path) -> Result<Checkpoint> {
+/// A file that is not a checkpoint, truncated, over another input count, or whose base is
+/// not the checkpoint before it.
+pub fn decode(
+    bytes: &[u8],
+    expect_inputs: usize,
+    base: Option<&Checkpoint>,
+    path: &Path,
+) -> Result<Checkpoint> {
     let bad = |field: &str, message: String| Error::Malformed {
         path: path.to_path_buf(),
         line: 1,
@@ -133,10 +166,11 @@ pub fn decode(bytes: &[u8], expect_inputs: usize, path: &Path) -> Result<Checkpo
             "truncated checkpoint: re-run this run with this version".into(),
         )
     };
-    if r.take(8).ok_or_else(truncated)? != MAGIC {
+    let magic = r.take(8).ok_or_else(truncated)?;
+    if magic != MAGIC && magic != MAGIC_V1 {
         return Err(bad(
             "magic",
-            "not a rewardbias checkpoint (format RBCKPT01): re-run this run with this version"
+            "not a rewardbias checkpoint (format RBCKPT02 or RBCKPT01): re-run this run with this version"
                 .into(),
         ));
     }
@@ -151,14 +185,83 @@ pub fn decode(bytes: &[u8], expect_inputs: usize, path: &Path) -> Result<Checkpo
         ));
     }
     let mut policy = LinearPolicy::new(n_inputs);
-    read_rows(&mut r, policy.params_mut(), COLS).map_err(|m| bad("policy", m))?;
     let mut discriminator = Discriminator::new(n_inputs);
-    read_rows(&mut r, &mut discriminator.params, N_ACTIONS).map_err(|m| bad("discriminator", m))?;
-    if r.pos != bytes.len() {
+    if magic == MAGIC_V1 {
+        read_rows(&mut r, policy.params_mut(), COLS).map_err(|m| bad("policy", m))?;
+        read_rows(&mut r, &mut discriminator.params, N_ACTIONS)
+            .map_err(|m| bad("discriminator", m))?;
+        if r.pos != bytes.len() {
+            return Err(bad(
+                "(bytes)",
+                format!("{} bytes after the discriminator rows", bytes.len() - r.pos),
+            ));
+        }
+        return Ok(Checkpoint {
+            update,
+            policy,
+            discriminator,
+        });
+    }
+    let named = r.u64().ok_or_else(truncated)?;
+    let expected = base.map_or(NO_BASE, |b| b.update);
+    if named != expected {
+        let say = |u: u64| {
+            if u == NO_BASE {
+                "none".to_string()
+            } else {
+                format!("update {u}")
+            }
+        };
         return Err(bad(
-            "(bytes)",
-            format!("{} bytes after the discriminator rows", bytes.len() - r.pos),
+            "base",
+            format!(
+                "the file is stored against {} but the checkpoint before it in the index is {}: the index and its files do not belong together; re-run this run",
+                say(named),
+                say(expected)
+            ),
         ));
+    }
+    let n_rows = n_inputs + 1;
+    let n = n_rows * (COLS + N_ACTIONS);
+    let mut planes = Vec::with_capacity(n * 8);
+    ZlibDecoder::new(&bytes[r.pos..])
+        .take(n as u64 * 8 + 1)
+        .read_to_end(&mut planes)
+        .map_err(|e| {
+            bad(
+                "(weights)",
+                format!("{e}: re-run this run with this version"),
+            )
+        })?;
+    if planes.len() != n * 8 {
+        return Err(bad(
+            "(weights)",
+            format!(
+                "{} bytes of weights where {n_rows} rows x {} columns need {}: re-run this run with this version",
+                planes.len(),
+                COLS + N_ACTIONS,
+                n * 8
+            ),
+        ));
+    }
+    let mut bits: Vec<u64> = (0..n)
+        .map(|i| (0..8).fold(0u64, |w, k| (w << 8) | u64::from(planes[k * n + i])))
+        .collect();
+    if let Some(b) = base {
+        for (w, v) in bits.iter_mut().zip(columns(b)) {
+            *w ^= v;
+        }
+    }
+    let mut at = bits.into_iter();
+    for (params, cols) in [
+        (policy.params_mut(), COLS),
+        (&mut discriminator.params[..], N_ACTIONS),
+    ] {
+        for col in 0..cols {
+            for r in 0..n_rows {
+                params[r * cols + col] = f64::from_bits(at.next().expect("n weights"));
+            }
+        }
     }
     Ok(Checkpoint {
         update,
@@ -167,6 +270,7 @@ pub fn decode(bytes: &[u8], expect_inputs: usize, path: &Path) -> Result<Checkpo
     })
 }
 
+/// Format 1's sparse rows (runs written before format 2).
 fn read_rows(
     r: &mut Reader<'_>,
     params: &mut [f64],
@@ -225,7 +329,7 @@ pub fn index(
         .map_or(0, |c| c.policy.n_inputs().saturating_sub(1));
     let batch = spec.config.batch_size() as u64;
     CheckpointIndex {
-        format: 1,
+        format: 2,
         env: spec.env.short_name().to_string(),
         variant: spec.variant.name().to_string(),
         reward: reward.to_string(),
@@ -260,8 +364,10 @@ pub fn write(
 ) -> Result<()> {
     let cdir = dir.join(DIR);
     std::fs::create_dir_all(&cdir).map_err(|e| Error::io(&cdir, e))?;
+    let mut base = None;
     for c in checkpoints {
-        crate::fsutil::write(&cdir.join(file_name(c.update)), &encode(c))?;
+        crate::fsutil::write(&cdir.join(file_name(c.update)), &encode(c, base))?;
+        base = Some(c);
     }
     let idx = index(spec, reward, checkpoints, curve);
     let text = serde_json::to_string_pretty(&idx).expect("an index serialises") + "\n";
@@ -296,7 +402,7 @@ pub fn read(dir: &Path) -> Result<(CheckpointIndex, Vec<Checkpoint>)> {
     for (k, entry) in idx.checkpoints.iter().enumerate() {
         let p = dir.join(DIR).join(&entry.file);
         let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
-        let c = decode(&bytes, idx.n_features + 1, &p)?;
+        let c = decode(&bytes, idx.n_features + 1, out.last(), &p)?;
         if c.update != entry.update {
             return Err(Error::Malformed {
                 path: ip.clone(),
