@@ -78,11 +78,13 @@ pub(super) struct Prepared {
     pub(super) height: usize,
     pub(super) key: Vec<u8>,
     rotations: [Rotation; 4],
-    /// Bumped whenever a cell changes; never 0.
-    generation: u32,
-    /// Per pose `(d * height + y) * width + x`: the visible cells (image order) and the
-    /// generation they were computed at (0: never).
-    visible: Vec<(u32, u64)>,
+    /// Bumped whenever a cell's transparency changes; in `1..=GENERATIONS`.
+    generation: u64,
+    /// Per pose `(d * height + y) * width + x`: the visible cells (image order, the low 49
+    /// bits) and, above them, the generation they were computed at (0: never). One word a
+    /// pose rather than two keeps a thousand envs' caches small enough to stay in the CPU's
+    /// caches.
+    visible: Vec<u64>,
 }
 
 impl Prepared {
@@ -93,7 +95,7 @@ impl Prepared {
             key: Cell::WALL.encode().repeat(g.width * g.height),
             rotations: std::array::from_fn(|d| Rotation::new(d, g.width, g.height)),
             generation: 1,
-            visible: vec![(0, 0); 4 * g.width * g.height],
+            visible: vec![0; 4 * g.width * g.height],
         };
         for (i, &c) in g.cells.iter().enumerate() {
             p.patch(i, c);
@@ -119,10 +121,10 @@ impl Prepared {
             // The sweep only sees transparency: picking up or dropping a key changes nothing.
             return;
         }
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            // After 2^32 changes: forget everything rather than trust an old generation.
-            self.visible.fill((0, 0));
+        self.generation += 1;
+        if self.generation > GENERATIONS {
+            // Generations run out: forget everything rather than trust an old one.
+            self.visible.fill(0);
             self.generation = 1;
         }
     }
@@ -136,6 +138,11 @@ impl Prepared {
         }
     }
 }
+
+/// The bits of a 7x7 visibility mask.
+const VISIBLE_BITS: u32 = 49;
+/// The generations a remembered sweep can be tagged with (the bits above the mask).
+pub(super) const GENERATIONS: u64 = (1 << (64 - VISIBLE_BITS)) - 1;
 
 /// The observation from the prepared grid, without the agent's own cell (the agent must be
 /// inside the grid). One code path for the four directions: the direction only picks the
@@ -169,8 +176,9 @@ pub(super) fn from_prepared(
         return;
     }
     let pose = (d * p.height + ay as usize) * p.width + ax as usize;
-    let visible = match p.visible[pose] {
-        (g, v) if g == p.generation => v,
+    let memo = p.visible[pose];
+    let visible = match memo >> VISIBLE_BITS {
+        g if g == p.generation => memo & ((1 << VISIBLE_BITS) - 1),
         _ => {
             let rows = &r.transparent[v0..v0 + VIEW];
             let mut m: u32 = 1 << 3; // the agent's cell
@@ -181,7 +189,7 @@ pub(super) fn from_prepared(
                 visible |= EXPAND[(m | above) as usize] << j;
                 m = above;
             }
-            p.visible[pose] = (p.generation, visible);
+            p.visible[pose] = p.generation << VISIBLE_BITS | visible;
             visible
         }
     };

@@ -305,3 +305,28 @@ proptest! {
         }
     }
 }
+
+/// The remembered sweeps are tagged with a generation of 15 bits; once transparency has
+/// changed more often than that, they are forgotten, never mistaken for current ones. A door
+/// in front of the agent opened and closed past the limit, observed after every change.
+#[test]
+fn remembered_sweeps_survive_the_generation_wrap() {
+    let mut g = Grid::new(7, 7);
+    for x in 0..7 {
+        g.set(x, 0, Cell::WALL);
+        g.set(x, 6, Cell::WALL);
+    }
+    let mut s = EnvState::blank(g);
+    s.agent_pos = (3, 5);
+    s.agent_dir = 3; // up: the door at (3, 3) is two cells ahead
+    let cache = EnvCache::new();
+    let limit = super::prepared::GENERATIONS as usize;
+    for k in 0..limit + 5 {
+        let state = if k % 2 == 0 { door::OPEN } else { door::CLOSED };
+        s.grid.set(3, 3, Cell::door(0, state));
+        let (mut want, mut got) = ([0u8; OBS_LEN], [0u8; OBS_LEN]);
+        scalar::egocentric(&s, false, &mut want);
+        egocentric_cached(&cache, &s, false, &mut got);
+        assert_eq!(want, got, "change {k}");
+    }
+}
