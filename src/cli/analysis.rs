@@ -4,36 +4,29 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use super::common::{parse_env, parse_reward, VariantArg};
-use crate::envs::EnvKind;
+use super::common::{parse_reward, Expert, MaybeOutput, Task, Tasks};
 use crate::error::Result;
-use crate::progress;
 use crate::rewards::RewardFn;
 use crate::verify::flags::{self, gamma_arg, Flags};
-use crate::verify::{self, output::Format};
+use crate::verify::{self, output::Format, Options};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct VerifyArgs {
     /// Discount factor, strictly between 0 and 1: a decimal (read exactly: 0.99 = 99/100) or a/b.
     #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
     gamma: String,
-    /// Tasks to analyse (repeatable); all five by default.
-    #[arg(long, value_parser = parse_env)]
-    env: Vec<EnvKind>,
+    #[command(flatten)]
+    tasks: Tasks,
     /// Reward rows (repeatable): positive, negative, neutral, const-positive, const-negative,
     /// dac, dac-logit, bounded-neutral, fairl (fairl needs --eps); all by default.
     #[arg(long, value_parser = parse_reward)]
     reward: Vec<RewardFn>,
-    /// Rules to follow.
-    #[arg(long, value_enum, default_value = "paper")]
-    variant: VariantArg,
     /// `infinite` (discounted, time not in the state: the paper's analysis), `episode` (the
     /// task's max_steps, time in the state) or a number of steps.
     #[arg(long, default_value = "infinite")]
     horizon: String,
-    /// Which shortest-path actions count as expert: the lowest-index one, or all of them.
-    #[arg(long, value_enum, default_value = "first")]
-    expert: ExpertArg,
+    #[command(flatten)]
+    expert: Expert,
     /// No-op, kept for compatibility: every threshold in (0, 1) is always computed exactly.
     #[arg(long, hide = true)]
     thresholds: bool,
@@ -80,23 +73,6 @@ enum DiscriminatorArg {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
-enum ExpertArg {
-    /// The lowest-index action among the optimal ones.
-    First,
-    /// Every optimal action.
-    All,
-}
-
-impl From<ExpertArg> for verify::ExpertMode {
-    fn from(e: ExpertArg) -> verify::ExpertMode {
-        match e {
-            ExpertArg::First => verify::ExpertMode::First,
-            ExpertArg::All => verify::ExpertMode::All,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
 enum VerifyFormat {
     /// Aligned columns for a person, with witnesses.
     Table,
@@ -106,44 +82,33 @@ enum VerifyFormat {
     Json,
 }
 
-impl From<&VerifyArgs> for Flags {
-    fn from(a: &VerifyArgs) -> Flags {
-        Flags {
-            gamma: a.gamma.clone(),
-            env: a.env.clone(),
-            reward: a.reward.clone(),
-            variant: a.variant.into(),
-            horizon: a.horizon.clone(),
-            expert: a.expert.into(),
-            thresholds: a.thresholds,
-            reward_scale: a.reward_scale.clone(),
-            eps: a.eps.clone(),
-            dac_absorbing: a.dac_absorbing.clone(),
-            discriminator: match a.discriminator {
-                DiscriminatorArg::Action => verify::Discriminator::Action,
-                DiscriminatorArg::Occupancy => verify::Discriminator::Occupancy,
-            },
-            reward_table: a.reward_table.clone(),
-            table_kind: a.table_kind.clone(),
-        }
-    }
-}
-
 pub(super) fn verify(a: VerifyArgs) -> Result<()> {
-    let opts = Flags::from(&a).resolve()?;
-    let bar = progress::spinner();
-    let reports = flags::run_grid(&opts, a.gamma_grid.as_deref(), |msg| {
-        bar.set_message(msg.to_string())
-    })?;
-    bar.finish_and_clear();
     let format = match a.format {
         VerifyFormat::Table if a.show_polynomials => Format::TablePolynomials,
         VerifyFormat::Table => Format::Table,
         VerifyFormat::Csv => Format::Csv,
-        VerifyFormat::Json if a.gamma_grid.is_none() => Format::Json,
-        VerifyFormat::Json => Format::JsonList,
+        VerifyFormat::Json => Format::Json,
     };
-    crate::fsutil::print(verify::output::render(&reports, format).as_bytes())
+    let opts = Flags {
+        gamma: a.gamma,
+        env: a.tasks.env,
+        reward: a.reward,
+        variant: a.tasks.variant.into(),
+        horizon: a.horizon,
+        expert: a.expert.mode(),
+        thresholds: a.thresholds,
+        reward_scale: a.reward_scale,
+        eps: a.eps,
+        dac_absorbing: a.dac_absorbing,
+        discriminator: match a.discriminator {
+            DiscriminatorArg::Action => verify::Discriminator::Action,
+            DiscriminatorArg::Occupancy => verify::Discriminator::Occupancy,
+        },
+        reward_table: a.reward_table,
+        table_kind: a.table_kind,
+    }
+    .resolve()?;
+    flags::print_grid(&opts, a.gamma_grid.as_deref(), format)
 }
 
 #[derive(clap::Args, Debug)]
@@ -151,21 +116,15 @@ pub(super) struct ClaimsArgs {
     /// Discount factor at which the claims are read (thresholds are searched over all of (0,1)).
     #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
     gamma: String,
-    /// Tasks (repeatable); all five by default.
-    #[arg(long, value_parser = parse_env)]
-    env: Vec<EnvKind>,
-    /// Rules to follow.
-    #[arg(long, value_enum, default_value = "paper")]
-    variant: VariantArg,
-    /// Which shortest-path actions count as expert.
-    #[arg(long, value_enum, default_value = "first")]
-    expert: ExpertArg,
+    #[command(flatten)]
+    tasks: Tasks,
+    #[command(flatten)]
+    expert: Expert,
     /// Output format.
     #[arg(long, value_enum, default_value = "markdown")]
     format: ClaimsFormat,
-    /// Write to this file (atomically) instead of standard output.
-    #[arg(short, long)]
-    output: Option<PathBuf>,
+    #[command(flatten)]
+    out: MaybeOutput,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -177,22 +136,22 @@ enum ClaimsFormat {
 }
 
 pub(super) fn claims(a: ClaimsArgs) -> Result<()> {
-    let opts = verify::Options::oracle(
+    let (env, variant) = (a.tasks.env, a.tasks.variant.into());
+    let opts = Options::oracle(
         gamma_arg(&a.gamma)?,
-        a.env,
+        env,
         Vec::new(),
-        a.variant.into(),
-        a.expert.into(),
+        variant,
+        a.expert.mode(),
     )?;
     let markdown = matches!(a.format, ClaimsFormat::Markdown);
-    flags::write_claims(&opts, markdown, a.output.as_deref())
+    flags::write_claims(&opts, markdown, a.out.output.as_deref())
 }
 
 #[derive(clap::Args, Debug)]
 pub(super) struct ExportArgs {
-    /// The task.
-    #[arg(long, value_parser = parse_env)]
-    env: EnvKind,
+    #[command(flatten)]
+    task: Task,
     /// Reward rows to attach as reward models (repeatable); all oracle rows by default.
     #[arg(long, value_parser = parse_reward)]
     reward: Vec<RewardFn>,
@@ -200,12 +159,8 @@ pub(super) struct ExportArgs {
     /// `R{"name"}max=? [ Cdiscount=G ]`, written in the file's header).
     #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
     gamma: String,
-    /// Rules to follow.
-    #[arg(long, value_enum, default_value = "paper")]
-    variant: VariantArg,
-    /// Which shortest-path actions count as expert.
-    #[arg(long, value_enum, default_value = "first")]
-    expert: ExpertArg,
+    #[command(flatten)]
+    expert: Expert,
     /// Output format (Storm's explicit DRN).
     #[arg(long, value_enum, default_value = "drn")]
     format: ExportFormat,
@@ -222,12 +177,8 @@ enum ExportFormat {
 
 pub(super) fn export(a: ExportArgs) -> Result<()> {
     let ExportFormat::Drn = a.format;
-    let opts = verify::Options::oracle(
-        gamma_arg(&a.gamma)?,
-        vec![a.env],
-        a.reward,
-        a.variant.into(),
-        a.expert.into(),
-    )?;
-    flags::export_drn(opts, a.env, &a.output)
+    let (env, variant) = (a.task.env, a.task.variant.into());
+    let gamma = gamma_arg(&a.gamma)?;
+    let opts = Options::oracle(gamma, vec![env], a.reward, variant, a.expert.mode())?;
+    flags::export_drn(opts, env, &a.output)
 }

@@ -1,13 +1,14 @@
 //! `conform`, `states`, `render`, `bench` and `demos`: the environments.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use super::common::{parse_env, VariantArg};
-use crate::envs::{initial_states, EnvKind, EnvSpec, Variant};
+use super::common::{parse_env, MaybeOutput, Task, Tasks, VariantArg, ENV_HELP};
+use crate::envs::initial_states::{self, ListFormat};
+use crate::envs::{EnvKind, EnvSpec};
 use crate::error::{Error, Result};
+use crate::mdp::pairs::{Pairs, PairsFormat};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct ConformArgs {
@@ -21,15 +22,7 @@ pub(super) struct ConformArgs {
 }
 
 pub(super) fn conform(a: ConformArgs) -> Result<()> {
-    let stdout = std::io::stdout();
-    let total = crate::conform::check_files(&a.files, a.variant.map(Variant::from), &mut |line| {
-        let _ = writeln!(stdout.lock(), "{line}");
-    });
-    println!("{total}");
-    if total.failed > 0 {
-        return Err(Error::Other(String::new()));
-    }
-    Ok(())
+    crate::conform::run(&a.files, a.variant.map(Into::into))
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -44,8 +37,7 @@ enum StatesFormat {
 
 #[derive(clap::Args, Debug)]
 pub(super) struct StatesArgs {
-    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
-    #[arg(long, value_parser = parse_env)]
+    #[arg(long, value_parser = parse_env, help = ENV_HELP)]
     env: EnvKind,
     /// Rules to follow: reference by default for the initial states (to compare with the
     /// Python package), paper with --pairs (as `verify`, whose --reward-table reads the ids).
@@ -60,70 +52,46 @@ pub(super) struct StatesArgs {
     /// Every reachable state-action pair instead of the initial states (docs/pairs.md).
     #[arg(long)]
     pairs: bool,
-    /// Write to this file (atomically) instead of standard output.
-    #[arg(short, long)]
-    output: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    out: MaybeOutput,
 }
 
 pub(super) fn states(a: StatesArgs) -> Result<()> {
+    let out = a.out.output.as_deref();
+    let usage = |m: &str| Err(Error::Usage(m.into()));
     if a.pairs {
-        return pairs(a);
+        let variant = a.variant.unwrap_or(VariantArg::Paper);
+        let pairs = Pairs::build(EnvSpec::new(a.env, variant.into()));
+        let format =
+            match a.format {
+                _ if a.count => return Ok(println!("{}", pairs.n_pairs())),
+                StatesFormat::Jsonl => PairsFormat::Jsonl,
+                StatesFormat::Npz if out.is_some() => PairsFormat::Npz,
+                StatesFormat::Npz => {
+                    return usage("--format npz writes a binary archive: add -o FILE.npz")
+                }
+                StatesFormat::Csv => return usage(
+                    "--pairs writes jsonl or npz: use --format jsonl or --format npz -o FILE.npz",
+                ),
+            };
+        return pairs.write_to(format, out);
     }
     let variant = a.variant.unwrap_or(VariantArg::Reference);
     let spec = EnvSpec::new(a.env, variant.into());
-    if a.count {
-        println!("{}", initial_states::count(spec));
-        return Ok(());
-    }
     let format = match a.format {
-        StatesFormat::Jsonl => initial_states::ListFormat::Jsonl,
-        StatesFormat::Csv => initial_states::ListFormat::Csv,
+        _ if a.count => return Ok(println!("{}", initial_states::count(spec))),
+        StatesFormat::Jsonl => ListFormat::Jsonl,
+        StatesFormat::Csv => ListFormat::Csv,
         StatesFormat::Npz => {
-            return Err(Error::Usage(
-                "--format npz is for --pairs; list initial states as jsonl or csv".into(),
-            ))
+            return usage("--format npz is for --pairs; list initial states as jsonl or csv")
         }
     };
-    let text = initial_states::listing(spec, format);
-    crate::fsutil::write_or_print(a.output.as_deref(), &text)
-}
-
-/// `states --pairs`: every reachable state-action pair of the task, in id order.
-fn pairs(a: StatesArgs) -> Result<()> {
-    let variant = a.variant.unwrap_or(VariantArg::Paper);
-    let pairs = crate::mdp::pairs::Pairs::build(EnvSpec::new(a.env, variant.into()));
-    if a.count {
-        println!("{}", pairs.n_pairs());
-        return Ok(());
-    }
-    let mut buf = std::io::Cursor::new(Vec::new());
-    let name = a
-        .output
-        .as_deref()
-        .map_or("<stdout>".into(), |p| p.display().to_string());
-    match a.format {
-        StatesFormat::Jsonl => pairs.write_jsonl(&mut buf),
-        StatesFormat::Npz if a.output.is_some() => pairs.write_npz(&mut buf),
-        StatesFormat::Npz => {
-            return Err(Error::Usage(
-                "--format npz writes a binary archive: add -o FILE.npz".into(),
-            ))
-        }
-        StatesFormat::Csv => {
-            return Err(Error::Usage(
-                "--pairs writes jsonl or npz: use --format jsonl or --format npz -o FILE.npz"
-                    .into(),
-            ))
-        }
-    }
-    .map_err(|e| Error::io(&name, e))?;
-    crate::fsutil::write_or_print(a.output.as_deref(), buf.get_ref())
+    crate::fsutil::write_or_print(out, &initial_states::listing(spec, format))
 }
 
 #[derive(clap::Args, Debug)]
 pub(super) struct RenderArgs {
-    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
-    #[arg(long, value_parser = parse_env)]
+    #[arg(long, value_parser = parse_env, help = ENV_HELP)]
     env: EnvKind,
     /// The seed passed to reset (0 ..= 2^64 - 1).
     #[arg(long)]
@@ -148,12 +116,8 @@ enum BenchFormat {
 
 #[derive(clap::Args, Debug)]
 pub(super) struct BenchArgs {
-    /// Envs to measure (repeatable); all five by default.
-    #[arg(long, value_parser = parse_env)]
-    env: Vec<EnvKind>,
-    /// Rules to follow.
-    #[arg(long, value_enum, default_value = "paper")]
-    variant: VariantArg,
+    #[command(flatten)]
+    tasks: Tasks,
     /// Seconds per measurement.
     #[arg(long, default_value_t = 1.0)]
     seconds: f64,
@@ -164,19 +128,16 @@ pub(super) struct BenchArgs {
 
 pub(super) fn bench(a: BenchArgs) -> Result<()> {
     let table = matches!(a.format, BenchFormat::Table);
-    crate::bench::measure(&a.env, a.variant.into(), a.seconds, table, &mut |line| {
-        println!("{line}");
+    let (envs, variant) = (&a.tasks.env, a.tasks.variant.into());
+    crate::bench::measure(envs, variant, a.seconds, table, &mut |line| {
+        println!("{line}")
     })
 }
 
 #[derive(clap::Args, Debug)]
 pub(super) struct DemosArgs {
-    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
-    #[arg(long, value_parser = parse_env)]
-    env: EnvKind,
-    /// Rules to follow.
-    #[arg(long, value_enum, default_value = "paper")]
-    variant: VariantArg,
+    #[command(flatten)]
+    task: Task,
     /// Number of (successful) episodes, from seeds 1000000, 1000001, ...
     #[arg(short = 'n', long = "episodes", default_value_t = 1000)]
     episodes: usize,
@@ -186,8 +147,6 @@ pub(super) struct DemosArgs {
 }
 
 pub(super) fn demos(a: DemosArgs) -> Result<()> {
-    crate::fsutil::check_writable(&a.output)?;
-    let spec = EnvSpec::new(a.env, a.variant.into());
-    let eps = crate::gail::minigrid::demos::expert_episodes(spec, a.episodes);
-    crate::gail::minigrid::demos::write_jsonl(&a.output, &eps)
+    let spec = EnvSpec::new(a.task.env, a.task.variant.into());
+    crate::gail::minigrid::demos::write_expert_jsonl(spec, a.episodes, &a.output)
 }

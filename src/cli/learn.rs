@@ -1,12 +1,11 @@
-//! `train`, `reproduce` and `report`: the learner and the experiment grid.
+//! `train`, `reproduce`, `diagnose` and `report`: the learner and the experiment grid.
 
 use std::path::PathBuf;
 
 use clap::parser::ValueSource;
 use clap::ArgMatches;
 
-use super::common::{parse_env, parse_reward, VariantArg};
-use crate::envs::EnvKind;
+use super::common::{parse_reward, MaybeOutput, Task};
 use crate::error::Result;
 use crate::experiments::{self, train::TrainFlags, ReproduceOptions};
 use crate::rewards::RewardFn;
@@ -14,9 +13,8 @@ use crate::rewards::RewardFn;
 #[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("objective").required(true).args(["reward", "env_reward"])))]
 pub(super) struct TrainArgs {
-    /// The env: empty, doorkey, distshift1, gotodoor, redbluedoors, or a gymnasium id.
-    #[arg(long, value_parser = parse_env)]
-    env: EnvKind,
+    #[command(flatten)]
+    task: Task,
     /// GAIL reward row: positive, negative, neutral, const-positive, const-negative, dac (the
     /// paper's -log(1-D) + absorbing), dac-logit (published DAC: the logit + absorbing),
     /// bounded-neutral, fairl.
@@ -28,9 +26,6 @@ pub(super) struct TrainArgs {
     /// The run seed.
     #[arg(long)]
     seed: u64,
-    /// Rules to follow.
-    #[arg(long, value_enum, default_value = "paper")]
-    variant: VariantArg,
     /// Expert episodes used as demonstrations (GAIL rows).
     #[arg(long, default_value_t = 1000)]
     demo_episodes: usize,
@@ -53,8 +48,8 @@ pub(super) fn train(a: TrainArgs, m: Option<&ArgMatches>) -> Result<()> {
             .is_some_and(|s| s != ValueSource::DefaultValue)
     };
     let spec = TrainFlags {
-        env: a.env,
-        variant: a.variant.into(),
+        env: a.task.env,
+        variant: a.task.variant.into(),
         reward: if a.env_reward { None } else { a.reward },
         seed: a.seed,
         demo_episodes: a.demo_episodes,
@@ -113,11 +108,9 @@ pub(super) fn reproduce(a: ReproduceArgs) -> Result<()> {
         a.resume,
         a.force,
     )?;
+    let delay = a.fake_delay_ms.map(std::time::Duration::from_millis);
     let outcome = if a.fake_runner {
-        let delay = a.fake_delay_ms.map(std::time::Duration::from_millis);
-        experiments::reproduce_with(&opts, "fake", &|spec, cb| {
-            crate::testing::fake_runner::run(spec, delay, cb)
-        })?
+        crate::testing::fake_runner::reproduce(&opts, delay)?
     } else {
         experiments::reproduce(&opts)?
     };
@@ -139,19 +132,9 @@ pub(super) struct ReportArgs {
 }
 
 pub(super) fn report(a: ReportArgs) -> Result<()> {
-    let out = experiments::report(&experiments::ReportOptions {
-        dir: a.dir,
-        output: a.output,
-        paper: a.paper,
-    })?;
-    for w in &out.warnings {
-        eprintln!("warning: {w}");
-    }
-    eprintln!(
-        "report: wrote {} and {} plots",
-        out.output.display(),
-        out.plots.len()
-    );
+    let (dir, output, paper) = (a.dir, a.output, a.paper);
+    let out = experiments::report(&experiments::ReportOptions { dir, output, paper })?;
+    eprintln!("{}", out.describe());
     Ok(())
 }
 
@@ -171,9 +154,8 @@ pub(super) struct DiagnoseArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     format: DiagnoseFormat,
-    /// Write to this file (atomically) instead of standard output.
-    #[arg(short, long)]
-    output: Option<PathBuf>,
+    #[command(flatten)]
+    out: MaybeOutput,
     /// Also solve each checkpoint exactly within the episode's step limit (`optimum_episode`;
     /// much slower under a learned D: see docs/diagnose.md).
     #[arg(long)]
@@ -182,7 +164,7 @@ pub(super) struct DiagnoseArgs {
 
 pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
     use experiments::diagnose;
-    if let Some(o) = &a.output {
+    if let Some(o) = &a.out.output {
         crate::fsutil::check_writable(o)?;
     }
     let bar = crate::progress::bar(
@@ -197,5 +179,5 @@ pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
         DiagnoseFormat::Json => diagnose::Format::Json,
     };
     let text = diagnose::render(&d?, format);
-    crate::fsutil::write_or_print(a.output.as_deref(), text.as_bytes())
+    crate::fsutil::write_or_print(a.out.output.as_deref(), text.as_bytes())
 }

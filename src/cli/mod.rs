@@ -4,7 +4,7 @@
 //!
 //! - [`analysis`]: `verify`, `claims`, `export` (the exact analysis).
 //! - [`envs`]: `conform`, `states`, `render`, `bench`, `demos` (the environments).
-//! - [`learn`]: `train`, `reproduce`, `report` (the learner and the experiment grid).
+//! - [`learn`]: `train`, `reproduce`, `diagnose`, `report` (the learner and the experiment grid).
 
 mod analysis;
 mod common;

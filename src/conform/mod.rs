@@ -13,6 +13,7 @@
 
 use std::collections::HashSet;
 use std::fmt;
+use std::io::Write;
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -419,6 +420,20 @@ pub fn check_files(
         }
     }
     total
+}
+
+/// `rewardbias conform`: [`check_files`], printing each failure and then the totals; an error
+/// without a message (the totals said it) when any episode failed.
+pub fn run(files: &[std::path::PathBuf], want: Option<Variant>) -> Result<()> {
+    let stdout = std::io::stdout();
+    let total = check_files(files, want, &mut |line| {
+        let _ = writeln!(stdout.lock(), "{line}");
+    });
+    println!("{total}");
+    if total.failed > 0 {
+        return Err(Error::Other(String::new()));
+    }
+    Ok(())
 }
 
 /// Checks every line of a trace file, reporting each failure through `report`. Each episode is

@@ -25,6 +25,7 @@
 use std::collections::{HashMap, VecDeque};
 use std::hash::{BuildHasherDefault, Hash, Hasher};
 use std::io::{self, Write};
+use std::path::Path;
 
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
@@ -33,6 +34,16 @@ use super::builder;
 use super::reachable::{self, RawLayout};
 use super::{TaskMdp, Transition};
 use crate::envs::{obs, Action, EnvSpec, EnvState};
+use crate::error::{Error, Result};
+
+/// How [`Pairs::write_to`] writes the pairs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PairsFormat {
+    /// [`Pairs::write_jsonl`].
+    Jsonl,
+    /// [`Pairs::write_npz`].
+    Npz,
+}
 
 /// How a step ends the episode, if it does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -298,6 +309,20 @@ impl Pairs {
             out.mission_id.push(k as u8);
         }
         out
+    }
+
+    /// Writes the pairs in `format` atomically to `output`, or to standard output without one.
+    ///
+    /// # Errors
+    /// A write that fails, or a probability [`Pairs::write_npz`] cannot store, naming `output`.
+    pub fn write_to(&self, format: PairsFormat, output: Option<&Path>) -> Result<()> {
+        let mut buf = io::Cursor::new(Vec::new());
+        match format {
+            PairsFormat::Jsonl => self.write_jsonl(&mut buf),
+            PairsFormat::Npz => self.write_npz(&mut buf),
+        }
+        .map_err(|e| Error::io(output.map_or("<stdout>".into(), Path::to_path_buf), e))?;
+        crate::fsutil::write_or_print(output, buf.get_ref())
     }
 
     /// Writes the pairs as a numpy `.npz` archive (uncompressed, as `numpy.savez`); the arrays

@@ -11,6 +11,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
+use crate::experiments::{Outcome, ReproduceOptions};
 use crate::gail::minigrid::{RunOutput, RunSpec};
 use crate::gail::{Evaluation, UpdateStats};
 
@@ -19,6 +20,12 @@ fn fnv(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     })
+}
+
+/// `rewardbias reproduce --fake-runner`: the scenario of `opts` with [`run`] as the learner
+/// (its runs marked `runner = "fake"`).
+pub fn reproduce(opts: &ReproduceOptions, delay: Option<Duration>) -> Result<Outcome> {
+    crate::experiments::reproduce_with(opts, "fake", &|spec, cb| run(spec, delay, cb))
 }
 
 /// Plays a fake run: `config.num_updates(frames)` rows, then one evaluation per entry of

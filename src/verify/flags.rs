@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use num_rational::BigRational;
 use num_traits::Zero;
 
+use super::output::Format;
 use super::{Discriminator, ExpertMode, Horizon, Options, Report, TableSource};
 use crate::envs::{EnvKind, Variant};
 use crate::error::{Error, Result};
@@ -172,6 +173,19 @@ pub fn run_grid(
         reports.push(super::run(&o, &progress)?);
     }
     Ok(reports)
+}
+
+/// `rewardbias verify`: [`run_grid`] under a progress spinner, then the reports printed in
+/// `format`; a grid's JSON is one list (even of one report), a single run's one object.
+pub fn print_grid(opts: &Options, gamma_grid: Option<&str>, format: Format) -> Result<()> {
+    let bar = crate::progress::spinner();
+    let reports = run_grid(opts, gamma_grid, |msg| bar.set_message(msg.to_string()))?;
+    bar.finish_and_clear();
+    let format = match format {
+        Format::Json if gamma_grid.is_some() => Format::JsonList,
+        f => f,
+    };
+    crate::fsutil::print(super::output::render(&reports, format).as_bytes())
 }
 
 /// `rewardbias export`: the DRN file of `env` with a reward model per oracle row of `opts`

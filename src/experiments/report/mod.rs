@@ -43,6 +43,23 @@ pub struct ReportOutcome {
     pub warnings: Vec<String>,
 }
 
+impl ReportOutcome {
+    /// What `rewardbias report` prints on stderr: each warning, then what it wrote.
+    pub fn describe(&self) -> String {
+        let mut s: String = self
+            .warnings
+            .iter()
+            .map(|w| format!("warning: {w}\n"))
+            .collect();
+        s += &format!(
+            "report: wrote {} and {} plots",
+            self.output.display(),
+            self.plots.len()
+        );
+        s
+    }
+}
+
 /// The generated section and the plots: a pure function of `data` and `links`.
 pub fn render(data: &ReportData, links: &Links) -> Result<Rendered> {
     let mut plots = Vec::new();

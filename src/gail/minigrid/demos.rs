@@ -126,6 +126,13 @@ pub fn to_jsonl(episodes: &[DemoEpisode]) -> String {
     s
 }
 
+/// `rewardbias demos`: `n` expert episodes of `spec` ([`expert_episodes`]) written to `path`
+/// atomically, once `path` is known to be writable (before the planner runs).
+pub fn write_expert_jsonl(spec: EnvSpec, n: usize, path: &Path) -> Result<()> {
+    crate::fsutil::check_writable(path)?;
+    write_jsonl(path, &expert_episodes(spec, n))
+}
+
 /// Writes the episodes to `path` atomically.
 pub fn write_jsonl(path: &Path, episodes: &[DemoEpisode]) -> Result<()> {
     crate::fsutil::write(path, to_jsonl(episodes).as_bytes())
