@@ -37,6 +37,7 @@ pub mod drn;
 pub mod exact_eval;
 pub mod finite_exact;
 pub mod float_pi;
+mod germ_pi;
 pub mod outcomes;
 pub mod parametric;
 pub mod per_pair;

@@ -47,50 +47,96 @@ const DONE: u8 = 2;
 /// O(n_states) time, O(n_states) auxiliary space.
 pub fn evaluation_order(mdp: &DetMdp, policy: &[u8]) -> EvaluationOrder {
     let n = mdp.n_states;
-    let mut mark = vec![NEW; n];
-    let mut pos = vec![0u32; n];
-    let mut walk: Vec<u32> = Vec::new();
+    let mut walker = Walker {
+        mark: vec![NEW; n],
+        pos: vec![0u32; n],
+        walk: Vec::new(),
+    };
     let mut order = EvaluationOrder {
         steps: Vec::with_capacity(n),
         cycle_states: Vec::new(),
     };
-    for s0 in 0..n {
-        if mark[s0] != NEW {
-            continue;
+    walker.order_from(mdp, policy, 0..n as u32, &mut order);
+    order
+}
+
+/// The walks of [`evaluation_order`] as a reusable state, for orders of a few states at a
+/// time: every state is *done* except those [`Walker::reopen`]ed, and a walk stops at a done
+/// state (its value is known), so only the reopened states are ordered.
+#[derive(Clone, Debug)]
+pub(crate) struct Walker {
+    mark: Vec<u8>,
+    pos: Vec<u32>,
+    walk: Vec<u32>,
+}
+
+impl Walker {
+    /// A walker over `n` states, all done.
+    pub(crate) fn all_done(n: usize) -> Walker {
+        Walker {
+            mark: vec![DONE; n],
+            pos: vec![0u32; n],
+            walk: Vec::new(),
         }
-        let mut cur = s0;
-        loop {
-            match mark[cur] {
-                DONE => break,
-                ON_PATH => {
-                    let p = pos[cur] as usize;
-                    let start = order.cycle_states.len();
-                    order.cycle_states.extend_from_slice(&walk[p..]);
-                    for &c in &walk[p..] {
-                        mark[c as usize] = DONE;
+    }
+
+    /// Marks `s` as still to be ordered.
+    pub(crate) fn reopen(&mut self, s: u32) {
+        self.mark[s as usize] = NEW;
+    }
+
+    /// Appends to `order` (cleared first) the evaluation order of the states not done that
+    /// are reachable from `starts` along `policy`, and marks them done.
+    ///
+    /// # Complexity
+    /// O(number of states ordered + length of `starts`).
+    pub(crate) fn order_from(
+        &mut self,
+        mdp: &DetMdp,
+        policy: &[u8],
+        starts: impl IntoIterator<Item = u32>,
+        order: &mut EvaluationOrder,
+    ) {
+        order.steps.clear();
+        order.cycle_states.clear();
+        let (mark, pos, walk) = (&mut self.mark, &mut self.pos, &mut self.walk);
+        for s0 in starts {
+            if mark[s0 as usize] != NEW {
+                continue;
+            }
+            let mut cur = s0 as usize;
+            loop {
+                match mark[cur] {
+                    DONE => break,
+                    ON_PATH => {
+                        let p = pos[cur] as usize;
+                        let start = order.cycle_states.len();
+                        order.cycle_states.extend_from_slice(&walk[p..]);
+                        for &c in &walk[p..] {
+                            mark[c as usize] = DONE;
+                        }
+                        order.steps.push(Step::Cycle {
+                            start,
+                            len: walk.len() - p,
+                        });
+                        walk.truncate(p);
+                        break;
                     }
-                    order.steps.push(Step::Cycle {
-                        start,
-                        len: walk.len() - p,
-                    });
-                    walk.truncate(p);
-                    break;
-                }
-                _ => {
-                    mark[cur] = ON_PATH;
-                    pos[cur] = walk.len() as u32;
-                    walk.push(cur as u32);
-                    match mdp.next(cur, policy[cur] as usize) {
-                        Next::Terminal(_) => break,
-                        Next::State(t) => cur = t as usize,
+                    _ => {
+                        mark[cur] = ON_PATH;
+                        pos[cur] = walk.len() as u32;
+                        walk.push(cur as u32);
+                        match mdp.next(cur, policy[cur] as usize) {
+                            Next::Terminal(_) => break,
+                            Next::State(t) => cur = t as usize,
+                        }
                     }
                 }
             }
-        }
-        while let Some(s) = walk.pop() {
-            mark[s as usize] = DONE;
-            order.steps.push(Step::Tree(s));
+            while let Some(s) = walk.pop() {
+                mark[s as usize] = DONE;
+                order.steps.push(Step::Tree(s));
+            }
         }
     }
-    order
 }

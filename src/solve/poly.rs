@@ -30,7 +30,7 @@ use std::fmt;
 use num_bigint::{BigInt, Sign};
 use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, Signed, Zero};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 
 mod roots;
 #[cfg(test)]
@@ -321,16 +321,76 @@ impl Poly {
     }
 
     /// The square-free part `self / gcd(self, self')`, normalized.
+    ///
+    /// The advantages' repeated factors are mostly cyclotomic (from products of `1 - x^L`
+    /// denominators), so those are divided out first: when what remains is square-free (a
+    /// gcd modulo a prime decides it), the answer is the product of the distinct cyclotomic
+    /// factors found and the rest, without the gcd over Z.
     pub fn square_free(&self) -> Poly {
         if self.degree().unwrap_or(0) == 0 {
             return self.normalized();
         }
-        let g = self.gcd(&self.derivative());
+        let d = self.derivative();
+        if mod_gcd_is_one(self, &d) {
+            return self.normalized();
+        }
+        if let Some(s) = self.square_free_cyclotomic() {
+            return s;
+        }
+        let g = self.gcd(&d);
         if g.degree() == Some(0) {
             self.normalized()
         } else {
             self.div_exact(&g).normalized()
         }
+    }
+
+    /// [`Poly::square_free`] when every repeated factor is one of the cyclotomic polynomials
+    /// `Phi_2 ..= Phi_CYCLOTOMIC_MAX` (`None` otherwise).
+    fn square_free_cyclotomic(&self) -> Option<Poly> {
+        let mut rest = self.clone();
+        let mut found = Poly::constant(BigInt::one());
+        for phi in cyclotomics() {
+            let mut hit = false;
+            while let Some(q) = rest.div_monic_small(phi) {
+                rest = q;
+                hit = true;
+            }
+            if hit {
+                found = found.mul(&Poly::from_i64(phi));
+            }
+        }
+        if found.degree() == Some(0) {
+            return None;
+        }
+        let square_free = rest.degree() == Some(0) || mod_gcd_is_one(&rest, &rest.derivative());
+        square_free.then(|| found.mul(&rest.normalized()).normalized())
+    }
+
+    /// `self / m` if the monic `m` (small coefficients, lowest degree first) divides `self`.
+    fn div_monic_small(&self, m: &[i64]) -> Option<Poly> {
+        let dm = m.len() - 1;
+        let da = self.degree()?;
+        if da < dm {
+            return None;
+        }
+        let mut r = self.c.clone();
+        let mut q = vec![BigInt::zero(); da - dm + 1];
+        for k in (0..=da - dm).rev() {
+            let qk = std::mem::take(&mut r[k + dm]);
+            if !qk.is_zero() {
+                for (j, &mj) in m[..dm].iter().enumerate() {
+                    match mj {
+                        0 => {}
+                        1 => r[k + j] -= &qk,
+                        -1 => r[k + j] += &qk,
+                        _ => r[k + j] -= &qk * mj,
+                    }
+                }
+            }
+            q[k] = qk;
+        }
+        r[..dm].iter().all(Zero::is_zero).then(|| Poly::new(q))
     }
 
     /// Every root in the open interval `(0, 1)`, each isolated, in increasing order.
@@ -368,6 +428,31 @@ impl Poly {
         vca(&mut current, p, BigInt::zero(), 0, &mut out);
         out
     }
+}
+
+/// Largest `n` of the cyclotomic factors [`Poly::square_free`] divides out directly.
+const CYCLOTOMIC_MAX: usize = 12;
+
+/// `Phi_2 ..= Phi_CYCLOTOMIC_MAX`, lowest degree first: `Phi_n` is `x^n - 1` divided by
+/// every `Phi_d` for a proper divisor `d` of `n`.
+fn cyclotomics() -> &'static [Vec<i64>] {
+    static PHI: std::sync::OnceLock<Vec<Vec<i64>>> = std::sync::OnceLock::new();
+    PHI.get_or_init(|| {
+        let mut phi: Vec<Poly> = vec![Poly::zero(), Poly::from_i64(&[-1, 1])];
+        for n in 2..=CYCLOTOMIC_MAX {
+            let mut p = Poly::one_minus_x_pow(n).neg();
+            for (d, f) in phi.iter().enumerate().skip(1) {
+                if n % d == 0 {
+                    p = p.div_exact(f);
+                }
+            }
+            phi.push(p);
+        }
+        phi[2..]
+            .iter()
+            .map(|p| p.c.iter().map(|x| x.to_i64().expect("small")).collect())
+            .collect()
+    })
 }
 
 trait SignOrd {
@@ -429,6 +514,41 @@ mod tests {
         let mut y = rb.into_iter().find(|r| r.to_f64() < 0.7).unwrap();
         assert_eq!(x.cmp(&mut y), Ordering::Equal);
         assert!(x.is_root_of(&g));
+    }
+
+    #[test]
+    fn square_free_with_cyclotomic_squares() {
+        // (1 + x)^3 (1 + x^2)^2 (1 + x + x^2) (2x - 1)^2 (3x - 1): the cyclotomic shortcut
+        // and the gcd over Z agree.
+        let p = Poly::from_i64(&[1, 1])
+            .mul(&Poly::from_i64(&[1, 1]))
+            .mul(&Poly::from_i64(&[1, 1]))
+            .mul(&Poly::from_i64(&[1, 0, 1]))
+            .mul(&Poly::from_i64(&[1, 0, 1]))
+            .mul(&Poly::from_i64(&[1, 1, 1]))
+            .mul(&Poly::from_i64(&[-1, 2]))
+            .mul(&Poly::from_i64(&[-1, 2]))
+            .mul(&Poly::from_i64(&[-1, 3]))
+            .scale(&BigInt::from(-4));
+        let expected = p.div_exact(&p.gcd(&p.derivative())).normalized();
+        assert_eq!(p.square_free(), expected);
+        let q = Poly::from_i64(&[1, 1])
+            .mul(&Poly::from_i64(&[1, 1]))
+            .mul(&Poly::from_i64(&[1, -1, 1]))
+            .mul(&Poly::from_i64(&[-5, 7, 0, 3]));
+        assert_eq!(
+            q.square_free_cyclotomic(),
+            Some(
+                Poly::from_i64(&[1, 1])
+                    .mul(&Poly::from_i64(&[1, -1, 1]))
+                    .mul(&Poly::from_i64(&[-5, 7, 0, 3]))
+            )
+        );
+        assert_eq!(
+            cyclotomics()[10],
+            vec![1, 0, -1, 0, 1],
+            "Phi_12 = x^4 - x^2 + 1"
+        );
     }
 
     #[test]

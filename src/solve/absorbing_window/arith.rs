@@ -1,0 +1,305 @@
+//! The exact arithmetic of the sweep in DAC's absorbing reward `r` at a fixed rational
+//! `gamma = p / q`: with the rewards over a common denominator `den`, every value is
+//! `(n0 / den + n1 r) / (q^k B_L)` with integers `n0, n1`, `B_0 = 1` and `B_L = q^L - p^L > 0`
+//! (a path of `k` steps into a terminal, `L = 1`, or into a cycle of length `L`): a step is two
+//! integer products and an addition, and an advantage's sign at a rational is the sign of one
+//! integer combination. No rational is ever reduced (no gcd) until a breakpoint is reported.
+//!
+//! # Complexity
+//! A new tree class: O(1) big-integer products; a new cycle of length `L`: O(L^2); a new
+//! advantage: O(1) products; every repeat: one hash look-up. A germ: one sign, once per
+//! advantage and point.
+
+use std::cmp::Ordering;
+use std::collections::HashMap;
+
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_rational::BigRational;
+use num_traits::{One, Signed, Zero};
+
+use super::super::exact_eval::FxBuild;
+use super::super::germ_pi::GermAlgebra;
+use super::super::DetMdp;
+use crate::rational::Gamma;
+
+/// `(n0 / den + n1 r) / (q^k B_l)`.
+#[derive(Clone, Debug)]
+struct Val {
+    n0: BigInt,
+    n1: BigInt,
+    k: u32,
+    l: u32,
+}
+
+/// An advantage up to a positive factor: `a0 / den + a1 r`.
+#[derive(Clone, Debug)]
+pub(super) struct Adv {
+    a0: BigInt,
+    pub(super) a1: BigInt,
+}
+
+impl Adv {
+    pub(super) fn is_zero(&self) -> bool {
+        self.a0.is_zero() && self.a1.is_zero()
+    }
+}
+
+/// A rational `n / d` with `d > 0`, never reduced.
+#[derive(Clone, Debug)]
+pub(super) struct Frac {
+    n: BigInt,
+    d: BigInt,
+}
+
+impl Frac {
+    pub(super) fn zero() -> Frac {
+        Frac {
+            n: BigInt::zero(),
+            d: BigInt::one(),
+        }
+    }
+
+    pub(super) fn cmp(&self, o: &Frac) -> Ordering {
+        (&self.n * &o.d).cmp(&(&o.n * &self.d))
+    }
+
+    pub(super) fn reduced(&self) -> BigRational {
+        BigRational::new(self.n.clone(), self.d.clone())
+    }
+}
+
+/// Which side of a point a germ looks at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Side {
+    Right,
+    Left,
+}
+
+/// The integer arithmetic of one run, with every value and advantage interned, and the
+/// point where germs are taken.
+pub(super) struct Arith {
+    p: BigInt,
+    q: BigInt,
+    den: BigInt,
+    rewards: Vec<BigInt>,
+    qpow: Vec<BigInt>,
+    /// `B_L`, index `L` (`B_0 = 1`).
+    b: Vec<BigInt>,
+    vals: Vec<Val>,
+    tree: HashMap<(u16, u32), u32, FxBuild>,
+    cycles: HashMap<Vec<u16>, Vec<u32>, FxBuild>,
+    pub(super) advs: Vec<Adv>,
+    adv_index: HashMap<(u32, u16, u32), u32, FxBuild>,
+    /// The point and side of the germs, and per advantage the point's stamp and its germ.
+    point: (Frac, Side),
+    germs: Vec<(u32, Ordering)>,
+    stamp: u32,
+}
+
+/// Class id of every terminal (all worth `r_abs / (1 - gamma)`).
+const TERMINAL: u32 = 0;
+
+impl Arith {
+    pub(super) fn new(mdp: &DetMdp, gamma: &Gamma) -> Arith {
+        let g: &BigRational = gamma;
+        let mut den = BigInt::one();
+        for v in &mdp.reward_values {
+            den = den.lcm(v.denom());
+        }
+        let rewards = mdp
+            .reward_values
+            .iter()
+            .map(|v| v.numer() * (&den / v.denom()))
+            .collect();
+        let (p, q) = (g.numer().clone(), g.denom().clone());
+        let mut a = Arith {
+            b: vec![BigInt::one(), &q - &p],
+            qpow: vec![BigInt::one(), q.clone()],
+            p,
+            q: q.clone(),
+            den,
+            rewards,
+            vals: Vec::new(),
+            tree: HashMap::default(),
+            cycles: HashMap::default(),
+            advs: Vec::new(),
+            adv_index: HashMap::default(),
+            point: (Frac::zero(), Side::Right),
+            germs: Vec::new(),
+            stamp: 1,
+        };
+        // r / (1 - p/q) = q r / (q - p).
+        a.vals.push(Val {
+            n0: BigInt::zero(),
+            n1: q,
+            k: 0,
+            l: 1,
+        });
+        a
+    }
+
+    fn qpow(&mut self, k: u32) -> &BigInt {
+        while self.qpow.len() <= k as usize {
+            let next = self.qpow.last().expect("q^0") * &self.q;
+            self.qpow.push(next);
+        }
+        &self.qpow[k as usize]
+    }
+
+    fn b(&mut self, l: u32) -> &BigInt {
+        while self.b.len() <= l as usize {
+            let n = self.b.len() as u32;
+            let v = self.qpow(n).clone() - num_traits::pow(self.p.clone(), n as usize);
+            self.b.push(v);
+        }
+        &self.b[l as usize]
+    }
+
+    /// `r + gamma * v`.
+    fn step(&mut self, r: u16, v: &Val) -> Val {
+        let bl = self.b(v.l).clone();
+        self.qpow(v.k + 1);
+        let head = &self.qpow[v.k as usize + 1] * &self.rewards[r as usize] * bl;
+        Val {
+            n0: head + &self.p * &v.n0,
+            n1: &self.p * &v.n1,
+            k: v.k + 1,
+            l: v.l,
+        }
+    }
+
+    fn tree_class(&mut self, r: u16, next: u32) -> u32 {
+        if let Some(&c) = self.tree.get(&(r, next)) {
+            return c;
+        }
+        let v = self.step(r, &self.vals[next as usize].clone());
+        self.vals.push(v);
+        let c = (self.vals.len() - 1) as u32;
+        self.tree.insert((r, next), c);
+        c
+    }
+
+    fn cycle_classes(&mut self, seq: &[u16]) -> Vec<u32> {
+        if let Some(ids) = self.cycles.get(seq) {
+            return ids.clone();
+        }
+        let l = seq.len();
+        // Position j: sum_i R_{j+i} p^i q^(L-i) over den B_L.
+        let ppow: Vec<BigInt> = (0..l).map(|i| num_traits::pow(self.p.clone(), i)).collect();
+        let qp: Vec<BigInt> = (0..=l).map(|i| self.qpow(i as u32).clone()).collect();
+        self.b(l as u32);
+        let mut ids = Vec::with_capacity(l);
+        for j in 0..l {
+            let mut n0 = BigInt::zero();
+            for i in 0..l {
+                n0 += &self.rewards[seq[(j + i) % l] as usize] * &ppow[i] * &qp[l - i];
+            }
+            self.vals.push(Val {
+                n0,
+                n1: BigInt::zero(),
+                k: 0,
+                l: l as u32,
+            });
+            ids.push((self.vals.len() - 1) as u32);
+        }
+        self.cycles.insert(seq.to_vec(), ids.clone());
+        ids
+    }
+
+    /// The id of the advantage of reward `r` into class `ct` from class `cs`.
+    fn adv(&mut self, cs: u32, r: u16, ct: u32) -> u32 {
+        if let Some(&id) = self.adv_index.get(&(cs, r, ct)) {
+            return id;
+        }
+        let qv = self.step(r, &self.vals[ct as usize].clone());
+        let sv = self.vals[cs as usize].clone();
+        let k = qv.k.max(sv.k);
+        let (mq, ms) = if qv.l == sv.l {
+            (self.qpow(k - qv.k).clone(), self.qpow(k - sv.k).clone())
+        } else {
+            let (bq, bs) = (self.b(qv.l).clone(), self.b(sv.l).clone());
+            (self.qpow(k - qv.k) * bs, self.qpow(k - sv.k) * bq)
+        };
+        let a = Adv {
+            a0: &qv.n0 * &mq - &sv.n0 * &ms,
+            a1: &qv.n1 * &mq - &sv.n1 * &ms,
+        };
+        self.advs.push(a);
+        let id = (self.advs.len() - 1) as u32;
+        self.adv_index.insert((cs, r, ct), id);
+        id
+    }
+
+    /// Sign of advantage `id` at `x`.
+    pub(super) fn sign_at(&self, id: u32, x: &Frac) -> Ordering {
+        let a = &self.advs[id as usize];
+        (&a.a0 * &x.d + &a.a1 * &self.den * &x.n).cmp(&BigInt::zero())
+    }
+
+    /// Where advantage `id` vanishes (it must have `a1 != 0`).
+    pub(super) fn root(&self, id: u32) -> Frac {
+        let a = &self.advs[id as usize];
+        let d = &self.den * &a.a1;
+        if d.is_positive() {
+            Frac { n: -&a.a0, d }
+        } else {
+            Frac {
+                n: a.a0.clone(),
+                d: -d,
+            }
+        }
+    }
+
+    /// Moves the point where germs are taken.
+    pub(super) fn set_point(&mut self, x: Frac, side: Side) {
+        self.point = (x, side);
+        self.stamp += 1;
+    }
+}
+
+impl GermAlgebra for Arith {
+    fn terminal(&self) -> u32 {
+        TERMINAL
+    }
+
+    fn tree(&mut self, r: u16, next: u32) -> u32 {
+        self.tree_class(r, next)
+    }
+
+    fn cycle(&mut self, seq: &[u16], out: &mut Vec<u32>) {
+        *out = self.cycle_classes(seq);
+    }
+
+    fn advantage(&mut self, cs: u32, r: u16, ct: u32) -> u32 {
+        self.adv(cs, r, ct)
+    }
+
+    fn is_zero(&self, id: u32) -> bool {
+        self.advs[id as usize].is_zero()
+    }
+
+    /// The sign of `A` just beyond the point: of `A(x)`, or of `±A1` where `A(x) = 0`.
+    fn germ(&mut self, id: u32) -> Ordering {
+        let i = id as usize;
+        if self.germs.len() <= i {
+            self.germs
+                .resize(self.advs.len().max(i + 1), (0, Ordering::Equal));
+        }
+        if self.germs[i].0 == self.stamp {
+            return self.germs[i].1;
+        }
+        let a = &self.advs[i];
+        let sign = if a.is_zero() {
+            Ordering::Equal
+        } else {
+            match self.sign_at(id, &self.point.0) {
+                Ordering::Equal if self.point.1 == Side::Right => a.a1.cmp(&BigInt::zero()),
+                Ordering::Equal => BigInt::zero().cmp(&a.a1),
+                o => o,
+            }
+        };
+        self.germs[i] = (self.stamp, sign);
+        sign
+    }
+}

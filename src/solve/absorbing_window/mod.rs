@@ -1,0 +1,174 @@
+//! DAC's absorbing reward as a parameter: at a fixed rational gamma, every breakpoint of the
+//! optimal policy set over all real absorbing rewards per step `r_abs`, exactly (rationals).
+//!
+//! DAC's terminals are worth `r_abs / (1 - gamma)` ([`TerminalValues::absorbing`]), so for a
+//! fixed policy every value is affine in `r_abs`, `V(s) = c0(s) + c1(s) r_abs`, and so is every
+//! advantage `A0 + A1 r_abs`. The region where a policy is optimal is then an intersection of
+//! half-lines, a closed interval `[a, b]` with rational (or infinite) ends `-A0 / A1`.
+//!
+//! **Sweep.** One certified solve at `r_abs = 0`; from there intervals are chained rightwards
+//! to `+inf` and leftwards to `-inf` by parametric policy iteration: at an interval end `f`,
+//! the sign of an advantage just beyond `f` is the sign of `A(f)`, or of `±A1` where `A(f) = 0`
+//! (its *germ*), so policy iteration on germs is exact policy iteration at every `r_abs` in
+//! `(f, f + eps)` and ends with the policy optimal there, whose interval starts at `f`. Inside
+//! an interval the optimal set is the identically-tied actions (`A0 = A1 = 0`), and at its ends
+//! the actions whose advantage vanishes there join; so the breakpoints are exactly the interval
+//! ends, none can be missed, and every one is an exact rational.
+//!
+//! **Arithmetic** ([`arith`]): exact integers over a common denominator, never reduced until a
+//! breakpoint is reported. **Pivoting** ([`super::germ_pi`]): a switch re-examines only the
+//! states upstream of it, a move of the point only the advantages vanishing there.
+//!
+//! [`full_success_windows`] turns the summed success step function into the exact windows of
+//! `r_abs` where every optimal policy succeeds from every start.
+//!
+//! # Complexity
+//! One certified solve. Per pivot round: new classes for the policy-upstream `U` of the
+//! switched states and new advantages for the pairs into or out of `U` (one hash look-up
+//! each; each class and advantage new to the run computed by O(1) big-integer products), one
+//! germ per new advantage. Per interval: one pass over the distinct advantages of its policy
+//! (its ends, the actions vanishing there). Pivot rounds: one or a few per interval of a
+//! canonical optimal policy.
+
+mod arith;
+mod windows;
+
+use std::cmp::Ordering;
+
+use num_rational::BigRational;
+use num_traits::{Signed, Zero};
+
+use self::arith::{Arith, Frac, Side};
+use super::germ_pi::GermPi;
+use super::parametric::{Breakpoint, ParamAnalysis, ParamStats};
+use super::poly::Root;
+use super::{solve, DetMdp, Method, SolveError, TerminalValues};
+use crate::rational::Gamma;
+pub use windows::{full_success_windows, Window};
+
+/// A stable policy's interval of optimality `[a, b]` (`None`: infinite) and its
+/// identically-tied actions.
+struct Interval {
+    a: Option<Frac>,
+    b: Option<Frac>,
+    zero_mask: Vec<u8>,
+}
+
+/// The interval of a policy optimal somewhere, from its distinct advantages.
+fn interval(pi: &GermPi, ar: &Arith) -> Interval {
+    let (mut a, mut b): (Option<Frac>, Option<Frac>) = (None, None);
+    for &id in pi.live() {
+        let v = &ar.advs[id as usize];
+        if v.a1.is_zero() {
+            continue;
+        }
+        let root = ar.root(id);
+        // A1 > 0: optimal only while r <= root; A1 < 0: while r >= root.
+        if v.a1.is_positive() {
+            if b.as_ref().is_none_or(|x| root.cmp(x) == Ordering::Less) {
+                b = Some(root);
+            }
+        } else if a.as_ref().is_none_or(|x| root.cmp(x) == Ordering::Greater) {
+            a = Some(root);
+        }
+    }
+    Interval {
+        a,
+        b,
+        zero_mask: pi.zero_mask().to_vec(),
+    }
+}
+
+/// The optimal sets at `x`, one end of the stable policy's interval, and the advantages
+/// vanishing there (the only ones whose germ differs beyond `x`).
+fn mask_at(pi: &GermPi, ar: &Arith, na: usize, x: &Frac) -> (Vec<u8>, Vec<u32>) {
+    let mut m = pi.zero_mask().to_vec();
+    let mut vanishing = Vec::new();
+    for &id in pi.live() {
+        if ar.advs[id as usize].a1.is_zero() || ar.sign_at(id, x) != Ordering::Equal {
+            continue;
+        }
+        vanishing.push(id);
+        for &k in pi.pairs_of(id) {
+            m[k as usize / na] |= 1 << (k as usize % na);
+        }
+    }
+    (m, vanishing)
+}
+
+/// Every breakpoint in `r_abs` (all reals) of the optimal policy set of `mdp` at `gamma`,
+/// with the optimal sets on and between them. Breakpoints are [`Root::rational`]s.
+///
+/// # Errors
+/// [`SolveError::Mdp`].
+///
+/// # Complexity
+/// See the module docs.
+pub fn analyse_absorbing(mdp: &DetMdp, gamma: &Gamma) -> Result<ParamAnalysis, SolveError> {
+    mdp.validate()?;
+    let na = mdp.n_actions;
+    let mut ar = Arith::new(mdp, gamma);
+    let sol = solve(
+        mdp,
+        gamma,
+        &TerminalValues::absorbing(gamma, &BigRational::zero()),
+        Method::ExactPolicyCertificate,
+    )?;
+    // Optimal at 0; the germ right of 0 makes its interval reach beyond 0.
+    let mut start_pi = GermPi::new(mdp, sol.policy, &mut ar);
+    start_pi.improve(mdp, &mut ar);
+    let start = interval(&start_pi, &ar);
+    // Each chain walks from the start interval's end outwards: at an end f, the policy
+    // optimal up to f pivots on the germs beyond f into the one optimal beyond f.
+    let chain = |end: fn(&Interval) -> &Option<Frac>, side: Side, ar: &mut Arith| {
+        let mut pi = start_pi.clone();
+        let mut out: Vec<(Frac, Vec<u8>, Vec<u8>)> = Vec::new(); // (point, at, beyond)
+        let mut cur = end(&start).clone();
+        let mut at_front = cur.as_ref().map(|f| mask_at(&pi, ar, na, f));
+        while let Some(f) = cur.take() {
+            let (at, vanishing) = at_front.take().expect("mask at the end");
+            ar.set_point(f.clone(), side);
+            pi.regerm(ar, &vanishing);
+            pi.improve(mdp, ar);
+            let iv = interval(&pi, ar);
+            debug_assert!(match side {
+                Side::Right =>
+                    iv.a.as_ref()
+                        .is_some_and(|a| a.cmp(&f) != Ordering::Greater),
+                Side::Left => iv.b.as_ref().is_some_and(|b| b.cmp(&f) != Ordering::Less),
+            });
+            cur = end(&iv).clone();
+            at_front = cur.as_ref().map(|e| mask_at(&pi, ar, na, e));
+            out.push((f, at, iv.zero_mask));
+        }
+        out
+    };
+    let right = chain(|iv| &iv.b, Side::Right, &mut ar);
+    let left = chain(|iv| &iv.a, Side::Left, &mut ar);
+    let mut breakpoints = Vec::new();
+    let mut pieces = Vec::new();
+    for (x, at, before) in left.into_iter().rev() {
+        pieces.push(before);
+        breakpoints.push(Breakpoint {
+            root: Root::rational(x.reduced()),
+            optimal: at,
+        });
+    }
+    pieces.push(start.zero_mask.clone());
+    for (x, at, after) in right {
+        breakpoints.push(Breakpoint {
+            root: Root::rational(x.reduced()),
+            optimal: at,
+        });
+        pieces.push(after);
+    }
+    Ok(ParamAnalysis {
+        breakpoints,
+        pieces,
+        stats: ParamStats {
+            samples: 1,
+            polys: ar.advs.len(),
+            max_degree: 1,
+        },
+    })
+}

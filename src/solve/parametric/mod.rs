@@ -1,0 +1,309 @@
+//! Parametric analysis in the discount factor: every `gamma` in `(0, 1)` where the set of
+//! optimal policies of a deterministic component changes, exactly and completely.
+//!
+//! For a fixed stationary deterministic policy, each state's value is a rational function of
+//! `gamma` (a path sum ending in a terminal or in a cycle, `sum_{t<k} g^t r_t + g^k C / (1 -
+//! g^L)`), so every action's advantage `r + g V(next) - V(s)` is a rational function whose
+//! denominator, a product of `D (1 - g^L)` factors, is positive on `(0, 1)`; its sign is the sign
+//! of an integer polynomial `N(g)` ([`super::poly`]).
+//!
+//! **Sweep.** Left to right over `(0, 1)`, with a frontier `f` (first 0) below which
+//! everything is decided. Each advantage polynomial's roots are isolated once, with its sign on
+//! every gap between them, so its sign on `(f, f + eps)` for every small enough `eps` (its
+//! *germ* right of `f`) is read off where `f` falls among its roots. Policy iteration on these
+//! germs (switch every state to an action whose advantage is positive right of `f`) is exact
+//! policy iteration at any gamma in `(f, f + eps)`, so it ends with a policy `pi` optimal there.
+//! `pi` stays optimal up to `b`, the first root above `f` after which one of its advantages
+//! turns positive; `(f, b]` is covered and the frontier moves to `b`. Inside `(f, b]` every
+//! `N` is `<= 0`, so the optimal set is `Z` (the actions whose `N` is identically zero: ties
+//! for every gamma) on every open gap, and `Z` plus the actions whose `N` vanishes at a root in
+//! `(f, b]` at that root. Every breakpoint of the optimal set is thus a root of some `N`, and
+//! none can be missed: the result is complete by construction.
+//!
+//! This is policy iteration in the classical parametric form (Smallwood 1966; Hordijk, Dekker
+//! and Kallenberg 1985): it pivots at the algebraic breakpoint itself, from the policy optimal
+//! just left of it, so only the first policy comes from the certified fixed-gamma solver (at
+//! `2^-SAMPLE_BITS`); all later arithmetic is on integer polynomials and isolated roots.
+//!
+//! The parts: [`values`] (the policy's values as hash-consed rational functions), [`signs`]
+//! (each advantage polynomial's roots and signs on `(0, 1)`, the germs at the frontier) and
+//! [`super::germ_pi`] (policy iteration on germs, re-examining only what a switch or a
+//! frontier move can change).
+//!
+//! # Complexity
+//! Per pivot round: the policy-upstream `U` of the switched states gets new value classes
+//! (one hash look-up each, one polynomial step per class new to the run) and only the pairs
+//! into or out of a state of `U` get new advantages (one look-up each, one polynomial product
+//! per advantage new to the run) ([`super::germ_pi`]). Per distinct advantage polynomial, once
+//! per run (shared across components through [`RootCache`]): root isolation. Per frontier:
+//! one pass over the distinct advantages of the policy for the next root where one turns
+//! positive, and the pairs of the advantages with a root passed over. Pivot rounds: one or a
+//! few per breakpoint of a canonical optimal policy.
+
+mod signs;
+mod values;
+
+use std::cmp::Ordering;
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+
+use self::signs::{Adv, Frontier, PolyCache};
+use self::values::{Values, TERMINAL};
+use super::germ_pi::{GermAlgebra, GermPi};
+use super::poly::Root;
+use super::{solve, DetMdp, Method, SolveError, TerminalValues};
+use crate::rational::Gamma;
+pub use signs::{cmp_roots, RootCache};
+
+/// The first policy is the certified solver's at `2^-SAMPLE_BITS`.
+const SAMPLE_BITS: u32 = 40;
+
+/// [`ParamAnalysis`] in the discount factor.
+pub type GammaAnalysis = ParamAnalysis;
+
+/// One breakpoint of the optimal policy set (in gamma, or in another parameter).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Breakpoint {
+    /// The discount factor, exactly.
+    pub root: Root,
+    /// Bitmask of the optimal actions per state at exactly this discount factor.
+    pub optimal: Vec<u8>,
+}
+
+/// Counters of one [`analyse_gamma`] run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ParamStats {
+    /// Rational samples solved with the certified solver (one per run: the first policy).
+    pub samples: usize,
+    /// Distinct advantage polynomials (normalized) whose roots were isolated.
+    pub polys: usize,
+    /// Largest degree among them.
+    pub max_degree: usize,
+}
+
+/// The optimal policy sets of one component as a function of one parameter (the discount
+/// factor here, DAC's absorbing reward in [`super::absorbing_window`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParamAnalysis {
+    /// Every discount factor in `(0, 1)` where the optimal set changes, increasing.
+    pub breakpoints: Vec<Breakpoint>,
+    /// `pieces[i]`: the optimal sets on the open interval between breakpoint `i - 1` and
+    /// breakpoint `i` (with 0 and 1 as the outer ends); `breakpoints.len() + 1` entries.
+    pub pieces: Vec<Vec<u8>>,
+    /// Counters.
+    pub stats: ParamStats,
+}
+
+impl ParamAnalysis {
+    /// The Blackwell-optimal actions: the optimal sets on the last piece, i.e. for every gamma
+    /// above the last breakpoint (and below 1).
+    pub fn blackwell(&self) -> &[u8] {
+        self.pieces.last().expect("at least one piece")
+    }
+
+    /// The optimal sets at a rational value of the parameter.
+    pub fn optimal_at(&self, x: &BigRational) -> &[u8] {
+        for (i, b) in self.breakpoints.iter().enumerate() {
+            match b.root.cmp_rational(x) {
+                Ordering::Greater => return &self.pieces[i],
+                Ordering::Equal => return &b.optimal,
+                Ordering::Less => {}
+            }
+        }
+        self.pieces.last().expect("at least one piece")
+    }
+
+    /// The optimal sets as gamma tends to 0 from above (the first piece).
+    pub fn myopic(&self) -> &[u8] {
+        &self.pieces[0]
+    }
+}
+
+/// The value algebra of the sweep in gamma at its frontier.
+struct Sweep<'a> {
+    values: Values,
+    polys: PolyCache<'a>,
+    frontier: Frontier,
+}
+
+impl GermAlgebra for Sweep<'_> {
+    fn terminal(&self) -> u32 {
+        TERMINAL
+    }
+
+    fn tree(&mut self, r: u16, next: u32) -> u32 {
+        self.values.tree(r, next)
+    }
+
+    fn cycle(&mut self, seq: &[u16], out: &mut Vec<u32>) {
+        self.values.cycle(seq, out);
+    }
+
+    fn advantage(&mut self, cs: u32, r: u16, ct: u32) -> u32 {
+        if let Some(&key) = self.values.adv.get(&(cs, r, ct)) {
+            return key;
+        }
+        let n = self.values.advantage(cs, r, ct);
+        let key = self.polys.classify(n).key();
+        self.values.adv.insert((cs, r, ct), key);
+        key
+    }
+
+    fn is_zero(&self, id: u32) -> bool {
+        id == Adv::Zero.key()
+    }
+
+    fn germ(&mut self, id: u32) -> Ordering {
+        self.frontier.germ(id, &self.polys)
+    }
+}
+
+/// Exactly every discount factor in `(0, 1)` where the optimal policy set of `mdp` changes,
+/// with the optimal sets on and between them.
+///
+/// Every terminal is worth `absorbing / (1 - gamma)` (DAC's absorbing state paying
+/// `absorbing` per step; pass 0 for the plain tasks), as in [`TerminalValues::absorbing`].
+///
+/// # Errors
+/// [`SolveError::Mdp`] for a malformed MDP.
+///
+/// # Complexity
+/// See the module docs.
+pub fn analyse_gamma(mdp: &DetMdp, absorbing: &BigRational) -> Result<ParamAnalysis, SolveError> {
+    analyse_gamma_with(mdp, absorbing, &RootCache::new())
+}
+
+/// [`analyse_gamma`] with root structures shared through `roots` (same result, less work
+/// when many components with similar structure are analysed).
+pub fn analyse_gamma_with(
+    mdp: &DetMdp,
+    absorbing: &BigRational,
+    roots: &RootCache,
+) -> Result<ParamAnalysis, SolveError> {
+    mdp.validate()?;
+    let mut sw = Sweep {
+        values: Values::new(mdp, absorbing),
+        polys: PolyCache::new(roots),
+        frontier: Frontier::start(),
+    };
+    let terminal = |g: &BigRational| {
+        if absorbing.is_zero() {
+            TerminalValues::zero()
+        } else {
+            TerminalValues::absorbing(g, absorbing)
+        }
+    };
+    // One certified solve, near 0; every later policy comes from pivoting.
+    let x0 = BigRational::new(BigInt::one(), BigInt::one() << SAMPLE_BITS as usize);
+    let g0 = Gamma::new(x0.clone()).expect("2^-SAMPLE_BITS lies in (0, 1)");
+    let policy = solve(mdp, &g0, &terminal(&x0), Method::ExactPolicyCertificate)?.policy;
+    let mut pi = GermPi::new(mdp, policy, &mut sw);
+    let mut breakpoints: Vec<Breakpoint> = Vec::new();
+    let mut pieces: Vec<Vec<u8>> = Vec::new();
+    loop {
+        // Policy iteration on the germ right of the frontier f: for all gamma in (f, f + eps)
+        // the signs are those of the gaps after f, so this is exact policy iteration at any
+        // such gamma, and it ends with a policy optimal on (f, f + eps).
+        pi.improve(mdp, &mut sw);
+        let b = next_positive_root(&pi, &mut sw);
+        // Root events in (frontier, b]: every root of a nonzero advantage there, with its
+        // advantage key and the key's first pair (the order in which ties are reported).
+        let mut events: Vec<(Root, u32, u32)> = Vec::new();
+        let mut passed: Vec<u32> = Vec::new();
+        for &key in pi.live() {
+            let Adv::Poly { id, .. } = Adv::of_key(key) else {
+                continue;
+            };
+            let info = &sw.polys.infos[id as usize];
+            let first = sw.frontier.gap(id, info);
+            let before = events.len();
+            for r in &info.roots[first..] {
+                if b.as_ref()
+                    .is_some_and(|b| cmp_roots(r, b) == Ordering::Greater)
+                {
+                    break;
+                }
+                events.push((r.clone(), key, 0));
+            }
+            if events.len() > before {
+                let first_pair = *pi.pairs_of(key).iter().min().expect("a live key has pairs");
+                for e in &mut events[before..] {
+                    e.2 = first_pair;
+                }
+                passed.push(key);
+            }
+        }
+        events.sort_by(|x, y| cmp_roots(&x.0, &y.0).then(x.2.cmp(&y.2)));
+        let na = mdp.n_actions;
+        let zero_mask = pi.zero_mask().to_vec();
+        let mut i = 0;
+        while i < events.len() {
+            let mut j = i + 1;
+            while j < events.len() && cmp_roots(&events[i].0, &events[j].0) == Ordering::Equal {
+                j += 1;
+            }
+            let mut optimal = zero_mask.clone();
+            for e in &events[i..j] {
+                for &k in pi.pairs_of(e.1) {
+                    optimal[k as usize / na] |= 1 << (k as usize % na);
+                }
+            }
+            let mut root = events[i].0.clone();
+            // A smaller polynomial for the same number: the gcd of the group's polynomials.
+            for e in &events[i + 1..j] {
+                if e.0.poly() != root.poly() {
+                    root = root.shrink_to_gcd(e.0.poly());
+                }
+            }
+            pieces.push(zero_mask.clone());
+            breakpoints.push(Breakpoint { root, optimal });
+            i = j;
+        }
+        match b {
+            None => {
+                pieces.push(zero_mask);
+                break;
+            }
+            Some(b) => {
+                // Only the advantages with a root in (f, b] can change their germ.
+                sw.frontier.advance(b);
+                pi.regerm(&mut sw, &passed);
+            }
+        }
+    }
+    Ok(ParamAnalysis {
+        breakpoints,
+        pieces,
+        stats: ParamStats {
+            samples: 1,
+            polys: sw.polys.infos.len(),
+            max_degree: sw.polys.max_degree,
+        },
+    })
+}
+
+/// The right end of the range where the (stable) policy stays optimal: the first root above
+/// the frontier after which one of its advantages is positive (`None`: it is optimal up to 1).
+fn next_positive_root(pi: &GermPi, sw: &mut Sweep) -> Option<Root> {
+    let mut b: Option<Root> = None;
+    for &key in pi.live() {
+        let Adv::Poly { id, flip } = Adv::of_key(key) else {
+            continue;
+        };
+        let info = &sw.polys.infos[id as usize];
+        let first = sw.frontier.gap(id, info);
+        for j in first..info.roots.len() {
+            if info.gap_sign(flip, j + 1) == Ordering::Greater {
+                if b.as_ref()
+                    .is_none_or(|bb| cmp_roots(&info.roots[j], bb) == Ordering::Less)
+                {
+                    b = Some(info.roots[j].clone());
+                }
+                break;
+            }
+        }
+    }
+    b
+}

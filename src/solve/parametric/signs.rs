@@ -1,0 +1,287 @@
+//! The sign of an advantage polynomial on `(0, 1)`, summarised once: its roots isolated,
+//! refined and separated, with its sign on every gap between them; and the germ of an
+//! advantage right of a moving frontier, read off where the frontier falls among its roots.
+//!
+//! # Complexity
+//! Per distinct polynomial of degree `d`, once per run (shared through [`RootCache`]): root
+//! isolation ([`Poly::roots_unit`]), refinement to `ROOT_BITS` bits and one exact sign per
+//! gap. Locating an increasing frontier among a polynomial's `m` roots costs O(m) exact
+//! comparisons over the whole sweep (a cursor per polynomial), most decided by disjoint
+//! intervals.
+
+use std::cmp::Ordering;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+
+use super::super::exact_eval::FxBuild;
+use super::super::poly::{Poly, Root};
+
+/// Bits to which every root is refined right after isolation (then most comparisons are
+/// decided by disjoint intervals, without a gcd).
+const ROOT_BITS: u32 = 40;
+
+/// The sign of an advantage polynomial on `(0, 1)`, summarised.
+#[derive(Clone, Debug)]
+pub(super) struct PolyInfo {
+    /// Roots in `(0, 1)`, increasing, refined and separated so that `roots[i].hi <
+    /// roots[i+1].lo`.
+    pub(super) roots: Vec<Root>,
+    /// Sign of the (normalized) polynomial on each gap: before root 0, between roots, after
+    /// the last.
+    gaps: Vec<Ordering>,
+}
+
+impl PolyInfo {
+    /// The sign, times -1 if `flip`, on the gap after root `gap - 1` (gap 0 is before root 0).
+    pub(super) fn gap_sign(&self, flip: bool, gap: usize) -> Ordering {
+        let s = self.gaps[gap];
+        if flip {
+            s.reverse()
+        } else {
+            s
+        }
+    }
+}
+
+/// Root structures of advantage polynomials shared by many analyses (e.g. every component of
+/// a task, analysed in parallel): the same advantage polynomials recur across layouts, and a
+/// polynomial's roots do not depend on where it came from, so sharing never changes a result.
+#[derive(Default)]
+pub struct RootCache {
+    map: Mutex<HashMap<Poly, Arc<PolyInfo>, FxBuild>>,
+}
+
+impl RootCache {
+    /// An empty cache.
+    pub fn new() -> RootCache {
+        RootCache::default()
+    }
+
+    fn get(&self, p: &Poly) -> Arc<PolyInfo> {
+        if let Some(i) = self.map.lock().expect("cache lock").get(p) {
+            return i.clone();
+        }
+        // Isolate outside the lock; a concurrent duplicate computes the same value.
+        let info = Arc::new(poly_info(p));
+        self.map
+            .lock()
+            .expect("cache lock")
+            .entry(p.clone())
+            .or_insert(info)
+            .clone()
+    }
+}
+
+/// Sign of an advantage: identically zero, or the normalized polynomial (index) times a sign.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Adv {
+    Zero,
+    Poly { id: u32, flip: bool },
+}
+
+impl Adv {
+    /// A dense id: 0 for zero, `1 + 2 id + flip` otherwise.
+    pub(super) fn key(self) -> u32 {
+        match self {
+            Adv::Zero => 0,
+            Adv::Poly { id, flip } => 1 + 2 * id + u32::from(flip),
+        }
+    }
+
+    /// The inverse of [`Adv::key`].
+    pub(super) fn of_key(key: u32) -> Adv {
+        if key == 0 {
+            Adv::Zero
+        } else {
+            Adv::Poly {
+                id: (key - 1) / 2,
+                flip: (key - 1) % 2 == 1,
+            }
+        }
+    }
+}
+
+/// The polynomials of one analysis, numbered, with their shared root structures.
+pub(super) struct PolyCache<'a> {
+    shared: &'a RootCache,
+    index: HashMap<Poly, u32, FxBuild>,
+    pub(super) infos: Vec<Arc<PolyInfo>>,
+    pub(super) max_degree: usize,
+}
+
+impl PolyCache<'_> {
+    pub(super) fn new(shared: &RootCache) -> PolyCache<'_> {
+        PolyCache {
+            shared,
+            index: HashMap::default(),
+            infos: Vec::new(),
+            max_degree: 0,
+        }
+    }
+
+    /// The advantage whose numerator is `n`.
+    pub(super) fn classify(&mut self, n: Poly) -> Adv {
+        if n.is_zero() {
+            return Adv::Zero;
+        }
+        let norm = n.normalized();
+        let flip = norm != n.primitive();
+        if let Some(&id) = self.index.get(&norm) {
+            return Adv::Poly { id, flip };
+        }
+        self.max_degree = self.max_degree.max(norm.degree().unwrap_or(0));
+        let info = self.shared.get(&norm);
+        let id = self.infos.len() as u32;
+        self.infos.push(info);
+        self.index.insert(norm, id);
+        Adv::Poly { id, flip }
+    }
+}
+
+fn half() -> BigRational {
+    BigRational::new(BigInt::one(), BigInt::from(2))
+}
+
+/// Isolates, refines and separates the roots of `p`, and finds its sign on every gap.
+fn poly_info(p: &Poly) -> PolyInfo {
+    let mut roots = p.roots_unit();
+    for r in roots.iter_mut() {
+        r.refine_bits(ROOT_BITS);
+    }
+    let zero = BigRational::zero();
+    let one = BigRational::one();
+    // Separate: strictly positive first lo, strictly increasing, last hi below 1.
+    if let Some(r) = roots.first_mut() {
+        while r.lo() <= &zero {
+            r.bisect();
+        }
+    }
+    if let Some(r) = roots.last_mut() {
+        while r.hi() >= &one {
+            r.bisect();
+        }
+    }
+    for i in 1..roots.len() {
+        let (a, b) = roots.split_at_mut(i);
+        let (x, y) = (&mut a[i - 1], &mut b[0]);
+        while x.hi() >= y.lo() {
+            if x.hi() - x.lo() >= y.hi() - y.lo() && x.as_rational().is_none() {
+                x.bisect();
+            } else {
+                y.bisect();
+            }
+        }
+    }
+    let mut gaps = Vec::with_capacity(roots.len() + 1);
+    if roots.is_empty() {
+        gaps.push(p.sign_at(&half()));
+    } else {
+        gaps.push(p.sign_at(&(roots[0].lo() * half())));
+        for i in 0..roots.len() {
+            let right = roots.get(i + 1).map_or(one.clone(), |r| r.lo().clone());
+            let pt = (roots[i].hi() + right) * half();
+            gaps.push(p.sign_at(&pt));
+        }
+    }
+    PolyInfo { roots, gaps }
+}
+
+/// Exact comparison of two roots without mutating them (refines clones if needed).
+pub fn cmp_roots(a: &Root, b: &Root) -> Ordering {
+    if let Some(o) = a.cmp_approx(b) {
+        return o;
+    }
+    match (a.as_rational(), b.as_rational()) {
+        (Some(x), Some(y)) => return x.cmp(y),
+        (Some(x), None) => return b.cmp_rational(x).reverse(),
+        (None, Some(y)) => return a.cmp_rational(y),
+        (None, None) => {}
+    }
+    // Each root lies strictly inside its open interval.
+    if a.hi() <= b.lo() {
+        return Ordering::Less;
+    }
+    if b.hi() <= a.lo() {
+        return Ordering::Greater;
+    }
+    a.clone().cmp(&mut b.clone())
+}
+
+/// Where an increasing frontier lies among each polynomial's roots, and the germ of every
+/// advantage met at the current frontier; dense, reset by generation stamps rather than by
+/// clearing.
+#[derive(Default)]
+pub(super) struct Frontier {
+    /// The covered range is `(0, at]`; `None` is 0.
+    pub(super) at: Option<Root>,
+    /// Per polynomial id: the frontier's generation and the gap right of it (the number of
+    /// roots at or below it). The frontier only moves right, so a stale gap is a lower
+    /// bound to resume from.
+    gap: Vec<(u32, usize)>,
+    /// Per advantage key ([`Adv::key`]): the generation and its germ.
+    germ: Vec<(u32, Ordering)>,
+    generation: u32,
+}
+
+impl Frontier {
+    /// The frontier at 0.
+    pub(super) fn start() -> Frontier {
+        Frontier {
+            generation: 1,
+            ..Frontier::default()
+        }
+    }
+
+    /// Moves the frontier right to `b`.
+    pub(super) fn advance(&mut self, b: Root) {
+        self.at = Some(b);
+        self.generation += 1;
+    }
+
+    /// The gap of polynomial `id` (with root structure `info`) right of the frontier.
+    pub(super) fn gap(&mut self, id: u32, info: &PolyInfo) -> usize {
+        let i = id as usize;
+        if self.gap.len() <= i {
+            self.gap.resize(i + 1, (0, 0));
+        }
+        let (generation, mut j) = self.gap[i];
+        if generation != self.generation {
+            if let Some(f) = &self.at {
+                while j < info.roots.len() {
+                    match cmp_roots(&info.roots[j], f) {
+                        Ordering::Less => j += 1,
+                        Ordering::Equal => {
+                            j += 1;
+                            break;
+                        }
+                        Ordering::Greater => break,
+                    }
+                }
+            }
+            self.gap[i] = (self.generation, j);
+        }
+        j
+    }
+
+    /// The germ of the advantage with key `key` right of the frontier.
+    pub(super) fn germ(&mut self, key: u32, polys: &PolyCache) -> Ordering {
+        let Adv::Poly { id, flip } = Adv::of_key(key) else {
+            return Ordering::Equal;
+        };
+        let k = key as usize;
+        if self.germ.len() <= k {
+            self.germ.resize(k + 1, (0, Ordering::Equal));
+        }
+        if self.germ[k].0 == self.generation {
+            return self.germ[k].1;
+        }
+        let info = &polys.infos[id as usize];
+        let sign = info.gap_sign(flip, self.gap(id, info));
+        self.germ[k] = (self.generation, sign);
+        sign
+    }
+}
