@@ -1,8 +1,10 @@
 //! `diagnose`'s writers: one per format (table, CSV, JSON), depending only on [`Diagnosis`].
+//! CSV and table draw their per-checkpoint cells from one column list ([`COLUMNS`]), so a
+//! field is defined once for both.
 
 use std::fmt::Write as _;
 
-use super::{Diagnosis, GUARANTEE};
+use super::{CheckpointReport, Diagnosis, RunReport, GUARANTEE};
 
 /// How `diagnose` prints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -15,41 +17,156 @@ pub enum Format {
     Json,
 }
 
+/// A cell's text from its run and checkpoint.
+type Cell = fn(&RunReport, &CheckpointReport) -> String;
+
+/// One per-checkpoint column: its CSV header and cell (full precision), and, if the table
+/// shows it, its table header, width (negative: left-aligned) and cell (`None`: the CSV's).
+struct Column {
+    csv: &'static str,
+    cell: Cell,
+    table: Option<(&'static str, i32, Option<Cell>)>,
+}
+
+/// A column of the CSV only.
+const fn csv(csv: &'static str, cell: Cell) -> Column {
+    Column {
+        csv,
+        cell,
+        table: None,
+    }
+}
+
+/// A column of both, with the same cell.
+const fn both(csv: &'static str, cell: Cell, header: &'static str, width: i32) -> Column {
+    Column {
+        csv,
+        cell,
+        table: Some((header, width, None)),
+    }
+}
+
+/// A column of both, shown in the table as `table` (rounded).
+const fn rounded(csv: &'static str, cell: Cell, header: &'static str, table: Cell) -> Column {
+    Column {
+        csv,
+        cell,
+        table: Some((header, 8, Some(table))),
+    }
+}
+
+/// The columns in CSV order; the table shows those with a table form, in the same order
+/// (its combined "optimum success" column stands where `optimum_success_max` does).
+const COLUMNS: &[Column] = &[
+    both("env", |r, _| r.env.clone(), "env", -12),
+    both("reward", |r, _| r.reward.clone(), "reward", -15),
+    both("seed", |r, _| r.seed.to_string(), "seed", 4),
+    both("update", |_, c| c.update.to_string(), "update", 7),
+    both("frames", |_, c| c.frames.to_string(), "frames", 9),
+    csv("real_frames", |_, c| c.real_frames.to_string()),
+    csv("optimum_success_min", |_, c| {
+        c.optimum.success_min.to_string()
+    }),
+    Column {
+        csv: "optimum_success_max",
+        cell: |_, c| c.optimum.success_max.to_string(),
+        table: Some((
+            "optimum success",
+            17,
+            Some(|_, c| format!("{:.3}-{:.3}", c.optimum.success_min, c.optimum.success_max)),
+        )),
+    },
+    csv("optimum_success", |_, c| {
+        c.optimum.outcomes.success.to_string()
+    }),
+    csv("optimum_failure", |_, c| {
+        c.optimum.outcomes.failure.to_string()
+    }),
+    Column {
+        csv: "optimum_loop",
+        cell: |_, c| c.optimum.outcomes.looping.to_string(),
+        table: Some((
+            "loop",
+            6,
+            Some(|_, c| format!("{:.3}", c.optimum.outcomes.looping)),
+        )),
+    },
+    csv("optimum_timeout", |_, c| {
+        c.optimum.outcomes.timeout.to_string()
+    }),
+    rounded(
+        "learner_success",
+        |_, c| c.learner_success.to_string(),
+        "learner",
+        |_, c| format!("{:.3}", c.learner_success),
+    ),
+    csv("learner_error_bound", |_, c| {
+        c.learner.error_bound.to_string()
+    }),
+    rounded(
+        "d_expert",
+        |_, c| c.d_expert.to_string(),
+        "D exp",
+        |_, c| format!("{:.3}", c.d_expert),
+    ),
+    rounded(
+        "d_oracle_loop",
+        |_, c| c.d_oracle_loop.map_or(String::new(), |x| x.to_string()),
+        "D loop",
+        |_, c| {
+            c.d_oracle_loop
+                .map_or("-".to_string(), |x| format!("{x:.3}"))
+        },
+    ),
+    csv("witness_end", |_, c| {
+        c.witness.as_ref().map_or("", |w| w.end).to_string()
+    }),
+    both(
+        "attribution",
+        |_, c| c.attribution.to_string(),
+        "attribution",
+        -13,
+    ),
+    csv("run_attribution", |r, _| r.attribution.to_string()),
+];
+
+/// `text` padded to `width` (negative: left-aligned).
+fn pad(s: &mut String, text: &str, width: i32) {
+    let w = width.unsigned_abs() as usize;
+    let _ = if width < 0 {
+        write!(s, "{text:<w$}")
+    } else {
+        write!(s, "{text:>w$}")
+    };
+}
+
+/// One table line: the table columns' texts, space-separated.
+fn table_line<'a>(s: &mut String, texts: impl Iterator<Item = (&'a str, i32)>) {
+    for (i, (text, width)) in texts.enumerate() {
+        if i > 0 {
+            s.push(' ');
+        }
+        pad(s, text, width);
+    }
+    s.push('\n');
+}
+
 /// The text of `d` in `format`.
 pub fn render(d: &Diagnosis, format: Format) -> String {
+    let checkpoints = || {
+        d.runs
+            .iter()
+            .flat_map(|r| r.checkpoints.iter().map(move |c| (r, c)))
+    };
     match format {
         Format::Json => serde_json::to_string_pretty(d).expect("a diagnosis serialises") + "\n",
         Format::Csv => {
-            let mut s = String::from(
-                "env,reward,seed,update,frames,real_frames,optimum_success_min,optimum_success_max,optimum_success,optimum_failure,optimum_loop,optimum_timeout,learner_success,learner_error_bound,d_expert,d_oracle_loop,witness_end,attribution,run_attribution\n",
-            );
-            for r in &d.runs {
-                for c in &r.checkpoints {
-                    let o = &c.optimum;
-                    let _ = writeln!(
-                        s,
-                        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                        r.env,
-                        r.reward,
-                        r.seed,
-                        c.update,
-                        c.frames,
-                        c.real_frames,
-                        o.success_min,
-                        o.success_max,
-                        o.outcomes.success,
-                        o.outcomes.failure,
-                        o.outcomes.looping,
-                        o.outcomes.timeout,
-                        c.learner_success,
-                        c.learner.error_bound,
-                        c.d_expert,
-                        c.d_oracle_loop.map_or(String::new(), |x| x.to_string()),
-                        c.witness.as_ref().map_or("", |w| w.end),
-                        c.attribution,
-                        r.attribution
-                    );
-                }
+            let header: Vec<&str> = COLUMNS.iter().map(|c| c.csv).collect();
+            let mut s = header.join(",") + "\n";
+            for (r, c) in checkpoints() {
+                let cells: Vec<String> = COLUMNS.iter().map(|col| (col.cell)(r, c)).collect();
+                s += &cells.join(",");
+                s.push('\n');
             }
             s
         }
@@ -57,39 +174,16 @@ pub fn render(d: &Diagnosis, format: Format) -> String {
             let mut s = format!(
                 "guarantee: {GUARANTEE} (optimum exact for the learned doubles; learner: exact chain in f64 within its error bound)\n"
             );
-            let _ = writeln!(
-                s,
-                "{:<12} {:<15} {:>4} {:>7} {:>9} {:>17} {:>6} {:>8} {:>8} {:>8} {:<13}",
-                "env",
-                "reward",
-                "seed",
-                "update",
-                "frames",
-                "optimum success",
-                "loop",
-                "learner",
-                "D exp",
-                "D loop",
-                "attribution"
-            );
+            let shown = || {
+                COLUMNS
+                    .iter()
+                    .filter_map(|c| c.table.map(|(h, w, t)| (h, w, t.unwrap_or(c.cell))))
+            };
+            table_line(&mut s, shown().map(|(h, w, _)| (h, w)));
             for r in &d.runs {
                 for c in &r.checkpoints {
-                    let o = &c.optimum;
-                    let _ = writeln!(
-                        s,
-                        "{:<12} {:<15} {:>4} {:>7} {:>9} {:>17} {:>6.3} {:>8.3} {:>8.3} {:>8} {:<13}",
-                        r.env,
-                        r.reward,
-                        r.seed,
-                        c.update,
-                        c.frames,
-                        format!("{:.3}-{:.3}", o.success_min, o.success_max),
-                        o.outcomes.looping,
-                        c.learner_success,
-                        c.d_expert,
-                        c.d_oracle_loop.map_or("-".to_string(), |x| format!("{x:.3}")),
-                        c.attribution
-                    );
+                    let cells: Vec<(String, i32)> = shown().map(|(_, w, f)| (f(r, c), w)).collect();
+                    table_line(&mut s, cells.iter().map(|(t, w)| (t.as_str(), *w)));
                 }
                 let _ = writeln!(
                     s,
