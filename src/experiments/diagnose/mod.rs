@@ -47,7 +47,9 @@ use crate::gail::minigrid::{Checkpoint, FeatureMap};
 use crate::gail::N_ACTIONS;
 use crate::mdp::pairs::Pairs;
 use crate::rational::{self, Gamma};
-use crate::rewards::table::{table_rewards, PairRewards, Table, TableKind, TableValue};
+use crate::rewards::table::{
+    table_rewards, PairRewards, Table, TableGuarantee, TableKind, TableValue,
+};
 use crate::rewards::RewardFn;
 use crate::solve::per_pair::OutcomeMix;
 use crate::solve::{chain, per_pair};
@@ -109,14 +111,11 @@ pub fn run_dirs(path: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// What every checkpoint of one (env, variant, row, gamma) shares.
+/// What every checkpoint of one task (env, variant) shares, whatever the run's row.
 struct Task {
     pairs: Pairs,
     /// Active features of every state.
     features: Vec<Vec<u32>>,
-    n_features: usize,
-    /// The oracle optimum's loop pairs (state, action), if it loops.
-    oracle_loop: Option<Vec<(u32, u8)>>,
     /// Expert pairs (state, first shortest-path action).
     expert: Vec<(u32, u8)>,
     /// The learner's chain (predecessor lists), shared by every checkpoint.
@@ -124,7 +123,7 @@ struct Task {
 }
 
 impl Task {
-    fn build(spec: EnvSpec, row: RewardFn, gamma: &Gamma) -> Result<Task> {
+    fn build(spec: EnvSpec) -> Result<Task> {
         let pairs = Pairs::build(spec);
         let map: Arc<FeatureMap> = FeatureMap::for_spec(spec);
         let features: Vec<Vec<u32>> = pairs
@@ -139,15 +138,12 @@ impl Task {
         let expert: Vec<(u32, u8)> = (0..pairs.n_states() as u32)
             .filter_map(|s| pairs.first_expert(s).map(|a| (s, a as u8)))
             .collect();
-        let oracle_loop = oracle_loop(&pairs, row, gamma)?;
         let chain = chain::ChainModel::new(&pairs.next, N_ACTIONS, &pairs.initial_p)
             .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
         Ok(Task {
             chain,
-            n_features: map.n_features(),
             pairs,
             features,
-            oracle_loop,
             expert,
         })
     }
@@ -158,14 +154,31 @@ fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec
     let opts = crate::verify::Options::new(gamma.clone());
     let (pair, _) = crate::verify::row_rewards(row, &opts)?;
     let absorbing = crate::verify::absorbing_reward(row, &pair, &opts);
-    let rewards = PairRewards::from_exact((0..pairs.n_pairs()).map(|id| {
-        let s = (id / N_ACTIONS) as u32;
-        if pairs.first_expert(s) == Some(id % N_ACTIONS) {
-            pair.expert.clone()
-        } else {
-            pair.other.clone()
-        }
-    }));
+    // The two values in order of first use, as `PairRewards::from_exact` would give them,
+    // without hashing a rational per pair.
+    let mut values: Vec<BigRational> = Vec::with_capacity(2);
+    // Index of the other's value and of the expert's, once first used.
+    let mut slot: [Option<u32>; 2] = [None; 2];
+    let index = (0..pairs.n_pairs())
+        .map(|id| {
+            let expert = pairs.first_expert((id / N_ACTIONS) as u32) == Some(id % N_ACTIONS);
+            *slot[expert as usize].get_or_insert_with(|| {
+                let v = if expert { &pair.expert } else { &pair.other };
+                match values.iter().position(|x| x == v) {
+                    Some(k) => k as u32,
+                    None => {
+                        values.push(v.clone());
+                        values.len() as u32 - 1
+                    }
+                }
+            })
+        })
+        .collect();
+    let rewards = PairRewards {
+        values,
+        index,
+        guarantee: TableGuarantee::Exact,
+    };
     let dac = (row == RewardFn::Dac).then_some(&absorbing);
     let ev = per_pair::evaluate(pairs, &rewards, gamma, dac)
         .map_err(|e| Error::Other(format!("the oracle solve failed: {e}")))?;
@@ -421,11 +434,9 @@ pub fn diagnose_with(
             });
         }
     }
-    // Per-task data once per (env, variant, row, gamma), shared by every run and checkpoint.
-    let mut tasks: HashMap<(EnvSpec, RewardFn, String), Arc<Task>> = HashMap::new();
-    let mut jobs: Vec<(usize, usize)> = Vec::new();
-    let mut run_task = Vec::with_capacity(loaded.len());
-    for (ri, l) in loaded.iter().enumerate() {
+    // Every run's task, row and checks, before any solve.
+    let mut run_task: Vec<(EnvSpec, RewardFn)> = Vec::with_capacity(loaded.len());
+    for l in &loaded {
         let bad = |field: &str, message: String| Error::Malformed {
             path: l.dir.join(files::DONE),
             line: 1,
@@ -440,16 +451,8 @@ pub fn diagnose_with(
             .parse()
             .map_err(|e: <RewardFn as std::str::FromStr>::Err| bad("reward", e.to_string()))?;
         let spec = EnvSpec::new(env, variant);
-        let key = (spec, row, rational::format(l.gamma.get()));
-        let task = match tasks.get(&key) {
-            Some(t) => t.clone(),
-            None => {
-                let t = Arc::new(Task::build(spec, row, &l.gamma)?);
-                tasks.insert(key, t.clone());
-                t
-            }
-        };
-        if l.index.n_features != task.n_features {
+        let n_features = FeatureMap::for_spec(spec).n_features();
+        if l.index.n_features != n_features {
             return Err(Error::Malformed {
                 path: l.dir.join(checkpoints::DIR).join(checkpoints::INDEX),
                 line: 1,
@@ -458,51 +461,90 @@ pub fn diagnose_with(
                     "the checkpoints have {} features but {env} ({}) has {} in this version's feature map: re-run it with this version",
                     l.index.n_features,
                     variant.name(),
-                    task.n_features
+                    n_features
                 ),
             });
         }
-        jobs.extend((0..l.cps.len()).map(|ci| (ri, ci)));
-        run_task.push((task, row));
+        run_task.push((spec, row));
     }
-    // Checkpoints in parallel; results are collected in (run, checkpoint) order, and each is
-    // a deterministic function of its inputs, so the output does not depend on the threads.
-    let reports: Vec<Result<CheckpointReport>> = jobs
-        .par_iter()
-        .map(|&(ri, ci)| {
-            let l = &loaded[ri];
-            let (task, row) = &run_task[ri];
-            let (c, entry) = (&l.cps[ci], &l.index.checkpoints[ci]);
-            let r = diagnose_checkpoint(
-                task,
-                *row,
-                l.index.absorbing_input as u32,
-                &l.gamma,
-                c,
-                &l.dir,
-                episode,
-            )
-            .map(|d| CheckpointReport {
-                update: entry.update,
-                frames: entry.frames,
-                real_frames: entry.real_frames,
-                attribution: attribution(d.optimum.success_min, d.learner.success),
-                optimum: d.optimum,
-                optimum_episode: d.optimum_episode,
-                learner_success: d.learner.success,
-                learner: d.learner,
-                witness: d.witness,
-                d_expert: mean_d(c, &task.features, &task.expert),
-                d_oracle_loop: task
-                    .oracle_loop
-                    .as_ref()
-                    .map(|p| mean_d(c, &task.features, p)),
-            });
-            on_checkpoint(1);
-            r
+    // One task at a time (in order of first appearance), its data built once for all its
+    // runs and dropped before the next: memory is one task's, not every task's. Within a
+    // task, checkpoints run in parallel and land in their (run, checkpoint) slot; each is a
+    // deterministic function of its inputs, so the output does not depend on the threads.
+    let mut specs: Vec<EnvSpec> = Vec::new();
+    for &(spec, _) in &run_task {
+        if !specs.contains(&spec) {
+            specs.push(spec);
+        }
+    }
+    let first_job: Vec<usize> = loaded
+        .iter()
+        .scan(0, |n, l| {
+            let first = *n;
+            *n += l.cps.len();
+            Some(first)
         })
         .collect();
-    let mut reports = reports.into_iter();
+    let n_jobs: usize = loaded.iter().map(|l| l.cps.len()).sum();
+    let mut reports: Vec<Option<Result<CheckpointReport>>> = (0..n_jobs).map(|_| None).collect();
+    for spec in specs {
+        let task = Task::build(spec)?;
+        let runs: Vec<usize> = (0..loaded.len())
+            .filter(|&ri| run_task[ri].0 == spec)
+            .collect();
+        // The oracle's loop once per (row, gamma) of this task.
+        let mut oracle: HashMap<(RewardFn, String), Option<Vec<(u32, u8)>>> = HashMap::new();
+        for &ri in &runs {
+            let (row, gamma) = (run_task[ri].1, &loaded[ri].gamma);
+            let key = (row, rational::format(gamma.get()));
+            if !oracle.contains_key(&key) {
+                oracle.insert(key, oracle_loop(&task.pairs, row, gamma)?);
+            }
+        }
+        let jobs: Vec<(usize, usize)> = runs
+            .iter()
+            .flat_map(|&ri| (0..loaded[ri].cps.len()).map(move |ci| (ri, ci)))
+            .collect();
+        let done: Vec<Result<CheckpointReport>> = jobs
+            .par_iter()
+            .map(|&(ri, ci)| {
+                let l = &loaded[ri];
+                let row = run_task[ri].1;
+                let oracle_loop = &oracle[&(row, rational::format(l.gamma.get()))];
+                let (c, entry) = (&l.cps[ci], &l.index.checkpoints[ci]);
+                let r = diagnose_checkpoint(
+                    &task,
+                    row,
+                    l.index.absorbing_input as u32,
+                    &l.gamma,
+                    c,
+                    &l.dir,
+                    episode,
+                )
+                .map(|d| CheckpointReport {
+                    update: entry.update,
+                    frames: entry.frames,
+                    real_frames: entry.real_frames,
+                    attribution: attribution(d.optimum.success_min, d.learner.success),
+                    optimum: d.optimum,
+                    optimum_episode: d.optimum_episode,
+                    learner_success: d.learner.success,
+                    learner: d.learner,
+                    witness: d.witness,
+                    d_expert: mean_d(c, &task.features, &task.expert),
+                    d_oracle_loop: oracle_loop.as_ref().map(|p| mean_d(c, &task.features, p)),
+                });
+                on_checkpoint(1);
+                r
+            })
+            .collect();
+        for (&(ri, ci), r) in jobs.iter().zip(done) {
+            reports[first_job[ri] + ci] = Some(r);
+        }
+    }
+    let mut reports = reports
+        .into_iter()
+        .map(|r| r.expect("every checkpoint of every run is a job of its task"));
     let mut runs = Vec::with_capacity(loaded.len());
     for l in &loaded {
         let cps: Vec<CheckpointReport> =
