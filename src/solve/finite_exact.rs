@@ -153,14 +153,8 @@ pub fn solve_finite_by_values(
     // S_left = sum_{j<left} p^j q^(left-j): the absorbing numerator after `left` steps.
     let mut s_left = BigInt::zero();
     let mut q_pow = BigInt::one(); // q^(T - t)
-    let (mut smin, mut smax) = (vec![false; n], vec![false; n]);
-    // Success flags of the level below changed in the last step (so they must be recomputed
-    // even when the decisions repeat).
-    let mut success_dirty = true;
-    let mut keys_total = 0usize;
-    // The canonical policy, one entry per distinct policy, and which one applies at each t.
-    let mut canon: Vec<Vec<u8>> = Vec::new();
-    let mut canon_at = vec![0u32; t_max];
+    let mut trail = Trail::new(mdp, t_max);
+    let succ = successors(mdp);
     for t in (0..t_max).rev() {
         q_pow *= &q;
         // The terminal at level t (entered by an action at t - 1): `left = T - t` absorbing
@@ -179,31 +173,22 @@ pub fn solve_finite_by_values(
         let decided_anew = repeated.is_none();
         match repeated {
             Some(vals) => {
-                keys_total += vals.len();
+                trail.keys += vals.len();
                 level.vals = vals;
             }
             None => {
                 let (sh, next) = full_step(mdp, &level, &input);
-                keys_total += sh.order.len();
+                trail.keys += sh.order.len();
                 stable = next.class == level.class
                     && next.term == level.term
                     && next.vals.len() == level.vals.len();
                 level = next;
-                let policy: Vec<u8> = sh.masks.iter().map(|m| m.trailing_zeros() as u8).collect();
-                if canon.last() != Some(&policy) {
-                    canon.push(policy);
-                }
+                trail.decided(&sh.masks);
                 shape = Some(sh);
             }
         }
-        canon_at[t] = (canon.len() - 1) as u32;
-        if decided_anew || success_dirty {
-            let masks = &shape.as_ref().expect("set by the first step").masks;
-            let (lo, hi) = success_step(mdp, masks, &smin, &smax);
-            success_dirty = lo != smin || hi != smax;
-            smin = lo;
-            smax = hi;
-        }
+        let masks = &shape.as_ref().expect("set by the first step").masks;
+        trail.close(t, decided_anew, masks, &succ);
     }
     // level describes V_0 over D q^T; only the classes some state is in are reduced.
     let denom = &den * &q_pow;
@@ -217,18 +202,7 @@ pub fn solve_finite_by_values(
                 .clone()
         })
         .collect();
-    let optimal0 = match (&shape, t_max) {
-        (Some(sh), 1..) => sh.masks.clone(),
-        _ => vec![0; n],
-    };
-    Ok(FiniteSolution {
-        values,
-        optimal0,
-        success_min: smin,
-        success_max: smax,
-        canonical_end: canonical_ends(mdp, &canon, &canon_at),
-        keys: keys_total,
-    })
+    Ok(trail.solution(mdp, values, shape.map(|sh| sh.masks)))
 }
 
 /// One step decided from scratch: every `(s, a)` mapped to its key, the distinct keys valued
@@ -357,25 +331,44 @@ fn reuse_step(shape: &Shape, level: &Level, input: &StepInput) -> Option<Vec<Big
     Some(vals)
 }
 
+/// Successor codes for terminals in a [`successors`] table (states are `0..n_states`, far
+/// below).
+const SUCCESS: u32 = u32::MAX;
+const OTHER_END: u32 = u32::MAX - 1;
+
+/// Per (s, a): the successor state, or [`SUCCESS`] or [`OTHER_END`] for a terminal.
+fn successors(mdp: &DetMdp) -> Vec<u32> {
+    mdp.next
+        .iter()
+        .map(|x| match x {
+            Next::State(j) => *j,
+            Next::Terminal(TerminalKind::Success) => SUCCESS,
+            Next::Terminal(_) => OTHER_END,
+        })
+        .collect()
+}
+
 /// Success flags at one level from the optimal sets and the flags of the level below:
 /// every optimal action ends in success (`min`), some does (`max`). O(n_states * n_actions).
 fn success_step(
-    mdp: &DetMdp,
+    succ: &[u32],
+    na: usize,
     masks: &[u8],
     min_next: &[bool],
     max_next: &[bool],
 ) -> (Vec<bool>, Vec<bool>) {
-    let n = mdp.n_states;
+    let n = masks.len();
     let (mut lo, mut hi) = (vec![false; n], vec![false; n]);
     for s in 0..n {
         let (mut all, mut any) = (true, false);
-        for a in 0..mdp.n_actions {
-            if masks[s] >> a & 1 == 0 {
-                continue;
-            }
-            let (l, h) = match mdp.next(s, a) {
-                Next::Terminal(k) => (k == TerminalKind::Success, k == TerminalKind::Success),
-                Next::State(j) => (min_next[j as usize], max_next[j as usize]),
+        let mut m = masks[s];
+        while m != 0 {
+            let a = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (l, h) = match succ[s * na + a] {
+                SUCCESS => (true, true),
+                OTHER_END => (false, false),
+                j => (min_next[j as usize], max_next[j as usize]),
             };
             all &= l;
             any |= h;
@@ -384,6 +377,80 @@ fn success_step(
         hi[s] = any;
     }
     (lo, hi)
+}
+
+/// What both paths record from step to step besides the values: the distinct canonical
+/// policies and which one applies at each step, the success flags, the keys evaluated; and
+/// the solution they make with the final values ([`Trail::solution`]).
+struct Trail {
+    /// The canonical policy, one entry per distinct policy, and which one applies at each t.
+    canon: Vec<Vec<u8>>,
+    canon_at: Vec<u32>,
+    /// Success flags of the level last closed: every optimal action ends in success (`min`),
+    /// some does (`max`).
+    smin: Vec<bool>,
+    smax: Vec<bool>,
+    /// The flags changed in the last step, so they must be recomputed even when the decisions
+    /// repeat.
+    success_dirty: bool,
+    /// Distinct Q-keys evaluated so far.
+    keys: usize,
+}
+
+impl Trail {
+    fn new(mdp: &DetMdp, t_max: usize) -> Trail {
+        let n = mdp.n_states;
+        Trail {
+            canon: Vec::new(),
+            canon_at: vec![0; t_max],
+            smin: vec![false; n],
+            smax: vec![false; n],
+            success_dirty: true,
+            keys: 0,
+        }
+    }
+
+    /// A step decided anew, with these optimal sets: its canonical policy (the lowest optimal
+    /// action per state), kept when it differs from the last one.
+    fn decided(&mut self, masks: &[u8]) {
+        let policy: Vec<u8> = masks.iter().map(|m| m.trailing_zeros() as u8).collect();
+        if self.canon.last() != Some(&policy) {
+            self.canon.push(policy);
+        }
+    }
+
+    /// Closes step `t`, whose optimal sets are `masks`: which canonical policy applies, and
+    /// the success flags from the optimal sets, the [`successors`] `succ` and the flags of
+    /// the level below (unless the decisions and those flags both repeat).
+    fn close(&mut self, t: usize, decided_anew: bool, masks: &[u8], succ: &[u32]) {
+        self.canon_at[t] = (self.canon.len() - 1) as u32;
+        if !decided_anew && !self.success_dirty {
+            return;
+        }
+        let na = succ.len() / masks.len();
+        let (lo, hi) = success_step(succ, na, masks, &self.smin, &self.smax);
+        self.success_dirty = lo != self.smin || hi != self.smax;
+        self.smin = lo;
+        self.smax = hi;
+    }
+
+    /// The answer: `values` of time 0, the optimal sets of the last step closed (none when
+    /// the horizon is 0), the success flags and how the canonical policy ends.
+    fn solution(
+        self,
+        mdp: &DetMdp,
+        values: Vec<BigRational>,
+        masks: Option<Vec<u8>>,
+    ) -> FiniteSolution {
+        FiniteSolution {
+            values,
+            optimal0: masks.unwrap_or_else(|| vec![0; mdp.n_states]),
+            canonical_end: canonical_ends(mdp, &self.canon, &self.canon_at),
+            success_min: self.smin,
+            success_max: self.smax,
+            keys: self.keys,
+        }
+    }
 }
 
 /// How the canonical policy ends from every state at time 0: all starts walked forward

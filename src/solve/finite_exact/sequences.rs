@@ -40,16 +40,12 @@ use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
 
-use super::{canonical_ends, lowest_terms, FiniteSolution};
+use super::{lowest_terms, successors, FiniteSolution, Trail, OTHER_END, SUCCESS};
 use crate::rational::{to_f64, Gamma};
-use crate::solve::{DetMdp, Next, TerminalKind};
+use crate::solve::DetMdp;
 
 /// The classes of one level: (coefficient index, class one level down), by increasing value.
 type Defs = Vec<(u16, u32)>;
-
-/// Successor codes for terminals (states are `0..n_states`, far below).
-const SUCCESS: u32 = u32::MAX;
-const OTHER_END: u32 = u32::MAX - 1;
 
 /// `x`'s bits as an integer with the same order (for a plain integer sort of the floats).
 fn ordered_bits(x: f64) -> u64 {
@@ -64,37 +60,6 @@ fn ordered_bits(x: f64) -> u64 {
 /// The inverse of [`ordered_bits`].
 fn from_ordered_bits(o: u64) -> f64 {
     f64::from_bits(if o >> 63 == 1 { o & !(1 << 63) } else { !o })
-}
-
-/// Success flags at one level from the optimal sets and the flags of the level below:
-/// every optimal action ends in success (`min`), some does (`max`). O(n_states * n_actions).
-fn success_step(
-    succ: &[u32],
-    na: usize,
-    masks: &[u8],
-    min_next: &[bool],
-    max_next: &[bool],
-) -> (Vec<bool>, Vec<bool>) {
-    let n = masks.len();
-    let (mut lo, mut hi) = (vec![false; n], vec![false; n]);
-    for s in 0..n {
-        let (mut all, mut any) = (true, false);
-        let mut m = masks[s];
-        while m != 0 {
-            let a = m.trailing_zeros() as usize;
-            m &= m - 1;
-            let (l, h) = match succ[s * na + a] {
-                SUCCESS => (true, true),
-                OTHER_END => (false, false),
-                j => (min_next[j as usize], max_next[j as usize]),
-            };
-            all &= l;
-            any |= h;
-        }
-        lo[s] = all;
-        hi[s] = any;
-    }
-    (lo, hi)
 }
 
 /// The distinct coefficients, scaled by `den` to integers, and their `f64` values.
@@ -184,22 +149,10 @@ pub(super) fn solve(
     let mut term: u32 = 0;
     let mut shape: Option<Shape> = None;
     let mut stable = false;
-    let (mut smin, mut smax) = (vec![false; n], vec![false; n]);
-    let mut success_dirty = true;
-    let mut keys_total = 0usize;
-    let mut canon: Vec<Vec<u8>> = Vec::new();
-    let mut canon_at = vec![0u32; t_max];
+    let mut trail = Trail::new(mdp, t_max);
     // Per (s, a): coefficient index, and the successor state (or SUCCESS, OTHER_END).
+    let succ = successors(mdp);
     let coef_of: Vec<u16> = mdp.reward.iter().map(|&r| of_reward[r as usize]).collect();
-    let succ: Vec<u32> = mdp
-        .next
-        .iter()
-        .map(|x| match x {
-            Next::State(j) => *j,
-            Next::Terminal(TerminalKind::Success) => SUCCESS,
-            Next::Terminal(_) => OTHER_END,
-        })
-        .collect();
     for k in 1..=t_max {
         let t = t_max - k;
         let c = val.len();
@@ -226,7 +179,7 @@ pub(super) fn solve(
         };
         if repeated {
             let sh = shape.as_ref().expect("checked");
-            keys_total += sh.order.len();
+            trail.keys += sh.order.len();
             // Same keys in the same order: the same classes, defined alike.
             let same = levels.at[k - 1];
             levels.at.push(same);
@@ -312,13 +265,10 @@ pub(super) fn solve(
             stable = new_class == class && new_term == term && defs.len() == c;
             class = new_class;
             term = new_term;
-            keys_total += order.len();
+            trail.keys += order.len();
             levels.store.push(defs);
             levels.at.push((levels.store.len() - 1) as u32);
-            let policy: Vec<u8> = masks.iter().map(|m| m.trailing_zeros() as u8).collect();
-            if canon.last() != Some(&policy) {
-                canon.push(policy);
-            }
+            trail.decided(&masks);
             order.shrink_to_fit();
             shape = Some(Shape { order, masks });
         }
@@ -329,28 +279,11 @@ pub(super) fn solve(
             .map(|&(v, cl)| coeffs.f[v as usize] + g * val[cl as usize])
             .collect();
         val = new_val;
-        canon_at[t] = (canon.len() - 1) as u32;
-        if !repeated || success_dirty {
-            let masks = &shape.as_ref().expect("set by the first step").masks;
-            let (lo, hi) = success_step(&succ, na, masks, &smin, &smax);
-            success_dirty = lo != smin || hi != smax;
-            smin = lo;
-            smax = hi;
-        }
+        let masks = &shape.as_ref().expect("set by the first step").masks;
+        trail.close(t, !repeated, masks, &succ);
     }
     let values = exact_values(&levels, &coeffs, &p, &q, &den, t_max, &class);
-    let optimal0 = match (&shape, t_max) {
-        (Some(sh), 1..) => sh.masks.clone(),
-        _ => vec![0; n],
-    };
-    Some(FiniteSolution {
-        values,
-        optimal0,
-        success_min: smin,
-        success_max: smax,
-        canonical_end: canonical_ends(mdp, &canon, &canon_at),
-        keys: keys_total,
-    })
+    Some(trail.solution(mdp, values, shape.map(|sh| sh.masks)))
 }
 
 /// The exact order of two distinct keys with `k` steps to go (never equal: see the module
