@@ -7,6 +7,9 @@
 //! `--check` also runs the general path ([`solve_finite_by_values`], much slower) and
 //! reports any row where the two disagree. The load average is printed before and after,
 //! since the machine is shared and wall times depend on it.
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use std::time::Instant;
 
 use num_rational::BigRational;
@@ -14,7 +17,6 @@ use num_traits::Zero;
 use rayon::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::rational::{to_f64, Gamma};
-use rewardbias::rewards::RewardFn;
 use rewardbias::solve::finite_exact::{solve_finite, solve_finite_by_values, FiniteSolution};
 use rewardbias::verify::{prepare, ExpertMode};
 
@@ -33,7 +35,6 @@ fn main() {
         .map_or_else(|| Gamma::parse("0.99"), |a| Gamma::parse(a))
         .expect("a gamma in (0, 1)");
     let only = plain.next();
-    let one = BigRational::from_integer(1.into());
     println!("load average before: {}", load());
     let mut total = 0.0;
     let mut disagree = 0;
@@ -44,21 +45,11 @@ fn main() {
         let spec = EnvSpec::new(env, Variant::Paper);
         let prep = prepare(spec, ExpertMode::First);
         let horizon = spec.max_steps();
-        for row in RewardFn::all() {
-            let Ok(pair) = row.oracle(&one) else { continue };
-            let absorbing = if row == RewardFn::Dac {
-                pair.expert.clone()
-            } else {
-                BigRational::zero()
-            };
+        for (row, pair, absorbing) in common::oracle_rows() {
             let dets: Vec<_> = prep
                 .dets
                 .iter()
-                .map(|d| {
-                    let mut d = d.clone();
-                    d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
-                    d
-                })
+                .map(|d| common::with_pair(d, &pair))
                 .collect();
             let t = Instant::now();
             let sols: Vec<FiniteSolution> = dets

@@ -30,6 +30,21 @@ pub fn ok(o: Output) -> Output {
     o
 }
 
+/// The stderr of `o`, once it is checked to have failed with exit code `code` and to say
+/// `needle`.
+pub fn fails_with(o: &Output, code: i32, needle: &str) -> String {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(code), "{e}");
+    assert!(e.contains(needle), "{e}");
+    e
+}
+
+/// `rewardbias report DIR -o OUTPUT` against the committed paper table.
+pub fn report(dir: &Path, output: &Path) -> Output {
+    let paper = format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"));
+    rb(&["report", s(dir), "-o", s(output), "--paper", &paper])
+}
+
 /// The standard output of a run of `args` that must succeed.
 pub fn ok_stdout(args: &[&str]) -> String {
     let o = rb(args);

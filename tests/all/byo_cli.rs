@@ -32,6 +32,23 @@ fn json(text: &str) -> serde_json::Value {
     serde_json::from_str(text).expect("verify prints JSON")
 }
 
+/// `verify --env ENV` with each of `rows` as a `--reward`, then `extra`.
+fn verify_args<'a>(env: &'a str, rows: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["verify", "--env", env];
+    for r in rows {
+        args.extend(["--reward", r]);
+    }
+    args.extend(extra);
+    args
+}
+
+/// The JSON report of [`verify_args`], which must succeed.
+fn verify_json(env: &str, rows: &[&str], extra: &[&str]) -> serde_json::Value {
+    let mut extra = extra.to_vec();
+    extra.extend(["--format", "json"]);
+    json(&ok_stdout(&verify_args(env, rows, &extra)))
+}
+
 #[test]
 fn oracle_table_gives_verify_results_on_every_task() {
     let gamma = Gamma::new(rational::q(99, 100)).unwrap();
@@ -40,11 +57,7 @@ fn oracle_table_gives_verify_results_on_every_task() {
         let pairs = Pairs::build(EnvSpec::new(env, Variant::Paper));
         let name = env.gym_id();
         let rows = [RewardFn::Positive, RewardFn::Negative, RewardFn::Neutral];
-        let mut args = vec!["verify", "--env", name, "--format", "json"];
-        for r in &rows {
-            args.extend(["--reward", r.name()]);
-        }
-        let want = json(&ok_stdout(&args));
+        let want = verify_json(name, &rows.map(|r| r.name()), &[]);
         for (k, row) in rows.iter().enumerate() {
             let (pair, _) = verify::row_rewards(*row, &opts).unwrap();
             let path = scratch_file(&format!("byo-{name}-{}.jsonl", row.name()));
@@ -54,19 +67,13 @@ fn oracle_table_gives_verify_results_on_every_task() {
                 &format!("\"{}\"", rational::format(&pair.other)),
             );
             std::fs::write(&path, text).unwrap();
-            let got = json(&ok_stdout(&[
-                "verify",
-                "--env",
-                name,
-                "--format",
-                "json",
-                "--reward",
-                row.name(),
+            let table = [
                 "--reward-table",
                 path.to_str().unwrap(),
                 "--table-kind",
                 "reward",
-            ]));
+            ];
+            let got = verify_json(name, &[row.name()], &table);
             assert_eq!(got["discriminator"], "table");
             let (g, w) = (&got["rows"][0], &want["rows"][k]);
             assert_eq!(g["reward"], w["reward"]);
@@ -89,10 +96,8 @@ fn logit_and_d_tables_give_the_imperfect_oracle() {
     for env in [EnvKind::Empty, EnvKind::DoorKey] {
         let pairs = Pairs::build(EnvSpec::new(env, Variant::Paper));
         let name = env.gym_id();
-        let want = json(&ok_stdout(&[
-            "verify", "--env", name, "--format", "json", "--eps", "1/100", "--reward", "positive",
-            "--reward", "neutral", "--reward", "negative",
-        ]));
+        let rows = ["positive", "neutral", "negative"];
+        let want = verify_json(name, &rows, &["--eps", "1/100"]);
         let logit = scratch_file(&format!("byo-{name}-logit.jsonl"));
         std::fs::write(
             &logit,
@@ -107,23 +112,13 @@ fn logit_and_d_tables_give_the_imperfect_oracle() {
         }
         std::fs::write(&d, csv).unwrap();
         for (path, kind) in [(&logit, "logit"), (&d, "d")] {
-            let got = json(&ok_stdout(&[
-                "verify",
-                "--env",
-                name,
-                "--format",
-                "json",
-                "--reward",
-                "positive",
-                "--reward",
-                "neutral",
-                "--reward",
-                "negative",
+            let table = [
                 "--reward-table",
                 path.to_str().unwrap(),
                 "--table-kind",
                 kind,
-            ]));
+            ];
+            let got = verify_json(name, &rows, &table);
             for k in 0..3 {
                 let (g, w) = (&got["rows"][k], &want["rows"][k]);
                 assert_eq!(g["guarantee"], "exact-for-doubles");
@@ -184,17 +179,13 @@ fn bad_tables_are_one_line_errors() {
     for (name, text, kind, needles) in cases {
         let path = scratch_file(&format!("byo-{name}.jsonl"));
         std::fs::write(&path, text).unwrap();
-        let o = rb(&[
-            "verify",
-            "--env",
-            "empty",
-            "--reward",
-            "neutral",
+        let table = [
             "--reward-table",
             path.to_str().unwrap(),
             "--table-kind",
             kind,
-        ]);
+        ];
+        let o = rb(&verify_args("empty", &["neutral"], &table));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{name}: accepted");
         assert!(!err.contains("panicked"), "{name}: {err}");
@@ -367,20 +358,8 @@ fn occupancy_pays_only_the_expert_support() {
 
 #[test]
 fn occupancy_flag_reaches_the_report() {
-    let a = json(&ok_stdout(&[
-        "verify", "--env", "doorkey", "--reward", "positive", "--format", "json",
-    ]));
-    let o = json(&ok_stdout(&[
-        "verify",
-        "--env",
-        "doorkey",
-        "--reward",
-        "positive",
-        "--format",
-        "json",
-        "--discriminator",
-        "occupancy",
-    ]));
+    let a = verify_json("doorkey", &["positive"], &[]);
+    let o = verify_json("doorkey", &["positive"], &["--discriminator", "occupancy"]);
     assert_eq!(a["discriminator"], "action");
     assert_eq!(o["discriminator"], "occupancy");
     // The occupancy oracle pays the expert value on fewer pairs, so the optimal value of the

@@ -1,6 +1,6 @@
 //! The binary end to end: exit codes and messages for good and bad input.
 
-use crate::binary::{rb, stderr, stdout};
+use crate::binary::{fails_with, rb, stdout};
 
 fn shared(p: &str) -> String {
     format!("{}/../shared/{p}", env!("CARGO_MANIFEST_DIR"))
@@ -126,12 +126,7 @@ fn render_shows_the_reference_layout() {
 #[test]
 fn unknown_env_is_a_clear_error() {
     let o = rb(&["states", "--env", "nosuch", "--count"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("unknown env 'nosuch'"),
-        "{}",
-        stderr(&o)
-    );
+    fails_with(&o, 2, "unknown env 'nosuch'");
 }
 
 #[test]
@@ -139,6 +134,5 @@ fn seed_out_of_range_is_a_clear_error() {
     let o = rb(&["render", "--env", "empty", "--seed", "-1"]);
     assert_eq!(o.status.code(), Some(2));
     let o = rb(&["render", "--env", "empty", "--seed", "18446744073709551616"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--seed"), "{}", stderr(&o));
+    fails_with(&o, 2, "--seed");
 }

@@ -7,7 +7,7 @@
 //! `--fake-runner` (a deterministic stand-in), so the plumbing is tested either way; the
 //! fallback is printed on stderr.
 
-use crate::binary::{ok, rb, result_files as files, s, scratch, stderr};
+use crate::binary::{self, fails_with, ok, rb, result_files as files, s, scratch, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -135,15 +135,7 @@ fn smoke_scenario_end_to_end() {
         s(&out.join("diagnose.json")),
     ]));
     let results = d.join("RESULTS.md");
-    let paper = format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"));
-    let r = ok(rb(&[
-        "report",
-        s(&out),
-        "-o",
-        s(&results),
-        "--paper",
-        &paper,
-    ]));
+    let r = ok(binary::report(&out, &results));
     assert!(!stderr(&r).contains("warning"), "{}", stderr(&r));
     let md = std::fs::read_to_string(&results).unwrap();
     // The attribution section comes from the diagnose output of these runs.
@@ -232,8 +224,7 @@ fn resume_redoes_only_interrupted_runs_and_gives_the_same_files() {
 
     // Without --resume the directory is refused, naming the flag.
     let o = reproduce(&smoke(), &b, &["--jobs", "2"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("pass --resume"), "{}", stderr(&o));
+    fails_with(&o, 2, "pass --resume");
 
     let o = ok(reproduce(&smoke(), &b, &["--jobs", "2", "--resume"]));
     assert_eq!(counts(&o), (2, 38), "{}", stderr(&o));
@@ -336,12 +327,7 @@ fn shards_cover_the_grid_exactly_once() {
     assert_eq!(ran, 40);
     assert!(differences(&full, &sharded).is_empty());
     let o = rb(&["reproduce", &smoke(), "-o", s(&sharded), "--shard", "4/3"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("use i/n with 1 <= i <= n"),
-        "{}",
-        stderr(&o)
-    );
+    fails_with(&o, 2, "use i/n with 1 <= i <= n");
 }
 
 #[test]
@@ -358,12 +344,8 @@ fn a_different_scenario_is_refused_unless_forced() {
     );
     std::fs::write(&changed, text).unwrap();
     let o = reproduce(s(&changed), &out, &["--resume"]);
-    assert_eq!(o.status.code(), Some(2));
-    let e = stderr(&o);
-    assert!(
-        e.contains("holds results of a different scenario") && e.contains("--force"),
-        "{e}"
-    );
+    let e = fails_with(&o, 2, "holds results of a different scenario");
+    assert!(e.contains("--force"), "{e}");
     assert!(e.contains("`envs[0].config.frames`: 512 vs 384"), "{e}");
     // Forced: only the eight Empty runs are redone.
     let o = ok(reproduce(s(&changed), &out, &["--force"]));
@@ -373,12 +355,7 @@ fn a_different_scenario_is_refused_unless_forced() {
     std::fs::create_dir_all(&other).unwrap();
     std::fs::write(other.join("notes.txt"), "mine").unwrap();
     let o = reproduce(&smoke(), &other, &[]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("not a reproduce directory"),
-        "{}",
-        stderr(&o)
-    );
+    fails_with(&o, 2, "not a reproduce directory");
 }
 
 #[test]
@@ -388,23 +365,13 @@ fn report_is_a_pure_function_of_the_files_and_keeps_the_prose() {
     ok(reproduce(&smoke(), &a, &["--jobs", "2"]));
     let v = ok(rb(&["verify", "--format", "csv"]));
     std::fs::write(a.join("verify.csv"), &v.stdout).unwrap();
-    let paper = format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"));
     let results = a.join("RESULTS.md");
     std::fs::write(
         &results,
         "# Mine\n\nprose before\n\n<!-- BEGIN GENERATED: smoke (old) -->\nstale\n<!-- END GENERATED: smoke -->\n\nprose after\n",
     )
     .unwrap();
-    let run = |dir: &Path| {
-        ok(rb(&[
-            "report",
-            s(dir),
-            "-o",
-            s(&dir.join("RESULTS.md")),
-            "--paper",
-            &paper,
-        ]))
-    };
+    let run = |dir: &Path| ok(binary::report(dir, &dir.join("RESULTS.md")));
     let r = run(&a);
     assert!(
         stderr(&r).contains("claims.json is missing")
@@ -463,12 +430,10 @@ fn copy_timings(from: &Path, to: &Path) {
 fn report_names_what_is_missing() {
     let d = scratch("exp-report-missing");
     let o = rb(&["report", s(&d), "-o", s(&d.join("R.md"))]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o)
-            .contains("not a reproduce directory; run `rewardbias reproduce SCENARIO.toml -o"),
-        "{}",
-        stderr(&o)
+    fails_with(
+        &o,
+        2,
+        "not a reproduce directory; run `rewardbias reproduce SCENARIO.toml -o",
     );
 }
 
@@ -629,20 +594,10 @@ fn concurrent_slurm_shards_in_one_directory_equal_one_run_and_a_killed_one_resum
         "--shard",
         "slurm",
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("SLURM_ARRAY_TASK_ID is not set"),
-        "{}",
-        stderr(&o)
-    );
+    fails_with(&o, 2, "SLURM_ARRAY_TASK_ID is not set");
     let o = slurm_task(&d.join("y"), 2, "0")
         .env("SLURM_ARRAY_TASK_COUNT", "2")
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("SLURM_ARRAY_TASK_COUNT=2"),
-        "{}",
-        stderr(&o)
-    );
+    fails_with(&o, 2, "SLURM_ARRAY_TASK_COUNT=2");
 }

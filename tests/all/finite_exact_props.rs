@@ -122,6 +122,12 @@ fn arb_small_reward_mdp(max_s: usize, max_a: usize) -> impl Strategy<Value = Det
 /// Discounts with numerator above 2 (the sequence path for rewards in {-1, 0, 1}).
 const BIG_NUMERATOR: [(i64, i64); 5] = [(99, 100), (9, 10), (3, 4), (5, 7), (7, 8)];
 
+/// The `g`-th of [`BIG_NUMERATOR`].
+fn big_numerator_gamma(g: usize) -> rewardbias::rational::Gamma {
+    let (gn, gd) = BIG_NUMERATOR[g];
+    rewardbias::rational::Gamma::new(q(gn, gd)).unwrap()
+}
+
 /// Everything but the work counter.
 fn same_answer(a: &FiniteSolution, b: &FiniteSolution) -> Result<(), TestCaseError> {
     prop_assert_eq!(&a.values, &b.values);
@@ -152,8 +158,7 @@ proptest! {
         g in 0usize..BIG_NUMERATOR.len(),
         abs in -1i64..=1,
     ) {
-        let (gn, gd) = BIG_NUMERATOR[g];
-        let gamma = rewardbias::rational::Gamma::new(q(gn, gd)).unwrap();
+        let gamma = big_numerator_gamma(g);
         let sol = solve_finite(&m, &gamma, &q(abs, 1), horizon as u32).unwrap();
         check_brute_force(&m, &gamma, &q(abs, 1), horizon, &sol)?;
     }
@@ -167,11 +172,32 @@ proptest! {
         g in 0usize..BIG_NUMERATOR.len(),
         abs in -1i64..=1,
     ) {
-        let (gn, gd) = BIG_NUMERATOR[g];
-        let gamma = rewardbias::rational::Gamma::new(q(gn, gd)).unwrap();
+        let gamma = big_numerator_gamma(g);
         let fast = solve_finite(&m, &gamma, &q(abs, 1), horizon).unwrap();
         let general = solve_finite_by_values(&m, &gamma, &q(abs, 1), horizon).unwrap();
         same_answer(&fast, &general)?;
+    }
+}
+
+/// The two-action world of the gap tests: states `0..=len`, where `step(s, a)` goes and which
+/// of `reward_values` it pays; action 1 is the expert's everywhere.
+fn dash_or_corridor(
+    len: usize,
+    reward_values: Vec<BigRational>,
+    step: impl Fn(usize, usize) -> (Next, u16),
+) -> DetMdp {
+    let n = len + 1;
+    let (next, reward) = (0..n)
+        .flat_map(|s| (0..2).map(move |a| (s, a)))
+        .map(|(s, a)| step(s, a))
+        .unzip();
+    DetMdp {
+        n_states: n,
+        n_actions: 2,
+        next,
+        reward,
+        reward_values,
+        expert: vec![1; n],
     }
 }
 
@@ -211,31 +237,17 @@ fn sequence_path_decides_a_gap_far_below_f64() {
     );
     // State 0: action 0 -> success (reward 1), action 1 -> state 1 (corridor step 0).
     // State i in 1..=len: both actions take corridor step i - 1, to state i + 1 or failure.
-    let n = len + 1;
-    let (mut next, mut reward) = (Vec::new(), Vec::new());
-    for s in 0..n {
-        for a in 0..2 {
-            let (t, r) = if s == 0 && a == 0 {
-                (Next::Terminal(TerminalKind::Success), 1u16)
-            } else if s == 0 {
-                (Next::State(1), corridor[0])
-            } else if s == len {
-                (Next::Terminal(TerminalKind::Failure), 0)
-            } else {
-                (Next::State(s as u32 + 1), corridor[s])
-            };
-            next.push(t);
-            reward.push(r);
+    let m = dash_or_corridor(len, vec![q(0, 1), q(1, 1)], |s, a| {
+        if s == 0 && a == 0 {
+            (Next::Terminal(TerminalKind::Success), 1)
+        } else if s == 0 {
+            (Next::State(1), corridor[0])
+        } else if s == len {
+            (Next::Terminal(TerminalKind::Failure), 0)
+        } else {
+            (Next::State(s as u32 + 1), corridor[s])
         }
-    }
-    let m = DetMdp {
-        n_states: n,
-        n_actions: 2,
-        next,
-        reward,
-        reward_values: vec![q(0, 1), q(1, 1)],
-        expert: vec![1; n],
-    };
+    });
     let gamma = rewardbias::rational::Gamma::new(g).unwrap();
     let sol = solve_finite(&m, &gamma, &BigRational::zero(), 200).unwrap();
     assert_eq!(sol.values[0], dash);
@@ -253,23 +265,14 @@ fn sequence_path_decides_a_gap_far_below_f64() {
 #[test]
 fn real_tasks_both_paths_agree() {
     use rewardbias::envs::{EnvKind, EnvSpec, Variant};
-    use rewardbias::rewards::RewardFn;
     use rewardbias::verify::{prepare, ExpertMode};
     let gamma = rewardbias::rational::Gamma::parse("0.99").unwrap();
-    let one = q(1, 1);
     for env in [EnvKind::ALL[0], EnvKind::ALL[2]] {
         let spec = EnvSpec::new(env, Variant::Paper);
         let prep = prepare(spec, ExpertMode::First);
-        for row in RewardFn::all() {
-            let Ok(pair) = row.oracle(&one) else { continue };
-            let absorbing = if row == RewardFn::Dac {
-                pair.expert.clone()
-            } else {
-                BigRational::zero()
-            };
+        for (row, pair, absorbing) in common::oracle_rows() {
             for d in &prep.dets {
-                let mut d = d.clone();
-                d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
+                let d = common::with_pair(d, &pair);
                 let a = solve_finite(&d, &gamma, &absorbing, spec.max_steps()).unwrap();
                 let b = solve_finite_by_values(&d, &gamma, &absorbing, spec.max_steps()).unwrap();
                 assert_eq!(a.values, b.values, "{} {}", env.gym_id(), row.name());
@@ -294,30 +297,15 @@ fn decides_a_gap_far_below_f64() {
     let tiny = |k: usize| BigRational::new(BigInt::one(), BigInt::one() << k);
     // State 0: action 0 -> success (reward 2 - 2^-71), action 1 -> state 1 (reward 1).
     // States 1..=len-1: both actions move on (reward 1); state len: both fail (reward 1).
-    let n = len + 1;
-    let mut next = Vec::new();
-    let mut reward = Vec::new();
-    for s in 0..n {
-        for a in 0..2 {
-            let (t, r) = if s == 0 && a == 0 {
-                (Next::Terminal(TerminalKind::Success), 0u16)
-            } else if s == len {
-                (Next::Terminal(TerminalKind::Failure), 1)
-            } else {
-                (Next::State(s as u32 + 1), 1)
-            };
-            next.push(t);
-            reward.push(r);
+    let m = dash_or_corridor(len, vec![&two - tiny(71), q(1, 1)], |s, a| {
+        if s == 0 && a == 0 {
+            (Next::Terminal(TerminalKind::Success), 0)
+        } else if s == len {
+            (Next::Terminal(TerminalKind::Failure), 1)
+        } else {
+            (Next::State(s as u32 + 1), 1)
         }
-    }
-    let m = DetMdp {
-        n_states: n,
-        n_actions: 2,
-        next,
-        reward,
-        reward_values: vec![&two - tiny(71), q(1, 1)],
-        expert: vec![1; n],
-    };
+    });
     let gamma = rewardbias::rational::Gamma::new(q(1, 2)).unwrap();
     let sol = solve_finite(&m, &gamma, &BigRational::zero(), 100).unwrap();
     let survive = &two - tiny(70); // sum_{j <= 70} 2^-j

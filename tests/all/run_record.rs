@@ -3,9 +3,8 @@
 //! the provenance fields.
 
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
-use crate::binary::{rb, s, scratch};
+use crate::binary::{self, fails_with, rb, s, scratch};
 use crate::common;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -146,18 +145,6 @@ fn smoke_one_row(dir: &Path) -> PathBuf {
     p
 }
 
-fn report(dir: &Path) -> Output {
-    let paper = format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"));
-    rb(&[
-        "report",
-        s(dir),
-        "-o",
-        s(&dir.join("RESULTS.md")),
-        "--paper",
-        &paper,
-    ])
-}
-
 #[test]
 fn report_refuses_a_stand_in_runner_and_reads_older_records() {
     let d = scratch("record-fake");
@@ -173,13 +160,9 @@ fn report_refuses_a_stand_in_runner_and_reads_older_records() {
         "1",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r = report(&out);
-    assert_eq!(r.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(
-        err.contains("`fake` runner") && err.contains("done.json"),
-        "{err}"
-    );
+    let results = out.join("RESULTS.md");
+    let err = fails_with(&binary::report(&out, &results), 2, "`fake` runner");
+    assert!(err.contains("done.json"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 
     // The same runs as an older version of the real learner wrote them: no version, no
@@ -208,9 +191,9 @@ fn report_refuses_a_stand_in_runner_and_reads_older_records() {
         }
         std::fs::write(p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
     }
-    let r = report(&out);
+    let r = binary::report(&out, &results);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let md = std::fs::read_to_string(out.join("RESULTS.md")).unwrap();
+    let md = std::fs::read_to_string(&results).unwrap();
     assert!(
         md.contains("`unknown` (1 run)") && md.contains("`abc` (4 runs)"),
         "{md}"

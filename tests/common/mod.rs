@@ -4,6 +4,7 @@
 use std::collections::VecDeque;
 
 use num_rational::BigRational;
+use num_traits::Zero;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
 use rewardbias::gail::GailConfig;
@@ -228,6 +229,24 @@ pub fn with_pair(d: &DetMdp, pair: &RewardPair<BigRational>) -> DetMdp {
     let mut d = d.clone();
     d.reward_values = vec![pair.other.clone(), pair.expert.clone()];
     d
+}
+
+/// Every reward row with a finite oracle reward at R = 1, with its absorbing-state reward per
+/// step (the expert reward for DAC, else 0).
+pub fn oracle_rows() -> Vec<(RewardFn, RewardPair<BigRational>, BigRational)> {
+    let one = BigRational::from_integer(1.into());
+    RewardFn::all()
+        .iter()
+        .filter_map(|&row| {
+            let pair = row.oracle(&one).ok()?;
+            let absorbing = if row == RewardFn::Dac {
+                pair.expert.clone()
+            } else {
+                BigRational::zero()
+            };
+            Some((row, pair, absorbing))
+        })
+        .collect()
 }
 
 /// A learner configuration small enough for a test: `updates` PPO updates of 2 envs x 64
