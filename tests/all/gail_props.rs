@@ -80,7 +80,7 @@ fn random_problem(seed: u64, spread: f64) -> (Vec<f64>, Batch) {
         .collect();
     let old: Vec<f64> = params
         .iter()
-        .map(|p| p + rng.gen_range(-spread..spread))
+        .map(|p| p + rng.gen_range(-spread..=spread))
         .collect();
     let mut b = Batch::default();
     for _ in 0..24 {
