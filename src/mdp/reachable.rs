@@ -105,7 +105,7 @@ fn add_inverse(e: &mut (u64, u64), den: u64) {
 }
 
 /// Initial agent poses with their probability as `(numerator, denominator)`.
-type PoseMap = HashMap<Pose, (u64, u64)>;
+type PoseMap = FxMap<Pose, (u64, u64)>;
 
 /// Pose probabilities as exact rationals, sorted by pose.
 fn sorted_poses(m: &PoseMap) -> Vec<(Pose, BigRational)> {
@@ -140,13 +140,15 @@ impl LayoutClass {
     }
 }
 
-/// A cheap 64-bit fingerprint of a raw layout, only to count how many layouts a class merges.
-fn fingerprint(s: &EnvState) -> u64 {
-    use std::hash::Hash;
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    s.grid.cells.hash(&mut h);
-    (s.target, s.target_color).hash(&mut h);
-    h.finish()
+/// The bytes that tell two raw layouts apart (grid and GoToDoor's target), only to count how
+/// many layouts a class merges.
+fn raw_layout_key(s: &EnvState, out: &mut Vec<u8>) {
+    out.clear();
+    for c in &s.grid.cells {
+        out.extend_from_slice(&c.encode());
+    }
+    let (t, (x, y)) = (s.target.is_some(), s.target.unwrap_or((0, 0)));
+    out.extend_from_slice(&[u8::from(t), x, y, s.target_color]);
 }
 
 /// Groups the support of `reset` into layout classes, in order of first appearance, and
@@ -164,29 +166,28 @@ pub fn layout_classes_with_raw(spec: EnvSpec) -> (Vec<LayoutClass>, usize, Vec<R
 }
 
 /// Raw layouts keyed by (class, canonical -> real colours, target colour).
-type RawIndex = HashMap<(usize, [u8; 6], u8), usize>;
+type RawIndex = FxMap<(usize, [u8; 6], u8), usize>;
 
 fn classes_inner(
     spec: EnvSpec,
     merge_colours: bool,
     record_raw: bool,
 ) -> (Vec<LayoutClass>, usize, Vec<RawLayout>) {
-    let mut index: HashMap<EnvState, usize> = HashMap::new();
+    let mut index: FxMap<EnvState, usize> = FxMap::default();
     let mut classes: Vec<LayoutClass> = Vec::new();
-    let mut raw_layouts: Vec<std::collections::HashSet<u64>> = Vec::new();
+    let mut raw_layouts: Vec<FxMap<Vec<u8>, ()>> = Vec::new();
     let mut pose_p: Vec<PoseMap> = Vec::new();
-    let mut raw_index: RawIndex = HashMap::new();
+    let mut raw_index: RawIndex = FxMap::default();
     let mut raw_poses: Vec<(usize, [u8; 6], u8, PoseMap)> = Vec::new();
     let mut n = 0usize;
+    let mut raw_key = Vec::new();
     initial_states::for_each_initial_state(spec, |init| {
         n += 1;
-        // With raw recording the raw layouts are counted exactly below; the fingerprint (a
-        // tenth of GoToDoor's enumeration) is only needed without it.
-        let print = if record_raw {
-            0
-        } else {
-            fingerprint(&init.state)
-        };
+        // With raw recording the raw layouts are counted exactly below; the key is only
+        // needed without it.
+        if !record_raw {
+            raw_layout_key(&init.state, &mut raw_key);
+        }
         let real_target = init.state.target_color;
         let mut key = init.state;
         let map = if merge_colours {
@@ -207,12 +208,14 @@ fn classes_inner(
                     poses: Vec::new(),
                     merged: 0,
                 });
-                raw_layouts.push(Default::default());
-                pose_p.push(HashMap::new());
+                raw_layouts.push(FxMap::default());
+                pose_p.push(PoseMap::default());
                 classes.len() - 1
             }
         };
-        raw_layouts[c].insert(print);
+        if !record_raw && !raw_layouts[c].contains_key(raw_key.as_slice()) {
+            raw_layouts[c].insert(raw_key.clone(), ());
+        }
         add_inverse(
             pose_p[c].entry(pose).or_insert((0, init.denominator)),
             init.denominator,
@@ -227,7 +230,7 @@ fn classes_inner(
             let r = *raw_index
                 .entry((c, colors, real_target))
                 .or_insert_with(|| {
-                    raw_poses.push((c, colors, real_target, HashMap::new()));
+                    raw_poses.push((c, colors, real_target, PoseMap::default()));
                     raw_poses.len() - 1
                 });
             add_inverse(

@@ -14,9 +14,9 @@
 //! intervals), plus O(M * k) value additions for k functions' changes.
 
 use std::cmp::Ordering;
-use std::collections::HashMap;
 use std::ops::{Add, Sub};
 
+use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::Zero;
 
@@ -68,46 +68,81 @@ impl Sub for SuccessRange {
 /// The success range of the optimal sets `optimal` from the weighted initial states.
 pub fn success_range(mdp: &DetMdp, optimal: &[u8], initial: &[(u32, BigRational)]) -> SuccessRange {
     let (lo, hi) = (success_min(mdp, optimal), success_max(mdp, optimal));
-    let mut r = SuccessRange::default();
+    SuccessRange {
+        min: sum_weights(initial, |s| lo[s as usize]),
+        max: sum_weights(initial, |s| hi[s as usize]),
+    }
+}
+
+/// The exact sum of the weights of the initial states `keep` selects: numerators are added
+/// while the denominators agree (a component's initial probabilities mostly share one), with
+/// one reduction per change of denominator instead of one per addition.
+fn sum_weights(initial: &[(u32, BigRational)], keep: impl Fn(u32) -> bool) -> BigRational {
+    let mut total = BigRational::zero();
+    let mut run: Option<(BigInt, &BigInt)> = None;
     for (s, p) in initial {
-        if lo[*s as usize] {
-            r.min += p;
+        if !keep(*s) {
+            continue;
         }
-        if hi[*s as usize] {
-            r.max += p;
+        match &mut run {
+            Some((n, d)) if *d == p.denom() => *n += p.numer(),
+            _ => {
+                if let Some((n, d)) = run.take() {
+                    total += BigRational::new(n, d.clone());
+                }
+                run = Some((p.numer().clone(), p.denom()));
+            }
         }
     }
-    r
+    if let Some((n, d)) = run {
+        total += BigRational::new(n, d.clone());
+    }
+    total
 }
 
 /// The success range of a component as a function of gamma (compressed).
 ///
 /// # Complexity
-/// Per *distinct* optimal set, O(|R| * n_actions) for the states `R` reachable from the
-/// initial states through optimal actions (both success fixed points depend on nothing
-/// else), usually a few short paths; plus O(n_states) once.
+/// Per optimal set (in order: each piece and each breakpoint), O(|R|) to see whether it
+/// agrees with the previous one on `R`, the states reachable from the initial states through
+/// the previous set's optimal actions (then the range is the same: the same states are
+/// reached through the same actions); otherwise O(|R'| * n_actions) for the new reachable
+/// states `R'` (both success fixed points depend on nothing else), usually a few short paths.
+/// Plus O(n_states) once.
 pub fn success_step(
     mdp: &DetMdp,
     analysis: &ParamAnalysis,
     initial: &[(u32, BigRational)],
 ) -> StepFn<SuccessRange> {
-    let mut memo: HashMap<&[u8], SuccessRange> = HashMap::new();
     let mut local = vec![u32::MAX; mdp.n_states];
-    let mut range = |optimal| -> SuccessRange {
-        memo.entry(optimal)
-            .or_insert_with(|| initial_range(mdp, optimal, initial, &mut local))
-            .clone()
-    };
-    let at = analysis
-        .breakpoints
-        .iter()
-        .map(|b| range(b.optimal.as_slice()))
-        .collect();
-    let between = analysis
-        .pieces
-        .iter()
-        .map(|p| range(p.as_slice()))
-        .collect();
+    let mut last: Option<(&[u8], Vec<u32>, SuccessRange)> = None;
+    let mut at = Vec::with_capacity(analysis.breakpoints.len());
+    let mut between = Vec::with_capacity(analysis.pieces.len());
+    let sets = analysis.pieces.iter().enumerate().flat_map(|(i, piece)| {
+        std::iter::once((true, piece.as_slice())).chain(
+            analysis
+                .breakpoints
+                .get(i)
+                .map(|b| (false, b.optimal.as_slice())),
+        )
+    });
+    for (is_piece, optimal) in sets {
+        let same = last.as_ref().is_some_and(|(prev, reached, _)| {
+            reached
+                .iter()
+                .all(|&s| prev[s as usize] == optimal[s as usize])
+        });
+        if !same {
+            let (r, reached) = initial_range(mdp, optimal, initial, &mut local);
+            last = Some((optimal, reached, r));
+        }
+        let r = last.as_ref().expect("a range").2.clone();
+        if is_piece {
+            between.push(r);
+        } else {
+            at.push(r);
+        }
+    }
     StepFn {
         points: analysis
             .breakpoints
@@ -121,14 +156,15 @@ pub fn success_step(
 }
 
 /// [`success_range`] computed on the states reachable from `initial` through optimal actions
-/// only, with the same two fixed points as [`success_max`] and [`success_min`]. `local` is
-/// all `u32::MAX` on entry and on return (scratch: the local index of each state).
+/// only, with the same two fixed points as [`success_max`] and [`success_min`], and those
+/// states. `local` is all `u32::MAX` on entry and on return (scratch: the local index of each
+/// state).
 fn initial_range(
     mdp: &DetMdp,
     optimal: &[u8],
     initial: &[(u32, BigRational)],
     local: &mut [u32],
-) -> SuccessRange {
+) -> (SuccessRange, Vec<u32>) {
     let mut states: Vec<u32> = Vec::new();
     // Optimal edges: (source, local target or u32::MAX for a terminal, into success).
     let mut edges: Vec<(u32, u32, bool)> = Vec::new();
@@ -186,20 +222,14 @@ fn initial_range(
     }
     super::outcomes::close_backward(&offsets, &preds, &mut reach);
     let must = super::outcomes::close_forced(&offsets, &preds, &mut remaining);
-    let mut r = SuccessRange::default();
-    for (s, p) in initial {
-        let j = local[*s as usize] as usize;
-        if must[j] {
-            r.min += p;
-        }
-        if reach[j] {
-            r.max += p;
-        }
-    }
+    let r = SuccessRange {
+        min: sum_weights(initial, |s| must[local[s as usize] as usize]),
+        max: sum_weights(initial, |s| reach[local[s as usize] as usize]),
+    };
     for &s in &states {
         local[s as usize] = u32::MAX;
     }
-    r
+    (r, states)
 }
 
 impl<T: Clone + PartialEq> StepFn<T> {

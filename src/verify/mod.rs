@@ -34,7 +34,8 @@ use num_rational::BigRational;
 pub use evaluate::{evaluate_infinite, state_json, Evaluation, Mix, Witness};
 pub use options::{Discriminator, ExpertMode, Horizon, Options, TableSource};
 pub use param::{
-    dac_windows, gamma_picture, Blackwell, DacScan, DacWindow, GammaPicture, Threshold,
+    dac_windows, gamma_picture, gamma_picture_with, Blackwell, DacScan, DacWindow, GammaPicture,
+    Threshold,
 };
 pub use prepare::{absorbing_reward, oracle_det, prepare, prepare_with, row_rewards, Prepared};
 
@@ -127,6 +128,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
             }
         }
     }
+    let roots = crate::solve::parametric::RootCache::new();
     let pictures: Vec<Result<GammaPicture>> = keys
         .par_iter()
         .map(|(e, other, expert, absorbing)| {
@@ -134,7 +136,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 other: other.clone(),
                 expert: expert.clone(),
             };
-            gamma_picture(&preps[*e], &pair, absorbing)
+            param::gamma_picture_with(&preps[*e], &pair, absorbing, &roots)
         })
         .collect();
     let rows: Vec<Result<Row>> = jobs

@@ -123,7 +123,20 @@ pub fn gamma_picture(
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
 ) -> Result<GammaPicture> {
-    let roots = RootCache::new();
+    gamma_picture_with(prep, pair, absorbing, &RootCache::new())
+}
+
+/// [`gamma_picture`] with the advantage polynomials' root structures shared through `roots`
+/// (many rows of a run meet the same polynomials; sharing never changes a result).
+///
+/// # Errors
+/// Only for a malformed MDP (a bug).
+pub fn gamma_picture_with(
+    prep: &Prepared,
+    pair: &RewardPair<BigRational>,
+    absorbing: &BigRational,
+    roots: &RootCache,
+) -> Result<GammaPicture> {
     let values = vec![pair.other.clone(), pair.expert.clone()];
     let parts: Vec<Result<StepFn<SuccessRange>>> = prep
         .dets
@@ -132,7 +145,7 @@ pub fn gamma_picture(
         .map(|(d, c)| {
             let mut d = d.clone();
             d.reward_values = values.clone();
-            let an = analyse_gamma_with(&d, absorbing, &roots)
+            let an = analyse_gamma_with(&d, absorbing, roots)
                 .map_err(|e| Error::Other(format!("parametric solver: {e}")))?;
             Ok(success_step(&d, &an, &c.initial))
         })

@@ -16,7 +16,7 @@ use std::collections::HashMap;
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, Signed, Zero};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 
 use super::super::exact_eval::FxBuild;
 use super::super::germ_pi::GermAlgebra;
@@ -64,6 +64,11 @@ impl Frac {
         (&self.n * &o.d).cmp(&(&o.n * &self.d))
     }
 
+    /// The value approximately ([`approx`]).
+    pub(super) fn approx(&self) -> f64 {
+        approx(&self.n, &self.d)
+    }
+
     pub(super) fn reduced(&self) -> BigRational {
         BigRational::new(self.n.clone(), self.d.clone())
     }
@@ -90,9 +95,13 @@ pub(super) struct Arith {
     tree: HashMap<(u16, u32), u32, FxBuild>,
     cycles: HashMap<Vec<u16>, Vec<u32>, FxBuild>,
     pub(super) advs: Vec<Adv>,
+    /// Per advantage, its root approximately ([`approx`]; NaN where `a1 = 0`).
+    roots_f: Vec<f64>,
     adv_index: HashMap<(u32, u16, u32), u32, FxBuild>,
-    /// The point and side of the germs, and per advantage the point's stamp and its germ.
+    /// The point and side of the germs (with the point approximately), and per advantage the
+    /// point's stamp and its germ.
     point: (Frac, Side),
+    point_f: f64,
     germs: Vec<(u32, Ordering)>,
     stamp: u32,
 }
@@ -124,8 +133,10 @@ impl Arith {
             tree: HashMap::default(),
             cycles: HashMap::default(),
             advs: Vec::new(),
+            roots_f: Vec::new(),
             adv_index: HashMap::default(),
             point: (Frac::zero(), Side::Right),
+            point_f: 0.0,
             germs: Vec::new(),
             stamp: 1,
         };
@@ -225,10 +236,27 @@ impl Arith {
             a0: &qv.n0 * &mq - &sv.n0 * &ms,
             a1: &qv.n1 * &mq - &sv.n1 * &ms,
         };
+        self.roots_f.push(if a.a1.is_zero() {
+            f64::NAN
+        } else {
+            approx(&-&a.a0, &(&self.den * &a.a1))
+        });
         self.advs.push(a);
         let id = (self.advs.len() - 1) as u32;
         self.adv_index.insert((cs, r, ct), id);
         id
+    }
+
+    /// The order of the roots of advantages `i` and `j` (both with `a1 != 0`).
+    pub(super) fn cmp_roots(&self, i: u32, j: u32) -> Ordering {
+        cmp_approx(self.roots_f[i as usize], self.roots_f[j as usize])
+            .unwrap_or_else(|| self.root(i).cmp(&self.root(j)))
+    }
+
+    /// Whether advantage `id` (with `a1 != 0`) vanishes at `x`, approximately `xf`.
+    pub(super) fn vanishes_at(&self, id: u32, x: &Frac, xf: f64) -> bool {
+        cmp_approx(self.roots_f[id as usize], xf).is_none()
+            && self.sign_at(id, x) == Ordering::Equal
     }
 
     /// Sign of advantage `id` at `x`.
@@ -253,8 +281,46 @@ impl Arith {
 
     /// Moves the point where germs are taken.
     pub(super) fn set_point(&mut self, x: Frac, side: Side) {
+        self.point_f = x.approx();
         self.point = (x, side);
         self.stamp += 1;
+    }
+}
+
+/// `n / d` (`d != 0`) with a relative error below `2^-52` (NaN when out of `f64`'s range):
+/// a 64-bit integer quotient, then one rounding.
+fn approx(n: &BigInt, d: &BigInt) -> f64 {
+    if n.is_zero() {
+        return 0.0;
+    }
+    let sh = 64 + d.bits() as i64 - n.bits() as i64;
+    if sh.abs() > 960 {
+        return f64::NAN;
+    }
+    let (m, dm) = (n.magnitude(), d.magnitude());
+    let q = if sh >= 0 {
+        (m << sh as usize) / dm
+    } else {
+        m / (dm << (-sh) as usize)
+    };
+    let v = q.to_f64().unwrap_or(f64::NAN) * 2f64.powi(-sh as i32);
+    if n.is_negative() != d.is_negative() {
+        -v
+    } else {
+        v
+    }
+}
+
+/// The order of two reals from their [`approx`]imations, when those decide it (errors of
+/// `2^-52` relative each, far inside the margin).
+fn cmp_approx(a: f64, b: f64) -> Option<Ordering> {
+    let tol = 1e-15 * (a.abs() + b.abs());
+    if a + tol < b {
+        Some(Ordering::Less)
+    } else if b + tol < a {
+        Some(Ordering::Greater)
+    } else {
+        None
     }
 }
 
@@ -292,6 +358,12 @@ impl GermAlgebra for Arith {
         let a = &self.advs[i];
         let sign = if a.is_zero() {
             Ordering::Equal
+        } else if let Some(o) = cmp_approx(self.point_f, self.roots_f[i]) {
+            // A = a1 (r - root): its sign on both sides of a point off the root.
+            match o {
+                Ordering::Greater => a.a1.cmp(&BigInt::zero()),
+                _ => BigInt::zero().cmp(&a.a1),
+            }
         } else {
             match self.sign_at(id, &self.point.0) {
                 Ordering::Equal if self.point.1 == Side::Right => a.a1.cmp(&BigInt::zero()),

@@ -56,25 +56,24 @@ struct Interval {
 
 /// The interval of a policy optimal somewhere, from its distinct advantages.
 fn interval(pi: &GermPi, ar: &Arith) -> Interval {
-    let (mut a, mut b): (Option<Frac>, Option<Frac>) = (None, None);
+    let (mut a, mut b): (Option<u32>, Option<u32>) = (None, None);
     for &id in pi.live() {
         let v = &ar.advs[id as usize];
         if v.a1.is_zero() {
             continue;
         }
-        let root = ar.root(id);
         // A1 > 0: optimal only while r <= root; A1 < 0: while r >= root.
         if v.a1.is_positive() {
-            if b.as_ref().is_none_or(|x| root.cmp(x) == Ordering::Less) {
-                b = Some(root);
+            if b.is_none_or(|x| ar.cmp_roots(id, x) == Ordering::Less) {
+                b = Some(id);
             }
-        } else if a.as_ref().is_none_or(|x| root.cmp(x) == Ordering::Greater) {
-            a = Some(root);
+        } else if a.is_none_or(|x| ar.cmp_roots(id, x) == Ordering::Greater) {
+            a = Some(id);
         }
     }
     Interval {
-        a,
-        b,
+        a: a.map(|id| ar.root(id)),
+        b: b.map(|id| ar.root(id)),
         zero_mask: pi.zero_mask().to_vec(),
     }
 }
@@ -84,8 +83,9 @@ fn interval(pi: &GermPi, ar: &Arith) -> Interval {
 fn mask_at(pi: &GermPi, ar: &Arith, na: usize, x: &Frac) -> (Vec<u8>, Vec<u32>) {
     let mut m = pi.zero_mask().to_vec();
     let mut vanishing = Vec::new();
+    let xf = x.approx();
     for &id in pi.live() {
-        if ar.advs[id as usize].a1.is_zero() || ar.sign_at(id, x) != Ordering::Equal {
+        if ar.advs[id as usize].a1.is_zero() || !ar.vanishes_at(id, x, xf) {
             continue;
         }
         vanishing.push(id);

@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
-use num_traits::{One, Zero};
+use num_traits::{One, Signed, Zero};
 
 use super::super::exact_eval::FxBuild;
 use super::super::poly::{Poly, Root};
@@ -128,8 +128,10 @@ impl PolyCache<'_> {
         if n.is_zero() {
             return Adv::Zero;
         }
+        // normalized() makes the leading coefficient positive, so it flips the sign exactly
+        // when that coefficient is negative.
+        let flip = n.coeffs().last().is_some_and(|c| c.is_negative());
         let norm = n.normalized();
-        let flip = norm != n.primitive();
         if let Some(&id) = self.index.get(&norm) {
             return Adv::Poly { id, flip };
         }
