@@ -158,35 +158,56 @@ impl GermPi {
             if switched.is_empty() {
                 return;
             }
-            for &s in &switched {
-                self.policy[s as usize] = self.positive[s as usize].trailing_zeros() as u8;
+            let moves: Vec<(u32, u8)> = switched
+                .iter()
+                .map(|&s| (s, self.positive[s as usize].trailing_zeros() as u8))
+                .collect();
+            self.switch(mdp, alg, &moves);
+        }
+    }
+
+    /// Gives each state `s` of `moves` the action `a`, and brings classes, advantages and
+    /// germs up to date.
+    pub(crate) fn switch<A: GermAlgebra>(
+        &mut self,
+        mdp: &DetMdp,
+        alg: &mut A,
+        moves: &[(u32, u8)],
+    ) {
+        let switched: Vec<u32> = moves.iter().map(|&(s, _)| s).collect();
+        for &(s, a) in moves {
+            self.policy[s as usize] = a;
+        }
+        let upstream = self.upstream(&switched);
+        let mut changed = self.evaluate(mdp, alg, &upstream);
+        // A switched state's class is among the changed when its value changes (always, for
+        // an improving switch); re-examining its pairs regardless costs nothing then.
+        changed.extend_from_slice(&switched);
+        self.now += 1;
+        for &u in &changed {
+            let u = u as usize;
+            if self.stamp[u] == self.now {
+                continue;
             }
-            let upstream = self.upstream(&switched);
-            let mut changed = self.evaluate(mdp, alg, &upstream);
-            // A switched state's value strictly improves, so its class is among the changed;
-            // re-examining its pairs regardless costs nothing when it is.
-            changed.extend_from_slice(&switched);
-            self.now += 1;
-            for &u in &changed {
-                let u = u as usize;
-                if self.stamp[u] == self.now {
-                    continue;
-                }
-                self.stamp[u] = self.now;
-                for k in u * self.na..(u + 1) * self.na {
-                    self.examine(mdp, alg, k);
-                }
-                for i in self.rev_off[u]..self.rev_off[u + 1] {
-                    let k = self.rev[i as usize] as usize;
-                    self.examine(mdp, alg, k);
-                }
+            self.stamp[u] = self.now;
+            for k in u * self.na..(u + 1) * self.na {
+                self.examine(mdp, alg, k);
             }
-            for &s in &switched {
-                if self.positive[s as usize] != 0 {
-                    self.candidates.push(s);
-                }
+            for i in self.rev_off[u]..self.rev_off[u + 1] {
+                let k = self.rev[i as usize] as usize;
+                self.examine(mdp, alg, k);
             }
         }
+        for &s in &switched {
+            if self.positive[s as usize] != 0 {
+                self.candidates.push(s);
+            }
+        }
+    }
+
+    /// The current policy.
+    pub(crate) fn policy(&self) -> &[u8] {
+        &self.policy
     }
 
     /// After the point moved: the germs of the advantages `ids` are looked up again (every

@@ -6,7 +6,8 @@
 //! advantage `A0 + A1 r_abs`. The region where a policy is optimal is then an intersection of
 //! half-lines, a closed interval `[a, b]` with rational (or infinite) ends `-A0 / A1`.
 //!
-//! **Sweep.** One certified solve at `r_abs = 0`; from there intervals are chained rightwards
+//! **Sweep.** One float solve at `r_abs = 0`, made optimal on `(0, eps)` by policy iteration on
+//! the germs right of 0; from there intervals are chained rightwards
 //! to `+inf` and leftwards to `-inf` by parametric policy iteration: at an interval end `f`,
 //! the sign of an advantage just beyond `f` is the sign of `A(f)`, or of `±A1` where `A(f) = 0`
 //! (its *germ*), so policy iteration on germs is exact policy iteration at every `r_abs` in
@@ -23,7 +24,7 @@
 //! `r_abs` where every optimal policy succeeds from every start.
 //!
 //! # Complexity
-//! One certified solve. Per pivot round: new classes for the policy-upstream `U` of the
+//! One float solve. Per pivot round: new classes for the policy-upstream `U` of the
 //! switched states and new advantages for the pairs into or out of `U` (one hash look-up
 //! each; each class and advantage new to the run computed by O(1) big-integer products), one
 //! germ per new advantage. Per interval: one pass over the distinct advantages of its policy
@@ -108,13 +109,15 @@ pub fn analyse_absorbing(mdp: &DetMdp, gamma: &Gamma) -> Result<ParamAnalysis, S
     mdp.validate()?;
     let na = mdp.n_actions;
     let mut ar = Arith::new(mdp, gamma);
+    // A float candidate at 0 is enough: policy iteration on the germs right of 0 makes it a
+    // policy optimal on (0, eps), whose interval reaches beyond 0. The breakpoints are the
+    // optimal sets' (rationals, found exactly), whatever policy the sweep starts from.
     let sol = solve(
         mdp,
         gamma,
         &TerminalValues::absorbing(gamma, &BigRational::zero()),
-        Method::ExactPolicyCertificate,
+        Method::FloatPolicyIteration,
     )?;
-    // Optimal at 0; the germ right of 0 makes its interval reach beyond 0.
     let mut start_pi = GermPi::new(mdp, sol.policy, &mut ar);
     start_pi.improve(mdp, &mut ar);
     let start = interval(&start_pi, &ar);
@@ -166,7 +169,7 @@ pub fn analyse_absorbing(mdp: &DetMdp, gamma: &Gamma) -> Result<ParamAnalysis, S
         breakpoints,
         pieces,
         stats: ParamStats {
-            samples: 1,
+            samples: 0,
             polys: ar.advs.len(),
             max_degree: 1,
         },

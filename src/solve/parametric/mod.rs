@@ -188,18 +188,7 @@ pub fn analyse_gamma_with(
         polys: PolyCache::new(roots),
         frontier: Frontier::start(),
     };
-    let terminal = |g: &BigRational| {
-        if absorbing.is_zero() {
-            TerminalValues::zero()
-        } else {
-            TerminalValues::absorbing(g, absorbing)
-        }
-    };
-    // One certified solve, near 0; every later policy comes from pivoting.
-    let x0 = BigRational::new(BigInt::one(), BigInt::one() << SAMPLE_BITS as usize);
-    let g0 = Gamma::new(x0.clone()).expect("2^-SAMPLE_BITS lies in (0, 1)");
-    let policy = solve(mdp, &g0, &terminal(&x0), Method::ExactPolicyCertificate)?.policy;
-    let mut pi = GermPi::new(mdp, policy, &mut sw);
+    let (mut pi, samples) = first_policy(mdp, absorbing, &mut sw)?;
     let mut breakpoints: Vec<Breakpoint> = Vec::new();
     let mut pieces: Vec<Vec<u8>> = Vec::new();
     loop {
@@ -277,11 +266,58 @@ pub fn analyse_gamma_with(
         breakpoints,
         pieces,
         stats: ParamStats {
-            samples: 1,
+            samples,
             polys: sw.polys.infos.len(),
             max_degree: sw.polys.max_degree,
         },
     })
+}
+
+/// The sweep's first policy: the certified solver's at `x0 = 2^-SAMPLE_BITS` (the lowest
+/// optimal action of every state), with the number of certified solves it took.
+///
+/// The same policy is usually found without the solver: policy iteration on the germs right
+/// of 0 (from the expert policy) gives a policy optimal on `(0, eps)`; when none of its
+/// advantages has a root in `(0, x0]`, it stays optimal up to `x0` with the same optimal
+/// sets there (its identically-zero advantages), so the lowest of those is the solver's
+/// answer at `x0`. Otherwise the solver runs.
+fn first_policy(
+    mdp: &DetMdp,
+    absorbing: &BigRational,
+    sw: &mut Sweep,
+) -> Result<(GermPi, usize), SolveError> {
+    let x0 = BigRational::new(BigInt::one(), BigInt::one() << SAMPLE_BITS as usize);
+    let mut pi = GermPi::new(mdp, mdp.expert_policy(), sw);
+    pi.improve(mdp, sw);
+    let root_up_to_x0 = pi.live().iter().any(|&key| match Adv::of_key(key) {
+        Adv::Zero => false,
+        Adv::Poly { id, .. } => sw.polys.infos[id as usize]
+            .roots
+            .first()
+            .is_some_and(|r| r.cmp_rational(&x0) != Ordering::Greater),
+    });
+    if !root_up_to_x0 {
+        let moves: Vec<(u32, u8)> = pi
+            .zero_mask()
+            .iter()
+            .zip(pi.policy())
+            .enumerate()
+            .filter_map(|(s, (&z, &a))| {
+                let lowest = z.trailing_zeros() as u8;
+                (lowest != a).then_some((s as u32, lowest))
+            })
+            .collect();
+        pi.switch(mdp, sw, &moves);
+        return Ok((pi, 0));
+    }
+    let terminal = if absorbing.is_zero() {
+        TerminalValues::zero()
+    } else {
+        TerminalValues::absorbing(&x0, absorbing)
+    };
+    let g0 = Gamma::new(x0).expect("2^-SAMPLE_BITS lies in (0, 1)");
+    let policy = solve(mdp, &g0, &terminal, Method::ExactPolicyCertificate)?.policy;
+    Ok((GermPi::new(mdp, policy, sw), 1))
 }
 
 /// The right end of the range where the (stable) policy stays optimal: the first root above

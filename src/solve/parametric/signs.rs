@@ -197,6 +197,11 @@ pub fn cmp_roots(a: &Root, b: &Root) -> Ordering {
     if let Some(o) = a.cmp_approx(b) {
         return o;
     }
+    // The same polynomial's root in the same isolating interval (a frontier met again, a
+    // root shared through the RootCache): equal without a sign evaluation.
+    if a == b {
+        return Ordering::Equal;
+    }
     match (a.as_rational(), b.as_rational()) {
         (Some(x), Some(y)) => return x.cmp(y),
         (Some(x), None) => return b.cmp_rational(x).reverse(),
