@@ -20,9 +20,9 @@
 //!
 //! # Complexity
 //! [`evaluate`]: O(T · n_states · n_actions) time (one multiply-add per pair and step),
-//! O(n_states · n_actions) space for the predecessor lists of [`ChainModel`]; the states of one
-//! step are computed in parallel, each by a fixed sequential sum, and totals are summed in
-//! fixed chunks, so the result does not depend on the thread count.
+//! O(n_states · n_actions) space for the predecessor lists of [`ChainModel`]. Independent
+//! blocks of states run all steps in parallel; each state's sum and each chunk's total has a
+//! fixed order, so the result does not depend on the blocking or the thread count.
 
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
@@ -198,28 +198,60 @@ pub fn evaluate(
 const CHUNK: usize = 1024;
 
 /// A chain's structure, for evaluating many policies on it: the predecessors of every state
-/// (pull form, so each step is one parallel pass with a fixed sum order per state) and the
-/// initial distribution.
+/// (pull form, so each state's new mass is a fixed sequential sum) and the initial
+/// distribution, cut into independent blocks.
 ///
 /// **Forward, not backward.** [`ChainModel::evaluate`] pushes the initial mass forward:
 /// `m_0 = p0`, `m_{t+1}(s') = Σ_{(s,a) -> s'} m_t(s) π(a|s)`; success (failure) within `T`
 /// steps is `Σ_{t<T} Σ_s m_t(s) π(success actions | s)`, timeout `Σ_s m_T(s)`. One scalar per
 /// state and step instead of the three values per state of the backward recursion, for the
 /// same exact answer.
+///
+/// **Blocks.** The sums of a step run over fixed chunks of [`CHUNK`] consecutive states. Chunks
+/// joined by a transition are in one block (union-find), so no mass crosses between blocks:
+/// each block runs all `T` steps on its own (in cache, in parallel with the others), keeping
+/// each chunk's partial sums per step, and those are added up chunk by chunk in order after.
+/// Every operation and its order is the one the plain step-by-step pass over all states
+/// performs, so the doubles are the same for any blocking and thread count.
 #[derive(Clone, Debug)]
 pub struct ChainModel {
     n_actions: usize,
-    next: Vec<Transition>,
-    /// `pred_start[s'] .. pred_start[s' + 1]` index `pred_pair` / `pred_src`.
-    pred_start: Vec<u32>,
-    /// The pair `(s, a)` (id `s * n_actions + a`) of each predecessor entry.
-    pred_pair: Vec<u32>,
-    /// Its state `s`.
-    pred_src: Vec<u32>,
+    n_states: usize,
+    n_chunks: usize,
+    blocks: Vec<Block>,
     /// The largest number of predecessor entries of a state.
     max_in: usize,
-    /// Initial probability of every state, rounded to nearest.
+}
+
+/// Chunks closed under the transitions, with their states numbered locally (the chunks'
+/// states in chunk order).
+#[derive(Clone, Debug)]
+struct Block {
+    /// The chunks, increasing.
+    chunks: Vec<u32>,
+    /// Global id of each local state.
+    states: Vec<u32>,
+    /// `pred_start[s'] .. pred_start[s' + 1]` index `pred_pair` / `pred_src`.
+    pred_start: Vec<u32>,
+    /// The pair `(s, a)` (global id `s * n_actions + a`) of each predecessor entry.
+    pred_pair: Vec<u32>,
+    /// Its state `s`, local.
+    pred_src: Vec<u32>,
+    /// The actions of each local state that end the episode: global pair id, and 0 for
+    /// success, 1 for failure.
+    ends: Vec<(u32, u8)>,
+    /// `ends_start[s] .. ends_start[s + 1]` index `ends`.
+    ends_start: Vec<u32>,
+    /// Initial probability of every local state, rounded to nearest.
     initial: Vec<f64>,
+}
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        parent[x as usize] = parent[parent[x as usize] as usize];
+        x = parent[x as usize];
+    }
+    x
 }
 
 impl ChainModel {
@@ -235,38 +267,93 @@ impl ChainModel {
     ) -> Result<ChainModel, ChainError> {
         let n = initial.len();
         check_next(next, n_actions, n)?;
-        let mut count = vec![0u32; n + 1];
-        for t in next {
-            if let Transition::State(j) = *t {
-                count[j as usize + 1] += 1;
-            }
-        }
-        let max_in = count.iter().copied().max().unwrap_or(0) as usize;
-        for i in 0..n {
-            count[i + 1] += count[i];
-        }
-        let mut fill = count.clone();
-        let total = count[n] as usize;
-        let (mut pred_pair, mut pred_src) = (vec![0u32; total], vec![0u32; total]);
+        let n_chunks = n.div_ceil(CHUNK);
+        let mut parent: Vec<u32> = (0..n_chunks as u32).collect();
         for (k, t) in next.iter().enumerate() {
             if let Transition::State(j) = *t {
-                let e = fill[j as usize] as usize;
-                pred_pair[e] = k as u32;
-                pred_src[e] = (k / n_actions) as u32;
-                fill[j as usize] += 1;
+                let (a, b) = (
+                    find(&mut parent, (k / n_actions / CHUNK) as u32),
+                    find(&mut parent, j / CHUNK as u32),
+                );
+                parent[a.max(b) as usize] = a.min(b);
             }
         }
+        // Blocks in order of their first chunk; local ids in chunk order.
+        let mut block_of = vec![u32::MAX; n_chunks];
+        let mut members: Vec<Vec<u32>> = Vec::new();
+        for c in 0..n_chunks as u32 {
+            let r = find(&mut parent, c) as usize;
+            if block_of[r] == u32::MAX {
+                block_of[r] = members.len() as u32;
+                members.push(Vec::new());
+            }
+            members[block_of[r] as usize].push(c);
+        }
+        let mut local = vec![0u32; n];
+        let mut in_count = vec![0u32; n];
+        for t in next {
+            if let Transition::State(j) = *t {
+                in_count[j as usize] += 1;
+            }
+        }
+        let max_in = in_count.iter().copied().max().unwrap_or(0) as usize;
+        let blocks = members
+            .into_iter()
+            .map(|chunks| {
+                let states: Vec<u32> = chunks
+                    .iter()
+                    .flat_map(|&c| c as usize * CHUNK..((c as usize + 1) * CHUNK).min(n))
+                    .map(|g| g as u32)
+                    .collect();
+                for (l, &g) in states.iter().enumerate() {
+                    local[g as usize] = l as u32;
+                }
+                let mut pred_start = vec![0u32; states.len() + 1];
+                for (l, &g) in states.iter().enumerate() {
+                    pred_start[l + 1] = pred_start[l] + in_count[g as usize];
+                }
+                let mut fill = pred_start.clone();
+                let total = pred_start[states.len()] as usize;
+                let (mut pred_pair, mut pred_src) = (vec![0u32; total], vec![0u32; total]);
+                let (mut ends, mut ends_start) = (Vec::new(), vec![0u32]);
+                // Sources in increasing global order: each state's entries in pair order.
+                for &g in &states {
+                    for a in 0..n_actions {
+                        let k = g as usize * n_actions + a;
+                        match next[k] {
+                            Transition::State(j) => {
+                                let e = &mut fill[local[j as usize] as usize];
+                                pred_pair[*e as usize] = k as u32;
+                                pred_src[*e as usize] = local[g as usize];
+                                *e += 1;
+                            }
+                            Transition::Success => ends.push((k as u32, 0)),
+                            Transition::Failure => ends.push((k as u32, 1)),
+                        }
+                    }
+                    ends_start.push(ends.len() as u32);
+                }
+                Block {
+                    initial: states
+                        .iter()
+                        .map(|&g| initial[g as usize].to_f64().unwrap_or(f64::NAN))
+                        .collect(),
+                    chunks,
+                    states,
+                    pred_start,
+                    pred_pair,
+                    pred_src,
+                    ends,
+                    ends_start,
+                }
+            })
+            .collect();
         Ok(ChainModel {
             n_actions,
-            next: next.to_vec(),
-            pred_start: count,
-            pred_pair,
-            pred_src,
+            n_states: n,
+            n_chunks,
+            blocks,
             max_in,
-            initial: initial
-                .iter()
-                .map(|p| p.to_f64().unwrap_or(f64::NAN))
-                .collect(),
         })
     }
 
@@ -275,52 +362,32 @@ impl ChainModel {
     /// # Errors
     /// As [`evaluate`].
     pub fn evaluate(&self, policy: &[f64], steps: u32) -> Result<ChainOutcome, ChainError> {
-        let n = self.initial.len();
+        let n = self.n_states;
         let na = self.n_actions;
         let max_sum = check_policy(n, na, policy)?;
-        // Per state: the probability of stepping into success, into failure.
-        let ends: Vec<[f64; 2]> = (0..n)
-            .into_par_iter()
-            .with_min_len(CHUNK)
-            .map(|s| {
-                let mut e = [0.0f64; 2];
-                for a in 0..na {
-                    match self.next[s * na + a] {
-                        Transition::Success => e[0] += policy[s * na + a],
-                        Transition::Failure => e[1] += policy[s * na + a],
-                        Transition::State(_) => {}
-                    }
-                }
-                e
-            })
-            .collect();
-        let weight: Vec<f64> = self
-            .pred_pair
+        // Per block: per step and chunk the [success, failure] increments, and per chunk the
+        // final mass.
+        let parts: Vec<(Vec<[f64; 2]>, Vec<f64>)> = self
+            .blocks
             .par_iter()
-            .with_min_len(4 * CHUNK)
-            .map(|&k| policy[k as usize])
+            .map(|b| b.run(policy, steps))
             .collect();
-        let mut mass = self.initial.clone();
-        let mut new = vec![0.0f64; n];
+        let mut per_chunk: Vec<(usize, usize)> = vec![(0, 0); self.n_chunks];
+        for (bi, b) in self.blocks.iter().enumerate() {
+            for (i, &c) in b.chunks.iter().enumerate() {
+                per_chunk[c as usize] = (bi, i);
+            }
+        }
         let (mut success, mut failure) = (0.0f64, 0.0f64);
-        for _ in 0..steps {
-            let [s_inc, f_inc] = chunked_sum(&mass, |s, m| [m * ends[s][0], m * ends[s][1]]);
+        for t in 0..steps as usize {
+            let [s_inc, f_inc] = per_chunk.iter().fold([0.0, 0.0], |a, &(bi, i)| {
+                let p = parts[bi].0[t * self.blocks[bi].chunks.len() + i];
+                [a[0] + p[0], a[1] + p[1]]
+            });
             success += s_inc;
             failure += f_inc;
-            new.par_iter_mut()
-                .with_min_len(CHUNK)
-                .enumerate()
-                .for_each(|(t, out)| {
-                    let (lo, hi) = (self.pred_start[t] as usize, self.pred_start[t + 1] as usize);
-                    let mut acc = 0.0f64;
-                    for e in lo..hi {
-                        acc += mass[self.pred_src[e] as usize] * weight[e];
-                    }
-                    *out = acc;
-                });
-            std::mem::swap(&mut mass, &mut new);
         }
-        let [timeout, _] = chunked_sum(&mass, |_, m| [m, 0.0]);
+        let timeout = per_chunk.iter().fold(0.0, |a, &(bi, i)| a + parts[bi].1[i]);
         // Rounding can put a sum a few ulps outside [0, 1]; the exact probability is inside, so
         // clamping only brings the estimate closer to it (the bound still holds).
         Ok(ChainOutcome {
@@ -333,26 +400,61 @@ impl ChainModel {
     }
 }
 
-/// `Σ_s f(s, x[s])` in fixed chunks of [`CHUNK`] states, then the chunk sums in order.
-fn chunked_sum(x: &[f64], f: impl Fn(usize, f64) -> [f64; 2] + Sync) -> [f64; 2] {
-    let parts: Vec<[f64; 2]> = x
-        .par_chunks(CHUNK)
-        .enumerate()
-        .map(|(c, xs)| {
-            let mut acc = [0.0f64; 2];
-            for (i, &m) in xs.iter().enumerate() {
-                if m != 0.0 {
-                    let v = f(c * CHUNK + i, m);
-                    acc[0] += v[0];
-                    acc[1] += v[1];
+impl Block {
+    /// All `steps` steps of this block: per step and chunk (chunk-major within a step) the
+    /// [success, failure] increments, and per chunk the mass left at the end.
+    fn run(&self, policy: &[f64], steps: u32) -> (Vec<[f64; 2]>, Vec<f64>) {
+        let n = self.states.len();
+        // Per state: the probability of stepping into success, into failure (actions in order).
+        let ends: Vec<[f64; 2]> = (0..n)
+            .map(|l| {
+                let mut e = [0.0f64; 2];
+                let range = self.ends_start[l] as usize..self.ends_start[l + 1] as usize;
+                for &(k, kind) in &self.ends[range] {
+                    e[kind as usize] += policy[k as usize];
                 }
+                e
+            })
+            .collect();
+        // Each predecessor entry's source and weight side by side: one stream per step.
+        let entries: Vec<(u32, f64)> = self
+            .pred_src
+            .iter()
+            .zip(&self.pred_pair)
+            .map(|(&src, &k)| (src, policy[k as usize]))
+            .collect();
+        let mut mass = self.initial.clone();
+        let mut new = vec![0.0f64; n];
+        let chunks = self.chunks.len();
+        let mut incs: Vec<[f64; 2]> = Vec::with_capacity(steps as usize * chunks);
+        for _ in 0..steps {
+            for (c, part) in mass.chunks(CHUNK).enumerate() {
+                let base = c * CHUNK;
+                let mut acc = [0.0f64; 2];
+                for (i, &m) in part.iter().enumerate() {
+                    if m != 0.0 {
+                        let e = ends[base + i];
+                        acc[0] += m * e[0];
+                        acc[1] += m * e[1];
+                    }
+                }
+                incs.push(acc);
             }
-            acc
-        })
-        .collect();
-    parts
-        .iter()
-        .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]])
+            for (out, range) in new.iter_mut().zip(self.pred_start.windows(2)) {
+                let mut acc = 0.0f64;
+                for &(src, w) in &entries[range[0] as usize..range[1] as usize] {
+                    acc += mass[src as usize] * w;
+                }
+                *out = acc;
+            }
+            std::mem::swap(&mut mass, &mut new);
+        }
+        let left = mass
+            .chunks(CHUNK)
+            .map(|part| part.iter().filter(|&&m| m != 0.0).fold(0.0, |a, &m| a + m))
+            .collect();
+        (incs, left)
+    }
 }
 
 /// [`evaluate`] on a task's real states and pairs (`policy` indexed by pair id), within the

@@ -191,3 +191,128 @@ fn agrees_with_monte_carlo_distshift1() {
 fn agrees_with_monte_carlo_gotodoor() {
     monte_carlo(EnvKind::GoToDoor, 0.1, 4000);
 }
+
+/// The plain pass the blocked evaluation must reproduce bit for bit: every step over all
+/// states, each state's new mass summed over its predecessor entries in pair order, the
+/// success and failure increments summed per chunk of 1024 states (non-zero masses only) and
+/// the chunk sums in order.
+fn plain_pass(next: &[Transition], initial: &[f64], pi: &[f64], steps: u32) -> [f64; 3] {
+    const CHUNK: usize = 1024;
+    let n = initial.len();
+    let mut preds: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (k, t) in next.iter().enumerate() {
+        if let Transition::State(j) = t {
+            preds[*j as usize].push(k);
+        }
+    }
+    let ends: Vec<[f64; 2]> = (0..n)
+        .map(|s| {
+            let mut e = [0.0; 2];
+            for a in 0..7 {
+                match next[s * 7 + a] {
+                    Transition::Success => e[0] += pi[s * 7 + a],
+                    Transition::Failure => e[1] += pi[s * 7 + a],
+                    Transition::State(_) => {}
+                }
+            }
+            e
+        })
+        .collect();
+    let chunked = |mass: &[f64], f: &dyn Fn(usize, f64) -> [f64; 2]| {
+        let mut total = [0.0f64; 2];
+        for (c, xs) in mass.chunks(CHUNK).enumerate() {
+            let mut acc = [0.0f64; 2];
+            for (i, &m) in xs.iter().enumerate() {
+                if m != 0.0 {
+                    let v = f(c * CHUNK + i, m);
+                    acc[0] += v[0];
+                    acc[1] += v[1];
+                }
+            }
+            total = [total[0] + acc[0], total[1] + acc[1]];
+        }
+        total
+    };
+    let mut mass = initial.to_vec();
+    let (mut success, mut failure) = (0.0f64, 0.0f64);
+    for _ in 0..steps {
+        let [s, f] = chunked(&mass, &|s, m| [m * ends[s][0], m * ends[s][1]]);
+        success += s;
+        failure += f;
+        mass = preds
+            .iter()
+            .map(|p| {
+                let mut acc = 0.0f64;
+                for &k in p {
+                    acc += mass[k / 7] * pi[k];
+                }
+                acc
+            })
+            .collect();
+    }
+    let [timeout, _] = chunked(&mass, &|_, m| [m, 0.0]);
+    [success, failure, timeout]
+}
+
+#[test]
+fn blocked_evaluation_is_the_plain_pass_bit_for_bit() {
+    use rewardbias::solve::chain::ChainModel;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    // 5000 states in groups closed under the transitions: whole chunks (blocks of one or two
+    // chunks), chunks 0, 2, 4 against 1, 3 (a block of chunks that are not adjacent), groups
+    // across chunk boundaries (one block), and one group over everything.
+    let n = 5000;
+    let modes: [(&str, fn(usize) -> usize); 5] = [
+        ("chunks", |s| s / 1024),
+        ("pairs of chunks", |s| s / 2048),
+        ("alternate chunks", |s| s / 1024 % 2),
+        ("across chunks", |s| s / 700),
+        ("one group", |_| 0),
+    ];
+    for (mode, group_of) in modes {
+        let members: Vec<Vec<u32>> = {
+            let mut m: Vec<Vec<u32>> = vec![Vec::new(); n];
+            for s in 0..n {
+                m[group_of(s)].push(s as u32);
+            }
+            m
+        };
+        let next: Vec<Transition> = (0..n * 7)
+            .map(|k| {
+                let g = &members[group_of(k / 7)];
+                match rng.gen_range(0..20) {
+                    0 => Transition::Success,
+                    1 => Transition::Failure,
+                    _ => Transition::State(g[rng.gen_range(0..g.len())]),
+                }
+            })
+            .collect();
+        let pi: Vec<f64> = (0..n)
+            .flat_map(|_| {
+                let w: Vec<f64> = (0..7).map(|_| rng.gen_range(0.01..1.0)).collect();
+                let sum: f64 = w.iter().sum();
+                w.into_iter().map(move |x| x / sum)
+            })
+            .collect();
+        let initial: Vec<BigRational> = (0..n)
+            .map(|s| if s % 3 == 0 { q(1, 1667) } else { q(0, 1) })
+            .collect();
+        let init_f: Vec<f64> = initial
+            .iter()
+            .map(|p| num_traits::ToPrimitive::to_f64(p).unwrap())
+            .collect();
+        let model = ChainModel::new(&next, 7, &initial).unwrap();
+        for steps in [0, 1, 37] {
+            let got = model.evaluate(&pi, steps).unwrap();
+            let want = plain_pass(&next, &init_f, &pi, steps);
+            let got = [got.success, got.failure, got.timeout];
+            for k in 0..3 {
+                assert_eq!(
+                    got[k].to_bits(),
+                    want[k].clamp(0.0, 1.0).to_bits(),
+                    "{mode}, {steps} steps, outcome {k}"
+                );
+            }
+        }
+    }
+}
