@@ -243,13 +243,25 @@ fn partial_loss_grad_with<X: ExpImpl, S: Samples>(
         let v_loss_unclipped = (newvalue - ret).powi(2);
         let (v_loss_max, dv) = if cfg.clip_vloss {
             let old = batch.value(i);
-            let v_clipped = old + (newvalue - old).clamp(-clip, clip);
+            let delta = newvalue - old;
+            let v_clipped = old + delta.clamp(-clip, clip);
             let v_loss_clipped = (v_clipped - ret).powi(2);
-            // As above: the clipped branch wins strictly only where it is flat.
-            if v_loss_unclipped >= v_loss_clipped {
-                (v_loss_unclipped, 2.0 * (newvalue - ret))
+            // Autograd's rules, as in CleanRL: `clamp` passes the gradient on its closed range
+            // and `maximum` splits it evenly on a tie. Inside the range `old + delta` can round
+            // an ulp away from `newvalue`, so the clipped branch can win the max there and must
+            // still carry the gradient.
+            let d_unclipped = 2.0 * (newvalue - ret);
+            let d_clipped = if (-clip..=clip).contains(&delta) {
+                2.0 * (v_clipped - ret)
             } else {
-                (v_loss_clipped, 0.0)
+                0.0
+            };
+            if v_loss_unclipped > v_loss_clipped {
+                (v_loss_unclipped, d_unclipped)
+            } else if v_loss_unclipped < v_loss_clipped {
+                (v_loss_clipped, d_clipped)
+            } else {
+                (v_loss_unclipped, 0.5 * (d_unclipped + d_clipped))
             }
         } else {
             (v_loss_unclipped, 2.0 * (newvalue - ret))

@@ -73,7 +73,7 @@ const N_INPUTS: usize = 12;
 
 /// A random minibatch whose old log-probs and values come from perturbed parameters, so
 /// that some ratios and value deltas fall outside the clip range and some inside.
-fn random_problem(seed: u64, spread: f64) -> (Vec<f64>, Batch) {
+pub(crate) fn random_problem(seed: u64, spread: f64) -> (Vec<f64>, Batch) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let params: Vec<f64> = (0..(N_INPUTS + 1) * COLS)
         .map(|_| rng.gen_range(-0.5..0.5))
@@ -195,19 +195,7 @@ proptest! {
     }
 }
 
-fn check_ppo_grad_batch(
-    params: &[f64],
-    batch: &Batch,
-    cfg: &GailConfig,
-) -> Result<(), TestCaseError> {
-    prop_assume!(
-        !(cfg.clip_vloss && cfg.vf_coef != 0.0 && rounding_edge(params, batch, cfg)),
-        "a sample on the value clip's rounding edge (known_value_clip_rounding_deviation)"
-    );
-    check_ppo_grad_batch_unfiltered(params, batch, cfg)
-}
-
-fn check_ppo_grad_batch_unfiltered(
+pub(crate) fn check_ppo_grad_batch(
     params: &[f64],
     batch: &Batch,
     cfg: &GailConfig,
@@ -230,41 +218,4 @@ fn check_ppo_grad_batch_unfiltered(
         );
     }
     Ok(())
-}
-
-/// Whether a sample of `batch` is inside the value clip range where `old + (new - old)` may
-/// round away from `new` (`old` and `new` not within a factor of 2 of each other, so the
-/// difference need not be exact): there the clipped loss can win the max by an ulp, and the
-/// learner then takes the clipped branch with gradient 0, where CleanRL's autograd would pass
-/// the clamp's gradient 1 (see [`known_value_clip_rounding_deviation`]). Decided without the
-/// learner's own bits of `new`, so a superset of the samples where it happens.
-fn rounding_edge(params: &[f64], batch: &Batch, cfg: &GailConfig) -> bool {
-    (0..batch.len()).any(|i| {
-        let new = forward(params, batch.obs.row(i))[N_ACTIONS];
-        let old = batch.values[i];
-        let exact = new * old > 0.0 && new.abs() / 2.0 <= old.abs() && old.abs() <= 2.0 * new.abs();
-        (new - old).abs() <= cfg.clip_coef && !exact
-    })
-}
-
-/// A known deviation from CleanRL, kept until the learner's next full re-run: inside the
-/// value clip range, `old + (new - old)` can round one ulp away from `new` (when `old` and
-/// `new` are not within a factor of 2, e.g. near a sign change), the clipped loss then wins the
-/// max by that ulp, and `gail::ppo` gives the sample's value gradient 0 instead of the clamp's
-/// pass-through. Fixing it changes training bits, so every committed run would be re-run.
-/// Found by `ppo_total_loss_gradient`; this searches the seeds for a problem that fails so
-/// (run with `--ignored`).
-#[test]
-#[ignore = "known deviation: value clip rounding edge; fixing it re-runs every committed result"]
-fn known_value_clip_rounding_deviation() {
-    let cfg = GailConfig {
-        ent_coef: 0.05,
-        ..GailConfig::default()
-    };
-    let failing = (0..5_000)
-        .map(|seed| random_problem(seed, 0.12))
-        .filter(|(p, b)| rounding_edge(p, b, &cfg))
-        .find(|(p, b)| check_ppo_grad_batch_unfiltered(p, b, &cfg).is_err());
-    let (params, batch) = failing.expect("no failing problem among the first 5000 seeds");
-    check_ppo_grad_batch_unfiltered(&params, &batch, &cfg).unwrap();
 }
