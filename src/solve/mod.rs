@@ -41,6 +41,7 @@ mod germ_pi;
 pub mod outcomes;
 pub mod parametric;
 pub mod per_pair;
+pub mod per_pair_gamma;
 pub mod policy_graph;
 pub mod poly;
 pub mod step_fn;

@@ -187,7 +187,10 @@ pub fn evaluate(
 
 /// Distinct problems, (component, reward index of every component pair), and the problem of
 /// every layout.
-fn distinct_problems(pairs: &Pairs, rewards: &PairRewards) -> (Vec<usize>, Vec<(usize, Vec<u32>)>) {
+pub(super) fn distinct_problems(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+) -> (Vec<usize>, Vec<(usize, Vec<u32>)>) {
     let mut problem_of: FibMap<(usize, Vec<u32>), usize> = FibMap::default();
     let mut problems: Vec<(usize, Vec<u32>)> = Vec::new();
     let layout_problem: Vec<usize> = pairs
@@ -401,7 +404,7 @@ fn solve_one(
 }
 
 /// Component `c`'s transitions with the rewards `idx` (indices into `rewards`, per pair).
-fn problem_mdp(
+pub(super) fn problem_mdp(
     pairs: &Pairs,
     c: usize,
     idx: &[u32],

@@ -30,7 +30,8 @@ pub struct Flags {
     pub horizon: String,
     /// `--expert`.
     pub expert: ExpertMode,
-    /// `--thresholds` (a no-op, kept for compatibility).
+    /// `--thresholds`: with a table, its thresholds in gamma whatever its size (oracle rows
+    /// always have them).
     pub thresholds: bool,
     /// `--reward-scale`.
     pub reward_scale: String,
@@ -69,8 +70,8 @@ impl Flags {
         o.variant = self.variant;
         o.horizon = Horizon::parse(&self.horizon)?;
         o.expert = self.expert;
-        // `--thresholds` is a no-op: the thresholds are always computed (infinite horizon).
-        let _ = self.thresholds;
+        // `--thresholds` matters only for a table (below): an oracle row's thresholds are
+        // always computed (infinite horizon).
         o.scale = rational_arg(
             "--reward-scale",
             &self.reward_scale,
@@ -129,6 +130,7 @@ impl Flags {
                 o.table = Some(TableSource {
                     path: p.clone(),
                     kind,
+                    thresholds: self.thresholds,
                 });
             }
         }
@@ -231,7 +233,8 @@ pub struct VerifyFlags {
     pub horizon: String,
     /// `--expert`.
     pub expert: String,
-    /// `--thresholds` (a no-op, kept for compatibility).
+    /// `--thresholds`: with a table, its thresholds in gamma whatever its size (oracle rows
+    /// always have them).
     pub thresholds: bool,
     /// `--reward-scale`.
     pub reward_scale: String,

@@ -61,6 +61,9 @@ pub struct Row {
     /// The guarantee's name where it is not the solver's (a user's table: `exact` or
     /// `exact-for-doubles`).
     pub guarantee_tag: Option<&'static str>,
+    /// Why a table row has no picture in gamma (too large for the default: the fix is
+    /// `--thresholds`); `None` for every row that has one and every oracle row.
+    pub thresholds_skipped: Option<String>,
 }
 
 /// The whole report of one verify run.
@@ -194,6 +197,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 picture,
                 dac,
                 guarantee_tag: None,
+                thresholds_skipped: None,
             })
         })
         .collect();

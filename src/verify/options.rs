@@ -91,6 +91,10 @@ pub struct TableSource {
     pub path: std::path::PathBuf,
     /// What its values are.
     pub kind: crate::rewards::table::TableKind,
+    /// `--thresholds`: the thresholds in gamma even for a table outside
+    /// [`crate::verify::table::thresholds_by_default`] (exact and complete, but a learned `D`
+    /// on a large task takes minutes and gigabytes).
+    pub thresholds: bool,
 }
 
 /// Validated options of one verify run.

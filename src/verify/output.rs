@@ -8,6 +8,10 @@ use crate::rational::{format, to_f64};
 use crate::rewards::RewardFn;
 use crate::solve::Guarantee;
 
+/// Thresholds a row lists in the table before the middle ones are elided (JSON and CSV list
+/// every one).
+const SHOWN_THRESHOLDS: usize = 6;
+
 /// The outcome mix as fractions (JSON `outcomes`).
 #[derive(Serialize)]
 struct OutcomesJson {
@@ -38,6 +42,10 @@ struct RowJson<'a> {
     thresholds: &'a [Threshold],
     /// The success range for every gamma above the last threshold (infinite horizon).
     blackwell: Option<&'a Blackwell>,
+    /// A table row only: why `thresholds` is empty although the horizon is infinite (its
+    /// analysis is not run by default; the fix is `--thresholds`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    thresholds_skipped: Option<&'a str>,
     /// The reward's formula, for people.
     label: &'static str,
     /// The optimal value of the start (probability-weighted), as f64.
@@ -127,6 +135,7 @@ fn row_json(r: &Row) -> RowJson<'_> {
         witness: r.eval.witness.as_ref(),
         thresholds: thresholds(r),
         blackwell: r.picture.as_ref().map(|p| &p.blackwell),
+        thresholds_skipped: r.thresholds_skipped.as_deref(),
         label: r.reward.label(),
         initial_value: to_f64(&r.eval.value),
         initial_value_exact: (r.eval.guarantee == Guarantee::Exact).then(|| format(&r.eval.value)),
@@ -375,9 +384,10 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         o.variant.name(),
         o.horizon.name(),
         o.expert.name(),
-        match &o.eps {
-            None => format!("oracle discriminator (R = {})", format(&o.scale)),
-            Some(e) => format!("imperfect discriminator (eps = {})", format(e)),
+        match (&o.table, &o.eps) {
+            (Some(t), _) => format!("table {} ({})", t.path.display(), t.kind.name()),
+            (None, None) => format!("oracle discriminator (R = {})", format(&o.scale)),
+            (None, Some(e)) => format!("imperfect discriminator (eps = {})", format(e)),
         }
     );
     let head = [
@@ -410,6 +420,21 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
             .collect();
         if r.picture.is_some() && gstar.is_empty() {
             gstar.push("none".into());
+        }
+        if r.thresholds_skipped.is_some() {
+            gstar.push("not computed (a large table: add --thresholds)".into());
+        }
+        // A learned or user table can change success at dozens of discount factors: the
+        // table keeps the two at each end readable, the JSON and CSV carry every one.
+        if gstar.len() > SHOWN_THRESHOLDS {
+            let n = gstar.len();
+            let tail = gstar.split_off(n - 2);
+            gstar.truncate(2);
+            gstar.push(format!(
+                "... {} more (--format json lists all {n}) ...",
+                n - 4
+            ));
+            gstar.extend(tail);
         }
         if let Some(p) = paper_threshold(r) {
             gstar.push(format!("[paper (sqrt5-1)/2 = {p:.12}]"));

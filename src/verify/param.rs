@@ -150,7 +150,12 @@ pub fn gamma_picture_with(
             Ok(success_step(&d, &an, &c.initial))
         })
         .collect();
-    let step = sum_steps(parts)?;
+    Ok(picture_of(sum_steps(parts)?))
+}
+
+/// The thresholds and the Blackwell verdict of a success step function over (0, 1) (the
+/// oracle rows' [`gamma_picture_with`], a table's [`crate::solve::per_pair_gamma`]).
+pub fn picture_of(step: StepFn<SuccessRange>) -> GammaPicture {
     let mut paper = paper_root();
     let thresholds = step
         .points
@@ -183,11 +188,11 @@ pub fn gamma_picture_with(
         success_max_exact: format(&last.max),
         above: thresholds.last().map(|t| t.decimal.clone()),
     };
-    Ok(GammaPicture {
+    GammaPicture {
         thresholds,
         blackwell,
         step,
-    })
+    }
 }
 
 /// One maximal interval of absorbing rewards over which every optimal policy succeeds from

@@ -8,10 +8,12 @@
 //!
 //! # Complexity
 //! One enumeration of the task's pairs, one read of the table, then per row O(n_pairs)
-//! conversion plus one exact solve per distinct (component, reward vector).
+//! conversion plus one exact solve and one parametric analysis per distinct (component, reward
+//! vector).
 
 use super::evaluate::{action_names, state_json};
 use super::options::{Options, TableSource};
+use super::param::picture_of;
 use super::prepare::{absorbing_reward, row_rewards};
 use super::{Evaluation, Row, Witness};
 use crate::envs::{EnvKind, EnvSpec};
@@ -20,7 +22,21 @@ use crate::mdp::pairs::Pairs;
 use crate::rational::{format, to_f64};
 use crate::rewards::table::{read_table, table_rewards};
 use crate::solve::per_pair::{self, PairWitness};
+use crate::solve::per_pair_gamma;
 use crate::solve::Guarantee;
+
+/// Distinct rewards up to which a table's thresholds are computed by default.
+pub const MAX_DEFAULT_VALUES: usize = 16;
+
+/// Whether a table's thresholds in gamma are computed without `--thresholds`: when its
+/// parametric analysis costs about what an oracle row's does, i.e. the table is colour-blind
+/// (one problem per merged component, as the oracle's) with at most [`MAX_DEFAULT_VALUES`]
+/// distinct rewards. A learned `D` is neither: every raw layout is its own problem and every
+/// pair its own reward, and the analysis, still exact and complete, then takes minutes and
+/// gigabytes on the largest task (README, performance table).
+pub fn thresholds_by_default(distinct_rewards: usize, problems: usize, pairs: &Pairs) -> bool {
+    distinct_rewards <= MAX_DEFAULT_VALUES && problems <= pairs.mdp.components.len()
+}
 
 /// The rows of `opts` for one task under `src`.
 ///
@@ -39,8 +55,34 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
                 .absorbing()
                 .then(|| row_rewards(reward, opts).map(|(p, _)| absorbing_reward(reward, &p, opts)))
                 .transpose()?;
+            let failed = |e: per_pair::PairSolveError| Error::Other(format!("{}: {e}", src.path.display()));
             let ev = per_pair::evaluate(&pairs, &rewards, &opts.gamma, absorbing.as_ref())
-                .map_err(|e| Error::Other(format!("{}: {e}", src.path.display())))?;
+                .map_err(failed)?;
+            let problems = per_pair_gamma::problem_count(&pairs, &rewards);
+            let by_default = thresholds_by_default(rewards.values.len(), problems, &pairs);
+            let (picture, thresholds_skipped) = if by_default || src.thresholds {
+                let step =
+                    per_pair_gamma::success_in_gamma(&pairs, &rewards, absorbing.as_ref())
+                        .map_err(failed)?;
+                // Two independent exact answers at the given gamma must agree.
+                let at = step.value_at(&opts.gamma);
+                if at.min != ev.success_min || at.max != ev.success_max {
+                    return Err(Error::Other(format!(
+                        "{} / {}: the parametric analysis and the certified solver disagree at gamma = {} under {} (a bug)",
+                        env.gym_id(),
+                        reward.name(),
+                        format(&opts.gamma),
+                        src.path.display()
+                    )));
+                }
+                (Some(picture_of(step)), None)
+            } else {
+                let why = format!(
+                    "not computed by default: {} distinct rewards over {problems} layout problems (more than {MAX_DEFAULT_VALUES} rewards or not colour-blind); --thresholds computes them exactly (slow on large tasks)",
+                    rewards.values.len()
+                );
+                (None, Some(why))
+            };
             Ok(Row {
                 env,
                 reward,
@@ -55,9 +97,10 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
                     value: ev.value,
                 },
                 absorbing,
-                picture: None,
+                picture,
                 dac: None,
                 guarantee_tag: Some(rewards.guarantee.name()),
+                thresholds_skipped,
             })
         })
         .collect()

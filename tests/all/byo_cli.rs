@@ -22,6 +22,8 @@ fn verdict(row: &serde_json::Value) -> Vec<serde_json::Value> {
         "success_exact",
         "outcomes",
         "initial_value_exact",
+        "thresholds",
+        "blackwell",
     ]
     .iter()
     .map(|k| row[*k].clone())
@@ -122,8 +124,32 @@ fn logit_and_d_tables_give_the_imperfect_oracle() {
             for k in 0..3 {
                 let (g, w) = (&got["rows"][k], &want["rows"][k]);
                 assert_eq!(g["guarantee"], "exact-for-doubles");
-                for f in ["success_min", "success_max", "outcomes"] {
+                for f in ["success_min", "success_max", "outcomes", "blackwell"] {
                     assert_eq!(g[f], w[f], "{name} {kind} {} {f}", w["reward"]);
+                }
+                // The logits are the eps rows' doubles, so the thresholds are theirs exactly;
+                // `1 - 0.99` is not 0.01 in f64, so kind d's rewards (and the roots they give)
+                // differ in the last bits, but not where success changes or to what.
+                let (gt, wt) = (&g["thresholds"], &w["thresholds"]);
+                if kind == "logit" {
+                    assert_eq!(gt, wt, "{name} {kind} {} thresholds", w["reward"]);
+                }
+                let n = wt.as_array().unwrap().len();
+                assert_eq!(
+                    gt.as_array().unwrap().len(),
+                    n,
+                    "{name} {kind} {}",
+                    w["reward"]
+                );
+                for i in 0..n {
+                    for f in ["success_below", "success_above"] {
+                        assert_eq!(gt[i][f], wt[i][f], "{name} {kind} {} {f}", w["reward"]);
+                    }
+                    let (a, b) = (
+                        gt[i]["value"].as_f64().unwrap(),
+                        wt[i]["value"].as_f64().unwrap(),
+                    );
+                    assert!((a - b).abs() < 1e-9, "{name} {kind}: threshold {a} vs {b}");
                 }
             }
         }
@@ -368,4 +394,48 @@ fn occupancy_flag_reaches_the_report() {
         rational::parse(j["rows"][0]["initial_value_exact"].as_str().unwrap()).unwrap()
     };
     assert!(v(&o) <= v(&a));
+}
+
+/// A table with many distinct rewards (as a learned `D` has) is solved at the given gamma by
+/// default and its thresholds are skipped with the reason; `--thresholds` computes them.
+#[test]
+fn large_tables_get_thresholds_on_request() {
+    let pairs = Pairs::build(EnvSpec::new(EnvKind::Empty, Variant::Paper));
+    let text: String = (0..pairs.n_pairs())
+        .map(|i| {
+            format!(
+                "{{\"id\":{i},\"value\":{}}}\n",
+                0.2 + 0.6 * (i % 97) as f64 / 97.0
+            )
+        })
+        .collect();
+    let path = scratch_file("byo-many-values.jsonl");
+    std::fs::write(&path, text).unwrap();
+    let table = [
+        "--reward-table",
+        path.to_str().unwrap(),
+        "--table-kind",
+        "d",
+    ];
+    let name = EnvKind::Empty.gym_id();
+    let plain = verify_json(name, &["neutral"], &table);
+    let row = &plain["rows"][0];
+    assert!(row["thresholds"].as_array().unwrap().is_empty());
+    assert!(row["blackwell"].is_null());
+    let why = row["thresholds_skipped"].as_str().expect("a reason");
+    assert!(why.contains("--thresholds"), "{why}");
+    let mut with = table.to_vec();
+    with.push("--thresholds");
+    let full = verify_json(name, &["neutral"], &with);
+    let row2 = &full["rows"][0];
+    assert!(row2.get("thresholds_skipped").is_none());
+    assert!(!row2["blackwell"].is_null());
+    assert_eq!(verdict_at_gamma(row), verdict_at_gamma(row2));
+}
+
+fn verdict_at_gamma(row: &serde_json::Value) -> Vec<serde_json::Value> {
+    ["success_min", "success_max", "outcomes", "witness"]
+        .iter()
+        .map(|k| row[*k].clone())
+        .collect()
 }

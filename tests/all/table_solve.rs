@@ -149,3 +149,64 @@ fn per_layout_rewards_are_solved_per_layout() {
         "the two tables must differ for the test to mean anything"
     );
 }
+
+/// A table's thresholds in gamma (`solve::per_pair_gamma`) against the certified fixed-gamma
+/// solver, independently: inside every piece between two thresholds and just either side of
+/// each threshold (within 2^-60), the certified success range equals the picture's. The table
+/// pays the neutral oracle plus a small id-dependent term, so rewards differ between
+/// colour-equivalent layouts and every layout is its own parametric problem.
+#[test]
+fn table_thresholds_agree_with_the_certified_solver() {
+    use rewardbias::solve::per_pair_gamma::success_in_gamma;
+    for env in [EnvKind::Empty, EnvKind::RedBlueDoors] {
+        let pairs = Pairs::build(EnvSpec::new(env, Variant::Paper));
+        let rewards =
+            rewardbias::rewards::table::PairRewards::from_exact((0..pairs.n_pairs()).map(|id| {
+                let s = (id / 7) as u32;
+                let base = if pairs.first_expert(s) == Some(id % 7) {
+                    q(1, 1)
+                } else {
+                    q(-1, 1)
+                };
+                base + q((id % 5) as i64, 64)
+            }));
+        let step = success_in_gamma(&pairs, &rewards, None).unwrap();
+        assert!(!step.points.is_empty(), "{env}: the test needs a threshold");
+        let mut points = step.points.clone();
+        for p in &mut points {
+            p.refine_bits(60);
+        }
+        let check = |x: BigRational, want: &rewardbias::solve::step_fn::SuccessRange, at: &str| {
+            let gamma = Gamma::new(x.clone()).unwrap();
+            let got = per_pair::evaluate(&pairs, &rewards, &gamma, None).unwrap();
+            assert_eq!(got.success_min, want.min, "{env} {at} gamma = {x}");
+            assert_eq!(got.success_max, want.max, "{env} {at} gamma = {x}");
+        };
+        for i in 0..=points.len() {
+            let lo = if i == 0 {
+                q(0, 1)
+            } else {
+                points[i - 1].hi().clone()
+            };
+            let hi = if i == points.len() {
+                q(1, 1)
+            } else {
+                points[i].lo().clone()
+            };
+            assert!(lo < hi, "{env}: thresholds {i} overlap after refinement");
+            check((lo + hi) / q(2, 1), &step.between[i], "inside piece");
+        }
+        let tiny = BigRational::new(1.into(), num_bigint::BigInt::from(1u8) << 60);
+        for (i, p) in points.iter().enumerate() {
+            let (below, above) = match p.as_rational() {
+                Some(r) => {
+                    check(r.clone(), &step.at[i], "at a rational threshold");
+                    (r - &tiny, r + &tiny)
+                }
+                None => (p.lo().clone(), p.hi().clone()),
+            };
+            check(below, &step.between[i], "just below threshold");
+            check(above, &step.between[i + 1], "just above threshold");
+        }
+    }
+}
