@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use super::common::{parse_env, MaybeOutput, Task, Tasks, VariantArg, ENV_HELP};
+use super::common::{MaybeOutput, Task, Tasks, ENV_HELP};
 use crate::envs::initial_states::{self, ListFormat};
-use crate::envs::{EnvKind, EnvSpec};
+use crate::envs::{EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};
 use crate::mdp::pairs::{Pairs, PairsFormat};
 
@@ -18,11 +18,11 @@ pub(super) struct ConformArgs {
     /// Check as this variant only (default: each episode's own `variant` field, reference
     /// when absent); a file of the other variant is one variant-mismatch line.
     #[arg(long, value_enum)]
-    variant: Option<VariantArg>,
+    variant: Option<Variant>,
 }
 
 pub(super) fn conform(a: ConformArgs) -> Result<()> {
-    crate::conform::run(&a.files, a.variant.map(Into::into))
+    crate::conform::run(&a.files, a.variant)
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -37,12 +37,12 @@ enum StatesFormat {
 
 #[derive(clap::Args, Debug)]
 pub(super) struct StatesArgs {
-    #[arg(long, value_parser = parse_env, help = ENV_HELP)]
+    #[arg(long, help = ENV_HELP)]
     env: EnvKind,
     /// Rules to follow: reference by default for the initial states (to compare with the
     /// Python package), paper with --pairs (as `verify`, whose --reward-table reads the ids).
     #[arg(long, value_enum)]
-    variant: Option<VariantArg>,
+    variant: Option<Variant>,
     /// Output format.
     #[arg(long, value_enum, default_value = "jsonl")]
     format: StatesFormat,
@@ -56,17 +56,17 @@ pub(super) struct StatesArgs {
     out: MaybeOutput,
 }
 
+/// `states`: the flags checked together first (`--count` overrides `--format`), then one
+/// listing or count.
 pub(super) fn states(a: StatesArgs) -> Result<()> {
     let out = a.out.output.as_deref();
     let usage = |m: &str| Err(Error::Usage(m.into()));
     if a.pairs {
-        let variant = a.variant.unwrap_or(VariantArg::Paper);
-        let pairs = Pairs::build(EnvSpec::new(a.env, variant.into()));
         let format =
             match a.format {
-                _ if a.count => return Ok(println!("{}", pairs.n_pairs())),
-                StatesFormat::Jsonl => PairsFormat::Jsonl,
-                StatesFormat::Npz if out.is_some() => PairsFormat::Npz,
+                _ if a.count => None,
+                StatesFormat::Jsonl => Some(PairsFormat::Jsonl),
+                StatesFormat::Npz if out.is_some() => Some(PairsFormat::Npz),
                 StatesFormat::Npz => {
                     return usage("--format npz writes a binary archive: add -o FILE.npz")
                 }
@@ -74,35 +74,41 @@ pub(super) fn states(a: StatesArgs) -> Result<()> {
                     "--pairs writes jsonl or npz: use --format jsonl or --format npz -o FILE.npz",
                 ),
             };
-        return pairs.write_to(format, out);
+        let pairs = Pairs::build(EnvSpec::new(a.env, a.variant.unwrap_or(Variant::Paper)));
+        return match format {
+            None => Ok(println!("{}", pairs.n_pairs())),
+            Some(f) => pairs.write_to(f, out),
+        };
     }
-    let variant = a.variant.unwrap_or(VariantArg::Reference);
-    let spec = EnvSpec::new(a.env, variant.into());
     let format = match a.format {
-        _ if a.count => return Ok(println!("{}", initial_states::count(spec))),
-        StatesFormat::Jsonl => ListFormat::Jsonl,
-        StatesFormat::Csv => ListFormat::Csv,
+        _ if a.count => None,
+        StatesFormat::Jsonl => Some(ListFormat::Jsonl),
+        StatesFormat::Csv => Some(ListFormat::Csv),
         StatesFormat::Npz => {
             return usage("--format npz is for --pairs; list initial states as jsonl or csv")
         }
     };
-    crate::fsutil::write_or_print(out, &initial_states::listing(spec, format))
+    let spec = EnvSpec::new(a.env, a.variant.unwrap_or(Variant::Reference));
+    match format {
+        None => Ok(println!("{}", initial_states::count(spec))),
+        Some(f) => crate::fsutil::write_or_print(out, &initial_states::listing(spec, f)),
+    }
 }
 
 #[derive(clap::Args, Debug)]
 pub(super) struct RenderArgs {
-    #[arg(long, value_parser = parse_env, help = ENV_HELP)]
+    #[arg(long, help = ENV_HELP)]
     env: EnvKind,
     /// The seed passed to reset (0 ..= 2^64 - 1).
     #[arg(long)]
     seed: u64,
     /// Rules to follow (reference by default here, to compare with the Python package).
     #[arg(long, value_enum, default_value = "reference")]
-    variant: VariantArg,
+    variant: Variant,
 }
 
 pub(super) fn render(a: RenderArgs) -> Result<()> {
-    let spec = EnvSpec::new(a.env, a.variant.into());
+    let spec = EnvSpec::new(a.env, a.variant);
     crate::fsutil::print(crate::envs::render::after_reset(spec, a.seed).as_bytes())
 }
 
@@ -128,7 +134,7 @@ pub(super) struct BenchArgs {
 
 pub(super) fn bench(a: BenchArgs) -> Result<()> {
     let table = matches!(a.format, BenchFormat::Table);
-    let (envs, variant) = (&a.tasks.env, a.tasks.variant.into());
+    let (envs, variant) = (&a.tasks.env, a.tasks.variant);
     crate::bench::measure(envs, variant, a.seconds, table, &mut |line| {
         println!("{line}")
     })
@@ -147,6 +153,6 @@ pub(super) struct DemosArgs {
 }
 
 pub(super) fn demos(a: DemosArgs) -> Result<()> {
-    let spec = EnvSpec::new(a.task.env, a.task.variant.into());
+    let spec = EnvSpec::new(a.task.env, a.task.variant);
     crate::gail::minigrid::demos::write_expert_jsonl(spec, a.episodes, &a.output)
 }

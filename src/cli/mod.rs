@@ -1,10 +1,14 @@
-//! The command line: clap types live here and nowhere else. Each subcommand turns its raw
-//! arguments into validated library options once, then calls the library; output formats are
-//! the library's.
+//! The command line: the subcommands, and for each the translation of its raw arguments
+//! into validated library options, once, then one library call; output formats are the
+//! library's. Where the library has a command's flags as a type (`verify`, `diagnose`,
+//! `reproduce`, `train`'s hyperparameters), clap parses into that type and its doc comments
+//! are the `--help`.
 //!
-//! - [`analysis`]: `verify`, `claims`, `export` (the exact analysis).
+//! - [`analysis`]: `claims`, `export` (the exact analysis; `verify`'s flags are
+//!   [`verify::flags::Flags`]).
 //! - [`envs`]: `conform`, `states`, `render`, `bench`, `demos` (the environments).
-//! - [`learn`]: `train`, `reproduce`, `diagnose`, `report` (the learner and the experiment grid).
+//! - [`learn`]: `train`, `reproduce`, `report` (the learner and the experiment grid;
+//!   `diagnose`'s flags are [`experiments::diagnose::DiagnoseOptions`]).
 
 mod analysis;
 mod common;
@@ -13,9 +17,11 @@ mod learn;
 
 use std::ffi::OsString;
 
-use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use clap::{Parser, Subcommand};
 
 use crate::error::Result;
+use crate::experiments::{self, diagnose::DiagnoseOptions};
+use crate::verify;
 
 /// Exact and empirical checks of reward bias in adversarial imitation learning (GAIL).
 #[derive(Parser, Debug)]
@@ -28,7 +34,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Certified exact analysis: what an optimal agent does under each GAIL reward.
-    Verify(analysis::VerifyArgs),
+    Verify(verify::flags::Flags),
     /// Check the paper's theoretical claims on the real MDPs (confirmed / refuted with a witness).
     Claims(analysis::ClaimsArgs),
     /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
@@ -50,7 +56,7 @@ enum Command {
     Reproduce(learn::ReproduceArgs),
     /// Solve each task exactly under the discriminator each run learned, checkpoint by
     /// checkpoint, and attribute the run's outcome (biased, optimisation, not-converged, ok).
-    Diagnose(learn::DiagnoseArgs),
+    Diagnose(DiagnoseOptions),
     /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
     /// reproduce directory's files.
     Report(learn::ReportArgs),
@@ -63,13 +69,11 @@ where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
-    let matches = Cli::command()
-        .try_get_matches_from(args)
-        .unwrap_or_else(|e| e.exit());
-    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
-    let sub = matches.subcommand().map(|(_, m)| m);
-    match cli.command {
-        Command::Verify(a) => analysis::verify(a),
+    match Cli::try_parse_from(args)
+        .unwrap_or_else(|e| e.exit())
+        .command
+    {
+        Command::Verify(a) => a.print(),
         Command::Claims(a) => analysis::claims(a),
         Command::Export(a) => analysis::export(a),
         Command::Conform(a) => envs::conform(a),
@@ -77,9 +81,9 @@ where
         Command::Render(a) => envs::render(a),
         Command::Bench(a) => envs::bench(a),
         Command::Demos(a) => envs::demos(a),
-        Command::Train(a) => learn::train(a, sub),
+        Command::Train(a) => learn::train(a),
         Command::Reproduce(a) => learn::reproduce(a),
         Command::Report(a) => learn::report(a),
-        Command::Diagnose(a) => learn::diagnose(a),
+        Command::Diagnose(a) => experiments::diagnose::run(&a),
     }
 }

@@ -147,6 +147,7 @@ impl FromStr for EnvKind {
     Default,
     serde::Serialize,
     serde::Deserialize,
+    clap::ValueEnum,
 )]
 #[serde(rename_all = "lowercase")]
 pub enum Variant {
@@ -154,6 +155,7 @@ pub enum Variant {
     /// GoToDoor has a fixed room, locked doors, a red target and `done` ending next to any
     /// door; DistShift1 is 7x7.
     #[default]
+    #[value(help = "The paper authors' fork (docs/protocol.md §1)")]
     Paper,
     /// minigrid 3.2.0 exactly.
     Reference,

@@ -35,5 +35,5 @@ pub mod stats;
 pub mod train;
 
 pub use report::{report, ReportOptions, ReportOutcome};
-pub use reproduce::{reproduce, reproduce_with, Outcome, ReproduceOptions, Runner};
+pub use reproduce::{reproduce, reproduce_with, Outcome, ReproduceFlags, ReproduceOptions, Runner};
 pub use scenario::{Row, RunKey, Scenario, Shard};

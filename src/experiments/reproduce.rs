@@ -44,33 +44,53 @@ pub struct ReproduceOptions {
     pub progress: bool,
 }
 
-impl ReproduceOptions {
-    /// The options of the command line's flags: `jobs` defaults to the number of cores and
-    /// `threads_per_run` to cores / jobs (at least 1); `shard` is `i/n` or `slurm`.
-    pub fn from_flags(
-        scenario: PathBuf,
-        out: PathBuf,
-        (jobs, threads_per_run): (Option<usize>, Option<usize>),
-        shard: &str,
-        resume: bool,
-        force: bool,
-    ) -> Result<ReproduceOptions> {
-        let shard: Shard = super::slurm::parse_shard_arg(shard).map_err(Error::Usage)?;
+/// `reproduce`'s flags as typed (clap; the doc comments are its `--help`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct ReproduceFlags {
+    /// The scenario file (TOML).
+    pub scenario: PathBuf,
+    /// The output directory.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Runs trained at the same time (default: the number of cores); results do not depend on it.
+    #[arg(short, long)]
+    pub jobs: Option<usize>,
+    /// Threads inside each run (default: cores / jobs, at least 1); results do not depend on it.
+    #[arg(long)]
+    pub threads_per_run: Option<usize>,
+    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1);
+    /// `slurm`: i and n from the Slurm array task's SLURM_ARRAY_TASK_* variables.
+    #[arg(long, default_value = "1/1")]
+    pub shard: String,
+    /// Keep the finished runs in the output directory, redo interrupted ones, run the rest.
+    #[arg(long)]
+    pub resume: bool,
+    /// Use an output directory that holds a different scenario: adopt the new one there,
+    /// keeping the runs whose settings did not change (implies --resume).
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl ReproduceFlags {
+    /// The options: `jobs` defaults to the number of cores and `threads_per_run` to
+    /// cores / jobs (at least 1); `shard` is `i/n` or `slurm`.
+    pub fn resolve(&self) -> Result<ReproduceOptions> {
+        let shard: Shard = super::slurm::parse_shard_arg(&self.shard).map_err(Error::Usage)?;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        if jobs == Some(0) || threads_per_run == Some(0) {
+        if self.jobs == Some(0) || self.threads_per_run == Some(0) {
             return Err(Error::Usage(
                 "--jobs and --threads-per-run must be at least 1, e.g. --jobs 2".into(),
             ));
         }
-        let jobs = jobs.unwrap_or(cores);
+        let jobs = self.jobs.unwrap_or(cores);
         Ok(ReproduceOptions {
-            scenario,
-            out,
+            scenario: self.scenario.clone(),
+            out: self.output.clone(),
             jobs,
-            threads_per_run: threads_per_run.unwrap_or((cores / jobs).max(1)),
+            threads_per_run: self.threads_per_run.unwrap_or((cores / jobs).max(1)),
             shard,
-            resume: resume || force,
-            force,
+            resume: self.resume || self.force,
+            force: self.force,
             progress: true,
         })
     }

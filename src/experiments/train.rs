@@ -4,6 +4,8 @@
 
 use std::path::Path;
 
+use clap::{Args, FromArgMatches};
+
 use crate::envs::{EnvKind, Variant};
 use crate::error::{Error, Result};
 use crate::gail::minigrid::{self, RunSpec};
@@ -25,26 +27,20 @@ pub struct TrainFlags {
     pub demo_episodes: usize,
     /// Evaluation sizes.
     pub eval_episodes: Vec<usize>,
-    /// Hyperparameters as given (defaults where not typed).
-    pub config: GailConfig,
-    /// Whether `--frames` was typed (else the paper's budget for the task).
-    pub frames_given: bool,
-    /// Whether `--num-steps` was typed (else the paper's value for the task).
-    pub num_steps_given: bool,
+    /// Hyperparameters as typed.
+    pub config: ConfigFlags,
 }
 
 impl TrainFlags {
     /// The validated run: the paper's budget where not given, then every check.
-    pub fn resolve(mut self) -> Result<RunSpec> {
-        minigrid::apply_paper_budget(
-            &mut self.config,
-            self.env,
-            self.frames_given,
-            self.num_steps_given,
-        );
-        self.config
-            .validate()
-            .map_err(|e| Error::Usage(e.to_string()))?;
+    pub fn resolve(self) -> Result<RunSpec> {
+        let ConfigFlags {
+            mut config,
+            frames,
+            num_steps,
+        } = self.config;
+        minigrid::apply_paper_budget(&mut config, self.env, frames.is_some(), num_steps.is_some());
+        config.validate().map_err(|e| Error::Usage(e.to_string()))?;
         if self.eval_episodes.contains(&0) {
             return Err(Error::Usage(
                 "--eval-episodes: every size must be positive, e.g. 20,1000".into(),
@@ -55,10 +51,69 @@ impl TrainFlags {
             variant: self.variant,
             reward: self.reward,
             seed: self.seed,
-            config: self.config,
+            config,
             demo_episodes: self.demo_episodes,
             eval_episodes: self.eval_episodes,
         })
+    }
+}
+
+/// [`GailConfig`]'s flags as typed. `--frames` and `--num-steps` have no clap default here:
+/// one not typed stays `None`, and [`TrainFlags::resolve`] puts the paper's per-task value
+/// there (their `--help` says so instead of the generic default); `config` holds the rest.
+#[derive(Clone, Debug)]
+pub struct ConfigFlags {
+    /// Every hyperparameter (`frames` and `num_steps` the generic defaults, or as typed).
+    pub config: GailConfig,
+    /// `--frames`, if typed.
+    pub frames: Option<u64>,
+    /// `--num-steps`, if typed.
+    pub num_steps: Option<usize>,
+}
+
+impl Args for ConfigFlags {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        // The paper's per-task default where clap would print the generic one (inline in -h,
+        // its own paragraph in --help, as clap lays defaults out).
+        let per_task = |what: &'static str| {
+            move |a: clap::Arg| {
+                let help = a.get_help().map(ToString::to_string).unwrap_or_default();
+                let default =
+                    format!("[default: the paper's {what} for the task, docs/protocol.md §4]");
+                a.default_value(None::<&str>)
+                    .help(format!("{help} {default}"))
+                    .long_help(format!("{help}\n\n{default}"))
+            }
+        };
+        GailConfig::augment_args(cmd)
+            .mut_arg("frames", per_task("budget"))
+            .mut_arg("num_steps", per_task("value"))
+    }
+
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
+impl FromArgMatches for ConfigFlags {
+    fn from_arg_matches(m: &clap::ArgMatches) -> std::result::Result<Self, clap::Error> {
+        let mut config = GailConfig::default();
+        config.update_from_arg_matches(m)?;
+        let frames = m.get_one::<u64>("frames").copied();
+        let num_steps = m.get_one::<usize>("num_steps").copied();
+        Ok(ConfigFlags {
+            config,
+            frames,
+            num_steps,
+        })
+    }
+
+    fn update_from_arg_matches(
+        &mut self,
+        m: &clap::ArgMatches,
+    ) -> std::result::Result<(), clap::Error> {
+        *self = Self::from_arg_matches(m)?;
+        Ok(())
     }
 }
 

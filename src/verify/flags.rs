@@ -15,35 +15,65 @@ use crate::rational::{q, Gamma};
 use crate::rewards::table::TableKind;
 use crate::rewards::RewardFn;
 
-/// `verify`'s flags, typed where the command line's parser types them; the rest as written.
-#[derive(Clone, Debug)]
+/// `verify`'s flags as typed: the command line's (clap; the doc comments are its `--help`) and,
+/// through [`VerifyFlags`], the Python package's. [`Flags::resolve`] checks them.
+#[derive(clap::Args, Clone, Debug)]
 pub struct Flags {
-    /// `--gamma`.
+    /// Discount factor, strictly between 0 and 1: a decimal (read exactly: 0.99 = 99/100) or a/b.
+    #[arg(long, default_value = "0.99", allow_hyphen_values = true)]
     pub gamma: String,
-    /// `--env`, repeatable (empty: all five).
+    /// Tasks (repeatable); all five by default.
+    #[arg(long)]
     pub env: Vec<EnvKind>,
-    /// `--reward`, repeatable (empty: all rows).
-    pub reward: Vec<RewardFn>,
-    /// `--variant`.
+    /// Rules to follow.
+    #[arg(long, value_enum, default_value = "paper")]
     pub variant: Variant,
-    /// `--horizon`.
+    /// Reward rows (repeatable): positive, negative, neutral, const-positive, const-negative,
+    /// dac, dac-logit, bounded-neutral, fairl (fairl needs --eps); all by default.
+    #[arg(long)]
+    pub reward: Vec<RewardFn>,
+    /// `infinite` (discounted, time not in the state: the paper's analysis), `episode` (the
+    /// task's max_steps, time in the state) or a number of steps.
+    #[arg(long, default_value = "infinite")]
     pub horizon: String,
-    /// `--expert`.
+    /// Which shortest-path actions count as expert: the lowest-index one, or all of them.
+    #[arg(long, value_enum, default_value = "first")]
     pub expert: ExpertMode,
-    /// `--thresholds` (a no-op, kept for compatibility).
+    /// No-op, kept for compatibility: every threshold in (0, 1) is always computed exactly.
+    #[arg(long, hide = true)]
     pub thresholds: bool,
-    /// `--reward-scale`.
+    /// Print each threshold's integer polynomial and isolating interval in the table.
+    #[arg(long)]
+    pub show_polynomials: bool,
+    /// Sweep several discount factors instead of --gamma: a comma list (0.5,0.9,99/100) or
+    /// LO:HI:N for N evenly spaced values from LO to HI inclusive.
+    #[arg(long, allow_hyphen_values = true)]
+    pub gamma_grid: Option<String>,
+    /// The oracle discriminator's reward magnitude R (and the constant rows' c), rational.
+    #[arg(long, default_value = "1")]
     pub reward_scale: String,
-    /// `--eps`.
+    /// Imperfect discriminator: D = 1 - eps on expert actions and eps elsewhere, eps in (0, 1/2).
+    #[arg(long)]
     pub eps: Option<String>,
-    /// `--dac-absorbing`.
+    /// The DAC rows' (dac, dac-logit) absorbing-state reward per step (default: the expert
+    /// reward R).
+    #[arg(long, allow_hyphen_values = true)]
     pub dac_absorbing: Option<String>,
-    /// `--discriminator`.
+    /// Which pairs the oracle discriminator scores as expert: `action` (the expert's action in
+    /// every state, the paper's oracle) or `occupancy` (only the pairs the expert visits from
+    /// the initial states; everything else gets the non-expert value).
+    #[arg(long, value_enum, default_value = "action")]
     pub discriminator: Discriminator,
-    /// `--reward-table`.
+    /// Solve under your own per-pair table instead of an oracle: JSONL {"id","value"} or CSV
+    /// id,value (.csv), ids of `states --pairs` for the same --env and --variant.
+    #[arg(long)]
     pub reward_table: Option<PathBuf>,
-    /// `--table-kind`.
+    /// What the table's values are: d (the discriminator's probability), logit, or reward.
+    #[arg(long)]
     pub table_kind: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: Format,
 }
 
 fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
@@ -175,17 +205,23 @@ pub fn run_grid(
     Ok(reports)
 }
 
-/// `rewardbias verify`: [`run_grid`] under a progress spinner, then the reports printed in
-/// `format`; a grid's JSON is one list (even of one report), a single run's one object.
-pub fn print_grid(opts: &Options, gamma_grid: Option<&str>, format: Format) -> Result<()> {
-    let bar = crate::progress::spinner();
-    let reports = run_grid(opts, gamma_grid, |msg| bar.set_message(msg.to_string()))?;
-    bar.finish_and_clear();
-    let format = match format {
-        Format::Json if gamma_grid.is_some() => Format::JsonList,
-        f => f,
-    };
-    crate::fsutil::print(super::output::render(&reports, format).as_bytes())
+impl Flags {
+    /// `rewardbias verify`: [`run_grid`] of the resolved options under a progress spinner,
+    /// then the reports printed; a grid's JSON is one list (even of one report), a single
+    /// run's one object.
+    pub fn print(&self) -> Result<()> {
+        let opts = self.resolve()?;
+        let grid = self.gamma_grid.as_deref();
+        let bar = crate::progress::spinner();
+        let reports = run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?;
+        bar.finish_and_clear();
+        let format = match self.format {
+            Format::Table if self.show_polynomials => Format::TablePolynomials,
+            Format::Json if grid.is_some() => Format::JsonList,
+            f => f,
+        };
+        crate::fsutil::print(super::output::render(&reports, format).as_bytes())
+    }
 }
 
 /// `rewardbias export`: the DRN file of `env` with a reward model per oracle row of `opts`
@@ -315,6 +351,9 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<Options> {
         },
         reward_table: f.reward_table.clone(),
         table_kind: f.table_kind.clone(),
+        show_polynomials: false,
+        gamma_grid: None,
+        format: Format::Table,
     }
     .resolve()
 }

@@ -45,11 +45,13 @@ impl Horizon {
 }
 
 /// Which actions the oracle discriminator calls expert.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ExpertMode {
     /// The lowest-index action among the shortest-path actions (the planner's tie-break).
+    #[value(help = "The lowest-index action among the optimal ones")]
     First,
     /// Every action on some shortest path.
+    #[value(help = "Every optimal action")]
     All,
 }
 
@@ -64,13 +66,15 @@ impl ExpertMode {
 }
 
 /// Which state-action pairs the oracle discriminator scores as expert.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Discriminator {
     /// The expert's actions in every state (the paper's oracle): `D` depends on the action.
+    #[value(help = "The expert's action in every state")]
     Action,
     /// Only the pairs the expert's trajectories visit from the exact initial distribution:
     /// GAIL's optimal discriminator against a learner that leaves the expert's support
     /// (an expert action in a state the expert never visits gets the non-expert value).
+    #[value(help = "Only the state-action pairs the expert's trajectories visit")]
     Occupancy,
 }
 

@@ -278,18 +278,24 @@ pub fn csv_of(reps: &[Report]) -> String {
     String::from_utf8(w.into_inner().expect("in-memory writer")).expect("CSV is UTF-8")
 }
 
-/// How [`render`] writes a list of reports.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How [`render`] writes a list of reports; `verify --format` names the unskipped ones (the
+/// other two follow from `--show-polynomials` and `--gamma-grid`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
     /// [`table`] per report, separated by blank lines.
+    #[value(help = "Aligned columns for a person, with witnesses")]
     Table,
     /// The same with every threshold's polynomial and isolating interval.
+    #[value(skip)]
     TablePolynomials,
     /// [`csv_of`].
+    #[value(help = "One flat row per task x reward")]
     Csv,
     /// The one report's [`json`] object.
+    #[value(help = "One object: {gamma, variant, horizon, expert, rows}")]
     Json,
     /// A JSON list of the reports' objects (a `--gamma-grid` sweep).
+    #[value(skip)]
     JsonList,
 }
 

@@ -54,8 +54,10 @@ use crate::rewards::RewardFn;
 use crate::solve::per_pair::OutcomeMix;
 use crate::solve::{chain, per_pair};
 
+mod command;
 mod model;
 mod output;
+pub use command::{run, DiagnoseOptions};
 pub use model::*;
 pub use output::{render, Format};
 

@@ -1,0 +1,64 @@
+//! `rewardbias diagnose` as one call: its flags (clap; the doc comments are its `--help`) and
+//! the command's steps around [`diagnose_with`] (the output checked writable before hours of
+//! solving, a progress bar, the rendering written atomically or printed).
+
+use std::path::PathBuf;
+
+use clap::builder::PossibleValue;
+
+use super::{count_checkpoints, diagnose_with, render, Format};
+use crate::error::Result;
+
+/// `diagnose`'s flags.
+#[derive(clap::Args, Clone, Debug)]
+pub struct DiagnoseOptions {
+    /// Run directories (`train -o DIR`, `runs/<env>/<row>/seed<S>` of a reproduce output) or
+    /// whole reproduce output directories.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: Format,
+    /// Write to this file (atomically) instead of standard output.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Also solve each checkpoint exactly within the episode's step limit (`optimum_episode`;
+    /// much slower under a learned D: see docs/diagnose.md).
+    #[arg(long)]
+    pub episode: bool,
+}
+
+/// `rewardbias diagnose`: every checkpoint under `opts.dirs` diagnosed, rendered in
+/// `opts.format`, written to `opts.output` or standard output.
+///
+/// # Errors
+/// An output that cannot be written (before any solving); as [`diagnose_with`].
+pub fn run(opts: &DiagnoseOptions) -> Result<()> {
+    if let Some(o) = &opts.output {
+        crate::fsutil::check_writable(o)?;
+    }
+    let bar = crate::progress::bar(
+        count_checkpoints(&opts.dirs),
+        "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
+    );
+    let d = diagnose_with(&opts.dirs, opts.episode, &|n| bar.inc(n));
+    bar.finish_and_clear();
+    let text = render(&d?, opts.format);
+    crate::fsutil::write_or_print(opts.output.as_deref(), text.as_bytes())
+}
+
+/// `--format`'s names. Written here rather than derived on [`Format`] so that `--help` keeps
+/// listing the bare names (a derive would add each variant's doc line).
+impl clap::ValueEnum for Format {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[Format::Table, Format::Csv, Format::Json]
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(match self {
+            Format::Table => "table",
+            Format::Csv => "csv",
+            Format::Json => "json",
+        }))
+    }
+}
