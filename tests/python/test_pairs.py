@@ -146,6 +146,28 @@ def test_solve_table_equals_the_commands_reward_table(tmp_path):
     assert rewardbias.solve_table("doorkey", (perm, d[perm]), **kw) == want
 
 
+def test_solve_table_thresholds_of_a_large_table_on_request(tmp_path):
+    """A table with many distinct values skips its thresholds by default, with the reason;
+    ``thresholds=True`` computes them, as the command's ``--thresholds``."""
+    p = rewardbias.pairs("empty")
+    d = np.random.default_rng(3).uniform(0.05, 0.95, p.n_pairs)
+    plain = rewardbias.solve_table("empty", d, kind="d", reward="neutral")["rows"][0]
+    assert plain["thresholds"] == [] and plain["blackwell"] is None
+    assert "--thresholds" in plain["thresholds_skipped"]
+    full = rewardbias.solve_table("empty", d, kind="d", reward="neutral", thresholds=True,
+                                  rationals="str")
+    path = tmp_path / "table.jsonl"
+    path.write_text("".join(json.dumps({"id": i, "value": float(v)}) + "\n"
+                            for i, v in enumerate(d)))
+    want = json.loads(cli("verify", "--env", "empty", "--reward-table", str(path),
+                          "--table-kind", "d", "--reward", "neutral", "--thresholds",
+                          "--format", "json"))
+    want["reward_table"] = None
+    assert full == want
+    assert "thresholds_skipped" not in full["rows"][0]
+    assert full["rows"][0]["blackwell"] is not None
+
+
 def error_of(*args, **kw) -> str:
     with pytest.raises(ValueError) as e:
         rewardbias.solve_table(*args, **kw)

@@ -258,6 +258,7 @@ def solve_table(
     reward_scale: str | int | Fraction = "1",
     dac_absorbing: str | int | Fraction | None = None,
     rationals: str = "fraction",
+    thresholds: bool = False,
 ) -> dict[str, Any]:
     """Solves ``env`` exactly under a per-pair table, exactly as ``rewardbias verify --env ENV
     --reward-table FILE --table-kind KIND --format json`` with the same flags (the same code),
@@ -276,6 +277,12 @@ def solve_table(
     ``d`` and ``logit``). The JSON's ``reward_table`` is the path given, or ``None`` for an
     in-memory table.
 
+    Each row's ``thresholds`` (every gamma in (0, 1) where success changes, exact for the
+    table's values) are computed by default for a colour-blind table with at most 16 distinct
+    rewards; for any other (a learned D) the row says why in ``thresholds_skipped``, and
+    ``thresholds=True`` computes them (the CLI's ``--thresholds``; exact and complete, but
+    minutes and gigabytes for a learned D on a large task).
+
     Bad input raises ``ValueError`` with the command line's message (missing, duplicate or
     unknown ids, non-finite values, D outside (0, 1), a bad gamma or row); for an in-memory
     table, ``table[i]`` names the i-th entry given instead of the file's line.
@@ -286,7 +293,7 @@ def solve_table(
         gamma=_num(gamma), env=[str(env)], reward=_names(reward), variant=str(variant),
         expert=str(expert), reward_scale=_num(reward_scale),
         dac_absorbing=None if dac_absorbing is None else _num(dac_absorbing),
-        table_kind=str(kind),
+        table_kind=str(kind), thresholds=bool(thresholds),
     )
     if isinstance(table, (str, os.PathLike)):
         data = json.loads(_verify_table(Path(table), args))
@@ -306,7 +313,7 @@ def solve_table(
 
 def _verify_table(path: Path, a: dict) -> str:
     return _core.verify_json(
-        a["gamma"], a["env"], a["reward"], a["variant"], "infinite", a["expert"], False,
+        a["gamma"], a["env"], a["reward"], a["variant"], "infinite", a["expert"], a["thresholds"],
         a["reward_scale"], None, a["dac_absorbing"], os.fspath(path), a["table_kind"])
 
 
