@@ -330,3 +330,41 @@ fn interleaved_envs_observe_correctly() {
         );
     }
 }
+
+proptest! {
+    #![proptest_config(config(400))]
+
+    /// `TrackedEnv` (the vector env's envs: the observation cache told which cell a step may
+    /// have changed) against a plain `Env` stepped alongside: the same outcomes and states,
+    /// and observations equal to the reference, with and without direct observations,
+    /// observing after every step or only some (changes then add up over several steps).
+    #[test]
+    fn tracked_env_equals_env(
+        spec in spec(),
+        seed in 0u64..1 << 32,
+        acts in actions(600),
+        skips in prop::collection::vec(any::<bool>(), 600),
+        direct in any::<bool>(),
+    ) {
+        let mut tracked = rewardbias::envs::TrackedEnv::new(spec);
+        tracked.set_direct_see_through_obs(direct);
+        let mut plain = Env::new(spec);
+        tracked.reset(Some(seed));
+        plain.reset(Some(seed));
+        let stw = spec.kind.see_through_walls();
+        let mut img = [0u8; OBS_LEN];
+        for (t, &a) in acts.iter().enumerate() {
+            let (o, p) = (tracked.step(a), plain.step(a));
+            prop_assert_eq!(o, p, "step {}", t);
+            prop_assert_eq!(tracked.state(), &plain.state, "step {}", t);
+            if o.terminated || o.truncated {
+                tracked.reset(None);
+                plain.reset(None);
+            }
+            if !skips[t] || t % 5 == 0 {
+                tracked.obs_image(&mut img);
+                prop_assert_eq!(img.to_vec(), reference_image(&plain.state, stw).to_vec(), "step {}", t);
+            }
+        }
+    }
+}
