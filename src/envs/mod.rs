@@ -13,7 +13,7 @@
 //!   implemented both by the numpy sampler ([`rng::NumpyRng`]) and by the exact support
 //!   enumerator ([`initial_states`]).
 //! - [`obs`]: the egocentric 7x7x3 observation with the reference's occlusion sweep, and the
-//!   full-grid encoding; [`TrackedEnv`] (the vector env's) observes faster.
+//!   full-grid encoding.
 
 pub mod grid;
 pub mod initial_states;
@@ -21,7 +21,6 @@ pub mod layout;
 pub mod obs;
 pub mod render;
 pub mod rng;
-mod tracked;
 
 use std::fmt;
 use std::str::FromStr;
@@ -29,7 +28,6 @@ use std::str::FromStr;
 use grid::{color, door, obj, DIR_TO_VEC};
 pub use grid::{Cell, Grid};
 use rng::NumpyRng;
-pub use tracked::TrackedEnv;
 
 /// A grid position `(x, y)`: x is the column, y the row (growing downwards).
 pub type Pos = (u8, u8);

@@ -52,6 +52,17 @@ pub(super) fn image_len(spec: EnvSpec, full_obs: bool) -> usize {
     }
 }
 
+/// Writes the observation image of `env` into `out` (of [`image_len`] bytes).
+#[inline]
+pub(super) fn write_image(env: &crate::envs::Env, full_obs: bool, out: &mut [u8]) {
+    if full_obs {
+        out.copy_from_slice(&full_grid(&env.state));
+    } else {
+        let out: &mut [u8; OBS_LEN] = out.try_into().expect("an egocentric image buffer");
+        env.obs_image(out);
+    }
+}
+
 /// The reward as the reference returns it: the int 0, or the success float.
 pub(super) fn reward_object(py: Python<'_>, r: f64) -> PyResult<Py<PyAny>> {
     if r == 0.0 {

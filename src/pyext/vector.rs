@@ -13,11 +13,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyString, PyTuple};
 
-use super::single::{image_len, mission_key, missions};
+use super::single::{image_len, mission_key, missions, write_image};
 use rayon::prelude::*;
 
-use crate::envs::obs::{full_grid, OBS_LEN};
-use crate::envs::{Action, EnvKind, EnvSpec, TrackedEnv};
+use crate::envs::{Action, EnvKind, EnvSpec};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Autoreset {
@@ -41,7 +40,7 @@ struct Buffers {
 /// N envs of one task.
 #[pyclass(module = "rewardbias._core")]
 pub struct VecEnv {
-    envs: Mutex<Vec<TrackedEnv>>,
+    envs: Mutex<Vec<crate::envs::Env>>,
     spec: EnvSpec,
     full_obs: bool,
     autoreset: Autoreset,
@@ -79,7 +78,11 @@ impl VecEnv {
     /// Rebuilds the mission tuple if any env's mission changed.
     fn refresh_missions(&mut self, py: Python<'_>, envs_changed: bool) -> PyResult<()> {
         if envs_changed {
-            let items = self.mission_keys.iter().map(|&k| self.missions[k].bind(py));
+            let items: Vec<&Py<PyString>> = self
+                .mission_keys
+                .iter()
+                .map(|&k| &self.missions[k])
+                .collect();
             self.mission_tuple = PyTuple::new(py, items)?.unbind();
         }
         Ok(())
@@ -127,17 +130,6 @@ fn direct_see_through(kind: EnvKind, envs_per_thread: usize) -> bool {
     kind == EnvKind::GoToDoor || envs_per_thread >= DIRECT_SEE_THROUGH_FROM
 }
 
-/// Writes the observation image of `env` into `out` (of [`image_len`] bytes).
-#[inline]
-fn write_image(env: &mut TrackedEnv, full_obs: bool, out: &mut [u8]) {
-    if full_obs {
-        out.copy_from_slice(&full_grid(env.state()));
-    } else {
-        let out: &mut [u8; OBS_LEN] = out.try_into().expect("an egocentric image buffer");
-        env.obs_image(out);
-    }
-}
-
 /// SAME_STEP's record of an ended episode: (env, final image, final direction, mission key).
 type Final = (usize, Vec<u8>, u8, usize);
 
@@ -152,7 +144,7 @@ struct How {
 
 /// A run of envs with their slices of the outputs: what one thread steps.
 struct Chunk<'a> {
-    envs: &'a mut [TrackedEnv],
+    envs: &'a mut [crate::envs::Env],
     img: &'a mut [u8],
     dir: &'a mut [i64],
     rew: &'a mut [f64],
@@ -224,16 +216,16 @@ impl<'a> Chunk<'a> {
                     finals.push((
                         base + i,
                         im.to_vec(),
-                        e.state().agent_dir,
-                        mission_key(kind, e.state()),
+                        e.state.agent_dir,
+                        mission_key(kind, &e.state),
                     ));
                     e.reset(None);
                 }
             }
             self.ended[i] = mode != Autoreset::SameStep && (self.term[i] || self.trunc[i]);
             write_image(e, full_obs, im);
-            self.dir[i] = e.state().agent_dir as i64;
-            let k = mission_key(kind, e.state());
+            self.dir[i] = e.state.agent_dir as i64;
+            let k = mission_key(kind, &e.state);
             changed |= k != self.keys[i];
             self.keys[i] = k;
         }
@@ -290,16 +282,16 @@ impl VecEnv {
         };
         let (iw, ih) = if full_obs { spec.grid_size() } else { (7, 7) };
         let direct = direct_see_through(spec.kind, num_envs.div_ceil(num_threads));
-        let envs: Vec<TrackedEnv> = (0..num_envs)
+        let envs: Vec<crate::envs::Env> = (0..num_envs)
             .map(|_| {
-                let mut e = TrackedEnv::new(spec);
+                let mut e = crate::envs::Env::new(spec);
                 e.set_direct_see_through_obs(direct);
                 e
             })
             .collect();
         let mission_keys = envs
             .iter()
-            .map(|e| mission_key(spec.kind, e.state()))
+            .map(|e| mission_key(spec.kind, &e.state))
             .collect();
         let buf = Buffers {
             image: PyArray4::zeros(py, [num_envs, iw, ih, 3], false).unbind(),
@@ -369,12 +361,12 @@ impl VecEnv {
             let e = &mut envs[i];
             e.reset(seeds[i]);
             write_image(e, full_obs, &mut img[i * len..(i + 1) * len]);
-            dir[i] = e.state().agent_dir as i64;
+            dir[i] = e.state.agent_dir as i64;
             term[i] = false;
             trunc[i] = false;
             rew[i] = 0.0;
             self.ended[i] = false;
-            let k = mission_key(kind, e.state());
+            let k = mission_key(kind, &e.state);
             changed |= k != self.mission_keys[i];
             self.mission_keys[i] = k;
         }

@@ -5,11 +5,10 @@
 //! The prepared grid is compared with the whole grid on every call and patched when a few
 //! cells changed (a step changes at most one); a grid that differs more (a new episode,
 //! another env stepped on the same thread) is observed directly until that has cost as much
-//! as preparing it would (see `Cache`). An owner that knows which cell changed since its
-//! last call (`crate::envs::TrackedEnv`, through [`Changed`]) has only that cell compared.
+//! as preparing it would (see `Cache`).
 //!
 //! # Complexity
-//! A hit: one comparison of the grid's bytes (of one cell, tracked). A miss: O(W H) to find the changed cells, then
+//! A hit: one comparison of the grid's bytes. A miss: O(W H) to find the changed cells, then
 //! their patches or a direct observation.
 
 use super::super::grid::{Cell, Grid};
@@ -140,33 +139,6 @@ pub(super) struct Cache {
     /// Observations without occlusion are always computed directly (see
     /// [`EnvCache::set_direct_see_through`]).
     pub(super) direct_see_through: bool,
-    /// The last call returned the prepared grid, so it equalled that call's grid: an owner
-    /// that knows which cells changed since ([`Changed`]) can skip the comparison.
-    pub(super) synced: bool,
-}
-
-/// What an owner that changes its grid only through `step` and `reset` knows about the grid
-/// since its last observation (see `crate::envs::TrackedEnv`).
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-pub(crate) enum Changed {
-    /// No cell.
-    Nothing,
-    /// At most this cell (row-major index).
-    Cell(usize),
-    /// Anything: the whole grid is compared.
-    Unknown,
-}
-
-impl Changed {
-    /// Also cell `i` may have changed.
-    #[inline]
-    pub(crate) fn and_cell(self, i: usize) -> Changed {
-        match self {
-            Changed::Nothing => Changed::Cell(i),
-            Changed::Cell(j) if j == i => self,
-            _ => Changed::Unknown,
-        }
-    }
 }
 
 thread_local! {
@@ -175,8 +147,8 @@ thread_local! {
 
 /// A [`Cache`] owned by one [`crate::envs::Env`] (so that [`crate::envs::Env::obs_image`] needs no
 /// thread-local lookup, and envs stepped in turn on one thread do not evict each other).
-/// Like the thread's cache it is checked against the whole grid on every call (but for what
-/// a [`Changed`] rules out), so it can never be stale; a clone starts empty.
+/// Like the thread's cache it is checked against the whole grid on every call, so it can
+/// never be stale; a clone starts empty.
 pub(crate) struct EnvCache(pub(super) std::cell::RefCell<Cache>);
 
 impl EnvCache {
@@ -194,7 +166,6 @@ impl EnvCache {
     pub(crate) fn set_direct_see_through(&self, on: bool) {
         let mut c = self.0.borrow_mut();
         c.direct_see_through = on;
-        c.synced = false;
         if on {
             // Nothing prepared is read again: give the memory back.
             c.prepared = None;
@@ -229,7 +200,6 @@ impl Cache {
         pending_cost: 0,
         pending_cost_exact: false,
         direct_see_through: false,
-        synced: false,
     };
 
     /// The prepared grid for `g`, patched or rebuilt when that pays (see [`Cache`]); `None`
@@ -238,45 +208,13 @@ impl Cache {
     #[inline(always)]
     pub(super) fn get(&mut self, g: &Grid, occluded: bool) -> Option<&mut Prepared> {
         let bytes = cell_bytes(&g.cells);
-        let mut hit = matches!(&self.prepared,
-            Some(p) if p.width == g.width && p.height == g.height && same_bytes(&p.key, bytes));
-        if hit {
-            self.pending_seen = 0;
-        } else {
-            hit = self.refresh(g, occluded).is_some();
-        }
-        self.synced = hit;
-        if hit {
-            self.prepared.as_mut()
-        } else {
-            None
-        }
-    }
-
-    /// [`Cache::get`] for an owner that knows what changed in `g` since its last call: if
-    /// that call returned the prepared grid, at most one cell is compared (and patched).
-    #[inline(always)]
-    pub(super) fn get_tracked(
-        &mut self,
-        g: &Grid,
-        occluded: bool,
-        changed: Changed,
-    ) -> Option<&mut Prepared> {
-        if self.synced {
-            match changed {
-                Changed::Nothing => return self.prepared.as_mut(),
-                Changed::Cell(i) => {
-                    let p = self.prepared.as_mut().expect("synced: a prepared grid");
-                    let c = g.cells[i];
-                    if p.key[3 * i..3 * i + 3] != c.encode() {
-                        p.patch(i, c);
-                    }
-                    return Some(p);
-                }
-                Changed::Unknown => {}
+        if let Some(p) = &self.prepared {
+            if p.width == g.width && p.height == g.height && same_bytes(&p.key, bytes) {
+                self.pending_seen = 0;
+                return self.prepared.as_mut();
             }
         }
-        self.get(g, occluded)
+        self.refresh(g, occluded)
     }
 
     #[cold]

@@ -16,9 +16,7 @@
 //!   same thread) is observed directly until that has cost as much as preparing it would (see
 //!   `Cache`). Each [`super::Env`] owns such a cache (`EnvCache`, used by `Env::obs_image`
 //!   without a thread-local lookup); [`egocentric`], which has only the state, uses one per
-//!   thread. A [`super::TrackedEnv`] (the vector env's), whose state only its own step and
-//!   reset change, tells its cache which cell a step may have changed, and only that cell is
-//!   compared.
+//!   thread.
 //! - **Direct** (everything else): the direction is a const generic, so each rotation is its
 //!   own code, and only the world cells inside both the window and the grid are read. Without
 //!   occlusion the image starts as an all-wall window and the in-grid cells are written over
@@ -50,7 +48,7 @@ mod sweep;
 #[cfg(test)]
 mod tests;
 
-pub(crate) use cache::{Changed, EnvCache};
+pub(crate) use cache::EnvCache;
 pub use full::full_grid;
 
 use super::grid::Cell;
@@ -79,15 +77,7 @@ const AGENT_BYTE: usize = 3 * (3 * VIEW + 6);
 pub fn egocentric(s: &EnvState, see_through_walls: bool, out: &mut [u8; OBS_LEN]) {
     let d = s.agent_dir as usize;
     assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
-    CACHE.with(|c| {
-        egocentric_in(
-            &mut c.borrow_mut(),
-            s,
-            see_through_walls,
-            Changed::Unknown,
-            out,
-        )
-    });
+    CACHE.with(|c| egocentric_in(&mut c.borrow_mut(), s, see_through_walls, out));
 }
 
 /// [`egocentric`] with the env's own cache instead of the thread's.
@@ -100,34 +90,7 @@ pub(crate) fn egocentric_cached(
 ) {
     let d = s.agent_dir as usize;
     assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
-    egocentric_in(
-        &mut cache.0.borrow_mut(),
-        s,
-        see_through_walls,
-        Changed::Unknown,
-        out,
-    );
-}
-
-/// [`egocentric_cached`] for an owner that knows what changed in the grid since its last
-/// observation through this cache (see `crate::envs::TrackedEnv`).
-#[inline(always)]
-pub(crate) fn egocentric_tracked(
-    cache: &EnvCache,
-    s: &EnvState,
-    see_through_walls: bool,
-    changed: Changed,
-    out: &mut [u8; OBS_LEN],
-) {
-    let d = s.agent_dir as usize;
-    assert!(d < 4, "agent_dir {d} is not a direction (0..=3)");
-    egocentric_in(
-        &mut cache.0.borrow_mut(),
-        s,
-        see_through_walls,
-        changed,
-        out,
-    );
+    egocentric_in(&mut cache.0.borrow_mut(), s, see_through_walls, out);
 }
 
 /// [`egocentric`] with the given cache (`agent_dir` already checked).
@@ -136,24 +99,19 @@ fn egocentric_in(
     cache: &mut Cache,
     s: &EnvState,
     see_through_walls: bool,
-    changed: Changed,
     out: &mut [u8; OBS_LEN],
 ) {
     let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
     let inside = x < s.grid.width && y < s.grid.height;
-    let consult = inside && !(see_through_walls && cache.direct_see_through);
-    let done = consult
-        && match cache.get_tracked(&s.grid, !see_through_walls, changed) {
+    let done = inside
+        && !(see_through_walls && cache.direct_see_through)
+        && match cache.get(&s.grid, !see_through_walls) {
             Some(p) => {
                 from_prepared(p, s, see_through_walls, out);
                 true
             }
             None => false,
         };
-    if !consult {
-        // This grid's changes pass the cache by: the next call compares.
-        cache.synced = false;
-    }
     if !done {
         direct(s, see_through_walls, out);
     }
