@@ -548,8 +548,10 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
             },
         )));
     }
-    // Equal doubles share one exact conversion.
-    let mut intern: FibMap<u64, u32> = FibMap::default();
+    // Equal doubles share one exact conversion. A learned D gives nearly every pair its own
+    // value: sized for that up front, the map is never rehashed.
+    let n = table.values.len();
+    let mut intern: FibMap<u64, u32> = FibMap::with_capacity_and_hasher(n, Default::default());
     let mut values = Vec::new();
     let mut index = Vec::with_capacity(table.values.len());
     for (id, v) in table.values.iter().enumerate() {
@@ -576,15 +578,10 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
         }
         // -0.0 and 0.0 are one reward.
         let key = if r == 0.0 { 0 } else { r.to_bits() };
-        let k = match intern.get(&key) {
-            Some(&k) => k,
-            None => {
-                values.push(crate::rational::exact_double(r).unwrap_or_default());
-                let k = values.len() as u32 - 1;
-                intern.insert(key, k);
-                k
-            }
-        };
+        let k = *intern.entry(key).or_insert_with(|| {
+            values.push(crate::rational::exact_double(r).unwrap_or_default());
+            values.len() as u32 - 1
+        });
         index.push(k);
     }
     Ok(PairRewards {

@@ -129,14 +129,16 @@ const FILTER_REL: f64 = 1.0 / (1u64 << 40) as f64;
 const FILTER_ABS: f64 = 1e-290;
 
 /// Exact policy iteration from `policy` until the certificate holds.
+///
+/// `rf` holds the rewards rounded to nearest.
 pub(crate) fn certify(
     mdp: &DetMdp,
+    rf: &[f64],
     gamma: &BigRational,
     terminal: &TerminalValues,
     mut policy: Vec<u8>,
     stats: &mut SolveStats,
 ) -> Certified {
-    let rf: Vec<f64> = mdp.reward_values.iter().map(to_f64).collect();
     let gf = to_f64(gamma);
     loop {
         let (values, mut ar) = evaluate_scaled(mdp, gamma, terminal, &policy);

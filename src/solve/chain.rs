@@ -23,6 +23,8 @@
 //! O(n_states · n_actions) space for the predecessor lists of [`ChainModel`]. Independent
 //! blocks of states run all steps in parallel; each state's sum and each chunk's total has a
 //! fixed order, so the result does not depend on the blocking or the thread count.
+//! [`ChainModel::evaluate_many`] runs several policies side by side in one pass (the same
+//! doubles per policy as alone), sharing the structure's loads among them.
 
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
@@ -362,15 +364,55 @@ impl ChainModel {
     /// # Errors
     /// As [`evaluate`].
     pub fn evaluate(&self, policy: &[f64], steps: u32) -> Result<ChainOutcome, ChainError> {
-        let n = self.n_states;
+        let max_sum = check_policy(self.n_states, self.n_actions, policy)?;
+        let [out] = self.run_lanes::<1>([policy], [max_sum], steps);
+        Ok(out)
+    }
+
+    /// [`ChainModel::evaluate`] of every policy of `policies`, each with exactly the doubles
+    /// it gets alone: the policies run [`LANES`] at a time through one pass over the chain
+    /// (the same operations in the same order per policy, side by side), which shares the
+    /// predecessor lists' loads and lets the lanes' arithmetic run as vector instructions.
+    ///
+    /// # Errors
+    /// As [`evaluate`], for the first policy that fails its check.
+    pub fn evaluate_many(
+        &self,
+        policies: &[&[f64]],
+        steps: u32,
+    ) -> Result<Vec<ChainOutcome>, ChainError> {
+        let sums: Vec<f64> = policies
+            .iter()
+            .map(|p| check_policy(self.n_states, self.n_actions, p))
+            .collect::<Result<_, _>>()?;
+        let mut out = Vec::with_capacity(policies.len());
+        for (ps, ms) in policies.chunks(LANES).zip(sums.chunks(LANES)) {
+            // A short last group repeats its last policy; the copies are dropped.
+            let lane = |j: usize| j.min(ps.len() - 1);
+            let got = self.run_lanes::<LANES>(
+                std::array::from_fn(|j| ps[lane(j)]),
+                std::array::from_fn(|j| ms[lane(j)]),
+                steps,
+            );
+            out.extend_from_slice(&got[..ps.len()]);
+        }
+        Ok(out)
+    }
+
+    /// The `L` (checked) policies through one pass: per block, then the chunk sums in order.
+    fn run_lanes<const L: usize>(
+        &self,
+        policies: [&[f64]; L],
+        max_sums: [f64; L],
+        steps: u32,
+    ) -> [ChainOutcome; L] {
         let na = self.n_actions;
-        let max_sum = check_policy(n, na, policy)?;
         // Per block: per step and chunk the [success, failure] increments, and per chunk the
-        // final mass.
-        let parts: Vec<(Vec<[f64; 2]>, Vec<f64>)> = self
+        // final mass, each per lane.
+        let parts: Vec<(Vec<[[f64; L]; 2]>, Vec<[f64; L]>)> = self
             .blocks
             .par_iter()
-            .map(|b| b.run(policy, steps))
+            .map(|b| b.run(policies, steps))
             .collect();
         let mut per_chunk: Vec<(usize, usize)> = vec![(0, 0); self.n_chunks];
         for (bi, b) in self.blocks.iter().enumerate() {
@@ -378,72 +420,106 @@ impl ChainModel {
                 per_chunk[c as usize] = (bi, i);
             }
         }
-        let (mut success, mut failure) = (0.0f64, 0.0f64);
+        let (mut success, mut failure) = ([0.0f64; L], [0.0f64; L]);
         for t in 0..steps as usize {
-            let [s_inc, f_inc] = per_chunk.iter().fold([0.0, 0.0], |a, &(bi, i)| {
-                let p = parts[bi].0[t * self.blocks[bi].chunks.len() + i];
-                [a[0] + p[0], a[1] + p[1]]
-            });
-            success += s_inc;
-            failure += f_inc;
+            let (mut s_inc, mut f_inc) = ([0.0f64; L], [0.0f64; L]);
+            for &(bi, i) in &per_chunk {
+                let p = &parts[bi].0[t * self.blocks[bi].chunks.len() + i];
+                for j in 0..L {
+                    s_inc[j] += p[0][j];
+                    f_inc[j] += p[1][j];
+                }
+            }
+            for j in 0..L {
+                success[j] += s_inc[j];
+                failure[j] += f_inc[j];
+            }
         }
-        let timeout = per_chunk.iter().fold(0.0, |a, &(bi, i)| a + parts[bi].1[i]);
+        let mut timeout = [0.0f64; L];
+        for &(bi, i) in &per_chunk {
+            for (x, m) in timeout.iter_mut().zip(&parts[bi].1[i]) {
+                *x += m;
+            }
+        }
         // Rounding can put a sum a few ulps outside [0, 1]; the exact probability is inside, so
         // clamping only brings the estimate closer to it (the bound still holds).
-        Ok(ChainOutcome {
-            success: success.clamp(0.0, 1.0),
-            failure: failure.clamp(0.0, 1.0),
-            timeout: timeout.clamp(0.0, 1.0),
-            error_bound: error_bound(steps, na, self.max_in, max_sum, n),
+        std::array::from_fn(|j| ChainOutcome {
+            success: success[j].clamp(0.0, 1.0),
+            failure: failure[j].clamp(0.0, 1.0),
+            timeout: timeout[j].clamp(0.0, 1.0),
+            error_bound: error_bound(steps, na, self.max_in, max_sums[j], self.n_states),
             steps,
         })
     }
 }
 
+/// Policies evaluated side by side by [`ChainModel::evaluate_many`].
+pub const LANES: usize = 4;
+
 impl Block {
-    /// All `steps` steps of this block: per step and chunk (chunk-major within a step) the
-    /// [success, failure] increments, and per chunk the mass left at the end.
-    fn run(&self, policy: &[f64], steps: u32) -> (Vec<[f64; 2]>, Vec<f64>) {
+    /// All `steps` steps of this block for `L` policies side by side: per step and chunk
+    /// (chunk-major within a step) the [success, failure] increments, and per chunk the mass
+    /// left at the end, per lane.
+    ///
+    /// The increments skip the states without an ending action, whose terms are exactly +0
+    /// (as are those of states without mass, which the plain pass skips instead): every mass
+    /// and sum is +0 or positive, so adding +0 never changes a sum, and the doubles are those
+    /// of the plain pass.
+    fn run<const L: usize>(
+        &self,
+        policies: [&[f64]; L],
+        steps: u32,
+    ) -> (Vec<[[f64; L]; 2]>, Vec<[f64; L]>) {
         let n = self.states.len();
-        // Per state: the probability of stepping into success, into failure (actions in order).
-        let ends: Vec<[f64; 2]> = (0..n)
-            .map(|l| {
-                let mut e = [0.0f64; 2];
-                let range = self.ends_start[l] as usize..self.ends_start[l + 1] as usize;
+        // Per chunk, the states with an ending action: the probability of stepping into
+        // success and into failure (actions in order), per lane.
+        let mut ends: Vec<(u32, [[f64; L]; 2])> = Vec::new();
+        let mut ends_chunk = vec![0u32];
+        for l in 0..n {
+            let range = self.ends_start[l] as usize..self.ends_start[l + 1] as usize;
+            if !range.is_empty() {
+                let mut e = [[0.0f64; L]; 2];
                 for &(k, kind) in &self.ends[range] {
-                    e[kind as usize] += policy[k as usize];
+                    for j in 0..L {
+                        e[kind as usize][j] += policies[j][k as usize];
+                    }
                 }
-                e
-            })
-            .collect();
-        // Each predecessor entry's source and weight side by side: one stream per step.
-        let entries: Vec<(u32, f64)> = self
-            .pred_src
+                ends.push((l as u32, e));
+            }
+            if (l + 1) % CHUNK == 0 || l + 1 == n {
+                ends_chunk.push(ends.len() as u32);
+            }
+        }
+        // Each predecessor entry's weight per lane, in entry order beside `pred_src`.
+        let weights: Vec<[f64; L]> = self
+            .pred_pair
             .iter()
-            .zip(&self.pred_pair)
-            .map(|(&src, &k)| (src, policy[k as usize]))
+            .map(|&k| std::array::from_fn(|j| policies[j][k as usize]))
             .collect();
-        let mut mass = self.initial.clone();
-        let mut new = vec![0.0f64; n];
+        let mut mass: Vec<[f64; L]> = self.initial.iter().map(|&x| [x; L]).collect();
+        let mut new = vec![[0.0f64; L]; n];
         let chunks = self.chunks.len();
-        let mut incs: Vec<[f64; 2]> = Vec::with_capacity(steps as usize * chunks);
+        let mut incs: Vec<[[f64; L]; 2]> = Vec::with_capacity(steps as usize * chunks);
         for _ in 0..steps {
-            for (c, part) in mass.chunks(CHUNK).enumerate() {
-                let base = c * CHUNK;
-                let mut acc = [0.0f64; 2];
-                for (i, &m) in part.iter().enumerate() {
-                    if m != 0.0 {
-                        let e = ends[base + i];
-                        acc[0] += m * e[0];
-                        acc[1] += m * e[1];
+            for range in ends_chunk.windows(2) {
+                let mut acc = [[0.0f64; L]; 2];
+                for (l, e) in &ends[range[0] as usize..range[1] as usize] {
+                    let m = &mass[*l as usize];
+                    for j in 0..L {
+                        acc[0][j] += m[j] * e[0][j];
+                        acc[1][j] += m[j] * e[1][j];
                     }
                 }
                 incs.push(acc);
             }
             for (out, range) in new.iter_mut().zip(self.pred_start.windows(2)) {
-                let mut acc = 0.0f64;
-                for &(src, w) in &entries[range[0] as usize..range[1] as usize] {
-                    acc += mass[src as usize] * w;
+                let r = range[0] as usize..range[1] as usize;
+                let mut acc = [0.0f64; L];
+                for (&src, w) in self.pred_src[r.clone()].iter().zip(&weights[r]) {
+                    let m = &mass[src as usize];
+                    for j in 0..L {
+                        acc[j] += m[j] * w[j];
+                    }
                 }
                 *out = acc;
             }
@@ -451,7 +527,15 @@ impl Block {
         }
         let left = mass
             .chunks(CHUNK)
-            .map(|part| part.iter().filter(|&&m| m != 0.0).fold(0.0, |a, &m| a + m))
+            .map(|part| {
+                let mut acc = [0.0f64; L];
+                for m in part {
+                    for j in 0..L {
+                        acc[j] += m[j];
+                    }
+                }
+                acc
+            })
             .collect();
         (incs, left)
     }

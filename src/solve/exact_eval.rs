@@ -32,10 +32,10 @@ use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-use num_bigint::BigInt;
+use num_bigint::{BigInt, BigUint};
 use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, ToPrimitive, Zero};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 
 use super::policy_graph::{evaluation_order, Step};
 use super::{DetMdp, Next, TerminalKind, TerminalValues};
@@ -63,11 +63,13 @@ pub(crate) struct Arith {
 
 impl Arith {
     pub(crate) fn new(mdp: &DetMdp, gamma: &BigRational, terminal: &TerminalValues) -> Self {
-        let mut den = BigInt::one();
-        for v in mdp.reward_values.iter().chain(terminal.values.iter()) {
-            den = den.lcm(v.denom());
-        }
-        let scale = |v: &BigRational| v.numer() * (&den / v.denom());
+        let values = || mdp.reward_values.iter().chain(terminal.values.iter());
+        let den = common_denominator(values());
+        let den_pow2 = power_of_two(&den);
+        let scale = |v: &BigRational| match (den_pow2, power_of_two(v.denom())) {
+            (Some(e), Some(d)) => v.numer() << (e - d),
+            _ => v.numer() * (&den / v.denom()),
+        };
         Arith {
             p: gamma.numer().clone(),
             q: gamma.denom().clone(),
@@ -138,12 +140,100 @@ impl Arith {
         }
     }
 
-    /// Nearest `f64` (no gcd: `num-rational` converts unnormalised ratios correctly).
+    /// Nearest `f64` ([`nearest_f64`]; with `D = 2^e` the denominator is not even formed).
     fn approx_f64(&mut self, x: &Scaled) -> f64 {
-        let d = self.denom(x);
-        BigRational::new_raw(x.n.clone(), d)
-            .to_f64()
-            .unwrap_or(f64::NAN)
+        match power_of_two(&self.den) {
+            Some(e) => nearest_f64(&x.n, qkb_of(&mut self.qkb, &self.q, x.root, x.k), e),
+            None => {
+                let d = self.denom(x);
+                nearest_f64(&x.n, &d, 0)
+            }
+        }
+    }
+}
+
+/// `x = t 2^s` rounded down to its leading 128 bits `t` (`2^127 <= t < 2^128`; exact when
+/// `s <= 0`), for `x > 0`.
+fn top_bits(x: &BigUint) -> (u128, i64) {
+    let mut digits = x.iter_u64_digits().rev();
+    let (d2, d1, d0) = (
+        digits.next().unwrap_or(0),
+        digits.next().unwrap_or(0),
+        digits.next().unwrap_or(0),
+    );
+    let lead = d2.leading_zeros();
+    let mut t = (((d2 as u128) << 64) | d1 as u128) << lead;
+    if lead > 0 {
+        t |= (d0 >> (64 - lead)) as u128;
+    }
+    (t, x.bits() as i64 - 128)
+}
+
+/// `2^k` as an `f64`, for `-1022 <= k <= 1023`.
+fn pow2(k: i64) -> Option<f64> {
+    (-1022..=1023)
+        .contains(&k)
+        .then(|| f64::from_bits(((k + 1023) as u64) << 52))
+}
+
+/// The `f64` nearest to `n / (d 2^e)` (ties to even, `d > 0`): what `BigRational::to_f64`
+/// gives for the unnormalised ratio, without allocating when the leading bits decide it.
+///
+/// With `n = N 2^sn + ...` and `d = M 2^sm + ...` cut to 128 and 64 leading bits, `|n| / d`
+/// lies in `[N / (M + 1), (N + 1) / M] 2^(sn - sm)`, and for `q0 = floor(N / M)` (64 or 65
+/// bits) that interval is within `[q0 - 4, q0 + 2] 2^(sn - sm)`. Rounding is monotone, so
+/// when both ends round to the same double, so does the ratio; scaling by a power of two is
+/// exact while the result stays normal. Otherwise (about one ratio in 300, or an exponent out
+/// of range) the exact conversion decides.
+pub fn nearest_f64(n: &BigInt, d: &BigInt, e: u64) -> f64 {
+    if n.is_zero() {
+        return 0.0;
+    }
+    let fast = || -> Option<f64> {
+        let (nt, sn) = top_bits(n.magnitude());
+        let (mt, sm) = top_bits(d.magnitude());
+        let m = mt >> 64;
+        let q0 = nt / m;
+        let (lo, hi) = ((q0 - 4) as f64, (q0 + 2) as f64);
+        if lo != hi {
+            return None;
+        }
+        let k = sn - (sm + 64) - i64::try_from(e).ok()?;
+        let v = lo * pow2(k)?;
+        v.is_normal().then_some(v)
+    };
+    match fast() {
+        Some(v) if n.is_negative() => -v,
+        Some(v) => v,
+        None => {
+            let d = if e == 0 { d.clone() } else { d << e };
+            BigRational::new_raw(n.clone(), d)
+                .to_f64()
+                .unwrap_or(f64::NAN)
+        }
+    }
+}
+
+/// `e` when `d = 2^e` (`d > 0`).
+fn power_of_two(d: &BigInt) -> Option<u64> {
+    let e = d.trailing_zeros()?;
+    (d.bits() == e + 1).then_some(e)
+}
+
+/// The least common multiple of the denominators of `values`. Rewards that are doubles have
+/// power-of-two denominators, whose lcm is the largest: only the others need a gcd each.
+fn common_denominator<'a>(values: impl Iterator<Item = &'a BigRational>) -> BigInt {
+    let (mut e_max, mut den) = (0u64, BigInt::one());
+    for v in values {
+        match power_of_two(v.denom()) {
+            Some(e) => e_max = e_max.max(e),
+            None => den = den.lcm(v.denom()),
+        }
+    }
+    if e_max == 0 {
+        den
+    } else {
+        den.lcm(&(BigInt::one() << e_max))
     }
 }
 

@@ -153,21 +153,31 @@ fn sweep_order(mdp: &DetMdp) -> Vec<u32> {
 ///
 /// # Complexity
 /// See the module docs.
-pub fn policy_iteration(
+pub fn policy_iteration(mdp: &DetMdp, gamma: f64, term: &[f64; 3], policy: Vec<u8>) -> FloatPolicy {
+    policy_iteration_with(mdp, &reward_f64(mdp), gamma, term, policy)
+}
+
+/// The rewards of `mdp` rounded to nearest (without allocating, unlike `BigRational`'s
+/// conversion of a double's rational, whose denominator is often above 2^53).
+pub(crate) fn reward_f64(mdp: &DetMdp) -> Vec<f64> {
+    mdp.reward_values
+        .iter()
+        .map(|v| super::exact_eval::nearest_f64(v.numer(), v.denom(), 0))
+        .collect()
+}
+
+/// [`policy_iteration`] with the rewards already rounded ([`reward_f64`]).
+pub(crate) fn policy_iteration_with(
     mdp: &DetMdp,
+    rf: &[f64],
     gamma: f64,
     term: &[f64; 3],
     mut policy: Vec<u8>,
 ) -> FloatPolicy {
-    let rf: Vec<f64> = mdp
-        .reward_values
-        .iter()
-        .map(crate::rational::to_f64)
-        .collect();
     let order = sweep_order(mdp);
     let mut rounds = 0;
     loop {
-        let mut values = evaluate_with(mdp, &rf, gamma, term, &policy);
+        let mut values = evaluate_with(mdp, rf, gamma, term, &policy);
         rounds += 1;
         let mut changed = false;
         // Forward (outwards from the terminals), then backward: improvements that spread
@@ -176,10 +186,10 @@ pub fn policy_iteration(
         for &s in order.iter().chain(order.iter().rev()) {
             let s = s as usize;
             let p = policy[s] as usize;
-            let qp = q_value(mdp, &rf, gamma, term, &values, s, p);
+            let qp = q_value(mdp, rf, gamma, term, &values, s, p);
             let mut best = (qp + SWITCH_TOL * (1.0 + qp.abs()), usize::MAX);
             for a in 0..mdp.n_actions {
-                let q = q_value(mdp, &rf, gamma, term, &values, s, a);
+                let q = q_value(mdp, rf, gamma, term, &values, s, a);
                 if q > best.0 {
                     best = (q, a);
                 }
@@ -195,7 +205,7 @@ pub fn policy_iteration(
         if !changed || rounds >= MAX_ROUNDS {
             if changed {
                 // In-place updates mixed policies; report the final policy's own values.
-                values = evaluate_with(mdp, &rf, gamma, term, &policy);
+                values = evaluate_with(mdp, rf, gamma, term, &policy);
             }
             return FloatPolicy {
                 policy,

@@ -386,7 +386,8 @@ pub fn solve(
     mdp.validate()?;
     let gamma_f = to_f64(gamma);
     let term_f: [f64; 3] = std::array::from_fn(|i| to_f64(&terminal.values[i]));
-    let fp = float_pi::policy_iteration(mdp, gamma_f, &term_f, mdp.expert_policy());
+    let rf = float_pi::reward_f64(mdp);
+    let fp = float_pi::policy_iteration_with(mdp, &rf, gamma_f, &term_f, mdp.expert_policy());
     let mut stats = SolveStats {
         float_rounds: fp.rounds,
         ..SolveStats::default()
@@ -404,7 +405,7 @@ pub fn solve(
             })
         }
         Method::ExactPolicyCertificate => {
-            let cert = certificate::certify(mdp, gamma, terminal, fp.policy, &mut stats);
+            let cert = certificate::certify(mdp, &rf, gamma, terminal, fp.policy, &mut stats);
             let values_f64 = (0..mdp.n_states).map(|s| cert.values.get_f64(s)).collect();
             Ok(Solution {
                 guarantee: Guarantee::Exact,

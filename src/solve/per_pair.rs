@@ -17,18 +17,19 @@
 //! One [`super::solve`] per distinct (component, reward vector), run in parallel, plus
 //! O(Σ_layouts |component pairs|) hashing to find the distinct ones.
 
-use std::collections::HashMap;
-
-use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
 use super::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
+
+mod tally;
 use crate::mdp::pairs::{FibMap, LayoutStates, Pairs};
 use crate::mdp::Transition;
 use crate::rational::Gamma;
 use crate::rewards::table::PairRewards;
+use tally::ExactSum;
+pub use tally::Tally;
 
 /// Probabilities of the four ways an episode can go, exact.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
@@ -119,70 +120,209 @@ pub fn evaluate(
     gamma: &Gamma,
     absorbing: Option<&BigRational>,
 ) -> Result<PairEvaluation, PairSolveError> {
-    if rewards.index.len() != pairs.n_pairs() {
-        return Err(PairSolveError::WrongLength {
-            expected: pairs.n_pairs(),
-            got: rewards.index.len(),
-        });
-    }
-    let terminal = match absorbing {
-        Some(r) if !r.is_zero() => TerminalValues::absorbing(gamma, r),
-        _ => TerminalValues::zero(),
-    };
-    let (layout_problem, problems) = distinct_problems(pairs, rewards);
-    let solved: Vec<Result<Solved, PairSolveError>> = problems
-        .par_iter()
-        .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
-        .collect();
-    let solved: Vec<Solved> = solved.into_iter().collect::<Result<_, _>>()?;
-    // Colour-equivalent layouts start in the same component states of one problem: sum their
-    // probabilities first, so each (problem, state) is tallied (and its exact value read) once.
-    let mut start_p: std::collections::BTreeMap<(usize, u32), ExactSum> = Default::default();
-    let mut witness = None;
-    for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
-        let solved = &solved[p];
-        for (l, prob) in &lay.initial {
-            start_p.entry((p, *l)).or_default().add(prob);
-            let l = *l as usize;
-            let fails = !matches!(
-                solved.out.canonical[l],
-                Outcome::Terminal(TerminalKind::Success)
-            );
-            if witness.is_none() && fails {
-                let det = &solved.det;
-                let t = outcomes::trajectory(det, l, &solved.sol.policy);
-                let e = outcomes::trajectory(det, l, &first_expert_policy(det));
-                witness = Some(PairWitness {
-                    state: lay.global[l],
-                    probability: prob.clone(),
-                    states: t.states.iter().map(|&x| lay.global[x as usize]).collect(),
-                    witness_return: outcomes::trajectory_return(det, gamma, &terminal, &t),
-                    expert_return: outcomes::trajectory_return(det, gamma, &terminal, &e),
-                    expert_actions: e.actions,
-                    actions: t.actions,
-                    cycle_start: t.cycle_start,
-                    end: match t.end {
-                        outcomes::End::Loop => "loop",
-                        outcomes::End::Terminal(k) => k.name(),
-                    },
-                    component: lay.component,
-                });
-            }
-        }
-    }
-    let mut tally = Tally::default();
-    for ((p, l), prob) in start_p {
-        tally.add(&solved[p].out, &solved[p].sol, l as usize, &prob.total());
-    }
+    let solved = Problems::solve(pairs, rewards, gamma, absorbing)?;
+    let (tally, first) = solved.tally(pairs, true);
     let (mix, success_min, success_max, value) = tally.finish();
+    let witness = first.map(|f| {
+        let (det, t, terminal) = (
+            &solved.solved[f.problem].det,
+            &f.trajectory,
+            &solved.terminal,
+        );
+        let e = outcomes::trajectory(det, f.local, &first_expert_policy(det));
+        let path = f.path;
+        PairWitness {
+            state: path.state,
+            probability: path.probability,
+            states: path.states,
+            witness_return: outcomes::trajectory_return(det, gamma, terminal, t),
+            expert_return: outcomes::trajectory_return(det, gamma, terminal, &e),
+            expert_actions: e.actions,
+            actions: path.actions,
+            cycle_start: path.cycle_start,
+            end: path.end,
+            component: path.component,
+        }
+    });
     Ok(PairEvaluation {
         success_min,
         success_max,
         mix,
         witness,
-        solves: problems.len(),
+        solves: solved.solved.len(),
         value,
     })
+}
+
+/// A trajectory of the canonical optimal policy that does not succeed, without its returns.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PairPath {
+    /// The initial state (global id of [`Pairs`]).
+    pub state: u32,
+    /// Its probability under `reset`.
+    pub probability: BigRational,
+    /// The states visited (global ids), `states[i]` where `actions[i]` is taken.
+    pub states: Vec<u32>,
+    /// The actions taken.
+    pub actions: Vec<u8>,
+    /// For a loop, the index in `actions` where the repeating cycle begins.
+    pub cycle_start: Option<usize>,
+    /// `loop` or `failure`.
+    pub end: &'static str,
+    /// The merged component the layout belongs to.
+    pub component: usize,
+}
+
+/// What optimal agents do under per-pair rewards: [`PairEvaluation`] without the optimal
+/// value and the witness's returns (which cost exact arithmetic per initial state).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PairOptimum {
+    /// Initial-probability-weighted success of the worst optimal policy.
+    pub success_min: BigRational,
+    /// ... of the best optimal policy.
+    pub success_max: BigRational,
+    /// Outcome mix of the canonical optimal policy (lowest-index optimal action).
+    pub mix: OutcomeMix,
+    /// The first initial state (layouts in order) whose canonical policy does not succeed.
+    pub witness: Option<PairPath>,
+    /// How many distinct (component, rewards) problems were solved.
+    pub solves: usize,
+}
+
+/// [`evaluate`] without the value and the witness's returns: the same success range, outcome
+/// mix and witness path.
+///
+/// # Errors
+/// As [`evaluate`].
+pub fn evaluate_optimum(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    gamma: &Gamma,
+    absorbing: Option<&BigRational>,
+) -> Result<PairOptimum, PairSolveError> {
+    let solved = Problems::solve(pairs, rewards, gamma, absorbing)?;
+    let (tally, first) = solved.tally(pairs, false);
+    let (mix, success_min, success_max, _) = tally.finish();
+    Ok(PairOptimum {
+        success_min,
+        success_max,
+        mix,
+        witness: first.map(|f| f.path),
+        solves: solved.solved.len(),
+    })
+}
+
+/// Every distinct problem of a task under per-pair rewards, solved.
+struct Problems {
+    /// The problem of every layout.
+    layout_problem: Vec<usize>,
+    solved: Vec<Solved>,
+    terminal: TerminalValues,
+}
+
+/// The first initial state whose canonical optimal policy does not succeed.
+struct FirstFailure {
+    problem: usize,
+    /// Its component state.
+    local: usize,
+    trajectory: outcomes::Trajectory,
+    path: PairPath,
+}
+
+impl Problems {
+    fn solve(
+        pairs: &Pairs,
+        rewards: &PairRewards,
+        gamma: &Gamma,
+        absorbing: Option<&BigRational>,
+    ) -> Result<Problems, PairSolveError> {
+        if rewards.index.len() != pairs.n_pairs() {
+            return Err(PairSolveError::WrongLength {
+                expected: pairs.n_pairs(),
+                got: rewards.index.len(),
+            });
+        }
+        let terminal = match absorbing {
+            Some(r) if !r.is_zero() => TerminalValues::absorbing(gamma, r),
+            _ => TerminalValues::zero(),
+        };
+        let (layout_problem, problems) = distinct_problems(pairs, rewards);
+        let solved: Vec<Result<Solved, PairSolveError>> = problems
+            .par_iter()
+            .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
+            .collect();
+        let solved: Vec<Solved> = solved.into_iter().collect::<Result<_, _>>()?;
+        Ok(Problems {
+            layout_problem,
+            solved,
+            terminal,
+        })
+    }
+
+    /// The tally over every initial state (`with_value`: the optimal value too) and the first
+    /// initial state, layouts in order, whose canonical policy does not succeed.
+    fn tally(&self, pairs: &Pairs, with_value: bool) -> (Tally, Option<FirstFailure>) {
+        // Colour-equivalent layouts start in the same component states of one problem: sum
+        // their probabilities first, so each (problem, state) is tallied (and its exact value
+        // read) once. Under a learned D every layout is its own problem, so most starts have
+        // one probability, taken as it is.
+        let mut starts: Vec<((usize, u32), &BigRational)> = Vec::new();
+        let mut first = None;
+        for (lay, &p) in pairs.layouts.iter().zip(&self.layout_problem) {
+            let solved = &self.solved[p];
+            for (l, prob) in &lay.initial {
+                starts.push(((p, *l), prob));
+                let l = *l as usize;
+                let fails = !matches!(
+                    solved.out.canonical[l],
+                    Outcome::Terminal(TerminalKind::Success)
+                );
+                if first.is_none() && fails {
+                    let t = outcomes::trajectory(&solved.det, l, &solved.sol.policy);
+                    let path = PairPath {
+                        state: lay.global[l],
+                        probability: prob.clone(),
+                        states: t.states.iter().map(|&x| lay.global[x as usize]).collect(),
+                        actions: t.actions.clone(),
+                        cycle_start: t.cycle_start,
+                        end: match t.end {
+                            outcomes::End::Loop => "loop",
+                            outcomes::End::Terminal(k) => k.name(),
+                        },
+                        component: lay.component,
+                    };
+                    first = Some(FirstFailure {
+                        problem: p,
+                        local: l,
+                        trajectory: t,
+                        path,
+                    });
+                }
+            }
+        }
+        starts.sort_by_key(|&(k, _)| k);
+        let mut tally = Tally::default();
+        for group in starts.chunk_by(|a, b| a.0 == b.0) {
+            let (p, l) = group[0].0;
+            let prob = match group {
+                [(_, q)] => (*q).clone(),
+                _ => {
+                    let mut sum = ExactSum::default();
+                    for (_, q) in group {
+                        sum.add(q);
+                    }
+                    sum.total()
+                }
+            };
+            let (out, sol) = (&self.solved[p].out, &self.solved[p].sol);
+            if with_value {
+                tally.add(out, sol, l as usize, &prob);
+            } else {
+                tally.add_outcome(out, l as usize, &prob);
+            }
+        }
+        (tally, first)
+    }
 }
 
 /// Distinct problems, (component, reward index of every component pair), and the problem of
@@ -297,74 +437,6 @@ pub fn first_expert_policy(d: &DetMdp) -> Vec<u8> {
         .collect()
 }
 
-/// What a row reports, summed over initial states: the success of the worst and the best
-/// optimal policy, the canonical policy's outcome mix and the optimal value, each weighted by
-/// the state's exact initial probability. Shared by `verify`'s oracle rows and [`evaluate`].
-#[derive(Default)]
-pub struct Tally {
-    sums: [ExactSum; 7],
-}
-
-impl Tally {
-    /// Adds initial state `s` of probability `p`; returns whether its canonical optimal policy
-    /// does not succeed (a witness candidate).
-    pub fn add(
-        &mut self,
-        out: &outcomes::Outcomes,
-        sol: &super::Solution,
-        s: usize,
-        p: &BigRational,
-    ) -> bool {
-        if out.success_min[s] {
-            self.sums[0].add(p);
-        }
-        if out.success_max[s] {
-            self.sums[1].add(p);
-        }
-        let k = match out.canonical[s] {
-            Outcome::Terminal(TerminalKind::Success) => 2,
-            Outcome::Terminal(TerminalKind::Failure) => 3,
-            Outcome::Loop { .. } => 4,
-            Outcome::Terminal(TerminalKind::Timeout) => 5,
-        };
-        self.sums[k].add(p);
-        // Unnormalised product: a gcd per initial state would dominate a learned-D solve.
-        if let Some(v) = sol.exact.as_ref().map(|e| e.get_raw(s)) {
-            self.sums[6].add(&BigRational::new_raw(
-                p.numer() * v.numer(),
-                p.denom() * v.denom(),
-            ));
-        }
-        k != 2
-    }
-
-    /// Merges another tally (of other initial states) into this one.
-    pub fn merge(&mut self, other: Tally) {
-        for (a, b) in self.sums.iter_mut().zip(other.sums) {
-            for (d, n) in b.by_denom {
-                *a.by_denom.entry(d).or_default() += n;
-            }
-        }
-    }
-
-    /// `(mix, success_min, success_max, value)`.
-    pub fn finish(self) -> (OutcomeMix, BigRational, BigRational, BigRational) {
-        let [smin, smax, success, failure, looping, timeout, value] =
-            self.sums.map(ExactSum::total);
-        (
-            OutcomeMix {
-                success,
-                failure,
-                looping,
-                timeout,
-            },
-            smin,
-            smax,
-            value,
-        )
-    }
-}
-
 /// The reward index of every pair of the layout's component, as the layout sees it.
 fn layout_rewards(lay: &LayoutStates, rewards: &PairRewards) -> Vec<u32> {
     let mut v = Vec::with_capacity(lay.global.len() * 7);
@@ -440,28 +512,6 @@ fn problem_mdp(
         reward_values,
         expert,
     })
-}
-
-/// An exact sum of many probabilities, added without a gcd each time: numerators are summed
-/// per denominator and combined once at the end.
-#[derive(Default)]
-struct ExactSum {
-    by_denom: HashMap<BigInt, BigInt>,
-}
-
-impl ExactSum {
-    fn add(&mut self, p: &BigRational) {
-        *self.by_denom.entry(p.denom().clone()).or_default() += p.numer();
-    }
-
-    fn total(self) -> BigRational {
-        let mut parts: Vec<(BigInt, BigInt)> = self.by_denom.into_iter().collect();
-        // Sum in a fixed order (the result is exact either way; this keeps work reproducible).
-        parts.sort();
-        parts
-            .into_iter()
-            .fold(BigRational::zero(), |s, (d, n)| s + BigRational::new(n, d))
-    }
 }
 
 /// A component's transition as the solver's successor: the one translation from `mdp` to

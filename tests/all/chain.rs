@@ -256,7 +256,7 @@ fn plain_pass(next: &[Transition], initial: &[f64], pi: &[f64], steps: u32) -> [
 
 #[test]
 fn blocked_evaluation_is_the_plain_pass_bit_for_bit() {
-    use rewardbias::solve::chain::ChainModel;
+    use rewardbias::solve::chain::{self, ChainModel};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     // 5000 states in groups closed under the transitions: whole chunks (blocks of one or two
     // chunks), chunks 0, 2, 4 against 1, 3 (a block of chunks that are not adjacent), groups
@@ -302,16 +302,48 @@ fn blocked_evaluation_is_the_plain_pass_bit_for_bit() {
             .map(|p| num_traits::ToPrimitive::to_f64(p).unwrap())
             .collect();
         let model = ChainModel::new(&next, 7, &initial).unwrap();
+        // Other policies to run side by side with `pi`: 1 to 2 * LANES + 1 of them, so that
+        // groups are full and short.
+        let others: Vec<Vec<f64>> = (0..2 * chain::LANES + 1)
+            .map(|_| {
+                (0..n)
+                    .flat_map(|_| {
+                        let w: Vec<f64> = (0..7).map(|_| rng.gen_range(0.0..1.0)).collect();
+                        let sum: f64 = w.iter().sum();
+                        w.into_iter().map(move |x| x / sum)
+                    })
+                    .collect()
+            })
+            .collect();
         for steps in [0, 1, 37] {
             let got = model.evaluate(&pi, steps).unwrap();
             let want = plain_pass(&next, &init_f, &pi, steps);
-            let got = [got.success, got.failure, got.timeout];
+            let bits = |o: &chain::ChainOutcome| {
+                [o.success, o.failure, o.timeout, o.error_bound].map(f64::to_bits)
+            };
+            let g = bits(&got);
             for k in 0..3 {
                 assert_eq!(
-                    got[k].to_bits(),
+                    g[k],
                     want[k].clamp(0.0, 1.0).to_bits(),
                     "{mode}, {steps} steps, outcome {k}"
                 );
+            }
+            for m in [1, 2, chain::LANES, chain::LANES + 1, 2 * chain::LANES + 2] {
+                let policies: Vec<&[f64]> = std::iter::once(pi.as_slice())
+                    .chain(others.iter().map(|p| p.as_slice()))
+                    .take(m)
+                    .collect();
+                let many = model.evaluate_many(&policies, steps).unwrap();
+                assert_eq!(many.len(), m);
+                for (i, (o, p)) in many.iter().zip(&policies).enumerate() {
+                    let alone = model.evaluate(p, steps).unwrap();
+                    assert_eq!(
+                        bits(o),
+                        bits(&alone),
+                        "{mode}, {steps} steps, {m} policies, #{i}"
+                    );
+                }
             }
         }
     }

@@ -293,3 +293,68 @@ fn bad_input_is_an_error() {
     .is_err());
     assert!(check_certificate(&m, &q(1, 2), &TerminalValues::zero(), &[]).is_err());
 }
+
+/// A big integer from 64-bit digits (least significant first), negated when `neg`.
+fn big(digits: &[u64], neg: bool) -> num_bigint::BigInt {
+    let m = digits
+        .iter()
+        .rev()
+        .fold(num_bigint::BigInt::zero(), |acc, &d| (acc << 64) + d);
+    if neg {
+        -m
+    } else {
+        m
+    }
+}
+
+/// Digits whose leading bits are often runs of ones or zeros, where the rounding of the
+/// leading bits is closest to a tie.
+fn arb_digits(max: usize) -> impl Strategy<Value = Vec<u64>> {
+    let digit = prop_oneof![
+        any::<u64>(),
+        Just(u64::MAX),
+        Just(0),
+        Just(1 << 63),
+        (0u32..64).prop_map(|k| 1u64 << k),
+        (0u32..64).prop_map(|k| u64::MAX >> k),
+    ];
+    proptest::collection::vec(digit, 1..=max)
+}
+
+proptest! {
+    #![proptest_config(common::prop_config_with(2000))]
+
+    /// The solver's conversion of an unnormalised ratio `n / (d 2^e)` is `BigRational`'s.
+    #[test]
+    fn nearest_f64_is_num_rationals(
+        n in arb_digits(10), neg in any::<bool>(), d in arb_digits(10), e in prop_oneof![Just(0u64), 0u64..300],
+    ) {
+        let (n, d) = (big(&n, neg), big(&d, false));
+        prop_assume!(!d.is_zero());
+        let want = BigRational::new_raw(n.clone(), &d << e).to_f64().unwrap();
+        let got = exact_eval::nearest_f64(&n, &d, e);
+        prop_assert_eq!(got.to_bits(), want.to_bits(), "{} / ({} 2^{})", n, d, e);
+    }
+}
+
+#[test]
+fn nearest_f64_rounds_ties_to_even() {
+    use num_bigint::BigInt;
+    // (2^53 + 1) / 1 and (2^53 + 3) / 1 are halfway between doubles; so is either over 2^e.
+    for (n, e) in [(1u64 << 53) + 1, (1 << 53) + 3]
+        .into_iter()
+        .flat_map(|n| [0u64, 7, 100].map(|e| (n, e)))
+    {
+        for neg in [false, true] {
+            let n = if neg {
+                -BigInt::from(n)
+            } else {
+                BigInt::from(n)
+            };
+            let want = BigRational::new_raw(n.clone(), BigInt::one() << e)
+                .to_f64()
+                .unwrap();
+            assert_eq!(exact_eval::nearest_f64(&n, &BigInt::one(), e), want);
+        }
+    }
+}

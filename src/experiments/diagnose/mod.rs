@@ -13,8 +13,9 @@
 //! - **optimum_episode** (the episode's step limit, `diagnose --episode` only, `null` without):
 //!   the same fields from the exact finite-horizon solve ([`per_pair::evaluate_finite`]).
 //! - **learner**: the checkpoint's own stochastic policy evaluated on the MDP from the exact
-//!   initial distribution within the step limit ([`chain::evaluate_pairs`], `f64` with a
-//!   rigorous error bound).
+//!   initial distribution within the step limit ([`chain::ChainModel`], `f64` with a
+//!   rigorous error bound; [`chain::LANES`] checkpoints side by side, each with the doubles
+//!   it gets alone).
 //! - **D on the oracle's loop**: the mean learned `D` over the pairs of the cycle that the
 //!   oracle discriminator's optimum loops on (the witness of `verify`'s row, if it loops),
 //!   against the mean learned `D` over the expert's pairs (every state's first shortest-path
@@ -180,7 +181,7 @@ fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec
         guarantee: TableGuarantee::Exact,
     };
     let dac = (row == RewardFn::Dac).then_some(&absorbing);
-    let ev = per_pair::evaluate(pairs, &rewards, gamma, dac)
+    let ev = per_pair::evaluate_optimum(pairs, &rewards, gamma, dac)
         .map_err(|e| Error::Other(format!("the oracle solve failed: {e}")))?;
     Ok(ev.witness.and_then(|w| {
         let start = w.cycle_start?;
@@ -265,19 +266,16 @@ fn optimum_of(success_min: &BigRational, success_max: &BigRational, mix: &Outcom
     }
 }
 
-/// The optimum under `rewards` (infinite horizon and within the step limit) and the
-/// learner's chain, as a checkpoint report (without the D statistics, which need the
-/// discriminator).
-pub fn diagnose_rewards(
+/// The infinite-horizon optimum under `rewards`, the optimum within the episode's step limit
+/// (when `episode`) and the witness of the first.
+fn optimum(
     pairs: &Pairs,
     rewards: &PairRewards,
     absorbing: Option<&BigRational>,
     gamma: &Gamma,
-    chain: &chain::ChainModel,
-    policy: &[f64],
     episode: bool,
-) -> Result<Diagnosed> {
-    let ev = per_pair::evaluate(pairs, rewards, gamma, absorbing)
+) -> Result<(Optimum, Option<Optimum>, Option<Witness>)> {
+    let ev = per_pair::evaluate_optimum(pairs, rewards, gamma, absorbing)
         .map_err(|e| Error::Other(format!("exact solve failed: {e}")))?;
     let fin = episode
         .then(|| {
@@ -293,44 +291,44 @@ pub fn diagnose_rewards(
         actions: w.actions,
         cycle_start: w.cycle_start,
     });
+    Ok((
+        optimum_of(&ev.success_min, &ev.success_max, &ev.mix),
+        fin.map(|f| optimum_of(&f.success_min, &f.success_max, &f.mix)),
+        witness,
+    ))
+}
+
+fn learner_of(ch: &chain::ChainOutcome) -> Learner {
+    Learner {
+        success: ch.success,
+        failure: ch.failure,
+        timeout: ch.timeout,
+        error_bound: ch.error_bound,
+    }
+}
+
+/// The optimum under `rewards` (infinite horizon and, when `episode`, within the step limit)
+/// and the learner's chain, as a checkpoint report (without the D statistics, which need the
+/// discriminator).
+pub fn diagnose_rewards(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    absorbing: Option<&BigRational>,
+    gamma: &Gamma,
+    chain: &chain::ChainModel,
+    policy: &[f64],
+    episode: bool,
+) -> Result<Diagnosed> {
+    let (optimum, optimum_episode, witness) = optimum(pairs, rewards, absorbing, gamma, episode)?;
     let ch = chain
         .evaluate(policy, pairs.spec().max_steps())
         .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
     Ok(Diagnosed {
-        optimum: optimum_of(&ev.success_min, &ev.success_max, &ev.mix),
-        optimum_episode: fin.map(|f| optimum_of(&f.success_min, &f.success_max, &f.mix)),
+        optimum,
+        optimum_episode,
         witness,
-        learner: Learner {
-            success: ch.success,
-            failure: ch.failure,
-            timeout: ch.timeout,
-            error_bound: ch.error_bound,
-        },
+        learner: learner_of(&ch),
     })
-}
-
-/// One checkpoint: its learned rewards and policy, then [`diagnose_rewards`].
-fn diagnose_checkpoint(
-    task: &Task,
-    row: RewardFn,
-    absorbing_input: u32,
-    gamma: &Gamma,
-    c: &Checkpoint,
-    dir: &Path,
-    episode: bool,
-) -> Result<Diagnosed> {
-    let (rewards, absorbing) =
-        learned_rewards(&task.pairs, &task.features, c, row, absorbing_input, dir)?;
-    let policy = learner_policy(&task.pairs, &task.features, c);
-    diagnose_rewards(
-        &task.pairs,
-        &rewards,
-        absorbing.as_ref(),
-        gamma,
-        &task.chain,
-        &policy,
-        episode,
-    )
 }
 
 fn mean_d(c: &Checkpoint, features: &[Vec<u32>], pairs: &[(u32, u8)]) -> f64 {
@@ -505,34 +503,65 @@ pub fn diagnose_with(
             .iter()
             .flat_map(|&ri| (0..loaded[ri].cps.len()).map(move |ci| (ri, ci)))
             .collect();
+        // The learners' chains first, `chain::LANES` checkpoints side by side (their policies
+        // alive only for their group), then the solves.
+        let steps = spec.max_steps();
+        let learners: Vec<std::result::Result<chain::ChainOutcome, chain::ChainError>> = jobs
+            .par_chunks(chain::LANES)
+            .flat_map_iter(|group| {
+                let policies: Vec<Vec<f64>> = group
+                    .iter()
+                    .map(|&(ri, ci)| {
+                        learner_policy(&task.pairs, &task.features, &loaded[ri].cps[ci])
+                    })
+                    .collect();
+                let refs: Vec<&[f64]> = policies.iter().map(|p| p.as_slice()).collect();
+                match task.chain.evaluate_many(&refs, steps) {
+                    Ok(v) => v.into_iter().map(Ok).collect::<Vec<_>>(),
+                    Err(e) => group.iter().map(|_| Err(e.clone())).collect(),
+                }
+            })
+            .collect();
         let done: Vec<Result<CheckpointReport>> = jobs
             .par_iter()
-            .map(|&(ri, ci)| {
+            .zip(learners)
+            .map(|(&(ri, ci), learner)| {
                 let l = &loaded[ri];
                 let row = run_task[ri].1;
                 let oracle_loop = &oracle[&(row, rational::format(l.gamma.get()))];
                 let (c, entry) = (&l.cps[ci], &l.index.checkpoints[ci]);
-                let r = diagnose_checkpoint(
-                    &task,
+                // Errors in the order a checkpoint meets them alone: rewards, solves, chain.
+                let r = learned_rewards(
+                    &task.pairs,
+                    &task.features,
+                    c,
                     row,
                     l.index.absorbing_input as u32,
-                    &l.gamma,
-                    c,
                     &l.dir,
-                    episode,
                 )
-                .map(|d| CheckpointReport {
-                    update: entry.update,
-                    frames: entry.frames,
-                    real_frames: entry.real_frames,
-                    attribution: attribution(d.optimum.success_min, d.learner.success),
-                    optimum: d.optimum,
-                    optimum_episode: d.optimum_episode,
-                    learner_success: d.learner.success,
-                    learner: d.learner,
-                    witness: d.witness,
-                    d_expert: mean_d(c, &task.features, &task.expert),
-                    d_oracle_loop: oracle_loop.as_ref().map(|p| mean_d(c, &task.features, p)),
+                .and_then(|(rewards, absorbing)| {
+                    optimum(&task.pairs, &rewards, absorbing.as_ref(), &l.gamma, episode)
+                })
+                .and_then(|o| {
+                    learner
+                        .map(|ch| (o, ch))
+                        .map_err(|e| Error::Other(format!("the learner's chain: {e}")))
+                });
+                let r = r.map(|((optimum, optimum_episode, witness), learner)| {
+                    let learner = learner_of(&learner);
+                    CheckpointReport {
+                        update: entry.update,
+                        frames: entry.frames,
+                        real_frames: entry.real_frames,
+                        attribution: attribution(optimum.success_min, learner.success),
+                        optimum,
+                        optimum_episode,
+                        learner_success: learner.success,
+                        learner,
+                        witness,
+                        d_expert: mean_d(c, &task.features, &task.expert),
+                        d_oracle_loop: oracle_loop.as_ref().map(|p| mean_d(c, &task.features, p)),
+                    }
                 });
                 on_checkpoint(1);
                 r

@@ -1,0 +1,112 @@
+//! Exact sums over initial states: what a row reports ([`Tally`]), without a gcd per term.
+
+use std::collections::HashMap;
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::Zero;
+
+use super::OutcomeMix;
+use crate::solve::{outcomes, Outcome, Solution, TerminalKind};
+
+/// What a row reports, summed over initial states: the success of the worst and the best
+/// optimal policy, the canonical policy's outcome mix and the optimal value, each weighted by
+/// the state's exact initial probability. Shared by `verify`'s oracle rows and [`super::evaluate`].
+#[derive(Default)]
+pub struct Tally {
+    sums: [ExactSum; 7],
+}
+
+impl Tally {
+    /// Adds initial state `s` of probability `p`; returns whether its canonical optimal policy
+    /// does not succeed (a witness candidate).
+    pub fn add(
+        &mut self,
+        out: &outcomes::Outcomes,
+        sol: &Solution,
+        s: usize,
+        p: &BigRational,
+    ) -> bool {
+        let fails = self.add_outcome(out, s, p);
+        // Unnormalised product: a gcd per initial state would dominate a learned-D solve.
+        if let Some(v) = sol.exact.as_ref().map(|e| e.get_raw(s)) {
+            self.sums[6].add(&BigRational::new_raw(
+                p.numer() * v.numer(),
+                p.denom() * v.denom(),
+            ));
+        }
+        fails
+    }
+
+    /// [`Tally::add`] without the value (which then stays 0).
+    pub fn add_outcome(&mut self, out: &outcomes::Outcomes, s: usize, p: &BigRational) -> bool {
+        if out.success_min[s] {
+            self.sums[0].add(p);
+        }
+        if out.success_max[s] {
+            self.sums[1].add(p);
+        }
+        let k = match out.canonical[s] {
+            Outcome::Terminal(TerminalKind::Success) => 2,
+            Outcome::Terminal(TerminalKind::Failure) => 3,
+            Outcome::Loop { .. } => 4,
+            Outcome::Terminal(TerminalKind::Timeout) => 5,
+        };
+        self.sums[k].add(p);
+        k != 2
+    }
+
+    /// Merges another tally (of other initial states) into this one.
+    pub fn merge(&mut self, other: Tally) {
+        for (a, b) in self.sums.iter_mut().zip(other.sums) {
+            for (d, n) in b.by_denom {
+                *a.by_denom.entry(d).or_default() += n;
+            }
+        }
+    }
+
+    /// `(mix, success_min, success_max, value)`.
+    pub fn finish(self) -> (OutcomeMix, BigRational, BigRational, BigRational) {
+        let [smin, smax, success, failure, looping, timeout, value] =
+            self.sums.map(ExactSum::total);
+        (
+            OutcomeMix {
+                success,
+                failure,
+                looping,
+                timeout,
+            },
+            smin,
+            smax,
+            value,
+        )
+    }
+}
+
+/// An exact sum of many probabilities, added without a gcd each time: numerators are summed
+/// per denominator and combined once at the end.
+#[derive(Default)]
+pub(super) struct ExactSum {
+    by_denom: HashMap<BigInt, BigInt>,
+}
+
+impl ExactSum {
+    pub(super) fn add(&mut self, p: &BigRational) {
+        // Most denominators repeat: look up before cloning one as a key.
+        match self.by_denom.get_mut(p.denom()) {
+            Some(n) => *n += p.numer(),
+            None => {
+                self.by_denom.insert(p.denom().clone(), p.numer().clone());
+            }
+        }
+    }
+
+    pub(super) fn total(self) -> BigRational {
+        let mut parts: Vec<(BigInt, BigInt)> = self.by_denom.into_iter().collect();
+        // Sum in a fixed order (the result is exact either way; this keeps work reproducible).
+        parts.sort();
+        parts
+            .into_iter()
+            .fold(BigRational::zero(), |s, (d, n)| s + BigRational::new(n, d))
+    }
+}
