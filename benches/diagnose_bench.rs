@@ -1,8 +1,9 @@
 //! `diagnose` cost per checkpoint, per env, and the projection for a scenario's grid (every
 //! GAIL run at the scenario's checkpoints; the env-reward runs are skipped by `diagnose`).
 //!
-//! `cargo bench --bench diagnose_bench -- [--scenario FILE] [ENV...]` (default: the
-//! scenario's envs; FILE default `scenarios/table1.toml`). The counts (GAIL rows x seeds per
+//! `cargo bench --bench diagnose_bench -- [--scenario FILE] [--without-episode] [ENV...]`
+//! (default: the scenario's envs; FILE default `scenarios/table1.toml`; `--without-episode`
+//! leaves out the episode-horizon optimum, which `diagnose` always computes). The counts (GAIL rows x seeds per
 //! env, checkpoints per run) come from the scenario, not from assumptions. Each env: one
 //! short neutral run with 3 checkpoints (the cost of a solve depends on the task and on how
 //! many distinct rewards the learned D gives, not on the training budget), diagnosed once to
@@ -35,6 +36,13 @@ fn main() {
         scenario = args.get(i + 1).expect("--scenario FILE").into();
         args.drain(i..i + 2);
     }
+    let episode = match args.iter().position(|a| a == "--without-episode") {
+        Some(i) => {
+            args.remove(i);
+            false
+        }
+        None => true,
+    };
     let sc = Scenario::load(&scenario).unwrap_or_else(|e| panic!("{e}"));
     let gail_rows = sc.rows.iter().filter(|r| r.reward().is_some()).count();
     let envs: Vec<EnvKind> = if args.is_empty() {
@@ -42,7 +50,11 @@ fn main() {
     } else {
         args.iter().map(|a| a.parse().unwrap()).collect()
     };
-    println!("load average before: {}", load());
+    println!(
+        "load average before: {}; episode-horizon optimum {}",
+        load(),
+        if episode { "included" } else { "left out" }
+    );
     let tmp = std::env::temp_dir().join(format!("rb-diagnose-bench-{}", std::process::id()));
     let (mut projected, mut total_runs, mut total_cps) = (0.0, 0, 0);
     for env in envs {
@@ -74,7 +86,7 @@ fn main() {
             (0..3)
                 .map(|_| {
                     let t = Instant::now();
-                    diagnose::diagnose(dirs, &|_| {}).unwrap();
+                    diagnose::diagnose_with(dirs, episode, &|_| {}).unwrap();
                     t.elapsed().as_secs_f64()
                 })
                 .fold(f64::INFINITY, f64::min)

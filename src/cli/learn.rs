@@ -156,9 +156,8 @@ pub(super) struct DiagnoseArgs {
     format: DiagnoseFormat,
     #[command(flatten)]
     out: MaybeOutput,
-    /// Also solve each checkpoint exactly within the episode's step limit (`optimum_episode`;
-    /// much slower under a learned D: see docs/diagnose.md).
-    #[arg(long)]
+    /// No-op, kept for compatibility: `optimum_episode` is always computed.
+    #[arg(long, hide = true)]
     episode: bool,
 }
 
@@ -171,7 +170,8 @@ pub(super) fn diagnose(a: DiagnoseArgs) -> Result<()> {
         diagnose::count_checkpoints(&a.dirs),
         "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
     );
-    let d = diagnose::diagnose_with(&a.dirs, a.episode, &|n| bar.inc(n));
+    let _ = a.episode;
+    let d = diagnose::diagnose(&a.dirs, &|n| bar.inc(n));
     bar.finish_and_clear();
     let format = match a.format {
         DiagnoseFormat::Table => diagnose::Format::Table,

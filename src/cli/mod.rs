@@ -49,7 +49,8 @@ enum Command {
     /// per run, resumable, shardable.
     Reproduce(learn::ReproduceArgs),
     /// Solve each task exactly under the discriminator each run learned, checkpoint by
-    /// checkpoint, and attribute the run's outcome (biased, optimisation, not-converged, ok).
+    /// checkpoint (infinite horizon and within the episode's step limit), and attribute the
+    /// run's outcome (biased, optimisation, not-converged, ok).
     Diagnose(learn::DiagnoseArgs),
     /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
     /// reproduce directory's files.

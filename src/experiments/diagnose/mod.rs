@@ -10,8 +10,8 @@
 //!   (`success_min`, `success_max`) and the canonical optimal policy's outcome mix, with a
 //!   witness trajectory when it does not succeed. Guarantee `exact-for-learned`: exact for the
 //!   learned doubles.
-//! - **optimum_episode** (the episode's step limit, `diagnose --episode` only, `null` without):
-//!   the same fields from the exact finite-horizon solve ([`per_pair::evaluate_finite`]).
+//! - **optimum_episode** (the episode's step limit): the same fields from the exact
+//!   finite-horizon solve ([`per_pair::evaluate_finite`]).
 //! - **learner**: the checkpoint's own stochastic policy evaluated on the MDP from the exact
 //!   initial distribution within the step limit ([`chain::ChainModel`], `f64` with a
 //!   rigorous error bound; [`chain::LANES`] checkpoints side by side, each with the doubles
@@ -378,19 +378,20 @@ fn run_gamma(rec: &RunRecord, dir: &Path) -> Result<Gamma> {
     })
 }
 
-/// Diagnoses every run under `paths` (module docs); `on_checkpoint` is called after each
-/// checkpoint (progress). Everything is read and checked before any solve.
+/// Diagnoses every run under `paths` (module docs), `optimum_episode` included;
+/// `on_checkpoint` is called after each checkpoint (progress). Everything is read and checked
+/// before any solve.
 ///
 /// # Errors
 /// A path that is neither a run nor a reproduce output; a run of the stand-in runner; a run
 /// without checkpoints (older than them); a checkpoint over another feature count; I/O.
 pub fn diagnose(paths: &[PathBuf], on_checkpoint: &(dyn Fn(u64) + Sync)) -> Result<Diagnosis> {
-    diagnose_with(paths, false, on_checkpoint)
+    diagnose_with(paths, true, on_checkpoint)
 }
 
-/// [`diagnose`], with `episode` also solving each checkpoint within the episode's step limit
-/// (`optimum_episode`, the exact finite-horizon solver: far slower than the rest under a
-/// learned D, see docs/diagnose.md).
+/// [`diagnose`], solving each checkpoint within the episode's step limit (`optimum_episode`)
+/// only when `episode`: without it, `optimum_episode` is `null` (for cost comparisons; the
+/// command always solves it).
 ///
 /// # Errors
 /// As [`diagnose`].

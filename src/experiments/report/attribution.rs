@@ -29,6 +29,10 @@ pub struct CheckpointIn {
     pub learner_success: f64,
     /// The infinite-horizon optimum under the learned reward.
     pub optimum: OptimumIn,
+    /// The optimum within the episode's step limit (`null` in outputs of versions that
+    /// computed it only on request).
+    #[serde(default)]
+    pub optimum_episode: Option<OptimumIn>,
     /// `biased`, `optimisation`, `not-converged` or `ok`.
     pub attribution: String,
     /// Mean learned D over the expert's state-action pairs.
@@ -300,8 +304,11 @@ fn disagreements(
                     .iter()
                     .map(|r| {
                         let c = r.checkpoints.last().expect("checked on load");
+                        let episode = c.optimum_episode.as_ref().map_or(String::new(), |e| {
+                            format!(", episode optimum {:.3}", e.success_min)
+                        });
                         format!(
-                            "seed {}: {} (optimum {:.3}, learner {:.3})",
+                            "seed {}: {} (optimum {:.3}{episode}, learner {:.3})",
                             r.seed, r.attribution, c.optimum.success_min, c.learner_success
                         )
                     })
@@ -324,10 +331,20 @@ fn disagreements(
         );
         return;
     }
+    let has_episode = diag
+        .runs
+        .iter()
+        .any(|r| r.checkpoints.iter().any(|c| c.optimum_episode.is_some()));
+    let episode_note = if has_episode {
+        " (optimum: `success_min` under the learned reward, infinite horizon; episode optimum: the \
+         same within the episode's step limit, the horizon the learner faces)"
+    } else {
+        ""
+    };
     let _ = writeln!(
         o,
         "Cells where the oracle prediction (`verify.csv`'s `success_min`) and the learner's exact success at \
-         its final checkpoint (mean over seeds) differ by 0.5 or more, with the measured attribution:\n"
+         its final checkpoint (mean over seeds) differ by 0.5 or more, with the measured attribution{episode_note}:\n"
     );
     let _ = writeln!(
         o,
