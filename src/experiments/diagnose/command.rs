@@ -1,12 +1,12 @@
 //! `rewardbias diagnose` as one call: its flags (clap; the doc comments are its `--help`) and
-//! the command's steps around [`diagnose_with`] (the output checked writable before hours of
+//! the command's steps around [`diagnose`] (the output checked writable before hours of
 //! solving, a progress bar, the rendering written atomically or printed).
 
 use std::path::PathBuf;
 
 use clap::builder::PossibleValue;
 
-use super::{count_checkpoints, diagnose_with, render, Format};
+use super::{count_checkpoints, diagnose, render, Format};
 use crate::error::Result;
 
 /// `diagnose`'s flags.
@@ -22,9 +22,8 @@ pub struct DiagnoseOptions {
     /// Write to this file (atomically) instead of standard output.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Also solve each checkpoint exactly within the episode's step limit (`optimum_episode`;
-    /// much slower under a learned D: see docs/diagnose.md).
-    #[arg(long)]
+    /// No-op, kept for compatibility: `optimum_episode` is always computed.
+    #[arg(long, hide = true)]
     pub episode: bool,
 }
 
@@ -32,7 +31,7 @@ pub struct DiagnoseOptions {
 /// `opts.format`, written to `opts.output` or standard output.
 ///
 /// # Errors
-/// An output that cannot be written (before any solving); as [`diagnose_with`].
+/// An output that cannot be written (before any solving); as [`diagnose`].
 pub fn run(opts: &DiagnoseOptions) -> Result<()> {
     if let Some(o) = &opts.output {
         crate::fsutil::check_writable(o)?;
@@ -41,7 +40,7 @@ pub fn run(opts: &DiagnoseOptions) -> Result<()> {
         count_checkpoints(&opts.dirs),
         "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
     );
-    let d = diagnose_with(&opts.dirs, opts.episode, &|n| bar.inc(n));
+    let d = diagnose(&opts.dirs, &|n| bar.inc(n));
     bar.finish_and_clear();
     let text = render(&d?, opts.format);
     crate::fsutil::write_or_print(opts.output.as_deref(), text.as_bytes())
