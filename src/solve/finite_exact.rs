@@ -7,40 +7,49 @@
 //! ties are exact: an action is optimal iff its value equals the best one exactly, however
 //! small the gap (values here differ by as little as `gamma^T`, far below `f64` resolution).
 //!
-//! Two exact paths, one answer (a proptest checks they agree, and both against brute force):
+//! Three exact paths, one answer (proptests check they agree, and each against brute force):
 //!
 //! - **Sequences** ([`sequences`], taken whenever every two coefficients, the rewards and
 //!   `r_abs` over their common denominator `D`, differ by less than the numerator `p` of
-//!   `gamma = p / q`; on the tasks always). Equal values then have identical reward
-//!   sequences, so classes of equal value are hash-consed pairs (reward, class one step
+//!   `gamma = p / q`; on the tasks' oracle rows always). Equal values then have identical
+//!   reward sequences, so classes of equal value are hash-consed pairs (reward, class one step
 //!   later), ordered by `f64` values with a certified error bound and compared exactly only
 //!   when closer than that bound. No big integers per step; the final values are evaluated
 //!   once per class, big numbers only where the sequences differ.
-//! - **Values** ([`solve_finite_by_values`], otherwise). Every value at time `t` is an
+//! - **Filtered** ([`filtered`], otherwise: rewards of a learned discriminator, where nearly
+//!   every pair has its own dyadic reward and the classes are nearly the pairs). Backward
+//!   induction on the states in `f64` with a rigorous error bound; a comparison the bound
+//!   cannot decide (a tie or a near-tie) is decided exactly by walking both sides forward
+//!   along the canonical optimal policy of the later steps until they meet. It gives up when
+//!   ties are everywhere (a walk budget), for:
+//! - **Values** ([`solve_finite_by_values`]). Every value at time `t` is an
 //!   integer over the same denominator `D q^(T - t)`: `N_t = a_r q^(T-t) + p N_{t+1}`
 //!   (`r = a_r / D`). The distinct Q-keys `(reward index, class of the successor)` are
 //!   evaluated once per step (one multiply-add each), sorted, and ranked; a state's value
 //!   class is the best rank among its actions and its optimal set is the actions attaining
 //!   that rank.
 //!
-//! **Shared across time steps (both paths).** When a level has the same classes as the one
-//! before, the next step has the same keys; if their values still sort the same way with the
-//! same ties (checked exactly), every decision repeats, and the step costs O(K) with nothing
-//! per state. On the tasks most rows settle after a few dozen steps (the rows that keep
+//! **Shared across time steps (sequences and values).** When a level has the same classes as
+//! the one before, the next step has the same keys; if their values still sort the same way
+//! with the same ties (checked exactly), every decision repeats, and the step costs O(K) with
+//! nothing per state. On the tasks most rows settle after a few dozen steps (the rows that keep
 //! collecting rewards on a loop do not: their classes reorder every step).
 //!
 //! # Complexity
 //! O(T * (n_states * n_actions + K log K)) time for `K` distinct Q-keys per step (a few
 //! hundred on the tasks) on the steps decided anew, O(K) on repeated steps; the values path
-//! adds one big-integer multiply-add per key and step. Final values reduced without big
-//! gcds ([`lowest_terms`]). The canonical (lowest optimal) policy is stored once per distinct
-//! policy; O(n_states + K) numbers per level at a time.
+//! adds one big-integer multiply-add per key and step; the filtered path costs
+//! O(T * n_states * n_actions) float operations plus its walks ([`filtered`]). Final values
+//! (only with [`Values::All`]) reduced without big gcds ([`lowest_terms`]). The canonical
+//! (lowest optimal) policy is stored once per distinct policy; O(n_states + K) numbers per
+//! level at a time.
 
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 
+mod filtered;
 mod sequences;
 
 use super::{DetMdp, Next, SolveError, TerminalKind};
@@ -49,7 +58,7 @@ use crate::rational::Gamma;
 /// The exact finite-horizon answer for one component.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct FiniteSolution {
-    /// `V_0` of every state, exactly.
+    /// `V_0` of every state, exactly (empty with [`Values::Skip`]).
     pub values: Vec<BigRational>,
     /// Optimal actions at time 0, per state (bitmask).
     pub optimal0: Vec<u8>,
@@ -97,6 +106,16 @@ struct StepInput<'a> {
     term_val: BigInt,
 }
 
+/// Which exact values at time 0 a solve returns in [`FiniteSolution::values`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Values {
+    /// Every state's.
+    All,
+    /// None (`values` is empty): the optimal sets, success flags and canonical ends only,
+    /// which is all a success analysis reads.
+    Skip,
+}
+
 /// Solves `mdp` over `horizon` steps at `gamma` exactly; every terminal is worth the
 /// absorbing value described in the module docs (pass 0 except for DAC).
 ///
@@ -111,10 +130,49 @@ pub fn solve_finite(
     absorbing: &BigRational,
     horizon: u32,
 ) -> Result<FiniteSolution, SolveError> {
+    solve_finite_with(mdp, gamma, absorbing, horizon, Values::All)
+}
+
+/// [`solve_finite`] with a choice of the values returned: the sequence path where its
+/// condition holds, else the filtered path, else (floats that do not fit, or ties everywhere)
+/// the general one. The same answer whichever runs.
+///
+/// # Errors
+/// [`SolveError::Mdp`] for a malformed MDP.
+pub fn solve_finite_with(
+    mdp: &DetMdp,
+    gamma: &Gamma,
+    absorbing: &BigRational,
+    horizon: u32,
+    values: Values,
+) -> Result<FiniteSolution, SolveError> {
     mdp.validate()?;
-    match sequences::solve(mdp, gamma, absorbing, horizon) {
+    if let Some(sol) = sequences::solve(mdp, gamma, absorbing, horizon, values) {
+        return Ok(sol);
+    }
+    let want = values == Values::All;
+    match filtered::solve(mdp, gamma, absorbing, horizon, want, true) {
         Some(sol) => Ok(sol),
-        None => solve_finite_by_values(mdp, gamma, absorbing, horizon),
+        None => by_values(mdp, gamma, absorbing, horizon, values),
+    }
+}
+
+/// [`solve_finite`] by the filtered path ([`filtered`]) whatever the rewards, without its
+/// walk budget (the general path only where the floats do not fit); the same answer, for
+/// cross-checks.
+///
+/// # Errors
+/// [`SolveError::Mdp`] for a malformed MDP.
+pub fn solve_finite_by_floats(
+    mdp: &DetMdp,
+    gamma: &Gamma,
+    absorbing: &BigRational,
+    horizon: u32,
+) -> Result<FiniteSolution, SolveError> {
+    mdp.validate()?;
+    match filtered::solve(mdp, gamma, absorbing, horizon, true, false) {
+        Some(sol) => Ok(sol),
+        None => by_values(mdp, gamma, absorbing, horizon, Values::All),
     }
 }
 
@@ -130,6 +188,17 @@ pub fn solve_finite_by_values(
     horizon: u32,
 ) -> Result<FiniteSolution, SolveError> {
     mdp.validate()?;
+    by_values(mdp, gamma, absorbing, horizon, Values::All)
+}
+
+/// The general path on a validated MDP.
+fn by_values(
+    mdp: &DetMdp,
+    gamma: &Gamma,
+    absorbing: &BigRational,
+    horizon: u32,
+    want: Values,
+) -> Result<FiniteSolution, SolveError> {
     let n = mdp.n_states;
     let t_max = horizon as usize;
     let mut den = BigInt::one();
@@ -189,6 +258,9 @@ pub fn solve_finite_by_values(
         }
         let masks = &shape.as_ref().expect("set by the first step").masks;
         trail.close(t, decided_anew, masks, &succ);
+    }
+    if want == Values::Skip {
+        return Ok(trail.solution(mdp, Vec::new(), shape.map(|sh| sh.masks)));
     }
     // level describes V_0 over D q^T; only the classes some state is in are reduced.
     let denom = &den * &q_pow;

@@ -248,8 +248,10 @@ pub fn evaluate_finite(
         .par_iter()
         .map(|(c, idx)| {
             let det = problem_mdp(pairs, *c, idx, rewards)?;
-            Ok(super::finite_exact::solve_finite(
-                &det, gamma, r_abs, horizon,
+            // Only the success flags and canonical ends are tallied: no exact values.
+            let skip = super::finite_exact::Values::Skip;
+            Ok(super::finite_exact::solve_finite_with(
+                &det, gamma, r_abs, horizon, skip,
             )?)
         })
         .collect();

@@ -5,7 +5,10 @@ use common::{arb_mdp, q};
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 use proptest::prelude::*;
-use rewardbias::solve::finite_exact::{solve_finite, solve_finite_by_values, FiniteSolution};
+use rewardbias::solve::finite_exact::{
+    solve_finite, solve_finite_by_floats, solve_finite_by_values, solve_finite_with,
+    FiniteSolution, Values,
+};
 use rewardbias::solve::{DetMdp, Next, TerminalKind};
 
 /// One action sequence: its return, how it ends, its actions.
@@ -324,4 +327,200 @@ fn decides_a_gap_far_below_f64() {
     // One step further down the corridor the float-invisible gap flips nothing: survival is
     // the only option there, and it ends in failure.
     assert!(!sol.success_max[1]);
+    // The rewards' gap is not below p = 1, so solve_finite took the filtered path: the floats
+    // call the two actions tied and the exact walk decides.
+    let general = solve_finite_by_values(&m, &gamma, &BigRational::zero(), 100).unwrap();
+    assert_eq!(sol.values, general.values);
+    assert_eq!(sol.optimal0, general.optimal0);
+    let filtered = solve_finite_by_floats(&m, &gamma, &BigRational::zero(), 100).unwrap();
+    assert_eq!(filtered.values, general.values);
+}
+
+/// A reward near a tie: a small dyadic base (ties between different sequences are common at
+/// dyadic discounts) plus, in some draws, a perturbation far below `f64` resolution of the
+/// values (a near-tie) or just above it.
+fn arb_near_tie_reward() -> impl Strategy<Value = BigRational> {
+    (-4i64..=4, 0usize..5).prop_map(|(base, eps)| {
+        use num_bigint::BigInt;
+        let tiny = |k: usize| BigRational::new(BigInt::one(), BigInt::one() << k);
+        let r = q(base, 4);
+        match eps {
+            0 | 1 => r,
+            2 => r + tiny(70),
+            3 => r - tiny(60),
+            _ => r + tiny(45),
+        }
+    })
+}
+
+/// `arb_mdp` with its reward values redrawn by `values`.
+fn arb_mdp_with(
+    max_s: usize,
+    max_a: usize,
+    values: impl Strategy<Value = BigRational>,
+) -> impl Strategy<Value = DetMdp> {
+    (arb_mdp(max_s, max_a), proptest::collection::vec(values, 7)).prop_map(|(mut m, r)| {
+        m.reward_values = r;
+        m
+    })
+}
+
+/// A learned discriminator's rewards: doubles of any magnitude in a range, each the dyadic
+/// rational it is.
+fn arb_double_reward() -> impl Strategy<Value = BigRational> {
+    (-3.0f64..3.0).prop_map(|x| rewardbias::rational::exact_double(x).unwrap())
+}
+
+/// Discounts for the filtered-path tests: dyadic ones (many exact ties between different
+/// sequences), and the tasks'.
+const FILTER_GAMMAS: [(i64, i64); 5] = [(1, 2), (3, 4), (99, 100), (2, 3), (1, 4)];
+
+fn filter_gamma(g: usize) -> rewardbias::rational::Gamma {
+    let (gn, gd) = FILTER_GAMMAS[g];
+    rewardbias::rational::Gamma::new(q(gn, gd)).unwrap()
+}
+
+/// Everything but the values (for a solve that skipped them).
+fn same_but_values(a: &FiniteSolution, b: &FiniteSolution) -> Result<(), TestCaseError> {
+    prop_assert!(a.values.is_empty());
+    prop_assert_eq!(&a.optimal0, &b.optimal0);
+    prop_assert_eq!(&a.success_min, &b.success_min);
+    prop_assert_eq!(&a.success_max, &b.success_max);
+    prop_assert_eq!(&a.canonical_end, &b.canonical_end);
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(common::prop_config_with(256))]
+
+    /// The filtered path (floats with a certified bound, exact walks for near-ties) against
+    /// brute force, on rewards built to tie and nearly tie.
+    #[test]
+    fn filtered_path_equals_brute_force(
+        m in arb_mdp_with(4, 3, arb_near_tie_reward()),
+        horizon in 0usize..6,
+        g in 0usize..FILTER_GAMMAS.len(),
+        abs in arb_near_tie_reward(),
+    ) {
+        let gamma = filter_gamma(g);
+        let sol = solve_finite_by_floats(&m, &gamma, &abs, horizon as u32).unwrap();
+        check_brute_force(&m, &gamma, &abs, horizon, &sol)?;
+    }
+
+    /// The filtered path against the general one over long horizons, on near-tie rewards and
+    /// on learned-like doubles; and `solve_finite_with` without values against both.
+    #[test]
+    fn filtered_path_equals_general_path(
+        m in arb_mdp_with(8, 4, arb_near_tie_reward()),
+        learned in arb_mdp_with(8, 7, arb_double_reward()),
+        horizon in 0u32..80,
+        g in 0usize..FILTER_GAMMAS.len(),
+        abs in arb_near_tie_reward(),
+        abs_learned in arb_double_reward(),
+    ) {
+        let gamma = filter_gamma(g);
+        for (m, abs) in [(&m, &abs), (&learned, &abs_learned)] {
+            let filtered = solve_finite_by_floats(m, &gamma, abs, horizon).unwrap();
+            let general = solve_finite_by_values(m, &gamma, abs, horizon).unwrap();
+            same_answer(&filtered, &general)?;
+            let skip = solve_finite_with(m, &gamma, abs, horizon, Values::Skip).unwrap();
+            same_but_values(&skip, &general)?;
+            let dispatched = solve_finite(m, &gamma, abs, horizon).unwrap();
+            same_answer(&dispatched, &general)?;
+        }
+    }
+}
+
+/// Exact ties between different sequences everywhere (rewards {0, 1, 2} at gamma 1/2, where
+/// `1 + 0 = 0 + 2 gamma`): the filtered path walks every tie and agrees with the general path;
+/// the dispatcher, whose walk budget this exhausts on the larger case, agrees too.
+#[test]
+fn filtered_path_on_ties_everywhere() {
+    let gamma = rewardbias::rational::Gamma::new(q(1, 2)).unwrap();
+    // A ring of states; action 0 pays 1 and moves one step, action 1 pays 0 and moves two,
+    // action 2 pays 2 and ends in success, action 3 stays and pays 1.
+    for n in [5usize, 40] {
+        let mut next = Vec::new();
+        let mut reward = Vec::new();
+        for s in 0..n {
+            next.push(Next::State(((s + 1) % n) as u32));
+            reward.push(1);
+            next.push(Next::State(((s + 2) % n) as u32));
+            reward.push(0);
+            next.push(if s % 3 == 0 {
+                Next::Terminal(TerminalKind::Success)
+            } else {
+                Next::Terminal(TerminalKind::Failure)
+            });
+            reward.push(2);
+            next.push(Next::State(s as u32));
+            reward.push(1);
+        }
+        let m = DetMdp {
+            n_states: n,
+            n_actions: 4,
+            next,
+            reward,
+            reward_values: vec![q(0, 1), q(1, 1), q(2, 1)],
+            expert: vec![1; n],
+        };
+        for horizon in [0u32, 1, 2, 7, 30] {
+            let general =
+                solve_finite_by_values(&m, &gamma, &BigRational::zero(), horizon).unwrap();
+            let filtered =
+                solve_finite_by_floats(&m, &gamma, &BigRational::zero(), horizon).unwrap();
+            assert_eq!(filtered.values, general.values, "n {n} horizon {horizon}");
+            assert_eq!(filtered.optimal0, general.optimal0);
+            assert_eq!(filtered.success_min, general.success_min);
+            assert_eq!(filtered.success_max, general.success_max);
+            assert_eq!(filtered.canonical_end, general.canonical_end);
+            let dispatched = solve_finite(&m, &gamma, &BigRational::zero(), horizon).unwrap();
+            assert_eq!(dispatched.values, general.values);
+            assert_eq!(dispatched.success_min, general.success_min);
+            assert_eq!(dispatched.canonical_end, general.canonical_end);
+        }
+    }
+}
+
+/// The real MDPs of two tasks under a learned-like discriminator (every pair its own double
+/// reward, drawn; one case with an absorbing reward): the filtered path, which `solve_finite`
+/// takes there, against the general path, component by component.
+#[test]
+fn real_tasks_learned_rewards_filtered_equals_general() {
+    use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+    use rewardbias::rational::exact_double;
+    use rewardbias::verify::{prepare, ExpertMode};
+    let gamma = rewardbias::rational::Gamma::parse("0.99").unwrap();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut draw = move || {
+        // splitmix64, to [-2, 2)
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+    };
+    for env in [EnvKind::ALL[0], EnvKind::ALL[2]] {
+        let spec = EnvSpec::new(env, Variant::Paper);
+        let prep = prepare(spec, ExpertMode::First);
+        for (i, d) in prep.dets.iter().enumerate() {
+            let mut d = d.clone();
+            let pairs = d.n_states * d.n_actions;
+            d.reward = (0..pairs as u16).collect();
+            d.reward_values = (0..pairs).map(|_| exact_double(draw()).unwrap()).collect();
+            let absorbing = if i % 2 == 0 {
+                BigRational::zero()
+            } else {
+                exact_double(draw()).unwrap()
+            };
+            let a = solve_finite(&d, &gamma, &absorbing, spec.max_steps()).unwrap();
+            let b = solve_finite_by_values(&d, &gamma, &absorbing, spec.max_steps()).unwrap();
+            assert_eq!(a.values, b.values, "{} component {i}", env.gym_id());
+            assert_eq!(a.optimal0, b.optimal0, "{} component {i}", env.gym_id());
+            assert_eq!(a.success_min, b.success_min);
+            assert_eq!(a.success_max, b.success_max);
+            assert_eq!(a.canonical_end, b.canonical_end);
+        }
+    }
 }

@@ -40,7 +40,7 @@ use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
 
-use super::{lowest_terms, successors, FiniteSolution, Trail, OTHER_END, SUCCESS};
+use super::{lowest_terms, successors, FiniteSolution, Trail, Values, OTHER_END, SUCCESS};
 use crate::rational::{to_f64, Gamma};
 use crate::solve::DetMdp;
 
@@ -94,6 +94,7 @@ pub(super) fn solve(
     gamma: &Gamma,
     absorbing: &BigRational,
     horizon: u32,
+    want: Values,
 ) -> Option<FiniteSolution> {
     let (n, na) = (mdp.n_states, mdp.n_actions);
     let t_max = horizon as usize;
@@ -282,7 +283,10 @@ pub(super) fn solve(
         let masks = &shape.as_ref().expect("set by the first step").masks;
         trail.close(t, !repeated, masks, &succ);
     }
-    let values = exact_values(&levels, &coeffs, &p, &q, &den, t_max, &class);
+    let values = match want {
+        Values::All => exact_values(&levels, &coeffs, &p, &q, &den, t_max, &class),
+        Values::Skip => Vec::new(),
+    };
     Some(trail.solution(mdp, values, shape.map(|sh| sh.masks)))
 }
 
