@@ -2,11 +2,22 @@
 //! solved exactly by [`crate::solve::finite_exact`] (values differ there by as little as
 //! `gamma^T`, far below f64 resolution, so ties and near-ties are decided exactly).
 //!
+//! The initial value is summed over a common denominator: every exact value at time 0 is a
+//! fraction whose denominator divides `D q^T` (`D` the rewards' common denominator, `gamma =
+//! p / q`), a number of `T log2 q` bits, so each initial state adds one exact division and a
+//! product to an integer, and one gcd at the end reduces the sum. Adding the rationals one by
+//! one would take two gcds of such numbers per initial state, which cost more than the solve.
+//!
 //! # Complexity
-//! See [`crate::solve::finite_exact`]; components in parallel.
+//! See [`crate::solve::finite_exact`]; components in parallel. The sums: O(initial states)
+//! big-integer products of O(T log q) bits.
 
+use std::collections::BTreeMap;
+
+use num_bigint::BigInt;
+use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::Zero;
+use num_traits::{One, Zero};
 use rayon::prelude::*;
 
 use super::evaluate::{Evaluation, Mix};
@@ -16,6 +27,14 @@ use crate::rational::Gamma;
 use crate::rewards::RewardPair;
 use crate::solve::finite_exact::solve_finite;
 use crate::solve::{Guarantee, TerminalKind};
+
+/// A component's share: the exact probabilities, and the numerator of its value sum over
+/// `m` (the common multiple of the values' denominators) per denominator of the initial
+/// probabilities.
+struct Part {
+    sums: [BigRational; 5],
+    value: BTreeMap<BigInt, BigInt>,
+}
 
 /// The finite-horizon evaluation of every component, exact for the given rewards
 /// (`guarantee` is the rewards' own: exact, or float for f64-valued rewards).
@@ -31,7 +50,13 @@ pub fn evaluate(
     guarantee: Guarantee,
 ) -> Result<Evaluation> {
     let values = vec![pair.other.clone(), pair.expert.clone()];
-    let parts: Vec<Result<Evaluation>> = prep
+    // m = D q^T: every value's denominator divides it (see the module docs).
+    let den = values
+        .iter()
+        .chain(std::iter::once(absorbing))
+        .fold(BigInt::one(), |d, v| d.lcm(v.denom()));
+    let m = den * num_traits::pow(gamma.denom().clone(), horizon as usize);
+    let parts: Vec<Result<Part>> = prep
         .dets
         .par_iter()
         .zip(prep.mdp.components.par_iter())
@@ -40,45 +65,59 @@ pub fn evaluate(
             d.reward_values = values.clone();
             let sol = solve_finite(&d, gamma, absorbing, horizon)
                 .map_err(|e| Error::Other(format!("finite-horizon solver: {e}")))?;
-            let mut ev = empty(guarantee);
+            // [success_min, success_max, success, failure, timeout]
+            let mut sums: [BigRational; 5] = Default::default();
+            let mut value: BTreeMap<BigInt, BigInt> = BTreeMap::new();
             for (s, p) in &c.initial {
                 let s = *s as usize;
-                ev.value += p * &sol.values[s];
+                let v = &sol.values[s];
+                let (scale, rem) = m.div_rem(v.denom());
+                debug_assert!(rem.is_zero(), "a value's denominator divides D q^T");
+                *value.entry(p.denom().clone()).or_default() += p.numer() * v.numer() * scale;
                 if sol.success_min[s] {
-                    ev.success_min += p;
+                    sums[0] += p;
                 }
                 if sol.success_max[s] {
-                    ev.success_max += p;
+                    sums[1] += p;
                 }
-                match sol.canonical_end[s] {
-                    Some(TerminalKind::Success) => ev.mix.success += p,
-                    Some(TerminalKind::Failure) => ev.mix.failure += p,
-                    _ => ev.mix.timeout += p,
-                }
+                let k = match sol.canonical_end[s] {
+                    Some(TerminalKind::Success) => 2,
+                    Some(TerminalKind::Failure) => 3,
+                    _ => 4,
+                };
+                sums[k] += p;
             }
-            Ok(ev)
+            Ok(Part { sums, value })
         })
         .collect();
-    let mut total = empty(guarantee);
-    for ev in parts {
-        let ev = ev?;
-        total.value += ev.value;
-        total.success_min += ev.success_min;
-        total.success_max += ev.success_max;
-        total.mix.success += ev.mix.success;
-        total.mix.failure += ev.mix.failure;
-        total.mix.timeout += ev.mix.timeout;
+    let mut sums: [BigRational; 5] = Default::default();
+    let mut value: BTreeMap<BigInt, BigInt> = BTreeMap::new();
+    for part in parts {
+        let part = part?;
+        for (a, b) in sums.iter_mut().zip(part.sums) {
+            *a += b;
+        }
+        for (d, n) in part.value {
+            *value.entry(d).or_default() += n;
+        }
     }
-    Ok(total)
-}
-
-fn empty(guarantee: Guarantee) -> Evaluation {
-    Evaluation {
-        success_min: BigRational::zero(),
-        success_max: BigRational::zero(),
-        mix: Mix::default(),
+    // One common denominator P m for the few denominators P_i of the probabilities.
+    let p_lcm = value.keys().fold(BigInt::one(), |l, d| l.lcm(d));
+    let numer = value
+        .into_iter()
+        .fold(BigInt::zero(), |acc, (d, n)| acc + n * (&p_lcm / d));
+    let [success_min, success_max, success, failure, timeout] = sums;
+    Ok(Evaluation {
+        success_min,
+        success_max,
+        mix: Mix {
+            success,
+            failure,
+            timeout,
+            ..Mix::default()
+        },
         guarantee,
         witness: None,
-        value: BigRational::zero(),
-    }
+        value: BigRational::new(numer, p_lcm * m),
+    })
 }
