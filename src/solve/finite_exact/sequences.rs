@@ -103,24 +103,29 @@ pub(super) fn solve(
         den = den.lcm(v.denom());
     }
     let scale = |v: &BigRational| v.numer() * (&den / v.denom());
+    let scaled: Vec<BigInt> = mdp.reward_values.iter().map(scale).collect();
+    let a_abs = scale(absorbing);
+    let (p, q) = (gamma.numer().clone(), gamma.denom().clone());
+    // The condition first: a learned D has thousands of distinct rewards, and the index below
+    // is quadratic in them (it is cheap once the condition holds: at most p distinct values).
+    let all = || scaled.iter().chain(std::iter::once(&a_abs));
+    let lo = all().min().expect("the absorbing value at least");
+    let hi = all().max().expect("the absorbing value at least");
+    if hi - lo >= p {
+        return None;
+    }
     let mut ints: Vec<BigInt> = Vec::new();
-    let mut index = |x: BigInt| -> u16 {
-        match ints.iter().position(|y| *y == x) {
+    let mut index = |x: &BigInt| -> u16 {
+        match ints.iter().position(|y| y == x) {
             Some(i) => i as u16,
             None => {
-                ints.push(x);
+                ints.push(x.clone());
                 (ints.len() - 1) as u16
             }
         }
     };
-    let of_reward: Vec<u16> = mdp.reward_values.iter().map(|v| index(scale(v))).collect();
-    let abs = index(scale(absorbing));
-    let (p, q) = (gamma.numer().clone(), gamma.denom().clone());
-    let lo = ints.iter().min().expect("the absorbing value at least");
-    let hi = ints.iter().max().expect("the absorbing value at least");
-    if hi - lo >= p {
-        return None;
-    }
+    let of_reward: Vec<u16> = scaled.iter().map(&mut index).collect();
+    let abs = index(&a_abs);
     let coeffs = Coeffs {
         f: ints
             .iter()
