@@ -44,23 +44,12 @@ pub struct OutcomeMix {
     pub timeout: BigRational,
 }
 
-/// A trajectory of the canonical optimal policy that does not succeed.
+/// A trajectory of the canonical optimal policy that does not succeed, with the returns that
+/// make it optimal.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PairWitness {
-    /// The initial state (global id of [`Pairs`]).
-    pub state: u32,
-    /// Its probability under `reset`.
-    pub probability: BigRational,
-    /// The states visited (global ids), `states[i]` where `actions[i]` is taken.
-    pub states: Vec<u32>,
-    /// The actions taken.
-    pub actions: Vec<u8>,
-    /// For a loop, the index in `actions` where the repeating cycle begins.
-    pub cycle_start: Option<usize>,
-    /// `loop`, `failure` (or `success`, never reported here).
-    pub end: &'static str,
-    /// The merged component the layout belongs to.
-    pub component: usize,
+    /// The trajectory.
+    pub path: PairPath,
     /// The witness's discounted return under the rewards, exactly.
     pub witness_return: BigRational,
     /// The expert's actions (lowest-index shortest-path action) from the same state.
@@ -130,18 +119,11 @@ pub fn evaluate(
             &solved.terminal,
         );
         let e = outcomes::trajectory(det, f.local, &first_expert_policy(det));
-        let path = f.path;
         PairWitness {
-            state: path.state,
-            probability: path.probability,
-            states: path.states,
+            path: f.path,
             witness_return: outcomes::trajectory_return(det, gamma, terminal, t),
             expert_return: outcomes::trajectory_return(det, gamma, terminal, &e),
             expert_actions: e.actions,
-            actions: path.actions,
-            cycle_start: path.cycle_start,
-            end: path.end,
-            component: path.component,
         }
     });
     Ok(PairEvaluation {

@@ -107,13 +107,14 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
 }
 
 fn witness(pairs: &Pairs, spec: EnvSpec, w: &PairWitness) -> Witness {
+    let p = &w.path;
     Witness {
-        component: w.component,
-        initial_state: state_json(spec, &pairs.states[w.state as usize]),
-        probability: format(&w.probability),
-        actions: action_names(&w.actions),
-        cycle_start: w.cycle_start,
-        end: w.end.to_string(),
+        component: p.component,
+        initial_state: state_json(spec, &pairs.states[p.state as usize]),
+        probability: format(&p.probability),
+        actions: action_names(&p.actions),
+        cycle_start: p.cycle_start,
+        end: p.end.to_string(),
         witness_return: to_f64(&w.witness_return),
         witness_return_exact: Some(format(&w.witness_return)),
         expert_actions: action_names(&w.expert_actions),
