@@ -525,6 +525,33 @@ impl Trail {
     }
 }
 
+/// Walkers of a forward walk along a time-dependent policy, one per distinct state a step
+/// reaches: walkers that reach the same state merge, so a walk costs the occupied states, not
+/// the starts times the horizon.
+pub(super) struct WalkerSlots {
+    slot: Vec<u32>,
+    stamp: Vec<usize>,
+}
+
+impl WalkerSlots {
+    pub(super) fn new(n_states: usize) -> WalkerSlots {
+        WalkerSlots {
+            slot: vec![0; n_states],
+            stamp: vec![usize::MAX; n_states],
+        }
+    }
+
+    /// The index in `next` of the walker at state `j` after step `t`, added on first arrival.
+    pub(super) fn of(&mut self, j: usize, t: usize, next: &mut Vec<u32>) -> u32 {
+        if self.stamp[j] != t {
+            self.stamp[j] = t;
+            self.slot[j] = next.len() as u32;
+            next.push(j as u32);
+        }
+        self.slot[j]
+    }
+}
+
 /// How the canonical policy ends from every state at time 0: all starts walked forward
 /// together, one walker per distinct occupied state (walks that meet stay merged), then the
 /// ends resolved backwards. O(sum over t of the occupied states) time and memory.
@@ -533,8 +560,7 @@ fn canonical_ends(mdp: &DetMdp, canon: &[Vec<u8>], canon_at: &[u32]) -> Vec<Opti
     let n = mdp.n_states;
     let mut walkers: Vec<u32> = (0..n as u32).collect();
     let mut fates: Vec<Vec<u32>> = Vec::with_capacity(canon_at.len());
-    let mut slot = vec![0u32; n];
-    let mut stamp = vec![usize::MAX; n];
+    let mut slots = WalkerSlots::new(n);
     for (t, &ci) in canon_at.iter().enumerate() {
         if walkers.is_empty() {
             break;
@@ -546,15 +572,7 @@ fn canonical_ends(mdp: &DetMdp, canon: &[Vec<u8>], canon_at: &[u32]) -> Vec<Opti
             .map(
                 |&s| match mdp.next(s as usize, policy[s as usize] as usize) {
                     Next::Terminal(k) => END + k.index() as u32,
-                    Next::State(j) => {
-                        let j = j as usize;
-                        if stamp[j] != t {
-                            stamp[j] = t;
-                            slot[j] = next_walkers.len() as u32;
-                            next_walkers.push(j as u32);
-                        }
-                        slot[j]
-                    }
+                    Next::State(j) => slots.of(j as usize, t, &mut next_walkers),
                 },
             )
             .collect();

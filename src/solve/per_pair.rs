@@ -218,12 +218,7 @@ impl Problems {
         gamma: &Gamma,
         absorbing: Option<&BigRational>,
     ) -> Result<Problems, PairSolveError> {
-        if rewards.index.len() != pairs.n_pairs() {
-            return Err(PairSolveError::WrongLength {
-                expected: pairs.n_pairs(),
-                got: rewards.index.len(),
-            });
-        }
+        check_length(pairs, rewards)?;
         let terminal = match absorbing {
             Some(r) if !r.is_zero() => TerminalValues::absorbing(gamma, r),
             _ => TerminalValues::zero(),
@@ -305,6 +300,17 @@ impl Problems {
         }
         (tally, first)
     }
+}
+
+/// One reward per pair of the task, or the error that says so.
+pub(super) fn check_length(pairs: &Pairs, rewards: &PairRewards) -> Result<(), PairSolveError> {
+    if rewards.index.len() != pairs.n_pairs() {
+        return Err(PairSolveError::WrongLength {
+            expected: pairs.n_pairs(),
+            got: rewards.index.len(),
+        });
+    }
+    Ok(())
 }
 
 /// Distinct problems, (component, reward index of every component pair), and the problem of

@@ -22,7 +22,7 @@ use num_traits::Zero;
 use rayon::prelude::*;
 
 use super::parametric::{analyse_gamma_with, RootCache};
-use super::per_pair::{distinct_problems, problem_mdp, PairSolveError};
+use super::per_pair::{check_length, distinct_problems, problem_mdp, PairSolveError};
 use super::step_fn::{success_step, StepFn, SuccessRange};
 use crate::mdp::pairs::Pairs;
 use crate::rewards::table::PairRewards;
@@ -43,12 +43,7 @@ pub fn success_in_gamma(
     rewards: &PairRewards,
     absorbing: Option<&BigRational>,
 ) -> Result<StepFn<SuccessRange>, PairSolveError> {
-    if rewards.index.len() != pairs.n_pairs() {
-        return Err(PairSolveError::WrongLength {
-            expected: pairs.n_pairs(),
-            got: rewards.index.len(),
-        });
-    }
+    check_length(pairs, rewards)?;
     let zero = BigRational::zero();
     let absorbing = absorbing.unwrap_or(&zero);
     let (layout_problem, problems) = distinct_problems(pairs, rewards);

@@ -46,7 +46,7 @@ use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 
-use super::{lowest_terms, successors, FiniteSolution, Trail};
+use super::{lowest_terms, successors, FiniteSolution, Trail, WalkerSlots};
 use crate::rational::{to_f64, Gamma};
 use crate::solve::{DetMdp, Next};
 
@@ -287,8 +287,7 @@ fn exact_values(ex: &mut Exact, trail: &Trail, t_max: usize) -> Vec<BigRational>
     // walkers, or u32::MAX for the terminal).
     let mut steps: Vec<Vec<(u16, u32)>> = Vec::new();
     let mut walkers: Vec<u32> = (0..nt).collect();
-    let mut slot = vec![0u32; n];
-    let mut stamp = vec![usize::MAX; n];
+    let mut slots = WalkerSlots::new(n);
     for t in 0..t_max {
         if walkers.is_empty() {
             break;
@@ -303,13 +302,7 @@ fn exact_values(ex: &mut Exact, trail: &Trail, t_max: usize) -> Vec<BigRational>
                 let to = if j == nt {
                     u32::MAX
                 } else {
-                    let j = j as usize;
-                    if stamp[j] != t {
-                        stamp[j] = t;
-                        slot[j] = next_walkers.len() as u32;
-                        next_walkers.push(j as u32);
-                    }
-                    slot[j]
+                    slots.of(j as usize, t, &mut next_walkers)
                 };
                 (mdp.reward[i], to)
             })
