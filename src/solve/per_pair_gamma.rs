@@ -27,12 +27,6 @@ use super::step_fn::{success_step, StepFn, SuccessRange};
 use crate::mdp::pairs::Pairs;
 use crate::rewards::table::PairRewards;
 
-/// How many parametric problems [`success_in_gamma`] would analyse under `rewards`: one per
-/// distinct (component, reward vector); the component count for a colour-blind table.
-pub fn problem_count(pairs: &Pairs, rewards: &PairRewards) -> usize {
-    distinct_problems(pairs, rewards).1.len()
-}
-
 /// The initial-probability-weighted success range of the optimal policies under `rewards`, as
 /// a function of gamma on (0, 1); `absorbing` is DAC's per-step reward after any terminal.
 ///

@@ -58,7 +58,8 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
             let failed = |e: per_pair::PairSolveError| Error::Other(format!("{}: {e}", src.path.display()));
             let ev = per_pair::evaluate(&pairs, &rewards, &opts.gamma, absorbing.as_ref())
                 .map_err(failed)?;
-            let problems = per_pair_gamma::problem_count(&pairs, &rewards);
+            // The certified solve already counted the distinct problems.
+            let problems = ev.solves;
             let by_default = thresholds_by_default(rewards.values.len(), problems, &pairs);
             let (picture, thresholds_skipped) = if by_default || src.thresholds {
                 let step =

@@ -125,20 +125,30 @@ fn arb_small_reward_mdp(max_s: usize, max_a: usize) -> impl Strategy<Value = Det
 /// Discounts with numerator above 2 (the sequence path for rewards in {-1, 0, 1}).
 const BIG_NUMERATOR: [(i64, i64); 5] = [(99, 100), (9, 10), (3, 4), (5, 7), (7, 8)];
 
-/// The `g`-th of [`BIG_NUMERATOR`].
-fn big_numerator_gamma(g: usize) -> rewardbias::rational::Gamma {
-    let (gn, gd) = BIG_NUMERATOR[g];
+/// The `g`-th discount of a table of (numerator, denominator).
+fn gamma_of(table: &[(i64, i64)], g: usize) -> rewardbias::rational::Gamma {
+    let (gn, gd) = table[g];
     rewardbias::rational::Gamma::new(q(gn, gd)).unwrap()
 }
 
-/// Everything but the work counter.
-fn same_answer(a: &FiniteSolution, b: &FiniteSolution) -> Result<(), TestCaseError> {
-    prop_assert_eq!(&a.values, &b.values);
+/// The `g`-th of [`BIG_NUMERATOR`].
+fn big_numerator_gamma(g: usize) -> rewardbias::rational::Gamma {
+    gamma_of(&BIG_NUMERATOR, g)
+}
+
+/// The decisions: optimal actions, success over optimal policies, the canonical ends.
+fn same_decisions(a: &FiniteSolution, b: &FiniteSolution) -> Result<(), TestCaseError> {
     prop_assert_eq!(&a.optimal0, &b.optimal0);
     prop_assert_eq!(&a.success_min, &b.success_min);
     prop_assert_eq!(&a.success_max, &b.success_max);
     prop_assert_eq!(&a.canonical_end, &b.canonical_end);
     Ok(())
+}
+
+/// Everything but the work counter.
+fn same_answer(a: &FiniteSolution, b: &FiniteSolution) -> Result<(), TestCaseError> {
+    prop_assert_eq!(&a.values, &b.values);
+    same_decisions(a, b)
 }
 
 proptest! {
@@ -376,18 +386,13 @@ fn arb_double_reward() -> impl Strategy<Value = BigRational> {
 const FILTER_GAMMAS: [(i64, i64); 5] = [(1, 2), (3, 4), (99, 100), (2, 3), (1, 4)];
 
 fn filter_gamma(g: usize) -> rewardbias::rational::Gamma {
-    let (gn, gd) = FILTER_GAMMAS[g];
-    rewardbias::rational::Gamma::new(q(gn, gd)).unwrap()
+    gamma_of(&FILTER_GAMMAS, g)
 }
 
 /// Everything but the values (for a solve that skipped them).
 fn same_but_values(a: &FiniteSolution, b: &FiniteSolution) -> Result<(), TestCaseError> {
     prop_assert!(a.values.is_empty());
-    prop_assert_eq!(&a.optimal0, &b.optimal0);
-    prop_assert_eq!(&a.success_min, &b.success_min);
-    prop_assert_eq!(&a.success_max, &b.success_max);
-    prop_assert_eq!(&a.canonical_end, &b.canonical_end);
-    Ok(())
+    same_decisions(a, b)
 }
 
 proptest! {
