@@ -46,6 +46,21 @@ impl Discriminator {
         logit(&self.params, features, action)
     }
 
+    /// The logits of every action at a state, each summed in the same order as [`Self::logit`]
+    /// (so bit for bit the same), the state's feature list read once.
+    #[inline]
+    pub fn logits(&self, features: &[u32]) -> [f64; N_ACTIONS] {
+        let bias = self.params.len() - N_ACTIONS;
+        let mut h: [f64; N_ACTIONS] = self.params[bias..].try_into().expect("7 biases");
+        for &f in features {
+            let row = &self.params[f as usize * N_ACTIONS..][..N_ACTIONS];
+            for (h, w) in h.iter_mut().zip(row) {
+                *h += w;
+            }
+        }
+        h
+    }
+
     /// Mean D and accuracy over `n` pairs given by `pair(j)`, treating them as expert data
     /// when `expert` (accumulated in index order, so the result is deterministic).
     pub fn evaluate<'a>(

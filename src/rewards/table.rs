@@ -125,6 +125,10 @@ pub struct Table {
 pub struct PairRewards {
     /// The distinct rewards.
     pub values: Vec<BigRational>,
+    /// Per distinct reward, its double: exactly the value where that is a double (a learned
+    /// `D`'s rewards always are), else the nearest. The float sweeps read these, so the
+    /// exact values are converted once, not once per solve.
+    pub floats: Vec<f64>,
     /// Per pair id, an index into `values`.
     pub index: Vec<u32>,
     /// What they are known to be.
@@ -151,6 +155,7 @@ impl PairRewards {
             })
             .collect();
         PairRewards {
+            floats: values.iter().map(crate::rational::to_f64).collect(),
             values,
             index,
             guarantee: TableGuarantee::Exact,
@@ -548,44 +553,74 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
             },
         )));
     }
-    // Equal doubles share one exact conversion. A learned D gives nearly every pair its own
-    // value: sized for that up front, the map is never rehashed.
-    let n = table.values.len();
+    let x_of = |v: &TableValue| match v {
+        TableValue::Float(x) => *x,
+        TableValue::Exact(q) => q.to_f64().unwrap_or(f64::NAN),
+    };
+    let logits: Vec<f64> = table
+        .values
+        .iter()
+        .map(|v| match table.kind {
+            TableKind::D => logit(x_of(v)),
+            _ => x_of(v),
+        })
+        .collect();
+    logit_rewards(&logits, row).map_err(|(id, r)| {
+        let (line, x) = (table.lines[id] as usize, x_of(&table.values[id]));
+        not_finite(&table.path, line, id, row, table.kind, x, r)
+    })
+}
+
+/// The error for a row whose reward is not finite at pair `id`, whose value (of `kind`) is
+/// `x`, read from `path` at `line`.
+pub fn not_finite(
+    path: &Path,
+    line: usize,
+    id: usize,
+    row: RewardFn,
+    kind: TableKind,
+    x: f64,
+    r: f64,
+) -> Error {
+    Error::Malformed {
+        path: path.to_path_buf(),
+        line,
+        field: "value".to_string(),
+        message: format!(
+            "id {id}: reward `{}` is not finite at {kind} = {x} (it gives {r}); use a smaller logit or another row",
+            row.name()
+        ),
+    }
+}
+
+/// The exact per-pair rewards of `row` at the logits `h` (one per pair id): each
+/// `row.from_logit(h)` in `f64`, converted exactly, equal doubles sharing one value (in order
+/// of first use). `Err((id, reward))` names the first pair whose reward is not finite.
+pub fn logit_rewards(h: &[f64], row: RewardFn) -> std::result::Result<PairRewards, (usize, f64)> {
+    // A learned D gives nearly every pair its own value: sized for that up front, the map is
+    // never rehashed.
+    let n = h.len();
     let mut intern: FibMap<u64, u32> = FibMap::with_capacity_and_hasher(n, Default::default());
     let mut values = Vec::new();
-    let mut index = Vec::with_capacity(table.values.len());
-    for (id, v) in table.values.iter().enumerate() {
-        let x = match v {
-            TableValue::Float(x) => *x,
-            TableValue::Exact(q) => q.to_f64().unwrap_or(f64::NAN),
-        };
-        let h = match table.kind {
-            TableKind::D => logit(x),
-            _ => x,
-        };
+    let mut floats = Vec::new();
+    let mut index = Vec::with_capacity(n);
+    for (id, &h) in h.iter().enumerate() {
         let r = row.from_logit(h);
         if !r.is_finite() {
-            return Err(Error::Malformed {
-            path: table.path.clone(),
-            line: table.lines[id] as usize,
-            field: "value".to_string(),
-            message: format!(
-                "id {id}: reward `{}` is not finite at {} = {x} (it gives {r}); use a smaller logit or another row",
-                row.name(),
-                table.kind
-            ),
-        });
+            return Err((id, r));
         }
         // -0.0 and 0.0 are one reward.
         let key = if r == 0.0 { 0 } else { r.to_bits() };
         let k = *intern.entry(key).or_insert_with(|| {
             values.push(crate::rational::exact_double(r).unwrap_or_default());
+            floats.push(if r == 0.0 { 0.0 } else { r });
             values.len() as u32 - 1
         });
         index.push(k);
     }
     Ok(PairRewards {
         values,
+        floats,
         index,
         guarantee: TableGuarantee::ExactForDoubles,
     })

@@ -50,7 +50,10 @@ use num_rational::BigRational;
 use num_traits::{One, Zero};
 
 mod filtered;
+mod lanes;
 mod sequences;
+
+pub use lanes::Lanes;
 
 use super::{DetMdp, Next, SolveError, TerminalKind};
 use crate::rational::Gamma;
@@ -155,6 +158,24 @@ pub fn solve_finite_with(
         Some(sol) => Ok(sol),
         None => by_values(mdp, gamma, absorbing, horizon, values),
     }
+}
+
+/// The problems of `lanes`, which share the transitions of `shape`, by the filtered path side
+/// by side ([`lanes`]; exact values skipped): per lane [`solve_finite_with`]'s answer with
+/// [`Values::Skip`], or `None` where the filtered path gives up (then solve that lane's
+/// problem with [`solve_finite_with`]).
+///
+/// # Errors
+/// [`SolveError::Mdp`] for a malformed `shape`.
+pub fn solve_finite_lanes(
+    shape: &DetMdp,
+    lanes: &Lanes,
+    gamma: &Gamma,
+    absorbing: &BigRational,
+    horizon: u32,
+) -> Result<Vec<Option<FiniteSolution>>, SolveError> {
+    shape.validate()?;
+    Ok(lanes::solve(shape, lanes, gamma, absorbing, horizon))
 }
 
 /// [`solve_finite`] by the filtered path ([`filtered`]) whatever the rewards, without its
@@ -421,17 +442,19 @@ fn successors(mdp: &DetMdp) -> Vec<u32> {
 }
 
 /// Success flags at one level from the optimal sets and the flags of the level below:
-/// every optimal action ends in success (`min`), some does (`max`). O(n_states * n_actions).
+/// every optimal action ends in success (`lo`), some does (`hi`); whether any flag differs
+/// from the level below. O(n_states * n_actions).
 fn success_step(
     succ: &[u32],
     na: usize,
     masks: &[u8],
-    min_next: &[bool],
-    max_next: &[bool],
-) -> (Vec<bool>, Vec<bool>) {
-    let n = masks.len();
-    let (mut lo, mut hi) = (vec![false; n], vec![false; n]);
-    for s in 0..n {
+    below: (&[bool], &[bool]),
+    lo: &mut [bool],
+    hi: &mut [bool],
+) -> bool {
+    let (min_next, max_next) = below;
+    let mut changed = false;
+    for s in 0..masks.len() {
         let (mut all, mut any) = (true, false);
         let mut m = masks[s];
         while m != 0 {
@@ -445,10 +468,11 @@ fn success_step(
             all &= l;
             any |= h;
         }
+        changed |= all != min_next[s] || any != max_next[s];
         lo[s] = all;
         hi[s] = any;
     }
-    (lo, hi)
+    changed
 }
 
 /// What both paths record from step to step besides the values: the distinct canonical
@@ -462,6 +486,9 @@ struct Trail {
     /// some does (`max`).
     smin: Vec<bool>,
     smax: Vec<bool>,
+    /// The next level's flags while they are computed (kept to save allocations).
+    next_min: Vec<bool>,
+    next_max: Vec<bool>,
     /// The flags changed in the last step, so they must be recomputed even when the decisions
     /// repeat.
     success_dirty: bool,
@@ -477,6 +504,8 @@ impl Trail {
             canon_at: vec![0; t_max],
             smin: vec![false; n],
             smax: vec![false; n],
+            next_min: vec![false; n],
+            next_max: vec![false; n],
             success_dirty: true,
             keys: 0,
         }
@@ -485,9 +514,12 @@ impl Trail {
     /// A step decided anew, with these optimal sets: its canonical policy (the lowest optimal
     /// action per state), kept when it differs from the last one.
     fn decided(&mut self, masks: &[u8]) {
-        let policy: Vec<u8> = masks.iter().map(|m| m.trailing_zeros() as u8).collect();
-        if self.canon.last() != Some(&policy) {
-            self.canon.push(policy);
+        let lowest = |m: u8| m.trailing_zeros() as u8;
+        let same = self.canon.last().is_some_and(|last| {
+            last.len() == masks.len() && last.iter().zip(masks).all(|(&a, &m)| a == lowest(m))
+        });
+        if !same {
+            self.canon.push(masks.iter().map(|&m| lowest(m)).collect());
         }
     }
 
@@ -500,10 +532,11 @@ impl Trail {
             return;
         }
         let na = succ.len() / masks.len();
-        let (lo, hi) = success_step(succ, na, masks, &self.smin, &self.smax);
-        self.success_dirty = lo != self.smin || hi != self.smax;
-        self.smin = lo;
-        self.smax = hi;
+        let below = (self.smin.as_slice(), self.smax.as_slice());
+        let (lo, hi) = (&mut self.next_min, &mut self.next_max);
+        self.success_dirty = success_step(succ, na, masks, below, lo, hi);
+        std::mem::swap(&mut self.smin, &mut self.next_min);
+        std::mem::swap(&mut self.smax, &mut self.next_max);
     }
 
     /// The answer: `values` of time 0, the optimal sets of the last step closed (none when

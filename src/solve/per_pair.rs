@@ -23,11 +23,13 @@ use rayon::prelude::*;
 
 use super::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
 
+mod finite;
 mod tally;
 use crate::mdp::pairs::{FibMap, LayoutStates, Pairs};
 use crate::mdp::Transition;
 use crate::rational::Gamma;
 use crate::rewards::table::PairRewards;
+pub use finite::{evaluate_finite, FiniteEvaluation};
 use tally::ExactSum;
 pub use tally::Tally;
 
@@ -335,92 +337,6 @@ pub(super) fn distinct_problems(
     (layout_problem, problems)
 }
 
-/// The optimum under per-pair rewards within a finite horizon (time in the state).
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct FiniteEvaluation {
-    /// Initial-probability-weighted success of the worst optimal (time-dependent) policy.
-    pub success_min: BigRational,
-    /// ... of the best.
-    pub success_max: BigRational,
-    /// Outcome mix of the canonical optimal policy (lowest optimal action at every step);
-    /// `looping` is 0: an episode that does not end is cut at the horizon (`timeout`).
-    pub mix: OutcomeMix,
-    /// How many distinct (component, rewards) problems were solved.
-    pub solves: usize,
-}
-
-/// [`evaluate`] within `horizon` steps: the exact finite-horizon optimum
-/// ([`super::finite_exact::solve_finite`]) of every distinct (component, rewards) problem,
-/// tallied over the initial states. `absorbing` is DAC's per-step reward after a terminal.
-///
-/// # Errors
-/// As [`evaluate`].
-///
-/// # Complexity
-/// One finite-horizon solve per distinct problem, O(horizon · (pairs + K log K)) each for
-/// `K` distinct Q-keys per step, run in parallel.
-pub fn evaluate_finite(
-    pairs: &Pairs,
-    rewards: &PairRewards,
-    gamma: &Gamma,
-    absorbing: Option<&BigRational>,
-    horizon: u32,
-) -> Result<FiniteEvaluation, PairSolveError> {
-    if rewards.index.len() != pairs.n_pairs() {
-        return Err(PairSolveError::WrongLength {
-            expected: pairs.n_pairs(),
-            got: rewards.index.len(),
-        });
-    }
-    let zero = BigRational::zero();
-    let r_abs = absorbing.unwrap_or(&zero);
-    let (layout_problem, problems) = distinct_problems(pairs, rewards);
-    let solved: Vec<Result<super::finite_exact::FiniteSolution, PairSolveError>> = problems
-        .par_iter()
-        .map(|(c, idx)| {
-            let det = problem_mdp(pairs, *c, idx, rewards)?;
-            // Only the success flags and canonical ends are tallied: no exact values.
-            let skip = super::finite_exact::Values::Skip;
-            Ok(super::finite_exact::solve_finite_with(
-                &det, gamma, r_abs, horizon, skip,
-            )?)
-        })
-        .collect();
-    let solved: Vec<_> = solved.into_iter().collect::<Result<_, _>>()?;
-    // [success_min, success_max, success, failure, timeout]
-    let mut sums: [ExactSum; 5] = Default::default();
-    for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
-        let sol = &solved[p];
-        for (l, prob) in &lay.initial {
-            let l = *l as usize;
-            if sol.success_min[l] {
-                sums[0].add(prob);
-            }
-            if sol.success_max[l] {
-                sums[1].add(prob);
-            }
-            let k = match sol.canonical_end[l] {
-                Some(TerminalKind::Success) => 2,
-                Some(TerminalKind::Failure) => 3,
-                Some(TerminalKind::Timeout) | None => 4,
-            };
-            sums[k].add(prob);
-        }
-    }
-    let [success_min, success_max, success, failure, timeout] = sums.map(ExactSum::total);
-    Ok(FiniteEvaluation {
-        success_min,
-        success_max,
-        mix: OutcomeMix {
-            success,
-            failure,
-            looping: BigRational::zero(),
-            timeout,
-        },
-        solves: problems.len(),
-    })
-}
-
 /// The expert's policy as one action per state: the lowest-index shortest-path action (0
 /// where the state has none).
 pub fn first_expert_policy(d: &DetMdp) -> Vec<u8> {
@@ -472,7 +388,6 @@ pub(super) fn problem_mdp(
     idx: &[u32],
     rewards: &PairRewards,
 ) -> Result<DetMdp, PairSolveError> {
-    let comp = &pairs.mdp.components[c];
     // Local reward indices, in order of first use.
     let mut local: FibMap<u32, u16> = FibMap::default();
     let mut reward_values = Vec::new();
@@ -490,6 +405,16 @@ pub(super) fn problem_mdp(
         };
         reward.push(k);
     }
+    Ok(DetMdp {
+        reward,
+        reward_values,
+        ..component_shape(pairs, c)
+    })
+}
+
+/// Component `c`'s transitions, with one reward (0) everywhere.
+pub(super) fn component_shape(pairs: &Pairs, c: usize) -> DetMdp {
+    let comp = &pairs.mdp.components[c];
     let next = comp.next.iter().map(|&t| solver_next(t)).collect();
     // The expert only seeds the float policy iteration; any start gives the same optimum.
     let expert = comp
@@ -497,14 +422,14 @@ pub(super) fn problem_mdp(
         .iter()
         .map(|&m| if m == 0 { 0 } else { 1 << m.trailing_zeros() })
         .collect();
-    Ok(DetMdp {
+    DetMdp {
         n_states: comp.len(),
         n_actions: 7,
         next,
-        reward,
-        reward_values,
+        reward: vec![0; comp.len() * 7],
+        reward_values: vec![BigRational::zero()],
         expert,
-    })
+    }
 }
 
 /// A component's transition as the solver's successor: the one translation from `mdp` to

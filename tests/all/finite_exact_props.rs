@@ -529,3 +529,53 @@ fn real_tasks_learned_rewards_filtered_equals_general() {
         }
     }
 }
+
+/// A base MDP's transitions and, per lane, its own draws of the seven reward values (near-tie
+/// rationals or learned-like doubles) on a shared id space, as `solve_finite_lanes` takes
+/// them.
+fn arb_lanes() -> impl Strategy<Value = (DetMdp, Vec<Vec<BigRational>>)> {
+    let values = prop_oneof![arb_near_tie_reward(), arb_double_reward()];
+    (
+        arb_mdp(8, 7),
+        proptest::collection::vec(proptest::collection::vec(values, 7), 1..7),
+    )
+}
+
+proptest! {
+    #![proptest_config(common::prop_config_with(256))]
+
+    /// The filtered path side by side over problems that share their transitions: every lane
+    /// it answers is that problem's exact answer, alone.
+    #[test]
+    fn lanes_equal_the_one_problem_path(
+        (m, lane_values) in arb_lanes(),
+        horizon in 0u32..60,
+        g in 0usize..FILTER_GAMMAS.len(),
+        abs in arb_near_tie_reward(),
+    ) {
+        use rewardbias::solve::finite_exact::{solve_finite_lanes, Lanes};
+        let gamma = filter_gamma(g);
+        let all: Vec<BigRational> = lane_values.iter().flatten().cloned().collect();
+        let floats: Vec<f64> = all.iter().map(rewardbias::rational::to_f64).collect();
+        let ids: Vec<Vec<u32>> = (0..lane_values.len())
+            .map(|l| m.reward.iter().map(|&r| (l * 7) as u32 + u32::from(r)).collect())
+            .collect();
+        let lane_mdp = |l: usize| DetMdp {
+            reward_values: lane_values[l].clone(),
+            ..m.clone()
+        };
+        let lanes = Lanes {
+            reward: ids.iter().map(|v| v.as_slice()).collect(),
+            floats: &floats,
+            exact: &lane_mdp,
+        };
+        let solved = solve_finite_lanes(&m, &lanes, &gamma, &abs, horizon).unwrap();
+        prop_assert_eq!(solved.len(), lane_values.len());
+        for (l, sol) in solved.iter().enumerate() {
+            let general = solve_finite_by_values(&lane_mdp(l), &gamma, &abs, horizon).unwrap();
+            if let Some(sol) = sol {
+                same_but_values(sol, &general)?;
+            }
+        }
+    }
+}

@@ -4,7 +4,7 @@
 //! For each checkpoint of a run (`run_files::checkpoints`): the checkpoint's logit `h(s, a)`
 //! on every reachable state-action pair ([`Pairs`], un-merged real colours) through the run's
 //! own feature map (DAC: the absorbing input too), the run's reward row applied in `f64` and
-//! each double converted to the rational it is ([`table_rewards`]), then
+//! each double converted to the rational it is ([`table::logit_rewards`]), then
 //! - **optimum** (infinite horizon): [`per_pair::evaluate`] at the run's gamma (the decimal
 //!   the run was configured with, e.g. 0.99 = 99/100): success over all optimal policies
 //!   (`success_min`, `success_max`) and the canonical optimal policy's outcome mix, with a
@@ -48,9 +48,7 @@ use crate::gail::minigrid::{Checkpoint, FeatureMap};
 use crate::gail::N_ACTIONS;
 use crate::mdp::pairs::Pairs;
 use crate::rational::{self, Gamma};
-use crate::rewards::table::{
-    table_rewards, PairRewards, Table, TableGuarantee, TableKind, TableValue,
-};
+use crate::rewards::table::{self, PairRewards, TableGuarantee, TableKind};
 use crate::rewards::RewardFn;
 use crate::solve::per_pair::OutcomeMix;
 use crate::solve::{chain, per_pair};
@@ -178,6 +176,7 @@ fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec
         })
         .collect();
     let rewards = PairRewards {
+        floats: values.iter().map(rational::to_f64).collect(),
         values,
         index,
         guarantee: TableGuarantee::Exact,
@@ -197,30 +196,23 @@ fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec
     }))
 }
 
-/// The learned rewards of a checkpoint: per pair, the row's reward of the checkpoint's logit
-/// (exact rationals of the doubles), and DAC's absorbing reward (the best action's there).
+/// The learned rewards of a checkpoint: per pair (ids in the order of `features`, one entry
+/// per state), the row's reward of the checkpoint's logit (exact rationals of the doubles),
+/// and DAC's absorbing reward (the best action's there).
 pub fn learned_rewards(
-    pairs: &Pairs,
     features: &[Vec<u32>],
     c: &Checkpoint,
     row: RewardFn,
     absorbing_input: u32,
     path: &Path,
 ) -> Result<(PairRewards, Option<BigRational>)> {
-    let logits: Vec<f64> = (0..pairs.n_pairs())
-        .into_par_iter()
-        .map(|id| {
-            c.discriminator
-                .logit(&features[id / N_ACTIONS], (id % N_ACTIONS) as u8)
-        })
+    let per_state: Vec<[f64; N_ACTIONS]> = features
+        .par_iter()
+        .map(|f| c.discriminator.logits(f))
         .collect();
-    let table = Table {
-        path: path.to_path_buf(),
-        kind: TableKind::Logit,
-        values: logits.into_iter().map(TableValue::Float).collect(),
-        lines: vec![0; pairs.n_pairs()],
-    };
-    let rewards = table_rewards(&table, row)?;
+    let logits: Vec<f64> = per_state.into_iter().flatten().collect();
+    let rewards = table::logit_rewards(&logits, row)
+        .map_err(|(id, r)| table::not_finite(path, 0, id, row, TableKind::Logit, logits[id], r))?;
     let absorbing = (row == RewardFn::Dac).then(|| {
         let best = (0..N_ACTIONS as u8)
             .map(|a| row.from_logit(c.discriminator.logit(&[absorbing_input], a)))
@@ -535,7 +527,6 @@ pub fn diagnose_with(
                 let (c, entry) = (&l.cps[ci], &l.index.checkpoints[ci]);
                 // Errors in the order a checkpoint meets them alone: rewards, solves, chain.
                 let r = learned_rewards(
-                    &task.pairs,
                     &task.features,
                     c,
                     row,

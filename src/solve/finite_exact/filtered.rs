@@ -57,7 +57,7 @@ const BUDGET_FLOOR: u64 = 20_000;
 
 /// The exact side of the solve: the rewards as integers over one denominator (built on the
 /// first walk), and the walk work so far.
-struct Exact<'a> {
+pub(super) struct Exact<'a> {
     mdp: &'a DetMdp,
     absorbing: &'a BigRational,
     /// Successor per pair: a state, or `n_states` for any terminal.
@@ -72,6 +72,33 @@ struct Exact<'a> {
 }
 
 impl<'a> Exact<'a> {
+    /// The exact side of a solve of `mdp` (successors `nxt`), with the walk budget of a float
+    /// sweep over `horizon` steps (or none).
+    pub(super) fn new(
+        mdp: &'a DetMdp,
+        gamma: &Gamma,
+        absorbing: &'a BigRational,
+        nxt: &'a [u32],
+        horizon: usize,
+        budget: bool,
+    ) -> Exact<'a> {
+        let pair_steps = (mdp.n_states * mdp.n_actions) as f64 * horizon as f64;
+        Exact {
+            mdp,
+            absorbing,
+            nxt,
+            p: gamma.numer().clone(),
+            q: gamma.denom().clone(),
+            scaled: None,
+            work: 0,
+            budget: if budget {
+                ((pair_steps * BUDGET_PER_PAIR_STEP) as u64).max(BUDGET_FLOOR)
+            } else {
+                u64::MAX
+            },
+        }
+    }
+
     /// Coefficient `i`: reward `i`, or `r_abs` for `i = n_rewards` (the terminal's step).
     fn coef(&self, i: u32) -> &BigRational {
         self.mdp
@@ -92,6 +119,41 @@ impl<'a> Exact<'a> {
             let ints = all().map(|v| v.numer() * (&den / v.denom())).collect();
             (den, ints)
         })
+    }
+
+    /// The optimal set among the candidate actions `cand` (more than one) of state `s` at
+    /// step `t`, decided exactly; `None` when the walk budget is spent.
+    pub(super) fn decide(
+        &mut self,
+        trail: &Trail,
+        t_max: usize,
+        t: usize,
+        s: usize,
+        cand: u8,
+    ) -> Option<u8> {
+        let base = s * self.mdp.n_actions;
+        let key = |ex: &Exact, a: u32| {
+            let i = base + a as usize;
+            (ex.mdp.reward[i] as u32, ex.nxt[i])
+        };
+        let mut rest = cand;
+        let mut top = rest.trailing_zeros();
+        rest &= rest - 1;
+        let mut mask = 1u8 << top;
+        while rest != 0 {
+            let a = rest.trailing_zeros();
+            rest &= rest - 1;
+            let (ka, kt) = (key(self, a), key(self, top));
+            match self.cmp(trail, t_max, t, ka, kt)? {
+                Ordering::Greater => {
+                    top = a;
+                    mask = 1 << a;
+                }
+                Ordering::Equal => mask |= 1 << a,
+                Ordering::Less => {}
+            }
+        }
+        Some(mask)
     }
 
     /// The exact order of the Q-keys `(ra, xa)` and `(rb, xb)` at step `t` (coefficient,
@@ -154,6 +216,31 @@ impl<'a> Exact<'a> {
     }
 }
 
+/// `A` of the module docs for coefficients `vals` and `r_abs = abs`, with a margin; `None`
+/// when the floats of a `horizon`-step sweep at `g` may not fit an `f64`.
+pub(super) fn coefficient_bound(
+    vals: impl Iterator<Item = f64>,
+    abs: f64,
+    g: f64,
+    horizon: usize,
+) -> Option<f64> {
+    let a_max = vals
+        .chain(std::iter::once(abs))
+        .fold(0.0f64, |m, x| m.max(x.abs()))
+        * (1.0 + 1e-12);
+    let fits = |x: f64| x.is_finite() && (x * (horizon as f64 + 1.0)).is_finite();
+    (fits(a_max) && g > 0.0 && g < 1.0).then_some(a_max)
+}
+
+/// How far below the best float Q an action stays a candidate after `k` steps: twice the
+/// bound `B_k` of the module docs, doubled for margin, plus underflow quanta (2^-1074 per
+/// operation).
+#[inline]
+pub(super) fn tolerance(a_max: f64, k: usize) -> f64 {
+    let (u, kf) = (f64::EPSILON / 2.0, k as f64);
+    2.0 * 2.0 * (2.0 * u * a_max * kf * (kf + 1.0) + 4.0 * kf * f64::from_bits(1))
+}
+
 /// The filtered solve, or `None` when a reward, `r_abs` or the values do not fit an `f64`,
 /// or (with `budget`) when the exact walks exceed it. `values`: compute the exact values at
 /// time 0 (else `values` is empty).
@@ -170,20 +257,10 @@ pub(super) fn solve(
     let g = to_f64(gamma);
     let vals_f: Vec<f64> = mdp.reward_values.iter().map(to_f64).collect();
     let abs_f = to_f64(absorbing);
-    let a_max = vals_f
-        .iter()
-        .chain(std::iter::once(&abs_f))
-        .fold(0.0f64, |m, x| m.max(x.abs()))
-        * (1.0 + 1e-12);
-    let fits = |x: f64| x.is_finite() && (x * (t_max as f64 + 1.0)).is_finite();
-    if !fits(a_max) || !(g > 0.0 && g < 1.0) || vals_f.iter().any(|x| !x.is_finite()) {
+    if vals_f.iter().any(|x| !x.is_finite()) {
         return None;
     }
-    let tol2 = |k: usize| {
-        let (u, kf) = (f64::EPSILON / 2.0, k as f64);
-        // Twice the bound, doubled for margin; underflow quanta 2^-1074 per operation.
-        2.0 * 2.0 * (2.0 * u * a_max * kf * (kf + 1.0) + 4.0 * kf * f64::from_bits(1))
-    };
+    let a_max = coefficient_bound(vals_f.iter().copied(), abs_f, g, t_max)?;
     let nt = n as u32; // the terminal as a pseudo-state
     let nxt: Vec<u32> = mdp
         .next
@@ -195,21 +272,7 @@ pub(super) fn solve(
         .collect();
     let rf: Vec<f64> = mdp.reward.iter().map(|&r| vals_f[r as usize]).collect();
     let succ = successors(mdp);
-    let pair_steps = (n * na) as f64 * t_max as f64;
-    let mut ex = Exact {
-        mdp,
-        absorbing,
-        nxt: &nxt,
-        p: gamma.numer().clone(),
-        q: gamma.denom().clone(),
-        scaled: None,
-        work: 0,
-        budget: if budget {
-            ((pair_steps * BUDGET_PER_PAIR_STEP) as u64).max(BUDGET_FLOOR)
-        } else {
-            u64::MAX
-        },
-    };
+    let mut ex = Exact::new(mdp, gamma, absorbing, &nxt, t_max, budget);
     let mut trail = Trail::new(mdp, t_max);
     // Level k - 1's floats, the terminal's (k - 1 absorbing steps) last.
     let mut v = vec![0.0f64; n + 1];
@@ -217,7 +280,7 @@ pub(super) fn solve(
     let mut masks = vec![0u8; n];
     for k in 1..=t_max {
         let t = t_max - k;
-        let tol = tol2(k);
+        let tol = tolerance(a_max, k);
         for s in 0..n {
             let base = s * na;
             let mut qs = [0.0f64; 8];
@@ -236,24 +299,7 @@ pub(super) fn solve(
             let mask = if cand.is_power_of_two() {
                 cand
             } else {
-                let key = |a: u32| (mdp.reward[base + a as usize] as u32, nxt[base + a as usize]);
-                let mut rest = cand;
-                let mut top = rest.trailing_zeros();
-                rest &= rest - 1;
-                let mut mask = 1u8 << top;
-                while rest != 0 {
-                    let a = rest.trailing_zeros();
-                    rest &= rest - 1;
-                    match ex.cmp(&trail, t_max, t, key(a), key(top))? {
-                        Ordering::Greater => {
-                            top = a;
-                            mask = 1 << a;
-                        }
-                        Ordering::Equal => mask |= 1 << a,
-                        Ordering::Less => {}
-                    }
-                }
-                mask
+                ex.decide(&trail, t_max, t, s, cand)?
             };
             masks[s] = mask;
             v_new[s] = qs[mask.trailing_zeros() as usize];

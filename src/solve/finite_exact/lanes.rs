@@ -1,0 +1,221 @@
+//! The filtered path ([`super::filtered`]) for many problems with the same transitions, their
+//! float sweeps run side by side: the layouts of one component under a learned discriminator
+//! (GoToDoor: 60 layouts of 64 states per component, each its own rewards). Every problem
+//! ("lane") makes exactly the decisions the one-problem path makes (the same floats, bound
+//! and exact comparisons); what is shared is the successor table and the loop, and the floats
+//! of all lanes of a state sit side by side, so the sweep is one pass over contiguous lanes
+//! per (state, action) and no per-problem exact MDP is built unless a comparison needs one.
+//!
+//! # Complexity
+//! As [`super::filtered`] per lane; the per-lane setup is O(n_states n_actions) index reads
+//! (no big numbers) until a lane meets a near-tie, which builds its exact MDP once.
+
+use std::cell::OnceCell;
+
+use num_rational::BigRational;
+
+use super::filtered::{coefficient_bound, tolerance, Exact};
+use super::{successors, FiniteSolution, Trail};
+use crate::rational::{to_f64, Gamma};
+use crate::solve::{DetMdp, Next};
+
+/// The problems of one sweep: the rewards of lane `l` at `(s, a)` are
+/// `floats[reward[l][s * n_actions + a]]`, exactly the doubles of the exact rewards of
+/// `exact(l)`, which is built only if the lane needs an exact comparison.
+pub struct Lanes<'a> {
+    /// Per lane, a reward id per `(s, a)`.
+    pub reward: Vec<&'a [u32]>,
+    /// Per reward id, its value as a double (exactly the exact value where that is a double,
+    /// else the nearest).
+    pub floats: &'a [f64],
+    /// Lane `l`'s exact MDP (the shared transitions, its own rewards).
+    pub exact: &'a (dyn Fn(usize) -> DetMdp + Sync),
+}
+
+/// [`super::filtered`]'s solve (exact values skipped, walk budget on) of every lane over the
+/// transitions of `shape` (its rewards are not read): per lane the same answer, or `None`
+/// where the one-problem path would give up.
+pub fn solve(
+    shape: &DetMdp,
+    lanes: &Lanes,
+    gamma: &Gamma,
+    absorbing: &BigRational,
+    horizon: u32,
+) -> Vec<Option<FiniteSolution>> {
+    let (n, na) = (shape.n_states, shape.n_actions);
+    let nl = lanes.reward.len();
+    // The float arrays hold the lanes rounded up to a multiple of 4 (the padding lanes sweep
+    // zeros and are never read).
+    let nlp = nl.div_ceil(4) * 4;
+    let t_max = horizon as usize;
+    let g = to_f64(gamma);
+    let abs_f = to_f64(absorbing);
+    // Per lane `A`, or `None` for a lane whose floats do not fit.
+    let a_max: Vec<Option<f64>> = lanes
+        .reward
+        .iter()
+        .map(|r| {
+            let vals = r.iter().map(|&i| lanes.floats[i as usize]);
+            if vals.clone().any(|x| !x.is_finite()) {
+                return None;
+            }
+            coefficient_bound(vals, abs_f, g, t_max)
+        })
+        .collect();
+    let mut alive: Vec<bool> = a_max.iter().map(Option::is_some).collect();
+    let nt = n as u32;
+    let nxt: Vec<u32> = shape
+        .next
+        .iter()
+        .map(|x| match x {
+            Next::State(j) => *j,
+            Next::Terminal(_) => nt,
+        })
+        .collect();
+    let succ = successors(shape);
+    // rf[(s na + a) nlp + l], v[s nlp + l] (the terminal's at s = n).
+    let mut rf = vec![0.0f64; n * na * nlp];
+    for (l, r) in lanes.reward.iter().enumerate() {
+        for (i, &id) in r.iter().enumerate() {
+            rf[i * nlp + l] = lanes.floats[id as usize];
+        }
+    }
+    let exact_mdps: Vec<OnceCell<DetMdp>> = (0..nl).map(|_| OnceCell::new()).collect();
+    let mut exacts: Vec<Option<Exact>> = (0..nl).map(|_| None).collect();
+    let mut trails: Vec<Trail> = (0..nl).map(|_| Trail::new(shape, t_max)).collect();
+    let mut v = vec![0.0f64; (n + 1) * nlp];
+    let mut v_new = vec![0.0f64; (n + 1) * nlp];
+    let mut masks = vec![1u8; nl * n];
+    let mut best = vec![0.0f64; nlp];
+    let mut second = vec![0.0f64; nlp];
+    let mut arg = vec![0.0f64; nlp];
+    let mut tol = vec![0.0f64; nl];
+    for k in 1..=t_max {
+        let t = t_max - k;
+        for l in 0..nl {
+            tol[l] = a_max[l].map_or(0.0, |a| tolerance(a, k));
+        }
+        for s in 0..n {
+            // The best float Q, the best of the other actions and the first action attaining
+            // the best, per lane (the floats are finite, so plain comparisons are max/min).
+            best.fill(f64::NEG_INFINITY);
+            second.fill(f64::NEG_INFINITY);
+            arg.fill(0.0);
+            for a in 0..na {
+                let i = s * na + a;
+                let vj = &v[nxt[i] as usize * nlp..][..nlp];
+                let r = &rf[i * nlp..][..nlp];
+                sweep_action(&mut best, &mut second, &mut arg, r, vj, g, a as f64);
+            }
+            for l in 0..nl {
+                // One candidate (the module docs of `filtered`): the usual case.
+                if second[l] < best[l] - tol[l] {
+                    masks[l * n + s] = 1 << arg[l] as u8;
+                    v_new[s * nlp + l] = best[l];
+                    continue;
+                }
+                let q = |a: usize| {
+                    let i = s * na + a;
+                    rf[i * nlp + l] + g * v[nxt[i] as usize * nlp + l]
+                };
+                let mut c = 0u8;
+                for a in 0..na {
+                    c |= u8::from(q(a) >= best[l] - tol[l]) << a;
+                }
+                let mask = if !alive[l] {
+                    1
+                } else {
+                    let ex = exacts[l].get_or_insert_with(|| {
+                        let mdp = exact_mdps[l].get_or_init(|| (lanes.exact)(l));
+                        Exact::new(mdp, gamma, absorbing, &nxt, t_max, true)
+                    });
+                    match ex.decide(&trails[l], t_max, t, s, c) {
+                        Some(m) => m,
+                        None => {
+                            alive[l] = false;
+                            1
+                        }
+                    }
+                };
+                masks[l * n + s] = mask;
+                v_new[s * nlp + l] = q(mask.trailing_zeros() as usize);
+            }
+        }
+        for l in 0..nl {
+            v_new[n * nlp + l] = abs_f + g * v[n * nlp + l];
+        }
+        std::mem::swap(&mut v, &mut v_new);
+        for (l, trail) in trails.iter_mut().enumerate() {
+            if alive[l] {
+                let m = &masks[l * n..][..n];
+                trail.keys += n * na;
+                trail.decided(m);
+                trail.close(t, true, m, &succ);
+            }
+        }
+    }
+    trails
+        .into_iter()
+        .enumerate()
+        .map(|(l, trail)| {
+            alive[l].then(|| {
+                let m = (t_max > 0).then(|| masks[l * n..][..n].to_vec());
+                trail.solution(shape, Vec::new(), m)
+            })
+        })
+        .collect()
+}
+
+/// One action's float Q of every lane, `x = r + g v'`, folded into the lanes' best, the best
+/// of the other actions and the first action attaining the best: per lane
+/// `second = max(second, min(best, x))`, `arg = a if x > best`, `best = max(best, x)`, all
+/// on finite doubles. The lanes are padded to a multiple of 4.
+#[inline(always)]
+fn sweep_action(
+    best: &mut [f64],
+    second: &mut [f64],
+    arg: &mut [f64],
+    r: &[f64],
+    vj: &[f64],
+    g: f64,
+    a: f64,
+) {
+    let n = best.len();
+    assert!(n.is_multiple_of(2) && second.len() == n && arg.len() == n && r.len() == n && vj.len() == n);
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of the x86_64 baseline; every load and store is at `k + 1 < n`
+        // on slices of length `n` (asserted above), unaligned forms throughout.
+        unsafe {
+            let (gv, av) = (_mm_set1_pd(g), _mm_set1_pd(a));
+            for k in (0..n).step_by(2) {
+                let x = _mm_add_pd(
+                    _mm_loadu_pd(r.as_ptr().add(k)),
+                    _mm_mul_pd(gv, _mm_loadu_pd(vj.as_ptr().add(k))),
+                );
+                let b = _mm_loadu_pd(best.as_ptr().add(k));
+                let gt = _mm_cmpgt_pd(x, b);
+                let sc = _mm_max_pd(_mm_loadu_pd(second.as_ptr().add(k)), _mm_min_pd(x, b));
+                let ar = _mm_or_pd(
+                    _mm_and_pd(gt, av),
+                    _mm_andnot_pd(gt, _mm_loadu_pd(arg.as_ptr().add(k))),
+                );
+                _mm_storeu_pd(second.as_mut_ptr().add(k), sc);
+                _mm_storeu_pd(arg.as_mut_ptr().add(k), ar);
+                _mm_storeu_pd(best.as_mut_ptr().add(k), _mm_max_pd(x, b));
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for k in 0..n {
+        let x = r[k] + g * vj[k];
+        let b = best[k];
+        let lower = if x < b { x } else { b };
+        second[k] = if second[k] > lower { second[k] } else { lower };
+        if x > b {
+            arg[k] = a;
+            best[k] = x;
+        }
+    }
+}
