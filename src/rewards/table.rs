@@ -571,6 +571,51 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
     })
 }
 
+/// Per position, the first position holding an equal key. A learned `D` gives nearly every
+/// pair its own value, and one hash map over a million keys misses the cache on every insert;
+/// so the positions are first split by hash into buckets whose maps stay in cache (a stable
+/// counting sort: positions increase within a bucket, so the first insert of a key is its
+/// first position).
+///
+/// # Complexity
+/// O(n) time and memory, two passes over `keys` and one over the buckets.
+fn first_equal(keys: &[u64]) -> Vec<u32> {
+    const PER_BUCKET: usize = 4096;
+    let n = keys.len();
+    let bits = (n / PER_BUCKET)
+        .max(1)
+        .next_power_of_two()
+        .trailing_zeros()
+        .min(12);
+    // Middle bits of the product: the maps' own hash (`FibMap`, the same product) reads its
+    // top and bottom bits, which must still differ within a bucket.
+    let mask = (1u64 << bits) - 1;
+    let bucket = |k: u64| ((k.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40) & mask) as usize;
+    let mut start = vec![0usize; (1 << bits) + 1];
+    for &k in keys {
+        start[bucket(k) + 1] += 1;
+    }
+    for b in 0..1 << bits {
+        start[b + 1] += start[b];
+    }
+    let mut order = vec![0u32; n];
+    let mut fill = start.clone();
+    for (i, &k) in keys.iter().enumerate() {
+        let b = bucket(k);
+        order[fill[b]] = i as u32;
+        fill[b] += 1;
+    }
+    let mut first = vec![0u32; n];
+    let mut map: FibMap<u64, u32> = FibMap::default();
+    for b in 0..1 << bits {
+        map.clear();
+        for &i in &order[start[b]..start[b + 1]] {
+            first[i as usize] = *map.entry(keys[i as usize]).or_insert(i);
+        }
+    }
+    first
+}
+
 /// The error for a row whose reward is not finite at pair `id`, whose value (of `kind`) is
 /// `x`, read from `path` at `line`.
 pub fn not_finite(
@@ -597,25 +642,32 @@ pub fn not_finite(
 /// `row.from_logit(h)` in `f64`, converted exactly, equal doubles sharing one value (in order
 /// of first use). `Err((id, reward))` names the first pair whose reward is not finite.
 pub fn logit_rewards(h: &[f64], row: RewardFn) -> std::result::Result<PairRewards, (usize, f64)> {
-    // A learned D gives nearly every pair its own value: sized for that up front, the map is
-    // never rehashed.
-    let n = h.len();
-    let mut intern: FibMap<u64, u32> = FibMap::with_capacity_and_hasher(n, Default::default());
+    let mut r = Vec::with_capacity(h.len());
+    for (id, &x) in h.iter().enumerate() {
+        let v = row.from_logit(x);
+        if !v.is_finite() {
+            return Err((id, v));
+        }
+        r.push(v);
+    }
+    // -0.0 and 0.0 are one reward.
+    let keys: Vec<u64> = r
+        .iter()
+        .map(|&v| if v == 0.0 { 0 } else { v.to_bits() })
+        .collect();
+    let first = first_equal(&keys);
     let mut values = Vec::new();
     let mut floats = Vec::new();
-    let mut index = Vec::with_capacity(n);
-    for (id, &h) in h.iter().enumerate() {
-        let r = row.from_logit(h);
-        if !r.is_finite() {
-            return Err((id, r));
-        }
-        // -0.0 and 0.0 are one reward.
-        let key = if r == 0.0 { 0 } else { r.to_bits() };
-        let k = *intern.entry(key).or_insert_with(|| {
-            values.push(crate::rational::exact_double(r).unwrap_or_default());
-            floats.push(if r == 0.0 { 0.0 } else { r });
+    let mut index: Vec<u32> = Vec::with_capacity(r.len());
+    for (id, &f) in first.iter().enumerate() {
+        let k = if f as usize == id {
+            let v = if r[id] == 0.0 { 0.0 } else { r[id] };
+            values.push(crate::rational::exact_double(v).unwrap_or_default());
+            floats.push(v);
             values.len() as u32 - 1
-        });
+        } else {
+            index[f as usize]
+        };
         index.push(k);
     }
     Ok(PairRewards {

@@ -206,3 +206,43 @@ fn bad_tables_name_file_line_field_and_fix() {
         .to_string();
     assert!(e.starts_with("/nonexistent/t.jsonl"), "{e}");
 }
+
+proptest::proptest! {
+    #![proptest_config(crate::common::prop_config_with(256))]
+
+    /// The learned-reward conversion against the plain one-map interning it replaces: the same
+    /// distinct values in order of first use, the same index per pair, the doubles beside
+    /// them; on logits drawn from a small pool (many repeats, both zeros) or freely, with up
+    /// to 40,000 pairs so that the bucketed path splits the keys.
+    #[test]
+    fn logit_rewards_intern_in_order_of_first_use(
+        pool in proptest::collection::vec(-30.0f64..30.0, 1..50),
+        picks in proptest::collection::vec(0usize..1000, 0..40_000),
+        row in proptest::sample::select(vec![RewardFn::Neutral, RewardFn::Positive, RewardFn::Negative]),
+    ) {
+        use std::collections::HashMap;
+        let mut pool = pool;
+        pool.extend([0.0, -0.0]);
+        let h: Vec<f64> = picks
+            .iter()
+            .map(|&i| if i < 500 { pool[i % pool.len()] } else { i as f64 * 0.37 - 185.0 })
+            .collect();
+        let got = rewardbias::rewards::table::logit_rewards(&h, row).unwrap();
+        let mut seen: HashMap<u64, u32> = HashMap::new();
+        let mut floats = Vec::new();
+        let mut index = Vec::new();
+        for &x in &h {
+            let r = row.from_logit(x);
+            let r = if r == 0.0 { 0.0 } else { r };
+            let k = *seen.entry(r.to_bits()).or_insert_with(|| {
+                floats.push(r);
+                floats.len() as u32 - 1
+            });
+            index.push(k);
+        }
+        proptest::prop_assert_eq!(&got.index, &index);
+        proptest::prop_assert_eq!(&got.floats, &floats);
+        let exact: Vec<BigRational> = floats.iter().map(|&r| rational::exact_double(r).unwrap()).collect();
+        proptest::prop_assert_eq!(&got.values, &exact);
+    }
+}

@@ -181,7 +181,9 @@ fn sweep_action(
     a: f64,
 ) {
     let n = best.len();
-    assert!(n.is_multiple_of(2) && second.len() == n && arg.len() == n && r.len() == n && vj.len() == n);
+    assert!(
+        n.is_multiple_of(2) && second.len() == n && arg.len() == n && r.len() == n && vj.len() == n
+    );
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::*;
