@@ -489,6 +489,8 @@ struct Trail {
     /// The next level's flags while they are computed (kept to save allocations).
     next_min: Vec<bool>,
     next_max: Vec<bool>,
+    /// The optimal sets of the last step given to [`Trail::step`].
+    last_masks: Vec<u8>,
     /// The flags changed in the last step, so they must be recomputed even when the decisions
     /// repeat.
     success_dirty: bool,
@@ -506,6 +508,7 @@ impl Trail {
             smax: vec![false; n],
             next_min: vec![false; n],
             next_max: vec![false; n],
+            last_masks: Vec::new(),
             success_dirty: true,
             keys: 0,
         }
@@ -521,6 +524,18 @@ impl Trail {
         if !same {
             self.canon.push(masks.iter().map(|&m| lowest(m)).collect());
         }
+    }
+
+    /// A step of the float paths, which decide every state anew: when its optimal sets repeat
+    /// the last step's, the canonical policy does too and [`Self::close`] may skip the flags.
+    fn step(&mut self, t: usize, masks: &[u8], succ: &[u32]) {
+        let repeated = self.last_masks == masks;
+        if !repeated {
+            self.decided(masks);
+            self.last_masks.clear();
+            self.last_masks.extend_from_slice(masks);
+        }
+        self.close(t, !repeated, masks, succ);
     }
 
     /// Closes step `t`, whose optimal sets are `masks`: which canonical policy applies, and

@@ -307,8 +307,7 @@ pub(super) fn solve(
         v_new[n] = abs_f + g * v[n];
         std::mem::swap(&mut v, &mut v_new);
         trail.keys += n * na;
-        trail.decided(&masks);
-        trail.close(t, true, &masks, &succ);
+        trail.step(t, &masks, &succ);
     }
     let vals = if values {
         exact_values(&mut ex, &trail, t_max)

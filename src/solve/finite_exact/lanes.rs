@@ -149,8 +149,7 @@ pub fn solve(
             if alive[l] {
                 let m = &masks[l * n..][..n];
                 trail.keys += n * na;
-                trail.decided(m);
-                trail.close(t, true, m, &succ);
+                trail.step(t, m, &succ);
             }
         }
     }
