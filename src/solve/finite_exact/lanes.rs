@@ -44,9 +44,9 @@ pub fn solve(
 ) -> Vec<Option<FiniteSolution>> {
     let (n, na) = (shape.n_states, shape.n_actions);
     let nl = lanes.reward.len();
-    // The float arrays hold the lanes rounded up to a multiple of 4 (the padding lanes sweep
-    // zeros and are never read).
-    let nlp = nl.div_ceil(4) * 4;
+    // The float arrays hold the lanes rounded up to a multiple of 2 (the vector width; the
+    // padding lane sweeps zeros and is never read).
+    let nlp = nl.div_ceil(2) * 2;
     let t_max = horizon as usize;
     let g = to_f64(gamma);
     let abs_f = to_f64(absorbing);
@@ -168,7 +168,7 @@ pub fn solve(
 /// One action's float Q of every lane, `x = r + g v'`, folded into the lanes' best, the best
 /// of the other actions and the first action attaining the best: per lane
 /// `second = max(second, min(best, x))`, `arg = a if x > best`, `best = max(best, x)`, all
-/// on finite doubles. The lanes are padded to a multiple of 4.
+/// on finite doubles. The lanes are padded to a multiple of 2.
 #[inline(always)]
 fn sweep_action(
     best: &mut [f64],

@@ -133,9 +133,11 @@ fn solve_problems(
             by_component[*c].push(p);
         }
     }
+    // A component with one such problem gains nothing from lanes.
     let chunks: Vec<(usize, &[usize])> = by_component
         .iter()
         .enumerate()
+        .filter(|(_, ps)| ps.len() > 1)
         .flat_map(|(c, ps)| ps.chunks(MAX_LANES).map(move |ch| (c, ch)))
         .collect();
     let mut out: Vec<Option<FiniteSolution>> = (0..problems.len()).map(|_| None).collect();
