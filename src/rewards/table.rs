@@ -170,11 +170,29 @@ impl PairRewards {
 /// for a bad line, a duplicate or unknown id, a non-finite value or a `D` outside `(0, 1)`;
 /// [`Error::Usage`] naming the file for missing ids.
 pub fn read_table(path: &Path, kind: TableKind, n_pairs: usize) -> Result<Table> {
+    read_lines(path, kind)?.validate(n_pairs)
+}
+
+/// A table's lines read and parsed, not yet checked against the task (which ids exist):
+/// reading does not wait for the task's pairs ([`TableLines::validate`] does).
+pub struct TableLines {
+    path: PathBuf,
+    kind: TableKind,
+    /// Per chunk in file order: its lines, and the error that ended it.
+    chunks: Vec<(Vec<LineOut>, Option<Error>)>,
+}
+
+/// Reads and parses the lines of the table at `path` (CSV for a `.csv` name, else JSONL).
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be read; the rest is reported by
+/// [`TableLines::validate`], in the order a sequential reader would meet it.
+pub fn read_lines(path: &Path, kind: TableKind) -> Result<TableLines> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let csv = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    parse_table(path, &text, csv, kind, n_pairs)
+    Ok(parse_lines(path, &text, csv, kind))
 }
 
 /// [`read_table`] on text already in memory (`csv` selects the format).
@@ -188,59 +206,86 @@ pub fn parse_table(
     kind: TableKind,
     n_pairs: usize,
 ) -> Result<Table> {
-    // Lines are parsed in parallel chunks, then merged in file order, so the first error
-    // reported is the one a sequential reader would meet first.
-    let chunks = line_chunks(text, 64);
-    let parsed: Vec<(Vec<LineOut>, Option<Error>)> = chunks
-        .par_iter()
-        .map(|&(first_line, chunk)| parse_chunk(path, chunk, first_line, csv, kind, n_pairs))
-        .collect();
-    let mut values: Vec<Option<TableValue>> = vec![None; n_pairs];
-    let mut line_of: Vec<u32> = vec![0; n_pairs];
-    for (outs, err) in parsed {
-        for o in outs {
-            let bad = |field: &str, message: String| Error::Malformed {
-                path: path.to_path_buf(),
-                line: o.line,
-                field: field.to_string(),
-                message,
-            };
-            if values[o.id].is_some() {
-                return Err(bad(
-                    "id",
-                    format!(
-                        "id {} appears twice (first on line {}); keep one value per pair",
-                        o.id, line_of[o.id]
-                    ),
-                ));
-            }
-            values[o.id] = Some(o.value.map_err(|m| bad("value", m))?);
-            line_of[o.id] = o.line as u32;
-        }
-        if let Some(e) = err {
-            return Err(e);
-        }
-    }
-    let missing: Vec<usize> = (0..n_pairs).filter(|&k| values[k].is_none()).collect();
-    if let Some(&first) = missing.first() {
-        let shown: Vec<String> = missing.iter().take(5).map(|k| k.to_string()).collect();
-        return Err(Error::Usage(format!(
-            "{}: field `id`: {} of {n_pairs} pairs have no value (ids {}{}); write one line for every pair of `states --pairs` (first missing: {first})",
-            path.display(),
-            missing.len(),
-            shown.join(", "),
-            if missing.len() > 5 { ", ..." } else { "" }
-        )));
-    }
-    Ok(Table {
-        path: path.to_path_buf(),
-        kind,
-        values: values.into_iter().flatten().collect(),
-        lines: line_of,
-    })
+    parse_lines(path, text, csv, kind).validate(n_pairs)
 }
 
-/// One parsed line: its id (checked in range) and its value or what is wrong with it.
+/// The lines of `text` parsed in parallel chunks; [`TableLines::validate`] merges them in file
+/// order, so the first error reported is the one a sequential reader would meet first.
+fn parse_lines(path: &Path, text: &str, csv: bool, kind: TableKind) -> TableLines {
+    let chunks = line_chunks(text, 64);
+    TableLines {
+        path: path.to_path_buf(),
+        kind,
+        chunks: chunks
+            .par_iter()
+            .map(|&(first_line, chunk)| parse_chunk(path, chunk, first_line, csv, kind))
+            .collect(),
+    }
+}
+
+impl TableLines {
+    /// The table for a task with `n_pairs` pairs: ids in range, each exactly once.
+    ///
+    /// # Errors
+    /// As [`read_table`].
+    pub fn validate(self, n_pairs: usize) -> Result<Table> {
+        let path = self.path;
+        let mut values: Vec<Option<TableValue>> = vec![None; n_pairs];
+        let mut line_of: Vec<u32> = vec![0; n_pairs];
+        for (outs, err) in self.chunks {
+            for o in outs {
+                let bad = |field: &str, message: String| Error::Malformed {
+                    path: path.clone(),
+                    line: o.line,
+                    field: field.to_string(),
+                    message,
+                };
+                if o.id >= n_pairs {
+                    let m = format!(
+                        "id {} does not exist (this task has ids 0..{}); regenerate the table from `states --pairs` of the same env and variant",
+                        o.id,
+                        n_pairs.saturating_sub(1)
+                    );
+                    return Err(bad("id", m));
+                }
+                if values[o.id].is_some() {
+                    return Err(bad(
+                        "id",
+                        format!(
+                            "id {} appears twice (first on line {}); keep one value per pair",
+                            o.id, line_of[o.id]
+                        ),
+                    ));
+                }
+                values[o.id] = Some(o.value.map_err(|m| bad("value", m))?);
+                line_of[o.id] = o.line as u32;
+            }
+            if let Some(e) = err {
+                return Err(e);
+            }
+        }
+        let missing: Vec<usize> = (0..n_pairs).filter(|&k| values[k].is_none()).collect();
+        if let Some(&first) = missing.first() {
+            let shown: Vec<String> = missing.iter().take(5).map(|k| k.to_string()).collect();
+            return Err(Error::Usage(format!(
+                "{}: field `id`: {} of {n_pairs} pairs have no value (ids {}{}); write one line for every pair of `states --pairs` (first missing: {first})",
+                path.display(),
+                missing.len(),
+                shown.join(", "),
+                if missing.len() > 5 { ", ..." } else { "" }
+            )));
+        }
+        Ok(Table {
+            path,
+            kind: self.kind,
+            values: values.into_iter().flatten().collect(),
+            lines: line_of,
+        })
+    }
+}
+
+/// One parsed line: its id (checked against the task by [`TableLines::validate`]) and its
+/// value or what is wrong with it.
 struct LineOut {
     line: usize,
     id: usize,
@@ -270,15 +315,14 @@ fn line_chunks(text: &str, n: usize) -> Vec<(usize, &str)> {
 }
 
 /// Parses the lines of one chunk until the first error that ends reading (a line that is
-/// not a table line, a bad or unknown id); value errors are kept per line, to be reported
-/// after the duplicate check, as a sequential reader would.
+/// not a table line, an id that is not an integer); value errors are kept per line, to be
+/// reported after the range and duplicate checks, as a sequential reader would.
 fn parse_chunk(
     path: &Path,
     chunk: &str,
     first_line: usize,
     csv: bool,
     kind: TableKind,
-    n_pairs: usize,
 ) -> (Vec<LineOut>, Option<Error>) {
     let mut outs = Vec::new();
     for (i, line) in chunk.lines().enumerate() {
@@ -318,13 +362,6 @@ fn parse_chunk(
                 return (outs, Some(bad("id", m)));
             }
         };
-        if id >= n_pairs {
-            let m = format!(
-                "id {id} does not exist (this task has ids 0..{}); regenerate the table from `states --pairs` of the same env and variant",
-                n_pairs.saturating_sub(1)
-            );
-            return (outs, Some(bad("id", m)));
-        }
         outs.push(LineOut {
             line: ln,
             id,

@@ -20,7 +20,7 @@ use crate::envs::{EnvKind, EnvSpec};
 use crate::error::{Error, Result};
 use crate::mdp::pairs::Pairs;
 use crate::rational::{format, to_f64};
-use crate::rewards::table::{read_table, table_rewards};
+use crate::rewards::table::{read_lines, table_rewards};
 use crate::solve::per_pair::{self, PairWitness};
 use crate::solve::per_pair_gamma;
 use crate::solve::Guarantee;
@@ -44,8 +44,10 @@ pub fn thresholds_by_default(distinct_rewards: usize, problems: usize, pairs: &P
 /// The table's own errors (file, line, field, fix); a solver refusal as [`Error::Other`].
 pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>> {
     let spec = EnvSpec::new(env, opts.variant);
-    let pairs = Pairs::build(spec);
-    let table = read_table(&src.path, src.kind, pairs.n_pairs())?;
+    // The table is read while the pairs are enumerated: neither needs the other until the ids
+    // are checked.
+    let (pairs, lines) = rayon::join(|| Pairs::build(spec), || read_lines(&src.path, src.kind));
+    let table = lines?.validate(pairs.n_pairs())?;
     opts.rewards
         .iter()
         .map(|&reward| {

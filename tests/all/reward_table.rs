@@ -151,6 +151,37 @@ fn bad_tables_name_file_line_field_and_fix() {
         e.starts_with("t.jsonl:1: field `id`") && e.contains("does not exist"),
         "{e}"
     );
+    // Ids are checked against the task after the lines are parsed, in file order: an unknown
+    // id before a broken line is the error, and a broken line before an unknown id is.
+    let e = err(
+        "{\"id\":0,\"value\":1}\n{\"id\":7,\"value\":1}\nnot json\n",
+        false,
+        TableKind::Reward,
+        2,
+    );
+    assert!(
+        e.starts_with("t.jsonl:2: field `id`") && e.contains("does not exist"),
+        "{e}"
+    );
+    let e = err(
+        "{\"id\":0,\"value\":1}\nnot json\n{\"id\":7,\"value\":1}\n",
+        false,
+        TableKind::Reward,
+        2,
+    );
+    assert!(e.starts_with("t.jsonl:2: "), "{e}");
+    assert!(!e.contains("does not exist"), "{e}");
+    // ... and before a duplicate or a bad value later in the file.
+    let e = err(
+        "{\"id\":9,\"value\":1}\n{\"id\":9,\"value\":NaN}\n",
+        false,
+        TableKind::Logit,
+        2,
+    );
+    assert!(
+        e.starts_with("t.jsonl:1: field `id`") && e.contains("does not exist"),
+        "{e}"
+    );
     let e = err("{\"id\":0,\"value\":NaN}\n", false, TableKind::Logit, 1);
     assert!(
         e.starts_with("t.jsonl:1: field `value`") && e.contains("not finite"),
