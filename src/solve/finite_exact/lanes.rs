@@ -90,6 +90,7 @@ pub fn solve(
     let mut second = vec![0.0f64; nlp];
     let mut arg = vec![0.0f64; nlp];
     let mut tol = vec![0.0f64; nl];
+    let avx2 = has_avx2();
     for k in 1..=t_max {
         let t = t_max - k;
         for l in 0..nl {
@@ -101,12 +102,13 @@ pub fn solve(
             best.fill(f64::NEG_INFINITY);
             second.fill(f64::NEG_INFINITY);
             arg.fill(0.0);
-            for a in 0..na {
-                let i = s * na + a;
-                let vj = &v[nxt[i] as usize * nlp..][..nlp];
-                let r = &rf[i * nlp..][..nlp];
-                sweep_action(&mut best, &mut second, &mut arg, r, vj, g, a as f64);
-            }
+            let row = Row {
+                rf: &rf[s * na * nlp..][..na * nlp],
+                v: &v,
+                nxt: &nxt[s * na..][..na],
+                g,
+            };
+            sweep_state(&mut best, &mut second, &mut arg, &row, avx2);
             for l in 0..nl {
                 // One candidate (the module docs of `filtered`): the usual case.
                 if second[l] < best[l] - tol[l] {
@@ -165,58 +167,139 @@ pub fn solve(
         .collect()
 }
 
-/// One action's float Q of every lane, `x = r + g v'`, folded into the lanes' best, the best
-/// of the other actions and the first action attaining the best: per lane
-/// `second = max(second, min(best, x))`, `arg = a if x > best`, `best = max(best, x)`, all
-/// on finite doubles. The lanes are padded to a multiple of 2.
-#[inline(always)]
-fn sweep_action(
-    best: &mut [f64],
-    second: &mut [f64],
-    arg: &mut [f64],
-    r: &[f64],
-    vj: &[f64],
+/// One state's float inputs: per action `a` its lanes' rewards `rf[a nlp..][..nlp]` and
+/// successor `nxt[a]`, whose lanes' values are `v[nxt[a] nlp..][..nlp]`.
+struct Row<'a> {
+    rf: &'a [f64],
+    v: &'a [f64],
+    nxt: &'a [u32],
     g: f64,
-    a: f64,
-) {
+}
+
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    std::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn has_avx2() -> bool {
+    false
+}
+
+/// Every action's float Q of every lane, `x = r + g v'`, folded into the lanes' best, the
+/// best of the other actions and the first action attaining the best: per lane
+/// `second = max(second, min(best, x))`, `arg = a if x > best`, `best = max(best, x)`, all on
+/// finite doubles, so every lane gets the same bits whatever the vector width. The lanes are
+/// padded to a multiple of 2.
+#[inline(always)]
+fn sweep_state(best: &mut [f64], second: &mut [f64], arg: &mut [f64], row: &Row, avx2: bool) {
     let n = best.len();
-    assert!(
-        n.is_multiple_of(2) && second.len() == n && arg.len() == n && r.len() == n && vj.len() == n
-    );
+    assert!(n.is_multiple_of(2) && second.len() == n && arg.len() == n);
+    assert!(row.rf.len() == row.nxt.len() * n);
+    assert!(row.nxt.iter().all(|&j| (j as usize + 1) * n <= row.v.len()));
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::x86_64::*;
-        // SAFETY: SSE2 is part of the x86_64 baseline; every load and store is at `k + 1 < n`
-        // on slices of length `n` (asserted above), unaligned forms throughout.
-        unsafe {
-            let (gv, av) = (_mm_set1_pd(g), _mm_set1_pd(a));
-            for k in (0..n).step_by(2) {
-                let x = _mm_add_pd(
-                    _mm_loadu_pd(r.as_ptr().add(k)),
-                    _mm_mul_pd(gv, _mm_loadu_pd(vj.as_ptr().add(k))),
-                );
-                let b = _mm_loadu_pd(best.as_ptr().add(k));
-                let gt = _mm_cmpgt_pd(x, b);
-                let sc = _mm_max_pd(_mm_loadu_pd(second.as_ptr().add(k)), _mm_min_pd(x, b));
-                let ar = _mm_or_pd(
-                    _mm_and_pd(gt, av),
-                    _mm_andnot_pd(gt, _mm_loadu_pd(arg.as_ptr().add(k))),
-                );
-                _mm_storeu_pd(second.as_mut_ptr().add(k), sc);
-                _mm_storeu_pd(arg.as_mut_ptr().add(k), ar);
-                _mm_storeu_pd(best.as_mut_ptr().add(k), _mm_max_pd(x, b));
-            }
+        if avx2 {
+            // SAFETY: the CPU has AVX2 (`has_avx2`); the bounds are asserted above.
+            unsafe { sweep_state_avx2(best, second, arg, row) };
+        } else {
+            // SAFETY: SSE2 is part of the x86_64 baseline; the bounds are asserted above.
+            unsafe { sweep_state_sse2(best, second, arg, row, 0) };
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    for k in 0..n {
-        let x = r[k] + g * vj[k];
-        let b = best[k];
-        let lower = if x < b { x } else { b };
-        second[k] = if second[k] > lower { second[k] } else { lower };
-        if x > b {
-            arg[k] = a;
-            best[k] = x;
+    {
+        let _ = avx2;
+        for (a, &j) in row.nxt.iter().enumerate() {
+            let (r, vj) = (&row.rf[a * n..][..n], &row.v[j as usize * n..][..n]);
+            for k in 0..n {
+                let x = r[k] + row.g * vj[k];
+                let b = best[k];
+                let lower = if x < b { x } else { b };
+                second[k] = if second[k] > lower { second[k] } else { lower };
+                if x > b {
+                    arg[k] = a as f64;
+                    best[k] = x;
+                }
+            }
         }
+    }
+}
+
+/// [`sweep_state`] two lanes at a time from lane `from` on.
+///
+/// # Safety
+/// The bounds [`sweep_state`] asserts.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn sweep_state_sse2(
+    best: &mut [f64],
+    second: &mut [f64],
+    arg: &mut [f64],
+    row: &Row,
+    from: usize,
+) {
+    use std::arch::x86_64::*;
+    let n = best.len();
+    let gv = _mm_set1_pd(row.g);
+    for (a, &j) in row.nxt.iter().enumerate() {
+        let (r, vj) = (
+            row.rf.as_ptr().add(a * n),
+            row.v.as_ptr().add(j as usize * n),
+        );
+        let av = _mm_set1_pd(a as f64);
+        for k in (from..n).step_by(2) {
+            let x = _mm_add_pd(
+                _mm_loadu_pd(r.add(k)),
+                _mm_mul_pd(gv, _mm_loadu_pd(vj.add(k))),
+            );
+            let b = _mm_loadu_pd(best.as_ptr().add(k));
+            let gt = _mm_cmpgt_pd(x, b);
+            let sc = _mm_max_pd(_mm_loadu_pd(second.as_ptr().add(k)), _mm_min_pd(x, b));
+            let ar = _mm_or_pd(
+                _mm_and_pd(gt, av),
+                _mm_andnot_pd(gt, _mm_loadu_pd(arg.as_ptr().add(k))),
+            );
+            _mm_storeu_pd(second.as_mut_ptr().add(k), sc);
+            _mm_storeu_pd(arg.as_mut_ptr().add(k), ar);
+            _mm_storeu_pd(best.as_mut_ptr().add(k), _mm_max_pd(x, b));
+        }
+    }
+}
+
+/// [`sweep_state`] four lanes at a time, the last two (if the lanes are not a multiple of 4)
+/// by [`sweep_state_sse2`].
+///
+/// # Safety
+/// The CPU has AVX2; the bounds [`sweep_state`] asserts.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sweep_state_avx2(best: &mut [f64], second: &mut [f64], arg: &mut [f64], row: &Row) {
+    use std::arch::x86_64::*;
+    let n = best.len();
+    let n4 = n / 4 * 4;
+    let gv = _mm256_set1_pd(row.g);
+    for (a, &j) in row.nxt.iter().enumerate() {
+        let (r, vj) = (
+            row.rf.as_ptr().add(a * n),
+            row.v.as_ptr().add(j as usize * n),
+        );
+        let av = _mm256_set1_pd(a as f64);
+        for k in (0..n4).step_by(4) {
+            let x = _mm256_add_pd(
+                _mm256_loadu_pd(r.add(k)),
+                _mm256_mul_pd(gv, _mm256_loadu_pd(vj.add(k))),
+            );
+            let b = _mm256_loadu_pd(best.as_ptr().add(k));
+            let gt = _mm256_cmp_pd::<_CMP_GT_OQ>(x, b);
+            let sc = _mm256_max_pd(_mm256_loadu_pd(second.as_ptr().add(k)), _mm256_min_pd(x, b));
+            let ar = _mm256_blendv_pd(_mm256_loadu_pd(arg.as_ptr().add(k)), av, gt);
+            _mm256_storeu_pd(second.as_mut_ptr().add(k), sc);
+            _mm256_storeu_pd(arg.as_mut_ptr().add(k), ar);
+            _mm256_storeu_pd(best.as_mut_ptr().add(k), _mm256_max_pd(x, b));
+        }
+    }
+    if n4 < n {
+        sweep_state_sse2(best, second, arg, row, n4);
     }
 }
