@@ -22,12 +22,17 @@
 //!   cannot decide (a tie or a near-tie) is decided exactly by walking both sides forward
 //!   along the canonical optimal policy of the later steps until they meet. It gives up when
 //!   ties are everywhere (a walk budget), for:
+//!
 //! - **Values** ([`solve_finite_by_values`]). Every value at time `t` is an
 //!   integer over the same denominator `D q^(T - t)`: `N_t = a_r q^(T-t) + p N_{t+1}`
 //!   (`r = a_r / D`). The distinct Q-keys `(reward index, class of the successor)` are
 //!   evaluated once per step (one multiply-add each), sorted, and ranked; a state's value
 //!   class is the best rank among its actions and its optimal set is the actions attaining
 //!   that rank.
+//!
+//! **Lanes** ([`lanes`], [`solve_finite_lanes`]): the filtered path for many problems that share
+//! their transitions (the layouts of one component under a learned discriminator), their
+//! float sweeps side by side in SIMD lanes, each lane deciding exactly what it would alone.
 //!
 //! **Shared across time steps (sequences and values).** When a level has the same classes as
 //! the one before, the next step has the same keys; if their values still sort the same way
