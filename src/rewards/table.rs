@@ -102,8 +102,9 @@ impl TableGuarantee {
 pub enum TableValue {
     /// Parsed to the nearest double (a decimal) or the double nearest `a/b`.
     Float(f64),
-    /// Exactly the decimal or fraction written.
-    Exact(BigRational),
+    /// Exactly the decimal or fraction written (boxed: a table of doubles holds a million of
+    /// these, and the box keeps each to two words).
+    Exact(Box<BigRational>),
 }
 
 /// A validated table: one value per pair id `0..n_pairs`.
@@ -236,7 +237,7 @@ impl TableLines {
             for o in outs {
                 let bad = |field: &str, message: String| Error::Malformed {
                     path: path.clone(),
-                    line: o.line,
+                    line: o.line as usize,
                     field: field.to_string(),
                     message,
                 };
@@ -258,7 +259,7 @@ impl TableLines {
                     ));
                 }
                 values[o.id] = Some(o.value.map_err(|m| bad("value", m))?);
-                line_of[o.id] = o.line as u32;
+                line_of[o.id] = o.line;
             }
             if let Some(e) = err {
                 return Err(e);
@@ -287,7 +288,7 @@ impl TableLines {
 /// One parsed line: its id (checked against the task by [`TableLines::validate`]) and its
 /// value or what is wrong with it.
 struct LineOut {
-    line: usize,
+    line: u32,
     id: usize,
     value: std::result::Result<TableValue, String>,
 }
@@ -363,7 +364,7 @@ fn parse_chunk(
             }
         };
         outs.push(LineOut {
-            line: ln,
+            line: u32::try_from(ln).unwrap_or(u32::MAX),
             id,
             value: parse_value(value_text, kind),
         });
@@ -534,7 +535,7 @@ fn parse_value(text: &str, kind: TableKind) -> std::result::Result<TableValue, S
     };
     match kind {
         TableKind::Reward => match exact {
-            Some(q) => Ok(TableValue::Exact(q)),
+            Some(q) => Ok(TableValue::Exact(Box::new(q))),
             None if is_non_finite(text) => Err(non_finite()),
             None => Err(format!(
                 "`{text}` is not a number; write a decimal (0.25, 1e-3) or a fraction a/b"
@@ -585,7 +586,7 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
     if table.kind == TableKind::Reward {
         return Ok(PairRewards::from_exact(table.values.iter().map(
             |v| match v {
-                TableValue::Exact(q) => q.clone(),
+                TableValue::Exact(q) => (**q).clone(),
                 TableValue::Float(x) => BigRational::from_float(*x).unwrap_or_default(),
             },
         )));

@@ -73,7 +73,10 @@ fn python_style_lines() {
     let t = parse_table(Path::new("t"), text, false, TableKind::Reward, 2).unwrap();
     assert_eq!(
         t.values,
-        vec![TableValue::Exact(q(1, 3)), TableValue::Exact(q(-1, 2))]
+        vec![
+            TableValue::Exact(Box::new(q(1, 3))),
+            TableValue::Exact(Box::new(q(-1, 2)))
+        ]
     );
     let e = err(
         "{\"id\": \"1\", \"value\": 1}\n",
@@ -94,7 +97,7 @@ fn kinds_and_formats() {
         3,
     )
     .unwrap();
-    assert_eq!(t.values[1], TableValue::Exact(q(1, 3)));
+    assert_eq!(t.values[1], TableValue::Exact(Box::new(q(1, 3))));
     let r = table_rewards(&t, RewardFn::Neutral).unwrap();
     assert_eq!(r.guarantee, TableGuarantee::Exact);
     assert_eq!(
