@@ -2,10 +2,12 @@
 //! turn with random actions (drawn beforehand), each observation written into one contiguous
 //! buffer, an ended episode reset by the next step (Gymnasium's `NEXT_STEP`).
 //!
-//! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S] [--direct] [ENV...]`
-//! (`--direct`: observations without occlusion computed directly,
+//! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S] [--direct] [--shared]
+//! [--overlay] [ENV...]` (`--direct`: observations without occlusion computed directly,
 //! `Env::set_direct_see_through_obs`, as the Python vector env does for GoToDoor and from 768
-//! envs per thread)
+//! envs per thread; `--shared`: prepared grids shared by the thread's envs,
+//! `Env::set_shared_obs`; `--overlay`: observations without occlusion as a shared wall image
+//! plus the grid's objects, `Env::set_overlay_see_through_obs`)
 //! (all five tasks by default, reference variant). Prints steps per second of wall time and
 //! per second of this thread's CPU time (`/proc/thread-self/schedstat`), which is what to
 //! compare on a loaded machine.
@@ -25,11 +27,20 @@ fn cpu_seconds() -> f64 {
 }
 
 /// Steps per second of wall time and of CPU time.
-fn steps_per_sec(spec: EnvSpec, num_envs: usize, direct: bool, budget: Duration) -> (f64, f64) {
+fn steps_per_sec(
+    spec: EnvSpec,
+    num_envs: usize,
+    direct: bool,
+    shared: bool,
+    overlay: bool,
+    budget: Duration,
+) -> (f64, f64) {
     let mut envs: Vec<Env> = (0..num_envs)
         .map(|i| {
             let mut e = Env::new(spec);
             e.set_direct_see_through_obs(direct);
+            e.set_shared_obs(shared);
+            e.set_overlay_see_through_obs(overlay);
             e.reset(Some(i as u64));
             e
         })
@@ -80,10 +91,12 @@ fn steps_per_sec(spec: EnvSpec, num_envs: usize, direct: bool, budget: Duration)
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
     let (mut num_envs, mut seconds, mut kinds) = (1024usize, 2.0f64, Vec::new());
-    let mut direct = false;
+    let (mut direct, mut shared, mut overlay) = (false, false, false);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--direct" => direct = true,
+            "--shared" => shared = true,
+            "--overlay" => overlay = true,
             "--num-envs" => {
                 num_envs = args
                     .next()
@@ -104,7 +117,14 @@ fn main() {
     }
     for k in kinds {
         let spec = EnvSpec::new(k, Variant::Reference);
-        let (wall, cpu) = steps_per_sec(spec, num_envs, direct, Duration::from_secs_f64(seconds));
+        let (wall, cpu) = steps_per_sec(
+            spec,
+            num_envs,
+            direct,
+            shared,
+            overlay,
+            Duration::from_secs_f64(seconds),
+        );
         println!(
             "{:<28} x{num_envs}: {wall:>12.0} steps/s wall, {cpu:>12.0} steps/s of CPU time",
             k.gym_id()

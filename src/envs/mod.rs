@@ -594,6 +594,23 @@ impl Env {
         self.obs_cache.set_direct_see_through(on);
     }
 
+    /// With `on`, this env's observations read prepared grids from a table shared by the
+    /// envs of the calling thread that have this mode on, instead of this env's own prepared
+    /// grid: the same bytes, faster for many envs of a task with few distinct grids stepped in
+    /// turn (RedBlueDoors in a vector env; see `obs::EnvCache::set_shared`). Off by default.
+    pub fn set_shared_obs(&mut self, on: bool) {
+        self.obs_cache.set_shared(on);
+    }
+
+    /// With `on`, observations of tasks without occlusion are a prepared image of the grid's
+    /// walls, shared by the envs of the calling thread, with the grid's other objects written
+    /// over it: the same bytes, faster for many envs of a task with few wall plans and a new
+    /// layout every few steps (GoToDoor in a vector env; see
+    /// `obs::EnvCache::set_overlay_see_through`). Off by default.
+    pub fn set_overlay_see_through_obs(&mut self, on: bool) {
+        self.obs_cache.set_overlay_see_through(on);
+    }
+
     /// The mission string.
     pub fn mission(&self) -> String {
         self.state.mission(self.spec.kind)

@@ -122,12 +122,26 @@ impl VecEnv {
 /// (direct 1.1x and 1.4x faster).
 const DIRECT_SEE_THROUGH_FROM: usize = 768;
 
-/// Whether a vector env computes observations without occlusion directly: GoToDoor always (a
-/// new layout every few steps, so preparing grids does not pay: direct was 1.8x faster at
-/// every size measured, 1 to 1024 envs), the others from [`DIRECT_SEE_THROUGH_FROM`] envs per
-/// thread. Tasks with occlusion keep the prepared grid (1.1x to 1.4x faster at 1024 envs).
-fn direct_see_through(kind: EnvKind, envs_per_thread: usize) -> bool {
-    kind == EnvKind::GoToDoor || envs_per_thread >= DIRECT_SEE_THROUGH_FROM
+/// Whether a vector env computes observations without occlusion directly: the others from
+/// [`DIRECT_SEE_THROUGH_FROM`] envs per thread (GoToDoor is overlaid, [`obs_mode`]).
+fn direct_see_through(envs_per_thread: usize) -> bool {
+    envs_per_thread >= DIRECT_SEE_THROUGH_FROM
+}
+
+/// Sets how the vector env's envs observe. GoToDoor (a new layout every few steps, on four
+/// room plans): a shared image of the plan with the doors written over it
+/// (`Env::set_overlay_see_through_obs`); `cargo bench --bench vec_obs_bench -- [--direct |
+/// --overlay] gotodoor`, 1024 envs, one thread: 786 -> 647 instructions per step (callgrind).
+/// RedBlueDoors (64 distinct grids, occlusion): prepared grids shared by the thread's envs
+/// (`Env::set_shared_obs`), which stay in the core's caches where a thousand envs' own do not
+/// (`-- [--shared] redbluedoors`). Tasks with occlusion otherwise keep each env's own
+/// prepared grid (1.1x to 1.4x faster than direct at 1024 envs).
+fn obs_mode(e: &mut crate::envs::Env, kind: EnvKind, envs_per_thread: usize) {
+    match kind {
+        EnvKind::GoToDoor => e.set_overlay_see_through_obs(true),
+        EnvKind::RedBlueDoors => e.set_shared_obs(true),
+        _ => e.set_direct_see_through_obs(direct_see_through(envs_per_thread)),
+    }
 }
 
 /// SAME_STEP's record of an ended episode: (env, final image, final direction, mission key).
@@ -281,11 +295,11 @@ impl VecEnv {
             None
         };
         let (iw, ih) = if full_obs { spec.grid_size() } else { (7, 7) };
-        let direct = direct_see_through(spec.kind, num_envs.div_ceil(num_threads));
+        let per_thread = num_envs.div_ceil(num_threads);
         let envs: Vec<crate::envs::Env> = (0..num_envs)
             .map(|_| {
                 let mut e = crate::envs::Env::new(spec);
-                e.set_direct_see_through_obs(direct);
+                obs_mode(&mut e, spec.kind, per_thread);
                 e
             })
             .collect();

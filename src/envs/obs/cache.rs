@@ -12,6 +12,7 @@
 //! their patches or a direct observation.
 
 use super::super::grid::{Cell, Grid};
+use super::overlay::Overlay;
 use super::prepared::{Prepared, MAX_PREPARED_SIDE};
 
 /// The cells as their encoding bytes, `(type, color, state)` per cell.
@@ -139,6 +140,15 @@ pub(super) struct Cache {
     /// Observations without occlusion are always computed directly (see
     /// [`EnvCache::set_direct_see_through`]).
     pub(super) direct_see_through: bool,
+    /// Prepared grids are taken from the thread's table ([`super::shared`]) instead of this
+    /// cache (see [`EnvCache::set_shared`]).
+    pub(super) shared: bool,
+    /// With `shared`: the table slot this env used last.
+    pub(super) hint: usize,
+    /// Observations without occlusion are a shared base plus this env's objects
+    /// ([`super::overlay`], see [`EnvCache::set_overlay_see_through`]).
+    pub(super) overlay_see_through: bool,
+    pub(super) overlay: Overlay,
 }
 
 thread_local! {
@@ -175,11 +185,51 @@ impl EnvCache {
     }
 }
 
+impl EnvCache {
+    /// With `on`, prepared grids come from the thread's table of them ([`super::shared`]),
+    /// shared by every env of the thread in this mode, instead of this cache. Why: with many
+    /// envs stepped in turn, each env's own prepared grid leaves the core's caches before its
+    /// next turn, while a task with few distinct grids (RedBlueDoors) keeps the shared ones in
+    /// them.
+    pub(crate) fn set_shared(&self, on: bool) {
+        let mut c = self.0.borrow_mut();
+        c.shared = on;
+        if on {
+            c.prepared = None;
+            c.pending = Vec::new();
+            c.pending_seen = 0;
+        }
+    }
+}
+
+impl EnvCache {
+    /// With `on`, observations without occlusion are the thread's shared prepared image of
+    /// the grid's walls with the grid's other objects written over it ([`super::overlay`]).
+    /// Why: a task with a new layout every few steps on a few wall plans (GoToDoor) never
+    /// pays for preparing its grids, and the direct path reads and writes every cell.
+    pub(crate) fn set_overlay_see_through(&self, on: bool) {
+        let mut c = self.0.borrow_mut();
+        c.overlay_see_through = on;
+        c.overlay = Overlay::EMPTY;
+        if on {
+            c.prepared = None;
+            c.pending = Vec::new();
+            c.pending_seen = 0;
+        }
+    }
+}
+
 impl Clone for EnvCache {
     /// An empty cache in the same mode.
     fn clone(&self) -> EnvCache {
         let c = EnvCache::new();
-        c.set_direct_see_through(self.0.borrow().direct_see_through);
+        let (direct, shared, overlay) = {
+            let s = self.0.borrow();
+            (s.direct_see_through, s.shared, s.overlay_see_through)
+        };
+        c.set_direct_see_through(direct);
+        c.set_shared(shared);
+        c.set_overlay_see_through(overlay);
         c
     }
 }
@@ -200,6 +250,10 @@ impl Cache {
         pending_cost: 0,
         pending_cost_exact: false,
         direct_see_through: false,
+        shared: false,
+        hint: 0,
+        overlay_see_through: false,
+        overlay: Overlay::EMPTY,
     };
 
     /// The prepared grid for `g`, patched or rebuilt when that pays (see [`Cache`]); `None`

@@ -33,17 +33,24 @@
 //! Both paths are checked against a direct transcription of the reference ([`scalar`]) by
 //! proptests here and in `tests/all/env_props.rs`.
 //!
+//! Two modes for vector envs, where a thousand envs' own prepared grids do not stay in the
+//! core's caches: prepared grids shared by a thread's envs (`shared`, for tasks with few
+//! distinct grids), and, without occlusion, a shared image of the grid's plan with its few
+//! objects written over it (`overlay`, for tasks with a new layout every few steps).
+//!
 //! **Files.** `sweep` (the bit sweep and its tables), `direct` (the direct path), `prepared`
 //! (the rotated grid and the observation read from it), `cache` (when to use which, per
-//! thread and per env), `full` (the `FullyObsWrapper` grid), `scalar` (the reference
-//! transcription, the tests' oracle).
+//! thread and per env), `shared` and `overlay` (the two vector-env modes), `full` (the
+//! `FullyObsWrapper` grid), `scalar` (the reference transcription, the tests' oracle).
 
 mod cache;
 mod direct;
 mod full;
+mod overlay;
 mod prepared;
 #[doc(hidden)]
 pub mod scalar;
+mod shared;
 mod sweep;
 #[cfg(test)]
 mod tests;
@@ -104,13 +111,26 @@ fn egocentric_in(
     let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
     let inside = x < s.grid.width && y < s.grid.height;
     let done = inside
-        && !(see_through_walls && cache.direct_see_through)
-        && match cache.get(&s.grid, !see_through_walls) {
-            Some(p) => {
-                from_prepared(p, s, see_through_walls, out);
-                true
+        && if see_through_walls && cache.overlay_see_through {
+            cache.overlay.observe(s, out)
+        } else if see_through_walls && cache.direct_see_through {
+            false
+        } else if cache.shared {
+            shared::SHARED.with(|t| match t.borrow_mut().get(&mut cache.hint, &s.grid) {
+                Some(p) => {
+                    from_prepared(p, s, see_through_walls, out);
+                    true
+                }
+                None => false,
+            })
+        } else {
+            match cache.get(&s.grid, !see_through_walls) {
+                Some(p) => {
+                    from_prepared(p, s, see_through_walls, out);
+                    true
+                }
+                None => false,
             }
-            None => false,
         };
     if !done {
         direct(s, see_through_walls, out);

@@ -288,12 +288,18 @@ proptest! {
         poses in proptest::collection::vec((0u8..14, 0u8..14, 0u8..4), 1..30),
         see_through in any::<bool>(),
         direct in any::<bool>(),
+        shared in any::<bool>(),
+        overlay in any::<bool>(),
     ) {
         let mut s = EnvState::blank(grid_of(w, h, &cells));
         let cache = EnvCache::new();
         cache.set_direct_see_through(direct);
+        cache.set_shared(shared);
+        cache.set_overlay_see_through(overlay);
         let cache = if direct { cache.clone() } else { cache };
         prop_assert_eq!(cache.0.borrow().direct_see_through, direct);
+        prop_assert_eq!(cache.0.borrow().shared, shared);
+        prop_assert_eq!(cache.0.borrow().overlay_see_through, overlay);
         for (x, y, d) in poses {
             s.agent_pos = (x, y);
             s.agent_dir = d;
@@ -328,5 +334,131 @@ fn remembered_sweeps_survive_the_generation_wrap() {
         scalar::egocentric(&s, false, &mut want);
         egocentric_cached(&cache, &s, false, &mut got);
         assert_eq!(want, got, "change {k}");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+        ..ProptestConfig::default()
+    })]
+
+    /// Several envs sharing the thread's prepared grids, stepped in turn, their grids
+    /// changing by a cell or swapped between them: every observation equals the
+    /// transcription (a slot another env's grid replaced is never used for this one).
+    #[test]
+    fn shared_grids_follow_every_change(
+        w in 1usize..13,
+        h in 1usize..13,
+        cells in proptest::collection::vec(random_cell(), 144),
+        ops in proptest::collection::vec((0usize..4, op()), 1..80),
+        see_through in any::<bool>(),
+    ) {
+        let mut states: Vec<EnvState> = (0..4).map(|_| EnvState::blank(grid_of(w, h, &cells))).collect();
+        let caches: Vec<EnvCache> = (0..4).map(|_| { let c = EnvCache::new(); c.set_shared(true); c }).collect();
+        for (k, op) in ops {
+            let s = &mut states[k];
+            let n = s.grid.cells.len();
+            match op {
+                Op::Set(i, c) => s.grid.cells[i % n] = c,
+                Op::SetMany(v) => {
+                    for (i, c) in v {
+                        s.grid.cells[i % n] = c;
+                    }
+                }
+                Op::Pose(x, y, d) => {
+                    s.agent_pos = (x, y);
+                    s.agent_dir = d;
+                }
+                Op::Swap => {
+                    let g = states[(k + 1) % 4].grid.clone();
+                    states[k].grid = g;
+                }
+                Op::Same => {}
+            }
+            let s = &states[k];
+            let mut want = [0u8; OBS_LEN];
+            scalar::egocentric(s, see_through, &mut want);
+            for _ in 0..2 {
+                let mut got = [0u8; OBS_LEN];
+                egocentric_cached(&caches[k], s, see_through, &mut got);
+                prop_assert_eq!(want.to_vec(), got.to_vec(), "state {:?}", s);
+            }
+        }
+    }
+}
+
+/// Mostly walls and empty cells, now and then an object (an overlaid grid's kind).
+fn sparse_cell() -> impl Strategy<Value = Cell> {
+    prop_oneof![
+        12 => Just(Cell::EMPTY),
+        8 => Just(Cell::WALL),
+        1 => random_cell(),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 512,
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+        ..ProptestConfig::default()
+    })]
+
+    /// Envs with overlaid observations, stepped in turn on grids that change by a cell, by
+    /// many or are swapped between them (up to 8x8, so some have too many cells or objects
+    /// and fall back): every observation equals the transcription, with or without
+    /// occlusion (which the overlay leaves to the other paths).
+    #[test]
+    fn overlaid_grids_follow_every_change(
+        w in 1usize..9,
+        h in 1usize..9,
+        cells in proptest::collection::vec(sparse_cell(), 144),
+        ops in proptest::collection::vec((0usize..3, op()), 1..60),
+        see_through in any::<bool>(),
+        carrying in proptest::option::of(random_cell()),
+    ) {
+        let mut states: Vec<EnvState> = (0..3).map(|_| EnvState::blank(grid_of(w, h, &cells))).collect();
+        for s in &mut states {
+            s.carrying = carrying;
+        }
+        let caches: Vec<EnvCache> = (0..3).map(|_| { let c = EnvCache::new(); c.set_overlay_see_through(true); c }).collect();
+        for (k, op) in ops {
+            let s = &mut states[k];
+            let n = s.grid.cells.len();
+            match op {
+                Op::Set(i, c) => s.grid.cells[i % n] = c,
+                Op::SetMany(v) => {
+                    for (i, c) in v {
+                        s.grid.cells[i % n] = c;
+                    }
+                }
+                Op::Pose(x, y, d) => {
+                    s.agent_pos = (x % 9, y % 9);
+                    s.agent_dir = d;
+                }
+                Op::Swap => {
+                    let g = states[(k + 1) % 3].grid.clone();
+                    states[k].grid = g;
+                }
+                Op::Same => {}
+            }
+            let s = &states[k];
+            let mut want = [0u8; OBS_LEN];
+            scalar::egocentric(s, see_through, &mut want);
+            let mut got = [0u8; OBS_LEN];
+            egocentric_cached(&caches[k], s, see_through, &mut got);
+            prop_assert_eq!(want.to_vec(), got.to_vec(), "state {:?}", s);
+        }
+    }
+
+    /// The vector byte comparison equals the byte-by-byte one.
+    #[test]
+    fn byte_matches_equal_bytewise(bytes in proptest::collection::vec(prop_oneof![Just(0u8), Just(1), Just(2), Just(5), any::<u8>()], 0..=126)) {
+        let (e, w) = super::overlay::byte_matches(&bytes);
+        for (b, &x) in bytes.iter().enumerate() {
+            prop_assert_eq!(e >> b & 1 == 1, x == Cell::EMPTY.encode()[b % 3], "byte {}", b);
+            prop_assert_eq!(w >> b & 1 == 1, x == Cell::WALL.encode()[b % 3], "byte {}", b);
+        }
     }
 }

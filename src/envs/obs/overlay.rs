@@ -1,0 +1,290 @@
+//! Observations without occlusion as a shared base image plus a few cells
+//! ([`Overlay`]), for vector envs of tasks whose grids differ in a few objects on one of a few
+//! plans (GoToDoor: 4 room sizes, 4 doors of random positions and colours, a new layout
+//! every few steps, so that no grid lives long enough to be prepared for itself).
+//!
+//! A grid splits into its *plan*, which cells are not empty, and its *objects*, the cells
+//! that are neither empty nor walls ([`Cell::WALL`]). Per thread and per plan ([`Base`]) the
+//! observation of the plan's cells all made walls is kept for every pose, with, per pose,
+//! where each grid cell lands in the view. Without occlusion an observation is then the
+//! pose's base image with each object written over it (so an object in a wall, such as a
+//! door, does not make a plan of its own). The split is redone only when the grid changes (the env
+//! keeps a copy of the grid it split).
+//!
+//! # Complexity
+//! Unchanged grid: one comparison of the grid's bytes, a 147-byte copy and one lookup and
+//! 3-byte store per object. Changed grid: O(W H) to split it, plus O(W H) observations for a
+//! plan new to the thread.
+
+use std::sync::Arc;
+
+use super::super::grid::{Cell, Grid, DIR_TO_VEC};
+use super::super::EnvState;
+use super::cache::{cell_bytes, same_bytes};
+use super::direct::direct;
+use super::{AGENT_BYTE, OBS_LEN, VIEW};
+
+/// Objects an overlaid grid may have (more: the caller observes directly).
+const MAX_OBJECTS: usize = 8;
+/// Cells an overlaid grid may have (a plan is 3 bits a cell of one `u128`).
+const MAX_CELLS: usize = 42;
+/// Wall plans kept per thread.
+const MAX_BASES: usize = 16;
+/// The view cell (`7 * vx + vy`) of a grid cell outside the window: the agent's own, which
+/// the caller overwrites afterwards, so that objects need no branch.
+const OUTSIDE: u8 = (AGENT_BYTE / 3) as u8;
+
+/// One plan's observations, for every pose.
+pub(super) struct Base {
+    dims: (usize, usize),
+    /// Bit `3i` set iff cell `i` is empty.
+    empty: u128,
+    /// Per pose `(d * h + y) * w + x`: the observation of the plan's cells all made walls.
+    images: Vec<[u8; OBS_LEN]>,
+    /// Per pose, per grid cell (row-major): its view cell `7 * vx + vy`, or [`OUTSIDE`].
+    window: Vec<u8>,
+}
+
+impl Base {
+    fn new(dims: (usize, usize), empty: u128) -> Base {
+        let (w, h) = dims;
+        let mut g = Grid::new(w, h);
+        for (i, c) in g.cells.iter_mut().enumerate() {
+            if empty >> (3 * i) & 1 == 0 {
+                *c = Cell::WALL;
+            }
+        }
+        let mut s = EnvState::blank(g);
+        let poses = 4 * w * h;
+        let mut images = vec![[0u8; OBS_LEN]; poses];
+        let mut window = vec![OUTSIDE; poses * w * h];
+        for (d, &(fx, fy)) in DIR_TO_VEC.iter().enumerate() {
+            let (rx, ry) = (-fy, fx);
+            for y in 0..h {
+                for x in 0..w {
+                    let pose = (d * h + y) * w + x;
+                    s.agent_pos = (x as u8, y as u8);
+                    s.agent_dir = d as u8;
+                    direct(&s, true, &mut images[pose]);
+                    for (i, k) in window[pose * w * h..][..w * h].iter_mut().enumerate() {
+                        let (dx, dy) = ((i % w) as i32 - x as i32, (i / w) as i32 - y as i32);
+                        let ahead = dx * fx + dy * fy;
+                        let vx = dx * rx + dy * ry + 3;
+                        if (0..VIEW as i32).contains(&ahead) && (0..VIEW as i32).contains(&vx) {
+                            *k = (VIEW as i32 * vx + 6 - ahead) as u8;
+                        }
+                    }
+                }
+            }
+        }
+        Base {
+            dims,
+            empty,
+            images,
+            window,
+        }
+    }
+}
+
+/// The plans of one thread (built once, then only read: envs hold them by [`Arc`]).
+struct Bases {
+    bases: Vec<Arc<Base>>,
+    /// The entry replaced next once [`MAX_BASES`] are kept.
+    victim: usize,
+}
+
+thread_local! {
+    static BASES: std::cell::RefCell<Bases> = const {
+        std::cell::RefCell::new(Bases { bases: Vec::new(), victim: 0 })
+    };
+}
+
+/// The base of the plan, made now if it is new to this thread.
+fn find(dims: (usize, usize), empty: u128) -> Arc<Base> {
+    BASES.with(|t| {
+        let t = &mut *t.borrow_mut();
+        if let Some(b) = t.bases.iter().find(|b| b.dims == dims && b.empty == empty) {
+            return b.clone();
+        }
+        let b = Arc::new(Base::new(dims, empty));
+        if t.bases.len() < MAX_BASES {
+            t.bases.push(b.clone());
+        } else {
+            t.victim = (t.victim + 1) % MAX_BASES;
+            t.bases[t.victim] = b.clone();
+        }
+        b
+    })
+}
+
+/// One env's split of its grid.
+pub(super) struct Overlay {
+    /// The grid split last (its bytes) and its size.
+    key: Vec<u8>,
+    dims: (usize, usize),
+    /// The plan's base; none: observe directly.
+    base: Option<Arc<Base>>,
+    /// The objects: the cell's index (row-major) and the cell.
+    objects: [(u8, Cell); MAX_OBJECTS],
+    count: usize,
+}
+
+impl Overlay {
+    pub(super) const EMPTY: Overlay = Overlay {
+        key: Vec::new(),
+        dims: (0, 0),
+        base: None,
+        objects: [(0, Cell::EMPTY); MAX_OBJECTS],
+        count: 0,
+    };
+
+    /// Writes the observation of `s` without occlusion and without the agent's own cell;
+    /// false if the caller must compute it directly. The agent must be inside the grid.
+    #[inline(always)]
+    pub(super) fn observe(&mut self, s: &EnvState, out: &mut [u8; OBS_LEN]) -> bool {
+        let g = &s.grid;
+        if self.dims != (g.width, g.height) || !same_bytes(&self.key, cell_bytes(&g.cells)) {
+            self.split(g);
+        }
+        let Some(b) = &self.base else {
+            return false;
+        };
+        let (w, h) = self.dims;
+        let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
+        let pose = ((s.agent_dir as usize & 3) * h + y) * w + x;
+        copy_image(out, &b.images[pose]);
+        let window = &b.window[pose * w * h..][..w * h];
+        let cells = as_cells(out);
+        for &(i, c) in &self.objects[..self.count] {
+            cells[window[i as usize] as usize] = c.encode();
+        }
+        true
+    }
+
+    /// Splits `g` into plan and objects and finds (or makes) the plan's base.
+    #[cold]
+    fn split(&mut self, g: &Grid) {
+        let bytes = cell_bytes(&g.cells);
+        self.key.clear();
+        self.key.extend_from_slice(bytes);
+        self.dims = (g.width, g.height);
+        self.base = None;
+        self.count = 0;
+        let n = g.cells.len();
+        if n > MAX_CELLS || n != g.width * g.height {
+            return;
+        }
+        let (empty, wall) = byte_matches(bytes);
+        // Bit 3i for cell i: its three bytes all match.
+        let all3 = |m: u128| m & m >> 1 & m >> 2 & CELL_BITS & ((1u128 << (3 * n)) - 1);
+        let (empty, wall) = (all3(empty), all3(wall));
+        let mut objects = (CELL_BITS & ((1u128 << (3 * n)) - 1)) & !empty & !wall;
+        if objects.count_ones() as usize > MAX_OBJECTS {
+            return;
+        }
+        while objects != 0 {
+            let i = objects.trailing_zeros() as usize / 3;
+            objects &= objects - 1;
+            self.objects[self.count] = (i as u8, g.cells[i]);
+            self.count += 1;
+        }
+        self.base = Some(find(self.dims, empty));
+    }
+}
+
+/// Bits `3i` for `i` in `0..42`.
+const CELL_BITS: u128 = {
+    let mut m = 0u128;
+    let mut i = 0;
+    while i < 42 {
+        m |= 1 << (3 * i);
+        i += 1;
+    }
+    m
+};
+
+/// The 16-byte pattern of `c` repeated, starting at byte `phase` of its encoding.
+const fn pattern(c: Cell, phase: usize) -> [u8; 16] {
+    let e = c.encode();
+    let mut p = [0u8; 16];
+    let mut b = 0;
+    while b < 16 {
+        p[b] = e[(phase + b) % 3];
+        b += 1;
+    }
+    p
+}
+
+/// The patterns of the empty cell and the wall at the three phases.
+const PATTERNS: [[[u8; 16]; 3]; 2] = [
+    [
+        pattern(Cell::EMPTY, 0),
+        pattern(Cell::EMPTY, 1),
+        pattern(Cell::EMPTY, 2),
+    ],
+    [
+        pattern(Cell::WALL, 0),
+        pattern(Cell::WALL, 1),
+        pattern(Cell::WALL, 2),
+    ],
+];
+
+/// For grid bytes `bytes` (at most `3 * MAX_CELLS`): bit `b` set where byte `b` equals byte
+/// `b % 3` of the empty cell's encoding, and of the wall's. Bits past the end are arbitrary.
+#[inline(always)]
+pub(super) fn byte_matches(bytes: &[u8]) -> (u128, u128) {
+    let mut buf = [0u8; 128];
+    buf[..bytes.len()].copy_from_slice(bytes);
+    let (mut empty, mut wall) = (0u128, 0u128);
+    for k in 0..bytes.len().div_ceil(16) {
+        let chunk: &[u8; 16] = buf[16 * k..16 * k + 16].try_into().expect("16 bytes");
+        // A chunk starts at byte 16k, which is byte (16k) % 3 = k % 3 of its cell.
+        let (e, w) = (
+            eq_mask(chunk, &PATTERNS[0][k % 3]),
+            eq_mask(chunk, &PATTERNS[1][k % 3]),
+        );
+        empty |= (e as u128) << (16 * k);
+        wall |= (w as u128) << (16 * k);
+    }
+    (empty, wall)
+}
+
+/// Bit `b` set where `a[b] == p[b]`.
+#[inline(always)]
+fn eq_mask(a: &[u8; 16], p: &[u8; 16]) -> u16 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cmpeq_epi8, _mm_loadu_si128, _mm_movemask_epi8};
+        // SAFETY: SSE2 is part of x86_64; both loads read 16 bytes of 16-byte arrays.
+        unsafe {
+            let x = _mm_loadu_si128(a.as_ptr().cast());
+            let y = _mm_loadu_si128(p.as_ptr().cast());
+            _mm_movemask_epi8(_mm_cmpeq_epi8(x, y)) as u16
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mut m = 0u16;
+        for b in 0..16 {
+            m |= ((a[b] == p[b]) as u16) << b;
+        }
+        m
+    }
+}
+
+/// The image as its 49 cells of 3 bytes.
+#[inline(always)]
+fn as_cells(out: &mut [u8; OBS_LEN]) -> &mut [[u8; 3]; OBS_LEN / 3] {
+    let (cells, rest) = out.as_chunks_mut::<3>();
+    debug_assert!(rest.is_empty());
+    cells.try_into().expect("49 cells")
+}
+
+/// `*out = *src`, as straight-line 16-byte moves (the compiler would call `memcpy`).
+#[inline(always)]
+fn copy_image(out: &mut [u8; OBS_LEN], src: &[u8; OBS_LEN]) {
+    for k in 0..OBS_LEN / 16 {
+        out[16 * k..16 * k + 16].copy_from_slice(&src[16 * k..16 * k + 16]);
+    }
+    out[OBS_LEN - 16..].copy_from_slice(&src[OBS_LEN - 16..]);
+}
