@@ -28,6 +28,8 @@ use super::{AGENT_BYTE, OBS_LEN, VIEW};
 const MAX_OBJECTS: usize = 8;
 /// Cells an overlaid grid may have (a plan is 3 bits a cell of one `u128`).
 const MAX_CELLS: usize = 42;
+/// Bytes of an env's copy of its grid: whole 16-byte blocks for [`byte_matches_in`].
+const KEY_LEN: usize = 128;
 /// Wall plans kept per thread.
 const MAX_BASES: usize = 16;
 /// The view cell (`7 * vx + vy`) of a grid cell outside the window: the agent's own, which
@@ -119,8 +121,8 @@ fn find(dims: (usize, usize), empty: u128) -> Arc<Base> {
 
 /// One env's split of its grid.
 pub(super) struct Overlay {
-    /// The grid split last (its bytes) and its size.
-    key: Vec<u8>,
+    /// The grid split last (its bytes, then arbitrary ones) and its size.
+    key: [u8; KEY_LEN],
     dims: (usize, usize),
     /// The plan's base; none: observe directly.
     base: Option<Arc<Base>>,
@@ -131,7 +133,7 @@ pub(super) struct Overlay {
 
 impl Overlay {
     pub(super) const EMPTY: Overlay = Overlay {
-        key: Vec::new(),
+        key: [0; KEY_LEN],
         dims: (0, 0),
         base: None,
         objects: [(0, Cell::EMPTY); MAX_OBJECTS],
@@ -143,7 +145,11 @@ impl Overlay {
     #[inline(always)]
     pub(super) fn observe(&mut self, s: &EnvState, out: &mut [u8; OBS_LEN]) -> bool {
         let g = &s.grid;
-        if self.dims != (g.width, g.height) || !same_bytes(&self.key, cell_bytes(&g.cells)) {
+        let bytes = cell_bytes(&g.cells);
+        if bytes.len() > 3 * MAX_CELLS {
+            return false;
+        }
+        if self.dims != (g.width, g.height) || !same_bytes(&self.key[..bytes.len()], bytes) {
             self.split(g);
         }
         let Some(b) = &self.base else {
@@ -165,8 +171,7 @@ impl Overlay {
     #[cold]
     fn split(&mut self, g: &Grid) {
         let bytes = cell_bytes(&g.cells);
-        self.key.clear();
-        self.key.extend_from_slice(bytes);
+        self.key[..bytes.len()].copy_from_slice(bytes);
         self.dims = (g.width, g.height);
         self.base = None;
         self.count = 0;
@@ -174,7 +179,7 @@ impl Overlay {
         if n > MAX_CELLS || n != g.width * g.height {
             return;
         }
-        let (empty, wall) = byte_matches(bytes);
+        let (empty, wall) = byte_matches_in(&self.key, bytes.len());
         // Bit 3i for cell i: its three bytes all match.
         let all3 = |m: u128| m & m >> 1 & m >> 2 & CELL_BITS & ((1u128 << (3 * n)) - 1);
         let (empty, wall) = (all3(empty), all3(wall));
@@ -231,12 +236,18 @@ const PATTERNS: [[[u8; 16]; 3]; 2] = [
 
 /// For grid bytes `bytes` (at most `3 * MAX_CELLS`): bit `b` set where byte `b` equals byte
 /// `b % 3` of the empty cell's encoding, and of the wall's. Bits past the end are arbitrary.
-#[inline(always)]
+#[cfg(test)]
 pub(super) fn byte_matches(bytes: &[u8]) -> (u128, u128) {
-    let mut buf = [0u8; 128];
+    let mut buf = [0u8; KEY_LEN];
     buf[..bytes.len()].copy_from_slice(bytes);
+    byte_matches_in(&buf, bytes.len())
+}
+
+/// [`byte_matches`] of the first `len` bytes of `buf`.
+#[inline(always)]
+fn byte_matches_in(buf: &[u8; KEY_LEN], len: usize) -> (u128, u128) {
     let (mut empty, mut wall) = (0u128, 0u128);
-    for k in 0..bytes.len().div_ceil(16) {
+    for k in 0..len.div_ceil(16) {
         let chunk: &[u8; 16] = buf[16 * k..16 * k + 16].try_into().expect("16 bytes");
         // A chunk starts at byte 16k, which is byte (16k) % 3 = k % 3 of its cell.
         let (e, w) = (
