@@ -2,8 +2,9 @@
 //! turn with random actions (drawn beforehand), each observation written into one contiguous
 //! buffer, an ended episode reset by the next step (Gymnasium's `NEXT_STEP`).
 //!
-//! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S] [--direct] [--shared]
-//! [--overlay] [ENV...]` (`--direct`: observations without occlusion computed directly,
+//! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S | --calls C] [--direct]
+//! [--shared] [--overlay] [ENV...]` (`--calls`: C calls, a multiple of 16, for counting
+//! instructions per step under callgrind or cachegrind) (`--direct`: observations without occlusion computed directly,
 //! `Env::set_direct_see_through_obs`, as the Python vector env does for GoToDoor and from 768
 //! envs per thread; `--shared`: prepared grids shared by the thread's envs,
 //! `Env::set_shared_obs`; `--overlay`: observations without occlusion as a shared wall image
@@ -34,6 +35,7 @@ fn steps_per_sec(
     shared: bool,
     overlay: bool,
     budget: Duration,
+    max_calls: usize,
 ) -> (f64, f64) {
     let mut envs: Vec<Env> = (0..num_envs)
         .map(|i| {
@@ -60,7 +62,7 @@ fn steps_per_sec(
     let start = Instant::now();
     let cpu0 = cpu_seconds();
     let mut calls = 0usize;
-    while start.elapsed() < budget {
+    while start.elapsed() < budget && calls < max_calls {
         for _ in 0..16 {
             let acts = &actions[(calls % 64) * num_envs..][..num_envs];
             for i in 0..num_envs {
@@ -91,6 +93,7 @@ fn steps_per_sec(
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
     let (mut num_envs, mut seconds, mut kinds) = (1024usize, 2.0f64, Vec::new());
+    let mut max_calls = usize::MAX;
     let (mut direct, mut shared, mut overlay) = (false, false, false);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -102,6 +105,10 @@ fn main() {
                     .next()
                     .and_then(|v| v.parse().ok())
                     .expect("--num-envs N")
+            }
+            "--calls" => {
+                max_calls = args.next().and_then(|v| v.parse().ok()).expect("--calls N");
+                seconds = 1e9;
             }
             "--seconds" => {
                 seconds = args
@@ -124,6 +131,7 @@ fn main() {
             shared,
             overlay,
             Duration::from_secs_f64(seconds),
+            max_calls,
         );
         println!(
             "{:<28} x{num_envs}: {wall:>12.0} steps/s wall, {cpu:>12.0} steps/s of CPU time",
