@@ -130,12 +130,14 @@ fn direct_see_through(envs_per_thread: usize) -> bool {
 
 /// Sets how the vector env's envs observe. GoToDoor (a new layout every few steps, on four
 /// room plans): a shared image of the plan with the doors written over it
-/// (`Env::set_overlay_see_through_obs`); `cargo bench --bench vec_obs_bench -- [--direct |
-/// --overlay] gotodoor`, 1024 envs, one thread: 786 -> 647 instructions per step (callgrind).
-/// RedBlueDoors (64 distinct grids, occlusion): prepared grids shared by the thread's envs
-/// (`Env::set_shared_obs`), which stay in the core's caches where a thousand envs' own do not
-/// (`-- [--shared] redbluedoors`). Tasks with occlusion otherwise keep each env's own
-/// prepared grid (1.1x to 1.4x faster than direct at 1024 envs).
+/// (`Env::set_overlay_see_through_obs`); `cargo bench --bench vec_obs_bench -- --calls 320
+/// [--direct | --overlay] gotodoor`, 1024 envs, one thread: 788 -> 626 instructions per step
+/// (cachegrind). RedBlueDoors (64 distinct grids, occlusion): prepared grids shared by the
+/// thread's envs (`Env::set_shared_obs`), which stay in the core's caches where a thousand
+/// envs' own do not (`-- --calls 320 [--shared] redbluedoors`: 23.9 -> 10.4 last-level
+/// misses per step with this core's 512 KB L2). Tasks with occlusion otherwise keep each
+/// env's own prepared grid (1.1x to 1.4x faster than direct at 1024 envs). Figures with
+/// Python: the README.
 fn obs_mode(e: &mut crate::envs::Env, kind: EnvKind, envs_per_thread: usize) {
     match kind {
         EnvKind::GoToDoor => e.set_overlay_see_through_obs(true),
