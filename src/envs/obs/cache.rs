@@ -27,6 +27,16 @@ pub(super) fn cell_bytes(cells: &[Cell]) -> &[u8] {
     unsafe { std::slice::from_raw_parts(cells.as_ptr().cast::<u8>(), len) }
 }
 
+/// The grid's cell bytes, if a prepared grid can hold it (at most [`MAX_PREPARED_SIDE`] a side).
+#[inline]
+pub(super) fn preparable(g: &Grid) -> Option<&[u8]> {
+    let bytes = cell_bytes(&g.cells);
+    let fits = g.width <= MAX_PREPARED_SIDE
+        && g.height <= MAX_PREPARED_SIDE
+        && bytes.len() == g.width * g.height * 3;
+    fits.then_some(bytes)
+}
+
 /// `a == b` for byte strings, without a call or an early exit: 16 bytes at a time (the last
 /// block overlapping its predecessor), straight-line code for the grid sizes of the tasks.
 #[inline(always)]
@@ -273,14 +283,8 @@ impl Cache {
 
     #[cold]
     fn refresh(&mut self, g: &Grid, occluded: bool) -> Option<&mut Prepared> {
-        let bytes = cell_bytes(&g.cells);
+        let bytes = preparable(g)?;
         let dims = (g.width, g.height);
-        if g.width > MAX_PREPARED_SIDE
-            || g.height > MAX_PREPARED_SIDE
-            || bytes.len() != g.width * g.height * 3
-        {
-            return None;
-        }
         let per_direct = PATCHES_PER_DIRECT[occluded as usize];
         let same_size = matches!(&self.prepared, Some(p) if (p.width, p.height) == dims);
         if self.pending_seen > 0 && self.pending_dims == dims && same_bytes(&self.pending, bytes) {

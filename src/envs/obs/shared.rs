@@ -15,8 +15,8 @@
 //! of at most [`PROBES`] slots, plus a preparation (O(W H)) on a grid's second sighting.
 
 use super::super::grid::Grid;
-use super::cache::{cell_bytes, same_bytes};
-use super::prepared::{Prepared, MAX_PREPARED_SIDE};
+use super::cache::{cell_bytes, preparable, same_bytes};
+use super::prepared::Prepared;
 
 /// Slots in the table (a power of two).
 const SLOTS: usize = 256;
@@ -79,14 +79,8 @@ impl Shared {
 
     #[cold]
     fn lookup(&mut self, hint: &mut usize, g: &Grid) -> Option<&mut Prepared> {
-        let bytes = cell_bytes(&g.cells);
+        let bytes = preparable(g)?;
         let dims = (g.width, g.height);
-        if g.width > MAX_PREPARED_SIDE
-            || g.height > MAX_PREPARED_SIDE
-            || bytes.len() != g.width * g.height * 3
-        {
-            return None;
-        }
         if self.slots.is_empty() {
             self.slots.resize_with(SLOTS, || None);
             self.seen = vec![0; SEEN];

@@ -216,6 +216,19 @@ impl<'a> Exact<'a> {
     }
 }
 
+/// Per (s, a): the successor state, or `n_states` for any terminal (one pseudo-state: every
+/// terminal's value after the same number of steps is the same).
+pub(super) fn successor_states(mdp: &DetMdp) -> Vec<u32> {
+    let end = mdp.n_states as u32;
+    mdp.next
+        .iter()
+        .map(|x| match x {
+            Next::State(j) => *j,
+            Next::Terminal(_) => end,
+        })
+        .collect()
+}
+
 /// `A` of the module docs for coefficients `vals` and `r_abs = abs`, with a margin; `None`
 /// when the floats of a `horizon`-step sweep at `g` may not fit an `f64`.
 pub(super) fn coefficient_bound(
@@ -261,15 +274,7 @@ pub(super) fn solve(
         return None;
     }
     let a_max = coefficient_bound(vals_f.iter().copied(), abs_f, g, t_max)?;
-    let nt = n as u32; // the terminal as a pseudo-state
-    let nxt: Vec<u32> = mdp
-        .next
-        .iter()
-        .map(|x| match x {
-            Next::State(j) => *j,
-            Next::Terminal(_) => nt,
-        })
-        .collect();
+    let nxt = successor_states(mdp);
     let rf: Vec<f64> = mdp.reward.iter().map(|&r| vals_f[r as usize]).collect();
     let succ = successors(mdp);
     let mut ex = Exact::new(mdp, gamma, absorbing, &nxt, t_max, budget);

@@ -14,10 +14,10 @@ use std::cell::OnceCell;
 
 use num_rational::BigRational;
 
-use super::filtered::{coefficient_bound, tolerance, Exact};
+use super::filtered::{coefficient_bound, successor_states, tolerance, Exact};
 use super::{successors, FiniteSolution, Trail};
 use crate::rational::{to_f64, Gamma};
-use crate::solve::{DetMdp, Next};
+use crate::solve::DetMdp;
 
 /// The problems of one sweep: the rewards of lane `l` at `(s, a)` are
 /// `floats[reward[l][s * n_actions + a]]`, exactly the doubles of the exact rewards of
@@ -63,15 +63,7 @@ pub fn solve(
         })
         .collect();
     let mut alive: Vec<bool> = a_max.iter().map(Option::is_some).collect();
-    let nt = n as u32;
-    let nxt: Vec<u32> = shape
-        .next
-        .iter()
-        .map(|x| match x {
-            Next::State(j) => *j,
-            Next::Terminal(_) => nt,
-        })
-        .collect();
+    let nxt = successor_states(shape);
     let succ = successors(shape);
     // rf[(s na + a) nlp + l], v[s nlp + l] (the terminal's at s = n).
     let mut rf = vec![0.0f64; n * na * nlp];
