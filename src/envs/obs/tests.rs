@@ -337,6 +337,31 @@ fn remembered_sweeps_survive_the_generation_wrap() {
     }
 }
 
+/// `op` applied to env `k` of `states` (a swap takes the next env's grid), the agent's
+/// coordinates taken modulo `side`.
+fn apply_to(states: &mut [EnvState], k: usize, op: Op, side: u8) {
+    let n_envs = states.len();
+    let s = &mut states[k];
+    let n = s.grid.cells.len();
+    match op {
+        Op::Set(i, c) => s.grid.cells[i % n] = c,
+        Op::SetMany(v) => {
+            for (i, c) in v {
+                s.grid.cells[i % n] = c;
+            }
+        }
+        Op::Pose(x, y, d) => {
+            s.agent_pos = (x % side, y % side);
+            s.agent_dir = d;
+        }
+        Op::Swap => {
+            let g = states[(k + 1) % n_envs].grid.clone();
+            states[k].grid = g;
+        }
+        Op::Same => {}
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 256,
@@ -358,25 +383,7 @@ proptest! {
         let mut states: Vec<EnvState> = (0..4).map(|_| EnvState::blank(grid_of(w, h, &cells))).collect();
         let caches: Vec<EnvCache> = (0..4).map(|_| { let c = EnvCache::new(); c.set_shared(true); c }).collect();
         for (k, op) in ops {
-            let s = &mut states[k];
-            let n = s.grid.cells.len();
-            match op {
-                Op::Set(i, c) => s.grid.cells[i % n] = c,
-                Op::SetMany(v) => {
-                    for (i, c) in v {
-                        s.grid.cells[i % n] = c;
-                    }
-                }
-                Op::Pose(x, y, d) => {
-                    s.agent_pos = (x, y);
-                    s.agent_dir = d;
-                }
-                Op::Swap => {
-                    let g = states[(k + 1) % 4].grid.clone();
-                    states[k].grid = g;
-                }
-                Op::Same => {}
-            }
+            apply_to(&mut states, k, op, 13);
             let s = &states[k];
             let mut want = [0u8; OBS_LEN];
             scalar::egocentric(s, see_through, &mut want);
@@ -424,25 +431,7 @@ proptest! {
         }
         let caches: Vec<EnvCache> = (0..3).map(|_| { let c = EnvCache::new(); c.set_overlay_see_through(true); c }).collect();
         for (k, op) in ops {
-            let s = &mut states[k];
-            let n = s.grid.cells.len();
-            match op {
-                Op::Set(i, c) => s.grid.cells[i % n] = c,
-                Op::SetMany(v) => {
-                    for (i, c) in v {
-                        s.grid.cells[i % n] = c;
-                    }
-                }
-                Op::Pose(x, y, d) => {
-                    s.agent_pos = (x % 9, y % 9);
-                    s.agent_dir = d;
-                }
-                Op::Swap => {
-                    let g = states[(k + 1) % 3].grid.clone();
-                    states[k].grid = g;
-                }
-                Op::Same => {}
-            }
+            apply_to(&mut states, k, op, 9);
             let s = &states[k];
             let mut want = [0u8; OBS_LEN];
             scalar::egocentric(s, see_through, &mut want);
