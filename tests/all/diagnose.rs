@@ -1,5 +1,6 @@
 //! `rewardbias diagnose`: identical bytes on a second run, the oracle's D reproduces
-//! `verify`'s row exactly, a frozen discriminator is attributed `biased` with a loop witness,
+//! `verify`'s row exactly, solves shared between checkpoints equal solves alone, a frozen
+//! discriminator is attributed `biased` with a loop witness,
 //! and bad input is a one-line error with nothing written.
 
 use std::path::{Path, PathBuf};
@@ -155,6 +156,61 @@ fn a_frozen_discriminator_is_biased_with_a_loop_witness() {
         assert!(c["witness"]["cycle_start"].is_u64());
         // D = 0.5 exactly everywhere: the oracle's loop and the expert look alike.
         assert_eq!(c["d_expert"], 0.5);
+    }
+}
+
+/// `diagnose` solves checkpoints whose rewards must coincide once (a frozen row's, equal
+/// parameters); each must still get exactly what its own rewards give alone.
+#[test]
+fn shared_solves_equal_each_checkpoint_solved_alone() {
+    let d = scratch("diag-shared");
+    let gamma = Gamma::parse("0.99").unwrap();
+    let spec = EnvSpec::new(EnvKind::DoorKey, Variant::Paper);
+    let pairs = Pairs::build(spec);
+    let map = rewardbias::gail::minigrid::FeatureMap::for_spec(spec);
+    let features: Vec<Vec<u32>> = pairs
+        .states
+        .iter()
+        .map(|st| {
+            let mut v = Vec::new();
+            map.features(st, &mut v);
+            v
+        })
+        .collect();
+    let chain = ChainModel::new(&pairs.next, 7, &pairs.initial_p).unwrap();
+    let runs: Vec<(PathBuf, RewardFn)> =
+        [RewardFn::Neutral, RewardFn::ConstPositive, RewardFn::Dac]
+            .into_iter()
+            .map(|r| (train(&d, EnvKind::DoorKey, r), r))
+            .collect();
+    // The neutral run twice: its checkpoints share their solves with their copies.
+    let mut dirs: Vec<PathBuf> = runs.iter().map(|(p, _)| p.clone()).collect();
+    dirs.push(runs[0].0.clone());
+    let got = diagnose::diagnose(&dirs, &|_| {}).unwrap();
+    assert_eq!(got.runs[0], got.runs[3]);
+    for ((dir, row), report) in runs.iter().zip(&got.runs) {
+        let (index, cps) = run_files::checkpoints::read(dir).unwrap();
+        assert_eq!(cps.len(), report.checkpoints.len());
+        for (c, rep) in cps.iter().zip(&report.checkpoints) {
+            let (rewards, abs) =
+                diagnose::learned_rewards(&features, c, *row, index.absorbing_input as u32, dir)
+                    .unwrap();
+            let policy = diagnose::learner_policy(&pairs, &features, c);
+            let alone = diagnose::diagnose_rewards(
+                &pairs,
+                &rewards,
+                abs.as_ref(),
+                &gamma,
+                &chain,
+                &policy,
+                true,
+            )
+            .unwrap();
+            let ctx = format!("{row} update {}", rep.update);
+            assert_eq!(rep.optimum, alone.optimum, "{ctx}");
+            assert_eq!(rep.optimum_episode, alone.optimum_episode, "{ctx}");
+            assert_eq!(rep.witness, alone.witness, "{ctx}");
+        }
     }
 }
 

@@ -38,7 +38,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use num_rational::BigRational;
-use num_traits::ToPrimitive;
 use rayon::prelude::*;
 
 use super::run_files::{checkpoints, files, RunRecord, REAL_RUNNER};
@@ -50,14 +49,15 @@ use crate::mdp::pairs::Pairs;
 use crate::rational::{self, Gamma};
 use crate::rewards::table::{self, PairRewards, TableGuarantee, TableKind};
 use crate::rewards::RewardFn;
-use crate::solve::per_pair::OutcomeMix;
 use crate::solve::{chain, per_pair};
 
 mod command;
 mod model;
+mod optimum;
 mod output;
 pub use command::{run, DiagnoseOptions};
 pub use model::*;
+use optimum::SolveKey;
 pub use output::{render, Format};
 
 /// The guarantee of every optimum reported.
@@ -243,55 +243,6 @@ pub struct Diagnosed {
     pub learner: Learner,
 }
 
-fn optimum_of(success_min: &BigRational, success_max: &BigRational, mix: &OutcomeMix) -> Optimum {
-    let f = |q: &BigRational| q.to_f64().unwrap_or(f64::NAN);
-    Optimum {
-        success_min: f(success_min),
-        success_max: f(success_max),
-        success_min_exact: rational::format(success_min),
-        success_max_exact: rational::format(success_max),
-        outcomes: Outcomes {
-            success: f(&mix.success),
-            failure: f(&mix.failure),
-            looping: f(&mix.looping),
-            timeout: f(&mix.timeout),
-        },
-        guarantee: GUARANTEE,
-    }
-}
-
-/// The infinite-horizon optimum under `rewards`, the optimum within the episode's step limit
-/// (when `episode`) and the witness of the first.
-fn optimum(
-    pairs: &Pairs,
-    rewards: &PairRewards,
-    absorbing: Option<&BigRational>,
-    gamma: &Gamma,
-    episode: bool,
-) -> Result<(Optimum, Option<Optimum>, Option<Witness>)> {
-    let ev = per_pair::evaluate_optimum(pairs, rewards, gamma, absorbing)
-        .map_err(|e| Error::Other(format!("exact solve failed: {e}")))?;
-    let fin = episode
-        .then(|| {
-            per_pair::evaluate_finite(pairs, rewards, gamma, absorbing, pairs.spec().max_steps())
-                .map_err(|e| Error::Other(format!("exact finite-horizon solve failed: {e}")))
-        })
-        .transpose()?;
-    let witness = ev.witness.map(|w| Witness {
-        end: w.end,
-        state: w.state,
-        probability: rational::format(&w.probability),
-        states: w.states,
-        actions: w.actions,
-        cycle_start: w.cycle_start,
-    });
-    Ok((
-        optimum_of(&ev.success_min, &ev.success_max, &ev.mix),
-        fin.map(|f| optimum_of(&f.success_min, &f.success_max, &f.mix)),
-        witness,
-    ))
-}
-
 fn learner_of(ch: &chain::ChainOutcome) -> Learner {
     Learner {
         success: ch.success,
@@ -313,7 +264,8 @@ pub fn diagnose_rewards(
     policy: &[f64],
     episode: bool,
 ) -> Result<Diagnosed> {
-    let (optimum, optimum_episode, witness) = optimum(pairs, rewards, absorbing, gamma, episode)?;
+    let (optimum, optimum_episode, witness) =
+        optimum::optimum(pairs, rewards, absorbing, gamma, episode)?;
     let ch = chain
         .evaluate(policy, pairs.spec().max_steps())
         .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
@@ -517,31 +469,68 @@ pub fn diagnose_with(
                 }
             })
             .collect();
+        // The optimum of each distinct reward once (`optimum` module docs), in parallel.
+        let keys: Vec<SolveKey> = jobs
+            .iter()
+            .map(|&(ri, ci)| {
+                let l = &loaded[ri];
+                SolveKey::new(
+                    run_task[ri].1,
+                    &l.gamma,
+                    l.index.absorbing_input,
+                    &l.cps[ci],
+                )
+            })
+            .collect();
+        let (rep, firsts) = optimum::first_of(&keys);
+        let solve = |j: usize| -> Result<optimum::Found> {
+            let (ri, ci) = jobs[j];
+            let l = &loaded[ri];
+            let (rewards, absorbing) = learned_rewards(
+                &task.features,
+                &l.cps[ci],
+                run_task[ri].1,
+                l.index.absorbing_input as u32,
+                &l.dir,
+            )?;
+            optimum::optimum(&task.pairs, &rewards, absorbing.as_ref(), &l.gamma, episode)
+        };
+        let mut found: Vec<Option<Result<optimum::Found>>> =
+            (0..jobs.len()).map(|_| None).collect();
+        let solved: Vec<Result<optimum::Found>> = firsts
+            .par_iter()
+            .map(|&j| {
+                let r = solve(j);
+                on_checkpoint(rep.iter().filter(|&&k| k == j).count() as u64);
+                r
+            })
+            .collect();
+        for (&j, r) in firsts.iter().zip(solved) {
+            found[j] = Some(r);
+        }
         let done: Vec<Result<CheckpointReport>> = jobs
             .par_iter()
+            .enumerate()
             .zip(learners)
-            .map(|(&(ri, ci), learner)| {
+            .map(|((j, &(ri, ci)), learner)| {
                 let l = &loaded[ri];
                 let row = run_task[ri].1;
                 let oracle_loop = &oracle[&(row, rational::format(l.gamma.get()))];
                 let (c, entry) = (&l.cps[ci], &l.index.checkpoints[ci]);
                 // Errors in the order a checkpoint meets them alone: rewards, solves, chain.
-                let r = learned_rewards(
-                    &task.features,
-                    c,
-                    row,
-                    l.index.absorbing_input as u32,
-                    &l.dir,
-                )
-                .and_then(|(rewards, absorbing)| {
-                    optimum(&task.pairs, &rewards, absorbing.as_ref(), &l.gamma, episode)
-                })
-                .and_then(|o| {
+                // A shared solve that failed is redone by each checkpoint, whose error then
+                // names its own run.
+                let shared = found[rep[j]].as_ref().expect("every first key solved");
+                let r = match shared {
+                    Ok(o) => Ok(o.clone()),
+                    Err(_) => solve(j),
+                };
+                let r = r.and_then(|o| {
                     learner
                         .map(|ch| (o, ch))
                         .map_err(|e| Error::Other(format!("the learner's chain: {e}")))
                 });
-                let r = r.map(|((optimum, optimum_episode, witness), learner)| {
+                r.map(|((optimum, optimum_episode, witness), learner)| {
                     let learner = learner_of(&learner);
                     CheckpointReport {
                         update: entry.update,
@@ -556,9 +545,7 @@ pub fn diagnose_with(
                         d_expert: mean_d(c, &task.features, &task.expert),
                         d_oracle_loop: oracle_loop.as_ref().map(|p| mean_d(c, &task.features, p)),
                     }
-                });
-                on_checkpoint(1);
-                r
+                })
             })
             .collect();
         for (&(ri, ci), r) in jobs.iter().zip(done) {
