@@ -29,7 +29,7 @@ use crate::mdp::pairs::{FibMap, LayoutStates, Pairs};
 use crate::mdp::Transition;
 use crate::rational::Gamma;
 use crate::rewards::table::PairRewards;
-pub use finite::{evaluate_finite, FiniteEvaluation};
+pub use finite::{evaluate_finite, evaluate_finite_by_layout, FiniteEvaluation};
 use tally::ExactSum;
 pub use tally::Tally;
 

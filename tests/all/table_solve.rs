@@ -210,3 +210,72 @@ fn table_thresholds_agree_with_the_certified_solver() {
         }
     }
 }
+
+/// The episode-horizon optimum by the task's pairs as one problem (taken where the layouts'
+/// components repeat states, as DoorKey's do) is the one by layout problems, for rewards
+/// with near-ties everywhere (a learned-looking table), few values with exact ties, and DAC's
+/// absorbing value.
+#[test]
+fn finite_optimum_by_the_pairs_equals_by_the_layouts() {
+    let pairs = Pairs::build(EnvSpec::new(EnvKind::DoorKey, Variant::Paper));
+    let by_layout: usize = pairs.layouts.iter().map(|l| l.global.len()).sum();
+    assert!(
+        by_layout >= 2 * pairs.n_states(),
+        "DoorKey must take the one-problem path"
+    );
+    let gamma = Gamma::new(q(99, 100)).unwrap();
+    // A fixed pseudo-random stream (an LCG), so the test is the same on every run.
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        x = x
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (x >> 33) as i64
+    };
+    // Expert pairs mostly pay more than the others, so that the optimum succeeds from some
+    // starts and not from others.
+    let expert = |id: usize| pairs.first_expert((id / 7) as u32) == Some(id % 7);
+    let learned: Vec<BigRational> = (0..pairs.n_pairs())
+        .map(|id| {
+            let r = next() % (1 << 20);
+            q(
+                if expert(id) {
+                    r
+                } else {
+                    r / 8 - (1 << 20) + (1 << 18)
+                },
+                1 << 20,
+            )
+        })
+        .collect();
+    let few: Vec<BigRational> = (0..pairs.n_pairs())
+        .map(|id| {
+            if expert(id) {
+                q(1, 4)
+            } else {
+                q(next() % 2 - 1, 4)
+            }
+        })
+        .collect();
+    for (name, values, abs) in [
+        ("learned", &learned, None),
+        ("few", &few, None),
+        ("few, absorbing", &few, Some(q(1, 8))),
+    ] {
+        let rewards = rewardbias::rewards::table::PairRewards::from_exact(values.iter().cloned());
+        let h = pairs.spec().max_steps();
+        let all = per_pair::evaluate_finite(&pairs, &rewards, &gamma, abs.as_ref(), h).unwrap();
+        let lay =
+            per_pair::evaluate_finite_by_layout(&pairs, &rewards, &gamma, abs.as_ref(), h).unwrap();
+        // Neither all nor nothing: the test compares something.
+        let (zero, one_q) = (q(0, 1), q(1, 1));
+        assert!(lay.success_max > zero && lay.success_min < one_q, "{name}");
+        assert_eq!(all.solves, 1, "{name}");
+        assert!(lay.solves > 1, "{name}");
+        assert_eq!(
+            (&all.success_min, &all.success_max, &all.mix),
+            (&lay.success_min, &lay.success_max, &lay.mix),
+            "{name}"
+        );
+    }
+}

@@ -6,7 +6,9 @@
 //! ([`finite_exact::solve_finite_lanes`]); problems with few distinct rewards (an oracle or a
 //! frozen row), and any lane the filtered path gives up on, take the one-problem path, where
 //! the sequence path usually applies. Every path gives the same exact answer, so this choice
-//! only moves time.
+//! only moves time. Where the layouts' components repeat the states that several layouts
+//! reach (DoorKey: six times over), the task's real pairs are solved as one problem instead
+//! ([`global_mdp`]), again with the same answer.
 
 use num_rational::BigRational;
 use num_traits::Zero;
@@ -14,13 +16,14 @@ use rayon::prelude::*;
 
 use super::tally::ExactSum;
 use super::{
-    check_length, component_shape, distinct_problems, problem_mdp, OutcomeMix, PairSolveError,
+    check_length, component_shape, distinct_problems, problem_mdp, solver_next, OutcomeMix,
+    PairSolveError,
 };
 use crate::mdp::pairs::Pairs;
 use crate::rational::Gamma;
 use crate::rewards::table::PairRewards;
 use crate::solve::finite_exact::{self, FiniteSolution, Lanes, Values};
-use crate::solve::TerminalKind;
+use crate::solve::{DetMdp, TerminalKind};
 
 /// Problems with at most this many distinct rewards take the one-problem path.
 const FEW_VALUES: usize = 32;
@@ -37,13 +40,15 @@ pub struct FiniteEvaluation {
     /// Outcome mix of the canonical optimal policy (lowest optimal action at every step);
     /// `looping` is 0: an episode that does not end is cut at the horizon (`timeout`).
     pub mix: OutcomeMix,
-    /// How many distinct (component, rewards) problems were solved.
+    /// How many distinct (component, rewards) problems were solved (1: the task's pairs as
+    /// one problem).
     pub solves: usize,
 }
 
 /// [`super::evaluate`] within `horizon` steps: the exact finite-horizon optimum
-/// ([`finite_exact::solve_finite`]) of every distinct (component, rewards) problem,
-/// tallied over the initial states. `absorbing` is DAC's per-step reward after a terminal.
+/// ([`finite_exact::solve_finite`]) of every distinct (component, rewards) problem, or of
+/// the task's pairs as one problem where the layouts' components repeat states
+/// ([`global_mdp`]), tallied over the initial states. `absorbing` is DAC's per-step reward after a terminal.
 ///
 /// # Errors
 /// As [`super::evaluate`].
@@ -59,31 +64,76 @@ pub fn evaluate_finite(
     absorbing: Option<&BigRational>,
     horizon: u32,
 ) -> Result<FiniteEvaluation, PairSolveError> {
+    evaluate_finite_with(pairs, rewards, gamma, absorbing, horizon, false)
+}
+
+/// [`evaluate_finite`] by the layout problems always (never the task's pairs as one problem,
+/// [`global_mdp`]); the same answer, for cross-checks.
+///
+/// # Errors
+/// As [`evaluate_finite`].
+pub fn evaluate_finite_by_layout(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    gamma: &Gamma,
+    absorbing: Option<&BigRational>,
+    horizon: u32,
+) -> Result<FiniteEvaluation, PairSolveError> {
+    evaluate_finite_with(pairs, rewards, gamma, absorbing, horizon, true)
+}
+
+fn evaluate_finite_with(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    gamma: &Gamma,
+    absorbing: Option<&BigRational>,
+    horizon: u32,
+    by_layout: bool,
+) -> Result<FiniteEvaluation, PairSolveError> {
     check_length(pairs, rewards)?;
     let zero = BigRational::zero();
     let r_abs = absorbing.unwrap_or(&zero);
     let (layout_problem, problems) = distinct_problems(pairs, rewards);
-    let solved = solve_problems(pairs, rewards, &problems, gamma, r_abs, horizon)?;
     // [success_min, success_max, success, failure, timeout]
     let mut sums: [ExactSum; 5] = Default::default();
-    for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
-        let sol = &solved[p];
-        for (l, prob) in &lay.initial {
-            let l = *l as usize;
-            if sol.success_min[l] {
-                sums[0].add(prob);
-            }
-            if sol.success_max[l] {
-                sums[1].add(prob);
-            }
-            let k = match sol.canonical_end[l] {
-                Some(TerminalKind::Success) => 2,
-                Some(TerminalKind::Failure) => 3,
-                Some(TerminalKind::Timeout) | None => 4,
-            };
-            sums[k].add(prob);
+    let mut add = |sol: &FiniteSolution, s: usize, prob: &BigRational| {
+        if sol.success_min[s] {
+            sums[0].add(prob);
         }
-    }
+        if sol.success_max[s] {
+            sums[1].add(prob);
+        }
+        let k = match sol.canonical_end[s] {
+            Some(TerminalKind::Success) => 2,
+            Some(TerminalKind::Failure) => 3,
+            Some(TerminalKind::Timeout) | None => 4,
+        };
+        sums[k].add(prob);
+    };
+    let global = (!by_layout)
+        .then(|| global_mdp(pairs, rewards, &problems))
+        .flatten();
+    let solves = match global {
+        Some(global) => {
+            let sol =
+                finite_exact::solve_finite_with(&global, gamma, r_abs, horizon, Values::Skip)?;
+            for lay in &pairs.layouts {
+                for (l, prob) in &lay.initial {
+                    add(&sol, lay.global[*l as usize] as usize, prob);
+                }
+            }
+            1
+        }
+        None => {
+            let solved = solve_problems(pairs, rewards, &problems, gamma, r_abs, horizon)?;
+            for (lay, &p) in pairs.layouts.iter().zip(&layout_problem) {
+                for (l, prob) in &lay.initial {
+                    add(&solved[p], *l as usize, prob);
+                }
+            }
+            problems.len()
+        }
+    };
     let [success_min, success_max, success, failure, timeout] = sums.map(ExactSum::total);
     Ok(FiniteEvaluation {
         success_min,
@@ -94,7 +144,42 @@ pub fn evaluate_finite(
             looping: BigRational::zero(),
             timeout,
         },
-        solves: problems.len(),
+        solves,
+    })
+}
+
+/// The task's un-merged pairs as one problem, when that is less work than the layout problems:
+/// the layouts' components repeat every state that several layouts reach (DoorKey: the states
+/// after the key is picked up are shared by the layouts that differ only in where it lay, so
+/// its 36 layout problems hold 43,488 states for 7,056 real ones). A state's finite-horizon
+/// answer depends only on the pairs reachable from it, which are the same pairs with the same
+/// rewards in either form, so the answer is the same; `None` (solve by layout) when the layout
+/// problems hold fewer than twice the real states (then they run side by side in lanes, or
+/// colour-blind rewards merge them) or the table has more distinct rewards than a problem
+/// indexes.
+fn global_mdp(
+    pairs: &Pairs,
+    rewards: &PairRewards,
+    problems: &[(usize, Vec<u32>)],
+) -> Option<DetMdp> {
+    let by_layout: usize = problems.iter().map(|(_, idx)| idx.len()).sum();
+    let reward: Vec<u16> = if by_layout >= 2 * pairs.n_pairs() {
+        rewards
+            .index
+            .iter()
+            .map(|&i| u16::try_from(i).ok())
+            .collect::<Option<_>>()?
+    } else {
+        return None;
+    };
+    Some(DetMdp {
+        n_states: pairs.n_states(),
+        n_actions: 7,
+        next: pairs.next.iter().map(|&t| solver_next(t)).collect(),
+        reward,
+        reward_values: rewards.values.clone(),
+        // Not read by the finite-horizon solve.
+        expert: vec![0; pairs.n_states()],
     })
 }
 
