@@ -101,38 +101,47 @@ pub fn solve(
                 g,
             };
             sweep_state(&mut best, &mut second, &mut arg, &row, avx2);
-            for l in 0..nl {
-                // One candidate (the module docs of `filtered`): the usual case.
-                if second[l] < best[l] - tol[l] {
-                    masks[l * n + s] = 1 << arg[l] as u8;
-                    v_new[s * nlp + l] = best[l];
-                    continue;
+            // One candidate (the module docs of `filtered`) is the usual case: every lane
+            // takes its best first, branch-free, and only the lanes with more than one
+            // candidate (a bit of `near`) are revisited below.
+            v_new[s * nlp..][..nlp].copy_from_slice(&best);
+            for (m, a) in masks.chunks_exact_mut(n).zip(&arg) {
+                m[s] = a.to_bits() as u8;
+            }
+            for block in (0..nl).step_by(64) {
+                let mut near: u64 = 0;
+                for (i, l) in (block..nl.min(block + 64)).enumerate() {
+                    near |= u64::from(second[l] >= best[l] - tol[l]) << i;
                 }
-                let q = |a: usize| {
-                    let i = s * na + a;
-                    rf[i * nlp + l] + g * v[nxt[i] as usize * nlp + l]
-                };
-                let mut c = 0u8;
-                for a in 0..na {
-                    c |= u8::from(q(a) >= best[l] - tol[l]) << a;
-                }
-                let mask = if !alive[l] {
-                    1
-                } else {
-                    let ex = exacts[l].get_or_insert_with(|| {
-                        let mdp = exact_mdps[l].get_or_init(|| (lanes.exact)(l));
-                        Exact::new(mdp, gamma, absorbing, &nxt, t_max, true)
-                    });
-                    match ex.decide(&trails[l], t_max, t, s, c) {
-                        Some(m) => m,
-                        None => {
-                            alive[l] = false;
-                            1
-                        }
+                while near != 0 {
+                    let l = block + near.trailing_zeros() as usize;
+                    near &= near - 1;
+                    let q = |a: usize| {
+                        let i = s * na + a;
+                        rf[i * nlp + l] + g * v[nxt[i] as usize * nlp + l]
+                    };
+                    let mut c = 0u8;
+                    for a in 0..na {
+                        c |= u8::from(q(a) >= best[l] - tol[l]) << a;
                     }
-                };
-                masks[l * n + s] = mask;
-                v_new[s * nlp + l] = q(mask.trailing_zeros() as usize);
+                    let mask = if !alive[l] {
+                        1
+                    } else {
+                        let ex = exacts[l].get_or_insert_with(|| {
+                            let mdp = exact_mdps[l].get_or_init(|| (lanes.exact)(l));
+                            Exact::new(mdp, gamma, absorbing, &nxt, t_max, true)
+                        });
+                        match ex.decide(&trails[l], t_max, t, s, c) {
+                            Some(m) => m,
+                            None => {
+                                alive[l] = false;
+                                1
+                            }
+                        }
+                    };
+                    masks[l * n + s] = mask;
+                    v_new[s * nlp + l] = q(mask.trailing_zeros() as usize);
+                }
             }
         }
         for l in 0..nl {
@@ -179,8 +188,9 @@ fn has_avx2() -> bool {
 }
 
 /// Every action's float Q of every lane, `x = r + g v'`, folded into the lanes' best, the
-/// best of the other actions and the first action attaining the best: per lane
-/// `second = max(second, min(best, x))`, `arg = a if x > best`, `best = max(best, x)`, all on
+/// best of the other actions and the first action attaining the best (as the bits of its
+/// one-action mask, `1 << a`, so that no conversion is needed): per lane
+/// `second = max(second, min(best, x))`, `arg = 1 << a if x > best`, `best = max(best, x)`, all on
 /// finite doubles, so every lane gets the same bits whatever the vector width. The lanes are
 /// padded to a multiple of 2.
 #[inline(always)]
@@ -210,7 +220,7 @@ fn sweep_state(best: &mut [f64], second: &mut [f64], arg: &mut [f64], row: &Row,
                 let lower = if x < b { x } else { b };
                 second[k] = if second[k] > lower { second[k] } else { lower };
                 if x > b {
-                    arg[k] = a as f64;
+                    arg[k] = f64::from_bits(1u64 << a);
                     best[k] = x;
                 }
             }
@@ -239,7 +249,7 @@ unsafe fn sweep_state_sse2(
             row.rf.as_ptr().add(a * n),
             row.v.as_ptr().add(j as usize * n),
         );
-        let av = _mm_set1_pd(a as f64);
+        let av = _mm_castsi128_pd(_mm_set1_epi64x(1i64 << a));
         for k in (from..n).step_by(2) {
             let x = _mm_add_pd(
                 _mm_loadu_pd(r.add(k)),
@@ -276,7 +286,7 @@ unsafe fn sweep_state_avx2(best: &mut [f64], second: &mut [f64], arg: &mut [f64]
             row.rf.as_ptr().add(a * n),
             row.v.as_ptr().add(j as usize * n),
         );
-        let av = _mm256_set1_pd(a as f64);
+        let av = _mm256_castsi256_pd(_mm256_set1_epi64x(1i64 << a));
         for k in (0..n4).step_by(4) {
             let x = _mm256_add_pd(
                 _mm256_loadu_pd(r.add(k)),
