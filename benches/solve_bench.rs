@@ -1,6 +1,12 @@
 //! Timing of the certified solver on synthetic MiniGrid-like rooms.
 //!
 //! `cargo run --release --bench solve_bench -- [side] [gamma_num/gamma_den]`
+//!
+//! `cargo bench --bench solve_bench -- per-pair RUN_DIR [REPEATS]`: instead, the certified
+//! infinite-horizon optimum under each checkpoint's learned rewards of a `train` run
+//! ([`per_pair::evaluate_optimum`], as `diagnose` calls it, and [`per_pair::evaluate`], as
+//! `verify --reward-table` does), the fastest of REPEATS (default 3) per checkpoint, with a
+//! digest of the answers so that two builds can be compared.
 #[path = "../tests/common/mod.rs"]
 mod common;
 
@@ -12,7 +18,15 @@ use rewardbias::rewards::RewardFn;
 use rewardbias::solve::{analyse, solve, Method, TerminalValues};
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
+    let args: Vec<String> = std::env::args().filter(|a| a != "--bench").collect();
+    if args.get(1).map(String::as_str) == Some("per-pair") {
+        let dir = args.get(2).expect("per-pair RUN_DIR");
+        let repeats = args
+            .get(3)
+            .map_or(3, |s| s.parse().expect("a repeat count"));
+        per_pair_run(std::path::Path::new(dir), repeats);
+        return;
+    }
     let side: usize = args.get(1).map_or(158, |s| s.parse().unwrap());
     let gamma: BigRational = args
         .get(2)
@@ -92,4 +106,73 @@ fn many_small(gamma: &Gamma) {
             sols.iter().filter(|s| s.is_ok()).count()
         );
     }
+}
+
+/// The per-pair solves of every checkpoint of the run in `dir` (see the module docs).
+fn per_pair_run(dir: &std::path::Path, repeats: usize) {
+    use rewardbias::envs::{EnvKind, EnvSpec, Variant};
+    use rewardbias::experiments::{diagnose, run_files::checkpoints};
+    use rewardbias::gail::minigrid::FeatureMap;
+    use rewardbias::mdp::pairs::Pairs;
+    use rewardbias::solve::per_pair;
+    let (index, cps) = checkpoints::read(dir).expect("a run with checkpoints");
+    let env: EnvKind = index.env.parse().expect("an env");
+    let variant: Variant = index.variant.parse().expect("a variant");
+    let row: RewardFn = index.reward.parse().expect("a GAIL row");
+    let spec = EnvSpec::new(env, variant);
+    let pairs = Pairs::build(spec);
+    let map = FeatureMap::for_spec(spec);
+    let features: Vec<Vec<u32>> = pairs
+        .states
+        .iter()
+        .map(|s| {
+            let mut v = Vec::new();
+            map.features(s, &mut v);
+            v
+        })
+        .collect();
+    let gamma = Gamma::new(BigRational::new(99.into(), 100.into())).expect("0.99");
+    let best = |f: &mut dyn FnMut()| {
+        (0..repeats)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (mut t_opt, mut t_eval) = (0.0, 0.0);
+    for c in &cps {
+        let (rewards, absorbing) =
+            diagnose::learned_rewards(&features, c, row, index.absorbing_input as u32, dir)
+                .expect("finite rewards");
+        let abs = absorbing.as_ref();
+        let mut opt = None;
+        t_opt += best(&mut || {
+            opt = Some(per_pair::evaluate_optimum(&pairs, &rewards, &gamma, abs).expect("solve"))
+        });
+        let mut ev = None;
+        t_eval += best(&mut || {
+            ev = Some(per_pair::evaluate(&pairs, &rewards, &gamma, abs).expect("solve"))
+        });
+        let (o, e) = (opt.unwrap(), ev.unwrap());
+        println!(
+            "update {}: {} solves, success {}..{}, loop {}, value {}, witness {:?}",
+            c.update,
+            o.solves,
+            o.success_min,
+            o.success_max,
+            o.mix.looping,
+            e.value,
+            o.witness
+                .as_ref()
+                .map(|w| (w.state, w.actions.len(), w.end))
+        );
+    }
+    println!(
+        "{env}: {} checkpoints, evaluate_optimum {:.3} s per checkpoint, evaluate {:.3} s per checkpoint (fastest of {repeats})",
+        cps.len(),
+        t_opt / cps.len() as f64,
+        t_eval / cps.len() as f64
+    );
 }

@@ -61,7 +61,13 @@ pub fn evaluate(mdp: &DetMdp, gamma: f64, term: &[f64; 3], policy: &[u8]) -> Vec
     evaluate_with(mdp, &rf, gamma, term, policy)
 }
 
-fn evaluate_with(mdp: &DetMdp, rf: &[f64], gamma: f64, term: &[f64; 3], policy: &[u8]) -> Vec<f64> {
+pub(crate) fn evaluate_with(
+    mdp: &DetMdp,
+    rf: &[f64],
+    gamma: f64,
+    term: &[f64; 3],
+    policy: &[u8],
+) -> Vec<f64> {
     let order = evaluation_order(mdp, policy);
     let mut v = vec![0.0; mdp.n_states];
     let r_of = |s: usize| rf[mdp.reward_index(s, policy[s] as usize) as usize];
@@ -100,7 +106,7 @@ fn evaluate_with(mdp: &DetMdp, rf: &[f64], gamma: f64, term: &[f64; 3], policy: 
 /// predecessors within the same sweep; plain Howard iteration on shortest-path-like problems
 /// needs one round per step of path length (82 rounds instead of a handful on a 158 x 158
 /// room with the constant negative reward).
-fn sweep_order(mdp: &DetMdp) -> Vec<u32> {
+pub(crate) fn sweep_order(mdp: &DetMdp) -> Vec<u32> {
     let n = mdp.n_states;
     let mut offsets = vec![0u32; n + 1];
     for i in 0..n * mdp.n_actions {
@@ -172,9 +178,21 @@ pub(crate) fn policy_iteration_with(
     rf: &[f64],
     gamma: f64,
     term: &[f64; 3],
-    mut policy: Vec<u8>,
+    policy: Vec<u8>,
 ) -> FloatPolicy {
-    let order = sweep_order(mdp);
+    policy_iteration_ordered(mdp, rf, gamma, term, policy, &sweep_order(mdp))
+}
+
+/// [`policy_iteration_with`] with the sweep order ([`sweep_order`]) computed already: the
+/// problems of one component share it.
+pub(crate) fn policy_iteration_ordered(
+    mdp: &DetMdp,
+    rf: &[f64],
+    gamma: f64,
+    term: &[f64; 3],
+    mut policy: Vec<u8>,
+    order: &[u32],
+) -> FloatPolicy {
     let mut rounds = 0;
     loop {
         let mut values = evaluate_with(mdp, rf, gamma, term, &policy);

@@ -17,12 +17,15 @@
 //! One [`super::solve`] per distinct (component, reward vector), run in parallel, plus
 //! O(Σ_layouts |component pairs|) hashing to find the distinct ones.
 
+use std::sync::Arc;
+
 use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
 use super::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
 
+mod component;
 mod finite;
 mod tally;
 use crate::mdp::pairs::{FibMap, LayoutStates, Pairs};
@@ -111,7 +114,7 @@ pub fn evaluate(
     gamma: &Gamma,
     absorbing: Option<&BigRational>,
 ) -> Result<PairEvaluation, PairSolveError> {
-    let solved = Problems::solve(pairs, rewards, gamma, absorbing)?;
+    let solved = Problems::solve(pairs, rewards, gamma, absorbing, true)?;
     let (tally, first) = solved.tally(pairs, true);
     let (mix, success_min, success_max, value) = tally.finish();
     let witness = first.map(|f| {
@@ -184,7 +187,7 @@ pub fn evaluate_optimum(
     gamma: &Gamma,
     absorbing: Option<&BigRational>,
 ) -> Result<PairOptimum, PairSolveError> {
-    let solved = Problems::solve(pairs, rewards, gamma, absorbing)?;
+    let solved = Problems::solve(pairs, rewards, gamma, absorbing, false)?;
     let (tally, first) = solved.tally(pairs, false);
     let (mix, success_min, success_max, _) = tally.finish();
     Ok(PairOptimum {
@@ -214,11 +217,14 @@ struct FirstFailure {
 }
 
 impl Problems {
+    /// `with_value`: every problem solved by the exact path, whose exact values the optimal
+    /// value and the witness's returns need.
     fn solve(
         pairs: &Pairs,
         rewards: &PairRewards,
         gamma: &Gamma,
         absorbing: Option<&BigRational>,
+        with_value: bool,
     ) -> Result<Problems, PairSolveError> {
         check_length(pairs, rewards)?;
         let terminal = match absorbing {
@@ -226,11 +232,37 @@ impl Problems {
             _ => TerminalValues::zero(),
         };
         let (layout_problem, problems) = distinct_problems(pairs, rewards);
-        let solved: Vec<Result<Solved, PairSolveError>> = problems
-            .par_iter()
-            .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
+        // The problems of each component in groups (the unit of parallel work), sharing the
+        // component's transitions.
+        let mut by_component: Vec<Vec<usize>> = vec![Vec::new(); pairs.mdp.components.len()];
+        for (i, (c, _)) in problems.iter().enumerate() {
+            by_component[*c].push(i);
+        }
+        let groups: Vec<(usize, &[usize])> = by_component
+            .iter()
+            .enumerate()
+            .flat_map(|(c, ids)| ids.chunks(component::GROUP).map(move |g| (c, g)))
             .collect();
-        let solved: Vec<Solved> = solved.into_iter().collect::<Result<_, _>>()?;
+        let done: Vec<Vec<Result<Solved, PairSolveError>>> = groups
+            .par_iter()
+            .map(|&(c, ids)| {
+                component::solve_group(
+                    pairs, c, ids, &problems, rewards, gamma, &terminal, with_value,
+                )
+            })
+            .collect();
+        let mut slots: Vec<Option<Result<Solved, PairSolveError>>> =
+            (0..problems.len()).map(|_| None).collect();
+        for ((_, ids), results) in groups.iter().zip(done) {
+            for (&i, r) in ids.iter().zip(results) {
+                slots[i] = Some(r);
+            }
+        }
+        // The first error in problem order, as one problem at a time would meet it.
+        let solved: Vec<Solved> = slots
+            .into_iter()
+            .map(|r| r.expect("every problem is in one group"))
+            .collect::<Result<_, _>>()?;
         Ok(Problems {
             layout_problem,
             solved,
@@ -257,7 +289,7 @@ impl Problems {
                     Outcome::Terminal(TerminalKind::Success)
                 );
                 if first.is_none() && fails {
-                    let t = outcomes::trajectory(&solved.det, l, &solved.sol.policy);
+                    let t = outcomes::trajectory(&solved.det, l, &solved.policy);
                     let path = PairPath {
                         state: lay.global[l],
                         probability: prob.clone(),
@@ -295,6 +327,9 @@ impl Problems {
             };
             let (out, sol) = (&self.solved[p].out, &self.solved[p].sol);
             if with_value {
+                let sol = sol
+                    .as_ref()
+                    .expect("with_value solves every problem exactly");
                 tally.add(out, sol, l as usize, &prob);
             } else {
                 tally.add_outcome(out, l as usize, &prob);
@@ -361,9 +396,14 @@ fn layout_rewards(lay: &LayoutStates, rewards: &PairRewards) -> Vec<u32> {
     v
 }
 
+/// One problem solved: what the tally and the witness read.
 struct Solved {
-    det: DetMdp,
-    sol: super::Solution,
+    /// The component's transitions; its rewards are the problem's only when `sol` is there.
+    det: Arc<DetMdp>,
+    /// The canonical optimal policy.
+    policy: Vec<u8>,
+    /// The exact path's solution (with the exact values), if that path solved it.
+    sol: Option<super::Solution>,
     out: outcomes::Outcomes,
 }
 
@@ -378,7 +418,12 @@ fn solve_one(
     let det = problem_mdp(pairs, c, idx, rewards)?;
     let sol = super::solve(&det, gamma, terminal, Method::ExactPolicyCertificate)?;
     let out = outcomes::analyse(&det, &sol);
-    Ok(Solved { det, sol, out })
+    Ok(Solved {
+        det: Arc::new(det),
+        policy: sol.policy.clone(),
+        sol: Some(sol),
+        out,
+    })
 }
 
 /// Component `c`'s transitions with the rewards `idx` (indices into `rewards`, per pair).
