@@ -6,7 +6,8 @@
 //! infinite-horizon optimum under each checkpoint's learned rewards of a `train` run
 //! ([`per_pair::evaluate_optimum`], as `diagnose` calls it, and [`per_pair::evaluate`], as
 //! `verify --reward-table` does), the fastest of REPEATS (default 3) per checkpoint, with a
-//! digest of the answers so that two builds can be compared.
+//! digest of the answers so that two builds can be compared (`RB_BENCH_OPTIMUM_ONLY=1`:
+//! `evaluate_optimum` only, for profiles).
 #[path = "../tests/common/mod.rs"]
 mod common;
 
@@ -152,18 +153,20 @@ fn per_pair_run(dir: &std::path::Path, repeats: usize) {
             opt = Some(per_pair::evaluate_optimum(&pairs, &rewards, &gamma, abs).expect("solve"))
         });
         let mut ev = None;
-        t_eval += best(&mut || {
-            ev = Some(per_pair::evaluate(&pairs, &rewards, &gamma, abs).expect("solve"))
-        });
-        let (o, e) = (opt.unwrap(), ev.unwrap());
+        if std::env::var_os("RB_BENCH_OPTIMUM_ONLY").is_none() {
+            t_eval += best(&mut || {
+                ev = Some(per_pair::evaluate(&pairs, &rewards, &gamma, abs).expect("solve"))
+            });
+        }
+        let o = opt.unwrap();
         println!(
-            "update {}: {} solves, success {}..{}, loop {}, value {}, witness {:?}",
+            "update {}: {} solves, success {}..{}, loop {}, value {:?}, witness {:?}",
             c.update,
             o.solves,
             o.success_min,
             o.success_max,
             o.mix.looping,
-            e.value,
+            ev.map(|e| e.value),
             o.witness
                 .as_ref()
                 .map(|w| (w.state, w.actions.len(), w.end))

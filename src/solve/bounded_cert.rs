@@ -47,7 +47,7 @@ const WIDEN: f64 = 1.0 + 1.0 / (1u64 << 20) as f64;
 
 /// The doubles of one discount factor and terminal values, with a lower bound on `1 - gamma`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Floats {
+pub struct Floats {
     /// `gamma`, nearest.
     pub gamma: f64,
     /// The terminal values, nearest.
@@ -57,7 +57,8 @@ pub(crate) struct Floats {
 }
 
 impl Floats {
-    pub(crate) fn new(gamma: &Gamma, terminal: &TerminalValues) -> Floats {
+    /// The doubles of `gamma` and `terminal`.
+    pub fn new(gamma: &Gamma, terminal: &TerminalValues) -> Floats {
         let om = to_f64(&(num_rational::BigRational::from_integer(1.into()) - &**gamma));
         Floats {
             gamma: to_f64(gamma),
@@ -75,13 +76,7 @@ impl Floats {
 /// `true` when every non-policy action is proved strictly worse than `policy`'s under
 /// `policy`'s exact values (see the module docs): then `policy` is the unique optimal policy.
 /// `rf[i]` is the double of the reward index `i`, `v` any values of `policy`.
-pub(crate) fn unique_optimal(
-    mdp: &DetMdp,
-    rf: &[f64],
-    f: &Floats,
-    policy: &[u8],
-    v: &[f64],
-) -> bool {
+pub fn unique_optimal(mdp: &DetMdp, rf: &[f64], f: &Floats, policy: &[u8], v: &[f64]) -> bool {
     let (g, na) = (f.gamma, mdp.n_actions);
     let succ = |s: usize, a: usize| match mdp.next(s, a) {
         Next::State(t) => v[t as usize],

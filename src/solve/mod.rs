@@ -31,7 +31,7 @@
 //! ([`CertificateViolation`]).
 
 pub mod absorbing_window;
-mod bounded_cert;
+pub mod bounded_cert;
 pub mod certificate;
 pub mod chain;
 pub mod drn;

@@ -10,6 +10,7 @@ mod common;
 
 mod absorbing_props;
 mod binary;
+mod bounded_cert_props;
 mod byo_cli;
 mod chain;
 mod cli;

@@ -59,9 +59,7 @@ impl Tally {
     /// Merges another tally (of other initial states) into this one.
     pub fn merge(&mut self, other: Tally) {
         for (a, b) in self.sums.iter_mut().zip(other.sums) {
-            for (d, n) in b.by_denom {
-                *a.by_denom.entry(d).or_default() += n;
-            }
+            a.merge(b);
         }
     }
 
@@ -85,24 +83,55 @@ impl Tally {
 
 /// An exact sum of many probabilities, added without a gcd each time: numerators are summed
 /// per denominator and combined once at the end.
+///
+/// The probabilities of a task's initial states have a handful of denominators, mostly one
+/// after another: the denominator of the last addition is compared first, so most additions
+/// are one comparison and one small in-place addition, without hashing a big integer.
 #[derive(Default)]
 pub(super) struct ExactSum {
-    by_denom: HashMap<BigInt, BigInt>,
+    /// `(denominator, numerator sum)`, one per denominator seen.
+    parts: Vec<(BigInt, BigInt)>,
+    /// Index in `parts` of each denominator.
+    index: HashMap<BigInt, usize>,
+    /// The part of the last addition.
+    last: usize,
 }
 
 impl ExactSum {
     pub(super) fn add(&mut self, p: &BigRational) {
+        self.add_parts(p.denom(), p.numer());
+    }
+
+    fn add_parts(&mut self, d: &BigInt, n: &BigInt) {
+        if let Some((ld, ln)) = self.parts.get_mut(self.last) {
+            if ld == d {
+                *ln += n;
+                return;
+            }
+        }
         // Most denominators repeat: look up before cloning one as a key.
-        match self.by_denom.get_mut(p.denom()) {
-            Some(n) => *n += p.numer(),
+        match self.index.get(d) {
+            Some(&i) => {
+                self.parts[i].1 += n;
+                self.last = i;
+            }
             None => {
-                self.by_denom.insert(p.denom().clone(), p.numer().clone());
+                self.index.insert(d.clone(), self.parts.len());
+                self.last = self.parts.len();
+                self.parts.push((d.clone(), n.clone()));
             }
         }
     }
 
+    /// Adds every part of `other`.
+    fn merge(&mut self, other: ExactSum) {
+        for (d, n) in &other.parts {
+            self.add_parts(d, n);
+        }
+    }
+
     pub(super) fn total(self) -> BigRational {
-        let mut parts: Vec<(BigInt, BigInt)> = self.by_denom.into_iter().collect();
+        let mut parts = self.parts;
         // Sum in a fixed order (the result is exact either way; this keeps work reproducible).
         parts.sort();
         parts
