@@ -160,13 +160,13 @@ fn per_pair_run(dir: &std::path::Path, repeats: usize) {
         }
         let o = opt.unwrap();
         println!(
-            "update {}: {} solves, success {}..{}, loop {}, value {:?}, witness {:?}",
+            "update {}: {} solves, success {}..{}, loop {}, value {}, witness {:?}",
             c.update,
             o.solves,
             o.success_min,
             o.success_max,
             o.mix.looping,
-            ev.map(|e| e.value),
+            ev.map(|e| e.value.to_string()).unwrap_or_default(),
             o.witness
                 .as_ref()
                 .map(|w| (w.state, w.actions.len(), w.end))

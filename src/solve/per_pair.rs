@@ -217,8 +217,8 @@ struct FirstFailure {
 }
 
 impl Problems {
-    /// `with_value`: every problem solved by the exact path, whose exact values the optimal
-    /// value and the witness's returns need.
+    /// `with_value`: with every problem's exact values and exact MDP (the optimal value and
+    /// the witness's returns need them).
     fn solve(
         pairs: &Pairs,
         rewards: &PairRewards,
@@ -325,12 +325,10 @@ impl Problems {
                     sum.total()
                 }
             };
-            let (out, sol) = (&self.solved[p].out, &self.solved[p].sol);
+            let (out, exact) = (&self.solved[p].out, &self.solved[p].exact);
             if with_value {
-                let sol = sol
-                    .as_ref()
-                    .expect("with_value solves every problem exactly");
-                tally.add(out, sol, l as usize, &prob);
+                let exact = exact.as_ref().expect("with_value gives every exact value");
+                tally.add_exact(out, exact, l as usize, &prob);
             } else {
                 tally.add_outcome(out, l as usize, &prob);
             }
@@ -398,12 +396,12 @@ fn layout_rewards(lay: &LayoutStates, rewards: &PairRewards) -> Vec<u32> {
 
 /// One problem solved: what the tally and the witness read.
 struct Solved {
-    /// The component's transitions; its rewards are the problem's only when `sol` is there.
+    /// The component's transitions; its rewards are the problem's when `exact` is there.
     det: Arc<DetMdp>,
     /// The canonical optimal policy.
     policy: Vec<u8>,
-    /// The exact path's solution (with the exact values), if that path solved it.
-    sol: Option<super::Solution>,
+    /// The exact optimal values, when asked for or when the exact path solved it.
+    exact: Option<super::ExactValues>,
     out: outcomes::Outcomes,
 }
 
@@ -420,8 +418,8 @@ fn solve_one(
     let out = outcomes::analyse(&det, &sol);
     Ok(Solved {
         det: Arc::new(det),
-        policy: sol.policy.clone(),
-        sol: Some(sol),
+        policy: sol.policy,
+        exact: sol.exact,
         out,
     })
 }

@@ -21,20 +21,20 @@
 
 use std::sync::Arc;
 
-use super::{component_shape, solve_one, PairSolveError, Solved};
+use super::{component_shape, problem_mdp, solve_one, PairSolveError, Solved};
 use crate::mdp::pairs::Pairs;
 use crate::rational::Gamma;
 use crate::rewards::table::PairRewards;
 use crate::solve::bounded_cert::{self, Floats};
-use crate::solve::{float_pi, outcomes, DetMdp, Outcome, TerminalKind, TerminalValues};
+use crate::solve::{exact_eval, float_pi, outcomes, DetMdp, Outcome, TerminalKind, TerminalValues};
 
 /// Problems of one component per group at most: groups are the unit of parallel work, so a
 /// component with many layouts still spreads over the threads.
 pub(super) const GROUP: usize = 16;
 
 /// Solves the problems `ids` (`(component, reward index per pair)` of `problems`) of
-/// component `c`, in order; `exact` sends every problem to the exact path (whose exact
-/// values the caller needs).
+/// component `c`, in order; `with_value`: each with its exact MDP and the exact values of
+/// its optimal policy (one exact evaluation of the certified policy).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn solve_group(
     pairs: &Pairs,
@@ -44,11 +44,10 @@ pub(super) fn solve_group(
     rewards: &PairRewards,
     gamma: &Gamma,
     terminal: &TerminalValues,
-    exact: bool,
+    with_value: bool,
 ) -> Vec<Result<Solved, PairSolveError>> {
     let exact_one = |i: usize| solve_one(pairs, c, &problems[i].1, rewards, gamma, terminal);
-    let shape = (!exact).then(|| shared_shape(pairs, c)).flatten();
-    let Some(shape) = shape else {
+    let Some(shape) = shared_shape(pairs, c) else {
         return ids.iter().map(|&i| exact_one(i)).collect();
     };
     let shape = Arc::new(shape);
@@ -69,11 +68,16 @@ pub(super) fn solve_group(
                 start.clone(),
                 &order,
             );
-            if bounded_cert::unique_optimal(&shape, &rf, &f, &fp.policy, &fp.values) {
-                Ok(unique(Arc::clone(&shape), fp.policy))
-            } else {
-                exact_one(i)
+            if !bounded_cert::unique_optimal(&shape, &rf, &f, &fp.policy, &fp.values) {
+                return exact_one(i);
             }
+            let mut solved = unique(Arc::clone(&shape), fp.policy);
+            if with_value {
+                let det = problem_mdp(pairs, c, &problems[i].1, rewards)?;
+                solved.exact = Some(exact_eval::evaluate(&det, gamma, terminal, &solved.policy));
+                solved.det = Arc::new(det);
+            }
+            Ok(solved)
         })
         .collect()
 }
@@ -103,7 +107,7 @@ fn unique(shape: Arc<DetMdp>, policy: Vec<u8>) -> Solved {
     Solved {
         det: shape,
         policy,
-        sol: None,
+        exact: None,
         out: outcomes::Outcomes {
             canonical,
             success_min: success.clone(),

@@ -7,7 +7,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 
 use super::OutcomeMix;
-use crate::solve::{outcomes, Outcome, Solution, TerminalKind};
+use crate::solve::{outcomes, ExactValues, Outcome, Solution, TerminalKind};
 
 /// What a row reports, summed over initial states: the success of the worst and the best
 /// optimal policy, the canonical policy's outcome mix and the optimal value, each weighted by
@@ -27,14 +27,27 @@ impl Tally {
         s: usize,
         p: &BigRational,
     ) -> bool {
+        match &sol.exact {
+            Some(e) => self.add_exact(out, e, s, p),
+            None => self.add_outcome(out, s, p),
+        }
+    }
+
+    /// [`Tally::add`] with the exact values of an optimal solution given alone.
+    pub fn add_exact(
+        &mut self,
+        out: &outcomes::Outcomes,
+        values: &ExactValues,
+        s: usize,
+        p: &BigRational,
+    ) -> bool {
         let fails = self.add_outcome(out, s, p);
         // Unnormalised product: a gcd per initial state would dominate a learned-D solve.
-        if let Some(v) = sol.exact.as_ref().map(|e| e.get_raw(s)) {
-            self.sums[6].add(&BigRational::new_raw(
-                p.numer() * v.numer(),
-                p.denom() * v.denom(),
-            ));
-        }
+        let v = values.get_raw(s);
+        self.sums[6].add(&BigRational::new_raw(
+            p.numer() * v.numer(),
+            p.denom() * v.denom(),
+        ));
         fails
     }
 
