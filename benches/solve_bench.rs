@@ -133,11 +133,26 @@ fn per_pair_run(dir: &std::path::Path, repeats: usize) {
         })
         .collect();
     let gamma = Gamma::new(BigRational::new(99.into(), 100.into())).expect("0.99");
-    let best = |f: &mut dyn FnMut()| {
+    // The process's CPU time (user + system, clock ticks of /proc/self/stat): on a shared
+    // machine, less noisy than the wall clock.
+    let cpu = || -> f64 {
+        let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+        let after = stat.rsplit(')').next().unwrap_or("");
+        let f: Vec<f64> = after
+            .split_whitespace()
+            .skip(11)
+            .take(2)
+            .filter_map(|x| x.parse().ok())
+            .collect();
+        f.iter().sum::<f64>() / 100.0
+    };
+    let (mut c_opt, mut c_eval) = (0.0, 0.0);
+    let best = |f: &mut dyn FnMut(), total: &mut f64| {
         (0..repeats)
             .map(|_| {
-                let t = Instant::now();
+                let (t, c) = (Instant::now(), cpu());
                 f();
+                *total += cpu() - c;
                 t.elapsed().as_secs_f64()
             })
             .fold(f64::INFINITY, f64::min)
@@ -149,14 +164,21 @@ fn per_pair_run(dir: &std::path::Path, repeats: usize) {
                 .expect("finite rewards");
         let abs = absorbing.as_ref();
         let mut opt = None;
-        t_opt += best(&mut || {
-            opt = Some(per_pair::evaluate_optimum(&pairs, &rewards, &gamma, abs).expect("solve"))
-        });
+        t_opt += best(
+            &mut || {
+                opt =
+                    Some(per_pair::evaluate_optimum(&pairs, &rewards, &gamma, abs).expect("solve"))
+            },
+            &mut c_opt,
+        );
         let mut ev = None;
         if std::env::var_os("RB_BENCH_OPTIMUM_ONLY").is_none() {
-            t_eval += best(&mut || {
-                ev = Some(per_pair::evaluate(&pairs, &rewards, &gamma, abs).expect("solve"))
-            });
+            t_eval += best(
+                &mut || {
+                    ev = Some(per_pair::evaluate(&pairs, &rewards, &gamma, abs).expect("solve"))
+                },
+                &mut c_eval,
+            );
         }
         let o = opt.unwrap();
         println!(
@@ -172,10 +194,13 @@ fn per_pair_run(dir: &std::path::Path, repeats: usize) {
                 .map(|w| (w.state, w.actions.len(), w.end))
         );
     }
+    let runs = (cps.len() * repeats) as f64;
     println!(
-        "{env}: {} checkpoints, evaluate_optimum {:.3} s per checkpoint, evaluate {:.3} s per checkpoint (fastest of {repeats})",
+        "{env}: {} checkpoints, per checkpoint: evaluate_optimum {:.3} s wall (fastest of {repeats}), {:.3} s CPU (mean); evaluate {:.3} s wall, {:.3} s CPU",
         cps.len(),
         t_opt / cps.len() as f64,
-        t_eval / cps.len() as f64
+        c_opt / runs,
+        t_eval / cps.len() as f64,
+        c_eval / runs
     );
 }

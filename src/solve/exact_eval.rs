@@ -305,6 +305,57 @@ impl ExactValues {
         BigRational::new_raw(x.n.clone(), d)
     }
 
+    /// `sum_i p_i V(s_i)` over `terms` `(s_i, p_i)`, exactly, as unnormalised ratios whose sum
+    /// it is: one per (value root, denominator of `p_i`), each over `den(p) D q^K B_root` with
+    /// `K` the largest depth among its terms, so a term costs two multiplications and an
+    /// addition instead of forming its own denominator ([`ExactValues::get_raw`]).
+    pub fn weighted_sums(&self, terms: &[(usize, &BigRational)]) -> Vec<BigRational> {
+        struct Group<'a> {
+            root: u32,
+            p_den: &'a BigInt,
+            k: u32,
+            n: BigInt,
+        }
+        let find = |gs: &[Group], root: u32, d: &BigInt| {
+            gs.iter().position(|g| g.root == root && g.p_den == d)
+        };
+        let mut groups: Vec<Group> = Vec::new();
+        for &(s, p) in terms {
+            let x = &self.scaled[self.class[s] as usize];
+            match find(&groups, x.root, p.denom()) {
+                Some(i) => groups[i].k = groups[i].k.max(x.k),
+                None => groups.push(Group {
+                    root: x.root,
+                    p_den: p.denom(),
+                    k: x.k,
+                    n: BigInt::zero(),
+                }),
+            }
+        }
+        let k_max = groups.iter().map(|g| g.k).max().unwrap_or(0) as usize;
+        let mut q_pow = vec![BigInt::one()];
+        for j in 0..k_max {
+            let next = &q_pow[j] * &self.q;
+            q_pow.push(next);
+        }
+        for &(s, p) in terms {
+            let x = &self.scaled[self.class[s] as usize];
+            let i = find(&groups, x.root, p.denom()).expect("grouped above");
+            let term = &x.n * p.numer();
+            match (groups[i].k - x.k) as usize {
+                0 => groups[i].n += term,
+                shift => groups[i].n += term * &q_pow[shift],
+            }
+        }
+        groups
+            .into_iter()
+            .map(|g| {
+                let d = g.p_den * &q_pow[g.k as usize] * &self.root_b[g.root as usize] * &self.den;
+                BigRational::new_raw(g.n, d)
+            })
+            .collect()
+    }
+
     /// The value of a class rounded to the nearest `f64`.
     pub fn class_value_f64(&self, c: u32) -> f64 {
         self.class_f64[c as usize]

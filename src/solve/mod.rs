@@ -12,7 +12,9 @@
 //! 3. [`certificate`]: an exact check that no action improves any state, with exact policy
 //!    improvement and re-evaluation wherever one does, until the check passes.
 //!
-//! The result is a [`Solution`] whose [`Guarantee`] says what was proved. [`outcomes`] then
+//! The result is a [`Solution`] whose [`Guarantee`] says what was proved. Where only the
+//! optimal action sets are needed, [`bounded_cert`] proves them for a float candidate without
+//! exact values when every state has one clearly optimal action (per-pair rewards). [`outcomes`] then
 //! says what optimal agents do (terminate how, or loop forever), over *all* optimal policies,
 //! and [`thresholds`] finds the discount factors where that changes on a grid.
 //!

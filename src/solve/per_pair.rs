@@ -13,9 +13,24 @@
 //! canonical optimal policy's outcome mix, a witness), with the same solver
 //! ([`super::solve`], [`super::outcomes`]).
 //!
+//! The problems of one component are solved in groups over one shared copy of its transitions
+//! ([`component`]): the float policy iteration of [`super::solve`], then
+//! [`super::bounded_cert`], an `f64` certificate with a rigorous a-posteriori error bound that
+//! proves "one optimal action per state, every other action strictly worse" without exact
+//! arithmetic (the usual case under a learned `D`, whose rewards are distinct doubles). A
+//! problem it cannot prove (ties, near-ties: e.g. every layout of an untrained `D`) goes to
+//! the exact path ([`super::solve`] with exact evaluation and certificate), so the optimal sets,
+//! the canonical policy and every reported number are the exact ones either way. [`evaluate`]
+//! also needs the exact values: one exact evaluation ([`super::exact_eval`]) of each
+//! certified policy.
+//!
 //! # Complexity
-//! One [`super::solve`] per distinct (component, reward vector), run in parallel, plus
-//! O(Σ_layouts |component pairs|) hashing to find the distinct ones.
+//! Per distinct (component, reward vector): k float rounds of O(n_states n_actions) plus one
+//! O(n_states n_actions) bounded certificate, no big numbers ([`evaluate`]: plus one exact
+//! evaluation); the exact solve only where the bound cannot decide. Groups run in parallel.
+//! Plus O(Σ_layouts |component pairs|) hashing to find the distinct problems, and one exact
+//! addition per initial state and reported sum (mostly one big-integer comparison and one
+//! small in-place addition, [`tally`]).
 
 use std::sync::Arc;
 
@@ -117,20 +132,21 @@ pub fn evaluate(
     let solved = Problems::solve(pairs, rewards, gamma, absorbing, true)?;
     let (tally, first) = solved.tally(pairs, true);
     let (mix, success_min, success_max, value) = tally.finish();
-    let witness = first.map(|f| {
-        let (det, t, terminal) = (
-            &solved.solved[f.problem].det,
-            &f.trajectory,
-            &solved.terminal,
-        );
-        let e = outcomes::trajectory(det, f.local, &first_expert_policy(det));
-        PairWitness {
-            path: f.path,
-            witness_return: outcomes::trajectory_return(det, gamma, terminal, t),
-            expert_return: outcomes::trajectory_return(det, gamma, terminal, &e),
-            expert_actions: e.actions,
-        }
-    });
+    let witness = first
+        .map(|f| -> Result<PairWitness, PairSolveError> {
+            // The problem's whole exact MDP: the expert's trajectory leaves the optimal policy.
+            let (c, idx) = &solved.problems[f.problem];
+            let det = problem_mdp(pairs, *c, idx, rewards)?;
+            let (t, terminal) = (&f.trajectory, &solved.terminal);
+            let e = outcomes::trajectory(&det, f.local, &first_expert_policy(&det));
+            Ok(PairWitness {
+                path: f.path,
+                witness_return: outcomes::trajectory_return(&det, gamma, terminal, t),
+                expert_return: outcomes::trajectory_return(&det, gamma, terminal, &e),
+                expert_actions: e.actions,
+            })
+        })
+        .transpose()?;
     Ok(PairEvaluation {
         success_min,
         success_max,
@@ -203,6 +219,8 @@ pub fn evaluate_optimum(
 struct Problems {
     /// The problem of every layout.
     layout_problem: Vec<usize>,
+    /// Every distinct problem: (component, reward index per component pair).
+    problems: Vec<(usize, Vec<u32>)>,
     solved: Vec<Solved>,
     terminal: TerminalValues,
 }
@@ -265,6 +283,7 @@ impl Problems {
             .collect::<Result<_, _>>()?;
         Ok(Problems {
             layout_problem,
+            problems,
             solved,
             terminal,
         })
@@ -313,24 +332,36 @@ impl Problems {
         }
         starts.sort_by_key(|&(k, _)| k);
         let mut tally = Tally::default();
-        for group in starts.chunk_by(|a, b| a.0 == b.0) {
-            let (p, l) = group[0].0;
-            let prob = match group {
-                [(_, q)] => (*q).clone(),
-                _ => {
-                    let mut sum = ExactSum::default();
-                    for (_, q) in group {
-                        sum.add(q);
+        // Per problem, its starts' probabilities; the values are summed per problem
+        // ([`super::ExactValues::weighted_sums`]: one exact ratio per value root, not one per
+        // start).
+        for by_problem in starts.chunk_by(|a, b| a.0 .0 == b.0 .0) {
+            let p = by_problem[0].0 .0;
+            let mut terms: Vec<(usize, BigRational)> = Vec::new();
+            for group in by_problem.chunk_by(|a, b| a.0 == b.0) {
+                let l = group[0].0 .1 as usize;
+                let prob = match group {
+                    [(_, q)] => (*q).clone(),
+                    _ => {
+                        let mut sum = ExactSum::default();
+                        for (_, q) in group {
+                            sum.add(q);
+                        }
+                        sum.total()
                     }
-                    sum.total()
+                };
+                tally.add_outcome(&self.solved[p].out, l, &prob);
+                if with_value {
+                    terms.push((l, prob));
                 }
-            };
-            let (out, exact) = (&self.solved[p].out, &self.solved[p].exact);
+            }
             if with_value {
-                let exact = exact.as_ref().expect("with_value gives every exact value");
-                tally.add_exact(out, exact, l as usize, &prob);
-            } else {
-                tally.add_outcome(out, l as usize, &prob);
+                let exact = self.solved[p].exact.as_ref();
+                let exact = exact.expect("with_value gives every exact value");
+                let refs: Vec<(usize, &BigRational)> = terms.iter().map(|(l, q)| (*l, q)).collect();
+                for v in exact.weighted_sums(&refs) {
+                    tally.add_value(&v);
+                }
             }
         }
         (tally, first)
@@ -396,7 +427,8 @@ fn layout_rewards(lay: &LayoutStates, rewards: &PairRewards) -> Vec<u32> {
 
 /// One problem solved: what the tally and the witness read.
 struct Solved {
-    /// The component's transitions; its rewards are the problem's when `exact` is there.
+    /// The component's transitions (the problem's rewards are not all there: see
+    /// [`problem_mdp`]).
     det: Arc<DetMdp>,
     /// The canonical optimal policy.
     policy: Vec<u8>,

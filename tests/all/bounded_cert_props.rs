@@ -140,3 +140,28 @@ fn proves_a_clear_optimum() {
     let masks: Vec<u8> = fp.policy.iter().map(|&a| 1u8 << a).collect();
     assert_eq!(exact.optimal, masks);
 }
+
+proptest! {
+    #![proptest_config(prop_config_with(256))]
+
+    /// `ExactValues::weighted_sums` (the per-pair value tally) sums to `sum_i p_i V(s_i)`.
+    #[test]
+    fn weighted_sums_are_the_weighted_values(
+        m in arb_mdp(12, 4),
+        g in gammas(),
+        picks in proptest::collection::vec((0usize..12, 1i64..5, 1i64..7), 0..20),
+    ) {
+        let gamma = Gamma::new(g).unwrap();
+        let sol = solve(&m, &gamma, &TerminalValues::zero(), Method::ExactPolicyCertificate).unwrap();
+        let exact = sol.exact.unwrap();
+        let probs: Vec<(usize, BigRational)> =
+            picks.iter().map(|&(s, a, b)| (s % m.n_states, q(a, b))).collect();
+        let refs: Vec<(usize, &BigRational)> = probs.iter().map(|(s, p)| (*s, p)).collect();
+        let got = exact
+            .weighted_sums(&refs)
+            .into_iter()
+            .fold(q(0, 1), |acc, v| acc + v);
+        let want = probs.iter().fold(q(0, 1), |acc, (s, p)| acc + p * exact.get(*s));
+        prop_assert_eq!(got, want);
+    }
+}

@@ -12,7 +12,8 @@
 //!
 //! What the problems of a component share: the successor table, the expert's starting policy
 //! and the improvement sweep order (built once per group), and no per-problem exact MDP is
-//! built unless the exact path runs.
+//! built unless the exact path runs (or, for the exact values, one with the rewards of the
+//! certified policy's pairs only).
 //!
 //! # Complexity
 //! Per problem, O(k n_states n_actions) `f64` operations for k float rounds plus one
@@ -21,7 +22,10 @@
 
 use std::sync::Arc;
 
-use super::{component_shape, problem_mdp, solve_one, PairSolveError, Solved};
+use num_rational::BigRational;
+use num_traits::Zero;
+
+use super::{component_shape, solve_one, PairSolveError, Solved};
 use crate::mdp::pairs::Pairs;
 use crate::rational::Gamma;
 use crate::rewards::table::PairRewards;
@@ -73,9 +77,8 @@ pub(super) fn solve_group(
             }
             let mut solved = unique(Arc::clone(&shape), fp.policy);
             if with_value {
-                let det = problem_mdp(pairs, c, &problems[i].1, rewards)?;
+                let det = policy_mdp(&shape, &problems[i].1, rewards, &solved.policy);
                 solved.exact = Some(exact_eval::evaluate(&det, gamma, terminal, &solved.policy));
-                solved.det = Arc::new(det);
             }
             Ok(solved)
         })
@@ -94,6 +97,30 @@ fn shared_shape(pairs: &Pairs, c: usize) -> Option<DetMdp> {
     // Never read: the exact path builds its own MDP.
     shape.reward_values.clear();
     Some(shape)
+}
+
+/// The component's transitions with the problem's exact rewards on `policy`'s pairs only (0
+/// elsewhere): all that the exact evaluation of `policy` reads, without converting the
+/// rewards of the other pairs (six in seven).
+fn policy_mdp(shape: &DetMdp, idx: &[u32], rewards: &PairRewards, policy: &[u8]) -> DetMdp {
+    let na = shape.n_actions;
+    let mut reward = vec![0u16; shape.next.len()];
+    let mut reward_values = Vec::with_capacity(policy.len() + 1);
+    reward_values.push(BigRational::zero());
+    for (s, &a) in policy.iter().enumerate() {
+        let i = s * na + a as usize;
+        // At most n_states + 1 values, below the pairs' count that `shared_shape` bounds.
+        reward[i] = reward_values.len() as u16;
+        reward_values.push(rewards.values[idx[i] as usize].clone());
+    }
+    DetMdp {
+        n_states: shape.n_states,
+        n_actions: na,
+        next: shape.next.clone(),
+        reward,
+        reward_values,
+        expert: shape.expert.clone(),
+    }
 }
 
 /// A problem whose optimal policy is `policy`, its only optimal action per state: every

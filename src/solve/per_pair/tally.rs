@@ -51,6 +51,11 @@ impl Tally {
         fails
     }
 
+    /// Adds `v` to the value (an initial probability times an optimal value, or a sum of such).
+    pub fn add_value(&mut self, v: &BigRational) {
+        self.sums[6].add(v);
+    }
+
     /// [`Tally::add`] without the value (which then stays 0).
     pub fn add_outcome(&mut self, out: &outcomes::Outcomes, s: usize, p: &BigRational) -> bool {
         if out.success_min[s] {
