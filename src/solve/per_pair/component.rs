@@ -37,8 +37,8 @@ use crate::solve::{exact_eval, float_pi, outcomes, DetMdp, Outcome, TerminalKind
 pub(super) const GROUP: usize = 16;
 
 /// Solves the problems `ids` (`(component, reward index per pair)` of `problems`) of
-/// component `c`, in order; `with_value`: each with its exact MDP and the exact values of
-/// its optimal policy (one exact evaluation of the certified policy).
+/// component `c`, in order; `with_value`: each with the exact values of its optimal policy
+/// (on the fast path, one exact evaluation of the certified policy).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn solve_group(
     pairs: &Pairs,
