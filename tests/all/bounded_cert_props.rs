@@ -3,6 +3,7 @@
 //! certificate's optimal sets are exactly that policy's actions; and the per-pair solve that
 //! uses it gives the exact path's answers on tables with ties and near-ties.
 
+use std::collections::HashMap;
 use std::sync::OnceLock;
 
 use num_rational::BigRational;
@@ -12,7 +13,9 @@ use rewardbias::mdp::pairs::Pairs;
 use rewardbias::rational::{exact_double, to_f64, Gamma};
 use rewardbias::rewards::table::PairRewards;
 use rewardbias::solve::bounded_cert::{unique_optimal, Floats};
-use rewardbias::solve::{float_pi, per_pair, solve, DetMdp, Method, TerminalValues};
+use rewardbias::solve::{
+    analyse, float_pi, per_pair, solve, DetMdp, Method, Outcome, TerminalKind, TerminalValues,
+};
 
 use crate::common::{arb_mdp, prop_config_with, q};
 
@@ -84,12 +87,82 @@ proptest! {
     }
 }
 
-proptest! {
-    #![proptest_config(prop_config_with(6))]
+/// `[success_min, success_max, canonical success, canonical loop, optimal value]`, weighted
+/// by the initial distribution, by the exact solver alone: every layout's own exact MDP
+/// rebuilt here from the public pieces, solved by `solve` (exact evaluation and certificate).
+fn exact_path(pairs: &Pairs, rewards: &PairRewards, gamma: &Gamma) -> [BigRational; 5] {
+    let mut sums: [BigRational; 5] = std::array::from_fn(|_| q(0, 1));
+    for lay in &pairs.layouts {
+        let comp = &pairs.mdp.components[lay.component];
+        let mut local: HashMap<u32, u16> = HashMap::new();
+        let mut values = Vec::new();
+        let mut reward = Vec::with_capacity(comp.next.len());
+        for &g in &lay.global {
+            for a in 0..7 {
+                let id = if g == u32::MAX {
+                    0
+                } else {
+                    rewards.index[Pairs::pair_id(g, a)]
+                };
+                let k = *local.entry(id).or_insert_with(|| {
+                    values.push(rewards.values[id as usize].clone());
+                    (values.len() - 1) as u16
+                });
+                reward.push(k);
+            }
+        }
+        let det = DetMdp {
+            n_states: comp.len(),
+            n_actions: 7,
+            next: comp
+                .next
+                .iter()
+                .map(|&t| per_pair::solver_next(t))
+                .collect(),
+            reward,
+            reward_values: values,
+            expert: comp
+                .shortest
+                .iter()
+                .map(|&m| if m == 0 { 0 } else { 1 << m.trailing_zeros() })
+                .collect(),
+        };
+        let sol = solve(
+            &det,
+            gamma,
+            &TerminalValues::zero(),
+            Method::ExactPolicyCertificate,
+        )
+        .unwrap();
+        let out = analyse(&det, &sol);
+        for (l, p) in &lay.initial {
+            let l = *l as usize;
+            let canonical = out.canonical[l];
+            for (i, yes) in [
+                out.success_min[l],
+                out.success_max[l],
+                canonical == Outcome::Terminal(TerminalKind::Success),
+                matches!(canonical, Outcome::Loop { .. }),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                if yes {
+                    sums[i] += p;
+                }
+            }
+            sums[4] += p * sol.value(l).unwrap();
+        }
+    }
+    sums
+}
 
-    /// `evaluate_optimum` (the fast path, the exact path where it cannot decide) against
-    /// `evaluate` (the exact path for every problem), on GoToDoor tables mixing distinct
-    /// doubles with a few shared values.
+proptest! {
+    #![proptest_config(prop_config_with(4))]
+
+    /// `evaluate_optimum` and `evaluate` (the fast path, the exact path where it cannot decide)
+    /// against the exact solver on every layout ([`exact_path`]), on GoToDoor tables mixing
+    /// distinct doubles with a few shared values.
     #[test]
     fn per_pair_fast_path_matches_the_exact_path(
         seed in 0u64..1_000_000,
@@ -109,12 +182,22 @@ proptest! {
         }));
         let gamma = Gamma::new(g).unwrap();
         let fast = per_pair::evaluate_optimum(pairs, &rewards, &gamma, None).unwrap();
-        let exact = per_pair::evaluate(pairs, &rewards, &gamma, None).unwrap();
-        prop_assert_eq!(&fast.success_min, &exact.success_min);
-        prop_assert_eq!(&fast.success_max, &exact.success_max);
-        prop_assert_eq!(&fast.mix, &exact.mix);
-        prop_assert_eq!(fast.solves, exact.solves);
-        prop_assert_eq!(fast.witness.as_ref(), exact.witness.as_ref().map(|w| &w.path));
+        let with_value = per_pair::evaluate(pairs, &rewards, &gamma, None).unwrap();
+        let exact = exact_path(pairs, &rewards, &gamma);
+        for (got, name) in [
+            (&fast.success_min, "success_min"),
+            (&with_value.success_min, "success_min (evaluate)"),
+        ] {
+            prop_assert_eq!(got, &exact[0], "{}", name);
+        }
+        prop_assert_eq!(&fast.success_max, &exact[1]);
+        prop_assert_eq!(&with_value.success_max, &exact[1]);
+        prop_assert_eq!(&fast.mix.success, &exact[2]);
+        prop_assert_eq!(&fast.mix.looping, &exact[3]);
+        prop_assert_eq!(&with_value.value, &exact[4]);
+        prop_assert_eq!(&fast.mix, &with_value.mix);
+        prop_assert_eq!(fast.solves, with_value.solves);
+        prop_assert_eq!(fast.witness.as_ref(), with_value.witness.as_ref().map(|w| &w.path));
     }
 }
 
