@@ -35,6 +35,8 @@
 //! # Complexity
 //! O(n_states * n_actions) `f64` operations, no allocation.
 
+use std::cmp::Ordering;
+
 use super::{DetMdp, Next, TerminalValues};
 use crate::rational::{to_f64, Gamma};
 
@@ -88,8 +90,11 @@ pub fn unique_optimal(mdp: &DetMdp, rf: &[f64], f: &Floats, policy: &[u8], v: &[
         let (r, x) = (rf[mdp.reward_index(s, a) as usize], succ(s, a));
         let rho = v[s] - (r + g * x);
         let bound = rho.abs() + REL * (v[s].abs() + r.abs() + x.abs()) + ABS;
-        // `!(<=)` so that a NaN refuses.
-        if !(bound <= resid) {
+        // An incomparable (NaN) bound is kept, and refused below.
+        if !matches!(
+            bound.partial_cmp(&resid),
+            Some(Ordering::Less | Ordering::Equal)
+        ) {
             resid = bound;
         }
     }
@@ -104,7 +109,8 @@ pub fn unique_optimal(mdp: &DetMdp, rf: &[f64], f: &Floats, policy: &[u8], v: &[
             let (r, x) = (rf[mdp.reward_index(s, a) as usize], succ(s, a));
             let gap = (r + g * x) - vs;
             let tol = (two_e + REL * (vs.abs() + r.abs() + x.abs()) + ABS) * WIDEN;
-            if !(gap < -tol) {
+            // Only a strict, comparable `gap < -tol` proves; NaN refuses.
+            if gap.partial_cmp(&-tol) != Some(Ordering::Less) {
                 return false;
             }
         }
