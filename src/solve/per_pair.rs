@@ -13,9 +13,26 @@
 //! canonical optimal policy's outcome mix, a witness), with the same solver
 //! ([`super::solve`], [`super::outcomes`]).
 //!
+//! The problems of one component are solved in groups over one shared copy of its transitions
+//! ([`component`]): the float policy iteration of [`super::solve`], then
+//! [`super::bounded_cert`], an `f64` certificate with a rigorous a-posteriori error bound that
+//! proves "one optimal action per state, every other action strictly worse" without exact
+//! arithmetic (the usual case under a learned `D`, whose rewards are distinct doubles). A
+//! problem it cannot prove (ties, near-ties: e.g. every layout of an untrained `D`) goes to
+//! the exact path ([`super::solve`] with exact evaluation and certificate), so the optimal sets,
+//! the canonical policy and every reported number are the exact ones either way. [`evaluate`]
+//! also needs the exact values: one exact evaluation ([`super::exact_eval`]) of each
+//! certified policy.
+//!
 //! # Complexity
-//! One [`super::solve`] per distinct (component, reward vector), run in parallel, plus
-//! O(Σ_layouts |component pairs|) hashing to find the distinct ones.
+//! Per distinct (component, reward vector): k float rounds of O(n_states n_actions) plus one
+//! O(n_states n_actions) bounded certificate, no big numbers ([`evaluate`]: plus one exact
+//! evaluation); the exact solve only where the bound cannot decide. Groups run in parallel.
+//! Plus O(Σ_layouts |component pairs|) hashing to find the distinct problems, and one exact
+//! addition per initial state and reported sum (mostly one big-integer comparison and one
+//! small in-place addition, [`tally`]).
+
+use std::sync::Arc;
 
 use num_rational::BigRational;
 use num_traits::Zero;
@@ -23,6 +40,7 @@ use rayon::prelude::*;
 
 use super::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
 
+mod component;
 mod finite;
 mod tally;
 use crate::mdp::pairs::{FibMap, LayoutStates, Pairs};
@@ -111,23 +129,24 @@ pub fn evaluate(
     gamma: &Gamma,
     absorbing: Option<&BigRational>,
 ) -> Result<PairEvaluation, PairSolveError> {
-    let solved = Problems::solve(pairs, rewards, gamma, absorbing)?;
+    let solved = Problems::solve(pairs, rewards, gamma, absorbing, true)?;
     let (tally, first) = solved.tally(pairs, true);
     let (mix, success_min, success_max, value) = tally.finish();
-    let witness = first.map(|f| {
-        let (det, t, terminal) = (
-            &solved.solved[f.problem].det,
-            &f.trajectory,
-            &solved.terminal,
-        );
-        let e = outcomes::trajectory(det, f.local, &first_expert_policy(det));
-        PairWitness {
-            path: f.path,
-            witness_return: outcomes::trajectory_return(det, gamma, terminal, t),
-            expert_return: outcomes::trajectory_return(det, gamma, terminal, &e),
-            expert_actions: e.actions,
-        }
-    });
+    let witness = first
+        .map(|f| -> Result<PairWitness, PairSolveError> {
+            // The problem's whole exact MDP: the expert's trajectory leaves the optimal policy.
+            let (c, idx) = &solved.problems[f.problem];
+            let det = problem_mdp(pairs, *c, idx, rewards)?;
+            let (t, terminal) = (&f.trajectory, &solved.terminal);
+            let e = outcomes::trajectory(&det, f.local, &first_expert_policy(&det));
+            Ok(PairWitness {
+                path: f.path,
+                witness_return: outcomes::trajectory_return(&det, gamma, terminal, t),
+                expert_return: outcomes::trajectory_return(&det, gamma, terminal, &e),
+                expert_actions: e.actions,
+            })
+        })
+        .transpose()?;
     Ok(PairEvaluation {
         success_min,
         success_max,
@@ -184,7 +203,7 @@ pub fn evaluate_optimum(
     gamma: &Gamma,
     absorbing: Option<&BigRational>,
 ) -> Result<PairOptimum, PairSolveError> {
-    let solved = Problems::solve(pairs, rewards, gamma, absorbing)?;
+    let solved = Problems::solve(pairs, rewards, gamma, absorbing, false)?;
     let (tally, first) = solved.tally(pairs, false);
     let (mix, success_min, success_max, _) = tally.finish();
     Ok(PairOptimum {
@@ -200,6 +219,8 @@ pub fn evaluate_optimum(
 struct Problems {
     /// The problem of every layout.
     layout_problem: Vec<usize>,
+    /// Every distinct problem: (component, reward index per component pair).
+    problems: Vec<(usize, Vec<u32>)>,
     solved: Vec<Solved>,
     terminal: TerminalValues,
 }
@@ -214,11 +235,14 @@ struct FirstFailure {
 }
 
 impl Problems {
+    /// `with_value`: with every problem's exact values and exact MDP (the optimal value and
+    /// the witness's returns need them).
     fn solve(
         pairs: &Pairs,
         rewards: &PairRewards,
         gamma: &Gamma,
         absorbing: Option<&BigRational>,
+        with_value: bool,
     ) -> Result<Problems, PairSolveError> {
         check_length(pairs, rewards)?;
         let terminal = match absorbing {
@@ -226,13 +250,40 @@ impl Problems {
             _ => TerminalValues::zero(),
         };
         let (layout_problem, problems) = distinct_problems(pairs, rewards);
-        let solved: Vec<Result<Solved, PairSolveError>> = problems
-            .par_iter()
-            .map(|(c, idx)| solve_one(pairs, *c, idx, rewards, gamma, &terminal))
+        // The problems of each component in groups (the unit of parallel work), sharing the
+        // component's transitions.
+        let mut by_component: Vec<Vec<usize>> = vec![Vec::new(); pairs.mdp.components.len()];
+        for (i, (c, _)) in problems.iter().enumerate() {
+            by_component[*c].push(i);
+        }
+        let groups: Vec<(usize, &[usize])> = by_component
+            .iter()
+            .enumerate()
+            .flat_map(|(c, ids)| ids.chunks(component::GROUP).map(move |g| (c, g)))
             .collect();
-        let solved: Vec<Solved> = solved.into_iter().collect::<Result<_, _>>()?;
+        let done: Vec<Vec<Result<Solved, PairSolveError>>> = groups
+            .par_iter()
+            .map(|&(c, ids)| {
+                component::solve_group(
+                    pairs, c, ids, &problems, rewards, gamma, &terminal, with_value,
+                )
+            })
+            .collect();
+        let mut slots: Vec<Option<Result<Solved, PairSolveError>>> =
+            (0..problems.len()).map(|_| None).collect();
+        for ((_, ids), results) in groups.iter().zip(done) {
+            for (&i, r) in ids.iter().zip(results) {
+                slots[i] = Some(r);
+            }
+        }
+        // The first error in problem order, as one problem at a time would meet it.
+        let solved: Vec<Solved> = slots
+            .into_iter()
+            .map(|r| r.expect("every problem is in one group"))
+            .collect::<Result<_, _>>()?;
         Ok(Problems {
             layout_problem,
+            problems,
             solved,
             terminal,
         })
@@ -257,7 +308,7 @@ impl Problems {
                     Outcome::Terminal(TerminalKind::Success)
                 );
                 if first.is_none() && fails {
-                    let t = outcomes::trajectory(&solved.det, l, &solved.sol.policy);
+                    let t = outcomes::trajectory(&solved.det, l, &solved.policy);
                     let path = PairPath {
                         state: lay.global[l],
                         probability: prob.clone(),
@@ -281,23 +332,36 @@ impl Problems {
         }
         starts.sort_by_key(|&(k, _)| k);
         let mut tally = Tally::default();
-        for group in starts.chunk_by(|a, b| a.0 == b.0) {
-            let (p, l) = group[0].0;
-            let prob = match group {
-                [(_, q)] => (*q).clone(),
-                _ => {
-                    let mut sum = ExactSum::default();
-                    for (_, q) in group {
-                        sum.add(q);
+        // Per problem, its starts' probabilities; the values are summed per problem
+        // ([`super::ExactValues::weighted_sums`]: one exact ratio per value root, not one per
+        // start).
+        for by_problem in starts.chunk_by(|a, b| a.0 .0 == b.0 .0) {
+            let p = by_problem[0].0 .0;
+            let mut terms: Vec<(usize, BigRational)> = Vec::new();
+            for group in by_problem.chunk_by(|a, b| a.0 == b.0) {
+                let l = group[0].0 .1 as usize;
+                let prob = match group {
+                    [(_, q)] => (*q).clone(),
+                    _ => {
+                        let mut sum = ExactSum::default();
+                        for (_, q) in group {
+                            sum.add(q);
+                        }
+                        sum.total()
                     }
-                    sum.total()
+                };
+                tally.add_outcome(&self.solved[p].out, l, &prob);
+                if with_value {
+                    terms.push((l, prob));
                 }
-            };
-            let (out, sol) = (&self.solved[p].out, &self.solved[p].sol);
+            }
             if with_value {
-                tally.add(out, sol, l as usize, &prob);
-            } else {
-                tally.add_outcome(out, l as usize, &prob);
+                let exact = self.solved[p].exact.as_ref();
+                let exact = exact.expect("with_value gives every exact value");
+                let refs: Vec<(usize, &BigRational)> = terms.iter().map(|(l, q)| (*l, q)).collect();
+                for v in exact.weighted_sums(&refs) {
+                    tally.add_value(&v);
+                }
             }
         }
         (tally, first)
@@ -361,9 +425,15 @@ fn layout_rewards(lay: &LayoutStates, rewards: &PairRewards) -> Vec<u32> {
     v
 }
 
+/// One problem solved: what the tally and the witness read.
 struct Solved {
-    det: DetMdp,
-    sol: super::Solution,
+    /// The component's transitions (the problem's rewards are not all there: see
+    /// [`problem_mdp`]).
+    det: Arc<DetMdp>,
+    /// The canonical optimal policy.
+    policy: Vec<u8>,
+    /// The exact optimal values, when asked for or when the exact path solved it.
+    exact: Option<super::ExactValues>,
     out: outcomes::Outcomes,
 }
 
@@ -378,7 +448,12 @@ fn solve_one(
     let det = problem_mdp(pairs, c, idx, rewards)?;
     let sol = super::solve(&det, gamma, terminal, Method::ExactPolicyCertificate)?;
     let out = outcomes::analyse(&det, &sol);
-    Ok(Solved { det, sol, out })
+    Ok(Solved {
+        det: Arc::new(det),
+        policy: sol.policy,
+        exact: sol.exact,
+        out,
+    })
 }
 
 /// Component `c`'s transitions with the rewards `idx` (indices into `rewards`, per pair).

@@ -7,7 +7,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 
 use super::OutcomeMix;
-use crate::solve::{outcomes, Outcome, Solution, TerminalKind};
+use crate::solve::{outcomes, ExactValues, Outcome, Solution, TerminalKind};
 
 /// What a row reports, summed over initial states: the success of the worst and the best
 /// optimal policy, the canonical policy's outcome mix and the optimal value, each weighted by
@@ -27,15 +27,33 @@ impl Tally {
         s: usize,
         p: &BigRational,
     ) -> bool {
+        match &sol.exact {
+            Some(e) => self.add_exact(out, e, s, p),
+            None => self.add_outcome(out, s, p),
+        }
+    }
+
+    /// [`Tally::add`] with the exact values of an optimal solution given alone.
+    pub fn add_exact(
+        &mut self,
+        out: &outcomes::Outcomes,
+        values: &ExactValues,
+        s: usize,
+        p: &BigRational,
+    ) -> bool {
         let fails = self.add_outcome(out, s, p);
         // Unnormalised product: a gcd per initial state would dominate a learned-D solve.
-        if let Some(v) = sol.exact.as_ref().map(|e| e.get_raw(s)) {
-            self.sums[6].add(&BigRational::new_raw(
-                p.numer() * v.numer(),
-                p.denom() * v.denom(),
-            ));
-        }
+        let v = values.get_raw(s);
+        self.sums[6].add(&BigRational::new_raw(
+            p.numer() * v.numer(),
+            p.denom() * v.denom(),
+        ));
         fails
+    }
+
+    /// Adds `v` to the value (an initial probability times an optimal value, or a sum of such).
+    pub fn add_value(&mut self, v: &BigRational) {
+        self.sums[6].add(v);
     }
 
     /// [`Tally::add`] without the value (which then stays 0).
@@ -59,9 +77,7 @@ impl Tally {
     /// Merges another tally (of other initial states) into this one.
     pub fn merge(&mut self, other: Tally) {
         for (a, b) in self.sums.iter_mut().zip(other.sums) {
-            for (d, n) in b.by_denom {
-                *a.by_denom.entry(d).or_default() += n;
-            }
+            a.merge(b);
         }
     }
 
@@ -85,24 +101,55 @@ impl Tally {
 
 /// An exact sum of many probabilities, added without a gcd each time: numerators are summed
 /// per denominator and combined once at the end.
+///
+/// The probabilities of a task's initial states have a handful of denominators, mostly one
+/// after another: the denominator of the last addition is compared first, so most additions
+/// are one comparison and one small in-place addition, without hashing a big integer.
 #[derive(Default)]
 pub(super) struct ExactSum {
-    by_denom: HashMap<BigInt, BigInt>,
+    /// `(denominator, numerator sum)`, one per denominator seen.
+    parts: Vec<(BigInt, BigInt)>,
+    /// Index in `parts` of each denominator.
+    index: HashMap<BigInt, usize>,
+    /// The part of the last addition.
+    last: usize,
 }
 
 impl ExactSum {
     pub(super) fn add(&mut self, p: &BigRational) {
+        self.add_parts(p.denom(), p.numer());
+    }
+
+    fn add_parts(&mut self, d: &BigInt, n: &BigInt) {
+        if let Some((ld, ln)) = self.parts.get_mut(self.last) {
+            if ld == d {
+                *ln += n;
+                return;
+            }
+        }
         // Most denominators repeat: look up before cloning one as a key.
-        match self.by_denom.get_mut(p.denom()) {
-            Some(n) => *n += p.numer(),
+        match self.index.get(d) {
+            Some(&i) => {
+                self.parts[i].1 += n;
+                self.last = i;
+            }
             None => {
-                self.by_denom.insert(p.denom().clone(), p.numer().clone());
+                self.index.insert(d.clone(), self.parts.len());
+                self.last = self.parts.len();
+                self.parts.push((d.clone(), n.clone()));
             }
         }
     }
 
+    /// Adds every part of `other`.
+    fn merge(&mut self, other: ExactSum) {
+        for (d, n) in &other.parts {
+            self.add_parts(d, n);
+        }
+    }
+
     pub(super) fn total(self) -> BigRational {
-        let mut parts: Vec<(BigInt, BigInt)> = self.by_denom.into_iter().collect();
+        let mut parts = self.parts;
         // Sum in a fixed order (the result is exact either way; this keeps work reproducible).
         parts.sort();
         parts
