@@ -49,6 +49,8 @@ pub struct VecEnv {
     missions: Vec<Py<PyString>>,
     mission_keys: Vec<usize>,
     mission_tuple: Py<PyTuple>,
+    /// The keys of `mission_tuple`'s entries.
+    tuple_keys: Vec<usize>,
     /// `num_threads > 1`: the threads that step the envs, in contiguous runs.
     pool: Option<rayon::ThreadPool>,
 }
@@ -75,15 +77,41 @@ impl VecEnv {
         }
     }
 
-    /// Rebuilds the mission tuple if any env's mission changed.
+    /// Brings the mission tuple up to date with `mission_keys` if any env's mission changed.
+    /// While this object holds the only reference to its tuple (the caller dropped the last
+    /// batch), no one can see the tuple change, so only the changed slots are replaced;
+    /// otherwise a new tuple is made. GoToDoor's missions change every episode, and a new
+    /// tuple of 1024 entries each call was about 50 instructions a step.
     fn refresh_missions(&mut self, py: Python<'_>, envs_changed: bool) -> PyResult<()> {
-        if envs_changed {
-            let items: Vec<&Py<PyString>> = self
+        if !envs_changed {
+            return Ok(());
+        }
+        let t = self.mission_tuple.bind(py);
+        // SAFETY: `t` is a live object and the GIL is held.
+        let only_ours = unsafe { pyo3::ffi::Py_REFCNT(t.as_ptr()) } == 1;
+        if only_ours && t.len() == self.mission_keys.len() {
+            for (i, (&k, old)) in self
                 .mission_keys
                 .iter()
-                .map(|&k| &self.missions[k])
-                .collect();
+                .zip(self.tuple_keys.iter_mut())
+                .enumerate()
+            {
+                if k != *old {
+                    let item = self.missions[k].clone_ref(py).into_ptr();
+                    // SAFETY: `t` is a tuple, `i` is in range and the tuple is referenced
+                    // only by `self` (checked above, and the GIL is held); `PyTuple_SetItem`
+                    // steals `item` and releases the slot's previous string (which
+                    // `self.missions` still holds).
+                    if unsafe { pyo3::ffi::PyTuple_SetItem(t.as_ptr(), i as isize, item) } != 0 {
+                        return Err(PyErr::fetch(py));
+                    }
+                    *old = k;
+                }
+            }
+        } else {
+            let items = self.mission_keys.iter().map(|&k| &self.missions[k]);
             self.mission_tuple = PyTuple::new(py, items)?.unbind();
+            self.tuple_keys.clone_from(&self.mission_keys);
         }
         Ok(())
     }
@@ -326,6 +354,7 @@ impl VecEnv {
             missions: missions(py, spec.kind),
             mission_keys,
             mission_tuple: PyTuple::empty(py).unbind(),
+            tuple_keys: Vec::new(),
             pool,
         };
         v.refresh_missions(py, true)?;
@@ -407,10 +436,15 @@ impl VecEnv {
             )));
         }
         let acts = actions.as_slice()?;
-        let mut parsed = Vec::with_capacity(n);
-        for &a in acts {
-            parsed.push(super::action_of(py, a)?);
+        // One check over the whole batch (vectorised), then a table lookup per env: a
+        // fallible conversion call per env was 17 instructions a step.
+        if let Some(&bad) = acts
+            .iter()
+            .find(|&&a| !(0..Action::COUNT as i64).contains(&a))
+        {
+            return Err(super::action_of(py, bad).expect_err("an action outside 0..=6"));
         }
+        let parsed: Vec<Action> = acts.iter().map(|&a| Action::ALL[a as usize]).collect();
         if self.autoreset == Autoreset::Disabled {
             if let Some(i) = self.ended.iter().position(|&e| e) {
                 return Err(PyValueError::new_err(format!(

@@ -123,3 +123,32 @@ def test_many_envs_direct_observations_equal_prepared_ones(task):
     for t in range(60):
         acts = rng.integers(0, 7, n)
         assert_same(one.step(acts), two.step(acts), f"{task} step {t}")
+
+
+def test_missions_when_the_last_batch_was_dropped_or_kept():
+    """The vector env updates its mission tuple in place while it holds the only reference
+    (src/pyext/vector.rs, refresh_missions): missions must still equal the single envs'
+    when each batch is dropped before the next step, and a tuple kept by the caller must
+    never change."""
+    eid = "rewardbias/MiniGrid-GoToDoor-6x6-v0"
+    n = 16
+    native = gym.make_vec(eid, num_envs=n, vectorization_mode="vector_entry_point", copy=False)
+    sync = SyncVectorEnv([lambda: gym.make(eid) for _ in range(n)])
+    native.reset(seed=3)
+    sync.reset(seed=3)
+    rng = np.random.default_rng(8)
+    kept, kept_as_list = None, None
+    changed = 0
+    for t in range(300):
+        acts = rng.integers(0, 7, n)
+        missions = list(native.step(acts)[0]["mission"])
+        want = list(sync.step(acts)[0]["mission"])
+        assert missions == want, f"step {t}"
+        if t == 10:
+            kept = native.step(np.full(n, 2))[0]["mission"]
+            kept_as_list = list(kept)
+            sync.step(np.full(n, 2))
+        if t > 10:
+            changed += missions != kept_as_list
+    assert changed > 0, "no mission changed: the update was not exercised"
+    assert list(kept) == kept_as_list
