@@ -53,7 +53,7 @@ pub(super) fn image_len(spec: EnvSpec, full_obs: bool) -> usize {
 }
 
 /// Writes the observation image of `env` into `out` (of [`image_len`] bytes).
-#[inline]
+#[inline(always)]
 pub(super) fn write_image(env: &crate::envs::Env, full_obs: bool, out: &mut [u8]) {
     if full_obs {
         out.copy_from_slice(&full_grid(&env.state));

@@ -16,6 +16,7 @@ use pyo3::types::{PyString, PyTuple};
 use super::single::{image_len, mission_key, missions, write_image};
 use rayon::prelude::*;
 
+use crate::envs::obs::OBS_LEN;
 use crate::envs::{Action, EnvKind, EnvSpec};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -47,10 +48,11 @@ pub struct VecEnv {
     ended: Vec<bool>,
     buf: Buffers,
     missions: Vec<Py<PyString>>,
-    mission_keys: Vec<usize>,
+    /// Each env's mission (index into `missions`).
+    mission_keys: Vec<u8>,
     mission_tuple: Py<PyTuple>,
     /// The keys of `mission_tuple`'s entries.
-    tuple_keys: Vec<usize>,
+    tuple_keys: Vec<u8>,
     /// `num_threads > 1`: the threads that step the envs, in contiguous runs.
     pool: Option<rayon::ThreadPool>,
 }
@@ -77,27 +79,20 @@ impl VecEnv {
         }
     }
 
-    /// Brings the mission tuple up to date with `mission_keys` if any env's mission changed.
-    /// While this object holds the only reference to its tuple (the caller dropped the last
-    /// batch), no one can see the tuple change, so only the changed slots are replaced;
-    /// otherwise a new tuple is made. GoToDoor's missions change every episode, and a new
-    /// tuple of 1024 entries each call was about 50 instructions a step.
-    fn refresh_missions(&mut self, py: Python<'_>, envs_changed: bool) -> PyResult<()> {
-        if !envs_changed {
-            return Ok(());
-        }
+    /// Brings the mission tuple up to date with `mission_keys`. While this object holds the
+    /// only reference to its tuple (the caller dropped the last batch), no one can see the
+    /// tuple change, so only the changed slots are replaced; otherwise a new tuple is made.
+    /// GoToDoor's missions change every episode, and a new tuple of 1024 entries each call
+    /// was about 50 instructions a step.
+    fn refresh_missions(&mut self, py: Python<'_>) -> PyResult<()> {
         let t = self.mission_tuple.bind(py);
         // SAFETY: `t` is a live object and the GIL is held.
         let only_ours = unsafe { pyo3::ffi::Py_REFCNT(t.as_ptr()) } == 1;
         if only_ours && t.len() == self.mission_keys.len() {
-            for (i, (&k, old)) in self
-                .mission_keys
-                .iter()
-                .zip(self.tuple_keys.iter_mut())
-                .enumerate()
-            {
+            let keys = self.mission_keys.iter().zip(self.tuple_keys.iter_mut());
+            for (i, (&k, old)) in keys.enumerate() {
                 if k != *old {
-                    let item = self.missions[k].clone_ref(py).into_ptr();
+                    let item = self.missions[k as usize].clone_ref(py).into_ptr();
                     // SAFETY: `t` is a tuple, `i` is in range and the tuple is referenced
                     // only by `self` (checked above, and the GIL is held); `PyTuple_SetItem`
                     // steals `item` and releases the slot's previous string (which
@@ -108,8 +103,11 @@ impl VecEnv {
                     *old = k;
                 }
             }
-        } else {
-            let items = self.mission_keys.iter().map(|&k| &self.missions[k]);
+        } else if self.tuple_keys != self.mission_keys || t.len() != self.mission_keys.len() {
+            let items = self
+                .mission_keys
+                .iter()
+                .map(|&k| &self.missions[k as usize]);
             self.mission_tuple = PyTuple::new(py, items)?.unbind();
             self.tuple_keys.clone_from(&self.mission_keys);
         }
@@ -195,8 +193,9 @@ struct Chunk<'a> {
     term: &'a mut [bool],
     trunc: &'a mut [bool],
     ended: &'a mut [bool],
-    keys: &'a mut [usize],
-    acts: &'a [Action],
+    keys: &'a mut [u8],
+    /// The actions, already checked to be in 0..=6.
+    acts: &'a [i64],
 }
 
 impl<'a> Chunk<'a> {
@@ -232,16 +231,33 @@ impl<'a> Chunk<'a> {
         out
     }
 
-    /// Steps (or autoresets) every env; `base` is the first env's index. Returns whether a
-    /// mission changed and SAME_STEP's final observations.
-    fn step(self, base: usize, how: How) -> (bool, Vec<Final>) {
+    /// Steps (or autoresets) every env; `base` is the first env's index. Returns SAME_STEP's
+    /// final observations.
+    fn step(self, base: usize, how: How) -> Vec<Final> {
+        // The usual case (NEXT_STEP, egocentric images) has its own copy of the loop with the
+        // mode and image size folded in.
+        if how.mode == Autoreset::NextStep && !how.full_obs {
+            let how = How {
+                len: OBS_LEN,
+                full_obs: false,
+                mode: Autoreset::NextStep,
+                ..how
+            };
+            self.step_with(base, how)
+        } else {
+            self.step_with(base, how)
+        }
+    }
+
+    /// [`Chunk::step`]'s loop.
+    #[inline(always)]
+    fn step_with(self, base: usize, how: How) -> Vec<Final> {
         let How {
             len,
             full_obs,
             kind,
             mode,
         } = how;
-        let mut changed = false;
         let mut finals = Vec::new();
         for (i, e) in self.envs.iter_mut().enumerate() {
             let im = &mut self.img[i * len..(i + 1) * len];
@@ -251,7 +267,7 @@ impl<'a> Chunk<'a> {
                 self.term[i] = false;
                 self.trunc[i] = false;
             } else {
-                let o = e.step(self.acts[i]);
+                let o = e.step(Action::ALL[self.acts[i] as usize]);
                 self.rew[i] = o.reward;
                 self.term[i] = o.terminated;
                 self.trunc[i] = o.truncated;
@@ -269,11 +285,9 @@ impl<'a> Chunk<'a> {
             self.ended[i] = mode != Autoreset::SameStep && (self.term[i] || self.trunc[i]);
             write_image(e, full_obs, im);
             self.dir[i] = e.state.agent_dir as i64;
-            let k = mission_key(kind, &e.state);
-            changed |= k != self.keys[i];
-            self.keys[i] = k;
+            self.keys[i] = mission_key(kind, &e.state) as u8;
         }
-        (changed, finals)
+        finals
     }
 }
 
@@ -335,7 +349,7 @@ impl VecEnv {
             .collect();
         let mission_keys = envs
             .iter()
-            .map(|e| mission_key(spec.kind, &e.state))
+            .map(|e| mission_key(spec.kind, &e.state) as u8)
             .collect();
         let buf = Buffers {
             image: PyArray4::zeros(py, [num_envs, iw, ih, 3], false).unbind(),
@@ -357,7 +371,7 @@ impl VecEnv {
             tuple_keys: Vec::new(),
             pool,
         };
-        v.refresh_missions(py, true)?;
+        v.refresh_missions(py)?;
         Ok(v)
     }
 
@@ -398,7 +412,6 @@ impl VecEnv {
             rew.as_slice_mut()?,
         );
         let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
-        let mut changed = false;
         for i in 0..n {
             if mask.as_ref().is_some_and(|m| !m[i]) {
                 continue;
@@ -411,11 +424,9 @@ impl VecEnv {
             trunc[i] = false;
             rew[i] = 0.0;
             self.ended[i] = false;
-            let k = mission_key(kind, &e.state);
-            changed |= k != self.mission_keys[i];
-            self.mission_keys[i] = k;
+            self.mission_keys[i] = mission_key(kind, &e.state) as u8;
         }
-        self.refresh_missions(py, changed)?;
+        self.refresh_missions(py)?;
         self.batch(py, copy, Vec::new())
     }
 
@@ -436,15 +447,14 @@ impl VecEnv {
             )));
         }
         let acts = actions.as_slice()?;
-        // One check over the whole batch (vectorised), then a table lookup per env: a
-        // fallible conversion call per env was 17 instructions a step.
+        // One check over the whole batch (vectorised), then a table lookup per env in the
+        // loop: a fallible conversion call per env was 17 instructions a step.
         if let Some(&bad) = acts
             .iter()
             .find(|&&a| !(0..Action::COUNT as i64).contains(&a))
         {
             return Err(super::action_of(py, bad).expect_err("an action outside 0..=6"));
         }
-        let parsed: Vec<Action> = acts.iter().map(|&a| Action::ALL[a as usize]).collect();
         if self.autoreset == Autoreset::Disabled {
             if let Some(i) = self.ended.iter().position(|&e| e) {
                 return Err(PyValueError::new_err(format!(
@@ -482,7 +492,7 @@ impl VecEnv {
             trunc,
             ended: &mut self.ended,
             keys: &mut self.mission_keys,
-            acts: &parsed,
+            acts,
         };
         let how = How {
             len,
@@ -491,24 +501,23 @@ impl VecEnv {
             mode,
         };
         let pool = self.pool.as_ref();
-        let (changed, finals) = py.detach(|| match pool {
+        let finals = py.detach(|| match pool {
             None => chunk.step(0, how),
             Some(pool) => {
                 let parts = chunk.split(n.div_ceil(pool.current_num_threads()), len);
                 let size = parts[0].envs.len();
-                let results: Vec<(bool, Vec<Final>)> = pool.install(|| {
+                let results: Vec<Vec<Final>> = pool.install(|| {
                     parts
                         .into_par_iter()
                         .enumerate()
                         .map(|(j, c)| c.step(j * size, how))
                         .collect()
                 });
-                let changed = results.iter().any(|r| r.0);
-                (changed, results.into_iter().flat_map(|r| r.1).collect())
+                results.into_iter().flatten().collect()
             }
         });
         drop((img_rw, dir_rw, term_rw, trunc_rw, rew_rw));
-        self.refresh_missions(py, changed)?;
+        self.refresh_missions(py)?;
         let (iw, ih) = self.image_shape();
         let finals = finals
             .into_iter()
