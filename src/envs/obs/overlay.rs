@@ -173,7 +173,7 @@ impl Overlay {
         let bytes = cell_bytes(&g.cells);
         self.key[..bytes.len()].copy_from_slice(bytes);
         self.dims = (g.width, g.height);
-        self.base = None;
+        let last = self.base.take();
         self.count = 0;
         let n = g.cells.len();
         if n > MAX_CELLS || n != g.width * g.height {
@@ -193,7 +193,12 @@ impl Overlay {
             self.objects[self.count] = (i as u8, g.cells[i]);
             self.count += 1;
         }
-        self.base = Some(find(self.dims, empty));
+        // A new layout often has the last one's plan: keep its base without the thread's
+        // table (a thread-local lookup and two reference-count updates).
+        self.base = match last {
+            Some(b) if b.dims == self.dims && b.empty == empty => Some(b),
+            _ => Some(find(self.dims, empty)),
+        };
     }
 }
 
@@ -243,11 +248,13 @@ pub(super) fn byte_matches(bytes: &[u8]) -> (u128, u128) {
     byte_matches_in(&buf, bytes.len())
 }
 
-/// [`byte_matches`] of the first `len` bytes of `buf`.
+/// [`byte_matches`] of the first `len` bytes of `buf` (all of `buf` is compared: a loop of
+/// constant length unrolls with constant shifts, which a `len`-long one did not).
 #[inline(always)]
 fn byte_matches_in(buf: &[u8; KEY_LEN], len: usize) -> (u128, u128) {
+    debug_assert!(len <= KEY_LEN);
     let (mut empty, mut wall) = (0u128, 0u128);
-    for k in 0..len.div_ceil(16) {
+    for k in 0..KEY_LEN / 16 {
         let chunk: &[u8; 16] = buf[16 * k..16 * k + 16].try_into().expect("16 bytes");
         // A chunk starts at byte 16k, which is byte (16k) % 3 = k % 3 of its cell.
         let (e, w) = (
