@@ -123,15 +123,7 @@ fn per_pair_run(dir: &std::path::Path, repeats: usize) {
     let spec = EnvSpec::new(env, variant);
     let pairs = Pairs::build(spec);
     let map = FeatureMap::for_spec(spec);
-    let features: Vec<Vec<u32>> = pairs
-        .states
-        .iter()
-        .map(|s| {
-            let mut v = Vec::new();
-            map.features(s, &mut v);
-            v
-        })
-        .collect();
+    let features = map.features_of_all(&pairs.states);
     let gamma = Gamma::new(BigRational::new(99.into(), 100.into())).expect("0.99");
     // The process's CPU time (user + system, clock ticks of /proc/self/stat): on a shared
     // machine, less noisy than the wall clock.

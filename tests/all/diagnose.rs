@@ -168,15 +168,7 @@ fn shared_solves_equal_each_checkpoint_solved_alone() {
     let spec = EnvSpec::new(EnvKind::DoorKey, Variant::Paper);
     let pairs = Pairs::build(spec);
     let map = rewardbias::gail::minigrid::FeatureMap::for_spec(spec);
-    let features: Vec<Vec<u32>> = pairs
-        .states
-        .iter()
-        .map(|st| {
-            let mut v = Vec::new();
-            map.features(st, &mut v);
-            v
-        })
-        .collect();
+    let features = map.features_of_all(&pairs.states);
     let chain = ChainModel::new(&pairs.next, 7, &pairs.initial_p).unwrap();
     let runs: Vec<(PathBuf, RewardFn)> =
         [RewardFn::Neutral, RewardFn::ConstPositive, RewardFn::Dac]

@@ -127,15 +127,7 @@ impl Task {
     fn build(spec: EnvSpec) -> Result<Task> {
         let pairs = Pairs::build(spec);
         let map: Arc<FeatureMap> = FeatureMap::for_spec(spec);
-        let features: Vec<Vec<u32>> = pairs
-            .states
-            .par_iter()
-            .map(|s| {
-                let mut v = Vec::new();
-                map.features(s, &mut v);
-                v
-            })
-            .collect();
+        let features = map.features_of_all(&pairs.states);
         let expert: Vec<(u32, u8)> = (0..pairs.n_states() as u32)
             .filter_map(|s| pairs.first_expert(s).map(|a| (s, a as u8)))
             .collect();

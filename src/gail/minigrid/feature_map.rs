@@ -291,6 +291,20 @@ impl FeatureMap {
         }
     }
 
+    /// The active features of every state of `states` (an exact analysis reads them for all
+    /// states at once), in parallel, in order.
+    pub fn features_of_all(&self, states: &[EnvState]) -> Vec<Vec<u32>> {
+        use rayon::prelude::*;
+        states
+            .par_iter()
+            .map(|s| {
+                let mut v = Vec::new();
+                self.features(s, &mut v);
+                v
+            })
+            .collect()
+    }
+
     /// Appends the active feature indices of `s` to `out`, in increasing group order, without
     /// duplicates (each index below [`Self::n_features`]).
     #[inline]
