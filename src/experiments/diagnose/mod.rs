@@ -491,13 +491,13 @@ pub fn diagnose_with(
             (0..jobs.len()).map(|_| None).collect();
         let solved: Vec<Result<optimum::Found>> = firsts
             .par_iter()
-            .map(|&j| {
+            .map(|&(j, shared_by)| {
                 let r = solve(j);
-                on_checkpoint(rep.iter().filter(|&&k| k == j).count() as u64);
+                on_checkpoint(shared_by);
                 r
             })
             .collect();
-        for (&j, r) in firsts.iter().zip(solved) {
+        for (&(j, _), r) in firsts.iter().zip(solved) {
             found[j] = Some(r);
         }
         let done: Vec<Result<CheckpointReport>> = jobs

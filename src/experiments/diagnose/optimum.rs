@@ -6,8 +6,7 @@
 //! every checkpoint of every seed, and two checkpoints with bit-identical discriminator
 //! parameters (say the initial ones of two seeds) give bit-identical logits. The key
 //! ([`SolveKey`]) is built from what the rewards are computed from, never from a hash of
-//! the results, so sharing cannot change an answer; only the solves repeated are saved
-//! (on table1 the two constant rows were about a fifth of `diagnose`'s CPU time).
+//! the results, so sharing cannot change an answer; only the solves repeated are saved.
 
 use std::collections::HashMap;
 
@@ -57,19 +56,21 @@ impl SolveKey {
     }
 }
 
-/// For each key of `keys`, the index of its first occurrence (the one solved), and those
-/// first occurrences in order.
-pub(super) fn first_of(keys: &[SolveKey]) -> (Vec<usize>, Vec<usize>) {
+/// For each key of `keys`, the index of its first occurrence (the one solved); and those
+/// first occurrences in order, each with how many keys share it.
+pub(super) fn first_of(keys: &[SolveKey]) -> (Vec<usize>, Vec<(usize, u64)>) {
     let mut seen: HashMap<&SolveKey, usize> = HashMap::new();
-    let mut firsts = Vec::new();
+    let mut firsts: Vec<(usize, u64)> = Vec::new();
     let rep = keys
         .iter()
         .enumerate()
         .map(|(j, k)| {
-            *seen.entry(k).or_insert_with(|| {
-                firsts.push(j);
-                j
-            })
+            let slot = *seen.entry(k).or_insert_with(|| {
+                firsts.push((j, 0));
+                firsts.len() - 1
+            });
+            firsts[slot].1 += 1;
+            firsts[slot].0
         })
         .collect();
     (rep, firsts)

@@ -163,15 +163,14 @@ fn global_mdp(
     problems: &[(usize, Vec<u32>)],
 ) -> Option<DetMdp> {
     let by_layout: usize = problems.iter().map(|(_, idx)| idx.len()).sum();
-    let reward: Vec<u16> = if by_layout >= 2 * pairs.n_pairs() {
-        rewards
-            .index
-            .iter()
-            .map(|&i| u16::try_from(i).ok())
-            .collect::<Option<_>>()?
-    } else {
+    if by_layout < 2 * pairs.n_pairs() {
         return None;
-    };
+    }
+    let reward: Vec<u16> = rewards
+        .index
+        .iter()
+        .map(|&i| u16::try_from(i).ok())
+        .collect::<Option<_>>()?;
     Some(DetMdp {
         n_states: pairs.n_states(),
         n_actions: 7,
