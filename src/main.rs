@@ -2,6 +2,9 @@
 
 use std::process::ExitCode;
 
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     match rewardbias::cli::run(std::env::args_os()) {
         Ok(()) => ExitCode::SUCCESS,

@@ -167,7 +167,7 @@ impl Cell {
 }
 
 /// A rectangular grid of cells, row-major: `cells[y * width + x]`.
-#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+#[derive(Clone, PartialEq, Eq, Debug)]
 pub struct Grid {
     /// Number of columns.
     pub width: usize,
@@ -175,6 +175,23 @@ pub struct Grid {
     pub height: usize,
     /// The cells, row-major.
     pub cells: Vec<Cell>,
+}
+
+/// The cells' bytes go to the hasher in one slice per 16 cells: the derived hash fed it one
+/// byte at a time, three calls a cell, and was the largest cost of enumerating GoToDoor's
+/// initial states into layout classes.
+impl std::hash::Hash for Grid {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        h.write_usize(self.width);
+        h.write_usize(self.height);
+        let mut buf = [0u8; 48];
+        for cells in self.cells.chunks(16) {
+            for (b, c) in buf.chunks_exact_mut(3).zip(cells) {
+                b.copy_from_slice(&[c.kind, c.color, c.state]);
+            }
+            h.write(&buf[..3 * cells.len()]);
+        }
+    }
 }
 
 impl Grid {

@@ -40,6 +40,9 @@ struct Odometer {
     choices: Vec<(u32, u32)>,
     depth: usize,
     denominator: u64,
+    /// [`Draw::place`]'s candidate cells, kept between calls (one allocation a call was a
+    /// tenth of GoToDoor's enumeration).
+    ok: Vec<Pos>,
 }
 
 impl Odometer {
@@ -82,7 +85,8 @@ impl Draw for Odometer {
     fn place(&mut self, grid: &Grid, agent: Option<Pos>, top: Pos, size: (usize, usize)) -> Pos {
         let xe = (top.0 as usize + size.0).min(grid.width);
         let ye = (top.1 as usize + size.1).min(grid.height);
-        let mut ok: Vec<Pos> = Vec::new();
+        let mut ok = std::mem::take(&mut self.ok);
+        ok.clear();
         for x in top.0 as usize..xe {
             for y in top.1 as usize..ye {
                 let p = (x as u8, y as u8);
@@ -91,7 +95,9 @@ impl Draw for Odometer {
                 }
             }
         }
-        ok[self.choose(ok.len())]
+        let p = ok[self.choose(ok.len())];
+        self.ok = ok;
+        p
     }
     fn door_colors(&mut self, need_red: bool) -> [u8; 4] {
         let perms = &color_perms()[need_red as usize];
@@ -133,6 +139,7 @@ pub fn for_each_initial_state(spec: EnvSpec, mut f: impl FnMut(InitialState)) {
         choices: Vec::new(),
         depth: 0,
         denominator: 1,
+        ok: Vec::new(),
     };
     loop {
         od.depth = 0;

@@ -29,6 +29,7 @@ use std::path::Path;
 
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
+use rayon::prelude::*;
 
 use super::builder;
 use super::reachable::{self, RawLayout};
@@ -98,27 +99,47 @@ impl Pairs {
     /// Enumerates the pairs of `spec` (see the module docs for the id scheme).
     pub fn build(spec: EnvSpec) -> Pairs {
         let (mdp, raws) = builder::build_with_layouts(spec);
+        // Each layout's states in breadth-first order, recoloured and hashed, in parallel:
+        // that is the enumeration's work; numbering them in layout order after is one hash
+        // lookup a state (GoToDoor: 3,840 layouts, 245,760 states).
+        let found: Vec<(Vec<(u32, BigRational)>, Vec<u32>, Vec<(EnvState, u64)>)> = raws
+            .par_iter()
+            .map(|raw| {
+                let comp = &mdp.components[raw.component];
+                let initial = initial_ids(&mdp, raw);
+                let mut seen = vec![false; comp.len()];
+                let mut queue: VecDeque<u32> = VecDeque::new();
+                for &(l, _) in &initial {
+                    seen[l as usize] = true;
+                    queue.push_back(l);
+                }
+                let (mut order, mut real) = (Vec::new(), Vec::new());
+                while let Some(l) = queue.pop_front() {
+                    let mut s = comp.states[l as usize].clone();
+                    reachable::real_colors(&mut s, &raw.colors, raw.target_color);
+                    let h = state_hash(&s);
+                    order.push(l);
+                    real.push((s, h));
+                    for a in 0..Action::COUNT {
+                        if let Transition::State(t) = comp.next(l as usize, a) {
+                            if !seen[t as usize] {
+                                seen[t as usize] = true;
+                                queue.push_back(t);
+                            }
+                        }
+                    }
+                }
+                (initial, order, real)
+            })
+            .collect();
         let mut index = StateIndex::default();
         let mut states: Vec<EnvState> = Vec::new();
         // Which (layout, component state) first produced each global state.
         let mut origin: Vec<(u32, u32)> = Vec::new();
         let mut layouts = Vec::with_capacity(raws.len());
-        for (li, raw) in raws.iter().enumerate() {
-            let comp = &mdp.components[raw.component];
-            let initial = initial_ids(&mdp, raw);
-            let mut global = vec![u32::MAX; comp.len()];
-            let mut queue: VecDeque<u32> = VecDeque::new();
-            for &(l, _) in &initial {
-                queue.push_back(l);
-            }
-            let mut seen = vec![false; comp.len()];
-            for &(l, _) in &initial {
-                seen[l as usize] = true;
-            }
-            while let Some(l) = queue.pop_front() {
-                let mut s = comp.states[l as usize].clone();
-                reachable::real_colors(&mut s, &raw.colors, raw.target_color);
-                let h = state_hash(&s);
+        for (li, ((initial, order, real), raw)) in found.into_iter().zip(&raws).enumerate() {
+            let mut global = vec![u32::MAX; mdp.components[raw.component].len()];
+            for (l, (s, h)) in order.into_iter().zip(real) {
                 let g = match index.find(&states, &s, h) {
                     Some(g) => g,
                     None => {
@@ -130,14 +151,6 @@ impl Pairs {
                     }
                 };
                 global[l as usize] = g;
-                for a in 0..Action::COUNT {
-                    if let Transition::State(t) = comp.next(l as usize, a) {
-                        if !seen[t as usize] {
-                            seen[t as usize] = true;
-                            queue.push_back(t);
-                        }
-                    }
-                }
             }
             layouts.push(LayoutStates {
                 component: raw.component,

@@ -111,7 +111,14 @@ type PoseMap = FxMap<Pose, (u64, u64)>;
 fn sorted_poses(m: &PoseMap) -> Vec<(Pose, BigRational)> {
     let mut poses: Vec<(Pose, BigRational)> = m
         .iter()
-        .map(|(&pose, &(num, den))| (pose, BigRational::new(BigInt::from(num), BigInt::from(den))))
+        .map(|(&pose, &(num, den))| {
+            // Reduced in u64: a big-integer gcd per pose was a tenth of the enumeration.
+            let g = num_integer::gcd(num, den).max(1);
+            (
+                pose,
+                BigRational::new_raw(BigInt::from(num / g), BigInt::from(den / g)),
+            )
+        })
         .collect();
     poses.sort_by_key(|a| a.0);
     poses

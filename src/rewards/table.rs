@@ -212,19 +212,61 @@ pub fn parse_table(
 
 /// The lines of `text` parsed in parallel chunks; [`TableLines::validate`] merges them in file
 /// order, so the first error reported is the one a sequential reader would meet first.
+///
+/// A chunk numbers its lines from its own start (counting them apart first was a tenth of
+/// the reading); the numbers are made absolute here.
 fn parse_lines(path: &Path, text: &str, csv: bool, kind: TableKind) -> TableLines {
-    let chunks = line_chunks(text, 64);
+    let parsed: Vec<_> = line_chunks(text, 64)
+        .par_iter()
+        .enumerate()
+        .map(|(i, chunk)| parse_chunk(path, chunk, i == 0, csv, kind))
+        .collect();
+    let mut before = 0usize;
+    let chunks = parsed
+        .into_iter()
+        .map(|(mut outs, mut err, lines)| {
+            for o in &mut outs {
+                o.line = o
+                    .line
+                    .saturating_add(u32::try_from(before).unwrap_or(u32::MAX));
+            }
+            if let Some(Error::Malformed { line, .. }) = &mut err {
+                *line += before;
+            }
+            before += lines;
+            (outs, err)
+        })
+        .collect();
     TableLines {
         path: path.to_path_buf(),
         kind,
-        chunks: chunks
-            .par_iter()
-            .map(|&(first_line, chunk)| parse_chunk(path, chunk, first_line, csv, kind))
-            .collect(),
+        chunks,
     }
 }
 
 impl TableLines {
+    /// The table if its lines are well formed and their ids are exactly `0..n` for `n` lines,
+    /// which is what a table of a task with `n` pairs is; otherwise the lines, for
+    /// [`TableLines::validate`] against the task. Lets a caller form a table's rewards
+    /// before the task's pairs are known, and check the count after.
+    pub fn dense(self) -> std::result::Result<Table, TableLines> {
+        let n: usize = self.chunks.iter().map(|(outs, _)| outs.len()).sum();
+        let mut seen = vec![false; n];
+        let ok = self.chunks.iter().all(|(outs, err)| {
+            err.is_none()
+                && outs.iter().all(|o| {
+                    o.value.is_ok() && o.id < n && !std::mem::replace(&mut seen[o.id], true)
+                })
+        });
+        if ok {
+            Ok(self
+                .validate(n)
+                .expect("a dense table validates against its own line count"))
+        } else {
+            Err(self)
+        }
+    }
+
     /// The table for a task with `n_pairs` pairs: ids in range, each exactly once.
     ///
     /// # Errors
@@ -285,6 +327,30 @@ impl TableLines {
     }
 }
 
+impl Table {
+    /// Back to its lines, in file order: [`TableLines::validate`] against another pair count
+    /// then reports what it would have reported on the file.
+    pub fn into_lines(self) -> TableLines {
+        let mut outs: Vec<LineOut> = self
+            .values
+            .into_iter()
+            .zip(self.lines)
+            .enumerate()
+            .map(|(id, (value, line))| LineOut {
+                line,
+                id,
+                value: Ok(value),
+            })
+            .collect();
+        outs.sort_unstable_by_key(|o| o.line);
+        TableLines {
+            path: self.path,
+            kind: self.kind,
+            chunks: vec![(outs, None)],
+        }
+    }
+}
+
 /// One parsed line: its id (checked against the task by [`TableLines::validate`]) and its
 /// value or what is wrong with it.
 struct LineOut {
@@ -293,11 +359,11 @@ struct LineOut {
     value: std::result::Result<TableValue, String>,
 }
 
-/// `text` cut at line ends into about `n` pieces, each with the number of its first line.
-fn line_chunks(text: &str, n: usize) -> Vec<(usize, &str)> {
+/// `text` cut at line ends into about `n` pieces.
+fn line_chunks(text: &str, n: usize) -> Vec<&str> {
     let target = text.len() / n + 1;
-    let mut out = Vec::new();
-    let (mut start, mut line) = (0, 1);
+    let mut pieces = Vec::new();
+    let mut start = 0;
     while start < text.len() {
         let mut end = (start + target).min(text.len());
         while end < text.len() && !text.is_char_boundary(end) {
@@ -307,12 +373,10 @@ fn line_chunks(text: &str, n: usize) -> Vec<(usize, &str)> {
             Some(k) if end < text.len() => end + k + 1,
             _ => text.len(),
         };
-        let piece = &text[start..end];
-        out.push((line, piece));
-        line += piece.bytes().filter(|&c| c == b'\n').count();
+        pieces.push(&text[start..end]);
         start = end;
     }
-    out
+    pieces
 }
 
 /// Parses the lines of one chunk until the first error that ends reading (a line that is
@@ -321,14 +385,22 @@ fn line_chunks(text: &str, n: usize) -> Vec<(usize, &str)> {
 fn parse_chunk(
     path: &Path,
     chunk: &str,
-    first_line: usize,
+    first_chunk: bool,
     csv: bool,
     kind: TableKind,
-) -> (Vec<LineOut>, Option<Error>) {
+) -> (Vec<LineOut>, Option<Error>, usize) {
     let mut outs = Vec::new();
+    let mut lines = 0;
     for (i, line) in chunk.lines().enumerate() {
-        let ln = first_line + i;
-        let line = line.trim();
+        let ln = i + 1;
+        lines = ln;
+        // Unicode trimming only where an end may need it.
+        let edge = |c: Option<&u8>| c.is_some_and(|&c| c.is_ascii_whitespace() || c >= 0x80);
+        let line = if edge(line.as_bytes().first()) || edge(line.as_bytes().last()) {
+            line.trim()
+        } else {
+            line
+        };
         if line.is_empty() {
             continue;
         }
@@ -340,7 +412,7 @@ fn parse_chunk(
         };
         let fields = if csv {
             match split_csv(line) {
-                Some(("id", _)) if ln == 1 => continue,
+                Some(("id", _)) if ln == 1 && first_chunk => continue,
                 Some(p) => Ok(p),
                 None => Err(bad(
                     "value",
@@ -352,7 +424,7 @@ fn parse_chunk(
         };
         let (id_text, value_text) = match fields {
             Ok(f) => f,
-            Err(e) => return (outs, Some(e)),
+            Err(e) => return (outs, Some(e), lines),
         };
         let id: usize = match id_text.parse() {
             Ok(id) => id,
@@ -360,7 +432,7 @@ fn parse_chunk(
                 let m = format!(
                     "`{id_text}` is not a pair id; use the integer `id` of `states --pairs`"
                 );
-                return (outs, Some(bad("id", m)));
+                return (outs, Some(bad("id", m)), lines);
             }
         };
         outs.push(LineOut {
@@ -369,7 +441,7 @@ fn parse_chunk(
             value: parse_value(value_text, kind),
         });
     }
-    (outs, None)
+    (outs, None, lines)
 }
 
 /// `id` and `value` of a CSV line (quotes around either are allowed).
@@ -480,9 +552,53 @@ fn flat_fields(line: &str) -> Option<(&str, &str)> {
     }
 }
 
+/// `id` and `value` of the line every writer of a table produces, `{"id": N, "value": X}` in
+/// that order (spaces optional, `X` a bare number), found in one pass over its bytes; `None`
+/// sends the line to [`flat_fields`].
+///
+/// Why: even the flat parse's searches cost about 200 ns of a GoToDoor line's 400.
+fn common_fields(line: &str) -> Option<(&str, &str)> {
+    let b = line.as_bytes();
+    let mut i = 0;
+    let skip_ws = |i: &mut usize| {
+        while b.get(*i) == Some(&b' ') {
+            *i += 1;
+        }
+    };
+    let lit = |i: &mut usize, s: &[u8]| {
+        let ok = b.get(*i..*i + s.len()) == Some(s);
+        *i += s.len();
+        ok
+    };
+    let token = |i: &mut usize, ok: fn(u8) -> bool| {
+        let start = *i;
+        while b.get(*i).is_some_and(|&c| ok(c)) {
+            *i += 1;
+        }
+        (start < *i).then(|| &line[start..*i])
+    };
+    if !lit(&mut i, b"{\"id\":") {
+        return None;
+    }
+    skip_ws(&mut i);
+    let id = token(&mut i, |c| c.is_ascii_digit())?;
+    skip_ws(&mut i);
+    if !lit(&mut i, b",") {
+        return None;
+    }
+    skip_ws(&mut i);
+    if !lit(&mut i, b"\"value\":") {
+        return None;
+    }
+    skip_ws(&mut i);
+    let value = token(&mut i, |c| c.is_ascii_digit() || b"+-.eE".contains(&c))?;
+    skip_ws(&mut i);
+    (lit(&mut i, b"}") && i == b.len()).then_some((id, value))
+}
+
 /// `id` and `value` of a JSONL line as text (a string value without its quotes).
 fn jsonl_fields(line: &str) -> std::result::Result<(&str, &str), (&'static str, String)> {
-    if let Some(f) = flat_fields(line) {
+    if let Some(f) = common_fields(line).or_else(|| flat_fields(line)) {
         return Ok(f);
     }
     let l: Line = serde_json::from_str(line).map_err(|e| {
@@ -524,8 +640,9 @@ fn jsonl_fields(line: &str) -> std::result::Result<(&str, &str), (&'static str, 
 /// One value of a table of the given kind.
 fn parse_value(text: &str, kind: TableKind) -> std::result::Result<TableValue, String> {
     let text = text.trim();
+    let fraction = text.contains('/');
     // Exact parsing costs a big-integer gcd: only for the kind and form that need it.
-    let exact = if kind == TableKind::Reward || text.contains('/') {
+    let exact = if kind == TableKind::Reward || fraction {
         crate::rational::parse(text)
     } else {
         None
@@ -542,7 +659,7 @@ fn parse_value(text: &str, kind: TableKind) -> std::result::Result<TableValue, S
             )),
         },
         TableKind::D | TableKind::Logit => {
-            let x = if text.contains('/') {
+            let x = if fraction {
                 exact.map(|q| q.to_f64().unwrap_or(f64::NAN))
             } else {
                 text.parse::<f64>().ok()
@@ -597,7 +714,7 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
     };
     let logits: Vec<f64> = table
         .values
-        .iter()
+        .par_iter()
         .map(|v| match table.kind {
             TableKind::D => logit(x_of(v)),
             _ => x_of(v),
@@ -613,10 +730,10 @@ pub fn table_rewards(table: &Table, row: RewardFn) -> Result<PairRewards> {
 /// pair its own value, and one hash map over a million keys misses the cache on every insert;
 /// so the positions are first split by hash into buckets whose maps stay in cache (a stable
 /// counting sort: positions increase within a bucket, so the first insert of a key is its
-/// first position).
+/// first position), and the buckets, independent, are resolved in parallel.
 ///
 /// # Complexity
-/// O(n) time and memory, two passes over `keys` and one over the buckets.
+/// O(n) work and memory, two passes over `keys`, one over the buckets and one scatter.
 fn first_equal(keys: &[u64]) -> Vec<u32> {
     const PER_BUCKET: usize = 4096;
     let n = keys.len();
@@ -643,13 +760,26 @@ fn first_equal(keys: &[u64]) -> Vec<u32> {
         order[fill[b]] = i as u32;
         fill[b] += 1;
     }
-    let mut first = vec![0u32; n];
-    let mut map: FibMap<u64, u32> = FibMap::default();
+    // Per slot of `order`, the first position of its key: bucket slices are disjoint.
+    let mut first_in_order = vec![0u32; n];
+    let mut slices = Vec::with_capacity(1 << bits);
+    let mut rest = first_in_order.as_mut_slice();
     for b in 0..1 << bits {
-        map.clear();
-        for &i in &order[start[b]..start[b + 1]] {
-            first[i as usize] = *map.entry(keys[i as usize]).or_insert(i);
-        }
+        let (head, tail) = rest.split_at_mut(start[b + 1] - start[b]);
+        slices.push((b, head));
+        rest = tail;
+    }
+    slices
+        .into_par_iter()
+        .for_each_init(FibMap::<u64, u32>::default, |map, (b, out)| {
+            map.clear();
+            for (o, &i) in out.iter_mut().zip(&order[start[b]..start[b + 1]]) {
+                *o = *map.entry(keys[i as usize]).or_insert(i);
+            }
+        });
+    let mut first = vec![0u32; n];
+    for (&i, &f) in order.iter().zip(&first_in_order) {
+        first[i as usize] = f;
     }
     first
 }
@@ -680,34 +810,43 @@ pub fn not_finite(
 /// `row.from_logit(h)` in `f64`, converted exactly, equal doubles sharing one value (in order
 /// of first use). `Err((id, reward))` names the first pair whose reward is not finite.
 pub fn logit_rewards(h: &[f64], row: RewardFn) -> std::result::Result<PairRewards, (usize, f64)> {
-    let mut r = Vec::with_capacity(h.len());
-    for (id, &x) in h.iter().enumerate() {
-        let v = row.from_logit(x);
-        if !v.is_finite() {
-            return Err((id, v));
-        }
-        r.push(v);
+    let r: Vec<f64> = h.par_iter().map(|&x| row.from_logit(x)).collect();
+    if let Some(id) = r.par_iter().position_first(|v| !v.is_finite()) {
+        return Err((id, r[id]));
     }
     // -0.0 and 0.0 are one reward.
     let keys: Vec<u64> = r
-        .iter()
+        .par_iter()
         .map(|&v| if v == 0.0 { 0 } else { v.to_bits() })
         .collect();
     let first = first_equal(&keys);
-    let mut values = Vec::new();
-    let mut floats = Vec::new();
+    // Distinct rewards numbered in order of first use; their exact values, one big-integer
+    // allocation each, converted in parallel.
+    let mut firsts = Vec::new();
     let mut index: Vec<u32> = Vec::with_capacity(r.len());
     for (id, &f) in first.iter().enumerate() {
         let k = if f as usize == id {
-            let v = if r[id] == 0.0 { 0.0 } else { r[id] };
-            values.push(crate::rational::exact_double(v).unwrap_or_default());
-            floats.push(v);
-            values.len() as u32 - 1
+            firsts.push(id as u32);
+            firsts.len() as u32 - 1
         } else {
             index[f as usize]
         };
         index.push(k);
     }
+    let floats: Vec<f64> = firsts
+        .par_iter()
+        .map(|&id| {
+            if r[id as usize] == 0.0 {
+                0.0
+            } else {
+                r[id as usize]
+            }
+        })
+        .collect();
+    let values = floats
+        .par_iter()
+        .map(|&v| crate::rational::exact_double(v).unwrap_or_default())
+        .collect();
     Ok(PairRewards {
         values,
         floats,

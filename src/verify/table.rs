@@ -20,7 +20,7 @@ use crate::envs::{EnvKind, EnvSpec};
 use crate::error::{Error, Result};
 use crate::mdp::pairs::Pairs;
 use crate::rational::{format, to_f64};
-use crate::rewards::table::{read_lines, table_rewards};
+use crate::rewards::table::{read_lines, table_rewards, PairRewards, Table};
 use crate::solve::per_pair::{self, PairWitness};
 use crate::solve::per_pair_gamma;
 use crate::solve::Guarantee;
@@ -44,14 +44,34 @@ pub fn thresholds_by_default(distinct_rewards: usize, problems: usize, pairs: &P
 /// The table's own errors (file, line, field, fix); a solver refusal as [`Error::Other`].
 pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>> {
     let spec = EnvSpec::new(env, opts.variant);
-    // The table is read while the pairs are enumerated: neither needs the other until the ids
-    // are checked.
-    let (pairs, lines) = rayon::join(|| Pairs::build(spec), || read_lines(&src.path, src.kind));
-    let table = lines?.validate(pairs.n_pairs())?;
+    let per_row = |t: &Table| -> Vec<Result<PairRewards>> {
+        opts.rewards.iter().map(|&r| table_rewards(t, r)).collect()
+    };
+    // The table is read, and its rewards formed, while the pairs are enumerated: a table of
+    // this task has one line per pair, ids 0..n, so it is checked against its own line count
+    // first and against the task's once the pairs are known.
+    let (pairs, read) = rayon::join(
+        || Pairs::build(spec),
+        || {
+            read_lines(&src.path, src.kind).map(|lines| match lines.dense() {
+                Ok(t) => {
+                    let r = per_row(&t);
+                    Ok((t, r))
+                }
+                Err(lines) => Err(lines),
+            })
+        },
+    );
+    let formed = match read? {
+        Ok((t, r)) if t.values.len() == pairs.n_pairs() => r,
+        Ok((t, _)) => per_row(&t.into_lines().validate(pairs.n_pairs())?),
+        Err(lines) => per_row(&lines.validate(pairs.n_pairs())?),
+    };
     opts.rewards
         .iter()
-        .map(|&reward| {
-            let rewards = table_rewards(&table, reward)?;
+        .zip(formed)
+        .map(|(&reward, rewards)| {
+            let rewards = rewards?;
             // DAC's absorbing reward is not a pair's: the same default as the oracle rows.
             let absorbing = reward
                 .absorbing()

@@ -280,3 +280,64 @@ proptest::proptest! {
         proptest::prop_assert_eq!(&got.values, &exact);
     }
 }
+
+/// `verify --reward-table` checks a table against its own line count while the task's pairs
+/// are enumerated, and against the task's after; this must report what checking against the
+/// task directly reports, on tables of the right size, too long and too short, and with the
+/// common line form mixed with the forms the full parser takes.
+#[test]
+fn checking_a_dense_table_first_reports_as_checking_it_against_the_task() {
+    let n = 300;
+    // Ids shuffled over the lines (i * 7 mod n, 7 coprime to 300), spacing varied, a blank
+    // line, one line with its keys reversed and one with a fraction as a string.
+    let mut text = String::new();
+    for i in 0..n {
+        let id = i * 7 % n;
+        let v = 0.001 + 0.99 * (i as f64) / n as f64;
+        match i % 5 {
+            0 => text.push_str(&format!("{{\"id\":{id},\"value\":{v}}}\n")),
+            1 => text.push_str(&format!("{{\"id\": {id}, \"value\": {v}}}\n")),
+            2 => text.push_str(&format!(" {{ \"value\": {v}, \"id\": {id} }}\n\n")),
+            3 => text.push_str(&format!(
+                "{{\"id\":{id},\"value\":\"{}/{}\"}}\n",
+                i + 1,
+                n + 2
+            )),
+            _ => text.push_str(&format!("{{\"id\":{id},\"value\":{v},\"note\":\"x\"}}\n")),
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("rb-dense-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("dense.jsonl");
+    std::fs::write(&path, &text).unwrap();
+    let read = || rewardbias::rewards::table::read_lines(&path, TableKind::D).unwrap();
+    let dense = read().dense().unwrap_or_else(|_| panic!("a dense table"));
+    assert_eq!(dense.values.len(), n);
+    for m in [n - 2, n, n + 3] {
+        let direct = read().validate(m);
+        let via = dense.clone().into_lines().validate(m);
+        match (direct, via) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!(a.values, b.values);
+                assert_eq!(a.lines, b.lines);
+            }
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{m} pairs"),
+            (a, b) => panic!(
+                "{m} pairs: directly {:?}, via the dense table {:?}",
+                a.is_ok(),
+                b.is_ok()
+            ),
+        }
+    }
+    // A table that is not dense keeps its lines, and their errors.
+    let mut holes = text.clone();
+    holes.push_str(&format!("{{\"id\":{},\"value\":0.5}}\n", n + 10));
+    std::fs::write(&path, &holes).unwrap();
+    let lines = read().dense().err().expect("not dense");
+    let e = lines.validate(n).unwrap_err().to_string();
+    assert!(e.contains(&format!("id {} does not exist", n + 10)), "{e}");
+    assert!(
+        e.contains(&format!(":{}:", text.lines().count() + 1)),
+        "{e}"
+    );
+}
