@@ -102,7 +102,7 @@ impl Pairs {
         // Each layout's states in breadth-first order, recoloured and hashed, in parallel:
         // that is the enumeration's work; numbering them in layout order after is one hash
         // lookup a state (GoToDoor: 3,840 layouts, 245,760 states).
-        let found: Vec<(Vec<(u32, BigRational)>, Vec<u32>, Vec<(EnvState, u64)>)> = raws
+        let found: Vec<(Vec<(u32, BigRational)>, Vec<(u32, EnvState, u64)>)> = raws
             .par_iter()
             .map(|raw| {
                 let comp = &mdp.components[raw.component];
@@ -113,13 +113,12 @@ impl Pairs {
                     seen[l as usize] = true;
                     queue.push_back(l);
                 }
-                let (mut order, mut real) = (Vec::new(), Vec::new());
+                let mut real = Vec::new();
                 while let Some(l) = queue.pop_front() {
                     let mut s = comp.states[l as usize].clone();
                     reachable::real_colors(&mut s, &raw.colors, raw.target_color);
                     let h = state_hash(&s);
-                    order.push(l);
-                    real.push((s, h));
+                    real.push((l, s, h));
                     for a in 0..Action::COUNT {
                         if let Transition::State(t) = comp.next(l as usize, a) {
                             if !seen[t as usize] {
@@ -129,7 +128,7 @@ impl Pairs {
                         }
                     }
                 }
-                (initial, order, real)
+                (initial, real)
             })
             .collect();
         let mut index = StateIndex::default();
@@ -137,9 +136,9 @@ impl Pairs {
         // Which (layout, component state) first produced each global state.
         let mut origin: Vec<(u32, u32)> = Vec::new();
         let mut layouts = Vec::with_capacity(raws.len());
-        for (li, ((initial, order, real), raw)) in found.into_iter().zip(&raws).enumerate() {
+        for (li, ((initial, real), raw)) in found.into_iter().zip(&raws).enumerate() {
             let mut global = vec![u32::MAX; mdp.components[raw.component].len()];
-            for (l, (s, h)) in order.into_iter().zip(real) {
+            for (l, s, h) in real {
                 let g = match index.find(&states, &s, h) {
                     Some(g) => g,
                     None => {

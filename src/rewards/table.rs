@@ -258,13 +258,21 @@ impl TableLines {
                     o.value.is_ok() && o.id < n && !std::mem::replace(&mut seen[o.id], true)
                 })
         });
-        if ok {
-            Ok(self
-                .validate(n)
-                .expect("a dense table validates against its own line count"))
-        } else {
-            Err(self)
+        if !ok {
+            return Err(self);
         }
+        let mut values: Vec<Option<TableValue>> = vec![None; n];
+        let mut lines = vec![0; n];
+        for o in self.chunks.into_iter().flat_map(|(outs, _)| outs) {
+            lines[o.id] = o.line;
+            values[o.id] = o.value.ok();
+        }
+        Ok(Table {
+            path: self.path,
+            kind: self.kind,
+            values: values.into_iter().flatten().collect(),
+            lines,
+        })
     }
 
     /// The table for a task with `n_pairs` pairs: ids in range, each exactly once.
