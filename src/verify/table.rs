@@ -20,7 +20,7 @@ use crate::envs::{EnvKind, EnvSpec};
 use crate::error::{Error, Result};
 use crate::mdp::pairs::Pairs;
 use crate::rational::{format, to_f64};
-use crate::rewards::table::{read_lines, table_rewards, PairRewards, Table};
+use crate::rewards::table::{read_lines, table_rewards};
 use crate::solve::per_pair::{self, PairWitness};
 use crate::solve::per_pair_gamma;
 use crate::solve::Guarantee;
@@ -44,34 +44,34 @@ pub fn thresholds_by_default(distinct_rewards: usize, problems: usize, pairs: &P
 /// The table's own errors (file, line, field, fix); a solver refusal as [`Error::Other`].
 pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>> {
     let spec = EnvSpec::new(env, opts.variant);
-    let per_row = |t: &Table| -> Vec<Result<PairRewards>> {
-        opts.rewards.iter().map(|&r| table_rewards(t, r)).collect()
-    };
-    // The table is read, and its rewards formed, while the pairs are enumerated: a table of
-    // this task has one line per pair, ids 0..n, so it is checked against its own line count
-    // first and against the task's once the pairs are known.
+    // The table is read, and the first row's rewards formed, while the pairs are enumerated:
+    // a table of this task has one line per pair, ids 0..n, so it is checked against its own
+    // line count first and against the task's once the pairs are known. (Later rows are
+    // formed one at a time: a row's exact rewards take about 60 MB on GoToDoor.)
     let (pairs, read) = rayon::join(
         || Pairs::build(spec),
         || {
             read_lines(&src.path, src.kind).map(|lines| match lines.dense() {
                 Ok(t) => {
-                    let r = per_row(&t);
-                    Ok((t, r))
+                    let first = opts.rewards.first().map(|&r| table_rewards(&t, r));
+                    Ok((t, first))
                 }
                 Err(lines) => Err(lines),
             })
         },
     );
-    let formed = match read? {
-        Ok((t, r)) if t.values.len() == pairs.n_pairs() => r,
-        Ok((t, _)) => per_row(&t.into_lines().validate(pairs.n_pairs())?),
-        Err(lines) => per_row(&lines.validate(pairs.n_pairs())?),
+    let (table, mut first) = match read? {
+        Ok((t, first)) if t.values.len() == pairs.n_pairs() => (t, first),
+        Ok((t, _)) => (t.into_lines().validate(pairs.n_pairs())?, None),
+        Err(lines) => (lines.validate(pairs.n_pairs())?, None),
     };
     opts.rewards
         .iter()
-        .zip(formed)
-        .map(|(&reward, rewards)| {
-            let rewards = rewards?;
+        .map(|&reward| {
+            let rewards = match first.take() {
+                Some(formed) => formed?,
+                None => table_rewards(&table, reward)?,
+            };
             // DAC's absorbing reward is not a pair's: the same default as the oracle rows.
             let absorbing = reward
                 .absorbing()
