@@ -172,7 +172,8 @@ fn demo_training_and_evaluation_seeds_are_disjoint() {
         assert!((1 << 63..3 << 62).contains(&t), "{t}");
         assert!(e >= 3 << 62, "{e}");
     }
-    assert!(DEMO_SEED_BASE + 1_000_000_000 < 1 << 63);
+    // Checked when the test compiles: the demo seeds stay below the train streams.
+    const _: () = assert!(DEMO_SEED_BASE + 1_000_000_000 < 1 << 63);
     let seeds: std::collections::HashSet<u64> = (0..10)
         .flat_map(|s| (0..3).map(move |k| minigrid::eval_seed(s, k)))
         .collect();

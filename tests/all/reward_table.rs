@@ -333,7 +333,7 @@ fn checking_a_dense_table_first_reports_as_checking_it_against_the_task() {
     let mut holes = text.clone();
     holes.push_str(&format!("{{\"id\":{},\"value\":0.5}}\n", n + 10));
     std::fs::write(&path, &holes).unwrap();
-    let lines = read().dense().err().expect("not dense");
+    let lines = read().dense().expect_err("not dense");
     let e = lines.validate(n).unwrap_err().to_string();
     assert!(e.contains(&format!("id {} does not exist", n + 10)), "{e}");
     assert!(
