@@ -68,6 +68,46 @@ fn place_agent<D: Draw>(d: &mut D, g: &Grid, top: Pos, size: (usize, usize)) -> 
     (pos, dir)
 }
 
+/// Makes `g` an empty grid of size `dims` with `wall_rect(0, 0, room.0, room.1)` drawn on it.
+/// 6x6 grids (all of GoToDoor's, whose room is 5 or 6 a side, and Empty's) are copied
+/// whole from [`ROOMS_6X6`]: GoToDoor makes a new layout every few steps, and the cell loop
+/// and `wall_rect` were about a fifth of one.
+fn walled_room(g: &mut Grid, dims: (usize, usize), room: (usize, usize)) {
+    (g.width, g.height) = dims;
+    g.cells.clear();
+    match (dims, room) {
+        ((6, 6), (rw @ 5..=6, rh @ 5..=6)) => {
+            g.cells.extend_from_slice(&ROOMS_6X6[2 * (rw - 5) + rh - 5]);
+        }
+        _ => {
+            g.cells.resize(dims.0 * dims.1, Cell::EMPTY);
+            g.wall_rect(0, 0, room.0, room.1);
+        }
+    }
+}
+
+/// A 6x6 grid with `wall_rect(0, 0, rw, rh)` drawn on it, for `(rw, rh)` in
+/// `(5, 5), (5, 6), (6, 5), (6, 6)` (what [`Grid::wall_rect`] draws; checked in the tests).
+const ROOMS_6X6: [[Cell; 36]; 4] = [
+    walled_6x6(5, 5),
+    walled_6x6(5, 6),
+    walled_6x6(6, 5),
+    walled_6x6(6, 6),
+];
+
+const fn walled_6x6(rw: usize, rh: usize) -> [Cell; 36] {
+    let mut cells = [Cell::EMPTY; 36];
+    let mut i = 0;
+    while i < 36 {
+        let (x, y) = (i % 6, i / 6);
+        if x < rw && y < rh && (x == 0 || y == 0 || x == rw - 1 || y == rh - 1) {
+            cells[i] = Cell::WALL;
+        }
+        i += 1;
+    }
+    cells
+}
+
 /// Runs the task's `_gen_grid` with the choices of `d`.
 pub fn generate<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D) -> EnvState {
     let mut st = EnvState::blank(Grid::new(0, 0));
@@ -81,20 +121,16 @@ pub fn generate_into<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D, out: &
     let (w, h) = kind.grid_size(variant);
     let full = (w, h);
     let mut g = std::mem::replace(&mut out.grid, Grid::new(0, 0));
-    g.width = w;
-    g.height = h;
-    g.cells.clear();
-    g.cells.resize(w * h, Cell::EMPTY);
     *out = EnvState::blank(Grid::new(0, 0));
     let st = out;
     match kind {
         EnvKind::Empty => {
-            g.wall_rect(0, 0, w, h);
+            walled_room(&mut g, full, full);
             g.set(w - 2, h - 2, Cell::GOAL);
             (st.agent_pos, st.agent_dir) = place_agent(d, &g, (0, 0), full);
         }
         EnvKind::DoorKey => {
-            g.wall_rect(0, 0, w, h);
+            walled_room(&mut g, full, full);
             g.set(w - 2, h - 2, Cell::GOAL);
             let split = d.int(2, w as i64 - 2) as usize;
             for y in 0..h {
@@ -107,7 +143,7 @@ pub fn generate_into<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D, out: &
             g.set(k.0 as usize, k.1 as usize, Cell::key(color::YELLOW));
         }
         EnvKind::DistShift1 => {
-            g.wall_rect(0, 0, w, h);
+            walled_room(&mut g, full, full);
             st.agent_pos = (1, 1);
             st.agent_dir = 0;
             g.set(w - 2, 1, Cell::GOAL);
@@ -127,7 +163,7 @@ pub fn generate_into<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D, out: &
                     d.int(5, h as i64 + 1) as usize,
                 )
             };
-            g.wall_rect(0, 0, rw, rh);
+            walled_room(&mut g, full, (rw, rh));
             let doors: [Pos; 4] = [
                 (d.int(2, rw as i64 - 2) as u8, 0),
                 (d.int(2, rw as i64 - 2) as u8, rh as u8 - 1),
@@ -152,7 +188,7 @@ pub fn generate_into<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D, out: &
             st.target_color = colors[t];
         }
         EnvKind::RedBlueDoors => {
-            g.wall_rect(0, 0, w, h);
+            walled_room(&mut g, full, full);
             let s = h; // the room is `size` x `size`, starting at x = size / 2
             g.wall_rect(s / 2, 0, s, s);
             (st.agent_pos, st.agent_dir) = place_agent(d, &g, (s as u8 / 2, 0), (s, s));
@@ -175,4 +211,21 @@ pub fn generate_into<D: Draw>(kind: EnvKind, variant: Variant, d: &mut D, out: &
         }
     }
     st.grid = g;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn walled_rooms_are_wall_rect() {
+        for (dims, room) in [((6, 6), (5, 5)), ((6, 6), (5, 6)), ((6, 6), (6, 5)), ((6, 6), (6, 6)), ((9, 7), (9, 7)), ((12, 6), (12, 6))] {
+            let mut want = Grid::new(dims.0, dims.1);
+            want.wall_rect(0, 0, room.0, room.1);
+            let mut g = Grid::new(3, 2);
+            g.cells[0] = Cell::GOAL;
+            walled_room(&mut g, dims, room);
+            assert_eq!(g, want, "{dims:?} {room:?}");
+        }
+    }
 }

@@ -119,13 +119,20 @@ fn find(dims: (usize, usize), empty: u128) -> Arc<Base> {
     })
 }
 
+/// Bases an env keeps itself, the one in use first: a new layout usually has one of the
+/// last few plans (GoToDoor: 4 in all), found then without the thread's table (a
+/// thread-local lookup and two atomic reference-count updates).
+const RECENT: usize = 4;
+
 /// One env's split of its grid.
 pub(super) struct Overlay {
     /// The grid split last (its bytes, then arbitrary ones) and its size.
     key: [u8; KEY_LEN],
     dims: (usize, usize),
-    /// The plan's base; none: observe directly.
-    base: Option<Arc<Base>>,
+    /// Whether `recent[0]` is the base of the grid split last; false: observe directly.
+    active: bool,
+    /// The last plans' bases, most recent first.
+    recent: [Option<Arc<Base>>; RECENT],
     /// The objects: the cell's index (row-major) and the cell.
     objects: [(u8, Cell); MAX_OBJECTS],
     count: usize,
@@ -135,7 +142,8 @@ impl Overlay {
     pub(super) const EMPTY: Overlay = Overlay {
         key: [0; KEY_LEN],
         dims: (0, 0),
-        base: None,
+        active: false,
+        recent: [const { None }; RECENT],
         objects: [(0, Cell::EMPTY); MAX_OBJECTS],
         count: 0,
     };
@@ -152,7 +160,7 @@ impl Overlay {
         if self.dims != (g.width, g.height) || !same_bytes(&self.key[..bytes.len()], bytes) {
             self.split(g);
         }
-        let Some(b) = &self.base else {
+        let (true, Some(b)) = (self.active, &self.recent[0]) else {
             return false;
         };
         let (w, h) = self.dims;
@@ -171,9 +179,13 @@ impl Overlay {
     #[cold]
     fn split(&mut self, g: &Grid) {
         let bytes = cell_bytes(&g.cells);
-        self.key[..bytes.len()].copy_from_slice(bytes);
+        match bytes.len() {
+            // 6 x 6 (GoToDoor): straight-line moves (the compiler would call `memcpy`).
+            108 => copy_prefix::<108>(&mut self.key, bytes),
+            n => self.key[..n].copy_from_slice(bytes),
+        }
         self.dims = (g.width, g.height);
-        let last = self.base.take();
+        self.active = false;
         self.count = 0;
         let n = g.cells.len();
         if n > MAX_CELLS || n != g.width * g.height {
@@ -181,24 +193,46 @@ impl Overlay {
         }
         let (empty, wall) = byte_matches_in(&self.key, bytes.len());
         // Bit 3i for cell i: its three bytes all match.
-        let all3 = |m: u128| m & m >> 1 & m >> 2 & CELL_BITS & ((1u128 << (3 * n)) - 1);
+        let cells = CELL_BITS & ((1u128 << (3 * n)) - 1);
+        let all3 = |m: u128| m & m >> 1 & m >> 2 & cells;
         let (empty, wall) = (all3(empty), all3(wall));
-        let mut objects = (CELL_BITS & ((1u128 << (3 * n)) - 1)) & !empty & !wall;
-        if objects.count_ones() as usize > MAX_OBJECTS {
-            return;
+        let objects = cells & !empty & !wall;
+        // The objects, low half of the mask then high half (plain 64-bit loops), counted in
+        // a local (a store through `self` per object was reloaded each time).
+        let mut found = [(0u8, Cell::EMPTY); MAX_OBJECTS];
+        let mut count = 0;
+        for (offset, mut m) in [(0, objects as u64), (64, (objects >> 64) as u64)] {
+            while m != 0 {
+                if count == MAX_OBJECTS {
+                    return;
+                }
+                let i = (offset + m.trailing_zeros() as usize) / 3;
+                m &= m - 1;
+                let c = &self.key[3 * i..3 * i + 3];
+                found[count] = (
+                    i as u8,
+                    Cell {
+                        kind: c[0],
+                        color: c[1],
+                        state: c[2],
+                    },
+                );
+                count += 1;
+            }
         }
-        while objects != 0 {
-            let i = objects.trailing_zeros() as usize / 3;
-            objects &= objects - 1;
-            self.objects[self.count] = (i as u8, g.cells[i]);
-            self.count += 1;
+        self.objects = found;
+        self.count = count;
+        let dims = self.dims;
+        let is_plan =
+            |b: &Option<Arc<Base>>| matches!(b, Some(b) if b.dims == dims && b.empty == empty);
+        match self.recent.iter().position(is_plan) {
+            Some(j) => self.recent.swap(0, j),
+            None => {
+                self.recent[RECENT - 1] = Some(find(dims, empty));
+                self.recent.swap(0, RECENT - 1);
+            }
         }
-        // A new layout often has the last one's plan: keep its base without the thread's
-        // table (a thread-local lookup and two reference-count updates).
-        self.base = match last {
-            Some(b) if b.dims == self.dims && b.empty == empty => Some(b),
-            _ => Some(find(self.dims, empty)),
-        };
+        self.active = true;
     }
 }
 
@@ -296,6 +330,18 @@ fn as_cells(out: &mut [u8; OBS_LEN]) -> &mut [[u8; 3]; OBS_LEN / 3] {
     let (cells, rest) = out.as_chunks_mut::<3>();
     debug_assert!(rest.is_empty());
     cells.try_into().expect("49 cells")
+}
+
+/// `out[..N] = src` (`N >= 16`), as straight-line 16-byte moves, the last overlapping.
+#[inline(always)]
+fn copy_prefix<const N: usize>(out: &mut [u8; KEY_LEN], src: &[u8]) {
+    let src: &[u8; N] = src.try_into().expect("N bytes");
+    let mut i = 0;
+    while i < N {
+        let j = i.min(N - 16);
+        out[j..j + 16].copy_from_slice(&src[j..j + 16]);
+        i += 16;
+    }
 }
 
 /// `*out = *src`, as straight-line 16-byte moves (the compiler would call `memcpy`).
