@@ -575,6 +575,18 @@ impl Env {
         self.state.step(self.spec, action)
     }
 
+    /// [`Env::step`] for a caller that passes the env's spec as a constant (a loop
+    /// specialised per task, as the vector env's is), so that the task's rules fold in and the
+    /// step is inlined; any other spec is ignored (the env steps by its own).
+    #[inline(always)]
+    pub fn step_as(&mut self, spec: EnvSpec, action: Action) -> StepOutcome {
+        if spec == self.spec {
+            self.state.step_as(spec.kind, spec.variant, action)
+        } else {
+            self.step(action)
+        }
+    }
+
     /// The egocentric observation image, byte `(vx * 7 + vy) * 3 + c` (numpy's C order).
     #[inline]
     pub fn obs_image(&self, out: &mut [u8; obs::OBS_LEN]) {

@@ -17,7 +17,7 @@ use super::single::{image_len, mission_key, missions, write_image};
 use rayon::prelude::*;
 
 use crate::envs::obs::OBS_LEN;
-use crate::envs::{Action, EnvKind, EnvSpec};
+use crate::envs::{Action, EnvKind, EnvSpec, Variant};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Autoreset {
@@ -180,7 +180,7 @@ type Final = (usize, Vec<u8>, u8, usize);
 struct How {
     len: usize,
     full_obs: bool,
-    kind: EnvKind,
+    spec: EnvSpec,
     mode: Autoreset,
 }
 
@@ -234,8 +234,11 @@ impl<'a> Chunk<'a> {
     /// Steps (or autoresets) every env; `base` is the first env's index. Returns SAME_STEP's
     /// final observations.
     fn step(self, base: usize, how: How) -> Vec<Final> {
-        // The usual case (NEXT_STEP, egocentric images) has its own copy of the loop with the
-        // mode and image size folded in.
+        use EnvKind as K;
+        use Variant as V;
+        // The usual case (NEXT_STEP, egocentric images) has a copy of the loop per task, with
+        // the mode, the image size and the task's dynamics folded in (`Env::step_as`; a call
+        // to the general step was about 20 instructions a step more).
         if how.mode == Autoreset::NextStep && !how.full_obs {
             let how = How {
                 len: OBS_LEN,
@@ -243,7 +246,30 @@ impl<'a> Chunk<'a> {
                 mode: Autoreset::NextStep,
                 ..how
             };
-            self.step_with(base, how)
+            let with = |kind, variant| How {
+                spec: EnvSpec::new(kind, variant),
+                ..how
+            };
+            match (how.spec.kind, how.spec.variant) {
+                (K::Empty, V::Paper) => self.step_with(base, with(K::Empty, V::Paper)),
+                (K::Empty, V::Reference) => self.step_with(base, with(K::Empty, V::Reference)),
+                (K::DoorKey, V::Paper) => self.step_with(base, with(K::DoorKey, V::Paper)),
+                (K::DoorKey, V::Reference) => self.step_with(base, with(K::DoorKey, V::Reference)),
+                (K::DistShift1, V::Paper) => self.step_with(base, with(K::DistShift1, V::Paper)),
+                (K::DistShift1, V::Reference) => {
+                    self.step_with(base, with(K::DistShift1, V::Reference))
+                }
+                (K::GoToDoor, V::Paper) => self.step_with(base, with(K::GoToDoor, V::Paper)),
+                (K::GoToDoor, V::Reference) => {
+                    self.step_with(base, with(K::GoToDoor, V::Reference))
+                }
+                (K::RedBlueDoors, V::Paper) => {
+                    self.step_with(base, with(K::RedBlueDoors, V::Paper))
+                }
+                (K::RedBlueDoors, V::Reference) => {
+                    self.step_with(base, with(K::RedBlueDoors, V::Reference))
+                }
+            }
         } else {
             self.step_with(base, how)
         }
@@ -255,22 +281,23 @@ impl<'a> Chunk<'a> {
         let How {
             len,
             full_obs,
-            kind,
+            spec,
             mode,
         } = how;
+        let kind = spec.kind;
         let mut finals = Vec::new();
-        for (i, e) in self.envs.iter_mut().enumerate() {
-            let im = &mut self.img[i * len..(i + 1) * len];
-            if mode == Autoreset::NextStep && self.ended[i] {
+        // Every slice cut to the number of envs, so that indexing by env needs no checks.
+        let n = self.envs.len();
+        let (rew, term, trunc) = (&mut self.rew[..n], &mut self.term[..n], &mut self.trunc[..n]);
+        let (ended, dir, keys) = (&mut self.ended[..n], &mut self.dir[..n], &mut self.keys[..n]);
+        let acts = &self.acts[..n];
+        let images = self.img[..n * len].chunks_exact_mut(len);
+        for ((i, e), im) in self.envs.iter_mut().enumerate().zip(images) {
+            let (reward, terminated, truncated) = if mode == Autoreset::NextStep && ended[i] {
                 e.reset(None);
-                self.rew[i] = 0.0;
-                self.term[i] = false;
-                self.trunc[i] = false;
+                (0.0, false, false)
             } else {
-                let o = e.step(Action::ALL[self.acts[i] as usize]);
-                self.rew[i] = o.reward;
-                self.term[i] = o.terminated;
-                self.trunc[i] = o.truncated;
+                let o = e.step_as(spec, Action::ALL[acts[i] as usize]);
                 if mode == Autoreset::SameStep && (o.terminated || o.truncated) {
                     write_image(e, full_obs, im);
                     finals.push((
@@ -281,11 +308,15 @@ impl<'a> Chunk<'a> {
                     ));
                     e.reset(None);
                 }
-            }
-            self.ended[i] = mode != Autoreset::SameStep && (self.term[i] || self.trunc[i]);
+                (o.reward, o.terminated, o.truncated)
+            };
+            rew[i] = reward;
+            term[i] = terminated;
+            trunc[i] = truncated;
+            ended[i] = mode != Autoreset::SameStep && (terminated || truncated);
             write_image(e, full_obs, im);
-            self.dir[i] = e.state.agent_dir as i64;
-            self.keys[i] = mission_key(kind, &e.state) as u8;
+            dir[i] = e.state.agent_dir as i64;
+            keys[i] = mission_key(kind, &e.state) as u8;
         }
         finals
     }
@@ -464,7 +495,7 @@ impl VecEnv {
             }
         }
         let len = image_len(self.spec, self.full_obs);
-        let (full_obs, kind, mode) = (self.full_obs, self.spec.kind, self.autoreset);
+        let (full_obs, mode) = (self.full_obs, self.autoreset);
         let image = self.buf.image.bind(py).clone();
         let direction = self.buf.direction.bind(py).clone();
         let terminated = self.buf.terminated.bind(py).clone();
@@ -497,7 +528,7 @@ impl VecEnv {
         let how = How {
             len,
             full_obs,
-            kind,
+            spec: self.spec,
             mode,
         };
         let pool = self.pool.as_ref();
