@@ -38,6 +38,41 @@ struct Buffers {
     truncated: Py<PyArray1<bool>>,
 }
 
+impl Buffers {
+    /// Arrays for `n` envs with images of `shape`, the images left unwritten: for a `step`,
+    /// which writes every image before Python sees it (the small arrays are zeroed).
+    fn for_step(py: Python<'_>, n: usize, shape: (usize, usize)) -> Buffers {
+        // SAFETY: numpy allocates the array (memory from C, so its bytes are initialised for
+        // Rust, and any byte is a valid `u8`), and it is not shared until returned.
+        let image = unsafe { PyArray4::new(py, [n, shape.0, shape.1, 3], false) };
+        Buffers {
+            image: image.unbind(),
+            direction: PyArray1::zeros(py, [n], false).unbind(),
+            reward: PyArray1::zeros(py, [n], false).unbind(),
+            terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+            truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+        }
+    }
+
+    /// Copies of the arrays.
+    fn copied(&self, py: Python<'_>) -> PyResult<Buffers> {
+        fn copy<T: numpy::Element, D: numpy::ndarray::Dimension>(
+            py: Python<'_>,
+            a: &Py<numpy::PyArray<T, D>>,
+        ) -> PyResult<Py<numpy::PyArray<T, D>>> {
+            let c = a.bind(py).call_method0(pyo3::intern!(py, "copy"))?;
+            Ok(c.cast_into::<numpy::PyArray<T, D>>()?.unbind())
+        }
+        Ok(Buffers {
+            image: copy(py, &self.image)?,
+            direction: copy(py, &self.direction)?,
+            reward: copy(py, &self.reward)?,
+            terminated: copy(py, &self.terminated)?,
+            truncated: copy(py, &self.truncated)?,
+        })
+    }
+}
+
 /// N envs of one task.
 #[pyclass(module = "rewardbias._core")]
 pub struct VecEnv {
@@ -47,6 +82,8 @@ pub struct VecEnv {
     autoreset: Autoreset,
     ended: Vec<bool>,
     buf: Buffers,
+    /// `buf` is the caller's (returned by a `step` with `copy`): the next call writes others.
+    buf_handed_out: bool,
     missions: Vec<Py<PyString>>,
     /// Each env's mission (index into `missions`).
     mission_keys: Vec<u8>,
@@ -396,6 +433,7 @@ impl VecEnv {
             autoreset,
             ended: vec![false; num_envs],
             buf,
+            buf_handed_out: false,
             missions: missions(py, spec.kind),
             mission_keys,
             mission_tuple: PyTuple::empty(py).unbind(),
@@ -421,6 +459,11 @@ impl VecEnv {
             return Err(PyValueError::new_err(format!(
                 "seeds and reset_mask need one entry per env ({n})"
             )));
+        }
+        if self.buf_handed_out {
+            // A reset keeps the entries of the envs it does not reset: start from copies.
+            self.buf = self.buf.copied(py)?;
+            self.buf_handed_out = false;
         }
         let len = image_len(self.spec, self.full_obs);
         let full_obs = self.full_obs;
@@ -494,6 +537,15 @@ impl VecEnv {
                 )));
             }
         }
+        if copy || self.buf_handed_out {
+            // With `copy`, this step writes new arrays and returns them as they are (the
+            // caller's from before are left alone): the same result as writing the arrays
+            // kept here and returning copies, without the copy (a second pass over every
+            // image).
+            let shape = self.image_shape();
+            self.buf = Buffers::for_step(py, n, shape);
+        }
+        self.buf_handed_out = copy;
         let len = image_len(self.spec, self.full_obs);
         let (full_obs, mode) = (self.full_obs, self.autoreset);
         let image = self.buf.image.bind(py).clone();
@@ -557,7 +609,7 @@ impl VecEnv {
                 Ok((i, a.into_any(), d, self.missions[k].clone_ref(py)))
             })
             .collect::<PyResult<Vec<_>>>()?;
-        self.batch(py, copy, finals)
+        self.batch(py, false, finals)
     }
 
     /// Number of envs.

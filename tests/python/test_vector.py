@@ -85,6 +85,32 @@ def test_copy_false_returns_the_envs_own_buffers():
     assert np.array_equal(o2["image"], p2["image"])
 
 
+def test_copied_batches_stay_as_returned():
+    """A batch returned with copy=True is the caller's: later steps and resets, with or
+    without copy, leave it unchanged, and the results are those of copy=False."""
+    core = rewardbias._core.VecEnv("MiniGrid-GoToDoor-6x6-v0", 8)
+    ref = rewardbias._core.VecEnv("MiniGrid-GoToDoor-6x6-v0", 8)
+    core.reset([0, 1, 2, 3, 4, 5, 6, 7], None, True)
+    ref.reset([0, 1, 2, 3, 4, 5, 6, 7], None, False)
+    rng = np.random.default_rng(3)
+    kept = []
+    for k in range(40):
+        a = rng.integers(0, 7, 8)
+        copy = k % 3 != 2
+        if k % 7 == 6:
+            mask = [bool(x) for x in rng.integers(0, 2, 8)]
+            got, want = core.reset([None] * 8, mask, copy), ref.reset([None] * 8, mask, False)
+        else:
+            got, want = core.step(a, copy), ref.step(a, False)
+        for g, w in zip(got[:6], want[:6]):
+            assert np.array_equal(np.asarray(g), np.asarray(w)), k
+        if copy:
+            kept.append((got, [np.array(x, copy=True) for x in got[:6] if isinstance(x, np.ndarray)]))
+    for got, snapshot in kept:
+        arrays = [x for x in got[:6] if isinstance(x, np.ndarray)]
+        assert all(np.array_equal(x, y) for x, y in zip(arrays, snapshot))
+
+
 def test_seeds_as_a_list_and_full_observation():
     v = gym.make_vec("rewardbias/MiniGrid-DoorKey-6x6-v0", num_envs=3, vectorization_mode="vector_entry_point",
                      fully_observed=True)

@@ -30,6 +30,9 @@ const MAX_OBJECTS: usize = 8;
 const MAX_CELLS: usize = 42;
 /// Bytes of an env's copy of its grid: whole 16-byte blocks for [`byte_matches_in`].
 const KEY_LEN: usize = 128;
+/// Entries per pose of [`Base::window`]: a power of two above [`MAX_CELLS`].
+const WINDOW_ROW: usize = 64;
+const _: () = assert!(MAX_CELLS <= WINDOW_ROW && WINDOW_ROW.is_power_of_two());
 /// Wall plans kept per thread.
 const MAX_BASES: usize = 16;
 /// The view cell (`7 * vx + vy`) of a grid cell outside the window: the agent's own, which
@@ -43,8 +46,9 @@ pub(super) struct Base {
     empty: u128,
     /// Per pose `(d * h + y) * w + x`: the observation of the plan's cells all made walls.
     images: Vec<[u8; OBS_LEN]>,
-    /// Per pose, per grid cell (row-major): its view cell `7 * vx + vy`, or [`OUTSIDE`].
-    window: Vec<u8>,
+    /// Per pose, per grid cell (row-major): its view cell `7 * vx + vy`, or [`OUTSIDE`]
+    /// (a row of [`WINDOW_ROW`] entries per pose, so that a cell index needs no bounds check).
+    window: Vec<[u8; WINDOW_ROW]>,
 }
 
 impl Base {
@@ -59,7 +63,7 @@ impl Base {
         let mut s = EnvState::blank(g);
         let poses = 4 * w * h;
         let mut images = vec![[0u8; OBS_LEN]; poses];
-        let mut window = vec![OUTSIDE; poses * w * h];
+        let mut window = vec![[OUTSIDE; WINDOW_ROW]; poses];
         for (d, &(fx, fy)) in DIR_TO_VEC.iter().enumerate() {
             let (rx, ry) = (-fy, fx);
             for y in 0..h {
@@ -68,7 +72,7 @@ impl Base {
                     s.agent_pos = (x as u8, y as u8);
                     s.agent_dir = d as u8;
                     direct(&s, true, &mut images[pose]);
-                    for (i, k) in window[pose * w * h..][..w * h].iter_mut().enumerate() {
+                    for (i, k) in window[pose][..w * h].iter_mut().enumerate() {
                         let (dx, dy) = ((i % w) as i32 - x as i32, (i / w) as i32 - y as i32);
                         let ahead = dx * fx + dy * fy;
                         let vx = dx * rx + dy * ry + 3;
@@ -133,8 +137,9 @@ pub(super) struct Overlay {
     active: bool,
     /// The last plans' bases, most recent first.
     recent: [Option<Arc<Base>>; RECENT],
-    /// The objects: the cell's index (row-major) and the cell.
-    objects: [(u8, Cell); MAX_OBJECTS],
+    /// The objects: the cell's index (row-major) in the low byte, its encoding above (one
+    /// load per object).
+    objects: [u32; MAX_OBJECTS],
     count: usize,
 }
 
@@ -144,7 +149,7 @@ impl Overlay {
         dims: (0, 0),
         active: false,
         recent: [const { None }; RECENT],
-        objects: [(0, Cell::EMPTY); MAX_OBJECTS],
+        objects: [0; MAX_OBJECTS],
         count: 0,
     };
 
@@ -167,10 +172,11 @@ impl Overlay {
         let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
         let pose = ((s.agent_dir as usize & 3) * h + y) * w + x;
         copy_image(out, &b.images[pose]);
-        let window = &b.window[pose * w * h..][..w * h];
+        let window = &b.window[pose];
         let cells = as_cells(out);
-        for &(i, c) in &self.objects[..self.count] {
-            cells[window[i as usize] as usize] = c.encode();
+        for &o in &self.objects[..self.count] {
+            let [_, kind, color, state] = o.to_le_bytes();
+            cells[window[o as usize % WINDOW_ROW] as usize] = [kind, color, state];
         }
         true
     }
@@ -199,7 +205,7 @@ impl Overlay {
         let objects = cells & !empty & !wall;
         // The objects, low half of the mask then high half (plain 64-bit loops), counted in
         // a local (a store through `self` per object was reloaded each time).
-        let mut found = [(0u8, Cell::EMPTY); MAX_OBJECTS];
+        let mut found = [0u32; MAX_OBJECTS];
         let mut count = 0;
         for (offset, mut m) in [(0, objects as u64), (64, (objects >> 64) as u64)] {
             while m != 0 {
@@ -209,25 +215,23 @@ impl Overlay {
                 let i = (offset + m.trailing_zeros() as usize) / 3;
                 m &= m - 1;
                 let c = &self.key[3 * i..3 * i + 3];
-                found[count] = (
-                    i as u8,
-                    Cell {
-                        kind: c[0],
-                        color: c[1],
-                        state: c[2],
-                    },
-                );
+                found[count] = u32::from_le_bytes([i as u8, c[0], c[1], c[2]]);
                 count += 1;
             }
         }
         self.objects = found;
         self.count = count;
         let dims = self.dims;
-        let is_plan =
-            |b: &Option<Arc<Base>>| matches!(b, Some(b) if b.dims == dims && b.empty == empty);
-        match self.recent.iter().position(is_plan) {
-            Some(j) => self.recent.swap(0, j),
-            None => {
+        // Which of the recent bases is the plan's, as a bit set: every slot compared without
+        // an early exit (the plans of random layouts make a search's exit unpredictable).
+        let mut hits = 0u32;
+        for (j, b) in self.recent.iter().enumerate() {
+            let is_plan = b.as_ref().map_or(false, |b| (b.dims == dims) & (b.empty == empty));
+            hits |= (is_plan as u32) << j;
+        }
+        match hits.trailing_zeros() as usize {
+            j if j < RECENT => self.recent.swap(0, j),
+            _ => {
                 self.recent[RECENT - 1] = Some(find(dims, empty));
                 self.recent.swap(0, RECENT - 1);
             }
