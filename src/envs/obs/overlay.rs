@@ -232,8 +232,11 @@ impl Overlay {
         match hits.trailing_zeros() as usize {
             j if j < RECENT => self.recent.swap(0, j),
             _ => {
-                self.recent[RECENT - 1] = Some(find(dims, empty));
-                self.recent.swap(0, RECENT - 1);
+                // The new base first, the others one slot down, the last one dropped.
+                let mut carry = Some(find(dims, empty));
+                for slot in &mut self.recent {
+                    carry = std::mem::replace(slot, carry);
+                }
             }
         }
         self.active = true;
