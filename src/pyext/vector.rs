@@ -54,6 +54,20 @@ impl Buffers {
         }
     }
 
+    /// Whether this object holds the only references to the arrays (the caller dropped the
+    /// batch it was given, and no view of them is alive), so that no one can see them change.
+    fn only_ours(&self, py: Python<'_>) -> bool {
+        let count = |p: *mut pyo3::ffi::PyObject| {
+            // SAFETY: `p` is a live object (held by `self`) and the GIL is held.
+            unsafe { pyo3::ffi::Py_REFCNT(p) }
+        };
+        count(self.image.bind(py).as_ptr()) == 1
+            && count(self.direction.bind(py).as_ptr()) == 1
+            && count(self.reward.bind(py).as_ptr()) == 1
+            && count(self.terminated.bind(py).as_ptr()) == 1
+            && count(self.truncated.bind(py).as_ptr()) == 1
+    }
+
     /// Copies of the arrays.
     fn copied(&self, py: Python<'_>) -> PyResult<Buffers> {
         fn copy<T: numpy::Element, D: numpy::ndarray::Dimension>(
@@ -82,7 +96,8 @@ pub struct VecEnv {
     autoreset: Autoreset,
     ended: Vec<bool>,
     buf: Buffers,
-    /// `buf` is the caller's (returned by a `step` with `copy`): the next call writes others.
+    /// `buf` was returned by a `step` with `copy`: the next call writes others unless the
+    /// caller has dropped it ([`Buffers::only_ours`]).
     buf_handed_out: bool,
     missions: Vec<Py<PyString>>,
     /// Each env's mission (index into `missions`).
@@ -460,7 +475,7 @@ impl VecEnv {
                 "seeds and reset_mask need one entry per env ({n})"
             )));
         }
-        if self.buf_handed_out {
+        if self.buf_handed_out && !self.buf.only_ours(py) {
             // A reset keeps the entries of the envs it does not reset: start from copies.
             self.buf = self.buf.copied(py)?;
             self.buf_handed_out = false;
@@ -537,11 +552,12 @@ impl VecEnv {
                 )));
             }
         }
-        if copy || self.buf_handed_out {
+        if (copy || self.buf_handed_out) && !self.buf.only_ours(py) {
             // With `copy`, this step writes new arrays and returns them as they are (the
             // caller's from before are left alone): the same result as writing the arrays
             // kept here and returning copies, without the copy (a second pass over every
-            // image).
+            // image). Arrays the caller has dropped are written again instead (no
+            // allocation).
             let shape = self.image_shape();
             self.buf = Buffers::for_step(py, n, shape);
         }
