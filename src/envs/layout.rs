@@ -219,7 +219,14 @@ mod tests {
 
     #[test]
     fn walled_rooms_are_wall_rect() {
-        for (dims, room) in [((6, 6), (5, 5)), ((6, 6), (5, 6)), ((6, 6), (6, 5)), ((6, 6), (6, 6)), ((9, 7), (9, 7)), ((12, 6), (12, 6))] {
+        for (dims, room) in [
+            ((6, 6), (5, 5)),
+            ((6, 6), (5, 6)),
+            ((6, 6), (6, 5)),
+            ((6, 6), (6, 6)),
+            ((9, 7), (9, 7)),
+            ((12, 6), (12, 6)),
+        ] {
             let mut want = Grid::new(dims.0, dims.1);
             want.wall_rect(0, 0, room.0, room.1);
             let mut g = Grid::new(3, 2);

@@ -340,8 +340,16 @@ impl<'a> Chunk<'a> {
         let mut finals = Vec::new();
         // Every slice cut to the number of envs, so that indexing by env needs no checks.
         let n = self.envs.len();
-        let (rew, term, trunc) = (&mut self.rew[..n], &mut self.term[..n], &mut self.trunc[..n]);
-        let (ended, dir, keys) = (&mut self.ended[..n], &mut self.dir[..n], &mut self.keys[..n]);
+        let (rew, term, trunc) = (
+            &mut self.rew[..n],
+            &mut self.term[..n],
+            &mut self.trunc[..n],
+        );
+        let (ended, dir, keys) = (
+            &mut self.ended[..n],
+            &mut self.dir[..n],
+            &mut self.keys[..n],
+        );
         let acts = &self.acts[..n];
         let images = self.img[..n * len].chunks_exact_mut(len);
         for ((i, e), im) in self.envs.iter_mut().enumerate().zip(images) {

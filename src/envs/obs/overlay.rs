@@ -226,7 +226,9 @@ impl Overlay {
         // an early exit (the plans of random layouts make a search's exit unpredictable).
         let mut hits = 0u32;
         for (j, b) in self.recent.iter().enumerate() {
-            let is_plan = b.as_ref().map_or(false, |b| (b.dims == dims) & (b.empty == empty));
+            let is_plan = b
+                .as_ref()
+                .is_some_and(|b| (b.dims == dims) & (b.empty == empty));
             hits |= (is_plan as u32) << j;
         }
         match hits.trailing_zeros() as usize {

@@ -25,7 +25,10 @@ class MiniGridVectorEnv(VectorEnv):
     Rust with the batch written straight into numpy arrays.
 
     ``autoreset_mode`` is Gymnasium's (``NEXT_STEP`` by default, ``SAME_STEP``, ``DISABLED``).
-    ``copy=False`` returns the env's own arrays, rewritten by the next call (faster).
+    ``copy=False`` returns the env's own arrays, rewritten by the next call; with ``copy=True``
+    (the default) the arrays returned are the caller's and no call changes them (each step
+    writes new ones, or again the last ones if the caller has dropped every reference to
+    them), at about the same speed.
     ``num_threads > 1`` steps contiguous runs of envs on that many threads (the results are
     the same: each env only touches its own state).
     Observations are ``{"image": uint8 (N, 7, 7, 3), "direction": int64 (N,), "mission":
