@@ -17,7 +17,7 @@ use super::single::{image_len, mission_key, missions, write_image};
 use rayon::prelude::*;
 
 use crate::envs::obs::OBS_LEN;
-use crate::envs::{Action, EnvKind, EnvSpec};
+use crate::envs::{Action, EnvKind, EnvSpec, Variant};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Autoreset {
@@ -38,6 +38,55 @@ struct Buffers {
     truncated: Py<PyArray1<bool>>,
 }
 
+impl Buffers {
+    /// Arrays for `n` envs with images of `shape`, the images left unwritten: for a `step`,
+    /// which writes every image before Python sees it (the small arrays are zeroed).
+    fn for_step(py: Python<'_>, n: usize, shape: (usize, usize)) -> Buffers {
+        // SAFETY: numpy allocates the array (memory from C, so its bytes are initialised for
+        // Rust, and any byte is a valid `u8`), and it is not shared until returned.
+        let image = unsafe { PyArray4::new(py, [n, shape.0, shape.1, 3], false) };
+        Buffers {
+            image: image.unbind(),
+            direction: PyArray1::zeros(py, [n], false).unbind(),
+            reward: PyArray1::zeros(py, [n], false).unbind(),
+            terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+            truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+        }
+    }
+
+    /// Whether this object holds the only references to the arrays (the caller dropped the
+    /// batch it was given, and no view of them is alive), so that no one can see them change.
+    fn only_ours(&self, py: Python<'_>) -> bool {
+        let count = |p: *mut pyo3::ffi::PyObject| {
+            // SAFETY: `p` is a live object (held by `self`) and the GIL is held.
+            unsafe { pyo3::ffi::Py_REFCNT(p) }
+        };
+        count(self.image.bind(py).as_ptr()) == 1
+            && count(self.direction.bind(py).as_ptr()) == 1
+            && count(self.reward.bind(py).as_ptr()) == 1
+            && count(self.terminated.bind(py).as_ptr()) == 1
+            && count(self.truncated.bind(py).as_ptr()) == 1
+    }
+
+    /// Copies of the arrays.
+    fn copied(&self, py: Python<'_>) -> PyResult<Buffers> {
+        fn copy<T: numpy::Element, D: numpy::ndarray::Dimension>(
+            py: Python<'_>,
+            a: &Py<numpy::PyArray<T, D>>,
+        ) -> PyResult<Py<numpy::PyArray<T, D>>> {
+            let c = a.bind(py).call_method0(pyo3::intern!(py, "copy"))?;
+            Ok(c.cast_into::<numpy::PyArray<T, D>>()?.unbind())
+        }
+        Ok(Buffers {
+            image: copy(py, &self.image)?,
+            direction: copy(py, &self.direction)?,
+            reward: copy(py, &self.reward)?,
+            terminated: copy(py, &self.terminated)?,
+            truncated: copy(py, &self.truncated)?,
+        })
+    }
+}
+
 /// N envs of one task.
 #[pyclass(module = "rewardbias._core")]
 pub struct VecEnv {
@@ -47,6 +96,9 @@ pub struct VecEnv {
     autoreset: Autoreset,
     ended: Vec<bool>,
     buf: Buffers,
+    /// `buf` was returned by a `step` with `copy`: the next call writes others unless the
+    /// caller has dropped it ([`Buffers::only_ours`]).
+    buf_handed_out: bool,
     missions: Vec<Py<PyString>>,
     /// Each env's mission (index into `missions`).
     mission_keys: Vec<u8>,
@@ -180,7 +232,7 @@ type Final = (usize, Vec<u8>, u8, usize);
 struct How {
     len: usize,
     full_obs: bool,
-    kind: EnvKind,
+    spec: EnvSpec,
     mode: Autoreset,
 }
 
@@ -234,8 +286,11 @@ impl<'a> Chunk<'a> {
     /// Steps (or autoresets) every env; `base` is the first env's index. Returns SAME_STEP's
     /// final observations.
     fn step(self, base: usize, how: How) -> Vec<Final> {
-        // The usual case (NEXT_STEP, egocentric images) has its own copy of the loop with the
-        // mode and image size folded in.
+        use EnvKind as K;
+        use Variant as V;
+        // The usual case (NEXT_STEP, egocentric images) has a copy of the loop per task, with
+        // the mode, the image size and the task's dynamics folded in (`Env::step_as`; a call
+        // to the general step was about 20 instructions a step more).
         if how.mode == Autoreset::NextStep && !how.full_obs {
             let how = How {
                 len: OBS_LEN,
@@ -243,7 +298,30 @@ impl<'a> Chunk<'a> {
                 mode: Autoreset::NextStep,
                 ..how
             };
-            self.step_with(base, how)
+            let with = |kind, variant| How {
+                spec: EnvSpec::new(kind, variant),
+                ..how
+            };
+            match (how.spec.kind, how.spec.variant) {
+                (K::Empty, V::Paper) => self.step_with(base, with(K::Empty, V::Paper)),
+                (K::Empty, V::Reference) => self.step_with(base, with(K::Empty, V::Reference)),
+                (K::DoorKey, V::Paper) => self.step_with(base, with(K::DoorKey, V::Paper)),
+                (K::DoorKey, V::Reference) => self.step_with(base, with(K::DoorKey, V::Reference)),
+                (K::DistShift1, V::Paper) => self.step_with(base, with(K::DistShift1, V::Paper)),
+                (K::DistShift1, V::Reference) => {
+                    self.step_with(base, with(K::DistShift1, V::Reference))
+                }
+                (K::GoToDoor, V::Paper) => self.step_with(base, with(K::GoToDoor, V::Paper)),
+                (K::GoToDoor, V::Reference) => {
+                    self.step_with(base, with(K::GoToDoor, V::Reference))
+                }
+                (K::RedBlueDoors, V::Paper) => {
+                    self.step_with(base, with(K::RedBlueDoors, V::Paper))
+                }
+                (K::RedBlueDoors, V::Reference) => {
+                    self.step_with(base, with(K::RedBlueDoors, V::Reference))
+                }
+            }
         } else {
             self.step_with(base, how)
         }
@@ -255,22 +333,31 @@ impl<'a> Chunk<'a> {
         let How {
             len,
             full_obs,
-            kind,
+            spec,
             mode,
         } = how;
+        let kind = spec.kind;
         let mut finals = Vec::new();
-        for (i, e) in self.envs.iter_mut().enumerate() {
-            let im = &mut self.img[i * len..(i + 1) * len];
-            if mode == Autoreset::NextStep && self.ended[i] {
+        // Every slice cut to the number of envs, so that indexing by env needs no checks.
+        let n = self.envs.len();
+        let (rew, term, trunc) = (
+            &mut self.rew[..n],
+            &mut self.term[..n],
+            &mut self.trunc[..n],
+        );
+        let (ended, dir, keys) = (
+            &mut self.ended[..n],
+            &mut self.dir[..n],
+            &mut self.keys[..n],
+        );
+        let acts = &self.acts[..n];
+        let images = self.img[..n * len].chunks_exact_mut(len);
+        for ((i, e), im) in self.envs.iter_mut().enumerate().zip(images) {
+            let (reward, terminated, truncated) = if mode == Autoreset::NextStep && ended[i] {
                 e.reset(None);
-                self.rew[i] = 0.0;
-                self.term[i] = false;
-                self.trunc[i] = false;
+                (0.0, false, false)
             } else {
-                let o = e.step(Action::ALL[self.acts[i] as usize]);
-                self.rew[i] = o.reward;
-                self.term[i] = o.terminated;
-                self.trunc[i] = o.truncated;
+                let o = e.step_as(spec, Action::ALL[acts[i] as usize]);
                 if mode == Autoreset::SameStep && (o.terminated || o.truncated) {
                     write_image(e, full_obs, im);
                     finals.push((
@@ -281,11 +368,15 @@ impl<'a> Chunk<'a> {
                     ));
                     e.reset(None);
                 }
-            }
-            self.ended[i] = mode != Autoreset::SameStep && (self.term[i] || self.trunc[i]);
+                (o.reward, o.terminated, o.truncated)
+            };
+            rew[i] = reward;
+            term[i] = terminated;
+            trunc[i] = truncated;
+            ended[i] = mode != Autoreset::SameStep && (terminated || truncated);
             write_image(e, full_obs, im);
-            self.dir[i] = e.state.agent_dir as i64;
-            self.keys[i] = mission_key(kind, &e.state) as u8;
+            dir[i] = e.state.agent_dir as i64;
+            keys[i] = mission_key(kind, &e.state) as u8;
         }
         finals
     }
@@ -365,6 +456,7 @@ impl VecEnv {
             autoreset,
             ended: vec![false; num_envs],
             buf,
+            buf_handed_out: false,
             missions: missions(py, spec.kind),
             mission_keys,
             mission_tuple: PyTuple::empty(py).unbind(),
@@ -390,6 +482,11 @@ impl VecEnv {
             return Err(PyValueError::new_err(format!(
                 "seeds and reset_mask need one entry per env ({n})"
             )));
+        }
+        if self.buf_handed_out && !self.buf.only_ours(py) {
+            // A reset keeps the entries of the envs it does not reset: start from copies.
+            self.buf = self.buf.copied(py)?;
+            self.buf_handed_out = false;
         }
         let len = image_len(self.spec, self.full_obs);
         let full_obs = self.full_obs;
@@ -463,8 +560,18 @@ impl VecEnv {
                 )));
             }
         }
+        if (copy || self.buf_handed_out) && !self.buf.only_ours(py) {
+            // With `copy`, this step writes new arrays and returns them as they are (the
+            // caller's from before are left alone): the same result as writing the arrays
+            // kept here and returning copies, without the copy (a second pass over every
+            // image). Arrays the caller has dropped are written again instead (no
+            // allocation).
+            let shape = self.image_shape();
+            self.buf = Buffers::for_step(py, n, shape);
+        }
+        self.buf_handed_out = copy;
         let len = image_len(self.spec, self.full_obs);
-        let (full_obs, kind, mode) = (self.full_obs, self.spec.kind, self.autoreset);
+        let (full_obs, mode) = (self.full_obs, self.autoreset);
         let image = self.buf.image.bind(py).clone();
         let direction = self.buf.direction.bind(py).clone();
         let terminated = self.buf.terminated.bind(py).clone();
@@ -497,7 +604,7 @@ impl VecEnv {
         let how = How {
             len,
             full_obs,
-            kind,
+            spec: self.spec,
             mode,
         };
         let pool = self.pool.as_ref();
@@ -526,7 +633,7 @@ impl VecEnv {
                 Ok((i, a.into_any(), d, self.missions[k].clone_ref(py)))
             })
             .collect::<PyResult<Vec<_>>>()?;
-        self.batch(py, copy, finals)
+        self.batch(py, false, finals)
     }
 
     /// Number of envs.

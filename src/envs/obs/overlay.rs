@@ -30,6 +30,9 @@ const MAX_OBJECTS: usize = 8;
 const MAX_CELLS: usize = 42;
 /// Bytes of an env's copy of its grid: whole 16-byte blocks for [`byte_matches_in`].
 const KEY_LEN: usize = 128;
+/// Entries per pose of [`Base::window`]: a power of two above [`MAX_CELLS`].
+const WINDOW_ROW: usize = 64;
+const _: () = assert!(MAX_CELLS <= WINDOW_ROW && WINDOW_ROW.is_power_of_two());
 /// Wall plans kept per thread.
 const MAX_BASES: usize = 16;
 /// The view cell (`7 * vx + vy`) of a grid cell outside the window: the agent's own, which
@@ -43,8 +46,9 @@ pub(super) struct Base {
     empty: u128,
     /// Per pose `(d * h + y) * w + x`: the observation of the plan's cells all made walls.
     images: Vec<[u8; OBS_LEN]>,
-    /// Per pose, per grid cell (row-major): its view cell `7 * vx + vy`, or [`OUTSIDE`].
-    window: Vec<u8>,
+    /// Per pose, per grid cell (row-major): its view cell `7 * vx + vy`, or [`OUTSIDE`]
+    /// (a row of [`WINDOW_ROW`] entries per pose, so that a cell index needs no bounds check).
+    window: Vec<[u8; WINDOW_ROW]>,
 }
 
 impl Base {
@@ -59,7 +63,7 @@ impl Base {
         let mut s = EnvState::blank(g);
         let poses = 4 * w * h;
         let mut images = vec![[0u8; OBS_LEN]; poses];
-        let mut window = vec![OUTSIDE; poses * w * h];
+        let mut window = vec![[OUTSIDE; WINDOW_ROW]; poses];
         for (d, &(fx, fy)) in DIR_TO_VEC.iter().enumerate() {
             let (rx, ry) = (-fy, fx);
             for y in 0..h {
@@ -68,7 +72,7 @@ impl Base {
                     s.agent_pos = (x as u8, y as u8);
                     s.agent_dir = d as u8;
                     direct(&s, true, &mut images[pose]);
-                    for (i, k) in window[pose * w * h..][..w * h].iter_mut().enumerate() {
+                    for (i, k) in window[pose][..w * h].iter_mut().enumerate() {
                         let (dx, dy) = ((i % w) as i32 - x as i32, (i / w) as i32 - y as i32);
                         let ahead = dx * fx + dy * fy;
                         let vx = dx * rx + dy * ry + 3;
@@ -119,15 +123,23 @@ fn find(dims: (usize, usize), empty: u128) -> Arc<Base> {
     })
 }
 
+/// Bases an env keeps itself, the one in use first: a new layout usually has one of the
+/// last few plans (GoToDoor: 4 in all), found then without the thread's table (a
+/// thread-local lookup and two atomic reference-count updates).
+const RECENT: usize = 4;
+
 /// One env's split of its grid.
 pub(super) struct Overlay {
     /// The grid split last (its bytes, then arbitrary ones) and its size.
     key: [u8; KEY_LEN],
     dims: (usize, usize),
-    /// The plan's base; none: observe directly.
-    base: Option<Arc<Base>>,
-    /// The objects: the cell's index (row-major) and the cell.
-    objects: [(u8, Cell); MAX_OBJECTS],
+    /// Whether `recent[0]` is the base of the grid split last; false: observe directly.
+    active: bool,
+    /// The last plans' bases, most recent first.
+    recent: [Option<Arc<Base>>; RECENT],
+    /// The objects: the cell's index (row-major) in the low byte, its encoding above (one
+    /// load per object).
+    objects: [u32; MAX_OBJECTS],
     count: usize,
 }
 
@@ -135,8 +147,9 @@ impl Overlay {
     pub(super) const EMPTY: Overlay = Overlay {
         key: [0; KEY_LEN],
         dims: (0, 0),
-        base: None,
-        objects: [(0, Cell::EMPTY); MAX_OBJECTS],
+        active: false,
+        recent: [const { None }; RECENT],
+        objects: [0; MAX_OBJECTS],
         count: 0,
     };
 
@@ -152,17 +165,18 @@ impl Overlay {
         if self.dims != (g.width, g.height) || !same_bytes(&self.key[..bytes.len()], bytes) {
             self.split(g);
         }
-        let Some(b) = &self.base else {
+        let (true, Some(b)) = (self.active, &self.recent[0]) else {
             return false;
         };
         let (w, h) = self.dims;
         let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
         let pose = ((s.agent_dir as usize & 3) * h + y) * w + x;
         copy_image(out, &b.images[pose]);
-        let window = &b.window[pose * w * h..][..w * h];
+        let window = &b.window[pose];
         let cells = as_cells(out);
-        for &(i, c) in &self.objects[..self.count] {
-            cells[window[i as usize] as usize] = c.encode();
+        for &o in &self.objects[..self.count] {
+            let [_, kind, color, state] = o.to_le_bytes();
+            cells[window[o as usize % WINDOW_ROW] as usize] = [kind, color, state];
         }
         true
     }
@@ -171,9 +185,13 @@ impl Overlay {
     #[cold]
     fn split(&mut self, g: &Grid) {
         let bytes = cell_bytes(&g.cells);
-        self.key[..bytes.len()].copy_from_slice(bytes);
+        match bytes.len() {
+            // 6 x 6 (GoToDoor): straight-line moves (the compiler would call `memcpy`).
+            108 => copy_prefix::<108>(&mut self.key, bytes),
+            n => self.key[..n].copy_from_slice(bytes),
+        }
         self.dims = (g.width, g.height);
-        let last = self.base.take();
+        self.active = false;
         self.count = 0;
         let n = g.cells.len();
         if n > MAX_CELLS || n != g.width * g.height {
@@ -181,24 +199,49 @@ impl Overlay {
         }
         let (empty, wall) = byte_matches_in(&self.key, bytes.len());
         // Bit 3i for cell i: its three bytes all match.
-        let all3 = |m: u128| m & m >> 1 & m >> 2 & CELL_BITS & ((1u128 << (3 * n)) - 1);
+        let cells = CELL_BITS & ((1u128 << (3 * n)) - 1);
+        let all3 = |m: u128| m & m >> 1 & m >> 2 & cells;
         let (empty, wall) = (all3(empty), all3(wall));
-        let mut objects = (CELL_BITS & ((1u128 << (3 * n)) - 1)) & !empty & !wall;
-        if objects.count_ones() as usize > MAX_OBJECTS {
-            return;
+        let objects = cells & !empty & !wall;
+        // The objects, low half of the mask then high half (plain 64-bit loops), counted in
+        // a local (a store through `self` per object was reloaded each time).
+        let mut found = [0u32; MAX_OBJECTS];
+        let mut count = 0;
+        for (offset, mut m) in [(0, objects as u64), (64, (objects >> 64) as u64)] {
+            while m != 0 {
+                if count == MAX_OBJECTS {
+                    return;
+                }
+                let i = (offset + m.trailing_zeros() as usize) / 3;
+                m &= m - 1;
+                let c = &self.key[3 * i..3 * i + 3];
+                found[count] = u32::from_le_bytes([i as u8, c[0], c[1], c[2]]);
+                count += 1;
+            }
         }
-        while objects != 0 {
-            let i = objects.trailing_zeros() as usize / 3;
-            objects &= objects - 1;
-            self.objects[self.count] = (i as u8, g.cells[i]);
-            self.count += 1;
+        self.objects = found;
+        self.count = count;
+        let dims = self.dims;
+        // Which of the recent bases is the plan's, as a bit set: every slot compared without
+        // an early exit (the plans of random layouts make a search's exit unpredictable).
+        let mut hits = 0u32;
+        for (j, b) in self.recent.iter().enumerate() {
+            let is_plan = b
+                .as_ref()
+                .is_some_and(|b| (b.dims == dims) & (b.empty == empty));
+            hits |= (is_plan as u32) << j;
         }
-        // A new layout often has the last one's plan: keep its base without the thread's
-        // table (a thread-local lookup and two reference-count updates).
-        self.base = match last {
-            Some(b) if b.dims == self.dims && b.empty == empty => Some(b),
-            _ => Some(find(self.dims, empty)),
-        };
+        match hits.trailing_zeros() as usize {
+            j if j < RECENT => self.recent.swap(0, j),
+            _ => {
+                // The new base first, the others one slot down, the last one dropped.
+                let mut carry = Some(find(dims, empty));
+                for slot in &mut self.recent {
+                    carry = std::mem::replace(slot, carry);
+                }
+            }
+        }
+        self.active = true;
     }
 }
 
@@ -296,6 +339,18 @@ fn as_cells(out: &mut [u8; OBS_LEN]) -> &mut [[u8; 3]; OBS_LEN / 3] {
     let (cells, rest) = out.as_chunks_mut::<3>();
     debug_assert!(rest.is_empty());
     cells.try_into().expect("49 cells")
+}
+
+/// `out[..N] = src` (`N >= 16`), as straight-line 16-byte moves, the last overlapping.
+#[inline(always)]
+fn copy_prefix<const N: usize>(out: &mut [u8; KEY_LEN], src: &[u8]) {
+    let src: &[u8; N] = src.try_into().expect("N bytes");
+    let mut i = 0;
+    while i < N {
+        let j = i.min(N - 16);
+        out[j..j + 16].copy_from_slice(&src[j..j + 16]);
+        i += 16;
+    }
 }
 
 /// `*out = *src`, as straight-line 16-byte moves (the compiler would call `memcpy`).
