@@ -99,6 +99,10 @@ pub struct VecEnv {
     /// `buf` was returned by a `step` with `copy`: the next call writes others unless the
     /// caller has dropped it ([`Buffers::only_ours`]).
     buf_handed_out: bool,
+    /// The batch before `buf`, kept to be written again once the caller drops it: in the
+    /// usual loop (`obs = env.step(a)`) the caller still holds the last batch while it asks
+    /// for the next, but no longer the one before.
+    spare: Option<Buffers>,
     missions: Vec<Py<PyString>>,
     /// Each env's mission (index into `missions`).
     mission_keys: Vec<u8>,
@@ -457,6 +461,7 @@ impl VecEnv {
             ended: vec![false; num_envs],
             buf,
             buf_handed_out: false,
+            spare: None,
             missions: missions(py, spec.kind),
             mission_keys,
             mission_tuple: PyTuple::empty(py).unbind(),
@@ -564,10 +569,13 @@ impl VecEnv {
             // With `copy`, this step writes new arrays and returns them as they are (the
             // caller's from before are left alone): the same result as writing the arrays
             // kept here and returning copies, without the copy (a second pass over every
-            // image). Arrays the caller has dropped are written again instead (no
-            // allocation).
-            let shape = self.image_shape();
-            self.buf = Buffers::for_step(py, n, shape);
+            // image). The batch before, once the caller has dropped it, is written again
+            // instead (no allocation).
+            let fresh = match self.spare.take() {
+                Some(b) if b.only_ours(py) => b,
+                _ => Buffers::for_step(py, n, self.image_shape()),
+            };
+            self.spare = Some(std::mem::replace(&mut self.buf, fresh));
         }
         self.buf_handed_out = copy;
         let len = image_len(self.spec, self.full_obs);

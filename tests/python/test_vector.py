@@ -109,6 +109,20 @@ def test_copied_batches_stay_as_returned():
     for got, snapshot in kept:
         arrays = [x for x in got[:6] if isinstance(x, np.ndarray)]
         assert all(np.array_equal(x, y) for x, y in zip(arrays, snapshot))
+    # The usual loop drops each batch after the next arrives, so the arrays are written again
+    # (two batches in turn); the batches kept (every fifth) must still stay as returned.
+    kept = []
+    got = None
+    for k in range(60):
+        a = rng.integers(0, 7, 8)
+        got, want = core.step(a, True), ref.step(a, False)
+        for g, w in zip(got[:6], want[:6]):
+            assert np.array_equal(np.asarray(g), np.asarray(w)), k
+        if k % 5 == 0:
+            kept.append((got, [np.array(x, copy=True) for x in got[:6] if isinstance(x, np.ndarray)]))
+    for got, snapshot in kept:
+        arrays = [x for x in got[:6] if isinstance(x, np.ndarray)]
+        assert all(np.array_equal(x, y) for x, y in zip(arrays, snapshot))
 
 
 def test_seeds_as_a_list_and_full_observation():
