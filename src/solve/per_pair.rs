@@ -190,6 +190,11 @@ pub struct PairOptimum {
     pub witness: Option<PairPath>,
     /// How many distinct (component, rewards) problems were solved.
     pub solves: usize,
+    /// The canonical optimal policy as one action per global state (pair-space state ids):
+    /// what a stationary agent of this optimum does, for evaluating it within a step limit.
+    /// A global state shared by several layouts sees the same rewards and successors in each,
+    /// so its canonical action is the same in all of them.
+    pub policy: Vec<u8>,
 }
 
 /// [`evaluate`] without the value and the witness's returns: the same success range, outcome
@@ -206,12 +211,22 @@ pub fn evaluate_optimum(
     let solved = Problems::solve(pairs, rewards, gamma, absorbing, false)?;
     let (tally, first) = solved.tally(pairs, false);
     let (mix, success_min, success_max, _) = tally.finish();
+    let mut policy = vec![0u8; pairs.n_states()];
+    for (lay, &p) in pairs.layouts.iter().zip(&solved.layout_problem) {
+        let local = &solved.solved[p].policy;
+        for (l, &g) in lay.global.iter().enumerate() {
+            if g != u32::MAX {
+                policy[g as usize] = local[l];
+            }
+        }
+    }
     Ok(PairOptimum {
         success_min,
         success_max,
         mix,
         witness: first.map(|f| f.path),
         solves: solved.solved.len(),
+        policy,
     })
 }
 

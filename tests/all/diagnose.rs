@@ -93,12 +93,9 @@ fn the_oracles_d_gives_verifys_row_exactly() {
         // Any policy will do for the chain; the uniform one.
         let uniform = vec![1.0 / 7.0; pairs.n_pairs()];
         let chain = ChainModel::new(&pairs.next, 7, &pairs.initial_p).unwrap();
-        for row in [
-            RewardFn::Positive,
-            RewardFn::Negative,
-            RewardFn::Neutral,
-            RewardFn::Dac,
-        ] {
+        // Every row with a finite oracle reward: the absorbing rows (`dac`, `dac-logit`) get
+        // their absorbing reward from the one place diagnose decides it.
+        for &row in RewardFn::all().iter().filter(|r| **r != RewardFn::Fairl) {
             let (pair, g) = verify::row_rewards(row, &opts).unwrap();
             let absorbing = verify::absorbing_reward(row, &pair, &opts);
             let want =
@@ -110,10 +107,22 @@ fn the_oracles_d_gives_verifys_row_exactly() {
                     pair.other.clone()
                 }
             }));
-            let dac = (row == RewardFn::Dac).then_some(&absorbing);
-            let d =
-                diagnose::diagnose_rewards(&pairs, &rewards, dac, &gamma, &chain, &uniform, true)
-                    .unwrap();
+            let absorbing = diagnose::row_absorbing(row, || absorbing.clone());
+            assert_eq!(
+                absorbing.is_some(),
+                matches!(row, RewardFn::Dac | RewardFn::DacLogit),
+                "{env} {row}"
+            );
+            let d = diagnose::diagnose_rewards(
+                &pairs,
+                &rewards,
+                absorbing.as_ref(),
+                &gamma,
+                &chain,
+                &uniform,
+                true,
+            )
+            .unwrap();
             let opt = d.optimum;
             // Within the episode the canonical optimum cannot loop: it times out instead.
             let ep = d.optimum_episode.expect("asked for");
@@ -244,4 +253,199 @@ fn bad_input_is_one_line_and_writes_nothing() {
     check(&other, "inputs");
     // Neither a run nor a reproduce output.
     check(&d.join("nothing-here"), "neither a finished run");
+}
+
+/// Every absorbing row trains with its absorbing state, and its checkpoints say so: the index
+/// flag and the learned absorbing reward come from the row's own `absorbing()`.
+#[test]
+fn dac_logit_runs_carry_their_learned_absorbing_reward() {
+    let d = scratch("diag-dac-logit");
+    let run = train(&d, EnvKind::Empty, RewardFn::DacLogit);
+    let (index, cps) = run_files::checkpoints::read(&run).unwrap();
+    assert!(index.absorbing, "dac-logit trains with the absorbing state");
+    let spec = EnvSpec::new(EnvKind::Empty, Variant::Paper);
+    let pairs = Pairs::build(spec);
+    let features =
+        rewardbias::gail::minigrid::FeatureMap::for_spec(spec).features_of_all(&pairs.states);
+    let last = cps.last().unwrap();
+    let (_, abs) = diagnose::learned_rewards(
+        &features,
+        last,
+        RewardFn::DacLogit,
+        index.absorbing_input as u32,
+        &run,
+    )
+    .unwrap();
+    // The neutral reward of the absorbing input's best action, exactly as a double.
+    let best = (0..7u8)
+        .map(|a| last.discriminator.logit(&[index.absorbing_input as u32], a))
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(abs.unwrap().to_f64().unwrap(), best);
+    // A non-absorbing row gets none.
+    let (_, none) = diagnose::learned_rewards(
+        &features,
+        last,
+        RewardFn::Neutral,
+        index.absorbing_input as u32,
+        &run,
+    )
+    .unwrap();
+    assert!(none.is_none());
+}
+
+/// An index whose absorbing flag disagrees with its row (written before the fix) is refused
+/// with the fix named, not diagnosed as another reward.
+#[test]
+fn an_index_that_disagrees_with_its_row_is_refused() {
+    let d = scratch("diag-absorbing-flag");
+    let run = train(&d, EnvKind::Empty, RewardFn::DacLogit);
+    let ip = run.join("checkpoints").join("index.json");
+    let text = std::fs::read_to_string(&ip).unwrap();
+    assert!(text.contains("\"absorbing\": true"), "{text}");
+    std::fs::write(
+        &ip,
+        text.replace("\"absorbing\": true", "\"absorbing\": false"),
+    )
+    .unwrap();
+    let o = rb(&["diagnose", s(&run), "--format", "json"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(e.contains("absorbing") && e.contains("re-train"), "{e}");
+}
+
+fn learner(success: f64) -> diagnose::Learner {
+    diagnose::Learner {
+        success,
+        failure: 1.0 - success,
+        timeout: 0.0,
+        error_bound: 0.0,
+    }
+}
+
+fn episode(min: f64, max: f64) -> diagnose::Optimum {
+    diagnose::Optimum {
+        success_min: min,
+        success_max: max,
+        success_min_exact: String::new(),
+        success_max_exact: String::new(),
+        outcomes: diagnose::Outcomes {
+            success: min,
+            failure: 1.0 - min,
+            looping: 0.0,
+            timeout: 0.0,
+        },
+        guarantee: diagnose::GUARANTEE,
+    }
+}
+
+#[test]
+fn labels_have_a_margin_and_two_horizons() {
+    use diagnose::labels::{self, MARGIN};
+    assert_eq!(labels::SUCCEEDS_AT, 0.5 + MARGIN);
+    assert_eq!(labels::FAILS_AT, 0.5 - MARGIN);
+    // Successes within half a margin of 1/2 are mixed, for the learner and for the optimum.
+    for x in [0.5 - MARGIN / 2.0, 0.5, 0.5 + MARGIN / 2.0] {
+        let (opt, l, a) =
+            diagnose::checkpoint_labels(&learner(0.9), Some(&episode(0.9, 0.9)), &learner(x));
+        assert_eq!((opt, l, a), ("succeeds", "mixed", "mixed"), "{x}");
+        let (opt, _, a) =
+            diagnose::checkpoint_labels(&learner(x), Some(&episode(x, x)), &learner(0.9));
+        assert_eq!((opt, a), ("mixed", "mixed"), "{x}");
+    }
+    // The stationary optimum loops within the step limit while the time-aware one succeeds.
+    let (opt, _, a) =
+        diagnose::checkpoint_labels(&learner(0.0), Some(&episode(1.0, 1.0)), &learner(1.0));
+    assert_eq!((opt, a), ("horizon-dependent", "horizon-dependent"));
+    let (opt, _, a) =
+        diagnose::checkpoint_labels(&learner(1.0), Some(&episode(0.0, 0.2)), &learner(0.0));
+    assert_eq!((opt, a), ("horizon-dependent", "horizon-dependent"));
+    // The time-aware optimum succeeds only if its worst optimal policy does.
+    let (opt, _, _) =
+        diagnose::checkpoint_labels(&learner(0.0), Some(&episode(0.0, 1.0)), &learner(0.0));
+    assert_eq!(opt, "fails");
+    // Both horizons agree: the verdict is about the reward.
+    let cases = [
+        (0.0, 0.0, "biased"),
+        (1.0, 0.0, "optimisation"),
+        (0.0, 1.0, "not-converged"),
+        (1.0, 1.0, "ok"),
+    ];
+    for (o, l, want) in cases {
+        let (_, _, a) = diagnose::checkpoint_labels(&learner(o), Some(&episode(o, o)), &learner(l));
+        assert_eq!(a, want);
+    }
+    // A run is summarised over the second half of its checkpoints; a label needs a majority.
+    let (l, shares) = labels::summary(&["biased", "biased", "ok", "ok", "ok"]);
+    assert_eq!(l, "ok");
+    assert_eq!(shares["ok"], 1.0);
+    let (l, shares) =
+        labels::summary(&["ok", "ok", "ok", "biased", "ok", "biased", "ok", "biased"]);
+    assert_eq!(l, "mixed");
+    assert_eq!((shares["ok"], shares["biased"]), (0.5, 0.5));
+}
+
+/// The loop statistic by hand: a discriminator that ignores the state (biases only) pays
+/// the same reward r on every pair, so the cycle's mean is r, running it forever is worth
+/// r / (1 - gamma), and the expert's path of K steps from the start r (1 - gamma^K) / (1 - gamma).
+#[test]
+fn the_loop_statistic_matches_a_hand_computation() {
+    let gamma = Gamma::parse("0.99").unwrap();
+    let g = 0.99f64;
+    let spec = EnvSpec::new(EnvKind::Empty, Variant::Paper);
+    let pairs = Pairs::build(spec);
+    let features =
+        rewardbias::gail::minigrid::FeatureMap::for_spec(spec).features_of_all(&pairs.states);
+    let n_inputs = rewardbias::gail::minigrid::FeatureMap::for_spec(spec).n_features() + 1;
+    let witness = diagnose::oracle_loop(&pairs, RewardFn::Positive, &gamma)
+        .unwrap()
+        .expect("the positive oracle loops on Empty");
+    let mut disc = rewardbias::gail::discriminator::Discriminator::new(n_inputs);
+    let h = -0.7;
+    let nb = disc.params.len();
+    for b in &mut disc.params[nb - 7..] {
+        *b = h;
+    }
+    let c = rewardbias::gail::minigrid::Checkpoint {
+        update: 0,
+        policy: rewardbias::gail::policy::LinearPolicy::new(n_inputs),
+        discriminator: disc,
+    };
+    for row in [RewardFn::Positive, RewardFn::Neutral, RewardFn::Negative] {
+        let r = row.from_logit(h);
+        let got = diagnose::loop_reward(&c, &pairs, &features, row, &witness, g, None);
+        let len = witness.actions.len() - witness.cycle_start;
+        assert_eq!(got.cycle_length, len);
+        assert!((got.mean_per_step - r).abs() < 1e-12, "{row}");
+        assert!((got.cycle_value - r / (1.0 - g)).abs() < 1e-9, "{row}");
+        assert!((got.witness_value - r / (1.0 - g)).abs() < 1e-9, "{row}");
+        // The expert's path from the witness's start, counted here step by step.
+        let mut k = 0;
+        let mut st = got.start;
+        loop {
+            let a = pairs.first_expert(st).unwrap();
+            k += 1;
+            match pairs.next[Pairs::pair_id(st, a)] {
+                rewardbias::mdp::Transition::State(j) => st = j,
+                _ => break,
+            }
+        }
+        let want = r * (1.0 - g.powi(k)) / (1.0 - g);
+        assert!(
+            (got.expert_value - want).abs() < 1e-9,
+            "{row}: {} vs {want}",
+            got.expert_value
+        );
+        // An absorbing reward b per step adds gamma^K b / (1 - gamma).
+        let b = 0.25;
+        let with = diagnose::loop_reward(&c, &pairs, &features, row, &witness, g, Some(b));
+        let want = want + g.powi(k) * b / (1.0 - g);
+        assert!((with.expert_value - want).abs() < 1e-9, "{row}");
+    }
+    // D on and off the support: sigmoid(h) everywhere.
+    let support = diagnose::occupancy_support(&pairs);
+    let d = diagnose::d_stats(&c, &pairs, &features, &support);
+    let want = 1.0 / (1.0 + (0.7f64).exp());
+    assert!((d.support - want).abs() < 1e-12 && (d.off_support - want).abs() < 1e-12);
+    assert!(support.iter().any(|&b| b) && support.iter().any(|&b| !b));
 }

@@ -35,7 +35,6 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use num_rational::BigRational;
 use rayon::prelude::*;
@@ -47,30 +46,44 @@ use crate::gail::minigrid::{Checkpoint, FeatureMap};
 use crate::gail::N_ACTIONS;
 use crate::mdp::pairs::Pairs;
 use crate::rational::{self, Gamma};
-use crate::rewards::table::{self, PairRewards, TableGuarantee, TableKind};
+use crate::rewards::table::{self, PairRewards, TableKind};
 use crate::rewards::RewardFn;
-use crate::solve::{chain, per_pair};
+use crate::solve::chain;
 
 mod command;
+pub mod labels;
 mod model;
 mod optimum;
 mod output;
+mod stats;
+mod task;
 pub use command::{run, DiagnoseOptions};
 pub use model::*;
 use optimum::SolveKey;
 pub use output::{render, Format};
+pub use stats::{d_stats, loop_reward};
+use task::Task;
+pub use task::{occupancy_support, oracle_loop, row_absorbing, OracleLoop};
 
 /// The guarantee of every optimum reported.
 pub const GUARANTEE: &str = "exact-for-learned";
 
-/// The attribution of a checkpoint (module docs).
-pub fn attribution(optimum_success_min: f64, learner_success: f64) -> &'static str {
-    match (optimum_success_min >= 0.5, learner_success >= 0.5) {
-        (false, false) => "biased",
-        (true, false) => "optimisation",
-        (false, true) => "not-converged",
-        (true, true) => "ok",
-    }
+/// A checkpoint's labels (module docs, [`labels`]): the optimum's verdict over both
+/// horizons, the learner's label, and the attribution.
+pub fn checkpoint_labels(
+    stationary: &Learner,
+    episode: Option<&Optimum>,
+    learner: &Learner,
+) -> (&'static str, &'static str, &'static str) {
+    let st = labels::outcome(stationary.success);
+    let opt = match episode {
+        // The worst optimal policy's success, as for the other optima: a reward "succeeds"
+        // only if every policy optimal for it does.
+        Some(e) => labels::optimum(st, labels::outcome(e.success_min)),
+        None => st,
+    };
+    let learner = labels::outcome(learner.success);
+    (opt, learner, labels::attribution(opt, learner))
 }
 
 /// Run directories under `path`: itself if it holds `done.json`, else every
@@ -112,82 +125,6 @@ pub fn run_dirs(path: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// What every checkpoint of one task (env, variant) shares, whatever the run's row.
-struct Task {
-    pairs: Pairs,
-    /// Active features of every state.
-    features: Vec<Vec<u32>>,
-    /// Expert pairs (state, first shortest-path action).
-    expert: Vec<(u32, u8)>,
-    /// The learner's chain (predecessor lists), shared by every checkpoint.
-    chain: chain::ChainModel,
-}
-
-impl Task {
-    fn build(spec: EnvSpec) -> Result<Task> {
-        let pairs = Pairs::build(spec);
-        let map: Arc<FeatureMap> = FeatureMap::for_spec(spec);
-        let features = map.features_of_all(&pairs.states);
-        let expert: Vec<(u32, u8)> = (0..pairs.n_states() as u32)
-            .filter_map(|s| pairs.first_expert(s).map(|a| (s, a as u8)))
-            .collect();
-        let chain = chain::ChainModel::new(&pairs.next, N_ACTIONS, &pairs.initial_p)
-            .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
-        Ok(Task {
-            chain,
-            pairs,
-            features,
-            expert,
-        })
-    }
-}
-
-/// The cycle of the oracle optimum's witness (`verify`'s row), if that witness loops.
-fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec<(u32, u8)>>> {
-    let opts = crate::verify::Options::new(gamma.clone());
-    let (pair, _) = crate::verify::row_rewards(row, &opts)?;
-    let absorbing = crate::verify::absorbing_reward(row, &pair, &opts);
-    // The two values in order of first use, as `PairRewards::from_exact` would give them,
-    // without hashing a rational per pair.
-    let mut values: Vec<BigRational> = Vec::with_capacity(2);
-    // Index of the other's value and of the expert's, once first used.
-    let mut slot: [Option<u32>; 2] = [None; 2];
-    let index = (0..pairs.n_pairs())
-        .map(|id| {
-            let expert = pairs.first_expert((id / N_ACTIONS) as u32) == Some(id % N_ACTIONS);
-            *slot[expert as usize].get_or_insert_with(|| {
-                let v = if expert { &pair.expert } else { &pair.other };
-                match values.iter().position(|x| x == v) {
-                    Some(k) => k as u32,
-                    None => {
-                        values.push(v.clone());
-                        values.len() as u32 - 1
-                    }
-                }
-            })
-        })
-        .collect();
-    let rewards = PairRewards {
-        floats: values.iter().map(rational::to_f64).collect(),
-        values,
-        index,
-        guarantee: TableGuarantee::Exact,
-    };
-    let dac = (row == RewardFn::Dac).then_some(&absorbing);
-    let ev = per_pair::evaluate_optimum(pairs, &rewards, gamma, dac)
-        .map_err(|e| Error::Other(format!("the oracle solve failed: {e}")))?;
-    Ok(ev.witness.and_then(|w| {
-        let start = w.cycle_start?;
-        Some(
-            w.states[start..]
-                .iter()
-                .zip(&w.actions[start..])
-                .map(|(&s, &a)| (s, a))
-                .collect(),
-        )
-    }))
-}
-
 /// The learned rewards of a checkpoint: per pair (ids in the order of `features`, one entry
 /// per state), the row's reward of the checkpoint's logit (exact rationals of the doubles),
 /// and DAC's absorbing reward (the best action's there).
@@ -205,13 +142,27 @@ pub fn learned_rewards(
     let logits: Vec<f64> = per_state.into_iter().flatten().collect();
     let rewards = table::logit_rewards(&logits, row)
         .map_err(|(id, r)| table::not_finite(path, 0, id, row, TableKind::Logit, logits[id], r))?;
-    let absorbing = (row == RewardFn::Dac).then(|| {
-        let best = (0..N_ACTIONS as u8)
-            .map(|a| row.from_logit(c.discriminator.logit(&[absorbing_input], a)))
-            .fold(f64::NEG_INFINITY, f64::max);
-        rational::exact_double(best).unwrap_or_default()
-    });
+    let absorbing = row_absorbing(row, || {
+        let best = learned_absorbing(c, row, absorbing_input as usize);
+        rational::exact_double(best).ok_or_else(|| Error::Malformed {
+            path: path.to_path_buf(),
+            line: 1,
+            field: "absorbing reward".into(),
+            message: format!(
+                "the checkpoint of update {} has a learned absorbing reward of {best}, not a finite number: its discriminator diverged; re-train the run",
+                c.update
+            ),
+        })
+    })
+    .transpose()?;
     Ok((rewards, absorbing))
+}
+
+/// An absorbing row's learned absorbing reward per step: the best action's there.
+fn learned_absorbing(c: &Checkpoint, row: RewardFn, absorbing_input: usize) -> f64 {
+    (0..N_ACTIONS as u8)
+        .map(|a| row.from_logit(c.discriminator.logit(&[absorbing_input as u32], a)))
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// The checkpoint's policy as `pi(a|s)` per pair id.
@@ -229,6 +180,8 @@ pub struct Diagnosed {
     pub optimum: Optimum,
     /// The optimum within the episode's step limit (when asked for).
     pub optimum_episode: Option<Optimum>,
+    /// The canonical infinite-horizon optimal policy run within the step limit.
+    pub optimum_stationary: Learner,
     /// A witness when the canonical infinite-horizon optimum does not succeed.
     pub witness: Option<Witness>,
     /// The learner's own policy on the chain.
@@ -244,9 +197,9 @@ fn learner_of(ch: &chain::ChainOutcome) -> Learner {
     }
 }
 
-/// The optimum under `rewards` (infinite horizon and, when `episode`, within the step limit)
-/// and the learner's chain, as a checkpoint report (without the D statistics, which need the
-/// discriminator).
+/// The optimum under `rewards` (infinite horizon, its canonical policy within the step limit,
+/// and, when `episode`, the time-aware optimum within the step limit) and the learner's
+/// chain, as a checkpoint report (without the D statistics, which need the discriminator).
 pub fn diagnose_rewards(
     pairs: &Pairs,
     rewards: &PairRewards,
@@ -256,15 +209,15 @@ pub fn diagnose_rewards(
     policy: &[f64],
     episode: bool,
 ) -> Result<Diagnosed> {
-    let (optimum, optimum_episode, witness) =
-        optimum::optimum(pairs, rewards, absorbing, gamma, episode)?;
+    let found = optimum::optimum(pairs, rewards, absorbing, gamma, chain, episode)?;
     let ch = chain
         .evaluate(policy, pairs.spec().max_steps())
         .map_err(|e| Error::Other(format!("the learner's chain: {e}")))?;
     Ok(Diagnosed {
-        optimum,
-        optimum_episode,
-        witness,
+        optimum: found.optimum,
+        optimum_episode: found.episode,
+        optimum_stationary: found.stationary,
+        witness: found.witness,
         learner: learner_of(&ch),
     })
 }
@@ -402,6 +355,18 @@ pub fn diagnose_with(
                 ),
             });
         }
+        if l.index.absorbing != row.absorbing() {
+            return Err(Error::Malformed {
+                path: l.dir.join(checkpoints::DIR).join(checkpoints::INDEX),
+                line: 1,
+                field: "absorbing".into(),
+                message: format!(
+                    "the index says absorbing = {} but the row `{row}` {} an absorbing state: it was written before the absorbing-row fix; re-train the run with this version (docs/checkpoints.md)",
+                    l.index.absorbing,
+                    if row.absorbing() { "trains with" } else { "has no" }
+                ),
+            });
+        }
         run_task.push((spec, row));
     }
     // One task at a time (in order of first appearance), its data built once for all its
@@ -430,7 +395,7 @@ pub fn diagnose_with(
             .filter(|&ri| run_task[ri].0 == spec)
             .collect();
         // The oracle's loop once per (row, gamma) of this task.
-        let mut oracle: HashMap<(RewardFn, String), Option<Vec<(u32, u8)>>> = HashMap::new();
+        let mut oracle: HashMap<(RewardFn, String), Option<OracleLoop>> = HashMap::new();
         for &ri in &runs {
             let (row, gamma) = (run_task[ri].1, &loaded[ri].gamma);
             let key = (row, rational::format(gamma.get()));
@@ -485,7 +450,14 @@ pub fn diagnose_with(
                 l.index.absorbing_input as u32,
                 &l.dir,
             )?;
-            optimum::optimum(&task.pairs, &rewards, absorbing.as_ref(), &l.gamma, episode)
+            optimum::optimum(
+                &task.pairs,
+                &rewards,
+                absorbing.as_ref(),
+                &l.gamma,
+                &task.chain,
+                episode,
+            )
         };
         let mut found: Vec<Option<Result<optimum::Found>>> =
             (0..jobs.len()).map(|_| None).collect();
@@ -522,20 +494,34 @@ pub fn diagnose_with(
                         .map(|ch| (o, ch))
                         .map_err(|e| Error::Other(format!("the learner's chain: {e}")))
                 });
-                r.map(|((optimum, optimum_episode, witness), learner)| {
+                r.map(|(found, learner)| {
                     let learner = learner_of(&learner);
+                    let (optimum_label, learner_label, attribution) =
+                        checkpoint_labels(&found.stationary, found.episode.as_ref(), &learner);
+                    let gamma = rational::to_f64(l.gamma.get());
+                    let absorbing =
+                        row_absorbing(row, || learned_absorbing(c, row, l.index.absorbing_input));
                     CheckpointReport {
                         update: entry.update,
                         frames: entry.frames,
                         real_frames: entry.real_frames,
-                        attribution: attribution(optimum.success_min, learner.success),
-                        optimum,
-                        optimum_episode,
+                        attribution,
+                        optimum: found.optimum,
+                        optimum_episode: found.episode,
+                        optimum_stationary: found.stationary,
+                        optimum_label,
+                        learner_label,
                         learner_success: learner.success,
                         learner,
-                        witness,
+                        witness: found.witness,
                         d_expert: mean_d(c, &task.features, &task.expert),
-                        d_oracle_loop: oracle_loop.as_ref().map(|p| mean_d(c, &task.features, p)),
+                        d_oracle_loop: oracle_loop
+                            .as_ref()
+                            .map(|w| mean_d(c, &task.features, &w.cycle())),
+                        d: d_stats(c, &task.pairs, &task.features, &task.support),
+                        loop_reward: oracle_loop.as_ref().map(|w| {
+                            loop_reward(c, &task.pairs, &task.features, row, w, gamma, absorbing)
+                        }),
                     }
                 })
             })
@@ -551,6 +537,8 @@ pub fn diagnose_with(
     for l in &loaded {
         let cps: Vec<CheckpointReport> =
             reports.by_ref().take(l.cps.len()).collect::<Result<_>>()?;
+        let all: Vec<&'static str> = cps.iter().map(|c| c.attribution).collect();
+        let (attribution, attribution_shares) = labels::summary(&all);
         runs.push(RunReport {
             dir: l.dir.display().to_string(),
             env: l.rec.env.clone(),
@@ -559,13 +547,16 @@ pub fn diagnose_with(
             seed: l.rec.seed,
             gamma: rational::format(l.gamma.get()),
             commit: l.rec.commit.clone(),
-            attribution: cps.last().map_or("ok", |r| r.attribution),
+            attribution,
+            attribution_shares,
+            final_attribution: cps.last().map_or("mixed", |r| r.attribution),
             checkpoints: cps,
         });
     }
     Ok(Diagnosis {
         guarantee: GUARANTEE,
         success_threshold: 0.5,
+        success_margin: labels::MARGIN,
         skipped,
         runs,
     })

@@ -1,7 +1,11 @@
 //! What `diagnose` reports: per run, per checkpoint (the JSON document's schema,
 //! docs/diagnose.md).
 
+use std::collections::BTreeMap;
+
 use serde::Serialize;
+
+pub use super::stats::{DStats, LoopReward};
 
 /// The outcome mix of an optimum, as probabilities.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -75,8 +79,16 @@ pub struct CheckpointReport {
     pub real_frames: u64,
     /// The optimum, infinite horizon.
     pub optimum: Optimum,
-    /// The optimum within the episode's step limit (not computed yet: `null`).
+    /// The optimum within the episode's step limit, time-aware (not computed: `null`).
     pub optimum_episode: Option<Optimum>,
+    /// The canonical infinite-horizon optimal policy (stationary, like the learner) run within
+    /// the episode's step limit on the chain, time-outs ending the episode.
+    pub optimum_stationary: Learner,
+    /// The optimum's verdict over both horizons (`labels`): `succeeds`, `fails`, `mixed`
+    /// or `horizon-dependent`.
+    pub optimum_label: &'static str,
+    /// The learner's label: `succeeds`, `fails` or `mixed`.
+    pub learner_label: &'static str,
     /// The learner's success probability (`learner.success`).
     pub learner_success: f64,
     /// The learner's outcome probabilities.
@@ -87,7 +99,12 @@ pub struct CheckpointReport {
     pub d_expert: f64,
     /// Mean learned D over the pairs of the oracle optimum's loop (`null` if it does not loop).
     pub d_oracle_loop: Option<f64>,
-    /// `biased`, `optimisation`, `not-converged` or `ok`.
+    /// Mean learned D on the expert's occupancy support, off it, and on the failure actions.
+    pub d: DStats,
+    /// The learned reward on the oracle optimum's witness cycle against the expert's path
+    /// from the same start (`null` if the oracle does not loop).
+    pub loop_reward: Option<LoopReward>,
+    /// `biased`, `optimisation`, `not-converged`, `ok`, `horizon-dependent` or `mixed`.
     pub attribution: &'static str,
 }
 
@@ -108,8 +125,13 @@ pub struct RunReport {
     pub gamma: String,
     /// The commit that wrote the run.
     pub commit: String,
-    /// The final checkpoint's attribution.
+    /// The run's attribution: the label of more than half of the second half of its
+    /// checkpoints, `mixed` when none has that many.
     pub attribution: &'static str,
+    /// The share of each attribution over the second half of the checkpoints.
+    pub attribution_shares: BTreeMap<&'static str, f64>,
+    /// The final checkpoint's attribution.
+    pub final_attribution: &'static str,
     /// The checkpoints, in update order.
     pub checkpoints: Vec<CheckpointReport>,
 }
@@ -119,8 +141,11 @@ pub struct RunReport {
 pub struct Diagnosis {
     /// `exact-for-learned`.
     pub guarantee: &'static str,
-    /// The success probability from which the optimum and the learner count as succeeding.
+    /// The success probability around which the labels are drawn (1/2).
     pub success_threshold: f64,
+    /// A success counts at `>= success_threshold + success_margin`, a failure at
+    /// `<= success_threshold - success_margin`; in between the label is `mixed`.
+    pub success_margin: f64,
     /// Runs skipped (the env-reward baseline has no discriminator), as directories.
     pub skipped: Vec<String>,
     /// The runs.

@@ -13,7 +13,7 @@ use std::collections::HashMap;
 use num_rational::BigRational;
 use num_traits::ToPrimitive;
 
-use super::model::{Optimum, Outcomes, Witness};
+use super::model::{Learner, Optimum, Outcomes, Witness};
 use super::GUARANTEE;
 use crate::error::{Error, Result};
 use crate::gail::minigrid::Checkpoint;
@@ -21,10 +21,21 @@ use crate::mdp::pairs::Pairs;
 use crate::rational::{self, Gamma};
 use crate::rewards::table::PairRewards;
 use crate::rewards::RewardFn;
+use crate::solve::chain::ChainModel;
 use crate::solve::per_pair::{self, OutcomeMix};
 
 /// What [`optimum`] finds for one reward.
-pub(super) type Found = (Optimum, Option<Optimum>, Option<Witness>);
+#[derive(Clone, Debug)]
+pub(super) struct Found {
+    /// The infinite-horizon optimum.
+    pub(super) optimum: Optimum,
+    /// The time-aware optimum within the step limit (when asked for).
+    pub(super) episode: Option<Optimum>,
+    /// The canonical infinite-horizon policy run within the step limit.
+    pub(super) stationary: Learner,
+    /// The infinite-horizon optimum's witness.
+    pub(super) witness: Option<Witness>,
+}
 
 /// Everything a checkpoint's learned rewards are computed from (besides the task): equal
 /// keys, equal rewards.
@@ -94,12 +105,14 @@ fn optimum_of(success_min: &BigRational, success_max: &BigRational, mix: &Outcom
 }
 
 /// The infinite-horizon optimum under `rewards`, the optimum within the episode's step limit
-/// (when `episode`) and the witness of the first.
+/// (when `episode`), the first's canonical policy run on `chain` within the step limit, and
+/// the first's witness.
 pub(super) fn optimum(
     pairs: &Pairs,
     rewards: &PairRewards,
     absorbing: Option<&BigRational>,
     gamma: &Gamma,
+    chain: &ChainModel,
     episode: bool,
 ) -> Result<Found> {
     let ev = per_pair::evaluate_optimum(pairs, rewards, gamma, absorbing)
@@ -118,9 +131,18 @@ pub(super) fn optimum(
         actions: w.actions,
         cycle_start: w.cycle_start,
     });
-    Ok((
-        optimum_of(&ev.success_min, &ev.success_max, &ev.mix),
-        fin.map(|f| optimum_of(&f.success_min, &f.success_max, &f.mix)),
+    // The canonical policy as a one-hot stochastic policy, for the chain.
+    let mut onehot = vec![0.0; pairs.n_pairs()];
+    for (s, &a) in ev.policy.iter().enumerate() {
+        onehot[Pairs::pair_id(s as u32, a as usize)] = 1.0;
+    }
+    let ch = chain
+        .evaluate(&onehot, pairs.spec().max_steps())
+        .map_err(|e| Error::Other(format!("the optimum's chain: {e}")))?;
+    Ok(Found {
+        optimum: optimum_of(&ev.success_min, &ev.success_max, &ev.mix),
+        episode: fin.map(|f| optimum_of(&f.success_min, &f.success_max, &f.mix)),
+        stationary: super::learner_of(&ch),
         witness,
-    ))
+    })
 }

@@ -82,18 +82,41 @@ const COLUMNS: &[Column] = &[
     csv("optimum_failure", |_, c| {
         c.optimum.outcomes.failure.to_string()
     }),
-    Column {
-        csv: "optimum_loop",
-        cell: |_, c| c.optimum.outcomes.looping.to_string(),
-        table: Some((
-            "loop",
-            6,
-            Some(|_, c| format!("{:.3}", c.optimum.outcomes.looping)),
-        )),
-    },
+    csv("optimum_loop", |_, c| {
+        c.optimum.outcomes.looping.to_string()
+    }),
     csv("optimum_timeout", |_, c| {
         c.optimum.outcomes.timeout.to_string()
     }),
+    rounded(
+        "optimum_stationary_success",
+        |_, c| c.optimum_stationary.success.to_string(),
+        "in limit",
+        |_, c| format!("{:.3}", c.optimum_stationary.success),
+    ),
+    csv("optimum_stationary_timeout", |_, c| {
+        c.optimum_stationary.timeout.to_string()
+    }),
+    csv("optimum_episode_success_min", |_, c| {
+        c.optimum_episode
+            .as_ref()
+            .map_or(String::new(), |e| e.success_min.to_string())
+    }),
+    rounded(
+        "optimum_episode_success_max",
+        |_, c| {
+            c.optimum_episode
+                .as_ref()
+                .map_or(String::new(), |e| e.success_max.to_string())
+        },
+        "episode",
+        |_, c| {
+            c.optimum_episode
+                .as_ref()
+                .map_or("-".to_string(), |e| format!("{:.3}", e.success_min))
+        },
+    ),
+    csv("optimum_label", |_, c| c.optimum_label.to_string()),
     rounded(
         "learner_success",
         |_, c| c.learner_success.to_string(),
@@ -103,21 +126,36 @@ const COLUMNS: &[Column] = &[
     csv("learner_error_bound", |_, c| {
         c.learner.error_bound.to_string()
     }),
-    rounded(
-        "d_expert",
-        |_, c| c.d_expert.to_string(),
-        "D exp",
-        |_, c| format!("{:.3}", c.d_expert),
-    ),
-    rounded(
-        "d_oracle_loop",
-        |_, c| c.d_oracle_loop.map_or(String::new(), |x| x.to_string()),
-        "D loop",
-        |_, c| {
-            c.d_oracle_loop
-                .map_or("-".to_string(), |x| format!("{x:.3}"))
-        },
-    ),
+    csv("learner_label", |_, c| c.learner_label.to_string()),
+    csv("d_expert", |_, c| c.d_expert.to_string()),
+    csv("d_oracle_loop", |_, c| {
+        c.d_oracle_loop.map_or(String::new(), |x| x.to_string())
+    }),
+    csv("d_support", |_, c| c.d.support.to_string()),
+    csv("d_off_support", |_, c| c.d.off_support.to_string()),
+    csv("d_failure_actions", |_, c| {
+        c.d.failure_actions.map_or(String::new(), |x| x.to_string())
+    }),
+    csv("loop_mean_reward", |_, c| {
+        c.loop_reward
+            .as_ref()
+            .map_or(String::new(), |l| l.mean_per_step.to_string())
+    }),
+    csv("loop_cycle_value", |_, c| {
+        c.loop_reward
+            .as_ref()
+            .map_or(String::new(), |l| l.cycle_value.to_string())
+    }),
+    csv("loop_witness_value", |_, c| {
+        c.loop_reward
+            .as_ref()
+            .map_or(String::new(), |l| l.witness_value.to_string())
+    }),
+    csv("loop_expert_value", |_, c| {
+        c.loop_reward
+            .as_ref()
+            .map_or(String::new(), |l| l.expert_value.to_string())
+    }),
     csv("witness_end", |_, c| {
         c.witness.as_ref().map_or("", |w| w.end).to_string()
     }),
@@ -125,7 +163,7 @@ const COLUMNS: &[Column] = &[
         "attribution",
         |_, c| c.attribution.to_string(),
         "attribution",
-        -13,
+        -17,
     ),
     csv("run_attribution", |r, _| r.attribution.to_string()),
 ];
@@ -172,7 +210,8 @@ pub fn render(d: &Diagnosis, format: Format) -> String {
         }
         Format::Table => {
             let mut s = format!(
-                "guarantee: {GUARANTEE} (optimum exact for the learned doubles; learner: exact chain in f64 within its error bound)\n"
+                "guarantee: {GUARANTEE} (optimum exact for the learned doubles; learner and `in limit`: exact chain in f64 within its error bound)\n\
+                 in limit: the infinite-horizon optimum's stationary policy run within the step limit; episode: the time-aware optimum's worst success\n"
             );
             let shown = || {
                 COLUMNS
@@ -185,10 +224,19 @@ pub fn render(d: &Diagnosis, format: Format) -> String {
                     let cells: Vec<(String, i32)> = shown().map(|(_, w, f)| (f(r, c), w)).collect();
                     table_line(&mut s, cells.iter().map(|(t, w)| (t.as_str(), *w)));
                 }
+                let shares: Vec<String> = r
+                    .attribution_shares
+                    .iter()
+                    .map(|(l, v)| format!("{l} {v:.2}"))
+                    .collect();
                 let _ = writeln!(
                     s,
-                    "{:<12} {:<15} {:>4} run attribution: {}",
-                    r.env, r.reward, r.seed, r.attribution
+                    "{:<12} {:<15} {:>4} run attribution: {} (second half: {})",
+                    r.env,
+                    r.reward,
+                    r.seed,
+                    r.attribution,
+                    shares.join(", ")
                 );
             }
             for k in &d.skipped {

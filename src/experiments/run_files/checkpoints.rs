@@ -67,7 +67,8 @@ pub struct CheckpointIndex {
     /// The DAC absorbing state's input index (`n_features`; allocated in every row, used only
     /// by `dac`).
     pub absorbing_input: usize,
-    /// Whether the run used the absorbing state (the `dac` row).
+    /// Whether the run used the absorbing state (its row's `RewardFn::absorbing`: `dac`,
+    /// `dac-logit`).
     pub absorbing: bool,
     /// The checkpoints, in update order.
     pub checkpoints: Vec<CheckpointEntry>,
@@ -338,7 +339,7 @@ pub fn index(
         feature_map: FEATURE_MAP.to_string(),
         n_features,
         absorbing_input: n_features,
-        absorbing: spec.reward == Some(crate::rewards::RewardFn::Dac),
+        absorbing: spec.reward.is_some_and(|r| r.absorbing()),
         checkpoints: checkpoints
             .iter()
             .map(|c| CheckpointEntry {
