@@ -48,6 +48,9 @@ pub enum Verdict {
     Refuted,
     /// The task lacks what the claim is about (e.g. no failure terminal).
     NotApplicable,
+    /// The model makes the statement true whatever the task (claim 5: one absorbing value
+    /// after every terminal).
+    HoldsByConstruction,
 }
 
 impl Verdict {
@@ -57,6 +60,7 @@ impl Verdict {
             Verdict::Confirmed => "confirmed",
             Verdict::Refuted => "refuted",
             Verdict::NotApplicable => "not applicable",
+            Verdict::HoldsByConstruction => "holds by construction",
         }
     }
 }
@@ -71,7 +75,10 @@ pub struct ClaimRow {
     pub env: String,
     /// The verdict.
     pub verdict: Verdict,
-    /// `exact` when every solve behind the verdict was certified.
+    /// What the verdict rests on: `proof (premises checked)` (a proof in `proofs/` for every
+    /// gamma, its premises checked on this MDP), `exact, every gamma` (a complete parametric
+    /// computation in gamma), `exact at gamma = g` / `float at gamma = g` (a computation at the
+    /// run's gamma alone), `by construction`.
     pub guarantee: String,
     /// What was measured, in words and numbers.
     pub evidence: String,
@@ -83,13 +90,14 @@ pub struct ClaimRow {
     pub proof: String,
 }
 
-/// Short statements of the claims.
+/// The claims, each as the statement that is decided on a task (the paper's wording in
+/// `docs/protocol.md` §6).
 pub const CLAIMS: [&str; 5] = [
-    "positive reward -log(1-D): the alternating loop beats the expert iff gamma >= (sqrt(5)-1)/2",
-    "neutral reward log D - log(1-D): the alternating loop never beats the expert",
-    "neutral reward: no early termination with a non-expert last action beats the expert",
-    "negative reward log D: an agent may prefer a faster non-goal termination",
-    "DAC: a learned absorbing reward does not tell terminal states apart",
+    "positive reward -log(1-D), oracle discriminator, infinite horizon: the optimal success changes exactly once for gamma in (0, 1), from every start succeeding to none, at gamma = (sqrt(5)-1)/2 (the paper: the alternating loop beats the expert iff gamma >= (sqrt(5)-1)/2)",
+    "neutral reward log D - log(1-D), oracle discriminator, infinite horizon: every optimal policy succeeds from every start for every gamma in (0, 1) (the paper: the alternating loop never beats the expert)",
+    "neutral reward, oracle discriminator, infinite horizon: no optimal policy ends in a failure terminal, for every gamma in (0, 1) (the paper: no early termination with a non-expert last action beats the expert)",
+    "negative reward log D, infinite horizon, at the run's gamma: under at least one of the discriminators checked (the oracle, D = 0.5, eps = 1/4) an optimal policy ends in a failure terminal from some start (the paper: an agent may prefer a faster non-goal termination)",
+    "DAC: the learned absorbing state pays the same value after every terminal, success or failure (the paper: a learned absorbing reward does not tell terminal states apart); evidence: the exact absorbing-reward windows at the run's gamma",
 ];
 
 const PROOFS: [&str; 5] = [
@@ -148,6 +156,9 @@ fn not_applicable(claim: u8, prep: &Prepared, why: &str) -> ClaimRow {
         proof: PROOFS[claim as usize - 1].to_string(),
     }
 }
+
+/// The guarantee of a complete parametric computation in gamma.
+const EVERY_GAMMA: &str = "exact, every gamma";
 
 const NO_FAILURE: &str = "the task has no failure terminal (success is its only way to end)";
 
@@ -252,7 +263,7 @@ fn claim1(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
             witness = eval(prep, RewardFn::Positive, opts, &g)?.witness;
         }
     }
-    Ok(decided(1, prep, ok, "exact", evidence, witness))
+    Ok(decided(1, prep, ok, EVERY_GAMMA, evidence, witness))
 }
 
 fn claim2(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
@@ -272,7 +283,7 @@ fn claim2(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
         let g = Gamma::new(x).map_err(|e| Error::Other(format!("claim 2: {e}")))?;
         eval(prep, RewardFn::Neutral, opts, &g)?.witness
     };
-    Ok(decided(2, prep, ok, "exact", describe(&p), witness))
+    Ok(decided(2, prep, ok, EVERY_GAMMA, describe(&p), witness))
 }
 
 /// Success-reachability per state: some path of actions reaches the success terminal.
@@ -365,7 +376,12 @@ fn claim3(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
         ),
     };
     let witness = if ok { None } else { at_run.witness };
-    Ok(decided(3, prep, ok, "exact", evidence, witness))
+    let mut row = decided(3, prep, ok, "exact", evidence, witness);
+    row.guarantee = match violation {
+        None => "proof (premises checked)".to_string(),
+        Some(_) => format!("exact at gamma = {}", format(&opts.gamma)),
+    };
+    Ok(row)
 }
 
 fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
@@ -423,14 +439,9 @@ fn claim4(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
         format(&opts.gamma),
         notes.join("; ")
     );
-    Ok(decided(
-        4,
-        prep,
-        !yes.is_empty(),
-        guarantee,
-        evidence,
-        witness,
-    ))
+    let mut row = decided(4, prep, !yes.is_empty(), guarantee, evidence, witness);
+    row.guarantee = format!("{guarantee} at gamma = {}", format(&opts.gamma));
+    Ok(row)
 }
 
 fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
@@ -476,14 +487,15 @@ fn claim5(prep: &Prepared, opts: &Options) -> Result<ClaimRow> {
             to_f64(&ev.mix.failure)
         ))
     );
-    if !has_failure(prep) {
-        let mut r = not_applicable(5, prep, NO_FAILURE);
-        r.evidence = format!("{NO_FAILURE}; {evidence}");
-        return Ok(r);
-    }
-    let confirmed = failure.is_some();
+    let evidence = if has_failure(prep) {
+        evidence
+    } else {
+        format!("{NO_FAILURE}; {evidence}")
+    };
     let witness = failure.and_then(|(_, ev)| ev.witness.filter(|w| w.end == "failure"));
-    Ok(decided(5, prep, confirmed, "exact", evidence, witness))
+    let mut row = decided(5, prep, true, "by construction", evidence, witness);
+    row.verdict = Verdict::HoldsByConstruction;
+    Ok(row)
 }
 
 /// Every claim on every task of `opts.envs`.

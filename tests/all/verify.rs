@@ -249,8 +249,23 @@ fn termination_claims_on_the_real_mdps() {
     );
     assert_eq!(c4.witness.unwrap().end, "failure");
     let c5 = verdict(EnvKind::DistShift1, 5);
-    assert_eq!(c5.verdict, Verdict::Confirmed);
+    assert_eq!(c5.verdict, Verdict::HoldsByConstruction);
+    assert_eq!(c5.guarantee, "by construction");
     assert_eq!(c5.witness.unwrap().end, "failure");
+    // Each guarantee names what the verdict rests on.
+    assert_eq!(
+        verdict(EnvKind::DistShift1, 1).guarantee,
+        "exact, every gamma"
+    );
+    assert_eq!(
+        verdict(EnvKind::DistShift1, 3).guarantee,
+        "proof (premises checked)"
+    );
+    assert!(
+        c4.guarantee.ends_with("at gamma = 99/100"),
+        "{}",
+        c4.guarantee
+    );
 }
 
 /// The Blackwell verdict (success above the last threshold) is what an exact solve at

@@ -33,14 +33,48 @@ pub struct CheckpointIn {
     /// computed it only on request).
     #[serde(default)]
     pub optimum_episode: Option<OptimumIn>,
-    /// `biased`, `optimisation`, `not-converged` or `ok`.
+    /// The canonical infinite-horizon optimum run within the step limit.
+    pub optimum_stationary: StationaryIn,
+    /// One of [`ATTRIBUTIONS`].
     pub attribution: String,
     /// Mean learned D over the expert's state-action pairs.
     pub d_expert: f64,
+    /// Mean learned D on the expert's occupancy support and off it.
+    pub d: DIn,
+    /// The learned reward on the oracle's witness (none when the oracle does not loop).
+    #[serde(default)]
+    pub loop_reward: Option<LoopIn>,
     /// Mean learned D over the pairs of the oracle's witness loop (none when the oracle's
     /// optimum does not loop).
     #[serde(default)]
     pub d_oracle_loop: Option<f64>,
+}
+
+/// The stationary optimum within the step limit.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub struct StationaryIn {
+    /// Its success probability.
+    pub success: f64,
+}
+
+/// Mean learned D on and off the support.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub struct DIn {
+    /// On the expert's occupancy support.
+    pub support: f64,
+    /// On every other reachable pair.
+    pub off_support: f64,
+}
+
+/// The learned reward on the oracle's witness.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub struct LoopIn {
+    /// Mean per step on the cycle.
+    pub mean_per_step: f64,
+    /// Discounted value of the witness from its start.
+    pub witness_value: f64,
+    /// Discounted value of the expert's path from the same start.
+    pub expert_value: f64,
 }
 
 /// The optimum's success range.
@@ -61,7 +95,7 @@ pub struct RunIn {
     pub reward: String,
     /// The seed.
     pub seed: u64,
-    /// The final checkpoint's attribution.
+    /// The run's attribution (the second half of its checkpoints).
     pub attribution: String,
     /// In update order.
     pub checkpoints: Vec<CheckpointIn>,
@@ -72,11 +106,13 @@ pub struct RunIn {
 pub struct DiagnosisIn {
     /// The optimum's guarantee.
     pub guarantee: String,
+    /// The labels' margin around 1/2.
+    pub success_margin: f64,
     /// The runs.
     pub runs: Vec<RunIn>,
 }
 
-const ATTRIBUTIONS: [&str; 4] = ["biased", "optimisation", "not-converged", "ok"];
+use crate::experiments::diagnose::labels::ATTRIBUTIONS;
 
 /// Reads `DIR/diagnose.json`: `Ok(None)` when it is missing.
 ///
@@ -189,12 +225,19 @@ pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
     };
     let _ = writeln!(
         o,
-        "From `{FILE}` (`rewardbias diagnose`, guarantee `{}`): each run's final checkpoint, solved exactly \
-         under its own learned reward. Per seed: `biased` (neither the optimum nor the learner succeeds, \
-         success >= 1/2; the optimum's worst optimal policy), `optimisation` (the optimum succeeds, the \
-         learner does not), `not-converged` (the learner succeeds although the optimum does not), `ok` \
-         (both). A cell counts its seeds per attribution.\n",
-        diag.guarantee
+        "From `{FILE}` (`rewardbias diagnose`, guarantee `{}`): every checkpoint of every run, solved \
+         exactly under its own learned reward, in the learner's horizon: the infinite-horizon \
+         optimum's stationary policy run within the step limit, and the time-aware optimum within \
+         the step limit (its worst optimal policy). A probability counts as success at >= 1/2 + {m} \
+         and as failure at <= 1/2 - {m}; in between it is `mixed`. Per checkpoint: `biased` (the \
+         optimum, in both horizons, and the learner fail), `optimisation` (the optimum succeeds, the \
+         learner fails), `not-converged` (the learner succeeds although the optimum fails), `ok` \
+         (both succeed), `horizon-dependent` (the optimum succeeds in one horizon and fails in the \
+         other), `mixed` (a probability within the margin). A run's attribution is the label of more \
+         than half of the second half of its checkpoints (`mixed` if none); a cell counts its seeds \
+         per attribution.\n",
+        diag.guarantee,
+        m = diag.success_margin
     );
     let rows = gail_rows(d);
     super::sections::header(o, cols);
@@ -211,7 +254,7 @@ pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
                 let k = ATTRIBUTIONS
                     .iter()
                     .position(|a| *a == r.attribution)
-                    .unwrap_or(0);
+                    .expect("checked on load");
                 *counts.entry(k).or_default() += 1;
             }
             let text: Vec<String> = counts
@@ -229,8 +272,8 @@ pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
         o,
         "Over training (x: frames at each checkpoint, DAC padding included), per env and reward row, \
          two series: `<row> learner`, the learner's exact success, and `<row> optimum`, the success \
-         (`success_min`) of the optimum under the reward it had learned by then; mean over seeds \
-         (line) and min–max over seeds (band).\n"
+         within the step limit of the stationary optimum under the reward it had learned by then \
+         (`optimum_stationary`); mean over seeds (line) and min–max over seeds (band).\n"
     );
     for &env in cols {
         let _ = writeln!(
@@ -242,15 +285,18 @@ pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
     }
 }
 
-/// The direct test of "a learned D is low on the oracle's loop": mean D on the pairs of the
-/// oracle's witness loop against mean D on the expert's pairs, final checkpoint, mean over
-/// seeds; only the rows whose oracle optimum loops have a loop to score.
+/// The statistic that separates the rows: the learned reward on the oracle's witness (mean
+/// per step, and the witness's discounted value against the expert path's from the same start),
+/// and the learned D on and off the expert's support; final checkpoint, mean over seeds.
 fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvKind]) {
     let _ = writeln!(
         o,
-        "Learned D on the oracle's witness loop against learned D on the expert's pairs (final \
-         checkpoint, mean over seeds, `d_oracle_loop` / `d_expert` of `{FILE}`); a row whose oracle \
-         optimum does not loop has no loop to score (—):\n"
+        "The learned reward on the oracle's witness loop, final checkpoint, mean over seeds \
+         (`loop_reward` of `{FILE}`): `r` is the learned reward's mean per step on the cycle, \
+         `loop` the witness's discounted value from its start (its path, then the cycle forever), \
+         `expert` the expert path's discounted value from the same start (absorbing state \
+         included); the optimum loops from that start where `loop` exceeds `expert`. A row whose \
+         oracle optimum does not loop has no loop to score (—):\n"
     );
     super::sections::header(o, cols);
     for &row in rows {
@@ -259,11 +305,42 @@ fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvK
             let runs = runs_of(diag, env, row);
             let finals: Vec<&CheckpointIn> =
                 runs.iter().filter_map(|r| r.checkpoints.last()).collect();
-            let expert = mean(finals.iter().map(|c| c.d_expert));
-            let on_loop = mean(finals.iter().filter_map(|c| c.d_oracle_loop));
-            let _ = match (on_loop, expert) {
-                (Some(l), Some(e)) => write!(o, " loop {l:.3} / expert {e:.3} |"),
-                (None, Some(e)) => write!(o, " — / expert {e:.3} |"),
+            let lr: Vec<&LoopIn> = finals
+                .iter()
+                .filter_map(|c| c.loop_reward.as_ref())
+                .collect();
+            let _ = match (
+                mean(lr.iter().map(|l| l.mean_per_step)),
+                mean(lr.iter().map(|l| l.witness_value)),
+                mean(lr.iter().map(|l| l.expert_value)),
+            ) {
+                (Some(r), Some(w), Some(e)) => {
+                    write!(o, " r {r:.3}, loop {w:.2} / expert {e:.2} |")
+                }
+                _ if finals.is_empty() => write!(o, " (no diagnosis) |"),
+                _ => write!(o, " — |"),
+            };
+        }
+        let _ = writeln!(o);
+    }
+    let _ = writeln!(o);
+    let _ = writeln!(
+        o,
+        "Learned D on the expert's occupancy support against D off it (every other reachable \
+         pair), final checkpoint, mean over seeds (`d.support` / `d.off_support`):\n"
+    );
+    super::sections::header(o, cols);
+    for &row in rows {
+        let _ = write!(o, "| {} |", row.label());
+        for &env in cols {
+            let runs = runs_of(diag, env, row);
+            let finals: Vec<&CheckpointIn> =
+                runs.iter().filter_map(|r| r.checkpoints.last()).collect();
+            let _ = match (
+                mean(finals.iter().map(|c| c.d.support)),
+                mean(finals.iter().map(|c| c.d.off_support)),
+            ) {
+                (Some(a), Some(b)) => write!(o, " {a:.3} / {b:.3} |"),
                 _ => write!(o, " (no diagnosis) |"),
             };
         }
@@ -305,11 +382,11 @@ fn disagreements(
                     .map(|r| {
                         let c = r.checkpoints.last().expect("checked on load");
                         let episode = c.optimum_episode.as_ref().map_or(String::new(), |e| {
-                            format!(", episode optimum {:.3}", e.success_min)
+                            format!(", time-aware {:.3}", e.success_min)
                         });
                         format!(
-                            "seed {}: {} (optimum {:.3}{episode}, learner {:.3})",
-                            r.seed, r.attribution, c.optimum.success_min, c.learner_success
+                            "seed {}: {} (stationary {:.3}{episode}, learner {:.3})",
+                            r.seed, r.attribution, c.optimum_stationary.success, c.learner_success
                         )
                     })
                     .collect();
@@ -336,8 +413,9 @@ fn disagreements(
         .iter()
         .any(|r| r.checkpoints.iter().any(|c| c.optimum_episode.is_some()));
     let episode_note = if has_episode {
-        " (optimum: `success_min` under the learned reward, infinite horizon; episode optimum: the \
-         same within the episode's step limit, the horizon the learner faces)"
+        " (final checkpoint; stationary: the infinite-horizon optimum's policy run within the step \
+         limit; time-aware: the worst optimal policy within the step limit; both under the learned \
+         reward)"
     } else {
         ""
     };
@@ -404,7 +482,7 @@ pub fn plots(d: &ReportData, cols: &[EnvKind]) -> Result<Vec<(String, String)>> 
                     .collect()
             };
             let learner = band(&pts(&|c| c.learner_success));
-            let optimum = band(&pts(&|c| c.optimum.success_min));
+            let optimum = band(&pts(&|c| c.optimum_stationary.success));
             x_max = learner.iter().map(|p| p.x).fold(x_max, f64::max);
             series.push(Series {
                 label: format!("{} learner", row.label()),
