@@ -1,35 +1,48 @@
-//! Records the git commit the binary is built from (`REWARDBIAS_COMMIT`, "unknown" outside a
-//! checkout or without git), so every run's record says which code wrote it.
+//! Stamps the binary with the git commit it is built from (`REWARDBIAS_COMMIT`; `-dirty` for
+//! a modified tree, `unknown` outside a checkout), so every record says which code wrote it.
+//! The rule lives in `src/provenance.rs`, shared with the library.
 
-use std::process::Command;
-
-fn git(args: &[&str]) -> Option<String> {
-    let out = Command::new("git").args(args).output().ok()?;
-    if !out.status.success() {
-        return None;
-    }
-    let s = String::from_utf8(out.stdout).ok()?.trim().to_string();
-    (!s.is_empty()).then_some(s)
+#[allow(dead_code)]
+mod provenance {
+    include!("src/provenance.rs");
 }
 
 fn main() {
-    let commit = git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".to_string());
+    let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let commit = provenance::commit_of(here);
     println!("cargo:rustc-env=REWARDBIAS_COMMIT={commit}");
-    println!("cargo:rerun-if-changed=build.rs");
-    // `--git-path` resolves worktrees (their HEAD lives under the main repository's
-    // .git/worktrees/NAME); the branch's ref file and packed-refs move on every commit.
-    let mut watch = vec!["HEAD".to_string(), "packed-refs".to_string()];
-    if let Some(r) = git(&["rev-parse", "--symbolic-full-name", "HEAD"]) {
+    // A directory is scanned for any change, so every edit of the code reruns this script;
+    // the branch's ref moves on every commit.
+    for p in provenance::CODE {
+        println!("cargo:rerun-if-changed={p}");
+    }
+    for w in ["HEAD", "packed-refs"] {
+        git_path_watch(here, w);
+    }
+    if let Ok(o) = std::process::Command::new("git")
+        .args(["rev-parse", "--symbolic-full-name", "HEAD"])
+        .output()
+    {
+        let r = String::from_utf8_lossy(&o.stdout).trim().to_string();
         if r.starts_with("refs/") {
-            watch.push(r);
+            git_path_watch(here, &r);
         }
     }
-    for w in watch {
-        // A missing file would make cargo rerun this script on every build.
-        if let Some(p) = git(&["rev-parse", "--git-path", &w]) {
-            if std::path::Path::new(&p).exists() {
-                println!("cargo:rerun-if-changed={p}");
-            }
-        }
+}
+
+/// Watches a file of the git directory (`--git-path` resolves worktrees); a missing file
+/// would make cargo rerun this script on every build, so only existing ones.
+fn git_path_watch(here: &std::path::Path, name: &str) {
+    let Ok(o) = std::process::Command::new("git")
+        .arg("-C")
+        .arg(here)
+        .args(["rev-parse", "--git-path", name])
+        .output()
+    else {
+        return;
+    };
+    let p = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    if !p.is_empty() && std::path::Path::new(&p).exists() {
+        println!("cargo:rerun-if-changed={p}");
     }
 }

@@ -35,6 +35,7 @@ pub mod fsutil;
 pub mod gail;
 pub mod mdp;
 pub mod progress;
+pub mod provenance;
 #[cfg(feature = "python")]
 pub mod pyext;
 pub mod rational;

@@ -92,11 +92,20 @@ pub(super) struct ReportArgs {
     /// The paper's Table 1 (a data file citing its source).
     #[arg(long, default_value = "scenarios/paper_table1.csv")]
     paper: PathBuf,
+    /// Write committed results even from a binary built from a modified tree (for
+    /// experiments: the section then names a `-dirty` commit).
+    #[arg(long)]
+    allow_dirty: bool,
 }
 
 pub(super) fn report(a: ReportArgs) -> Result<()> {
-    let (dir, output, paper) = (a.dir, a.output, a.paper);
-    let out = experiments::report(&experiments::ReportOptions { dir, output, paper })?;
+    let (dir, output, paper, allow_dirty) = (a.dir, a.output, a.paper, a.allow_dirty);
+    let out = experiments::report(&experiments::ReportOptions {
+        dir,
+        output,
+        paper,
+        allow_dirty,
+    })?;
     eprintln!("{}", out.describe());
     Ok(())
 }

@@ -22,6 +22,10 @@ pub struct DiagnoseOptions {
     /// Write to this file (atomically) instead of standard output.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Write committed results even from a binary built from a modified tree (for
+    /// experiments: the file then names a `-dirty` commit).
+    #[arg(long)]
+    pub allow_dirty: bool,
     /// No-op, kept for compatibility: `optimum_episode` is always computed.
     #[arg(long, hide = true)]
     pub episode: bool,
@@ -34,6 +38,8 @@ pub struct DiagnoseOptions {
 /// An output that cannot be written (before any solving); as [`diagnose`].
 pub fn run(opts: &DiagnoseOptions) -> Result<()> {
     if let Some(o) = &opts.output {
+        crate::provenance::check_clean(crate::experiments::run_files::COMMIT, o, opts.allow_dirty)
+            .map_err(crate::error::Error::Usage)?;
         crate::fsutil::check_writable(o)?;
     }
     let bar = crate::progress::bar(

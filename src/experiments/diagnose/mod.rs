@@ -555,6 +555,7 @@ pub fn diagnose_with(
     }
     Ok(Diagnosis {
         guarantee: GUARANTEE,
+        commit: super::run_files::COMMIT,
         success_threshold: 0.5,
         success_margin: labels::MARGIN,
         skipped,

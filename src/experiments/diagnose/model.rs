@@ -141,6 +141,8 @@ pub struct RunReport {
 pub struct Diagnosis {
     /// `exact-for-learned`.
     pub guarantee: &'static str,
+    /// The commit of the code that wrote this file (`-dirty`: a modified tree).
+    pub commit: &'static str,
     /// The success probability around which the labels are drawn (1/2).
     pub success_threshold: f64,
     /// A success counts at `>= success_threshold + success_margin`, a failure at

@@ -108,6 +108,8 @@ pub struct DiagnosisIn {
     pub guarantee: String,
     /// The labels' margin around 1/2.
     pub success_margin: f64,
+    /// The commit of the code that wrote the file.
+    pub commit: String,
     /// The runs.
     pub runs: Vec<RunIn>,
 }

@@ -30,6 +30,8 @@ pub struct ReportOptions {
     pub output: PathBuf,
     /// The paper's numbers (`scenarios/paper_table1.csv`).
     pub paper: PathBuf,
+    /// Write committed results even from a binary built from a modified tree.
+    pub allow_dirty: bool,
 }
 
 /// What `report` wrote and what it could not find.
@@ -92,6 +94,13 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    for p in [
+        opts.output.clone(),
+        opts.dir.join(files::PLOTS).join("x.svg"),
+    ] {
+        crate::provenance::check_clean(super::run_files::COMMIT, &p, opts.allow_dirty)
+            .map_err(Error::Usage)?;
+    }
     crate::fsutil::check_writable(&opts.output)?;
     let links = Links {
         dir: relative(&out_dir, &opts.dir),

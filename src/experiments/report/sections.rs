@@ -144,6 +144,14 @@ fn provenance(o: &mut String, d: &ReportData) {
             );
         }
     }
+    let diag = d.diagnosis.as_ref().map_or(String::new(), |g| {
+        format!("; `diagnose.json` at commit `{}`", g.commit)
+    });
+    let _ = writeln!(
+        o,
+        "This section and its plots were written at commit `{}`{diag}.\n",
+        crate::experiments::run_files::COMMIT
+    );
 }
 
 /// Table 1: the protocol evaluation next to the paper's numbers.
