@@ -23,6 +23,11 @@ pub(super) struct ClaimsArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "markdown")]
     format: ClaimsFormat,
+    /// The Markdown as one table line per claim and task with every column (up to ~550
+    /// characters). The default fits 120 columns: the verdicts as a table, then the evidence
+    /// and witnesses as a list.
+    #[arg(long)]
+    wide: bool,
     #[command(flatten)]
     out: MaybeOutput,
 }
@@ -39,7 +44,12 @@ pub(super) fn claims(a: ClaimsArgs) -> Result<()> {
     let (gamma, variant) = (gamma_arg(&a.gamma)?, a.tasks.variant);
     let opts = Options::oracle(gamma, a.tasks.env, Vec::new(), variant, a.expert.expert)?;
     let markdown = a.format == ClaimsFormat::Markdown;
-    flags::write_claims(&opts, markdown, a.out.output.as_deref())
+    if a.wide && !markdown {
+        return Err(crate::error::Error::Usage(
+            "--wide is a layout of the Markdown table: drop it, or use --format markdown".into(),
+        ));
+    }
+    flags::write_claims(&opts, markdown, a.wide, a.out.output.as_deref())
 }
 
 #[derive(clap::Args, Debug)]

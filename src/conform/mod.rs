@@ -439,6 +439,9 @@ pub fn run(files: &[std::path::PathBuf], want: Option<Variant>) -> Result<()> {
 /// Checks every line of a trace file, reporting each failure through `report`. Each episode is
 /// checked as the variant its `variant` field declares; with `want`, a file whose first episode
 /// declares another variant is reported in one line and counts as one failure.
+///
+/// # Errors
+/// A file that cannot be read, or that holds no episode (empty, or only blank lines).
 pub fn check_file(
     path: &Path,
     want: Option<Variant>,
@@ -451,6 +454,13 @@ pub fn check_file(
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| (i + 1, l))
         .collect();
+    // A run that replayed nothing must not read as a pass.
+    if lines.is_empty() {
+        return Err(Error::Usage(format!(
+            "{}: no episode to check (the file is empty or has only blank lines): a trace has one JSON episode a line (docs/conformance.md)",
+            path.display()
+        )));
+    }
     if let (Some(w), Some(&(n, first))) = (want, lines.first()) {
         if let Ok(v) = serde_json::from_str::<Value>(first) {
             if let Ok(got) = declared_variant(&v) {

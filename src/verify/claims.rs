@@ -38,6 +38,9 @@ use crate::rewards::RewardFn;
 use crate::solve::step_fn::SuccessRange;
 use crate::solve::{DetMdp, Guarantee, Next, TerminalKind};
 
+mod narrow;
+pub use narrow::markdown_narrow;
+
 /// A claim's verdict on one task.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -501,7 +504,8 @@ pub fn check_all(opts: &Options, mut progress: impl FnMut(&str)) -> Result<Vec<C
     Ok(rows)
 }
 
-/// The claims table in Markdown (for RESULTS.md).
+/// The claims table in Markdown, one line per claim and task with every column (`claims
+/// --wide`; the default is [`markdown_narrow`]).
 pub fn markdown(rows: &[ClaimRow], opts: &Options) -> String {
     let mut s = String::new();
     s.push_str(&format!(

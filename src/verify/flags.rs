@@ -76,6 +76,11 @@ pub struct Flags {
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
+    /// The table as one line per row with every column (about 330 characters wide). The
+    /// default table fits 120 columns: a short line per row, then per task the verdicts,
+    /// every threshold and the witnesses. CSV and JSON are the same either way.
+    #[arg(long)]
+    pub wide: bool,
 }
 
 fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
@@ -215,14 +220,21 @@ impl Flags {
     pub fn print(&self) -> Result<()> {
         let opts = self.resolve()?;
         let grid = self.gamma_grid.as_deref();
-        let bar = crate::progress::spinner();
-        let reports = run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?;
-        bar.finish_and_clear();
         let format = match self.format {
+            Format::Table if self.wide && self.show_polynomials => Format::WidePolynomials,
+            Format::Table if self.wide => Format::Wide,
             Format::Table if self.show_polynomials => Format::TablePolynomials,
+            _ if self.wide => {
+                return Err(Error::Usage(
+                    "--wide is a layout of the table: drop it, or use --format table".into(),
+                ))
+            }
             Format::Json if grid.is_some() => Format::JsonList,
             f => f,
         };
+        let bar = crate::progress::spinner();
+        let reports = run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?;
+        bar.finish_and_clear();
         crate::fsutil::print(super::output::render(&reports, format).as_bytes())
     }
 }
@@ -236,17 +248,25 @@ pub fn export_drn(mut opts: Options, env: EnvKind, output: &Path) -> Result<()> 
     crate::fsutil::write(output, text.as_bytes())
 }
 
-/// `rewardbias claims`: checks every claim under `opts` and writes the table RESULTS.md shows
-/// (`markdown`) or the JSON list, atomically to `output` or to standard output.
-pub fn write_claims(opts: &Options, markdown: bool, output: Option<&Path>) -> Result<()> {
+/// `rewardbias claims`: checks every claim under `opts` and writes the Markdown table
+/// (`markdown`; within 120 columns, or one line per claim with `wide`) or the JSON list,
+/// atomically to `output` or to standard output.
+pub fn write_claims(
+    opts: &Options,
+    markdown: bool,
+    wide: bool,
+    output: Option<&Path>,
+) -> Result<()> {
     if let Some(p) = output {
         crate::fsutil::check_writable(p)?;
     }
     let bar = crate::progress::spinner();
     let rows = super::claims::check_all(opts, |m| bar.set_message(format!("claims: {m}")))?;
     bar.finish_and_clear();
-    let text = if markdown {
+    let text = if markdown && wide {
         super::claims::markdown(&rows, opts)
+    } else if markdown {
+        super::claims::markdown_narrow(&rows, opts)
     } else {
         super::claims::json(&rows)
     };
@@ -358,6 +378,7 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<Options> {
         show_polynomials: false,
         gamma_grid: None,
         format: Format::Table,
+        wide: false,
     }
     .resolve()
 }

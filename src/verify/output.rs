@@ -1,4 +1,5 @@
-//! The three renderings of a verify [`Report`]: a table for a person, CSV and JSON.
+//! The three renderings of a verify [`Report`]: a table for a person, CSV and JSON. The table
+//! fits 120 columns ([`narrow`]); `--wide` prints [`table`], one line per row.
 
 use num_traits::{One, Zero};
 use serde::{Deserialize, Serialize};
@@ -7,6 +8,9 @@ use super::{Blackwell, Report, Row, Threshold, Witness};
 use crate::rational::{format, to_f64};
 use crate::rewards::RewardFn;
 use crate::solve::Guarantee;
+
+pub mod fit;
+pub mod narrow;
 
 /// Thresholds a row lists in the table before the middle ones are elided (JSON and CSV list
 /// every one).
@@ -291,12 +295,18 @@ pub fn csv_of(reps: &[Report]) -> String {
 /// other two follow from `--show-polynomials` and `--gamma-grid`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
-    /// [`table`] per report, separated by blank lines.
+    /// [`narrow::table`] per report, separated by blank lines.
     #[value(help = "Aligned columns for a person, with witnesses")]
     Table,
     /// The same with every threshold's polynomial and isolating interval.
     #[value(skip)]
     TablePolynomials,
+    /// [`table`] per report (`--wide`): one line per row with every column.
+    #[value(skip)]
+    Wide,
+    /// The same with the polynomials.
+    #[value(skip)]
+    WidePolynomials,
     /// [`csv_of`].
     #[value(help = "One flat row per task x reward")]
     Csv,
@@ -313,10 +323,20 @@ pub fn render(reps: &[Report], format: Format) -> String {
     match format {
         Format::Table => reps
             .iter()
-            .map(|r| table(r, false))
+            .map(|r| narrow::table(r, false))
             .collect::<Vec<_>>()
             .join("\n"),
         Format::TablePolynomials => reps
+            .iter()
+            .map(|r| narrow::table(r, true))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        Format::Wide => reps
+            .iter()
+            .map(|r| table(r, false))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        Format::WidePolynomials => reps
             .iter()
             .map(|r| table(r, true))
             .collect::<Vec<_>>()
@@ -379,12 +399,11 @@ fn range_text(min: &str, max: &str) -> String {
     }
 }
 
-/// The report as aligned columns for a person; `polynomials` adds each threshold's
-/// polynomial and isolating interval below the table.
-pub fn table(rep: &Report, polynomials: bool) -> String {
+/// The first line of either table (without its newline): the run's options.
+fn title(rep: &Report) -> String {
     let o = &rep.opts;
-    let mut s = format!(
-        "rewardbias verify: gamma = {} ({}), variant {}, horizon {}, expert {}, {}\n",
+    format!(
+        "rewardbias verify: gamma = {} ({}), variant {}, horizon {}, expert {}, {}",
         format(&o.gamma),
         to_f64(&o.gamma),
         o.variant.name(),
@@ -395,7 +414,14 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
             (None, None) => format!("oracle discriminator (R = {})", format(&o.scale)),
             (None, Some(e)) => format!("imperfect discriminator (eps = {})", format(e)),
         }
-    );
+    )
+}
+
+/// The report as aligned columns for a person, one line per row (`verify --wide`; the
+/// default is [`narrow::table`]); `polynomials` adds each threshold's polynomial and
+/// isolating interval below the table.
+pub fn table(rep: &Report, polynomials: bool) -> String {
+    let mut s = title(rep) + "\n";
     let head = [
         "env",
         "reward",

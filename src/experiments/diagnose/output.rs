@@ -1,10 +1,12 @@
 //! `diagnose`'s writers: one per format (table, CSV, JSON), depending only on [`Diagnosis`].
+//! The table's columns add up to 117 characters, within the 120 of every default table.
 //! CSV and table draw their per-checkpoint cells from one column list ([`COLUMNS`]), so a
 //! field is defined once for both.
 
 use std::fmt::Write as _;
 
 use super::{CheckpointReport, Diagnosis, RunReport, GUARANTEE};
+use crate::verify::output::fit::WIDTH;
 
 /// How `diagnose` prints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -191,8 +193,15 @@ pub fn render(d: &Diagnosis, format: Format) -> String {
                     r.env, r.reward, r.seed, r.attribution
                 );
             }
+            // A path is never broken: one too long for the line goes whole onto the next.
             for k in &d.skipped {
-                let _ = writeln!(s, "skipped (no discriminator): {k}");
+                let head = "skipped (no discriminator):";
+                let sep = if head.len() + 1 + k.chars().count() > WIDTH {
+                    "\n  "
+                } else {
+                    " "
+                };
+                let _ = writeln!(s, "{head}{sep}{k}");
             }
             s
         }
