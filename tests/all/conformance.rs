@@ -213,3 +213,32 @@ fn edited_paper_traces_fail_at_the_edited_field() {
     e["variant"] = Value::from("fork");
     expect_failure("variant", &e, "variant");
 }
+
+/// A file with no episode replays nothing: it is an error naming the file, not `0 passed`,
+/// and the command exits non-zero; a file with one episode among blank lines still passes.
+#[test]
+fn a_trace_without_episodes_is_an_error() {
+    let dir = crate::binary::scratch("conform-empty");
+    for (name, text) in [("empty.jsonl", ""), ("blank.jsonl", "\n  \n\t\n")] {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        let mut lines = Vec::new();
+        let e = check_file(&p, None, &mut |m| lines.push(m)).expect_err(name);
+        assert!(e.to_string().contains(&p.display().to_string()), "{e}");
+        assert!(e.to_string().contains("no episode"), "{e}");
+        let o = crate::binary::rb(&["conform", crate::binary::s(&p)]);
+        let out = crate::binary::stdout(&o);
+        assert_ne!(o.status.code(), Some(0), "{out}");
+        assert!(out.contains(&format!("{}: no episode", p.display())), "{out}");
+        assert!(out.contains("0 passed, 1 failed"), "{out}");
+    }
+    // One real episode padded with blank lines is still checked and passes.
+    let src = conformance_dir().join("paper/empty_random_6x6.jsonl");
+    let first = std::fs::read_to_string(&src).unwrap();
+    let first = first.lines().next().unwrap();
+    let p = dir.join("padded.jsonl");
+    std::fs::write(&p, format!("\n{first}\n\n")).unwrap();
+    let (sum, failures) = run(&p, None);
+    assert!(failures.is_empty(), "{failures:?}");
+    assert_eq!((sum.passed, sum.failed), (1, 0));
+}

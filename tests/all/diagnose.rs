@@ -53,6 +53,11 @@ fn diagnose_twice_gives_identical_bytes_in_every_format() {
         let first = run();
         assert_eq!(first, run(), "{format}");
         assert!(!first.is_empty());
+        if format == "table" {
+            for l in String::from_utf8_lossy(&first).lines() {
+                assert!(l.chars().count() <= 120, "over 120 columns: {l}");
+            }
+        }
     }
     let o = rb(&["diagnose", s(&a), "--format", "json"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

@@ -40,4 +40,5 @@ mod scenario_files;
 mod solve_cases;
 mod solve_props;
 mod table_solve;
+mod tables_fit;
 mod verify;

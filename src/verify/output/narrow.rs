@@ -191,10 +191,41 @@ fn row_block(r: &Row, uniform_guarantee: bool, polynomials: bool) -> String {
     s
 }
 
+/// The line above the blocks: what they hold, for the fields this report has.
+fn intro_text(rep: &Report) -> String {
+    let mut parts = vec!["per task, the rows with more to say: the verdict in words".to_string()];
+    if rep.rows.iter().any(|r| r.picture.is_some()) {
+        parts.push(
+            "gamma*: every discount factor where the success changes (below->above); gamma->1: the success above the last one"
+                .into(),
+        );
+    }
+    if rep.rows.iter().any(|r| r.eval.witness.is_some()) {
+        parts.push(
+            "witness: from the first initial state whose optimal policy does not succeed".into(),
+        );
+    }
+    parts.join("; ")
+}
+
 /// The report within [`WIDTH`] columns (module docs); `polynomials` adds each threshold's
 /// polynomial and isolating interval under its row.
 pub fn table(rep: &Report, polynomials: bool) -> String {
-    let mut s = paragraph(&title(rep), "", "  ");
+    let mut s = String::new();
+    // The title breaks between its comma-separated parts, not inside one.
+    let mut line = String::new();
+    for part in title(rep).split(", ") {
+        if !line.is_empty() && line.chars().count() + 2 + part.chars().count() > WIDTH {
+            s += &line;
+            s += ",\n";
+            line = "  ".into();
+        } else if !line.is_empty() {
+            line += ", ";
+        }
+        line += part;
+    }
+    s += &line;
+    s.push('\n');
     let kinds: Vec<String> = rep.rows.iter().map(guarantee_text).collect();
     let uniform = kinds.windows(2).all(|w| w[0] == w[1]);
     match kinds.first() {
@@ -252,11 +283,7 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         };
         if !intro {
             s += "\n";
-            s += &paragraph(
-                "per task, the rows with more to say: the verdict; gamma*: every discount factor where the success changes (below->above); gamma->1: the success above the last one; witness: the first initial state whose optimal policy does not succeed",
-                "",
-                "  ",
-            );
+            s += &paragraph(&intro_text(rep), "", "  ");
             intro = true;
         }
         s += &format!("\n{}:\n", short_env(first));
