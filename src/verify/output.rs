@@ -296,7 +296,7 @@ pub fn csv_of(reps: &[Report]) -> String {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
     /// [`narrow::table`] per report, separated by blank lines.
-    #[value(help = "Aligned columns for a person, with witnesses")]
+    #[value(help = "Aligned columns within 120 columns, with witnesses (--wide: a line per row)")]
     Table,
     /// The same with every threshold's polynomial and isolating interval.
     #[value(skip)]

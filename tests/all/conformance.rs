@@ -229,7 +229,10 @@ fn a_trace_without_episodes_is_an_error() {
         let o = crate::binary::rb(&["conform", crate::binary::s(&p)]);
         let out = crate::binary::stdout(&o);
         assert_ne!(o.status.code(), Some(0), "{out}");
-        assert!(out.contains(&format!("{}: no episode", p.display())), "{out}");
+        assert!(
+            out.contains(&format!("{}: no episode", p.display())),
+            "{out}"
+        );
         assert!(out.contains("0 passed, 1 failed"), "{out}");
     }
     // One real episode padded with blank lines is still checked and passes.

@@ -85,9 +85,17 @@ fn check_narrow(rep: &Report, what: &str) {
         .into_iter()
         .filter(|l| !l.starts_with(' '))
         .collect();
-    assert_eq!(rows.len(), rep.rows.len(), "{what}: one line per row\n{text}");
+    assert_eq!(
+        rows.len(),
+        rep.rows.len(),
+        "{what}: one line per row\n{text}"
+    );
     for (l, r) in rows.iter().zip(&rep.rows) {
-        let cells: Vec<&str> = l.split("  ").map(str::trim).filter(|c| !c.is_empty()).collect();
+        let cells: Vec<&str> = l
+            .split("  ")
+            .map(str::trim)
+            .filter(|c| !c.is_empty())
+            .collect();
         assert_eq!(cells[0], short_env(r), "{what}: {l}");
         assert_eq!(cells[1], r.reward.label(), "{what}: {l}");
         assert!(
@@ -115,7 +123,10 @@ fn check_narrow(rep: &Report, what: &str) {
         }
         if let Some(w) = &r.eval.witness {
             let want = format!("{} after {};", w.end, w.actions_text());
-            assert!(b.contains(&words(&want)), "{what}: witness {want} missing\n{b}");
+            assert!(
+                b.contains(&words(&want)),
+                "{what}: witness {want} missing\n{b}"
+            );
         }
         if r.absorbing.is_some() {
             assert!(b.contains("[r_abs="), "{what}: DAC row missing\n{b}");
@@ -146,7 +157,10 @@ fn the_default_verify_table_fits_120_columns_on_every_task_and_row() {
     let finite = report(flags(|f| f.horizon = "3".into()));
     check_narrow(&finite, "horizon 3");
     let text = narrow::table(&finite, false);
-    assert!(!text.contains("gamma*"), "a finite horizon has no threshold column\n{text}");
+    assert!(
+        !text.contains("gamma*"),
+        "a finite horizon has no threshold column\n{text}"
+    );
 }
 
 #[test]
@@ -160,7 +174,9 @@ fn long_cells_wrap_inside_the_table_and_blocks() {
     let r = rep
         .rows
         .iter_mut()
-        .find(|r| r.eval.witness.is_some() && r.picture.as_ref().is_some_and(|p| !p.thresholds.is_empty()))
+        .find(|r| {
+            r.eval.witness.is_some() && r.picture.as_ref().is_some_and(|p| !p.thresholds.is_empty())
+        })
         .unwrap();
     let third = num_rational::BigRational::new(1.into(), 3.into());
     r.eval.mix.looping = third.clone();
@@ -176,7 +192,10 @@ fn long_cells_wrap_inside_the_table_and_blocks() {
     }
     check_narrow(&rep, "stressed row");
     let text = narrow::table(&rep, false);
-    assert!(text.contains("... 36 more (--format json lists all 40) ..."), "{text}");
+    assert!(
+        text.contains("... 36 more (--format json lists all 40) ..."),
+        "{text}"
+    );
 }
 
 #[test]
@@ -184,19 +203,28 @@ fn wide_is_the_one_line_renderer_and_the_binary_prints_it() {
     let f = flags(|f| f.env = vec!["gotodoor".into(), "distshift1".into()]);
     let rep = report(f);
     let reps = std::slice::from_ref(&rep);
-    assert_eq!(output::render(reps, Format::Wide), output::table(&rep, false));
+    assert_eq!(
+        output::render(reps, Format::Wide),
+        output::table(&rep, false)
+    );
     assert_eq!(
         output::render(reps, Format::WidePolynomials),
         output::table(&rep, true)
     );
-    assert_eq!(output::render(reps, Format::Table), narrow::table(&rep, false));
+    assert_eq!(
+        output::render(reps, Format::Table),
+        narrow::table(&rep, false)
+    );
     let args = ["verify", "--env", "gotodoor", "--env", "distshift1"];
     let wide = ok_stdout(&[&args[..], &["--wide"]].concat());
     assert_eq!(wide, output::table(&rep, false));
     // One line per row: the title, the header, the rows, then the witnesses' block.
     let lines: Vec<&str> = wide.lines().collect();
     assert_eq!(lines.len(), 2 + rep.rows.len() + 2 + 10, "{wide}");
-    assert!(lines.iter().any(|l| l.chars().count() > WIDTH), "the wide layout is wide");
+    assert!(
+        lines.iter().any(|l| l.chars().count() > WIDTH),
+        "the wide layout is wide"
+    );
     let narrow_out = ok_stdout(&args);
     assert_eq!(narrow_out, narrow::table(&rep, false));
     assert_fits(&narrow_out, "the binary's default");
@@ -213,12 +241,25 @@ fn claims_markdown_fits_and_wide_is_the_one_line_table() {
     let text = claims::markdown_narrow(&rows, &o);
     assert_fits(&text, "claims");
     let table: Vec<&str> = text.lines().filter(|l| l.starts_with("| ")).collect();
-    assert_eq!(table.len(), 1 + rows.len(), "a header and one line per claim and task");
+    assert_eq!(
+        table.len(),
+        1 + rows.len(),
+        "a header and one line per claim and task"
+    );
     let flat = words(&text);
     for r in &rows {
-        assert!(flat.contains(&words(&r.evidence)), "evidence of {} {}", r.claim, r.env);
+        assert!(
+            flat.contains(&words(&r.evidence)),
+            "evidence of {} {}",
+            r.claim,
+            r.env
+        );
         if let Some(w) = &r.witness {
-            assert!(flat.contains(&words(&w.actions_text())), "witness of {}", r.claim);
+            assert!(
+                flat.contains(&words(&w.actions_text())),
+                "witness of {}",
+                r.claim
+            );
         }
     }
     assert_eq!(ok_stdout(&["claims"]), text);
@@ -230,7 +271,10 @@ fn claims_markdown_fits_and_wide_is_the_one_line_table() {
 #[test]
 fn wrap_keeps_long_words_whole() {
     let lines = fit::wrap("a /a/very/long/path/that/does/not/fit b", "x: ", "   ", 12);
-    assert_eq!(lines, ["x: a", "   /a/very/long/path/that/does/not/fit", "   b"]);
+    assert_eq!(
+        lines,
+        ["x: a", "   /a/very/long/path/that/does/not/fit", "   b"]
+    );
     assert_eq!(fit::wrap("", "x: ", "  ", 12), ["x:"]);
 }
 

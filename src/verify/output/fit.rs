@@ -52,7 +52,13 @@ pub fn paragraph(text: &str, first: &str, rest: &str) -> String {
 /// as wide as its widest cell except column `flex`, which gets what is left (at least
 /// `min_flex`) and wraps its cells onto continuation lines with the other cells blank.
 /// Trailing spaces are trimmed.
-pub fn columns(head: &[&str], rows: &[Vec<String>], flex: usize, min_flex: usize, width: usize) -> String {
+pub fn columns(
+    head: &[&str],
+    rows: &[Vec<String>],
+    flex: usize,
+    min_flex: usize,
+    width: usize,
+) -> String {
     let n = head.len();
     let mut widths: Vec<usize> = head.iter().map(|h| h.chars().count()).collect();
     for r in rows {

@@ -78,7 +78,10 @@ fn first_threshold(r: &Row) -> String {
 
 fn blackwell_range(r: &Row) -> String {
     r.picture.as_ref().map_or(String::new(), |p| {
-        range_text(&p.blackwell.success_min_exact, &p.blackwell.success_max_exact)
+        range_text(
+            &p.blackwell.success_min_exact,
+            &p.blackwell.success_max_exact,
+        )
     })
 }
 
@@ -108,7 +111,10 @@ fn threshold_words(r: &Row) -> Vec<String> {
         let n = words.len();
         let tail = words.split_off(n - 2);
         words.truncate(2);
-        words.push(format!("... {} more (--format json lists all {n}) ...", n - 4));
+        words.push(format!(
+            "... {} more (--format json lists all {n}) ...",
+            n - 4
+        ));
         words.extend(tail);
     }
     if r.picture.is_some() && words.is_empty() {
