@@ -3,9 +3,8 @@
 //! The rule lives in `src/provenance.rs`, shared with the library.
 
 #[allow(dead_code)]
-mod provenance {
-    include!("src/provenance.rs");
-}
+#[path = "src/provenance.rs"]
+mod provenance;
 
 fn main() {
     let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -88,3 +88,50 @@ fn a_modified_tree_is_dirty_and_refuses_committed_results() {
     let _ = std::fs::remove_dir_all(&tmp);
     let _ = std::fs::remove_dir_all(&scratch);
 }
+
+/// `scripts/check-results` names a derived file that is not what the code writes, and passes
+/// the ones that are.
+#[test]
+fn check_results_names_an_edited_derived_file() {
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = std::env::temp_dir().join(format!("rb-check-results-{}", std::process::id()));
+    let d = root.join("results/table1");
+    std::fs::create_dir_all(&d).unwrap();
+    for f in ["verify.csv", "claims.json"] {
+        std::fs::copy(here.join("results/table1").join(f), d.join(f)).unwrap();
+    }
+    let run = || {
+        Command::new("bash")
+            .arg(here.join("scripts/check-results"))
+            .args(["--only", "verify,claims", "--root"])
+            .arg(&root)
+            .env("REWARDBIAS_BIN", env!("CARGO_BIN_EXE_rewardbias"))
+            .output()
+            .unwrap()
+    };
+    let o = run();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // One number of the claims changed by hand.
+    let claims = d.join("claims.json");
+    let text = std::fs::read_to_string(&claims).unwrap();
+    let edited = text.replacen("confirmed", "refuted", 1);
+    assert_ne!(edited, text);
+    std::fs::write(&claims, edited).unwrap();
+    let o = run();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(
+        out.contains(&format!("MISMATCH {}", claims.display())),
+        "{out}"
+    );
+    assert!(
+        out.contains(&format!("ok {}", d.join("verify.csv").display())),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -212,8 +212,9 @@ pub fn render(d: &Diagnosis, format: Format) -> String {
         }
         Format::Table => {
             let mut s = format!(
-                "guarantee: {GUARANTEE} (optimum exact for the learned doubles; learner and `in limit`: exact chain in f64 within its error bound)\n\
-                 in limit: the infinite-horizon optimum's stationary policy run within the step limit; episode: the time-aware optimum's worst success\n"
+                "guarantee: {GUARANTEE} (optimum exact for the learned doubles; learner, in limit: exact chain\n\
+                 in f64 within its error bound). in limit: the infinite-horizon optimum's stationary policy\n\
+                 run within the step limit; episode: the time-aware optimum's worst success\n"
             );
             let shown = || {
                 COLUMNS
