@@ -66,6 +66,10 @@ pub struct Flags {
     /// the initial states; everything else gets the non-expert value).
     #[arg(long, value_enum, default_value = "action")]
     pub discriminator: Discriminator,
+    /// With --discriminator equilibrium: D off the expert's support, strictly between 0 and 1/2
+    /// (1/10 or 0.1, read exactly); without it every critical value is reported.
+    #[arg(long)]
+    pub d_off: Option<String>,
     /// Solve under your own per-pair table instead of an oracle: JSONL {"id","value"} or CSV
     /// id,value (.csv), ids of `states --pairs` for the same --env and --variant.
     #[arg(long)]
@@ -132,6 +136,7 @@ impl Flags {
             )?);
         }
         o.discriminator = self.discriminator;
+        self.equilibrium_flags(&mut o)?;
         match (&self.reward_table, &self.table_kind) {
             (None, None) => o.check_rewards(&self.reward)?,
             (None, Some(_)) => {
@@ -166,6 +171,45 @@ impl Flags {
             }
         }
         Ok(o)
+    }
+
+    /// `--d-off` and what the equilibrium discriminator cannot be combined with.
+    fn equilibrium_flags(&self, o: &mut Options) -> Result<()> {
+        let eq = o.discriminator == Discriminator::Equilibrium;
+        if let Some(d) = &self.d_off {
+            if !eq {
+                return Err(Error::Usage(format!(
+                    "--d-off {d} is the equilibrium discriminator's value off the support: add --discriminator equilibrium, or drop --d-off"
+                )));
+            }
+            let hint = "use a rational strictly between 0 and 1/2, e.g. --d-off 1/10 or --d-off 0.1";
+            let x = rational_arg("--d-off", d, hint)?;
+            if x <= BigRational::zero() || x >= q(1, 2) {
+                return Err(Error::Usage(format!(
+                    "--d-off {d} is outside (0, 1/2): {hint}"
+                )));
+            }
+            o.d_off = Some(x);
+        }
+        if !eq {
+            return Ok(());
+        }
+        let why = "--discriminator equilibrium fixes D (1/2 on the expert's support and the absorbing state, --d-off elsewhere)";
+        if self.eps.is_some() {
+            return Err(Error::Usage(format!("--eps: {why}: drop --eps")));
+        }
+        if self.dac_absorbing.is_some() {
+            return Err(Error::Usage(format!(
+                "--dac-absorbing: {why}, so DAC's absorbing state pays f(1/2): drop --dac-absorbing"
+            )));
+        }
+        if o.horizon != Horizon::Infinite {
+            return Err(Error::Usage(format!(
+                "--horizon {}: --discriminator equilibrium is analysed in the infinite horizon only: drop --horizon",
+                self.horizon
+            )));
+        }
+        Ok(())
     }
 
     /// What a user's table cannot be combined with, as the fix to make.
@@ -281,6 +325,8 @@ pub struct VerifyFlags {
     pub dac_absorbing: Option<String>,
     /// `--discriminator`.
     pub discriminator: String,
+    /// `--d-off`.
+    pub d_off: Option<String>,
     /// `--reward-table`.
     pub reward_table: Option<PathBuf>,
     /// `--table-kind`.
@@ -302,6 +348,7 @@ impl Default for VerifyFlags {
             eps: None,
             dac_absorbing: None,
             discriminator: "action".into(),
+            d_off: None,
             reward_table: None,
             table_kind: None,
         }
@@ -347,12 +394,14 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<Options> {
         discriminator: match f.discriminator.as_str() {
             "action" => Discriminator::Action,
             "occupancy" => Discriminator::Occupancy,
+            "equilibrium" => Discriminator::Equilibrium,
             x => {
                 return Err(Error::Usage(format!(
-                    "unknown discriminator '{x}': use action or occupancy"
+                    "unknown discriminator '{x}': use action, occupancy or equilibrium"
                 )))
             }
         },
+        d_off: f.d_off.clone(),
         reward_table: f.reward_table.clone(),
         table_kind: f.table_kind.clone(),
         show_polynomials: false,

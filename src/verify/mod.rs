@@ -14,6 +14,7 @@
 //! exact *for those doubles*, and the row is tagged `float` with `rewards: "f64"`.
 
 pub mod claims;
+pub mod equilibrium;
 mod evaluate;
 pub mod export;
 pub mod finite;
@@ -64,6 +65,8 @@ pub struct Row {
     /// Why a table row has no picture in gamma (too large for the default: the fix is
     /// `--thresholds`); `None` for every row that has one and every oracle row.
     pub thresholds_skipped: Option<String>,
+    /// The equilibrium discriminator's additions (`--discriminator equilibrium` only).
+    pub equilibrium: Option<equilibrium::RowInfo>,
 }
 
 /// The whole report of one verify run.
@@ -81,6 +84,9 @@ pub struct Report {
 /// [`Error::Usage`] for a reward without a finite oracle (FAIRL without `--eps`) or an
 /// invalid eps.
 pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
+    if opts.discriminator == Discriminator::Equilibrium && opts.table.is_none() {
+        return equilibrium::run(opts, progress);
+    }
     if let Some(src) = &opts.table {
         let mut rows = Vec::new();
         for &env in &opts.envs {
@@ -198,6 +204,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 dac,
                 guarantee_tag: None,
                 thresholds_skipped: None,
+                equilibrium: None,
             })
         })
         .collect();

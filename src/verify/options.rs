@@ -76,6 +76,10 @@ pub enum Discriminator {
     /// (an expert action in a state the expert never visits gets the non-expert value).
     #[value(help = "Only the state-action pairs the expert's trajectories visit")]
     Occupancy,
+    /// GAIL's nominal equilibrium: D = 1/2 on the occupancy support (and on DAC's absorbing
+    /// state), `--d-off` (or every value in (0, 1/2)) elsewhere ([`crate::verify::equilibrium`]).
+    #[value(help = "D = 1/2 on the expert's occupancy support, --d-off elsewhere")]
+    Equilibrium,
 }
 
 impl Discriminator {
@@ -84,6 +88,7 @@ impl Discriminator {
         match self {
             Discriminator::Action => "action",
             Discriminator::Occupancy => "occupancy",
+            Discriminator::Equilibrium => "equilibrium",
         }
     }
 }
@@ -127,6 +132,9 @@ pub struct Options {
     pub discriminator: Discriminator,
     /// Solve under a user's table instead of an oracle.
     pub table: Option<TableSource>,
+    /// `--d-off`: the equilibrium discriminator's value off the support, in (0, 1/2); `None`
+    /// with the equilibrium discriminator: every value (the critical ones reported).
+    pub d_off: Option<BigRational>,
 }
 
 impl Options {
@@ -145,6 +153,7 @@ impl Options {
             dac_absorbing: None,
             discriminator: Discriminator::Action,
             table: None,
+            d_off: None,
         }
     }
 }
@@ -178,7 +187,11 @@ impl Options {
     /// Refuses a reward row the user `asked` for that these options cannot analyse: FAIRL
     /// without an imperfect discriminator (its oracle reward is infinite).
     pub fn check_rewards(&self, asked: &[RewardFn]) -> Result<()> {
-        if asked.contains(&RewardFn::Fairl) && self.eps.is_none() {
+        // The equilibrium discriminator's D is 1/2 or d_off, never 1: FAIRL is finite there.
+        if asked.contains(&RewardFn::Fairl)
+            && self.eps.is_none()
+            && self.discriminator != Discriminator::Equilibrium
+        {
             return Err(Error::Usage(
                 "--reward fairl has no finite oracle-discriminator reward: add --eps (e.g. --eps 1/10)"
                     .into(),

@@ -62,6 +62,13 @@ struct RowJson<'a> {
     paper_threshold: Option<f64>,
     /// The same, as the root in (0, 1) of this polynomial (lowest degree first).
     paper_threshold_polynomial: Option<[&'static str; 3]>,
+    /// `--discriminator equilibrium` without `--d-off`: every d_off in (0, 1/2) where the
+    /// success changes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    d_off_thresholds: Option<&'a [super::equilibrium::DOffThreshold]>,
+    /// `--discriminator equilibrium`: the rewards solved and each part's guarantee.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    equilibrium: Option<&'a super::equilibrium::RowInfo>,
 }
 
 #[derive(Serialize)]
@@ -77,6 +84,9 @@ struct ReportJson<'a> {
     /// The table's file and kind, with `--reward-table`.
     reward_table: Option<String>,
     table_kind: Option<&'static str>,
+    /// `--d-off` (the equilibrium discriminator), exactly.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    d_off: Option<String>,
     rows: Vec<RowJson<'a>>,
 }
 
@@ -144,7 +154,33 @@ fn row_json(r: &Row) -> RowJson<'_> {
         dac: r.dac.as_ref(),
         paper_threshold: paper_threshold(r),
         paper_threshold_polynomial: (r.reward == RewardFn::Positive).then_some(["-1", "1", "1"]),
+        d_off_thresholds: d_off_thresholds(r),
+        equilibrium: r.equilibrium.as_ref(),
     }
+}
+
+fn d_off_thresholds(r: &Row) -> Option<&[super::equilibrium::DOffThreshold]> {
+    r.equilibrium
+        .as_ref()
+        .and_then(|e| e.d_off_thresholds.as_deref())
+}
+
+/// `decimal:below->above` per critical d_off, `;`-separated (success ranges `min` or
+/// `min..max`, exactly).
+fn d_off_text(r: &Row) -> String {
+    let range = |s: &super::param::Success| {
+        if s.min_exact == s.max_exact {
+            s.min_exact.clone()
+        } else {
+            format!("{}..{}", s.min_exact, s.max_exact)
+        }
+    };
+    d_off_thresholds(r).map_or(String::new(), |ts| {
+        ts.iter()
+            .map(|t| format!("{}:{}->{}", t.decimal, range(&t.success_below), range(&t.success_above)))
+            .collect::<Vec<_>>()
+            .join(";")
+    })
 }
 
 /// The report as one JSON object.
@@ -163,6 +199,7 @@ pub fn json(rep: &Report) -> String {
         },
         reward_table: o.table.as_ref().map(|t| t.path.display().to_string()),
         table_kind: o.table.as_ref().map(|t| t.kind.name()),
+        d_off: o.d_off.as_ref().map(format),
         rows: rep.rows.iter().map(row_json).collect(),
     };
     serde_json::to_string_pretty(&j).expect("the report serialises")
@@ -224,6 +261,10 @@ pub struct CsvRow {
     /// DAC only: the exact windows of absorbing rewards with full success, `;`-separated
     /// (`[a, b]`, `(a, b)`, `(-inf, b]`, ...).
     pub dac_success_intervals: String,
+    /// `--discriminator equilibrium` without `--d-off`: `decimal:below->above` per critical
+    /// d_off, `;`-separated (the JSON has each one's closed form and enclosure).
+    #[serde(default)]
+    pub d_off_thresholds: String,
 }
 
 /// The report as CSV with a header.
@@ -280,6 +321,7 @@ pub fn csv_of(reps: &[Report]) -> String {
                         .collect::<Vec<_>>()
                         .join(";")
                 }),
+                d_off_thresholds: d_off_text(r),
             })
             .expect("a row serialises");
         }
@@ -392,6 +434,10 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         o.expert.name(),
         match (&o.table, &o.eps) {
             (Some(t), _) => format!("table {} ({})", t.path.display(), t.kind.name()),
+            (None, _) if o.discriminator == super::Discriminator::Equilibrium => format!(
+                "equilibrium discriminator (D = 1/2 on the support, {})",
+                o.d_off.as_ref().map_or("every d_off in (0, 1/2)".into(), |d| format!("d_off = {}", format(d)))
+            ),
             (None, None) => format!("oracle discriminator (R = {})", format(&o.scale)),
             (None, Some(e)) => format!("imperfect discriminator (eps = {})", format(e)),
         }
@@ -513,6 +559,15 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
                     t.interval[1]
                 ));
             }
+        }
+    }
+    let crit: Vec<&Row> = rep.rows.iter().filter(|r| d_off_thresholds(r).is_some()).collect();
+    if !crit.is_empty() {
+        s.push_str("\ncritical d_off (success below->above; none: the same for every d_off):\n");
+        for r in crit {
+            let t = d_off_text(r);
+            let t = if t.is_empty() { "none".into() } else { t.replace(';', "  ") };
+            s.push_str(&format!("  {} / {}: {}\n", short_env(r), r.reward.label(), t));
         }
     }
     let wit: Vec<&Row> = rep

@@ -42,7 +42,8 @@ pub struct Success {
 }
 
 impl Success {
-    fn of(r: &SuccessRange) -> Success {
+    /// The range as f64 and exactly.
+    pub fn of(r: &SuccessRange) -> Success {
         Success {
             min: to_f64(&r.min),
             max: to_f64(&r.max),

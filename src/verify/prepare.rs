@@ -80,7 +80,8 @@ pub fn oracle_det(c: &Component, mode: ExpertMode, disc: Discriminator) -> DetMd
         .collect();
     let paid = match disc {
         Discriminator::Action => vec![true; c.len()],
-        Discriminator::Occupancy => expert_visited(c, &expert),
+        // The equilibrium's D = 1/2 region is the occupancy support.
+        Discriminator::Occupancy | Discriminator::Equilibrium => expert_visited(c, &expert),
     };
     let reward = (0..c.len() * 7)
         .map(|k| (paid[k / 7] && expert[k / 7] >> (k % 7) & 1 == 1) as u16)
