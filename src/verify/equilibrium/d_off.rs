@@ -8,9 +8,10 @@
 //! - `-log(1-D)` (and DAC, whose absorbing state pays `p`): `p = log 2`, `q = -log(1 - d)`:
 //!   `k = -log2(1 - d)` in (0, 1), `d = 1 - 2^(-k)`.
 //!
-//! Every comparison is certified with [`crate::rewards::ln_enclosure`] (80-bit rational
-//! bounds of `ln`); a rational `d` equals `d(k)` only when `k` is an integer, which is decided
-//! exactly.
+//! Every comparison is certified with [`ln_bounds`] (rigorous bounds of `ln` on a 2^-100 grid,
+//! with every intermediate rounded outward so the numbers stay small; the same series as
+//! [`crate::rewards::ln_enclosure`]); a rational `d` equals `d(k)` only when `k` is an
+//! integer, which is decided exactly.
 //!
 //! # Complexity
 //! A handful of `ln` enclosures per threshold (O(1) series terms of rational arithmetic on
@@ -23,7 +24,6 @@ use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
 use crate::rational::to_f64;
-use crate::rewards::ln_enclosure;
 
 /// How a row's direction `k = q / p` depends on `d_off`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -75,9 +75,10 @@ impl Curve {
             Curve::LogOneMinusD => BigRational::one() - x,
         };
         // ln(arg) < 0: k = -ln(arg) / ln 2, both factors positive.
-        let (lo, hi) = ln_enclosure(&arg);
-        let (l2lo, l2hi) = ln_enclosure(&BigRational::from_integer(2.into()));
-        (-hi / &l2hi, -lo / &l2lo)
+        let (lo, hi) = ln_bounds(&arg);
+        static LN2: std::sync::OnceLock<(BigRational, BigRational)> = std::sync::OnceLock::new();
+        let (l2lo, l2hi) = LN2.get_or_init(|| ln_bounds(&BigRational::from_integer(2.into())));
+        (-hi / l2hi, -lo / l2lo)
     }
 
     /// How `x` compares with `d(k)`, certified; `None` if 80-bit enclosures cannot tell.
@@ -191,4 +192,105 @@ pub fn decimal_text(x: &BigRational) -> String {
     } else {
         format!("{sign}{i}.{f}")
     }
+}
+
+/// Bits of the grid of [`ln_bounds`].
+const LN_GRID: usize = 100;
+
+fn grid() -> BigInt {
+    BigInt::one() << LN_GRID
+}
+
+/// `x` rounded down (`up = false`) or up to the grid `2^-LN_GRID`, as the integer numerator.
+fn to_grid(x: &BigRational, up: bool) -> BigInt {
+    let y = x * BigRational::from_integer(grid());
+    if up {
+        y.ceil().to_integer()
+    } else {
+        y.floor().to_integer()
+    }
+}
+
+/// `sum_j t^(2j+1) / (2j+1)` = atanh(t) for a rational `t` in [0, 1/3], bounded below and
+/// above on the grid: each power and term rounded outward, the tail after the last term
+/// bounded by `t^(2n+1) / ((2n+1)(1 - t^2))`.
+fn atanh_bounds(t: &BigRational) -> (BigInt, BigInt) {
+    let t2 = t * t;
+    let (mut plo, mut phi) = (to_grid(t, false), to_grid(t, true));
+    let (mut slo, mut shi) = (BigInt::zero(), BigInt::zero());
+    let tiny = BigInt::one() << 8; // stop once the tail is below 2^(8 - LN_GRID)
+    let mut j: u64 = 0;
+    loop {
+        let k = BigInt::from(2 * j + 1);
+        slo += &plo / &k; // floor (plo >= 0)
+        shi += (&phi + &k - BigInt::one()) / &k; // ceil
+        let nlo = BigRational::from_integer(plo) * &t2;
+        let nhi = BigRational::from_integer(phi) * &t2;
+        plo = nlo.floor().to_integer();
+        phi = nhi.ceil().to_integer();
+        j += 1;
+        let k = BigRational::from_integer(BigInt::from(2 * j + 1));
+        let tail = BigRational::from_integer(phi.clone()) / (k * (BigRational::one() - &t2));
+        if tail.ceil().to_integer() < tiny || j > 200 {
+            shi += tail.ceil().to_integer();
+            return (slo, shi);
+        }
+    }
+}
+
+/// Rigorous bounds `lo <= ln(x) <= hi` of a positive rational, ends on the grid `2^-100`
+/// (width about `2^-90 (1 + |log2 x|)`); `(0, 0)` for `x = 1`.
+///
+/// # Panics
+/// If `x <= 0`.
+pub fn ln_bounds(x: &BigRational) -> (BigRational, BigRational) {
+    assert!(x.is_positive(), "ln_bounds needs x > 0");
+    if x.is_one() {
+        return (BigRational::zero(), BigRational::zero());
+    }
+    let two = BigRational::from_integer(2.into());
+    let mut k = x.numer().bits() as i64 - x.denom().bits() as i64;
+    let pow2 = |k: i64| {
+        let p = BigRational::from_integer(BigInt::one() << k.unsigned_abs() as usize);
+        if k >= 0 {
+            p
+        } else {
+            p.recip()
+        }
+    };
+    let mut m = x / pow2(k);
+    let (lo_m, hi_m) = (crate::rational::q(2, 3), crate::rational::q(4, 3));
+    while m > hi_m {
+        m /= &two;
+        k += 1;
+    }
+    while m < lo_m {
+        m *= &two;
+        k -= 1;
+    }
+    let one = BigRational::one();
+    let atanh = |z: &BigRational| -> (BigInt, BigInt) {
+        // ln z = 2 atanh((z - 1) / (z + 1)), odd in its argument.
+        let y = (z - &one) / (z + &one);
+        let (lo, hi) = atanh_bounds(&y.abs());
+        if y.is_negative() {
+            (-hi * 2, -lo * 2)
+        } else {
+            (lo * 2, hi * 2)
+        }
+    };
+    let (mlo, mhi) = atanh(&m);
+    // ln 2 = 2 atanh(1/3).
+    let (l2lo, l2hi) = atanh(&two);
+    let kk = BigInt::from(k);
+    let (klo, khi) = if k >= 0 {
+        (&kk * l2lo, &kk * l2hi)
+    } else {
+        (&kk * l2hi, &kk * l2lo)
+    };
+    let g = BigRational::from_integer(grid());
+    (
+        BigRational::from_integer(klo + mlo) / &g,
+        BigRational::from_integer(khi + mhi) / &g,
+    )
 }

@@ -35,7 +35,7 @@ use rayon::prelude::*;
 use super::super::prepare::Prepared;
 use crate::error::{Error, Result};
 use crate::rational::Gamma;
-use crate::solve::outcomes::{self, End};
+use crate::solve::outcomes;
 use crate::solve::per_pair::Tally;
 use crate::solve::step_fn::SuccessRange;
 use crate::solve::{self as solver, DetMdp, Method, TerminalValues};
@@ -107,16 +107,12 @@ impl Absorbing {
     }
 }
 
-/// One exact solve of the task at a direction: the success range and the line of the
-/// canonical optimal policy.
+/// One exact solve of one component at a position `s` of the segment.
 #[derive(Clone, Debug)]
-pub struct Probe {
-    /// Where on the segment.
-    pub s: BigRational,
-    /// The direction solved.
-    pub direction: Direction,
-    /// Success of the worst and best optimal policies, weighted over the initial states.
-    pub success: SuccessRange,
+struct Probe {
+    s: BigRational,
+    /// Success of the worst and best optimal policies, weighted by the initial probabilities.
+    success: SuccessRange,
     /// The canonical optimal policy's weighted value at `s = 0` and `s = 1` (its line).
     line: (BigRational, BigRational),
     /// The weighted optimal value at `s`.
@@ -138,169 +134,194 @@ pub struct DirectionBreak {
     pub after: SuccessRange,
 }
 
+/// One open interval of the segment between breaks, with a direction inside it.
+#[derive(Clone, Debug)]
+pub struct Piece {
+    /// A position inside the interval.
+    pub s: BigRational,
+    /// The direction there.
+    pub direction: Direction,
+    /// The success on the whole open interval.
+    pub success: SuccessRange,
+}
+
 /// The success along a whole segment of directions, exactly and completely.
 #[derive(Clone, Debug)]
 pub struct DirectionSweep {
     /// Every direction in the open segment where the success range changes, in order.
     pub breaks: Vec<DirectionBreak>,
-    /// One probe inside each open interval between consecutive breaks (and the ends):
+    /// The open intervals between consecutive breaks (and the ends), in order:
     /// `pieces.len() == breaks.len() + 1`.
-    pub pieces: Vec<Probe>,
+    pub pieces: Vec<Piece>,
 }
 
-/// Discounted counts `(A, B, T)` of support steps, other steps and the terminal along a
-/// trajectory (`T = gamma^n` for a terminal after `n` steps, 0 for a loop).
-fn counts(
+type Counts = [BigRational; 3];
+
+fn zero3() -> Counts {
+    [BigRational::zero(), BigRational::zero(), BigRational::zero()]
+}
+
+/// The initial-probability-weighted discounted counts `(A, B, T)` of support steps, other
+/// steps and terminals of `policy` (`T = gamma^n` for a terminal after `n` steps, 0 for a
+/// loop). Only `A` is summed along the paths (each state once): a path of `n` steps to a
+/// terminal has `A + B = (1 - gamma^n) / (1 - gamma)`, a loop `1 / (1 - gamma)`.
+/// O(n_states) rational operations.
+fn policy_counts(
     d: &DetMdp,
     gamma: &BigRational,
-    t: &outcomes::Trajectory,
-) -> [BigRational; 3] {
-    let unit = |i: usize| -> [BigRational; 3] {
-        let on = d.reward_index(t.states[i] as usize, t.actions[i] as usize) == 1;
-        let (a, b) = if on { (1, 0) } else { (0, 1) };
-        [
-            BigRational::from_integer(a.into()),
-            BigRational::from_integer(b.into()),
-            BigRational::zero(),
-        ]
-    };
-    let step = |acc: &[BigRational; 3], u: [BigRational; 3]| -> [BigRational; 3] {
-        [
-            &u[0] + gamma * &acc[0],
-            &u[1] + gamma * &acc[1],
-            &u[2] + gamma * &acc[2],
-        ]
-    };
-    let n = t.states.len();
-    let tail = match (t.end, t.cycle_start) {
-        (End::Terminal(_), _) => [BigRational::zero(), BigRational::zero(), BigRational::one()],
-        (End::Loop, Some(c)) => {
-            let mut sum = [BigRational::zero(), BigRational::zero(), BigRational::zero()];
-            for i in (c..n).rev() {
-                sum = step(&sum, unit(i));
+    policy: &[u8],
+    initial: &[(u32, BigRational)],
+) -> Counts {
+    let n = d.n_states;
+    let on = |s: usize| d.reward_index(s, policy[s] as usize) == 1;
+    // Per state: A, and the steps to the terminal (None: the path loops).
+    let mut memo: Vec<Option<(BigRational, Option<usize>)>> = vec![None; n];
+    let mut on_path = vec![usize::MAX; n];
+    let mut total = zero3();
+    let one = BigRational::one();
+    let rest = &one - gamma;
+    let mut powers: std::collections::HashMap<usize, BigRational> = Default::default();
+    for (s0, p) in initial {
+        let mut path: Vec<usize> = Vec::new();
+        let mut cur = *s0 as usize;
+        let (mut a, mut steps): (BigRational, Option<usize>) = loop {
+            if let Some(v) = &memo[cur] {
+                break v.clone();
             }
-            let k = BigRational::one() - num_traits::pow(gamma.clone(), n - c);
-            [&sum[0] / &k, &sum[1] / &k, BigRational::zero()]
+            if on_path[cur] != usize::MAX {
+                // A cycle from path[c]: its A is the cycle's sum over 1 - gamma^len.
+                let c = on_path[cur];
+                let mut sum = BigRational::zero();
+                for &s in path[c..].iter().rev() {
+                    sum = gamma * &sum;
+                    if on(s) {
+                        sum += &one;
+                    }
+                }
+                let k = &one - num_traits::pow(gamma.clone(), path.len() - c);
+                break (sum / k, None);
+            }
+            on_path[cur] = path.len();
+            path.push(cur);
+            match d.next(cur, policy[cur] as usize) {
+                solver::Next::Terminal(_) => break (BigRational::zero(), Some(0)),
+                solver::Next::State(t) => cur = t as usize,
+            }
+        };
+        for &s in path.iter().rev() {
+            a = gamma * &a;
+            if on(s) {
+                a += &one;
+            }
+            steps = steps.map(|k| k + 1);
+            memo[s] = Some((a.clone(), steps));
+            on_path[s] = usize::MAX;
         }
-        (End::Loop, None) => [BigRational::zero(), BigRational::zero(), BigRational::zero()],
-    };
-    let mut g = tail;
-    for i in (0..n).rev() {
-        g = step(&g, unit(i));
+        let (a, steps) = memo[*s0 as usize].as_ref().expect("the start was filled");
+        let t = match steps {
+            Some(k) => powers
+                .entry(*k)
+                .or_insert_with(|| num_traits::pow(gamma.clone(), *k))
+                .clone(),
+            None => BigRational::zero(),
+        };
+        let b = (&one - &t) / &rest - a;
+        total[0] += a * p;
+        total[1] += b * p;
+        total[2] += t * p;
     }
-    g
+    total
 }
 
 /// The value `A p + B q + T b / (1 - gamma)` of counts at a direction.
-fn value_of(c: &[BigRational; 3], d: &Direction, abs: Absorbing, gamma: &BigRational) -> BigRational {
+fn value_of(c: &Counts, d: &Direction, abs: Absorbing, gamma: &BigRational) -> BigRational {
     let b = abs.reward(d);
     &c[0] * &d.p + &c[1] * &d.q + &c[2] * b / (BigRational::one() - gamma)
 }
 
-/// The task solved exactly at one direction, with the success range of its optimal policies
-/// (and `want` the canonical optimal policy's counts).
-///
-/// # Errors
-/// Only for a malformed MDP (a bug).
-pub fn solve_at(
-    prep: &Prepared,
-    dir: &Direction,
-    abs: Absorbing,
-    gamma: &Gamma,
-) -> Result<(SuccessRange, BigRational, [BigRational; 3])> {
-    let b = abs.reward(dir);
-    let terminal = if b.is_zero() {
-        TerminalValues::zero()
-    } else {
-        TerminalValues::absorbing(gamma, &b)
-    };
-    let values = vec![dir.q.clone(), dir.p.clone()];
-    let per: Vec<Result<(Tally, [BigRational; 3])>> = prep
-        .dets
-        .par_iter()
-        .enumerate()
-        .map(|(ci, d)| {
-            let mut d = d.clone();
-            d.reward_values = values.clone();
-            let sol = solver::solve(&d, gamma, &terminal, Method::ExactPolicyCertificate)
-                .map_err(|e| Error::Other(format!("solver: {e}")))?;
-            let out = outcomes::analyse(&d, &sol);
-            let mut tally = Tally::default();
-            let mut c = [BigRational::zero(), BigRational::zero(), BigRational::zero()];
-            for (s, p) in &prep.mdp.components[ci].initial {
-                tally.add(&out, &sol, *s as usize, p);
-                let t = outcomes::trajectory(&d, *s as usize, &sol.policy);
-                let k = counts(&d, gamma, &t);
-                for i in 0..3 {
-                    c[i] += &k[i] * p;
-                }
-            }
-            Ok((tally, c))
-        })
-        .collect();
-    let mut total = Tally::default();
-    let mut c = [BigRational::zero(), BigRational::zero(), BigRational::zero()];
-    for r in per {
-        let (t, k) = r?;
-        total.merge(t);
-        for i in 0..3 {
-            c[i] += &k[i];
-        }
-    }
-    let (_, min, max, value) = total.finish();
-    Ok((SuccessRange { min, max }, value, c))
-}
-
+/// One component solved exactly at position `s` of the segment.
+#[allow(clippy::too_many_arguments)]
 fn probe(
-    prep: &Prepared,
+    d: &DetMdp,
+    initial: &[(u32, BigRational)],
     from: &Direction,
     to: &Direction,
     abs: Absorbing,
     gamma: &Gamma,
     s: &BigRational,
 ) -> Result<Probe> {
-    let direction = Direction::lerp(from, to, s);
-    let (success, value, c) = solve_at(prep, &direction, abs, gamma)?;
+    let dir = Direction::lerp(from, to, s);
+    let b = abs.reward(&dir);
+    let terminal = if b.is_zero() {
+        TerminalValues::zero()
+    } else {
+        TerminalValues::absorbing(gamma, &b)
+    };
+    let mut d = d.clone();
+    d.reward_values = vec![dir.q.clone(), dir.p.clone()];
+    let sol = solver::solve(&d, gamma, &terminal, Method::ExactPolicyCertificate)
+        .map_err(|e| Error::Other(format!("solver: {e}")))?;
+    let out = outcomes::analyse(&d, &sol);
+    let mut tally = Tally::default();
+    for (st, p) in initial {
+        tally.add(&out, &sol, *st as usize, p);
+    }
+    let (_, min, max, value) = tally.finish();
+    let c = policy_counts(&d, gamma, &sol.policy, initial);
     let line = (value_of(&c, from, abs, gamma), value_of(&c, to, abs, gamma));
     let r = BigRational::one() - s;
     if &line.0 * &r + &line.1 * s != value {
         return Err(Error::Other(format!(
             "equilibrium sweep: the canonical optimal policy's value differs from the optimal value at direction {} (a bug)",
-            direction.text()
+            dir.text()
         )));
     }
     Ok(Probe {
         s: s.clone(),
-        direction,
-        success,
+        success: SuccessRange { min, max },
         line,
         value,
     })
 }
 
-/// Every direction on the open segment from `from` to `to` where the success of the optimal
-/// policies of `prep` at `gamma` changes, exactly, with the success on each side and at it.
-///
-/// # Errors
-/// Only for a malformed MDP (a bug), or a broken invariant of the search (a bug).
-pub fn sweep(
-    prep: &Prepared,
+/// One component's success along the segment: its kinks (with the success at each) and the
+/// success on each open interval between them.
+struct ComponentSweep {
+    kinks: Vec<(BigRational, SuccessRange)>,
+    pieces: Vec<SuccessRange>,
+}
+
+impl ComponentSweep {
+    /// The success at position `s`, which is a kink of this component or not.
+    fn at(&self, s: &BigRational) -> SuccessRange {
+        match self.kinks.binary_search_by(|k| k.0.cmp(s)) {
+            Ok(i) => self.kinks[i].1.clone(),
+            Err(i) => self.pieces[i].clone(),
+        }
+    }
+}
+
+fn component_sweep(
+    d: &DetMdp,
+    initial: &[(u32, BigRational)],
     from: &Direction,
     to: &Direction,
     abs: Absorbing,
     gamma: &Gamma,
-) -> Result<DirectionSweep> {
-    let at = |s: &BigRational| probe(prep, from, to, abs, gamma, s);
-    let ends = [at(&BigRational::zero())?, at(&BigRational::one())?];
+) -> Result<ComponentSweep> {
+    let at = |s: &BigRational| probe(d, initial, from, to, abs, gamma, s);
+    let lo = at(&BigRational::zero())?;
+    let hi = at(&BigRational::one())?;
     let mut kinks: Vec<Probe> = Vec::new();
-    // Depth-first over intervals, left first: the probes are made in an order that depends
-    // only on the inputs.
-    let mut stack = vec![(ends[0].clone(), ends[1].clone())];
+    // Interior probes that turned out not to be kinks: each lies inside one interval.
+    let mut inner: Vec<Probe> = Vec::new();
+    // Depth-first over intervals: the probes are made in an order fixed by the inputs.
+    let mut stack = vec![(lo, hi)];
     while let Some((lo, hi)) = stack.pop() {
         if lo.line == hi.line {
             continue;
         }
-        // Intersection of the two lines in s: l0 (1-s) + l1 s.
+        // The two lines l0 (1 - s) + l1 s meet at s.
         let (a0, a1) = &lo.line;
         let (b0, b1) = &hi.line;
         let den = (a1 - a0) - (b1 - b0);
@@ -315,44 +336,107 @@ pub fn sweep(
                 "equilibrium sweep: supporting lines meet outside their interval (a bug)".into(),
             ));
         }
-        let r = BigRational::one() - &s;
-        let on_lines = a0 * &r + a1 * &s;
+        let on_lines = a0 * (BigRational::one() - &s) + a1 * &s;
         let mid = at(&s)?;
-        if mid.value == on_lines {
-            if s.is_positive() && s < BigRational::one() && !kinks.iter().any(|k| k.s == s) {
-                kinks.push(mid);
+        match mid.value.cmp(&on_lines) {
+            // The value is max(lo.line, hi.line) on [lo.s, hi.s]: s is its only kink there.
+            std::cmp::Ordering::Equal => {
+                if s.is_positive() && s < BigRational::one() && !kinks.iter().any(|k| k.s == s)
+                {
+                    kinks.push(mid);
+                }
             }
-        } else if mid.value > on_lines {
-            stack.push((mid.clone(), hi));
-            stack.push((lo, mid));
-        } else {
-            return Err(Error::Other(
-                "equilibrium sweep: the optimal value lies below a policy's value (a bug)".into(),
-            ));
+            std::cmp::Ordering::Greater => {
+                stack.push((mid.clone(), hi));
+                stack.push((lo, mid.clone()));
+                inner.push(mid);
+            }
+            std::cmp::Ordering::Less => {
+                return Err(Error::Other(
+                    "equilibrium sweep: the optimal value lies below a policy's value (a bug)"
+                        .into(),
+                ))
+            }
         }
     }
     kinks.sort_by(|a, b| a.s.cmp(&b.s));
-    // One probe inside each open interval between kinks; adjacent intervals with the same
-    // success merge (a kink of the value that does not change the success is no break).
+    inner.retain(|p| !kinks.iter().any(|k| k.s == p.s));
     let mut cuts: Vec<BigRational> = vec![BigRational::zero()];
     cuts.extend(kinks.iter().map(|k| k.s.clone()));
     cuts.push(BigRational::one());
     let two = BigRational::from_integer(2.into());
-    let inside: Vec<BigRational> = cuts.windows(2).map(|w| (&w[0] + &w[1]) / &two).collect();
-    let probes: Vec<Probe> = inside.iter().map(|s| at(s)).collect::<Result<_>>()?;
-    let mut pieces = vec![probes[0].clone()];
+    let mut pieces = Vec::with_capacity(cuts.len() - 1);
+    for w in cuts.windows(2) {
+        // A probe already made inside the interval gives its success; else the midpoint.
+        let known = inner.iter().find(|p| p.s > w[0] && p.s < w[1]);
+        let success = match known {
+            Some(p) => p.success.clone(),
+            None => at(&((&w[0] + &w[1]) / &two))?.success,
+        };
+        pieces.push(success);
+    }
+    Ok(ComponentSweep {
+        kinks: kinks.into_iter().map(|k| (k.s, k.success)).collect(),
+        pieces,
+    })
+}
+
+fn sum(parts: impl Iterator<Item = SuccessRange>) -> SuccessRange {
+    parts.fold(SuccessRange::default(), |a, b| a + b)
+}
+
+/// Every direction on the open segment from `from` to `to` where the success of the optimal
+/// policies of `prep` at `gamma` changes, exactly, with the success on each side and at it.
+/// Each component is swept on its own (in parallel) and the step functions summed.
+///
+/// # Errors
+/// Only for a malformed MDP (a bug), or a broken invariant of the search (a bug).
+pub fn sweep(
+    prep: &Prepared,
+    from: &Direction,
+    to: &Direction,
+    abs: Absorbing,
+    gamma: &Gamma,
+) -> Result<DirectionSweep> {
+    let comps: Vec<ComponentSweep> = prep
+        .dets
+        .par_iter()
+        .zip(prep.mdp.components.par_iter())
+        .map(|(d, c)| component_sweep(d, &c.initial, from, to, abs, gamma))
+        .collect::<Result<_>>()?;
+    let mut points: Vec<BigRational> = comps
+        .iter()
+        .flat_map(|c| c.kinks.iter().map(|k| k.0.clone()))
+        .collect();
+    points.sort();
+    points.dedup();
+    let two = BigRational::from_integer(2.into());
+    let mut cuts = vec![BigRational::zero()];
+    cuts.extend(points.iter().cloned());
+    cuts.push(BigRational::one());
+    let piece = |lo: &BigRational, hi: &BigRational| {
+        let s = (lo + hi) / &two;
+        let success = sum(comps.iter().map(|c| c.at(&s)));
+        Piece {
+            direction: Direction::lerp(from, to, &s),
+            s,
+            success,
+        }
+    };
+    let mut pieces = vec![piece(&cuts[0], &cuts[1])];
     let mut breaks = Vec::new();
-    for (k, p) in kinks.into_iter().zip(probes.into_iter().skip(1)) {
-        let before = pieces.last().expect("one piece at least").success.clone();
-        if before != p.success {
+    for (i, s) in points.iter().enumerate() {
+        let next = piece(&cuts[i + 1], &cuts[i + 2]);
+        let before = &pieces.last().expect("one piece at least").success;
+        if *before != next.success {
             breaks.push(DirectionBreak {
-                s: k.s.clone(),
-                direction: k.direction.clone(),
-                before,
-                at: k.success.clone(),
-                after: p.success.clone(),
+                s: s.clone(),
+                direction: Direction::lerp(from, to, s),
+                before: before.clone(),
+                at: sum(comps.iter().map(|c| c.at(s))),
+                after: next.success.clone(),
             });
-            pieces.push(p);
+            pieces.push(next);
         }
     }
     Ok(DirectionSweep { breaks, pieces })
@@ -372,9 +456,4 @@ pub fn critical_directions(
     gamma: &Gamma,
 ) -> Result<Vec<DirectionBreak>> {
     Ok(sweep(prep, from, to, abs, gamma)?.breaks)
-}
-
-/// `true` if `s` lies strictly inside the segment (for callers mapping positions back).
-pub fn interior(s: &BigRational) -> bool {
-    s.is_positive() && s < &BigRational::one() && !s.is_negative()
 }
