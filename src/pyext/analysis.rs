@@ -11,7 +11,7 @@ use crate::verify::flags::{verify_options_from_flags, VerifyFlags};
 /// `verify --format json` with these flags; the JSON text (one object, as the command prints
 /// it without the trailing newline). Runs without the GIL.
 #[pyfunction]
-#[pyo3(signature = (gamma, env, reward, variant, horizon, expert, thresholds, reward_scale, eps = None, dac_absorbing = None, reward_table = None, table_kind = None))]
+#[pyo3(signature = (gamma, env, reward, variant, horizon, expert, thresholds, reward_scale, eps = None, dac_absorbing = None, reward_table = None, table_kind = None, discriminator = None, d_off = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_json(
     py: Python<'_>,
@@ -27,6 +27,8 @@ pub fn verify_json(
     dac_absorbing: Option<String>,
     reward_table: Option<std::path::PathBuf>,
     table_kind: Option<String>,
+    discriminator: Option<String>,
+    d_off: Option<String>,
 ) -> PyResult<String> {
     let flags = VerifyFlags {
         gamma,
@@ -39,7 +41,8 @@ pub fn verify_json(
         reward_scale,
         eps,
         dac_absorbing,
-        discriminator: "action".into(),
+        discriminator: discriminator.unwrap_or_else(|| "action".into()),
+        d_off,
         reward_table,
         table_kind,
     };

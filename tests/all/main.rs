@@ -16,6 +16,7 @@ mod chain;
 mod cli;
 mod conformance;
 mod diagnose;
+mod equilibrium;
 mod env_props;
 mod experiments_cli;
 mod export;

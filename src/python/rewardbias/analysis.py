@@ -20,7 +20,7 @@ from . import _core
 #: Keys whose string values are exact rationals ("a/b" or an integer), besides every key
 #: ending in ``_exact``.
 RATIONAL_KEYS = frozenset(
-    {"gamma", "reward_scale", "eps", "dac_absorbing_reward", "probability"}
+    {"gamma", "reward_scale", "eps", "dac_absorbing_reward", "probability", "d_off"}
 )
 
 
@@ -65,6 +65,8 @@ def verify(
     eps: str | Fraction | None = None,
     dac_absorbing: str | int | Fraction | None = None,
     rationals: str = "fraction",
+    discriminator: str = "action",
+    d_off: str | Fraction | None = None,
 ) -> dict[str, Any]:
     """The certified exact analysis, exactly as ``rewardbias verify --format json`` with the
     same flags (``env`` and ``reward`` take one name or a list; all by default).
@@ -78,6 +80,10 @@ def verify(
     ``rationals="str"`` they stay the JSON's strings ("99/100"), so the result equals
     ``json.loads`` of the command's output. Bad input raises ``ValueError`` with the command
     line's message.
+
+    ``discriminator`` is ``"action"``, ``"occupancy"`` or ``"equilibrium"`` (``D = 1/2`` on the
+    expert's occupancy support, ``d_off`` elsewhere; without ``d_off`` every row lists its
+    critical values in ``d_off_thresholds``; see ``docs/equilibrium.md``).
     """
     if rationals not in ("fraction", "str"):
         raise ValueError(f"rationals={rationals!r}: use 'fraction' or 'str'")
@@ -93,6 +99,10 @@ def verify(
         _num(reward_scale),
         None if eps is None else _num(eps),
         None if dac_absorbing is None else _num(dac_absorbing),
+        None,
+        None,
+        str(discriminator),
+        None if d_off is None else _num(d_off),
     )
     data = json.loads(text)
     return _rationals(data) if rationals == "fraction" else data

@@ -157,15 +157,42 @@ pub struct DirectionSweep {
 
 type Counts = [BigRational; 3];
 
-fn zero3() -> Counts {
-    [BigRational::zero(), BigRational::zero(), BigRational::zero()]
+
+/// Exact sums of many fractions without a gcd per term: numerators added per distinct
+/// denominator, one rational sum at the end.
+#[derive(Default)]
+struct FracSum(std::collections::HashMap<BigInt, BigInt>);
+
+impl FracSum {
+    fn add(&mut self, n: BigInt, d: BigInt) {
+        *self.0.entry(d).or_insert_with(BigInt::zero) += n;
+    }
+
+    fn total(self) -> BigRational {
+        let mut parts: Vec<(BigInt, BigInt)> = self.0.into_iter().collect();
+        // A fixed order: the sum is exact either way, but stays deterministic in cost.
+        parts.sort();
+        parts
+            .into_iter()
+            .fold(BigRational::zero(), |a, (d, n)| a + BigRational::new(n, d))
+    }
+}
+
+/// A support count `A = n / (base g_d^e)` of one state (`gamma = g_n / g_d`), and its steps
+/// to the terminal (`None`: the path loops).
+#[derive(Clone)]
+struct Count {
+    n: BigInt,
+    base: BigInt,
+    e: usize,
+    steps: Option<usize>,
 }
 
 /// The initial-probability-weighted discounted counts `(A, B, T)` of support steps, other
 /// steps and terminals of `policy` (`T = gamma^n` for a terminal after `n` steps, 0 for a
-/// loop). Only `A` is summed along the paths (each state once): a path of `n` steps to a
-/// terminal has `A + B = (1 - gamma^n) / (1 - gamma)`, a loop `1 / (1 - gamma)`.
-/// O(n_states) rational operations.
+/// loop). Only `A` is followed along the paths, fraction-free (each state once, integer
+/// Horner steps): a path of `n` steps to a terminal has `A + B = (1 - gamma^n) / (1 - gamma)`,
+/// a loop `1 / (1 - gamma)`. O(n_states) integer operations.
 fn policy_counts(
     d: &DetMdp,
     gamma: &BigRational,
@@ -173,64 +200,88 @@ fn policy_counts(
     initial: &[(u32, BigRational)],
 ) -> Counts {
     let n = d.n_states;
+    let (gn, gd) = (gamma.numer().clone(), gamma.denom().clone());
     let on = |s: usize| d.reward_index(s, policy[s] as usize) == 1;
-    // Per state: A, and the steps to the terminal (None: the path loops).
-    let mut memo: Vec<Option<(BigRational, Option<usize>)>> = vec![None; n];
+    let mut pw: Vec<(BigInt, BigInt)> = vec![(BigInt::one(), BigInt::one())];
+    let mut pow = |k: usize| -> (BigInt, BigInt) {
+        while pw.len() <= k {
+            let (a, b) = pw.last().expect("gamma^0").clone();
+            pw.push((a * &gn, b * &gd));
+        }
+        pw[k].clone()
+    };
+    let mut memo: Vec<Option<Count>> = vec![None; n];
     let mut on_path = vec![usize::MAX; n];
-    let mut total = zero3();
-    let one = BigRational::one();
-    let rest = &one - gamma;
-    let mut powers: std::collections::HashMap<usize, BigRational> = Default::default();
+    let (mut sum_a, mut sum_t) = (FracSum::default(), FracSum::default());
+    let mut mass = BigRational::zero();
     for (s0, p) in initial {
         let mut path: Vec<usize> = Vec::new();
         let mut cur = *s0 as usize;
-        let (mut a, mut steps): (BigRational, Option<usize>) = loop {
+        let mut c: Count = loop {
             if let Some(v) = &memo[cur] {
                 break v.clone();
             }
             if on_path[cur] != usize::MAX {
-                // A cycle from path[c]: its A is the cycle's sum over 1 - gamma^len.
+                // A cycle of length L from path[c]: A there is
+                // g_d sum_i on_i g_n^i g_d^(L-1-i) / (g_d^L - g_n^L).
                 let c = on_path[cur];
-                let mut sum = BigRational::zero();
-                for &s in path[c..].iter().rev() {
-                    sum = gamma * &sum;
+                let l = path.len() - c;
+                let mut num = BigInt::zero();
+                for (i, &s) in path[c..].iter().enumerate() {
                     if on(s) {
-                        sum += &one;
+                        let (a, _) = pow(i);
+                        let (_, b) = pow(l - 1 - i);
+                        num += a * b;
                     }
                 }
-                let k = &one - num_traits::pow(gamma.clone(), path.len() - c);
-                break (sum / k, None);
+                let (a, b) = pow(l);
+                break Count {
+                    n: num * &gd,
+                    base: b - a,
+                    e: 0,
+                    steps: None,
+                };
             }
             on_path[cur] = path.len();
             path.push(cur);
             match d.next(cur, policy[cur] as usize) {
-                solver::Next::Terminal(_) => break (BigRational::zero(), Some(0)),
+                solver::Next::Terminal(_) => {
+                    break Count {
+                        n: BigInt::zero(),
+                        base: BigInt::one(),
+                        e: 0,
+                        steps: Some(0),
+                    }
+                }
                 solver::Next::State(t) => cur = t as usize,
             }
         };
         for &s in path.iter().rev() {
-            a = gamma * &a;
+            // on + (g_n / g_d) n / (base g_d^e) = (on base g_d^(e+1) + g_n n) / (base g_d^(e+1)).
+            let mut num = &gn * &c.n;
             if on(s) {
-                a += &one;
+                num += &c.base * pow(c.e + 1).1;
             }
-            steps = steps.map(|k| k + 1);
-            memo[s] = Some((a.clone(), steps));
+            c = Count {
+                n: num,
+                base: c.base,
+                e: c.e + 1,
+                steps: c.steps.map(|k| k + 1),
+            };
+            memo[s] = Some(c.clone());
             on_path[s] = usize::MAX;
         }
-        let (a, steps) = memo[*s0 as usize].as_ref().expect("the start was filled");
-        let t = match steps {
-            Some(k) => powers
-                .entry(*k)
-                .or_insert_with(|| num_traits::pow(gamma.clone(), *k))
-                .clone(),
-            None => BigRational::zero(),
-        };
-        let b = (&one - &t) / &rest - a;
-        total[0] += a * p;
-        total[1] += b * p;
-        total[2] += t * p;
+        let c = memo[*s0 as usize].as_ref().expect("the start was filled");
+        sum_a.add(&c.n * p.numer(), &c.base * pow(c.e).1 * p.denom());
+        if let Some(k) = c.steps {
+            let (a, b) = pow(k);
+            sum_t.add(a * p.numer(), b * p.denom());
+        }
+        mass += p;
     }
-    total
+    let (a, t) = (sum_a.total(), sum_t.total());
+    let b = (&mass - &t) / (BigRational::one() - gamma) - &a;
+    [a, b, t]
 }
 
 /// The value `A p + B q + T b / (1 - gamma)` of counts at a direction.

@@ -183,6 +183,30 @@ pub fn check_premises(prep: &Prepared) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// The guarantee a row's verdict is labelled with: `proof` for a row of
+/// `proofs/claim6-equilibrium.md` whose premises hold on the task, else the `computed` one.
+///
+/// # Errors
+/// The premises hold but the computed success is not 1 (the proof or the solver is wrong: a
+/// bug).
+pub fn label(
+    reward: RewardFn,
+    premises: &std::result::Result<(), String>,
+    computed: &'static str,
+    computed_success_is_one: bool,
+) -> std::result::Result<&'static str, String> {
+    if !proven_row(reward) || premises.is_err() {
+        return Ok(computed);
+    }
+    if !computed_success_is_one {
+        return Err(
+            "the premises of proofs/claim6-equilibrium.md hold but the solver finds a success below 1 (a bug)"
+                .into(),
+        );
+    }
+    Ok("proof")
+}
+
 struct Solved {
     pair: RewardPair<BigRational>,
     absorbing: BigRational,
@@ -324,21 +348,15 @@ fn row(
         tag = Some("float");
     }
     if proven_row(reward) {
-        match check_premises(prep) {
-            Ok(()) => {
-                if !eval.success_min.is_one() {
-                    return Err(Error::Other(format!(
-                        "{} / {}: the premises of proofs/claim6-equilibrium.md hold but the solver finds success {} (a bug)",
-                        env.gym_id(),
-                        reward.name(),
-                        format(&eval.success_min)
-                    )));
-                }
-                info.premises = Some("hold".into());
-                info.success_guarantee = "proof";
-                tag = Some("proof");
-            }
-            Err(why) => info.premises = Some(why),
+        let premises = check_premises(prep);
+        let computed = tag.unwrap_or("exact");
+        let l = label(reward, &premises, computed, eval.success_min.is_one()).map_err(|e| {
+            Error::Other(format!("{} / {}: {e}", env.gym_id(), reward.name()))
+        })?;
+        info.premises = Some(premises.err().unwrap_or_else(|| "hold".into()));
+        if l == "proof" {
+            info.success_guarantee = "proof";
+            tag = Some("proof");
         }
     }
     let thresholds_skipped = picture.is_none().then(|| {
