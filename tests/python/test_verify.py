@@ -38,6 +38,13 @@ CASES = [
       "--dac-absorbing", "-1/2"]),
     (dict(gamma="0.99", env="doorkey", horizon="episode", reward="negative"),
      ["--gamma", "0.99", "--env", "doorkey", "--horizon", "episode", "--reward", "negative"]),
+    (dict(gamma="0.99", env="distshift1", reward=["negative", "neutral"], discriminator="equilibrium"),
+     ["--gamma", "0.99", "--env", "distshift1", "--reward", "negative", "--reward", "neutral",
+      "--discriminator", "equilibrium"]),
+    (dict(gamma="0.99", env="distshift1", reward=["negative", "dac"], discriminator="equilibrium",
+          d_off=Fraction(1, 10)),
+     ["--gamma", "0.99", "--env", "distshift1", "--reward", "negative", "--reward", "dac",
+      "--discriminator", "equilibrium", "--d-off", "1/10"]),
 ]
 
 
@@ -67,3 +74,18 @@ def test_exact_rationals_become_fractions():
     # Nothing else changed.
     assert exact["rows"][0]["label"] == raw["rows"][0]["label"]
     assert exact["variant"] == "paper"
+
+
+def test_equilibrium_d_off_thresholds_and_errors():
+    r = rewardbias.verify(env="distshift1", reward="negative", discriminator="equilibrium")
+    (t,) = r["rows"][0]["d_off_thresholds"]
+    assert t["closed_form"].startswith("2^(-")
+    assert Fraction(t["lo"]) < Fraction(t["hi"])
+    at = rewardbias.verify(env="distshift1", reward="negative", discriminator="equilibrium",
+                           d_off=Fraction(t["lo"]) / 2)
+    assert at["d_off"] == Fraction(t["lo"]) / 2
+    assert at["rows"][0]["success_min"] == t["success_below"]["min"]
+    with pytest.raises(ValueError, match="--d-off"):
+        rewardbias.verify(env="empty", discriminator="equilibrium", d_off="0.5")
+    with pytest.raises(ValueError, match="--discriminator equilibrium"):
+        rewardbias.verify(env="empty", d_off="0.1")

@@ -336,16 +336,16 @@ fn row(
         }
         None => None,
     };
-    let mut tag = None;
+    // The success is exact for the true rewards unless the location of d_off failed, also
+    // where the values are those of the doubles (a fixed direction, or d_off located).
+    let mut tag = match (g, info.success_guarantee) {
+        (_, "float") => Some("float"),
+        (Guarantee::Float, _) => Some("exact"),
+        _ => None,
+    };
     if let Some(r) = exact_success {
         eval.success_min = r.min;
         eval.success_max = r.max;
-        if g == Guarantee::Float {
-            // The success is certified for the true rewards; the values are the doubles'.
-            tag = Some("exact");
-        }
-    } else if info.success_guarantee == "float" {
-        tag = Some("float");
     }
     if proven_row(reward) {
         let premises = check_premises(prep);
