@@ -110,7 +110,9 @@ fn success_exact(r: &Row) -> Option<String> {
 }
 
 fn paper_threshold(r: &Row) -> Option<f64> {
-    (r.reward == RewardFn::Positive).then(crate::solve::golden_threshold)
+    // The paper's threshold is the oracle's; the equilibrium rows have their own.
+    (r.reward == RewardFn::Positive && r.equilibrium.is_none())
+        .then(crate::solve::golden_threshold)
 }
 
 fn rewards_kind(r: &Row) -> &'static str {
@@ -153,7 +155,7 @@ fn row_json(r: &Row) -> RowJson<'_> {
         dac_absorbing_reward: r.absorbing.as_ref().map(format),
         dac: r.dac.as_ref(),
         paper_threshold: paper_threshold(r),
-        paper_threshold_polynomial: (r.reward == RewardFn::Positive).then_some(["-1", "1", "1"]),
+        paper_threshold_polynomial: paper_threshold(r).map(|_| ["-1", "1", "1"]),
         d_off_thresholds: d_off_thresholds(r),
         equilibrium: r.equilibrium.as_ref(),
     }
@@ -474,7 +476,11 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
             gstar.push("none".into());
         }
         if r.thresholds_skipped.is_some() {
-            gstar.push("not computed (a large table: add --thresholds)".into());
+            gstar.push(if r.equilibrium.is_some() {
+                "depend on d_off (give --d-off)".into()
+            } else {
+                "not computed (a large table: add --thresholds)".into()
+            });
         }
         // A learned or user table can change success at dozens of discount factors: the
         // table keeps the two at each end readable, the JSON and CSV carry every one.
