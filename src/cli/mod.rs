@@ -35,6 +35,9 @@ pub struct Cli {
 enum Command {
     /// Certified exact analysis: what an optimal agent does under each GAIL reward.
     Verify(verify::flags::Flags),
+    /// The reward-bias phase diagram: success of the optimum over gamma x the direction of a
+    /// two-valued reward (p on the support, q elsewhere), exact along grid lines.
+    Phase(crate::phase::command::PhaseArgs),
     /// Check the paper's theoretical claims on the real MDPs (confirmed / refuted with a witness).
     Claims(analysis::ClaimsArgs),
     /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
@@ -75,6 +78,7 @@ where
         .command
     {
         Command::Verify(a) => a.print(),
+        Command::Phase(a) => a.run(),
         Command::Claims(a) => analysis::claims(a),
         Command::Export(a) => analysis::export(a),
         Command::Conform(a) => envs::conform(a),

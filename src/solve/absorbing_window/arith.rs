@@ -1,9 +1,14 @@
-//! The exact arithmetic of the sweep in DAC's absorbing reward `r` at a fixed rational
-//! `gamma = p / q`: with the rewards over a common denominator `den`, every value is
-//! `(n0 / den + n1 r) / (q^k B_L)` with integers `n0, n1`, `B_0 = 1` and `B_L = q^L - p^L > 0`
-//! (a path of `k` steps into a terminal, `L = 1`, or into a cycle of length `L`): a step is two
-//! integer products and an addition, and an advantage's sign at a rational is the sign of one
-//! integer combination. No rational is ever reduced (no gcd) until a breakpoint is reported.
+//! The exact arithmetic of a sweep in a parameter `t` that enters the rewards and the
+//! terminals affinely, at a fixed rational `gamma = p / q`: reward index `i` pays `u_i + v_i t`
+//! and every terminal is worth `(c0 + c1 t) / (1 - gamma)` (an absorbing state paying
+//! `c0 + c1 t` per step). DAC's absorbing reward is `u_i` = the rewards, `v_i = 0`, `c = (0, 1)`;
+//! a two-valued reward's direction `(p, q) = (1, t)` ([`super::analyse_affine`]) is
+//! `(u_0, v_0) = (0, 1)` on the other pairs and `(u_1, v_1) = (1, 0)` on the expert's. With every coefficient over a common denominator `den`, every value is
+//! `(n0 + n1 t) / (den q^k B_L)` with integers `n0, n1`, `B_0 = 1` and `B_L = q^L - p^L > 0`
+//! (a path of `k` steps into a terminal, `L = 1`, or into a cycle of length `L`): a step is a
+//! few integer products and additions, and an advantage's sign at a rational is the sign of
+//! one integer combination. No rational is ever reduced (no gcd) until a breakpoint is
+//! reported.
 //!
 //! # Complexity
 //! A new tree class: O(1) big-integer products; a new cycle of length `L`: O(L^2); a new
@@ -20,10 +25,9 @@ use num_traits::{One, Signed, ToPrimitive, Zero};
 
 use super::super::exact_eval::FxBuild;
 use super::super::germ_pi::GermAlgebra;
-use super::super::DetMdp;
 use crate::rational::Gamma;
 
-/// `(n0 / den + n1 r) / (q^k B_l)`.
+/// `(n0 + n1 t) / (den q^k B_l)`.
 #[derive(Clone, Debug)]
 struct Val {
     n0: BigInt,
@@ -32,7 +36,7 @@ struct Val {
     l: u32,
 }
 
-/// An advantage up to a positive factor: `a0 / den + a1 r`.
+/// An advantage up to a positive factor: `a0 + a1 t`.
 #[derive(Clone, Debug)]
 pub(super) struct Adv {
     a0: BigInt,
@@ -86,8 +90,8 @@ pub(super) enum Side {
 pub(super) struct Arith {
     p: BigInt,
     q: BigInt,
-    den: BigInt,
-    rewards: Vec<BigInt>,
+    /// Per reward index, `(u_i, v_i) * den`.
+    rewards: Vec<(BigInt, BigInt)>,
     qpow: Vec<BigInt>,
     /// `B_L`, index `L` (`B_0 = 1`).
     b: Vec<BigInt>,
@@ -106,29 +110,33 @@ pub(super) struct Arith {
     stamp: u32,
 }
 
-/// Class id of every terminal (all worth `r_abs / (1 - gamma)`).
+/// Class id of every terminal (all worth `(c0 + c1 t) / (1 - gamma)`).
 const TERMINAL: u32 = 0;
 
 impl Arith {
-    pub(super) fn new(mdp: &DetMdp, gamma: &Gamma) -> Arith {
+    /// The arithmetic of `mdp` at `gamma` with reward index `i` paying `rewards[i] = (u_i, v_i)`
+    /// as `u_i + v_i t` and every terminal worth `(c0 + c1 t) / (1 - gamma)` for
+    /// `terminal = (c0, c1)`.
+    pub(super) fn affine(
+        gamma: &Gamma,
+        rewards: &[(BigRational, BigRational)],
+        terminal: &(BigRational, BigRational),
+    ) -> Arith {
         let g: &BigRational = gamma;
         let mut den = BigInt::one();
-        for v in &mdp.reward_values {
-            den = den.lcm(v.denom());
+        for (u, v) in rewards.iter().chain(std::iter::once(terminal)) {
+            den = den.lcm(u.denom()).lcm(v.denom());
         }
-        let rewards = mdp
-            .reward_values
-            .iter()
-            .map(|v| v.numer() * (&den / v.denom()))
-            .collect();
+        let int = |x: &BigRational| x.numer() * (&den / x.denom());
+        let scaled = rewards.iter().map(|(u, v)| (int(u), int(v))).collect();
         let (p, q) = (g.numer().clone(), g.denom().clone());
+        let (c0, c1) = (int(&terminal.0), int(&terminal.1));
         let mut a = Arith {
             b: vec![BigInt::one(), &q - &p],
             qpow: vec![BigInt::one(), q.clone()],
             p,
             q: q.clone(),
-            den,
-            rewards,
+            rewards: scaled,
             vals: Vec::new(),
             tree: HashMap::default(),
             cycles: HashMap::default(),
@@ -140,10 +148,10 @@ impl Arith {
             germs: Vec::new(),
             stamp: 1,
         };
-        // r / (1 - p/q) = q r / (q - p).
+        // c / (1 - p/q) = q c / (q - p).
         a.vals.push(Val {
-            n0: BigInt::zero(),
-            n1: q,
+            n0: c0 * &q,
+            n1: c1 * q,
             k: 0,
             l: 1,
         });
@@ -171,10 +179,11 @@ impl Arith {
     fn step(&mut self, r: u16, v: &Val) -> Val {
         let bl = self.b(v.l).clone();
         self.qpow(v.k + 1);
-        let head = &self.qpow[v.k as usize + 1] * &self.rewards[r as usize] * bl;
+        let head = &self.qpow[v.k as usize + 1] * bl;
+        let (u, w) = &self.rewards[r as usize];
         Val {
-            n0: head + &self.p * &v.n0,
-            n1: &self.p * &v.n1,
+            n0: &head * u + &self.p * &v.n0,
+            n1: &head * w + &self.p * &v.n1,
             k: v.k + 1,
             l: v.l,
         }
@@ -196,19 +205,24 @@ impl Arith {
             return ids.clone();
         }
         let l = seq.len();
-        // Position j: sum_i R_{j+i} p^i q^(L-i) over den B_L.
+        // Position j: sum_i R_{j+i} p^i q^(L-i) over den B_L (both parts of R).
         let ppow: Vec<BigInt> = (0..l).map(|i| num_traits::pow(self.p.clone(), i)).collect();
         let qp: Vec<BigInt> = (0..=l).map(|i| self.qpow(i as u32).clone()).collect();
         self.b(l as u32);
         let mut ids = Vec::with_capacity(l);
         for j in 0..l {
-            let mut n0 = BigInt::zero();
+            let (mut n0, mut n1) = (BigInt::zero(), BigInt::zero());
             for i in 0..l {
-                n0 += &self.rewards[seq[(j + i) % l] as usize] * &ppow[i] * &qp[l - i];
+                let f = &ppow[i] * &qp[l - i];
+                let (u, w) = &self.rewards[seq[(j + i) % l] as usize];
+                n0 += u * &f;
+                if !w.is_zero() {
+                    n1 += w * f;
+                }
             }
             self.vals.push(Val {
                 n0,
-                n1: BigInt::zero(),
+                n1,
                 k: 0,
                 l: l as u32,
             });
@@ -239,7 +253,7 @@ impl Arith {
         self.roots_f.push(if a.a1.is_zero() {
             f64::NAN
         } else {
-            approx(&-&a.a0, &(&self.den * &a.a1))
+            approx(&-&a.a0, &a.a1)
         });
         self.advs.push(a);
         let id = (self.advs.len() - 1) as u32;
@@ -262,13 +276,13 @@ impl Arith {
     /// Sign of advantage `id` at `x`.
     pub(super) fn sign_at(&self, id: u32, x: &Frac) -> Ordering {
         let a = &self.advs[id as usize];
-        (&a.a0 * &x.d + &a.a1 * &self.den * &x.n).cmp(&BigInt::zero())
+        (&a.a0 * &x.d + &a.a1 * &x.n).cmp(&BigInt::zero())
     }
 
     /// Where advantage `id` vanishes (it must have `a1 != 0`).
     pub(super) fn root(&self, id: u32) -> Frac {
         let a = &self.advs[id as usize];
-        let d = &self.den * &a.a1;
+        let d = a.a1.clone();
         if d.is_positive() {
             Frac { n: -&a.a0, d }
         } else {

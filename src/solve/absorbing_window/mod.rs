@@ -1,5 +1,7 @@
 //! DAC's absorbing reward as a parameter: at a fixed rational gamma, every breakpoint of the
-//! optimal policy set over all real absorbing rewards per step `r_abs`, exactly (rationals).
+//! optimal policy set over all real absorbing rewards per step `r_abs`, exactly (rationals);
+//! and the same sweep in any parameter entering the rewards and terminals affinely
+//! ([`analyse_affine`]: the direction of a two-valued reward, for `phase`).
 //!
 //! DAC's terminals are worth `r_abs / (1 - gamma)` ([`TerminalValues::absorbing`]), so for a
 //! fixed policy every value is affine in `r_abs`, `V(s) = c0(s) + c1(s) r_abs`, and so is every
@@ -37,7 +39,7 @@ mod windows;
 use std::cmp::Ordering;
 
 use num_rational::BigRational;
-use num_traits::{Signed, Zero};
+use num_traits::{One, Signed, Zero};
 
 use self::arith::{Arith, Frac, Side};
 use super::germ_pi::GermPi;
@@ -106,16 +108,54 @@ fn mask_at(pi: &GermPi, ar: &Arith, na: usize, x: &Frac) -> (Vec<u8>, Vec<u32>) 
 /// # Complexity
 /// See the module docs.
 pub fn analyse_absorbing(mdp: &DetMdp, gamma: &Gamma) -> Result<ParamAnalysis, SolveError> {
+    let rewards: Vec<(BigRational, BigRational)> = mdp
+        .reward_values
+        .iter()
+        .map(|v| (v.clone(), BigRational::zero()))
+        .collect();
+    let terminal = (BigRational::zero(), BigRational::one());
+    analyse_affine(mdp, gamma, &rewards, &terminal)
+}
+
+/// The same sweep in any parameter `t` entering affinely: reward index `i` of `mdp` pays
+/// `rewards[i].0 + rewards[i].1 * t` (`mdp.reward_values` is ignored) and every terminal is
+/// worth `(terminal.0 + terminal.1 * t) / (1 - gamma)`, an absorbing state paying that per
+/// step. Every breakpoint over all real `t`, exactly (rationals). [`analyse_absorbing`] is
+/// `t = r_abs`; a two-valued reward's direction `(1, t)` is
+/// `rewards = [(0, 1), (1, 0)]` (other pairs pay `t`, expert pairs 1).
+///
+/// # Errors
+/// [`SolveError::Mdp`] for a malformed MDP or a `rewards` of the wrong length.
+///
+/// # Complexity
+/// See the module docs.
+pub fn analyse_affine(
+    mdp: &DetMdp,
+    gamma: &Gamma,
+    rewards: &[(BigRational, BigRational)],
+    terminal: &(BigRational, BigRational),
+) -> Result<ParamAnalysis, SolveError> {
     mdp.validate()?;
+    if rewards.len() != mdp.reward_values.len() {
+        return Err(SolveError::Mdp(super::MdpError::BadLength {
+            table: "rewards",
+            len: rewards.len(),
+            expected: mdp.reward_values.len(),
+        }));
+    }
     let na = mdp.n_actions;
-    let mut ar = Arith::new(mdp, gamma);
-    // A float candidate at 0 is enough: policy iteration on the germs right of 0 makes it a
-    // policy optimal on (0, eps), whose interval reaches beyond 0. The breakpoints are the
+    let mut ar = Arith::affine(gamma, rewards, terminal);
+    // A float candidate at t = 0 is enough: policy iteration on the germs right of 0 makes it
+    // a policy optimal on (0, eps), whose interval reaches beyond 0. The breakpoints are the
     // optimal sets' (rationals, found exactly), whatever policy the sweep starts from.
+    let at_zero = DetMdp {
+        reward_values: rewards.iter().map(|(u, _)| u.clone()).collect(),
+        ..mdp.clone()
+    };
     let sol = solve(
-        mdp,
+        &at_zero,
         gamma,
-        &TerminalValues::absorbing(gamma, &BigRational::zero()),
+        &TerminalValues::absorbing(gamma, &terminal.0),
         Method::FloatPolicyIteration,
     )?;
     let mut start_pi = GermPi::new(mdp, sol.policy, &mut ar);
