@@ -1,9 +1,9 @@
 //! The Python extension module `rewardbias._core` (cargo feature `python`, built by maturin).
 //!
 //! Thin bindings only: the envs of [`crate::envs`] stepped with their observations written
-//! straight into numpy arrays ([`single`], [`vector`]), `verify` run through the command
-//! line's own option checks and JSON writer ([`analysis`]), and a task's state-action pairs
-//! as numpy arrays ([`pairs`]). The Python package around it
+//! straight into numpy arrays ([`single`], [`vector`]), `verify` and `phase` run through the
+//! command line's own option checks and JSON writers ([`analysis`], [`phase`]), and a task's
+//! state-action pairs as numpy arrays ([`pairs`]). The Python package around it
 //! (`src/python/rewardbias/`) adds the Gymnasium classes and registration.
 //!
 //! Errors: bad input raises `ValueError` (or the exception class the Python package installs
@@ -12,6 +12,7 @@
 
 mod analysis;
 mod pairs;
+mod phase;
 mod single;
 mod vector;
 
@@ -88,6 +89,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vector::VecEnv>()?;
     m.add_function(wrap_pyfunction!(analysis::verify_json, m)?)?;
     m.add_function(wrap_pyfunction!(pairs::pairs_arrays, m)?)?;
+    m.add_function(wrap_pyfunction!(phase::phase_json, m)?)?;
     m.add_function(wrap_pyfunction!(gym_ids, m)?)?;
     m.add_function(wrap_pyfunction!(_set_invalid_action_error, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;

@@ -31,6 +31,7 @@ mod mdp;
 mod pairs;
 mod paper_claims;
 mod parametric_props;
+mod phase;
 mod regression;
 mod report_attribution;
 mod report_rows;

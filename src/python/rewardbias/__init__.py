@@ -14,6 +14,7 @@ from . import _core
 from .analysis import Pairs, pairs, solve_table, verify
 from .env import MiniGridEnv
 from .errors import InvalidAction
+from .phase import phase
 from .vector import MiniGridVectorEnv
 
 __version__ = _core.__version__
@@ -64,6 +65,7 @@ __all__ = [
     "Pairs",
     "env_id",
     "pairs",
+    "phase",
     "solve_table",
     "verify",
 ]
