@@ -102,10 +102,16 @@ fn direction_lines_are_verify_thresholds() {
     }
 }
 
-/// A direction strictly between `a` and `b` (counter-clockwise from `a`, less than a half
-/// turn): their sum, or `a` turned by 90 degrees when they are opposite.
+/// A direction strictly inside the counter-clockwise arc from `a` to `b`: their sum when the
+/// arc is less than a half turn, else `a` turned by 90 degrees (inside an arc of at least a
+/// half turn, a whole turn when `a == b`).
 fn between(a: &Direction, b: &Direction) -> Direction {
-    Direction::new(&a.p + &b.p, &a.q + &b.q).unwrap_or_else(|| Direction::new(-&a.q, a.p.clone()).unwrap())
+    let cross = &a.p * &b.q - &a.q * &b.p;
+    if cross > BigInt::zero() {
+        Direction::new(&a.p + &b.p, &a.q + &b.q).unwrap()
+    } else {
+        Direction::new(-&a.q, a.p.clone()).unwrap()
+    }
 }
 
 /// The exact success at direction `d` by certified solves of every component.
