@@ -180,7 +180,10 @@ pub fn tie_at(
         let (pb, pa) = (lowest(before), lowest(after));
         let mut fallback = None;
         for &(s, _) in &prep.mdp.components[ci].initial {
-            let (tb, ta) = (trajectory(d, s as usize, &pb), trajectory(d, s as usize, &pa));
+            let (tb, ta) = (
+                trajectory(d, s as usize, &pb),
+                trajectory(d, s as usize, &pa),
+            );
             let (wb, vb) = value_of(d, &tb, ratio);
             let (wa, va) = value_of(d, &ta, ratio);
             let na = va.na.mul(&vb.den).sub(&vb.na.mul(&va.den));
@@ -246,10 +249,9 @@ impl Tie {
     /// The ray's direction at `gamma` as an angle (for drawing).
     pub fn theta_at(&self, gamma: f64) -> f64 {
         let ev = |p: &Poly| {
-            p.coeffs()
-                .iter()
-                .rev()
-                .fold(0.0, |acc, c| acc * gamma + crate::rational::to_f64(&BigRational::from_integer(c.clone())))
+            p.coeffs().iter().rev().fold(0.0, |acc, c| {
+                acc * gamma + crate::rational::to_f64(&BigRational::from_integer(c.clone()))
+            })
         };
         ev(&self.ray_q).atan2(ev(&self.ray_p))
     }

@@ -72,7 +72,8 @@ pub struct PhaseArgs {
 
 /// Reads `--gammas`.
 pub fn gammas_arg(s: &str) -> Result<Vec<Gamma>> {
-    let hint = "use N (e.g. 64), LO:HI:N (e.g. 0.5:0.99:8) or an increasing comma list like 0.5,0.9,0.99";
+    let hint =
+        "use N (e.g. 64), LO:HI:N (e.g. 0.5:0.99:8) or an increasing comma list like 0.5,0.9,0.99";
     let bad = |why: &str| Error::Usage(format!("--gammas '{s}': {why}; {hint}"));
     let t = s.trim();
     if t.is_empty() {
@@ -84,13 +85,16 @@ pub fn gammas_arg(s: &str) -> Result<Vec<Gamma>> {
         }
         let d = BigInt::from(n + 1);
         return Ok((1..=n)
-            .map(|k| Gamma::new(num_rational::BigRational::new(k.into(), d.clone())).expect("in (0, 1)"))
+            .map(|k| {
+                Gamma::new(num_rational::BigRational::new(k.into(), d.clone())).expect("in (0, 1)")
+            })
             .collect());
     }
     if t.split(',').any(|x| x.trim().is_empty()) {
         return Err(bad("the grid has an empty entry"));
     }
-    let g = Gamma::parse_grid(t).map_err(|e| Error::Usage(e.replacen("--gamma-grid", "--gammas", 1)))?;
+    let g = Gamma::parse_grid(t)
+        .map_err(|e| Error::Usage(e.replacen("--gamma-grid", "--gammas", 1)))?;
     if g.windows(2).any(|w| w[0] >= w[1]) {
         return Err(bad("the grid is not increasing"));
     }
@@ -143,7 +147,10 @@ pub fn absorbing_arg(s: &str) -> Result<(BigInt, BigInt)> {
             "--absorbing '{s}': {why}; give the absorbing reward per step as a ratio B:P to p with integers and P != 0 (1:1 for DAC's rows), or drop --absorbing"
         ))
     };
-    let (b, p) = s.trim().split_once(':').ok_or_else(|| bad("not of the form B:P"))?;
+    let (b, p) = s
+        .trim()
+        .split_once(':')
+        .ok_or_else(|| bad("not of the form B:P"))?;
     let (b, p): (BigInt, BigInt) = (
         b.trim().parse().map_err(|_| bad("B is not an integer"))?,
         p.trim().parse().map_err(|_| bad("P is not an integer"))?,
@@ -225,11 +232,20 @@ pub struct PhaseFlags {
 
 /// The validated options of these flags, or the command line's message.
 pub fn options_from_flags(f: &PhaseFlags) -> Result<Options> {
-    let or = |s: &str, d: &str| if s.is_empty() { d.to_string() } else { s.to_string() };
+    let or = |s: &str, d: &str| {
+        if s.is_empty() {
+            d.to_string()
+        } else {
+            s.to_string()
+        }
+    };
     let env = f
         .env
         .iter()
-        .map(|e| e.parse::<EnvKind>().map_err(|e| Error::Usage(format!("--env: {e}"))))
+        .map(|e| {
+            e.parse::<EnvKind>()
+                .map_err(|e| Error::Usage(format!("--env: {e}")))
+        })
         .collect::<Result<_>>()?;
     let support = f
         .support

@@ -40,7 +40,10 @@ impl Direction {
             return None;
         }
         let g = p.gcd(&q);
-        Some(Direction { p: p / &g, q: q / g })
+        Some(Direction {
+            p: p / &g,
+            q: q / g,
+        })
     }
 
     /// From small integers (`None` for `(0, 0)`).
@@ -121,12 +124,23 @@ pub fn default_thetas(n: usize) -> Vec<Direction> {
         let d = if eighths % n == 0 {
             // A multiple of pi/4: k/n = m/8 of a full turn from -pi.
             let m = (eighths / n) as i64; // 1..=8
-            let (p, q) = [(-1, -1), (0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0)]
-                [(m - 1) as usize];
+            let (p, q) = [
+                (-1, -1),
+                (0, -1),
+                (1, -1),
+                (1, 0),
+                (1, 1),
+                (0, 1),
+                (-1, 1),
+                (-1, 0),
+            ][(m - 1) as usize];
             Direction::of(p, q)
         } else {
             let th = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-            Direction::of((1000.0 * th.cos()).round() as i64, (1000.0 * th.sin()).round() as i64)
+            Direction::of(
+                (1000.0 * th.cos()).round() as i64,
+                (1000.0 * th.sin()).round() as i64,
+            )
         };
         if let Some(d) = d {
             if out.last() != Some(&d) {

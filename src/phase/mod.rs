@@ -46,7 +46,9 @@ use crate::rational::Gamma;
 use crate::rewards::RewardPair;
 use crate::solve::parametric::RootCache;
 use crate::solve::step_fn::SuccessRange;
-use crate::verify::{gamma_picture_with, oracle_det, Discriminator, ExpertMode, GammaPicture, Prepared};
+use crate::verify::{
+    gamma_picture_with, oracle_det, Discriminator, ExpertMode, GammaPicture, Prepared,
+};
 pub use boundary::Tie;
 pub use direction::Direction;
 pub use rows::RowMark;
@@ -254,7 +256,10 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Phase> {
                     dirs.par_iter()
                         .map(|(d, _)| {
                             let (p, q, b) = d.rewards(&ratio);
-                            let pair = RewardPair { expert: p, other: q };
+                            let pair = RewardPair {
+                                expert: p,
+                                other: q,
+                            };
                             gamma_picture_with(prep, &pair, &b, &roots)
                         })
                         .collect::<Vec<Result<_>>>()

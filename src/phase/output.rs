@@ -256,7 +256,7 @@ fn wrap(out: &mut String, head: &str, items: &[String], width: usize) {
     let mut line = head.to_string();
     let indent = " ".repeat(head.len().min(12));
     for it in items {
-        if line.len() + 1 + it.len() > width && line.trim().len() > 0 && line != head {
+        if line.len() + 1 + it.len() > width && line != head && line.trim() != indent.trim() {
             out.push_str(line.trim_end());
             out.push('\n');
             line = indent.clone();
@@ -293,7 +293,15 @@ pub fn table(ph: &Phase) -> String {
         ph.opts.variant.name()
     ));
     let mut c = String::new();
-    wrap(&mut c, "guarantee:", &COMPLETENESS.split(' ').map(String::from).collect::<Vec<_>>(), 120);
+    wrap(
+        &mut c,
+        "guarantee:",
+        &COMPLETENESS
+            .split(' ')
+            .map(String::from)
+            .collect::<Vec<_>>(),
+        120,
+    );
     s.push_str(&c);
     for t in &ph.tasks {
         s.push_str(&format!(
@@ -304,9 +312,16 @@ pub fn table(ph: &Phase) -> String {
             t.support_pairs,
             t.boundaries.len()
         ));
-        for d in t.direction_lines.iter().filter(|d| !d.grid || !d.picture.thresholds.is_empty()) {
+        for d in t
+            .direction_lines
+            .iter()
+            .filter(|d| !d.grid || !d.picture.thresholds.is_empty())
+        {
             let items: Vec<String> = if d.picture.thresholds.is_empty() {
-                vec![format!("none (success {} for every gamma)", d.picture.blackwell.success_min)]
+                vec![format!(
+                    "none (success {} for every gamma)",
+                    d.picture.blackwell.success_min
+                )]
             } else {
                 d.picture
                     .thresholds
@@ -319,7 +334,11 @@ pub fn table(ph: &Phase) -> String {
                     })
                     .collect()
             };
-            let head = format!("  dir {:>9} ({:>7.2} deg): gamma*", d.dir.text(), d.dir.theta().to_degrees());
+            let head = format!(
+                "  dir {:>9} ({:>7.2} deg): gamma*",
+                d.dir.text(),
+                d.dir.theta().to_degrees()
+            );
             wrap(&mut s, &head, &items, 120);
         }
         for g in &t.gamma_lines {
@@ -328,7 +347,15 @@ pub fn table(ph: &Phase) -> String {
                 None => g
                     .points
                     .iter()
-                    .map(|p| format!("{} ({:.1}deg) {}->{}", p.dir.text(), p.dir.theta().to_degrees(), pct(&p.before), pct(&p.after)))
+                    .map(|p| {
+                        format!(
+                            "{} ({:.1}deg) {}->{}",
+                            p.dir.text(),
+                            p.dir.theta().to_degrees(),
+                            pct(&p.before),
+                            pct(&p.after)
+                        )
+                    })
                     .collect(),
             };
             let head = format!("  gamma {:>7}:", format(&g.gamma));

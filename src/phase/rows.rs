@@ -11,7 +11,7 @@
 //! O(rows x samples) float evaluations of the reward formulas (for the figure only).
 
 use num_rational::BigRational;
-use num_traits::{One, ToPrimitive, Zero};
+use num_traits::{One, Zero};
 use serde::Serialize;
 
 use super::direction::{Direction, DirectionJson};
@@ -58,7 +58,10 @@ pub fn rows_on(ratio: &BigRational) -> Vec<RowMark> {
                 })
                 .collect();
             let lo = samples.iter().map(|s| s[1]).fold(f64::INFINITY, f64::min);
-            let hi = samples.iter().map(|s| s[1]).fold(f64::NEG_INFINITY, f64::max);
+            let hi = samples
+                .iter()
+                .map(|s| s[1])
+                .fold(f64::NEG_INFINITY, f64::max);
             Some(RowMark {
                 reward: r.name(),
                 label: r.label(),
@@ -68,9 +71,4 @@ pub fn rows_on(ratio: &BigRational) -> Vec<RowMark> {
             })
         })
         .collect()
-}
-
-/// `ratio` as f64 (for messages).
-pub fn ratio_f64(ratio: &BigRational) -> f64 {
-    ratio.to_f64().unwrap_or(f64::NAN)
 }

@@ -86,7 +86,11 @@ fn draw(
     let g: Vec<f64> = ph.opts.gammas.iter().map(|x| to_f64(x)).collect();
     for (i, line) in t.gamma_lines.iter().enumerate() {
         let x0 = if i == 0 { 0.0 } else { 0.5 * (g[i - 1] + g[i]) };
-        let x1 = if i + 1 == g.len() { 1.0 } else { 0.5 * (g[i] + g[i + 1]) };
+        let x1 = if i + 1 == g.len() {
+            1.0
+        } else {
+            0.5 * (g[i] + g[i + 1])
+        };
         let mut bands: Vec<(f64, f64, RGBColor)> = Vec::new();
         match &line.everywhere {
             Some(e) => bands.push((-PI, PI, colour(e))),
@@ -105,7 +109,11 @@ fn draw(
                 .map(|(lo, hi, c)| Rectangle::new([(x0, lo), (x1, hi)], c.filled())),
         )?;
     }
-    let step = if g.len() > 1 { (g[g.len() - 1] - g[0]) / (g.len() - 1) as f64 } else { 0.05 };
+    let step = if g.len() > 1 {
+        (g[g.len() - 1] - g[0]) / (g.len() - 1) as f64
+    } else {
+        0.05
+    };
     for b in &t.boundaries {
         let lo = (g[b.gamma_lines[0]] - step).max(1e-3);
         let hi = (g[*b.gamma_lines.last().expect("found once")] + step).min(1.0 - 1e-3);
@@ -127,7 +135,10 @@ fn draw(
     let blue = RGBColor(30, 60, 200);
     for (i, r) in ph.rows.iter().enumerate() {
         let y = r.oracle.theta;
-        chart.draw_series(LineSeries::new(vec![(0.0, y), (1.0, y)], blue.mix(0.6).stroke_width(1)))?;
+        chart.draw_series(LineSeries::new(
+            vec![(0.0, y), (1.0, y)],
+            blue.mix(0.6).stroke_width(1),
+        ))?;
         chart.draw_series(std::iter::once(Text::new(
             format!("{} {}:{}", r.reward, r.oracle.p, r.oracle.q),
             (1.005, y + 0.02 + 0.09 * (i % 2) as f64),
@@ -136,7 +147,10 @@ fn draw(
         let x = 0.985 - 0.012 * i as f64;
         let [lo, hi] = r.equilibrium_theta;
         let purple = RGBColor(120, 20, 150);
-        chart.draw_series(LineSeries::new(vec![(x, lo), (x, hi)], purple.stroke_width(4)))?;
+        chart.draw_series(LineSeries::new(
+            vec![(x, lo), (x, hi)],
+            purple.stroke_width(4),
+        ))?;
         chart.draw_series(std::iter::once(Circle::new((x, lo), 3, purple.filled())))?;
     }
     root.present()?;

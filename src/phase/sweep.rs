@@ -110,9 +110,17 @@ fn pole(
     initial: &[(u32, BigRational)],
 ) -> Result<(Vec<u8>, SuccessRange)> {
     let mut d = d.clone();
-    d.reward_values = vec![BigRational::from_integer(q_sign.into()), BigRational::zero()];
-    let sol = solve(&d, gamma, &TerminalValues::zero(), Method::ExactPolicyCertificate)
-        .map_err(|e| Error::Other(format!("pole solve: {e}")))?;
+    d.reward_values = vec![
+        BigRational::from_integer(q_sign.into()),
+        BigRational::zero(),
+    ];
+    let sol = solve(
+        &d,
+        gamma,
+        &TerminalValues::zero(),
+        Method::ExactPolicyCertificate,
+    )
+    .map_err(|e| Error::Other(format!("pole solve: {e}")))?;
     let r = success_range(&d, &sol.optimal, initial);
     Ok((sol.optimal, r))
 }
@@ -130,7 +138,10 @@ pub fn circle(prep: &Prepared, gamma: &Gamma, ratio: &BigRational) -> Result<Cir
             Ok(ComponentCircle {
                 up: chart(d, gamma, 1, ratio, &c.initial)?,
                 down: chart(d, gamma, -1, ratio, &c.initial)?,
-                poles: [pole(d, gamma, 1, &c.initial)?, pole(d, gamma, -1, &c.initial)?],
+                poles: [
+                    pole(d, gamma, 1, &c.initial)?,
+                    pole(d, gamma, -1, &c.initial)?,
+                ],
             })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -144,7 +155,12 @@ pub fn circle(prep: &Prepared, gamma: &Gamma, ratio: &BigRational) -> Result<Cir
     // The cycle from (0 : -1): chart (1, t), (0 : 1), chart (-1, -t), back to (0 : -1).
     let mut cyc: Vec<(Direction, Origin, SuccessRange, SuccessRange)> = Vec::new();
     let pole_dir = |q: i64| Direction::of(0, q).expect("nonzero");
-    cyc.push((pole_dir(-1), Origin::Pole { q_sign: -1 }, pole_sum(1), up.between[0].clone()));
+    cyc.push((
+        pole_dir(-1),
+        Origin::Pole { q_sign: -1 },
+        pole_sum(1),
+        up.between[0].clone(),
+    ));
     for (sign, f) in [(1i64, &up), (-1, &down)] {
         for (i, p) in f.points.iter().enumerate() {
             let t = p
@@ -159,7 +175,12 @@ pub fn circle(prep: &Prepared, gamma: &Gamma, ratio: &BigRational) -> Result<Cir
             ));
         }
         if sign == 1 {
-            cyc.push((pole_dir(1), Origin::Pole { q_sign: 1 }, pole_sum(0), down.between[0].clone()));
+            cyc.push((
+                pole_dir(1),
+                Origin::Pole { q_sign: 1 },
+                pole_sum(0),
+                down.between[0].clone(),
+            ));
         }
     }
     let n = cyc.len();

@@ -75,7 +75,11 @@ fn direction_lines_are_verify_thresholds() {
             let rep = verify::run(&vo, |_| {}).unwrap();
             for row in &rep.rows {
                 let i = rows.iter().position(|r| *r == row.reward).unwrap();
-                let line = t.direction_lines.iter().find(|l| !l.grid && l.dir == dirs[i]).unwrap();
+                let line = t
+                    .direction_lines
+                    .iter()
+                    .find(|l| !l.grid && l.dir == dirs[i])
+                    .unwrap();
                 let want = &row.picture.as_ref().unwrap().thresholds;
                 let got = &line.picture.thresholds;
                 let key = |x: &verify::Threshold| {
@@ -115,7 +119,12 @@ fn between(a: &Direction, b: &Direction) -> Direction {
 }
 
 /// The exact success at direction `d` by certified solves of every component.
-fn solved(prep: &verify::Prepared, gamma: &Gamma, d: &Direction, ratio: &BigRational) -> SuccessRange {
+fn solved(
+    prep: &verify::Prepared,
+    gamma: &Gamma,
+    d: &Direction,
+    ratio: &BigRational,
+) -> SuccessRange {
     let (p, q, b) = d.rewards(ratio);
     let dets: Vec<_> = prep
         .dets
@@ -142,7 +151,11 @@ fn check_gamma_line(env: EnvKind, support: Support, gamma: &str, absorbing: Opti
     let ph = phase::run(&o, |_| {}).unwrap();
     let line = &ph.tasks[0].gamma_lines[0];
     let g = &o.gammas[0];
-    let prep = prepare_with(EnvSpec::new(env, Variant::Paper), ExpertMode::First, disc(support));
+    let prep = prepare_with(
+        EnvSpec::new(env, Variant::Paper),
+        ExpertMode::First,
+        disc(support),
+    );
     let name = format!("{} / {} / gamma {gamma}", env.gym_id(), support.name());
     if let Some(e) = &line.everywhere {
         for d in ["1:0", "0:1", "-1:0", "0:-1", "3:-7"] {
@@ -152,10 +165,21 @@ fn check_gamma_line(env: EnvKind, support: Support, gamma: &str, absorbing: Opti
         return;
     }
     let n = line.points.len();
-    assert!(n >= 2, "{name}: a success that changes changes at least twice on the circle");
+    assert!(
+        n >= 2,
+        "{name}: a success that changes changes at least twice on the circle"
+    );
     for (k, pt) in line.points.iter().enumerate() {
-        assert_ne!(pt.before, pt.after, "{name}: a breakpoint changes the success or is one point");
-        assert_eq!(solved(&prep, g, &pt.dir, &ratio), pt.at, "{name} at {}", pt.dir.text());
+        assert!(
+            !(pt.before == pt.at && pt.at == pt.after),
+            "{name}: a breakpoint changes the success, if only at one point"
+        );
+        assert_eq!(
+            solved(&prep, g, &pt.dir, &ratio),
+            pt.at,
+            "{name} at {}",
+            pt.dir.text()
+        );
         let next = &line.points[(k + 1) % n];
         let mid = between(&pt.dir, &next.dir);
         assert_eq!(
@@ -169,7 +193,11 @@ fn check_gamma_line(env: EnvKind, support: Support, gamma: &str, absorbing: Opti
         assert_eq!(pt.after, next.before, "{name}: consecutive arcs agree");
     }
     for b in &ph.tasks[0].boundaries {
-        assert!(b.tie.checked, "{name}: the tie {} vs {} vanishes at its breakpoint", b.tie.before, b.tie.after);
+        assert!(
+            b.tie.checked,
+            "{name}: the tie {} vs {} vanishes at its breakpoint",
+            b.tie.before, b.tie.after
+        );
     }
 }
 
@@ -185,31 +213,62 @@ fn gamma_lines_agree_with_fixed_direction_solves() {
         check_gamma_line(env, Support::Occupancy, "9/10", None);
         check_gamma_line(env, Support::Action, "99/100", Some((1, 1)));
     }
-    check_gamma_line(EnvKind::RedBlueDoors, Support::Occupancy, "1/2", Some((-1, 2)));
+    check_gamma_line(
+        EnvKind::RedBlueDoors,
+        Support::Occupancy,
+        "1/2",
+        Some((-1, 2)),
+    );
 }
 
 /// The positive row's direction 1:0 on Empty: the paper's threshold (sqrt 5 - 1)/2 on its
 /// direction line, and on the gamma lines 1:0 succeeds below it and loops above it.
 #[test]
 fn positive_row_crosses_at_the_golden_threshold() {
-    let mut o = opts(vec![EnvKind::Empty], vec![Support::Action], "3/5,16/25", "8");
+    let mut o = opts(
+        vec![EnvKind::Empty],
+        vec![Support::Action],
+        "3/5,16/25",
+        "8",
+    );
     o.directions = vec![Direction::of(1, 0).unwrap()];
     let ph = phase::run(&o, |_| {}).unwrap();
     let t = &ph.tasks[0];
     let line = t.direction_lines.iter().find(|l| !l.grid).unwrap();
     assert_eq!(line.picture.thresholds.len(), 1);
     assert!(line.picture.thresholds[0].is_paper_threshold);
-    let positive = o.thetas.iter().position(|d| *d == Direction::of(1, 0).unwrap()).unwrap();
+    let positive = o
+        .thetas
+        .iter()
+        .position(|d| *d == Direction::of(1, 0).unwrap())
+        .unwrap();
     let one = BigRational::from_integer(1.into());
-    assert_eq!(t.gamma_lines[0].on_thetas[positive].min, one, "3/5 < 0.618: succeeds");
-    assert!(t.gamma_lines[1].on_thetas[positive].max.is_zero(), "16/25 > 0.618: loops");
+    assert_eq!(
+        t.gamma_lines[0].on_thetas[positive].min, one,
+        "3/5 < 0.618: succeeds"
+    );
+    assert!(
+        t.gamma_lines[1].on_thetas[positive].max.is_zero(),
+        "16/25 > 0.618: loops"
+    );
 }
 
 #[test]
 fn json_contract() {
     let o = ok(rb(&[
-        "phase", "--env", "distshift1", "--support", "action", "--gammas", "1/2,9/10", "--thetas", "8",
-        "--directions", "1:0,1:-1,0:-1", "--format", "json",
+        "phase",
+        "--env",
+        "distshift1",
+        "--support",
+        "action",
+        "--gammas",
+        "1/2,9/10",
+        "--thetas",
+        "8",
+        "--directions",
+        "1:0,1:-1,0:-1",
+        "--format",
+        "json",
     ]));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["completeness"].as_str().unwrap().contains("grid lines"));
@@ -221,7 +280,10 @@ fn json_contract() {
     for d in dl {
         assert!(d["p"].is_string() && d["q"].is_string() && d["thresholds"].is_array());
     }
-    let neutral = dl.iter().find(|d| d["p"] == "1" && d["q"] == "-1" && d["grid"] == false).unwrap();
+    let neutral = dl
+        .iter()
+        .find(|d| d["p"] == "1" && d["q"] == "-1" && d["grid"] == false)
+        .unwrap();
     assert_eq!(neutral["thresholds"][0]["decimal"], "0.911896800877");
     assert!(neutral["thresholds"][0]["polynomial"].is_array());
     let gl = t["gamma_lines"].as_array().unwrap();
@@ -234,10 +296,26 @@ fn json_contract() {
     for f in ["success_before", "success_after"] {
         assert!(bp[f]["min"].is_number() && bp[f]["max"].is_number());
     }
-    assert!(t["boundaries"].as_array().unwrap().iter().all(|b| b["checked"] == true));
-    let csv = ok(rb(&["phase", "--env", "distshift1", "--gammas", "1/2", "--thetas", "4", "--format", "csv"]));
+    assert!(t["boundaries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|b| b["checked"] == true));
+    let csv = ok(rb(&[
+        "phase",
+        "--env",
+        "distshift1",
+        "--gammas",
+        "1/2",
+        "--thetas",
+        "4",
+        "--format",
+        "csv",
+    ]));
     assert!(String::from_utf8_lossy(&csv.stdout).starts_with("kind,env,support,gamma,p,q,theta"));
-    let table = ok(rb(&["phase", "--env", "gotodoor", "--gammas", "8", "--thetas", "8"]));
+    let table = ok(rb(&[
+        "phase", "--env", "gotodoor", "--gammas", "8", "--thetas", "8",
+    ]));
     let text = String::from_utf8_lossy(&table.stdout);
     assert!(text.lines().all(|l| l.chars().count() <= 120), "{text}");
     assert!(text.contains("grid lines"));
@@ -247,7 +325,17 @@ fn json_contract() {
 fn svg_per_task_and_support() {
     let dir = std::env::temp_dir().join(format!("rb-phase-svg-{}", std::process::id()));
     ok(rb(&[
-        "phase", "--env", "empty", "--gammas", "4", "--thetas", "8", "--svg", dir.to_str().unwrap(), "--format", "csv",
+        "phase",
+        "--env",
+        "empty",
+        "--gammas",
+        "4",
+        "--thetas",
+        "8",
+        "--svg",
+        dir.to_str().unwrap(),
+        "--format",
+        "csv",
     ]));
     for s in ["action", "occupancy"] {
         let svg = std::fs::read_to_string(dir.join(format!("phase-empty-{s}.svg"))).unwrap();

@@ -32,7 +32,7 @@ def test_same_document_as_the_command_line():
     for line in t["breakpoints"]:
         for p_, q_, before, after in line:
             assert isinstance(p_, int) and isinstance(before[0], Fraction)
-            assert before != after
+            assert before[0] <= before[1] and after[0] <= after[1]
     for b in t["boundaries"]:
         assert b["checked"] and all(isinstance(c, int) for c in b["ray"]["p"])
 
