@@ -34,6 +34,7 @@ pub mod experiments;
 pub mod fsutil;
 pub mod gail;
 pub mod mdp;
+pub mod phase;
 pub mod progress;
 pub mod provenance;
 #[cfg(feature = "python")]

@@ -33,6 +33,7 @@ mod pairs;
 mod paper_claims;
 mod parametric_props;
 mod provenance;
+mod phase;
 mod regression;
 mod report_attribution;
 mod report_rows;
