@@ -61,6 +61,10 @@ pub(super) struct ExportArgs {
     /// The file to write (atomically).
     #[arg(short, long)]
     output: PathBuf,
+    /// Also write this JSON side file: per reward model, rewardbias's exact optimal value of
+    /// every initial state of the DRN file (its DRN state id, probability and value).
+    #[arg(long)]
+    values: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -73,5 +77,5 @@ pub(super) fn export(a: ExportArgs) -> Result<()> {
     let ExportFormat::Drn = a.format;
     let (env, variant, gamma) = (a.task.env, a.task.variant, gamma_arg(&a.gamma)?);
     let opts = Options::oracle(gamma, vec![env], a.reward, variant, a.expert.expert)?;
-    flags::export_drn(opts, env, &a.output)
+    flags::export_drn(opts, env, &a.output, a.values.as_deref())
 }

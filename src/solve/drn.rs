@@ -96,15 +96,7 @@ pub enum DrnError {
 pub fn write_drn<W: Write>(model: &DrnModel, out: W) -> Result<(), DrnError> {
     let init = validate(model)?;
     let mut w = io::BufWriter::new(out);
-    let offsets: Vec<usize> = model
-        .components
-        .iter()
-        .scan(1usize, |acc, m| {
-            let o = *acc;
-            *acc += m.n_states;
-            Some(o)
-        })
-        .collect();
+    let offsets = state_offsets(model.components);
     let n_real: usize = model.components.iter().map(|m| m.n_states).sum();
     let terminal_id = |k: TerminalKind| 1 + n_real + k.index();
     let n_choices: usize = 1
@@ -173,6 +165,28 @@ pub fn write_drn<W: Write>(model: &DrnModel, out: W) -> Result<(), DrnError> {
     }
     w.flush()?;
     Ok(())
+}
+
+/// The DRN id of each component's state 0 (component `c`, state `s` is DRN state
+/// `offsets[c] + s`): the one numbering of the file, for anything that refers to its states.
+pub fn state_offsets(components: &[DetMdp]) -> Vec<usize> {
+    components
+        .iter()
+        .scan(1usize, |acc, m| {
+            let o = *acc;
+            *acc += m.n_states;
+            Some(o)
+        })
+        .collect()
+}
+
+/// The initial distribution as the file's `start` action writes it: repeated
+/// `(component, state)` pairs merged, in `(component, state)` order.
+///
+/// # Errors
+/// See [`DrnError`].
+pub fn merged_initial(model: &DrnModel) -> Result<BTreeMap<(usize, u32), BigRational>, DrnError> {
+    validate(model)
 }
 
 /// Validates names, shapes and the initial distribution; returns the merged distribution.

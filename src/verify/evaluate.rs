@@ -122,11 +122,7 @@ pub(crate) fn evaluate_with(
     want_witness: bool,
     method: Method,
 ) -> Result<Evaluation> {
-    let terminal = if absorbing.is_zero() {
-        TerminalValues::zero()
-    } else {
-        TerminalValues::absorbing(gamma, absorbing)
-    };
+    let terminal = terminal_values(absorbing, gamma);
     let values = vec![pair.other.clone(), pair.expert.clone()];
     let per: Vec<Result<(Tally, Option<Witness>)>> = prep
         .dets
@@ -179,6 +175,15 @@ pub(crate) fn evaluate_with(
         value,
     };
     Ok(ev)
+}
+
+/// The terminal values of a row whose absorbing state pays `absorbing` per step (0: none).
+pub(crate) fn terminal_values(absorbing: &BigRational, gamma: &Gamma) -> TerminalValues {
+    if absorbing.is_zero() {
+        TerminalValues::zero()
+    } else {
+        TerminalValues::absorbing(gamma, absorbing)
+    }
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -228,12 +228,25 @@ impl Flags {
 }
 
 /// `rewardbias export`: the DRN file of `env` with a reward model per oracle row of `opts`
-/// (FAIRL has no finite oracle reward and is left out), written atomically to `output`.
-pub fn export_drn(mut opts: Options, env: EnvKind, output: &Path) -> Result<()> {
+/// (FAIRL has no finite oracle reward and is left out), written atomically to `output`, and
+/// with `values` the exact start values beside it ([`super::export::export`]).
+pub fn export_drn(
+    mut opts: Options,
+    env: EnvKind,
+    output: &Path,
+    values: Option<&Path>,
+) -> Result<()> {
     opts.rewards.retain(|r| *r != RewardFn::Fairl);
     crate::fsutil::check_writable(output)?;
-    let text = super::export::drn(&opts, env)?;
-    crate::fsutil::write(output, text.as_bytes())
+    if let Some(v) = values {
+        crate::fsutil::check_writable(v)?;
+    }
+    let out = super::export::export(&opts, env, values.is_some())?;
+    crate::fsutil::write(output, out.drn.as_bytes())?;
+    match (values, out.values) {
+        (Some(p), Some(text)) => crate::fsutil::write(p, text.as_bytes()),
+        _ => Ok(()),
+    }
 }
 
 /// `rewardbias claims`: checks every claim under `opts` and writes the table RESULTS.md shows
