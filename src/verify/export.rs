@@ -122,8 +122,13 @@ fn values_json(
         .map(|&(r, c)| {
             let (row, _, dets, abs) = &per_row[r];
             let terminal = terminal_values(abs, &opts.gamma);
-            let sol = solve::solve(&dets[c], &opts.gamma, &terminal, Method::ExactPolicyCertificate)
-                .map_err(|e| Error::Other(format!("export --values: {}: solver: {e}", row.name())))?;
+            let sol = solve::solve(
+                &dets[c],
+                &opts.gamma,
+                &terminal,
+                Method::ExactPolicyCertificate,
+            )
+            .map_err(|e| Error::Other(format!("export --values: {}: solver: {e}", row.name())))?;
             match (sol.guarantee, sol.exact) {
                 (Guarantee::Exact, Some(v)) => Ok(v),
                 _ => Err(Error::Other(format!(
@@ -136,8 +141,10 @@ fn values_json(
     let mut solved = solved.into_iter();
     let mut rows = Vec::new();
     for (row, name, _, abs) in per_row {
-        let values: Vec<solve::ExactValues> =
-            solved.by_ref().take(components.len()).collect::<Result<_>>()?;
+        let values: Vec<solve::ExactValues> = solved
+            .by_ref()
+            .take(components.len())
+            .collect::<Result<_>>()?;
         let mut total = BigRational::from_integer(0.into());
         let starts: Vec<serde_json::Value> = init
             .iter()

@@ -85,3 +85,70 @@ fn export_rejects_an_unwritable_path() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("/proc/nope"));
 }
+
+#[test]
+fn values_side_file_sums_to_verify_initial_value() {
+    let dir = std::env::temp_dir().join(format!("rb-export-values-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (drn, values) = (dir.join("e.drn"), dir.join("e.json"));
+    let o = Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(["export", "--env", "empty", "-o"])
+        .arg(&drn)
+        .arg("--values")
+        .arg(&values)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&values).unwrap()).unwrap();
+    let v = Command::new(env!("CARGO_BIN_EXE_rewardbias"))
+        .args(["verify", "--env", "empty", "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(v.status.success());
+    let report: serde_json::Value = serde_json::from_slice(&v.stdout).unwrap();
+    let text = std::fs::read_to_string(&drn).unwrap();
+    // State 0's `start` targets, as the file writes them.
+    let starts: Vec<(usize, BigRational)> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("state 0 "))
+        .skip(2)
+        .take_while(|l| l.starts_with("\t\t"))
+        .map(|l| {
+            let (t, p) = l.trim().split_once(" : ").unwrap();
+            (t.parse().unwrap(), parse_q(p))
+        })
+        .collect();
+    let models = side["models"].as_array().unwrap();
+    assert!(models.iter().any(|m| m["model"] == "dac_logit"));
+    assert_eq!(models.len(), report["rows"].as_array().unwrap().len());
+    for m in models {
+        let entries = m["initial_values_exact"].as_array().unwrap();
+        let got: Vec<(usize, BigRational)> = entries
+            .iter()
+            .map(|e| {
+                let p = parse_q(e["probability"].as_str().unwrap());
+                (e["state"].as_u64().unwrap() as usize, p)
+            })
+            .collect();
+        assert_eq!(got, starts, "{}", m["model"]);
+        let mut sum = BigRational::from_integer(0.into());
+        for e in entries {
+            sum +=
+                parse_q(e["probability"].as_str().unwrap()) * parse_q(e["value"].as_str().unwrap());
+        }
+        let row = report["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["reward"] == m["reward"])
+            .unwrap();
+        assert_eq!(sum, parse_q(m["initial_value_exact"].as_str().unwrap()));
+        assert_eq!(
+            sum,
+            parse_q(row["initial_value_exact"].as_str().unwrap()),
+            "{}",
+            m["reward"]
+        );
+    }
+}
