@@ -61,6 +61,8 @@ enum Command {
     /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
     /// reproduce directory's files.
     Report(learn::ReportArgs),
+    /// The GAIL game played exactly on each task's MDP: predicted success before training.
+    Predict(crate::predict::PredictOptions),
 }
 
 /// Parses `args` (the program name first, as in `std::env::args_os()`) and runs the command.
@@ -86,5 +88,6 @@ where
         Command::Reproduce(a) => learn::reproduce(a),
         Command::Report(a) => learn::report(a),
         Command::Diagnose(a) => experiments::diagnose::run(&a),
+        Command::Predict(a) => crate::predict::run(&a),
     }
 }

@@ -49,3 +49,52 @@ pub fn verify_json(
         .map_err(super::to_py)?;
     Ok(verify::output::json(&report))
 }
+
+/// `predict --format json` with these flags; the JSON text. Runs without the GIL.
+#[pyfunction]
+#[pyo3(signature = (env, reward, gamma = None, variant = None, class_ = "both".to_string(), steps = None, scenario = None))]
+pub fn predict_json(
+    py: Python<'_>,
+    env: Vec<String>,
+    reward: Vec<String>,
+    gamma: Option<String>,
+    variant: Option<String>,
+    class_: String,
+    steps: Option<u64>,
+    scenario: Option<std::path::PathBuf>,
+) -> PyResult<String> {
+    use crate::predict::command::ClassChoice;
+    let class = match class_.as_str() {
+        "tabular" => ClassChoice::Tabular,
+        "linear" => ClassChoice::Linear,
+        "both" => ClassChoice::Both,
+        other => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "class `{other}`: use tabular, linear or both"
+            )))
+        }
+    };
+    let variant = match variant {
+        None => None,
+        Some(v) => Some(
+            v.parse::<crate::envs::Variant>()
+                .map_err(pyo3::exceptions::PyValueError::new_err)?,
+        ),
+    };
+    let opts = crate::predict::PredictOptions {
+        envs: env,
+        rewards: reward,
+        gamma,
+        variant,
+        class,
+        format: crate::predict::Format::Json,
+        steps,
+        scenario,
+        output: None,
+    };
+    let plan = opts.plan().map_err(super::to_py)?;
+    let p = py
+        .detach(|| crate::predict::predict(&plan))
+        .map_err(super::to_py)?;
+    Ok(crate::predict::render(&p, crate::predict::Format::Json))
+}

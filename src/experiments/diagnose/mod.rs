@@ -143,7 +143,7 @@ impl Task {
 }
 
 /// The cycle of the oracle optimum's witness (`verify`'s row), if that witness loops.
-fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec<(u32, u8)>>> {
+pub(crate) fn oracle_loop(pairs: &Pairs, row: RewardFn, gamma: &Gamma) -> Result<Option<Vec<(u32, u8)>>> {
     let opts = crate::verify::Options::new(gamma.clone());
     let (pair, _) = crate::verify::row_rewards(row, &opts)?;
     let absorbing = crate::verify::absorbing_reward(row, &pair, &opts);

@@ -11,7 +11,7 @@ from __future__ import annotations
 import gymnasium
 
 from . import _core
-from .analysis import Pairs, pairs, solve_table, verify
+from .analysis import Pairs, pairs, predict, solve_table, verify
 from .env import MiniGridEnv
 from .errors import InvalidAction
 from .vector import MiniGridVectorEnv
@@ -65,5 +65,6 @@ __all__ = [
     "env_id",
     "pairs",
     "solve_table",
+    "predict",
     "verify",
 ]

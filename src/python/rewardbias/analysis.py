@@ -330,3 +330,30 @@ def _entry_message(msg: str, path: str) -> str:
             tail = re.sub(r"first on line (\d+)", lambda m: f"first at {entry(m[1])}", tail)
             return entry(line) + ":" + tail
     return msg.replace(path, "table")
+
+
+def predict(
+    env: str | Iterable[str] | None = None,
+    reward: str | Iterable[str] | None = None,
+    gamma: str | int | float | Fraction | None = None,
+    variant: str | None = None,
+    cls: str = "both",
+    steps: int | None = None,
+    scenario: str | os.PathLike | None = None,
+) -> dict[str, Any]:
+    """GAIL's game played exactly on each task's MDP, exactly as ``rewardbias predict
+    --format json`` with the same flags (``cls`` is ``--class``: ``tabular``, ``linear`` or
+    ``both``; budgets from ``scenario``, the built-in table1 by default, or ``steps`` game
+    steps for every env). Returns the JSON object as Python data (``json.loads`` of the
+    command's output). Bad input raises ``ValueError`` with the command line's message.
+    """
+    text = _core.predict_json(
+        _names(env),
+        _names(reward),
+        None if gamma is None else _num(gamma),
+        variant,
+        cls,
+        steps,
+        None if scenario is None else str(scenario),
+    )
+    return json.loads(text)

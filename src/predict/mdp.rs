@@ -1,0 +1,262 @@
+//! The finite MDP the game is played on: deterministic transitions over states and actions,
+//! an initial distribution, a step limit, the expert's action per state and the learner's
+//! binary features per state. Not MiniGrid-specific ([`super::task`] builds one from a task;
+//! tests build toys by hand).
+//!
+//! **Blocks.** States joined by a transition are in one block (union-find): no probability
+//! mass crosses blocks, so the finite-horizon passes of [`super::occupancy`] run block by
+//! block (in parallel, each in cache) and add the blocks' totals in block order.
+//!
+//! # Complexity
+//! [`GameMdp::new`]: O(|pairs| · α) for the union-find, O(|pairs|) space.
+//! [`GameMdp::with_absorbing`]: O(|pairs|).
+
+/// `next` of a pair whose step ends the episode.
+pub const END: u32 = u32::MAX;
+
+/// Why a hand-built MDP is inconsistent.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MdpError {
+    /// A table has the wrong length.
+    #[error("{what} has length {got}, expected {expected}")]
+    BadLength {
+        /// Which table.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The length it should have.
+        expected: usize,
+    },
+    /// A successor outside the states.
+    #[error("pair {pair} leads to state {to}, but there are {n} states")]
+    BadNext {
+        /// The pair.
+        pair: usize,
+        /// Its successor.
+        to: u32,
+        /// Number of states.
+        n: usize,
+    },
+    /// A feature index outside the inputs.
+    #[error("state {state} has feature {feature}, but there are {n} inputs")]
+    BadFeature {
+        /// The state.
+        state: usize,
+        /// The feature.
+        feature: u32,
+        /// Number of inputs.
+        n: usize,
+    },
+    /// No action, no step, or a distribution that is not one.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// A finite deterministic MDP with the learner's features (module docs).
+#[derive(Clone, Debug)]
+pub struct GameMdp {
+    /// Actions per state.
+    pub n_actions: usize,
+    /// `next[s * n_actions + a]`: the successor, or [`END`] when the step ends the episode.
+    pub next: Vec<u32>,
+    /// Per pair: the step ends the episode with the env's reward (success).
+    pub success: Vec<bool>,
+    /// Probability of each state at reset.
+    pub initial: Vec<f64>,
+    /// The step limit T: an episode is cut (a time-out, terminal for the learner) after T steps.
+    pub horizon: u32,
+    /// The expert's action per state (`None`: the expert never acts there).
+    pub expert: Vec<Option<u8>>,
+    /// The learner's active binary inputs per state, each below `n_inputs`.
+    pub features: Vec<Vec<u32>>,
+    /// Number of binary inputs of the linear classes (a bias per action comes on top).
+    pub n_inputs: usize,
+    /// Per state: how many real states of the task it stands for (1 unless the tabular game
+    /// runs on a quotient, [`super::task`]); the tabular discriminator's per-pair gradient is
+    /// the occupancy divided by it, which is the real pairs' own gradient.
+    pub multiplicity: Vec<f64>,
+    /// The DAC absorbing state, once [`GameMdp::with_absorbing`] added it.
+    pub absorbing: Option<u32>,
+    /// The blocks, each its states increasing, in order of their first state.
+    pub(crate) blocks: Vec<Vec<u32>>,
+    /// Each state's index within its block.
+    pub(crate) local: Vec<u32>,
+}
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        parent[x as usize] = parent[parent[x as usize] as usize];
+        x = parent[x as usize];
+    }
+    x
+}
+
+impl GameMdp {
+    /// Checks the tables and cuts the states into blocks. `multiplicity` is all ones.
+    ///
+    /// # Errors
+    /// [`MdpError`] for inconsistent lengths, a successor or feature out of range, an empty
+    /// action set, a zero horizon, or an initial distribution that does not sum to 1 (1e-9).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        n_actions: usize,
+        next: Vec<u32>,
+        success: Vec<bool>,
+        initial: Vec<f64>,
+        horizon: u32,
+        expert: Vec<Option<u8>>,
+        features: Vec<Vec<u32>>,
+        n_inputs: usize,
+    ) -> Result<GameMdp, MdpError> {
+        let n = initial.len();
+        if n_actions == 0 || horizon == 0 || n == 0 {
+            return Err(MdpError::Invalid(
+                "a game needs at least one state, one action and a step limit of at least 1".into(),
+            ));
+        }
+        let len = |what, got, expected| {
+            if got == expected {
+                Ok(())
+            } else {
+                Err(MdpError::BadLength { what, got, expected })
+            }
+        };
+        len("next", next.len(), n * n_actions)?;
+        len("success", success.len(), n * n_actions)?;
+        len("expert", expert.len(), n)?;
+        len("features", features.len(), n)?;
+        for (pair, &to) in next.iter().enumerate() {
+            if to != END && to as usize >= n {
+                return Err(MdpError::BadNext { pair, to, n });
+            }
+            if success[pair] && to != END {
+                return Err(MdpError::Invalid(format!(
+                    "pair {pair} is a success but does not end the episode (set next to END)"
+                )));
+            }
+        }
+        for (state, f) in features.iter().enumerate() {
+            if let Some(&feature) = f.iter().find(|&&f| f as usize >= n_inputs) {
+                return Err(MdpError::BadFeature {
+                    state,
+                    feature,
+                    n: n_inputs,
+                });
+            }
+        }
+        if let Some((s, _)) = expert
+            .iter()
+            .enumerate()
+            .find(|(_, a)| a.is_some_and(|a| a as usize >= n_actions))
+        {
+            return Err(MdpError::Invalid(format!("state {s}: expert action out of range")));
+        }
+        let total: f64 = initial.iter().sum();
+        if initial.iter().any(|p| !(p.is_finite() && *p >= 0.0)) || (total - 1.0).abs() > 1e-9 {
+            return Err(MdpError::Invalid(format!(
+                "initial probabilities must be >= 0 and sum to 1 (they sum to {total})"
+            )));
+        }
+        let mut m = GameMdp {
+            n_actions,
+            next,
+            success,
+            initial,
+            horizon,
+            expert,
+            features,
+            n_inputs,
+            multiplicity: vec![1.0; n],
+            absorbing: None,
+            blocks: Vec::new(),
+            local: Vec::new(),
+        };
+        m.cut_blocks();
+        Ok(m)
+    }
+
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.initial.len()
+    }
+
+    /// Number of pairs.
+    pub fn n_pairs(&self) -> usize {
+        self.next.len()
+    }
+
+    /// Number of blocks.
+    pub fn n_blocks(&self) -> usize {
+        self.blocks.len()
+    }
+
+    fn cut_blocks(&mut self) {
+        let n = self.n_states();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        for (k, &t) in self.next.iter().enumerate() {
+            if t != END {
+                let (a, b) = (
+                    find(&mut parent, (k / self.n_actions) as u32),
+                    find(&mut parent, t),
+                );
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+        let mut index = vec![u32::MAX; n];
+        let mut blocks: Vec<Vec<u32>> = Vec::new();
+        for s in 0..n as u32 {
+            let r = find(&mut parent, s) as usize;
+            if index[r] == u32::MAX {
+                index[r] = blocks.len() as u32;
+                blocks.push(Vec::new());
+            }
+            blocks[index[r] as usize].push(s);
+        }
+        self.local = vec![0; n];
+        for b in &blocks {
+            for (l, &s) in b.iter().enumerate() {
+                self.local[s as usize] = l as u32;
+            }
+        }
+        self.blocks = blocks;
+    }
+
+    /// The MDP of the DAC rows (protocol §3): one more state, the absorbing state (input
+    /// `absorbing_input`, no real state uses it), entered by every step that ends the episode
+    /// (success stays counted on that step) and kept by every action until the step limit;
+    /// the expert acts uniformly at random there (its demos are padded so).
+    pub fn with_absorbing(&self, absorbing_input: u32) -> GameMdp {
+        let a = self.n_actions;
+        let abs = self.n_states() as u32;
+        let mut m = self.clone();
+        for t in m.next.iter_mut() {
+            if *t == END {
+                *t = abs;
+            }
+        }
+        m.next.extend(std::iter::repeat_n(abs, a));
+        m.success.extend(std::iter::repeat_n(false, a));
+        m.initial.push(0.0);
+        m.expert.push(None);
+        m.features.push(vec![absorbing_input]);
+        m.n_inputs = m.n_inputs.max(absorbing_input as usize + 1);
+        m.multiplicity.push(1.0);
+        m.absorbing = Some(abs);
+        m.cut_blocks();
+        m
+    }
+
+    /// The expert's policy as probabilities per pair: its action with probability 1, uniform
+    /// where it has none (the absorbing state; states it never reaches do not matter).
+    pub fn expert_policy(&self) -> Vec<f64> {
+        let a = self.n_actions;
+        let mut p = vec![0.0; self.n_pairs()];
+        for (s, e) in self.expert.iter().enumerate() {
+            match e {
+                Some(x) => p[s * a + *x as usize] = 1.0,
+                None => p[s * a..(s + 1) * a].fill(1.0 / a as f64),
+            }
+        }
+        p
+    }
+}
