@@ -97,13 +97,21 @@ impl Actor {
         let mut adv = vec![0.0; qbar.len()];
         for s in 0..mdp.n_states() {
             let r = s * a..(s + 1) * a;
-            let v: f64 = probs[r.clone()].iter().zip(&qbar[r.clone()]).map(|(p, q)| p * q).sum();
+            let v: f64 = probs[r.clone()]
+                .iter()
+                .zip(&qbar[r.clone()])
+                .map(|(p, q)| p * q)
+                .sum();
             for k in r {
                 adv[k] = qbar[k] - v;
             }
         }
         let mean: f64 = d_l.iter().zip(&adv).map(|(w, x)| w * x).sum();
-        let var: f64 = d_l.iter().zip(&adv).map(|(w, x)| w * (x - mean) * (x - mean)).sum();
+        let var: f64 = d_l
+            .iter()
+            .zip(&adv)
+            .map(|(w, x)| w * (x - mean) * (x - mean))
+            .sum();
         let std = var.sqrt();
         if std.is_nan() {
             return f64::NAN;
@@ -167,8 +175,16 @@ impl Actor {
                     if ds == 0.0 {
                         continue;
                     }
-                    let m1: f64 = probs[r.clone()].iter().zip(&delta[r.clone()]).map(|(p, x)| p * x).sum();
-                    let m2: f64 = probs[r.clone()].iter().zip(&delta[r]).map(|(p, x)| p * x * x).sum();
+                    let m1: f64 = probs[r.clone()]
+                        .iter()
+                        .zip(&delta[r.clone()])
+                        .map(|(p, x)| p * x)
+                        .sum();
+                    let m2: f64 = probs[r.clone()]
+                        .iter()
+                        .zip(&delta[r])
+                        .map(|(p, x)| p * x * x)
+                        .sum();
                     q += ds * (m2 - m1 * m1).max(0.0);
                 }
                 if !(q > 0.0) {
@@ -207,7 +223,11 @@ pub fn clipped_ratios(pi: &[f64], adv: &[f64], eta: f64, clip: f64) -> Vec<f64> 
         let t = total(x);
         if t <= 1.0 {
             let (x0, t0) = prev;
-            lam = if t0 > t { x0 + (t0 - 1.0) / (t0 - t) * (x - x0) } else { x };
+            lam = if t0 > t {
+                x0 + (t0 - 1.0) / (t0 - t) * (x - x0)
+            } else {
+                x
+            };
             break;
         }
         prev = (x, t);

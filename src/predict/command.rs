@@ -102,10 +102,16 @@ impl PredictOptions {
     pub fn plan(&self) -> Result<Plan> {
         let scenario = match &self.scenario {
             Some(p) => Scenario::load(p)?,
-            None => Scenario::parse(DEFAULT_SCENARIO, std::path::Path::new("scenarios/table1.toml"))?,
+            None => Scenario::parse(
+                DEFAULT_SCENARIO,
+                std::path::Path::new("scenarios/table1.toml"),
+            )?,
         };
         let train = &scenario.file.train;
-        let gamma_text = self.gamma.clone().unwrap_or_else(|| format!("{}", train.gamma));
+        let gamma_text = self
+            .gamma
+            .clone()
+            .unwrap_or_else(|| format!("{}", train.gamma));
         let gamma_exact = Gamma::parse(&gamma_text).map_err(|e| {
             Error::Usage(format!(
                 "--gamma {gamma_text}: {e}; pass a discount strictly between 0 and 1, e.g. --gamma 0.99"
@@ -119,7 +125,8 @@ impl PredictOptions {
         }
         if self.steps == Some(0) {
             return Err(Error::Usage(
-                "--steps 0: the budget must be at least 1 game step; pass --steps N with N >= 1".into(),
+                "--steps 0: the budget must be at least 1 game step; pass --steps N with N >= 1"
+                    .into(),
             ));
         }
         let rows: Vec<RewardFn> = if self.rewards.is_empty() {
@@ -148,7 +155,10 @@ impl PredictOptions {
         } else {
             self.envs
                 .iter()
-                .map(|e| e.parse::<EnvKind>().map_err(|m| Error::Usage(format!("--env {e}: {m}"))))
+                .map(|e| {
+                    e.parse::<EnvKind>()
+                        .map_err(|m| Error::Usage(format!("--env {e}: {m}")))
+                })
                 .collect::<Result<_>>()?
         };
         let mut envs = Vec::new();

@@ -175,7 +175,12 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
     }
     let diverged = status == Some(Status::Diverged);
     let success = if diverged {
-        curve.iter().rev().copied().find(|x| x.is_finite()).unwrap_or(f64::NAN)
+        curve
+            .iter()
+            .rev()
+            .copied()
+            .find(|x| x.is_finite())
+            .unwrap_or(f64::NAN)
     } else {
         let f = pass(mdp, &probs, None, s.gamma);
         w_l = normalised(&f.visits);
@@ -187,7 +192,9 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
         let tail = &curve[curve.len().saturating_sub(window + 1)..];
         let (lo, hi) = tail
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                (l.min(x), h.max(x))
+            });
         if hi - lo < SETTLE_TOL {
             Status::Settled
         } else {

@@ -118,7 +118,11 @@ impl GameMdp {
             if got == expected {
                 Ok(())
             } else {
-                Err(MdpError::BadLength { what, got, expected })
+                Err(MdpError::BadLength {
+                    what,
+                    got,
+                    expected,
+                })
             }
         };
         len("next", next.len(), n * n_actions)?;
@@ -149,7 +153,9 @@ impl GameMdp {
             .enumerate()
             .find(|(_, a)| a.is_some_and(|a| a as usize >= n_actions))
         {
-            return Err(MdpError::Invalid(format!("state {s}: expert action out of range")));
+            return Err(MdpError::Invalid(format!(
+                "state {s}: expert action out of range"
+            )));
         }
         let total: f64 = initial.iter().sum();
         if initial.iter().any(|p| !(p.is_finite() && *p >= 0.0)) || (total - 1.0).abs() > 1e-9 {

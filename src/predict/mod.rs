@@ -210,7 +210,9 @@ pub fn predict(plan: &Plan) -> Result<Prediction> {
         })
         .collect();
     if cells.iter().any(|c| !c.success.is_finite() && !c.diverged) {
-        return Err(Error::Other("a game produced a non-finite success without diverging (a bug)".into()));
+        return Err(Error::Other(
+            "a game produced a non-finite success without diverging (a bug)".into(),
+        ));
     }
     Ok(Prediction {
         gamma: plan.gamma,

@@ -60,7 +60,11 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
     let np = mdp.n_pairs();
     let a = mdp.n_actions;
     let mut visits = vec![0.0; np];
-    let mut qbar = if rewards.is_some() { vec![0.0; np] } else { Vec::new() };
+    let mut qbar = if rewards.is_some() {
+        vec![0.0; np]
+    } else {
+        Vec::new()
+    };
     let mut success = 0.0;
     for (b, o) in mdp.blocks.iter().zip(outs) {
         for (l, &s) in b.iter().enumerate() {
@@ -100,7 +104,11 @@ fn block_pass(
         for x in 0..a {
             let k = s as usize * a + x;
             let t = mdp.next[k];
-            next.push(if t == END { nb as u32 } else { mdp.local[t as usize] });
+            next.push(if t == END {
+                nb as u32
+            } else {
+                mdp.local[t as usize]
+            });
             succ.push(mdp.success[k]);
             pi.push(policy[k]);
         }

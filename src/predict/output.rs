@@ -31,8 +31,18 @@ impl clap::ValueEnum for Format {
 }
 
 const HEAD: [&str; 12] = [
-    "env", "reward", "class", "success", "converged", "steps", "budget", "status", "settled_at",
-    "d_expert", "d_off", "loop_reward",
+    "env",
+    "reward",
+    "class",
+    "success",
+    "converged",
+    "steps",
+    "budget",
+    "status",
+    "settled_at",
+    "d_expert",
+    "d_off",
+    "loop_reward",
 ];
 
 fn fields(p: &Prediction) -> Vec<[String; 12]> {

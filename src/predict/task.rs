@@ -153,7 +153,10 @@ fn quotient(pairs: &Pairs) -> Result<Option<(GameMdp, Vec<u32>)>> {
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (ci, c) in mdp.components.iter().enumerate() {
         let (nx, sc) = tables(&c.next);
-        next.extend(nx.into_iter().map(|t| if t == END { END } else { t + offset[ci] }));
+        next.extend(
+            nx.into_iter()
+                .map(|t| if t == END { END } else { t + offset[ci] }),
+        );
         success.extend(sc);
         let mut p0 = vec![0.0; c.len()];
         for (s, p) in &c.initial {
@@ -174,8 +177,17 @@ fn quotient(pairs: &Pairs) -> Result<Option<(GameMdp, Vec<u32>)>> {
         }
     }
     let ns = total as usize;
-    let mut q = GameMdp::new(7, next, success, initial, pairs.spec().max_steps(), expert, vec![Vec::new(); ns], 0)
-        .map_err(err)?;
+    let mut q = GameMdp::new(
+        7,
+        next,
+        success,
+        initial,
+        pairs.spec().max_steps(),
+        expert,
+        vec![Vec::new(); ns],
+        0,
+    )
+    .map_err(err)?;
     q.multiplicity = mult;
     Ok(Some((q, map)))
 }

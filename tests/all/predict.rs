@@ -55,8 +55,17 @@ fn a_game_whose_expert_the_uniform_learner_already_matches_is_a_fixed_point_at_s
     // uniformly there (no expert action), so the uniform learner's pairs are the expert's:
     // by hand, the logistic gradient at h = 0 is w (sigmoid(0) - 1) + w sigmoid(0) = 0 and every
     // reward h = 0 is equal, so nothing moves: D = 1/2, pi uniform, success 1/2.
-    let m = GameMdp::new(2, vec![END, END], vec![true, false], vec![1.0], 5, vec![None], one_hot(1), 1)
-        .unwrap();
+    let m = GameMdp::new(
+        2,
+        vec![END, END],
+        vec![true, false],
+        vec![1.0],
+        5,
+        vec![None],
+        one_hot(1),
+        1,
+    )
+    .unwrap();
     for class in [Class::Tabular, Class::Linear] {
         for row in [RewardFn::Neutral, RewardFn::Positive, RewardFn::Negative] {
             let o = play(&m, row, class, &settings(50));
@@ -83,16 +92,29 @@ fn the_neutral_tabular_game_reaches_the_equilibrium_computed_by_hand() {
     // The uniform policy's success by hand: back in s0 with probability 1/4 every two steps,
     // 10 visits of s0 within the 20 steps, each ending with success with probability 1/2.
     let by_hand: f64 = (0..10).map(|k| 0.5 * 0.25f64.powi(k)).sum();
-    assert!((o.curve[0] - by_hand).abs() < 1e-15, "{} vs {by_hand}", o.curve[0]);
+    assert!(
+        (o.curve[0] - by_hand).abs() < 1e-15,
+        "{} vs {by_hand}",
+        o.curve[0]
+    );
 }
 
 #[test]
 fn the_clipped_step_matches_hand_computed_ratios() {
     let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
     // A one-standard-deviation advantage just reaches the clip, a larger one is clipped.
-    assert!(close(&clipped_ratios(&[0.5, 0.5], &[1.0, -1.0], 0.2, 0.2), &[1.2, 0.8]));
-    assert!(close(&clipped_ratios(&[0.5, 0.5], &[3.0, -3.0], 0.2, 0.2), &[1.2, 0.8]));
-    assert!(close(&clipped_ratios(&[0.5, 0.5], &[0.5, -0.5], 0.2, 0.2), &[1.1, 0.9]));
+    assert!(close(
+        &clipped_ratios(&[0.5, 0.5], &[1.0, -1.0], 0.2, 0.2),
+        &[1.2, 0.8]
+    ));
+    assert!(close(
+        &clipped_ratios(&[0.5, 0.5], &[3.0, -3.0], 0.2, 0.2),
+        &[1.2, 0.8]
+    ));
+    assert!(close(
+        &clipped_ratios(&[0.5, 0.5], &[0.5, -0.5], 0.2, 0.2),
+        &[1.1, 0.9]
+    ));
     // pi = (0.9, 0.1), A = (1, -9): a1 clipped at 0.8, so 0.9 r0 + 0.08 = 1, r0 = 0.92 / 0.9.
     let r = clipped_ratios(&[0.9, 0.1], &[1.0, -9.0], 0.2, 0.2);
     assert!(close(&r, &[0.92 / 0.9, 0.8]), "{r:?}");
@@ -112,8 +134,17 @@ fn frozen_rows_predict_the_exact_optimum_of_their_constant_reward() {
     }
     // Empty: the exact episode optimum of each constant reward (`verify --horizon episode`).
     let v = ok_stdout(&[
-        "verify", "--env", "empty", "--reward", "const-positive", "--reward", "const-negative",
-        "--horizon", "episode", "--format", "json",
+        "verify",
+        "--env",
+        "empty",
+        "--reward",
+        "const-positive",
+        "--reward",
+        "const-negative",
+        "--horizon",
+        "episode",
+        "--format",
+        "json",
     ]);
     let v: serde_json::Value = serde_json::from_str(&v).unwrap();
     let exact: Vec<f64> = v["rows"]
@@ -123,10 +154,17 @@ fn frozen_rows_predict_the_exact_optimum_of_their_constant_reward() {
         .map(|r| r["success_min"].as_f64().unwrap())
         .collect();
     let t = Task::build(EnvSpec::new(EnvKind::Empty, Variant::Paper)).unwrap();
-    for (row, want) in [RewardFn::ConstPositive, RewardFn::ConstNegative].into_iter().zip(exact) {
+    for (row, want) in [RewardFn::ConstPositive, RewardFn::ConstNegative]
+        .into_iter()
+        .zip(exact)
+    {
         let (mdp, _) = t.mdp(Class::Tabular, false);
         let o = play(&mdp, row, Class::Tabular, &settings(300));
-        assert!((o.success - want).abs() < 0.01, "{row:?}: {} vs exact {want}", o.success);
+        assert!(
+            (o.success - want).abs() < 0.01,
+            "{row:?}: {} vs exact {want}",
+            o.success
+        );
     }
 }
 
@@ -148,7 +186,17 @@ fn random_mdp(rng: &mut ChaCha8Rng, n: usize, horizon: u32) -> GameMdp {
     let mut initial: Vec<f64> = (0..n).map(|_| rng.gen::<f64>()).collect();
     let t: f64 = initial.iter().sum();
     initial.iter_mut().for_each(|p| *p /= t);
-    GameMdp::new(a, next, success, initial, horizon, vec![None; n], one_hot(n), n).unwrap()
+    GameMdp::new(
+        a,
+        next,
+        success,
+        initial,
+        horizon,
+        vec![None; n],
+        one_hot(n),
+        n,
+    )
+    .unwrap()
 }
 
 #[test]
@@ -156,7 +204,11 @@ fn exact_occupancies_match_monte_carlo_rollouts_within_their_intervals() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for (case, absorbing) in [(0, false), (1, true)] {
         let base = random_mdp(&mut rng, 6, 12);
-        let m = if absorbing { base.with_absorbing(6) } else { base };
+        let m = if absorbing {
+            base.with_absorbing(6)
+        } else {
+            base
+        };
         let a = m.n_actions;
         let policy: Vec<f64> = (0..m.n_states())
             .flat_map(|_| {
@@ -174,10 +226,22 @@ fn exact_occupancies_match_monte_carlo_rollouts_within_their_intervals() {
         for _ in 0..n {
             counts.iter_mut().for_each(|c| *c = 0.0);
             let mut u: f64 = rng.gen();
-            let mut s = m.initial.iter().position(|&p| { u -= p; u < 0.0 }).unwrap_or(0);
+            let mut s = m
+                .initial
+                .iter()
+                .position(|&p| {
+                    u -= p;
+                    u < 0.0
+                })
+                .unwrap_or(0);
             for _ in 0..m.horizon {
                 let mut v: f64 = rng.gen();
-                let act = (0..a).position(|x| { v -= policy[s * a + x]; v < 0.0 }).unwrap_or(a - 1);
+                let act = (0..a)
+                    .position(|x| {
+                        v -= policy[s * a + x];
+                        v < 0.0
+                    })
+                    .unwrap_or(a - 1);
                 let k = s * a + act;
                 counts[k] += 1.0;
                 if m.success[k] {
@@ -205,7 +269,11 @@ fn exact_occupancies_match_monte_carlo_rollouts_within_their_intervals() {
         }
         let p = succ / nf;
         let se = (p * (1.0 - p) / nf).sqrt();
-        assert!((p - exact.success).abs() <= 4.5 * se + 1e-12, "case {case}: {p} vs {}", exact.success);
+        assert!(
+            (p - exact.success).abs() <= 4.5 * se + 1e-12,
+            "case {case}: {p} vs {}",
+            exact.success
+        );
     }
 }
 
@@ -225,7 +293,12 @@ fn the_colour_quotient_plays_the_same_tabular_game_as_the_real_states() {
         let a = play(&q, row, Class::Tabular, &settings(3));
         let b = play(&real, row, Class::Tabular, &settings(3));
         for (x, y) in a.curve.iter().zip(&b.curve) {
-            assert!((x - y).abs() < 1e-9, "{row:?}: {:?} vs {:?}", a.curve, b.curve);
+            assert!(
+                (x - y).abs() < 1e-9,
+                "{row:?}: {:?} vs {:?}",
+                a.curve,
+                b.curve
+            );
         }
         assert!((a.d_expert - b.d_expert).abs() < 1e-9);
     }
@@ -234,8 +307,17 @@ fn the_colour_quotient_plays_the_same_tabular_game_as_the_real_states() {
 #[test]
 fn predict_gives_identical_bytes_at_one_and_two_threads() {
     let args = [
-        "predict", "--env", "empty", "--env", "distshift1", "--reward", "neutral", "--reward",
-        "dac", "--format", "json",
+        "predict",
+        "--env",
+        "empty",
+        "--env",
+        "distshift1",
+        "--reward",
+        "neutral",
+        "--reward",
+        "dac",
+        "--format",
+        "json",
     ];
     let run = |threads: &str| {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_rewardbias"))
@@ -271,7 +353,10 @@ fn bad_input_is_a_one_line_error_naming_the_fix() {
     for (args, needle) in [
         (vec!["predict", "--reward", "env-reward"], "pass a GAIL row"),
         (vec!["predict", "--steps", "0"], "--steps N with N >= 1"),
-        (vec!["predict", "--gamma", "1.5"], "strictly between 0 and 1"),
+        (
+            vec!["predict", "--gamma", "1.5"],
+            "strictly between 0 and 1",
+        ),
         (vec!["predict", "--gamma", "0"], "strictly between 0 and 1"),
         (vec!["predict", "--env", "nowhere"], "use one of"),
     ] {
