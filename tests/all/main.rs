@@ -31,6 +31,7 @@ mod learn_run;
 mod mdp;
 mod pairs;
 mod paper_claims;
+mod predict;
 mod parametric_props;
 mod provenance;
 mod phase;
