@@ -34,6 +34,7 @@ pub mod experiments;
 pub mod fsutil;
 pub mod gail;
 pub mod mdp;
+pub mod mdpfile;
 pub mod progress;
 #[cfg(feature = "python")]
 pub mod pyext;

@@ -33,6 +33,9 @@ enum StatesFormat {
     Csv,
     /// numpy's .npz arrays (with --pairs; needs -o).
     Npz,
+    /// With --pairs: the merged MDP `verify` solves, as a finite-MDP file of
+    /// docs/mdp-format.md (`verify --mdp FILE` reads it back).
+    Mdp,
 }
 
 #[derive(clap::Args, Debug)]
@@ -61,6 +64,12 @@ pub(super) struct StatesArgs {
 pub(super) fn states(a: StatesArgs) -> Result<()> {
     let out = a.out.output.as_deref();
     let usage = |m: &str| Err(Error::Usage(m.into()));
+    if a.pairs && matches!(a.format, StatesFormat::Mdp) && !a.count {
+        let spec = EnvSpec::new(a.env, a.variant.unwrap_or(Variant::Paper));
+        let m = crate::mdpfile::write::from_task(&crate::mdp::builder::build(spec));
+        let text = crate::mdpfile::write::to_json(&m);
+        return crate::fsutil::write_or_print(out, text.as_bytes());
+    }
     if a.pairs {
         let format =
             match a.format {
@@ -70,6 +79,7 @@ pub(super) fn states(a: StatesArgs) -> Result<()> {
                 StatesFormat::Npz => {
                     return usage("--format npz writes a binary archive: add -o FILE.npz")
                 }
+                StatesFormat::Mdp => None,
                 StatesFormat::Csv => return usage(
                     "--pairs writes jsonl or npz: use --format jsonl or --format npz -o FILE.npz",
                 ),
@@ -84,8 +94,8 @@ pub(super) fn states(a: StatesArgs) -> Result<()> {
         _ if a.count => None,
         StatesFormat::Jsonl => Some(ListFormat::Jsonl),
         StatesFormat::Csv => Some(ListFormat::Csv),
-        StatesFormat::Npz => {
-            return usage("--format npz is for --pairs; list initial states as jsonl or csv")
+        StatesFormat::Npz | StatesFormat::Mdp => {
+            return usage("--format npz and mdp are for --pairs; list initial states as jsonl or csv")
         }
     };
     let spec = EnvSpec::new(a.env, a.variant.unwrap_or(Variant::Reference));

@@ -6,7 +6,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
-use super::prepare::Prepared;
+use super::solvable::Solvable;
 use crate::envs::{Action, EnvSpec};
 use crate::error::{Error, Result};
 use crate::rational::{format, to_f64, Gamma};
@@ -92,8 +92,8 @@ pub fn state_json(spec: EnvSpec, s: &crate::envs::EnvState) -> serde_json::Value
 ///
 /// # Errors
 /// Only for an invalid gamma (checked by the caller) or a malformed MDP (a bug).
-pub fn evaluate_infinite(
-    prep: &Prepared,
+pub fn evaluate_infinite<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
     gamma: &Gamma,
@@ -113,8 +113,8 @@ pub fn evaluate_infinite(
 
 /// [`evaluate_infinite`] with the solver's method chosen: the float method is only used to
 /// *locate* changes on a grid, whose brackets are then solved exactly.
-pub(crate) fn evaluate_with(
-    prep: &Prepared,
+pub(crate) fn evaluate_with<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
     gamma: &Gamma,
@@ -129,7 +129,7 @@ pub(crate) fn evaluate_with(
     };
     let values = vec![pair.other.clone(), pair.expert.clone()];
     let per: Vec<Result<(Tally, Option<Witness>)>> = prep
-        .dets
+        .dets()
         .par_iter()
         .enumerate()
         .map(|(ci, d)| {
@@ -140,7 +140,7 @@ pub(crate) fn evaluate_with(
             let out = outcomes::analyse(&d, &sol);
             let mut tally = Tally::default();
             let mut witness = None;
-            for (s, p) in &prep.mdp.components[ci].initial {
+            for (s, p) in prep.initial(ci) {
                 let s = *s as usize;
                 let fails = tally.add(&out, &sol, s, p);
                 if want_witness && witness.is_none() && fails {
@@ -182,8 +182,8 @@ pub(crate) fn evaluate_with(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn make_witness(
-    prep: &Prepared,
+fn make_witness<P: Solvable + ?Sized>(
+    prep: &P,
     ci: usize,
     d: &DetMdp,
     policy: &[u8],
@@ -193,7 +193,6 @@ fn make_witness(
     terminal: &TerminalValues,
     guarantee: Guarantee,
 ) -> Witness {
-    let comp = &prep.mdp.components[ci];
     let t = outcomes::trajectory(d, s, policy);
     let e = outcomes::trajectory(d, s, &first_expert_policy(d));
     let wr = outcomes::trajectory_return(d, gamma, terminal, &t);
@@ -201,9 +200,9 @@ fn make_witness(
     let exact = guarantee == Guarantee::Exact;
     Witness {
         component: ci,
-        initial_state: state_json(prep.mdp.spec, &comp.states[s]),
+        initial_state: prep.state_label(ci, s),
         probability: format(p),
-        actions: action_names(&t.actions),
+        actions: prep.action_names(&t.actions),
         cycle_start: t.cycle_start,
         end: match t.end {
             outcomes::End::Loop => "loop",
@@ -214,7 +213,7 @@ fn make_witness(
         .to_string(),
         witness_return: to_f64(&wr),
         witness_return_exact: exact.then(|| format(&wr)),
-        expert_actions: action_names(&e.actions),
+        expert_actions: prep.action_names(&e.actions),
         expert_return: to_f64(&er),
         expert_return_exact: exact.then(|| format(&er)),
     }

@@ -21,7 +21,7 @@ use num_traits::{One, Zero};
 use rayon::prelude::*;
 
 use super::evaluate::{Evaluation, Mix};
-use super::prepare::Prepared;
+use super::solvable::Solvable;
 use crate::error::{Error, Result};
 use crate::rational::Gamma;
 use crate::rewards::RewardPair;
@@ -41,8 +41,8 @@ struct Part {
 ///
 /// # Errors
 /// Only for a malformed MDP (a bug).
-pub fn evaluate(
-    prep: &Prepared,
+pub fn evaluate<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
     gamma: &Gamma,
@@ -57,10 +57,10 @@ pub fn evaluate(
         .fold(BigInt::one(), |d, v| d.lcm(v.denom()));
     let m = den * num_traits::pow(gamma.denom().clone(), horizon as usize);
     let parts: Vec<Result<Part>> = prep
-        .dets
+        .dets()
         .par_iter()
-        .zip(prep.mdp.components.par_iter())
-        .map(|(d, c)| {
+        .enumerate()
+        .map(|(c, d)| {
             let mut d = d.clone();
             d.reward_values = values.clone();
             let sol = solve_finite(&d, gamma, absorbing, horizon)
@@ -68,7 +68,7 @@ pub fn evaluate(
             // [success_min, success_max, success, failure, timeout]
             let mut sums: [BigRational; 5] = Default::default();
             let mut value: BTreeMap<BigInt, BigInt> = BTreeMap::new();
-            for (s, p) in &c.initial {
+            for (s, p) in prep.initial(c) {
                 let s = *s as usize;
                 let v = &sol.values[s];
                 let (scale, rem) = m.div_rem(v.denom());

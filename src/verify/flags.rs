@@ -76,6 +76,9 @@ pub struct Flags {
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
+    /// Analyse your own finite MDP (docs/mdp-format.md) instead of the five tasks.
+    #[arg(long)]
+    pub mdp: Option<PathBuf>,
 }
 
 fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
@@ -216,7 +219,20 @@ impl Flags {
         let opts = self.resolve()?;
         let grid = self.gamma_grid.as_deref();
         let bar = crate::progress::spinner();
-        let reports = run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?;
+        let reports = match &self.mdp {
+            None => run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?,
+            Some(p) => {
+                if !self.env.is_empty() {
+                    return Err(Error::Usage(format!(
+                        "--mdp {}: the file is the env: drop --env",
+                        p.display()
+                    )));
+                }
+                crate::mdpfile::rows::run_grid(&opts, p, grid, |msg| {
+                    bar.set_message(msg.to_string())
+                })?
+            }
+        };
         bar.finish_and_clear();
         let format = match self.format {
             Format::Table if self.show_polynomials => Format::TablePolynomials,
@@ -358,6 +374,7 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<Options> {
         show_polynomials: false,
         gamma_grid: None,
         format: Format::Table,
+        mdp: None,
     }
     .resolve()
 }

@@ -22,6 +22,7 @@ mod options;
 pub mod output;
 pub mod param;
 mod prepare;
+mod solvable;
 mod table;
 
 use rayon::prelude::*;
@@ -37,6 +38,7 @@ pub use param::{
     dac_windows, gamma_picture, gamma_picture_with, Blackwell, DacScan, DacWindow, GammaPicture,
     Threshold,
 };
+pub use solvable::Solvable;
 pub use prepare::{absorbing_reward, oracle_det, prepare, prepare_with, row_rewards, Prepared};
 
 /// One output row: a task and a reward function.
@@ -64,6 +66,16 @@ pub struct Row {
     /// Why a table row has no picture in gamma (too large for the default: the fix is
     /// `--thresholds`); `None` for every row that has one and every oracle row.
     pub thresholds_skipped: Option<String>,
+    /// The env's name where the row is not one of the five tasks' (`verify --mdp FILE`: the
+    /// file's `name`); `env` is then unused.
+    pub env_name: Option<&'static str>,
+}
+
+impl Row {
+    /// The env as the outputs name it: the task's gymnasium id, or a file's name.
+    pub fn env_name(&self) -> &'static str {
+        self.env_name.unwrap_or_else(|| self.env.gym_id())
+    }
 }
 
 /// The whole report of one verify run.
@@ -198,6 +210,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
                 dac,
                 guarantee_tag: None,
                 thresholds_skipped: None,
+                env_name: None,
             })
         })
         .collect();

@@ -118,7 +118,7 @@ fn thresholds(r: &Row) -> &[Threshold] {
 fn row_json(r: &Row) -> RowJson<'_> {
     let m = &r.eval.mix;
     RowJson {
-        env: r.env.gym_id(),
+        env: r.env_name(),
         reward: r.reward.name(),
         initial_states: r.initial_states,
         success_min: to_f64(&r.eval.success_min),
@@ -361,8 +361,7 @@ pub fn verdict(r: &Row) -> String {
 }
 
 fn short_env(r: &Row) -> &'static str {
-    r.env
-        .gym_id()
+    r.env_name()
         .trim_start_matches("MiniGrid-")
         .trim_end_matches("-v0")
 }

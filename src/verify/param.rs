@@ -15,7 +15,7 @@ use num_traits::{One, Zero};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::prepare::Prepared;
+use super::solvable::Solvable;
 use crate::error::{Error, Result};
 use crate::rational::{format, to_f64, Gamma};
 use crate::rewards::RewardPair;
@@ -118,8 +118,8 @@ fn sum_steps(parts: Vec<Result<StepFn<SuccessRange>>>) -> Result<StepFn<SuccessR
 ///
 /// # Errors
 /// Only for a malformed MDP (a bug).
-pub fn gamma_picture(
-    prep: &Prepared,
+pub fn gamma_picture<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
 ) -> Result<GammaPicture> {
@@ -131,23 +131,23 @@ pub fn gamma_picture(
 ///
 /// # Errors
 /// Only for a malformed MDP (a bug).
-pub fn gamma_picture_with(
-    prep: &Prepared,
+pub fn gamma_picture_with<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
     roots: &RootCache,
 ) -> Result<GammaPicture> {
     let values = vec![pair.other.clone(), pair.expert.clone()];
     let parts: Vec<Result<StepFn<SuccessRange>>> = prep
-        .dets
+        .dets()
         .par_iter()
-        .zip(prep.mdp.components.par_iter())
-        .map(|(d, c)| {
+        .enumerate()
+        .map(|(c, d)| {
             let mut d = d.clone();
             d.reward_values = values.clone();
             let an = analyse_gamma_with(&d, absorbing, roots)
                 .map_err(|e| Error::Other(format!("parametric solver: {e}")))?;
-            Ok(success_step(&d, &an, &c.initial))
+            Ok(success_step(&d, &an, prep.initial(c)))
         })
         .collect();
     Ok(picture_of(sum_steps(parts)?))
@@ -262,30 +262,27 @@ pub struct DacScan {
 ///
 /// # Errors
 /// Only for a malformed MDP (a bug).
-pub fn dac_windows(
-    prep: &Prepared,
+pub fn dac_windows<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     gamma: &Gamma,
 ) -> Result<DacScan> {
     let values = vec![pair.other.clone(), pair.expert.clone()];
     let parts: Vec<Result<StepFn<SuccessRange>>> = prep
-        .dets
+        .dets()
         .par_iter()
-        .zip(prep.mdp.components.par_iter())
-        .map(|(d, c)| {
+        .enumerate()
+        .map(|(c, d)| {
             let mut d = d.clone();
             d.reward_values = values.clone();
             let an: ParamAnalysis = analyse_absorbing(&d, gamma)
                 .map_err(|e| Error::Other(format!("absorbing-reward solver: {e}")))?;
-            Ok(success_step(&d, &an, &c.initial))
+            Ok(success_step(&d, &an, prep.initial(c)))
         })
         .collect();
     let step = sum_steps(parts)?;
-    let total: BigRational = prep
-        .mdp
-        .components
-        .iter()
-        .flat_map(|c| c.initial.iter().map(|(_, p)| p.clone()))
+    let total: BigRational = (0..prep.dets().len())
+        .flat_map(|c| prep.initial(c).iter().map(|(_, p)| p.clone()))
         .fold(BigRational::zero(), |a, b| a + b);
     debug_assert!(total.is_one());
     let windows = full_success_windows(&step, &total);

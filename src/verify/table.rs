@@ -124,6 +124,7 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
                 dac: None,
                 guarantee_tag: Some(rewards.guarantee.name()),
                 thresholds_skipped,
+                env_name: None,
             })
         })
         .collect()
