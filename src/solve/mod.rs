@@ -47,7 +47,9 @@ pub mod per_pair;
 pub mod per_pair_gamma;
 pub mod policy_graph;
 pub mod poly;
+pub mod sparse_exact;
 pub mod step_fn;
+pub mod stochastic;
 pub mod thresholds;
 
 use num_rational::BigRational;

@@ -42,6 +42,13 @@ pub struct Witness {
     pub expert_return: f64,
     /// Exactly (null when not exact).
     pub expert_return_exact: Option<String>,
+    /// A stochastic MDP's witness only: the trajectory's exact probability given its initial
+    /// state (the returns are then the two policies' expected returns from it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory_probability: Option<String>,
+    /// A stochastic MDP's witness only: the states the trajectory visits, as labelled.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub states: Option<Vec<serde_json::Value>>,
 }
 
 impl Witness {
@@ -216,5 +223,7 @@ fn make_witness<P: Solvable + ?Sized>(
         expert_actions: prep.action_names(&e.actions),
         expert_return: to_f64(&er),
         expert_return_exact: exact.then(|| format(&er)),
+        trajectory_probability: None,
+        states: None,
     }
 }

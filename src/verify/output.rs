@@ -426,8 +426,12 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         if r.picture.is_some() && gstar.is_empty() {
             gstar.push("none".into());
         }
-        if r.thresholds_skipped.is_some() {
-            gstar.push("not computed (a large table: add --thresholds)".into());
+        if let Some(why) = &r.thresholds_skipped {
+            gstar.push(if why.contains("stochastic") {
+                "not computed (stochastic MDP)".into()
+            } else {
+                "not computed (a large table: add --thresholds)".into()
+            });
         }
         // A learned or user table can change success at dozens of discount factors: the
         // table keeps the two at each end readable, the JSON and CSV carry every one.

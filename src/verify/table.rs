@@ -144,5 +144,7 @@ fn witness(pairs: &Pairs, spec: EnvSpec, w: &PairWitness) -> Witness {
         expert_actions: action_names(&w.expert_actions),
         expert_return: to_f64(&w.expert_return),
         expert_return_exact: Some(format(&w.expert_return)),
+        trajectory_probability: None,
+        states: None,
     }
 }
