@@ -28,6 +28,7 @@ mod learn_demos;
 mod learn_features;
 mod learn_run;
 mod mdp;
+mod mdpfile;
 mod pairs;
 mod paper_claims;
 mod parametric_props;
