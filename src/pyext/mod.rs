@@ -11,6 +11,7 @@
 //! `PanicException` and never takes the interpreter down.
 
 mod analysis;
+mod mdp;
 mod pairs;
 mod single;
 mod vector;
@@ -87,6 +88,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<single::Env>()?;
     m.add_class::<vector::VecEnv>()?;
     m.add_function(wrap_pyfunction!(analysis::verify_json, m)?)?;
+    m.add_function(wrap_pyfunction!(mdp::verify_mdp_json, m)?)?;
     m.add_function(wrap_pyfunction!(pairs::pairs_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(gym_ids, m)?)?;
     m.add_function(wrap_pyfunction!(_set_invalid_action_error, m)?)?;

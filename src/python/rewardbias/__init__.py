@@ -14,6 +14,7 @@ from . import _core
 from .analysis import Pairs, pairs, solve_table, verify
 from .env import MiniGridEnv
 from .errors import InvalidAction
+from .mdp import MDP, mdp_from_env, mdp_from_gymnasium, mdp_from_table
 from .vector import MiniGridVectorEnv
 
 __version__ = _core.__version__

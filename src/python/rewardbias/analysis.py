@@ -65,6 +65,8 @@ def verify(
     eps: str | Fraction | None = None,
     dac_absorbing: str | int | Fraction | None = None,
     rationals: str = "fraction",
+    mdp: Any = None,
+    discriminator: str = "action",
 ) -> dict[str, Any]:
     """The certified exact analysis, exactly as ``rewardbias verify --format json`` with the
     same flags (``env`` and ``reward`` take one name or a list; all by default).
@@ -78,10 +80,21 @@ def verify(
     ``rationals="str"`` they stay the JSON's strings ("99/100"), so the result equals
     ``json.loads`` of the command's output. Bad input raises ``ValueError`` with the command
     line's message.
+
+    ``mdp``: your own finite MDP instead of the tasks (``verify --mdp``, docs/mdp-format.md):
+    a file path or a ``rewardbias.MDP`` (``mdp_from_table``, ``mdp_from_gymnasium``,
+    ``mdp_from_env``); ``discriminator`` (``action`` or ``occupancy``) applies to it.
     """
     if rationals not in ("fraction", "str"):
         raise ValueError(f"rationals={rationals!r}: use 'fraction' or 'str'")
 
+    if mdp is not None:
+        text = _verify_mdp(mdp, gamma, env, reward, horizon, expert, reward_scale, eps,
+                           dac_absorbing, discriminator)
+        data = json.loads(text)
+        return _rationals(data) if rationals == "fraction" else data
+    if discriminator != "action":
+        raise ValueError("discriminator: only with mdp=...; use action")
     text = _core.verify_json(
         _num(gamma),
         _names(env),
@@ -96,6 +109,26 @@ def verify(
     )
     data = json.loads(text)
     return _rationals(data) if rationals == "fraction" else data
+
+
+def _verify_mdp(mdp, gamma, env, reward, horizon, expert, reward_scale, eps, dac_absorbing,
+                discriminator) -> str:
+    """``verify --mdp``: ``mdp`` is a file path or a ``rewardbias.MDP`` (written to a temporary
+    file first)."""
+    import os
+    import tempfile
+
+    if env is not None:
+        raise ValueError("mdp=...: the MDP is the env: drop env")
+    args = (_num(gamma), _names(reward), str(horizon), str(expert), _num(reward_scale),
+            str(discriminator), None if eps is None else _num(eps),
+            None if dac_absorbing is None else _num(dac_absorbing))
+    if isinstance(mdp, (str, os.PathLike)):
+        return _core.verify_mdp_json(os.fspath(mdp), *args)
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, f"{getattr(mdp, 'name', 'mdp')}.json".replace("/", "_"))
+        mdp.write(path)
+        return _core.verify_mdp_json(path, *args)
 
 
 class Pairs:
