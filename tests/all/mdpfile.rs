@@ -255,3 +255,74 @@ fn the_command_line_reads_and_writes_mdp_files() {
     assert!(e.contains("initial") && e.trim_end().lines().count() == 1, "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A small random stochastic MDP (`n` states, 2 actions, outcomes among the states and both
+/// terminals with probabilities in sixths), from a seeded generator.
+fn random_mdp(seed: u64, n: usize) -> stochastic::StochMdp {
+    let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut next = || {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (x >> 33) as usize
+    };
+    let mut out = vec![0u32];
+    let mut outcomes = Vec::new();
+    let mut reward = Vec::new();
+    for _ in 0..n {
+        for _ in 0..2 {
+            // Split 6 sixths among up to three targets.
+            let mut left = 6;
+            while left > 0 {
+                let k = 1 + next() % left;
+                left -= k;
+                let t = match next() % (n + 2) {
+                    i if i < n => Next::State(i as u32),
+                    i if i == n => Next::Terminal(rewardbias::solve::TerminalKind::Success),
+                    _ => Next::Terminal(rewardbias::solve::TerminalKind::Failure),
+                };
+                outcomes.push((t, q(k as i64, 6)));
+            }
+            out.push(outcomes.len() as u32);
+            reward.push((next() % 2) as u16);
+        }
+    }
+    stochastic::StochMdp {
+        start: (0..=n as u32).map(|s| 2 * s).collect(),
+        out,
+        outcomes,
+        reward,
+        reward_values: vec![q(-1, 3), q(1, 2)],
+    }
+}
+
+#[test]
+fn stochastic_solver_agrees_with_brute_force_on_random_mdps() {
+    let gamma = q(9, 10);
+    for seed in 0..40 {
+        let m = random_mdp(seed, 4);
+        let n = m.n_states();
+        let sol = stochastic::solve(&m, &gamma, &TerminalValues::zero()).unwrap();
+        // The optimum is the best of the 16 deterministic policies' exact values, per state.
+        let policies: Vec<Vec<usize>> = (0..1usize << n)
+            .map(|bits| (0..n).map(|s| bits >> s & 1).collect())
+            .collect();
+        let values: Vec<Vec<BigRational>> =
+            policies.iter().map(|p| dense_values(&m, &gamma, p)).collect();
+        for s in 0..n {
+            let best = values.iter().map(|v| v[s].clone()).max().unwrap();
+            assert_eq!(sol.values[s], best, "seed {seed} state {s}");
+        }
+        // Success extremes over every policy (all actions allowed) against brute force.
+        let all = vec![0b11u8; n];
+        let lo = stochastic::success_extreme(&m, &all, false).unwrap();
+        let hi = stochastic::success_extreme(&m, &all, true).unwrap();
+        let succ: Vec<Vec<BigRational>> = policies
+            .iter()
+            .map(|p| stochastic::absorption(&m, p).unwrap()[0].clone())
+            .collect();
+        for s in 0..n {
+            let min = succ.iter().map(|v| v[s].clone()).min().unwrap();
+            let max = succ.iter().map(|v| v[s].clone()).max().unwrap();
+            assert_eq!((lo[s].clone(), hi[s].clone()), (min, max), "seed {seed} state {s}");
+        }
+    }
+}
