@@ -36,6 +36,7 @@ pub mod gail;
 pub mod mdp;
 pub mod phase;
 pub mod predict;
+pub mod mdpfile;
 pub mod progress;
 pub mod provenance;
 #[cfg(feature = "python")]

@@ -6,7 +6,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
-use super::prepare::Prepared;
+use super::solvable::Solvable;
 use crate::envs::{Action, EnvSpec};
 use crate::error::{Error, Result};
 use crate::rational::{format, to_f64, Gamma};
@@ -42,6 +42,13 @@ pub struct Witness {
     pub expert_return: f64,
     /// Exactly (null when not exact).
     pub expert_return_exact: Option<String>,
+    /// A stochastic MDP's witness only: the trajectory's exact probability given its initial
+    /// state (the returns are then the two policies' expected returns from it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory_probability: Option<String>,
+    /// A stochastic MDP's witness only: the states the trajectory visits, as labelled.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub states: Option<Vec<serde_json::Value>>,
 }
 
 impl Witness {
@@ -92,8 +99,8 @@ pub fn state_json(spec: EnvSpec, s: &crate::envs::EnvState) -> serde_json::Value
 ///
 /// # Errors
 /// Only for an invalid gamma (checked by the caller) or a malformed MDP (a bug).
-pub fn evaluate_infinite(
-    prep: &Prepared,
+pub fn evaluate_infinite<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
     gamma: &Gamma,
@@ -113,8 +120,8 @@ pub fn evaluate_infinite(
 
 /// [`evaluate_infinite`] with the solver's method chosen: the float method is only used to
 /// *locate* changes on a grid, whose brackets are then solved exactly.
-pub(crate) fn evaluate_with(
-    prep: &Prepared,
+pub(crate) fn evaluate_with<P: Solvable + ?Sized>(
+    prep: &P,
     pair: &RewardPair<BigRational>,
     absorbing: &BigRational,
     gamma: &Gamma,
@@ -125,7 +132,7 @@ pub(crate) fn evaluate_with(
     let terminal = terminal_values(absorbing, gamma);
     let values = vec![pair.other.clone(), pair.expert.clone()];
     let per: Vec<Result<(Tally, Option<Witness>)>> = prep
-        .dets
+        .dets()
         .par_iter()
         .enumerate()
         .map(|(ci, d)| {
@@ -136,7 +143,7 @@ pub(crate) fn evaluate_with(
             let out = outcomes::analyse(&d, &sol);
             let mut tally = Tally::default();
             let mut witness = None;
-            for (s, p) in &prep.mdp.components[ci].initial {
+            for (s, p) in prep.initial(ci) {
                 let s = *s as usize;
                 let fails = tally.add(&out, &sol, s, p);
                 if want_witness && witness.is_none() && fails {
@@ -187,8 +194,8 @@ pub(crate) fn terminal_values(absorbing: &BigRational, gamma: &Gamma) -> Termina
 }
 
 #[allow(clippy::too_many_arguments)]
-fn make_witness(
-    prep: &Prepared,
+fn make_witness<P: Solvable + ?Sized>(
+    prep: &P,
     ci: usize,
     d: &DetMdp,
     policy: &[u8],
@@ -198,7 +205,6 @@ fn make_witness(
     terminal: &TerminalValues,
     guarantee: Guarantee,
 ) -> Witness {
-    let comp = &prep.mdp.components[ci];
     let t = outcomes::trajectory(d, s, policy);
     let e = outcomes::trajectory(d, s, &first_expert_policy(d));
     let wr = outcomes::trajectory_return(d, gamma, terminal, &t);
@@ -206,9 +212,9 @@ fn make_witness(
     let exact = guarantee == Guarantee::Exact;
     Witness {
         component: ci,
-        initial_state: state_json(prep.mdp.spec, &comp.states[s]),
+        initial_state: prep.state_label(ci, s),
         probability: format(p),
-        actions: action_names(&t.actions),
+        actions: prep.action_names(&t.actions),
         cycle_start: t.cycle_start,
         end: match t.end {
             outcomes::End::Loop => "loop",
@@ -219,8 +225,10 @@ fn make_witness(
         .to_string(),
         witness_return: to_f64(&wr),
         witness_return_exact: exact.then(|| format(&wr)),
-        expert_actions: action_names(&e.actions),
+        expert_actions: prep.action_names(&e.actions),
         expert_return: to_f64(&er),
         expert_return_exact: exact.then(|| format(&er)),
+        trajectory_probability: None,
+        states: None,
     }
 }

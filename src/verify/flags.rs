@@ -85,6 +85,9 @@ pub struct Flags {
     /// every threshold and the witnesses. CSV and JSON are the same either way.
     #[arg(long)]
     pub wide: bool,
+    /// Analyse your own finite MDP (docs/mdp-format.md) instead of the five tasks.
+    #[arg(long)]
+    pub mdp: Option<PathBuf>,
 }
 
 fn rational_arg(flag: &str, s: &str, hint: &str) -> Result<BigRational> {
@@ -277,7 +280,20 @@ impl Flags {
             f => f,
         };
         let bar = crate::progress::spinner();
-        let reports = run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?;
+        let reports = match &self.mdp {
+            None => run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?,
+            Some(p) => {
+                if !self.env.is_empty() {
+                    return Err(Error::Usage(format!(
+                        "--mdp {}: the file is the env: drop --env",
+                        p.display()
+                    )));
+                }
+                crate::mdpfile::rows::run_grid(&opts, p, grid, |msg| {
+                    bar.set_message(msg.to_string())
+                })?
+            }
+        };
         bar.finish_and_clear();
         crate::fsutil::print(super::output::render(&reports, format).as_bytes())
     }
@@ -441,6 +457,7 @@ pub fn verify_options_from_flags(f: &VerifyFlags) -> Result<Options> {
         gamma_grid: None,
         format: Format::Table,
         wide: false,
+        mdp: None,
     }
     .resolve()
 }

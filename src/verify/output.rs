@@ -134,7 +134,7 @@ fn thresholds(r: &Row) -> &[Threshold] {
 fn row_json(r: &Row) -> RowJson<'_> {
     let m = &r.eval.mix;
     RowJson {
-        env: r.env.gym_id(),
+        env: r.env_name(),
         reward: r.reward.name(),
         initial_states: r.initial_states,
         success_min: to_f64(&r.eval.success_min),
@@ -425,8 +425,7 @@ pub fn verdict(r: &Row) -> String {
 }
 
 fn short_env(r: &Row) -> &'static str {
-    r.env
-        .gym_id()
+    r.env_name()
         .trim_start_matches("MiniGrid-")
         .trim_end_matches("-v0")
 }
@@ -501,9 +500,11 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         if r.picture.is_some() && gstar.is_empty() {
             gstar.push("none".into());
         }
-        if r.thresholds_skipped.is_some() {
+        if let Some(why) = &r.thresholds_skipped {
             gstar.push(if r.equilibrium.is_some() {
                 "depend on d_off (give --d-off)".into()
+            } else if why.contains("stochastic") {
+                "not computed (stochastic MDP)".into()
             } else {
                 "not computed (a large table: add --thresholds)".into()
             });

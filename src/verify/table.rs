@@ -125,6 +125,7 @@ pub fn rows(opts: &Options, env: EnvKind, src: &TableSource) -> Result<Vec<Row>>
                 guarantee_tag: Some(rewards.guarantee.name()),
                 thresholds_skipped,
                 equilibrium: None,
+                env_name: None,
             })
         })
         .collect()
@@ -144,5 +145,7 @@ fn witness(pairs: &Pairs, spec: EnvSpec, w: &PairWitness) -> Witness {
         expert_actions: action_names(&w.expert_actions),
         expert_return: to_f64(&w.expert_return),
         expert_return_exact: Some(format(&w.expert_return)),
+        trajectory_probability: None,
+        states: None,
     }
 }

@@ -15,6 +15,7 @@ from .analysis import Pairs, pairs, predict, solve_table, verify
 from .env import MiniGridEnv
 from .errors import InvalidAction
 from .phase import phase
+from .mdp import MDP, mdp_from_env, mdp_from_gymnasium, mdp_from_table
 from .vector import MiniGridVectorEnv
 
 __version__ = _core.__version__
