@@ -34,9 +34,9 @@ pub mod experiments;
 pub mod fsutil;
 pub mod gail;
 pub mod mdp;
+pub mod mdpfile;
 pub mod phase;
 pub mod predict;
-pub mod mdpfile;
 pub mod progress;
 pub mod provenance;
 #[cfg(feature = "python")]

@@ -95,7 +95,9 @@ pub(super) fn states(a: StatesArgs) -> Result<()> {
         StatesFormat::Jsonl => Some(ListFormat::Jsonl),
         StatesFormat::Csv => Some(ListFormat::Csv),
         StatesFormat::Npz | StatesFormat::Mdp => {
-            return usage("--format npz and mdp are for --pairs; list initial states as jsonl or csv")
+            return usage(
+                "--format npz and mdp are for --pairs; list initial states as jsonl or csv",
+            )
         }
     };
     let spec = EnvSpec::new(a.env, a.variant.unwrap_or(Variant::Reference));

@@ -145,7 +145,10 @@ pub fn expert_masks(m: &FileMdp, mode: ExpertMode) -> Result<Vec<u8>, String> {
                 Target::State(j) => s = j as usize,
             }
         }
-        if !matches!(det_target(m, s, first[s].trailing_zeros() as usize), Target::Success) {
+        if !matches!(
+            det_target(m, s, first[s].trailing_zeros() as usize),
+            Target::Success
+        ) {
             return Err(format!(
                 "field `expert`: the expert never reaches success from initial state {s0}: it loops through state {s}; give it actions that lead to success"
             ));
@@ -257,8 +260,14 @@ pub fn prepare(m: FileMdp, mode: ExpertMode, disc: Discriminator) -> Result<DetF
             }
         })
         .collect();
-    let initial = keep.iter().map(|&c| std::mem::take(&mut initial[c])).collect();
-    let global = keep.iter().map(|&c| std::mem::take(&mut global[c])).collect();
+    let initial = keep
+        .iter()
+        .map(|&c| std::mem::take(&mut initial[c]))
+        .collect();
+    let global = keep
+        .iter()
+        .map(|&c| std::mem::take(&mut global[c]))
+        .collect();
     Ok(DetFile {
         mdp: m,
         dets,

@@ -107,7 +107,10 @@ impl FileMdp {
 
     /// The largest number of actions of any state.
     pub fn max_actions(&self) -> usize {
-        (0..self.n_states()).map(|s| self.n_actions(s)).max().unwrap_or(0)
+        (0..self.n_states())
+            .map(|s| self.n_actions(s))
+            .max()
+            .unwrap_or(0)
     }
 
     /// The transition of action `a` in state `s`.

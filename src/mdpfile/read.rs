@@ -37,7 +37,11 @@ fn state_index<E: de::Error>(v: u64) -> std::result::Result<Target, E> {
         .ok()
         .filter(|&v| v != u32::MAX)
         .map(Target::State)
-        .ok_or_else(|| E::custom(format!("field `next`: state index {v} is over the 2^32 - 2 limit")))
+        .ok_or_else(|| {
+            E::custom(format!(
+                "field `next`: state index {v} is over the 2^32 - 2 limit"
+            ))
+        })
 }
 
 impl<'de> Deserialize<'de> for RawTarget {
@@ -112,7 +116,10 @@ impl<'de> Deserialize<'de> for RawStep {
             fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<RawStep, E> {
                 end_kind(v).map(RawStep::Det)
             }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<RawStep, A::Error> {
+            fn visit_seq<A: SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<RawStep, A::Error> {
                 let mut out = Vec::new();
                 while let Some(o) = seq.next_element::<(RawTarget, RawProb)>()? {
                     out.push(o);
@@ -335,7 +342,9 @@ pub fn check(m: &FileMdp) -> std::result::Result<(), String> {
         }
     }
     if m.initial.is_empty() {
-        return Err("field `initial`: empty: list [state, \"probability\"] pairs summing to 1".into());
+        return Err(
+            "field `initial`: empty: list [state, \"probability\"] pairs summing to 1".into(),
+        );
     }
     let mut sum = BigRational::zero();
     for (s, p) in &m.initial {

@@ -75,7 +75,8 @@ pub fn run_mdp(
     let bad = |m: String| Error::Usage(format!("{origin}: {m}"));
     if opts.table.is_some() {
         return Err(Error::Usage(
-            "--mdp FILE: --reward-table ids are a task's (states --pairs): drop --reward-table".into(),
+            "--mdp FILE: --reward-table ids are a task's (states --pairs): drop --reward-table"
+                .into(),
         ));
     }
     let horizon = match opts.horizon {
@@ -191,6 +192,7 @@ fn det_rows(
                 (None, None)
             };
             Ok(Row {
+                equilibrium: None,
                 env: EnvKind::ALL[0],
                 reward,
                 initial_states,

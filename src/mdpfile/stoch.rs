@@ -75,7 +75,15 @@ pub fn stoch_mdp(m: &FileMdp, paid: impl Fn(usize, usize) -> bool) -> StochMdp {
 }
 
 fn first_policy(mask: &[u8]) -> Vec<usize> {
-    mask.iter().map(|&x| if x == 0 { 0 } else { x.trailing_zeros() as usize }).collect()
+    mask.iter()
+        .map(|&x| {
+            if x == 0 {
+                0
+            } else {
+                x.trailing_zeros() as usize
+            }
+        })
+        .collect()
 }
 
 /// The expert's action sets per state under `mode`, checked to reach success with positive
@@ -92,7 +100,13 @@ pub fn expert_masks(m: &FileMdp, mode: ExpertMode, gamma: &BigRational) -> Resul
             };
             let sol = stochastic::solve(&sm, gamma, &term).map_err(Error::Other)?;
             (0..m.n_states())
-                .map(|s| if sol.values[s].is_zero() { 0 } else { sol.optimal[s] })
+                .map(|s| {
+                    if sol.values[s].is_zero() {
+                        0
+                    } else {
+                        sol.optimal[s]
+                    }
+                })
                 .collect()
         }
         Expert::Policy(p) => p.clone(),
@@ -177,6 +191,7 @@ pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> R
             };
             let eval = evaluate(m, &sm, &gamma, &term, &expert, g).map_err(Error::Other)?;
             Ok(Row {
+                equilibrium: None,
                 env: EnvKind::ALL[0],
                 reward,
                 initial_states,
@@ -203,14 +218,21 @@ fn evaluate(
     guarantee: Guarantee,
 ) -> std::result::Result<Evaluation, String> {
     let sol = stochastic::solve(sm, gamma, term)?;
-    let canonical: Vec<u8> = sol.optimal.iter().map(|&x| 1 << x.trailing_zeros()).collect();
+    let canonical: Vec<u8> = sol
+        .optimal
+        .iter()
+        .map(|&x| 1 << x.trailing_zeros())
+        .collect();
     let policy = first_policy(&canonical);
     let [succ, fail] = stochastic::absorption(sm, &policy)?;
     let smin = stochastic::success_extreme(sm, &sol.optimal, false)?;
     let smax = stochastic::success_extreme(sm, &sol.optimal, true)?;
     let mut mix = Mix::default();
-    let (mut success_min, mut success_max, mut value) =
-        (BigRational::zero(), BigRational::zero(), BigRational::zero());
+    let (mut success_min, mut success_max, mut value) = (
+        BigRational::zero(),
+        BigRational::zero(),
+        BigRational::zero(),
+    );
     let mut witness = None;
     for (s, p) in &m.initial {
         let s = *s as usize;
@@ -223,7 +245,19 @@ fn evaluate(
         if witness.is_none() && !succ[s].is_one() {
             let e = first_policy(expert);
             let ev = stochastic::evaluate(sm, gamma, term, &e)?;
-            witness = Some(make_witness(m, sm, &policy, &e, s, p, &succ, &fail, &sol.values[s], &ev[s], guarantee));
+            witness = Some(make_witness(
+                m,
+                sm,
+                &policy,
+                &e,
+                s,
+                p,
+                &succ,
+                &fail,
+                &sol.values[s],
+                &ev[s],
+                guarantee,
+            ));
         }
     }
     Ok(Evaluation {

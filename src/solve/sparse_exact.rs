@@ -109,7 +109,8 @@ pub fn solve(rows: &[Row], b: Vec<BigRational>) -> Result<Vec<BigRational>, Stri
                 if done[*j as usize] {
                     r += m * &x[*j as usize];
                 } else {
-                    *row.entry(local[*j as usize]).or_insert_with(BigRational::zero) -= m;
+                    *row.entry(local[*j as usize])
+                        .or_insert_with(BigRational::zero) -= m;
                 }
             }
             a_rows.push(row);

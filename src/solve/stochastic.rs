@@ -90,7 +90,10 @@ fn float_policy(m: &StochMdp, gamma: f64, term: &[f64; 3]) -> Vec<usize> {
     for _ in 0..MAX_SWEEPS {
         let mut delta = 0.0f64;
         for s in 0..n {
-            let best = m.pairs(s).map(|k| q(&v, k)).fold(f64::NEG_INFINITY, f64::max);
+            let best = m
+                .pairs(s)
+                .map(|k| q(&v, k))
+                .fold(f64::NEG_INFINITY, f64::max);
             delta = delta.max((best - v[s]).abs());
             v[s] = best;
         }
@@ -172,7 +175,11 @@ fn q_exact(
 ///
 /// # Errors
 /// A singular system (a bug) or more than 10,000 exact rounds.
-pub fn solve(m: &StochMdp, gamma: &BigRational, term: &TerminalValues) -> Result<StochSolution, String> {
+pub fn solve(
+    m: &StochMdp,
+    gamma: &BigRational,
+    term: &TerminalValues,
+) -> Result<StochSolution, String> {
     let tf = [
         to_f64(&term.values[0]),
         to_f64(&term.values[1]),
@@ -187,7 +194,10 @@ pub fn solve(m: &StochMdp, gamma: &BigRational, term: &TerminalValues) -> Result
             let qs: Vec<BigRational> = m.pairs(s).map(|k| q_exact(m, gamma, term, &v, k)).collect();
             let best = qs.iter().max().expect("a state has an action");
             if *best > v[s] {
-                policy[s] = qs.iter().position(|x| x == best).expect("the max is an element");
+                policy[s] = qs
+                    .iter()
+                    .position(|x| x == best)
+                    .expect("the max is an element");
                 improved = true;
             }
             for (a, x) in qs.iter().enumerate() {
@@ -214,7 +224,10 @@ pub fn solve(m: &StochMdp, gamma: &BigRational, term: &TerminalValues) -> Result
 /// A singular system (a bug).
 pub fn absorption(m: &StochMdp, policy: &[usize]) -> Result<[Vec<BigRational>; 2], String> {
     let mut res: [Vec<BigRational>; 2] = Default::default();
-    for (i, kind) in [TerminalKind::Success, TerminalKind::Failure].into_iter().enumerate() {
+    for (i, kind) in [TerminalKind::Success, TerminalKind::Failure]
+        .into_iter()
+        .enumerate()
+    {
         // States that reach `kind` with positive probability: backward search.
         let live = can_reach(m, kind, |s| {
             let k = m.start[s] as usize + policy[s];
@@ -313,7 +326,11 @@ fn actions_of(mask: u8) -> impl Iterator<Item = usize> {
 ///
 /// # Errors
 /// A singular system (a bug) or no convergence.
-pub fn success_extreme(m: &StochMdp, allowed: &[u8], max: bool) -> Result<Vec<BigRational>, String> {
+pub fn success_extreme(
+    m: &StochMdp,
+    allowed: &[u8],
+    max: bool,
+) -> Result<Vec<BigRational>, String> {
     let n = m.n_states();
     let pairs_of = |s: usize| actions_of(allowed[s]).map(move |a| m.start[s] as usize + a);
     let q = |x: &[BigRational], k: usize, live: &[bool]| -> BigRational {
@@ -394,7 +411,9 @@ fn closer_policy(m: &StochMdp, allowed: &[u8], live: &[bool]) -> Vec<usize> {
     let n = m.n_states();
     let mut dist = vec![u32::MAX; n];
     let mut policy: Vec<usize> = (0..n)
-        .map(|s| m.start[s] as usize + (allowed[s] != 0) as usize * allowed[s].trailing_zeros() as usize)
+        .map(|s| {
+            m.start[s] as usize + (allowed[s] != 0) as usize * allowed[s].trailing_zeros() as usize
+        })
         .collect();
     // Bellman-Ford style rounds are O(n · pairs); a BFS on the reversed graph is O(pairs).
     let mut rev: Vec<Vec<(u32, usize)>> = vec![Vec::new(); n];

@@ -190,7 +190,8 @@ impl Flags {
                     "--d-off {d} is the equilibrium discriminator's value off the support: add --discriminator equilibrium, or drop --d-off"
                 )));
             }
-            let hint = "use a rational strictly between 0 and 1/2, e.g. --d-off 1/10 or --d-off 0.1";
+            let hint =
+                "use a rational strictly between 0 and 1/2, e.g. --d-off 1/10 or --d-off 0.1";
             let x = rational_arg("--d-off", d, hint)?;
             if x <= BigRational::zero() || x >= q(1, 2) {
                 return Err(Error::Usage(format!(
@@ -283,6 +284,12 @@ impl Flags {
         let reports = match &self.mdp {
             None => run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?,
             Some(p) => {
+                if opts.discriminator == Discriminator::Equilibrium {
+                    return Err(Error::Usage(format!(
+                        "--mdp {}: the equilibrium discriminator is not implemented for a file's MDP yet: use --discriminator action or occupancy",
+                        p.display()
+                    )));
+                }
                 if !self.env.is_empty() {
                     return Err(Error::Usage(format!(
                         "--mdp {}: the file is the env: drop --env",

@@ -39,8 +39,8 @@ pub use param::{
     dac_windows, gamma_picture, gamma_picture_with, Blackwell, DacScan, DacWindow, GammaPicture,
     Threshold,
 };
-pub use solvable::Solvable;
 pub use prepare::{absorbing_reward, oracle_det, prepare, prepare_with, row_rewards, Prepared};
+pub use solvable::Solvable;
 
 /// One output row: a task and a reward function.
 #[derive(Clone, Debug)]

@@ -115,8 +115,7 @@ fn success_exact(r: &Row) -> Option<String> {
 
 fn paper_threshold(r: &Row) -> Option<f64> {
     // The paper's threshold is the oracle's; the equilibrium rows have their own.
-    (r.reward == RewardFn::Positive && r.equilibrium.is_none())
-        .then(crate::solve::golden_threshold)
+    (r.reward == RewardFn::Positive && r.equilibrium.is_none()).then(crate::solve::golden_threshold)
 }
 
 fn rewards_kind(r: &Row) -> &'static str {
@@ -183,7 +182,14 @@ fn d_off_text(r: &Row) -> String {
     };
     d_off_thresholds(r).map_or(String::new(), |ts| {
         ts.iter()
-            .map(|t| format!("{}:{}->{}", t.decimal, range(&t.success_below), range(&t.success_above)))
+            .map(|t| {
+                format!(
+                    "{}:{}->{}",
+                    t.decimal,
+                    range(&t.success_below),
+                    range(&t.success_above)
+                )
+            })
             .collect::<Vec<_>>()
             .join(";")
     })
@@ -456,7 +462,12 @@ fn title(rep: &Report) -> String {
             (Some(t), _) => format!("table {} ({})", t.path.display(), t.kind.name()),
             (None, _) if o.discriminator == super::Discriminator::Equilibrium => format!(
                 "equilibrium discriminator (D = 1/2 on the support, {})",
-                o.d_off.as_ref().map_or("every d_off in (0, 1/2)".into(), |d| format!("d_off = {}", format(d)))
+                o.d_off
+                    .as_ref()
+                    .map_or("every d_off in (0, 1/2)".into(), |d| format!(
+                        "d_off = {}",
+                        format(d)
+                    ))
             ),
             (None, None) => format!("oracle discriminator (R = {})", format(&o.scale)),
             (None, Some(e)) => format!("imperfect discriminator (eps = {})", format(e)),
@@ -594,13 +605,26 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
             }
         }
     }
-    let crit: Vec<&Row> = rep.rows.iter().filter(|r| d_off_thresholds(r).is_some()).collect();
+    let crit: Vec<&Row> = rep
+        .rows
+        .iter()
+        .filter(|r| d_off_thresholds(r).is_some())
+        .collect();
     if !crit.is_empty() {
         s.push_str("\ncritical d_off (success below->above; none: the same for every d_off):\n");
         for r in crit {
             let t = d_off_text(r);
-            let t = if t.is_empty() { "none".into() } else { t.replace(';', "  ") };
-            s.push_str(&format!("  {} / {}: {}\n", short_env(r), r.reward.label(), t));
+            let t = if t.is_empty() {
+                "none".into()
+            } else {
+                t.replace(';', "  ")
+            };
+            s.push_str(&format!(
+                "  {} / {}: {}\n",
+                short_env(r),
+                r.reward.label(),
+                t
+            ));
         }
     }
     let wit: Vec<&Row> = rep

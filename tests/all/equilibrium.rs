@@ -133,18 +133,29 @@ fn the_verdict_at_a_d_off_equals_the_reward_table_solve() {
         let xf = rational::to_f64(&rational::parse(x).unwrap());
         let pf = rational::to_f64(&rational::parse(p).unwrap());
         let qf = rational::to_f64(&rational::parse(q).unwrap());
-        assert!((qf - r.from_probability(xf)).abs() <= 1e-15 * qf.abs().max(1.0), "{reward} q");
+        assert!(
+            (qf - r.from_probability(xf)).abs() <= 1e-15 * qf.abs().max(1.0),
+            "{reward} q"
+        );
         assert!((pf - r.from_probability(0.5)).abs() <= 1e-15, "{reward} p");
         let t = table_solve(env, reward, (p, q, b), gamma, x);
         let trow = &t["rows"][0];
-        assert_eq!(verdict(row), verdict(trow), "{} {reward} d_off {x}", env.gym_id());
+        assert_eq!(
+            verdict(row),
+            verdict(trow),
+            "{} {reward} d_off {x}",
+            env.gym_id()
+        );
         let (iv, tv) = (
             row["initial_value"].as_f64().unwrap(),
             trow["initial_value"].as_f64().unwrap(),
         );
         assert!((iv - tv).abs() <= 1e-9 * tv.abs().max(1.0));
         assert!(["exact", "proof"].contains(&row["guarantee"].as_str().unwrap()));
-        assert!(row.get("d_off_thresholds").is_none(), "no thresholds with --d-off");
+        assert!(
+            row.get("d_off_thresholds").is_none(),
+            "no thresholds with --d-off"
+        );
     }
 }
 
@@ -152,7 +163,10 @@ fn the_verdict_at_a_d_off_equals_the_reward_table_solve() {
 fn critical_d_off_agree_with_solves_on_either_side() {
     for (env, want) in [("distshift1", 1), ("gotodoor", 17)] {
         let all = equilibrium(env, "negative", &[]);
-        let ts = all["rows"][0]["d_off_thresholds"].as_array().unwrap().clone();
+        let ts = all["rows"][0]["d_off_thresholds"]
+            .as_array()
+            .unwrap()
+            .clone();
         assert_eq!(ts.len(), want, "{env}");
         // Ends and a middle one (each check is a run of the binary).
         let pick: Vec<usize> = [0, ts.len() / 2, ts.len() - 1].into_iter().collect();
@@ -161,7 +175,10 @@ fn critical_d_off_agree_with_solves_on_either_side() {
             let lo = rational::parse(t["lo"].as_str().unwrap()).unwrap();
             let hi = rational::parse(t["hi"].as_str().unwrap()).unwrap();
             let dec: f64 = t["decimal"].as_str().unwrap().parse().unwrap();
-            assert!(prev_hi < lo && lo < hi, "{env}: enclosures sorted and disjoint");
+            assert!(
+                prev_hi < lo && lo < hi,
+                "{env}: enclosures sorted and disjoint"
+            );
             assert!(rational::to_f64(&lo) <= dec + 1e-12 && dec - 1e-12 <= rational::to_f64(&hi));
             // The closed form 2^(-k) gives the same value.
             let k = t["closed_form"].as_str().unwrap();
@@ -196,8 +213,20 @@ fn critical_d_off_agree_with_solves_on_either_side() {
 #[test]
 fn rows_with_a_fixed_direction_have_no_critical_d_off_and_the_proven_rows_say_proof() {
     let r = json(&[
-        "verify", "--env", "gotodoor", "--discriminator", "equilibrium", "--reward", "neutral",
-        "--reward", "dac", "--reward", "dac-logit", "--reward", "const-negative", "--reward",
+        "verify",
+        "--env",
+        "gotodoor",
+        "--discriminator",
+        "equilibrium",
+        "--reward",
+        "neutral",
+        "--reward",
+        "dac",
+        "--reward",
+        "dac-logit",
+        "--reward",
+        "const-negative",
+        "--reward",
         "positive",
     ]);
     for row in r["rows"].as_array().unwrap() {
@@ -212,7 +241,12 @@ fn rows_with_a_fixed_direction_have_no_critical_d_off_and_the_proven_rows_say_pr
     }
     // The constant rows are the oracle's.
     let o = json(&["verify", "--env", "gotodoor", "--reward", "const-negative"]);
-    let c = r["rows"].as_array().unwrap().iter().find(|x| x["reward"] == "const-negative").unwrap();
+    let c = r["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["reward"] == "const-negative")
+        .unwrap();
     assert_eq!(c["success_min"], o["rows"][0]["success_min"]);
     assert_eq!(c["thresholds"], o["rows"][0]["thresholds"]);
 }
@@ -225,7 +259,12 @@ fn the_premises_hold_on_every_task() {
             ExpertMode::First,
             Discriminator::Equilibrium,
         );
-        assert_eq!(equilibrium::check_premises(&prep), Ok(()), "{}", env.gym_id());
+        assert_eq!(
+            equilibrium::check_premises(&prep),
+            Ok(()),
+            "{}",
+            env.gym_id()
+        );
     }
 }
 
@@ -262,18 +301,33 @@ fn an_mdp_breaking_a_premise_is_refused_and_the_label_falls_back() {
     let mut fails = corridor();
     fails.next[4] = Next::Terminal(TerminalKind::Failure);
     let e = premises::check(&fails, &[0]).unwrap_err();
-    assert_eq!((e.premise, e.state), (premises::Premise::SupportEndsInSuccess, 2));
+    assert_eq!(
+        (e.premise, e.state),
+        (premises::Premise::SupportEndsInSuccess, 2)
+    );
     // The expert is stranded in state 1.
     let mut stranded = corridor();
     stranded.reward[2] = 0;
     let e = premises::check(&stranded, &[0]).unwrap_err();
-    assert_eq!((e.premise, e.state), (premises::Premise::ExpertNeverStranded, 1));
+    assert_eq!(
+        (e.premise, e.state),
+        (premises::Premise::ExpertNeverStranded, 1)
+    );
     assert!(e.to_string().contains("support action"));
     // The label: proof only for a proven row whose premises hold.
     let broken: Result<(), String> = Err(e.to_string());
-    assert_eq!(equilibrium::label(RewardFn::Neutral, &broken, "exact", false), Ok("exact"));
-    assert_eq!(equilibrium::label(RewardFn::Neutral, &Ok(()), "exact", true), Ok("proof"));
-    assert_eq!(equilibrium::label(RewardFn::Negative, &Ok(()), "exact", true), Ok("exact"));
+    assert_eq!(
+        equilibrium::label(RewardFn::Neutral, &broken, "exact", false),
+        Ok("exact")
+    );
+    assert_eq!(
+        equilibrium::label(RewardFn::Neutral, &Ok(()), "exact", true),
+        Ok("proof")
+    );
+    assert_eq!(
+        equilibrium::label(RewardFn::Negative, &Ok(()), "exact", true),
+        Ok("exact")
+    );
     assert!(equilibrium::label(RewardFn::Dac, &Ok(()), "exact", false).is_err());
 }
 
@@ -302,7 +356,15 @@ fn bad_d_off_is_a_one_line_error() {
 
 #[test]
 fn ln_bounds_enclose_ln() {
-    for (n, d) in [(1, 10), (1, 3), (9, 10), (7, 16), (1, 1_000_000), (3, 2), (123_456_789, 1_000)] {
+    for (n, d) in [
+        (1, 10),
+        (1, 3),
+        (9, 10),
+        (7, 16),
+        (1, 1_000_000),
+        (3, 2),
+        (123_456_789, 1_000),
+    ] {
         let x = rational::q(n, d);
         let (lo, hi) = d_off::ln_bounds(&x);
         let (elo, ehi) = rewardbias::rewards::ln_enclosure(&x);

@@ -140,7 +140,10 @@ fn dense_values(
 
 #[test]
 fn frozenlake_4x4_values_match_an_independent_exact_solve() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/frozenlake4x4-slippery.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/frozenlake4x4-slippery.json"
+    );
     let m = read::read(std::path::Path::new(path)).unwrap();
     assert!(!m.is_deterministic());
     let gamma = q(99, 100);
@@ -148,7 +151,11 @@ fn frozenlake_4x4_values_match_an_independent_exact_solve() {
     let mut sm = stoch::stoch_mdp(&m, |s, a| expert[s] >> a & 1 == 1);
     sm.reward_values = vec![BigRational::zero(), BigRational::one()];
     let sol = stochastic::solve(&sm, &gamma, &TerminalValues::zero()).unwrap();
-    let policy: Vec<usize> = sol.optimal.iter().map(|x| x.trailing_zeros() as usize).collect();
+    let policy: Vec<usize> = sol
+        .optimal
+        .iter()
+        .map(|x| x.trailing_zeros() as usize)
+        .collect();
     let v = dense_values(&sm, &gamma, &policy);
     assert_eq!(v, sol.values);
     // Bellman optimality, exactly: no action beats the values anywhere.
@@ -171,7 +178,10 @@ fn frozenlake_4x4_values_match_an_independent_exact_solve() {
     // reach probabilities (success reward 1/gamma at the terminal, gamma -> no discount).
     let mut reach = stoch::stoch_mdp(&m, |_, _| false);
     reach.reward_values = vec![BigRational::zero(), BigRational::zero()];
-    let ep: Vec<usize> = expert.iter().map(|x| x.trailing_zeros().min(3) as usize).collect();
+    let ep: Vec<usize> = expert
+        .iter()
+        .map(|x| x.trailing_zeros().min(3) as usize)
+        .collect();
     let [succ, _] = stochastic::absorption(&reach, &ep).unwrap();
     assert!(succ[0] > BigRational::zero() && succ[0] < BigRational::one());
 }
@@ -192,7 +202,11 @@ fn with(next: &str, initial: &str, extra: &str) -> String {
 fn bad_files_are_one_line_errors_naming_field_state_and_fix() {
     let ok_init = r#"[[0, "1"]]"#;
     bad(
-        &with(r#"[[[[1, "1/3"], ["success", "1/3"]]], ["success"]]"#, ok_init, ""),
+        &with(
+            r#"[[[[1, "1/3"], ["success", "1/3"]]], ["success"]]"#,
+            ok_init,
+            "",
+        ),
         &["next[0][0]", "state 0", "sum to 2/3", "fix"],
     );
     bad(
@@ -208,34 +222,65 @@ fn bad_files_are_one_line_errors_naming_field_state_and_fix() {
         &["unknown end kind", "\"win\"", "success", "1:"],
     );
     bad(
-        &with(r#"[[1], ["success"]]"#, ok_init, r#""expert": {"policy": [0, 3]},"#),
+        &with(
+            r#"[[1], ["success"]]"#,
+            ok_init,
+            r#""expert": {"policy": [0, 3]},"#,
+        ),
         &["expert.policy[1]", "state 1", "not an action"],
     );
     bad(
-        &with(r#"[[[[1, 0.5], ["success", 0.5]]], ["success"]]"#, ok_init, ""),
+        &with(
+            r#"[[[[1, 0.5], ["success", 0.5]]], ["success"]]"#,
+            ok_init,
+            "",
+        ),
         &["float", "\"1/3\""],
     );
-    bad(&with("[[1], [\"success\"]]", ok_init, r#""format2": 1,"#), &["format2"]);
+    bad(
+        &with("[[1], [\"success\"]]", ok_init, r#""format2": 1,"#),
+        &["format2"],
+    );
     // The expert is checked where it is resolved: never reaching success is an error.
     let m = read::from_slice(
-        with(r#"[[1, "success"], [0]]"#, ok_init, r#""expert": {"policy": [0, 0]},"#).as_bytes(),
+        with(
+            r#"[[1, "success"], [0]]"#,
+            ok_init,
+            r#""expert": {"policy": [0, 0]},"#,
+        )
+        .as_bytes(),
         "loop",
     )
     .unwrap();
-    let e = rows::run_mdp(&opts(q(1, 2), &[RewardFn::Positive]), m, "loop.json", |_| {})
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("loop.json") && e.contains("expert") && e.contains("never reaches success"), "{e}");
+    let e = rows::run_mdp(
+        &opts(q(1, 2), &[RewardFn::Positive]),
+        m,
+        "loop.json",
+        |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("loop.json") && e.contains("expert") && e.contains("never reaches success"),
+        "{e}"
+    );
     let m = read::from_slice(
-        with(r#"[[[[1, "1/2"], ["failure", "1/2"]], "failure"], ["failure"]]"#, ok_init, r#""expert": {"policy": [1, 0]},"#)
-            .as_bytes(),
+        with(
+            r#"[[[[1, "1/2"], ["failure", "1/2"]], "failure"], ["failure"]]"#,
+            ok_init,
+            r#""expert": {"policy": [1, 0]},"#,
+        )
+        .as_bytes(),
         "s",
     )
     .unwrap();
     let e = rows::run_mdp(&opts(q(1, 2), &[RewardFn::Positive]), m, "s.json", |_| {})
         .unwrap_err()
         .to_string();
-    assert!(e.contains("never reaches success") && e.contains("initial state 0"), "{e}");
+    assert!(
+        e.contains("never reaches success") && e.contains("initial state 0"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -244,24 +289,41 @@ fn the_command_line_reads_and_writes_mdp_files() {
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("empty.json");
     let fs = f.to_str().unwrap();
-    ok(rb(&["states", "--env", "empty", "--pairs", "--format", "mdp", "-o", fs]));
+    ok(rb(&[
+        "states", "--env", "empty", "--pairs", "--format", "mdp", "-o", fs,
+    ]));
     let a = stdout(&ok(rb(&["verify", "--env", "empty", "--format", "csv"])));
     let b = stdout(&ok(rb(&["verify", "--mdp", fs, "--format", "csv"])));
     assert_eq!(a, b);
-    fails_with(&rb(&["verify", "--mdp", fs, "--env", "empty"]), 2, "drop --env");
+    fails_with(
+        &rb(&["verify", "--mdp", fs, "--env", "empty"]),
+        2,
+        "drop --env",
+    );
     let broken = dir.join("broken.json");
     std::fs::write(&broken, with("[[1], [\"success\"]]", r#"[[0, "2/3"]]"#, "")).unwrap();
-    let e = fails_with(&rb(&["verify", "--mdp", broken.to_str().unwrap()]), 2, "broken.json");
-    assert!(e.contains("initial") && e.trim_end().lines().count() == 1, "{e}");
+    let e = fails_with(
+        &rb(&["verify", "--mdp", broken.to_str().unwrap()]),
+        2,
+        "broken.json",
+    );
+    assert!(
+        e.contains("initial") && e.trim_end().lines().count() == 1,
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// A small random stochastic MDP (`n` states, 2 actions, outcomes among the states and both
 /// terminals with probabilities in sixths), from a seeded generator.
 fn random_mdp(seed: u64, n: usize) -> stochastic::StochMdp {
-    let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut x = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     let mut next = || {
-        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (x >> 33) as usize
     };
     let mut out = vec![0u32];
@@ -305,8 +367,10 @@ fn stochastic_solver_agrees_with_brute_force_on_random_mdps() {
         let policies: Vec<Vec<usize>> = (0..1usize << n)
             .map(|bits| (0..n).map(|s| bits >> s & 1).collect())
             .collect();
-        let values: Vec<Vec<BigRational>> =
-            policies.iter().map(|p| dense_values(&m, &gamma, p)).collect();
+        let values: Vec<Vec<BigRational>> = policies
+            .iter()
+            .map(|p| dense_values(&m, &gamma, p))
+            .collect();
         for s in 0..n {
             let best = values.iter().map(|v| v[s].clone()).max().unwrap();
             assert_eq!(sol.values[s], best, "seed {seed} state {s}");
@@ -322,7 +386,11 @@ fn stochastic_solver_agrees_with_brute_force_on_random_mdps() {
         for s in 0..n {
             let min = succ.iter().map(|v| v[s].clone()).min().unwrap();
             let max = succ.iter().map(|v| v[s].clone()).max().unwrap();
-            assert_eq!((lo[s].clone(), hi[s].clone()), (min, max), "seed {seed} state {s}");
+            assert_eq!(
+                (lo[s].clone(), hi[s].clone()),
+                (min, max),
+                "seed {seed} state {s}"
+            );
         }
     }
 }

@@ -157,7 +157,6 @@ pub struct DirectionSweep {
 
 type Counts = [BigRational; 3];
 
-
 /// Exact sums of many fractions without a gcd per term: numerators added per distinct
 /// denominator, one rational sum at the end.
 #[derive(Default)]
@@ -392,8 +391,7 @@ fn component_sweep(
         match mid.value.cmp(&on_lines) {
             // The value is max(lo.line, hi.line) on [lo.s, hi.s]: s is its only kink there.
             std::cmp::Ordering::Equal => {
-                if s.is_positive() && s < BigRational::one() && !kinks.iter().any(|k| k.s == s)
-                {
+                if s.is_positive() && s < BigRational::one() && !kinks.iter().any(|k| k.s == s) {
                     kinks.push(mid);
                 }
             }

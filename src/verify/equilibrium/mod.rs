@@ -153,7 +153,11 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
         .par_iter()
         .map(|&env| {
             progress(&format!("{}: enumerating", env.gym_id()));
-            prepare_with(EnvSpec::new(env, opts.variant), opts.expert, opts.discriminator)
+            prepare_with(
+                EnvSpec::new(env, opts.variant),
+                opts.expert,
+                opts.discriminator,
+            )
         })
         .collect();
     let jobs: Vec<(usize, RewardFn)> = (0..opts.envs.len())
@@ -214,9 +218,15 @@ struct Solved {
 }
 
 fn solved(p: BigRational, q: BigRational, abs: Absorbing, values_at: &'static str) -> Solved {
-    let absorbing = abs.reward(&Direction { p: p.clone(), q: q.clone() });
+    let absorbing = abs.reward(&Direction {
+        p: p.clone(),
+        q: q.clone(),
+    });
     Solved {
-        pair: RewardPair { expert: p, other: q },
+        pair: RewardPair {
+            expert: p,
+            other: q,
+        },
         absorbing,
         values_at,
     }
@@ -250,15 +260,32 @@ fn row(
                     .oracle(&opts.scale)
                     .map_err(|e| Error::Usage(e.to_string()))?;
                 let s = solved(pair.expert, pair.other, Absorbing::Zero, "exact");
-                let pic = solved(s.pair.expert.clone(), s.pair.other.clone(), Absorbing::Zero, "exact");
+                let pic = solved(
+                    s.pair.expert.clone(),
+                    s.pair.other.clone(),
+                    Absorbing::Zero,
+                    "exact",
+                );
                 (s, Some(pic), None)
             }
             Shape::Fixed(sign, abs) => {
-                let dir = || solved(BigRational::zero(), BigRational::from_integer(sign.into()), abs, "direction");
+                let dir = || {
+                    solved(
+                        BigRational::zero(),
+                        BigRational::from_integer(sign.into()),
+                        abs,
+                        "direction",
+                    )
+                };
                 let s = match (reward, x, xf) {
                     (RewardFn::BoundedNeutral, Some(x), _) => {
                         let two = BigRational::from_integer(2.into());
-                        solved(BigRational::zero(), x * &two - BigRational::one(), abs, "exact")
+                        solved(
+                            BigRational::zero(),
+                            x * &two - BigRational::one(),
+                            abs,
+                            "exact",
+                        )
                     }
                     (_, Some(_), Some(xf)) => {
                         let qf = double(reward.from_probability(xf))?;
@@ -303,11 +330,25 @@ fn row(
                             .min_by(|a, b| a.success.min.cmp(&b.success.min))
                             .expect("a sweep has a piece");
                         let range = SuccessRange {
-                            min: sw.pieces.iter().map(|p| p.success.min.clone()).min().expect("a piece"),
-                            max: sw.pieces.iter().map(|p| p.success.max.clone()).max().expect("a piece"),
+                            min: sw
+                                .pieces
+                                .iter()
+                                .map(|p| p.success.min.clone())
+                                .min()
+                                .expect("a piece"),
+                            max: sw
+                                .pieces
+                                .iter()
+                                .map(|p| p.success.max.clone())
+                                .max()
+                                .expect("a piece"),
                         };
                         let d = &worst.direction;
-                        (solved(d.p.clone(), d.q.clone(), abs, "direction"), None, Some(range))
+                        (
+                            solved(d.p.clone(), d.q.clone(), abs, "direction"),
+                            None,
+                            Some(range),
+                        )
                     }
                 }
             }
@@ -324,7 +365,8 @@ fn row(
         Some(pp) => {
             let pic = gamma_picture_with(prep, &pp.pair, &pp.absorbing, roots)?;
             let at = pic.step.value_at(gamma);
-            if exact_success.is_none() && (at.min != eval.success_min || at.max != eval.success_max) {
+            if exact_success.is_none() && (at.min != eval.success_min || at.max != eval.success_max)
+            {
                 return Err(Error::Other(format!(
                     "{} / {}: the parametric analysis and the certified solver disagree at gamma = {} (a bug)",
                     env.gym_id(),
@@ -350,9 +392,8 @@ fn row(
     if proven_row(reward) {
         let premises = check_premises(prep);
         let computed = tag.unwrap_or("exact");
-        let l = label(reward, &premises, computed, eval.success_min.is_one()).map_err(|e| {
-            Error::Other(format!("{} / {}: {e}", env.gym_id(), reward.name()))
-        })?;
+        let l = label(reward, &premises, computed, eval.success_min.is_one())
+            .map_err(|e| Error::Other(format!("{} / {}: {e}", env.gym_id(), reward.name())))?;
         info.premises = Some(premises.err().unwrap_or_else(|| "hold".into()));
         if l == "proof" {
             info.success_guarantee = "proof";
@@ -363,6 +404,7 @@ fn row(
         "the thresholds in gamma depend on d_off for this row: give --d-off X".to_string()
     });
     Ok(Row {
+        env_name: None,
         env,
         reward,
         initial_states: prep.mdp.initial_states,

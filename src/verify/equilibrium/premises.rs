@@ -33,7 +33,9 @@ impl Premise {
             Premise::ExpertNeverStranded => {
                 "every state the expert visits from an initial state has a support action"
             }
-            Premise::SupportEndsInSuccess => "no support pair ends the episode other than in success",
+            Premise::SupportEndsInSuccess => {
+                "no support pair ends the episode other than in success"
+            }
             Premise::SupportAcyclic => "the support contains no cycle",
         }
     }
@@ -57,7 +59,12 @@ pub struct Broken {
 
 impl std::fmt::Display for Broken {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "premise broken at state {}: {}", self.state, self.premise.text())
+        write!(
+            f,
+            "premise broken at state {}: {}",
+            self.state,
+            self.premise.text()
+        )
     }
 }
 
