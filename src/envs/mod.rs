@@ -19,6 +19,7 @@ pub mod grid;
 pub mod initial_states;
 pub mod layout;
 pub mod obs;
+pub mod pixels;
 pub mod render;
 pub mod rng;
 

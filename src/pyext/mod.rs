@@ -11,6 +11,7 @@
 //! `PanicException` and never takes the interpreter down.
 
 mod analysis;
+mod frames;
 mod pairs;
 mod single;
 mod vector;

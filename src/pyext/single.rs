@@ -346,6 +346,54 @@ impl Env {
         self.current_obs(py)
     }
 
+    /// `get_frame(highlight=True, tile_size=32, agent_pov=False)`: the reference's RGB frame,
+    /// `(height, width, 3)` uint8, pixel for pixel.
+    #[pyo3(signature = (highlight = true, tile_size = 32, agent_pov = false))]
+    fn get_frame<'py>(
+        &mut self,
+        py: Python<'py>,
+        highlight: bool,
+        tile_size: i64,
+        agent_pov: bool,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let o = super::frames::opts(highlight, tile_size, agent_pov)?;
+        Ok(super::frames::frame(py, self.env_mut(), o))
+    }
+
+    /// `gen_obs_grid(agent_view_size)`: `(encoding, mask)`, the view grid's `(n, n, 3)`
+    /// encoding `[i][j]` (invisible cells empty, the agent's cell what it carries) and its
+    /// `(n, n)` visibility.
+    #[pyo3(signature = (agent_view_size = 7))]
+    #[allow(clippy::type_complexity)]
+    fn gen_obs_grid<'py>(
+        &mut self,
+        py: Python<'py>,
+        agent_view_size: i64,
+    ) -> PyResult<(Bound<'py, PyArray3<u8>>, Bound<'py, numpy::PyArray2<bool>>)> {
+        super::frames::obs_grid(py, self.env_mut(), agent_view_size)
+    }
+
+    /// The grid's `encode()`: `(W, H, 3)` uint8 indexed `[x][y]`, without the agent.
+    fn grid_encode<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
+        let g = &self.env_mut().state.grid;
+        let (w, h) = (g.width, g.height);
+        let mut out = vec![0u8; w * h * 3];
+        for x in 0..w {
+            for y in 0..h {
+                let k = (x * h + y) * 3;
+                out[k..k + 3].copy_from_slice(&g.get(x, y).encode());
+            }
+        }
+        let view = ArrayView3::from_shape((w, h, 3), &out[..]).expect("W x H x 3 bytes");
+        PyArray3::from_array(py, &view)
+    }
+
+    /// What the agent carries, as a `(type, color, state)` triple, or `None`.
+    #[getter]
+    fn carrying(&mut self) -> Option<(u8, u8, u8)> {
+        self.env_mut().state.carrying.map(|c| (c.kind, c.color, c.state))
+    }
+
     /// The grid's width.
     #[getter]
     fn width(&mut self) -> usize {

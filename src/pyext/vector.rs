@@ -13,6 +13,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyString, PyTuple};
 
+mod buffers;
+
+use buffers::Buffers;
 use super::single::{image_len, mission_key, missions, write_image};
 use rayon::prelude::*;
 
@@ -27,64 +30,6 @@ enum Autoreset {
     SameStep,
     /// The caller resets ended envs (`reset` with a mask).
     Disabled,
-}
-
-/// The batched outputs, owned here and handed to Python as they are or copied.
-struct Buffers {
-    image: Py<PyArray4<u8>>,
-    direction: Py<PyArray1<i64>>,
-    reward: Py<PyArray1<f64>>,
-    terminated: Py<PyArray1<bool>>,
-    truncated: Py<PyArray1<bool>>,
-}
-
-impl Buffers {
-    /// Arrays for `n` envs with images of `shape`, the images left unwritten: for a `step`,
-    /// which writes every image before Python sees it (the small arrays are zeroed).
-    fn for_step(py: Python<'_>, n: usize, shape: (usize, usize)) -> Buffers {
-        // SAFETY: numpy allocates the array (memory from C, so its bytes are initialised for
-        // Rust, and any byte is a valid `u8`), and it is not shared until returned.
-        let image = unsafe { PyArray4::new(py, [n, shape.0, shape.1, 3], false) };
-        Buffers {
-            image: image.unbind(),
-            direction: PyArray1::zeros(py, [n], false).unbind(),
-            reward: PyArray1::zeros(py, [n], false).unbind(),
-            terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
-            truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
-        }
-    }
-
-    /// Whether this object holds the only references to the arrays (the caller dropped the
-    /// batch it was given, and no view of them is alive), so that no one can see them change.
-    fn only_ours(&self, py: Python<'_>) -> bool {
-        let count = |p: *mut pyo3::ffi::PyObject| {
-            // SAFETY: `p` is a live object (held by `self`) and the GIL is held.
-            unsafe { pyo3::ffi::Py_REFCNT(p) }
-        };
-        count(self.image.bind(py).as_ptr()) == 1
-            && count(self.direction.bind(py).as_ptr()) == 1
-            && count(self.reward.bind(py).as_ptr()) == 1
-            && count(self.terminated.bind(py).as_ptr()) == 1
-            && count(self.truncated.bind(py).as_ptr()) == 1
-    }
-
-    /// Copies of the arrays.
-    fn copied(&self, py: Python<'_>) -> PyResult<Buffers> {
-        fn copy<T: numpy::Element, D: numpy::ndarray::Dimension>(
-            py: Python<'_>,
-            a: &Py<numpy::PyArray<T, D>>,
-        ) -> PyResult<Py<numpy::PyArray<T, D>>> {
-            let c = a.bind(py).call_method0(pyo3::intern!(py, "copy"))?;
-            Ok(c.cast_into::<numpy::PyArray<T, D>>()?.unbind())
-        }
-        Ok(Buffers {
-            image: copy(py, &self.image)?,
-            direction: copy(py, &self.direction)?,
-            reward: copy(py, &self.reward)?,
-            terminated: copy(py, &self.terminated)?,
-            truncated: copy(py, &self.truncated)?,
-        })
-    }
 }
 
 /// N envs of one task.
@@ -642,6 +587,21 @@ impl VecEnv {
             })
             .collect::<PyResult<Vec<_>>>()?;
         self.batch(py, false, finals)
+    }
+
+    /// Every env's `get_frame(highlight, tile_size, agent_pov)`: `(num_envs, height, width,
+    /// 3)` uint8, on the env's threads when `num_threads > 1`.
+    #[pyo3(signature = (highlight = true, tile_size = 32, agent_pov = false))]
+    fn get_frames<'py>(
+        &mut self,
+        py: Python<'py>,
+        highlight: bool,
+        tile_size: i64,
+        agent_pov: bool,
+    ) -> PyResult<Bound<'py, PyArray4<u8>>> {
+        let o = super::frames::opts(highlight, tile_size, agent_pov)?;
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        Ok(super::frames::frames(py, envs, o, self.pool.as_ref()))
     }
 
     /// Number of envs.
