@@ -570,6 +570,24 @@ impl Env {
         );
     }
 
+    /// The layout RNG's numpy state ([`NumpyRng::numpy_state`]), for a Python env that keeps
+    /// gymnasium's `np_random` on the same stream as the reference's.
+    pub fn rng_state(&self) -> (u128, u128, Option<u32>) {
+        self.rng.numpy_state()
+    }
+
+    /// Continues the layout RNG from a numpy `PCG64` state; `false` (and nothing changed) for
+    /// an even increment, which numpy never has.
+    pub fn set_rng_state(&mut self, state: u128, inc: u128, buffered: Option<u32>) -> bool {
+        match NumpyRng::from_numpy_state(state, inc, buffered) {
+            Some(r) => {
+                self.rng = r;
+                true
+            }
+            None => false,
+        }
+    }
+
     /// Applies an action.
     #[inline]
     pub fn step(&mut self, action: Action) -> StepOutcome {

@@ -3,8 +3,8 @@
 //! minigrid 3.x draws every layout from this generator, so reproducing it is what makes
 //! `reset(seed)` give the reference's layout for the same seed (spec `docs/minigrid.md` §7).
 
-use rand::RngCore;
-use rand_pcg::Lcg128Xsl64;
+/// PCG64's LCG multiplier (`PCG_DEFAULT_MULTIPLIER_128`).
+const PCG_MULT: u128 = 0x2360_ED05_1FC6_5DA4_4385_DF64_9FCC_F645;
 
 /// numpy's SeedSequence entropy pool mixing, reduced to the 4 x u64 state words PCG64 needs.
 fn seed_sequence_state(seed: u64) -> [u64; 4] {
@@ -58,7 +58,11 @@ fn seed_sequence_state(seed: u64) -> [u64; 4] {
 /// 32-bit draws and Lemire's bounded integers.
 #[derive(Clone, Debug)]
 pub struct NumpyRng {
-    pcg: Lcg128Xsl64,
+    /// PCG64's LCG state and increment, exactly numpy's `bit_generator.state["state"]` (the
+    /// state is stepped, then output, as in numpy and rand_pcg's `Lcg128Xsl64`; kept here so
+    /// that the state can be exchanged with a numpy generator).
+    state: u128,
+    inc: u128,
     /// numpy keeps the upper half of a 64-bit draw for the next 32-bit request.
     buffered: Option<u32>,
 }
@@ -69,15 +73,36 @@ impl NumpyRng {
         let w = seed_sequence_state(seed);
         let initstate = (w[0] as u128) << 64 | w[1] as u128;
         let initseq = (w[2] as u128) << 64 | w[3] as u128;
+        // `pcg_setseq_128_srandom_r`: state 0, step, add the initial state, step.
+        let inc = (initseq << 1) | 1;
+        let state = inc.wrapping_add(initstate);
         NumpyRng {
-            pcg: Lcg128Xsl64::new(initstate, initseq),
+            state: state.wrapping_mul(PCG_MULT).wrapping_add(inc),
+            inc,
             buffered: None,
         }
     }
 
-    /// The next 64-bit output.
+    /// numpy's `PCG64.state`: `(state, inc, buffered 32-bit half)` (`has_uint32`/`uinteger`).
+    pub fn numpy_state(&self) -> (u128, u128, Option<u32>) {
+        (self.state, self.inc, self.buffered)
+    }
+
+    /// A generator continuing from a numpy `PCG64.state` ([`NumpyRng::numpy_state`]); `None`
+    /// if the increment is even (numpy's increments are always odd).
+    pub fn from_numpy_state(state: u128, inc: u128, buffered: Option<u32>) -> Option<NumpyRng> {
+        (inc & 1 == 1).then_some(NumpyRng {
+            state,
+            inc,
+            buffered,
+        })
+    }
+
+    /// The next 64-bit output (PCG XSL RR 128/64).
     pub fn next_u64(&mut self) -> u64 {
-        self.pcg.next_u64()
+        self.state = self.state.wrapping_mul(PCG_MULT).wrapping_add(self.inc);
+        let s = self.state;
+        (((s >> 64) as u64) ^ (s as u64)).rotate_right((s >> 122) as u32)
     }
 
     /// numpy's buffered `next_uint32` (not rand_pcg's, which truncates a fresh draw).
@@ -85,7 +110,7 @@ impl NumpyRng {
         if let Some(v) = self.buffered.take() {
             return v;
         }
-        let x = self.pcg.next_u64();
+        let x = self.next_u64();
         self.buffered = Some((x >> 32) as u32);
         x as u32
     }
@@ -131,5 +156,29 @@ mod tests {
         let mut b = NumpyRng::new(5);
         assert_eq!(a.integers(2, 3), 2);
         assert_eq!(a.integers(0, 1000), b.integers(0, 1000));
+    }
+
+    #[test]
+    fn same_stream_as_rand_pcg_and_state_round_trips() {
+        use rand::RngCore;
+        for seed in [0u64, 1, 12345, 1 << 40, u64::MAX] {
+            let w = seed_sequence_state(seed);
+            let mut r = rand_pcg::Lcg128Xsl64::new(
+                (w[0] as u128) << 64 | w[1] as u128,
+                (w[2] as u128) << 64 | w[3] as u128,
+            );
+            let mut n = NumpyRng::new(seed);
+            for _ in 0..50 {
+                assert_eq!(r.next_u64(), n.next_u64());
+            }
+            n.next_u32();
+            let (st, inc, buf) = n.numpy_state();
+            assert!(buf.is_some());
+            let mut m = NumpyRng::from_numpy_state(st, inc, buf).unwrap();
+            for _ in 0..5 {
+                assert_eq!(m.integers(0, 1000), n.integers(0, 1000));
+            }
+        }
+        assert!(NumpyRng::from_numpy_state(1, 2, None).is_none());
     }
 }

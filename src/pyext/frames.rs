@@ -106,3 +106,33 @@ pub(super) fn obs_grid<'py>(
         PyArray2::from_owned_array(py, mask),
     ))
 }
+
+/// `Grid.render_tile(obj, agent_dir, highlight, tile_size)` for the encoding `(type, color,
+/// state)` (type 0 or 1 for no object): `(tile_size, tile_size, 3)` uint8, what a frame
+/// copies. For the tests, which compare every tile with minigrid's.
+#[pyfunction]
+#[pyo3(signature = (code, agent_dir = None, highlight = false, tile_size = 32))]
+pub(super) fn _render_tile<'py>(
+    py: Python<'py>,
+    code: (u8, u8, u8),
+    agent_dir: Option<u8>,
+    highlight: bool,
+    tile_size: i64,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let o = opts(highlight, tile_size, false)?;
+    let cell = crate::envs::grid::Cell::decode([code.0, code.1, code.2])
+        .filter(|c| c.kind != crate::envs::grid::obj::AGENT)
+        .ok_or_else(|| PyValueError::new_err(format!("{code:?} is not an object encoding")))?;
+    if agent_dir.is_some_and(|d| d > 3) {
+        return Err(PyValueError::new_err("agent_dir must be 0..=3 or None"));
+    }
+    let key = pixels::tile::TileKey {
+        cell: (cell.kind > crate::envs::grid::obj::EMPTY).then_some(cell),
+        agent_dir,
+        highlight,
+        tile_size: o.tile_size,
+    };
+    let t = pixels::tile::draw(key);
+    let view = ArrayView3::from_shape((o.tile_size, o.tile_size, 3), &t[..]).expect("a tile");
+    Ok(PyArray3::from_array(py, &view))
+}

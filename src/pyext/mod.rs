@@ -90,6 +90,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::verify_json, m)?)?;
     m.add_function(wrap_pyfunction!(pairs::pairs_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(gym_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(frames::_render_tile, m)?)?;
     m.add_function(wrap_pyfunction!(_set_invalid_action_error, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

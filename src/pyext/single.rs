@@ -80,6 +80,9 @@ pub struct Env {
     env: Mutex<crate::envs::Env>,
     full_obs: bool,
     missions: Vec<Py<PyString>>,
+    /// Bumped by every call that can change the state, so that Python views of the grid
+    /// know when to read it again.
+    version: u64,
 }
 
 impl Env {
@@ -161,6 +164,7 @@ impl Env {
             env: Mutex::new(crate::envs::Env::new(spec)),
             full_obs,
             missions: missions(py, spec.kind),
+            version: 0,
         })
     }
 
@@ -168,6 +172,7 @@ impl Env {
     /// the current stream. Returns the observation.
     #[pyo3(signature = (seed = None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyDict>> {
+        self.version += 1;
         self.env_mut().reset(seed);
         self.current_obs(py)
     }
@@ -175,6 +180,7 @@ impl Env {
     /// `step(action)`: `(obs, reward, terminated, truncated, info)`.
     fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Bound<'py, PyTuple>> {
         let a = super::action_of(py, action)?;
+        self.version += 1;
         let full_obs = self.full_obs;
         let env = self.env.get_mut().unwrap_or_else(|p| p.into_inner());
         let StepOutcome {
@@ -200,6 +206,7 @@ impl Env {
             env: Mutex::new(self.env_mut().clone()),
             full_obs: self.full_obs,
             missions: self.missions.iter().map(|m| m.clone_ref(py)).collect(),
+            version: 0,
         }
     }
 
@@ -343,6 +350,7 @@ impl Env {
             _ => {}
         }
         self.env_mut().state = st;
+        self.version += 1;
         self.current_obs(py)
     }
 
@@ -392,6 +400,30 @@ impl Env {
     #[getter]
     fn carrying(&mut self) -> Option<(u8, u8, u8)> {
         self.env_mut().state.carrying.map(|c| (c.kind, c.color, c.state))
+    }
+
+    /// A counter bumped by every `reset`, `step` and `set_state`.
+    #[getter]
+    fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// The layout RNG's numpy `PCG64` state: `(state, inc, has_uint32, uinteger)`.
+    fn rng_state(&mut self) -> (u128, u128, bool, u32) {
+        let (s, i, b) = self.env_mut().rng_state();
+        (s, i, b.is_some(), b.unwrap_or(0))
+    }
+
+    /// Continues the layout RNG from a numpy `PCG64` state (`bit_generator.state`).
+    fn set_rng_state(&mut self, state: u128, inc: u128, has_uint32: bool, uinteger: u32) -> PyResult<()> {
+        let buffered = has_uint32.then_some(uinteger);
+        if self.env_mut().set_rng_state(state, inc, buffered) {
+            Ok(())
+        } else {
+            Err(PyValueError::new_err(format!(
+                "PCG64 increment {inc} is even: pass a numpy PCG64 state (its increment is odd)"
+            )))
+        }
     }
 
     /// The grid's width.

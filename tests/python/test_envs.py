@@ -56,8 +56,9 @@ def test_render_ansi_and_no_render_mode():
     text = env.render()
     assert isinstance(text, str) and len(text.splitlines()) == 6
     assert text == env.unwrapped.pprint_grid()
+    # rgb_array is supported (test_frames.py); a mode that does not exist is refused.
     with pytest.raises(ValueError, match="render_mode"):
-        gym.make("rewardbias/MiniGrid-DoorKey-6x6-v0", render_mode="rgb_array")
+        gym.make("rewardbias/MiniGrid-DoorKey-6x6-v0", render_mode="rgb")
 
 
 @pytest.mark.parametrize("eid", rewardbias.ENV_IDS)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from enum import IntEnum
 from typing import Any
 
 import gymnasium
@@ -9,8 +10,69 @@ import numpy as np
 from gymnasium import spaces
 
 from . import _core
+from .errors import ReadOnlyError
+from .grid import GridView, cell
 
 _SEED_LIMIT = 2**64
+
+#: minigrid's ``TILE_PIXELS``: the default tile size of frames.
+TILE_PIXELS = 32
+#: The largest tile size frames accept.
+MAX_TILE_SIZE = 256
+#: minigrid's ``DIR_TO_VEC``.
+DIR_TO_VEC = (np.array((1, 0)), np.array((0, 1)), np.array((-1, 0)), np.array((0, -1)))
+
+
+class Actions(IntEnum):
+    """minigrid's ``Actions``."""
+
+    left = 0
+    right = 1
+    forward = 2
+    pickup = 3
+    drop = 4
+    toggle = 5
+    done = 6
+
+
+#: The reference env's attributes that are views of the Rust state here.
+_STATE_ATTRS = frozenset(
+    {
+        "grid", "agent_pos", "agent_dir", "carrying", "mission", "max_steps", "step_count",
+        "width", "height", "agent_view_size", "see_through_walls", "dir_vec", "right_vec",
+        "front_pos", "steps_remaining",
+    }
+)
+
+
+def check_render_mode(render_mode: str | None, modes: list[str]) -> None:
+    """A render mode the env has, or a ``ValueError`` naming the ones it has."""
+    if render_mode is None or render_mode in modes:
+        return
+    if render_mode == "human":
+        raise ValueError(
+            "render_mode 'human' (a pygame window) is not supported: use render_mode='rgb_array' "
+            "and wrap the env in gymnasium.wrappers.HumanRendering to see it in a window"
+        )
+    raise ValueError(
+        f"render_mode {render_mode!r} is not supported: use None or one of "
+        + ", ".join(repr(m) for m in modes)
+    )
+
+
+def check_tile_size(tile_size: Any) -> int:
+    """A tile size in 1..=256, or a ``ValueError`` naming the range."""
+    if isinstance(tile_size, (bool, np.bool_)) or not isinstance(tile_size, (int, np.integer)):
+        raise ValueError(
+            f"tile_size {tile_size!r} is not an integer: use 1 <= tile_size <= {MAX_TILE_SIZE} "
+            f"(the reference's default is {TILE_PIXELS})"
+        )
+    if not 1 <= tile_size <= MAX_TILE_SIZE:
+        raise ValueError(
+            f"tile_size {tile_size} is out of range: use 1 <= tile_size <= {MAX_TILE_SIZE} "
+            f"(the reference's default is {TILE_PIXELS})"
+        )
+    return int(tile_size)
 
 
 def _mission_space(missions: list[str]) -> spaces.Text:
@@ -47,13 +109,20 @@ class MiniGridEnv(gymnasium.Env):
 
     Observations, rewards, flags, ``info`` and ``reset(seed=...)`` layouts are those of
     ``gymnasium.make(env_id)`` from minigrid 3.2.0. ``fully_observed=True`` gives the image of
-    minigrid's ``FullyObsWrapper``. ``render_mode="ansi"`` renders the reference's
-    ``pprint_grid()`` text.
+    minigrid's ``FullyObsWrapper``.
 
-    The exact state can be read (``get_state``) and set (``set_state``), to replay traces.
+    ``render_mode="rgb_array"`` renders minigrid's frames pixel for pixel (``get_frame``, with
+    the env's ``highlight``, ``tile_size`` and ``agent_pov`` as in minigrid);
+    ``render_mode="ansi"`` renders the reference's ``pprint_grid()`` text.
+
+    minigrid's attributes that its wrappers read (``grid``, ``agent_pos``, ``agent_dir``,
+    ``carrying``, ``mission``, ``gen_obs_grid``, ``get_frame``, ...) are read-only views of
+    the Rust state (docs/wrappers.md); writing one raises ``ReadOnlyError``. The exact state
+    can be read (``get_state``) and set (``set_state``), to replay traces.
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 10}
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 10}
+    actions = Actions
 
     def __init__(
         self,
@@ -61,41 +130,112 @@ class MiniGridEnv(gymnasium.Env):
         variant: str = "reference",
         render_mode: str | None = None,
         fully_observed: bool = False,
+        highlight: bool = True,
+        tile_size: int = TILE_PIXELS,
+        agent_pov: bool = False,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode {render_mode!r} is not supported: use None or 'ansi'"
-            )
+        check_render_mode(render_mode, self.metadata["render_modes"])
         self._core = _core.Env(env_id, variant, fully_observed)
         self.env_id = env_id
         self.variant = variant
         self.render_mode = render_mode
         self.fully_observed = fully_observed
+        self.highlight = bool(highlight)
+        self.tile_size = check_tile_size(tile_size)
+        self.agent_pov = bool(agent_pov)
         self.action_space = spaces.Discrete(7)
         self.observation_space = observation_space(self._core)
         self.reward_range = (0, 1)
+        core = self._core
+        object.__setattr__(
+            self, "_grid", GridView(core.grid_encode, core.width, core.height, lambda: core.version)
+        )
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _STATE_ATTRS:
+            raise ReadOnlyError(
+                f"cannot set {name}: it is a read-only view of the env's Rust state; change the "
+                "state with env.unwrapped.set_state(...) (see get_state()), or use minigrid's own "
+                "env for a wrapper that writes it"
+            )
+        object.__setattr__(self, name, value)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, Any]]:
         # Gymnasium checks the seed and keeps `np_random` as the reference does; the layout
-        # itself is drawn in Rust from the same PCG64 stream.
+        # itself is drawn in Rust from the same PCG64 stream, and `np_random` is kept at the
+        # same place in that stream as the reference's (which draws the layout from it), so
+        # that wrappers drawing from it (StochasticActionWrapper) draw what they would there.
         super().reset(seed=seed)
         check_seed(seed)
-        return self._core.reset(seed), {}
+        if seed is None and self._np_random is not None:
+            self._rng_to_core()
+        obs = self._core.reset(seed)
+        self._rng_from_core()
+        return obs, {}
+
+    def _rng_to_core(self) -> None:
+        st = self._np_random.bit_generator.state
+        if st.get("bit_generator") == "PCG64":
+            self._core.set_rng_state(
+                st["state"]["state"], st["state"]["inc"], bool(st["has_uint32"]), st["uinteger"]
+            )
+
+    def _rng_from_core(self) -> None:
+        if self._np_random is None:
+            self._np_random = np.random.Generator(np.random.PCG64())
+        bg = self._np_random.bit_generator
+        if not isinstance(bg, np.random.PCG64):
+            return
+        s, inc, has, u = self._core.rng_state()
+        bg.state = {
+            "bit_generator": "PCG64",
+            "state": {"state": s, "inc": inc},
+            "has_uint32": int(has),
+            "uinteger": u,
+        }
 
     def step(self, action: Any) -> tuple[dict[str, Any], Any, bool, bool, dict[str, Any]]:
         return self._core.step(action)
 
-    def render(self) -> str | None:
+    def render(self) -> str | np.ndarray | None:
+        if self.render_mode == "rgb_array":
+            return self.get_frame(self.highlight, self.tile_size, self.agent_pov)
         if self.render_mode == "ansi":
             return self._core.render_ascii()
         if self.render_mode is None:
             gymnasium.logger.warn(
                 "You are calling render method without specifying any render mode: "
-                "make the env with render_mode='ansi'"
+                "make the env with render_mode='rgb_array' or 'ansi'"
             )
         return None
+
+    def get_frame(
+        self, highlight: bool = True, tile_size: int = TILE_PIXELS, agent_pov: bool = False
+    ) -> np.ndarray:
+        """minigrid's ``get_frame``: the RGB frame ``(height, width, 3)`` uint8 of the whole grid
+        (the agent's view lightened if ``highlight``) or of the agent's 7x7 view
+        (``agent_pov``), pixel for pixel as minigrid 3.2.0 draws it."""
+        return self._core.get_frame(bool(highlight), check_tile_size(tile_size), bool(agent_pov))
+
+    def get_full_render(self, highlight: bool, tile_size: int) -> np.ndarray:
+        """minigrid's ``get_full_render``."""
+        return self.get_frame(highlight, tile_size, False)
+
+    def get_pov_render(self, tile_size: int) -> np.ndarray:
+        """minigrid's ``get_pov_render``."""
+        return self.get_frame(True, tile_size, True)
+
+    def gen_obs_grid(self, agent_view_size: int | None = None) -> tuple[GridView, np.ndarray]:
+        """minigrid's ``gen_obs_grid``: the agent's view as a read-only grid (invisible cells
+        empty, the agent's cell holding what it carries) and its visibility mask, for any odd
+        view size (``ViewSizeWrapper``)."""
+        n = agent_view_size or self.agent_view_size
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise ValueError(f"agent_view_size {n!r} is not an integer: use an odd size >= 3")
+        enc, mask = self._core.gen_obs_grid(int(n))
+        return GridView(lambda: enc, int(n), int(n)), mask
 
     def pprint_grid(self) -> str:
         """The reference's ``pprint_grid()``: two letters a cell, the agent as ``>>``, ``VV``,
@@ -134,6 +274,39 @@ class MiniGridEnv(gymnasium.Env):
     @property
     def see_through_walls(self) -> bool:
         return self._core.see_through_walls
+
+    @property
+    def agent_view_size(self) -> int:
+        return 7
+
+    @property
+    def grid(self) -> GridView:
+        """The grid as a read-only ``Grid`` (``width``, ``height``, ``get``, ``encode``, ``grid``),
+        always showing the current state; its cells are read-only snapshots."""
+        return self._grid
+
+    @property
+    def carrying(self) -> Any:
+        """The carried object (a read-only cell), or ``None``."""
+        c = self._core.carrying
+        return None if c is None else cell(c)
+
+    @property
+    def dir_vec(self) -> np.ndarray:
+        return DIR_TO_VEC[self._core.agent_dir]
+
+    @property
+    def right_vec(self) -> np.ndarray:
+        dx, dy = self.dir_vec
+        return np.array((-dy, dx))
+
+    @property
+    def front_pos(self) -> np.ndarray:
+        return self._core.agent_pos + self.dir_vec
+
+    @property
+    def steps_remaining(self) -> int:
+        return self._core.max_steps - self._core.step_count
 
     def get_state(self) -> dict[str, Any]:
         """The exact state: ``grid`` (uint8 ``W x H x 3``, ``grid[x][y] = [type, color, state]``

@@ -11,3 +11,9 @@ class InvalidAction(gymnasium.error.InvalidAction, ValueError):
     Both a ``gymnasium.error.InvalidAction`` and a ``ValueError`` (what minigrid raises for an
     unknown action), so either ``except`` clause catches it.
     """
+
+
+class ReadOnlyError(AttributeError):
+    """A write to a rewardbias env's state through minigrid's attributes (``env.agent_pos =
+    ...``, ``env.grid.set(...)``, ``door.is_open = True``): the env is stepped in Rust and its
+    Python attributes are read-only views. Change the state with ``set_state``."""

@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .env import check_seed, observation_space
+from .env import TILE_PIXELS, check_render_mode, check_seed, check_tile_size, observation_space
 
 _MODES = {
     AutoresetMode.NEXT_STEP: "next_step",
@@ -33,6 +33,10 @@ class MiniGridVectorEnv(VectorEnv):
     the same: each env only touches its own state).
     Observations are ``{"image": uint8 (N, 7, 7, 3), "direction": int64 (N,), "mission":
     tuple of N str}``.
+
+    ``render_mode="rgb_array"``: ``render()`` returns each env's frame (a tuple, as
+    ``SyncVectorEnv`` does), drawn in Rust in one batch; ``get_frames(highlight, tile_size,
+    agent_pov)`` returns that batch as one ``(N, height, width, 3)`` uint8 array.
     """
 
     def __init__(
@@ -45,15 +49,20 @@ class MiniGridVectorEnv(VectorEnv):
         copy: bool = True,
         render_mode: str | None = None,
         num_threads: int = 1,
+        highlight: bool = True,
+        tile_size: int = TILE_PIXELS,
+        agent_pov: bool = False,
     ) -> None:
         mode = AutoresetMode(autoreset_mode)
-        if render_mode is not None:
-            raise ValueError("the vector env does not render: use render_mode=None")
+        check_render_mode(render_mode, ["rgb_array"])
+        self.highlight = bool(highlight)
+        self.tile_size = check_tile_size(tile_size)
+        self.agent_pov = bool(agent_pov)
         self._core = _core.VecEnv(
             env_id, num_envs, variant, fully_observed, _MODES[mode], num_threads
         )
-        self.metadata = {"autoreset_mode": mode, "render_modes": []}
-        self.render_mode = None
+        self.metadata = {"autoreset_mode": mode, "render_modes": ["rgb_array"], "render_fps": 10}
+        self.render_mode = render_mode
         self.num_envs = num_envs
         self.copy = copy
         single = _core.Env(env_id, variant, fully_observed)
@@ -107,3 +116,17 @@ class MiniGridVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[dict[str, Any], Any, Any, Any, dict[str, Any]]:
         a = np.ascontiguousarray(actions, dtype=np.int64).reshape(-1)
         return self._pack(self._core.step(a, self.copy))
+
+    def get_frames(
+        self, highlight: bool = True, tile_size: int = TILE_PIXELS, agent_pov: bool = False
+    ) -> np.ndarray:
+        """Every env's ``get_frame(highlight, tile_size, agent_pov)`` as one ``(num_envs,
+        height, width, 3)`` uint8 array (a new one each call)."""
+        return self._core.get_frames(bool(highlight), check_tile_size(tile_size), bool(agent_pov))
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """With ``render_mode="rgb_array"``, each env's frame (views of one new batch array),
+        as ``SyncVectorEnv.render`` returns them; ``None`` otherwise."""
+        if self.render_mode != "rgb_array":
+            return None
+        return tuple(self.get_frames(self.highlight, self.tile_size, self.agent_pov))
