@@ -105,11 +105,100 @@ pub(super) struct RenderArgs {
     /// Rules to follow (reference by default here, to compare with the Python package).
     #[arg(long, value_enum, default_value = "reference")]
     variant: Variant,
+    /// `ascii` (the reference's letters), `png` (minigrid's RGB frame, pixel for pixel, with
+    /// the agent's view highlighted) or `svg` (the same shapes as vector graphics).
+    #[arg(long, value_enum, default_value = "ascii")]
+    format: RenderFormat,
+    /// Write to this file instead of stdout (needed for png).
+    #[arg(short = 'o', long)]
+    output: Option<PathBuf>,
+    /// Pixels per cell side (png, svg), 1..=256.
+    #[arg(long, default_value_t = 32)]
+    tile_size: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum RenderFormat {
+    /// The reference's ASCII letters and the mission.
+    Ascii,
+    /// An RGB PNG of minigrid's frame.
+    Png,
+    /// An SVG of the layout.
+    Svg,
 }
 
 pub(super) fn render(a: RenderArgs) -> Result<()> {
+    use crate::envs::pixels;
     let spec = EnvSpec::new(a.env, a.variant);
-    crate::fsutil::print(crate::envs::render::after_reset(spec, a.seed).as_bytes())
+    let opts = pixels::FrameOpts {
+        tile_size: a.tile_size,
+        ..Default::default()
+    };
+    if a.format != RenderFormat::Ascii {
+        opts.check().map_err(|e| Error::Usage(format!("--tile-size: {e}")))?;
+    }
+    let bytes = match a.format {
+        RenderFormat::Ascii => crate::envs::render::after_reset(spec, a.seed).into_bytes(),
+        RenderFormat::Png | RenderFormat::Svg => {
+            let mut env = crate::envs::Env::new(spec);
+            env.reset(Some(a.seed));
+            if a.format == RenderFormat::Png {
+                if a.output.is_none() {
+                    return Err(Error::Usage(
+                        "--format png writes binary data: pass -o FILE.png".into(),
+                    ));
+                }
+                let (rgb, (h, w)) = pixels::frame(&env.state, a.env.see_through_walls(), opts);
+                pixels::png::encode_rgb(&rgb, w, h)
+            } else {
+                let caption = vec![env.mission()];
+                pixels::svg::layout(&env.state, a.tile_size, &[], &caption).into_bytes()
+            }
+        }
+    };
+    crate::fsutil::write_or_print(a.output.as_deref(), &bytes)
+}
+
+#[derive(clap::Args, Debug)]
+pub(super) struct WitnessArgs {
+    /// A report of `rewardbias verify --format json` (`-` for stdin).
+    report: PathBuf,
+    /// The directory to write one SVG per witness into (`<env>-<reward>.svg`).
+    #[arg(short = 'o', long)]
+    out: PathBuf,
+    /// Pixels per cell side, 1..=256.
+    #[arg(long, default_value_t = 32)]
+    tile_size: usize,
+}
+
+pub(super) fn witness(a: WitnessArgs) -> Result<()> {
+    use crate::envs::pixels;
+    let opts = pixels::FrameOpts {
+        tile_size: a.tile_size,
+        ..Default::default()
+    };
+    opts.check().map_err(|e| Error::Usage(format!("--tile-size: {e}")))?;
+    let text = if a.report.as_os_str() == "-" {
+        std::io::read_to_string(std::io::stdin()).map_err(|e| Error::io("<stdin>", e))?
+    } else {
+        std::fs::read_to_string(&a.report).map_err(|e| Error::io(&a.report, e))?
+    };
+    let pics = pixels::witness::pictures(&text, a.tile_size).map_err(|m| Error::Malformed {
+        path: a.report.clone(),
+        line: 1,
+        field: m.split(':').next().unwrap_or("report").to_string(),
+        message: format!("{m} (pass the output of `rewardbias verify --format json`)"),
+    })?;
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    for p in &pics {
+        let path = a.out.join(&p.name);
+        crate::fsutil::write(&path, p.svg.as_bytes())?;
+        println!("{}", path.display());
+    }
+    if pics.is_empty() {
+        eprintln!("no witness in {}: every row succeeds", a.report.display());
+    }
+    Ok(())
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]

@@ -43,8 +43,12 @@ enum Command {
     Conform(envs::ConformArgs),
     /// List the exact initial-state distribution of an env (one state a line).
     States(envs::StatesArgs),
-    /// Print an env's layout after reset(seed) as text (the reference's ASCII letters).
+    /// Draw an env's layout after reset(seed): the reference's ASCII letters, or a PNG
+    /// (minigrid's frame, pixel for pixel) or SVG picture.
     Render(envs::RenderArgs),
+    /// Draw each witness of a `verify --format json` report as SVG: the start, the path, the
+    /// loop's cycle highlighted, the expert's path beside it.
+    Witness(envs::WitnessArgs),
     /// Measure single-threaded env throughput (steps/s, resets/s).
     Bench(envs::BenchArgs),
     /// Write expert demonstrations (the exact shortest-path planner) as JSON Lines.
@@ -80,6 +84,7 @@ where
         Command::Conform(a) => envs::conform(a),
         Command::States(a) => envs::states(a),
         Command::Render(a) => envs::render(a),
+        Command::Witness(a) => envs::witness(a),
         Command::Bench(a) => envs::bench(a),
         Command::Demos(a) => envs::demos(a),
         Command::Train(a) => learn::train(a),

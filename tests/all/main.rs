@@ -30,6 +30,7 @@ mod learn_run;
 mod mdp;
 mod pairs;
 mod paper_claims;
+mod pixels;
 mod parametric_props;
 mod regression;
 mod report_attribution;

@@ -7,13 +7,18 @@
 //!   highlight) and the process-wide tile cache.
 //! - [`view`]: `gen_obs_grid` for any view size (the highlight of the agent's view, the
 //!   point-of-view frame, `ViewSizeWrapper`).
+//! - [`png`], [`svg`]: a frame as a PNG file; a layout (and a trajectory over it) as SVG.
+//! - [`witness`]: each witness of a `verify` report drawn over its start.
 //!
 //! A frame is then tile copies: O(W * H * t^2) bytes for a W x H grid at tile size t, plus
 //! drawing each tile the cache has not seen yet (once per process).
 
+pub mod png;
 pub mod shapes;
+pub mod svg;
 pub mod tile;
 pub mod view;
+pub mod witness;
 
 use crate::envs::grid::{obj, Cell};
 use crate::envs::EnvState;

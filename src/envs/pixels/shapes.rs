@@ -110,6 +110,8 @@ impl Triangle {
 /// The reference's capsule test around a segment.
 #[derive(Clone, Copy, Debug)]
 pub struct Line {
+    /// The segment and radius as given, for vector output.
+    pub segment: (f64, f64, f64, f64, f64),
     p0: [f32; 2],
     dir: [f32; 2],
     dist: f32,
@@ -126,6 +128,7 @@ impl Line {
         // `np.linalg.norm` of a float32 vector: `sqrt(x.dot(x))` in float32.
         let dist = sdot(d, d).sqrt();
         Line {
+            segment: (x0, y0, x1, y1, r),
             p0,
             dir: [d[0] / dist, d[1] / dist],
             dist,

@@ -45,7 +45,7 @@ fn scaled(c: [u8; 3], k: f64) -> [u8; 3] {
 }
 
 /// The shapes `WorldObj.render` fills for an object, in order, with their colours.
-fn object_shapes(c: Cell) -> Vec<(Shape, [u8; 3])> {
+pub(super) fn object_shapes(c: Cell) -> Vec<(Shape, [u8; 3])> {
     use Shape::{Circle, Rect};
     let col = COLORS[c.color.min(color::GREY) as usize];
     const BLACK: [u8; 3] = [0, 0, 0];
@@ -119,6 +119,9 @@ fn fill(img: &mut [u8], n: usize, shape: &Shape, color: [u8; 3]) {
     }
 }
 
+/// The agent's triangle (`render_tile`'s corners) before rotation.
+pub(super) const AGENT_TRIANGLE: [(f64, f64); 3] = [(0.12, 0.19), (0.87, 0.50), (0.12, 0.81)];
+
 /// The tile for `key`, `tile_size^2 * 3` bytes in numpy's (row, column, channel) order,
 /// drawn from scratch.
 pub fn draw(key: TileKey) -> Vec<u8> {
@@ -134,7 +137,8 @@ pub fn draw(key: TileKey) -> Vec<u8> {
         }
     }
     if let Some(d) = key.agent_dir {
-        let tri = Triangle::new((0.12, 0.19), (0.87, 0.50), (0.12, 0.81)).rotated(
+        let [a, b, c] = AGENT_TRIANGLE;
+        let tri = Triangle::new(a, b, c).rotated(
             0.5,
             0.5,
             0.5 * std::f64::consts::PI * d as f64,
