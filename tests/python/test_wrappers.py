@@ -213,3 +213,16 @@ def test_bad_view_size_is_refused(n):
     env.reset(seed=0)
     with pytest.raises(ValueError, match="odd"):
         env.gen_obs_grid(n) if n != 0 else env._core.gen_obs_grid(0)
+
+
+def test_a_deep_copy_views_its_own_state():
+    import copy
+
+    env = rewardbias.MiniGridEnv("MiniGrid-DoorKey-6x6-v0")
+    env.reset(seed=0)
+    twin = copy.deepcopy(env)
+    for a in [0, 3]:  # the twin picks up the key
+        twin.step(a)
+    assert twin.carrying is not None and env.carrying is None
+    assert twin.grid.get(2, 3) is None and env.grid.get(2, 3).type == "key"
+    assert twin.grid is not env.grid

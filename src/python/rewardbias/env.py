@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from . import _core
 from .errors import ReadOnlyError
-from .grid import GridView, cell
+from .grid import GridView, Snapshot, cell
 
 _SEED_LIMIT = 2**64
 
@@ -146,10 +146,7 @@ class MiniGridEnv(gymnasium.Env):
         self.action_space = spaces.Discrete(7)
         self.observation_space = observation_space(self._core)
         self.reward_range = (0, 1)
-        core = self._core
-        object.__setattr__(
-            self, "_grid", GridView(core.grid_encode, core.width, core.height, lambda: core.version)
-        )
+        object.__setattr__(self, "_grid", GridView(self, self._core.width, self._core.height))
 
     def __setattr__(self, name: str, value: Any) -> None:
         if name in _STATE_ATTRS:
@@ -235,7 +232,7 @@ class MiniGridEnv(gymnasium.Env):
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
             raise ValueError(f"agent_view_size {n!r} is not an integer: use an odd size >= 3")
         enc, mask = self._core.gen_obs_grid(int(n))
-        return GridView(lambda: enc, int(n), int(n)), mask
+        return GridView(Snapshot(enc), int(n), int(n)), mask
 
     def pprint_grid(self) -> str:
         """The reference's ``pprint_grid()``: two letters a cell, the agent as ``>>``, ``VV``,
@@ -278,6 +275,12 @@ class MiniGridEnv(gymnasium.Env):
     @property
     def agent_view_size(self) -> int:
         return 7
+
+    def _grid_encoding(self) -> np.ndarray:
+        return self._core.grid_encode()
+
+    def _grid_version(self) -> int:
+        return self._core.version
 
     @property
     def grid(self) -> GridView:

@@ -135,24 +135,33 @@ def cell(code: Any) -> Any:
     return obj
 
 
+class Snapshot:
+    """A fixed grid encoding, as a grid source."""
+
+    def __init__(self, encoding: np.ndarray) -> None:
+        self._enc = encoding
+
+    def _grid_encoding(self) -> np.ndarray:
+        return self._enc
+
+    def _grid_version(self) -> int:
+        return 0
+
+
 class GridView:
     """A read-only ``Grid``: ``width``, ``height``, ``get(i, j)``, ``encode(vis_mask)``,
     ``grid`` (the cells row-major, as minigrid's ``Grid.grid``), ``in``, ``==``.
 
-    ``encoding`` returns the ``(width, height, 3)`` uint8 code array ``[x][y]``; a live view
-    (the env's ``grid``) re-reads it whenever ``version`` changes (every reset, step and
-    ``set_state``).
+    The cells come from the source's ``(width, height, 3)`` uint8 code array ``[x][y]``; a
+    live view (the env's ``grid``) reads it again whenever the env's state has changed (every
+    reset, step and ``set_state``).
     """
 
-    def __init__(
-        self,
-        encoding: Callable[[], np.ndarray],
-        width: int,
-        height: int,
-        version: Callable[[], Any] = lambda: 0,
-    ) -> None:
-        object.__setattr__(self, "_encoding", encoding)
-        object.__setattr__(self, "_version", version)
+    def __init__(self, source: Any, width: int, height: int) -> None:
+        # `source` has `_grid_encoding()` and `_grid_version()`: the env for its live grid
+        # (an object, not closures, so that a deep copy of the env views the copy's state),
+        # or a `Snapshot`.
+        object.__setattr__(self, "_source", source)
         object.__setattr__(self, "_seen", None)
         object.__setattr__(self, "_enc", None)
         object.__setattr__(self, "_cells", None)
@@ -163,9 +172,9 @@ class GridView:
         raise _read_only(f"cannot set Grid.{name}")
 
     def _refresh(self) -> None:
-        v = self._version()
+        v = self._source._grid_version()
         if self._enc is None or v != self._seen:
-            enc = self._encoding()
+            enc = self._source._grid_encoding()
             object.__setattr__(self, "_enc", enc)
             object.__setattr__(self, "_cells", None)
             object.__setattr__(self, "_seen", v)
@@ -218,8 +227,7 @@ class GridView:
 
     def copy(self) -> GridView:
         """A snapshot of the grid as it is now (read-only, like this view)."""
-        enc = self.encode()
-        return GridView(lambda: enc, self.width, self.height)
+        return GridView(Snapshot(self.encode()), self.width, self.height)
 
     def __repr__(self) -> str:
         return f"<read-only rewardbias grid {self.width}x{self.height}>"
