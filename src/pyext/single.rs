@@ -80,6 +80,9 @@ pub struct Env {
     env: Mutex<crate::envs::Env>,
     full_obs: bool,
     missions: Vec<Py<PyString>>,
+    /// Bumped by every call that can change the state, so that Python views of the grid
+    /// know when to read it again.
+    version: u64,
 }
 
 impl Env {
@@ -161,6 +164,7 @@ impl Env {
             env: Mutex::new(crate::envs::Env::new(spec)),
             full_obs,
             missions: missions(py, spec.kind),
+            version: 0,
         })
     }
 
@@ -168,6 +172,7 @@ impl Env {
     /// the current stream. Returns the observation.
     #[pyo3(signature = (seed = None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyDict>> {
+        self.version += 1;
         self.env_mut().reset(seed);
         self.current_obs(py)
     }
@@ -175,6 +180,7 @@ impl Env {
     /// `step(action)`: `(obs, reward, terminated, truncated, info)`.
     fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Bound<'py, PyTuple>> {
         let a = super::action_of(py, action)?;
+        self.version += 1;
         let full_obs = self.full_obs;
         let env = self.env.get_mut().unwrap_or_else(|p| p.into_inner());
         let StepOutcome {
@@ -200,6 +206,7 @@ impl Env {
             env: Mutex::new(self.env_mut().clone()),
             full_obs: self.full_obs,
             missions: self.missions.iter().map(|m| m.clone_ref(py)).collect(),
+            version: 0,
         }
     }
 
@@ -343,7 +350,80 @@ impl Env {
             _ => {}
         }
         self.env_mut().state = st;
+        self.version += 1;
         self.current_obs(py)
+    }
+
+    /// `get_frame(highlight=True, tile_size=32, agent_pov=False)`: the reference's RGB frame,
+    /// `(height, width, 3)` uint8, pixel for pixel.
+    #[pyo3(signature = (highlight = true, tile_size = 32, agent_pov = false))]
+    fn get_frame<'py>(
+        &mut self,
+        py: Python<'py>,
+        highlight: bool,
+        tile_size: i64,
+        agent_pov: bool,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let o = super::frames::opts(highlight, tile_size, agent_pov)?;
+        Ok(super::frames::frame(py, self.env_mut(), o))
+    }
+
+    /// `gen_obs_grid(agent_view_size)`: `(encoding, mask)`, the view grid's `(n, n, 3)`
+    /// encoding `[i][j]` (invisible cells empty, the agent's cell what it carries) and its
+    /// `(n, n)` visibility.
+    #[pyo3(signature = (agent_view_size = 7))]
+    #[allow(clippy::type_complexity)]
+    fn gen_obs_grid<'py>(
+        &mut self,
+        py: Python<'py>,
+        agent_view_size: i64,
+    ) -> PyResult<(Bound<'py, PyArray3<u8>>, Bound<'py, numpy::PyArray2<bool>>)> {
+        super::frames::obs_grid(py, self.env_mut(), agent_view_size)
+    }
+
+    /// The grid's `encode()`: `(W, H, 3)` uint8 indexed `[x][y]`, without the agent.
+    fn grid_encode<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
+        let g = &self.env_mut().state.grid;
+        let (w, h) = (g.width, g.height);
+        let mut out = vec![0u8; w * h * 3];
+        for x in 0..w {
+            for y in 0..h {
+                let k = (x * h + y) * 3;
+                out[k..k + 3].copy_from_slice(&g.get(x, y).encode());
+            }
+        }
+        let view = ArrayView3::from_shape((w, h, 3), &out[..]).expect("W x H x 3 bytes");
+        PyArray3::from_array(py, &view)
+    }
+
+    /// What the agent carries, as a `(type, color, state)` triple, or `None`.
+    #[getter]
+    fn carrying(&mut self) -> Option<(u8, u8, u8)> {
+        self.env_mut().state.carrying.map(|c| (c.kind, c.color, c.state))
+    }
+
+    /// A counter bumped by every `reset`, `step` and `set_state`.
+    #[getter]
+    fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// The layout RNG's numpy `PCG64` state: `(state, inc, has_uint32, uinteger)`.
+    fn rng_state(&mut self) -> (u128, u128, bool, u32) {
+        let (s, i, b) = self.env_mut().rng_state();
+        (s, i, b.is_some(), b.unwrap_or(0))
+    }
+
+    /// Continues the layout RNG from a numpy `PCG64` state (`bit_generator.state`).
+    fn set_rng_state(&mut self, state: u128, inc: u128, has_uint32: bool, uinteger: u32) -> PyResult<()> {
+        let buffered = has_uint32.then_some(uinteger);
+        if self.env_mut().set_rng_state(state, inc, buffered) {
+            Ok(())
+        } else {
+            Err(PyValueError::new_err(format!(
+                "PCG64 increment {inc} is even: pass a numpy PCG64 state (its increment is odd)"
+            )))
+        }
     }
 
     /// The grid's width.

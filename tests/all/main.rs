@@ -32,6 +32,7 @@ mod mdp;
 mod mdpfile;
 mod pairs;
 mod paper_claims;
+mod pixels;
 mod parametric_props;
 mod phase;
 mod predict;
