@@ -147,7 +147,8 @@ pub(super) fn render(a: RenderArgs) -> Result<()> {
         ..Default::default()
     };
     if a.format != RenderFormat::Ascii {
-        opts.check().map_err(|e| Error::Usage(format!("--tile-size: {e}")))?;
+        opts.check()
+            .map_err(|e| Error::Usage(format!("--tile-size: {e}")))?;
     }
     let bytes = match a.format {
         RenderFormat::Ascii => crate::envs::render::after_reset(spec, a.seed).into_bytes(),
@@ -189,7 +190,8 @@ pub(super) fn witness(a: WitnessArgs) -> Result<()> {
         tile_size: a.tile_size,
         ..Default::default()
     };
-    opts.check().map_err(|e| Error::Usage(format!("--tile-size: {e}")))?;
+    opts.check()
+        .map_err(|e| Error::Usage(format!("--tile-size: {e}")))?;
     let text = if a.report.as_os_str() == "-" {
         std::io::read_to_string(std::io::stdin()).map_err(|e| Error::io("<stdin>", e))?
     } else {

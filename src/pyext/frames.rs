@@ -15,7 +15,9 @@ use crate::envs::Env;
 pub(super) fn opts(highlight: bool, tile_size: i64, agent_pov: bool) -> PyResult<FrameOpts> {
     let o = FrameOpts {
         highlight,
-        tile_size: usize::try_from(tile_size).unwrap_or(0).min(MAX_TILE_SIZE + 1),
+        tile_size: usize::try_from(tile_size)
+            .unwrap_or(0)
+            .min(MAX_TILE_SIZE + 1),
         agent_pov,
     };
     o.check().map_err(|_| {
@@ -61,11 +63,13 @@ pub(super) fn frames<'py>(
         let see = spec.kind.see_through_walls();
         // The env is not `Sync` (its observation cache); its state is.
         let states: Vec<&crate::envs::EnvState> = envs.iter().map(|e| &e.state).collect();
-        let draw = |(s, buf): (&&crate::envs::EnvState, &mut [u8])| pixels::get_frame(s, see, o, buf);
+        let draw =
+            |(s, buf): (&&crate::envs::EnvState, &mut [u8])| pixels::get_frame(s, see, o, buf);
         py.detach(|| match pool {
             None => states.iter().zip(out.chunks_mut(len)).for_each(draw),
             Some(p) => p.install(|| {
-                states.par_iter()
+                states
+                    .par_iter()
                     .zip(out.par_chunks_mut(len))
                     .with_min_len(states.len().div_ceil(p.current_num_threads()))
                     .for_each(draw)

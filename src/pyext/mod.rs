@@ -11,8 +11,8 @@
 //! `PanicException` and never takes the interpreter down.
 
 mod analysis;
-mod mdp;
 mod frames;
+mod mdp;
 mod pairs;
 mod phase;
 mod single;

@@ -399,7 +399,10 @@ impl Env {
     /// What the agent carries, as a `(type, color, state)` triple, or `None`.
     #[getter]
     fn carrying(&mut self) -> Option<(u8, u8, u8)> {
-        self.env_mut().state.carrying.map(|c| (c.kind, c.color, c.state))
+        self.env_mut()
+            .state
+            .carrying
+            .map(|c| (c.kind, c.color, c.state))
     }
 
     /// A counter bumped by every `reset`, `step` and `set_state`.
@@ -415,7 +418,13 @@ impl Env {
     }
 
     /// Continues the layout RNG from a numpy `PCG64` state (`bit_generator.state`).
-    fn set_rng_state(&mut self, state: u128, inc: u128, has_uint32: bool, uinteger: u32) -> PyResult<()> {
+    fn set_rng_state(
+        &mut self,
+        state: u128,
+        inc: u128,
+        has_uint32: bool,
+        uinteger: u32,
+    ) -> PyResult<()> {
         let buffered = has_uint32.then_some(uinteger);
         if self.env_mut().set_rng_state(state, inc, buffered) {
             Ok(())

@@ -15,8 +15,8 @@ use pyo3::types::{PyString, PyTuple};
 
 mod buffers;
 
-use buffers::Buffers;
 use super::single::{image_len, mission_key, missions, write_image};
+use buffers::Buffers;
 use rayon::prelude::*;
 
 use crate::envs::obs::OBS_LEN;

@@ -12,7 +12,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= b as u32;
         for _ in 0..8 {
-            c = if c & 1 == 1 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 == 1 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -40,7 +44,9 @@ pub fn encode_rgb(rgb: &[u8], width: usize, height: usize) -> Vec<u8> {
     let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
     for row in rgb.chunks(width * 3) {
         // Filter type 0 (none) before each row.
-        z.write_all(&[0]).and_then(|()| z.write_all(row)).expect("writing to memory");
+        z.write_all(&[0])
+            .and_then(|()| z.write_all(row))
+            .expect("writing to memory");
     }
     chunk(&mut out, b"IDAT", &z.finish().expect("writing to memory"));
     chunk(&mut out, b"IEND", &[]);

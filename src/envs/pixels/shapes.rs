@@ -133,7 +133,12 @@ impl Line {
             dir: [d[0] / dist, d[1] / dist],
             dist,
             r,
-            bounds: (x0.min(x1) - r, x0.max(x1) + r, y0.min(y1) - r, y0.max(y1) + r),
+            bounds: (
+                x0.min(x1) - r,
+                x0.max(x1) + r,
+                y0.min(y1) - r,
+                y0.max(y1) + r,
+            ),
         }
     }
 

@@ -30,7 +30,10 @@ fn rgb(c: [u8; 3]) -> String {
 
 /// Escapes text for XML.
 pub fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 fn shape(out: &mut String, s: &Shape, color: [u8; 3], ox: f64, oy: f64, t: f64) {
@@ -79,11 +82,18 @@ fn agent(out: &mut String, p: Pos, dir: u8, t: f64, fill: &str) {
         .iter()
         .map(|&(x, y)| {
             let (dx, dy) = (x - 0.5, y - 0.5);
-            let (rx, ry) = (0.5 + dx * th.cos() - dy * th.sin(), 0.5 + dx * th.sin() + dy * th.cos());
+            let (rx, ry) = (
+                0.5 + dx * th.cos() - dy * th.sin(),
+                0.5 + dx * th.sin() + dy * th.cos(),
+            );
             format!("{:.2},{:.2}", ox + rx * t, oy + ry * t)
         })
         .collect();
-    let _ = writeln!(out, r#"<polygon points="{}" fill="{fill}"/>"#, pts.join(" "));
+    let _ = writeln!(
+        out,
+        r#"<polygon points="{}" fill="{fill}"/>"#,
+        pts.join(" ")
+    );
 }
 
 /// The SVG document of `s` at `tile` pixels a cell, with `paths` over it and `caption` lines
@@ -93,19 +103,42 @@ pub fn layout(s: &EnvState, tile: usize, paths: &[Path], caption: &[String]) -> 
     let t = tile as f64;
     let (w, h) = (g.width as f64 * t, g.height as f64 * t);
     let line_h = (t * 0.3).max(9.0);
-    let total_h = h + caption.len() as f64 * line_h * 1.3 + if caption.is_empty() { 0.0 } else { line_h * 0.5 };
+    let total_h = h
+        + caption.len() as f64 * line_h * 1.3
+        + if caption.is_empty() {
+            0.0
+        } else {
+            line_h * 0.5
+        };
     let mut out = String::new();
     let _ = writeln!(
         out,
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{total_h:.0}" viewBox="0 0 {w} {total_h:.0}">"#
     );
-    let _ = writeln!(out, r#"<rect width="{w}" height="{total_h:.0}" fill="black"/>"#);
+    let _ = writeln!(
+        out,
+        r#"<rect width="{w}" height="{total_h:.0}" fill="black"/>"#
+    );
     for y in 0..g.height {
         for x in 0..g.width {
             let (ox, oy) = (x as f64 * t, y as f64 * t);
             let grey = [100, 100, 100];
-            shape(&mut out, &Shape::Rect(0.0, 0.031, 0.0, 1.0), grey, ox, oy, t);
-            shape(&mut out, &Shape::Rect(0.0, 1.0, 0.0, 0.031), grey, ox, oy, t);
+            shape(
+                &mut out,
+                &Shape::Rect(0.0, 0.031, 0.0, 1.0),
+                grey,
+                ox,
+                oy,
+                t,
+            );
+            shape(
+                &mut out,
+                &Shape::Rect(0.0, 1.0, 0.0, 0.031),
+                grey,
+                ox,
+                oy,
+                t,
+            );
             let c: Cell = g.get(x, y);
             if c.kind != obj::EMPTY && c.kind != obj::UNSEEN {
                 for (sh, col) in object_shapes(c) {
@@ -118,7 +151,13 @@ pub fn layout(s: &EnvState, tile: usize, paths: &[Path], caption: &[String]) -> 
         let pts: Vec<String> = p
             .cells
             .iter()
-            .map(|c| format!("{:.1},{:.1}", (c.0 as f64 + 0.5) * t, (c.1 as f64 + 0.5) * t))
+            .map(|c| {
+                format!(
+                    "{:.1},{:.1}",
+                    (c.0 as f64 + 0.5) * t,
+                    (c.1 as f64 + 0.5) * t
+                )
+            })
             .collect();
         let dash = if p.dashed {
             format!(r#" stroke-dasharray="{:.1} {:.1}""#, t * 0.2, t * 0.12)

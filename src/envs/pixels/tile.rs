@@ -138,11 +138,7 @@ pub fn draw(key: TileKey) -> Vec<u8> {
     }
     if let Some(d) = key.agent_dir {
         let [a, b, c] = AGENT_TRIANGLE;
-        let tri = Triangle::new(a, b, c).rotated(
-            0.5,
-            0.5,
-            0.5 * std::f64::consts::PI * d as f64,
-        );
+        let tri = Triangle::new(a, b, c).rotated(0.5, 0.5, 0.5 * std::f64::consts::PI * d as f64);
         fill(&mut img, n, &Shape::Triangle(tri), [255, 0, 0]);
     }
     if key.highlight {

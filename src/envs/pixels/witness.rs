@@ -36,7 +36,8 @@ fn start_state(kind: EnvKind, rec: &Value, at: &str) -> Result<EnvState, String>
     let mut g = Grid::new(w, h);
     for (x, col) in cols.iter().enumerate() {
         for (y, &t) in col.iter().enumerate() {
-            let c = Cell::decode(t).ok_or_else(|| format!("{at}.grid[{x}][{y}]: {t:?} is no cell"))?;
+            let c =
+                Cell::decode(t).ok_or_else(|| format!("{at}.grid[{x}][{y}]: {t:?} is no cell"))?;
             g.set(x, y, c);
         }
     }
@@ -45,7 +46,9 @@ fn start_state(kind: EnvKind, rec: &Value, at: &str) -> Result<EnvState, String>
     let dir: u8 = serde_json::from_value(field(rec, "agent_dir", at)?.clone())
         .map_err(|e| format!("{at}.agent_dir: {e}"))?;
     if pos.0 as usize >= w || pos.1 as usize >= h || dir > 3 {
-        return Err(format!("{at}: agent pose {pos:?} dir {dir} is outside the grid"));
+        return Err(format!(
+            "{at}: agent pose {pos:?} dir {dir} is outside the grid"
+        ));
     }
     let mut s = EnvState::blank(g);
     s.agent_pos = pos;
@@ -91,7 +94,11 @@ fn replay(spec: EnvSpec, s: &EnvState, actions: &[String], at: &str) -> Result<V
 
 fn strings(v: Option<&Value>) -> Vec<String> {
     v.and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(|x| x.as_str().map(String::from)).collect())
+        .map(|a| {
+            a.iter()
+                .filter_map(|x| x.as_str().map(String::from))
+                .collect()
+        })
         .unwrap_or_default()
 }
 
@@ -136,12 +143,19 @@ pub fn pictures(report: &str, tile: usize) -> Result<Vec<Picture>, String> {
         let spec = EnvSpec::new(kind, variant);
         let reward = row.get("reward").and_then(Value::as_str).unwrap_or("row");
         let at = format!("{at}.witness");
-        let s = start_state(kind, field(w, "initial_state", &at)?, &format!("{at}.initial_state"))?;
+        let s = start_state(
+            kind,
+            field(w, "initial_state", &at)?,
+            &format!("{at}.initial_state"),
+        )?;
         let actions = strings(w.get("actions"));
         let expert = strings(w.get("expert_actions"));
         let cells = replay(spec, &s, &actions, &at)?;
         let expert_cells = replay(spec, &s, &expert, &format!("{at}.expert"))?;
-        let cycle = w.get("cycle_start").and_then(Value::as_u64).map(|c| c as usize);
+        let cycle = w
+            .get("cycle_start")
+            .and_then(Value::as_u64)
+            .map(|c| c as usize);
         let mut paths = vec![Path {
             cells: expert_cells,
             color: "#33cc33".into(),
@@ -173,7 +187,11 @@ pub fn pictures(report: &str, tile: usize) -> Result<Vec<Picture>, String> {
             }),
         }
         let end = w.get("end").and_then(Value::as_str).unwrap_or("?");
-        let num = |k: &str| w.get(k).and_then(Value::as_f64).map_or("?".into(), |x| format!("{x:.4}"));
+        let num = |k: &str| {
+            w.get(k)
+                .and_then(Value::as_f64)
+                .map_or("?".into(), |x| format!("{x:.4}"))
+        };
         let mut words: Vec<&str> = actions.iter().map(String::as_str).collect();
         if let Some(c) = cycle.filter(|&c| c <= words.len()) {
             words.insert(c, "[cycle:");

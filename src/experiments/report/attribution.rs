@@ -297,7 +297,8 @@ fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvK
          (`loop_reward` of `{FILE}`): `r` is the learned reward's mean per step on the cycle, \
          `loop` the witness's discounted value from its start (its path, then the cycle forever), \
          `expert` the expert path's discounted value from the same start (absorbing state \
-         included); the optimum loops from that start where `loop` exceeds `expert`. A row whose \
+         included); where `loop` exceeds `expert`, the oracle's loop beats the expert's path from that \
+         start under the learned reward. A row whose \
          oracle optimum does not loop has no loop to score (—):\n"
     );
     super::sections::header(o, cols);
