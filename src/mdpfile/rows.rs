@@ -27,9 +27,23 @@ use crate::verify::{
 /// A bad file (one line naming the file, the field, the state and the fix), an analysis the
 /// file cannot have (`--horizon episode` without `max_steps`), or a solver failure.
 pub fn run(opts: &Options, path: &Path, progress: impl Fn(&str) + Sync) -> Result<Report> {
+    refuse_equilibrium(opts, path)?;
     progress(&format!("{}: reading", path.display()));
     let mdp = read::read(path)?;
     run_mdp(opts, mdp, &path.display().to_string(), progress)
+}
+
+/// The equilibrium discriminator is analysed on the five tasks only (`verify::equilibrium`
+/// builds on their prepared components): a file's MDP under it is refused, never solved as
+/// another discriminator.
+fn refuse_equilibrium(opts: &Options, path: &Path) -> Result<()> {
+    if opts.discriminator == crate::verify::Discriminator::Equilibrium {
+        return Err(Error::Usage(format!(
+            "--mdp {}: the equilibrium discriminator is not implemented for a file's MDP yet: use --discriminator action or occupancy",
+            path.display()
+        )));
+    }
+    Ok(())
 }
 
 /// [`run`] once per discount factor of `gamma_grid` (as [`crate::verify::flags::run_grid`]),
@@ -43,6 +57,7 @@ pub fn run_grid(
     gamma_grid: Option<&str>,
     progress: impl Fn(&str) + Sync,
 ) -> Result<Vec<Report>> {
+    refuse_equilibrium(opts, path)?;
     let gammas = match gamma_grid {
         None => vec![opts.gamma.clone()],
         Some(g) => crate::rational::Gamma::parse_grid(g).map_err(Error::Usage)?,

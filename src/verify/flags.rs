@@ -284,12 +284,6 @@ impl Flags {
         let reports = match &self.mdp {
             None => run_grid(&opts, grid, |msg| bar.set_message(msg.to_string()))?,
             Some(p) => {
-                if opts.discriminator == Discriminator::Equilibrium {
-                    return Err(Error::Usage(format!(
-                        "--mdp {}: the equilibrium discriminator is not implemented for a file's MDP yet: use --discriminator action or occupancy",
-                        p.display()
-                    )));
-                }
                 if !self.env.is_empty() {
                     return Err(Error::Usage(format!(
                         "--mdp {}: the file is the env: drop --env",

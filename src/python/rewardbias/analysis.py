@@ -94,12 +94,14 @@ def verify(
         raise ValueError(f"rationals={rationals!r}: use 'fraction' or 'str'")
 
     if mdp is not None:
+        if discriminator == "equilibrium" or d_off is not None:
+            raise ValueError(
+                "discriminator='equilibrium' is not implemented for mdp=... yet: "
+                "use discriminator='action' or 'occupancy'")
         text = _verify_mdp(mdp, gamma, env, reward, horizon, expert, reward_scale, eps,
                            dac_absorbing, discriminator)
         data = json.loads(text)
         return _rationals(data) if rationals == "fraction" else data
-    if discriminator != "action":
-        raise ValueError("discriminator: only with mdp=...; use action")
     text = _core.verify_json(
         _num(gamma),
         _names(env),
