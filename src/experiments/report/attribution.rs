@@ -301,37 +301,47 @@ fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvK
          start under the learned reward. A row whose \
          oracle optimum does not loop has no loop to score (—):\n"
     );
-    super::sections::header(o, cols);
-    for &row in rows {
-        let _ = write!(o, "| {} |", row.label());
-        for &env in cols {
-            let runs = runs_of(diag, env, row);
-            let finals: Vec<&CheckpointIn> =
-                runs.iter().filter_map(|r| r.checkpoints.last()).collect();
-            let lr: Vec<&LoopIn> = finals
-                .iter()
-                .filter_map(|c| c.loop_reward.as_ref())
-                .collect();
-            let _ = match (
-                mean(lr.iter().map(|l| l.mean_per_step)),
-                mean(lr.iter().map(|l| l.witness_value)),
-                mean(lr.iter().map(|l| l.expert_value)),
-            ) {
-                (Some(r), Some(w), Some(e)) => {
-                    write!(o, " r {r:.3}, loop {w:.2} / expert {e:.2} |")
-                }
-                _ if finals.is_empty() => write!(o, " (no diagnosis) |"),
-                _ => write!(o, " — |"),
-            };
-        }
-        let _ = writeln!(o);
-    }
-    let _ = writeln!(o);
+    final_table(o, diag, rows, cols, |o, finals| {
+        let lr: Vec<&LoopIn> = finals
+            .iter()
+            .filter_map(|c| c.loop_reward.as_ref())
+            .collect();
+        let _ = match (
+            mean(lr.iter().map(|l| l.mean_per_step)),
+            mean(lr.iter().map(|l| l.witness_value)),
+            mean(lr.iter().map(|l| l.expert_value)),
+        ) {
+            (Some(r), Some(w), Some(e)) => {
+                write!(o, " r {r:.3}, loop {w:.2} / expert {e:.2} |")
+            }
+            _ if finals.is_empty() => write!(o, " (no diagnosis) |"),
+            _ => write!(o, " — |"),
+        };
+    });
     let _ = writeln!(
         o,
         "Learned D on the expert's occupancy support against D off it (every other reachable \
          pair), final checkpoint, mean over seeds (`d.support` / `d.off_support`):\n"
     );
+    final_table(o, diag, rows, cols, |o, finals| {
+        let _ = match (
+            mean(finals.iter().map(|c| c.d.support)),
+            mean(finals.iter().map(|c| c.d.off_support)),
+        ) {
+            (Some(a), Some(b)) => write!(o, " {a:.3} / {b:.3} |"),
+            _ => write!(o, " (no diagnosis) |"),
+        };
+    });
+}
+
+/// A table of one cell per (row, env) from the runs' final checkpoints, written by `cell`.
+fn final_table(
+    o: &mut String,
+    diag: &DiagnosisIn,
+    rows: &[Row],
+    cols: &[EnvKind],
+    cell: impl Fn(&mut String, &[&CheckpointIn]),
+) {
     super::sections::header(o, cols);
     for &row in rows {
         let _ = write!(o, "| {} |", row.label());
@@ -339,13 +349,7 @@ fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvK
             let runs = runs_of(diag, env, row);
             let finals: Vec<&CheckpointIn> =
                 runs.iter().filter_map(|r| r.checkpoints.last()).collect();
-            let _ = match (
-                mean(finals.iter().map(|c| c.d.support)),
-                mean(finals.iter().map(|c| c.d.off_support)),
-            ) {
-                (Some(a), Some(b)) => write!(o, " {a:.3} / {b:.3} |"),
-                _ => write!(o, " (no diagnosis) |"),
-            };
+            cell(o, &finals);
         }
         let _ = writeln!(o);
     }
