@@ -12,7 +12,7 @@ use crate::solve::Guarantee;
 pub mod fit;
 pub mod narrow;
 mod wide;
-use wide::{range_text, short_env, title};
+use wide::{range_text, short_env, threshold_text, title};
 pub use wide::{table, verdict};
 
 /// Thresholds a row lists in the table before the middle ones are elided (JSON and CSV list

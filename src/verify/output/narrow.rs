@@ -11,8 +11,8 @@ use num_traits::{One, Zero};
 
 use super::fit::{columns, paragraph, WIDTH};
 use super::{
-    guarantee_name, paper_threshold, range_text, rewards_kind, short_env, thresholds, title,
-    verdict, SHOWN_THRESHOLDS,
+    guarantee_name, paper_threshold, range_text, rewards_kind, short_env, threshold_text,
+    thresholds, title, verdict, SHOWN_THRESHOLDS,
 };
 use super::{Report, Row};
 use crate::rational::{format, to_f64};
@@ -96,17 +96,7 @@ fn reward_text(r: &Row) -> String {
 /// Every threshold as `decimal (below->above)`, the middle ones elided past
 /// [`SHOWN_THRESHOLDS`] as in the wide table, with the paper's closed form where it applies.
 fn threshold_words(r: &Row) -> Vec<String> {
-    let mut words: Vec<String> = thresholds(r)
-        .iter()
-        .map(|t| {
-            format!(
-                "{} ({}->{})",
-                t.decimal,
-                range_text(&t.success_below.min_exact, &t.success_below.max_exact),
-                range_text(&t.success_above.min_exact, &t.success_above.max_exact)
-            )
-        })
-        .collect();
+    let mut words: Vec<String> = thresholds(r).iter().map(threshold_text).collect();
     if words.len() > SHOWN_THRESHOLDS {
         let n = words.len();
         let tail = words.split_off(n - 2);

@@ -53,6 +53,16 @@ pub(super) fn range_text(min: &str, max: &str) -> String {
 }
 
 /// The first line of either table (without its newline): the run's options.
+/// One threshold as `decimal (below->above)`, the success on either side (both layouts).
+pub(super) fn threshold_text(t: &Threshold) -> String {
+    format!(
+        "{} ({}->{})",
+        t.decimal,
+        range_text(&t.success_below.min_exact, &t.success_below.max_exact),
+        range_text(&t.success_above.min_exact, &t.success_above.max_exact)
+    )
+}
+
 pub(super) fn title(rep: &Report) -> String {
     let o = &rep.opts;
     format!(
@@ -101,17 +111,7 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         } else {
             format!("{a:.3}-{b:.3}")
         };
-        let mut gstar: Vec<String> = thresholds(r)
-            .iter()
-            .map(|t| {
-                format!(
-                    "{} ({}->{})",
-                    t.decimal,
-                    range_text(&t.success_below.min_exact, &t.success_below.max_exact),
-                    range_text(&t.success_above.min_exact, &t.success_above.max_exact)
-                )
-            })
-            .collect();
+        let mut gstar: Vec<String> = thresholds(r).iter().map(threshold_text).collect();
         if r.picture.is_some() && gstar.is_empty() {
             gstar.push("none".into());
         }
