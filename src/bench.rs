@@ -1,6 +1,8 @@
 //! `rewardbias bench`: single-threaded env throughput (steps/s with and without the
 //! observation encoding, and resets/s).
 
+pub mod command;
+
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 

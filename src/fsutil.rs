@@ -133,6 +133,15 @@ pub fn check_writable(path: &Path) -> Result<()> {
     }
 }
 
+/// `-o`, for the commands that print to standard output without it (clap; written with
+/// [`write_or_print`]).
+#[derive(clap::Args, Clone, Debug)]
+pub struct MaybeOutput {
+    /// Write to this file (atomically) instead of standard output.
+    #[arg(short, long)]
+    pub output: Option<std::path::PathBuf>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,3 +167,4 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+

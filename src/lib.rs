@@ -31,6 +31,7 @@ pub mod conform;
 pub mod envs;
 pub mod error;
 pub mod experiments;
+pub mod format;
 pub mod fsutil;
 pub mod gail;
 pub mod mdp;

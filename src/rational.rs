@@ -207,6 +207,27 @@ impl fmt::Display for Gamma {
     }
 }
 
+/// `--gamma`'s default, the paper's discount factor.
+pub const DEFAULT_GAMMA: &str = "0.99";
+
+/// `--gamma` as typed (clap), for every command that reads one discount factor; checked by
+/// [`GammaArg::gamma`] in the command's `options()`, so a bad value is the one-line usage
+/// error of [`GammaError`], not clap's. A command that words the flag's `--help` differently
+/// flattens this and overrides the text with `#[command(mut_arg("gamma", |a| a.help(..)))]`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct GammaArg {
+    /// Discount factor, strictly between 0 and 1: a decimal (read exactly: 0.99 = 99/100) or a/b.
+    #[arg(long, default_value = DEFAULT_GAMMA, allow_hyphen_values = true)]
+    pub gamma: String,
+}
+
+impl GammaArg {
+    /// The checked discount factor, or `--gamma`'s usage error.
+    pub fn gamma(&self) -> crate::error::Result<Gamma> {
+        Gamma::parse(&self.gamma).map_err(|e| crate::error::Error::Usage(e.to_string()))
+    }
+}
+
 /// What a value (or a reward, or a verdict) is known to be.
 ///
 /// Storm's `SolverGuarantee` distinguishes sound bounds from plain numbers; we need three.

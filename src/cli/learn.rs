@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::common::Task;
+use crate::envs::args::Task;
 use crate::error::Result;
 use crate::experiments::train::{ConfigFlags, TrainFlags};
 use crate::experiments::{self, ReproduceFlags};

@@ -1,18 +1,9 @@
-//! The command line: the subcommands, and for each the translation of its raw arguments
-//! into validated library options, once, then one library call; output formats are the
-//! library's. Where the library has a command's flags as a type (`verify`, `diagnose`,
-//! `reproduce`, `train`'s hyperparameters), clap parses into that type and its doc comments
-//! are the `--help`.
+//! The command line: the subcommands, each dispatched to its module's `command`, where its
+//! flags (`Args`, clap; the doc comments are its `--help`), their checks into validated
+//! options and `run(args)` live. This module only names the subcommands and dispatches.
 //!
-//! - [`analysis`]: `claims`, `export` (the exact analysis; `verify`'s flags are
-//!   [`verify::flags::Flags`]).
-//! - [`envs`]: `conform`, `states`, `render`, `bench`, `demos` (the environments).
-//! - [`learn`]: `train`, `reproduce`, `report` (the learner and the experiment grid;
-//!   `diagnose`'s flags are [`experiments::diagnose::DiagnoseOptions`]).
+//! [`learn`] (`train`, `reproduce`, `report`) is the one left to move.
 
-mod analysis;
-mod common;
-mod envs;
 mod learn;
 
 use std::ffi::OsString;
@@ -34,28 +25,28 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Certified exact analysis: what an optimal agent does under each GAIL reward.
-    Verify(verify::flags::Flags),
+    Verify(verify::command::Args),
     /// The reward-bias phase diagram: success of the optimum over gamma x the direction of a
     /// two-valued reward (p on the support, q elsewhere), exact along grid lines.
     Phase(crate::phase::command::PhaseArgs),
     /// Check the paper's theoretical claims on the real MDPs (confirmed / refuted with a witness).
-    Claims(analysis::ClaimsArgs),
+    Claims(verify::claims::command::Args),
     /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
-    Export(analysis::ExportArgs),
+    Export(verify::export::command::Args),
     /// Replay conformance traces (reference package or the authors' fork) and compare every field.
-    Conform(envs::ConformArgs),
+    Conform(crate::conform::command::Args),
     /// List the exact initial-state distribution of an env (one state a line).
-    States(envs::StatesArgs),
+    States(crate::mdpfile::command::Args),
     /// Draw an env's layout after reset(seed): the reference's ASCII letters, or a PNG
     /// (minigrid's frame, pixel for pixel) or SVG picture.
-    Render(envs::RenderArgs),
+    Render(crate::envs::render::command::Args),
     /// Draw each witness of a `verify --format json` report as SVG: the start, the path, the
     /// loop's cycle highlighted, the expert's path beside it.
-    Witness(envs::WitnessArgs),
+    Witness(crate::envs::pixels::witness::command::Args),
     /// Measure single-threaded env throughput (steps/s, resets/s).
-    Bench(envs::BenchArgs),
+    Bench(crate::bench::command::Args),
     /// Write expert demonstrations (the exact shortest-path planner) as JSON Lines.
-    Demos(envs::DemosArgs),
+    Demos(crate::gail::minigrid::demos::command::Args),
     /// Train one run (linear PPO on a GAIL reward or on the env reward) and evaluate it.
     Train(learn::TrainArgs),
     /// Run every training run of a scenario (reward rows x envs x seeds): parallel, atomic
@@ -83,16 +74,16 @@ where
         .unwrap_or_else(|e| e.exit())
         .command
     {
-        Command::Verify(a) => a.print(),
+        Command::Verify(a) => verify::command::run(a),
         Command::Phase(a) => a.run(),
-        Command::Claims(a) => analysis::claims(a),
-        Command::Export(a) => analysis::export(a),
-        Command::Conform(a) => envs::conform(a),
-        Command::States(a) => envs::states(a),
-        Command::Render(a) => envs::render(a),
-        Command::Witness(a) => envs::witness(a),
-        Command::Bench(a) => envs::bench(a),
-        Command::Demos(a) => envs::demos(a),
+        Command::Claims(a) => verify::claims::command::run(a),
+        Command::Export(a) => verify::export::command::run(a),
+        Command::Conform(a) => crate::conform::command::run(a),
+        Command::States(a) => crate::mdpfile::command::run(a),
+        Command::Render(a) => crate::envs::render::command::run(a),
+        Command::Witness(a) => crate::envs::pixels::witness::command::run(a),
+        Command::Bench(a) => crate::bench::command::run(a),
+        Command::Demos(a) => crate::gail::minigrid::demos::command::run(a),
         Command::Train(a) => learn::train(a),
         Command::Reproduce(a) => learn::reproduce(a),
         Command::Report(a) => learn::report(a),

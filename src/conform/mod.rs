@@ -24,6 +24,7 @@ use crate::envs::obs::OBS_LEN;
 use crate::envs::{initial_states, Env, EnvKind, EnvSpec, EnvState, Pos, StepOutcome, Variant};
 use crate::error::{Error, Result};
 
+pub mod command;
 mod trace;
 
 use trace::{declared_variant, parse_episode, Episode, Step};

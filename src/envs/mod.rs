@@ -15,6 +15,7 @@
 //! - [`obs`]: the egocentric 7x7x3 observation with the reference's occlusion sweep, and the
 //!   full-grid encoding.
 
+pub mod args;
 pub mod grid;
 pub mod initial_states;
 pub mod layout;

@@ -1,5 +1,7 @@
 //! The reference's ASCII rendering (`MiniGridEnv.__str__`), to look at a layout.
 
+pub mod command;
+
 use super::grid::{color, door, obj};
 use super::EnvState;
 

@@ -9,6 +9,7 @@
 //! - [`stoch`]: a stochastic file's rows, solved exactly by [`crate::solve::stochastic`].
 //! - [`rows`]: `verify --mdp FILE`: the rows of a file, in the report `verify` prints.
 
+pub mod command;
 pub mod det;
 pub mod read;
 pub mod rows;

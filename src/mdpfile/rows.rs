@@ -46,7 +46,7 @@ fn refuse_equilibrium(opts: &Options, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// [`run`] once per discount factor of `gamma_grid` (as [`crate::verify::flags::run_grid`]),
+/// [`run`] once per discount factor of `gamma_grid` (as [`crate::verify::command::run_grid`]),
 /// the file read once.
 ///
 /// # Errors

@@ -1,54 +1,85 @@
-//! `verify` from Python: the command line's option checks, `verify::run` and its JSON writer,
-//! so the result is the same bytes as `rewardbias verify --format json` (with
-//! `--reward-table FILE --table-kind K` for `solve_table`, which writes a user's in-memory table
-//! to a file first).
+//! `verify` from Python: the keyword arguments given fill the command line's own
+//! [`Args`] (each one left out keeps the command line's default), checked by
+//! [`Args::options`], run by `verify::run` (or, with `mdp`, `mdpfile::rows::run`) and written
+//! by its JSON writer, so the result is the same bytes as `rewardbias verify --format json`
+//! (with `--reward-table FILE --table-kind K` for `solve_table`, which writes a user's
+//! in-memory table to a file first).
+
+use std::path::PathBuf;
 
 use pyo3::prelude::*;
 
+use crate::envs::{EnvKind, Variant};
+use crate::error::{Error, Result};
+use crate::rewards::RewardFn;
 use crate::verify;
-use crate::verify::flags::{verify_options_from_flags, VerifyFlags};
+use crate::verify::command::{choice, Args};
 
-/// `verify --format json` with these flags; the JSON text (one object, as the command prints
-/// it without the trailing newline). Runs without the GIL.
+/// `verify --format json` with these flags (`None` or left out: the command line's default);
+/// the JSON text (one object, as the command prints it without the trailing newline). Runs
+/// without the GIL.
 #[pyfunction]
-#[pyo3(signature = (gamma, env, reward, variant, horizon, expert, thresholds, reward_scale, eps = None, dac_absorbing = None, reward_table = None, table_kind = None, discriminator = None, d_off = None))]
+#[pyo3(signature = (gamma = None, env = Vec::new(), reward = Vec::new(), variant = None, horizon = None, expert = None, thresholds = false, reward_scale = None, eps = None, dac_absorbing = None, reward_table = None, table_kind = None, discriminator = None, d_off = None, mdp = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn verify_json(
     py: Python<'_>,
-    gamma: String,
+    gamma: Option<String>,
     env: Vec<String>,
     reward: Vec<String>,
-    variant: String,
-    horizon: String,
-    expert: String,
+    variant: Option<String>,
+    horizon: Option<String>,
+    expert: Option<String>,
     thresholds: bool,
-    reward_scale: String,
+    reward_scale: Option<String>,
     eps: Option<String>,
     dac_absorbing: Option<String>,
-    reward_table: Option<std::path::PathBuf>,
+    reward_table: Option<PathBuf>,
     table_kind: Option<String>,
     discriminator: Option<String>,
     d_off: Option<String>,
+    mdp: Option<PathBuf>,
 ) -> PyResult<String> {
-    let flags = VerifyFlags {
-        gamma,
-        env,
-        reward,
-        variant,
-        horizon,
-        expert,
-        thresholds,
-        reward_scale,
-        eps,
-        dac_absorbing,
-        discriminator: discriminator.unwrap_or_else(|| "action".into()),
-        d_off,
-        reward_table,
-        table_kind,
+    let read = || -> Result<Args> {
+        let mut a = Args::default();
+        a.gamma.gamma = gamma.unwrap_or(a.gamma.gamma);
+        a.tasks.env = names(&env, |e| e.parse::<EnvKind>().map_err(Error::Usage))?;
+        a.reward = names(&reward, |r| {
+            r.parse::<RewardFn>()
+                .map_err(|e| Error::Usage(e.to_string()))
+        })?;
+        if let Some(v) = variant {
+            a.tasks.variant = v.parse::<Variant>().map_err(Error::Usage)?;
+        }
+        if let Some(x) = expert {
+            a.expert.expert = choice("expert", &x)?;
+        }
+        if let Some(d) = discriminator {
+            a.discriminator = choice("discriminator", &d)?;
+        }
+        a.horizon = horizon.unwrap_or(a.horizon);
+        a.reward_scale = reward_scale.unwrap_or(a.reward_scale);
+        a.thresholds = thresholds;
+        (a.eps, a.dac_absorbing, a.d_off) = (eps, dac_absorbing, d_off);
+        (a.reward_table, a.table_kind, a.mdp) = (reward_table, table_kind, mdp);
+        Ok(a)
     };
-    let opts = verify_options_from_flags(&flags).map_err(super::to_py)?;
+    let a = read().map_err(super::to_py)?;
+    run_json(py, &a)
+}
+
+/// Every name read by `read`, or the first error.
+fn names<T>(given: &[String], read: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {
+    given.iter().map(|s| read(s)).collect()
+}
+
+/// `verify --format json` with `a`: of the tasks, or of `a.mdp`'s file.
+pub(super) fn run_json(py: Python<'_>, a: &Args) -> PyResult<String> {
+    let opts = a.options().map_err(super::to_py)?;
     let report = py
-        .detach(|| verify::run(&opts, |_| {}))
+        .detach(|| match &a.mdp {
+            None => verify::run(&opts, |_| {}),
+            Some(p) => crate::mdpfile::rows::run(&opts, p, |_| {}),
+        })
         .map_err(super::to_py)?;
     Ok(verify::output::json(&report))
 }

@@ -12,7 +12,6 @@
 
 mod analysis;
 mod frames;
-mod mdp;
 mod pairs;
 mod phase;
 mod single;
@@ -91,7 +90,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vector::VecEnv>()?;
     m.add_function(wrap_pyfunction!(analysis::verify_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::predict_json, m)?)?;
-    m.add_function(wrap_pyfunction!(mdp::verify_mdp_json, m)?)?;
     m.add_function(wrap_pyfunction!(pairs::pairs_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(phase::phase_json, m)?)?;
     m.add_function(wrap_pyfunction!(gym_ids, m)?)?;

@@ -38,6 +38,7 @@ use crate::rewards::RewardFn;
 use crate::solve::step_fn::SuccessRange;
 use crate::solve::{DetMdp, Guarantee, Next, TerminalKind};
 
+pub mod command;
 mod narrow;
 pub use narrow::markdown_narrow;
 

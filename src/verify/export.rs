@@ -7,6 +7,8 @@
 //! The file: O(states * actions * rows). The values: one certified exact solve per row and
 //! component (what `verify` runs at one gamma), rows and components in parallel.
 
+pub mod command;
+
 use std::collections::BTreeMap;
 
 use num_rational::BigRational;

@@ -14,11 +14,11 @@
 //! exact *for those doubles*, and the row is tagged `float` with `rewards: "f64"`.
 
 pub mod claims;
+pub mod command;
 pub mod equilibrium;
 mod evaluate;
 pub mod export;
 pub mod finite;
-pub mod flags;
 mod options;
 pub mod output;
 pub mod param;
@@ -34,7 +34,7 @@ use crate::rewards::RewardFn;
 use num_rational::BigRational;
 
 pub use evaluate::{evaluate_infinite, state_json, Evaluation, Mix, Witness};
-pub use options::{Discriminator, ExpertMode, Horizon, Options, TableSource};
+pub use options::{Discriminator, ExpertArg, ExpertMode, Horizon, Options, TableSource};
 pub use param::{
     dac_windows, gamma_picture, gamma_picture_with, Blackwell, DacScan, DacWindow, GammaPicture,
     Threshold,

@@ -1,8 +1,6 @@
 //! The validated options of one verify run.
 
 use num_rational::BigRational;
-use num_traits::One;
-
 use crate::envs::{EnvKind, Variant};
 use crate::error::{Error, Result};
 use crate::rational::Gamma;
@@ -63,6 +61,14 @@ impl ExpertMode {
             ExpertMode::All => "all",
         }
     }
+}
+
+/// `--expert` (clap), for the commands that solve a task exactly.
+#[derive(clap::Args, Clone, Debug)]
+pub struct ExpertArg {
+    /// Which shortest-path actions count as expert: the lowest-index one, or all of them.
+    #[arg(long, value_enum, default_value = "first")]
+    pub expert: ExpertMode,
 }
 
 /// Which state-action pairs the oracle discriminator scores as expert.
@@ -138,23 +144,14 @@ pub struct Options {
 }
 
 impl Options {
-    /// The defaults of `rewardbias verify`: all tasks, all rows, paper variant, infinite
-    /// horizon, first-action expert, R = 1.
+    /// The defaults of `rewardbias verify` (all tasks, all rows, paper variant, infinite
+    /// horizon, first-action expert, R = 1) at `gamma`: the options of
+    /// [`Args::default`](super::command::Args), so they are declared once, in its flags.
     pub fn new(gamma: Gamma) -> Options {
-        Options {
-            gamma,
-            envs: EnvKind::ALL.to_vec(),
-            rewards: RewardFn::all().to_vec(),
-            variant: Variant::Paper,
-            horizon: Horizon::Infinite,
-            expert: ExpertMode::First,
-            scale: BigRational::one(),
-            eps: None,
-            dac_absorbing: None,
-            discriminator: Discriminator::Action,
-            table: None,
-            d_off: None,
-        }
+        let defaults = super::command::Args::default()
+            .options()
+            .expect("verify's default flags are valid");
+        Options { gamma, ..defaults }
     }
 }
 

@@ -4,7 +4,8 @@
 //! `claims` likewise; the wrapper never breaks a word and never drops one.
 
 use proptest::prelude::*;
-use rewardbias::verify::flags::{verify_options_from_flags, VerifyFlags};
+use rewardbias::envs::EnvKind;
+use rewardbias::verify::command::Args;
 use rewardbias::verify::output::{self, fit, narrow, Format};
 use rewardbias::verify::{self, claims, Report};
 
@@ -12,13 +13,13 @@ use crate::binary::{ok_stdout, rb, stderr};
 
 const WIDTH: usize = 120;
 
-fn report(f: VerifyFlags) -> Report {
-    let o = verify_options_from_flags(&f).unwrap();
+fn report(f: Args) -> Report {
+    let o = f.options().unwrap();
     verify::run(&o, |_| {}).unwrap()
 }
 
-fn flags(extra: impl FnOnce(&mut VerifyFlags)) -> VerifyFlags {
-    let mut f = VerifyFlags::default();
+fn flags(extra: impl FnOnce(&mut Args)) -> Args {
+    let mut f = Args::default();
     extra(&mut f);
     f
 }
@@ -136,7 +137,7 @@ fn check_narrow(rep: &Report, what: &str) {
 
 #[test]
 fn the_default_verify_table_fits_120_columns_on_every_task_and_row() {
-    let oracle = report(VerifyFlags::default());
+    let oracle = report(Args::default());
     assert_eq!(oracle.rows.len(), 40, "5 tasks x 8 rows");
     check_narrow(&oracle, "oracle at 0.99");
     check_narrow(
@@ -144,13 +145,13 @@ fn the_default_verify_table_fits_120_columns_on_every_task_and_row() {
         "eps 1/10 (FAIRL, per-row guarantees)",
     );
     check_narrow(
-        &report(flags(|f| f.discriminator = "occupancy".into())),
+        &report(flags(|f| f.discriminator = verify::Discriminator::Occupancy)),
         "occupancy discriminator",
     );
     check_narrow(
         &report(flags(|f| {
-            f.expert = "all".into();
-            f.gamma = "1/2".into();
+            f.expert.expert = verify::ExpertMode::All;
+            f.gamma.gamma = "1/2".into();
         })),
         "expert all at 1/2",
     );
@@ -168,8 +169,8 @@ fn long_cells_wrap_inside_the_table_and_blocks() {
     // A row with a mixed outcome (the longest verdict), dozens of thresholds, a long witness
     // and a gamma whose title does not fit on one line.
     let mut rep = report(flags(|f| {
-        f.env = vec!["doorkey".into()];
-        f.gamma = "123456789/123456790".into();
+        f.tasks.env = vec![EnvKind::DoorKey];
+        f.gamma.gamma = "123456789/123456790".into();
     }));
     let r = rep
         .rows
@@ -200,7 +201,7 @@ fn long_cells_wrap_inside_the_table_and_blocks() {
 
 #[test]
 fn wide_is_the_one_line_renderer_and_the_binary_prints_it() {
-    let f = flags(|f| f.env = vec!["gotodoor".into(), "distshift1".into()]);
+    let f = flags(|f| f.tasks.env = vec![EnvKind::GoToDoor, EnvKind::DistShift1]);
     let rep = report(f);
     let reps = std::slice::from_ref(&rep);
     assert_eq!(
@@ -236,7 +237,7 @@ fn wide_is_the_one_line_renderer_and_the_binary_prints_it() {
 
 #[test]
 fn claims_markdown_fits_and_wide_is_the_one_line_table() {
-    let o = verify_options_from_flags(&VerifyFlags::default()).unwrap();
+    let o = Args::default().options().unwrap();
     let rows = claims::check_all(&o, |_| {}).unwrap();
     let text = claims::markdown_narrow(&rows, &o);
     assert_fits(&text, "claims");

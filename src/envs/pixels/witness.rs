@@ -6,6 +6,8 @@
 //!
 //! Cost: O(actions) steps per witness plus the SVG.
 
+pub mod command;
+
 use serde_json::Value;
 
 use super::svg::{self, Path};

@@ -25,6 +25,8 @@
 //! [`read_jsonl`] replays every episode from its seed and actions and rejects a file whose
 //! observations, termination or return disagree with the env.
 
+pub mod command;
+
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};

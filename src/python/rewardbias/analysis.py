@@ -16,6 +16,7 @@ from typing import Any, Iterable, Mapping, Union
 import numpy as np
 
 from . import _core
+from ._args import names as _names, num as _num, opt_num as _opt_num, opt_str as _opt_str
 
 #: Keys whose string values are exact rationals ("a/b" or an integer), besides every key
 #: ending in ``_exact``.
@@ -37,40 +38,26 @@ def _rationals(x: Any) -> Any:
     return x
 
 
-def _names(x: str | Iterable[str] | None) -> list[str]:
-    if x is None:
-        return []
-    if isinstance(x, str):
-        return [x]
-    return [str(v) for v in x]
-
-
-def _num(v: Any) -> str:
-    """A number as the command line reads it: a ``Fraction`` as ``a/b``, anything else by
-    ``str`` (a float's ``str`` is its shortest round-trip repr)."""
-    if isinstance(v, Fraction):
-        return f"{v.numerator}/{v.denominator}"
-    return str(v)
-
-
 def verify(
-    gamma: str | int | float | Fraction = "0.99",
+    gamma: str | int | float | Fraction | None = None,
     env: str | Iterable[str] | None = None,
     reward: str | Iterable[str] | None = None,
-    variant: str = "paper",
-    horizon: str | int = "infinite",
-    expert: str = "first",
+    variant: str | None = None,
+    horizon: str | int | None = None,
+    expert: str | None = None,
     thresholds: bool = False,
-    reward_scale: str | int | Fraction = "1",
+    reward_scale: str | int | Fraction | None = None,
     eps: str | Fraction | None = None,
     dac_absorbing: str | int | Fraction | None = None,
     rationals: str = "fraction",
-    discriminator: str = "action",
+    discriminator: str | None = None,
     d_off: str | Fraction | None = None,
     mdp: Any = None,
 ) -> dict[str, Any]:
     """The certified exact analysis, exactly as ``rewardbias verify --format json`` with the
-    same flags (``env`` and ``reward`` take one name or a list; all by default).
+    same flags (``env`` and ``reward`` take one name or a list; all by default). An argument
+    left out (``None``) is the command line's default: gamma 0.99, variant paper, horizon
+    infinite, expert first, reward_scale 1, discriminator action.
 
     Numbers given as strings are read exactly as on the command line ("0.99" is 99/100);
     a ``Fraction`` is passed as ``a/b``; a float is passed by its ``repr``.
@@ -103,20 +90,18 @@ def verify(
         data = json.loads(text)
         return _rationals(data) if rationals == "fraction" else data
     text = _core.verify_json(
-        _num(gamma),
-        _names(env),
-        _names(reward),
-        str(variant),
-        str(horizon),
-        str(expert),
-        bool(thresholds),
-        _num(reward_scale),
-        None if eps is None else _num(eps),
-        None if dac_absorbing is None else _num(dac_absorbing),
-        None,
-        None,
-        str(discriminator),
-        None if d_off is None else _num(d_off),
+        gamma=_opt_num(gamma),
+        env=_names(env),
+        reward=_names(reward),
+        variant=_opt_str(variant),
+        horizon=_opt_str(horizon),
+        expert=_opt_str(expert),
+        thresholds=bool(thresholds),
+        reward_scale=_opt_num(reward_scale),
+        eps=_opt_num(eps),
+        dac_absorbing=_opt_num(dac_absorbing),
+        discriminator=_opt_str(discriminator),
+        d_off=_opt_num(d_off),
     )
     data = json.loads(text)
     return _rationals(data) if rationals == "fraction" else data
@@ -126,20 +111,18 @@ def _verify_mdp(mdp, gamma, env, reward, horizon, expert, reward_scale, eps, dac
                 discriminator) -> str:
     """``verify --mdp``: ``mdp`` is a file path or a ``rewardbias.MDP`` (written to a temporary
     file first)."""
-    import os
-    import tempfile
-
     if env is not None:
         raise ValueError("mdp=...: the MDP is the env: drop env")
-    args = (_num(gamma), _names(reward), str(horizon), str(expert), _num(reward_scale),
-            str(discriminator), None if eps is None else _num(eps),
-            None if dac_absorbing is None else _num(dac_absorbing))
+    args = dict(gamma=_opt_num(gamma), reward=_names(reward), horizon=_opt_str(horizon),
+                expert=_opt_str(expert), reward_scale=_opt_num(reward_scale),
+                discriminator=_opt_str(discriminator), eps=_opt_num(eps),
+                dac_absorbing=_opt_num(dac_absorbing))
     if isinstance(mdp, (str, os.PathLike)):
-        return _core.verify_mdp_json(os.fspath(mdp), *args)
+        return _core.verify_json(mdp=os.fspath(mdp), **args)
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, f"{getattr(mdp, 'name', 'mdp')}.json".replace("/", "_"))
         mdp.write(path)
-        return _core.verify_mdp_json(path, *args)
+        return _core.verify_json(mdp=path, **args)
 
 
 class Pairs:
@@ -296,10 +279,10 @@ def solve_table(
     table: TableLike,
     kind: str = "d",
     reward: str | Iterable[str] | None = None,
-    gamma: str | int | float | Fraction = "0.99",
-    variant: str = "paper",
-    expert: str = "first",
-    reward_scale: str | int | Fraction = "1",
+    gamma: str | int | float | Fraction | None = None,
+    variant: str | None = None,
+    expert: str | None = None,
+    reward_scale: str | int | Fraction | None = None,
     dac_absorbing: str | int | Fraction | None = None,
     rationals: str = "fraction",
     thresholds: bool = False,
@@ -334,10 +317,9 @@ def solve_table(
     if rationals not in ("fraction", "str"):
         raise ValueError(f"rationals={rationals!r}: use 'fraction' or 'str'")
     args = dict(
-        gamma=_num(gamma), env=[str(env)], reward=_names(reward), variant=str(variant),
-        expert=str(expert), reward_scale=_num(reward_scale),
-        dac_absorbing=None if dac_absorbing is None else _num(dac_absorbing),
-        table_kind=str(kind), thresholds=bool(thresholds),
+        gamma=_opt_num(gamma), env=[str(env)], reward=_names(reward), variant=_opt_str(variant),
+        expert=_opt_str(expert), reward_scale=_opt_num(reward_scale),
+        dac_absorbing=_opt_num(dac_absorbing), table_kind=str(kind), thresholds=bool(thresholds),
     )
     if isinstance(table, (str, os.PathLike)):
         data = json.loads(_verify_table(Path(table), args))
@@ -356,9 +338,7 @@ def solve_table(
 
 
 def _verify_table(path: Path, a: dict) -> str:
-    return _core.verify_json(
-        a["gamma"], a["env"], a["reward"], a["variant"], "infinite", a["expert"], a["thresholds"],
-        a["reward_scale"], None, a["dac_absorbing"], os.fspath(path), a["table_kind"])
+    return _core.verify_json(reward_table=os.fspath(path), **a)
 
 
 def _entry_message(msg: str, path: str) -> str:

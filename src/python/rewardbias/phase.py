@@ -10,14 +10,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from . import _core
-
-
-def _names(x: str | Iterable[str] | None) -> list[str]:
-    if x is None:
-        return []
-    if isinstance(x, str):
-        return [x]
-    return [str(v) for v in x]
+from ._args import names as _names, num as _num
 
 
 def _list(x: str | Iterable[Any] | int, sep: str = ",") -> str:
@@ -27,11 +20,9 @@ def _list(x: str | Iterable[Any] | int, sep: str = ",") -> str:
         return str(x)
 
     def one(v: Any) -> str:
-        if isinstance(v, Fraction):
-            return f"{v.numerator}/{v.denominator}"
         if isinstance(v, tuple):
             return f"{int(v[0])}:{int(v[1])}"
-        return str(v)
+        return _num(v)
 
     return sep.join(one(v) for v in x)
 
