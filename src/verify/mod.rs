@@ -30,7 +30,8 @@ use rayon::prelude::*;
 
 use crate::envs::{EnvKind, EnvSpec};
 use crate::error::Result;
-use crate::rewards::RewardFn;
+use crate::rewards::{RewardFn, RewardPair};
+use crate::solve::Guarantee;
 use num_rational::BigRational;
 
 pub use evaluate::{evaluate_infinite, state_json, Evaluation, Mix, Witness};
@@ -90,32 +91,22 @@ pub struct Report {
     pub rows: Vec<Row>,
 }
 
-/// Runs the analysis.
+/// Runs the analysis: a user's table ([`table_rows`]), the equilibrium discriminator
+/// ([`equilibrium::run`]), or the oracle rows: every task prepared once, each row's rewards
+/// computed once ([`jobs`]), each distinct picture in gamma once ([`pictures`]), then the
+/// rows ([`oracle_row`]) in parallel, collected in input order so that the report does not
+/// depend on the thread count.
 ///
 /// # Errors
-/// [`Error::Usage`] for a reward without a finite oracle (FAIRL without `--eps`) or an
-/// invalid eps.
+/// [`Error::Usage`](crate::error::Error::Usage) for a reward without a finite oracle (FAIRL
+/// without `--eps`) or an invalid eps.
 pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
     if opts.discriminator == Discriminator::Equilibrium && opts.table.is_none() {
         return equilibrium::run(opts, progress);
     }
     if let Some(src) = &opts.table {
-        let mut rows = Vec::new();
-        for &env in &opts.envs {
-            progress(&format!(
-                "{}: solving under {}",
-                env.gym_id(),
-                src.path.display()
-            ));
-            rows.extend(table::rows(opts, env, src)?);
-        }
-        return Ok(Report {
-            opts: opts.clone(),
-            rows,
-        });
+        return table_rows(opts, src, progress);
     }
-    // Rows are independent: every (task, reward) pair is one job, run in parallel and
-    // collected in input order, so the report does not depend on the thread count.
     let preps: Vec<Prepared> = opts
         .envs
         .par_iter()
@@ -128,101 +119,171 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
             )
         })
         .collect();
-    let jobs: Vec<(usize, RewardFn)> = (0..opts.envs.len())
-        .flat_map(|e| opts.rewards.iter().map(move |&r| (e, r)))
-        // FAIRL has no finite oracle; it is analysed only with --eps.
-        .filter(|&(_, r)| r != RewardFn::Fairl || opts.eps.is_some())
+    let jobs = jobs(opts);
+    let (keys, pictures) = pictures(opts, &preps, &jobs);
+    let rows: Vec<Result<Row>> = jobs
+        .par_iter()
+        .map(|job| oracle_row(opts, &preps[job.env], job, &keys, &pictures, &progress))
         .collect();
-    // Rows with the same rewards (e.g. `neutral` and `2D-1` at any scale) have the same
-    // picture in gamma: each distinct (task, rewards, absorbing) is analysed once.
-    type Key = (usize, BigRational, BigRational, BigRational);
+    Ok(Report {
+        opts: opts.clone(),
+        rows: rows.into_iter().collect::<Result<Vec<Row>>>()?,
+    })
+}
+
+/// The rows of a user's table, task by task.
+fn table_rows(
+    opts: &Options,
+    src: &TableSource,
+    progress: impl Fn(&str) + Sync,
+) -> Result<Report> {
+    let mut rows = Vec::new();
+    for &env in &opts.envs {
+        progress(&format!(
+            "{}: solving under {}",
+            env.gym_id(),
+            src.path.display()
+        ));
+        rows.extend(table::rows(opts, env, src)?);
+    }
+    Ok(Report {
+        opts: opts.clone(),
+        rows,
+    })
+}
+
+/// One oracle row to analyse: a task (its index in `opts.envs`), a reward row, and that
+/// row's rewards, guarantee and absorbing reward, computed once (or the usage message of why
+/// it has none, [`row_rewards`]' only error).
+struct Job {
+    env: usize,
+    reward: RewardFn,
+    rewards: std::result::Result<(RewardPair<BigRational>, Guarantee, BigRational), String>,
+}
+
+/// Every (task, reward) row of `opts`, tasks outer, with its rewards and absorbing reward;
+/// FAIRL has no finite oracle and is analysed only with `--eps`.
+fn jobs(opts: &Options) -> Vec<Job> {
+    (0..opts.envs.len())
+        .flat_map(|e| opts.rewards.iter().map(move |&r| (e, r)))
+        .filter(|&(_, r)| r != RewardFn::Fairl || opts.eps.is_some())
+        .map(|(env, reward)| Job {
+            env,
+            reward,
+            rewards: row_rewards(reward, opts)
+                .map(|(pair, g)| {
+                    let absorbing = absorbing_reward(reward, &pair, opts);
+                    (pair, g, absorbing)
+                })
+                .map_err(|e| e.to_string()),
+        })
+        .collect()
+}
+
+/// A row's picture key: its task and its (non-expert, expert, absorbing) rewards.
+type Key = (usize, BigRational, BigRational, BigRational);
+
+/// The key of a row with these rewards.
+fn key(env: usize, pair: &RewardPair<BigRational>, absorbing: &BigRational) -> Key {
+    (env, pair.other.clone(), pair.expert.clone(), absorbing.clone())
+}
+
+/// The picture in gamma of each distinct key of `jobs` (infinite horizon only; none
+/// otherwise), in parallel. Rows with the same rewards (e.g. `neutral` and `2D-1` at any
+/// scale) have the same picture, so each is analysed once.
+fn pictures(
+    opts: &Options,
+    preps: &[Prepared],
+    jobs: &[Job],
+) -> (Vec<Key>, Vec<Result<GammaPicture>>) {
     let mut keys: Vec<Key> = Vec::new();
     if opts.horizon == Horizon::Infinite {
-        for &(e, reward) in &jobs {
-            let Ok((pair, _)) = row_rewards(reward, opts) else {
+        for job in jobs {
+            let Ok((pair, _, absorbing)) = &job.rewards else {
                 continue;
             };
-            let absorbing = absorbing_reward(reward, &pair, opts);
-            let key = (e, pair.other, pair.expert, absorbing);
-            if !keys.contains(&key) {
-                keys.push(key);
+            let k = key(job.env, pair, absorbing);
+            if !keys.contains(&k) {
+                keys.push(k);
             }
         }
     }
     let roots = crate::solve::parametric::RootCache::new();
-    let pictures: Vec<Result<GammaPicture>> = keys
+    let pictures = keys
         .par_iter()
         .map(|(e, other, expert, absorbing)| {
-            let pair = crate::rewards::RewardPair {
+            let pair = RewardPair {
                 other: other.clone(),
                 expert: expert.clone(),
             };
             param::gamma_picture_with(&preps[*e], &pair, absorbing, &roots)
         })
         .collect();
-    let rows: Vec<Result<Row>> = jobs
-        .par_iter()
-        .map(|&(e, reward)| {
-            let (env, prep) = (opts.envs[e], &preps[e]);
-            progress(&format!("{}: {}", env.gym_id(), reward.name()));
-            let max_steps = EnvSpec::new(env, opts.variant).max_steps();
-            let (pair, g) = row_rewards(reward, opts)?;
-            let absorbing = absorbing_reward(reward, &pair, opts);
-            let eval = match opts.horizon {
-                Horizon::Infinite => {
-                    evaluate_infinite(prep, &pair, &absorbing, &opts.gamma, g, true)?
-                }
-                Horizon::Episode => {
-                    finite::evaluate(prep, &pair, &absorbing, &opts.gamma, max_steps, g)?
-                }
-                Horizon::Steps(n) => finite::evaluate(prep, &pair, &absorbing, &opts.gamma, n, g)?,
-            };
-            let (picture, dac) = if opts.horizon == Horizon::Infinite {
-                let key = (e, pair.other.clone(), pair.expert.clone(), absorbing.clone());
-                let i = keys
-                    .iter()
-                    .position(|k| *k == key)
-                    .expect("every infinite-horizon row's rewards have a picture");
-                let pic = pictures[i]
-                    .as_ref()
-                    .map_err(|e| crate::error::Error::Other(e.to_string()))?
-                    .clone();
-                // Two independent exact answers at the run's gamma must agree.
-                let at = pic.step.value_at(&opts.gamma);
-                if at.min != eval.success_min || at.max != eval.success_max {
-                    return Err(crate::error::Error::Other(format!(
-                        "{} / {}: the parametric analysis and the certified solver disagree at gamma = {} (a bug)",
-                        env.gym_id(),
-                        reward.name(),
-                        crate::rational::format(&opts.gamma)
-                    )));
-                }
-                let dac = reward
-                    .absorbing()
-                    .then(|| dac_windows(prep, &pair, &opts.gamma))
-                    .transpose()?;
-                (Some(pic), dac)
-            } else {
-                (None, None)
-            };
-            Ok(Row {
-                env,
-                reward,
-                initial_states: prep.mdp.initial_states,
-                states: prep.mdp.n_states(),
-                eval,
-                absorbing: reward.absorbing().then_some(absorbing),
-                picture,
-                dac,
-                guarantee_tag: None,
-                thresholds_skipped: None,
-                equilibrium: None,
-                env_name: None,
-            })
-        })
-        .collect();
-    Ok(Report {
-        opts: opts.clone(),
-        rows: rows.into_iter().collect::<Result<Vec<Row>>>()?,
+    (keys, pictures)
+}
+
+/// One oracle row: its evaluation at the run's gamma, and in the infinite horizon its
+/// picture in gamma (checked against the evaluation) and DAC's absorbing-reward windows.
+fn oracle_row(
+    opts: &Options,
+    prep: &Prepared,
+    job: &Job,
+    keys: &[Key],
+    pictures: &[Result<GammaPicture>],
+    progress: &(impl Fn(&str) + Sync),
+) -> Result<Row> {
+    let (env, reward) = (opts.envs[job.env], job.reward);
+    progress(&format!("{}: {}", env.gym_id(), reward.name()));
+    let max_steps = EnvSpec::new(env, opts.variant).max_steps();
+    let (pair, g, absorbing) = job
+        .rewards
+        .as_ref()
+        .map_err(|m| crate::error::Error::Usage(m.clone()))?;
+    let (pair, g) = (pair, *g);
+    let eval = match opts.horizon {
+        Horizon::Infinite => evaluate_infinite(prep, pair, absorbing, &opts.gamma, g, true)?,
+        Horizon::Episode => finite::evaluate(prep, pair, absorbing, &opts.gamma, max_steps, g)?,
+        Horizon::Steps(n) => finite::evaluate(prep, pair, absorbing, &opts.gamma, n, g)?,
+    };
+    let (picture, dac) = if opts.horizon == Horizon::Infinite {
+        let i = keys
+            .iter()
+            .position(|k| *k == key(job.env, pair, absorbing))
+            .expect("every infinite-horizon row's rewards have a picture");
+        let pic = pictures[i]
+            .as_ref()
+            .map_err(|e| crate::error::Error::Other(e.to_string()))?
+            .clone();
+        // Two independent exact answers at the run's gamma must agree.
+        let at = pic.step.value_at(&opts.gamma);
+        if at.min != eval.success_min || at.max != eval.success_max {
+            return Err(crate::error::Error::Other(format!(
+                "{} / {}: the parametric analysis and the certified solver disagree at gamma = {} (a bug)",
+                env.gym_id(),
+                reward.name(),
+                crate::rational::format(&opts.gamma)
+            )));
+        }
+        let dac = reward
+            .absorbing()
+            .then(|| dac_windows(prep, pair, &opts.gamma))
+            .transpose()?;
+        (Some(pic), dac)
+    } else {
+        (None, None)
+    };
+    Ok(Row {
+        env,
+        reward,
+        initial_states: prep.mdp.initial_states,
+        states: prep.mdp.n_states(),
+        eval,
+        absorbing: reward.absorbing().then(|| absorbing.clone()),
+        picture,
+        dac,
+        guarantee_tag: None,
+        thresholds_skipped: None,
+        equilibrium: None,
+        env_name: None,
     })
 }

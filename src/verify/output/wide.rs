@@ -52,7 +52,6 @@ pub(super) fn range_text(min: &str, max: &str) -> String {
     }
 }
 
-/// The first line of either table (without its newline): the run's options.
 /// One threshold as `decimal (below->above)`, the success on either side (both layouts).
 pub(super) fn threshold_text(t: &Threshold) -> String {
     format!(
@@ -63,6 +62,7 @@ pub(super) fn threshold_text(t: &Threshold) -> String {
     )
 }
 
+/// The first line of either table (without its newline): the run's options.
 pub(super) fn title(rep: &Report) -> String {
     let o = &rep.opts;
     format!(
@@ -91,9 +91,8 @@ pub(super) fn title(rep: &Report) -> String {
 
 /// The report as aligned columns for a person, one line per row (`verify --wide`; the
 /// default is [`narrow::table`]); `polynomials` adds each threshold's polynomial and
-/// isolating interval below the table.
+/// isolating interval below the table; then the critical `d_off` and the witnesses.
 pub fn table(rep: &Report, polynomials: bool) -> String {
-    let mut s = title(rep) + "\n";
     let head = [
         "env",
         "reward",
@@ -104,77 +103,97 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         "guarantee",
     ];
     let mut lines: Vec<[String; 7]> = vec![head.map(String::from)];
-    for r in &rep.rows {
-        let (a, b) = (to_f64(&r.eval.success_min), to_f64(&r.eval.success_max));
-        let success = if r.eval.success_min == r.eval.success_max {
-            format!("{a:.3}")
-        } else {
-            format!("{a:.3}-{b:.3}")
-        };
-        let mut gstar: Vec<String> = thresholds(r).iter().map(threshold_text).collect();
-        if r.picture.is_some() && gstar.is_empty() {
-            gstar.push("none".into());
-        }
-        if let Some(why) = &r.thresholds_skipped {
-            gstar.push(if r.equilibrium.is_some() {
-                "depend on d_off (give --d-off)".into()
-            } else if why.contains("stochastic") {
-                "not computed (stochastic MDP)".into()
-            } else {
-                "not computed (a large table: add --thresholds)".into()
-            });
-        }
-        // A learned or user table can change success at dozens of discount factors: the
-        // table keeps the two at each end readable, the JSON and CSV carry every one.
-        if gstar.len() > SHOWN_THRESHOLDS {
-            let n = gstar.len();
-            let tail = gstar.split_off(n - 2);
-            gstar.truncate(2);
-            gstar.push(format!(
-                "... {} more (--format json lists all {n}) ...",
-                n - 4
-            ));
-            gstar.extend(tail);
-        }
-        if let Some(p) = paper_threshold(r) {
-            gstar.push(format!("[paper (sqrt5-1)/2 = {p:.12}]"));
-        }
-        let blackwell = r.picture.as_ref().map_or(String::new(), |p| {
-            let b = &p.blackwell;
-            let v = range_text(&b.success_min_exact, &b.success_max_exact);
-            match &b.above {
-                Some(g) => format!("{v} for gamma > {g}"),
-                None => format!("{v} for every gamma"),
-            }
-        });
-        let mut reward = r.reward.label().to_string();
-        if let Some(a) = &r.absorbing {
-            reward = format!("{reward} [r_abs={}]", format(a));
-        }
-        let mut verdict_text = verdict(r);
-        if let Some(d) = &r.dac {
-            let ivs: Vec<String> = d.success_windows.iter().map(|w| w.text(Some(6))).collect();
-            let ivs = if ivs.is_empty() {
-                "none".to_string()
-            } else {
-                ivs.join(" ")
-            };
-            verdict_text = format!("{verdict_text}; succeeds for r_abs in {ivs}");
-        }
-        lines.push([
-            short_env(r).to_string(),
-            reward,
-            success,
-            verdict_text,
-            gstar.join(" "),
-            blackwell,
-            match (r.guarantee_tag, rewards_kind(r)) {
-                (Some(tag), _) => tag.to_string(),
-                (None, "f64") => "exact for f64 rewards".to_string(),
-                (None, _) => guarantee_name(r.eval.guarantee).to_string(),
-            },
-        ]);
+    lines.extend(rep.rows.iter().map(cells));
+    let mut s = title(rep) + "\n" + &aligned(&lines);
+    if polynomials {
+        s.push_str(&polynomials_block(rep));
     }
+    s.push_str(&d_off_block(rep));
+    s.push_str(&witnesses_block(rep));
+    s
+}
+
+/// A row's seven cells.
+fn cells(r: &Row) -> [String; 7] {
+    let (a, b) = (to_f64(&r.eval.success_min), to_f64(&r.eval.success_max));
+    let success = if r.eval.success_min == r.eval.success_max {
+        format!("{a:.3}")
+    } else {
+        format!("{a:.3}-{b:.3}")
+    };
+    let blackwell = r.picture.as_ref().map_or(String::new(), |p| {
+        let b = &p.blackwell;
+        let v = range_text(&b.success_min_exact, &b.success_max_exact);
+        match &b.above {
+            Some(g) => format!("{v} for gamma > {g}"),
+            None => format!("{v} for every gamma"),
+        }
+    });
+    let mut reward = r.reward.label().to_string();
+    if let Some(a) = &r.absorbing {
+        reward = format!("{reward} [r_abs={}]", format(a));
+    }
+    let mut verdict_text = verdict(r);
+    if let Some(d) = &r.dac {
+        let ivs: Vec<String> = d.success_windows.iter().map(|w| w.text(Some(6))).collect();
+        let ivs = if ivs.is_empty() {
+            "none".to_string()
+        } else {
+            ivs.join(" ")
+        };
+        verdict_text = format!("{verdict_text}; succeeds for r_abs in {ivs}");
+    }
+    [
+        short_env(r).to_string(),
+        reward,
+        success,
+        verdict_text,
+        gamma_star(r),
+        blackwell,
+        match (r.guarantee_tag, rewards_kind(r)) {
+            (Some(tag), _) => tag.to_string(),
+            (None, "f64") => "exact for f64 rewards".to_string(),
+            (None, _) => guarantee_name(r.eval.guarantee).to_string(),
+        },
+    ]
+}
+
+/// The `gamma*` cell: every threshold (the two at each end of a long list), why there are
+/// none, and the paper's threshold where it applies.
+fn gamma_star(r: &Row) -> String {
+    let mut gstar: Vec<String> = thresholds(r).iter().map(threshold_text).collect();
+    if r.picture.is_some() && gstar.is_empty() {
+        gstar.push("none".into());
+    }
+    if let Some(why) = &r.thresholds_skipped {
+        gstar.push(if r.equilibrium.is_some() {
+            "depend on d_off (give --d-off)".into()
+        } else if why.contains("stochastic") {
+            "not computed (stochastic MDP)".into()
+        } else {
+            "not computed (a large table: add --thresholds)".into()
+        });
+    }
+    // A learned or user table can change success at dozens of discount factors: the
+    // table keeps the two at each end readable, the JSON and CSV carry every one.
+    if gstar.len() > SHOWN_THRESHOLDS {
+        let n = gstar.len();
+        let tail = gstar.split_off(n - 2);
+        gstar.truncate(2);
+        gstar.push(format!(
+            "... {} more (--format json lists all {n}) ...",
+            n - 4
+        ));
+        gstar.extend(tail);
+    }
+    if let Some(p) = paper_threshold(r) {
+        gstar.push(format!("[paper (sqrt5-1)/2 = {p:.12}]"));
+    }
+    gstar.join(" ")
+}
+
+/// The lines' cells left-aligned in columns two spaces apart, each line trimmed.
+fn aligned(lines: &[[String; 7]]) -> String {
     let widths: Vec<usize> = (0..7)
         .map(|i| {
             lines
@@ -184,7 +203,8 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
                 .unwrap_or(0)
         })
         .collect();
-    for l in &lines {
+    let mut s = String::new();
+    for l in lines {
         let cells: Vec<String> = l
             .iter()
             .zip(&widths)
@@ -193,64 +213,83 @@ pub fn table(rep: &Report, polynomials: bool) -> String {
         s.push_str(cells.join("  ").trim_end());
         s.push('\n');
     }
-    if polynomials {
-        s.push_str("\nthresholds (integer polynomial, lowest degree first; its only root in the interval):\n");
-        for r in &rep.rows {
-            for t in thresholds(r) {
-                s.push_str(&format!(
-                    "  {} / {}: {}  [{}]  in [{}, {}]\n",
-                    short_env(r),
-                    r.reward.label(),
-                    t.decimal,
-                    t.polynomial.join(", "),
-                    t.interval[0],
-                    t.interval[1]
-                ));
-            }
+    s
+}
+
+/// Each threshold's integer polynomial and isolating interval (`--show-polynomials`).
+fn polynomials_block(rep: &Report) -> String {
+    let mut s = String::from(
+        "\nthresholds (integer polynomial, lowest degree first; its only root in the interval):\n",
+    );
+    for r in &rep.rows {
+        for t in thresholds(r) {
+            s.push_str(&format!(
+                "  {} / {}: {}  [{}]  in [{}, {}]\n",
+                short_env(r),
+                r.reward.label(),
+                t.decimal,
+                t.polynomial.join(", "),
+                t.interval[0],
+                t.interval[1]
+            ));
         }
     }
+    s
+}
+
+/// The critical `d_off` of the equilibrium rows without `--d-off` (empty for the others).
+fn d_off_block(rep: &Report) -> String {
     let crit: Vec<&Row> = rep
         .rows
         .iter()
         .filter(|r| d_off_thresholds(r).is_some())
         .collect();
-    if !crit.is_empty() {
-        s.push_str("\ncritical d_off (success below->above; none: the same for every d_off):\n");
-        for r in crit {
-            let t = d_off_text(r);
-            let t = if t.is_empty() {
-                "none".into()
-            } else {
-                t.replace(';', "  ")
-            };
-            s.push_str(&format!(
-                "  {} / {}: {}\n",
-                short_env(r),
-                r.reward.label(),
-                t
-            ));
-        }
+    if crit.is_empty() {
+        return String::new();
     }
+    let mut s =
+        String::from("\ncritical d_off (success below->above; none: the same for every d_off):\n");
+    for r in crit {
+        let t = d_off_text(r);
+        let t = if t.is_empty() {
+            "none".into()
+        } else {
+            t.replace(';', "  ")
+        };
+        s.push_str(&format!(
+            "  {} / {}: {}\n",
+            short_env(r),
+            r.reward.label(),
+            t
+        ));
+    }
+    s
+}
+
+/// Each row's witness (empty when every row succeeds).
+fn witnesses_block(rep: &Report) -> String {
     let wit: Vec<&Row> = rep
         .rows
         .iter()
         .filter(|r| r.eval.witness.is_some())
         .collect();
-    if !wit.is_empty() {
-        s.push_str("\nwitnesses (first initial state whose optimal policy does not succeed):\n");
-        for r in wit {
-            let w = r.eval.witness.as_ref().expect("filtered");
-            s.push_str(&format!(
-                "  {} / {}: {} after {}; return {:.6} vs expert {:.6} ({})\n",
-                short_env(r),
-                r.reward.label(),
-                w.end,
-                w.actions_text(),
-                w.witness_return,
-                w.expert_return,
-                w.expert_actions.join(" ")
-            ));
-        }
+    if wit.is_empty() {
+        return String::new();
+    }
+    let mut s =
+        String::from("\nwitnesses (first initial state whose optimal policy does not succeed):\n");
+    for r in wit {
+        let w = r.eval.witness.as_ref().expect("filtered");
+        s.push_str(&format!(
+            "  {} / {}: {} after {}; return {:.6} vs expert {:.6} ({})\n",
+            short_env(r),
+            r.reward.label(),
+            w.end,
+            w.actions_text(),
+            w.witness_return,
+            w.expert_return,
+            w.expert_actions.join(" ")
+        ));
     }
     s
 }
