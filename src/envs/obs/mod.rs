@@ -38,11 +38,13 @@
 //! distinct grids), and, without occlusion, a shared image of the grid's plan with its few
 //! objects written over it (`overlay`, for tasks with a new layout every few steps).
 //!
-//! **Files.** `sweep` (the bit sweep and its tables), `direct` (the direct path), `prepared`
+//! **Files.** `bytes` (the grid as bytes and the comparisons the caches make), `sweep` (the
+//! bit sweep and its tables), `direct` (the direct path), `prepared`
 //! (the rotated grid and the observation read from it), `cache` (when to use which, per
 //! thread and per env), `shared` and `overlay` (the two vector-env modes), `full` (the
 //! `FullyObsWrapper` grid), `scalar` (the reference transcription, the tests' oracle).
 
+mod bytes;
 mod cache;
 mod direct;
 mod full;

@@ -20,7 +20,7 @@ use std::sync::Arc;
 
 use super::super::grid::{Cell, Grid, DIR_TO_VEC};
 use super::super::EnvState;
-use super::cache::{cell_bytes, same_bytes};
+use super::bytes::{cell_bytes, same_bytes};
 use super::direct::direct;
 use super::{AGENT_BYTE, OBS_LEN, VIEW};
 

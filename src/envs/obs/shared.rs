@@ -15,7 +15,8 @@
 //! of at most [`PROBES`] slots, plus a preparation (O(W H)) on a grid's second sighting.
 
 use super::super::grid::Grid;
-use super::cache::{cell_bytes, preparable, same_bytes};
+use super::bytes::{cell_bytes, same_bytes};
+use super::cache::preparable;
 use super::prepared::Prepared;
 
 /// Slots in the table (a power of two).

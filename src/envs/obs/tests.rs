@@ -3,7 +3,7 @@
 //! the caches through sequences of changes, and the cache's byte helpers.
 
 use super::super::grid::{door, Grid};
-use super::cache::{changed_cells, same_bytes};
+use super::bytes::{changed_cells, same_bytes};
 use super::sweep::{row_passes, ABOVE};
 use super::*;
 use proptest::prelude::*;
