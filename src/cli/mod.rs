@@ -37,7 +37,7 @@ enum Command {
     Verify(verify::flags::Flags),
     /// The reward-bias phase diagram: success of the optimum over gamma x the direction of a
     /// two-valued reward (p on the support, q elsewhere), exact along grid lines.
-    Phase(crate::phase::command::PhaseArgs),
+    Phase(crate::phase::command::Args),
     /// Check the paper's theoretical claims on the real MDPs (confirmed / refuted with a witness).
     Claims(analysis::ClaimsArgs),
     /// Export a task's MDP with exact rewards for an independent model checker (Storm DRN).
@@ -65,6 +65,9 @@ enum Command {
     /// checkpoint (infinite horizon and within the episode's step limit), and attribute the
     /// run's outcome (biased, optimisation, not-converged, ok).
     Diagnose(DiagnoseOptions),
+    /// A learned run's greedy path from each witness's start of a `verify --format json`
+    /// report, as a report `witness` draws.
+    LearnedWitness(experiments::diagnose::pictures::Args),
     /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
     /// reproduce directory's files.
     Report(learn::ReportArgs),
@@ -84,7 +87,7 @@ where
         .command
     {
         Command::Verify(a) => a.print(),
-        Command::Phase(a) => a.run(),
+        Command::Phase(a) => crate::phase::command::run(a),
         Command::Claims(a) => analysis::claims(a),
         Command::Export(a) => analysis::export(a),
         Command::Conform(a) => envs::conform(a),
@@ -97,6 +100,7 @@ where
         Command::Reproduce(a) => learn::reproduce(a),
         Command::Report(a) => learn::report(a),
         Command::Diagnose(a) => experiments::diagnose::run(&a),
+        Command::LearnedWitness(a) => experiments::diagnose::pictures::run(a),
         Command::Predict(a) => crate::predict::run(&a),
     }
 }

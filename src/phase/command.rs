@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 
 use num_bigint::BigInt;
-use num_traits::{Signed, Zero};
+use num_traits::{One, Signed, Zero};
 
 use super::direction::{default_thetas, Direction};
 use super::{Options, Support};
@@ -29,7 +29,7 @@ pub enum Format {
 
 /// `rewardbias phase`'s flags (clap; the doc comments are its `--help`).
 #[derive(clap::Args, Clone, Debug)]
-pub struct PhaseArgs {
+pub struct Args {
     /// Tasks (repeatable); all five by default.
     #[arg(long)]
     pub env: Vec<EnvKind>,
@@ -65,6 +65,10 @@ pub struct PhaseArgs {
     /// Also write one SVG diagram per task and support into this directory.
     #[arg(long)]
     pub svg: Option<PathBuf>,
+    /// Draw learned runs over the SVGs: a JSON file of paths of (D on the support, D off it)
+    /// per run (src/phase/overlay.rs; scripts/phase-pictures writes one from diagnose).
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
     /// Write to this file (atomically) instead of standard output.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -162,9 +166,9 @@ pub fn absorbing_arg(s: &str) -> Result<(BigInt, BigInt)> {
     Ok((b, p))
 }
 
-impl PhaseArgs {
+impl Args {
     /// The validated options, or the first problem as a one-line usage error naming the flag.
-    pub fn resolve(&self) -> Result<Options> {
+    pub fn options(&self) -> Result<Options> {
         Ok(Options {
             envs: if self.env.is_empty() {
                 EnvKind::ALL.to_vec()
@@ -187,26 +191,38 @@ impl PhaseArgs {
             },
         })
     }
+}
 
-    /// `rewardbias phase`: the run under a progress spinner, the SVGs, then the output.
-    pub fn run(&self) -> Result<()> {
-        let opts = self.resolve()?;
-        if let Some(p) = &self.output {
-            crate::fsutil::check_writable(p)?;
-        }
-        let bar = crate::progress::spinner();
-        let ph = super::run(&opts, |m| bar.set_message(m.to_string()))?;
-        bar.finish_and_clear();
-        if let Some(dir) = &self.svg {
-            super::svg::write_all(&ph, dir)?;
-        }
-        let text = match self.format {
-            Format::Json => super::output::json(&ph),
-            Format::Csv => super::output::csv(&ph),
-            Format::Table => super::output::table(&ph),
-        };
-        crate::fsutil::write_or_print(self.output.as_deref(), text.as_bytes())
+/// `rewardbias phase`: the run under a progress spinner, the SVGs, then the output.
+///
+/// # Errors
+/// As [`Args::options`], an overlay that cannot be read, or an output that cannot be written.
+pub fn run(args: Args) -> Result<()> {
+    let opts = args.options()?;
+    if let Some(p) = &args.output {
+        crate::fsutil::check_writable(p)?;
     }
+    let overlay = match (&args.overlay, &args.svg) {
+        (None, _) => Vec::new(),
+        (Some(_), None) => {
+            return Err(Error::Usage(
+                "--overlay: the learned runs are drawn on the SVGs: add --svg DIR".into(),
+            ))
+        }
+        (Some(f), Some(_)) => super::overlay::read(f, opts.ratio().is_one())?,
+    };
+    let bar = crate::progress::spinner();
+    let ph = super::run(&opts, |m| bar.set_message(m.to_string()))?;
+    bar.finish_and_clear();
+    if let Some(dir) = &args.svg {
+        super::svg::write_all(&ph, dir, &overlay)?;
+    }
+    let text = match args.format {
+        Format::Json => super::output::json(&ph),
+        Format::Csv => super::output::csv(&ph),
+        Format::Table => super::output::table(&ph),
+    };
+    crate::fsutil::write_or_print(args.output.as_deref(), text.as_bytes())
 }
 
 /// `phase`'s flags as plain strings (the Python package): checked by the same code.
@@ -263,7 +279,7 @@ pub fn options_from_flags(f: &PhaseFlags) -> Result<Options> {
         "all" => ExpertMode::All,
         x => return Err(Error::Usage(format!("--expert '{x}': use first or all"))),
     };
-    PhaseArgs {
+    Args {
         env,
         variant: or(&f.variant, "paper")
             .parse::<Variant>()
@@ -276,7 +292,8 @@ pub fn options_from_flags(f: &PhaseFlags) -> Result<Options> {
         directions: f.directions.clone(),
         format: Format::Json,
         svg: None,
+        overlay: None,
         output: None,
     }
-    .resolve()
+    .options()
 }

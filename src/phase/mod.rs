@@ -31,6 +31,7 @@ pub mod boundary;
 pub mod command;
 pub mod direction;
 pub mod output;
+pub mod overlay;
 pub mod rows;
 pub mod svg;
 pub mod sweep;

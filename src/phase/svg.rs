@@ -13,6 +13,9 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+use plotters::coord::types::RangedCoordf64;
+
+use super::overlay::OverlayPath;
 use super::{Phase, TaskPhase};
 use crate::error::{Error, Result};
 use crate::rational::to_f64;
@@ -29,16 +32,25 @@ pub fn file_name(t: &TaskPhase) -> String {
     format!("phase-{}-{}.svg", t.env.short_name(), t.support.name())
 }
 
-/// Writes one SVG per task and support into `dir` (created if needed); returns the paths.
+/// Writes one SVG per task and support into `dir` (created if needed), each with the overlay
+/// paths of its task and support; returns the paths.
 ///
 /// # Errors
 /// The directory or a file cannot be written.
-pub fn write_all(ph: &Phase, dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+pub fn write_all(
+    ph: &Phase,
+    dir: &Path,
+    overlay: &[OverlayPath],
+) -> Result<Vec<std::path::PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut out = Vec::new();
     for t in &ph.tasks {
         let path = dir.join(file_name(t));
-        let svg = render(ph, t)?;
+        let mine: Vec<&OverlayPath> = overlay
+            .iter()
+            .filter(|o| o.env == t.env && o.support == t.support)
+            .collect();
+        let svg = render_with(ph, t, &mine)?;
         crate::fsutil::write(&path, svg.as_bytes())?;
         out.push(path);
     }
@@ -50,16 +62,24 @@ pub fn write_all(ph: &Phase, dir: &Path) -> Result<Vec<std::path::PathBuf>> {
 /// # Errors
 /// Only a drawing failure (a bug).
 pub fn render(ph: &Phase, t: &TaskPhase) -> Result<String> {
+    render_with(ph, t, &[])
+}
+
+/// The SVG text of one task and support with learned runs drawn over it.
+///
+/// # Errors
+/// Only a drawing failure (a bug).
+pub fn render_with(ph: &Phase, t: &TaskPhase, overlay: &[&OverlayPath]) -> Result<String> {
     let mut svg = String::new();
-    draw(&mut svg, ph, t).map_err(|e| Error::Other(format!("plotting the phase diagram: {e}")))?;
+    draw(&mut svg, ph, t, overlay)
+        .map_err(|e| Error::Other(format!("plotting the phase diagram: {e}")))?;
     Ok(svg)
 }
 
-fn draw(
-    svg: &mut String,
-    ph: &Phase,
-    t: &TaskPhase,
-) -> std::result::Result<(), Box<dyn std::error::Error>> {
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+type Drawn = std::result::Result<(), Box<dyn std::error::Error>>;
+
+fn draw(svg: &mut String, ph: &Phase, t: &TaskPhase, overlay: &[&OverlayPath]) -> Drawn {
     let root = SVGBackend::with_string(svg, (900, 620)).into_drawing_area();
     root.fill(&WHITE)?;
     let title = format!(
@@ -84,6 +104,18 @@ fn draw(
         .disable_mesh()
         .draw()?;
     let g: Vec<f64> = ph.opts.gammas.iter().map(|x| to_f64(x)).collect();
+    strips(&mut chart, t, &g)?;
+    boundaries(&mut chart, t, &g)?;
+    rows(&mut chart, ph)?;
+    if !overlay.is_empty() {
+        learned(&mut chart, overlay)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The colour strips, one per gamma line, from the exact breakpoints.
+fn strips(chart: &mut Chart, t: &TaskPhase, g: &[f64]) -> Drawn {
     for (i, line) in t.gamma_lines.iter().enumerate() {
         let x0 = if i == 0 { 0.0 } else { 0.5 * (g[i - 1] + g[i]) };
         let x1 = if i + 1 == g.len() {
@@ -109,6 +141,11 @@ fn draw(
                 .map(|(lo, hi, c)| Rectangle::new([(x0, lo), (x1, hi)], c.filled())),
         )?;
     }
+    Ok(())
+}
+
+/// The boundary curves from their exact formulas, over the grid gammas where each was found.
+fn boundaries(chart: &mut Chart, t: &TaskPhase, g: &[f64]) -> Drawn {
     let step = if g.len() > 1 {
         (g[g.len() - 1] - g[0]) / (g.len() - 1) as f64
     } else {
@@ -132,6 +169,11 @@ fn draw(
         }
         chart.draw_series(LineSeries::new(seg, BLACK.stroke_width(1)))?;
     }
+    Ok(())
+}
+
+/// The rows' oracle directions (blue lines) and equilibrium segments (purple bars).
+fn rows(chart: &mut Chart, ph: &Phase) -> Drawn {
     let blue = RGBColor(30, 60, 200);
     for (i, r) in ph.rows.iter().enumerate() {
         let y = r.oracle.theta;
@@ -153,6 +195,48 @@ fn draw(
         ))?;
         chart.draw_series(std::iter::once(Circle::new((x, lo), 3, purple.filled())))?;
     }
-    root.present()?;
+    Ok(())
+}
+
+/// The learned runs: one colour per reward row, each checkpoint a small dot joined in order,
+/// the final point a larger ringed dot; the legend names the rows.
+fn learned<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, overlay: &[&OverlayPath]) -> Drawn {
+    const PALETTE: [RGBColor; 7] = [
+        RGBColor(0, 0, 0),
+        RGBColor(255, 140, 0),
+        RGBColor(0, 150, 220),
+        RGBColor(230, 0, 160),
+        RGBColor(255, 230, 0),
+        RGBColor(100, 60, 20),
+        RGBColor(255, 255, 255),
+    ];
+    let mut seen: Vec<crate::rewards::RewardFn> = Vec::new();
+    for o in overlay {
+        let (k, first) = match seen.iter().position(|r| *r == o.reward) {
+            Some(k) => (k, false),
+            None => {
+                seen.push(o.reward);
+                (seen.len() - 1, true)
+            }
+        };
+        let c = PALETTE[k % PALETTE.len()];
+        chart.draw_series(LineSeries::new(o.points.iter().copied(), c.stroke_width(1)))?;
+        chart.draw_series(o.points.iter().map(|&p| Circle::new(p, 2, c.filled())))?;
+        if let Some(&last) = o.points.last() {
+            chart.draw_series(std::iter::once(Circle::new(last, 5, BLACK.stroke_width(1))))?;
+            let s = chart.draw_series(std::iter::once(Circle::new(last, 4, c.filled())))?;
+            if first {
+                s.label(format!("learned {}", o.reward.name()))
+                    .legend(move |(x, y)| Circle::new((x + 6, y), 4, c.filled()));
+            }
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 11))
+        .draw()?;
     Ok(())
 }

@@ -24,8 +24,11 @@ fn field<'a>(v: &'a Value, k: &str, at: &str) -> Result<&'a Value, String> {
     v.get(k).ok_or_else(|| format!("{at}: missing field `{k}`"))
 }
 
-/// The state a witness starts in, from its `initial_state` record.
-fn start_state(kind: EnvKind, rec: &Value, at: &str) -> Result<EnvState, String> {
+/// The state a witness starts in, from its `initial_state` record (`at` names it in errors).
+///
+/// # Errors
+/// A record that is not a grid, pose and mission, naming the field.
+pub fn start_state(kind: EnvKind, rec: &Value, at: &str) -> Result<EnvState, String> {
     let cols: Vec<Vec<[u8; 3]>> = serde_json::from_value(field(rec, "grid", at)?.clone())
         .map_err(|e| format!("{at}.grid: {e}"))?;
     let w = cols.len();

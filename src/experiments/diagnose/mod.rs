@@ -55,6 +55,7 @@ pub mod labels;
 mod model;
 mod optimum;
 mod output;
+pub mod pictures;
 mod stats;
 mod task;
 pub use command::{run, DiagnoseOptions};
