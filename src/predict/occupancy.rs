@@ -85,35 +85,43 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
     }
 }
 
-fn block_pass(
-    mdp: &GameMdp,
-    states: &[u32],
-    policy: &[f64],
-    rewards: Option<&[f64]>,
-    gamma: f64,
-) -> BlockOut {
+/// One block's tables in local indices, stored action-major (`[x * nb + l]`) so the
+/// backward pass runs over states with the actions outside: each state's value is still
+/// summed in action order (the same doubles), but the states' sums are independent, which
+/// the processor overlaps.
+struct Local {
+    nb: usize,
+    /// Local successor per action and state; an ended episode goes to slot `nb`, a sink
+    /// whose mass is dropped and whose value is 0 (so the loops have no branch on it).
+    next: Vec<u32>,
+    succ: Vec<bool>,
+    pi: Vec<f64>,
+}
+
+fn local_tables(mdp: &GameMdp, states: &[u32], policy: &[f64]) -> Local {
     let a = mdp.n_actions;
     let nb = states.len();
-    let t_max = mdp.horizon as usize;
-    // Local successor of each local pair; an ended episode goes to slot `nb`, a sink whose
-    // mass is dropped and whose value is 0 (so the loops have no branch on it).
-    let mut next = Vec::with_capacity(nb * a);
-    let mut succ = Vec::with_capacity(nb * a);
-    let mut pi = Vec::with_capacity(nb * a);
-    for &s in states {
+    let mut next = vec![nb as u32; nb * a];
+    let mut succ = vec![false; nb * a];
+    let mut pi = vec![0.0; nb * a];
+    for (l, &s) in states.iter().enumerate() {
         for x in 0..a {
             let k = s as usize * a + x;
             let t = mdp.next[k];
-            next.push(if t == END {
-                nb as u32
-            } else {
-                mdp.local[t as usize]
-            });
-            succ.push(mdp.success[k]);
-            pi.push(policy[k]);
+            if t != END {
+                next[x * nb + l] = mdp.local[t as usize];
+            }
+            succ[x * nb + l] = mdp.success[k];
+            pi[x * nb + l] = policy[k];
         }
     }
-    // m[t * nb + s], t < T.
+    Local { nb, next, succ, pi }
+}
+
+/// The forward masses `m[t * nb + l]` for `t < T` and the success within the limit. Each
+/// target's mass is summed over `(state, action)` in increasing order.
+fn forward(mdp: &GameMdp, states: &[u32], loc: &Local, t_max: usize) -> (Vec<f64>, f64) {
+    let (a, nb) = (mdp.n_actions, loc.nb);
     let mut m = vec![0.0; t_max * nb];
     for (l, &s) in states.iter().enumerate() {
         m[l] = mdp.initial[s as usize];
@@ -123,18 +131,18 @@ fn block_pass(
     for t in 0..t_max {
         nxt.fill(0.0);
         let cur = &m[t * nb..(t + 1) * nb];
-        for l in 0..nb {
-            let ms = cur[l];
+        for (l, &ms) in cur.iter().enumerate() {
             if ms == 0.0 {
                 continue;
             }
-            for k in l * a..(l + 1) * a {
-                let p = ms * pi[k];
+            for x in 0..a {
+                let k = x * nb + l;
+                let p = ms * loc.pi[k];
                 // Success is the step's own (with DAC it leads on to the absorbing state).
-                if succ[k] {
+                if loc.succ[k] {
                     success += p;
                 }
-                nxt[next[k] as usize] += p;
+                nxt[loc.next[k] as usize] += p;
             }
         }
         if t + 1 < t_max {
@@ -143,50 +151,88 @@ fn block_pass(
             }
         }
     }
+    (m, success)
+}
+
+/// The time-averaged action values (module docs) in the block's local, action-major order,
+/// from the forward masses `m` and their totals `mass` over `t`.
+fn backward(
+    mdp: &GameMdp,
+    loc: &Local,
+    m: &[f64],
+    mass: &[f64],
+    r: &[f64],
+    gamma: f64,
+    t_max: usize,
+) -> Vec<f64> {
+    let (a, nb) = (mdp.n_actions, loc.nb);
+    let mut acc = vec![0.0; nb * a];
+    // Values with the sink slot `nb` at 0.
+    let (mut v_next, mut v_cur) = (vec![0.0; nb + 1], vec![0.0; nb + 1]);
+    for t in (1..t_max).rev() {
+        let mt = &m[t * nb..(t + 1) * nb];
+        let vc = &mut v_cur[..nb];
+        vc.fill(0.0);
+        for x in 0..a {
+            let o = x * nb..(x + 1) * nb;
+            let it = acc[o.clone()]
+                .iter_mut()
+                .zip(&r[o.clone()])
+                .zip(&loc.pi[o.clone()])
+                .zip(&loc.next[o])
+                .zip(mt.iter().zip(vc.iter_mut()));
+            for ((((ac, &rk), &pk), &nk), (&ml, vs)) in it {
+                let q = rk + gamma * v_next[nk as usize];
+                *ac += ml * q;
+                *vs += pk * q;
+            }
+        }
+        std::mem::swap(&mut v_next, &mut v_cur);
+    }
+    // t = 0, where Q_0 also stands in for never-visited states.
+    let mut out = vec![0.0; nb * a];
+    for l in 0..nb {
+        for x in 0..a {
+            let k = x * nb + l;
+            let q = r[k] + gamma * v_next[loc.next[k] as usize];
+            let w = mass[l];
+            out[l * a + x] = if w > 0.0 { (acc[k] + m[l] * q) / w } else { q };
+        }
+    }
+    out
+}
+
+fn block_pass(
+    mdp: &GameMdp,
+    states: &[u32],
+    policy: &[f64],
+    rewards: Option<&[f64]>,
+    gamma: f64,
+) -> BlockOut {
+    let a = mdp.n_actions;
+    let t_max = mdp.horizon as usize;
+    let loc = local_tables(mdp, states, policy);
+    let nb = loc.nb;
+    let (m, success) = forward(mdp, states, &loc, t_max);
     let mut mass = vec![0.0; nb];
     for t in 0..t_max {
         for (acc, &x) in mass.iter_mut().zip(&m[t * nb..(t + 1) * nb]) {
             *acc += x;
         }
     }
-    let visits: Vec<f64> = (0..nb * a).map(|k| mass[k / a] * pi[k]).collect();
+    let visits: Vec<f64> = (0..nb * a)
+        .map(|k| mass[k / a] * loc.pi[(k % a) * nb + k / a])
+        .collect();
     let qbar = match rewards {
         None => Vec::new(),
-        Some(r) => {
-            let r: Vec<f64> = states
-                .iter()
-                .flat_map(|&s| r[s as usize * a..(s as usize + 1) * a].iter().copied())
-                .collect();
-            let mut acc = vec![0.0; nb * a];
-            // Values with the sink slot `nb` at 0.
-            let (mut v_next, mut v_cur) = (vec![0.0; nb + 1], vec![0.0; nb + 1]);
-            for t in (1..t_max).rev() {
-                let mt = &m[t * nb..(t + 1) * nb];
-                for l in 0..nb {
-                    let mut vs = 0.0;
-                    let ml = mt[l];
-                    for k in l * a..(l + 1) * a {
-                        let q = r[k] + gamma * v_next[next[k] as usize];
-                        acc[k] += ml * q;
-                        vs += pi[k] * q;
-                    }
-                    v_cur[l] = vs;
+        Some(rw) => {
+            let mut r = vec![0.0; nb * a];
+            for (l, &s) in states.iter().enumerate() {
+                for x in 0..a {
+                    r[x * nb + l] = rw[s as usize * a + x];
                 }
-                std::mem::swap(&mut v_next, &mut v_cur);
             }
-            // t = 0, where Q_0 also stands in for never-visited states.
-            (0..nb * a)
-                .map(|k| {
-                    let l = k / a;
-                    let q = r[k] + gamma * v_next[next[k] as usize];
-                    let w = mass[l];
-                    if w > 0.0 {
-                        (acc[k] + m[l] * q) / w
-                    } else {
-                        q
-                    }
-                })
-                .collect()
+            backward(mdp, &loc, &m, &mass, &r, gamma, t_max)
         }
     };
     BlockOut {
