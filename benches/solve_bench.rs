@@ -115,7 +115,7 @@ fn per_pair_run(dir: &std::path::Path, repeats: usize) {
     use rewardbias::experiments::{diagnose, run_files::checkpoints};
     use rewardbias::gail::minigrid::FeatureMap;
     use rewardbias::mdp::pairs::Pairs;
-    use rewardbias::solve::per_pair;
+    use rewardbias::pairsolve::per_pair;
     let (index, cps) = checkpoints::read(dir).expect("a run with checkpoints");
     let env: EnvKind = index.env.parse().expect("an env");
     let variant: Variant = index.variant.parse().expect("a variant");

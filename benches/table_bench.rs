@@ -11,9 +11,9 @@ use num_rational::BigRational;
 use rand::{Rng, SeedableRng};
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::mdp::pairs::Pairs;
+use rewardbias::pairsolve::{chain, per_pair};
 use rewardbias::rewards::table::{read_table, table_rewards, TableKind};
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::{chain, per_pair};
 
 fn secs(t: Instant) -> f64 {
     t.elapsed().as_secs_f64()

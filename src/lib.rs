@@ -17,6 +17,9 @@
 //! - [`solve`]: certified optimal values of deterministic tabular MDP components
 //!   (`f64` policy iteration, exact evaluation, exact certificate), outcomes over all optimal
 //!   policies, discount thresholds, and Storm DRN export.
+//! - [`pairsolve`]: a task's real state-action pairs solved under per-pair rewards (a user's
+//!   table, a learned `D`), at one discount or over all of them, and a stochastic policy's
+//!   exact outcome within the step limit (the chain evaluation).
 //! - [`verify`]: the main job: per task and reward row, what an optimal agent does, with
 //!   witnesses, bias thresholds and the paper's claims checked on the real MDPs.
 //! - [`gail`]: linear PPO and GAIL (all reward rows, on-policy DAC) over sparse binary
@@ -35,6 +38,7 @@ pub mod fsutil;
 pub mod gail;
 pub mod mdp;
 pub mod mdpfile;
+pub mod pairsolve;
 pub mod phase;
 pub mod predict;
 pub mod progress;

@@ -24,9 +24,9 @@
 //! success as a step function of gamma and sums it over components; [`absorbing_window`]
 //! does the same in DAC's absorbing reward at a fixed gamma (rational breakpoints); and
 //! [`finite_exact`] is exact finite-horizon backward induction. [`drn`] writes the model
-//! in Storm's DRN format so an independent checker can confirm the values. [`per_pair`] solves
-//! a task under per-pair rewards (a user's table, a learned `D`), one problem per raw layout;
-//! [`chain`] evaluates a stochastic policy (the learner's own) within the step limit.
+//! in Storm's DRN format so an independent checker can confirm the values. The solves of a
+//! task's real pairs under per-pair rewards, and the chain evaluation of a fixed policy, are
+//! [`crate::pairsolve`]'s: this module imports only [`crate::rational`] and itself.
 //!
 //! Vocabulary follows Storm: a *method* ([`Method`]) produces values with a *guarantee*
 //! ([`Guarantee`]); a failed check is a small error carrying its counterexample
@@ -35,7 +35,6 @@
 pub mod absorbing_window;
 pub mod bounded_cert;
 pub mod certificate;
-pub mod chain;
 pub mod drn;
 pub mod exact_eval;
 pub mod finite_exact;
@@ -43,8 +42,6 @@ pub mod float_pi;
 mod germ_pi;
 pub mod outcomes;
 pub mod parametric;
-pub mod per_pair;
-pub mod per_pair_gamma;
 pub mod policy_graph;
 pub mod poly;
 pub mod sparse_exact;

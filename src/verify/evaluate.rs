@@ -9,13 +9,14 @@ use rayon::prelude::*;
 use super::solvable::Solvable;
 use crate::envs::{Action, EnvSpec};
 use crate::error::{Error, Result};
+use crate::pairsolve::per_pair::{first_expert_policy, Tally};
+use crate::pairsolve::rewarded::{self, Solved};
 use crate::rational::{format, to_f64, Gamma};
 use crate::rewards::RewardPair;
-use crate::solve::per_pair::{first_expert_policy, Tally};
-use crate::solve::{self, outcomes, DetMdp, Guarantee, Method, TerminalKind, TerminalValues};
+use crate::solve::{outcomes, DetMdp, Guarantee, Method, TerminalKind, TerminalValues};
 
 /// One outcome mix, as exact probabilities (the solver's type: one owner).
-pub use crate::solve::per_pair::OutcomeMix as Mix;
+pub use crate::pairsolve::per_pair::OutcomeMix as Mix;
 
 /// A trajectory that shows what goes wrong, with both returns.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -136,11 +137,9 @@ pub(crate) fn evaluate_with<P: Solvable + ?Sized>(
         .par_iter()
         .enumerate()
         .map(|(ci, d)| {
-            let mut d = d.clone();
-            d.reward_values = values.clone();
-            let sol = solve::solve(&d, gamma, &terminal, method)
-                .map_err(|e| Error::Other(format!("solver: {e}")))?;
-            let out = outcomes::analyse(&d, &sol);
+            let Solved { det: d, sol, out } =
+                rewarded::solve_rewarded(d, values.clone(), gamma, &terminal, method)
+                    .map_err(|e| Error::Other(format!("solver: {e}")))?;
             let mut tally = Tally::default();
             let mut witness = None;
             for (s, p) in prep.initial(ci) {

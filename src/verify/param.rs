@@ -155,7 +155,7 @@ pub fn gamma_picture_with<P: Solvable + ?Sized>(
 }
 
 /// The thresholds and the Blackwell verdict of a success step function over (0, 1) (the
-/// oracle rows' [`gamma_picture_with`], a table's [`crate::solve::per_pair_gamma`]).
+/// oracle rows' [`gamma_picture_with`], a table's [`crate::pairsolve::per_pair_gamma`]).
 pub fn picture_of(step: StepFn<SuccessRange>) -> GammaPicture {
     let mut paper = paper_root();
     let thresholds = step

@@ -76,7 +76,7 @@ pub fn oracle_det(c: &Component, mode: ExpertMode, disc: Discriminator) -> DetMd
     let next = c
         .next
         .iter()
-        .map(|&t| crate::solve::per_pair::solver_next(t))
+        .map(|&t| crate::pairsolve::per_pair::solver_next(t))
         .collect();
     let paid = match disc {
         Discriminator::Action => vec![true; c.len()],

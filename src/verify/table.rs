@@ -3,7 +3,7 @@
 //! `reward`, `exact-for-doubles` for `d` and `logit`).
 //!
 //! The work is [`crate::rewards::table`] (reading, conversion) and
-//! [`crate::solve::per_pair`] (the solve over un-merged layouts); this file only turns the
+//! [`crate::pairsolve::per_pair`] (the solve over un-merged layouts); this file only turns the
 //! answer into a verify [`Row`].
 //!
 //! # Complexity
@@ -19,10 +19,10 @@ use super::{Evaluation, Row, Witness};
 use crate::envs::{EnvKind, EnvSpec};
 use crate::error::{Error, Result};
 use crate::mdp::pairs::Pairs;
+use crate::pairsolve::per_pair::{self, PairWitness};
+use crate::pairsolve::per_pair_gamma;
 use crate::rational::{format, to_f64};
 use crate::rewards::table::{read_lines, table_rewards};
-use crate::solve::per_pair::{self, PairWitness};
-use crate::solve::per_pair_gamma;
 use crate::solve::Guarantee;
 
 /// Distinct rewards up to which a table's thresholds are computed by default.

@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rewardbias::envs::{Action, Env, EnvKind, EnvSpec, EnvState, Variant};
 use rewardbias::mdp::pairs::Pairs;
 use rewardbias::mdp::Transition;
-use rewardbias::solve::chain::{evaluate, evaluate_exact, evaluate_pairs, ChainError};
+use rewardbias::pairsolve::chain::{evaluate, evaluate_exact, evaluate_pairs, ChainError};
 
 /// s0: a0 succeeds (1/2), a1 goes to s1 (1/2); s1: a0 fails (1/4), a1 back to s0 (3/4).
 fn tiny() -> (Vec<Transition>, Vec<BigRational>, Vec<f64>) {
@@ -256,7 +256,7 @@ fn plain_pass(next: &[Transition], initial: &[f64], pi: &[f64], steps: u32) -> [
 
 #[test]
 fn blocked_evaluation_is_the_plain_pass_bit_for_bit() {
-    use rewardbias::solve::chain::{self, ChainModel};
+    use rewardbias::pairsolve::chain::{self, ChainModel};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     // 5000 states in groups closed under the transitions: whole chunks (blocks of one or two
     // chunks), chunks 0, 2, 4 against 1, 3 (a block of chunks that are not adjacent), groups

@@ -15,10 +15,10 @@ use rewardbias::experiments::run_files;
 use rewardbias::gail::minigrid::{self, RunSpec};
 
 use rewardbias::mdp::pairs::Pairs;
+use rewardbias::pairsolve::chain::ChainModel;
 use rewardbias::rational::Gamma;
 use rewardbias::rewards::table::PairRewards;
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::chain::ChainModel;
 use rewardbias::verify::{self, ExpertMode, Options};
 
 /// A tiny real run written as `train -o` writes it.

@@ -6,10 +6,10 @@ use crate::common::{oracle_table, q};
 use num_rational::BigRational;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::mdp::pairs::Pairs;
+use rewardbias::pairsolve::per_pair;
 use rewardbias::rational::{self, Gamma};
 use rewardbias::rewards::table::{parse_table, table_rewards, TableGuarantee, TableKind};
 use rewardbias::rewards::RewardFn;
-use rewardbias::solve::per_pair;
 use rewardbias::verify::{self, ExpertMode, Options};
 
 fn check_env(env: EnvKind) {
@@ -150,14 +150,14 @@ fn per_layout_rewards_are_solved_per_layout() {
     );
 }
 
-/// A table's thresholds in gamma (`solve::per_pair_gamma`) against the certified fixed-gamma
+/// A table's thresholds in gamma (`pairsolve::per_pair_gamma`) against the certified fixed-gamma
 /// solver, independently: inside every piece between two thresholds and just either side of
 /// each threshold (within 2^-60), the certified success range equals the picture's. The table
 /// pays the neutral oracle plus a small id-dependent term, so rewards differ between
 /// colour-equivalent layouts and every layout is its own parametric problem.
 #[test]
 fn table_thresholds_agree_with_the_certified_solver() {
-    use rewardbias::solve::per_pair_gamma::success_in_gamma;
+    use rewardbias::pairsolve::per_pair_gamma::success_in_gamma;
     for env in [EnvKind::Empty, EnvKind::RedBlueDoors] {
         let pairs = Pairs::build(EnvSpec::new(env, Variant::Paper));
         let rewards =

@@ -45,10 +45,10 @@ use crate::error::{Error, Result};
 use crate::gail::minigrid::{Checkpoint, FeatureMap};
 use crate::gail::N_ACTIONS;
 use crate::mdp::pairs::Pairs;
+use crate::pairsolve::chain;
 use crate::rational::{self, Gamma};
 use crate::rewards::table::{self, PairRewards, TableKind};
 use crate::rewards::RewardFn;
-use crate::solve::chain;
 
 mod command;
 pub mod labels;

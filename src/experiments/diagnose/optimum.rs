@@ -18,11 +18,11 @@ use super::GUARANTEE;
 use crate::error::{Error, Result};
 use crate::gail::minigrid::Checkpoint;
 use crate::mdp::pairs::Pairs;
+use crate::pairsolve::chain::ChainModel;
+use crate::pairsolve::per_pair::{self, OutcomeMix};
 use crate::rational::{self, Gamma};
 use crate::rewards::table::PairRewards;
 use crate::rewards::RewardFn;
-use crate::solve::chain::ChainModel;
-use crate::solve::per_pair::{self, OutcomeMix};
 
 /// What [`optimum`] finds for one reward.
 #[derive(Clone, Debug)]

@@ -11,10 +11,10 @@ use crate::gail::minigrid::FeatureMap;
 use crate::gail::N_ACTIONS;
 use crate::mdp::pairs::Pairs;
 use crate::mdp::Transition;
+use crate::pairsolve::{chain, per_pair};
 use crate::rational::{self, Gamma};
 use crate::rewards::table::{PairRewards, TableGuarantee};
 use crate::rewards::RewardFn;
-use crate::solve::{chain, per_pair};
 
 /// A task's shared data (module docs).
 pub(super) struct Task {

@@ -34,9 +34,9 @@ use rayon::prelude::*;
 
 use super::super::prepare::Prepared;
 use crate::error::{Error, Result};
+use crate::pairsolve::per_pair::Tally;
+use crate::pairsolve::rewarded::{self, Solved};
 use crate::rational::Gamma;
-use crate::solve::outcomes;
-use crate::solve::per_pair::Tally;
 use crate::solve::step_fn::SuccessRange;
 use crate::solve::{self as solver, DetMdp, Method, TerminalValues};
 
@@ -307,11 +307,10 @@ fn probe(
     } else {
         TerminalValues::absorbing(gamma, &b)
     };
-    let mut d = d.clone();
-    d.reward_values = vec![dir.q.clone(), dir.p.clone()];
-    let sol = solver::solve(&d, gamma, &terminal, Method::ExactPolicyCertificate)
-        .map_err(|e| Error::Other(format!("solver: {e}")))?;
-    let out = outcomes::analyse(&d, &sol);
+    let values = vec![dir.q.clone(), dir.p.clone()];
+    let Solved { det: d, sol, out } =
+        rewarded::solve_rewarded(d, values, gamma, &terminal, Method::ExactPolicyCertificate)
+            .map_err(|e| Error::Other(format!("solver: {e}")))?;
     let mut tally = Tally::default();
     for (st, p) in initial {
         tally.add(&out, &sol, *st as usize, p);

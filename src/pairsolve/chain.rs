@@ -15,7 +15,7 @@
 //! pair and step, and because every term is non-negative its rounding error has a rigorous
 //! a-priori bound ([`ChainOutcome::error_bound`], derived at [`error_bound`]): the chain's
 //! exact probabilities under the given doubles lie within that distance of the reported ones
-//! ([`super::Guarantee::Enclosed`]). [`evaluate_exact`] does the same in `BigRational` for tiny
+//! ([`crate::solve::Guarantee::Enclosed`]). [`evaluate_exact`] does the same in `BigRational` for tiny
 //! chains and tests.
 //!
 //! # Complexity

@@ -4,7 +4,7 @@
 //!
 //! The problems are [`super::per_pair`]'s (one per distinct (component, reward vector), the
 //! colour-equivalent layouts with equal rewards sharing one), each analysed by
-//! [`super::parametric`] and weighted by the initial probabilities of the layouts that map to it;
+//! [`crate::solve::parametric`] and weighted by the initial probabilities of the layouts that map to it;
 //! the sum over problems is [`StepFn::sum`]. Complete by construction, like the oracle rows'
 //! analysis: it is the same analysis, on more distinct reward values.
 //!
@@ -21,11 +21,11 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
-use super::parametric::{analyse_gamma_with, RootCache};
 use super::per_pair::{check_length, distinct_problems, problem_mdp, PairSolveError};
-use super::step_fn::{success_step, StepFn, SuccessRange};
 use crate::mdp::pairs::Pairs;
 use crate::rewards::table::PairRewards;
+use crate::solve::parametric::{analyse_gamma_with, RootCache};
+use crate::solve::step_fn::{success_step, StepFn, SuccessRange};
 
 /// The initial-probability-weighted success range of the optimal policies under `rewards`, as
 /// a function of gamma on (0, 1); `absorbing` is DAC's per-step reward after any terminal.

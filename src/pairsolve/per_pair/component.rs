@@ -1,7 +1,7 @@
 //! The problems of one component (its raw layouts, each with its own rewards) solved over one
 //! shared copy of the component's transitions.
 //!
-//! Each problem is solved by the float policy iteration of [`super::super::solve`] (the same
+//! Each problem is solved by the float policy iteration of [`crate::solve::solve`] (the same
 //! doubles: `PairRewards::floats` are the nearest doubles of the exact rewards, as the
 //! one-problem path rounds them) and then certified by [`bounded_cert`] without exact
 //! arithmetic. Under a learned `D` the rewards of a layout are distinct doubles and the

@@ -11,17 +11,17 @@
 //!
 //! The result is what `verify` reports for a row (success over all optimal policies, the
 //! canonical optimal policy's outcome mix, a witness), with the same solver
-//! ([`super::solve`], [`super::outcomes`]).
+//! ([`crate::solve::solve`], [`crate::solve::outcomes`]).
 //!
 //! The problems of one component are solved in groups over one shared copy of its transitions
-//! ([`component`]): the float policy iteration of [`super::solve`], then
-//! [`super::bounded_cert`], an `f64` certificate with a rigorous a-posteriori error bound that
+//! ([`component`]): the float policy iteration of [`crate::solve::solve`], then
+//! [`crate::solve::bounded_cert`], an `f64` certificate with a rigorous a-posteriori error bound that
 //! proves "one optimal action per state, every other action strictly worse" without exact
 //! arithmetic (the usual case under a learned `D`, whose rewards are distinct doubles). A
 //! problem it cannot prove (ties, near-ties: e.g. every layout of an untrained `D`) goes to
-//! the exact path ([`super::solve`] with exact evaluation and certificate), so the optimal sets,
+//! the exact path ([`crate::solve::solve`] with exact evaluation and certificate), so the optimal sets,
 //! the canonical policy and every reported number are the exact ones either way. [`evaluate`]
-//! also needs the exact values: one exact evaluation ([`super::exact_eval`]) of each
+//! also needs the exact values: one exact evaluation ([`crate::solve::exact_eval`]) of each
 //! certified policy.
 //!
 //! # Complexity
@@ -38,7 +38,7 @@ use num_rational::BigRational;
 use num_traits::Zero;
 use rayon::prelude::*;
 
-use super::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
+use crate::solve::{outcomes, DetMdp, Method, Next, Outcome, TerminalKind, TerminalValues};
 
 mod component;
 mod finite;
@@ -111,13 +111,13 @@ pub enum PairSolveError {
     TooManyValues(usize),
     /// The solver refused (malformed model).
     #[error(transparent)]
-    Solve(#[from] super::SolveError),
+    Solve(#[from] crate::solve::SolveError),
 }
 
 /// Solves the task exactly under per-pair `rewards` (indexed by [`Pairs`] pair ids) at
 /// `gamma`; `absorbing` is DAC's per-step reward after any terminal (`None` for other rows).
 ///
-/// The guarantee is the solver's ([`super::Guarantee::Exact`] for the given rationals); what
+/// The guarantee is the solver's ([`crate::solve::Guarantee::Exact`] for the given rationals); what
 /// the rationals are is `rewards.guarantee`.
 ///
 /// # Errors
@@ -348,7 +348,7 @@ impl Problems {
         starts.sort_by_key(|&(k, _)| k);
         let mut tally = Tally::default();
         // Per problem, its starts' probabilities; the values are summed per problem
-        // ([`super::ExactValues::weighted_sums`]: one exact ratio per value root, not one per
+        // ([`crate::solve::ExactValues::weighted_sums`]: one exact ratio per value root, not one per
         // start).
         for by_problem in starts.chunk_by(|a, b| a.0 .0 == b.0 .0) {
             let p = by_problem[0].0 .0;
@@ -448,7 +448,7 @@ struct Solved {
     /// The canonical optimal policy.
     policy: Vec<u8>,
     /// The exact optimal values, when asked for or when the exact path solved it.
-    exact: Option<super::ExactValues>,
+    exact: Option<crate::solve::ExactValues>,
     out: outcomes::Outcomes,
 }
 
@@ -461,13 +461,12 @@ fn solve_one(
     terminal: &TerminalValues,
 ) -> Result<Solved, PairSolveError> {
     let det = problem_mdp(pairs, c, idx, rewards)?;
-    let sol = super::solve(&det, gamma, terminal, Method::ExactPolicyCertificate)?;
-    let out = outcomes::analyse(&det, &sol);
+    let s = super::rewarded::solve_det(det, gamma, terminal, Method::ExactPolicyCertificate)?;
     Ok(Solved {
-        det: Arc::new(det),
-        policy: sol.policy,
-        exact: sol.exact,
-        out,
+        det: Arc::new(s.det),
+        policy: s.sol.policy,
+        exact: s.sol.exact,
+        out: s.out,
     })
 }
 
