@@ -240,87 +240,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Phase> {
         for (si, prep) in preps.iter().enumerate() {
             let support = opts.supports[si];
             progress(&format!("{} / {}: lines", env.gym_id(), support.name()));
-            let dirs: Vec<(Direction, bool)> = opts
-                .thetas
-                .iter()
-                .map(|d| (d.clone(), true))
-                .chain(opts.directions.iter().map(|d| (d.clone(), false)))
-                .collect();
-            let (lines, pictures) = rayon::join(
-                || {
-                    opts.gammas
-                        .par_iter()
-                        .map(|g| gamma_line(prep, g, &ratio, &opts.thetas))
-                        .collect::<Vec<Result<_>>>()
-                },
-                || {
-                    dirs.par_iter()
-                        .map(|(d, _)| {
-                            let (p, q, b) = d.rewards(&ratio);
-                            let pair = RewardPair {
-                                expert: p,
-                                other: q,
-                            };
-                            gamma_picture_with(prep, &pair, &b, &roots)
-                        })
-                        .collect::<Vec<Result<_>>>()
-                },
-            );
-            let mut gamma_lines = Vec::new();
-            let mut boundaries: Vec<Boundary> = Vec::new();
-            for (gi, line) in lines.into_iter().enumerate() {
-                let (mut line, ties) = line?;
-                for (k, tie) in ties.into_iter().enumerate() {
-                    let Some(tie) = tie else { continue };
-                    let checked = tie.checked;
-                    let same = |b: &Boundary| {
-                        b.tie.ray_p == tie.ray_p
-                            && b.tie.ray_q == tie.ray_q
-                            && b.tie.before == tie.before
-                            && b.tie.after == tie.after
-                    };
-                    let i = match boundaries.iter().position(same) {
-                        Some(i) => i,
-                        None => {
-                            boundaries.push(Boundary {
-                                tie,
-                                gamma_lines: Vec::new(),
-                            });
-                            boundaries.len() - 1
-                        }
-                    };
-                    boundaries[i].tie.checked &= checked;
-                    if boundaries[i].gamma_lines.last() != Some(&gi) {
-                        boundaries[i].gamma_lines.push(gi);
-                    }
-                    line.boundary[k] = Some(i);
-                }
-                gamma_lines.push(line);
-            }
-            let direction_lines = dirs
-                .into_iter()
-                .zip(pictures)
-                .map(|((dir, grid), pic)| {
-                    Ok(DirectionLine {
-                        dir,
-                        grid,
-                        picture: pic?,
-                    })
-                })
-                .collect::<Result<Vec<_>>>()?;
-            tasks.push(TaskPhase {
-                env,
-                support,
-                states: prep.mdp.n_states(),
-                support_pairs: prep
-                    .dets
-                    .iter()
-                    .map(|d| d.reward.iter().filter(|&&r| r == 1).count())
-                    .sum(),
-                direction_lines,
-                gamma_lines,
-                boundaries,
-            });
+            tasks.push(task_phase(opts, env, support, prep, &ratio, &roots)?);
         }
     }
     Ok(Phase {
@@ -328,4 +248,106 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Phase> {
         tasks,
         rows: rows::rows_on(&ratio),
     })
+}
+
+/// One task and support: its gamma lines and direction lines in parallel, then the
+/// boundaries grouped over the gamma lines.
+fn task_phase(
+    opts: &Options,
+    env: EnvKind,
+    support: Support,
+    prep: &Prepared,
+    ratio: &BigRational,
+    roots: &RootCache,
+) -> Result<TaskPhase> {
+    let dirs: Vec<(Direction, bool)> = opts
+        .thetas
+        .iter()
+        .map(|d| (d.clone(), true))
+        .chain(opts.directions.iter().map(|d| (d.clone(), false)))
+        .collect();
+    let (lines, pictures) = rayon::join(
+        || {
+            opts.gammas
+                .par_iter()
+                .map(|g| gamma_line(prep, g, ratio, &opts.thetas))
+                .collect::<Vec<Result<_>>>()
+        },
+        || {
+            dirs.par_iter()
+                .map(|(d, _)| {
+                    let (p, q, b) = d.rewards(ratio);
+                    let pair = RewardPair {
+                        expert: p,
+                        other: q,
+                    };
+                    gamma_picture_with(prep, &pair, &b, roots)
+                })
+                .collect::<Vec<Result<_>>>()
+        },
+    );
+    let (gamma_lines, boundaries) = group_boundaries(lines)?;
+    let direction_lines = dirs
+        .into_iter()
+        .zip(pictures)
+        .map(|((dir, grid), pic)| {
+            Ok(DirectionLine {
+                dir,
+                grid,
+                picture: pic?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(TaskPhase {
+        env,
+        support,
+        states: prep.mdp.n_states(),
+        support_pairs: prep
+            .dets
+            .iter()
+            .map(|d| d.reward.iter().filter(|&&r| r == 1).count())
+            .sum(),
+        direction_lines,
+        gamma_lines,
+        boundaries,
+    })
+}
+
+/// The gamma lines with each tie assigned to its boundary: equal rays with equal outcome
+/// classes are one boundary, in order of first appearance.
+fn group_boundaries(
+    lines: Vec<Result<(GammaLine, Vec<Option<Tie>>)>>,
+) -> Result<(Vec<GammaLine>, Vec<Boundary>)> {
+    let mut gamma_lines = Vec::new();
+    let mut boundaries: Vec<Boundary> = Vec::new();
+    for (gi, line) in lines.into_iter().enumerate() {
+        let (mut line, ties) = line?;
+        for (k, tie) in ties.into_iter().enumerate() {
+            let Some(tie) = tie else { continue };
+            let checked = tie.checked;
+            let same = |b: &Boundary| {
+                b.tie.ray_p == tie.ray_p
+                    && b.tie.ray_q == tie.ray_q
+                    && b.tie.before == tie.before
+                    && b.tie.after == tie.after
+            };
+            let i = match boundaries.iter().position(same) {
+                Some(i) => i,
+                None => {
+                    boundaries.push(Boundary {
+                        tie,
+                        gamma_lines: Vec::new(),
+                    });
+                    boundaries.len() - 1
+                }
+            };
+            boundaries[i].tie.checked &= checked;
+            if boundaries[i].gamma_lines.last() != Some(&gi) {
+                boundaries[i].gamma_lines.push(gi);
+            }
+            line.boundary[k] = Some(i);
+        }
+        gamma_lines.push(line);
+    }
+    Ok((gamma_lines, boundaries))
 }

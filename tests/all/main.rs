@@ -34,6 +34,7 @@ mod pairs;
 mod paper_claims;
 mod parametric_props;
 mod phase;
+mod pictures;
 mod pixels;
 mod predict;
 mod provenance;
