@@ -72,7 +72,7 @@ enum Command {
     /// reproduce directory's files.
     Report(learn::ReportArgs),
     /// The GAIL game played exactly on each task's MDP: predicted success before training.
-    Predict(crate::predict::PredictOptions),
+    Predict(crate::predict::command::Args),
 }
 
 /// Parses `args` (the program name first, as in `std::env::args_os()`) and runs the command.
@@ -101,6 +101,6 @@ where
         Command::Report(a) => learn::report(a),
         Command::Diagnose(a) => experiments::diagnose::run(&a),
         Command::LearnedWitness(a) => experiments::diagnose::pictures::run(a),
-        Command::Predict(a) => crate::predict::run(&a),
+        Command::Predict(a) => crate::predict::command::run(a),
     }
 }

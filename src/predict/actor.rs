@@ -93,111 +93,159 @@ impl Actor {
         eta: f64,
         clip: f64,
     ) -> f64 {
-        let a = mdp.n_actions;
-        let mut adv = vec![0.0; qbar.len()];
-        for s in 0..mdp.n_states() {
-            let r = s * a..(s + 1) * a;
-            let v: f64 = probs[r.clone()]
-                .iter()
-                .zip(&qbar[r.clone()])
-                .map(|(p, q)| p * q)
-                .sum();
-            for k in r {
-                adv[k] = qbar[k] - v;
-            }
-        }
-        let mean: f64 = d_l.iter().zip(&adv).map(|(w, x)| w * x).sum();
-        let var: f64 = d_l
-            .iter()
-            .zip(&adv)
-            .map(|(w, x)| w * (x - mean) * (x - mean))
-            .sum();
-        let std = var.sqrt();
-        if std.is_nan() {
+        let adv = advantages(mdp, probs, qbar);
+        let Some((ratio, kl)) = proximal_ratios(mdp, probs, d_l, &adv, eta, clip) else {
+            return 0.0;
+        };
+        if kl.is_nan() {
             return f64::NAN;
         }
-        if std == 0.0 {
-            return 0.0;
+        match self.class {
+            Class::Tabular => {
+                self.apply_tabular(mdp, &ratio);
+                kl
+            }
+            Class::Linear => self.apply_linear(mdp, probs, d_l, &ratio, kl),
         }
-        // PPO's normalisation: (A - mean) / (std + 1e-8).
-        let inv = 1.0 / (std + 1e-8);
-        let mut ratio = vec![1.0; adv.len()];
-        let mut kl = 0.0;
+    }
+
+    /// Tabular: `z += ln r`, each state shifted so its largest logit is 0 (softmax unchanged,
+    /// no overflow).
+    fn apply_tabular(&mut self, mdp: &GameMdp, ratio: &[f64]) {
+        let a = mdp.n_actions;
+        for s in 0..mdp.n_states() {
+            let r = s * a..(s + 1) * a;
+            let z = &mut self.params[r.clone()];
+            for (zk, k) in z.iter_mut().zip(r) {
+                *zk += ratio[k].ln();
+            }
+            let m = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            for zk in z.iter_mut() {
+                *zk -= m;
+            }
+        }
+    }
+
+    /// Linear: the projected step of the module docs, scaled to the tabular step's KL `kl`.
+    /// Returns `kl`, 0 when the direction is flat, NaN when it is not finite.
+    fn apply_linear(
+        &mut self,
+        mdp: &GameMdp,
+        probs: &[f64],
+        d_l: &[f64],
+        ratio: &[f64],
+        kl: f64,
+    ) -> f64 {
+        let a = mdp.n_actions;
+        let mut dz = vec![0.0; ratio.len()];
+        for s in 0..mdp.n_states() {
+            let r = s * a..(s + 1) * a;
+            let ds: f64 = d_l[r.clone()].iter().sum();
+            for k in r {
+                dz[k] = ds * probs[k] * (ratio[k] - 1.0);
+            }
+        }
+        let g = linear_grad(mdp, &dz);
+        let delta = linear_scores(mdp, &g);
+        let mut q = 0.0;
         for s in 0..mdp.n_states() {
             let r = s * a..(s + 1) * a;
             let ds: f64 = d_l[r.clone()].iter().sum();
             if ds == 0.0 {
                 continue;
             }
-            let norm: Vec<f64> = adv[r.clone()].iter().map(|x| (x - mean) * inv).collect();
-            let rs = clipped_ratios(&probs[r.clone()], &norm, eta, clip);
-            for (k, &x) in r.clone().zip(&rs) {
-                ratio[k] = x;
-                if probs[k] > 0.0 && x > 0.0 {
-                    kl += ds * probs[k] * x * x.ln();
-                }
-            }
+            let m1: f64 = probs[r.clone()]
+                .iter()
+                .zip(&delta[r.clone()])
+                .map(|(p, x)| p * x)
+                .sum();
+            let m2: f64 = probs[r.clone()]
+                .iter()
+                .zip(&delta[r])
+                .map(|(p, x)| p * x * x)
+                .sum();
+            q += ds * (m2 - m1 * m1).max(0.0);
         }
-        if !(kl > 0.0) {
-            return if kl.is_nan() { f64::NAN } else { 0.0 };
+        if !(q > 0.0) {
+            return if q.is_nan() { f64::NAN } else { 0.0 };
         }
-        match self.class {
-            Class::Tabular => {
-                for s in 0..mdp.n_states() {
-                    let r = s * a..(s + 1) * a;
-                    let z = &mut self.params[r.clone()];
-                    for (zk, k) in z.iter_mut().zip(r) {
-                        *zk += ratio[k].ln();
-                    }
-                    // Shift so the largest logit is 0: softmax unchanged, no overflow.
-                    let m = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                    for zk in z.iter_mut() {
-                        *zk -= m;
-                    }
-                }
-                kl
-            }
-            Class::Linear => {
-                let mut dz = vec![0.0; adv.len()];
-                for s in 0..mdp.n_states() {
-                    let r = s * a..(s + 1) * a;
-                    let ds: f64 = d_l[r.clone()].iter().sum();
-                    for k in r {
-                        dz[k] = ds * probs[k] * (ratio[k] - 1.0);
-                    }
-                }
-                let g = linear_grad(mdp, &dz);
-                let delta = linear_scores(mdp, &g);
-                let mut q = 0.0;
-                for s in 0..mdp.n_states() {
-                    let r = s * a..(s + 1) * a;
-                    let ds: f64 = d_l[r.clone()].iter().sum();
-                    if ds == 0.0 {
-                        continue;
-                    }
-                    let m1: f64 = probs[r.clone()]
-                        .iter()
-                        .zip(&delta[r.clone()])
-                        .map(|(p, x)| p * x)
-                        .sum();
-                    let m2: f64 = probs[r.clone()]
-                        .iter()
-                        .zip(&delta[r])
-                        .map(|(p, x)| p * x * x)
-                        .sum();
-                    q += ds * (m2 - m1 * m1).max(0.0);
-                }
-                if !(q > 0.0) {
-                    return if q.is_nan() { f64::NAN } else { 0.0 };
-                }
-                let alpha = (2.0 * kl / q).sqrt();
-                for (w, x) in self.params.iter_mut().zip(&g) {
-                    *w += alpha * x;
-                }
-                kl
+        let alpha = (2.0 * kl / q).sqrt();
+        for (w, x) in self.params.iter_mut().zip(&g) {
+            *w += alpha * x;
+        }
+        kl
+    }
+}
+
+/// The advantages `A(s, a) = Q̄(s, a) - Σ_b π(b|s) Q̄(s, b)` per pair.
+fn advantages(mdp: &GameMdp, probs: &[f64], qbar: &[f64]) -> Vec<f64> {
+    let a = mdp.n_actions;
+    let mut adv = vec![0.0; qbar.len()];
+    for s in 0..mdp.n_states() {
+        let r = s * a..(s + 1) * a;
+        let v: f64 = probs[r.clone()]
+            .iter()
+            .zip(&qbar[r.clone()])
+            .map(|(p, q)| p * q)
+            .sum();
+        for k in r {
+            adv[k] = qbar[k] - v;
+        }
+    }
+    adv
+}
+
+/// The advantages normalised as PPO's (`(A - mean) / (std + 1e-8)` under `d_l`) and every
+/// visited state's [`clipped_ratios`] (1 elsewhere), with the step's exact mean KL.
+/// `None`: nothing to improve (a zero spread, or a KL that is not positive); a NaN spread
+/// or KL comes back as `Some` with a NaN KL.
+fn proximal_ratios(
+    mdp: &GameMdp,
+    probs: &[f64],
+    d_l: &[f64],
+    adv: &[f64],
+    eta: f64,
+    clip: f64,
+) -> Option<(Vec<f64>, f64)> {
+    let a = mdp.n_actions;
+    let mean: f64 = d_l.iter().zip(adv).map(|(w, x)| w * x).sum();
+    let var: f64 = d_l
+        .iter()
+        .zip(adv)
+        .map(|(w, x)| w * (x - mean) * (x - mean))
+        .sum();
+    let std = var.sqrt();
+    if std.is_nan() {
+        return Some((Vec::new(), f64::NAN));
+    }
+    if std == 0.0 {
+        return None;
+    }
+    let inv = 1.0 / (std + 1e-8);
+    let mut ratio = vec![1.0; adv.len()];
+    let mut kl = 0.0;
+    for s in 0..mdp.n_states() {
+        let r = s * a..(s + 1) * a;
+        let ds: f64 = d_l[r.clone()].iter().sum();
+        if ds == 0.0 {
+            continue;
+        }
+        let norm: Vec<f64> = adv[r.clone()].iter().map(|x| (x - mean) * inv).collect();
+        let rs = clipped_ratios(&probs[r.clone()], &norm, eta, clip);
+        for (k, &x) in r.clone().zip(&rs) {
+            ratio[k] = x;
+            if probs[k] > 0.0 && x > 0.0 {
+                kl += ds * probs[k] * x * x.ln();
             }
         }
     }
+    if kl.is_nan() {
+        return Some((ratio, f64::NAN));
+    }
+    if !(kl > 0.0) {
+        return None;
+    }
+    Some((ratio, kl))
 }
 
 /// The ratios `r_a = π'(a) / π(a)` of one state's clipped proximal step: the maximiser of

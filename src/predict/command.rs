@@ -1,7 +1,7 @@
-//! `rewardbias predict` as one call: its flags (clap; the doc comments are its `--help`),
-//! their resolution into a [`Plan`] (budgets from a scenario's `[envs]` frames and `[train]`
-//! batch size, one PPO update = one game step; step sizes from its `[train]`), and the
-//! rendering written atomically or printed.
+//! `rewardbias predict` as one call: its flags ([`Args`], clap; the doc comments are its
+//! `--help`), their validation into [`Options`] (a [`Plan`]: budgets from a scenario's
+//! `[envs]` frames and `[train]` batch size, one PPO update = one game step; step sizes from
+//! its `[train]`), and [`run`], the rendering written atomically or printed.
 
 use std::path::PathBuf;
 
@@ -44,7 +44,7 @@ impl clap::ValueEnum for ClassChoice {
 
 /// `predict`'s flags.
 #[derive(clap::Args, Clone, Debug)]
-pub struct PredictOptions {
+pub struct Args {
     /// A task (short name or gymnasium id); repeat for several. Default: the scenario's envs.
     #[arg(long = "env")]
     pub envs: Vec<String>,
@@ -77,10 +77,21 @@ pub struct PredictOptions {
     pub output: Option<PathBuf>,
 }
 
-impl PredictOptions {
-    /// The options with every default: all of table1.
-    pub fn table1() -> PredictOptions {
-        PredictOptions {
+/// `predict`'s validated options: what to play, how to render it, where to write it.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// The cells to play and their settings.
+    pub plan: Plan,
+    /// Output format.
+    pub format: Format,
+    /// The output file (`None`: standard output).
+    pub output: Option<PathBuf>,
+}
+
+impl Args {
+    /// The flags with every default: all of table1, as JSON.
+    pub fn table1() -> Args {
+        Args {
             envs: Vec::new(),
             rewards: Vec::new(),
             gamma: None,
@@ -93,13 +104,23 @@ impl PredictOptions {
         }
     }
 
-    /// Resolves the options into a plan.
+    /// Validates the flags into [`Options`].
     ///
     /// # Errors
     /// [`Error::Usage`] (one line, naming the fix) for an unknown env or row, a row without a
     /// discriminator (`env-reward`), a budget of 0, a gamma outside (0, 1), an env the
     /// scenario has no budget for; the scenario file's own errors.
-    pub fn plan(&self) -> Result<Plan> {
+    pub fn options(self) -> Result<Options> {
+        let plan = self.plan()?;
+        Ok(Options {
+            plan,
+            format: self.format,
+            output: self.output,
+        })
+    }
+
+    /// Resolves the flags into a plan (errors as [`Args::options`]).
+    fn plan(&self) -> Result<Plan> {
         let scenario = match &self.scenario {
             Some(p) => Scenario::load(p)?,
             None => Scenario::parse(
@@ -108,10 +129,49 @@ impl PredictOptions {
             )?,
         };
         let train = &scenario.file.train;
+        let (gamma, gamma_exact) = self.gamma_of(&scenario)?;
+        if self.steps == Some(0) {
+            return Err(Error::Usage(
+                "--steps 0: the budget must be at least 1 game step; pass --steps N with N >= 1"
+                    .into(),
+            ));
+        }
+        let rows = self.rows_of(&scenario)?;
+        let envs = self.envs_of(&scenario)?;
+        let classes = match self.class {
+            ClassChoice::Tabular => vec![Class::Tabular],
+            ClassChoice::Linear => vec![Class::Linear],
+            ClassChoice::Both => vec![Class::Tabular, Class::Linear],
+        };
+        Ok(Plan {
+            gamma,
+            gamma_exact,
+            variant: self.variant.unwrap_or(scenario.file.variant),
+            envs,
+            rows,
+            classes,
+            settings: Settings {
+                gamma,
+                eta: train.clip_coef,
+                clip: train.clip_coef,
+                disc_learning_rate: train.disc_learning_rate,
+                disc_adam_eps: train.disc_adam_eps,
+                disc_steps: train.disc_steps,
+                budget: 0,
+            },
+            budgets: match self.steps {
+                Some(n) => format!("--steps {n}"),
+                None => format!("scenario {}", scenario.name()),
+            },
+        })
+    }
+
+    /// `--gamma` (else the scenario's), as a double and exactly.
+    fn gamma_of(&self, scenario: &Scenario) -> Result<(f64, Gamma)> {
         let gamma_text = self
             .gamma
             .clone()
-            .unwrap_or_else(|| format!("{}", train.gamma));
+            .unwrap_or_else(|| format!("{}", scenario.file.train.gamma));
         let gamma_exact = Gamma::parse(&gamma_text).map_err(|e| {
             Error::Usage(format!(
                 "--gamma {gamma_text}: {e}; pass a discount strictly between 0 and 1, e.g. --gamma 0.99"
@@ -123,12 +183,11 @@ impl PredictOptions {
                 "--gamma {gamma_text} is outside (0, 1); pass a discount strictly between 0 and 1"
             )));
         }
-        if self.steps == Some(0) {
-            return Err(Error::Usage(
-                "--steps 0: the budget must be at least 1 game step; pass --steps N with N >= 1"
-                    .into(),
-            ));
-        }
+        Ok((gamma, gamma_exact))
+    }
+
+    /// The `--reward` rows (else the scenario's GAIL rows).
+    fn rows_of(&self, scenario: &Scenario) -> Result<Vec<RewardFn>> {
         let rows: Vec<RewardFn> = if self.rewards.is_empty() {
             scenario.rows.iter().filter_map(|r| r.reward()).collect()
         } else {
@@ -150,6 +209,11 @@ impl PredictOptions {
                 "no GAIL row to play (the scenario lists none); pass --reward ROW".into(),
             ));
         }
+        Ok(rows)
+    }
+
+    /// The `--env` tasks (else the scenario's) with their budgets in game steps.
+    fn envs_of(&self, scenario: &Scenario) -> Result<Vec<(EnvKind, u64)>> {
         let kinds: Vec<EnvKind> = if self.envs.is_empty() {
             scenario.envs.iter().map(|p| p.env).collect()
         } else {
@@ -185,45 +249,20 @@ impl PredictOptions {
             }
             envs.push((k, budget));
         }
-        let classes = match self.class {
-            ClassChoice::Tabular => vec![Class::Tabular],
-            ClassChoice::Linear => vec![Class::Linear],
-            ClassChoice::Both => vec![Class::Tabular, Class::Linear],
-        };
-        Ok(Plan {
-            gamma,
-            gamma_exact,
-            variant: self.variant.unwrap_or(scenario.file.variant),
-            envs,
-            rows,
-            classes,
-            settings: Settings {
-                gamma,
-                eta: train.clip_coef,
-                clip: train.clip_coef,
-                disc_learning_rate: train.disc_learning_rate,
-                disc_adam_eps: train.disc_adam_eps,
-                disc_steps: train.disc_steps,
-                budget: 0,
-            },
-            budgets: match self.steps {
-                Some(n) => format!("--steps {n}"),
-                None => format!("scenario {}", scenario.name()),
-            },
-        })
+        Ok(envs)
     }
 }
 
 /// `rewardbias predict`: every cell of the plan played and rendered.
 ///
 /// # Errors
-/// As [`PredictOptions::plan`] and [`predict`]; an output that cannot be written.
-pub fn run(opts: &PredictOptions) -> Result<()> {
-    let plan = opts.plan()?;
+/// As [`Args::options`] and [`predict`]; an output that cannot be written.
+pub fn run(args: Args) -> Result<()> {
+    let opts = args.options()?;
     if let Some(o) = &opts.output {
         crate::fsutil::check_writable(o)?;
     }
-    let p = predict(&plan)?;
+    let p = predict(&opts.plan)?;
     let text = render(&p, opts.format);
     crate::fsutil::write_or_print(opts.output.as_deref(), text.as_bytes())
 }

@@ -113,7 +113,6 @@ fn all_finite(v: &[f64]) -> bool {
 /// Plays the game of `row` on `mdp` (already with its absorbing state for the DAC rows)
 /// with policy and discriminator of `class` (module docs).
 pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOutcome {
-    let a = mdp.n_actions;
     let expert = pass(mdp, &mdp.expert_policy(), None, s.gamma);
     let w_e = normalised(&expert.visits);
     let mut actor = Actor::new(mdp, class);
@@ -151,15 +150,7 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
             stopped_at = Some(k);
             break;
         }
-        let mut moved: f64 = 0.0;
-        for st in 0..mdp.n_states() {
-            let r = st * a..(st + 1) * a;
-            if w_l[r.clone()].iter().all(|&w| w == 0.0) {
-                continue;
-            }
-            let tv: f64 = r.map(|x| (new_probs[x] - probs[x]).abs()).sum::<f64>() / 2.0;
-            moved = moved.max(tv);
-        }
+        let moved = policy_moved(mdp, &w_l, &new_probs, &probs);
         let dh = new_logits
             .iter()
             .zip(&logits)
@@ -187,20 +178,7 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
         curve.push(f.success);
         f.success
     };
-    let window = 5.max(s.budget / 10) as usize;
-    let status = status.unwrap_or_else(|| {
-        let tail = &curve[curve.len().saturating_sub(window + 1)..];
-        let (lo, hi) = tail
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
-                (l.min(x), h.max(x))
-            });
-        if hi - lo < SETTLE_TOL {
-            Status::Settled
-        } else {
-            Status::Moving
-        }
-    });
+    let status = status.unwrap_or_else(|| budget_status(&curve, s.budget));
     let settled_at = curve
         .iter()
         .rposition(|x| (x - success).abs() > SETTLED_WITHIN)
@@ -208,15 +186,7 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
     if w_l.is_empty() {
         w_l = vec![0.0; w_e.len()];
     }
-    let (mut de, mut off, mut off_w) = (0.0, 0.0, 0.0);
-    for (k, &h) in logits.iter().enumerate() {
-        let d = sigmoid(h);
-        de += w_e[k] * d;
-        if w_e[k] == 0.0 {
-            off += w_l[k] * d;
-            off_w += w_l[k];
-        }
-    }
+    let (de, d_off) = mean_d(&logits, &w_e, &w_l);
     GameOutcome {
         success,
         curve,
@@ -227,8 +197,55 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
         settled_at,
         d_expert: de,
         disc_loss: disc.loss(mdp, &w_e, &w_l),
-        d_off: (off_w > 0.0).then(|| off / off_w),
+        d_off,
         logits,
         policy: probs,
     }
+}
+
+/// The largest total-variation move of a visited state's policy in one step.
+fn policy_moved(mdp: &GameMdp, w_l: &[f64], new_probs: &[f64], probs: &[f64]) -> f64 {
+    let a = mdp.n_actions;
+    let mut moved: f64 = 0.0;
+    for st in 0..mdp.n_states() {
+        let r = st * a..(st + 1) * a;
+        if w_l[r.clone()].iter().all(|&w| w == 0.0) {
+            continue;
+        }
+        let tv: f64 = r.map(|x| (new_probs[x] - probs[x]).abs()).sum::<f64>() / 2.0;
+        moved = moved.max(tv);
+    }
+    moved
+}
+
+/// How a game that played its whole budget ended: settled when the success moved by less
+/// than [`SETTLE_TOL`] over the last `max(5, budget / 10)` steps (module docs).
+fn budget_status(curve: &[f64], budget: u64) -> Status {
+    let window = 5.max(budget / 10) as usize;
+    let tail = &curve[curve.len().saturating_sub(window + 1)..];
+    let (lo, hi) = tail
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+            (l.min(x), h.max(x))
+        });
+    if hi - lo < SETTLE_TOL {
+        Status::Settled
+    } else {
+        Status::Moving
+    }
+}
+
+/// Mean D over the expert's pairs, and over the learner's pairs off the expert's support
+/// (`None`: no learner mass there).
+fn mean_d(logits: &[f64], w_e: &[f64], w_l: &[f64]) -> (f64, Option<f64>) {
+    let (mut de, mut off, mut off_w) = (0.0, 0.0, 0.0);
+    for (k, &h) in logits.iter().enumerate() {
+        let d = sigmoid(h);
+        de += w_e[k] * d;
+        if w_e[k] == 0.0 {
+            off += w_l[k] * d;
+            off_w += w_l[k];
+        }
+    }
+    (de, (off_w > 0.0).then(|| off / off_w))
 }

@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub use command::{run, PredictOptions};
+pub use command::{run, Args, Options};
 pub use disc::Class;
 pub use game::{GameOutcome, Settings, Status};
 pub use output::{render, Format};

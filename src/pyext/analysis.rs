@@ -84,7 +84,7 @@ pub fn predict_json(
                 .map_err(pyo3::exceptions::PyValueError::new_err)?,
         ),
     };
-    let opts = crate::predict::PredictOptions {
+    let args = crate::predict::command::Args {
         envs: env,
         rewards: reward,
         gamma,
@@ -95,7 +95,7 @@ pub fn predict_json(
         scenario,
         output: None,
     };
-    let plan = opts.plan().map_err(super::to_py)?;
+    let plan = args.options().map_err(super::to_py)?.plan;
     let p = py
         .detach(|| crate::predict::predict(&plan))
         .map_err(super::to_py)?;
