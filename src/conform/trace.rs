@@ -180,7 +180,39 @@ pub(super) fn declared_variant(v: &Value) -> Parsed<Variant> {
     }
 }
 
+/// Reads one episode line, in the order of its sections: the header (task, seed, size,
+/// limit, mission), the initial state with the task's fixed facts, the reset observation,
+/// then the recorded steps.
 pub(super) fn parse_episode(v: &Value, variant: Variant) -> Parsed<Episode> {
+    let (kind, seed, (w, h)) = parse_header(v, variant)?;
+    let max_steps = as_u64(get(v, "max_steps", "")?, "max_steps")? as u32;
+    let mission = as_str(get(v, "mission", "")?, "mission")?.to_string();
+    let (initial, door_pos) = parse_initial(v, kind, variant, (w, h))?;
+    let ro = get(v, "reset_obs", "")?;
+    let reset_image = as_image(get(ro, "image", "reset_obs")?, "reset_obs.image")?;
+    let reset_direction = as_small(get(ro, "direction", "reset_obs")?, "reset_obs.direction", 3)?;
+    let recorded = as_array(get(v, "steps", "")?, "steps", None)?;
+    let n_steps = recorded.len();
+    let steps = recorded
+        .iter()
+        .enumerate()
+        .map(|(i, s)| parse_step(s, i, i + 1 == n_steps, variant, (w, h)))
+        .collect::<Parsed<Vec<Step>>>()?;
+    Ok(Episode {
+        kind,
+        seed,
+        mission,
+        max_steps,
+        initial,
+        reset_image,
+        reset_direction,
+        door_pos,
+        steps,
+    })
+}
+
+/// The task, the seed and the grid size, checked to be the task's under `variant`.
+fn parse_header(v: &Value, variant: Variant) -> Parsed<(EnvKind, u64, (usize, usize))> {
     let id = as_str(get(v, "env", "")?, "env")?;
     let kind: EnvKind = match id.parse() {
         Ok(k) => k,
@@ -199,8 +231,17 @@ pub(super) fn parse_episode(v: &Value, variant: Variant) -> Parsed<Episode> {
             ),
         );
     }
-    let max_steps = as_u64(get(v, "max_steps", "")?, "max_steps")? as u32;
-    let mission = as_str(get(v, "mission", "")?, "mission")?.to_string();
+    Ok((kind, seed, (w, h)))
+}
+
+/// The initial state (`initial`) with the task's fixed facts: GoToDoor's target (and, in
+/// paper traces, the fork's `door_pos`), RedBlueDoors' two doors found in the grid.
+fn parse_initial(
+    v: &Value,
+    kind: EnvKind,
+    variant: Variant,
+    (w, h): (usize, usize),
+) -> Parsed<(EnvState, Option<[Pos; 4]>)> {
     let ini = get(v, "initial", "")?;
     let grid = as_grid(get(ini, "grid", "initial")?, "initial.grid", w, h)?;
     let mut st = EnvState::blank(grid);
@@ -241,56 +282,48 @@ pub(super) fn parse_episode(v: &Value, variant: Variant) -> Parsed<Episode> {
             );
         }
     }
-    let ro = get(v, "reset_obs", "")?;
-    let reset_image = as_image(get(ro, "image", "reset_obs")?, "reset_obs.image")?;
-    let reset_direction = as_small(get(ro, "direction", "reset_obs")?, "reset_obs.direction", 3)?;
-    let mut steps = Vec::new();
-    let recorded = as_array(get(v, "steps", "")?, "steps", None)?;
-    let n_steps = recorded.len();
-    for (i, s) in recorded.iter().enumerate() {
-        let p = format!("steps[{i}]");
-        let a = as_small(get(s, "action", &p)?, &join(&p, "action"), 6)?;
-        let reward = match get(s, "reward", &p)?.as_f64() {
-            Some(r) => r,
-            None => return bad(&join(&p, "reward"), "expected a number"),
-        };
-        let o = get(s, "obs", &p)?;
-        let op = join(&p, "obs");
-        let carrying = match get(s, "carrying", &p)? {
-            Value::Null => None,
-            c => Some(as_cell(c, &join(&p, "carrying"))?),
-        };
-        let flag = |key: &str| as_bool(get(s, key, &p)?, &join(&p, key));
-        let last = i + 1 == n_steps;
-        let paper = variant == Variant::Paper;
-        steps.push(Step {
-            action: Action::from_index(a).expect("checked range"),
-            reward,
-            terminated: flag("terminated")?,
-            truncated: flag("truncated")?,
-            done: if paper { Some(flag("done")?) } else { None },
-            terminated_without_limit: if paper && last {
-                Some(flag("terminated_without_limit")?)
-            } else {
-                None
-            },
-            image: as_image(get(o, "image", &op)?, &join(&op, "image"))?,
-            direction: as_small(get(o, "direction", &op)?, &join(&op, "direction"), 3)?,
-            agent_pos: as_pos(get(s, "agent_pos", &p)?, &join(&p, "agent_pos"))?,
-            agent_dir: as_small(get(s, "agent_dir", &p)?, &join(&p, "agent_dir"), 3)?,
-            carrying,
-            grid: as_grid(get(s, "grid", &p)?, &join(&p, "grid"), w, h)?,
-        });
-    }
-    Ok(Episode {
-        kind,
-        seed,
-        mission,
-        max_steps,
-        initial: st,
-        reset_image,
-        reset_direction,
-        door_pos,
-        steps,
+    Ok((st, door_pos))
+}
+
+/// Recorded step `i` (`last`: the episode's last, where paper traces say whether the action
+/// ended the episode without the step limit).
+fn parse_step(
+    s: &Value,
+    i: usize,
+    last: bool,
+    variant: Variant,
+    (w, h): (usize, usize),
+) -> Parsed<Step> {
+    let p = format!("steps[{i}]");
+    let a = as_small(get(s, "action", &p)?, &join(&p, "action"), 6)?;
+    let reward = match get(s, "reward", &p)?.as_f64() {
+        Some(r) => r,
+        None => return bad(&join(&p, "reward"), "expected a number"),
+    };
+    let o = get(s, "obs", &p)?;
+    let op = join(&p, "obs");
+    let carrying = match get(s, "carrying", &p)? {
+        Value::Null => None,
+        c => Some(as_cell(c, &join(&p, "carrying"))?),
+    };
+    let flag = |key: &str| as_bool(get(s, key, &p)?, &join(&p, key));
+    let paper = variant == Variant::Paper;
+    Ok(Step {
+        action: Action::from_index(a).expect("checked range"),
+        reward,
+        terminated: flag("terminated")?,
+        truncated: flag("truncated")?,
+        done: if paper { Some(flag("done")?) } else { None },
+        terminated_without_limit: if paper && last {
+            Some(flag("terminated_without_limit")?)
+        } else {
+            None
+        },
+        image: as_image(get(o, "image", &op)?, &join(&op, "image"))?,
+        direction: as_small(get(o, "direction", &op)?, &join(&op, "direction"), 3)?,
+        agent_pos: as_pos(get(s, "agent_pos", &p)?, &join(&p, "agent_pos"))?,
+        agent_dir: as_small(get(s, "agent_dir", &p)?, &join(&p, "agent_dir"), 3)?,
+        carrying,
+        grid: as_grid(get(s, "grid", &p)?, &join(&p, "grid"), w, h)?,
     })
 }
