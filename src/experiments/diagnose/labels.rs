@@ -77,9 +77,9 @@ pub fn summarised(n: usize) -> std::ops::Range<usize> {
 /// A run's summary of its checkpoints' attributions (`labels`, in update order): the share of
 /// each label over [`summarised`], and the label holding more than half of them (`mixed` when
 /// none does).
-pub fn summary(labels: &[&'static str]) -> (&'static str, BTreeMap<&'static str, f64>) {
+pub fn summary<'a>(labels: &[&'a str]) -> (&'a str, BTreeMap<&'a str, f64>) {
     let part = &labels[summarised(labels.len())];
-    let mut shares: BTreeMap<&'static str, f64> = BTreeMap::new();
+    let mut shares: BTreeMap<&'a str, f64> = BTreeMap::new();
     for &l in part {
         *shares.entry(l).or_default() += 1.0;
     }

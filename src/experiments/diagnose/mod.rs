@@ -505,12 +505,12 @@ pub fn diagnose_with(
                         update: entry.update,
                         frames: entry.frames,
                         real_frames: entry.real_frames,
-                        attribution,
+                        attribution: attribution.into(),
                         optimum: found.optimum,
                         optimum_episode: found.episode,
                         optimum_stationary: found.stationary,
-                        optimum_label,
-                        learner_label,
+                        optimum_label: optimum_label.into(),
+                        learner_label: learner_label.into(),
                         learner_success: learner.success,
                         learner,
                         witness: found.witness,
@@ -537,8 +537,14 @@ pub fn diagnose_with(
     for l in &loaded {
         let cps: Vec<CheckpointReport> =
             reports.by_ref().take(l.cps.len()).collect::<Result<_>>()?;
-        let all: Vec<&'static str> = cps.iter().map(|c| c.attribution).collect();
-        let (attribution, attribution_shares) = labels::summary(&all);
+        let all: Vec<&str> = cps.iter().map(|c| c.attribution.as_ref()).collect();
+        let (attribution, shares) = labels::summary(&all);
+        let attribution = Label::from(attribution.to_string());
+        let attribution_shares = shares
+            .into_iter()
+            .map(|(l, v)| (Label::from(l.to_string()), v))
+            .collect();
+        let final_attribution = cps.last().map_or("mixed".into(), |r| r.attribution.clone());
         runs.push(RunReport {
             dir: l.dir.display().to_string(),
             env: l.rec.env.clone(),
@@ -549,13 +555,13 @@ pub fn diagnose_with(
             commit: l.rec.commit.clone(),
             attribution,
             attribution_shares,
-            final_attribution: cps.last().map_or("mixed", |r| r.attribution),
+            final_attribution,
             checkpoints: cps,
         });
     }
     Ok(Diagnosis {
-        guarantee: GUARANTEE,
-        commit: super::run_files::COMMIT,
+        guarantee: GUARANTEE.into(),
+        commit: super::run_files::COMMIT.into(),
         success_threshold: 0.5,
         success_margin: labels::MARGIN,
         skipped,

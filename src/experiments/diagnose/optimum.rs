@@ -100,7 +100,7 @@ fn optimum_of(success_min: &BigRational, success_max: &BigRational, mix: &Outcom
             looping: f(&mix.looping),
             timeout: f(&mix.timeout),
         },
-        guarantee: GUARANTEE,
+        guarantee: GUARANTEE.into(),
     }
 }
 
@@ -124,7 +124,7 @@ pub(super) fn optimum(
         })
         .transpose()?;
     let witness = ev.witness.map(|w| Witness {
-        end: w.end,
+        end: w.end.into(),
         state: w.state,
         probability: rational::format(&w.probability),
         states: w.states,

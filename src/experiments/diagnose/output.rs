@@ -159,7 +159,7 @@ const COLUMNS: &[Column] = &[
             .map_or(String::new(), |l| l.expert_value.to_string())
     }),
     csv("witness_end", |_, c| {
-        c.witness.as_ref().map_or("", |w| w.end).to_string()
+        c.witness.as_ref().map_or("", |w| &w.end).to_string()
     }),
     both(
         "attribution",

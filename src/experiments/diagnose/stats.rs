@@ -13,7 +13,7 @@
 //! for the expert's path and O(cycle) for the loop.
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::task::OracleLoop;
 use crate::gail::discriminator::sigmoid;
@@ -24,7 +24,7 @@ use crate::mdp::Transition;
 use crate::rewards::RewardFn;
 
 /// The learned D averaged over three sets of pairs.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DStats {
     /// Mean D over the expert's occupancy support (the pairs the expert visits).
     pub support: f64,
@@ -36,15 +36,18 @@ pub struct DStats {
 }
 
 /// The learned reward along the oracle optimum's witness (when the oracle loops).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LoopReward {
     /// The witness's start (pair-space state id).
+    #[serde(default)]
     pub start: u32,
     /// The cycle's length in steps.
+    #[serde(default)]
     pub cycle_length: usize,
     /// Mean learned reward per step on the cycle.
     pub mean_per_step: f64,
     /// Discounted value of running the cycle forever from its first state.
+    #[serde(default)]
     pub cycle_value: f64,
     /// Discounted value of the witness from its start (the path, then the cycle forever).
     pub witness_value: f64,

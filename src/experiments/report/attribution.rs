@@ -9,118 +9,22 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use serde::Deserialize;
-
 use super::super::plots::{self, BandPoint, Series};
 use super::super::scenario::Row;
 use super::model::{env_title, ReportData};
 use crate::envs::EnvKind;
 use crate::error::{Error, Result};
+use crate::experiments::diagnose::labels::ATTRIBUTIONS;
+use crate::experiments::diagnose::{CheckpointReport, Diagnosis, LoopReward, RunReport};
 
 /// The diagnose output's file name inside the reproduce directory.
 pub const FILE: &str = "diagnose.json";
-
-/// What the report reads of one checkpoint.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct CheckpointIn {
-    /// Frames consumed.
-    pub frames: u64,
-    /// The learner's exact success probability.
-    pub learner_success: f64,
-    /// The infinite-horizon optimum under the learned reward.
-    pub optimum: OptimumIn,
-    /// The optimum within the episode's step limit (`null` in outputs of versions that
-    /// computed it only on request).
-    #[serde(default)]
-    pub optimum_episode: Option<OptimumIn>,
-    /// The canonical infinite-horizon optimum run within the step limit.
-    pub optimum_stationary: StationaryIn,
-    /// One of [`ATTRIBUTIONS`].
-    pub attribution: String,
-    /// Mean learned D over the expert's state-action pairs.
-    pub d_expert: f64,
-    /// Mean learned D on the expert's occupancy support and off it.
-    pub d: DIn,
-    /// The learned reward on the oracle's witness (none when the oracle does not loop).
-    #[serde(default)]
-    pub loop_reward: Option<LoopIn>,
-    /// Mean learned D over the pairs of the oracle's witness loop (none when the oracle's
-    /// optimum does not loop).
-    #[serde(default)]
-    pub d_oracle_loop: Option<f64>,
-}
-
-/// The stationary optimum within the step limit.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct StationaryIn {
-    /// Its success probability.
-    pub success: f64,
-}
-
-/// Mean learned D on and off the support.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct DIn {
-    /// On the expert's occupancy support.
-    pub support: f64,
-    /// On every other reachable pair.
-    pub off_support: f64,
-}
-
-/// The learned reward on the oracle's witness.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct LoopIn {
-    /// Mean per step on the cycle.
-    pub mean_per_step: f64,
-    /// Discounted value of the witness from its start.
-    pub witness_value: f64,
-    /// Discounted value of the expert's path from the same start.
-    pub expert_value: f64,
-}
-
-/// The optimum's success range.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct OptimumIn {
-    /// Success of the worst optimal policy.
-    pub success_min: f64,
-    /// ... of the best.
-    pub success_max: f64,
-}
-
-/// What the report reads of one run.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct RunIn {
-    /// The env's short name.
-    pub env: String,
-    /// The reward row.
-    pub reward: String,
-    /// The seed.
-    pub seed: u64,
-    /// The run's attribution (the second half of its checkpoints).
-    pub attribution: String,
-    /// In update order.
-    pub checkpoints: Vec<CheckpointIn>,
-}
-
-/// The diagnose output as the report reads it.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct DiagnosisIn {
-    /// The optimum's guarantee.
-    pub guarantee: String,
-    /// The labels' margin around 1/2.
-    pub success_margin: f64,
-    /// The commit of the code that wrote the file.
-    pub commit: String,
-    /// The runs.
-    pub runs: Vec<RunIn>,
-}
-
-use crate::experiments::diagnose::labels::ATTRIBUTIONS;
 
 /// Reads `DIR/diagnose.json`: `Ok(None)` when it is missing.
 ///
 /// # Errors
 /// Unreadable or malformed (naming the file, line and field).
-pub fn load(dir: &Path) -> Result<Option<DiagnosisIn>> {
+pub fn load(dir: &Path) -> Result<Option<Diagnosis>> {
     let p = dir.join(FILE);
     let text = match std::fs::read_to_string(&p) {
         Ok(t) => t,
@@ -130,17 +34,18 @@ pub fn load(dir: &Path) -> Result<Option<DiagnosisIn>> {
     parse(&text, &p).map(Some)
 }
 
-/// Parses diagnose JSON read from `path`.
+/// Parses diagnose JSON read from `path` into the writer's own types (leniently where the
+/// report does not need a field: [`crate::experiments::diagnose`]'s model docs).
 ///
 /// # Errors
 /// Malformed JSON, a missing or mistyped field, an unknown attribution, a run without
 /// checkpoints: one error naming the file, line and field.
-pub fn parse(text: &str, path: &Path) -> Result<DiagnosisIn> {
+pub fn parse(text: &str, path: &Path) -> Result<Diagnosis> {
     let fix = format!(
         "regenerate it with `rewardbias diagnose DIR --format json -o {}`",
         path.display()
     );
-    let d: DiagnosisIn = serde_json::from_str(text).map_err(|e| {
+    let d: Diagnosis = serde_json::from_str(text).map_err(|e| {
         let msg = e.to_string();
         // serde names the offending field in its message ("missing field `x`", "invalid
         // type ... expected ..."); keep the first backquoted name as the field.
@@ -162,7 +67,7 @@ pub fn parse(text: &str, path: &Path) -> Result<DiagnosisIn> {
             field,
             message: format!("{message}: {fix}"),
         };
-        if !ATTRIBUTIONS.contains(&r.attribution.as_str()) {
+        if !ATTRIBUTIONS.contains(&r.attribution.as_ref()) {
             return Err(bad(
                 format!("runs[{i}].attribution"),
                 format!("unknown attribution `{}`", r.attribution),
@@ -199,8 +104,8 @@ fn gail_rows(d: &ReportData) -> Vec<Row> {
         .collect()
 }
 
-fn runs_of<'a>(diag: &'a DiagnosisIn, env: EnvKind, row: Row) -> Vec<&'a RunIn> {
-    let mut v: Vec<&RunIn> = diag
+fn runs_of<'a>(diag: &'a Diagnosis, env: EnvKind, row: Row) -> Vec<&'a RunReport> {
+    let mut v: Vec<&RunReport> = diag
         .runs
         .iter()
         .filter(|r| r.env == env.short_name() && r.reward == row.name())
@@ -242,7 +147,7 @@ pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
         m = diag.success_margin
     );
     let rows = gail_rows(d);
-    super::sections::header(o, cols);
+    super::table::header(o, cols);
     for &row in &rows {
         let _ = write!(o, "| {} |", row.label());
         for &env in cols {
@@ -290,7 +195,7 @@ pub fn section(o: &mut String, d: &ReportData, dir: &str, cols: &[EnvKind]) {
 /// The statistic that separates the rows: the learned reward on the oracle's witness (mean
 /// per step, and the witness's discounted value against the expert path's from the same start),
 /// and the learned D on and off the expert's support; final checkpoint, mean over seeds.
-fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvKind]) {
+fn loop_vs_expert(o: &mut String, diag: &Diagnosis, rows: &[Row], cols: &[EnvKind]) {
     let _ = writeln!(
         o,
         "The learned reward on the oracle's witness loop, final checkpoint, mean over seeds \
@@ -302,7 +207,7 @@ fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvK
          oracle optimum does not loop has no loop to score (—):\n"
     );
     final_table(o, diag, rows, cols, |o, finals| {
-        let lr: Vec<&LoopIn> = finals
+        let lr: Vec<&LoopReward> = finals
             .iter()
             .filter_map(|c| c.loop_reward.as_ref())
             .collect();
@@ -337,17 +242,17 @@ fn loop_vs_expert(o: &mut String, diag: &DiagnosisIn, rows: &[Row], cols: &[EnvK
 /// A table of one cell per (row, env) from the runs' final checkpoints, written by `cell`.
 fn final_table(
     o: &mut String,
-    diag: &DiagnosisIn,
+    diag: &Diagnosis,
     rows: &[Row],
     cols: &[EnvKind],
-    cell: impl Fn(&mut String, &[&CheckpointIn]),
+    cell: impl Fn(&mut String, &[&CheckpointReport]),
 ) {
-    super::sections::header(o, cols);
+    super::table::header(o, cols);
     for &row in rows {
         let _ = write!(o, "| {} |", row.label());
         for &env in cols {
             let runs = runs_of(diag, env, row);
-            let finals: Vec<&CheckpointIn> =
+            let finals: Vec<&CheckpointReport> =
                 runs.iter().filter_map(|r| r.checkpoints.last()).collect();
             cell(o, &finals);
         }
@@ -360,7 +265,7 @@ fn final_table(
 fn disagreements(
     o: &mut String,
     d: &ReportData,
-    diag: &DiagnosisIn,
+    diag: &Diagnosis,
     rows: &[Row],
     cols: &[EnvKind],
 ) {
@@ -379,7 +284,7 @@ fn disagreements(
                 continue;
             };
             let runs = runs_of(diag, env, row);
-            let last = |r: &&RunIn| r.checkpoints.last().map(|c| c.learner_success);
+            let last = |r: &&RunReport| r.checkpoints.last().map(|c| c.learner_success);
             let Some(learner) = mean(runs.iter().filter_map(last)) else {
                 continue;
             };
@@ -478,7 +383,7 @@ pub fn plots(d: &ReportData, cols: &[EnvKind]) -> Result<Vec<(String, String)>> 
             if runs.is_empty() {
                 continue;
             }
-            let pts = |f: &dyn Fn(&CheckpointIn) -> f64| -> Vec<Vec<(f64, f64)>> {
+            let pts = |f: &dyn Fn(&CheckpointReport) -> f64| -> Vec<Vec<(f64, f64)>> {
                 runs.iter()
                     .map(|r| {
                         r.checkpoints

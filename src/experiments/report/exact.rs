@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 
 use super::super::export::markdown::cell_escape;
 use super::model::{ExactCell, Links, ReportData, VerifyTable};
-use super::sections::{header, row_label};
+use super::table::{header, row_label};
 use crate::envs::EnvKind;
 use crate::rewards::RewardFn;
 

@@ -10,6 +10,7 @@ mod exact;
 mod load;
 mod model;
 mod sections;
+mod table;
 
 use std::path::{Component, Path, PathBuf};
 

@@ -88,7 +88,7 @@ pub struct ReportData {
     /// The claims, if `claims.json` is there.
     pub claims: Option<Vec<ClaimRow>>,
     /// The `diagnose` output, if `diagnose.json` is there ([`super::attribution`]).
-    pub diagnosis: Option<super::attribution::DiagnosisIn>,
+    pub diagnosis: Option<crate::experiments::diagnose::Diagnosis>,
     /// The git commits the finished runs were written by (`done.json`'s `commit`, "unknown"
     /// for older runs), with how many runs each.
     pub commits: BTreeMap<String, usize>,

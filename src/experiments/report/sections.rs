@@ -7,6 +7,7 @@ use super::super::plots::frames_label;
 use super::super::scenario::Row;
 use super::super::stats;
 use super::model::{env_title, Links, ReportData};
+use super::table::{header, row_label};
 use crate::envs::EnvKind;
 
 /// The generated section, markers included.
@@ -526,33 +527,6 @@ fn missing(c: &super::model::Cell) -> String {
     } else {
         "—".to_string()
     }
-}
-
-pub(super) fn row_label(row: Row) -> String {
-    match row.reward() {
-        Some(crate::rewards::RewardFn::Dac) => format!("`{}` (the paper's DAC)", row.label()),
-        Some(crate::rewards::RewardFn::DacLogit) => {
-            format!("`{}` (published DAC, *not in the paper*)", row.label())
-        }
-        Some(r) if !crate::rewards::RewardFn::paper_rows().contains(&r) => {
-            format!("`{}` (*not in the paper*)", row.label())
-        }
-        Some(_) => format!("`{}`", row.label()),
-        None => format!("{} (*not in the paper*)", row.label()),
-    }
-}
-
-/// The header of a row x env table.
-pub(super) fn header(out: &mut String, cols: &[EnvKind]) {
-    out.push_str("| reward |");
-    for &c in cols {
-        let _ = write!(out, " {} |", env_title(c));
-    }
-    out.push_str("\n|---|");
-    for _ in cols {
-        out.push_str("---|");
-    }
-    out.push('\n');
 }
 
 fn seeds_note(done: usize, planned: usize) -> String {
