@@ -35,6 +35,9 @@ pub struct Lanes<'a> {
 /// [`super::filtered`]'s solve (exact values skipped, walk budget on) of every lane over the
 /// transitions of `shape` (its rewards are not read): per lane the same answer, or `None`
 /// where the one-problem path would give up.
+///
+/// Its step loop (about 90 lines) stays whole: the per-state sweep and the revisit of the
+/// near lanes share a dozen per-step buffers, and splitting them apart would pass them all.
 pub fn solve(
     shape: &DetMdp,
     lanes: &Lanes,
@@ -50,28 +53,12 @@ pub fn solve(
     let t_max = horizon as usize;
     let g = to_f64(gamma);
     let abs_f = to_f64(absorbing);
-    // Per lane `A`, or `None` for a lane whose floats do not fit.
-    let a_max: Vec<Option<f64>> = lanes
-        .reward
-        .iter()
-        .map(|r| {
-            let vals = r.iter().map(|&i| lanes.floats[i as usize]);
-            if vals.clone().any(|x| !x.is_finite()) {
-                return None;
-            }
-            coefficient_bound(vals, abs_f, g, t_max)
-        })
-        .collect();
+    let a_max = lane_bounds(lanes, abs_f, g, t_max);
     let mut alive: Vec<bool> = a_max.iter().map(Option::is_some).collect();
     let nxt = successor_states(shape);
     let succ = successors(shape);
     // rf[(s na + a) nlp + l], v[s nlp + l] (the terminal's at s = n).
-    let mut rf = vec![0.0f64; n * na * nlp];
-    for (l, r) in lanes.reward.iter().enumerate() {
-        for (i, &id) in r.iter().enumerate() {
-            rf[i * nlp + l] = lanes.floats[id as usize];
-        }
-    }
+    let rf = lane_rewards(lanes, n * na, nlp);
     let exact_mdps: Vec<OnceCell<DetMdp>> = (0..nl).map(|_| OnceCell::new()).collect();
     let mut exacts: Vec<Option<Exact>> = (0..nl).map(|_| None).collect();
     let mut trails: Vec<Trail> = (0..nl).map(|_| Trail::new(shape, t_max)).collect();
@@ -166,6 +153,34 @@ pub fn solve(
             })
         })
         .collect()
+}
+
+/// Per lane the bound `A` of [`coefficient_bound`], or `None` for a lane whose floats do not
+/// fit.
+fn lane_bounds(lanes: &Lanes, abs_f: f64, g: f64, t_max: usize) -> Vec<Option<f64>> {
+    lanes
+        .reward
+        .iter()
+        .map(|r| {
+            let vals = r.iter().map(|&i| lanes.floats[i as usize]);
+            if vals.clone().any(|x| !x.is_finite()) {
+                return None;
+            }
+            coefficient_bound(vals, abs_f, g, t_max)
+        })
+        .collect()
+}
+
+/// The lanes' float rewards interleaved, `rf[i nlp + l]` for pair `i` of `n_pairs` and lane
+/// `l` of `nlp` (padding lanes zero).
+fn lane_rewards(lanes: &Lanes, n_pairs: usize, nlp: usize) -> Vec<f64> {
+    let mut rf = vec![0.0f64; n_pairs * nlp];
+    for (l, r) in lanes.reward.iter().enumerate() {
+        for (i, &id) in r.iter().enumerate() {
+            rf[i * nlp + l] = lanes.floats[id as usize];
+        }
+    }
+    rf
 }
 
 /// One state's float inputs: per action `a` its lanes' rewards `rf[a nlp..][..nlp]` and

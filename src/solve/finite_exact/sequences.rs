@@ -89,6 +89,10 @@ impl Levels {
 
 /// The fast path, or `None` when some two coefficients differ by `p` or more (then equal
 /// values need not be equal sequences) or do not fit an `f64`.
+///
+/// Its step loop stays whole (the steps it calls are [`step_keys`], [`sort_runs`],
+/// [`best_actions`], [`new_classes`]): what remains threads the level's classes, the repeated
+/// shape and the trail from one step to the next.
 pub(super) fn solve(
     mdp: &DetMdp,
     gamma: &Gamma,
@@ -98,52 +102,18 @@ pub(super) fn solve(
 ) -> Option<FiniteSolution> {
     let (n, na) = (mdp.n_states, mdp.n_actions);
     let t_max = horizon as usize;
-    let mut den = BigInt::one();
-    for v in mdp.reward_values.iter().chain(std::iter::once(absorbing)) {
-        den = den.lcm(v.denom());
-    }
-    let scale = |v: &BigRational| v.numer() * (&den / v.denom());
-    let scaled: Vec<BigInt> = mdp.reward_values.iter().map(scale).collect();
-    let a_abs = scale(absorbing);
-    let (p, q) = (gamma.numer().clone(), gamma.denom().clone());
-    // The condition first: a learned D has thousands of distinct rewards, and the index below
-    // is quadratic in them (it is cheap once the condition holds: at most p distinct values).
-    let all = || scaled.iter().chain(std::iter::once(&a_abs));
-    let lo = all().min().expect("the absorbing value at least");
-    let hi = all().max().expect("the absorbing value at least");
-    if hi - lo >= p {
-        return None;
-    }
-    let mut ints: Vec<BigInt> = Vec::new();
-    let mut index = |x: &BigInt| -> u16 {
-        match ints.iter().position(|y| y == x) {
-            Some(i) => i as u16,
-            None => {
-                ints.push(x.clone());
-                (ints.len() - 1) as u16
-            }
-        }
-    };
-    let of_reward: Vec<u16> = scaled.iter().map(&mut index).collect();
-    let abs = index(&a_abs);
-    let coeffs = Coeffs {
-        f: ints
-            .iter()
-            .map(|a| to_f64(&BigRational::new(a.clone(), den.clone())))
-            .collect(),
-        ints,
-    };
-    if coeffs.f.iter().any(|x| !x.is_finite()) {
-        return None;
-    }
+    let Setup {
+        den,
+        coeffs,
+        of_reward,
+        abs,
+        p,
+        q,
+        a_max,
+    } = setup(mdp, gamma, absorbing)?;
     let nv = coeffs.ints.len();
-    let a_max = coeffs.f.iter().fold(0.0f64, |m, x| m.max(x.abs())) * (1.0 + 1e-12);
     let g = to_f64(gamma);
-    let tol = |k: usize| {
-        let u = f64::EPSILON / 2.0;
-        let kf = k as f64;
-        2.0 * 16.0 * u * a_max * kf * (kf + 1.0) * (1.0 + 1e-9) + f64::MIN_POSITIVE
-    };
+    let tol = |k: usize| tolerance(a_max, k);
 
     // Level 0: one class (the empty sequence), which the terminal is in too.
     let mut levels = Levels {
@@ -191,18 +161,7 @@ pub(super) fn solve(
             levels.at.push(same);
         } else {
             let term_key = abs as u32 * c as u32 + term;
-            let mut used = vec![false; nv * c];
-            let mut key_of = vec![0u32; n * na];
-            used[term_key as usize] = true;
-            for i in 0..n * na {
-                let cl = match succ[i] {
-                    SUCCESS | OTHER_END => term,
-                    j => class[j as usize],
-                };
-                let key = coef_of[i] as u32 * c as u32 + cl;
-                used[key as usize] = true;
-                key_of[i] = key;
-            }
+            let (used, key_of) = step_keys(&succ, &coef_of, &class, term, c, nv, term_key);
             // Sorted by the floats (as order-preserving integers), then runs of keys closer
             // than the error bound sorted exactly; keys in different runs are ordered by
             // their floats.
@@ -213,61 +172,19 @@ pub(super) fn solve(
                 .map(|(key, _)| (ordered_bits(key_val(key as u32)), key as u32))
                 .collect();
             by_float.sort_unstable();
-            let tol_k = tol(k);
-            let mut order: Vec<u32> = Vec::with_capacity(by_float.len());
-            let mut i = 0;
-            while i < by_float.len() {
-                let mut j = i + 1;
-                while j < by_float.len()
-                    && from_ordered_bits(by_float[j].0) - from_ordered_bits(by_float[j - 1].0)
-                        <= tol_k
-                {
-                    j += 1;
-                }
-                let start = order.len();
-                order.extend(by_float[i..j].iter().map(|x| x.1));
-                if j - i > 1 {
-                    order[start..]
-                        .sort_by(|&x, &y| exact_cmp(&levels, &coeffs, &p, &q, k, c, x, y));
-                }
-                i = j;
-            }
+            let mut order = sort_runs(&by_float, tol(k), |x, y| {
+                exact_cmp(&levels, &coeffs, &p, &q, k, c, x, y)
+            });
             let mut rank = vec![0u32; nv * c];
             for (r, &key) in order.iter().enumerate() {
                 rank[key as usize] = r as u32;
             }
             let mut attained = vec![false; nv * c];
             attained[term_key as usize] = true;
-            let mut masks = vec![0u8; n];
-            let mut best_key = vec![0u32; n];
-            for s in 0..n {
-                let keys = &key_of[s * na..(s + 1) * na];
-                // Distinct keys have distinct ranks, so the optimal actions are those with
-                // the best key itself.
-                let (mut best, mut best_rank, mut mask) = (keys[0], rank[keys[0] as usize], 1u8);
-                for (a, &key) in keys.iter().enumerate().skip(1) {
-                    let r = rank[key as usize];
-                    if r > best_rank {
-                        (best, best_rank, mask) = (key, r, 1 << a);
-                    } else if key == best {
-                        mask |= 1 << a;
-                    }
-                }
-                masks[s] = mask;
-                best_key[s] = best;
-                attained[best as usize] = true;
-            }
+            let (masks, best_key) = best_actions(&key_of, &rank, na, &mut attained);
             // The new classes: the attained keys, by increasing value.
-            let mut id = vec![u32::MAX; nv * c];
-            let mut defs: Defs = Vec::new();
-            for &key in &order {
-                if attained[key as usize] {
-                    id[key as usize] = defs.len() as u32;
-                    defs.push(((key as usize / c) as u16, (key as usize % c) as u32));
-                }
-            }
-            let new_class: Vec<u32> = best_key.iter().map(|&b| id[b as usize]).collect();
-            let new_term = id[term_key as usize];
+            let (defs, new_class, new_term) =
+                new_classes(&order, &attained, &best_key, term_key, c);
             stable = new_class == class && new_term == term && defs.len() == c;
             class = new_class;
             term = new_term;
@@ -293,6 +210,187 @@ pub(super) fn solve(
         Values::Skip => Vec::new(),
     };
     Some(trail.solution(mdp, values, shape.map(|sh| sh.masks)))
+}
+
+/// The coefficients of the fast path, or `None` when it does not apply (see [`solve`]).
+struct Setup {
+    /// The rewards' and `absorbing`'s common denominator `D`.
+    den: BigInt,
+    coeffs: Coeffs,
+    /// Per reward index, its coefficient index; and the absorbing value's.
+    of_reward: Vec<u16>,
+    abs: u16,
+    /// `gamma = p / q`.
+    p: BigInt,
+    q: BigInt,
+    /// The largest coefficient's magnitude, rounded up.
+    a_max: f64,
+}
+
+/// The distinct coefficients over their common denominator, when every two differ by less
+/// than `p` and all fit an `f64`.
+fn setup(mdp: &DetMdp, gamma: &Gamma, absorbing: &BigRational) -> Option<Setup> {
+    let mut den = BigInt::one();
+    for v in mdp.reward_values.iter().chain(std::iter::once(absorbing)) {
+        den = den.lcm(v.denom());
+    }
+    let scale = |v: &BigRational| v.numer() * (&den / v.denom());
+    let scaled: Vec<BigInt> = mdp.reward_values.iter().map(scale).collect();
+    let a_abs = scale(absorbing);
+    let (p, q) = (gamma.numer().clone(), gamma.denom().clone());
+    // The condition first: a learned D has thousands of distinct rewards, and the index below
+    // is quadratic in them (it is cheap once the condition holds: at most p distinct values).
+    let all = || scaled.iter().chain(std::iter::once(&a_abs));
+    let lo = all().min().expect("the absorbing value at least");
+    let hi = all().max().expect("the absorbing value at least");
+    if hi - lo >= p {
+        return None;
+    }
+    let mut ints: Vec<BigInt> = Vec::new();
+    let mut index = |x: &BigInt| -> u16 {
+        match ints.iter().position(|y| y == x) {
+            Some(i) => i as u16,
+            None => {
+                ints.push(x.clone());
+                (ints.len() - 1) as u16
+            }
+        }
+    };
+    let of_reward: Vec<u16> = scaled.iter().map(&mut index).collect();
+    let abs = index(&a_abs);
+    let coeffs = Coeffs {
+        f: ints
+            .iter()
+            .map(|a| to_f64(&BigRational::new(a.clone(), den.clone())))
+            .collect(),
+        ints,
+    };
+    if coeffs.f.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let a_max = coeffs.f.iter().fold(0.0f64, |m, x| m.max(x.abs())) * (1.0 + 1e-12);
+    Some(Setup {
+        den,
+        coeffs,
+        of_reward,
+        abs,
+        p,
+        q,
+        a_max,
+    })
+}
+
+/// The error bound of the floats of the keys with `k` steps to go.
+fn tolerance(a_max: f64, k: usize) -> f64 {
+    let u = f64::EPSILON / 2.0;
+    let kf = k as f64;
+    2.0 * 16.0 * u * a_max * kf * (kf + 1.0) * (1.0 + 1e-9) + f64::MIN_POSITIVE
+}
+
+/// Every pair's Q-key `(coefficient, class of the successor)` as `coefficient * c + class`
+/// (`c` classes one level down; a terminal is in class `term`), and which keys occur
+/// (`term_key` always).
+fn step_keys(
+    succ: &[u32],
+    coef_of: &[u16],
+    class: &[u32],
+    term: u32,
+    c: usize,
+    nv: usize,
+    term_key: u32,
+) -> (Vec<bool>, Vec<u32>) {
+    let mut used = vec![false; nv * c];
+    let mut key_of = vec![0u32; succ.len()];
+    used[term_key as usize] = true;
+    for i in 0..succ.len() {
+        let cl = match succ[i] {
+            SUCCESS | OTHER_END => term,
+            j => class[j as usize],
+        };
+        let key = coef_of[i] as u32 * c as u32 + cl;
+        used[key as usize] = true;
+        key_of[i] = key;
+    }
+    (used, key_of)
+}
+
+/// The new level's classes: the attained keys of `order`, by increasing value, as
+/// (coefficient, class one level down); each state's class (of its best key) and the
+/// terminal's (of `term_key`).
+fn new_classes(
+    order: &[u32],
+    attained: &[bool],
+    best_key: &[u32],
+    term_key: u32,
+    c: usize,
+) -> (Defs, Vec<u32>, u32) {
+    let mut id = vec![u32::MAX; attained.len()];
+    let mut defs: Defs = Vec::new();
+    for &key in order {
+        if attained[key as usize] {
+            id[key as usize] = defs.len() as u32;
+            defs.push(((key as usize / c) as u16, (key as usize % c) as u32));
+        }
+    }
+    let new_class: Vec<u32> = best_key.iter().map(|&b| id[b as usize]).collect();
+    (defs, new_class, id[term_key as usize])
+}
+
+/// The keys of `by_float` (sorted by their floats' bits) in exact order: runs of keys closer
+/// than `tol_k` sorted by `exact`, keys in different runs ordered by their floats.
+fn sort_runs(
+    by_float: &[(u64, u32)],
+    tol_k: f64,
+    exact: impl Fn(u32, u32) -> Ordering,
+) -> Vec<u32> {
+    let mut order: Vec<u32> = Vec::with_capacity(by_float.len());
+    let mut i = 0;
+    while i < by_float.len() {
+        let mut j = i + 1;
+        while j < by_float.len()
+            && from_ordered_bits(by_float[j].0) - from_ordered_bits(by_float[j - 1].0) <= tol_k
+        {
+            j += 1;
+        }
+        let start = order.len();
+        order.extend(by_float[i..j].iter().map(|x| x.1));
+        if j - i > 1 {
+            order[start..].sort_by(|&x, &y| exact(x, y));
+        }
+        i = j;
+    }
+    order
+}
+
+/// Per state of `key_of` (`na` keys a state), the optimal actions and the best key, by
+/// `rank`; every best key marked in `attained`.
+fn best_actions(
+    key_of: &[u32],
+    rank: &[u32],
+    na: usize,
+    attained: &mut [bool],
+) -> (Vec<u8>, Vec<u32>) {
+    let n = key_of.len() / na;
+    let mut masks = vec![0u8; n];
+    let mut best_key = vec![0u32; n];
+    for s in 0..n {
+        let keys = &key_of[s * na..(s + 1) * na];
+        // Distinct keys have distinct ranks, so the optimal actions are those with the best
+        // key itself.
+        let (mut best, mut best_rank, mut mask) = (keys[0], rank[keys[0] as usize], 1u8);
+        for (a, &key) in keys.iter().enumerate().skip(1) {
+            let r = rank[key as usize];
+            if r > best_rank {
+                (best, best_rank, mask) = (key, r, 1 << a);
+            } else if key == best {
+                mask |= 1 << a;
+            }
+        }
+        masks[s] = mask;
+        best_key[s] = best;
+        attained[best as usize] = true;
+    }
+    (masks, best_key)
 }
 
 /// The exact order of two distinct keys with `k` steps to go (never equal: see the module
