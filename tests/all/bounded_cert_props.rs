@@ -10,11 +10,12 @@ use num_rational::BigRational;
 use proptest::prelude::*;
 use rewardbias::envs::{EnvKind, EnvSpec, Variant};
 use rewardbias::mdp::pairs::Pairs;
+use rewardbias::pairsolve::per_pair;
 use rewardbias::rational::{exact_double, to_f64, Gamma};
 use rewardbias::rewards::table::PairRewards;
 use rewardbias::solve::bounded_cert::{unique_optimal, Floats};
 use rewardbias::solve::{
-    analyse, float_pi, per_pair, solve, DetMdp, Method, Outcome, TerminalKind, TerminalValues,
+    analyse, float_pi, solve, DetMdp, Method, Outcome, TerminalKind, TerminalValues,
 };
 
 use crate::common::{arb_mdp, prop_config_with, q};
