@@ -23,6 +23,15 @@
 //!   features.
 //! - [`experiments`]: scenario files, the parallel resumable grid of GAIL runs
 //!   (`reproduce`) and RESULTS.md with plots regenerated from its CSVs (`report`).
+//!
+//! ## Where the commands live
+//! Each subcommand is in its owning module's `command` module: a clap `Args` (its doc
+//! comments are the `--help`), `Args::options` (the raw flags checked once into the
+//! module's validated options) and `run(args)`; e.g. [`verify::command`], whose `Args` the
+//! Python package fills too. The flags several commands share are declared once beside
+//! their concept: [`rational::GammaArg`], [`envs::args`], [`verify::ExpertArg`],
+//! [`fsutil::MaybeOutput`], [`format::Format`]. [`cli`] only names the subcommands and
+//! dispatches.
 #![warn(missing_docs)]
 
 pub mod bench;
