@@ -18,11 +18,11 @@ use super::GUARANTEE;
 use crate::error::{Error, Result};
 use crate::gail::minigrid::Checkpoint;
 use crate::mdp::pairs::Pairs;
+use crate::pairsolve::chain::ChainModel;
+use crate::pairsolve::per_pair::{self, OutcomeMix};
 use crate::rational::{self, Gamma};
 use crate::rewards::table::PairRewards;
 use crate::rewards::RewardFn;
-use crate::solve::chain::ChainModel;
-use crate::solve::per_pair::{self, OutcomeMix};
 
 /// What [`optimum`] finds for one reward.
 #[derive(Clone, Debug)]
@@ -100,7 +100,7 @@ fn optimum_of(success_min: &BigRational, success_max: &BigRational, mix: &Outcom
             looping: f(&mix.looping),
             timeout: f(&mix.timeout),
         },
-        guarantee: GUARANTEE,
+        guarantee: GUARANTEE.into(),
     }
 }
 
@@ -124,7 +124,7 @@ pub(super) fn optimum(
         })
         .transpose()?;
     let witness = ev.witness.map(|w| Witness {
-        end: w.end,
+        end: w.end.into(),
         state: w.state,
         probability: rational::format(&w.probability),
         states: w.states,
