@@ -340,7 +340,7 @@ fn episode(min: f64, max: f64) -> diagnose::Optimum {
             looping: 0.0,
             timeout: 0.0,
         },
-        guarantee: diagnose::GUARANTEE,
+        guarantee: diagnose::GUARANTEE.into(),
     }
 }
 
