@@ -26,7 +26,7 @@ use crate::experiments::run_files::{checkpoints, files, RunRecord, REAL_RUNNER};
 use crate::gail::minigrid::{Checkpoint, FeatureMap};
 use crate::rational::{self, Gamma};
 use crate::rewards::RewardFn;
-use crate::solve::chain;
+use crate::pairsolve::chain;
 
 /// One run as read: its record, discount and checkpoints.
 struct Loaded {
@@ -43,7 +43,7 @@ type RunTask = (EnvSpec, RewardFn);
 /// The oracle's loop per (row, exact gamma) of one task.
 type OracleLoops = HashMap<(RewardFn, String), Option<OracleLoop>>;
 
-fn read_record(dir: &Path) -> Result<RunRecord> {
+pub(super) fn read_record(dir: &Path) -> Result<RunRecord> {
     let p = dir.join(files::DONE);
     let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
     let rec: RunRecord = serde_json::from_str(&text).map_err(|e| Error::Malformed {

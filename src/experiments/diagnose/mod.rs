@@ -58,6 +58,7 @@ pub mod pictures;
 mod stats;
 mod task;
 pub use batch::diagnose_with;
+use batch::read_record;
 pub use command::{run, DiagnoseOptions};
 pub use model::*;
 pub use output::{render, Format};
