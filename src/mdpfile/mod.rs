@@ -13,6 +13,7 @@ pub mod det;
 pub mod read;
 pub mod rows;
 pub mod stoch;
+pub mod stoch_gamma;
 pub mod write;
 
 use num_rational::BigRational;

@@ -13,8 +13,9 @@
 //!   failure step, or entering states it never leaves and never terminates from: `loop`),
 //!   with the trajectory's exact probability; the returns are the expected returns of the
 //!   canonical policy and of the expert from that state, exactly.
-//! - **Thresholds in gamma** and DAC's windows are not computed for stochastic MDPs (each row
-//!   says so in `thresholds_skipped`); sweep `--gamma-grid` instead.
+//! - **Thresholds in gamma**: exactly, by [`super::stoch_gamma`] (rows with the same rewards
+//!   share one sweep); a component too large for the sweep says so in `thresholds_skipped`.
+//!   DAC's windows are not computed for stochastic MDPs.
 //!
 //! # Complexity
 //! Per row, a few exact policy-iteration rounds and reachability solves (see
@@ -28,6 +29,7 @@ use num_traits::{One, Zero};
 use rayon::prelude::*;
 
 use super::rows::{jobs, leak_name};
+use super::stoch_gamma::{picture, Picture};
 use super::{Expert, FileMdp, Target};
 use crate::envs::EnvKind;
 use crate::error::{Error, Result};
@@ -39,8 +41,8 @@ use crate::verify::{
     Witness,
 };
 
-/// Why a stochastic row has no thresholds (its `thresholds_skipped`).
-pub const NO_THRESHOLDS: &str = "not computed for stochastic MDPs: the values are exact at this gamma only; sweep --gamma-grid for the dependence on gamma";
+/// The rewards of a row that decide its picture in gamma: (other, expert, absorbing).
+type Key = (BigRational, BigRational, BigRational);
 
 fn next_of(t: Target) -> Next {
     match t {
@@ -176,8 +178,26 @@ pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> R
     };
     let base = stoch_mdp(m, |s, a| paid[s] && expert[s] >> a & 1 == 1);
     let initial_states = m.initial_states.unwrap_or(m.initial.len());
-    jobs(opts)
+    let jobs = jobs(opts);
+    // Rows with the same rewards have the same picture in gamma: each is analysed once.
+    let mut keys: Vec<Key> = Vec::new();
+    for &reward in &jobs {
+        if let Ok((pair, _)) = row_rewards(reward, opts) {
+            let key = (pair.other.clone(), pair.expert.clone(), absorbing_reward(reward, &pair, opts));
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+    }
+    let pictures: Vec<Picture> = keys
         .par_iter()
+        .map(|(other, expert, absorbing)| {
+            let mut sm = base.clone();
+            sm.reward_values = vec![other.clone(), expert.clone()];
+            picture(m, &sm, absorbing)
+        })
+        .collect();
+    jobs.par_iter()
         .map(|&reward| {
             progress(&format!("{name}: {}", reward.name()));
             let (pair, g) = row_rewards(reward, opts)?;
@@ -190,6 +210,23 @@ pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> R
                 TerminalValues::absorbing(&gamma, &absorbing)
             };
             let eval = evaluate(m, &sm, &gamma, &term, &expert, g).map_err(Error::Other)?;
+            let key = (pair.other.clone(), pair.expert.clone(), absorbing.clone());
+            let i = keys.iter().position(|k| *k == key).expect("every row's rewards have a picture");
+            let (picture, thresholds_skipped) = match &pictures[i] {
+                Ok(p) => {
+                    let at = p.step.value_at(&gamma);
+                    if at.min != eval.success_min || at.max != eval.success_max {
+                        return Err(Error::Other(format!(
+                            "{name} / {}: the sweep in gamma and the certified solver disagree at gamma = {} (a bug)",
+                            reward.name(),
+                            format(&gamma)
+                        )));
+                    }
+                    (Some(p.clone()), None)
+                }
+                Err(e) if e.contains("a bug") => return Err(Error::Other(e.clone())),
+                Err(e) => (None, Some(e.clone())),
+            };
             Ok(Row {
                 equilibrium: None,
                 env: EnvKind::ALL[0],
@@ -198,10 +235,10 @@ pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> R
                 states: m.n_states(),
                 eval,
                 absorbing: reward.absorbing().then_some(absorbing),
-                picture: None,
+                picture,
                 dac: None,
                 guarantee_tag: None,
-                thresholds_skipped: Some(NO_THRESHOLDS.to_string()),
+                thresholds_skipped,
                 env_name: Some(name),
             })
         })

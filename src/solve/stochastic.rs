@@ -18,6 +18,9 @@
 //! One exact evaluation per improvement round (see [`super::sparse_exact`]); `f64` value
 //! iteration O(sweeps · outcomes) with sweeps ≈ log(1e-13) / log(gamma), capped.
 
+pub mod gamma;
+mod symbolic;
+
 use num_rational::BigRational;
 use num_traits::Zero;
 

@@ -45,6 +45,7 @@ mod run_record;
 mod scenario_files;
 mod solve_cases;
 mod solve_props;
+mod stoch_gamma;
 mod table_solve;
 mod tables_fit;
 mod verify;
