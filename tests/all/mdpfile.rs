@@ -82,10 +82,9 @@ fn a_three_state_stochastic_mdp_matches_the_hand_computation() {
     assert_eq!(r["witness"]["actions"], serde_json::json!(["risky"]));
     assert_eq!(r["witness"]["end"], "failure");
     assert_eq!(r["witness"]["trajectory_probability"], "1/2");
-    assert!(r["thresholds_skipped"]
-        .as_str()
-        .unwrap()
-        .contains("not computed for stochastic MDPs"));
+    // Thresholds in gamma are computed for stochastic files too (tests/all/stoch_gamma.rs).
+    assert!(r["thresholds_skipped"].is_null());
+    assert!(r["thresholds"].is_array());
     // gamma = 9/10. Expert: safe at s0 (v0 = 0.6 / 0.73 = 60/73 > 1/2). Positive row:
     // v0 = 1 + 0.9 v1, v1 = 1 + 0.3 v0, so v0 = 1.9 / 0.73 = 190/73, and safe succeeds surely.
     let r = row_json(THREE, q(9, 10), RewardFn::Positive);

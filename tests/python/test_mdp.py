@@ -52,7 +52,7 @@ def test_frozenlake_4x4_is_the_committed_fixture_and_verify_takes_object_or_path
         check=True, capture_output=True, text=True,
     ).stdout
     assert json.loads(cli) == by_path
-    assert all("stochastic" in r["thresholds_skipped"] for r in by_path["rows"])
+    assert all("thresholds_skipped" not in r for r in by_path["rows"])
 
 
 def test_mdp_from_env_enumerates_a_deterministic_env_as_the_table_does():
