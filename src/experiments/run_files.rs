@@ -214,6 +214,43 @@ fn unknown() -> String {
     UNKNOWN.to_string()
 }
 
+/// The numerics version of a run written before `done.json` recorded it.
+pub const NUMERICS_BEFORE_FIELD: u32 = 1;
+
+fn numerics_before_field() -> u32 {
+    NUMERICS_BEFORE_FIELD
+}
+
+/// Refuses runs written with other numerics than this build's ([`crate::gail::NUMERICS`],
+/// docs/performance.md "Issue 27: the numerics change"): `runs` are (run directory, numerics)
+/// pairs. The error is one line naming the first runs and the fix.
+pub fn check_numerics(runs: &[(std::path::PathBuf, u32)]) -> crate::error::Result<()> {
+    let now = crate::gail::NUMERICS;
+    let stale: Vec<&(std::path::PathBuf, u32)> = runs.iter().filter(|(_, n)| *n != now).collect();
+    if stale.is_empty() {
+        return Ok(());
+    }
+    let mut names: Vec<String> = stale
+        .iter()
+        .take(3)
+        .map(|(d, n)| format!("{} (numerics {n})", d.display()))
+        .collect();
+    if stale.len() > 3 {
+        names.push(format!("and {} more", stale.len() - 3));
+    }
+    let mixed = if stale.len() < runs.len() {
+        "mixed with newer runs; "
+    } else {
+        ""
+    };
+    Err(crate::error::Error::Usage(format!(
+        "{} of {} runs were written by an older learner, {mixed}this build's numerics are version {now}: {}; re-run them with `rewardbias reproduce SCENARIO -o DIR` at this build (tables never mix numerics versions)",
+        stale.len(),
+        runs.len(),
+        names.join(", ")
+    )))
+}
+
 /// A run's completion marker `done.json`, written last by both `train -o` and `reproduce`:
 /// everything that decides the run's results, plus where the code came from.
 /// `--resume` trusts a run directory only if its marker equals the run's record except for
@@ -230,6 +267,10 @@ pub struct RunRecord {
     pub commit: String,
     /// Which learner produced the files: `gail` (the real one) or `fake` (tests only).
     pub runner: String,
+    /// The learner's numerics version ([`crate::gail::NUMERICS`]); runs from before the
+    /// field read as 1. `report` and `diagnose` never mix versions ([`check_numerics`]).
+    #[serde(default = "numerics_before_field")]
+    pub numerics: u32,
     /// The env's short name.
     pub env: String,
     /// Env rules.
@@ -253,6 +294,7 @@ impl RunRecord {
             version: VERSION.to_string(),
             commit: COMMIT.to_string(),
             runner: runner.to_string(),
+            numerics: crate::gail::NUMERICS,
             env: key.env.short_name().to_string(),
             variant: spec.variant.name().to_string(),
             reward: key.row.name().to_string(),

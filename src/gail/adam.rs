@@ -1,7 +1,9 @@
 //! Dense Adam and global gradient-norm clipping, in PyTorch's formulation.
 //!
 //! Dense on purpose: a lazy/sparse Adam would skip the moment decay of untouched
-//! parameters and so change the algorithm. With a few thousand features x 8 outputs,
+//! parameters and so change the algorithm. The learner's step ([`Adam::step_scaled_clear`])
+//! folds the bias corrections into the step size and epsilon (numerics 2); [`Adam::step`]
+//! keeps PyTorch's ordering. With a few thousand features x 8 outputs,
 //! a dense pass per minibatch costs a few percent of the sparse gradient work.
 
 /// Adam optimiser state for one flat parameter vector (`torch.optim.Adam` semantics:
@@ -63,57 +65,45 @@ impl Adam {
 }
 
 impl Adam {
-    /// [`Adam::step`] with the gradient `grad * coef` when `coef < 1` (the clip of
+    /// One step of the learner's Adam (numerics 2, docs/performance.md "Issue 27: the
+    /// numerics change") with the gradient `grad * coef` when `coef < 1` (the clip of
     /// [`clip_grad_norm`], fused), then zeroes `grad` for the next accumulation.
+    ///
+    /// Kingma and Ba's own ordering (Algorithm 1, the paragraph after it): the bias
+    /// corrections folded into the step size and epsilon once per step,
+    /// `p -= (lr * sqrt(bc2) / bc1) * m / (sqrt(v) + eps * sqrt(bc2))`. The same real function
+    /// as [`Adam::step`]'s PyTorch ordering with one division per element fewer (five
+    /// roundings per element instead of six; its measured error is no larger, see the test
+    /// `adam_numerics`). [`Adam::step`] keeps PyTorch's ordering for `predict`.
     #[inline(always)]
     pub fn step_scaled_clear(&mut self, params: &mut [f64], grad: &mut [f64], coef: f64) {
         assert_eq!(params.len(), self.m.len());
         assert_eq!(grad.len(), self.m.len());
         self.t += 1;
         let (b1, b2) = (self.beta1, self.beta2);
-        let bc1 = 1.0 - b1.powi(self.t as i32);
-        let bc2_sqrt = (1.0 - b2.powi(self.t as i32)).sqrt();
-        let step_size = self.lr / bc1;
-        let eps = self.eps;
+        let (step_size, eps) = self.folded();
         let n = params.len();
         let (m, v, grad) = (&mut self.m[..n], &mut self.v[..n], &mut grad[..n]);
-        // Once b2^t is below half an ulp of 1 the bias correction is exactly 1, and x / 1 = x
-        // bit for bit: the loop then skips one of its three divider operations per element.
-        match (coef < 1.0, bc2_sqrt == 1.0) {
-            (true, true) => adam_loop(
-                params,
-                grad,
-                m,
-                v,
-                (b1, b2, step_size, eps),
-                |g| g * coef,
-                |x| x,
-            ),
-            (true, false) => adam_loop(
-                params,
-                grad,
-                m,
-                v,
-                (b1, b2, step_size, eps),
-                |g| g * coef,
-                |x| x / bc2_sqrt,
-            ),
-            (false, true) => adam_loop(params, grad, m, v, (b1, b2, step_size, eps), |g| g, |x| x),
-            (false, false) => adam_loop(
-                params,
-                grad,
-                m,
-                v,
-                (b1, b2, step_size, eps),
-                |g| g,
-                |x| x / bc2_sqrt,
-            ),
+        let consts = (b1, b2, step_size, eps);
+        if coef < 1.0 {
+            adam_loop(params, grad, m, v, consts, |g| g * coef);
+        } else {
+            adam_loop(params, grad, m, v, consts, |g| g);
         }
+    }
+
+    /// The step size and epsilon of step `t` with the bias corrections folded in:
+    /// `(lr * sqrt(1 - b2^t) / (1 - b1^t), eps * sqrt(1 - b2^t))`.
+    #[inline(always)]
+    pub fn folded(&self) -> (f64, f64) {
+        let bc1 = 1.0 - self.beta1.powi(self.t as i32);
+        let bc2_sqrt = (1.0 - self.beta2.powi(self.t as i32)).sqrt();
+        (self.lr * bc2_sqrt / bc1, self.eps * bc2_sqrt)
     }
 }
 
-/// The element loop of [`Adam::step_scaled_clear`], with the gradient scaling and the bias
-/// correction of the root as closures so that each combination compiles branch-free.
+/// The element loop of [`Adam::step_scaled_clear`], with the gradient scaling as a closure
+/// so that each case compiles branch-free.
 ///
 /// Rows that stop receiving gradient decay their first moment by `b1` per step until it is
 /// subnormal (after about 6,700 steps at `b1` = 0.9; half the DoorKey rows do), and every
@@ -127,7 +117,6 @@ fn adam_loop(
     v: &mut [f64],
     (b1, b2, step_size, eps): (f64, f64, f64, f64),
     scale: impl Fn(f64) -> f64,
-    unbias: impl Fn(f64) -> f64,
 ) {
     let n = params.len();
     let (grad, m, v) = (&mut grad[..n], &mut m[..n], &mut v[..n]);
@@ -152,7 +141,6 @@ fn adam_loop(
                 &mut v[r],
                 consts,
                 &scale,
-                &unbias,
             );
             for k in i..end {
                 if !decayed_element(
@@ -171,7 +159,6 @@ fn adam_loop(
                         &mut v[r],
                         consts,
                         &scale,
-                        &unbias,
                     );
                 }
             }
@@ -187,7 +174,6 @@ fn adam_loop(
         &mut v[r],
         consts,
         &scale,
-        &unbias,
     );
 }
 
@@ -206,7 +192,6 @@ fn adam_plain(
     v: &mut [f64],
     (b1, b2, step_size, eps): (f64, f64, f64, f64),
     scale: &impl Fn(f64) -> f64,
-    unbias: &impl Fn(f64) -> f64,
 ) {
     let n = params.len();
     let (grad, m, v) = (&mut grad[..n], &mut m[..n], &mut v[..n]);
@@ -215,7 +200,7 @@ fn adam_plain(
         grad[i] = 0.0;
         m[i] = b1 * m[i] + (1.0 - b1) * g;
         v[i] = b2 * v[i] + (1.0 - b2) * g * g;
-        let denom = unbias(v[i].sqrt()) + eps;
+        let denom = v[i].sqrt() + eps;
         params[i] -= step_size * m[i] / denom;
     }
 }
@@ -236,7 +221,8 @@ impl Decay {
         let bits = b1.to_bits();
         let exp = ((bits >> 52) & 0x7ff) as u32;
         // |update| <= step_size * |m| / eps * (1 + 2^-52)^2 < (step_size / eps) * 2^-1021 for
-        // a subnormal m, since the denominator sqrt(v_hat) + eps is at least eps.
+        // a subnormal m, since the denominator sqrt(v) + eps is at least eps (the folded
+        // step size and epsilon of [`Adam::folded`]; their ratio is lr / (1 - b1^t)).
         let ratio_ok = eps > 0.0 && step_size.is_finite() && step_size.abs() / eps < 2f64.powi(60);
         Self {
             mant: u128::from((bits & ((1 << 52) - 1)) | (1 << 52)),

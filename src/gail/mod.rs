@@ -54,8 +54,15 @@ pub use train::{
     PhaseTimes, TrainResult, UpdateStats,
 };
 
-/// Size of the action space (MiniGrid's 7 actions, all kept, as in the authors' code).
-pub const N_ACTIONS: usize = 7;
+/// Size of the action space: MiniGrid's 7 actions, all kept, as in the authors' code (one
+/// definition, [`crate::envs::Action::COUNT`]).
+pub const N_ACTIONS: usize = crate::envs::Action::COUNT;
+
+/// The learner's numerics version, recorded in every run's `done.json` (`numerics`). 1: the
+/// learner up to issue 27 (PyTorch's Adam ordering). 2: Adam with the bias corrections folded
+/// into the step size and epsilon ([`adam::Adam::step_scaled_clear`]; docs/performance.md
+/// "Issue 27: the numerics change"). `report` and `diagnose` refuse runs of another version.
+pub const NUMERICS: u32 = 2;
 
 /// What the learner needs from an environment.
 pub trait LearnEnv: Send {

@@ -158,6 +158,10 @@ fn partial_loss_grad(
     )
 }
 
+/// How many samples ahead the forward pass prefetches records: enough to cover a miss to
+/// memory (~100 ns) with the ~20 ns of work per sample.
+const PREFETCH_AHEAD: usize = 8;
+
 /// What the forward pass of one sample leaves for its backward pass.
 #[derive(Clone, Copy, Debug, Default)]
 struct Forward {
@@ -186,18 +190,72 @@ fn partial_loss_grad_with<X: ExpImpl, S: Samples>(
     grad: &mut [f64],
     scratch: &mut Vec<Forward>,
 ) -> MinibatchStats {
-    let m = mb_len as f64;
-    // x / m equals x * (1 / m) bit for bit when m is a power of two (both are the exact
-    // quotient rounded once); otherwise divide.
-    let inv_m = (mb_len.is_power_of_two()).then(|| 1.0 / m);
-    let over_m = |v: f64| match inv_m {
-        Some(k) => v * k,
-        None => v / m,
-    };
-    let (adv_mean, adv_scale) = (norm.mean, norm.scale);
-    let clip = cfg.clip_coef;
+    forward_pass(x, params, batch, part, scratch);
+    let over_m = OverM::new(mb_len);
+    let mut s = MinibatchStats::default();
+    let (rows, _) = grad.as_chunks_mut::<COLS>();
+    let last = rows.len() - 1;
+    for (k, &i) in part.iter().enumerate() {
+        let d = sample_loss_grad(&scratch[k], batch, i, norm, cfg, over_m, &mut s);
+        for &f in batch.features(i) {
+            let g = &mut rows[f as usize];
+            for c in 0..COLS {
+                g[c] += d[c];
+            }
+        }
+        let g = &mut rows[last];
+        for c in 0..COLS {
+            g[c] += d[c];
+        }
+    }
+    s
+}
+
+/// Division by the minibatch size: `x / m` equals `x * (1 / m)` bit for bit when `m` is a
+/// power of two (both are the exact quotient rounded once); otherwise divide.
+#[derive(Clone, Copy)]
+struct OverM {
+    m: f64,
+    inv: Option<f64>,
+}
+
+impl OverM {
+    #[inline(always)]
+    fn new(mb_len: usize) -> Self {
+        let m = mb_len as f64;
+        Self {
+            m,
+            inv: mb_len.is_power_of_two().then(|| 1.0 / m),
+        }
+    }
+
+    #[inline(always)]
+    fn apply(self, v: f64) -> f64 {
+        match self.inv {
+            Some(k) => v * k,
+            None => v / self.m,
+        }
+    }
+}
+
+/// First pass: each sample's scores, log-softmax, entropy and value into `scratch`, then the
+/// probability ratios' `exp` batched; the records are prefetched [`PREFETCH_AHEAD`] ahead.
+#[inline(always)]
+fn forward_pass<X: ExpImpl, S: Samples>(
+    x: X,
+    params: &[f64],
+    batch: &S,
+    part: &[usize],
+    scratch: &mut Vec<Forward>,
+) {
     scratch.clear();
-    for &i in part {
+    for &i in part.iter().take(PREFETCH_AHEAD) {
+        batch.prefetch(i);
+    }
+    for (k, &i) in part.iter().enumerate() {
+        if let Some(&ahead) = part.get(k + PREFETCH_AHEAD) {
+            batch.prefetch(ahead);
+        }
         let out = forward(params, batch.features(i));
         let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
         let (logp, probs) = log_softmax_with(x, &logits);
@@ -212,87 +270,90 @@ fn partial_loss_grad_with<X: ExpImpl, S: Samples>(
         });
     }
     exp_ratios(x, scratch);
+}
 
-    let mut s = MinibatchStats::default();
-    let (rows, _) = grad.as_chunks_mut::<COLS>();
-    let last = rows.len() - 1;
-    for (k, &i) in part.iter().enumerate() {
-        let fw = &scratch[k];
-        let (logp, probs, entropy, newvalue) = (&fw.logp, &fw.probs, fw.entropy, fw.newvalue);
-        let a = batch.action(i) as usize;
-        let ratio = fw.ratio;
-        let logratio = logp[a] - batch.logprob(i);
-        s.approx_kl += (ratio - 1.0) - logratio;
-        s.clipfrac += f64::from(u8::from((ratio - 1.0).abs() > clip));
+/// Second pass, one sample: its clipped policy loss, value loss and entropy added to `s`,
+/// and the derivative of the minibatch-mean loss with respect to its (scores, value).
+#[inline(always)]
+fn sample_loss_grad<S: Samples>(
+    fw: &Forward,
+    batch: &S,
+    i: usize,
+    norm: AdvNorm,
+    cfg: &GailConfig,
+    over_m: OverM,
+    s: &mut MinibatchStats,
+) -> [f64; COLS] {
+    let clip = cfg.clip_coef;
+    let (logp, probs, entropy, newvalue) = (&fw.logp, &fw.probs, fw.entropy, fw.newvalue);
+    let a = batch.action(i) as usize;
+    let ratio = fw.ratio;
+    let logratio = logp[a] - batch.logprob(i);
+    s.approx_kl += (ratio - 1.0) - logratio;
+    s.clipfrac += f64::from(u8::from((ratio - 1.0).abs() > clip));
 
-        // Policy loss
-        let mb_adv = (batch.advantage(i) - adv_mean) * adv_scale;
-        let pg_loss1 = -mb_adv * ratio;
-        let pg_loss2 = -mb_adv * ratio.clamp(1.0 - clip, 1.0 + clip);
-        let pg_loss = pg_loss1.max(pg_loss2);
-        // The max picks the clipped term strictly only when the clip is active, where it is
-        // constant in the parameters; otherwise both terms equal -A * ratio.
-        let dpg_dlogp = if pg_loss1 >= pg_loss2 {
-            -mb_adv * ratio
-        } else {
-            0.0
-        };
+    // Policy loss
+    let mb_adv = (batch.advantage(i) - norm.mean) * norm.scale;
+    let pg_loss1 = -mb_adv * ratio;
+    let pg_loss2 = -mb_adv * ratio.clamp(1.0 - clip, 1.0 + clip);
+    let pg_loss = pg_loss1.max(pg_loss2);
+    // The max picks the clipped term strictly only when the clip is active, where it is
+    // constant in the parameters; otherwise both terms equal -A * ratio.
+    let dpg_dlogp = if pg_loss1 >= pg_loss2 {
+        -mb_adv * ratio
+    } else {
+        0.0
+    };
 
-        // Value loss
-        let ret = batch.ret(i);
-        let v_loss_unclipped = (newvalue - ret).powi(2);
-        let (v_loss_max, dv) = if cfg.clip_vloss {
-            let old = batch.value(i);
-            let delta = newvalue - old;
-            let v_clipped = old + delta.clamp(-clip, clip);
-            let v_loss_clipped = (v_clipped - ret).powi(2);
-            // Autograd's rules, as in CleanRL: `clamp` passes the gradient on its closed range
-            // and `maximum` splits it evenly on a tie. Inside the range `old + delta` can round
-            // an ulp away from `newvalue`, so the clipped branch can win the max there and must
-            // still carry the gradient.
-            let d_unclipped = 2.0 * (newvalue - ret);
-            let d_clipped = if (-clip..=clip).contains(&delta) {
-                2.0 * (v_clipped - ret)
-            } else {
-                0.0
-            };
-            if v_loss_unclipped > v_loss_clipped {
-                (v_loss_unclipped, d_unclipped)
-            } else if v_loss_unclipped < v_loss_clipped {
-                (v_loss_clipped, d_clipped)
-            } else {
-                (v_loss_unclipped, 0.5 * (d_unclipped + d_clipped))
-            }
-        } else {
-            (v_loss_unclipped, 2.0 * (newvalue - ret))
-        };
-        let v_loss = 0.5 * v_loss_max;
+    // Value loss
+    let (v_loss_max, dv) = value_loss_grad(newvalue, batch.ret(i), batch.value(i), cfg);
+    let v_loss = 0.5 * v_loss_max;
 
-        s.policy_loss += pg_loss;
-        s.value_loss += v_loss;
-        s.entropy += entropy;
-        s.loss += pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss;
+    s.policy_loss += pg_loss;
+    s.value_loss += v_loss;
+    s.entropy += entropy;
+    s.loss += pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss;
 
-        // d/dz_b: log pi(a) -> 1[b = a] - pi_b; entropy -> -pi_b (log pi_b + H).
-        let mut d = [0.0; COLS];
-        for b in 0..N_ACTIONS {
-            let dlogp = f64::from(u8::from(b == a)) - probs[b];
-            let dent = -probs[b] * (logp[b] + entropy);
-            d[b] = over_m(dpg_dlogp * dlogp - cfg.ent_coef * dent);
-        }
-        d[N_ACTIONS] = over_m(cfg.vf_coef * 0.5 * dv);
-        for &f in batch.features(i) {
-            let g = &mut rows[f as usize];
-            for c in 0..COLS {
-                g[c] += d[c];
-            }
-        }
-        let g = &mut rows[last];
-        for c in 0..COLS {
-            g[c] += d[c];
-        }
+    // d/dz_b: log pi(a) -> 1[b = a] - pi_b; entropy -> -pi_b (log pi_b + H).
+    let mut d = [0.0; COLS];
+    for b in 0..N_ACTIONS {
+        let dlogp = f64::from(u8::from(b == a)) - probs[b];
+        let dent = -probs[b] * (logp[b] + entropy);
+        d[b] = over_m.apply(dpg_dlogp * dlogp - cfg.ent_coef * dent);
     }
-    s
+    d[N_ACTIONS] = over_m.apply(cfg.vf_coef * 0.5 * dv);
+    d
+}
+
+/// The (possibly clipped) squared value error of one sample and its derivative in the new
+/// value, `ret` the return and `old` the rollout's value.
+#[inline(always)]
+fn value_loss_grad(newvalue: f64, ret: f64, old: f64, cfg: &GailConfig) -> (f64, f64) {
+    let clip = cfg.clip_coef;
+    let v_loss_unclipped = (newvalue - ret).powi(2);
+    if !cfg.clip_vloss {
+        return (v_loss_unclipped, 2.0 * (newvalue - ret));
+    }
+    let delta = newvalue - old;
+    let v_clipped = old + delta.clamp(-clip, clip);
+    let v_loss_clipped = (v_clipped - ret).powi(2);
+    // Autograd's rules, as in CleanRL: `clamp` passes the gradient on its closed range
+    // and `maximum` splits it evenly on a tie. Inside the range `old + delta` can round
+    // an ulp away from `newvalue`, so the clipped branch can win the max there and must
+    // still carry the gradient.
+    let d_unclipped = 2.0 * (newvalue - ret);
+    let d_clipped = if (-clip..=clip).contains(&delta) {
+        2.0 * (v_clipped - ret)
+    } else {
+        0.0
+    };
+    if v_loss_unclipped > v_loss_clipped {
+        (v_loss_unclipped, d_unclipped)
+    } else if v_loss_unclipped < v_loss_clipped {
+        (v_loss_clipped, d_clipped)
+    } else {
+        (v_loss_unclipped, 0.5 * (d_unclipped + d_clipped))
+    }
 }
 
 /// Replaces each sample's log-ratio by its `exp`, four samples at a time.

@@ -14,7 +14,7 @@ use super::features::Demos;
 use super::policy::{self, LinearPolicy};
 use super::ppo::{ppo_update_with, PpoScratch};
 use super::rollout::{gae_into, Batch, Segment, Worker, WrapperSpec};
-use super::{GailConfig, GailError, LearnEnv, RewardSpec, N_ACTIONS};
+use super::{GailConfig, GailError, GailReward, LearnEnv, RewardSpec, N_ACTIONS};
 
 /// RNG streams of a run beyond the per-env ones (env `e` uses stream `e`).
 const STREAM_MINIBATCH: u64 = 1 << 32;
@@ -213,22 +213,7 @@ pub fn train_with_checkpoints<E: LearnEnv>(
         RewardSpec::Env => None,
         RewardSpec::Gail(g) => Some(g),
     };
-    let expert = match gail {
-        None => Demos::new(),
-        Some(_) if demos.is_empty() => return Err(GailError::EmptyDemos),
-        Some(g) => {
-            demos.validate(n_features)?;
-            if g.absorbing {
-                demos.padded_with_absorbing(
-                    spec.absorbing,
-                    spec.max_steps,
-                    &mut stream(STREAM_PADDING),
-                )
-            } else {
-                demos.clone()
-            }
-        }
-    };
+    let expert = expert_pairs(gail, demos, n_features, spec, &mut stream(STREAM_PADDING))?;
     let disc_trains = gail.is_some_and(|g| !g.frozen) && cfg.disc_learning_rate != 0.0;
 
     // ALGO LOGIC: model and optimiser setup
@@ -263,42 +248,15 @@ pub fn train_with_checkpoints<E: LearnEnv>(
         clock(&mut phases.rollout);
 
         // ALGO LOGIC: rewards, with the discriminator that was current during the rollout
-        batch.clear();
-        let mut learner_eval = DiscEval::default();
-        for seg in &segments {
-            let base = batch.len();
-            batch.obs.extend_from(&seg.obs);
-            batch.actions.extend_from_slice(&seg.actions);
-            batch.logprobs.extend_from_slice(&seg.logprobs);
-            batch.values.extend_from_slice(&seg.values);
-            match gail {
-                None => batch.rewards.extend_from_slice(&seg.env_rewards),
-                Some(g) => {
-                    for t in 0..seg.actions.len() {
-                        padding_frames += u64::from(spec.dac && seg.obs.row(t) == [spec.absorbing]);
-                        let h = disc.logit(seg.obs.row(t), seg.actions[t]);
-                        learner_eval.mean_d += sigmoid(h);
-                        learner_eval.accuracy += correct(h, false);
-                        batch.rewards.push((g.from_logit)(h));
-                    }
-                }
-            }
-            // GAE per env: its segment is a contiguous slice of the batch.
-            let n = seg.actions.len();
-            batch.advantages.resize(base + n, 0.0);
-            batch.returns.resize(base + n, 0.0);
-            gae_into(
-                &batch.rewards[base..],
-                &seg.values,
-                &seg.dones,
-                seg.last_value,
-                seg.last_done,
-                cfg.gamma,
-                cfg.gae_lambda,
-                &mut batch.advantages[base..],
-                &mut batch.returns[base..],
-            );
-        }
+        let learner_eval = rewards_and_advantages(
+            &segments,
+            &mut batch,
+            gail,
+            &disc,
+            spec,
+            cfg,
+            &mut padding_frames,
+        );
         let expert_eval = gail.map(|_| {
             disc.evaluate(expert.len(), true, |j| {
                 (expert.features(j), expert.action(j))
@@ -341,38 +299,22 @@ pub fn train_with_checkpoints<E: LearnEnv>(
         clock(&mut phases.discriminator);
 
         // TRY NOT TO MODIFY: record statistics
-        let episodes: Vec<_> = segments.iter().flat_map(|s| s.episodes.iter()).collect();
-        let n_ep = episodes.len();
-        let mean_ep = |f: &dyn Fn(&super::rollout::EpisodeRecord) -> f64| {
-            (n_ep > 0).then(|| episodes.iter().map(|e| f(e)).sum::<f64>() / n_ep as f64)
-        };
-        let bs = batch.len() as f64;
-        let frames = update * cfg.batch_size() as u64;
-        let row = UpdateStats {
+        let row = stats_row(
             update,
-            frames,
-            episodes: n_ep as u64,
-            env_return: mean_ep(&|e| e.ret),
-            success_rate: mean_ep(&|e| f64::from(u8::from(e.ret > 0.0))),
-            episode_length: mean_ep(&|e| f64::from(e.len)),
-            reward_mean: batch.rewards.iter().sum::<f64>() / bs,
-            d_expert: expert_eval.map(|e| e.mean_d),
-            d_learner: gail.map(|_| learner_eval.mean_d / bs),
-            disc_accuracy_expert: expert_eval.map(|e| e.accuracy),
-            disc_accuracy_learner: gail.map(|_| learner_eval.accuracy / bs),
-            disc_loss,
-            entropy: ppo.entropy,
-            approx_kl: ppo.approx_kl,
-            clipfrac: ppo.clipfrac,
-            value_loss: ppo.value_loss,
-            policy_loss: ppo.policy_loss,
-            explained_variance: ppo.explained_variance,
-            fps: frames as f64 / start.elapsed().as_secs_f64(),
-            reward_expert,
-            reward_learner: gail.map(|_| batch.rewards.iter().sum::<f64>() / bs),
-            real_frames: frames - padding_frames,
-            padding_frames,
-        };
+            cfg,
+            &segments,
+            &batch,
+            Measured {
+                gail: gail.is_some(),
+                learner_eval,
+                expert_eval,
+                reward_expert,
+                disc_loss,
+                ppo,
+                padding_frames,
+                elapsed: start.elapsed().as_secs_f64(),
+            },
+        );
         on_update(&row);
         on_params(update, &policy, &disc);
         stats.push(row);
@@ -384,6 +326,145 @@ pub fn train_with_checkpoints<E: LearnEnv>(
         discriminator: disc,
         phases,
     })
+}
+
+/// The expert pairs the discriminator trains on: none for the env reward, the demos
+/// (validated), padded with the absorbing state for DAC.
+fn expert_pairs(
+    gail: Option<GailReward<'_>>,
+    demos: &Demos,
+    n_features: usize,
+    spec: WrapperSpec,
+    padding_rng: &mut ChaCha8Rng,
+) -> Result<Demos, GailError> {
+    Ok(match gail {
+        None => Demos::new(),
+        Some(_) if demos.is_empty() => return Err(GailError::EmptyDemos),
+        Some(g) => {
+            demos.validate(n_features)?;
+            if g.absorbing {
+                demos.padded_with_absorbing(spec.absorbing, spec.max_steps, padding_rng)
+            } else {
+                demos.clone()
+            }
+        }
+    })
+}
+
+/// The rollout's segments into `batch`, with their rewards (the env's, or the GAIL reward of
+/// the discriminator `disc` that was current during the rollout) and GAE per env; returns the
+/// learner side's D statistics (sums) and counts the DAC padding steps into `padding_frames`.
+fn rewards_and_advantages(
+    segments: &[Segment],
+    batch: &mut Batch,
+    gail: Option<GailReward<'_>>,
+    disc: &Discriminator,
+    spec: WrapperSpec,
+    cfg: &GailConfig,
+    padding_frames: &mut u64,
+) -> DiscEval {
+    batch.clear();
+    let mut learner_eval = DiscEval::default();
+    for seg in segments {
+        let base = batch.len();
+        batch.obs.extend_from(&seg.obs);
+        batch.actions.extend_from_slice(&seg.actions);
+        batch.logprobs.extend_from_slice(&seg.logprobs);
+        batch.values.extend_from_slice(&seg.values);
+        match gail {
+            None => batch.rewards.extend_from_slice(&seg.env_rewards),
+            Some(g) => {
+                for t in 0..seg.actions.len() {
+                    *padding_frames += u64::from(spec.dac && seg.obs.row(t) == [spec.absorbing]);
+                    let h = disc.logit(seg.obs.row(t), seg.actions[t]);
+                    learner_eval.mean_d += sigmoid(h);
+                    learner_eval.accuracy += correct(h, false);
+                    batch.rewards.push((g.from_logit)(h));
+                }
+            }
+        }
+        // GAE per env: its segment is a contiguous slice of the batch.
+        let n = seg.actions.len();
+        batch.advantages.resize(base + n, 0.0);
+        batch.returns.resize(base + n, 0.0);
+        gae_into(
+            &batch.rewards[base..],
+            &seg.values,
+            &seg.dones,
+            seg.last_value,
+            seg.last_done,
+            cfg.gamma,
+            cfg.gae_lambda,
+            &mut batch.advantages[base..],
+            &mut batch.returns[base..],
+        );
+    }
+    learner_eval
+}
+
+/// What one update measured, for its [`UpdateStats`] row.
+struct Measured {
+    gail: bool,
+    learner_eval: DiscEval,
+    expert_eval: Option<DiscEval>,
+    reward_expert: Option<f64>,
+    disc_loss: Option<f64>,
+    ppo: super::ppo::PpoStats,
+    padding_frames: u64,
+    elapsed: f64,
+}
+
+/// The statistics row of update `update`.
+fn stats_row(
+    update: u64,
+    cfg: &GailConfig,
+    segments: &[Segment],
+    batch: &Batch,
+    m: Measured,
+) -> UpdateStats {
+    let Measured {
+        gail,
+        learner_eval,
+        expert_eval,
+        reward_expert,
+        disc_loss,
+        ppo,
+        padding_frames,
+        elapsed,
+    } = m;
+    let gail = gail.then_some(());
+    let episodes: Vec<_> = segments.iter().flat_map(|s| s.episodes.iter()).collect();
+    let n_ep = episodes.len();
+    let mean_ep = |f: &dyn Fn(&super::rollout::EpisodeRecord) -> f64| {
+        (n_ep > 0).then(|| episodes.iter().map(|e| f(e)).sum::<f64>() / n_ep as f64)
+    };
+    let bs = batch.len() as f64;
+    let frames = update * cfg.batch_size() as u64;
+    UpdateStats {
+        update,
+        frames,
+        episodes: n_ep as u64,
+        env_return: mean_ep(&|e| e.ret),
+        success_rate: mean_ep(&|e| f64::from(u8::from(e.ret > 0.0))),
+        episode_length: mean_ep(&|e| f64::from(e.len)),
+        reward_mean: batch.rewards.iter().sum::<f64>() / bs,
+        d_expert: expert_eval.map(|e| e.mean_d),
+        d_learner: gail.map(|_| learner_eval.mean_d / bs),
+        disc_accuracy_expert: expert_eval.map(|e| e.accuracy),
+        disc_accuracy_learner: gail.map(|_| learner_eval.accuracy / bs),
+        disc_loss,
+        entropy: ppo.entropy,
+        approx_kl: ppo.approx_kl,
+        clipfrac: ppo.clipfrac,
+        value_loss: ppo.value_loss,
+        policy_loss: ppo.policy_loss,
+        explained_variance: ppo.explained_variance,
+        fps: frames as f64 / elapsed,
+        reward_expert,
+        reward_learner: gail.map(|_| batch.rewards.iter().sum::<f64>() / bs),
+        real_frames: frames - padding_frames,
+        padding_frames,
+    }
 }
 
 /// `disc_steps` Adam steps of the logistic loss, each on `disc_batch_size` learner pairs and

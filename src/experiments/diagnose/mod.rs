@@ -300,6 +300,13 @@ pub fn diagnose_with(
     }
     let mut loaded = Vec::new();
     let mut skipped = Vec::new();
+    let mut records = Vec::new();
+    for p in paths {
+        for dir in run_dirs(p)? {
+            records.push((dir.clone(), read_record(&dir)?.numerics));
+        }
+    }
+    crate::experiments::run_files::check_numerics(&records)?;
     for p in paths {
         for dir in run_dirs(p)? {
             let rec = read_record(&dir)?;

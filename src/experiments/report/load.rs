@@ -42,6 +42,7 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
     let mut frame_split = BTreeMap::new();
     let mut timings = BTreeMap::new();
     let mut commits: BTreeMap<String, usize> = BTreeMap::new();
+    let mut numerics = Vec::new();
     let known = scenario.runs();
     for r in summary.iter().filter(|r| r.is_done()) {
         let Some(key) = known
@@ -51,7 +52,8 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
             continue;
         };
         let rd = dir.join(key.rel_dir());
-        let commit = provenance(&rd.join(files::DONE))?;
+        let (commit, n) = provenance(&rd.join(files::DONE))?;
+        numerics.push((rd.clone(), n));
         *commits.entry(commit).or_default() += 1;
         let cp = rd.join(files::CURVE);
         let t = csv::Table::parse(&read(&cp)?, &cp)?;
@@ -109,6 +111,7 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
             dir.display()
         ));
     }
+    run_files::check_numerics(&numerics)?;
     if commits.len() > 1 {
         warnings.push(format!(
             "the runs in {} come from {} different commits ({}): re-run them at one commit \
@@ -180,8 +183,9 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
 }
 
 /// The commit a finished run's `done.json` says wrote it ("unknown" for runs older than the
-/// field); an error for a run not written by the real learner, whose numbers mean nothing.
-fn provenance(path: &Path) -> Result<String> {
+/// field) and its numerics version; an error for a run not written by the real learner,
+/// whose numbers mean nothing.
+fn provenance(path: &Path) -> Result<(String, u32)> {
     let text = read(path)?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Malformed {
         path: path.to_path_buf(),
@@ -202,7 +206,11 @@ fn provenance(path: &Path) -> Result<String> {
             ),
         });
     }
-    Ok(field("commit").unwrap_or(run_files::UNKNOWN).to_string())
+    let numerics = v
+        .get("numerics")
+        .and_then(|x| x.as_u64())
+        .map_or(run_files::NUMERICS_BEFORE_FIELD, |n| n as u32);
+    Ok((field("commit").unwrap_or(run_files::UNKNOWN).to_string(), numerics))
 }
 
 fn read(p: &Path) -> Result<String> {

@@ -13,6 +13,9 @@ pub(super) trait Samples {
     fn value(&self, i: usize) -> f64;
     fn advantage(&self, i: usize) -> f64;
     fn ret(&self, i: usize) -> f64;
+    /// Hint that sample `i` is read soon (a cache prefetch; changes no value).
+    #[inline(always)]
+    fn prefetch(&self, _i: usize) {}
 }
 
 impl Samples for Batch {
@@ -124,5 +127,24 @@ impl Samples for Packed {
     #[inline(always)]
     fn ret(&self, i: usize) -> f64 {
         self.rec(i)[1]
+    }
+    /// The minibatch visits records in random order, so the hardware prefetcher cannot
+    /// guess the next one: without this hint the first read of each record waits on a
+    /// cache miss (about a third of the PPO epochs' time, docs/profiles/).
+    #[inline(always)]
+    fn prefetch(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(line) = self.data.get(i * self.lines..(i + 1) * self.lines) {
+            for l in line {
+                // SAFETY: a prefetch of a valid address has no effect on program state.
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        (l as *const Row).cast::<i8>(),
+                    )
+                };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = i;
     }
 }
