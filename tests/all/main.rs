@@ -35,6 +35,7 @@ mod pairs;
 mod paper_claims;
 mod parametric_props;
 mod phase;
+mod pictures;
 mod pixels;
 mod predict;
 mod provenance;
