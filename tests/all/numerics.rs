@@ -82,7 +82,7 @@ variant = "paper"
 seeds = [1]
 rewards = ["neutral", "dac"]
 demo_episodes = 50
-eval_episodes = [20]
+eval_episodes = [20, 50]
 
 [envs.empty]
 frames = 32_768
@@ -194,7 +194,7 @@ fn report_and_diagnose_refuse_runs_of_older_numerics() {
     assert!(err.contains("mixed with newer runs") && err.contains("rewardbias reproduce"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!results.exists());
-    let o = rb(&["diagnose", s(&out.join("runs"))]);
+    let o = rb(&["diagnose", s(&out)]);
     let err = fails_with(&o, 2, "numerics");
     assert!(err.contains(&stale) && err.contains("rewardbias reproduce"), "{err}");
 
