@@ -137,6 +137,14 @@ pub fn diagnose_with(
 fn load_runs(paths: &[PathBuf]) -> Result<(Vec<Loaded>, Vec<String>)> {
     let mut loaded = Vec::new();
     let mut skipped = Vec::new();
+    // Runs of another learner's numerics are refused before any is solved.
+    let mut records = Vec::new();
+    for p in paths {
+        for dir in run_dirs(p)? {
+            records.push((dir.clone(), read_record(&dir)?.numerics));
+        }
+    }
+    crate::experiments::run_files::check_numerics(&records)?;
     for p in paths {
         for dir in run_dirs(p)? {
             let rec = read_record(&dir)?;
