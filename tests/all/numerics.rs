@@ -173,19 +173,22 @@ fn report_and_diagnose_refuse_runs_of_older_numerics() {
         .map(|e| e.unwrap().path().join("neutral/seed1/done.json"))
         .collect();
     dones.sort();
-    let edit = |p: &Path, drop_numerics: bool| {
+    // `fresh`: the file is as reproduce wrote it, so it must carry this build's version.
+    let edit = |p: &Path, drop_numerics: bool, fresh: bool| {
         let mut v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
         let m = v.as_object_mut().unwrap();
         m.insert("runner".into(), "gail".into());
-        assert_eq!(m["numerics"], rewardbias::gail::NUMERICS);
+        if fresh {
+            assert_eq!(m["numerics"], rewardbias::gail::NUMERICS);
+        }
         if drop_numerics {
             m.remove("numerics");
         }
         std::fs::write(p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
     };
     for (k, p) in dones.iter().enumerate() {
-        edit(p, k == 0);
+        edit(p, k == 0, true);
     }
     let stale = dones[0].parent().unwrap().display().to_string();
     let results = out.join("RESULTS.md");
@@ -200,7 +203,7 @@ fn report_and_diagnose_refuse_runs_of_older_numerics() {
 
     // Every run from before the change: refused too (nothing to mix with, still stale).
     for p in &dones {
-        edit(p, true);
+        edit(p, true, false);
     }
     let err = fails_with(&binary::report(&out, &results), 2, "older learner");
     assert!(err.contains("5 of 5 runs"), "{err}");
