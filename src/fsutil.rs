@@ -167,4 +167,3 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
-

@@ -149,7 +149,14 @@ impl EnvState {
             (false, false)
         };
         let mut end = self.act(action, fwd, (fx as usize, fy as usize));
-        self.task_end(kind, variant, action, doors_may_change, doors_before, &mut end);
+        self.task_end(
+            kind,
+            variant,
+            action,
+            doors_may_change,
+            doors_before,
+            &mut end,
+        );
         let sc = self.step_count;
         StepOutcome {
             reward: if end.paid {

@@ -183,7 +183,11 @@ pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> R
     let mut keys: Vec<Key> = Vec::new();
     for &reward in &jobs {
         if let Ok((pair, _)) = row_rewards(reward, opts) {
-            let key = (pair.other.clone(), pair.expert.clone(), absorbing_reward(reward, &pair, opts));
+            let key = (
+                pair.other.clone(),
+                pair.expert.clone(),
+                absorbing_reward(reward, &pair, opts),
+            );
             if !keys.contains(&key) {
                 keys.push(key);
             }

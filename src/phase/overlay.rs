@@ -67,7 +67,8 @@ pub fn theta_of(row: RewardFn, d_on: f64, d_off: f64) -> f64 {
             .expect("the constant rows have an oracle");
         return to_f64(&pair.other).atan2(to_f64(&pair.expert));
     }
-    row.from_probability(d_off).atan2(row.from_probability(d_on))
+    row.from_probability(d_off)
+        .atan2(row.from_probability(d_on))
 }
 
 /// Reads an overlay file; `absorbing_plane` says whether the plane is DAC's (ratio 1), where
@@ -99,7 +100,11 @@ pub fn read(path: &Path, absorbing_plane: bool) -> Result<Vec<OverlayPath>> {
             .parse()
             .map_err(|e: crate::rewards::UnknownReward| bad(1, at("reward"), e.to_string()))?;
         if reward.absorbing() != absorbing_plane {
-            let plane = if absorbing_plane { "--absorbing 1:1" } else { "no --absorbing" };
+            let plane = if absorbing_plane {
+                "--absorbing 1:1"
+            } else {
+                "no --absorbing"
+            };
             return Err(bad(
                 1,
                 at("reward"),

@@ -132,11 +132,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
 }
 
 /// The rows of a user's table, task by task.
-fn table_rows(
-    opts: &Options,
-    src: &TableSource,
-    progress: impl Fn(&str) + Sync,
-) -> Result<Report> {
+fn table_rows(opts: &Options, src: &TableSource, progress: impl Fn(&str) + Sync) -> Result<Report> {
     let mut rows = Vec::new();
     for &env in &opts.envs {
         progress(&format!(
@@ -185,7 +181,12 @@ type Key = (usize, BigRational, BigRational, BigRational);
 
 /// The key of a row with these rewards.
 fn key(env: usize, pair: &RewardPair<BigRational>, absorbing: &BigRational) -> Key {
-    (env, pair.other.clone(), pair.expert.clone(), absorbing.clone())
+    (
+        env,
+        pair.other.clone(),
+        pair.expert.clone(),
+        absorbing.clone(),
+    )
 }
 
 /// The picture in gamma of each distinct key of `jobs` (infinite horizon only; none

@@ -1,10 +1,10 @@
 //! The validated options of one verify run.
 
-use num_rational::BigRational;
 use crate::envs::{EnvKind, Variant};
 use crate::error::{Error, Result};
 use crate::rational::Gamma;
 use crate::rewards::RewardFn;
+use num_rational::BigRational;
 
 /// How long an episode lasts in the analysis.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

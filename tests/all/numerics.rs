@@ -40,7 +40,8 @@ fn adam_numerics_2_is_at_least_as_accurate_as_pytorchs_ordering() {
         let bc1 = 1.0 - b1.powi(t);
         let bc2 = (1.0 - b2.powi(t)).sqrt();
         for _ in 0..2000 {
-            let m = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi(-((next() % 8) as i32));
+            let m = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+                * 10f64.powi(-((next() % 8) as i32));
             let s = ((next() >> 38) as f64 + 1.0) * 2f64.powi(-((next() % 40) as i32) - 26);
             let v = s * s;
             assert_eq!(v.sqrt(), s);
@@ -62,7 +63,10 @@ fn adam_numerics_2_is_at_least_as_accurate_as_pytorchs_ordering() {
     eprintln!(
         "adam update error vs exact over {n} cases: numerics 1 (PyTorch) max {max_old:.3} ulp, mean {mean_old:.3}; numerics 2 (Kingma-Ba) max {max_new:.3} ulp, mean {mean_new:.3}"
     );
-    assert!(max_new <= max_old && mean_new <= mean_old, "{max_new} {max_old} {mean_new} {mean_old}");
+    assert!(
+        max_new <= max_old && mean_new <= mean_old,
+        "{max_new} {max_old} {mean_new} {mean_old}"
+    );
 
     // The learner's step is that ordering: one step from zero moments.
     let mut a = Adam::new(1, lr, eps);
@@ -70,7 +74,10 @@ fn adam_numerics_2_is_at_least_as_accurate_as_pytorchs_ordering() {
     a.step_scaled_clear(&mut p, &mut g, 1.0);
     let v1 = 0.999 * 0.0 + (1.0 - 0.999) * -0.0375f64 * -0.0375;
     let (st, e) = a.folded();
-    assert_eq!(p[0], 0.25 - st * ((1.0 - 0.9) * -0.0375 + 0.9 * 0.0) / (v1.sqrt() + e));
+    assert_eq!(
+        p[0],
+        0.25 - st * ((1.0 - 0.9) * -0.0375 + 0.9 * 0.0) / (v1.sqrt() + e)
+    );
     assert_eq!(g[0], 0.0);
 }
 
@@ -120,7 +127,10 @@ fn numerics_2_runs_are_bit_identical_across_threads_jobs_and_shards() {
         // scenario.toml's first line names its source; the rest must agree.
         if let Some(v) = f.get_mut(Path::new("scenario.toml")) {
             let t = String::from_utf8_lossy(v).into_owned();
-            *v = t.split_once('\n').map_or(t.clone(), |x| x.1.to_string()).into_bytes();
+            *v = t
+                .split_once('\n')
+                .map_or(t.clone(), |x| x.1.to_string())
+                .into_bytes();
         }
         f
     };
@@ -128,8 +138,16 @@ fn numerics_2_runs_are_bit_identical_across_threads_jobs_and_shards() {
     assert!(a.keys().any(|k| k.ends_with("curve.csv")));
     assert_eq!(a.len(), b.len());
     for (k, v) in &a {
-        assert!(b.get(k) == Some(v), "1 vs 2 threads and jobs differ in {}", k.display());
-        assert!(c.get(k) == Some(v), "unsharded vs shards differ in {}", k.display());
+        assert!(
+            b.get(k) == Some(v),
+            "1 vs 2 threads and jobs differ in {}",
+            k.display()
+        );
+        assert!(
+            c.get(k) == Some(v),
+            "unsharded vs shards differ in {}",
+            k.display()
+        );
     }
     let done = std::fs::read_to_string(one.join("runs/doorkey/dac/seed1/done.json")).unwrap();
     let rec: serde_json::Value = serde_json::from_str(&done).unwrap();
@@ -138,8 +156,17 @@ fn numerics_2_runs_are_bit_identical_across_threads_jobs_and_shards() {
     // `train -o` on 1 and 2 rayon threads: the same bytes.
     let train = |threads: &str, out: &Path| {
         let o = Command::new(env!("CARGO_BIN_EXE_rewardbias"))
-            .args(["train", "--env", "doorkey", "--reward", "neutral", "--seed", "3"])
-            .args(["--frames", "32768", "--demo-episodes", "50", "--eval-episodes", "20"])
+            .args([
+                "train", "--env", "doorkey", "--reward", "neutral", "--seed", "3",
+            ])
+            .args([
+                "--frames",
+                "32768",
+                "--demo-episodes",
+                "50",
+                "--eval-episodes",
+                "20",
+            ])
             .args(["-o", s(out)])
             .env("RAYON_NUM_THREADS", threads)
             .output()
@@ -163,9 +190,21 @@ fn report_and_diagnose_refuse_runs_of_older_numerics() {
     let start = text.find("rewards = [").unwrap();
     let end = start + text[start..].find('\n').unwrap();
     let scen = d.join("one.toml");
-    std::fs::write(&scen, format!("{}rewards = [\"neutral\"]{}", &text[..start], &text[end..])).unwrap();
+    std::fs::write(
+        &scen,
+        format!("{}rewards = [\"neutral\"]{}", &text[..start], &text[end..]),
+    )
+    .unwrap();
     let out = d.join("out");
-    let o = rb(&["reproduce", s(&scen), "-o", s(&out), "--fake-runner", "--jobs", "1"]);
+    let o = rb(&[
+        "reproduce",
+        s(&scen),
+        "-o",
+        s(&out),
+        "--fake-runner",
+        "--jobs",
+        "1",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // As the real learner wrote them; the first run from before the numerics field.
     let mut dones: Vec<_> = std::fs::read_dir(out.join("runs"))
@@ -193,13 +232,22 @@ fn report_and_diagnose_refuse_runs_of_older_numerics() {
     let stale = dones[0].parent().unwrap().display().to_string();
     let results = out.join("RESULTS.md");
     let err = fails_with(&binary::report(&out, &results), 2, "numerics");
-    assert!(err.contains(&stale) && err.contains("(numerics 1)"), "{err}");
-    assert!(err.contains("mixed with newer runs") && err.contains("rewardbias reproduce"), "{err}");
+    assert!(
+        err.contains(&stale) && err.contains("(numerics 1)"),
+        "{err}"
+    );
+    assert!(
+        err.contains("mixed with newer runs") && err.contains("rewardbias reproduce"),
+        "{err}"
+    );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!results.exists());
     let o = rb(&["diagnose", s(&out)]);
     let err = fails_with(&o, 2, "numerics");
-    assert!(err.contains(&stale) && err.contains("rewardbias reproduce"), "{err}");
+    assert!(
+        err.contains(&stale) && err.contains("rewardbias reproduce"),
+        "{err}"
+    );
 
     // Every run from before the change: refused too (nothing to mix with, still stale).
     for p in &dones {

@@ -41,11 +41,24 @@ fn overlay_draws_on_its_task() {
     )
     .unwrap();
     let (a, b) = (d.join("a"), d.join("b"));
-    let base = ["phase", "--env", "empty", "--env", "distshift1", "--support", "occupancy"];
+    let base = [
+        "phase",
+        "--env",
+        "empty",
+        "--env",
+        "distshift1",
+        "--support",
+        "occupancy",
+    ];
     let grid = ["--gammas", "4", "--thetas", "4", "--format", "csv"];
     let mut with = base.to_vec();
     with.extend(grid);
-    with.extend(["--svg", a.to_str().unwrap(), "--overlay", ov.to_str().unwrap()]);
+    with.extend([
+        "--svg",
+        a.to_str().unwrap(),
+        "--overlay",
+        ov.to_str().unwrap(),
+    ]);
     ok(rb(&with));
     let mut without = base.to_vec();
     without.extend(grid);
@@ -64,14 +77,28 @@ fn overlay_draws_on_its_task() {
     no_svg.extend(["--overlay", ov.to_str().unwrap()]);
     fails_with(&rb(&no_svg), 2, "--svg");
     for (text, needle) in [
-        (r#"{"paths": [{"env": "empty", "reward": "dac", "gamma": "0.99", "d": [[0.5, 0.4]]}]}"#, "--absorbing 1:1"),
-        (r#"{"paths": [{"env": "empty", "reward": "neutral", "gamma": "0.99", "d": [[0.5, 1.4]]}]}"#, "paths[0].d[0]"),
-        (r#"{"paths": [{"env": "nowhere", "reward": "neutral", "gamma": "0.99", "d": []}]}"#, "paths[0].env"),
+        (
+            r#"{"paths": [{"env": "empty", "reward": "dac", "gamma": "0.99", "d": [[0.5, 0.4]]}]}"#,
+            "--absorbing 1:1",
+        ),
+        (
+            r#"{"paths": [{"env": "empty", "reward": "neutral", "gamma": "0.99", "d": [[0.5, 1.4]]}]}"#,
+            "paths[0].d[0]",
+        ),
+        (
+            r#"{"paths": [{"env": "nowhere", "reward": "neutral", "gamma": "0.99", "d": []}]}"#,
+            "paths[0].env",
+        ),
     ] {
         std::fs::write(&ov, text).unwrap();
         let mut bad = base.to_vec();
         bad.extend(grid);
-        bad.extend(["--svg", a.to_str().unwrap(), "--overlay", ov.to_str().unwrap()]);
+        bad.extend([
+            "--svg",
+            a.to_str().unwrap(),
+            "--overlay",
+            ov.to_str().unwrap(),
+        ]);
         let o = rb(&bad);
         assert!(!o.status.success());
         let e = String::from_utf8_lossy(&o.stderr).to_string();
@@ -87,7 +114,19 @@ fn overlay_draws_on_its_task() {
 fn learned_witness_replays() {
     let d = tmp("learned");
     let report = d.join("oracle.json");
-    let v = ok_stdout(&["verify", "--env", "empty", "--env", "redbluedoors", "--reward", "neutral", "--gamma", "99/100", "--format", "json"]);
+    let v = ok_stdout(&[
+        "verify",
+        "--env",
+        "empty",
+        "--env",
+        "redbluedoors",
+        "--reward",
+        "neutral",
+        "--gamma",
+        "99/100",
+        "--format",
+        "json",
+    ]);
     std::fs::write(&report, &v).unwrap();
     let mut ends = Vec::new();
     for env in ["empty", "redbluedoors"] {
@@ -103,7 +142,10 @@ fn learned_witness_replays() {
         let mut states = vec![s.clone()];
         let mut last = None;
         for a in w["actions"].as_array().unwrap() {
-            let act = Action::ALL.into_iter().find(|x| x.name() == a.as_str().unwrap()).unwrap();
+            let act = Action::ALL
+                .into_iter()
+                .find(|x| x.name() == a.as_str().unwrap())
+                .unwrap();
             last = Some(s.step(spec, act));
             let mut k = s.clone();
             k.step_count = 0;
@@ -125,14 +167,36 @@ fn learned_witness_replays() {
         let lr = d.join(format!("{env}.json"));
         std::fs::write(&lr, &out).unwrap();
         let pics = d.join(format!("w-{env}"));
-        let listed = ok_stdout(&["witness", lr.to_str().unwrap(), "-o", pics.to_str().unwrap()]);
-        assert!(listed.contains(&format!("{env}-neutral-learned.svg")), "{listed}");
+        let listed = ok_stdout(&[
+            "witness",
+            lr.to_str().unwrap(),
+            "-o",
+            pics.to_str().unwrap(),
+        ]);
+        assert!(
+            listed.contains(&format!("{env}-neutral-learned.svg")),
+            "{listed}"
+        );
     }
     // A report for another variant is refused naming the field.
-    let other = ok_stdout(&["verify", "--env", "empty", "--reward", "neutral", "--variant", "reference", "--format", "json"]);
+    let other = ok_stdout(&[
+        "verify",
+        "--env",
+        "empty",
+        "--reward",
+        "neutral",
+        "--variant",
+        "reference",
+        "--format",
+        "json",
+    ]);
     std::fs::write(&report, other).unwrap();
     fails_with(
-        &rb(&["learned-witness", "results/table1/runs/empty/neutral/seed1", report.to_str().unwrap()]),
+        &rb(&[
+            "learned-witness",
+            "results/table1/runs/empty/neutral/seed1",
+            report.to_str().unwrap(),
+        ]),
         2,
         "variant",
     );

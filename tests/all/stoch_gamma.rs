@@ -112,10 +112,7 @@ fn brute(
         .map(|s| m.pairs(s).map(|k| q_value(k) == best[s]).collect())
         .collect();
     let mut range: Option<SuccessRange> = None;
-    for p in policies
-        .iter()
-        .filter(|p| (0..n).all(|s| optimal[s][p[s]]))
-    {
+    for p in policies.iter().filter(|p| (0..n).all(|s| optimal[s][p[s]])) {
         let succ = &stochastic::absorption(m, p).unwrap()[0];
         let w: BigRational = initial.iter().map(|(s, x)| x * &succ[*s as usize]).sum();
         range = Some(match range {

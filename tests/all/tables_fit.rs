@@ -145,7 +145,9 @@ fn the_default_verify_table_fits_120_columns_on_every_task_and_row() {
         "eps 1/10 (FAIRL, per-row guarantees)",
     );
     check_narrow(
-        &report(flags(|f| f.discriminator = verify::Discriminator::Occupancy)),
+        &report(flags(|f| {
+            f.discriminator = verify::Discriminator::Occupancy
+        })),
         "occupancy discriminator",
     );
     check_narrow(

@@ -24,9 +24,9 @@ use crate::envs::{EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};
 use crate::experiments::run_files::{checkpoints, files, RunRecord, REAL_RUNNER};
 use crate::gail::minigrid::{Checkpoint, FeatureMap};
+use crate::pairsolve::chain;
 use crate::rational::{self, Gamma};
 use crate::rewards::RewardFn;
-use crate::pairsolve::chain;
 
 /// One run as read: its record, discount and checkpoints.
 struct Loaded {
@@ -405,9 +405,7 @@ fn run_report(l: &Loaded, cps: Vec<CheckpointReport>) -> RunReport {
         .into_iter()
         .map(|(l, v)| (Label::from(l.to_string()), v))
         .collect();
-    let final_attribution = cps
-        .last()
-        .map_or("mixed".into(), |r| r.attribution.clone());
+    let final_attribution = cps.last().map_or("mixed".into(), |r| r.attribution.clone());
     RunReport {
         dir: l.dir.display().to_string(),
         env: l.rec.env.clone(),

@@ -70,7 +70,11 @@ pub fn greedy_path(
         actions.push(act);
         let out = st.step(spec, act);
         if out.terminated {
-            let end = if out.reward > 0.0 { "success" } else { "failure" };
+            let end = if out.reward > 0.0 {
+                "success"
+            } else {
+                "failure"
+            };
             return (actions, end, None);
         }
         if out.truncated {
@@ -132,7 +136,10 @@ pub fn learned_report(args: &Args) -> Result<String> {
     let mut out = Vec::new();
     for (i, row) in rows.iter().enumerate() {
         let at = format!("rows[{i}]");
-        let row_env: Option<EnvKind> = row.get("env").and_then(Value::as_str).and_then(|e| e.parse().ok());
+        let row_env: Option<EnvKind> = row
+            .get("env")
+            .and_then(Value::as_str)
+            .and_then(|e| e.parse().ok());
         if row_env != Some(env) {
             continue;
         }

@@ -262,13 +262,7 @@ fn final_table(
 }
 
 /// Every cell where the oracle prediction and the learner's success differ by >= 0.5.
-fn disagreements(
-    o: &mut String,
-    d: &ReportData,
-    diag: &Diagnosis,
-    rows: &[Row],
-    cols: &[EnvKind],
-) {
+fn disagreements(o: &mut String, d: &ReportData, diag: &Diagnosis, rows: &[Row], cols: &[EnvKind]) {
     let Some(v) = &d.verify else {
         let _ = writeln!(
             o,

@@ -210,7 +210,10 @@ fn provenance(path: &Path) -> Result<(String, u32)> {
         .get("numerics")
         .and_then(|x| x.as_u64())
         .map_or(run_files::NUMERICS_BEFORE_FIELD, |n| n as u32);
-    Ok((field("commit").unwrap_or(run_files::UNKNOWN).to_string(), numerics))
+    Ok((
+        field("commit").unwrap_or(run_files::UNKNOWN).to_string(),
+        numerics,
+    ))
 }
 
 fn read(p: &Path) -> Result<String> {

@@ -250,14 +250,22 @@ fn min_root(a: Option<Root>, b: &Root) -> Option<Root> {
 fn rational_between(lo: &Option<Root>, hi: &Option<Root>) -> BigRational {
     let (mut lo, mut hi) = (lo.clone(), hi.clone());
     loop {
-        let a = lo.as_ref().map_or_else(BigRational::zero, |r| r.hi().clone());
-        let b = hi.as_ref().map_or_else(BigRational::one, |r| r.lo().clone());
+        let a = lo
+            .as_ref()
+            .map_or_else(BigRational::zero, |r| r.hi().clone());
+        let b = hi
+            .as_ref()
+            .map_or_else(BigRational::one, |r| r.lo().clone());
         if a < b {
             return simplest(&a, &b);
         }
         // Both algebraic or rational and distinct: narrow the wider non-rational one.
-        let wa = lo.as_ref().map_or_else(BigRational::zero, |r| r.hi() - r.lo());
-        let wb = hi.as_ref().map_or_else(BigRational::zero, |r| r.hi() - r.lo());
+        let wa = lo
+            .as_ref()
+            .map_or_else(BigRational::zero, |r| r.hi() - r.lo());
+        let wb = hi
+            .as_ref()
+            .map_or_else(BigRational::zero, |r| r.hi() - r.lo());
         if wa >= wb && !wa.is_zero() {
             lo.as_mut().expect("a wide root").bisect();
         } else {
@@ -329,7 +337,10 @@ pub fn analyse_gamma(
             for sg in &adv.signs {
                 let (j0, j1) = (sg.gap_after(&frontier), sg.gap_before(&g));
                 if j0 <= j1 && (j0..=j1).any(|j| sg.gaps[j] == Ordering::Greater) {
-                    let r = sg.roots.get(j0).ok_or("a positive advantage without a root (a bug)")?;
+                    let r = sg
+                        .roots
+                        .get(j0)
+                        .ok_or("a positive advantage without a root (a bug)")?;
                     bad = min_root(bad, r);
                 }
             }
@@ -350,7 +361,10 @@ pub fn analyse_gamma(
         let mut events: Vec<(Root, usize)> = Vec::new();
         for (i, sg) in adv.signs.iter().enumerate() {
             for r in &sg.roots[sg.gap_after(&frontier)..] {
-                if end.as_ref().is_some_and(|e| cmp_roots(r, e) == Ordering::Greater) {
+                if end
+                    .as_ref()
+                    .is_some_and(|e| cmp_roots(r, e) == Ordering::Greater)
+                {
                     break;
                 }
                 events.push((r.clone(), i));

@@ -109,7 +109,11 @@ pub(super) fn advantages(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Pol
         let prev = &w[t - 1];
         let next: Vec<BigInt> = (0..n)
             .map(|s| {
-                let mut acc = if t == 1 { beta1(own[s]) } else { BigInt::zero() };
+                let mut acc = if t == 1 {
+                    beta1(own[s])
+                } else {
+                    BigInt::zero()
+                };
                 for (j, x) in &sc.q[own[s]] {
                     acc += x * &prev[*j as usize];
                 }
@@ -206,7 +210,10 @@ fn det_series<'a>(n: usize, row: impl Fn(usize) -> &'a Vec<(u32, BigInt)>) -> Ve
         }
         let chi = charpoly_mod(a, p);
         // det(I - yQ) = y^n chi(1 / y): coefficient i is chi's coefficient n - i.
-        let inv = BigInt::from(inv_mod(modulus.mod_floor(&pb).to_u64().expect("reduced"), p));
+        let inv = BigInt::from(inv_mod(
+            modulus.mod_floor(&pb).to_u64().expect("reduced"),
+            p,
+        ));
         for (i, x) in lifted.iter_mut().enumerate() {
             let r = BigInt::from(chi[n - i]);
             let t = ((&r - &*x).mod_floor(&pb) * &inv).mod_floor(&pb);

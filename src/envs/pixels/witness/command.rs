@@ -45,7 +45,10 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", path.display());
     }
     if pics.is_empty() {
-        eprintln!("no witness in {}: every row succeeds", args.report.display());
+        eprintln!(
+            "no witness in {}: every row succeeds",
+            args.report.display()
+        );
     }
     Ok(())
 }
