@@ -2,33 +2,11 @@
 //! `{"gamma", "variant", "cells": [{"env", "reward", "class", "success", "converged",
 //! "steps", ...}]}`).
 
-use clap::builder::PossibleValue;
-
 use super::Prediction;
 
-/// Output format.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    /// Aligned columns for a terminal.
-    Table,
-    /// One line per cell.
-    Csv,
-    /// The JSON document.
-    Json,
-}
-
-impl clap::ValueEnum for Format {
-    fn value_variants<'a>() -> &'a [Self] {
-        &[Format::Table, Format::Csv, Format::Json]
-    }
-    fn to_possible_value(&self) -> Option<PossibleValue> {
-        Some(PossibleValue::new(match self {
-            Format::Table => "table",
-            Format::Csv => "csv",
-            Format::Json => "json",
-        }))
-    }
-}
+/// The output format: the one `--format table|csv|json` value of the commands that print
+/// nothing else.
+pub use crate::format::Format;
 
 const HEAD: [&str; 12] = [
     "env",
