@@ -1,17 +1,13 @@
 //! The command line: the subcommands, each dispatched to its module's `command`, where its
 //! flags (`Args`, clap; the doc comments are its `--help`), their checks into validated
 //! options and `run(args)` live. This module only names the subcommands and dispatches.
-//!
-//! [`learn`] (`train`, `reproduce`, `report`) is the one left to move.
-
-mod learn;
 
 use std::ffi::OsString;
 
 use clap::{Parser, Subcommand};
 
 use crate::error::Result;
-use crate::experiments::{self, diagnose::DiagnoseOptions};
+use crate::experiments;
 use crate::verify;
 
 /// Exact and empirical checks of reward bias in adversarial imitation learning (GAIL).
@@ -48,20 +44,20 @@ enum Command {
     /// Write expert demonstrations (the exact shortest-path planner) as JSON Lines.
     Demos(crate::gail::minigrid::demos::command::Args),
     /// Train one run (linear PPO on a GAIL reward or on the env reward) and evaluate it.
-    Train(learn::TrainArgs),
+    Train(experiments::train::command::Args),
     /// Run every training run of a scenario (reward rows x envs x seeds): parallel, atomic
     /// per run, resumable, shardable.
-    Reproduce(learn::ReproduceArgs),
+    Reproduce(experiments::reproduce::command::Args),
     /// Solve each task exactly under the discriminator each run learned, checkpoint by
     /// checkpoint (infinite horizon and within the episode's step limit), and attribute the
     /// run's outcome (biased, optimisation, not-converged, ok).
-    Diagnose(DiagnoseOptions),
+    Diagnose(experiments::diagnose::command::Args),
     /// A learned run's greedy path from each witness's start of a `verify --format json`
     /// report, as a report `witness` draws.
     LearnedWitness(experiments::diagnose::pictures::Args),
     /// Regenerate RESULTS.md's generated section and the SVG learning curves from a
     /// reproduce directory's files.
-    Report(learn::ReportArgs),
+    Report(experiments::report::command::Args),
     /// The GAIL game played exactly on each task's MDP: predicted success before training.
     Predict(crate::predict::command::Args),
 }
@@ -87,10 +83,10 @@ where
         Command::Witness(a) => crate::envs::pixels::witness::command::run(a),
         Command::Bench(a) => crate::bench::command::run(a),
         Command::Demos(a) => crate::gail::minigrid::demos::command::run(a),
-        Command::Train(a) => learn::train(a),
-        Command::Reproduce(a) => learn::reproduce(a),
-        Command::Report(a) => learn::report(a),
-        Command::Diagnose(a) => experiments::diagnose::run(&a),
+        Command::Train(a) => experiments::train::command::run(a),
+        Command::Reproduce(a) => experiments::reproduce::command::run(a),
+        Command::Report(a) => experiments::report::command::run(a),
+        Command::Diagnose(a) => experiments::diagnose::command::run(a),
         Command::LearnedWitness(a) => experiments::diagnose::pictures::run(a),
         Command::Predict(a) => crate::predict::command::run(a),
     }

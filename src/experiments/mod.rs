@@ -34,6 +34,6 @@ pub mod slurm;
 pub mod stats;
 pub mod train;
 
-pub use report::{report, ReportOptions, ReportOutcome};
-pub use reproduce::{reproduce, reproduce_with, Outcome, ReproduceFlags, ReproduceOptions, Runner};
+pub use report::{report, ReportOutcome};
+pub use reproduce::{reproduce, reproduce_with, Outcome, Runner};
 pub use scenario::{Row, RunKey, Scenario, Shard};

@@ -11,7 +11,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
-use crate::experiments::{Outcome, ReproduceOptions};
+use crate::experiments::reproduce::Options;
+use crate::experiments::Outcome;
 use crate::gail::minigrid::{RunOutput, RunSpec};
 use crate::gail::{Evaluation, UpdateStats};
 
@@ -24,7 +25,7 @@ fn fnv(bytes: &[u8]) -> u64 {
 
 /// `rewardbias reproduce --fake-runner`: the scenario of `opts` with [`run`] as the learner
 /// (its runs marked `runner = "fake"`).
-pub fn reproduce(opts: &ReproduceOptions, delay: Option<Duration>) -> Result<Outcome> {
+pub fn reproduce(opts: &Options, delay: Option<Duration>) -> Result<Outcome> {
     crate::experiments::reproduce_with(opts, "fake", &|spec, cb| run(spec, delay, cb))
 }
 

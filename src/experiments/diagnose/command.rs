@@ -1,4 +1,4 @@
-//! `rewardbias diagnose` as one call: its flags (clap; the doc comments are its `--help`) and
+//! `rewardbias diagnose` as one call: its flags ([`Args`], clap; the doc comments are its `--help`) and
 //! the command's steps around [`diagnose`] (the output checked writable before hours of
 //! solving, a progress bar, the rendering written atomically or printed).
 
@@ -11,7 +11,7 @@ use crate::error::Result;
 
 /// `diagnose`'s flags.
 #[derive(clap::Args, Clone, Debug)]
-pub struct DiagnoseOptions {
+pub struct Args {
     /// Run directories (`train -o DIR`, `runs/<env>/<row>/seed<S>` of a reproduce output) or
     /// whole reproduce output directories.
     #[arg(required = true)]
@@ -31,25 +31,26 @@ pub struct DiagnoseOptions {
     pub episode: bool,
 }
 
-/// `rewardbias diagnose`: every checkpoint under `opts.dirs` diagnosed, rendered in
-/// `opts.format`, written to `opts.output` or standard output.
+/// `rewardbias diagnose`: every checkpoint under `args.dirs` diagnosed, rendered in
+/// `args.format`, written to `args.output` or standard output. Nothing to check before the
+/// files are read, so the flags are the options.
 ///
 /// # Errors
 /// An output that cannot be written (before any solving); as [`diagnose`].
-pub fn run(opts: &DiagnoseOptions) -> Result<()> {
-    if let Some(o) = &opts.output {
-        crate::provenance::check_clean(crate::experiments::run_files::COMMIT, o, opts.allow_dirty)
+pub fn run(args: Args) -> Result<()> {
+    if let Some(o) = &args.output {
+        crate::provenance::check_clean(crate::experiments::run_files::COMMIT, o, args.allow_dirty)
             .map_err(crate::error::Error::Usage)?;
         crate::fsutil::check_writable(o)?;
     }
     let bar = crate::progress::bar(
-        count_checkpoints(&opts.dirs),
+        count_checkpoints(&args.dirs),
         "diagnose [{bar:30}] {pos}/{len} checkpoints, ETA {eta}",
     );
-    let d = diagnose(&opts.dirs, &|n| bar.inc(n));
+    let d = diagnose(&args.dirs, &|n| bar.inc(n));
     bar.finish_and_clear();
-    let text = render(&d?, opts.format);
-    crate::fsutil::write_or_print(opts.output.as_deref(), text.as_bytes())
+    let text = render(&d?, args.format);
+    crate::fsutil::write_or_print(args.output.as_deref(), text.as_bytes())
 }
 
 /// `--format`'s names. Written here rather than derived on [`Format`] so that `--help` keeps

@@ -49,7 +49,7 @@ use crate::rewards::table::{self, PairRewards, TableKind};
 use crate::rewards::RewardFn;
 
 mod batch;
-mod command;
+pub mod command;
 pub mod labels;
 mod model;
 mod optimum;
@@ -59,7 +59,6 @@ mod stats;
 mod task;
 pub use batch::diagnose_with;
 use batch::read_record;
-pub use command::{run, DiagnoseOptions};
 pub use model::*;
 pub use output::{render, Format};
 pub use stats::{d_stats, loop_reward};

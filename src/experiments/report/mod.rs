@@ -6,6 +6,7 @@
 //! the results atomically and replaces only the part of RESULTS.md between the markers.
 
 pub mod attribution;
+pub mod command;
 mod exact;
 mod load;
 mod model;
@@ -21,19 +22,6 @@ use crate::error::{Error, Result};
 
 pub use load::{load, load_paper, load_verify, parse_paper};
 pub use model::{env_title, Cell, ExactCell, Links, PaperTable, Rendered, ReportData, VerifyTable};
-
-/// What `report` was asked to do.
-#[derive(Clone, Debug)]
-pub struct ReportOptions {
-    /// The reproduce directory.
-    pub dir: PathBuf,
-    /// The Markdown file whose generated section is replaced (created if missing).
-    pub output: PathBuf,
-    /// The paper's numbers (`scenarios/paper_table1.csv`).
-    pub paper: PathBuf,
-    /// Write committed results even from a binary built from a modified tree.
-    pub allow_dirty: bool,
-}
 
 /// What `report` wrote and what it could not find.
 #[derive(Clone, Debug)]
@@ -89,7 +77,7 @@ pub fn render(data: &ReportData, links: &Links) -> Result<Rendered> {
 }
 
 /// Loads, renders, and writes the plots and the Markdown file.
-pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
+pub fn report(opts: &command::Args) -> Result<ReportOutcome> {
     let (data, warnings) = load(&opts.dir, &opts.paper)?;
     let out_dir = match opts.output.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),

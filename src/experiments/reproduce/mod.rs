@@ -22,9 +22,11 @@ use crate::error::{Error, Result};
 use crate::gail::minigrid::{RunOutput, RunSpec};
 use crate::gail::UpdateStats;
 
-/// What `reproduce` was asked to do (the resolved command line).
+pub mod command;
+
+/// What `reproduce` was asked to do: the validated command line ([`command::Args::options`]).
 #[derive(Clone, Debug)]
-pub struct ReproduceOptions {
+pub struct Options {
     /// The scenario file.
     pub scenario: PathBuf,
     /// The output directory.
@@ -42,58 +44,6 @@ pub struct ReproduceOptions {
     pub force: bool,
     /// Draw a progress bar on stderr (hidden anyway when stderr is not a terminal).
     pub progress: bool,
-}
-
-/// `reproduce`'s flags as typed (clap; the doc comments are its `--help`).
-#[derive(clap::Args, Clone, Debug)]
-pub struct ReproduceFlags {
-    /// The scenario file (TOML).
-    pub scenario: PathBuf,
-    /// The output directory.
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// Runs trained at the same time (default: the number of cores); results do not depend on it.
-    #[arg(short, long)]
-    pub jobs: Option<usize>,
-    /// Threads inside each run (default: cores / jobs, at least 1); results do not depend on it.
-    #[arg(long)]
-    pub threads_per_run: Option<usize>,
-    /// Take only the i-th of n interleaved parts of the grid (run k belongs to part k mod n + 1);
-    /// `slurm`: i and n from the Slurm array task's SLURM_ARRAY_TASK_* variables.
-    #[arg(long, default_value = "1/1")]
-    pub shard: String,
-    /// Keep the finished runs in the output directory, redo interrupted ones, run the rest.
-    #[arg(long)]
-    pub resume: bool,
-    /// Use an output directory that holds a different scenario: adopt the new one there,
-    /// keeping the runs whose settings did not change (implies --resume).
-    #[arg(long)]
-    pub force: bool,
-}
-
-impl ReproduceFlags {
-    /// The options: `jobs` defaults to the number of cores and `threads_per_run` to
-    /// cores / jobs (at least 1); `shard` is `i/n` or `slurm`.
-    pub fn resolve(&self) -> Result<ReproduceOptions> {
-        let shard: Shard = super::slurm::parse_shard_arg(&self.shard).map_err(Error::Usage)?;
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        if self.jobs == Some(0) || self.threads_per_run == Some(0) {
-            return Err(Error::Usage(
-                "--jobs and --threads-per-run must be at least 1, e.g. --jobs 2".into(),
-            ));
-        }
-        let jobs = self.jobs.unwrap_or(cores);
-        Ok(ReproduceOptions {
-            scenario: self.scenario.clone(),
-            out: self.output.clone(),
-            jobs,
-            threads_per_run: self.threads_per_run.unwrap_or((cores / jobs).max(1)),
-            shard,
-            resume: self.resume || self.force,
-            force: self.force,
-            progress: true,
-        })
-    }
 }
 
 /// What `reproduce` did.
@@ -116,7 +66,7 @@ pub struct Outcome {
 impl Outcome {
     /// The summary `rewardbias reproduce` prints on stderr, with the next command once the
     /// grid is complete.
-    pub fn describe(&self, opts: &ReproduceOptions) -> String {
+    pub fn describe(&self, opts: &Options) -> String {
         let mut s = format!(
             "reproduce: shard {} has {} of the grid's {} runs: ran {}, skipped {} finished (of the ran, {} redone after an interruption or change); {} of {} runs of the grid are finished; summary in {}",
             opts.shard,
@@ -144,7 +94,7 @@ pub type Runner<'a> =
     dyn Fn(&RunSpec, &mut dyn FnMut(&UpdateStats)) -> Result<RunOutput> + Sync + 'a;
 
 /// Runs the scenario with the real learner, [`crate::gail::minigrid::run`].
-pub fn reproduce(opts: &ReproduceOptions) -> Result<Outcome> {
+pub fn reproduce(opts: &Options) -> Result<Outcome> {
     reproduce_with(opts, "gail", &|spec, cb| {
         crate::gail::minigrid::run(spec, |u| cb(u))
     })
@@ -157,11 +107,7 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<Outcome> {
 /// A malformed scenario; an output directory that holds something else (the message names
 /// the flag that allows it); a failed run (finished runs are kept, the message says to
 /// `--resume`); I/O errors.
-pub fn reproduce_with(
-    opts: &ReproduceOptions,
-    runner_name: &str,
-    runner: &Runner<'_>,
-) -> Result<Outcome> {
+pub fn reproduce_with(opts: &Options, runner_name: &str, runner: &Runner<'_>) -> Result<Outcome> {
     let text = std::fs::read_to_string(&opts.scenario).map_err(|e| Error::io(&opts.scenario, e))?;
     let scenario = Scenario::parse(&text, &opts.scenario)?;
     let out = &opts.out;
@@ -319,7 +265,7 @@ pub fn reproduce_with(
 
 /// Refuses an output directory that holds another scenario (unless `--force`) or that is not
 /// a reproduce directory at all.
-fn check_directory(scenario: &Scenario, opts: &ReproduceOptions) -> Result<()> {
+fn check_directory(scenario: &Scenario, opts: &Options) -> Result<()> {
     let out = &opts.out;
     let copy = out.join(files::SCENARIO);
     if copy.exists() {
