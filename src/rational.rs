@@ -149,6 +149,14 @@ impl Gamma {
         Gamma::new(g).map_err(|_| GammaError::OutOfRange(s.to_string()))
     }
 
+    /// The discount factor a double was written as: the shortest decimal that reads back as
+    /// `x` (Rust's round-trip form), exactly: 0.99 -> 99/100, not the double's own
+    /// 0.98999999999999999111.... A learner's gamma is a double (`gail::GailConfig`) given as a
+    /// decimal, and the exact analyses of its runs mean that decimal.
+    pub fn of_double(x: f64) -> Result<Gamma, GammaError> {
+        Gamma::parse(&x.to_string())
+    }
+
     /// Parses a sweep of discount factors: a comma list of rationals (`0.5,0.9,99/100`) or
     /// `LO:HI:N`, N evenly spaced values from LO to HI inclusive (2 <= N <= 10000).
     ///

@@ -11,9 +11,9 @@
 //! - `eval.csv`: [`EvalRow`], one row per evaluation size (in the order of
 //!   `RunSpec::eval_episodes`).
 //! - `checkpoints/`: the weights at K + 1 updates ([`checkpoints`], docs/checkpoints.md).
-//! - `config.toml`: the resolved run ([`RunConfig`]).
-//! - `done.json`: the completion record ([`RunRecord`]: the run, the crate version, the git
-//!   commit and the runner), written last.
+//! - `config.toml`: the resolved run ([`RunSettings`], in its TOML spelling).
+//! - `done.json`: the completion record ([`RunRecord`]: the run's [`RunSettings`], the crate
+//!   version, the git commit and the runner), written last.
 //!
 //! A run written by `reproduce` (`runs/<env>/<reward>/seed<S>/`): the same `curve.csv`,
 //! `eval.csv`, `checkpoints/` and `done.json` (same schema, written last), and a one-row
@@ -25,17 +25,20 @@
 //! works straight from the derive.
 
 pub mod checkpoints;
+mod record;
+
+pub use record::{RunRecord, RunSettings};
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::export::csv;
-use super::scenario::{Row, RunKey};
+use super::scenario::RunKey;
 use super::stats;
 use crate::error::{Error, Result};
 use crate::gail::minigrid::{RunOutput, RunSpec};
-use crate::gail::{Evaluation, GailConfig, UpdateStats};
+use crate::gail::{Evaluation, UpdateStats};
 
 /// File names inside a run directory and the reproduce directory around it.
 pub mod files {
@@ -210,16 +213,8 @@ pub const REAL_RUNNER: &str = "gail";
 /// What a record field missing from an older run's `done.json` reads as.
 pub const UNKNOWN: &str = "unknown";
 
-fn unknown() -> String {
-    UNKNOWN.to_string()
-}
-
 /// The numerics version of a run written before `done.json` recorded it.
 pub const NUMERICS_BEFORE_FIELD: u32 = 1;
-
-fn numerics_before_field() -> u32 {
-    NUMERICS_BEFORE_FIELD
-}
 
 /// Refuses runs written with other numerics than this build's ([`crate::gail::NUMERICS`],
 /// docs/performance.md "Issue 27: the numerics change"): `runs` are (run directory, numerics)
@@ -249,116 +244,6 @@ pub fn check_numerics(runs: &[(std::path::PathBuf, u32)]) -> crate::error::Resul
         runs.len(),
         names.join(", ")
     )))
-}
-
-/// A run's completion marker `done.json`, written last by both `train -o` and `reproduce`:
-/// everything that decides the run's results, plus where the code came from.
-/// `--resume` trusts a run directory only if its marker equals the run's record except for
-/// `version` and `commit` (a run finished by an older build is kept; `report` warns when the
-/// runs of a directory come from different commits).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunRecord {
-    /// The crate version of the binary that wrote the run ("unknown" in older runs).
-    #[serde(default = "unknown")]
-    pub version: String,
-    /// The git commit of the binary that wrote the run ("unknown" in older runs or when built
-    /// outside a git checkout).
-    #[serde(default = "unknown")]
-    pub commit: String,
-    /// Which learner produced the files: `gail` (the real one) or `fake` (tests only).
-    pub runner: String,
-    /// The learner's numerics version ([`crate::gail::NUMERICS`]); runs from before the
-    /// field read as 1. `report` and `diagnose` never mix versions ([`check_numerics`]).
-    #[serde(default = "numerics_before_field")]
-    pub numerics: u32,
-    /// The env's short name.
-    pub env: String,
-    /// Env rules.
-    pub variant: String,
-    /// The row's name.
-    pub reward: String,
-    /// The seed.
-    pub seed: u64,
-    /// Expert episodes.
-    pub demo_episodes: usize,
-    /// Evaluation sizes.
-    pub eval_episodes: Vec<usize>,
-    /// The full run config.
-    pub config: GailConfig,
-}
-
-impl RunRecord {
-    /// The record of run `key` of a scenario, whose resolved run is `spec`, played by `runner`.
-    pub fn new(runner: &str, key: &RunKey, spec: &RunSpec) -> RunRecord {
-        RunRecord {
-            version: VERSION.to_string(),
-            commit: COMMIT.to_string(),
-            runner: runner.to_string(),
-            numerics: crate::gail::NUMERICS,
-            env: key.env.short_name().to_string(),
-            variant: spec.variant.name().to_string(),
-            reward: key.row.name().to_string(),
-            seed: key.seed,
-            demo_episodes: spec.demo_episodes,
-            eval_episodes: spec.eval_episodes.clone(),
-            config: spec.config.clone(),
-        }
-    }
-
-    /// Whether `self` and `other` describe the same run, whichever build wrote them.
-    pub fn same_run(&self, other: &RunRecord) -> bool {
-        let strip = |r: &RunRecord| RunRecord {
-            version: String::new(),
-            commit: String::new(),
-            ..r.clone()
-        };
-        strip(self) == strip(other)
-    }
-
-    /// The text of `done.json`.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).expect("a record serialises") + "\n"
-    }
-}
-
-/// The resolved configuration of one `train -o` run, as written to `config.toml`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RunConfig {
-    /// Short env name.
-    pub env: String,
-    /// `paper` or `reference`.
-    pub variant: String,
-    /// The reward row's name, or `env` for the env-reward baseline.
-    pub reward: String,
-    /// The run seed.
-    pub seed: u64,
-    /// Expert episodes (seeds 1,000,000 + i).
-    pub demo_episodes: usize,
-    /// Evaluation sizes.
-    pub eval_episodes: Vec<usize>,
-    /// Every hyperparameter.
-    pub train: GailConfig,
-}
-
-impl RunConfig {
-    /// The configuration of `spec`.
-    pub fn of(spec: &RunSpec) -> Self {
-        Self {
-            env: spec.env.short_name().to_string(),
-            variant: spec.variant.name().to_string(),
-            reward: spec.reward.map_or("env", |r| r.name()).to_string(),
-            seed: spec.seed,
-            demo_episodes: spec.demo_episodes,
-            eval_episodes: spec.eval_episodes.clone(),
-            train: spec.config.clone(),
-        }
-    }
-
-    /// As TOML text.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("a run config serialises to TOML")
-    }
 }
 
 /// `curve.csv` (module docs).
@@ -416,27 +301,22 @@ pub fn eval_csv(evals: &[Evaluation]) -> String {
 /// Writes the files of a finished `train -o` run into `dir`, each atomically (`config.toml`
 /// last, so its presence marks a complete run).
 pub fn write_train_run(dir: &Path, spec: &RunSpec, out: &RunOutput) -> Result<()> {
-    let key = RunKey {
-        row: spec.reward.map_or(Row::EnvReward, Row::Gail),
-        env: spec.env,
-        seed: spec.seed,
-    };
     csv::write(&dir.join(files::CURVE), &curve_csv(&out.curve))?;
     csv::write(&dir.join(files::TIMING), &train_timing_csv(&out.curve))?;
     csv::write(&dir.join(files::EVAL), &eval_csv(&out.evals))?;
-    write_checkpoints(dir, &key, spec, out)?;
-    csv::write(&dir.join(files::CONFIG), &RunConfig::of(spec).to_toml())?;
+    write_checkpoints(dir, spec, out)?;
+    csv::write(&dir.join(files::CONFIG), &RunSettings::of(spec).to_toml())?;
     csv::write(
         &dir.join(files::DONE),
-        &RunRecord::new(REAL_RUNNER, &key, spec).to_json(),
+        &RunRecord::new(REAL_RUNNER, spec).to_json(),
     )
 }
 
-fn write_checkpoints(dir: &Path, key: &RunKey, spec: &RunSpec, out: &RunOutput) -> Result<()> {
+fn write_checkpoints(dir: &Path, spec: &RunSpec, out: &RunOutput) -> Result<()> {
     if out.checkpoints.is_empty() {
         return Ok(());
     }
-    checkpoints::write(dir, spec, key.row.name(), &out.checkpoints, &out.curve)
+    checkpoints::write(dir, spec, &out.checkpoints, &out.curve)
 }
 
 /// Makes `dir` an unfinished reproduced run: creates it, removes its marker (first: from
@@ -468,7 +348,7 @@ pub fn finish_reproduced_run(
     csv::write(&dir.join(files::CURVE), &curve_text)?;
     csv::write(&dir.join(files::EVAL), &eval_text)?;
     csv::write(&dir.join(files::TIMING), &csv::rows(&[timing]))?;
-    write_checkpoints(dir, key, spec, out)?;
+    write_checkpoints(dir, spec, out)?;
     let row = summary_row(key, &curve_text, &eval_text, dir)?;
     csv::write(&dir.join(files::DONE), &rec.to_json())?;
     Ok(row)

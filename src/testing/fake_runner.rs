@@ -45,7 +45,7 @@ pub fn run(
         "{}|{}|{}|{}|{}",
         spec.env.short_name(),
         spec.variant.name(),
-        spec.reward.map_or("env-reward", |r| r.name()),
+        crate::experiments::Row::of(spec.reward).name(),
         spec.seed,
         serde_json::to_string(&spec.config).expect("config serialises"),
     );

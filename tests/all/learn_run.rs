@@ -96,10 +96,10 @@ fn outputs_have_the_documented_shape() {
         Some("eval,episodes,successes,success_rate,mean_return,std_return")
     );
     assert_eq!(eval.lines().count(), 3);
-    let cfg: output::RunConfig = toml::from_str(&read("config.toml")).unwrap();
-    assert_eq!(cfg, output::RunConfig::of(&spec));
+    let cfg = output::RunSettings::from_toml(&read("config.toml")).unwrap();
+    assert_eq!(cfg, output::RunSettings::of(&spec));
     assert_eq!(
-        (cfg.env.as_str(), cfg.reward.as_str()),
+        (cfg.env.as_str(), cfg.reward.config_name()),
         ("empty", "negative")
     );
 }

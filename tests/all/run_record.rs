@@ -261,3 +261,65 @@ fn report_refuses_a_stand_in_runner_and_reads_older_records() {
     assert!(md.contains("different commits"));
     assert!(String::from_utf8_lossy(&r.stderr).contains("different commits"));
 }
+
+/// Every committed run's `done.json` and checkpoint index read into their types and written
+/// back give the same bytes: the record types own these formats, legacy spellings included.
+#[test]
+fn committed_run_files_round_trip_byte_for_byte() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+    let mut seen = (0, 0, 0);
+    let mut stack = vec![root];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            let name = p.file_name().unwrap().to_str().unwrap();
+            let text = std::fs::read_to_string(&p).unwrap();
+            if name == "done.json" {
+                let rec: run_files::RunRecord = serde_json::from_str(&text).unwrap();
+                assert_eq!(rec.to_json(), text, "{}", p.display());
+                seen.0 += 1;
+                if rec.run.reward == rewardbias::experiments::Row::EnvReward {
+                    assert!(text.contains("\"reward\": \"env-reward\""));
+                    seen.1 += 1;
+                }
+            } else if name == "index.json" {
+                let idx: checkpoints::CheckpointIndex = serde_json::from_str(&text).unwrap();
+                let again = serde_json::to_string_pretty(&idx).unwrap() + "\n";
+                assert_eq!(again, text, "{}", p.display());
+                seen.2 += 1;
+            }
+        }
+    }
+    assert!(seen.0 > 100 && seen.1 > 10 && seen.2 > 100, "{seen:?}");
+}
+
+/// `config.toml` spells the baseline `env` and the hyperparameters `[train]`; `done.json`
+/// spells them `env-reward` and `config`: one settings type, both read back to it.
+#[test]
+fn config_toml_keeps_its_own_spelling() {
+    use rewardbias::experiments::Row;
+    let spec = tiny(EnvKind::Empty, None);
+    let settings = run_files::RunSettings::of(&spec);
+    assert_eq!(settings.reward, Row::EnvReward);
+    let toml = settings.to_toml();
+    assert!(
+        toml.contains("reward = \"env\"") && toml.contains("[train]"),
+        "{toml}"
+    );
+    assert!(!toml.contains("env-reward"), "{toml}");
+    assert_eq!(run_files::RunSettings::from_toml(&toml).unwrap(), settings);
+    let json = run_files::RunRecord::new("gail", &spec).to_json();
+    assert!(json.contains("\"reward\": \"env-reward\"") && json.contains("\"config\": {"));
+    let rec: run_files::RunRecord = serde_json::from_str(&json).unwrap();
+    assert_eq!(rec.run, settings);
+    assert_eq!(Row::from_config_name("env"), Ok(Row::EnvReward));
+    assert_eq!(Row::from_config_name("dac"), Ok(Row::Gail(RewardFn::Dac)));
+    assert!(Row::from_config_name("env-reward").is_err());
+    // The learner's gamma as the decimal it was given: 0.99 is 99/100 exactly.
+    let g = settings.gamma(Path::new("run")).unwrap();
+    assert_eq!(g.to_string(), "99/100");
+}

@@ -23,6 +23,7 @@ use super::{
 use crate::envs::{EnvKind, EnvSpec, Variant};
 use crate::error::{Error, Result};
 use crate::experiments::run_files::{checkpoints, files, RunRecord, REAL_RUNNER};
+use crate::experiments::scenario::Row;
 use crate::gail::minigrid::{Checkpoint, FeatureMap};
 use crate::pairsolve::chain;
 use crate::rational::{self, Gamma};
@@ -32,6 +33,7 @@ use crate::rewards::RewardFn;
 struct Loaded {
     dir: PathBuf,
     rec: RunRecord,
+    row: RewardFn,
     gamma: Gamma,
     index: checkpoints::CheckpointIndex,
     cps: Vec<Checkpoint>,
@@ -64,17 +66,6 @@ pub(super) fn read_record(dir: &Path) -> Result<RunRecord> {
         });
     }
     Ok(rec)
-}
-
-/// The run's discount as the exact decimal it was written as (0.99 -> 99/100).
-fn run_gamma(rec: &RunRecord, dir: &Path) -> Result<Gamma> {
-    let text = format!("{}", rec.config.gamma);
-    Gamma::parse(&text).map_err(|e| Error::Malformed {
-        path: dir.join(files::DONE),
-        line: 1,
-        field: "config.gamma".into(),
-        message: format!("{e}: re-run with a gamma in (0, 1)"),
-    })
 }
 
 /// [`super::diagnose`], solving each checkpoint within the episode's step limit
@@ -148,11 +139,11 @@ fn load_runs(paths: &[PathBuf]) -> Result<(Vec<Loaded>, Vec<String>)> {
     for p in paths {
         for dir in run_dirs(p)? {
             let rec = read_record(&dir)?;
-            if rec.reward == "env-reward" {
+            let Row::Gail(row) = rec.run.reward else {
                 skipped.push(dir.display().to_string());
                 continue;
-            }
-            let gamma = run_gamma(&rec, &dir)?;
+            };
+            let gamma = rec.run.gamma(&dir)?;
             let (index, cps) = checkpoints::read(&dir)?;
             if cps.is_empty() {
                 return Err(Error::Usage(format!(
@@ -163,6 +154,7 @@ fn load_runs(paths: &[PathBuf]) -> Result<(Vec<Loaded>, Vec<String>)> {
             loaded.push(Loaded {
                 dir,
                 rec,
+                row,
                 gamma,
                 index,
                 cps,
@@ -182,13 +174,9 @@ fn check_runs(loaded: &[Loaded]) -> Result<Vec<RunTask>> {
             field: field.into(),
             message,
         };
-        let env: EnvKind = l.rec.env.parse().map_err(|m| bad("env", m))?;
-        let variant: Variant = l.rec.variant.parse().map_err(|m| bad("variant", m))?;
-        let row: RewardFn = l
-            .rec
-            .reward
-            .parse()
-            .map_err(|e: <RewardFn as std::str::FromStr>::Err| bad("reward", e.to_string()))?;
+        let env: EnvKind = l.rec.run.env.parse().map_err(|m| bad("env", m))?;
+        let variant: Variant = l.rec.run.variant.parse().map_err(|m| bad("variant", m))?;
+        let row = l.row;
         let spec = EnvSpec::new(env, variant);
         let n_features = FeatureMap::for_spec(spec).n_features();
         if l.index.n_features != n_features {
@@ -408,10 +396,10 @@ fn run_report(l: &Loaded, cps: Vec<CheckpointReport>) -> RunReport {
     let final_attribution = cps.last().map_or("mixed".into(), |r| r.attribution.clone());
     RunReport {
         dir: l.dir.display().to_string(),
-        env: l.rec.env.clone(),
-        variant: l.rec.variant.clone(),
-        reward: l.rec.reward.clone(),
-        seed: l.rec.seed,
+        env: l.rec.run.env.clone(),
+        variant: l.rec.run.variant.clone(),
+        reward: l.rec.run.reward.name().to_string(),
+        seed: l.rec.run.seed,
         gamma: rational::format(l.gamma.get()),
         commit: l.rec.commit.clone(),
         attribution,

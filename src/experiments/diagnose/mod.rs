@@ -39,6 +39,7 @@ use num_rational::BigRational;
 use rayon::prelude::*;
 
 use super::run_files::{checkpoints, files};
+use super::scenario::Row;
 use crate::error::{Error, Result};
 use crate::gail::minigrid::Checkpoint;
 use crate::gail::N_ACTIONS;
@@ -254,7 +255,7 @@ pub fn count_checkpoints(paths: &[PathBuf]) -> u64 {
             let ip = dir.join(checkpoints::DIR).join(checkpoints::INDEX);
             if let Ok(t) = std::fs::read_to_string(ip) {
                 if let Ok(i) = serde_json::from_str::<checkpoints::CheckpointIndex>(&t) {
-                    if i.reward != "env-reward" {
+                    if i.reward != Row::EnvReward {
                         n += i.checkpoints.len() as u64;
                     }
                 }

@@ -96,8 +96,8 @@ pub fn learned_report(args: &Args) -> Result<String> {
         field: field.into(),
         message,
     };
-    let env: EnvKind = rec.env.parse().map_err(|m| bad_rec("env", m))?;
-    let variant: Variant = rec.variant.parse().map_err(|m| bad_rec("variant", m))?;
+    let env: EnvKind = rec.run.env.parse().map_err(|m| bad_rec("env", m))?;
+    let variant: Variant = rec.run.variant.parse().map_err(|m| bad_rec("variant", m))?;
     let spec = EnvSpec::new(env, variant);
     let (_, cps) = checkpoints::read(&args.run)?;
     let last = cps.last().ok_or_else(|| {
@@ -156,8 +156,8 @@ pub fn learned_report(args: &Args) -> Result<String> {
         out.push(json!({
             "env": row.get("env"),
             "reward": format!("{reward}-learned"),
-            "learned": {"run": args.run.display().to_string(), "row": rec.reward,
-                        "seed": rec.seed, "update": last.update, "policy": "greedy"},
+            "learned": {"run": args.run.display().to_string(), "row": rec.run.reward,
+                        "seed": rec.run.seed, "update": last.update, "policy": "greedy"},
             "witness": {
                 "initial_state": rec0,
                 "actions": actions.iter().map(|a| a.name()).collect::<Vec<_>>(),

@@ -116,7 +116,7 @@ pub fn reproduce_with(opts: &Options, runner_name: &str, runner: &Runner<'_>) ->
     let grid = scenario.runs();
     let records: Vec<RunRecord> = grid
         .iter()
-        .map(|k| RunRecord::new(runner_name, k, &scenario.spec(k)))
+        .map(|k| RunRecord::new(runner_name, &scenario.spec(k)))
         .collect();
     let states: Vec<RunState> = grid
         .iter()

@@ -31,6 +31,7 @@ use flate2::Compression;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::experiments::scenario::Row;
 use crate::gail::minigrid::{Checkpoint, RunSpec};
 use crate::gail::policy::COLS;
 use crate::gail::{Discriminator, LinearPolicy, UpdateStats, N_ACTIONS};
@@ -55,7 +56,7 @@ pub struct CheckpointIndex {
     /// Its rules.
     pub variant: String,
     /// The reward row (`env-reward` for the baseline).
-    pub reward: String,
+    pub reward: Row,
     /// The run seed.
     pub seed: u64,
     /// The discount the learner used.
@@ -318,13 +319,8 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// The index of the checkpoints of a run of `spec` (reward row `reward`).
-pub fn index(
-    spec: &RunSpec,
-    reward: &str,
-    checkpoints: &[Checkpoint],
-    curve: &[UpdateStats],
-) -> CheckpointIndex {
+/// The index of the checkpoints of a run of `spec`.
+pub fn index(spec: &RunSpec, checkpoints: &[Checkpoint], curve: &[UpdateStats]) -> CheckpointIndex {
     let n_features = checkpoints
         .first()
         .map_or(0, |c| c.policy.n_inputs().saturating_sub(1));
@@ -333,7 +329,7 @@ pub fn index(
         format: 2,
         env: spec.env.short_name().to_string(),
         variant: spec.variant.name().to_string(),
-        reward: reward.to_string(),
+        reward: Row::of(spec.reward),
         seed: spec.seed,
         gamma: spec.config.gamma,
         feature_map: FEATURE_MAP.to_string(),
@@ -359,7 +355,6 @@ pub fn index(
 pub fn write(
     dir: &Path,
     spec: &RunSpec,
-    reward: &str,
     checkpoints: &[Checkpoint],
     curve: &[UpdateStats],
 ) -> Result<()> {
@@ -370,7 +365,7 @@ pub fn write(
         crate::fsutil::write(&cdir.join(file_name(c.update)), &encode(c, base))?;
         base = Some(c);
     }
-    let idx = index(spec, reward, checkpoints, curve);
+    let idx = index(spec, checkpoints, curve);
     let text = serde_json::to_string_pretty(&idx).expect("an index serialises") + "\n";
     crate::fsutil::write(&cdir.join(INDEX), text.as_bytes())
 }

@@ -120,6 +120,13 @@ pub struct EnvEntry {
 }
 
 /// A row of the results table: a GAIL reward function, or the PPO env-reward baseline.
+///
+/// The one owner of a row's names. [`Row::name`] (`positive`, ..., `env-reward`) is the
+/// spelling of scenario files, run directories, `done.json`, the checkpoint index, the CSVs
+/// and `diagnose.json` (serde writes and reads it); [`Row::config_name`] is `config.toml`'s,
+/// which has spelled the baseline `env` since `train -o` first wrote it: kept, so that the
+/// committed runs' files regenerate byte for byte. [`Row::of`] is a `RunSpec`'s
+/// `Option<RewardFn>` (`None`: the baseline) as a row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Row {
     /// GAIL with this reward.
@@ -129,12 +136,39 @@ pub enum Row {
 }
 
 impl Row {
+    /// The row of a run's objective: GAIL with `reward`, or the baseline for `None`.
+    pub fn of(reward: Option<RewardFn>) -> Row {
+        reward.map_or(Row::EnvReward, Row::Gail)
+    }
+
     /// The name used in scenario files, directory names and CSVs (`positive`, `env-reward`).
     pub fn name(self) -> &'static str {
         match self {
             Row::Gail(r) => r.name(),
             Row::EnvReward => "env-reward",
         }
+    }
+
+    /// The name in a `train -o` run's `config.toml`: [`Row::name`], but `env` for the
+    /// baseline (the type's docs say why).
+    pub fn config_name(self) -> &'static str {
+        match self {
+            Row::Gail(r) => r.name(),
+            Row::EnvReward => "env",
+        }
+    }
+
+    /// Reads a [`Row::config_name`].
+    ///
+    /// # Errors
+    /// Neither `env` nor a reward row's name.
+    pub fn from_config_name(s: &str) -> std::result::Result<Row, String> {
+        if s == "env" {
+            return Ok(Row::EnvReward);
+        }
+        s.parse::<RewardFn>()
+            .map(Row::Gail)
+            .map_err(|e| format!("{e}, or env (the PPO env-reward baseline)"))
     }
     /// The label of the results table (`-log(1-D)`, `env reward (PPO)`).
     pub fn label(self) -> &'static str {
@@ -155,6 +189,19 @@ impl Row {
 impl fmt::Display for Row {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+impl serde::Serialize for Row {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Row {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Row, D::Error> {
+        let name = String::deserialize(d)?;
+        name.parse().map_err(serde::de::Error::custom)
     }
 }
 

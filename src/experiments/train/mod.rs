@@ -36,7 +36,7 @@ pub fn train(spec: &RunSpec, output: &Path) -> Result<Vec<String>> {
     bar.set_prefix(format!(
         "{} {} seed {}",
         spec.env,
-        spec.reward.map_or("env-reward", |r| r.name()),
+        super::scenario::Row::of(spec.reward),
         spec.seed
     ));
     let out = minigrid::run(spec, |s| {
