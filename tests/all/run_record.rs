@@ -143,7 +143,7 @@ fn a_train_run_writes_its_record_and_checkpoints_that_reload_bit_exactly() {
     run_files::write_train_run(&dir, &spec, &out).unwrap();
     let (idx, back) = checkpoints::read(&dir).unwrap();
     assert_eq!(
-        (idx.env.as_str(), idx.reward.as_str(), idx.absorbing),
+        (idx.env.as_str(), idx.reward.name(), idx.absorbing),
         ("empty", "dac", true)
     );
     assert_eq!(idx.n_features + 1, out.checkpoints[0].policy.n_inputs());
@@ -277,6 +277,9 @@ fn committed_run_files_round_trip_byte_for_byte() {
                 continue;
             }
             let name = p.file_name().unwrap().to_str().unwrap();
+            if name != "done.json" && name != "index.json" {
+                continue;
+            }
             let text = std::fs::read_to_string(&p).unwrap();
             if name == "done.json" {
                 let rec: run_files::RunRecord = serde_json::from_str(&text).unwrap();
