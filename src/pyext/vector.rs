@@ -14,16 +14,19 @@ use pyo3::prelude::*;
 use pyo3::types::{PyString, PyTuple};
 
 mod buffers;
+mod chunk;
+mod modes;
 
 use super::single::{image_len, mission_key, missions, write_image};
 use buffers::Buffers;
+use chunk::{Chunk, Final, How};
+use modes::obs_mode;
 use rayon::prelude::*;
 
-use crate::envs::obs::OBS_LEN;
-use crate::envs::{Action, EnvKind, EnvSpec, Variant};
+use crate::envs::{Action, EnvSpec};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum Autoreset {
+pub(super) enum Autoreset {
     /// An ended env is reset by the next `step` (whose action it ignores).
     NextStep,
     /// An ended env is reset within the same `step`; the final observation goes to `info`.
@@ -115,6 +118,117 @@ impl VecEnv {
         Ok(())
     }
 
+    /// `step`'s checks, in this order: one action per env, each in 0..=6, and no ended env
+    /// when autoreset is disabled. Returns the actions as a slice.
+    fn checked_actions<'a>(
+        &self,
+        py: Python<'_>,
+        actions: &'a PyReadonlyArray1<'_, i64>,
+    ) -> PyResult<&'a [i64]> {
+        let n = self.ended.len();
+        if actions.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "got {} actions for {n} envs: pass one action per env",
+                actions.len()
+            )));
+        }
+        let acts = actions.as_slice()?;
+        // One check over the whole batch (vectorised), then a table lookup per env in the
+        // loop: a fallible conversion call per env was 17 instructions a step.
+        if let Some(&bad) = acts
+            .iter()
+            .find(|&&a| !(0..Action::COUNT as i64).contains(&a))
+        {
+            return Err(super::action_of(py, bad).expect_err("an action outside 0..=6"));
+        }
+        if self.autoreset == Autoreset::Disabled {
+            if let Some(i) = self.ended.iter().position(|&e| e) {
+                return Err(PyValueError::new_err(format!(
+                    "env {i} has ended and autoreset is disabled: reset it first \
+                     (reset(options={{'reset_mask': mask}}))"
+                )));
+            }
+        }
+        Ok(acts)
+    }
+
+    /// Which arrays `step` writes: its own, or, when the caller may still hold them, new ones.
+    fn choose_buffers(&mut self, py: Python<'_>, copy: bool) {
+        let n = self.ended.len();
+        if (copy || self.buf_handed_out) && !self.buf.only_ours(py) {
+            // With `copy`, this step writes new arrays and returns them as they are (the
+            // caller's from before are left alone): the same result as writing the arrays
+            // kept here and returning copies, without the copy (a second pass over every
+            // image). The batch before, once the caller has dropped it, is written again
+            // instead (no allocation).
+            let fresh = match self.spare.take() {
+                Some(b) if b.only_ours(py) => b,
+                _ => Buffers::for_step(py, n, self.image_shape()),
+            };
+            self.spare = Some(std::mem::replace(&mut self.buf, fresh));
+        }
+        self.buf_handed_out = copy;
+    }
+
+    /// Steps every env into the current arrays, on the pool's threads when there is one,
+    /// without the GIL. Returns SAME_STEP's final observations.
+    fn step_into_buffers(&mut self, py: Python<'_>, acts: &[i64]) -> PyResult<Vec<Final>> {
+        let n = self.ended.len();
+        let len = image_len(self.spec, self.full_obs);
+        let (full_obs, mode) = (self.full_obs, self.autoreset);
+        let image = self.buf.image.bind(py).clone();
+        let direction = self.buf.direction.bind(py).clone();
+        let terminated = self.buf.terminated.bind(py).clone();
+        let truncated = self.buf.truncated.bind(py).clone();
+        let reward = self.buf.reward.bind(py).clone();
+        let mut img_rw = image.readwrite();
+        let mut dir_rw = direction.readwrite();
+        let mut term_rw = terminated.readwrite();
+        let mut trunc_rw = truncated.readwrite();
+        let mut rew_rw = reward.readwrite();
+        let (img, dir, term, trunc, rew) = (
+            img_rw.as_slice_mut()?,
+            dir_rw.as_slice_mut()?,
+            term_rw.as_slice_mut()?,
+            trunc_rw.as_slice_mut()?,
+            rew_rw.as_slice_mut()?,
+        );
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        let chunk = Chunk {
+            envs,
+            img,
+            dir,
+            rew,
+            term,
+            trunc,
+            ended: &mut self.ended,
+            keys: &mut self.mission_keys,
+            acts,
+        };
+        let how = How {
+            len,
+            full_obs,
+            spec: self.spec,
+            mode,
+        };
+        let pool = self.pool.as_ref();
+        Ok(py.detach(|| match pool {
+            None => chunk.step(0, how),
+            Some(pool) => {
+                let parts = chunk.split(n.div_ceil(pool.current_num_threads()), len);
+                let size = parts[0].envs.len();
+                let results: Vec<Vec<Final>> = pool.install(|| {
+                    parts
+                        .into_par_iter()
+                        .enumerate()
+                        .map(|(j, c)| c.step(j * size, how))
+                        .collect()
+                });
+                results.into_iter().flatten().collect()
+            }
+        }))
+    }
+
     /// The outputs, copied when `copy` (the arrays are rewritten by the next call).
     fn batch<'py>(
         &self,
@@ -138,196 +252,6 @@ impl VecEnv {
             out(self.buf.truncated.bind(py).clone().into_any())?,
             finals,
         ))
-    }
-}
-
-/// Envs per thread from which observations without occlusion are computed from the grid
-/// directly (`Env::set_direct_see_through_obs`): each env's prepared grid no longer stays in
-/// the core's caches until its next turn. Set from `cargo bench --bench vec_obs_bench --
-/// --num-envs N` (one thread, steps per CPU second, this 2-core machine): Empty and
-/// DistShift1 gain from the prepared grid at 32 to 512 envs (1.1x to 1.5x) and lose at 1024
-/// (direct 1.1x and 1.4x faster).
-const DIRECT_SEE_THROUGH_FROM: usize = 768;
-
-/// Whether a vector env computes observations without occlusion directly: the others from
-/// [`DIRECT_SEE_THROUGH_FROM`] envs per thread (GoToDoor is overlaid, [`obs_mode`]).
-fn direct_see_through(envs_per_thread: usize) -> bool {
-    envs_per_thread >= DIRECT_SEE_THROUGH_FROM
-}
-
-/// Sets how the vector env's envs observe. GoToDoor (a new layout every few steps, on four
-/// room plans): a shared image of the plan with the doors written over it
-/// (`Env::set_overlay_see_through_obs`); `cargo bench --bench vec_obs_bench -- --calls 320
-/// [--direct | --overlay] gotodoor`, 1024 envs, one thread: 788 -> 626 instructions per step
-/// (cachegrind). RedBlueDoors (64 distinct grids, occlusion): prepared grids shared by the
-/// thread's envs (`Env::set_shared_obs`), which stay in the core's caches where a thousand
-/// envs' own do not (`-- --calls 320 [--shared] redbluedoors`: 23.9 -> 10.4 last-level
-/// misses per step with this core's 512 KB L2). Tasks with occlusion otherwise keep each
-/// env's own prepared grid (1.1x to 1.4x faster than direct at 1024 envs). Figures with
-/// Python: the README.
-fn obs_mode(e: &mut crate::envs::Env, kind: EnvKind, envs_per_thread: usize) {
-    match kind {
-        EnvKind::GoToDoor => e.set_overlay_see_through_obs(true),
-        EnvKind::RedBlueDoors => e.set_shared_obs(true),
-        _ => e.set_direct_see_through_obs(direct_see_through(envs_per_thread)),
-    }
-}
-
-/// SAME_STEP's record of an ended episode: (env, final image, final direction, mission key).
-type Final = (usize, Vec<u8>, u8, usize);
-
-/// What every env of a step shares.
-#[derive(Clone, Copy)]
-struct How {
-    len: usize,
-    full_obs: bool,
-    spec: EnvSpec,
-    mode: Autoreset,
-}
-
-/// A run of envs with their slices of the outputs: what one thread steps.
-struct Chunk<'a> {
-    envs: &'a mut [crate::envs::Env],
-    img: &'a mut [u8],
-    dir: &'a mut [i64],
-    rew: &'a mut [f64],
-    term: &'a mut [bool],
-    trunc: &'a mut [bool],
-    ended: &'a mut [bool],
-    keys: &'a mut [u8],
-    /// The actions, already checked to be in 0..=6.
-    acts: &'a [i64],
-}
-
-impl<'a> Chunk<'a> {
-    /// Consecutive chunks of `size` envs (the last may be shorter).
-    fn split(self, size: usize, len: usize) -> Vec<Chunk<'a>> {
-        // Every slice has one entry (or `len` bytes) per env, so all run out together.
-        fn next<T>(o: Option<T>) -> T {
-            o.expect("slices of one length per env")
-        }
-        let mut out = Vec::new();
-        let envs = self.envs.chunks_mut(size);
-        let mut img = self.img.chunks_mut(size * len);
-        let mut dir = self.dir.chunks_mut(size);
-        let mut rew = self.rew.chunks_mut(size);
-        let mut term = self.term.chunks_mut(size);
-        let mut trunc = self.trunc.chunks_mut(size);
-        let mut ended = self.ended.chunks_mut(size);
-        let mut keys = self.keys.chunks_mut(size);
-        let mut acts = self.acts.chunks(size);
-        for e in envs {
-            out.push(Chunk {
-                envs: e,
-                img: next(img.next()),
-                dir: next(dir.next()),
-                rew: next(rew.next()),
-                term: next(term.next()),
-                trunc: next(trunc.next()),
-                ended: next(ended.next()),
-                keys: next(keys.next()),
-                acts: next(acts.next()),
-            });
-        }
-        out
-    }
-
-    /// Steps (or autoresets) every env; `base` is the first env's index. Returns SAME_STEP's
-    /// final observations.
-    fn step(self, base: usize, how: How) -> Vec<Final> {
-        use EnvKind as K;
-        use Variant as V;
-        // The usual case (NEXT_STEP, egocentric images) has a copy of the loop per task, with
-        // the mode, the image size and the task's dynamics folded in (`Env::step_as`; a call
-        // to the general step was about 20 instructions a step more).
-        if how.mode == Autoreset::NextStep && !how.full_obs {
-            let how = How {
-                len: OBS_LEN,
-                full_obs: false,
-                mode: Autoreset::NextStep,
-                ..how
-            };
-            let with = |kind, variant| How {
-                spec: EnvSpec::new(kind, variant),
-                ..how
-            };
-            match (how.spec.kind, how.spec.variant) {
-                (K::Empty, V::Paper) => self.step_with(base, with(K::Empty, V::Paper)),
-                (K::Empty, V::Reference) => self.step_with(base, with(K::Empty, V::Reference)),
-                (K::DoorKey, V::Paper) => self.step_with(base, with(K::DoorKey, V::Paper)),
-                (K::DoorKey, V::Reference) => self.step_with(base, with(K::DoorKey, V::Reference)),
-                (K::DistShift1, V::Paper) => self.step_with(base, with(K::DistShift1, V::Paper)),
-                (K::DistShift1, V::Reference) => {
-                    self.step_with(base, with(K::DistShift1, V::Reference))
-                }
-                (K::GoToDoor, V::Paper) => self.step_with(base, with(K::GoToDoor, V::Paper)),
-                (K::GoToDoor, V::Reference) => {
-                    self.step_with(base, with(K::GoToDoor, V::Reference))
-                }
-                (K::RedBlueDoors, V::Paper) => {
-                    self.step_with(base, with(K::RedBlueDoors, V::Paper))
-                }
-                (K::RedBlueDoors, V::Reference) => {
-                    self.step_with(base, with(K::RedBlueDoors, V::Reference))
-                }
-            }
-        } else {
-            self.step_with(base, how)
-        }
-    }
-
-    /// [`Chunk::step`]'s loop.
-    #[inline(always)]
-    fn step_with(self, base: usize, how: How) -> Vec<Final> {
-        let How {
-            len,
-            full_obs,
-            spec,
-            mode,
-        } = how;
-        let kind = spec.kind;
-        let mut finals = Vec::new();
-        // Every slice cut to the number of envs, so that indexing by env needs no checks.
-        let n = self.envs.len();
-        let (rew, term, trunc) = (
-            &mut self.rew[..n],
-            &mut self.term[..n],
-            &mut self.trunc[..n],
-        );
-        let (ended, dir, keys) = (
-            &mut self.ended[..n],
-            &mut self.dir[..n],
-            &mut self.keys[..n],
-        );
-        let acts = &self.acts[..n];
-        let images = self.img[..n * len].chunks_exact_mut(len);
-        for ((i, e), im) in self.envs.iter_mut().enumerate().zip(images) {
-            let (reward, terminated, truncated) = if mode == Autoreset::NextStep && ended[i] {
-                e.reset(None);
-                (0.0, false, false)
-            } else {
-                let o = e.step_as(spec, Action::ALL[acts[i] as usize]);
-                if mode == Autoreset::SameStep && (o.terminated || o.truncated) {
-                    write_image(e, full_obs, im);
-                    finals.push((
-                        base + i,
-                        im.to_vec(),
-                        e.state.agent_dir,
-                        mission_key(kind, &e.state),
-                    ));
-                    e.reset(None);
-                }
-                (o.reward, o.terminated, o.truncated)
-            };
-            rew[i] = reward;
-            term[i] = terminated;
-            trunc[i] = truncated;
-            ended[i] = mode != Autoreset::SameStep && (terminated || truncated);
-            write_image(e, full_obs, im);
-            dir[i] = e.state.agent_dir as i64;
-            keys[i] = mission_key(kind, &e.state) as u8;
-        }
-        finals
     }
 }
 
@@ -486,97 +410,9 @@ impl VecEnv {
         actions: PyReadonlyArray1<'py, i64>,
         copy: bool,
     ) -> PyResult<Batch<'py>> {
-        let n = self.ended.len();
-        if actions.len() != n {
-            return Err(PyValueError::new_err(format!(
-                "got {} actions for {n} envs: pass one action per env",
-                actions.len()
-            )));
-        }
-        let acts = actions.as_slice()?;
-        // One check over the whole batch (vectorised), then a table lookup per env in the
-        // loop: a fallible conversion call per env was 17 instructions a step.
-        if let Some(&bad) = acts
-            .iter()
-            .find(|&&a| !(0..Action::COUNT as i64).contains(&a))
-        {
-            return Err(super::action_of(py, bad).expect_err("an action outside 0..=6"));
-        }
-        if self.autoreset == Autoreset::Disabled {
-            if let Some(i) = self.ended.iter().position(|&e| e) {
-                return Err(PyValueError::new_err(format!(
-                    "env {i} has ended and autoreset is disabled: reset it first \
-                     (reset(options={{'reset_mask': mask}}))"
-                )));
-            }
-        }
-        if (copy || self.buf_handed_out) && !self.buf.only_ours(py) {
-            // With `copy`, this step writes new arrays and returns them as they are (the
-            // caller's from before are left alone): the same result as writing the arrays
-            // kept here and returning copies, without the copy (a second pass over every
-            // image). The batch before, once the caller has dropped it, is written again
-            // instead (no allocation).
-            let fresh = match self.spare.take() {
-                Some(b) if b.only_ours(py) => b,
-                _ => Buffers::for_step(py, n, self.image_shape()),
-            };
-            self.spare = Some(std::mem::replace(&mut self.buf, fresh));
-        }
-        self.buf_handed_out = copy;
-        let len = image_len(self.spec, self.full_obs);
-        let (full_obs, mode) = (self.full_obs, self.autoreset);
-        let image = self.buf.image.bind(py).clone();
-        let direction = self.buf.direction.bind(py).clone();
-        let terminated = self.buf.terminated.bind(py).clone();
-        let truncated = self.buf.truncated.bind(py).clone();
-        let reward = self.buf.reward.bind(py).clone();
-        let mut img_rw = image.readwrite();
-        let mut dir_rw = direction.readwrite();
-        let mut term_rw = terminated.readwrite();
-        let mut trunc_rw = truncated.readwrite();
-        let mut rew_rw = reward.readwrite();
-        let (img, dir, term, trunc, rew) = (
-            img_rw.as_slice_mut()?,
-            dir_rw.as_slice_mut()?,
-            term_rw.as_slice_mut()?,
-            trunc_rw.as_slice_mut()?,
-            rew_rw.as_slice_mut()?,
-        );
-        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
-        let chunk = Chunk {
-            envs,
-            img,
-            dir,
-            rew,
-            term,
-            trunc,
-            ended: &mut self.ended,
-            keys: &mut self.mission_keys,
-            acts,
-        };
-        let how = How {
-            len,
-            full_obs,
-            spec: self.spec,
-            mode,
-        };
-        let pool = self.pool.as_ref();
-        let finals = py.detach(|| match pool {
-            None => chunk.step(0, how),
-            Some(pool) => {
-                let parts = chunk.split(n.div_ceil(pool.current_num_threads()), len);
-                let size = parts[0].envs.len();
-                let results: Vec<Vec<Final>> = pool.install(|| {
-                    parts
-                        .into_par_iter()
-                        .enumerate()
-                        .map(|(j, c)| c.step(j * size, how))
-                        .collect()
-                });
-                results.into_iter().flatten().collect()
-            }
-        });
-        drop((img_rw, dir_rw, term_rw, trunc_rw, rew_rw));
+        let acts = self.checked_actions(py, &actions)?;
+        self.choose_buffers(py, copy);
+        let finals = self.step_into_buffers(py, acts)?;
         self.refresh_missions(py)?;
         let (iw, ih) = self.image_shape();
         let finals = finals
