@@ -4,7 +4,7 @@
 //!
 //! `cargo bench --bench vec_obs_bench -- [--num-envs N] [--seconds S | --calls C] [--direct]
 //! [--shared] [--overlay] [ENV...]` (`--calls`: C calls, a multiple of 16, for counting
-//! instructions per step under callgrind or cachegrind) (`--direct`: observations without occlusion computed directly,
+//! instructions per step under callgrind or cachegrind; the clock is read every ~4,096 steps) (`--direct`: observations without occlusion computed directly,
 //! `Env::set_direct_see_through_obs`, as the Python vector env does for GoToDoor and from 768
 //! envs per thread; `--shared`: prepared grids shared by the thread's envs,
 //! `Env::set_shared_obs`; `--overlay`: observations without occlusion as a shared wall image
@@ -62,8 +62,11 @@ fn steps_per_sec(
     let start = Instant::now();
     let cpu0 = cpu_seconds();
     let mut calls = 0usize;
+    // Calls between two readings of the clock: about 4,096 steps, so that reading it (some
+    // 20 ns) costs under 0.1 % of the time even at one env; a multiple of 16 for `--calls`.
+    let per_check = (4096 / num_envs).max(1).next_multiple_of(16);
     while start.elapsed() < budget && calls < max_calls {
-        for _ in 0..16 {
+        for _ in 0..per_check.min(max_calls - calls) {
             let acts = &actions[(calls % 64) * num_envs..][..num_envs];
             for i in 0..num_envs {
                 let e = &mut envs[i];
