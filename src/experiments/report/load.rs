@@ -2,11 +2,11 @@
 //! tool writes itself are read back with their writers' own row types.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::super::export::csv;
 use super::super::run_files::{self, files, SummaryRow, TimingRow};
-use super::super::scenario::{Row, Scenario};
+use super::super::scenario::{Row, RunKey, Scenario};
 use super::model::{ExactCell, PaperTable, ReportData, VerifyTable};
 use crate::envs::EnvKind;
 use crate::error::{Error, Result};
@@ -16,7 +16,71 @@ use crate::verify::output::CsvRow;
 
 /// Reads everything the report needs from `dir` and the paper's table from `paper`;
 /// missing optional inputs are reported in the second value with the command that makes them.
+/// The steps, in the order their errors and warnings come: [`read_scenario`], [`read_runs`],
+/// [`pending_rows`], the paper's table, the numerics and commits of the runs, then the
+/// optional inputs ([`read_verify`], [`read_claims`], the diagnosis).
 pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
+    let (scenario, source) = read_scenario(dir)?;
+    let summary_path = dir.join(files::SUMMARY);
+    let summary: Vec<SummaryRow> = csv::read_rows(&read(&summary_path)?, &summary_path)?;
+    let runs = read_runs(dir, &scenario, &summary)?;
+    let pending_rows = pending_rows(source.as_deref(), &scenario);
+    let curves_real = runs.curves_real && !runs.curves.is_empty();
+    let paper = load_paper(paper)?;
+    let mut warnings = Vec::new();
+    if let (false, Some(src)) = (pending_rows.is_empty(), &source) {
+        let names: Vec<&str> = pending_rows.iter().map(|r| r.name()).collect();
+        warnings.push(format!(
+            "{src} has rows {} has no runs for ({}): they are shown as pending; run `rewardbias reproduce {src} -o {} --force` to add them",
+            dir.display(),
+            names.join(", "),
+            dir.display()
+        ));
+    }
+    run_files::check_numerics(&runs.numerics)?;
+    let commits = runs.commits;
+    if commits.len() > 1 {
+        warnings.push(format!(
+            "the runs in {} come from {} different commits ({}): re-run them at one commit \
+             (`rewardbias reproduce SCENARIO -o DIR --resume` after deleting the older runs' done.json)",
+            dir.display(),
+            commits.len(),
+            commits.keys().cloned().collect::<Vec<_>>().join(", ")
+        ));
+    }
+    let verify = read_verify(dir, &mut warnings)?;
+    let claims = read_claims(dir, &mut warnings)?;
+    let diagnosis = super::attribution::load(dir)?;
+    if diagnosis.is_none() {
+        warnings.push(format!(
+            "{} is missing: the attribution section needs it; run `rewardbias diagnose {} --format json -o {}`",
+            dir.join(super::attribution::FILE).display(),
+            dir.display(),
+            dir.join(super::attribution::FILE).display()
+        ));
+    }
+    Ok((
+        ReportData {
+            diagnosis,
+            scenario,
+            source,
+            summary,
+            curves: runs.curves,
+            curves_real,
+            frame_split: runs.frame_split,
+            pending_rows,
+            timings: runs.timings,
+            paper,
+            verify,
+            claims,
+            commits,
+        },
+        warnings,
+    ))
+}
+
+/// The copy of the scenario in `dir` and the path it was copied from (its first line).
+fn read_scenario(dir: &Path) -> Result<(Scenario, Option<String>)> {
     let copy = dir.join(files::SCENARIO);
     if !copy.exists() {
         return Err(Error::Usage(format!(
@@ -34,15 +98,30 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
         .and_then(|l| l.strip_prefix("# Copy of "))
         .and_then(|l| l.split(" made by `rewardbias reproduce`").next())
         .map(String::from);
+    Ok((scenario, source))
+}
 
-    let summary_path = dir.join(files::SUMMARY);
-    let summary: Vec<SummaryRow> = csv::read_rows(&read(&summary_path)?, &summary_path)?;
-    let mut curves = BTreeMap::new();
-    let mut curves_real = true;
-    let mut frame_split = BTreeMap::new();
-    let mut timings = BTreeMap::new();
-    let mut commits: BTreeMap<String, usize> = BTreeMap::new();
-    let mut numerics = Vec::new();
+/// What the finished runs' own files give the report.
+struct Runs {
+    curves: BTreeMap<RunKey, Vec<(f64, Option<f64>)>>,
+    curves_real: bool,
+    frame_split: BTreeMap<RunKey, (f64, f64)>,
+    timings: BTreeMap<RunKey, TimingRow>,
+    commits: BTreeMap<String, usize>,
+    numerics: Vec<(PathBuf, u32)>,
+}
+
+/// Every finished run of `summary` that the scenario has, in summary order: its curve, its
+/// real and padding frames, its timing, and the commit and numerics of its `done.json`.
+fn read_runs(dir: &Path, scenario: &Scenario, summary: &[SummaryRow]) -> Result<Runs> {
+    let mut runs = Runs {
+        curves: BTreeMap::new(),
+        curves_real: true,
+        frame_split: BTreeMap::new(),
+        timings: BTreeMap::new(),
+        commits: BTreeMap::new(),
+        numerics: Vec::new(),
+    };
     let known = scenario.runs();
     for r in summary.iter().filter(|r| r.is_done()) {
         let Some(key) = known
@@ -53,13 +132,13 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
         };
         let rd = dir.join(key.rel_dir());
         let (commit, n) = provenance(&rd.join(files::DONE))?;
-        numerics.push((rd.clone(), n));
-        *commits.entry(commit).or_default() += 1;
+        runs.numerics.push((rd.clone(), n));
+        *runs.commits.entry(commit).or_default() += 1;
         let cp = rd.join(files::CURVE);
         let t = csv::Table::parse(&read(&cp)?, &cp)?;
         let real = t.column("real_frames", &cp).ok();
         let padding = t.column("padding_frames", &cp).ok();
-        curves_real &= real.is_some();
+        runs.curves_real &= real.is_some();
         let fx = match real {
             Some(i) => i,
             None => t.column("frames", &cp)?,
@@ -67,7 +146,7 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
         let sx = t.column("success_rate", &cp)?;
         if let (Some(ri), Some(pi), Some(last)) = (real, padding, t.records().last()) {
             let num = |i: usize| last[i].parse::<f64>().unwrap_or(f64::NAN);
-            frame_split.insert(*key, (num(ri), num(pi)));
+            runs.frame_split.insert(*key, (num(ri), num(pi)));
         }
         let pts = t
             .records()
@@ -79,17 +158,21 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
                 )
             })
             .collect();
-        curves.insert(*key, pts);
+        runs.curves.insert(*key, pts);
         let tp = rd.join(files::TIMING);
         if let Ok(text) = std::fs::read_to_string(&tp) {
             if let Some(row) = csv::read_rows::<TimingRow>(&text, &tp)?.into_iter().next() {
-                timings.insert(*key, row);
+                runs.timings.insert(*key, row);
             }
         }
     }
+    Ok(runs)
+}
 
-    let pending_rows = source
-        .as_deref()
+/// The rows the scenario the copy came from (`source`, if it still exists) has and the copy
+/// has not: shown as pending.
+fn pending_rows(source: Option<&str>, scenario: &Scenario) -> Vec<Row> {
+    source
         .map(Path::new)
         .filter(|p| p.exists())
         .and_then(|p| Scenario::load(p).ok())
@@ -98,42 +181,27 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
                 .into_iter()
                 .filter(|r| !scenario.rows.contains(r))
                 .collect()
-        });
-    let curves_real = curves_real && !curves.is_empty();
-    let paper = load_paper(paper)?;
-    let mut warnings = Vec::new();
-    if let (false, Some(src)) = (pending_rows.is_empty(), &source) {
-        let names: Vec<&str> = pending_rows.iter().map(|r| r.name()).collect();
-        warnings.push(format!(
-            "{src} has rows {} has no runs for ({}): they are shown as pending; run `rewardbias reproduce {src} -o {} --force` to add them",
-            dir.display(),
-            names.join(", "),
-            dir.display()
-        ));
-    }
-    run_files::check_numerics(&numerics)?;
-    if commits.len() > 1 {
-        warnings.push(format!(
-            "the runs in {} come from {} different commits ({}): re-run them at one commit \
-             (`rewardbias reproduce SCENARIO -o DIR --resume` after deleting the older runs' done.json)",
-            dir.display(),
-            commits.len(),
-            commits.keys().cloned().collect::<Vec<_>>().join(", ")
-        ));
-    }
+        })
+}
+
+/// `verify.csv` of `dir`, or a warning naming the command that writes it.
+fn read_verify(dir: &Path, warnings: &mut Vec<String>) -> Result<Option<VerifyTable>> {
     let vp = dir.join(files::VERIFY);
-    let verify = if vp.exists() {
-        Some(load_verify(&read(&vp)?, &vp)?)
-    } else {
-        warnings.push(format!(
-            "{} is missing: the exact-analysis table needs it; run `rewardbias verify --format csv > {}`",
-            vp.display(),
-            vp.display()
-        ));
-        None
-    };
+    if vp.exists() {
+        return Ok(Some(load_verify(&read(&vp)?, &vp)?));
+    }
+    warnings.push(format!(
+        "{} is missing: the exact-analysis table needs it; run `rewardbias verify --format csv > {}`",
+        vp.display(),
+        vp.display()
+    ));
+    Ok(None)
+}
+
+/// `claims.json` of `dir`, or a warning naming the command that writes it.
+fn read_claims(dir: &Path, warnings: &mut Vec<String>) -> Result<Option<Vec<ClaimRow>>> {
     let cp = dir.join(files::CLAIMS);
-    let claims = if cp.exists() {
+    if cp.exists() {
         let rows: Vec<ClaimRow> =
             serde_json::from_str(&read(&cp)?).map_err(|e| Error::Malformed {
                 path: cp.clone(),
@@ -144,42 +212,14 @@ pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
                     cp.display()
                 ),
             })?;
-        Some(rows)
-    } else {
-        warnings.push(format!(
-            "{} is missing: the claims table needs it; run `rewardbias claims --format json -o {}`",
-            cp.display(),
-            cp.display()
-        ));
-        None
-    };
-    let diagnosis = super::attribution::load(dir)?;
-    if diagnosis.is_none() {
-        warnings.push(format!(
-            "{} is missing: the attribution section needs it; run `rewardbias diagnose {} --format json -o {}`",
-            dir.join(super::attribution::FILE).display(),
-            dir.display(),
-            dir.join(super::attribution::FILE).display()
-        ));
+        return Ok(Some(rows));
     }
-    Ok((
-        ReportData {
-            diagnosis,
-            scenario,
-            source,
-            summary,
-            curves,
-            curves_real,
-            frame_split,
-            pending_rows,
-            timings,
-            paper,
-            verify,
-            claims,
-            commits,
-        },
-        warnings,
-    ))
+    warnings.push(format!(
+        "{} is missing: the claims table needs it; run `rewardbias claims --format json -o {}`",
+        cp.display(),
+        cp.display()
+    ));
+    Ok(None)
 }
 
 /// The commit a finished run's `done.json` says wrote it ("unknown" for runs older than the

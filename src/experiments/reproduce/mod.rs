@@ -143,24 +143,7 @@ pub fn reproduce_with(opts: &Options, runner_name: &str, runner: &Runner<'_>) ->
         )));
     }
 
-    crate::fsutil::check_writable(&out.join(files::SUMMARY))?;
-    // An interrupted writer leaves its temporary file behind; no reader trusts one, so clear
-    // them before running, so that a resumed directory equals an uninterrupted one. Other
-    // shards may be writing in `out` at the same time: clear only this shard's unfinished
-    // runs, and the shared files' under the lock (see `write_summary`).
-    for &i in &in_shard {
-        if !matches!(states[i], RunState::Done(_)) {
-            crate::fsutil::remove_stale_temporaries(&out.join(grid[i].rel_dir()))?;
-        }
-    }
-    let copy = format!(
-        "# Copy of {} made by `rewardbias reproduce`: the results in this directory belong to it.\n{text}",
-        opts.scenario.display()
-    );
-    crate::fsutil::locked(out, || {
-        crate::fsutil::remove_stale_temporaries_here(out)?;
-        crate::fsutil::write(&out.join(files::SCENARIO), copy.as_bytes())
-    })?;
+    prepare_directory(opts, &text, &grid, &states, &in_shard)?;
 
     let mut summary: Vec<SummaryRow> = grid
         .iter()
@@ -187,71 +170,18 @@ pub fn reproduce_with(opts: &Options, runner_name: &str, runner: &Runner<'_>) ->
 
     let total_frames: u64 = todo.iter().map(|&i| scenario.run_frames(grid[i].env)).sum();
     let bar = progress_bar(opts.progress, total_frames, todo.len());
-    let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(0);
-    let stop = AtomicBool::new(false);
-    let first_error: Mutex<Option<Error>> = Mutex::new(None);
-    let summary_lock = Mutex::new(summary);
-    let workers = opts.jobs.max(1).min(todo.len());
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| {
-                let pool = match rayon::ThreadPoolBuilder::new()
-                    .num_threads(opts.threads_per_run.max(1))
-                    .build()
-                {
-                    Ok(p) => p,
-                    Err(e) => {
-                        stop.store(true, Ordering::SeqCst);
-                        let mut slot = first_error.lock().expect("no poisoning");
-                        slot.get_or_insert(Error::Other(format!("cannot start threads: {e}")));
-                        return;
-                    }
-                };
-                loop {
-                    if stop.load(Ordering::SeqCst) {
-                        break;
-                    }
-                    let t = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&i) = todo.get(t) else { break };
-                    let key = grid[i];
-                    let spec = scenario.spec(&key);
-                    let res = execute(out, &key, &spec, &records[i], runner, &pool, &|d| {
-                        bar.inc(d)
-                    });
-                    match res {
-                        Ok(row) => {
-                            let mut sum = summary_lock.lock().expect("no poisoning");
-                            sum[i] = row;
-                            let w = write_summary(out, shared, &mut sum);
-                            drop(sum);
-                            let n = finished.fetch_add(1, Ordering::SeqCst) + 1;
-                            bar.set_message(format!("runs {n}/{}", todo.len()));
-                            if let Err(e) = w {
-                                stop.store(true, Ordering::SeqCst);
-                                first_error.lock().expect("no poisoning").get_or_insert(e);
-                            }
-                        }
-                        Err(e) => {
-                            stop.store(true, Ordering::SeqCst);
-                            first_error
-                                .lock()
-                                .expect("no poisoning")
-                                .get_or_insert(Error::Other(format!(
-                                    "run {key}: {e}; finished runs are kept in {}: fix the cause and rerun with --resume",
-                                    out.display()
-                                )));
-                        }
-                    }
-                }
-            });
-        }
-    });
+    let work = Work {
+        out,
+        scenario: &scenario,
+        grid: &grid,
+        records: &records,
+        todo: &todo,
+        runner,
+        threads_per_run: opts.threads_per_run,
+    };
+    let summary = train_all(&work, opts.jobs, summary, &bar);
     bar.finish_and_clear();
-    let summary = summary_lock.into_inner().expect("no poisoning");
-    if let Some(e) = first_error.into_inner().expect("no poisoning") {
-        return Err(e);
-    }
+    let summary = summary?;
     let done = summary.iter().filter(|r| r.is_done()).count();
     Ok(Outcome {
         grid: grid.len(),
@@ -261,6 +191,147 @@ pub fn reproduce_with(opts: &Options, runner_name: &str, runner: &Runner<'_>) ->
         redone,
         done,
     })
+}
+
+/// Makes `opts.out` ready for this shard's runs: writable, without the temporary files of
+/// interrupted writers, holding the copy of the scenario (`text`).
+fn prepare_directory(
+    opts: &Options,
+    text: &str,
+    grid: &[RunKey],
+    states: &[RunState],
+    in_shard: &[usize],
+) -> Result<()> {
+    crate::fsutil::check_writable(&opts.out.join(files::SUMMARY))?;
+    // An interrupted writer leaves its temporary file behind; no reader trusts one, so clear
+    // them before running, so that a resumed directory equals an uninterrupted one. Other
+    // shards may be writing in `out` at the same time: clear only this shard's unfinished
+    // runs, and the shared files' under the lock (see `write_summary`).
+    for &i in in_shard {
+        if !matches!(states[i], RunState::Done(_)) {
+            crate::fsutil::remove_stale_temporaries(&opts.out.join(grid[i].rel_dir()))?;
+        }
+    }
+    let copy = format!(
+        "# Copy of {} made by `rewardbias reproduce`: the results in this directory belong to it.\n{text}",
+        opts.scenario.display()
+    );
+    crate::fsutil::locked(&opts.out, || {
+        crate::fsutil::remove_stale_temporaries_here(&opts.out)?;
+        crate::fsutil::write(&opts.out.join(files::SCENARIO), copy.as_bytes())
+    })?;
+    Ok(())
+}
+
+/// What every worker of [`train_all`] reads.
+struct Work<'a> {
+    out: &'a Path,
+    scenario: &'a Scenario,
+    grid: &'a [RunKey],
+    records: &'a [RunRecord],
+    /// The grid indices to train, in the order workers take them.
+    todo: &'a [usize],
+    runner: &'a Runner<'a>,
+    threads_per_run: usize,
+}
+
+/// What the workers of [`train_all`] share while they run.
+struct Shared {
+    next: AtomicUsize,
+    finished: AtomicUsize,
+    stop: AtomicBool,
+    first_error: Mutex<Option<Error>>,
+    summary: Mutex<Vec<SummaryRow>>,
+}
+
+impl Shared {
+    /// Stops every worker after its current run; the first error is the one reported.
+    fn fail(&self, e: Error) {
+        self.stop.store(true, Ordering::SeqCst);
+        self.first_error
+            .lock()
+            .expect("no poisoning")
+            .get_or_insert(e);
+    }
+}
+
+/// Trains `work.todo` on `jobs` worker threads (each with its own rayon pool), each finished
+/// run's row put into `summary` and the file rewritten; returns the summary, or the first
+/// error (the workers stop after their current run).
+fn train_all(
+    work: &Work<'_>,
+    jobs: usize,
+    summary: Vec<SummaryRow>,
+    bar: &indicatif::ProgressBar,
+) -> Result<Vec<SummaryRow>> {
+    let shared = Shared {
+        next: AtomicUsize::new(0),
+        finished: AtomicUsize::new(0),
+        stop: AtomicBool::new(false),
+        first_error: Mutex::new(None),
+        summary: Mutex::new(summary),
+    };
+    let workers = jobs.max(1).min(work.todo.len());
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| worker(work, &shared, bar));
+        }
+    });
+    let summary = shared.summary.into_inner().expect("no poisoning");
+    match shared.first_error.into_inner().expect("no poisoning") {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}
+
+/// One worker of [`train_all`]: takes the next run until none is left or another failed.
+fn worker(work: &Work<'_>, shared: &Shared, bar: &indicatif::ProgressBar) {
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(work.threads_per_run.max(1))
+        .build()
+    {
+        Ok(p) => p,
+        Err(e) => {
+            shared.fail(Error::Other(format!("cannot start threads: {e}")));
+            return;
+        }
+    };
+    let out = work.out;
+    loop {
+        if shared.stop.load(Ordering::SeqCst) {
+            break;
+        }
+        let t = shared.next.fetch_add(1, Ordering::SeqCst);
+        let Some(&i) = work.todo.get(t) else { break };
+        let key = work.grid[i];
+        let spec = work.scenario.spec(&key);
+        let res = execute(
+            out,
+            &key,
+            &spec,
+            &work.records[i],
+            work.runner,
+            &pool,
+            &|d| bar.inc(d),
+        );
+        match res {
+            Ok(row) => {
+                let mut sum = shared.summary.lock().expect("no poisoning");
+                sum[i] = row;
+                let w = write_summary(out, (work.grid, work.records), &mut sum);
+                drop(sum);
+                let n = shared.finished.fetch_add(1, Ordering::SeqCst) + 1;
+                bar.set_message(format!("runs {n}/{}", work.todo.len()));
+                if let Err(e) = w {
+                    shared.fail(e);
+                }
+            }
+            Err(e) => shared.fail(Error::Other(format!(
+                "run {key}: {e}; finished runs are kept in {}: fix the cause and rerun with --resume",
+                out.display()
+            ))),
+        }
+    }
 }
 
 /// Refuses an output directory that holds another scenario (unless `--force`) or that is not

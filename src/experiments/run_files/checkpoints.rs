@@ -162,12 +162,7 @@ pub fn decode(
         message,
     };
     let mut r = Reader { bytes, pos: 0 };
-    let truncated = || {
-        bad(
-            "(bytes)",
-            "truncated checkpoint: re-run this run with this version".into(),
-        )
-    };
+    let truncated = || bad("(bytes)", TRUNCATED.into());
     let magic = r.take(8).ok_or_else(truncated)?;
     if magic != MAGIC && magic != MAGIC_V1 {
         return Err(bad(
@@ -189,22 +184,54 @@ pub fn decode(
     let mut policy = LinearPolicy::new(n_inputs);
     let mut discriminator = Discriminator::new(n_inputs);
     if magic == MAGIC_V1 {
-        read_rows(&mut r, policy.params_mut(), COLS).map_err(|m| bad("policy", m))?;
-        read_rows(&mut r, &mut discriminator.params, N_ACTIONS)
-            .map_err(|m| bad("discriminator", m))?;
-        if r.pos != bytes.len() {
-            return Err(bad(
-                "(bytes)",
-                format!("{} bytes after the discriminator rows", bytes.len() - r.pos),
-            ));
-        }
-        return Ok(Checkpoint {
-            update,
-            policy,
-            discriminator,
-        });
+        read_v1(&mut r, &mut policy, &mut discriminator)
+    } else {
+        read_v2(&mut r, base, &mut policy, &mut discriminator)
     }
-    let named = r.u64().ok_or_else(truncated)?;
+    .map_err(|(field, message)| bad(field, message))?;
+    Ok(Checkpoint {
+        update,
+        policy,
+        discriminator,
+    })
+}
+
+/// A field of a checkpoint file and what is wrong with it.
+type Bad = (&'static str, String);
+
+const TRUNCATED: &str = "truncated checkpoint: re-run this run with this version";
+
+/// Format 1's weights after the header: sparse policy rows, sparse discriminator rows, then
+/// the end of the file.
+fn read_v1(
+    r: &mut Reader<'_>,
+    policy: &mut LinearPolicy,
+    discriminator: &mut Discriminator,
+) -> std::result::Result<(), Bad> {
+    read_rows(r, policy.params_mut(), COLS).map_err(|m| ("policy", m))?;
+    read_rows(r, &mut discriminator.params, N_ACTIONS).map_err(|m| ("discriminator", m))?;
+    if r.pos != r.bytes.len() {
+        return Err((
+            "(bytes)",
+            format!(
+                "{} bytes after the discriminator rows",
+                r.bytes.len() - r.pos
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Format 2's weights after the header: the update of the base it is stored against (which
+/// must be `base`'s), then the zlib-compressed byte planes of every weight's bits XOR the
+/// base's, column by column.
+fn read_v2(
+    r: &mut Reader<'_>,
+    base: Option<&Checkpoint>,
+    policy: &mut LinearPolicy,
+    discriminator: &mut Discriminator,
+) -> std::result::Result<(), Bad> {
+    let named = r.u64().ok_or_else(|| ("(bytes)", TRUNCATED.to_string()))?;
     let expected = base.map_or(NO_BASE, |b| b.update);
     if named != expected {
         let say = |u: u64| {
@@ -214,7 +241,7 @@ pub fn decode(
                 format!("update {u}")
             }
         };
-        return Err(bad(
+        return Err((
             "base",
             format!(
                 "the file is stored against {} but the checkpoint before it in the index is {}: the index and its files do not belong together; re-run this run",
@@ -223,20 +250,20 @@ pub fn decode(
             ),
         ));
     }
-    let n_rows = n_inputs + 1;
+    let n_rows = policy.n_inputs() + 1;
     let n = n_rows * (COLS + N_ACTIONS);
     let mut planes = Vec::with_capacity(n * 8);
-    ZlibDecoder::new(&bytes[r.pos..])
+    ZlibDecoder::new(&r.bytes[r.pos..])
         .take(n as u64 * 8 + 1)
         .read_to_end(&mut planes)
         .map_err(|e| {
-            bad(
+            (
                 "(weights)",
                 format!("{e}: re-run this run with this version"),
             )
         })?;
     if planes.len() != n * 8 {
-        return Err(bad(
+        return Err((
             "(weights)",
             format!(
                 "{} bytes of weights where {n_rows} rows x {} columns need {}: re-run this run with this version",
@@ -265,11 +292,7 @@ pub fn decode(
             }
         }
     }
-    Ok(Checkpoint {
-        update,
-        policy,
-        discriminator,
-    })
+    Ok(())
 }
 
 /// Format 1's sparse rows (runs written before format 2).
@@ -279,7 +302,7 @@ fn read_rows(
     cols: usize,
 ) -> std::result::Result<(), String> {
     let n_rows = params.len() / cols;
-    let truncated = || "truncated checkpoint: re-run this run with this version".to_string();
+    let truncated = || TRUNCATED.to_string();
     let count = r.u32().ok_or_else(truncated)? as usize;
     let mut last: Option<usize> = None;
     for _ in 0..count {
