@@ -172,6 +172,12 @@ pub fn train_with_progress<E: LearnEnv>(
 /// [`train_with_progress`] that also shows `on_params(update, policy, discriminator)` the
 /// parameters before the first update (update 0) and after every update, so the caller can
 /// save checkpoints; the callback cannot change the run.
+///
+/// Longer than 100 lines on purpose: it is the algorithm read top to bottom, as CleanRL's
+/// single-file `ppo.py` is, its banners marking the phases. Each phase is already a call of
+/// its own (`Worker::collect`, `rewards_and_advantages`, `ppo_update_with`,
+/// `train_discriminator`, `stats_row`); what is left here is the setup and the state passed
+/// between the phases, which a cut would only move into a struct of a dozen fields.
 pub fn train_with_checkpoints<E: LearnEnv>(
     cfg: &GailConfig,
     make_env: impl Fn() -> E,
