@@ -16,9 +16,9 @@ use crate::verify::output::CsvRow;
 
 /// Reads everything the report needs from `dir` and the paper's table from `paper`;
 /// missing optional inputs are reported in the second value with the command that makes them.
-/// The steps, in the order their errors and warnings come: [`read_scenario`], [`read_runs`],
-/// [`pending_rows`], the paper's table, the numerics and commits of the runs, then the
-/// optional inputs ([`read_verify`], [`read_claims`], the diagnosis).
+/// The steps, in the order their errors and warnings come: `read_scenario`, `read_runs`,
+/// `pending_rows`, the paper's table, the numerics and commits of the runs, then the
+/// optional inputs (`read_verify`, `read_claims`, the diagnosis).
 pub fn load(dir: &Path, paper: &Path) -> Result<(ReportData, Vec<String>)> {
     let (scenario, source) = read_scenario(dir)?;
     let summary_path = dir.join(files::SUMMARY);
