@@ -19,6 +19,22 @@ pub use wide::{table, verdict};
 /// every one).
 const SHOWN_THRESHOLDS: usize = 6;
 
+/// Past [`SHOWN_THRESHOLDS`] entries, keeps the two at each end and puts one line in the
+/// middle naming how many were left out: a learned or user table can change success at
+/// dozens of discount factors, and the table stays readable while JSON and CSV carry all.
+fn elide_middle(words: &mut Vec<String>) {
+    if words.len() > SHOWN_THRESHOLDS {
+        let n = words.len();
+        let tail = words.split_off(n - 2);
+        words.truncate(2);
+        words.push(format!(
+            "... {} more (--format json lists all {n}) ...",
+            n - 4
+        ));
+        words.extend(tail);
+    }
+}
+
 /// The outcome mix as fractions (JSON `outcomes`).
 #[derive(Serialize)]
 struct OutcomesJson {

@@ -11,8 +11,8 @@ use num_traits::{One, Zero};
 
 use super::fit::{columns, paragraph, WIDTH};
 use super::{
-    guarantee_name, paper_threshold, range_text, rewards_kind, short_env, threshold_text,
-    thresholds, title, verdict, SHOWN_THRESHOLDS,
+    elide_middle, guarantee_name, paper_threshold, range_text, rewards_kind, short_env,
+    threshold_text, thresholds, title, verdict,
 };
 use super::{Report, Row};
 use crate::rational::{format, to_f64};
@@ -94,19 +94,10 @@ fn reward_text(r: &Row) -> String {
 }
 
 /// Every threshold as `decimal (below->above)`, the middle ones elided past
-/// [`SHOWN_THRESHOLDS`] as in the wide table, with the paper's closed form where it applies.
+/// `SHOWN_THRESHOLDS` as in the wide table (`elide_middle`), with the paper's closed form where it applies.
 fn threshold_words(r: &Row) -> Vec<String> {
     let mut words: Vec<String> = thresholds(r).iter().map(threshold_text).collect();
-    if words.len() > SHOWN_THRESHOLDS {
-        let n = words.len();
-        let tail = words.split_off(n - 2);
-        words.truncate(2);
-        words.push(format!(
-            "... {} more (--format json lists all {n}) ...",
-            n - 4
-        ));
-        words.extend(tail);
-    }
+    elide_middle(&mut words);
     if r.picture.is_some() && words.is_empty() {
         words.push("none".into());
     }

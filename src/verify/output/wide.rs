@@ -174,18 +174,7 @@ fn gamma_star(r: &Row) -> String {
             "not computed (a large table: add --thresholds)".into()
         });
     }
-    // A learned or user table can change success at dozens of discount factors: the
-    // table keeps the two at each end readable, the JSON and CSV carry every one.
-    if gstar.len() > SHOWN_THRESHOLDS {
-        let n = gstar.len();
-        let tail = gstar.split_off(n - 2);
-        gstar.truncate(2);
-        gstar.push(format!(
-            "... {} more (--format json lists all {n}) ...",
-            n - 4
-        ));
-        gstar.extend(tail);
-    }
+    elide_middle(&mut gstar);
     if let Some(p) = paper_threshold(r) {
         gstar.push(format!("[paper (sqrt5-1)/2 = {p:.12}]"));
     }
