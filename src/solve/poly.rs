@@ -32,11 +32,14 @@ use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
+pub(crate) mod modular;
 mod roots;
+
+use modular::{gcd_modular, mod_gcd_is_one};
 #[cfg(test)]
 use roots::format_fixed;
 pub use roots::Root;
-use roots::{descartes_unit, mod_gcd_is_one, vca};
+use roots::{descartes_unit, vca};
 
 /// A polynomial with integer coefficients, lowest degree first, without trailing zeros (the
 /// zero polynomial has no coefficients).
@@ -274,38 +277,55 @@ impl Poly {
     /// Exact division `self / b` (panics if `b` does not divide `self` over Z).
     pub fn div_exact(&self, b: &Poly) -> Poly {
         let db = b.degree().expect("nonzero divisor");
+        let da = self.degree().unwrap_or(0);
+        assert!(self.is_zero() || da >= db, "div_exact: degree {da} < {db}");
+        self.div_checked(b).expect("div_exact: not divisible")
+    }
+
+    /// `self / b` if `b` divides `self` over Z, else `None` (stops at the first coefficient
+    /// that does not divide).
+    pub fn div_checked(&self, b: &Poly) -> Option<Poly> {
+        let db = b.degree().expect("nonzero divisor");
         let Some(da) = self.degree() else {
-            return Poly::zero();
+            return Some(Poly::zero());
         };
-        assert!(da >= db, "div_exact: degree {da} < {db}");
+        if da < db {
+            return None;
+        }
         let mut r = self.c.clone();
         let mut q = vec![BigInt::zero(); da - db + 1];
         let lb = b.lead();
         for k in (0..=da - db).rev() {
             let (qk, rem) = r[k + db].div_rem(lb);
-            assert!(rem.is_zero(), "div_exact: not divisible");
-            for (j, bj) in b.c.iter().enumerate() {
-                r[k + j] -= &qk * bj;
+            if !rem.is_zero() {
+                return None;
+            }
+            if !qk.is_zero() {
+                for (j, bj) in b.c.iter().enumerate() {
+                    r[k + j] -= &qk * bj;
+                }
             }
             q[k] = qk;
         }
-        assert!(r.iter().all(Zero::is_zero), "div_exact: nonzero remainder");
-        Poly::new(q)
+        r.iter().all(Zero::is_zero).then(|| Poly::new(q))
     }
 
     /// The gcd over Z, primitive with positive leading coefficient (0 if both are 0).
+    ///
+    /// By the modular method ([`modular`]), verified by exact division: the same polynomial
+    /// as [`Poly::gcd_prs`], much faster when the pseudo-remainders' coefficients would grow.
     pub fn gcd(&self, other: &Poly) -> Poly {
-        if self.is_zero() {
-            return other.normalized();
+        if let Some(g) = self.gcd_trivial(other) {
+            return g;
         }
-        if other.is_zero() {
-            return self.normalized();
-        }
-        if self.degree() == Some(0) || other.degree() == Some(0) {
-            return Poly::constant(BigInt::one());
-        }
-        if mod_gcd_is_one(self, other) {
-            return Poly::constant(BigInt::one());
+        gcd_modular(self, other)
+    }
+
+    /// The gcd over Z by the primitive pseudo-remainder sequence: the textbook algorithm,
+    /// kept as the reference the modular [`Poly::gcd`] is tested against.
+    pub fn gcd_prs(&self, other: &Poly) -> Poly {
+        if let Some(g) = self.gcd_trivial(other) {
+            return g;
         }
         let (mut a, mut b) = if self.degree() >= other.degree() {
             (self.primitive(), other.primitive())
@@ -318,6 +338,20 @@ impl Poly {
             b = r;
         }
         a.normalized()
+    }
+
+    /// The gcd when a zero, a constant or a gcd modulo a prime decides it at once.
+    fn gcd_trivial(&self, other: &Poly) -> Option<Poly> {
+        if self.is_zero() {
+            return Some(other.normalized());
+        }
+        if other.is_zero() {
+            return Some(self.normalized());
+        }
+        if self.degree() == Some(0) || other.degree() == Some(0) || mod_gcd_is_one(self, other) {
+            return Some(Poly::constant(BigInt::one()));
+        }
+        None
     }
 
     /// The square-free part `self / gcd(self, self')`, normalized.

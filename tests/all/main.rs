@@ -37,6 +37,7 @@ mod parametric_props;
 mod phase;
 mod pictures;
 mod pixels;
+mod poly_props;
 mod predict;
 mod provenance;
 mod regression;

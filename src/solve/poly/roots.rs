@@ -6,7 +6,6 @@
 use std::cmp::Ordering;
 
 use num_bigint::{BigInt, Sign};
-use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
@@ -107,60 +106,6 @@ pub(super) fn vca(current: &mut Poly, q: Poly, c: BigInt, k: u32, out: &mut Vec<
         vca(current, left, c2.clone(), k2, out);
         vca(current, right, c2 + 1, k2, out);
     }
-}
-
-/// `true` when `gcd(a, b) = 1` is certain from a gcd modulo `2^61 - 1` (leading coefficients
-/// not divisible by the prime, and the modular gcd constant).
-pub(super) fn mod_gcd_is_one(a: &Poly, b: &Poly) -> bool {
-    const P: u64 = (1 << 61) - 1;
-    let red = |p: &Poly| -> Option<Vec<u64>> {
-        let pb = BigInt::from(P);
-        let v: Vec<u64> =
-            p.c.iter()
-                .map(|x| x.mod_floor(&pb).to_u64().expect("reduced"))
-                .collect();
-        (*v.last()? != 0).then_some(v)
-    };
-    let (Some(mut x), Some(mut y)) = (red(a), red(b)) else {
-        return false;
-    };
-    let mul = |a: u64, b: u64| ((a as u128 * b as u128) % P as u128) as u64;
-    let inv = |a: u64| {
-        let (mut r, mut base, mut e) = (1u64, a, P - 2);
-        while e > 0 {
-            if e & 1 == 1 {
-                r = mul(r, base);
-            }
-            base = mul(base, base);
-            e >>= 1;
-        }
-        r
-    };
-    let trim = |v: &mut Vec<u64>| {
-        while v.last() == Some(&0) {
-            v.pop();
-        }
-    };
-    if x.len() < y.len() {
-        std::mem::swap(&mut x, &mut y);
-    }
-    while !y.is_empty() {
-        // x mod y over F_P.
-        let ly = inv(*y.last().expect("nonempty"));
-        while x.len() >= y.len() {
-            let f = mul(*x.last().expect("nonempty"), ly);
-            let off = x.len() - y.len();
-            for (j, &yj) in y.iter().enumerate() {
-                x[off + j] = (x[off + j] + P - mul(f, yj)) % P;
-            }
-            trim(&mut x);
-            if x.is_empty() {
-                break;
-            }
-        }
-        std::mem::swap(&mut x, &mut y);
-    }
-    x.len() == 1
 }
 
 /// A real algebraic number in `(0, 1)`: the unique root of `poly` in the open interval

@@ -27,9 +27,10 @@
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, Signed, ToPrimitive, Zero};
+use num_traits::{One, Signed, Zero};
 
 use super::StochMdp;
+use crate::solve::poly::modular::{inv_mod, mul_mod, primes_below_2_62, reduce};
 use crate::solve::poly::Poly;
 use crate::solve::Next;
 
@@ -205,15 +206,12 @@ fn det_series<'a>(n: usize, row: impl Fn(usize) -> &'a Vec<(u32, BigInt)>) -> Ve
         let mut a = vec![vec![0u64; n]; n];
         for (s, line) in a.iter_mut().enumerate() {
             for (j, x) in row(s) {
-                line[*j as usize] = x.mod_floor(&pb).to_u64().expect("reduced");
+                line[*j as usize] = reduce(x, p);
             }
         }
         let chi = charpoly_mod(a, p);
         // det(I - yQ) = y^n chi(1 / y): coefficient i is chi's coefficient n - i.
-        let inv = BigInt::from(inv_mod(
-            modulus.mod_floor(&pb).to_u64().expect("reduced"),
-            p,
-        ));
+        let inv = BigInt::from(inv_mod(reduce(&modulus, p), p));
         for (i, x) in lifted.iter_mut().enumerate() {
             let r = BigInt::from(chi[n - i]);
             let t = ((&r - &*x).mod_floor(&pb) * &inv).mod_floor(&pb);
@@ -229,73 +227,6 @@ fn det_series<'a>(n: usize, row: impl Fn(usize) -> &'a Vec<(u32, BigInt)>) -> Ve
     }
     debug_assert!(lifted[0].is_one());
     lifted
-}
-
-fn mul_mod(a: u64, b: u64, p: u64) -> u64 {
-    ((a as u128 * b as u128) % p as u128) as u64
-}
-
-fn pow_mod(mut a: u64, mut e: u64, p: u64) -> u64 {
-    let mut r = 1u64;
-    while e > 0 {
-        if e & 1 == 1 {
-            r = mul_mod(r, a, p);
-        }
-        a = mul_mod(a, a, p);
-        e >>= 1;
-    }
-    r
-}
-
-fn inv_mod(a: u64, p: u64) -> u64 {
-    pow_mod(a, p - 2, p)
-}
-
-/// Deterministic Miller-Rabin for 64-bit integers (these bases suffice below 3.3e24).
-fn is_prime(n: u64) -> bool {
-    if n < 2 {
-        return false;
-    }
-    const BASES: [u64; 12] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37];
-    for &b in &BASES {
-        if n % b == 0 {
-            return n == b;
-        }
-    }
-    let (mut d, mut r) = (n - 1, 0);
-    while d % 2 == 0 {
-        d /= 2;
-        r += 1;
-    }
-    'bases: for &b in &BASES {
-        let mut x = pow_mod(b, d, n);
-        if x == 1 || x == n - 1 {
-            continue;
-        }
-        for _ in 1..r {
-            x = mul_mod(x, x, n);
-            if x == n - 1 {
-                continue 'bases;
-            }
-        }
-        return false;
-    }
-    true
-}
-
-/// The `count` largest primes below 2^62 (each above 2^61, so `count` of them hold more
-/// than `61 count` bits).
-fn primes_below_2_62(count: usize) -> Vec<u64> {
-    static CACHE: std::sync::Mutex<Vec<u64>> = std::sync::Mutex::new(Vec::new());
-    let mut cache = CACHE.lock().expect("prime cache");
-    let mut x = cache.last().map_or((1u64 << 62) - 1, |&p| p - 2);
-    while cache.len() < count {
-        if is_prime(x) {
-            cache.push(x);
-        }
-        x -= 2;
-    }
-    cache[..count].to_vec()
 }
 
 /// `det(x I - A)` modulo the prime `p`, lowest degree first (length `n + 1`): reduction to
@@ -406,12 +337,5 @@ mod tests {
                 assert_eq!(v, BigInt::from(det3(&m, y)), "{m:?} at {y}");
             }
         }
-    }
-
-    #[test]
-    fn primes_are_prime() {
-        let p = primes_below_2_62(3);
-        assert!(p.iter().all(|&x| is_prime(x) && x < 1 << 62 && x > 1 << 61));
-        assert!(!is_prime((1u64 << 62) - 1));
     }
 }
