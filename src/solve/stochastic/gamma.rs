@@ -2,10 +2,12 @@
 //! policies changes, exactly and completely: parametric policy iteration in gamma.
 //!
 //! **Sweep.** Left to right with a frontier `f` (first 0) below which everything is decided.
-//! At a rational `g` right of `f` (the simplest rational in the open gap being searched) the
-//! certified solver ([`super::solve`]) gives an optimal policy `pi`; its advantages are
-//! integer polynomials in gamma ([`super::symbolic`]) whose roots in `(0, 1)` are isolated
-//! once, with the sign on every gap between them. If some advantage is positive somewhere in
+//! At a rational `g` right of `f` (the simplest rational in the open gap being searched),
+//! exact policy iteration at `g` gives the canonical optimal policy `pi` (from the `f64`
+//! value iteration's proposal; each policy is evaluated exactly at `g` through its symbolic
+//! advantages, [`super::symbolic`], which are computed once per policy and serve every later
+//! sample); `pi`'s advantages are integer polynomials in gamma whose roots in `(0, 1)` are
+//! isolated once, with the sign on every gap between them. If some advantage is positive somewhere in
 //! `(f, g]`, `pi` is not optimal right of `f`: the search gap shrinks to `(f, m)`, `m` the
 //! first root above `f` of such an advantage, and a new `g` is drawn there (on `(f, m)` that
 //! advantage stays positive, so `pi` never comes back and the search ends). Otherwise `pi`
@@ -19,9 +21,10 @@
 //! the initial distribution.
 //!
 //! # Complexity
-//! Per sample: one certified solve at a rational gamma. Per distinct policy: its symbolic
-//! advantages ([`super::symbolic`], O(|S|^3)) and the root isolation of each distinct
-//! advantage polynomial (degree up to |S| + 1, see [`crate::solve::poly`]). Samples: one or a
+//! Per sample: `f64` value iteration, then per policy-iteration round one exact evaluation of
+//! the policy's advantages at the sample (O(pairs · |S|) big-integer products). Per distinct
+//! policy: its symbolic advantages ([`super::symbolic`], O(|S|^3)); per distinct canonical
+//! policy the root isolation of each distinct advantage polynomial (degree up to |S| + 1, see [`crate::solve::poly`]). Samples: one or a
 //! few per piece. Per distinct optimal set: two exact reachability solves.
 //! Practical to [`MAX_STATES`] states a component.
 
@@ -31,10 +34,11 @@ use std::rc::Rc;
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
-use num_traits::{One, Zero};
+use num_traits::{One, Signed, Zero};
 
-use super::symbolic::{advantages, Scaled};
-use super::{solve, success_extreme, StochMdp};
+use super::symbolic::{advantages, advantages_at, advantages_y, Scaled};
+use super::{float_policy, success_extreme, StochMdp};
+use crate::rational::to_f64;
 use crate::solve::parametric::cmp_roots;
 use crate::solve::poly::{Poly, Root};
 use crate::solve::step_fn::{StepFn, SuccessRange};
@@ -43,15 +47,18 @@ use crate::solve::TerminalValues;
 /// The largest component the sweep takes (its polynomials have degree up to this + 1).
 pub const MAX_STATES: usize = 300;
 
-/// Certified solves at most in one sweep.
+/// Samples (exact solves at a rational gamma) at most in one sweep.
 const MAX_SAMPLES: usize = 20_000;
+
+/// Policy-iteration rounds at most at one sample.
+const MAX_ROUNDS: usize = 10_000;
 
 /// A run's counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SweepStats {
-    /// Certified solves at rational gammas.
+    /// Exact solves at rational gammas (policy iteration through the symbolic advantages).
     pub samples: usize,
-    /// Distinct policies whose advantages were computed.
+    /// Distinct policies whose symbolic advantages were computed.
     pub policies: usize,
     /// Distinct advantage polynomials whose roots were isolated.
     pub polys: usize,
@@ -142,6 +149,7 @@ struct Sweep<'a> {
     absorbing: BigRational,
     initial: &'a [(u32, BigRational)],
     pair_state: Vec<u32>,
+    raw: HashMap<Vec<usize>, Rc<Vec<Vec<BigInt>>>>,
     policies: HashMap<Vec<usize>, Rc<PolicyAdv>>,
     ranges: HashMap<Vec<u8>, SuccessRange>,
     poly_ids: HashMap<Poly, Rc<Signs>>,
@@ -149,12 +157,23 @@ struct Sweep<'a> {
 }
 
 impl Sweep<'_> {
+    /// The advantages of `policy` in `y` ([`advantages_y`]), computed once per policy.
+    fn raw_adv(&mut self, policy: &[usize]) -> Rc<Vec<Vec<BigInt>>> {
+        if let Some(r) = self.raw.get(policy) {
+            return r.clone();
+        }
+        self.stats.policies += 1;
+        let r = Rc::new(advantages_y(self.m, &self.scaled, policy));
+        self.raw.insert(policy.to_vec(), r.clone());
+        r
+    }
+
     fn policy_adv(&mut self, policy: Vec<usize>) -> Rc<PolicyAdv> {
         if let Some(p) = self.policies.get(&policy) {
             return p.clone();
         }
-        self.stats.policies += 1;
-        let polys = advantages(self.m, &self.scaled, &policy);
+        let raw = self.raw_adv(&policy);
+        let polys = advantages(&self.scaled, &raw);
         let mut local: HashMap<&Poly, u32> = HashMap::new();
         let mut signs = Vec::new();
         let mut pairs: Vec<Vec<u32>> = Vec::new();
@@ -206,7 +225,10 @@ impl Sweep<'_> {
         Ok(r)
     }
 
-    /// The certified canonical optimal policy at `g`.
+    /// The canonical optimal policy at `g` (the lowest optimal action of every state),
+    /// exactly: policy iteration at `g` from the `f64` value iteration's policy, each policy
+    /// evaluated through its symbolic advantages ([`advantages_at`]: exact, and computed once
+    /// per policy, so a policy met again at a later sample costs one evaluation).
     fn policy_at(&mut self, g: &BigRational) -> Result<Vec<usize>, String> {
         self.stats.samples += 1;
         if self.stats.samples > MAX_SAMPLES {
@@ -219,12 +241,38 @@ impl Sweep<'_> {
         } else {
             TerminalValues::absorbing(g, &self.absorbing)
         };
-        let sol = solve(self.m, g, &term)?;
-        Ok(sol
-            .optimal
-            .iter()
-            .map(|&x| x.trailing_zeros() as usize)
-            .collect())
+        let tf = [
+            to_f64(&term.values[0]),
+            to_f64(&term.values[1]),
+            to_f64(&term.values[2]),
+        ];
+        let mut policy = float_policy(self.m, to_f64(g), &tf);
+        let n = self.m.n_states();
+        for _ in 0..MAX_ROUNDS {
+            let raw = self.raw_adv(&policy);
+            let adv = advantages_at(&self.scaled, &raw, g);
+            let mut canonical = Vec::with_capacity(n);
+            let mut improved = false;
+            for (s, action) in policy.iter_mut().enumerate() {
+                let ks = self.m.pairs(s);
+                let first = ks.start;
+                // The policy's own advantage is 0, so the best is at least 0.
+                let best = adv[ks.clone()].iter().max().expect("a state has an action");
+                let at = adv[ks].iter().position(|x| x == best).expect("the max");
+                if best.is_positive() {
+                    *action = at;
+                    improved = true;
+                }
+                debug_assert!(adv[first + *action].is_zero() || improved);
+                canonical.push(at);
+            }
+            if !improved {
+                return Ok(canonical);
+            }
+        }
+        Err(format!(
+            "policy iteration at a sample did not converge in {MAX_ROUNDS} exact rounds (a bug)"
+        ))
     }
 
     fn mask(&self, pairs: impl Iterator<Item = u32>, base: &[u8]) -> Vec<u8> {
@@ -315,6 +363,7 @@ pub fn analyse_gamma(
         absorbing: absorbing.clone(),
         initial,
         pair_state,
+        raw: HashMap::new(),
         policies: HashMap::new(),
         ranges: HashMap::new(),
         poly_ids: HashMap::new(),

@@ -94,10 +94,24 @@ impl Scaled {
     }
 }
 
-/// Per pair of `m`, the numerator of its advantage under `policy` (action index per state)
-/// as an integer polynomial in gamma; the zero polynomial exactly when the advantage is
-/// identically zero (the policy's own pairs among them).
-pub(super) fn advantages(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Poly> {
+/// Per pair, the numerator of its advantage (from [`advantages_y`]) as a primitive integer
+/// polynomial in gamma; the zero polynomial exactly when the advantage is identically zero
+/// (the policy's own pairs among them).
+pub(super) fn advantages(sc: &Scaled, raw: &[Vec<BigInt>]) -> Vec<Poly> {
+    let deg = raw.first().map_or(0, Vec::len);
+    let mut pows = vec![BigInt::one()];
+    for _ in 0..deg {
+        let last = pows.last().expect("nonempty").clone();
+        pows.push(last * &sc.dp);
+    }
+    raw.iter().map(|c| in_gamma(c.clone(), &pows)).collect()
+}
+
+/// Per pair of `m`, its advantage under `policy` times `D_r (1 - gamma) Delta`, as the
+/// coefficients of a polynomial in `y = gamma / D_P` (lowest degree first, `|S| + 2` of them
+/// for every pair): one positive factor for every pair, so these compare the pairs'
+/// Q-values at any gamma in `(0, 1)`, not only their signs.
+pub(super) fn advantages_y(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Vec<BigInt>> {
     let n = m.n_states();
     let own: Vec<usize> = (0..n).map(|s| m.start[s] as usize + policy[s]).collect();
     let delta = det_series(n, |s| &sc.q[own[s]]);
@@ -139,11 +153,6 @@ pub(super) fn advantages(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Pol
                 .collect()
         })
         .collect();
-    let mut pows = vec![BigInt::one()];
-    for _ in 0..n + 2 {
-        let last = pows.last().expect("nonempty").clone();
-        pows.push(last * &sc.dp);
-    }
     let mut out = Vec::with_capacity(m.out.len() - 1);
     for s in 0..n {
         for k in m.pairs(s) {
@@ -163,10 +172,39 @@ pub(super) fn advantages(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Pol
             for (i, v) in nv[s].iter().enumerate() {
                 c[i] -= v;
             }
-            out.push(in_gamma(c, &pows));
+            out.push(c);
         }
     }
     out
+}
+
+/// Per pair, its advantage from [`advantages_y`] at the rational `gamma`, times one positive
+/// factor common to every pair: `sum_i c_i a^i (b D_P)^(L - 1 - i)` for `gamma = a / b` and
+/// `L` coefficients.
+pub(super) fn advantages_at(sc: &Scaled, raw: &[Vec<BigInt>], gamma: &BigRational) -> Vec<BigInt> {
+    let l = raw.first().map_or(0, Vec::len);
+    let (a, b) = (gamma.numer(), gamma.denom() * &sc.dp);
+    // w[i] = a^i b^(L - 1 - i).
+    let mut w = vec![BigInt::one(); l];
+    for i in 1..l {
+        w[i] = &w[i - 1] * a;
+    }
+    let mut bp = BigInt::one();
+    for i in (0..l).rev() {
+        w[i] *= &bp;
+        bp *= &b;
+    }
+    raw.iter()
+        .map(|c| {
+            let mut acc = BigInt::zero();
+            for (x, wi) in c.iter().zip(&w) {
+                if !x.is_zero() {
+                    acc += x * wi;
+                }
+            }
+            acc
+        })
+        .collect()
 }
 
 /// `sum c_i y^i` with `y = gamma / D_P`, times `D_P^deg`: `sum c_i D_P^(deg - i) gamma^i`,
