@@ -192,11 +192,19 @@ impl Poly {
 
     /// The gcd of the coefficients (positive; 0 for the zero polynomial).
     pub fn content(&self) -> BigInt {
-        let mut g = BigInt::zero();
+        // From the shortest coefficient, each next one reduced modulo the running gcd first:
+        // the binary gcd is quadratic in its longer operand, and the running gcd soon is
+        // much shorter than the coefficients.
+        let Some(start) = self.c.iter().filter(|x| !x.is_zero()).min_by_key(|x| x.bits()) else {
+            return BigInt::zero();
+        };
+        let mut g = start.abs();
         for x in &self.c {
-            g = g.gcd(x);
             if g.is_one() {
                 break;
+            }
+            if !x.is_zero() {
+                g = gcd_int(&g, &(x % &g));
             }
         }
         g
@@ -487,6 +495,29 @@ fn cyclotomics() -> &'static [Vec<i64>] {
             .map(|p| p.c.iter().map(|x| x.to_i64().expect("small")).collect())
             .collect()
     })
+}
+
+/// `gcd(a, b)` for `a > 0`, in machine words when both fit in 128 bits.
+fn gcd_int(a: &BigInt, b: &BigInt) -> BigInt {
+    if b.is_zero() {
+        return a.clone();
+    }
+    match (a.to_u128(), b.abs().to_u128()) {
+        (Some(mut x), Some(mut y)) => {
+            // Binary gcd: both odd after the common power of two is set aside.
+            let k = (x | y).trailing_zeros();
+            x >>= x.trailing_zeros();
+            while y != 0 {
+                y >>= y.trailing_zeros();
+                if x > y {
+                    std::mem::swap(&mut x, &mut y);
+                }
+                y -= x;
+            }
+            BigInt::from(x << k)
+        }
+        _ => a.gcd(b),
+    }
 }
 
 trait SignOrd {

@@ -19,6 +19,7 @@
 //! iteration O(sweeps · outcomes) with sweeps ≈ log(1e-13) / log(gamma), capped.
 
 pub mod gamma;
+mod proposal;
 mod symbolic;
 
 use num_rational::BigRational;

@@ -37,9 +37,22 @@ pub(crate) fn pow_mod(mut a: u64, mut e: u64, p: u64) -> u64 {
     r
 }
 
-/// `a^-1 mod p` for a prime `p` not dividing `a`.
+/// `a^-1 mod p` for a prime `p < 2^63` not dividing `a`, by the extended Euclidean
+/// algorithm on words (the cofactors stay below `p` in magnitude).
 pub(crate) fn inv_mod(a: u64, p: u64) -> u64 {
-    pow_mod(a, p - 2, p)
+    let (mut r0, mut r1) = (p, a % p);
+    let (mut t0, mut t1) = (0i64, 1i64);
+    while r1 != 0 {
+        let q = r0 / r1;
+        (r0, r1) = (r1, r0 - q * r1);
+        (t0, t1) = (t1, t0 - q as i64 * t1);
+    }
+    debug_assert_eq!(r0, 1, "{a} is not invertible modulo {p}");
+    if t0 < 0 {
+        (t0 + p as i64) as u64
+    } else {
+        t0 as u64
+    }
 }
 
 /// Deterministic Miller-Rabin for 64-bit integers (these bases suffice below 3.3e24).
@@ -89,13 +102,64 @@ pub(crate) fn primes_below_2_62(count: usize) -> Vec<u64> {
     cache[..count].to_vec()
 }
 
-/// `x mod p` in `[0, p)`, for `p < 2^63`, without allocating.
-pub(crate) fn reduce(x: &BigInt, p: u64) -> u64 {
-    let mut r: u128 = 0;
-    for d in x.magnitude().iter_u64_digits().rev() {
-        r = ((r << 64) | d as u128) % p as u128;
+/// Multiplication by a fixed `w < p` modulo a fixed `p < 2^63` with Shoup's precomputed
+/// quotient `floor(w 2^64 / p)`: two word products and one correction instead of a 128-bit
+/// division (the inner loops multiply many values by one factor).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Shoup {
+    w: u64,
+    wq: u64,
+}
+
+impl Shoup {
+    /// `w` (reduced, `w < p`) prepared for multiplications modulo `p`.
+    pub(crate) fn new(w: u64, p: u64) -> Shoup {
+        debug_assert!(w < p && p < 1 << 63);
+        Shoup {
+            w,
+            wq: (((w as u128) << 64) / p as u128) as u64,
+        }
     }
-    let r = r as u64;
+
+    /// `w x mod p` for any 64-bit `x`: the estimated quotient is short by at most one, so
+    /// `w x - q p` lies in `[0, 2p)`, and `2p < 2^64`.
+    #[inline]
+    pub(crate) fn mul(self, x: u64, p: u64) -> u64 {
+        let q = ((self.wq as u128 * x as u128) >> 64) as u64;
+        let r = self.w.wrapping_mul(x).wrapping_sub(q.wrapping_mul(p));
+        if r >= p {
+            r - p
+        } else {
+            r
+        }
+    }
+}
+
+/// `a - b mod p` for `a, b < p`.
+#[inline]
+pub(crate) fn sub_mod(a: u64, b: u64, p: u64) -> u64 {
+    if a >= b {
+        a - b
+    } else {
+        a + (p - b)
+    }
+}
+
+/// `x mod p` in `[0, p)`, for `p < 2^63`, without allocating: Horner in base 2^64 with
+/// `2^64 mod p` as a [`Shoup`] factor.
+pub(crate) fn reduce(x: &BigInt, p: u64) -> u64 {
+    let base = Shoup::new(((1u128 << 64) % p as u128) as u64, p);
+    reduce_with(x, p, base)
+}
+
+/// [`reduce`] with `base = 2^64 mod p` prepared once.
+fn reduce_with(x: &BigInt, p: u64, base: Shoup) -> u64 {
+    let mut r = 0u64;
+    for d in x.magnitude().iter_u64_digits().rev() {
+        // r 2^64 + d = r (2^64 mod p) + d (mod p), and d mod p < p.
+        let t = base.mul(r, p) + d % p;
+        r = if t >= p { t - p } else { t };
+    }
     if x.sign() == Sign::Minus && r != 0 {
         p - r
     } else {
@@ -105,7 +169,8 @@ pub(crate) fn reduce(x: &BigInt, p: u64) -> u64 {
 
 /// The coefficients of `a` modulo `p`, or `None` when `p` divides the leading coefficient.
 fn reduce_poly(a: &Poly, p: u64) -> Option<Vec<u64>> {
-    let v: Vec<u64> = a.c.iter().map(|x| reduce(x, p)).collect();
+    let base = Shoup::new(((1u128 << 64) % p as u128) as u64, p);
+    let v: Vec<u64> = a.c.iter().map(|x| reduce_with(x, p, base)).collect();
     (*v.last()? != 0).then_some(v)
 }
 
@@ -124,10 +189,10 @@ fn gcd_mod(mut x: Vec<u64>, mut y: Vec<u64>, p: u64) -> Vec<u64> {
         // x mod y over F_p.
         let ly = inv_mod(*y.last().expect("nonempty"), p);
         while x.len() >= y.len() {
-            let f = mul_mod(*x.last().expect("nonempty"), ly, p);
+            let f = Shoup::new(mul_mod(*x.last().expect("nonempty"), ly, p), p);
             let off = x.len() - y.len();
-            for (j, &yj) in y.iter().enumerate() {
-                x[off + j] = (x[off + j] + p - mul_mod(f, yj, p)) % p;
+            for (xj, &yj) in x[off..].iter_mut().zip(&y) {
+                *xj = sub_mod(*xj, f.mul(yj, p), p);
             }
             trim(&mut x);
             if x.is_empty() {
@@ -136,9 +201,12 @@ fn gcd_mod(mut x: Vec<u64>, mut y: Vec<u64>, p: u64) -> Vec<u64> {
         }
         std::mem::swap(&mut x, &mut y);
     }
-    let inv = inv_mod(*x.last().expect("gcd of nonzero polynomials"), p);
+    let inv = Shoup::new(
+        inv_mod(*x.last().expect("gcd of nonzero polynomials"), p),
+        p,
+    );
     for c in x.iter_mut() {
-        *c = mul_mod(*c, inv, p);
+        *c = inv.mul(*c, p);
     }
     x
 }
@@ -242,5 +310,12 @@ mod tests {
         }
         assert_eq!(reduce(&BigInt::from(p), p), 0);
         assert_eq!(reduce(&BigInt::from(-5), p), p - 5);
+        for a in [1, 2, p - 1, p / 3, 12345] {
+            assert_eq!(mul_mod(a, inv_mod(a, p), p), 1);
+            assert_eq!(inv_mod(a, p), pow_mod(a, p - 2, p));
+        }
+        for (w, x) in [(p - 1, u64::MAX), (12345, p - 1), (p / 3, 1 << 63)] {
+            assert_eq!(Shoup::new(w, p).mul(x, p), mul_mod(w, x % p, p));
+        }
     }
 }

@@ -4,7 +4,7 @@
 //! **Sweep.** Left to right with a frontier `f` (first 0) below which everything is decided.
 //! At a rational `g` right of `f` (the simplest rational in the open gap being searched),
 //! exact policy iteration at `g` gives the canonical optimal policy `pi` (from the `f64`
-//! value iteration's proposal; each policy is evaluated exactly at `g` through its symbolic
+//! policy iteration's proposal, [`super::proposal`]; each policy is evaluated exactly at `g` through its symbolic
 //! advantages, [`super::symbolic`], which are computed once per policy and serve every later
 //! sample); `pi`'s advantages are integer polynomials in gamma whose roots in `(0, 1)` are
 //! isolated once, with the sign on every gap between them. If some advantage is positive somewhere in
@@ -21,7 +21,7 @@
 //! the initial distribution.
 //!
 //! # Complexity
-//! Per sample: `f64` value iteration, then per policy-iteration round one exact evaluation of
+//! Per sample: `f64` policy iteration from the last sample's policy, then per policy-iteration round one exact evaluation of
 //! the policy's advantages at the sample (O(pairs · |S|) big-integer products). Per distinct
 //! policy: its symbolic advantages ([`super::symbolic`], O(|S|^3)); per distinct canonical
 //! policy the root isolation of each distinct advantage polynomial (degree up to |S| + 1, see [`crate::solve::poly`]). Samples: one or a
@@ -36,8 +36,9 @@ use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
 
+use super::proposal::{propose, FloatMdp};
 use super::symbolic::{advantages, advantages_at, advantages_y, Scaled};
-use super::{float_policy, success_extreme, StochMdp};
+use super::{success_extreme, StochMdp};
 use crate::rational::to_f64;
 use crate::solve::parametric::cmp_roots;
 use crate::solve::poly::{Poly, Root};
@@ -149,6 +150,9 @@ struct Sweep<'a> {
     absorbing: BigRational,
     initial: &'a [(u32, BigRational)],
     pair_state: Vec<u32>,
+    float: FloatMdp,
+    /// The last sample's canonical policy: the next proposal's start.
+    last: Vec<usize>,
     raw: HashMap<Vec<usize>, Rc<Vec<Vec<BigInt>>>>,
     policies: HashMap<Vec<usize>, Rc<PolicyAdv>>,
     ranges: HashMap<Vec<u8>, SuccessRange>,
@@ -246,7 +250,8 @@ impl Sweep<'_> {
             to_f64(&term.values[1]),
             to_f64(&term.values[2]),
         ];
-        let mut policy = float_policy(self.m, to_f64(g), &tf);
+        let start = std::mem::take(&mut self.last);
+        let mut policy = propose(self.m, &self.float, to_f64(g), &tf, start);
         let n = self.m.n_states();
         for _ in 0..MAX_ROUNDS {
             let raw = self.raw_adv(&policy);
@@ -267,6 +272,7 @@ impl Sweep<'_> {
                 canonical.push(at);
             }
             if !improved {
+                self.last = canonical.clone();
                 return Ok(canonical);
             }
         }
@@ -363,6 +369,8 @@ pub fn analyse_gamma(
         absorbing: absorbing.clone(),
         initial,
         pair_state,
+        float: FloatMdp::new(m),
+        last: vec![0; n],
         raw: HashMap::new(),
         policies: HashMap::new(),
         ranges: HashMap::new(),

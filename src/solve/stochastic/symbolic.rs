@@ -30,7 +30,7 @@ use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
 
 use super::StochMdp;
-use crate::solve::poly::modular::{inv_mod, mul_mod, primes_below_2_62, reduce};
+use crate::solve::poly::modular::{inv_mod, mul_mod, primes_below_2_62, reduce, sub_mod, Shoup};
 use crate::solve::poly::Poly;
 use crate::solve::Next;
 
@@ -272,7 +272,14 @@ fn det_series<'a>(n: usize, row: impl Fn(usize) -> &'a Vec<(u32, BigInt)>) -> Ve
 /// principal minors. O(n^3).
 fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
     let n = a.len();
-    let sub = |x: u64, y: u64| if x >= y { x - y } else { x + p - y };
+    let add = |x: u64, y: u64| {
+        let t = x + y;
+        if t >= p {
+            t - p
+        } else {
+            t
+        }
+    };
     for j in 0..n.saturating_sub(2) {
         let Some(piv) = (j + 1..n).find(|&i| a[i][j] != 0) else {
             continue;
@@ -283,20 +290,20 @@ fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
                 line.swap(piv, j + 1);
             }
         }
-        let inv = inv_mod(a[j + 1][j], p);
+        let inv = Shoup::new(inv_mod(a[j + 1][j], p), p);
         for i in j + 2..n {
-            let u = mul_mod(a[i][j], inv, p);
+            let u = inv.mul(a[i][j], p);
             if u == 0 {
                 continue;
             }
+            let u = Shoup::new(u, p);
             // Row i -= u row j+1; then column j+1 += u column i (the inverse similarity).
-            for c in 0..n {
-                let t = mul_mod(u, a[j + 1][c], p);
-                a[i][c] = sub(a[i][c], t);
+            let (upper, lower) = a.split_at_mut(i);
+            for (x, &y) in lower[0].iter_mut().zip(&upper[j + 1]) {
+                *x = sub_mod(*x, u.mul(y, p), p);
             }
             for line in a.iter_mut() {
-                let t = mul_mod(u, line[i], p);
-                line[j + 1] = (line[j + 1] + t) % p;
+                line[j + 1] = add(line[j + 1], u.mul(line[i], p));
             }
         }
     }
@@ -306,9 +313,10 @@ fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
         let h = |i: usize, j: usize| a[i - 1][j - 1];
         let prev = &polys[m - 1];
         let mut next = vec![0u64; m + 1];
+        let hmm = Shoup::new(h(m, m), p);
         for (i, &c) in prev.iter().enumerate() {
-            next[i + 1] = (next[i + 1] + c) % p;
-            next[i] = sub(next[i], mul_mod(h(m, m), c, p));
+            next[i + 1] = add(next[i + 1], c);
+            next[i] = sub_mod(next[i], hmm.mul(c, p), p);
         }
         let mut t = 1u64;
         for i in (1..m).rev() {
@@ -317,8 +325,9 @@ fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
             if f == 0 {
                 continue;
             }
-            for (d, &c) in polys[i - 1].iter().enumerate() {
-                next[d] = sub(next[d], mul_mod(f, c, p));
+            let f = Shoup::new(f, p);
+            for (x, &c) in next.iter_mut().zip(&polys[i - 1]) {
+                *x = sub_mod(*x, f.mul(c, p), p);
             }
         }
         polys.push(next);
