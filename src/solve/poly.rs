@@ -195,7 +195,12 @@ impl Poly {
         // From the shortest coefficient, each next one reduced modulo the running gcd first:
         // the binary gcd is quadratic in its longer operand, and the running gcd soon is
         // much shorter than the coefficients.
-        let Some(start) = self.c.iter().filter(|x| !x.is_zero()).min_by_key(|x| x.bits()) else {
+        let Some(start) = self
+            .c
+            .iter()
+            .filter(|x| !x.is_zero())
+            .min_by_key(|x| x.bits())
+        else {
             return BigInt::zero();
         };
         let mut g = start.abs();
