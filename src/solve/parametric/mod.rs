@@ -55,6 +55,7 @@ use super::germ_pi::{GermAlgebra, GermPi};
 use super::poly::Root;
 use super::{solve, DetMdp, Method, SolveError, TerminalValues};
 use crate::rational::Gamma;
+pub(crate) use signs::separate_and_sign;
 pub use signs::{cmp_roots, RootCache};
 
 /// The first policy is the certified solver's at `2^-SAMPLE_BITS`.

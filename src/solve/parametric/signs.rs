@@ -154,9 +154,19 @@ fn poly_info(p: &Poly) -> PolyInfo {
     for r in roots.iter_mut() {
         r.refine_bits(ROOT_BITS);
     }
+    let gaps = separate_and_sign(p, &mut roots);
+    PolyInfo { roots, gaps }
+}
+
+/// Separates the isolated roots of `p` in `(0, 1)` (increasing) by bisection: a strictly
+/// positive first `lo`, strictly increasing intervals (`roots[i].hi < roots[i+1].lo`), a
+/// last `hi` below 1; and returns `p`'s sign on every gap (before root 0, between roots,
+/// after the last), each read at one rational point of the gap. Shared by the sweeps in
+/// gamma of deterministic components and of stochastic MDPs
+/// ([`crate::solve::stochastic::gamma`]).
+pub(crate) fn separate_and_sign(p: &Poly, roots: &mut [Root]) -> Vec<Ordering> {
     let zero = BigRational::zero();
     let one = BigRational::one();
-    // Separate: strictly positive first lo, strictly increasing, last hi below 1.
     if let Some(r) = roots.first_mut() {
         while r.lo() <= &zero {
             r.bisect();
@@ -189,7 +199,7 @@ fn poly_info(p: &Poly) -> PolyInfo {
             gaps.push(p.sign_at(&pt));
         }
     }
-    PolyInfo { roots, gaps }
+    gaps
 }
 
 /// Exact comparison of two roots without mutating them (refines clones if needed).

@@ -40,7 +40,7 @@ use super::proposal::{propose, FloatMdp};
 use super::symbolic::{advantages, advantages_at, advantages_y, Scaled};
 use super::{success_extreme, StochMdp};
 use crate::rational::to_f64;
-use crate::solve::parametric::cmp_roots;
+use crate::solve::parametric::{cmp_roots, separate_and_sign};
 use crate::solve::poly::{Poly, Root};
 use crate::solve::step_fn::{StepFn, SuccessRange};
 use crate::solve::TerminalValues;
@@ -73,44 +73,9 @@ struct Signs {
     gaps: Vec<Ordering>,
 }
 
-fn half() -> BigRational {
-    BigRational::new(BigInt::one(), BigInt::from(2))
-}
-
 fn signs_of(p: &Poly) -> Signs {
     let mut roots = p.roots_unit();
-    let (zero, one) = (BigRational::zero(), BigRational::one());
-    if let Some(r) = roots.first_mut() {
-        while r.lo() <= &zero {
-            r.bisect();
-        }
-    }
-    if let Some(r) = roots.last_mut() {
-        while r.hi() >= &one {
-            r.bisect();
-        }
-    }
-    for i in 1..roots.len() {
-        let (a, b) = roots.split_at_mut(i);
-        let (x, y) = (&mut a[i - 1], &mut b[0]);
-        while x.hi() >= y.lo() {
-            if x.as_rational().is_none() && x.hi() - x.lo() >= y.hi() - y.lo() {
-                x.bisect();
-            } else {
-                y.bisect();
-            }
-        }
-    }
-    let mut gaps = Vec::with_capacity(roots.len() + 1);
-    if roots.is_empty() {
-        gaps.push(p.sign_at(&half()));
-    } else {
-        gaps.push(p.sign_at(&(roots[0].lo() * half())));
-        for i in 0..roots.len() {
-            let right = roots.get(i + 1).map_or(one.clone(), |r| r.lo().clone());
-            gaps.push(p.sign_at(&((roots[i].hi() + right) * half())));
-        }
-    }
+    let gaps = separate_and_sign(p, &mut roots);
     Signs { roots, gaps }
 }
 
@@ -281,6 +246,44 @@ impl Sweep<'_> {
         ))
     }
 
+    /// A policy optimal on `(frontier, g]` for some rational `g` (see the module docs), with
+    /// the end of its range: the first root above `frontier` after which one of its
+    /// advantages turns positive (`None`: 1).
+    fn optimal_right_of(
+        &mut self,
+        frontier: &Option<Root>,
+    ) -> Result<(Rc<PolicyAdv>, Option<Root>), String> {
+        let mut upper: Option<Root> = None;
+        let adv = loop {
+            let g = rational_between(frontier, &upper);
+            let pi = self.policy_at(&g)?;
+            let adv = self.policy_adv(pi);
+            let mut bad: Option<Root> = None;
+            for sg in &adv.signs {
+                let (j0, j1) = (sg.gap_after(frontier), sg.gap_before(&g));
+                if j0 <= j1 && (j0..=j1).any(|j| sg.gaps[j] == Ordering::Greater) {
+                    let r = sg
+                        .roots
+                        .get(j0)
+                        .ok_or("a positive advantage without a root (a bug)")?;
+                    bad = min_root(bad, r);
+                }
+            }
+            match bad {
+                None => break adv,
+                Some(r) => upper = Some(r),
+            }
+        };
+        let mut end: Option<Root> = None;
+        for sg in &adv.signs {
+            let j0 = sg.gap_after(frontier);
+            if let Some(j) = (j0..sg.roots.len()).find(|&j| sg.gaps[j + 1] == Ordering::Greater) {
+                end = min_root(end, &sg.roots[j]);
+            }
+        }
+        Ok((adv, end))
+    }
+
     fn mask(&self, pairs: impl Iterator<Item = u32>, base: &[u8]) -> Vec<u8> {
         let mut out = base.to_vec();
         for k in pairs {
@@ -384,36 +387,7 @@ pub fn analyse_gamma(
     };
     let mut frontier: Option<Root> = None;
     loop {
-        // A policy optimal on (frontier, g] for some rational g.
-        let mut upper: Option<Root> = None;
-        let adv = loop {
-            let g = rational_between(&frontier, &upper);
-            let pi = sw.policy_at(&g)?;
-            let adv = sw.policy_adv(pi);
-            let mut bad: Option<Root> = None;
-            for sg in &adv.signs {
-                let (j0, j1) = (sg.gap_after(&frontier), sg.gap_before(&g));
-                if j0 <= j1 && (j0..=j1).any(|j| sg.gaps[j] == Ordering::Greater) {
-                    let r = sg
-                        .roots
-                        .get(j0)
-                        .ok_or("a positive advantage without a root (a bug)")?;
-                    bad = min_root(bad, r);
-                }
-            }
-            match bad {
-                None => break adv,
-                Some(r) => upper = Some(r),
-            }
-        };
-        // It stays optimal up to the first root after which an advantage turns positive.
-        let mut end: Option<Root> = None;
-        for sg in &adv.signs {
-            let j0 = sg.gap_after(&frontier);
-            if let Some(j) = (j0..sg.roots.len()).find(|&j| sg.gaps[j + 1] == Ordering::Greater) {
-                end = min_root(end, &sg.roots[j]);
-            }
-        }
+        let (adv, end) = sw.optimal_right_of(&frontier)?;
         // Every root in (frontier, end]: the optimal set grows there.
         let mut events: Vec<(Root, usize)> = Vec::new();
         for (i, sg) in adv.signs.iter().enumerate() {
