@@ -27,9 +27,10 @@
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, Signed, ToPrimitive, Zero};
+use num_traits::{One, Signed, Zero};
 
 use super::StochMdp;
+use crate::solve::poly::modular::{inv_mod, mul_mod, primes_below_2_62, reduce, sub_mod, Shoup};
 use crate::solve::poly::Poly;
 use crate::solve::Next;
 
@@ -93,10 +94,24 @@ impl Scaled {
     }
 }
 
-/// Per pair of `m`, the numerator of its advantage under `policy` (action index per state)
-/// as an integer polynomial in gamma; the zero polynomial exactly when the advantage is
-/// identically zero (the policy's own pairs among them).
-pub(super) fn advantages(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Poly> {
+/// Per pair, the numerator of its advantage (from [`advantages_y`]) as a primitive integer
+/// polynomial in gamma; the zero polynomial exactly when the advantage is identically zero
+/// (the policy's own pairs among them).
+pub(super) fn advantages(sc: &Scaled, raw: &[Vec<BigInt>]) -> Vec<Poly> {
+    let deg = raw.first().map_or(0, Vec::len);
+    let mut pows = vec![BigInt::one()];
+    for _ in 0..deg {
+        let last = pows.last().expect("nonempty").clone();
+        pows.push(last * &sc.dp);
+    }
+    raw.iter().map(|c| in_gamma(c.clone(), &pows)).collect()
+}
+
+/// Per pair of `m`, its advantage under `policy` times `D_r (1 - gamma) Delta`, as the
+/// coefficients of a polynomial in `y = gamma / D_P` (lowest degree first, `|S| + 2` of them
+/// for every pair): one positive factor for every pair, so these compare the pairs'
+/// Q-values at any gamma in `(0, 1)`, not only their signs.
+pub(super) fn advantages_y(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Vec<BigInt>> {
     let n = m.n_states();
     let own: Vec<usize> = (0..n).map(|s| m.start[s] as usize + policy[s]).collect();
     let delta = det_series(n, |s| &sc.q[own[s]]);
@@ -138,11 +153,6 @@ pub(super) fn advantages(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Pol
                 .collect()
         })
         .collect();
-    let mut pows = vec![BigInt::one()];
-    for _ in 0..n + 2 {
-        let last = pows.last().expect("nonempty").clone();
-        pows.push(last * &sc.dp);
-    }
     let mut out = Vec::with_capacity(m.out.len() - 1);
     for s in 0..n {
         for k in m.pairs(s) {
@@ -162,10 +172,39 @@ pub(super) fn advantages(m: &StochMdp, sc: &Scaled, policy: &[usize]) -> Vec<Pol
             for (i, v) in nv[s].iter().enumerate() {
                 c[i] -= v;
             }
-            out.push(in_gamma(c, &pows));
+            out.push(c);
         }
     }
     out
+}
+
+/// Per pair, its advantage from [`advantages_y`] at the rational `gamma`, times one positive
+/// factor common to every pair: `sum_i c_i a^i (b D_P)^(L - 1 - i)` for `gamma = a / b` and
+/// `L` coefficients.
+pub(super) fn advantages_at(sc: &Scaled, raw: &[Vec<BigInt>], gamma: &BigRational) -> Vec<BigInt> {
+    let l = raw.first().map_or(0, Vec::len);
+    let (a, b) = (gamma.numer(), gamma.denom() * &sc.dp);
+    // w[i] = a^i b^(L - 1 - i).
+    let mut w = vec![BigInt::one(); l];
+    for i in 1..l {
+        w[i] = &w[i - 1] * a;
+    }
+    let mut bp = BigInt::one();
+    for i in (0..l).rev() {
+        w[i] *= &bp;
+        bp *= &b;
+    }
+    raw.iter()
+        .map(|c| {
+            let mut acc = BigInt::zero();
+            for (x, wi) in c.iter().zip(&w) {
+                if !x.is_zero() {
+                    acc += x * wi;
+                }
+            }
+            acc
+        })
+        .collect()
 }
 
 /// `sum c_i y^i` with `y = gamma / D_P`, times `D_P^deg`: `sum c_i D_P^(deg - i) gamma^i`,
@@ -205,15 +244,12 @@ fn det_series<'a>(n: usize, row: impl Fn(usize) -> &'a Vec<(u32, BigInt)>) -> Ve
         let mut a = vec![vec![0u64; n]; n];
         for (s, line) in a.iter_mut().enumerate() {
             for (j, x) in row(s) {
-                line[*j as usize] = x.mod_floor(&pb).to_u64().expect("reduced");
+                line[*j as usize] = reduce(x, p);
             }
         }
         let chi = charpoly_mod(a, p);
         // det(I - yQ) = y^n chi(1 / y): coefficient i is chi's coefficient n - i.
-        let inv = BigInt::from(inv_mod(
-            modulus.mod_floor(&pb).to_u64().expect("reduced"),
-            p,
-        ));
+        let inv = BigInt::from(inv_mod(reduce(&modulus, p), p));
         for (i, x) in lifted.iter_mut().enumerate() {
             let r = BigInt::from(chi[n - i]);
             let t = ((&r - &*x).mod_floor(&pb) * &inv).mod_floor(&pb);
@@ -231,79 +267,19 @@ fn det_series<'a>(n: usize, row: impl Fn(usize) -> &'a Vec<(u32, BigInt)>) -> Ve
     lifted
 }
 
-fn mul_mod(a: u64, b: u64, p: u64) -> u64 {
-    ((a as u128 * b as u128) % p as u128) as u64
-}
-
-fn pow_mod(mut a: u64, mut e: u64, p: u64) -> u64 {
-    let mut r = 1u64;
-    while e > 0 {
-        if e & 1 == 1 {
-            r = mul_mod(r, a, p);
-        }
-        a = mul_mod(a, a, p);
-        e >>= 1;
-    }
-    r
-}
-
-fn inv_mod(a: u64, p: u64) -> u64 {
-    pow_mod(a, p - 2, p)
-}
-
-/// Deterministic Miller-Rabin for 64-bit integers (these bases suffice below 3.3e24).
-fn is_prime(n: u64) -> bool {
-    if n < 2 {
-        return false;
-    }
-    const BASES: [u64; 12] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37];
-    for &b in &BASES {
-        if n % b == 0 {
-            return n == b;
-        }
-    }
-    let (mut d, mut r) = (n - 1, 0);
-    while d % 2 == 0 {
-        d /= 2;
-        r += 1;
-    }
-    'bases: for &b in &BASES {
-        let mut x = pow_mod(b, d, n);
-        if x == 1 || x == n - 1 {
-            continue;
-        }
-        for _ in 1..r {
-            x = mul_mod(x, x, n);
-            if x == n - 1 {
-                continue 'bases;
-            }
-        }
-        return false;
-    }
-    true
-}
-
-/// The `count` largest primes below 2^62 (each above 2^61, so `count` of them hold more
-/// than `61 count` bits).
-fn primes_below_2_62(count: usize) -> Vec<u64> {
-    static CACHE: std::sync::Mutex<Vec<u64>> = std::sync::Mutex::new(Vec::new());
-    let mut cache = CACHE.lock().expect("prime cache");
-    let mut x = cache.last().map_or((1u64 << 62) - 1, |&p| p - 2);
-    while cache.len() < count {
-        if is_prime(x) {
-            cache.push(x);
-        }
-        x -= 2;
-    }
-    cache[..count].to_vec()
-}
-
 /// `det(x I - A)` modulo the prime `p`, lowest degree first (length `n + 1`): reduction to
 /// upper Hessenberg form by similarity, then the classical recurrence on its leading
 /// principal minors. O(n^3).
 fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
     let n = a.len();
-    let sub = |x: u64, y: u64| if x >= y { x - y } else { x + p - y };
+    let add = |x: u64, y: u64| {
+        let t = x + y;
+        if t >= p {
+            t - p
+        } else {
+            t
+        }
+    };
     for j in 0..n.saturating_sub(2) {
         let Some(piv) = (j + 1..n).find(|&i| a[i][j] != 0) else {
             continue;
@@ -314,20 +290,20 @@ fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
                 line.swap(piv, j + 1);
             }
         }
-        let inv = inv_mod(a[j + 1][j], p);
+        let inv = Shoup::new(inv_mod(a[j + 1][j], p), p);
         for i in j + 2..n {
-            let u = mul_mod(a[i][j], inv, p);
+            let u = inv.mul(a[i][j], p);
             if u == 0 {
                 continue;
             }
+            let u = Shoup::new(u, p);
             // Row i -= u row j+1; then column j+1 += u column i (the inverse similarity).
-            for c in 0..n {
-                let t = mul_mod(u, a[j + 1][c], p);
-                a[i][c] = sub(a[i][c], t);
+            let (upper, lower) = a.split_at_mut(i);
+            for (x, &y) in lower[0].iter_mut().zip(&upper[j + 1]) {
+                *x = sub_mod(*x, u.mul(y, p), p);
             }
             for line in a.iter_mut() {
-                let t = mul_mod(u, line[i], p);
-                line[j + 1] = (line[j + 1] + t) % p;
+                line[j + 1] = add(line[j + 1], u.mul(line[i], p));
             }
         }
     }
@@ -337,9 +313,10 @@ fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
         let h = |i: usize, j: usize| a[i - 1][j - 1];
         let prev = &polys[m - 1];
         let mut next = vec![0u64; m + 1];
+        let hmm = Shoup::new(h(m, m), p);
         for (i, &c) in prev.iter().enumerate() {
-            next[i + 1] = (next[i + 1] + c) % p;
-            next[i] = sub(next[i], mul_mod(h(m, m), c, p));
+            next[i + 1] = add(next[i + 1], c);
+            next[i] = sub_mod(next[i], hmm.mul(c, p), p);
         }
         let mut t = 1u64;
         for i in (1..m).rev() {
@@ -348,8 +325,9 @@ fn charpoly_mod(mut a: Vec<Vec<u64>>, p: u64) -> Vec<u64> {
             if f == 0 {
                 continue;
             }
-            for (d, &c) in polys[i - 1].iter().enumerate() {
-                next[d] = sub(next[d], mul_mod(f, c, p));
+            let f = Shoup::new(f, p);
+            for (x, &c) in next.iter_mut().zip(&polys[i - 1]) {
+                *x = sub_mod(*x, f.mul(c, p), p);
             }
         }
         polys.push(next);
@@ -406,12 +384,5 @@ mod tests {
                 assert_eq!(v, BigInt::from(det3(&m, y)), "{m:?} at {y}");
             }
         }
-    }
-
-    #[test]
-    fn primes_are_prime() {
-        let p = primes_below_2_62(3);
-        assert!(p.iter().all(|&x| is_prime(x) && x < 1 << 62 && x > 1 << 61));
-        assert!(!is_prime((1u64 << 62) - 1));
     }
 }
