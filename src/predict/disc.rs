@@ -42,6 +42,9 @@ impl Class {
     }
 }
 
+/// Pairs whose Adam steps the tabular discriminator interleaves.
+const GROUP: usize = 32;
+
 /// States per chunk of the linear sums.
 pub(crate) const CHUNK: usize = 2048;
 
@@ -110,13 +113,23 @@ pub(crate) fn linear_grad(mdp: &GameMdp, d: &[f64]) -> Vec<f64> {
     g
 }
 
+/// The tabular discriminator's Adam moments (module docs of [`Disc::train`]).
+#[derive(Clone, Debug)]
+struct TabularAdam {
+    m: Vec<f64>,
+    v: Vec<f64>,
+    t: u64,
+}
+
 /// A discriminator of the game (module docs).
 #[derive(Clone, Debug)]
 pub struct Disc {
     class: Class,
     /// Tabular: one logit per pair; linear: `(n_inputs + 1) x A` weights, bias row last.
     pub params: Vec<f64>,
+    /// The linear class's optimiser; the tabular class keeps its moments in `tab`.
     adam: Adam,
+    tab: TabularAdam,
     /// Never trained (the constant rows): `h = 0`, `D = 1/2`.
     pub frozen: bool,
 }
@@ -128,10 +141,17 @@ impl Disc {
             Class::Tabular => mdp.n_pairs(),
             Class::Linear => (mdp.n_inputs + 1) * mdp.n_actions,
         };
+        let adam = Adam::new(if class == Class::Linear { n } else { 0 }, lr, eps);
+        let tab = TabularAdam {
+            m: vec![0.0; if class == Class::Tabular { n } else { 0 }],
+            v: vec![0.0; if class == Class::Tabular { n } else { 0 }],
+            t: 0,
+        };
         Disc {
             class,
             params: vec![0.0; n],
-            adam: Adam::new(n, lr, eps),
+            adam,
+            tab,
             frozen,
         }
     }
@@ -150,7 +170,10 @@ impl Disc {
         if self.frozen || self.adam.lr == 0.0 {
             return false;
         }
-        let a = mdp.n_actions;
+        if self.class == Class::Tabular {
+            self.train_tabular(mdp, w_e, w_l, steps);
+            return true;
+        }
         let mut dh = vec![0.0; w_e.len()];
         for _ in 0..steps {
             let h = match self.class {
@@ -167,20 +190,71 @@ impl Disc {
                     (e + l) * sigmoid(h[k]) - e
                 };
             }
-            match self.class {
-                Class::Tabular => {
-                    for (k, g) in dh.iter_mut().enumerate() {
-                        *g /= mdp.multiplicity[k / a];
-                    }
-                    self.adam.step(&mut self.params, &dh);
-                }
-                Class::Linear => {
-                    let grad = linear_grad(mdp, &dh);
-                    self.adam.step(&mut self.params, &grad);
-                }
-            }
+            let grad = linear_grad(mdp, &dh);
+            self.adam.step(&mut self.params, &grad);
         }
         true
+    }
+
+    /// The tabular class's `steps` Adam steps, pair by pair: a pair's gradient depends on
+    /// its own logit only, so each pair runs all its steps in registers, pairs in parallel.
+    /// Each element computes what [`Adam::step`] computes on it, in the same order (the
+    /// test `the_fused_tabular_discriminator_is_adam_step_by_step` checks the bits).
+    fn train_tabular(&mut self, mdp: &GameMdp, w_e: &[f64], w_l: &[f64], steps: usize) {
+        let a = mdp.n_actions;
+        let (b1, b2, lr, eps) = (
+            self.adam.beta1,
+            self.adam.beta2,
+            self.adam.lr,
+            self.adam.eps,
+        );
+        // Per step: (step size, sqrt of the second bias correction), as `Adam::step`.
+        let consts: Vec<(f64, f64)> = (1..=steps as u64)
+            .map(|i| {
+                let t = (self.tab.t + i) as i32;
+                (lr / (1.0 - b1.powi(t)), (1.0 - b2.powi(t)).sqrt())
+            })
+            .collect();
+        self.tab.t += steps as u64;
+        let tab = &mut self.tab;
+        self.params
+            .par_chunks_mut(CHUNK)
+            .zip(tab.m.par_chunks_mut(CHUNK))
+            .zip(tab.v.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((ps, ms), vs))| {
+                // Groups of pairs, steps outside: each step's chain (exp, square root,
+                // division) is long, so the processor overlaps the group's pairs.
+                for g0 in (0..ps.len()).step_by(GROUP) {
+                    let g1 = (g0 + GROUP).min(ps.len());
+                    let mut live = [false; GROUP];
+                    let mut coef = [(0.0, 0.0, 1.0, false); GROUP];
+                    for j in g0..g1 {
+                        let k = c * CHUNK + j;
+                        let (e, l) = (w_e[k], w_l[k]);
+                        let idle = e == 0.0 && l == 0.0;
+                        // A zero gradient on moments of +0: every step leaves all three bits
+                        // as they are.
+                        live[j - g0] = !(idle && ms[j].to_bits() == 0 && vs[j].to_bits() == 0);
+                        coef[j - g0] = (e, l, mdp.multiplicity[k / a], idle);
+                    }
+                    for &(step_size, bc2_sqrt) in &consts {
+                        for j in g0..g1 {
+                            if !live[j - g0] {
+                                continue;
+                            }
+                            let (e, l, mult, idle) = coef[j - g0];
+                            let (p, m, v) = (&mut ps[j], &mut ms[j], &mut vs[j]);
+                            // d/dh [e softplus(-h) + l softplus(h)] = e (sigmoid(h) - 1) + l sigmoid(h).
+                            let g = (if idle { 0.0 } else { (e + l) * sigmoid(*p) - e }) / mult;
+                            *m = b1 * *m + (1.0 - b1) * g;
+                            *v = b2 * *v + (1.0 - b2) * g * g;
+                            let denom = v.sqrt() / bc2_sqrt + eps;
+                            *p -= step_size * *m / denom;
+                        }
+                    }
+                }
+            });
     }
 
     /// The logistic loss `Σ w_E softplus(-h) + Σ w_L softplus(h)` at the current logits.

@@ -81,6 +81,83 @@ pub struct GameMdp {
     pub(crate) blocks: Vec<Vec<u32>>,
     /// Each state's index within its block.
     pub(crate) local: Vec<u32>,
+    /// Each block's transition tables for the passes, in block order.
+    pub(crate) tables: Vec<BlockTables>,
+}
+
+/// A block's transitions in local indices, pair `k = x * nb + l` (action-major) for action
+/// `x` in the block's `l`-th state: what the passes of [`super::occupancy`] read, fixed for
+/// the MDP so that no pass rebuilds them.
+///
+/// A target's predecessor pairs, in increasing `(l, x)` (the order in which a scatter over
+/// the states and then the actions adds them), fill its `width` slots, slot-major
+/// (`slot_l[e * nb + j]` is the `e`-th predecessor state of target `j`; a padding slot
+/// points at state 0 with no pair and adds `+0`); the predecessors beyond `width` (only
+/// targets entered by very many pairs, e.g. the absorbing state) follow in `overflow`, in
+/// order, per target after its slots.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BlockTables {
+    /// Local successor per pair; an ended episode goes to slot `nb`, a sink whose mass is
+    /// dropped and whose value is 0.
+    pub(crate) next: Vec<u32>,
+    /// The success pairs, in increasing `(l, x)` (the order the forward pass adds them).
+    pub(crate) succ: Vec<u32>,
+    /// Slots per target.
+    pub(crate) width: usize,
+    /// Predecessor state per slot (`width x nb`).
+    pub(crate) slot_l: Vec<u32>,
+    /// Predecessor pair per slot, [`NO_PAIR`] for padding.
+    pub(crate) slot_k: Vec<u32>,
+    /// `(target, state, pair)` of the predecessors beyond the slots, by target then in order.
+    pub(crate) overflow: Vec<(u32, u32, u32)>,
+}
+
+/// A padding slot of [`BlockTables`].
+pub(crate) const NO_PAIR: u32 = u32::MAX;
+
+/// Most slots per target; predecessors beyond go to the overflow list.
+const MAX_WIDTH: usize = 16;
+
+impl BlockTables {
+    fn build(m: &GameMdp, states: &[u32]) -> BlockTables {
+        let (next, local, a) = (&m.next, &m.local, m.n_actions);
+        let nb = states.len();
+        let mut t = BlockTables {
+            next: vec![nb as u32; nb * a],
+            ..BlockTables::default()
+        };
+        let mut preds: Vec<Vec<(u32, u32)>> = vec![Vec::new(); nb];
+        // (l, x) increasing: each target's list comes out in that order.
+        for (l, &s) in states.iter().enumerate() {
+            for x in 0..a {
+                let k = x * nb + l;
+                let g = next[s as usize * a + x];
+                if g != END {
+                    let j = local[g as usize];
+                    assert!((j as usize) < nb, "a successor outside its block (a bug)");
+                    t.next[k] = j;
+                    preds[j as usize].push((l as u32, k as u32));
+                }
+                if m.success[s as usize * a + x] {
+                    t.succ.push(k as u32);
+                }
+            }
+        }
+        t.width = preds.iter().map(Vec::len).max().unwrap_or(0).min(MAX_WIDTH);
+        t.slot_l = vec![0; t.width * nb];
+        t.slot_k = vec![NO_PAIR; t.width * nb];
+        for (j, list) in preds.iter().enumerate() {
+            for (e, &(l, k)) in list.iter().enumerate() {
+                if e < t.width {
+                    t.slot_l[e * nb + j] = l;
+                    t.slot_k[e * nb + j] = k;
+                } else {
+                    t.overflow.push((j as u32, l, k));
+                }
+            }
+        }
+        t
+    }
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
@@ -176,6 +253,7 @@ impl GameMdp {
             absorbing: None,
             blocks: Vec::new(),
             local: Vec::new(),
+            tables: Vec::new(),
         };
         m.cut_blocks();
         Ok(m)
@@ -224,6 +302,7 @@ impl GameMdp {
                 self.local[s as usize] = l as u32;
             }
         }
+        self.tables = blocks.iter().map(|b| BlockTables::build(self, b)).collect();
         self.blocks = blocks;
     }
 

@@ -15,6 +15,7 @@ pub mod actor;
 pub mod command;
 pub mod disc;
 pub mod game;
+mod kernels;
 pub mod mdp;
 pub mod occupancy;
 mod output;
@@ -136,25 +137,29 @@ pub struct Plan {
 /// # Errors
 /// A task that cannot be built, or the oracle solve failing.
 pub fn predict(plan: &Plan) -> Result<Prediction> {
-    let mut tasks = BTreeMap::new();
-    for &(env, _) in &plan.envs {
-        if let std::collections::btree_map::Entry::Vacant(e) = tasks.entry(env) {
-            e.insert(task::Task::build(EnvSpec::new(env, plan.variant))?);
-        }
-    }
-    let mut loops = BTreeMap::new();
-    for &(env, _) in &plan.envs {
-        for &row in &plan.rows {
-            if !loops.contains_key(&(env, row)) {
-                let l = crate::experiments::diagnose::oracle_loop(
-                    &tasks[&env].pairs,
-                    row,
-                    &plan.gamma_exact,
-                )?;
-                loops.insert((env, row), l.map(|w| w.cycle()));
-            }
-        }
-    }
+    // The tasks and the oracle's loops, each independent: built in parallel.
+    let mut kinds: Vec<EnvKind> = plan.envs.iter().map(|&(e, _)| e).collect();
+    kinds.sort();
+    kinds.dedup();
+    let tasks: BTreeMap<EnvKind, task::Task> = kinds
+        .par_iter()
+        .map(|&env| Ok((env, task::Task::build(EnvSpec::new(env, plan.variant))?)))
+        .collect::<Result<_>>()?;
+    let keys: Vec<(EnvKind, RewardFn)> = kinds
+        .iter()
+        .flat_map(|&e| plan.rows.iter().map(move |&r| (e, r)))
+        .collect();
+    let loops: BTreeMap<(EnvKind, RewardFn), _> = keys
+        .par_iter()
+        .map(|&(env, row)| {
+            let l = crate::experiments::diagnose::oracle_loop(
+                &tasks[&env].pairs,
+                row,
+                &plan.gamma_exact,
+            )?;
+            Ok(((env, row), l.map(|w| w.cycle())))
+        })
+        .collect::<Result<_>>()?;
     let mut jobs = Vec::new();
     for &(env, budget) in &plan.envs {
         for &row in &plan.rows {
@@ -163,52 +168,62 @@ pub fn predict(plan: &Plan) -> Result<Prediction> {
             }
         }
     }
-    let cells: Vec<Cell> = jobs
-        .par_iter()
-        .map(|&(env, budget, row, class)| {
-            let t = &tasks[&env];
-            let (mdp, map) = t.mdp(class, row.absorbing());
-            let settings = Settings {
-                budget,
-                ..plan.settings.clone()
-            };
-            let out = game::play(&mdp, row, class, &settings);
-            let oracle_loop = loops[&(env, row)].as_ref().map(|l| {
-                let (mut r, mut d) = (0.0, 0.0);
-                for &(s, a) in l {
-                    let s = map.map_or(s, |m| m[s as usize]);
-                    let h = out.logits[s as usize * mdp.n_actions + a as usize];
-                    r += row.from_logit(h);
-                    d += sigmoid(h);
-                }
-                let n = l.len().max(1) as f64;
-                LoopValue {
-                    pairs: l.len(),
-                    reward: r / n,
-                    d: d / n,
-                }
-            });
-            Cell {
-                env: env.gym_id().to_string(),
-                reward: row.name().to_string(),
-                class,
-                success: out.success,
-                converged: out.converged,
-                steps: out.steps,
-                budget,
-                status: out.status,
-                diverged: out.status == Status::Diverged,
-                stopped_at: out.stopped_at,
-                settled_at: out.settled_at,
-                d_expert: out.d_expert,
-                d_off: out.d_off,
-                disc_loss: out.disc_loss,
-                oracle_loop,
-                quotient: map.is_some(),
-                curve: out.curve,
+    let play_cell = |&(env, budget, row, class): &(EnvKind, u64, RewardFn, Class)| -> Cell {
+        let t = &tasks[&env];
+        let (mdp, map) = t.mdp(class, row.absorbing());
+        let settings = Settings {
+            budget,
+            ..plan.settings.clone()
+        };
+        let out = game::play(&mdp, row, class, &settings);
+        let oracle_loop = loops[&(env, row)].as_ref().map(|l| {
+            let (mut r, mut d) = (0.0, 0.0);
+            for &(s, a) in l {
+                let s = map.map_or(s, |m| m[s as usize]);
+                let h = out.logits[s as usize * mdp.n_actions + a as usize];
+                r += row.from_logit(h);
+                d += sigmoid(h);
             }
-        })
-        .collect();
+            let n = l.len().max(1) as f64;
+            LoopValue {
+                pairs: l.len(),
+                reward: r / n,
+                d: d / n,
+            }
+        });
+        Cell {
+            env: env.gym_id().to_string(),
+            reward: row.name().to_string(),
+            class,
+            success: out.success,
+            converged: out.converged,
+            steps: out.steps,
+            budget,
+            status: out.status,
+            diverged: out.status == Status::Diverged,
+            stopped_at: out.stopped_at,
+            settled_at: out.settled_at,
+            d_expert: out.d_expert,
+            d_off: out.d_off,
+            disc_loss: out.disc_loss,
+            oracle_loop,
+            quotient: map.is_some(),
+            curve: out.curve,
+        }
+    };
+    let cells = longest_first(
+        &jobs,
+        |&(env, budget, _, class)| {
+            let t = &tasks[&env];
+            let m = match (class, &t.quotient) {
+                (Class::Tabular, Some((q, _))) => q,
+                _ => &t.real,
+            };
+            let per_pair = m.horizon as f64 + plan.settings.disc_steps as f64;
+            m.n_pairs() as f64 * per_pair * budget as f64
+        },
+        play_cell,
+    );
     if cells.iter().any(|c| !c.success.is_finite() && !c.diverged) {
         return Err(Error::Other(
             "a game produced a non-finite success without diverging (a bug)".into(),
@@ -225,4 +240,40 @@ pub fn predict(plan: &Plan) -> Result<Prediction> {
         disc_steps: plan.settings.disc_steps,
         cells,
     })
+}
+
+/// Runs `f` on every job, the costliest first (by `cost`, an estimate), each thread taking
+/// the next job when it is done with one, so that the long games do not all start last; the
+/// results in the jobs' order. Each job is computed alone, so the output is the same for any
+/// order and thread count.
+fn longest_first<J: Sync, T: Send>(
+    jobs: &[J],
+    cost: impl Fn(&J) -> f64,
+    f: impl Fn(&J) -> T + Sync,
+) -> Vec<T> {
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    let costs: Vec<f64> = jobs.iter().map(cost).collect();
+    order.sort_by(|&i, &j| costs[j].total_cmp(&costs[i]).then(i.cmp(&j)));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<T>>> =
+        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let workers = rayon::current_num_threads().min(jobs.len());
+    rayon::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|_| loop {
+                let n = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&i) = order.get(n) else { break };
+                let out = f(&jobs[i]);
+                *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(out);
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every job ran")
+        })
+        .collect()
 }

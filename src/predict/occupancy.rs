@@ -25,7 +25,8 @@
 
 use rayon::prelude::*;
 
-use super::mdp::{GameMdp, END};
+use super::kernels;
+use super::mdp::{BlockTables, GameMdp, NO_PAIR};
 
 /// Masses below this are flushed to 0 (module docs).
 pub const FLUSH: f64 = 1e-280;
@@ -55,7 +56,8 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
     let outs: Vec<BlockOut> = mdp
         .blocks
         .par_iter()
-        .map(|b| block_pass(mdp, b, policy, rewards, gamma))
+        .zip(&mdp.tables)
+        .map(|(b, tb)| block_pass(mdp, (b, tb), policy, rewards, gamma))
         .collect();
     let np = mdp.n_pairs();
     let a = mdp.n_actions;
@@ -85,85 +87,104 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
     }
 }
 
-/// One block's tables in local indices, stored action-major (`[x * nb + l]`) so the
-/// backward pass runs over states with the actions outside: each state's value is still
-/// summed in action order (the same doubles), but the states' sums are independent, which
-/// the processor overlaps.
+/// The per-pass tables of one block: the policy in the block's action-major order, and
+/// gathered in the order of the block's predecessor slots, overflow and success lists
+/// ([`super::mdp::BlockTables`]).
 struct Local {
     nb: usize,
-    /// Local successor per action and state; an ended episode goes to slot `nb`, a sink
-    /// whose mass is dropped and whose value is 0 (so the loops have no branch on it).
-    next: Vec<u32>,
-    succ: Vec<bool>,
     pi: Vec<f64>,
+    slot_pi: Vec<f64>,
+    over_pi: Vec<f64>,
+    pi_succ: Vec<f64>,
+    succ_l: Vec<u32>,
 }
 
-fn local_tables(mdp: &GameMdp, states: &[u32], policy: &[f64]) -> Local {
+fn local_tables(mdp: &GameMdp, tb: &BlockTables, states: &[u32], policy: &[f64]) -> Local {
     let a = mdp.n_actions;
     let nb = states.len();
-    let mut next = vec![nb as u32; nb * a];
-    let mut succ = vec![false; nb * a];
     let mut pi = vec![0.0; nb * a];
     for (l, &s) in states.iter().enumerate() {
         for x in 0..a {
-            let k = s as usize * a + x;
-            let t = mdp.next[k];
-            if t != END {
-                next[x * nb + l] = mdp.local[t as usize];
-            }
-            succ[x * nb + l] = mdp.success[k];
-            pi[x * nb + l] = policy[k];
+            pi[x * nb + l] = policy[s as usize * a + x];
         }
     }
-    Local { nb, next, succ, pi }
+    let slot_pi = tb
+        .slot_k
+        .iter()
+        .map(|&k| if k == NO_PAIR { 0.0 } else { pi[k as usize] })
+        .collect();
+    let over_pi = tb
+        .overflow
+        .iter()
+        .map(|&(_, _, k)| pi[k as usize])
+        .collect();
+    let pi_succ = tb.succ.iter().map(|&k| pi[k as usize]).collect();
+    let succ_l = tb.succ.iter().map(|&k| k % nb as u32).collect();
+    Local {
+        nb,
+        pi,
+        slot_pi,
+        over_pi,
+        pi_succ,
+        succ_l,
+    }
 }
 
-/// The forward masses `m[t * nb + l]` for `t < T` and the success within the limit. Each
-/// target's mass is summed over `(state, action)` in increasing order.
-fn forward(mdp: &GameMdp, states: &[u32], loc: &Local, t_max: usize) -> (Vec<f64>, f64) {
-    let (a, nb) = (mdp.n_actions, loc.nb);
-    let mut m = vec![0.0; t_max * nb];
+/// Writes the forward masses `m[t * nb + l]` for `t < T` and returns the success within the
+/// limit. Each target's mass is gathered from its predecessor pairs in increasing `(state,
+/// action)`, the order in which a scatter over the states and then the actions adds them,
+/// from 0: the same doubles. (A pair of a massless state, or a padding slot, adds `+0`,
+/// which changes no sum of non-negative terms, as the policy is finite.)
+fn forward(
+    mdp: &GameMdp,
+    states: &[u32],
+    tb: &BlockTables,
+    loc: &Local,
+    m: &mut [f64],
+    t_max: usize,
+    simd: bool,
+) -> f64 {
+    let nb = loc.nb;
     for (l, &s) in states.iter().enumerate() {
         m[l] = mdp.initial[s as usize];
     }
     let mut success = 0.0;
-    let mut nxt = vec![0.0; nb + 1];
     for t in 0..t_max {
-        nxt.fill(0.0);
-        let cur = &m[t * nb..(t + 1) * nb];
-        for (l, &ms) in cur.iter().enumerate() {
-            if ms == 0.0 {
-                continue;
-            }
-            for x in 0..a {
-                let k = x * nb + l;
-                let p = ms * loc.pi[k];
-                // Success is the step's own (with DAC it leads on to the absorbing state).
-                if loc.succ[k] {
-                    success += p;
-                }
-                nxt[loc.next[k] as usize] += p;
-            }
+        let (head, rest) = m[t * nb..].split_at_mut(nb);
+        let cur = &*head;
+        // Success is the step's own (with DAC it leads on to the absorbing state).
+        for (&l, &p) in loc.succ_l.iter().zip(&loc.pi_succ) {
+            success += cur[l as usize] * p;
         }
         if t + 1 < t_max {
-            for (dst, &v) in m[(t + 1) * nb..(t + 2) * nb].iter_mut().zip(&nxt[..nb]) {
-                *dst = if v < FLUSH { 0.0 } else { v };
+            let nxt = &mut rest[..nb];
+            kernels::gather_sum(cur, &tb.slot_l, &loc.slot_pi, tb.width, nxt, simd);
+            for (&(j, l, _), &p) in tb.overflow.iter().zip(&loc.over_pi) {
+                nxt[j as usize] += cur[l as usize] * p;
+            }
+            for v in nxt.iter_mut() {
+                if *v < FLUSH {
+                    *v = 0.0;
+                }
             }
         }
     }
-    (m, success)
+    success
 }
 
 /// The time-averaged action values (module docs) in the block's local, action-major order,
 /// from the forward masses `m` and their totals `mass` over `t`.
+#[allow(clippy::too_many_arguments)]
 fn backward(
     mdp: &GameMdp,
+    tb: &BlockTables,
     loc: &Local,
     m: &[f64],
     mass: &[f64],
     r: &[f64],
     gamma: f64,
     t_max: usize,
+    simd: bool,
 ) -> Vec<f64> {
     let (a, nb) = (mdp.n_actions, loc.nb);
     let mut acc = vec![0.0; nb * a];
@@ -175,17 +196,17 @@ fn backward(
         vc.fill(0.0);
         for x in 0..a {
             let o = x * nb..(x + 1) * nb;
-            let it = acc[o.clone()]
-                .iter_mut()
-                .zip(&r[o.clone()])
-                .zip(&loc.pi[o.clone()])
-                .zip(&loc.next[o])
-                .zip(mt.iter().zip(vc.iter_mut()));
-            for ((((ac, &rk), &pk), &nk), (&ml, vs)) in it {
-                let q = rk + gamma * v_next[nk as usize];
-                *ac += ml * q;
-                *vs += pk * q;
-            }
+            kernels::backward_row(
+                &mut acc[o.clone()],
+                &r[o.clone()],
+                &loc.pi[o.clone()],
+                &tb.next[o],
+                mt,
+                vc,
+                &v_next,
+                gamma,
+                simd,
+            );
         }
         std::mem::swap(&mut v_next, &mut v_cur);
     }
@@ -194,7 +215,7 @@ fn backward(
     for l in 0..nb {
         for x in 0..a {
             let k = x * nb + l;
-            let q = r[k] + gamma * v_next[loc.next[k] as usize];
+            let q = r[k] + gamma * v_next[tb.next[k] as usize];
             let w = mass[l];
             out[l * a + x] = if w > 0.0 { (acc[k] + m[l] * q) / w } else { q };
         }
@@ -202,18 +223,46 @@ fn backward(
     out
 }
 
+thread_local! {
+    /// Each thread's forward masses, reused across passes (a block's `T x nb` doubles would
+    /// otherwise be fresh pages every pass).
+    static MASSES: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 fn block_pass(
     mdp: &GameMdp,
-    states: &[u32],
+    (states, tb): (&[u32], &BlockTables),
     policy: &[f64],
     rewards: Option<&[f64]>,
     gamma: f64,
 ) -> BlockOut {
+    MASSES.with(|cell| {
+        // No pass runs inside another on one thread (nothing below yields to rayon).
+        let mut m = cell.borrow_mut();
+        let need = mdp.horizon as usize * states.len();
+        if m.len() < need {
+            m.resize(need, 0.0);
+        }
+        block_pass_in(mdp, states, tb, policy, rewards, gamma, &mut m[..need])
+    })
+}
+
+fn block_pass_in(
+    mdp: &GameMdp,
+    states: &[u32],
+    tb: &BlockTables,
+    policy: &[f64],
+    rewards: Option<&[f64]>,
+    gamma: f64,
+    m: &mut [f64],
+) -> BlockOut {
     let a = mdp.n_actions;
     let t_max = mdp.horizon as usize;
-    let loc = local_tables(mdp, states, policy);
+    let loc = local_tables(mdp, tb, states, policy);
     let nb = loc.nb;
-    let (m, success) = forward(mdp, states, &loc, t_max);
+    let simd = kernels::avx2();
+    let success = forward(mdp, states, tb, &loc, m, t_max, simd);
+    let m = &*m;
     let mut mass = vec![0.0; nb];
     for t in 0..t_max {
         for (acc, &x) in mass.iter_mut().zip(&m[t * nb..(t + 1) * nb]) {
@@ -232,7 +281,7 @@ fn block_pass(
                     r[x * nb + l] = rw[s as usize * a + x];
                 }
             }
-            backward(mdp, &loc, &m, &mass, &r, gamma, t_max)
+            backward(mdp, tb, &loc, m, &mass, &r, gamma, t_max, simd)
         }
     };
     BlockOut {

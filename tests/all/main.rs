@@ -38,6 +38,7 @@ mod phase;
 mod pictures;
 mod pixels;
 mod predict;
+mod predict_exact;
 mod provenance;
 mod regression;
 mod report_attribution;
