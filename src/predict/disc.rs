@@ -227,30 +227,34 @@ impl Disc {
                 // division) is long, so the processor overlaps the group's pairs.
                 for g0 in (0..ps.len()).step_by(GROUP) {
                     let g1 = (g0 + GROUP).min(ps.len());
-                    let mut live = [false; GROUP];
                     let mut coef = [(0.0, 0.0, 1.0, false); GROUP];
                     for j in g0..g1 {
                         let k = c * CHUNK + j;
                         let (e, l) = (w_e[k], w_l[k]);
                         let idle = e == 0.0 && l == 0.0;
-                        // A zero gradient on moments of +0: every step leaves all three bits
-                        // as they are.
-                        live[j - g0] = !(idle && ms[j].to_bits() == 0 && vs[j].to_bits() == 0);
                         coef[j - g0] = (e, l, mdp.multiplicity[k / a], idle);
                     }
+                    let n = g1 - g0;
+                    let (ps, ms, vs) = (&mut ps[g0..g1], &mut ms[g0..g1], &mut vs[g0..g1]);
+                    let mut grad = [0.0; GROUP];
                     for &(step_size, bc2_sqrt) in &consts {
-                        for j in g0..g1 {
-                            if !live[j - g0] {
-                                continue;
-                            }
-                            let (e, l, mult, idle) = coef[j - g0];
-                            let (p, m, v) = (&mut ps[j], &mut ms[j], &mut vs[j]);
+                        for j in 0..n {
+                            let (e, l, mult, idle) = coef[j];
                             // d/dh [e softplus(-h) + l softplus(h)] = e (sigmoid(h) - 1) + l sigmoid(h).
-                            let g = (if idle { 0.0 } else { (e + l) * sigmoid(*p) - e }) / mult;
-                            *m = b1 * *m + (1.0 - b1) * g;
-                            *v = b2 * *v + (1.0 - b2) * g * g;
-                            let denom = v.sqrt() / bc2_sqrt + eps;
-                            *p -= step_size * *m / denom;
+                            grad[j] = (if idle {
+                                0.0
+                            } else {
+                                (e + l) * sigmoid(ps[j]) - e
+                            }) / mult;
+                        }
+                        // A pair with a zero gradient on moments of +0 keeps all three bits
+                        // through this, so no pair needs a branch.
+                        for j in 0..n {
+                            let g = grad[j];
+                            ms[j] = b1 * ms[j] + (1.0 - b1) * g;
+                            vs[j] = b2 * vs[j] + (1.0 - b2) * g * g;
+                            let denom = vs[j].sqrt() / bc2_sqrt + eps;
+                            ps[j] -= step_size * ms[j] / denom;
                         }
                     }
                 }
