@@ -75,6 +75,11 @@ pub struct Args {
     /// Write to this file (atomically) instead of standard output.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Play the game on your own deterministic MDP file (docs/mdp-format.md) instead of the
+    /// tasks; needs --steps. The linear class's features come from the file's
+    /// `observations` (docs/predict.md).
+    #[arg(long)]
+    pub mdp: Option<PathBuf>,
 }
 
 /// `predict`'s validated options: what to play, how to render it, where to write it.
@@ -101,6 +106,7 @@ impl Args {
             steps: None,
             scenario: None,
             output: None,
+            mdp: None,
         }
     }
 
@@ -137,7 +143,10 @@ impl Args {
             ));
         }
         let rows = self.rows_of(&scenario)?;
-        let envs = self.envs_of(&scenario)?;
+        let (envs, mdp) = match &self.mdp {
+            None => (self.envs_of(&scenario)?, None),
+            Some(p) => (Vec::new(), Some(self.file_of(p)?)),
+        };
         let classes = match self.class {
             ClassChoice::Tabular => vec![Class::Tabular],
             ClassChoice::Linear => vec![Class::Linear],
@@ -159,6 +168,7 @@ impl Args {
                 disc_steps: train.disc_steps,
                 budget: 0,
             },
+            mdp,
             budgets: match self.steps {
                 Some(n) => format!("--steps {n}"),
                 None => format!("scenario {}", scenario.name()),
@@ -210,6 +220,30 @@ impl Args {
             ));
         }
         Ok(rows)
+    }
+
+    /// `--mdp`'s file with the `--steps` budget.
+    fn file_of(&self, p: &std::path::Path) -> Result<(super::file::FileTask, u64)> {
+        if !self.envs.is_empty() {
+            return Err(Error::Usage(format!(
+                "--mdp {}: the file is the env: drop --env",
+                p.display()
+            )));
+        }
+        let Some(steps) = self.steps else {
+            return Err(Error::Usage(format!(
+                "--mdp {}: a file has no scenario budget; pass --steps N (game steps, one per PPO update)",
+                p.display()
+            )));
+        };
+        let f = super::file::load(p)?;
+        if f.n_features.is_none() && self.class != ClassChoice::Tabular {
+            return Err(Error::Usage(format!(
+                "--mdp {}: the file has no `observations`, which the linear class's features come from; add per-state `observations` to the file, or pass --class tabular",
+                p.display()
+            )));
+        }
+        Ok((f, steps))
     }
 
     /// The `--env` tasks (else the scenario's) with their budgets in game steps.

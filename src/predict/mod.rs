@@ -14,6 +14,7 @@
 pub mod actor;
 pub mod command;
 pub mod disc;
+pub mod file;
 pub mod game;
 mod kernels;
 pub mod mdp;
@@ -130,6 +131,8 @@ pub struct Plan {
     pub settings: Settings,
     /// Where the budgets came from.
     pub budgets: String,
+    /// `--mdp`'s file and its budget (then `envs` is empty).
+    pub mdp: Option<(file::FileTask, u64)>,
 }
 
 /// Plays every cell of `plan` (cells in parallel, each deterministic).
@@ -137,6 +140,9 @@ pub struct Plan {
 /// # Errors
 /// A task that cannot be built, or the oracle solve failing.
 pub fn predict(plan: &Plan) -> Result<Prediction> {
+    if let Some((f, budget)) = &plan.mdp {
+        return predict_file(plan, f, *budget);
+    }
     // The tasks and the oracle's loops, each independent: built in parallel.
     let mut kinds: Vec<EnvKind> = plan.envs.iter().map(|&(e, _)| e).collect();
     kinds.sort();
@@ -191,25 +197,13 @@ pub fn predict(plan: &Plan) -> Result<Prediction> {
                 d: d / n,
             }
         });
-        Cell {
-            env: env.gym_id().to_string(),
-            reward: row.name().to_string(),
-            class,
-            success: out.success,
-            converged: out.converged,
-            steps: out.steps,
-            budget,
-            status: out.status,
-            diverged: out.status == Status::Diverged,
-            stopped_at: out.stopped_at,
-            settled_at: out.settled_at,
-            d_expert: out.d_expert,
-            d_off: out.d_off,
-            disc_loss: out.disc_loss,
+        cell(
+            env.gym_id().to_string(),
+            (row, class, budget),
+            out,
             oracle_loop,
-            quotient: map.is_some(),
-            curve: out.curve,
-        }
+            map.is_some(),
+        )
     };
     let cells = longest_first(
         &jobs,
@@ -224,6 +218,67 @@ pub fn predict(plan: &Plan) -> Result<Prediction> {
         },
         play_cell,
     );
+    finish(plan, cells)
+}
+
+/// `--mdp`'s file: every row and class on it (no oracle loop: that is the tasks' witness).
+fn predict_file(plan: &Plan, f: &file::FileTask, budget: u64) -> Result<Prediction> {
+    let jobs: Vec<(RewardFn, Class)> = plan
+        .rows
+        .iter()
+        .flat_map(|&r| plan.classes.iter().map(move |&c| (r, c)))
+        .collect();
+    let cells = longest_first(
+        &jobs,
+        |_| 1.0,
+        |&(row, class)| {
+            let mdp = if row.absorbing() {
+                f.mdp.with_absorbing(f.n_features.unwrap_or(0) as u32)
+            } else {
+                f.mdp.clone()
+            };
+            let settings = Settings {
+                budget,
+                ..plan.settings.clone()
+            };
+            let out = game::play(&mdp, row, class, &settings);
+            cell(f.name.clone(), (row, class, budget), out, None, false)
+        },
+    );
+    finish(plan, cells)
+}
+
+/// One cell of the output from its game.
+fn cell(
+    env: String,
+    (row, class, budget): (RewardFn, Class, u64),
+    out: GameOutcome,
+    oracle_loop: Option<LoopValue>,
+    quotient: bool,
+) -> Cell {
+    Cell {
+        env,
+        reward: row.name().to_string(),
+        class,
+        success: out.success,
+        converged: out.converged,
+        steps: out.steps,
+        budget,
+        status: out.status,
+        diverged: out.status == Status::Diverged,
+        stopped_at: out.stopped_at,
+        settled_at: out.settled_at,
+        d_expert: out.d_expert,
+        d_off: out.d_off,
+        disc_loss: out.disc_loss,
+        oracle_loop,
+        quotient,
+        curve: out.curve,
+    }
+}
+
+/// The prediction of `cells`, after the check that no success is silently non-finite.
+fn finish(plan: &Plan, cells: Vec<Cell>) -> Result<Prediction> {
     if cells.iter().any(|c| !c.success.is_finite() && !c.diverged) {
         return Err(Error::Other(
             "a game produced a non-finite success without diverging (a bug)".into(),

@@ -86,7 +86,8 @@ pub(super) fn run_json(py: Python<'_>, a: &Args) -> PyResult<String> {
 
 /// `predict --format json` with these flags; the JSON text. Runs without the GIL.
 #[pyfunction]
-#[pyo3(signature = (env, reward, gamma = None, variant = None, class_ = "both".to_string(), steps = None, scenario = None))]
+#[pyo3(signature = (env, reward, gamma = None, variant = None, class_ = "both".to_string(), steps = None, scenario = None, mdp = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn predict_json(
     py: Python<'_>,
     env: Vec<String>,
@@ -96,6 +97,7 @@ pub fn predict_json(
     class_: String,
     steps: Option<u64>,
     scenario: Option<std::path::PathBuf>,
+    mdp: Option<std::path::PathBuf>,
 ) -> PyResult<String> {
     use crate::predict::command::ClassChoice;
     let class = match class_.as_str() {
@@ -125,6 +127,7 @@ pub fn predict_json(
         steps,
         scenario,
         output: None,
+        mdp,
     };
     let plan = args.options().map_err(super::to_py)?.plan;
     let p = py

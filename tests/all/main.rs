@@ -39,6 +39,7 @@ mod pictures;
 mod pixels;
 mod predict;
 mod predict_exact;
+mod predict_file;
 mod provenance;
 mod regression;
 mod report_attribution;

@@ -364,14 +364,19 @@ def predict(
     cls: str = "both",
     steps: int | None = None,
     scenario: str | os.PathLike | None = None,
+    mdp: Any = None,
 ) -> dict[str, Any]:
     """GAIL's game played exactly on each task's MDP, exactly as ``rewardbias predict
     --format json`` with the same flags (``cls`` is ``--class``: ``tabular``, ``linear`` or
     ``both``; budgets from ``scenario``, the built-in table1 by default, or ``steps`` game
     steps for every env). Returns the JSON object as Python data (``json.loads`` of the
     command's output). Bad input raises ``ValueError`` with the command line's message.
+
+    ``mdp``: your own deterministic finite MDP instead of the tasks (``predict --mdp``,
+    docs/predict.md): a file path or a ``rewardbias.MDP``; needs ``steps``; the linear class
+    needs the MDP's per-state observations (else pass ``cls="tabular"``).
     """
-    text = _core.predict_json(
+    args = (
         _names(env),
         _names(reward),
         None if gamma is None else _num(gamma),
@@ -380,4 +385,11 @@ def predict(
         steps,
         None if scenario is None else str(scenario),
     )
-    return json.loads(text)
+    if mdp is None:
+        return json.loads(_core.predict_json(*args))
+    if isinstance(mdp, (str, os.PathLike)):
+        return json.loads(_core.predict_json(*args, os.fspath(mdp)))
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, f"{getattr(mdp, 'name', 'mdp')}.json".replace("/", "_"))
+        mdp.write(path)
+        return json.loads(_core.predict_json(*args, path))
