@@ -39,6 +39,8 @@ mod pictures;
 mod pixels;
 mod poly_props;
 mod predict;
+mod predict_exact;
+mod predict_file;
 mod provenance;
 mod regression;
 mod report_attribution;
