@@ -224,7 +224,8 @@ pub fn prepare(m: FileMdp, mode: ExpertMode, disc: Discriminator) -> Result<DetF
         initial[comp[*s as usize] as usize].push((local[*s as usize], p.clone()));
     }
     let paid = match disc {
-        Discriminator::Occupancy => visited(&m, &expert),
+        // The equilibrium's D = 1/2 region is the occupancy support.
+        Discriminator::Occupancy | Discriminator::Equilibrium => visited(&m, &expert),
         _ => vec![true; n],
     };
     let width = m.max_actions();

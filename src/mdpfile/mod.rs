@@ -14,6 +14,7 @@ pub mod det;
 pub mod read;
 pub mod rows;
 pub mod stoch;
+pub mod stoch_equilibrium;
 pub mod stoch_gamma;
 pub mod write;
 

@@ -16,9 +16,10 @@ use super::{det, read, stoch, FileMdp};
 use crate::envs::EnvKind;
 use crate::error::{Error, Result};
 use crate::rewards::{RewardFn, RewardPair};
+use crate::verify::equilibrium::row;
 use crate::verify::{
     absorbing_reward, dac_windows, evaluate_infinite, finite, gamma_picture_with, row_rewards,
-    GammaPicture, Horizon, Options, Report, Row,
+    Discriminator, GammaPicture, Horizon, Options, Report, Row,
 };
 
 /// The rows of the MDP file at `path` under `opts` (its `envs` are ignored).
@@ -27,23 +28,9 @@ use crate::verify::{
 /// A bad file (one line naming the file, the field, the state and the fix), an analysis the
 /// file cannot have (`--horizon episode` without `max_steps`), or a solver failure.
 pub fn run(opts: &Options, path: &Path, progress: impl Fn(&str) + Sync) -> Result<Report> {
-    refuse_equilibrium(opts, path)?;
     progress(&format!("{}: reading", path.display()));
     let mdp = read::read(path)?;
     run_mdp(opts, mdp, &path.display().to_string(), progress)
-}
-
-/// The equilibrium discriminator is analysed on the five tasks only (`verify::equilibrium`
-/// builds on their prepared components): a file's MDP under it is refused, never solved as
-/// another discriminator.
-fn refuse_equilibrium(opts: &Options, path: &Path) -> Result<()> {
-    if opts.discriminator == crate::verify::Discriminator::Equilibrium {
-        return Err(Error::Usage(format!(
-            "--mdp {}: the equilibrium discriminator is not implemented for a file's MDP yet: use --discriminator action or occupancy",
-            path.display()
-        )));
-    }
-    Ok(())
 }
 
 /// [`run`] once per discount factor of `gamma_grid` (as [`crate::verify::command::run_grid`]),
@@ -57,7 +44,6 @@ pub fn run_grid(
     gamma_grid: Option<&str>,
     progress: impl Fn(&str) + Sync,
 ) -> Result<Vec<Report>> {
-    refuse_equilibrium(opts, path)?;
     let gammas = match gamma_grid {
         None => vec![opts.gamma.clone()],
         Some(g) => crate::rational::Gamma::parse_grid(g).map_err(Error::Usage)?,
@@ -101,9 +87,19 @@ pub fn run_mdp(
             bad("field `max_steps`: missing, and --horizon episode needs it: add \"max_steps\": N or use --horizon N".into())
         })?),
     };
+    let equilibrium = opts.discriminator == Discriminator::Equilibrium;
     let rows = if mdp.is_deterministic() {
         let prep = det::prepare(mdp, opts.expert, opts.discriminator).map_err(bad)?;
-        det_rows(opts, &prep, horizon, &progress)?
+        if equilibrium {
+            det_equilibrium_rows(opts, &prep, &progress)?
+        } else {
+            det_rows(opts, &prep, horizon, &progress)?
+        }
+    } else if equilibrium {
+        super::stoch_equilibrium::rows(opts, &mdp, &progress).map_err(|e| match e {
+            Error::Usage(m) => bad(m),
+            e => e,
+        })?
     } else {
         if horizon.is_some() {
             return Err(bad(
@@ -134,6 +130,32 @@ pub(crate) fn jobs(opts: &Options) -> Vec<RewardFn> {
 /// one small string per run).
 pub(crate) fn leak_name(name: &str) -> &'static str {
     Box::leak(name.to_string().into_boxed_str())
+}
+
+/// The rows of the equilibrium discriminator on a deterministic file: the tasks' code
+/// ([`crate::verify::equilibrium::row`]) on its components.
+fn det_equilibrium_rows(
+    opts: &Options,
+    prep: &det::DetFile,
+    progress: &(impl Fn(&str) + Sync),
+) -> Result<Vec<Row>> {
+    let name = leak_name(&prep.mdp.name);
+    let roots = crate::solve::parametric::RootCache::new();
+    let target = row::Det {
+        prep,
+        roots: &roots,
+        env: EnvKind::ALL[0],
+        env_name: Some(name),
+        initial_states: prep.mdp.initial_states.unwrap_or(prep.mdp.initial.len()),
+        n_states: prep.mdp.n_states(),
+    };
+    opts.rewards
+        .par_iter()
+        .map(|&reward| {
+            progress(&format!("{name}: {}", reward.name()));
+            row::row(opts, &target, reward)
+        })
+        .collect()
 }
 
 fn det_rows(

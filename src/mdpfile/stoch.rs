@@ -163,6 +163,24 @@ fn visited(m: &FileMdp, sm: &StochMdp, expert: &[u8]) -> Vec<bool> {
     seen
 }
 
+/// The expert's action sets of the run (under `--expert`) and the file as a solver input with
+/// reward index 1 on the pairs the discriminator scores as the expert's: its actions in every
+/// state (action oracle), or in the states its trajectories reach (occupancy; the equilibrium's
+/// D = 1/2 region).
+///
+/// # Errors
+/// A bad expert (see [`expert_masks`]).
+pub(crate) fn support(m: &FileMdp, opts: &Options) -> Result<(Vec<u8>, StochMdp)> {
+    let expert = expert_masks(m, opts.expert, opts.gamma.get())?;
+    let plain = stoch_mdp(m, |_, _| false);
+    let paid = match opts.discriminator {
+        Discriminator::Occupancy | Discriminator::Equilibrium => visited(m, &plain, &expert),
+        Discriminator::Action => vec![true; m.n_states()],
+    };
+    let base = stoch_mdp(m, |s, a| paid[s] && expert[s] >> a & 1 == 1);
+    Ok((expert, base))
+}
+
 /// The rows of a stochastic file under `opts` (infinite horizon).
 ///
 /// # Errors
@@ -170,13 +188,7 @@ fn visited(m: &FileMdp, sm: &StochMdp, expert: &[u8]) -> Vec<bool> {
 pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> Result<Vec<Row>> {
     let name = leak_name(&m.name);
     let gamma = opts.gamma.get().clone();
-    let expert = expert_masks(m, opts.expert, &gamma)?;
-    let plain = stoch_mdp(m, |_, _| false);
-    let paid = match opts.discriminator {
-        Discriminator::Occupancy => visited(m, &plain, &expert),
-        _ => vec![true; m.n_states()],
-    };
-    let base = stoch_mdp(m, |s, a| paid[s] && expert[s] >> a & 1 == 1);
+    let (expert, base) = support(m, opts)?;
     let initial_states = m.initial_states.unwrap_or(m.initial.len());
     let jobs = jobs(opts);
     // Rows with the same rewards have the same picture in gamma: each is analysed once.
@@ -250,7 +262,7 @@ pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> R
 }
 
 /// One row at gamma: the optimum, its success range, the canonical mix and the witness.
-fn evaluate(
+pub(crate) fn evaluate(
     m: &FileMdp,
     sm: &StochMdp,
     gamma: &BigRational,

@@ -30,6 +30,7 @@ mod learn_features;
 mod learn_run;
 mod mdp;
 mod mdpfile;
+mod mdpfile_equilibrium;
 mod numerics;
 mod pairs;
 mod paper_claims;

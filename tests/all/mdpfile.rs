@@ -299,12 +299,22 @@ fn the_command_line_reads_and_writes_mdp_files() {
         2,
         "drop --env",
     );
-    // Not silently another discriminator: the equilibrium one is refused for a file.
-    fails_with(
-        &rb(&["verify", "--mdp", fs, "--discriminator", "equilibrium"]),
-        2,
-        "not implemented for a file's MDP",
-    );
+    // The equilibrium discriminator too (tests/all/mdpfile_equilibrium.rs).
+    let a = stdout(&ok(rb(&[
+        "verify",
+        "--env",
+        "empty",
+        "--discriminator",
+        "equilibrium",
+    ])));
+    let b = stdout(&ok(rb(&[
+        "verify",
+        "--mdp",
+        fs,
+        "--discriminator",
+        "equilibrium",
+    ])));
+    assert_eq!(a, b);
     let broken = dir.join("broken.json");
     std::fs::write(&broken, with("[[1], [\"success\"]]", r#"[[0, "2/3"]]"#, "")).unwrap();
     let e = fails_with(

@@ -1,7 +1,7 @@
 //! Every direction of a two-valued reward where the optimal success changes, at one rational
 //! discount factor, exactly.
 //!
-//! A reward paying `p` on the support pairs (reward index 1 of a [`Prepared`] task) and `q`
+//! A reward paying `p` on the support pairs (reward index 1 of a prepared task) and `q`
 //! on every other pair (plus, for an absorbing row, `b = p` per step after a terminal) gives
 //! every policy the value `A p + B q + T b / (1 - gamma)` from each start, with `A`, `B`, `T`
 //! rational at a rational gamma (discounted counts of support steps, other steps, and the
@@ -32,7 +32,7 @@ use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
 use rayon::prelude::*;
 
-use super::super::prepare::Prepared;
+use super::super::Solvable;
 use crate::error::{Error, Result};
 use crate::pairsolve::per_pair::Tally;
 use crate::pairsolve::rewarded::{self, Solved};
@@ -109,14 +109,15 @@ impl Absorbing {
 
 /// One exact solve of one component at a position `s` of the segment.
 #[derive(Clone, Debug)]
-struct Probe {
-    s: BigRational,
+pub struct Probe {
+    /// The position on the segment.
+    pub s: BigRational,
     /// Success of the worst and best optimal policies, weighted by the initial probabilities.
-    success: SuccessRange,
+    pub success: SuccessRange,
     /// The canonical optimal policy's weighted value at `s = 0` and `s = 1` (its line).
-    line: (BigRational, BigRational),
+    pub line: (BigRational, BigRational),
     /// The weighted optimal value at `s`.
-    value: BigRational,
+    pub value: BigRational,
 }
 
 /// A kink of the optimal value along the segment where the success changes.
@@ -350,15 +351,8 @@ impl ComponentSweep {
     }
 }
 
-fn component_sweep(
-    d: &DetMdp,
-    initial: &[(u32, BigRational)],
-    from: &Direction,
-    to: &Direction,
-    abs: Absorbing,
-    gamma: &Gamma,
-) -> Result<ComponentSweep> {
-    let at = |s: &BigRational| probe(d, initial, from, to, abs, gamma, s);
+/// One component's sweep, `at(s)` its exact probe at position `s` of the segment.
+fn component_sweep(at: impl Fn(&BigRational) -> Result<Probe>) -> Result<ComponentSweep> {
     let lo = at(&BigRational::zero())?;
     let hi = at(&BigRational::one())?;
     let mut kinks: Vec<Probe> = Vec::new();
@@ -439,18 +433,34 @@ fn sum(parts: impl Iterator<Item = SuccessRange>) -> SuccessRange {
 ///
 /// # Errors
 /// Only for a malformed MDP (a bug), or a broken invariant of the search (a bug).
-pub fn sweep(
-    prep: &Prepared,
+pub fn sweep<P: Solvable + ?Sized>(
+    prep: &P,
     from: &Direction,
     to: &Direction,
     abs: Absorbing,
     gamma: &Gamma,
 ) -> Result<DirectionSweep> {
-    let comps: Vec<ComponentSweep> = prep
-        .dets
-        .par_iter()
-        .zip(prep.mdp.components.par_iter())
-        .map(|(d, c)| component_sweep(d, &c.initial, from, to, abs, gamma))
+    let dets = prep.dets();
+    sweep_probes(dets.len(), from, to, |c, s| {
+        probe(&dets[c], prep.initial(c), from, to, abs, gamma, s)
+    })
+}
+
+/// [`sweep`] of any MDP of `count` independent components whose exact probe of component `c`
+/// at position `s` of the segment is `probe(c, s)` (a stochastic MDP's probes solve it
+/// exactly there; the search and its proof need only the probes' lines and values).
+///
+/// # Errors
+/// A probe's error, or a broken invariant of the search (a bug).
+pub fn sweep_probes(
+    count: usize,
+    from: &Direction,
+    to: &Direction,
+    probe: impl Fn(usize, &BigRational) -> Result<Probe> + Sync,
+) -> Result<DirectionSweep> {
+    let comps: Vec<ComponentSweep> = (0..count)
+        .into_par_iter()
+        .map(|c| component_sweep(|s| probe(c, s)))
         .collect::<Result<_>>()?;
     let mut points: Vec<BigRational> = comps
         .iter()
@@ -496,8 +506,8 @@ pub fn sweep(
 ///
 /// # Errors
 /// As [`sweep`].
-pub fn critical_directions(
-    prep: &Prepared,
+pub fn critical_directions<P: Solvable + ?Sized>(
+    prep: &P,
     from: &Direction,
     to: &Direction,
     abs: Absorbing,

@@ -24,26 +24,24 @@
 pub mod d_off;
 pub mod directions;
 pub mod premises;
+pub mod row;
 
 use std::cmp::Ordering;
 
 use num_rational::BigRational;
-use num_traits::{One, Zero};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use self::d_off::Curve;
 use self::directions::{Absorbing, Direction, DirectionSweep};
-use super::param::{gamma_picture_with, GammaPicture, Success};
+use super::param::Success;
 use super::prepare::{prepare_with, Prepared};
-use super::{evaluate_infinite, Evaluation, Options, Report, Row};
-use crate::envs::{EnvKind, EnvSpec};
-use crate::error::{Error, Result};
-use crate::rational::{exact_double, format, to_f64, Gamma};
-use crate::rewards::{RewardFn, RewardPair};
+use super::{Options, Report, Row, Solvable};
+use crate::envs::EnvSpec;
+use crate::error::Result;
+use crate::rewards::RewardFn;
 use crate::solve::parametric::RootCache;
 use crate::solve::step_fn::SuccessRange;
-use crate::solve::Guarantee;
 
 /// How a reward row's equilibrium reward depends on `d_off`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -134,14 +132,6 @@ pub struct RowInfo {
     pub premises: Option<String>,
 }
 
-fn rewards_text(p: &BigRational, q: &BigRational, b: &BigRational) -> [String; 3] {
-    [format(p), format(q), format(b)]
-}
-
-fn double(x: f64) -> Result<BigRational> {
-    exact_double(x).ok_or_else(|| Error::Other(format!("reward {x} is not finite (a bug)")))
-}
-
 /// Runs the equilibrium analysis of `opts` (its discriminator is
 /// [`super::Discriminator::Equilibrium`]).
 ///
@@ -168,7 +158,15 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
         .par_iter()
         .map(|&(e, reward)| {
             progress(&format!("{}: {}", opts.envs[e].gym_id(), reward.name()));
-            row(opts, &preps[e], opts.envs[e], reward, &roots)
+            let target = row::Det {
+                prep: &preps[e],
+                roots: &roots,
+                env: opts.envs[e],
+                env_name: None,
+                initial_states: preps[e].mdp.initial_states,
+                n_states: preps[e].mdp.n_states(),
+            };
+            row::row(opts, &target, reward)
         })
         .collect();
     Ok(Report {
@@ -179,9 +177,9 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
 
 /// The premises of the proof on every component of `prep`: `Ok` if all hold, else the first
 /// broken one with its component.
-pub fn check_premises(prep: &Prepared) -> std::result::Result<(), String> {
-    for (ci, (d, c)) in prep.dets.iter().zip(&prep.mdp.components).enumerate() {
-        let initial: Vec<u32> = c.initial.iter().map(|&(s, _)| s).collect();
+pub fn check_premises<P: Solvable + ?Sized>(prep: &P) -> std::result::Result<(), String> {
+    for (ci, d) in prep.dets().iter().enumerate() {
+        let initial: Vec<u32> = prep.initial(ci).iter().map(|&(s, _)| s).collect();
         premises::check(d, &initial).map_err(|b| format!("component {ci}: {b}"))?;
     }
     Ok(())
@@ -209,280 +207,6 @@ pub fn label(
         );
     }
     Ok("proof")
-}
-
-struct Solved {
-    pair: RewardPair<BigRational>,
-    absorbing: BigRational,
-    values_at: &'static str,
-}
-
-fn solved(p: BigRational, q: BigRational, abs: Absorbing, values_at: &'static str) -> Solved {
-    let absorbing = abs.reward(&Direction {
-        p: p.clone(),
-        q: q.clone(),
-    });
-    Solved {
-        pair: RewardPair {
-            expert: p,
-            other: q,
-        },
-        absorbing,
-        values_at,
-    }
-}
-
-/// What a row solves: the rewards for its values and witness, the exact direction of its
-/// picture in gamma when there is one, and its exact success range where that differs from
-/// the solved rewards'.
-struct Plan {
-    solved: Solved,
-    picture: Option<Solved>,
-    exact_success: Option<SuccessRange>,
-}
-
-/// One row of the equilibrium discriminator: what to solve ([`plan`]), the evaluation and the
-/// picture in gamma checked against it ([`picture_checked`]), then the guarantee labels
-/// ([`prove`]).
-fn row(
-    opts: &Options,
-    prep: &Prepared,
-    env: EnvKind,
-    reward: RewardFn,
-    roots: &RootCache,
-) -> Result<Row> {
-    let gamma = &opts.gamma;
-    let x = opts.d_off.as_ref();
-    let mut info = RowInfo {
-        d_off: x.map(format),
-        d_off_thresholds: x.is_none().then(Vec::new),
-        solved_rewards: Default::default(),
-        values_at: "exact",
-        success_guarantee: "exact",
-        thresholds_guarantee: "exact",
-        premises: None,
-    };
-    let Plan {
-        solved: sv,
-        picture: picture_pair,
-        exact_success,
-    } = plan(opts, prep, reward, &mut info)?;
-    info.values_at = sv.values_at;
-    info.solved_rewards = rewards_text(&sv.pair.expert, &sv.pair.other, &sv.absorbing);
-    let g = if sv.values_at == "f64" {
-        Guarantee::Float
-    } else {
-        Guarantee::Exact
-    };
-    let mut eval = evaluate_infinite(prep, &sv.pair, &sv.absorbing, gamma, g, true)?;
-    let picture = match &picture_pair {
-        Some(pp) => {
-            let check = exact_success.is_none().then_some(&eval);
-            Some(picture_checked(prep, pp, gamma, roots, check, env, reward)?)
-        }
-        None => None,
-    };
-    // The success is exact for the true rewards unless the location of d_off failed, also
-    // where the values are those of the doubles (a fixed direction, or d_off located).
-    let mut tag = match (g, info.success_guarantee) {
-        (_, "float") => Some("float"),
-        (Guarantee::Float, _) => Some("exact"),
-        _ => None,
-    };
-    if let Some(r) = exact_success {
-        eval.success_min = r.min;
-        eval.success_max = r.max;
-    }
-    if proven_row(reward) && prove(prep, env, reward, &eval, tag, &mut info)? {
-        tag = Some("proof");
-    }
-    let thresholds_skipped = picture.is_none().then(|| {
-        "the thresholds in gamma depend on d_off for this row: give --d-off X".to_string()
-    });
-    Ok(Row {
-        env_name: None,
-        env,
-        reward,
-        initial_states: prep.mdp.initial_states,
-        states: prep.mdp.n_states(),
-        eval,
-        absorbing: reward.absorbing().then(|| sv.absorbing.clone()),
-        picture,
-        dac: None,
-        guarantee_tag: tag,
-        thresholds_skipped,
-        equilibrium: Some(info),
-    })
-}
-
-/// What `reward`'s row solves, by its [`shape`]; `info`'s guarantees and `d_off` thresholds
-/// are set where the shape decides them.
-fn plan(opts: &Options, prep: &Prepared, reward: RewardFn, info: &mut RowInfo) -> Result<Plan> {
-    match shape(reward) {
-        Shape::Frozen => {
-            let pair = reward
-                .oracle(&opts.scale)
-                .map_err(|e| Error::Usage(e.to_string()))?;
-            let s = solved(pair.expert, pair.other, Absorbing::Zero, "exact");
-            let pic = solved(
-                s.pair.expert.clone(),
-                s.pair.other.clone(),
-                Absorbing::Zero,
-                "exact",
-            );
-            Ok(Plan {
-                solved: s,
-                picture: Some(pic),
-                exact_success: None,
-            })
-        }
-        Shape::Fixed(sign, abs) => plan_fixed(opts, reward, sign, abs),
-        Shape::Moving(curve, abs) => plan_moving(opts, prep, reward, curve, abs, info),
-    }
-}
-
-/// A row whose direction is `(0 : sign)` for every `d_off`: solved at `d_off`'s `q` when given.
-fn plan_fixed(opts: &Options, reward: RewardFn, sign: i64, abs: Absorbing) -> Result<Plan> {
-    let x = opts.d_off.as_ref();
-    let dir = || {
-        solved(
-            BigRational::zero(),
-            BigRational::from_integer(sign.into()),
-            abs,
-            "direction",
-        )
-    };
-    let s = match (reward, x) {
-        (RewardFn::BoundedNeutral, Some(x)) => {
-            let two = BigRational::from_integer(2.into());
-            solved(
-                BigRational::zero(),
-                x * &two - BigRational::one(),
-                abs,
-                "exact",
-            )
-        }
-        (_, Some(x)) => {
-            let qf = double(reward.from_probability(to_f64(x)))?;
-            // The true q has the sign of the direction; a double that rounds to 0
-            // (d_off within 2^-53 of 1/2) would not: keep the direction then.
-            if qf.is_zero() || (qf > BigRational::zero()) != (sign > 0) {
-                dir()
-            } else {
-                solved(BigRational::zero(), qf, abs, "f64")
-            }
-        }
-        _ => dir(),
-    };
-    Ok(Plan {
-        solved: s,
-        picture: Some(dir()),
-        exact_success: None,
-    })
-}
-
-/// A row whose direction moves with `d_off` along `curve`: the direction sweep, then at
-/// `d_off` (located among the sweep's breaks) or, without it, every critical value and the
-/// worst interval's direction.
-fn plan_moving(
-    opts: &Options,
-    prep: &Prepared,
-    reward: RewardFn,
-    curve: Curve,
-    abs: Absorbing,
-    info: &mut RowInfo,
-) -> Result<Plan> {
-    let (from, to) = segment(curve);
-    let sw = directions::sweep(prep, &from, &to, abs, &opts.gamma)?;
-    if let Some(x) = opts.d_off.as_ref() {
-        let pf = double(reward.from_probability(0.5))?;
-        let qf = double(reward.from_probability(to_f64(x)))?;
-        let located = locate(curve, &sw, x);
-        info.thresholds_guarantee = "f64";
-        if located.is_none() {
-            info.success_guarantee = "float";
-        }
-        return Ok(Plan {
-            solved: solved(pf.clone(), qf.clone(), abs, "f64"),
-            picture: Some(solved(pf, qf, abs, "f64")),
-            exact_success: located,
-        });
-    }
-    info.d_off_thresholds = Some(thresholds(curve, &sw));
-    info.thresholds_guarantee = "none";
-    // The values and witness at the worst interval's direction.
-    let worst = sw
-        .pieces
-        .iter()
-        .min_by(|a, b| a.success.min.cmp(&b.success.min))
-        .expect("a sweep has a piece");
-    let range = SuccessRange {
-        min: sw
-            .pieces
-            .iter()
-            .map(|p| p.success.min.clone())
-            .min()
-            .expect("a piece"),
-        max: sw
-            .pieces
-            .iter()
-            .map(|p| p.success.max.clone())
-            .max()
-            .expect("a piece"),
-    };
-    let d = &worst.direction;
-    Ok(Plan {
-        solved: solved(d.p.clone(), d.q.clone(), abs, "direction"),
-        picture: None,
-        exact_success: Some(range),
-    })
-}
-
-/// The picture in gamma of `pp`'s rewards; with `check`, its success at the run's gamma must
-/// be the evaluation's (two independent exact answers).
-fn picture_checked(
-    prep: &Prepared,
-    pp: &Solved,
-    gamma: &Gamma,
-    roots: &RootCache,
-    check: Option<&Evaluation>,
-    env: EnvKind,
-    reward: RewardFn,
-) -> Result<GammaPicture> {
-    let pic = gamma_picture_with(prep, &pp.pair, &pp.absorbing, roots)?;
-    let at = pic.step.value_at(gamma);
-    if let Some(eval) = check {
-        if at.min != eval.success_min || at.max != eval.success_max {
-            return Err(Error::Other(format!(
-                "{} / {}: the parametric analysis and the certified solver disagree at gamma = {} (a bug)",
-                env.gym_id(),
-                reward.name(),
-                format(gamma)
-            )));
-        }
-    }
-    Ok(pic)
-}
-
-/// A row of `proofs/claim6-equilibrium.md`: its premises checked on the task (recorded in
-/// `info`); `true` when the verdict is labelled `proof`.
-fn prove(
-    prep: &Prepared,
-    env: EnvKind,
-    reward: RewardFn,
-    eval: &Evaluation,
-    tag: Option<&'static str>,
-    info: &mut RowInfo,
-) -> Result<bool> {
-    let premises = check_premises(prep);
-    let computed = tag.unwrap_or("exact");
-    let l = label(reward, &premises, computed, eval.success_min.is_one())
-        .map_err(|e| Error::Other(format!("{} / {}: {e}", env.gym_id(), reward.name())))?;
-    info.premises = Some(premises.err().unwrap_or_else(|| "hold".into()));
-    if l == "proof" {
-        info.success_guarantee = "proof";
-    }
-    Ok(l == "proof")
 }
 
 /// `k = q / p` of a direction.

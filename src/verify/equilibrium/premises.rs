@@ -73,8 +73,29 @@ impl std::fmt::Display for Broken {
 /// # Errors
 /// The first premise broken (in [`Premise::ALL`] order) and a state breaking it.
 pub fn check(d: &DetMdp, initial: &[u32]) -> Result<(), Broken> {
-    let n = d.n_states;
-    let on = |s: usize, a: usize| d.reward_index(s, a) == 1;
+    check_graph(
+        d.n_states,
+        |_| d.n_actions,
+        |s, a| d.reward_index(s, a) == 1,
+        |s, a| std::iter::once(d.next(s, a)),
+        initial,
+    )
+}
+
+/// [`check`] on any MDP: `n` states, `actions(s)` actions in state `s`, support pairs `on`,
+/// and every possible outcome of a pair (a stochastic MDP's support is acyclic, ends in
+/// success and never strands the expert when every outcome of its pairs does: the proof
+/// then holds trajectory by trajectory, almost surely).
+///
+/// # Errors
+/// As [`check`].
+pub fn check_graph<I: Iterator<Item = Next>>(
+    n: usize,
+    actions: impl Fn(usize) -> usize,
+    on: impl Fn(usize, usize) -> bool,
+    outcomes: impl Fn(usize, usize) -> I,
+    initial: &[u32],
+) -> Result<(), Broken> {
     // States the support reaches from the initial states.
     let mut seen = vec![false; n];
     let mut queue: VecDeque<usize> = VecDeque::new();
@@ -88,24 +109,26 @@ pub fn check(d: &DetMdp, initial: &[u32]) -> Result<(), Broken> {
     while let Some(s) = queue.pop_front() {
         order.push(s);
         let mut any = false;
-        for a in 0..d.n_actions {
+        for a in 0..actions(s) {
             if !on(s, a) {
                 continue;
             }
             any = true;
-            match d.next(s, a) {
-                Next::State(t) => {
-                    if !seen[t as usize] {
-                        seen[t as usize] = true;
-                        queue.push_back(t as usize);
+            for t in outcomes(s, a) {
+                match t {
+                    Next::State(t) => {
+                        if !seen[t as usize] {
+                            seen[t as usize] = true;
+                            queue.push_back(t as usize);
+                        }
                     }
-                }
-                Next::Terminal(TerminalKind::Success) => {}
-                Next::Terminal(_) => {
-                    return Err(Broken {
-                        premise: Premise::SupportEndsInSuccess,
-                        state: s,
-                    })
+                    Next::Terminal(TerminalKind::Success) => {}
+                    Next::Terminal(_) => {
+                        return Err(Broken {
+                            premise: Premise::SupportEndsInSuccess,
+                            state: s,
+                        })
+                    }
                 }
             }
         }
@@ -120,9 +143,11 @@ pub fn check(d: &DetMdp, initial: &[u32]) -> Result<(), Broken> {
     // state with a positive in-degree.
     let mut indeg = vec![0usize; n];
     for &s in &order {
-        for a in 0..d.n_actions {
-            if let (true, Next::State(t)) = (on(s, a), d.next(s, a)) {
-                indeg[t as usize] += 1;
+        for a in (0..actions(s)).filter(|&a| on(s, a)) {
+            for t in outcomes(s, a) {
+                if let Next::State(t) = t {
+                    indeg[t as usize] += 1;
+                }
             }
         }
     }
@@ -130,11 +155,13 @@ pub fn check(d: &DetMdp, initial: &[u32]) -> Result<(), Broken> {
     let mut done = 0usize;
     while let Some(s) = ready.pop() {
         done += 1;
-        for a in 0..d.n_actions {
-            if let (true, Next::State(t)) = (on(s, a), d.next(s, a)) {
-                indeg[t as usize] -= 1;
-                if indeg[t as usize] == 0 {
-                    ready.push(t as usize);
+        for a in (0..actions(s)).filter(|&a| on(s, a)) {
+            for t in outcomes(s, a) {
+                if let Next::State(t) = t {
+                    indeg[t as usize] -= 1;
+                    if indeg[t as usize] == 0 {
+                        ready.push(t as usize);
+                    }
                 }
             }
         }
