@@ -58,6 +58,10 @@ pub fn run(a: Args) -> Result<()> {
     if a.pairs && matches!(a.format, StatesFormat::Mdp) && !a.count {
         let spec = EnvSpec::new(a.env, a.variant.unwrap_or(Variant::Paper));
         let m = super::write::from_task(&crate::mdp::builder::build(spec));
+        // `-o FILE.npz`: the npz form of the same file (docs/mdp-format.md).
+        if let Some(p) = out.filter(|p| p.extension().is_some_and(|e| e == "npz")) {
+            return super::npz::write(&m, p);
+        }
         let text = super::write::to_json(&m);
         return crate::fsutil::write_or_print(out, text.as_bytes());
     }

@@ -1,6 +1,6 @@
 //! A user's own finite MDP: the file format of docs/mdp-format.md, read, checked and written.
 //!
-//! - [`read`]: the JSON reader and its validator (every bad input is one line naming the
+//! - [`read`]: the reader (JSON; npz through [`npz`]) and its validator (every bad input is one line naming the
 //!   file, the field, the state and the fix).
 //! - [`write`]: the writer, of a [`FileMdp`] or of one of the five tasks (the merged MDP
 //!   `verify` solves, so that re-importing it gives `verify`'s results byte for byte).
@@ -11,6 +11,7 @@
 
 pub mod command;
 pub mod det;
+pub mod npz;
 pub mod read;
 pub mod rows;
 pub mod stoch;

@@ -1,4 +1,4 @@
-//! Reads and checks a finite-MDP file (docs/mdp-format.md).
+//! Reads and checks a finite-MDP file (docs/mdp-format.md), JSON or npz ([`super::npz`]).
 //!
 //! Parsing is one pass of serde_json over the bytes, with hand-written visitors for the
 //! steps (no intermediate `Value`), so its errors keep serde_json's line and column; the
@@ -134,7 +134,7 @@ impl<'de> Deserialize<'de> for RawStep {
 /// One state's expert entry: an action, a set of equally good ones, or none.
 #[derive(Deserialize)]
 #[serde(untagged)]
-enum RawChoice {
+pub(crate) enum RawChoice {
     One(u8),
     Set(Vec<u8>),
     None(()),
@@ -142,7 +142,7 @@ enum RawChoice {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "lowercase")]
-enum RawExpert {
+pub(crate) enum RawExpert {
     Policy(Vec<RawChoice>),
     Demonstrations(Vec<(u32, u8)>),
 }
@@ -182,7 +182,15 @@ pub fn read(path: &Path) -> Result<FileMdp> {
     let stem = path
         .file_stem()
         .map_or_else(|| "mdp".to_string(), |s| s.to_string_lossy().into_owned());
-    from_slice(&bytes, &stem).map_err(|m| Error::Usage(format!("{}:{m}", path.display())))
+    from_bytes(&bytes, &stem).map_err(|m| Error::Usage(format!("{}:{m}", path.display())))
+}
+
+/// [`from_slice`] of either form: an npz archive (zip bytes, [`super::npz`]) or JSON.
+pub fn from_bytes(bytes: &[u8], stem: &str) -> std::result::Result<FileMdp, String> {
+    if super::npz::is_npz(bytes) {
+        return super::npz::from_reader(std::io::Cursor::new(bytes), stem);
+    }
+    from_slice(bytes, stem)
 }
 
 /// [`read`] of bytes in memory; `stem` names the MDP when the file has no `name`. The error
@@ -295,7 +303,7 @@ fn stoch_step(
     })
 }
 
-fn policy_masks(p: Vec<RawChoice>) -> std::result::Result<Vec<u8>, String> {
+pub(crate) fn policy_masks(p: Vec<RawChoice>) -> std::result::Result<Vec<u8>, String> {
     p.into_iter()
         .enumerate()
         .map(|(s, c)| {

@@ -31,6 +31,7 @@ mod learn_run;
 mod mdp;
 mod mdpfile;
 mod mdpfile_equilibrium;
+mod mdpfile_npz;
 mod numerics;
 mod pairs;
 mod paper_claims;

@@ -84,8 +84,51 @@ class MDP:
         obj["next"] = [[step(t) for t in row] for row in self.next]
         return json.dumps(obj)
 
+    def write_npz(self, path: str | os.PathLike) -> None:
+        """Writes the npz form of the file (docs/mdp-format.md, "npz"): integer arrays
+        ``n_actions``, ``n_outcomes``, ``target`` (state, -1 success, -2 failure),
+        ``prob_num``/``prob_den``, ``initial_state``/``initial_num``/``initial_den``, and
+        ``meta``, the UTF-8 bytes of a JSON object with every other field. Needs numpy."""
+        import numpy as np
+
+        code = {"success": -1, "failure": -2}
+        n_actions, n_outcomes, target, num, den = [], [], [], [], []
+        for row in self.next:
+            n_actions.append(len(row))
+            for t in row:
+                outs = t if isinstance(t, list) else [(t, Fraction(1))]
+                n_outcomes.append(len(outs))
+                for o, p in outs:
+                    q = _exact(p)
+                    target.append(code.get(o, o) if isinstance(o, str) else int(o))
+                    num.append(q.numerator)
+                    den.append(q.denominator)
+        meta: dict[str, Any] = {"format": FORMAT, "name": self.name}
+        for field in ("actions", "max_steps", "expert", "labels", "observations"):
+            if getattr(self, field) is not None:
+                meta[field] = getattr(self, field)
+        arrays = {
+            "meta": np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
+            "n_actions": np.array(n_actions, dtype=np.int64),
+            "n_outcomes": np.array(n_outcomes, dtype=np.int64),
+            "target": np.array(target, dtype=np.int64),
+            "prob_num": np.array(num, dtype=np.int64),
+            "prob_den": np.array(den, dtype=np.int64),
+            "initial_state": np.array([s for s, _ in self.initial], dtype=np.int64),
+            "initial_num": np.array([_exact(p).numerator for _, p in self.initial], dtype=np.int64),
+            "initial_den": np.array(
+                [_exact(p).denominator for _, p in self.initial], dtype=np.int64
+            ),
+        }
+        tmp = f"{os.fspath(path)}.tmp.npz"
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+
     def write(self, path: str | os.PathLike) -> None:
-        """Writes the file (``rewardbias verify --mdp PATH`` reads it)."""
+        """Writes the file (``rewardbias verify --mdp PATH`` reads it): npz when ``path``
+        ends in ``.npz`` (:meth:`write_npz`), JSON otherwise."""
+        if os.fspath(path).endswith(".npz"):
+            return self.write_npz(path)
         tmp = f"{os.fspath(path)}.tmp"
         with open(tmp, "w") as f:
             f.write(self.to_json())
