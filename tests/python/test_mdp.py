@@ -80,3 +80,21 @@ def test_verify_mdp_errors_are_value_errors_naming_the_field(tmp_path):
         rewardbias.verify(mdp=str(p))
     with pytest.raises(ValueError, match="drop env"):
         rewardbias.verify(mdp=str(p), env="empty")
+
+
+def test_write_npz_gives_the_same_verify_output_as_json(tmp_path):
+    env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True)
+    m = rewardbias.mdp_from_gymnasium(env)
+    m.write(tmp_path / "f.json")
+    m.write(tmp_path / "f.npz")
+    assert (tmp_path / "f.npz").read_bytes()[:2] == b"PK"
+    outs = []
+    for f in ("f.json", "f.npz"):
+        outs.append(
+            subprocess.run(
+                [str(rewardbias_bin()), "verify", "--mdp", str(tmp_path / f),
+                 "--discriminator", "equilibrium", "--format", "json"],
+                check=True, capture_output=True, text=True,
+            ).stdout
+        )
+    assert outs[0] == outs[1]
