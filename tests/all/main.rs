@@ -30,6 +30,8 @@ mod learn_features;
 mod learn_run;
 mod mdp;
 mod mdpfile;
+mod mdpfile_equilibrium;
+mod mdpfile_npz;
 mod numerics;
 mod pairs;
 mod paper_claims;
