@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 
+import gymnasium as gym
 import pytest
 
 import rewardbias
@@ -45,3 +46,29 @@ def test_predict_steps_and_gamma():
 def test_bad_input_raises_value_error(kwargs, needle):
     with pytest.raises(ValueError, match=needle):
         rewardbias.predict(env="empty", **kwargs)
+
+
+def test_predict_on_an_mdp_file_and_object_equals_the_command_line(tmp_path):
+    path = tmp_path / "empty.json"
+    subprocess.run([str(rewardbias_bin()), "states", "--env", "empty", "--pairs", "--format",
+                    "mdp", "-o", str(path)], check=True, capture_output=True)
+    got = rewardbias.predict(mdp=str(path), reward="neutral", cls="tabular", steps=3)
+    assert got == cli_json("--mdp", str(path), "--reward", "neutral", "--class", "tabular",
+                           "--steps", "3")
+    assert [c["reward"] for c in got["cells"]] == ["neutral"]
+
+    lake = rewardbias.mdp_from_gymnasium(gym.make("FrozenLake-v1", is_slippery=False))
+    lake.max_steps = 100  # the game needs the episode's step limit (FrozenLake's TimeLimit)
+    lake.write(str(tmp_path / "lake.json"))
+    by_object = rewardbias.predict(mdp=lake, reward="neutral", cls="tabular", steps=2)
+    by_file = cli_json("--mdp", str(tmp_path / "lake.json"), "--reward", "neutral", "--class",
+                       "tabular", "--steps", "2")
+    strip = lambda d: [{k: v for k, v in c.items() if k != "env"} for c in d["cells"]]
+    assert strip(by_object) == strip(by_file)
+
+
+def test_predict_linear_on_an_mdp_without_observations_raises(tmp_path):
+    lake = rewardbias.mdp_from_gymnasium(gym.make("FrozenLake-v1", is_slippery=False))
+    lake.max_steps = 100
+    with pytest.raises(ValueError, match="observations"):
+        rewardbias.predict(mdp=lake, reward="neutral", cls="linear", steps=2)
