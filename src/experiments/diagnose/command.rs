@@ -4,8 +4,6 @@
 
 use std::path::PathBuf;
 
-use clap::builder::PossibleValue;
-
 use super::{count_checkpoints, diagnose, render, Format};
 use crate::error::Result;
 
@@ -51,20 +49,4 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     let text = render(&d?, args.format);
     crate::fsutil::write_or_print(args.output.as_deref(), text.as_bytes())
-}
-
-/// `--format`'s names. Written here rather than derived on [`Format`] so that `--help` keeps
-/// listing the bare names (a derive would add each variant's doc line).
-impl clap::ValueEnum for Format {
-    fn value_variants<'a>() -> &'a [Self] {
-        &[Format::Table, Format::Csv, Format::Json]
-    }
-
-    fn to_possible_value(&self) -> Option<PossibleValue> {
-        Some(PossibleValue::new(match self {
-            Format::Table => "table",
-            Format::Csv => "csv",
-            Format::Json => "json",
-        }))
-    }
 }

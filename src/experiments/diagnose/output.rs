@@ -8,16 +8,9 @@ use std::fmt::Write as _;
 use super::{CheckpointReport, Diagnosis, RunReport, GUARANTEE};
 use crate::verify::output::fit::WIDTH;
 
-/// How `diagnose` prints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    /// One aligned line per checkpoint.
-    Table,
-    /// One CSV row per checkpoint.
-    Csv,
-    /// One JSON document (module docs).
-    Json,
-}
+/// How `diagnose` prints: one aligned line per checkpoint, one CSV row per checkpoint, or one
+/// JSON document (module docs).
+pub use crate::format::Format;
 
 /// A cell's text from its run and checkpoint.
 type Cell = fn(&RunReport, &CheckpointReport) -> String;
