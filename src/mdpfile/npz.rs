@@ -138,11 +138,42 @@ pub fn from_reader<R: Read + Seek>(r: R, stem: &str) -> std::result::Result<File
     convert(&mut z, &names, stem).map_err(|m| format!(" {m}"))
 }
 
+/// The arrays of an archive as a [`FileMdp`], checked as a JSON file is (`read::check`). In
+/// four parts, one per group of arrays: `meta`, `n_actions`, the outcomes, the initial states.
 fn convert<R: Read + Seek>(
     z: &mut NpzReader<R>,
     names: &[String],
     stem: &str,
 ) -> std::result::Result<FileMdp, String> {
+    let meta = read_meta(z, names)?;
+    let start = read_pair_starts(z, names)?;
+    let n = start.len() - 1;
+    let (pairs, outcomes) = read_steps(z, names, &start)?;
+    let initial = read_initial(z, names, n)?;
+    let expert = expert(z, names, meta.expert)?;
+    let mdp = FileMdp {
+        name: meta.name.unwrap_or_else(|| stem.to_string()),
+        action_names: meta.actions.unwrap_or_default(),
+        start,
+        pairs,
+        outcomes,
+        initial,
+        expert,
+        labels: meta.labels,
+        observations: meta.observations,
+        initial_states: meta.initial_states,
+        components: meta.components,
+        max_steps: meta.max_steps,
+    };
+    check(&mdp)?;
+    Ok(mdp)
+}
+
+/// `meta`: the non-array fields, as the UTF-8 bytes of a JSON object.
+fn read_meta<R: Read + Seek>(
+    z: &mut NpzReader<R>,
+    names: &[String],
+) -> std::result::Result<Meta, String> {
     let meta = need(
         ints::<Ix1, R>(z, names, "meta")?,
         "meta",
@@ -166,6 +197,14 @@ fn convert<R: Read + Seek>(
             meta.format
         ));
     }
+    Ok(meta)
+}
+
+/// `n_actions`: per state the index of its first pair, and the number of pairs at the end.
+fn read_pair_starts<R: Read + Seek>(
+    z: &mut NpzReader<R>,
+    names: &[String],
+) -> std::result::Result<Vec<u32>, String> {
     let n_actions = need(
         ints::<Ix1, R>(z, names, "n_actions")?,
         "n_actions",
@@ -191,6 +230,17 @@ fn convert<R: Read + Seek>(
         }
         start.push(total as u32);
     }
+    Ok(start)
+}
+
+/// `target`, `n_outcomes`, `prob_num`, `prob_den`: each pair's step (one successor, or a range
+/// of the outcome list), its probabilities exact and summing to 1.
+fn read_steps<R: Read + Seek>(
+    z: &mut NpzReader<R>,
+    names: &[String],
+    start: &[u32],
+) -> std::result::Result<(Vec<Step>, Vec<(Target, BigRational)>), String> {
+    let n = start.len() - 1;
     let n_pairs = *start.last().expect("start") as usize;
     let target = need(
         ints::<Ix1, R>(z, names, "target")?,
@@ -266,6 +316,15 @@ fn convert<R: Read + Seek>(
             });
         }
     }
+    Ok((pairs, outcomes))
+}
+
+/// `initial_state`, `initial_num`, `initial_den`: the exact initial distribution.
+fn read_initial<R: Read + Seek>(
+    z: &mut NpzReader<R>,
+    names: &[String],
+    n: usize,
+) -> std::result::Result<Vec<(u32, BigRational)>, String> {
     let init = need(
         ints::<Ix1, R>(z, names, "initial_state")?,
         "initial_state",
@@ -293,23 +352,7 @@ fn convert<R: Read + Seek>(
             prob(inum[i], iden[i], &format!("field `initial`: state {s}"))?,
         ));
     }
-    let expert = expert(z, names, meta.expert)?;
-    let mdp = FileMdp {
-        name: meta.name.unwrap_or_else(|| stem.to_string()),
-        action_names: meta.actions.unwrap_or_default(),
-        start,
-        pairs,
-        outcomes,
-        initial,
-        expert,
-        labels: meta.labels,
-        observations: meta.observations,
-        initial_states: meta.initial_states,
-        components: meta.components,
-        max_steps: meta.max_steps,
-    };
-    check(&mdp)?;
-    Ok(mdp)
+    Ok(initial)
 }
 
 /// The expert: `meta`'s `expert` (the JSON form), or the arrays `expert_policy` (per state an
