@@ -418,17 +418,7 @@ fn meta_json(m: &FileMdp) -> String {
     o.insert("format".into(), FORMAT.into());
     if let Expert::Policy(p) = &m.expert {
         if p.iter().any(|x| x.count_ones() > 1) {
-            let entries: Vec<serde_json::Value> = p
-                .iter()
-                .map(|&mask| {
-                    let acts: Vec<u8> = (0..8).filter(|a| mask >> a & 1 == 1).collect();
-                    match acts.len() {
-                        0 => serde_json::Value::Null,
-                        1 => acts[0].into(),
-                        _ => acts.into(),
-                    }
-                })
-                .collect();
+            let entries = super::write::policy_entries(p);
             o.insert("expert".into(), serde_json::json!({ "policy": entries }));
         }
     }

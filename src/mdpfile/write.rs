@@ -62,17 +62,7 @@ pub fn to_json(m: &FileMdp) -> String {
     match &m.expert {
         Expert::Default => {}
         Expert::Policy(p) => {
-            let entries: Vec<serde_json::Value> = p
-                .iter()
-                .map(|&mask| {
-                    let acts: Vec<u8> = (0..8).filter(|a| mask >> a & 1 == 1).collect();
-                    match acts.len() {
-                        0 => serde_json::Value::Null,
-                        1 => acts[0].into(),
-                        _ => acts.into(),
-                    }
-                })
-                .collect();
+            let entries = policy_entries(p);
             let _ = writeln!(out, "\"expert\": {{\"policy\": {}}},", json(&entries));
         }
         Expert::Demonstrations(d) => {
@@ -173,4 +163,19 @@ pub fn from_task(mdp: &TaskMdp) -> FileMdp {
 /// The file cannot be written.
 pub fn write_task(spec: EnvSpec, path: &Path) -> Result<()> {
     write(&from_task(&builder::build(spec)), path)
+}
+
+/// An expert policy's per-state entries as the file writes them: `null` for no action, the
+/// action, or the list of its equally good actions (JSON and npz's `meta` alike).
+pub(super) fn policy_entries(p: &[u8]) -> Vec<serde_json::Value> {
+    p.iter()
+        .map(|&mask| {
+            let acts: Vec<u8> = (0..8).filter(|a| mask >> a & 1 == 1).collect();
+            match acts.len() {
+                0 => serde_json::Value::Null,
+                1 => acts[0].into(),
+                _ => acts.into(),
+            }
+        })
+        .collect()
 }
