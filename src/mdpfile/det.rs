@@ -170,8 +170,25 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
 
 /// Component of each state (ids in order of each component's lowest state).
 fn component_ids(m: &FileMdp) -> (Vec<u32>, usize) {
-    let n = m.n_states();
-    if let Some(sizes) = &m.components {
+    component_ids_of(m.n_states(), m.components.as_deref(), |s, edge| {
+        for a in 0..m.n_actions(s) {
+            if let Target::State(j) = det_target(m, s, a) {
+                edge(j);
+            }
+        }
+    })
+}
+
+/// Component id of each of `n` states: the file's `components` blocks when it gives them,
+/// else the weakly connected components of the graph whose edges out of `s` are the states
+/// `successors(s, edge)` passes to `edge` (union-find; ids in order of each component's lowest
+/// state). Deterministic and stochastic files alike.
+pub(super) fn component_ids_of(
+    n: usize,
+    blocks: Option<&[usize]>,
+    mut successors: impl FnMut(usize, &mut dyn FnMut(u32)),
+) -> (Vec<u32>, usize) {
+    if let Some(sizes) = blocks {
         let mut id = Vec::with_capacity(n);
         for (c, &len) in sizes.iter().enumerate() {
             id.extend(std::iter::repeat(c as u32).take(len));
@@ -180,16 +197,14 @@ fn component_ids(m: &FileMdp) -> (Vec<u32>, usize) {
     }
     let mut parent: Vec<u32> = (0..n as u32).collect();
     for s in 0..n {
-        for a in 0..m.n_actions(s) {
-            if let Target::State(j) = det_target(m, s, a) {
-                let (x, y) = (find(&mut parent, s as u32), find(&mut parent, j));
-                if x != y {
-                    // The lower root stays: a component's root is its lowest state.
-                    let (lo, hi) = if x < y { (x, y) } else { (y, x) };
-                    parent[hi as usize] = lo;
-                }
+        successors(s, &mut |j| {
+            let (x, y) = (find(&mut parent, s as u32), find(&mut parent, j));
+            if x != y {
+                // The lower root stays: a component's root is its lowest state.
+                let (lo, hi) = if x < y { (x, y) } else { (y, x) };
+                parent[hi as usize] = lo;
             }
-        }
+        });
     }
     let mut id = vec![u32::MAX; n];
     let mut count = 0;

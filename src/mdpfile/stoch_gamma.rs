@@ -19,48 +19,17 @@ use crate::verify::GammaPicture;
 /// The picture of a row, or why it has none (its `thresholds_skipped`).
 pub type Picture = Result<GammaPicture, String>;
 
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
-    while parent[x as usize] != x {
-        parent[x as usize] = parent[parent[x as usize] as usize];
-        x = parent[x as usize];
-    }
-    x
-}
-
 /// Component id of every state: the file's blocks, or the weakly connected components.
 fn component_ids(file: &FileMdp, m: &StochMdp) -> (Vec<u32>, usize) {
-    let n = m.n_states();
-    if let Some(sizes) = &file.components {
-        let mut id = Vec::with_capacity(n);
-        for (c, &len) in sizes.iter().enumerate() {
-            id.extend(std::iter::repeat(c as u32).take(len));
-        }
-        return (id, sizes.len());
-    }
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    for s in 0..n {
+    super::det::component_ids_of(m.n_states(), file.components.as_deref(), |s, edge| {
         for k in m.pairs(s) {
             for (t, _) in m.outcomes(k) {
                 if let Next::State(j) = t {
-                    let (x, y) = (find(&mut parent, s as u32), find(&mut parent, *j));
-                    if x != y {
-                        parent[x.max(y) as usize] = x.min(y);
-                    }
+                    edge(*j);
                 }
             }
         }
-    }
-    let mut id = vec![u32::MAX; n];
-    let mut count = 0;
-    for s in 0..n {
-        let r = find(&mut parent, s as u32) as usize;
-        if id[r] == u32::MAX {
-            id[r] = count;
-            count += 1;
-        }
-        id[s] = id[r];
-    }
-    (id, count as usize)
+    })
 }
 
 /// `m` restricted to the states `states` (closed under transitions), renumbered.
