@@ -225,75 +225,20 @@ pub fn run(args: Args) -> Result<()> {
     crate::fsutil::write_or_print(args.output.as_deref(), text.as_bytes())
 }
 
-/// `phase`'s flags as plain strings (the Python package): checked by the same code.
-#[derive(Clone, Debug, Default)]
-pub struct PhaseFlags {
-    /// `--env`, repeatable (empty: all five).
-    pub env: Vec<String>,
-    /// `--support`, repeatable (empty: both).
-    pub support: Vec<String>,
-    /// `--variant` (empty: paper).
-    pub variant: String,
-    /// `--expert` (empty: first).
-    pub expert: String,
-    /// `--absorbing`.
-    pub absorbing: Option<String>,
-    /// `--gammas`.
-    pub gammas: String,
-    /// `--thetas`.
-    pub thetas: String,
-    /// `--directions`.
-    pub directions: Option<String>,
+/// `phase` alone, to parse [`Args`] without the rest of the command line.
+#[derive(clap::Parser)]
+struct Alone {
+    #[command(flatten)]
+    args: Args,
 }
 
-/// The validated options of these flags, or the command line's message.
-pub fn options_from_flags(f: &PhaseFlags) -> Result<Options> {
-    let or = |s: &str, d: &str| {
-        if s.is_empty() {
-            d.to_string()
-        } else {
-            s.to_string()
-        }
-    };
-    let env = f
-        .env
-        .iter()
-        .map(|e| {
-            e.parse::<EnvKind>()
-                .map_err(|e| Error::Usage(format!("--env: {e}")))
-        })
-        .collect::<Result<_>>()?;
-    let support = f
-        .support
-        .iter()
-        .map(|s| match s.as_str() {
-            "action" => Ok(Support::Action),
-            "occupancy" => Ok(Support::Occupancy),
-            x => Err(Error::Usage(format!(
-                "--support '{x}': use action or occupancy"
-            ))),
-        })
-        .collect::<Result<_>>()?;
-    let expert = match or(&f.expert, "first").as_str() {
-        "first" => ExpertMode::First,
-        "all" => ExpertMode::All,
-        x => return Err(Error::Usage(format!("--expert '{x}': use first or all"))),
-    };
-    Args {
-        env,
-        variant: or(&f.variant, "paper")
-            .parse::<Variant>()
-            .map_err(|e| Error::Usage(format!("--variant: {e}")))?,
-        support,
-        expert,
-        absorbing: f.absorbing.clone(),
-        gammas: or(&f.gammas, "64"),
-        thetas: or(&f.thetas, "64"),
-        directions: f.directions.clone(),
-        format: Format::Json,
-        svg: None,
-        overlay: None,
-        output: None,
+impl Default for Args {
+    /// The command line's defaults: `rewardbias phase` with no flags (the Python package
+    /// starts from these and sets what it is given, so the defaults live only in [`Args`]).
+    fn default() -> Self {
+        use clap::Parser;
+        Alone::try_parse_from(["phase"])
+            .expect("phase parses without flags")
+            .args
     }
-    .options()
 }

@@ -3,35 +3,55 @@
 
 use pyo3::prelude::*;
 
+use crate::envs::{EnvKind, Variant};
+use crate::error::{Error, Result};
 use crate::phase;
-use crate::phase::command::{options_from_flags, PhaseFlags};
+use crate::phase::command::{Args, Format};
+use crate::verify::command::choice;
 
-/// `phase --format json` with these flags; the JSON text. Runs without the GIL.
+/// `phase --format json` with these flags (`None`: the command line's default); the JSON
+/// text. The flags fill `phase`'s own [`Args`], checked by its `options`. Runs without the GIL.
 #[pyfunction]
-#[pyo3(signature = (env, support, variant, expert, gammas, thetas, absorbing = None, directions = None))]
+#[pyo3(signature = (env, support, variant = None, expert = None, gammas = None, thetas = None, absorbing = None, directions = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn phase_json(
     py: Python<'_>,
     env: Vec<String>,
     support: Vec<String>,
-    variant: String,
-    expert: String,
-    gammas: String,
-    thetas: String,
+    variant: Option<String>,
+    expert: Option<String>,
+    gammas: Option<String>,
+    thetas: Option<String>,
     absorbing: Option<String>,
     directions: Option<String>,
 ) -> PyResult<String> {
-    let flags = PhaseFlags {
-        env,
-        support,
-        variant,
-        expert,
-        absorbing,
-        gammas,
-        thetas,
-        directions,
+    let read = || -> Result<Args> {
+        let mut a = Args::default();
+        a.env = env
+            .iter()
+            .map(|e| {
+                e.parse::<EnvKind>()
+                    .map_err(|e| Error::Usage(format!("--env: {e}")))
+            })
+            .collect::<Result<_>>()?;
+        a.support = support
+            .iter()
+            .map(|s| choice("support", s))
+            .collect::<Result<_>>()?;
+        if let Some(v) = variant {
+            a.variant = v
+                .parse::<Variant>()
+                .map_err(|e| Error::Usage(format!("--variant: {e}")))?;
+        }
+        if let Some(x) = expert {
+            a.expert = choice("expert", &x)?;
+        }
+        a.gammas = gammas.unwrap_or(a.gammas);
+        a.thetas = thetas.unwrap_or(a.thetas);
+        (a.absorbing, a.directions, a.format) = (absorbing, directions, Format::Json);
+        Ok(a)
     };
-    let opts = options_from_flags(&flags).map_err(super::to_py)?;
+    let opts = read().and_then(|a| a.options()).map_err(super::to_py)?;
     let ph = py
         .detach(|| phase::run(&opts, |_| {}))
         .map_err(super::to_py)?;

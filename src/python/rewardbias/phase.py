@@ -34,14 +34,16 @@ def _success(s: dict[str, Any]) -> tuple[Fraction, Fraction]:
 def phase(
     env: str | Iterable[str] | None = None,
     support: str | Iterable[str] | None = None,
-    gammas: str | int | Iterable[Any] = 64,
-    thetas: str | int | Iterable[Any] = 64,
+    gammas: str | int | Iterable[Any] | None = None,
+    thetas: str | int | Iterable[Any] | None = None,
     directions: str | Iterable[Any] | None = None,
     absorbing: str | tuple[int, int] | None = None,
-    variant: str = "paper",
-    expert: str = "first",
+    variant: str | None = None,
+    expert: str | None = None,
 ) -> dict[str, Any]:
-    """The phase diagram exactly as ``rewardbias phase --format json`` with the same flags.
+    """The phase diagram exactly as ``rewardbias phase --format json`` with the same flags
+    (``None``: the command line's default, e.g. 64 gamma and 64 direction lines, the paper
+    variant, ``first`` expert).
 
     ``gammas``: N, ``"LO:HI:N"``, or an increasing list of rationals; ``thetas``: N or a list
     of integer directions ``(p, q)`` in increasing angle; ``directions``: extra direction lines
@@ -63,8 +65,8 @@ def phase(
         _names(support),
         variant,
         expert,
-        _list(gammas),
-        _list(thetas),
+        None if gammas is None else _list(gammas),
+        None if thetas is None else _list(thetas),
         absorbing,
         None if directions is None else _list(directions),
     )
