@@ -21,7 +21,7 @@ use crate::rational::{format, to_f64, Gamma};
 use crate::rewards::RewardPair;
 use crate::solve::absorbing_window::{analyse_absorbing, full_success_windows, Window};
 use crate::solve::parametric::ParamAnalysis;
-use crate::solve::parametric::{analyse_gamma_with, RootCache};
+use crate::solve::parametric::{GammaSweeper, RootCache};
 use crate::solve::poly::{Poly, Root};
 use crate::solve::step_fn::{success_step, StepFn, SuccessRange};
 
@@ -139,14 +139,18 @@ pub fn gamma_picture_with<P: Solvable + ?Sized>(
     roots: &RootCache,
 ) -> Result<GammaPicture> {
     let values = vec![pair.other.clone(), pair.expert.clone()];
+    // One sweeper for every component: their value classes and advantage polynomials are
+    // the rewards' alone, so each is computed once per task rather than once per component.
+    let mut sweeper = GammaSweeper::new(&values, absorbing, roots);
     let parts: Vec<Result<StepFn<SuccessRange>>> = prep
         .dets()
-        .par_iter()
+        .iter()
         .enumerate()
         .map(|(c, d)| {
             let mut d = d.clone();
             d.reward_values = values.clone();
-            let an = analyse_gamma_with(&d, absorbing, roots)
+            let an = sweeper
+                .analyse(&d)
                 .map_err(|e| Error::Other(format!("parametric solver: {e}")))?;
             Ok(success_step(&d, &an, prep.initial(c)))
         })

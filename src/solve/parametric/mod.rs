@@ -41,15 +41,17 @@
 //! few per breakpoint of a canonical optimal policy.
 
 mod signs;
+mod small;
 mod values;
 
 use std::cmp::Ordering;
+use std::sync::Arc;
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Zero};
 
-use self::signs::{Adv, Frontier, PolyCache};
+use self::signs::{Adv, Frontier, PolyCache, PolyInfo};
 use self::values::{Values, TERMINAL};
 use super::germ_pi::{GermAlgebra, GermPi};
 use super::poly::Root;
@@ -122,34 +124,126 @@ impl ParamAnalysis {
     }
 }
 
-/// The value algebra of the sweep in gamma at its frontier.
-struct Sweep<'a> {
+/// What a sweep in gamma keeps from one component to the next: the value classes, the
+/// advantage memo and the numbered advantage polynomials of one set of rewards. Every one
+/// is a function of the rewards alone (not of the component), so components that share
+/// rewards (every component of a task, for one reward row) share them; each component
+/// still numbers its polynomials itself, in the order it meets them ([`Sweep::local_key`]),
+/// so a sweep does exactly what it would do alone.
+pub struct GammaSweeper<'a> {
+    reward_values: Vec<BigRational>,
+    absorbing: BigRational,
     values: Values,
     polys: PolyCache<'a>,
+    /// Per polynomial id of `polys`: the stamp of the component that last met it and its
+    /// id in that component.
+    to_local: Vec<(u32, u32)>,
+    stamp: u32,
+}
+
+impl<'a> GammaSweeper<'a> {
+    /// An empty sweeper for components paying `reward_values` whose terminals are worth
+    /// `absorbing / (1 - gamma)`, with root structures shared through `roots`.
+    pub fn new(
+        reward_values: &[BigRational],
+        absorbing: &BigRational,
+        roots: &'a RootCache,
+    ) -> GammaSweeper<'a> {
+        GammaSweeper {
+            reward_values: reward_values.to_vec(),
+            absorbing: absorbing.clone(),
+            values: Values::new(reward_values, absorbing),
+            polys: PolyCache::new(roots),
+            to_local: Vec::new(),
+            stamp: 0,
+        }
+    }
+
+    /// [`analyse_gamma_with`] of `mdp` (the sweeper's terminal values), reusing what earlier
+    /// components computed; a component with other rewards first empties the sweeper.
+    ///
+    /// # Errors
+    /// [`SolveError::Mdp`] for a malformed MDP.
+    pub fn analyse(&mut self, mdp: &DetMdp) -> Result<ParamAnalysis, SolveError> {
+        mdp.validate()?;
+        if mdp.reward_values != self.reward_values {
+            *self = GammaSweeper::new(&mdp.reward_values, &self.absorbing, self.polys.shared);
+        }
+        self.stamp += 1;
+        let absorbing = self.absorbing.clone();
+        let mut sw = Sweep {
+            shared: self,
+            local: Vec::new(),
+            max_degree: 0,
+            frontier: Frontier::start(),
+        };
+        sweep(mdp, &absorbing, &mut sw)
+    }
+}
+
+/// The value algebra of the sweep in gamma of one component at its frontier.
+struct Sweep<'s, 'a> {
+    shared: &'s mut GammaSweeper<'a>,
+    /// Root structures by this component's polynomial ids.
+    local: Vec<Arc<PolyInfo>>,
+    max_degree: usize,
     frontier: Frontier,
 }
 
-impl GermAlgebra for Sweep<'_> {
+impl Sweep<'_, '_> {
+    /// The component's key of the sweeper's advantage key `key`: polynomials are numbered
+    /// in the order this component meets them, as a sweeper of its own would number them.
+    fn local_key(&mut self, key: u32) -> u32 {
+        let Adv::Poly { id, flip } = Adv::of_key(key) else {
+            return key;
+        };
+        let sh = &mut *self.shared;
+        let g = id as usize;
+        if sh.to_local.len() <= g {
+            sh.to_local.resize(sh.polys.infos.len().max(g + 1), (0, 0));
+        }
+        if sh.to_local[g].0 != sh.stamp {
+            sh.to_local[g] = (sh.stamp, self.local.len() as u32);
+            self.local.push(sh.polys.infos[g].clone());
+            self.max_degree = self.max_degree.max(sh.polys.degrees[g]);
+        }
+        Adv::Poly {
+            id: sh.to_local[g].1,
+            flip,
+        }
+        .key()
+    }
+}
+
+impl GermAlgebra for Sweep<'_, '_> {
     fn terminal(&self) -> u32 {
         TERMINAL
     }
 
     fn tree(&mut self, r: u16, next: u32) -> u32 {
-        self.values.tree(r, next)
+        self.shared.values.tree(r, next)
     }
 
     fn cycle(&mut self, seq: &[u16], out: &mut Vec<u32>) {
-        self.values.cycle(seq, out);
+        self.shared.values.cycle(seq, out);
     }
 
     fn advantage(&mut self, cs: u32, r: u16, ct: u32) -> u32 {
-        if let Some(&key) = self.values.adv.get(&(cs, r, ct)) {
-            return key;
-        }
-        let n = self.values.advantage(cs, r, ct);
-        let key = self.polys.classify(n).key();
-        self.values.adv.insert((cs, r, ct), key);
-        key
+        let sh = &mut *self.shared;
+        let key = match sh.values.adv.get(&(cs, r, ct)) {
+            Some(&key) => key,
+            None => {
+                let adv = match sh.values.advantage_small(cs, r, ct) {
+                    Some(words) => sh.polys.classify_small(words),
+                    None => None,
+                };
+                let adv = adv.unwrap_or_else(|| sh.polys.classify(sh.values.advantage(cs, r, ct)));
+                let key = adv.key();
+                sh.values.adv.insert((cs, r, ct), key);
+                key
+            }
+        };
+        self.local_key(key)
     }
 
     fn is_zero(&self, id: u32) -> bool {
@@ -157,7 +251,7 @@ impl GermAlgebra for Sweep<'_> {
     }
 
     fn germ(&mut self, id: u32) -> Ordering {
-        self.frontier.germ(id, &self.polys)
+        self.frontier.germ(id, &self.local)
     }
 }
 
@@ -183,21 +277,20 @@ pub fn analyse_gamma_with(
     absorbing: &BigRational,
     roots: &RootCache,
 ) -> Result<ParamAnalysis, SolveError> {
-    mdp.validate()?;
-    let mut sw = Sweep {
-        values: Values::new(mdp, absorbing),
-        polys: PolyCache::new(roots),
-        frontier: Frontier::start(),
-    };
-    let (mut pi, samples) = first_policy(mdp, absorbing, &mut sw)?;
+    GammaSweeper::new(&mdp.reward_values, absorbing, roots).analyse(mdp)
+}
+
+/// The sweep of one (validated) component.
+fn sweep(mdp: &DetMdp, absorbing: &BigRational, sw: &mut Sweep) -> Result<ParamAnalysis, SolveError> {
+    let (mut pi, samples) = first_policy(mdp, absorbing, sw)?;
     let mut breakpoints: Vec<Breakpoint> = Vec::new();
     let mut pieces: Vec<Vec<u8>> = Vec::new();
     loop {
         // Policy iteration on the germ right of the frontier f: for all gamma in (f, f + eps)
         // the signs are those of the gaps after f, so this is exact policy iteration at any
         // such gamma, and it ends with a policy optimal on (f, f + eps).
-        pi.improve(mdp, &mut sw);
-        let b = next_positive_root(&pi, &mut sw);
+        pi.improve(mdp, sw);
+        let b = next_positive_root(&pi, sw);
         // Root events in (frontier, b]: every root of a nonzero advantage there, with its
         // advantage key and the key's first pair (the order in which ties are reported).
         let mut events: Vec<(Root, u32, u32)> = Vec::new();
@@ -206,7 +299,7 @@ pub fn analyse_gamma_with(
             let Adv::Poly { id, .. } = Adv::of_key(key) else {
                 continue;
             };
-            let info = &sw.polys.infos[id as usize];
+            let info = &sw.local[id as usize];
             let first = sw.frontier.gap(id, info);
             let before = events.len();
             for r in &info.roots[first..] {
@@ -259,7 +352,7 @@ pub fn analyse_gamma_with(
             Some(b) => {
                 // Only the advantages with a root in (f, b] can change their germ.
                 sw.frontier.advance(b);
-                pi.regerm(&mut sw, &passed);
+                pi.regerm(sw, &passed);
             }
         }
     }
@@ -268,8 +361,8 @@ pub fn analyse_gamma_with(
         pieces,
         stats: ParamStats {
             samples,
-            polys: sw.polys.infos.len(),
-            max_degree: sw.polys.max_degree,
+            polys: sw.local.len(),
+            max_degree: sw.max_degree,
         },
     })
 }
@@ -292,7 +385,7 @@ fn first_policy(
     pi.improve(mdp, sw);
     let root_up_to_x0 = pi.live().iter().any(|&key| match Adv::of_key(key) {
         Adv::Zero => false,
-        Adv::Poly { id, .. } => sw.polys.infos[id as usize]
+        Adv::Poly { id, .. } => sw.local[id as usize]
             .roots
             .first()
             .is_some_and(|r| r.cmp_rational(&x0) != Ordering::Greater),
@@ -329,7 +422,7 @@ fn next_positive_root(pi: &GermPi, sw: &mut Sweep) -> Option<Root> {
         let Adv::Poly { id, flip } = Adv::of_key(key) else {
             continue;
         };
-        let info = &sw.polys.infos[id as usize];
+        let info = &sw.local[id as usize];
         let first = sw.frontier.gap(id, info);
         for j in first..info.roots.len() {
             if info.gap_sign(flip, j + 1) == Ordering::Greater {

@@ -19,6 +19,8 @@ use num_traits::{One, Signed, Zero};
 
 use super::super::exact_eval::FxBuild;
 use super::super::poly::{Poly, Root};
+use super::small;
+use super::values::to_small;
 
 /// Bits to which every root is refined right after isolation (then most comparisons are
 /// decided by disjoint intervals, without a gcd).
@@ -105,21 +107,26 @@ impl Adv {
     }
 }
 
-/// The polynomials of one analysis, numbered, with their shared root structures.
+/// The polynomials of one sweeper (every component analysed with the same rewards),
+/// numbered, with their shared root structures and degrees.
 pub(super) struct PolyCache<'a> {
-    shared: &'a RootCache,
+    pub(super) shared: &'a RootCache,
+    /// The normalized polynomials whose coefficients fit words, by those words; every
+    /// other one in `index` (each polynomial is in exactly one of the two).
+    small_index: HashMap<Vec<i64>, u32, FxBuild>,
     index: HashMap<Poly, u32, FxBuild>,
     pub(super) infos: Vec<Arc<PolyInfo>>,
-    pub(super) max_degree: usize,
+    pub(super) degrees: Vec<usize>,
 }
 
 impl PolyCache<'_> {
     pub(super) fn new(shared: &RootCache) -> PolyCache<'_> {
         PolyCache {
             shared,
+            small_index: HashMap::default(),
             index: HashMap::default(),
             infos: Vec::new(),
-            max_degree: 0,
+            degrees: Vec::new(),
         }
     }
 
@@ -132,15 +139,46 @@ impl PolyCache<'_> {
         // when that coefficient is negative.
         let flip = n.coeffs().last().is_some_and(|c| c.is_negative());
         let norm = n.normalized();
+        if let Some(words) = to_small(&norm) {
+            if let Some(&id) = self.small_index.get(&words) {
+                return Adv::Poly { id, flip };
+            }
+            let id = self.push(&norm);
+            self.small_index.insert(words, id);
+            return Adv::Poly { id, flip };
+        }
         if let Some(&id) = self.index.get(&norm) {
             return Adv::Poly { id, flip };
         }
-        self.max_degree = self.max_degree.max(norm.degree().unwrap_or(0));
-        let info = self.shared.get(&norm);
-        let id = self.infos.len() as u32;
-        self.infos.push(info);
+        let id = self.push(&norm);
         self.index.insert(norm, id);
         Adv::Poly { id, flip }
+    }
+
+    /// [`PolyCache::classify`] of a numerator given in words (nonzero or empty, trimmed;
+    /// normalized in place), without a `BigInt` unless the polynomial is new; `None` when
+    /// its normalization overflows a word (then `classify` takes it).
+    pub(super) fn classify_small(&mut self, n: &mut [i64]) -> Option<Adv> {
+        if n.is_empty() {
+            return Some(Adv::Zero);
+        }
+        let flip = small::normalize(n)?;
+        if let Some(&id) = self.small_index.get(&*n) {
+            return Some(Adv::Poly { id, flip });
+        }
+        let norm = Poly::new(n.iter().map(|&c| BigInt::from(c)).collect());
+        let id = self.push(&norm);
+        self.small_index.insert(n.to_vec(), id);
+        Some(Adv::Poly { id, flip })
+    }
+
+    /// A new normalized polynomial's id, with its root structure and degree.
+    fn push(&mut self, norm: &Poly) -> u32 {
+        self.degrees.push(norm.degree().unwrap_or(0));
+        let info = self.shared.get(norm);
+        let id = self.infos.len() as u32;
+        self.infos.push(info);
+        id
     }
 }
 
@@ -284,8 +322,9 @@ impl Frontier {
         j
     }
 
-    /// The germ of the advantage with key `key` right of the frontier.
-    pub(super) fn germ(&mut self, key: u32, polys: &PolyCache) -> Ordering {
+    /// The germ of the advantage with key `key` right of the frontier (`infos`: the root
+    /// structures by polynomial id).
+    pub(super) fn germ(&mut self, key: u32, infos: &[Arc<PolyInfo>]) -> Ordering {
         let Adv::Poly { id, flip } = Adv::of_key(key) else {
             return Ordering::Equal;
         };
@@ -296,7 +335,7 @@ impl Frontier {
         if self.germ[k].0 == self.generation {
             return self.germ[k].1;
         }
-        let info = &polys.infos[id as usize];
+        let info = &infos[id as usize];
         let sign = info.gap_sign(flip, self.gap(id, info));
         self.germ[k] = (self.generation, sign);
         sign
