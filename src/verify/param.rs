@@ -12,14 +12,13 @@
 
 use num_rational::BigRational;
 use num_traits::{One, Zero};
-use rayon::prelude::*;
 use serde::Serialize;
 
 use super::solvable::Solvable;
 use crate::error::{Error, Result};
 use crate::rational::{format, to_f64, Gamma};
 use crate::rewards::RewardPair;
-use crate::solve::absorbing_window::{analyse_absorbing, full_success_windows, Window};
+use crate::solve::absorbing_window::{full_success_windows, AffineSweeper, Window};
 use crate::solve::parametric::ParamAnalysis;
 use crate::solve::parametric::{GammaSweeper, RootCache};
 use crate::solve::poly::{Poly, Root};
@@ -273,14 +272,17 @@ pub fn dac_windows<P: Solvable + ?Sized>(
     gamma: &Gamma,
 ) -> Result<DacScan> {
     let values = vec![pair.other.clone(), pair.expert.clone()];
+    // One sweeper for every component: the exact values and advantages are the rewards'.
+    let mut sweeper = AffineSweeper::absorbing(gamma, &values);
     let parts: Vec<Result<StepFn<SuccessRange>>> = prep
         .dets()
-        .par_iter()
+        .iter()
         .enumerate()
         .map(|(c, d)| {
             let mut d = d.clone();
             d.reward_values = values.clone();
-            let an: ParamAnalysis = analyse_absorbing(&d, gamma)
+            let an: ParamAnalysis = sweeper
+                .analyse(&d)
                 .map_err(|e| Error::Other(format!("absorbing-reward solver: {e}")))?;
             Ok(success_step(&d, &an, prep.initial(c)))
         })

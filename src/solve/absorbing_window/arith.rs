@@ -86,7 +86,10 @@ pub(super) enum Side {
 }
 
 /// The integer arithmetic of one run, with every value and advantage interned, and the
-/// point where germs are taken.
+/// point where germs are taken. Values and advantages depend on the rewards alone, so one
+/// `Arith` serves every component paying them ([`Arith::begin_component`]); a component sees
+/// its advantages under ids of its own, numbered in the order it meets them, so its sweep
+/// is the one it would run alone.
 pub(super) struct Arith {
     p: BigInt,
     q: BigInt,
@@ -108,6 +111,11 @@ pub(super) struct Arith {
     point_f: f64,
     germs: Vec<(u32, Ordering)>,
     stamp: u32,
+    /// Per advantage: the stamp of the component that last met it and its id there.
+    to_local: Vec<(u32, u32)>,
+    /// The current component's advantages by its own ids, and its stamp.
+    globals: Vec<u32>,
+    component: u32,
 }
 
 /// Class id of every terminal (all worth `(c0 + c1 t) / (1 - gamma)`).
@@ -147,6 +155,9 @@ impl Arith {
             point_f: 0.0,
             germs: Vec::new(),
             stamp: 1,
+            to_local: Vec::new(),
+            globals: Vec::new(),
+            component: 0,
         };
         // c / (1 - p/q) = q c / (q - p).
         a.vals.push(Val {
@@ -232,8 +243,46 @@ impl Arith {
         ids
     }
 
-    /// The id of the advantage of reward `r` into class `ct` from class `cs`.
+    /// Starts the next component: no advantage has an id in it yet, and germs are taken
+    /// right of 0.
+    pub(super) fn begin_component(&mut self) {
+        self.component += 1;
+        self.globals.clear();
+        self.set_point(Frac::zero(), Side::Right);
+    }
+
+    /// The number of advantages the current component has met.
+    pub(super) fn n_local(&self) -> usize {
+        self.globals.len()
+    }
+
+    /// Advantage `id` of the current component.
+    pub(super) fn adv_of(&self, id: u32) -> &Adv {
+        &self.advs[self.globals[id as usize] as usize]
+    }
+
+    /// The current component's id of advantage `g`, given one at its first meeting.
+    fn local(&mut self, g: u32) -> u32 {
+        let gi = g as usize;
+        if self.to_local.len() <= gi {
+            self.to_local.resize(self.advs.len().max(gi + 1), (0, 0));
+        }
+        if self.to_local[gi].0 != self.component {
+            self.to_local[gi] = (self.component, self.globals.len() as u32);
+            self.globals.push(g);
+        }
+        self.to_local[gi].1
+    }
+
+    /// The current component's id of the advantage of reward `r` into class `ct` from
+    /// class `cs`.
     fn adv(&mut self, cs: u32, r: u16, ct: u32) -> u32 {
+        let g = self.adv_global(cs, r, ct);
+        self.local(g)
+    }
+
+    /// The run's id of that advantage.
+    fn adv_global(&mut self, cs: u32, r: u16, ct: u32) -> u32 {
         if let Some(&id) = self.adv_index.get(&(cs, r, ct)) {
             return id;
         }
@@ -261,27 +310,36 @@ impl Arith {
         id
     }
 
-    /// The order of the roots of advantages `i` and `j` (both with `a1 != 0`).
+    /// The order of the roots of the current component's advantages `i` and `j` (both with
+    /// `a1 != 0`).
     pub(super) fn cmp_roots(&self, i: u32, j: u32) -> Ordering {
+        let (i, j) = (self.globals[i as usize], self.globals[j as usize]);
         cmp_approx(self.roots_f[i as usize], self.roots_f[j as usize])
-            .unwrap_or_else(|| self.root(i).cmp(&self.root(j)))
+            .unwrap_or_else(|| self.root_global(i).cmp(&self.root_global(j)))
     }
 
-    /// Whether advantage `id` (with `a1 != 0`) vanishes at `x`, approximately `xf`.
+    /// Whether the current component's advantage `id` (with `a1 != 0`) vanishes at `x`,
+    /// approximately `xf`.
     pub(super) fn vanishes_at(&self, id: u32, x: &Frac, xf: f64) -> bool {
-        cmp_approx(self.roots_f[id as usize], xf).is_none()
-            && self.sign_at(id, x) == Ordering::Equal
+        let g = self.globals[id as usize];
+        cmp_approx(self.roots_f[g as usize], xf).is_none()
+            && self.sign_at_global(g, x) == Ordering::Equal
     }
 
-    /// Sign of advantage `id` at `x`.
-    pub(super) fn sign_at(&self, id: u32, x: &Frac) -> Ordering {
-        let a = &self.advs[id as usize];
+    /// Sign of the run's advantage `g` at `x`.
+    fn sign_at_global(&self, g: u32, x: &Frac) -> Ordering {
+        let a = &self.advs[g as usize];
         (&a.a0 * &x.d + &a.a1 * &x.n).cmp(&BigInt::zero())
     }
 
-    /// Where advantage `id` vanishes (it must have `a1 != 0`).
+    /// Where the current component's advantage `id` vanishes (it must have `a1 != 0`).
     pub(super) fn root(&self, id: u32) -> Frac {
-        let a = &self.advs[id as usize];
+        self.root_global(self.globals[id as usize])
+    }
+
+    /// Where the run's advantage `g` vanishes (it must have `a1 != 0`).
+    fn root_global(&self, g: u32) -> Frac {
+        let a = &self.advs[g as usize];
         let d = a.a1.clone();
         if d.is_positive() {
             Frac { n: -&a.a0, d }
@@ -356,12 +414,13 @@ impl GermAlgebra for Arith {
     }
 
     fn is_zero(&self, id: u32) -> bool {
-        self.advs[id as usize].is_zero()
+        self.adv_of(id).is_zero()
     }
 
     /// The sign of `A` just beyond the point: of `A(x)`, or of `±A1` where `A(x) = 0`.
     fn germ(&mut self, id: u32) -> Ordering {
-        let i = id as usize;
+        let g = self.globals[id as usize];
+        let i = g as usize;
         if self.germs.len() <= i {
             self.germs
                 .resize(self.advs.len().max(i + 1), (0, Ordering::Equal));
@@ -379,7 +438,7 @@ impl GermAlgebra for Arith {
                 _ => BigInt::zero().cmp(&a.a1),
             }
         } else {
-            match self.sign_at(id, &self.point.0) {
+            match self.sign_at_global(g, &self.point.0) {
                 Ordering::Equal if self.point.1 == Side::Right => a.a1.cmp(&BigInt::zero()),
                 Ordering::Equal => BigInt::zero().cmp(&a.a1),
                 o => o,

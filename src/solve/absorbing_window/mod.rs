@@ -61,7 +61,7 @@ struct Interval {
 fn interval(pi: &GermPi, ar: &Arith) -> Interval {
     let (mut a, mut b): (Option<u32>, Option<u32>) = (None, None);
     for &id in pi.live() {
-        let v = &ar.advs[id as usize];
+        let v = ar.adv_of(id);
         if v.a1.is_zero() {
             continue;
         }
@@ -88,7 +88,7 @@ fn mask_at(pi: &GermPi, ar: &Arith, na: usize, x: &Frac) -> (Vec<u8>, Vec<u32>) 
     let mut vanishing = Vec::new();
     let xf = x.approx();
     for &id in pi.live() {
-        if ar.advs[id as usize].a1.is_zero() || !ar.vanishes_at(id, x, xf) {
+        if ar.adv_of(id).a1.is_zero() || !ar.vanishes_at(id, x, xf) {
             continue;
         }
         vanishing.push(id);
@@ -108,13 +108,7 @@ fn mask_at(pi: &GermPi, ar: &Arith, na: usize, x: &Frac) -> (Vec<u8>, Vec<u32>) 
 /// # Complexity
 /// See the module docs.
 pub fn analyse_absorbing(mdp: &DetMdp, gamma: &Gamma) -> Result<ParamAnalysis, SolveError> {
-    let rewards: Vec<(BigRational, BigRational)> = mdp
-        .reward_values
-        .iter()
-        .map(|v| (v.clone(), BigRational::zero()))
-        .collect();
-    let terminal = (BigRational::zero(), BigRational::one());
-    analyse_affine(mdp, gamma, &rewards, &terminal)
+    AffineSweeper::absorbing(gamma, &mdp.reward_values).analyse(mdp)
 }
 
 /// The same sweep in any parameter `t` entering affinely: reward index `i` of `mdp` pays
@@ -135,6 +129,64 @@ pub fn analyse_affine(
     rewards: &[(BigRational, BigRational)],
     terminal: &(BigRational, BigRational),
 ) -> Result<ParamAnalysis, SolveError> {
+    AffineSweeper::new(gamma, rewards, terminal).analyse(mdp)
+}
+
+/// The sweep of [`analyse_affine`] for many components paying the same rewards: the exact
+/// values and advantages are the rewards' alone, so components share them, each computed
+/// once per sweeper rather than once per component (every component's result is the one
+/// [`analyse_affine`] gives).
+pub struct AffineSweeper {
+    gamma: Gamma,
+    rewards: Vec<(BigRational, BigRational)>,
+    terminal: (BigRational, BigRational),
+    ar: Arith,
+}
+
+impl AffineSweeper {
+    /// A sweeper for [`analyse_affine`]'s parameters.
+    pub fn new(
+        gamma: &Gamma,
+        rewards: &[(BigRational, BigRational)],
+        terminal: &(BigRational, BigRational),
+    ) -> AffineSweeper {
+        AffineSweeper {
+            gamma: gamma.clone(),
+            rewards: rewards.to_vec(),
+            terminal: terminal.clone(),
+            ar: Arith::affine(gamma, rewards, terminal),
+        }
+    }
+
+    /// A sweeper for [`analyse_absorbing`] of components paying `reward_values` (their own
+    /// `reward_values` are then ignored).
+    pub fn absorbing(gamma: &Gamma, reward_values: &[BigRational]) -> AffineSweeper {
+        let rewards: Vec<(BigRational, BigRational)> = reward_values
+            .iter()
+            .map(|v| (v.clone(), BigRational::zero()))
+            .collect();
+        let terminal = (BigRational::zero(), BigRational::one());
+        AffineSweeper::new(gamma, &rewards, &terminal)
+    }
+
+    /// The breakpoints of `mdp` in the sweeper's parameter ([`analyse_affine`]).
+    ///
+    /// # Errors
+    /// [`SolveError::Mdp`] for a malformed MDP or rewards of the wrong length.
+    pub fn analyse(&mut self, mdp: &DetMdp) -> Result<ParamAnalysis, SolveError> {
+        self.ar.begin_component();
+        sweep(mdp, &self.gamma, &self.rewards, &self.terminal, &mut self.ar)
+    }
+}
+
+/// One component's sweep with the shared arithmetic `ar`.
+fn sweep(
+    mdp: &DetMdp,
+    gamma: &Gamma,
+    rewards: &[(BigRational, BigRational)],
+    terminal: &(BigRational, BigRational),
+    ar: &mut Arith,
+) -> Result<ParamAnalysis, SolveError> {
     mdp.validate()?;
     if rewards.len() != mdp.reward_values.len() {
         return Err(SolveError::Mdp(super::MdpError::BadLength {
@@ -144,23 +196,23 @@ pub fn analyse_affine(
         }));
     }
     let na = mdp.n_actions;
-    let mut ar = Arith::affine(gamma, rewards, terminal);
     // A float candidate at t = 0 is enough: policy iteration on the germs right of 0 makes it
     // a policy optimal on (0, eps), whose interval reaches beyond 0. The breakpoints are the
     // optimal sets' (rationals, found exactly), whatever policy the sweep starts from.
-    let at_zero = DetMdp {
-        reward_values: rewards.iter().map(|(u, _)| u.clone()).collect(),
-        ..mdp.clone()
+    let values_at_zero: Vec<BigRational> = rewards.iter().map(|(u, _)| u.clone()).collect();
+    let terminal_at_zero = TerminalValues::absorbing(gamma, &terminal.0);
+    let sol = if values_at_zero == mdp.reward_values {
+        solve(mdp, gamma, &terminal_at_zero, Method::FloatPolicyIteration)?
+    } else {
+        let at_zero = DetMdp {
+            reward_values: values_at_zero,
+            ..mdp.clone()
+        };
+        solve(&at_zero, gamma, &terminal_at_zero, Method::FloatPolicyIteration)?
     };
-    let sol = solve(
-        &at_zero,
-        gamma,
-        &TerminalValues::absorbing(gamma, &terminal.0),
-        Method::FloatPolicyIteration,
-    )?;
-    let mut start_pi = GermPi::new(mdp, sol.policy, &mut ar);
-    start_pi.improve(mdp, &mut ar);
-    let start = interval(&start_pi, &ar);
+    let mut start_pi = GermPi::new(mdp, sol.policy, ar);
+    start_pi.improve(mdp, ar);
+    let start = interval(&start_pi, ar);
     // Each chain walks from the start interval's end outwards: at an end f, the policy
     // optimal up to f pivots on the germs beyond f into the one optimal beyond f.
     let chain = |end: fn(&Interval) -> &Option<Frac>, side: Side, ar: &mut Arith| {
@@ -186,8 +238,8 @@ pub fn analyse_affine(
         }
         out
     };
-    let right = chain(|iv| &iv.b, Side::Right, &mut ar);
-    let left = chain(|iv| &iv.a, Side::Left, &mut ar);
+    let right = chain(|iv| &iv.b, Side::Right, ar);
+    let left = chain(|iv| &iv.a, Side::Left, ar);
     let mut breakpoints = Vec::new();
     let mut pieces = Vec::new();
     for (x, at, before) in left.into_iter().rev() {
@@ -210,7 +262,7 @@ pub fn analyse_affine(
         pieces,
         stats: ParamStats {
             samples: 0,
-            polys: ar.advs.len(),
+            polys: ar.n_local(),
             max_degree: 1,
         },
     })
