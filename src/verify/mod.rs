@@ -23,6 +23,7 @@ mod options;
 pub mod output;
 pub mod param;
 mod prepare;
+mod schedule;
 mod solvable;
 mod table;
 
@@ -93,9 +94,10 @@ pub struct Report {
 
 /// Runs the analysis: a user's table ([`table_rows`]), the equilibrium discriminator
 /// ([`equilibrium::run`]), or the oracle rows: every task prepared once, each row's rewards
-/// computed once ([`jobs`]), each distinct picture in gamma once ([`pictures`]), then the
-/// rows ([`oracle_row`]) in parallel, collected in input order so that the report does not
-/// depend on the thread count.
+/// computed once ([`jobs`]), each distinct evaluation, picture in gamma and DAC scan once
+/// ([`tasks`]), all of them on the pool longest first ([`schedule::longest_first`]), then
+/// the rows ([`oracle_row`]) in input order, so that the report does not depend on the
+/// thread count.
 ///
 /// # Errors
 /// [`Error::Usage`](crate::error::Error::Usage) for a reward without a finite oracle (FAIRL
@@ -120,10 +122,16 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
         })
         .collect();
     let jobs = jobs(opts);
-    let (keys, pictures) = pictures(opts, &preps, &jobs);
+    let tasks = tasks(opts, &jobs);
+    let roots = crate::solve::parametric::RootCache::new();
+    let done = schedule::longest_first(
+        &tasks,
+        |t| t.cost(&preps),
+        |t| t.run(opts, &preps, &roots, &progress),
+    );
     let rows: Vec<Result<Row>> = jobs
-        .par_iter()
-        .map(|job| oracle_row(opts, &preps[job.env], job, &keys, &pictures, &progress))
+        .iter()
+        .map(|job| oracle_row(opts, &preps[job.env], job, &tasks, &done))
         .collect();
     Ok(Report {
         opts: opts.clone(),
@@ -176,84 +184,138 @@ fn jobs(opts: &Options) -> Vec<Job> {
         .collect()
 }
 
-/// A row's picture key: its task and its (non-expert, expert, absorbing) rewards.
-type Key = (usize, BigRational, BigRational, BigRational);
-
-/// The key of a row with these rewards.
-fn key(env: usize, pair: &RewardPair<BigRational>, absorbing: &BigRational) -> Key {
-    (
-        env,
-        pair.other.clone(),
-        pair.expert.clone(),
-        absorbing.clone(),
-    )
+/// One distinct computation of the oracle rows: rows with the same rewards (e.g. `neutral`
+/// and `2D-1` at any scale) share it.
+#[derive(PartialEq)]
+enum Task {
+    /// A row's evaluation at the run's gamma: task, rewards, absorbing reward, guarantee.
+    Eval(usize, RewardPair<BigRational>, BigRational, Guarantee),
+    /// A row's picture in gamma (infinite horizon): task, rewards, absorbing reward.
+    Picture(usize, RewardPair<BigRational>, BigRational),
+    /// A DAC row's windows in its absorbing reward (infinite horizon): task, rewards.
+    Dac(usize, RewardPair<BigRational>),
 }
 
-/// The picture in gamma of each distinct key of `jobs` (infinite horizon only; none
-/// otherwise), in parallel. Rows with the same rewards (e.g. `neutral` and `2D-1` at any
-/// scale) have the same picture, so each is analysed once.
-fn pictures(
-    opts: &Options,
-    preps: &[Prepared],
-    jobs: &[Job],
-) -> (Vec<Key>, Vec<Result<GammaPicture>>) {
-    let mut keys: Vec<Key> = Vec::new();
-    if opts.horizon == Horizon::Infinite {
-        for job in jobs {
-            let Ok((pair, _, absorbing)) = &job.rewards else {
-                continue;
-            };
-            let k = key(job.env, pair, absorbing);
-            if !keys.contains(&k) {
-                keys.push(k);
+/// A task's answer.
+enum Done {
+    Eval(Result<Evaluation>),
+    Picture(Result<GammaPicture>),
+    Dac(Result<DacScan>),
+}
+
+impl Task {
+    /// A rough cost, for the order only: the task's states times the kind's weight (a DAC
+    /// scan costs about twice a picture, a picture about three evaluations).
+    fn cost(&self, preps: &[Prepared]) -> u64 {
+        let (env, weight) = match self {
+            Task::Eval(e, ..) => (*e, 1),
+            Task::Picture(e, ..) => (*e, 3),
+            Task::Dac(e, ..) => (*e, 5),
+        };
+        preps[env].mdp.n_states() as u64 * weight
+    }
+
+    fn run(
+        &self,
+        opts: &Options,
+        preps: &[Prepared],
+        roots: &crate::solve::parametric::RootCache,
+        progress: &(impl Fn(&str) + Sync),
+    ) -> Done {
+        let name = |e: usize| opts.envs[e].gym_id();
+        match self {
+            Task::Eval(e, pair, absorbing, g) => {
+                progress(&format!("{}: evaluating", name(*e)));
+                let env = opts.envs[*e];
+                let prep = &preps[*e];
+                let max_steps = EnvSpec::new(env, opts.variant).max_steps();
+                Done::Eval(match opts.horizon {
+                    Horizon::Infinite => {
+                        evaluate_infinite(prep, pair, absorbing, &opts.gamma, *g, true)
+                    }
+                    Horizon::Episode => {
+                        finite::evaluate(prep, pair, absorbing, &opts.gamma, max_steps, *g)
+                    }
+                    Horizon::Steps(n) => {
+                        finite::evaluate(prep, pair, absorbing, &opts.gamma, n, *g)
+                    }
+                })
+            }
+            Task::Picture(e, pair, absorbing) => {
+                progress(&format!("{}: thresholds in gamma", name(*e)));
+                Done::Picture(param::gamma_picture_with(
+                    &preps[*e], pair, absorbing, roots,
+                ))
+            }
+            Task::Dac(e, pair) => {
+                progress(&format!("{}: DAC windows", name(*e)));
+                Done::Dac(dac_windows(&preps[*e], pair, &opts.gamma))
             }
         }
     }
-    let roots = crate::solve::parametric::RootCache::new();
-    let pictures = keys
-        .par_iter()
-        .map(|(e, other, expert, absorbing)| {
-            let pair = RewardPair {
-                other: other.clone(),
-                expert: expert.clone(),
-            };
-            param::gamma_picture_with(&preps[*e], &pair, absorbing, &roots)
-        })
-        .collect();
-    (keys, pictures)
 }
 
-/// One oracle row: its evaluation at the run's gamma, and in the infinite horizon its
-/// picture in gamma (checked against the evaluation) and DAC's absorbing-reward windows.
+/// The distinct tasks of `jobs`, in order of first need.
+fn tasks(opts: &Options, jobs: &[Job]) -> Vec<Task> {
+    let mut tasks: Vec<Task> = Vec::new();
+    let mut add = |t: Task| {
+        if !tasks.contains(&t) {
+            tasks.push(t);
+        }
+    };
+    for job in jobs {
+        let Ok((pair, g, absorbing)) = &job.rewards else {
+            continue;
+        };
+        add(Task::Eval(job.env, pair.clone(), absorbing.clone(), *g));
+        if opts.horizon == Horizon::Infinite {
+            add(Task::Picture(job.env, pair.clone(), absorbing.clone()));
+            if job.reward.absorbing() {
+                add(Task::Dac(job.env, pair.clone()));
+            }
+        }
+    }
+    tasks
+}
+
+/// One oracle row from its tasks' answers: its evaluation at the run's gamma, and in the
+/// infinite horizon its picture in gamma (checked against the evaluation) and DAC's
+/// absorbing-reward windows.
 fn oracle_row(
     opts: &Options,
     prep: &Prepared,
     job: &Job,
-    keys: &[Key],
-    pictures: &[Result<GammaPicture>],
-    progress: &(impl Fn(&str) + Sync),
+    tasks: &[Task],
+    done: &[Done],
 ) -> Result<Row> {
     let (env, reward) = (opts.envs[job.env], job.reward);
-    progress(&format!("{}: {}", env.gym_id(), reward.name()));
-    let max_steps = EnvSpec::new(env, opts.variant).max_steps();
     let (pair, g, absorbing) = job
         .rewards
         .as_ref()
         .map_err(|m| crate::error::Error::Usage(m.clone()))?;
-    let (pair, g) = (pair, *g);
-    let eval = match opts.horizon {
-        Horizon::Infinite => evaluate_infinite(prep, pair, absorbing, &opts.gamma, g, true)?,
-        Horizon::Episode => finite::evaluate(prep, pair, absorbing, &opts.gamma, max_steps, g)?,
-        Horizon::Steps(n) => finite::evaluate(prep, pair, absorbing, &opts.gamma, n, g)?,
-    };
-    let (picture, dac) = if opts.horizon == Horizon::Infinite {
-        let i = keys
+    let answer = |t: Task| {
+        let i = tasks
             .iter()
-            .position(|k| *k == key(job.env, pair, absorbing))
-            .expect("every infinite-horizon row's rewards have a picture");
-        let pic = pictures[i]
+            .position(|x| *x == t)
+            .expect("every row's tasks are listed");
+        &done[i]
+    };
+    let Done::Eval(eval) = answer(Task::Eval(job.env, pair.clone(), absorbing.clone(), *g))
+    else {
+        unreachable!("an evaluation task answers with an evaluation")
+    };
+    let eval = eval
+        .as_ref()
+        .map_err(same_error)?
+        .clone();
+    let (picture, dac) = if opts.horizon == Horizon::Infinite {
+        let Done::Picture(pic) = answer(Task::Picture(job.env, pair.clone(), absorbing.clone()))
+        else {
+            unreachable!("a picture task answers with a picture")
+        };
+        let pic = pic
             .as_ref()
-            .map_err(|e| crate::error::Error::Other(e.to_string()))?
+            .map_err(same_error)?
             .clone();
         // Two independent exact answers at the run's gamma must agree.
         let at = pic.step.value_at(&opts.gamma);
@@ -265,10 +327,18 @@ fn oracle_row(
                 crate::rational::format(&opts.gamma)
             )));
         }
-        let dac = reward
-            .absorbing()
-            .then(|| dac_windows(prep, pair, &opts.gamma))
-            .transpose()?;
+        let dac = if reward.absorbing() {
+            let Done::Dac(d) = answer(Task::Dac(job.env, pair.clone())) else {
+                unreachable!("a DAC task answers with windows")
+            };
+            Some(
+                d.as_ref()
+                    .map_err(same_error)?
+                    .clone(),
+            )
+        } else {
+            None
+        };
         (Some(pic), dac)
     } else {
         (None, None)
@@ -287,4 +357,24 @@ fn oracle_row(
         equilibrium: None,
         env_name: None,
     })
+}
+
+/// A shared task's error again, for each row that needs it (the same variant and message).
+fn same_error(e: &crate::error::Error) -> crate::error::Error {
+    use crate::error::Error;
+    match e {
+        Error::Usage(m) => Error::Usage(m.clone()),
+        Error::Malformed {
+            path,
+            line,
+            field,
+            message,
+        } => Error::Malformed {
+            path: path.clone(),
+            line: *line,
+            field: field.clone(),
+            message: message.clone(),
+        },
+        other => Error::Other(other.to_string()),
+    }
 }
