@@ -53,6 +53,7 @@ mod scenario_files;
 mod solve_cases;
 mod solve_props;
 mod stoch_gamma;
+mod sweepers;
 mod table_solve;
 mod tables_fit;
 mod verify;

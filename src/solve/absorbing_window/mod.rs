@@ -215,8 +215,7 @@ fn sweep(
     let start = interval(&start_pi, ar);
     // Each chain walks from the start interval's end outwards: at an end f, the policy
     // optimal up to f pivots on the germs beyond f into the one optimal beyond f.
-    let chain = |end: fn(&Interval) -> &Option<Frac>, side: Side, ar: &mut Arith| {
-        let mut pi = start_pi.clone();
+    let chain = |mut pi: GermPi, end: fn(&Interval) -> &Option<Frac>, side: Side, ar: &mut Arith| {
         let mut out: Vec<(Frac, Vec<u8>, Vec<u8>)> = Vec::new(); // (point, at, beyond)
         let mut cur = end(&start).clone();
         let mut at_front = cur.as_ref().map(|f| mask_at(&pi, ar, na, f));
@@ -238,8 +237,16 @@ fn sweep(
         }
         out
     };
-    let right = chain(|iv| &iv.b, Side::Right, ar);
-    let left = chain(|iv| &iv.a, Side::Left, ar);
+    // A chain from an infinite end is empty: only a chain that walks gets a copy of the
+    // start policy (it is large), and the left one takes the original.
+    let right = match start.b {
+        Some(_) => chain(start_pi.clone(), |iv| &iv.b, Side::Right, ar),
+        None => Vec::new(),
+    };
+    let left = match start.a {
+        Some(_) => chain(start_pi, |iv| &iv.a, Side::Left, ar),
+        None => Vec::new(),
+    };
     let mut breakpoints = Vec::new();
     let mut pieces = Vec::new();
     for (x, at, before) in left.into_iter().rev() {
