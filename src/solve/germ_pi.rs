@@ -56,8 +56,11 @@ pub(crate) struct GermPi {
     na: usize,
     policy: Vec<u8>,
     class: Vec<u32>,
-    /// Advantage id per pair.
+    /// Advantage id per pair, and the classes `(from, into)` it was found for (an
+    /// advantage is a function of those two and the pair's reward, so an unchanged pair
+    /// needs no look-up).
     adv: Vec<u32>,
+    adv_classes: Vec<(u32, u32)>,
     /// Per state, the actions whose germ is positive (bitmask).
     positive: Vec<u8>,
     /// Per state, the actions whose advantage is identically zero (bitmask).
@@ -107,6 +110,7 @@ impl GermPi {
             policy,
             class: vec![NONE; n],
             adv: vec![NONE; n * na],
+            adv_classes: vec![(NONE, NONE); n * na],
             positive: vec![0; n],
             zero: vec![0; n],
             occ: Vec::new(),
@@ -304,7 +308,12 @@ impl GermPi {
             Next::State(t) => self.class[t as usize],
             Next::Terminal(_) => alg.terminal(),
         };
-        let id = alg.advantage(self.class[s], mdp.reward[k], ct);
+        let cs = self.class[s];
+        if self.adv_classes[k] == (cs, ct) {
+            return;
+        }
+        self.adv_classes[k] = (cs, ct);
+        let id = alg.advantage(cs, mdp.reward[k], ct);
         if id == self.adv[k] {
             return;
         }
