@@ -31,7 +31,8 @@
 //! each; each class and advantage new to the run computed by O(1) big-integer products), one
 //! germ per new advantage. Per interval: one pass over the distinct advantages of its policy
 //! (its ends, the actions vanishing there). Pivot rounds: one or a few per interval of a
-//! canonical optimal policy.
+//! canonical optimal policy. A "run" is an [`AffineSweeper`]: components paying the same
+//! rewards share its classes and advantages.
 
 mod arith;
 mod windows;

@@ -38,7 +38,10 @@
 //! per run (shared across components through [`RootCache`]): root isolation. Per frontier:
 //! one pass over the distinct advantages of the policy for the next root where one turns
 //! positive, and the pairs of the advantages with a root passed over. Pivot rounds: one or a
-//! few per breakpoint of a canonical optimal policy.
+//! few per breakpoint of a canonical optimal policy. A "run" is a [`GammaSweeper`]: every
+//! component analysed with the same rewards shares its classes and advantages, so those
+//! costs are paid once per task and reward row, not once per component; numerators whose
+//! coefficients fit machine words cost O(degree) word operations ([`small`]).
 
 mod signs;
 mod small;
