@@ -28,7 +28,7 @@ use num_traits::{One, Signed, Zero};
 use super::sweep::{Circle, ComponentCircle, Origin};
 use crate::solve::poly::Poly;
 use crate::solve::{trajectory, DetMdp, End, TerminalKind, Trajectory};
-use crate::verify::Prepared;
+use crate::verify::Solvable;
 
 /// The tie found at one breakpoint.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -160,8 +160,8 @@ fn sets_around<'a>(cc: &'a ComponentCircle, origin: &Origin) -> Option<(&'a [u8]
 
 /// The tie at breakpoint `k` of `circle` (at `gamma`), or `None` when no initial state
 /// witnesses one.
-pub fn tie_at(
-    prep: &Prepared,
+pub fn tie_at<P: Solvable + ?Sized>(
+    prep: &P,
     circle: &Circle,
     k: usize,
     gamma: &BigRational,
@@ -176,10 +176,10 @@ pub fn tie_at(
         let Some((before, after)) = sets_around(cc, &point.origin) else {
             continue;
         };
-        let d = &prep.dets[ci];
+        let d = &prep.dets()[ci];
         let (pb, pa) = (lowest(before), lowest(after));
         let mut fallback = None;
-        for &(s, _) in &prep.mdp.components[ci].initial {
+        for &(s, _) in prep.initial(ci) {
             let (tb, ta) = (
                 trajectory(d, s as usize, &pb),
                 trajectory(d, s as usize, &pa),

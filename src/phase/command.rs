@@ -72,6 +72,10 @@ pub struct Args {
     /// Write to this file (atomically) instead of standard output.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Draw the diagram of your own deterministic finite MDP (docs/mdp-format.md) instead of
+    /// the five tasks.
+    #[arg(long)]
+    pub mdp: Option<PathBuf>,
 }
 
 /// Reads `--gammas`.
@@ -169,8 +173,28 @@ pub fn absorbing_arg(s: &str) -> Result<(BigInt, BigInt)> {
 impl Args {
     /// The validated options, or the first problem as a one-line usage error naming the flag.
     pub fn options(&self) -> Result<Options> {
+        if let Some(p) = &self.mdp {
+            let p = p.display();
+            if !self.env.is_empty() {
+                return Err(Error::Usage(format!(
+                    "--mdp {p}: the file is the env: drop --env"
+                )));
+            }
+            if self.variant != Variant::Paper {
+                return Err(Error::Usage(format!(
+                    "--mdp {p}: the file's transitions are its rules: drop --variant"
+                )));
+            }
+            if self.overlay.is_some() {
+                return Err(Error::Usage(format!(
+                    "--mdp {p}: --overlay draws learned runs of the five tasks: drop --overlay"
+                )));
+            }
+        }
         Ok(Options {
-            envs: if self.env.is_empty() {
+            envs: if self.mdp.is_some() {
+                Vec::new()
+            } else if self.env.is_empty() {
                 EnvKind::ALL.to_vec()
             } else {
                 self.env.clone()
@@ -189,6 +213,7 @@ impl Args {
                 None => Vec::new(),
                 Some(d) => directions_list("--directions", d)?,
             },
+            mdp: self.mdp.clone(),
         })
     }
 }

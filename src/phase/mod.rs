@@ -21,8 +21,15 @@
 //! with the range of grid gammas where each bounds the region. Between grid lines nothing is
 //! claimed: completeness is exact along the lines only.
 //!
+//! **Your own MDP** (`--mdp FILE`, docs/mdp-format.md): a deterministic file is one more task,
+//! its components the solver inputs of `verify --mdp` ([`crate::mdpfile::det`]); every line and
+//! boundary is the same code ([`sweep`] and [`boundary`] are generic over
+//! [`crate::verify::Solvable`]). A stochastic file is refused with a one-line error: a
+//! boundary's tie curve is built from a policy's path word, which a stochastic policy does not
+//! have.
+//!
 //! # Complexity
-//! Per task and support: one MDP enumeration; per gamma line one direction sweep per
+//! Per task and support: one MDP enumeration (or one file read); per gamma line one direction sweep per
 //! component and chart (see [`sweep`]); per direction line one parametric analysis in gamma
 //! per component ([`crate::solve::parametric`], root structures shared over the run). Lines
 //! run in parallel (rayon), results in input order (independent of the thread count).
@@ -48,7 +55,7 @@ use crate::rewards::RewardPair;
 use crate::solve::parametric::RootCache;
 use crate::solve::step_fn::SuccessRange;
 use crate::verify::{
-    gamma_picture_with, oracle_det, Discriminator, ExpertMode, GammaPicture, Prepared,
+    gamma_picture_with, oracle_det, Discriminator, ExpertMode, GammaPicture, Prepared, Solvable,
 };
 pub use boundary::Tie;
 pub use direction::Direction;
@@ -100,6 +107,8 @@ pub struct Options {
     pub thetas: Vec<Direction>,
     /// Extra direction lines (`--directions`), in the order given.
     pub directions: Vec<Direction>,
+    /// A user's MDP file instead of the tasks (`envs` is then empty).
+    pub mdp: Option<std::path::PathBuf>,
 }
 
 impl Options {
@@ -150,8 +159,10 @@ pub struct Boundary {
 /// One task and support.
 #[derive(Clone, Debug)]
 pub struct TaskPhase {
-    /// Task.
+    /// Task (a placeholder for a file's, which [`TaskPhase::env_name`] names).
     pub env: EnvKind,
+    /// A file's name (`None`: a task, named by its gymnasium id).
+    pub env_name: Option<&'static str>,
     /// Support.
     pub support: Support,
     /// States in the MDP.
@@ -164,6 +175,13 @@ pub struct TaskPhase {
     pub gamma_lines: Vec<GammaLine>,
     /// Boundaries, in order of first appearance.
     pub boundaries: Vec<Boundary>,
+}
+
+impl TaskPhase {
+    /// The task's gymnasium id, or the file's name.
+    pub fn name(&self) -> &'static str {
+        self.env_name.unwrap_or_else(|| self.env.gym_id())
+    }
 }
 
 /// A whole run.
@@ -203,8 +221,8 @@ fn prepare(opts: &Options, env: EnvKind) -> Result<Vec<Prepared>> {
 }
 
 /// The gamma line at `gamma`: the circle's changes and their ties.
-fn gamma_line(
-    prep: &Prepared,
+fn gamma_line<P: Solvable + ?Sized>(
+    prep: &P,
     gamma: &Gamma,
     ratio: &BigRational,
     thetas: &[Direction],
@@ -229,7 +247,8 @@ fn gamma_line(
 /// Runs the analysis; `progress` gets a short message per task.
 ///
 /// # Errors
-/// [`Error::Usage`] for a support a task lacks; otherwise only a malformed MDP (a bug).
+/// [`Error::Usage`] for a support a task lacks, and for a bad or stochastic `--mdp` file;
+/// otherwise only a malformed MDP (a bug).
 pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Phase> {
     let ratio = opts.ratio();
     let roots = RootCache::new();
@@ -240,7 +259,25 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Phase> {
         for (si, prep) in preps.iter().enumerate() {
             let support = opts.supports[si];
             progress(&format!("{} / {}: lines", env.gym_id(), support.name()));
-            tasks.push(task_phase(opts, env, support, prep, &ratio, &roots)?);
+            let task = Task {
+                env,
+                env_name: None,
+                states: prep.mdp.n_states(),
+            };
+            tasks.push(task_phase(opts, task, support, prep, &ratio, &roots)?);
+        }
+    }
+    if let Some(path) = &opts.mdp {
+        progress(&format!("{}: reading", path.display()));
+        for (support, prep) in prepare_file(opts, path)? {
+            let name = crate::mdpfile::rows::leak_name(&prep.mdp.name);
+            progress(&format!("{name} / {}: lines", support.name()));
+            let task = Task {
+                env: EnvKind::ALL[0],
+                env_name: Some(name),
+                states: prep.mdp.n_states(),
+            };
+            tasks.push(task_phase(opts, task, support, &prep, &ratio, &roots)?);
         }
     }
     Ok(Phase {
@@ -250,13 +287,50 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Phase> {
     })
 }
 
+/// A deterministic file's solver inputs under each support (see the module docs).
+fn prepare_file(
+    opts: &Options,
+    path: &std::path::Path,
+) -> Result<Vec<(Support, crate::mdpfile::det::DetFile)>> {
+    let m = crate::mdpfile::read::read(path)?;
+    if !m.is_deterministic() {
+        return Err(Error::Usage(format!(
+            "--mdp {}: the file is stochastic, and phase solves deterministic files only (a boundary is the tie of two policies' paths); use verify --mdp {} for its rows and exact thresholds in gamma",
+            path.display(),
+            path.display()
+        )));
+    }
+    opts.supports
+        .iter()
+        .map(|&s| {
+            let prep = crate::mdpfile::det::prepare(m.clone(), opts.expert, s.discriminator())
+                .map_err(|e| Error::Usage(format!("{}: {e}", path.display())))?;
+            if !prep.dets.iter().any(|d| d.reward.contains(&1)) {
+                return Err(Error::Usage(format!(
+                    "--support {}: {} has no pair in that support; use --support action",
+                    s.name(),
+                    path.display()
+                )));
+            }
+            Ok((s, prep))
+        })
+        .collect()
+}
+
+/// What names a task's planes.
+struct Task {
+    env: EnvKind,
+    env_name: Option<&'static str>,
+    states: usize,
+}
+
 /// One task and support: its gamma lines and direction lines in parallel, then the
 /// boundaries grouped over the gamma lines.
-fn task_phase(
+fn task_phase<P: Solvable + ?Sized>(
     opts: &Options,
-    env: EnvKind,
+    task: Task,
     support: Support,
-    prep: &Prepared,
+    prep: &P,
     ratio: &BigRational,
     roots: &RootCache,
 ) -> Result<TaskPhase> {
@@ -299,11 +373,12 @@ fn task_phase(
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(TaskPhase {
-        env,
+        env: task.env,
+        env_name: task.env_name,
         support,
-        states: prep.mdp.n_states(),
+        states: task.states,
         support_pairs: prep
-            .dets
+            .dets()
             .iter()
             .map(|d| d.reward.iter().filter(|&&r| r == 1).count())
             .sum(),

@@ -120,7 +120,7 @@ struct PhaseJson<'a> {
 fn task_json<'a>(ph: &Phase, t: &'a TaskPhase) -> TaskJson<'a> {
     let gammas = &ph.opts.gammas;
     TaskJson {
-        env: t.env.gym_id(),
+        env: t.name(),
         support: t.support.name(),
         states: t.states,
         support_pairs: t.support_pairs,
@@ -215,7 +215,7 @@ pub fn csv(ph: &Phase) -> String {
     );
     let r = |x: &SuccessRange| format!("{},{}", format(&x.min), format(&x.max));
     for t in &ph.tasks {
-        let (env, sup) = (t.env.gym_id(), t.support.name());
+        let (env, sup) = (t.name(), t.support.name());
         for g in &t.gamma_lines {
             for (p, b) in g.points.iter().zip(&g.boundary) {
                 s.push_str(&format!(
@@ -306,7 +306,7 @@ pub fn table(ph: &Phase) -> String {
     for t in &ph.tasks {
         s.push_str(&format!(
             "\n{} / support {} ({} states, {} support pairs, {} boundaries)\n",
-            t.env.gym_id(),
+            t.name(),
             t.support.name(),
             t.states,
             t.support_pairs,

@@ -27,9 +27,23 @@ fn colour(r: &SuccessRange) -> RGBColor {
     RGBColor(mix(215.0, 60.0), mix(60.0, 170.0), mix(50.0, 80.0))
 }
 
-/// The file name of a task's diagram.
+/// The file name of a task's diagram (a file's name with every character other than a
+/// letter, digit, `-` or `_` as `_`).
 pub fn file_name(t: &TaskPhase) -> String {
-    format!("phase-{}-{}.svg", t.env.short_name(), t.support.name())
+    let name = match t.env_name {
+        None => t.env.short_name().to_string(),
+        Some(n) => n
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect(),
+    };
+    format!("phase-{name}-{}.svg", t.support.name())
 }
 
 /// Writes one SVG per task and support into `dir` (created if needed), each with the overlay
@@ -48,7 +62,7 @@ pub fn write_all(
         let path = dir.join(file_name(t));
         let mine: Vec<&OverlayPath> = overlay
             .iter()
-            .filter(|o| o.env == t.env && o.support == t.support)
+            .filter(|o| t.env_name.is_none() && o.env == t.env && o.support == t.support)
             .collect();
         let svg = render_with(ph, t, &mine)?;
         crate::fsutil::write(&path, svg.as_bytes())?;
@@ -84,7 +98,7 @@ fn draw(svg: &mut String, ph: &Phase, t: &TaskPhase, overlay: &[&OverlayPath]) -
     root.fill(&WHITE)?;
     let title = format!(
         "{} / support {}: optimal success (red 0, green 1), exact on the grid lines",
-        t.env.gym_id(),
+        t.name(),
         t.support.name()
     );
     let mut chart = ChartBuilder::on(&root)

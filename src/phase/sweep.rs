@@ -30,7 +30,7 @@ use crate::solve::absorbing_window::analyse_affine;
 use crate::solve::parametric::ParamAnalysis;
 use crate::solve::step_fn::{success_range, success_step, StepFn, SuccessRange};
 use crate::solve::{solve, Method, TerminalValues};
-use crate::verify::Prepared;
+use crate::verify::Solvable;
 
 /// Where a point of the circle comes from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -125,22 +125,28 @@ fn pole(
     Ok((sol.optimal, r))
 }
 
-/// The gamma line at `gamma` of `prep` with absorbing reward `ratio * p` per step.
+/// The gamma line at `gamma` of `prep` (a task's components or a deterministic file's) with
+/// absorbing reward `ratio * p` per step.
 ///
 /// # Errors
 /// Only for a malformed MDP (a bug).
-pub fn circle(prep: &Prepared, gamma: &Gamma, ratio: &BigRational) -> Result<Circle> {
+pub fn circle<P: Solvable + ?Sized>(
+    prep: &P,
+    gamma: &Gamma,
+    ratio: &BigRational,
+) -> Result<Circle> {
     let comps: Vec<ComponentCircle> = prep
-        .dets
+        .dets()
         .par_iter()
-        .zip(prep.mdp.components.par_iter())
-        .map(|(d, c)| {
+        .enumerate()
+        .map(|(c, d)| {
+            let initial = prep.initial(c);
             Ok(ComponentCircle {
-                up: chart(d, gamma, 1, ratio, &c.initial)?,
-                down: chart(d, gamma, -1, ratio, &c.initial)?,
+                up: chart(d, gamma, 1, ratio, initial)?,
+                down: chart(d, gamma, -1, ratio, initial)?,
                 poles: [
-                    pole(d, gamma, 1, &c.initial)?,
-                    pole(d, gamma, -1, &c.initial)?,
+                    pole(d, gamma, 1, initial)?,
+                    pole(d, gamma, -1, initial)?,
                 ],
             })
         })

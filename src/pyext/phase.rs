@@ -9,10 +9,10 @@ use crate::phase;
 use crate::phase::command::{Args, Format};
 use crate::verify::command::choice;
 
-/// `phase --format json` with these flags (`None`: the command line's default); the JSON
-/// text. The flags fill `phase`'s own [`Args`], checked by its `options`. Runs without the GIL.
+/// `phase --format json` with these flags (`None`: the command line's default; `mdp`:
+/// `--mdp FILE`); the JSON text. The flags fill `phase`'s own [`Args`], checked by its `options`. Runs without the GIL.
 #[pyfunction]
-#[pyo3(signature = (env, support, variant = None, expert = None, gammas = None, thetas = None, absorbing = None, directions = None))]
+#[pyo3(signature = (env, support, variant = None, expert = None, gammas = None, thetas = None, absorbing = None, directions = None, mdp = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn phase_json(
     py: Python<'_>,
@@ -24,6 +24,7 @@ pub fn phase_json(
     thetas: Option<String>,
     absorbing: Option<String>,
     directions: Option<String>,
+    mdp: Option<std::path::PathBuf>,
 ) -> PyResult<String> {
     let read = || -> Result<Args> {
         let mut a = Args::default();
@@ -49,6 +50,7 @@ pub fn phase_json(
         a.gammas = gammas.unwrap_or(a.gammas);
         a.thetas = thetas.unwrap_or(a.thetas);
         (a.absorbing, a.directions, a.format) = (absorbing, directions, Format::Json);
+        a.mdp = mdp;
         Ok(a)
     };
     let opts = read().and_then(|a| a.options()).map_err(super::to_py)?;

@@ -28,6 +28,7 @@ fn opts(envs: Vec<EnvKind>, supports: Vec<Support>, gammas: &str, thetas: &str) 
         gammas: gammas_arg(gammas).unwrap(),
         thetas: thetas_arg(thetas).unwrap(),
         directions: Vec::new(),
+        mdp: None,
     }
 }
 
