@@ -75,9 +75,8 @@ pub fn run_mdp(
 ) -> Result<Report> {
     let bad = |m: String| Error::Usage(format!("{origin}: {m}"));
     if opts.table.is_some() {
-        return Err(Error::Usage(
-            "--mdp FILE: --reward-table ids are a task's (states --pairs): drop --reward-table"
-                .into(),
+        return Err(bad(
+            "--reward-table is read for the five tasks only (its ids are a task's `states --pairs` ids, docs/pairs.md), not for an MDP file: drop --reward-table".into(),
         ));
     }
     let horizon = match opts.horizon {

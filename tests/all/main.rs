@@ -37,6 +37,7 @@ mod pairs;
 mod paper_claims;
 mod parametric_props;
 mod phase;
+mod phase_mdp;
 mod pictures;
 mod pixels;
 mod poly_props;

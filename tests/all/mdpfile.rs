@@ -299,6 +299,18 @@ fn the_command_line_reads_and_writes_mdp_files() {
         2,
         "drop --env",
     );
+    // Bring-your-own discriminator tables are keyed by a task's pair ids: refused by name.
+    let e = fails_with(
+        &rb(&[
+            "verify", "--mdp", fs, "--reward-table", fs, "--table-kind", "reward",
+        ]),
+        2,
+        "drop --reward-table",
+    );
+    assert!(
+        e.contains("empty.json") && e.trim_end().lines().count() == 1,
+        "{e}"
+    );
     // The equilibrium discriminator too (tests/all/mdpfile_equilibrium.rs).
     let a = stdout(&ok(rb(&[
         "verify",

@@ -98,3 +98,17 @@ def test_write_npz_gives_the_same_verify_output_as_json(tmp_path):
             ).stdout
         )
     assert outs[0] == outs[1]
+
+
+def test_verify_mdp_takes_the_equilibrium_discriminator_as_the_command_line_does():
+    fixture = REPO / "tests" / "data" / "frozenlake4x4-slippery.json"
+    for extra in ([], ["--d-off", "1/4"]):
+        cli = subprocess.run(
+            [str(rewardbias_bin()), "verify", "--mdp", str(fixture), "--discriminator", "equilibrium",
+             "--reward", "neutral", *extra, "--format", "json"],
+            check=True, capture_output=True, text=True,
+        ).stdout
+        r = rewardbias.verify(mdp=fixture, discriminator="equilibrium", reward="neutral",
+                              d_off="1/4" if extra else None, rationals="str")
+        assert r == json.loads(cli)
+        assert r["rows"][0]["equilibrium"]["d_off"] == ("1/4" if extra else None)

@@ -6,12 +6,13 @@ import json
 import subprocess
 from fractions import Fraction
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 import rewardbias
 
-from conftest import rewardbias_bin
+from conftest import REPO, rewardbias_bin
 
 
 def test_same_document_as_the_command_line():
@@ -42,3 +43,40 @@ def test_bad_input_raises_value_error():
         rewardbias.phase(env="empty", gammas="0.9,0.5")
     with pytest.raises(ValueError, match="--absorbing"):
         rewardbias.phase(env="empty", absorbing=(1, 0))
+
+
+def test_phase_of_an_mdp_object_or_path_is_the_command_line_document(tmp_path):
+    env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=False)
+    m = rewardbias.mdp_from_gymnasium(env, name="frozenlake4x4")
+    path = tmp_path / "frozenlake4x4.json"
+    m.write(str(path))
+    args = ["--gammas", "1/2,9/10", "--thetas", "8", "--directions", "1:-1"]
+    cli = subprocess.run([str(rewardbias_bin()), "phase", "--mdp", str(path), "--format", "json", *args],
+                         capture_output=True, text=True, check=True).stdout
+    by_object = rewardbias.phase(mdp=m, gammas=[Fraction(1, 2), Fraction(9, 10)], thetas=8,
+                                 directions=[(1, -1)])
+    by_path = rewardbias.phase(mdp=path, gammas="1/2,9/10", thetas=8, directions=[(1, -1)])
+    assert by_object["json"] == by_path["json"] == json.loads(cli)
+    assert [t["env"] for t in by_object["tasks"]] == ["frozenlake4x4", "frozenlake4x4"]
+    # Reaching the goal is the optimum for some directions on every gamma line, not for all.
+    t = by_object["tasks"][0]
+    assert t["success_max"].max() == 1.0 and t["success_min"].min() == 0.0
+    assert all(line for line in t["breakpoints"])
+
+
+def test_phase_of_an_exported_task_is_phase_of_the_task(tmp_path):
+    path = tmp_path / "distshift1.json"
+    subprocess.run([str(rewardbias_bin()), "states", "--env", "distshift1", "--pairs", "--format", "mdp",
+                    "-o", str(path)], check=True)
+    a = rewardbias.phase(env="distshift1", gammas="1/2,9/10", thetas=8, absorbing=(1, 1))
+    b = rewardbias.phase(mdp=str(path), gammas="1/2,9/10", thetas=8, absorbing=(1, 1))
+    assert a["json"] == b["json"]
+
+
+def test_phase_of_an_mdp_refuses_what_a_file_cannot_have():
+    slippery = REPO / "results" / "beyond" / "frozenlake4x4-slippery.json"
+    with pytest.raises(ValueError, match="stochastic"):
+        rewardbias.phase(mdp=slippery)
+    plain = REPO / "results" / "beyond" / "frozenlake4x4.json"
+    with pytest.raises(ValueError, match="drop --env"):
+        rewardbias.phase(mdp=plain, env="empty")

@@ -75,18 +75,15 @@ def verify(
 
     ``mdp``: your own finite MDP instead of the tasks (``verify --mdp``, docs/mdp-format.md):
     a file path or a ``rewardbias.MDP`` (``mdp_from_table``, ``mdp_from_gymnasium``,
-    ``mdp_from_env``); ``discriminator`` (``action`` or ``occupancy``) applies to it.
+    ``mdp_from_env``); ``discriminator`` (``action``, ``occupancy`` or ``equilibrium``, with
+    ``d_off``) applies to it.
     """
     if rationals not in ("fraction", "str"):
         raise ValueError(f"rationals={rationals!r}: use 'fraction' or 'str'")
 
     if mdp is not None:
-        if discriminator == "equilibrium" or d_off is not None:
-            raise ValueError(
-                "discriminator='equilibrium' is not implemented for mdp=... yet: "
-                "use discriminator='action' or 'occupancy'")
         text = _verify_mdp(mdp, gamma, env, reward, horizon, expert, reward_scale, eps,
-                           dac_absorbing, discriminator)
+                           dac_absorbing, discriminator, d_off)
         data = json.loads(text)
         return _rationals(data) if rationals == "fraction" else data
     text = _core.verify_json(
@@ -108,7 +105,7 @@ def verify(
 
 
 def _verify_mdp(mdp, gamma, env, reward, horizon, expert, reward_scale, eps, dac_absorbing,
-                discriminator) -> str:
+                discriminator, d_off) -> str:
     """``verify --mdp``: ``mdp`` is a file path or a ``rewardbias.MDP`` (written to a temporary
     file first)."""
     if env is not None:
@@ -116,7 +113,7 @@ def _verify_mdp(mdp, gamma, env, reward, horizon, expert, reward_scale, eps, dac
     args = dict(gamma=_opt_num(gamma), reward=_names(reward), horizon=_opt_str(horizon),
                 expert=_opt_str(expert), reward_scale=_opt_num(reward_scale),
                 discriminator=_opt_str(discriminator), eps=_opt_num(eps),
-                dac_absorbing=_opt_num(dac_absorbing))
+                dac_absorbing=_opt_num(dac_absorbing), d_off=_opt_num(d_off))
     if isinstance(mdp, (str, os.PathLike)):
         return _core.verify_json(mdp=os.fspath(mdp), **args)
     with tempfile.TemporaryDirectory() as d:

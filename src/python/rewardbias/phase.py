@@ -4,6 +4,8 @@ in-process and returns its lines as numpy arrays plus the exact breakpoints and 
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from fractions import Fraction
 from typing import Any, Iterable
 
@@ -40,6 +42,7 @@ def phase(
     absorbing: str | tuple[int, int] | None = None,
     variant: str | None = None,
     expert: str | None = None,
+    mdp: Any = None,
 ) -> dict[str, Any]:
     """The phase diagram exactly as ``rewardbias phase --format json`` with the same flags
     (``None``: the command line's default, e.g. 64 gamma and 64 direction lines, the paper
@@ -57,10 +60,15 @@ def phase(
     integers and ``Fraction``s), ``boundaries`` (the JSON's, with the ray's polynomials as
     integer lists, lowest degree first) and ``direction_lines`` (the JSON's). ``json`` is the
     parsed document itself. Bad input raises ``ValueError`` with the command line's message.
+
+    ``mdp``: your own deterministic finite MDP instead of the tasks (``phase --mdp``,
+    docs/mdp-format.md): a file path or a ``rewardbias.MDP`` (``mdp_from_table``,
+    ``mdp_from_gymnasium``, ``mdp_from_env``); its task's ``env`` is the MDP's name. A
+    stochastic MDP raises ``ValueError``.
     """
     if isinstance(absorbing, tuple):
         absorbing = f"{int(absorbing[0])}:{int(absorbing[1])}"
-    text = _core.phase_json(
+    args = (
         _names(env),
         _names(support),
         variant,
@@ -70,6 +78,15 @@ def phase(
         absorbing,
         None if directions is None else _list(directions),
     )
+    if mdp is None:
+        text = _core.phase_json(*args)
+    elif isinstance(mdp, (str, os.PathLike)):
+        text = _core.phase_json(*args, os.fspath(mdp))
+    else:
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, f"{getattr(mdp, 'name', 'mdp')}.json".replace("/", "_"))
+            mdp.write(path)
+            text = _core.phase_json(*args, path)
     doc = json.loads(text)
     tasks = []
     for t in doc["tasks"]:
