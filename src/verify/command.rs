@@ -268,6 +268,9 @@ impl Args {
 
     /// What a user's table cannot be combined with, as the fix to make.
     fn table_conflicts(&self, o: &Options) -> std::result::Result<(), String> {
+        if self.mdp.is_some() {
+            return Err("a table is read for the five tasks only (its ids are a task's `states --pairs` ids, docs/pairs.md), not for an --mdp file: drop --reward-table".into());
+        }
         if self.tasks.env.len() != 1 {
             return Err("a table's ids belong to one task: give exactly one --env".into());
         }
