@@ -45,6 +45,7 @@ pub mod parametric;
 pub mod policy_graph;
 pub mod poly;
 pub mod sparse_exact;
+pub mod sparse_modular;
 pub mod step_fn;
 pub mod stochastic;
 pub mod thresholds;

@@ -5,8 +5,9 @@
 //! Method: the strongly connected components of `M`'s graph (Tarjan, iterative), solved in
 //! reverse topological order so each sees its successors' values as constants; within one,
 //! left-looking Gaussian elimination of its sparse rows in state order, without pivoting
-//! (the pivots of a nonsingular M-matrix stay positive), then back substitution. Everything
-//! is `BigRational`.
+//! (the pivots of a nonsingular M-matrix stay positive), then back substitution: modulo
+//! word-size primes with the answer reconstructed and checked exactly
+//! ([`super::sparse_modular`]), or, where that does not conclude, in `BigRational`.
 //!
 //! # Complexity
 //! O(|S| + nnz) for the components; per component of k states whose rows have fill-in
@@ -116,7 +117,15 @@ pub fn solve(rows: &[Row], b: Vec<BigRational>) -> Result<Vec<BigRational>, Stri
             a_rows.push(row);
             rhs.push(r);
         }
-        let sol = eliminate(a_rows, rhs)?;
+        // A block of more than one state by the modular method when it concludes (it proves
+        // its answer), else by rational elimination; the answer is the same unique solution.
+        let sol = match (k > 1)
+            .then(|| super::sparse_modular::solve(&a_rows, &rhs))
+            .flatten()
+        {
+            Some(sol) => sol,
+            None => eliminate(a_rows, rhs)?,
+        };
         for (i, &s) in comp.iter().enumerate() {
             x[s as usize] = sol[i].clone();
             done[s as usize] = true;

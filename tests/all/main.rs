@@ -53,6 +53,7 @@ mod run_record;
 mod scenario_files;
 mod solve_cases;
 mod solve_props;
+mod sparse_modular_props;
 mod stoch_gamma;
 mod table_solve;
 mod tables_fit;
