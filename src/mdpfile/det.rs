@@ -100,6 +100,29 @@ pub fn shortest_masks(m: &FileMdp) -> Vec<u8> {
         .collect()
 }
 
+/// The expert's action sets per state as the file gives them (a policy, or the pairs of its
+/// demonstrations), `None` for the default expert (deterministic and stochastic files alike).
+pub(super) fn given_masks(m: &FileMdp) -> Option<Vec<u8>> {
+    match &m.expert {
+        Expert::Default => None,
+        Expert::Policy(p) => Some(p.clone()),
+        Expert::Demonstrations(d) => {
+            let mut mask = vec![0u8; m.n_states()];
+            for &(s, a) in d {
+                mask[s as usize] |= 1 << a;
+            }
+            Some(mask)
+        }
+    }
+}
+
+/// The lowest action of each set (`--expert first`; an empty set stays empty).
+pub(super) fn first_actions(full: &[u8]) -> Vec<u8> {
+    full.iter()
+        .map(|&x| if x == 0 { 0 } else { 1 << x.trailing_zeros() })
+        .collect()
+}
+
 /// The expert's action sets per state, under `mode`, and a check that its first-action
 /// policy reaches success from every initial state.
 ///
@@ -107,21 +130,8 @@ pub fn shortest_masks(m: &FileMdp) -> Vec<u8> {
 /// An initial state from which the expert does not reach success, naming the state where it
 /// goes wrong and the fix.
 pub fn expert_masks(m: &FileMdp, mode: ExpertMode) -> Result<Vec<u8>, String> {
-    let full = match &m.expert {
-        Expert::Default => shortest_masks(m),
-        Expert::Policy(p) => p.clone(),
-        Expert::Demonstrations(d) => {
-            let mut mask = vec![0u8; m.n_states()];
-            for &(s, a) in d {
-                mask[s as usize] |= 1 << a;
-            }
-            mask
-        }
-    };
-    let first: Vec<u8> = full
-        .iter()
-        .map(|&x| if x == 0 { 0 } else { 1 << x.trailing_zeros() })
-        .collect();
+    let full = given_masks(m).unwrap_or_else(|| shortest_masks(m));
+    let first = first_actions(&full);
     for (s0, _) in &m.initial {
         let mut s = *s0 as usize;
         for _ in 0..=m.n_states() {

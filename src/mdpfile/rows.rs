@@ -125,6 +125,27 @@ pub(crate) fn jobs(opts: &Options) -> Vec<RewardFn> {
         .collect()
 }
 
+/// A row's rewards as the key of its picture in gamma: `(other, expert, absorbing)`.
+pub(crate) type Key = (BigRational, BigRational, BigRational);
+
+/// The distinct rewards of `jobs`' rows, in order of first appearance: rows with the same
+/// rewards have the same picture in gamma, so each is analysed once (deterministic and
+/// stochastic files alike). A row without an oracle has none.
+pub(crate) fn picture_keys(opts: &Options, jobs: &[RewardFn]) -> Vec<Key> {
+    let mut keys: Vec<Key> = Vec::new();
+    for &reward in jobs {
+        let Ok((pair, _)) = row_rewards(reward, opts) else {
+            continue;
+        };
+        let absorbing = absorbing_reward(reward, &pair, opts);
+        let key = (pair.other, pair.expert, absorbing);
+        if !keys.contains(&key) {
+            keys.push(key);
+        }
+    }
+    keys
+}
+
 /// A file's name as the report's rows carry it (`&'static`, like a task's gymnasium id:
 /// one small string per run).
 pub(crate) fn leak_name(name: &str) -> &'static str {
@@ -165,21 +186,11 @@ fn det_rows(
 ) -> Result<Vec<Row>> {
     let name = leak_name(&prep.mdp.name);
     let jobs = jobs(opts);
-    // Rows with the same rewards have the same picture in gamma: each is analysed once.
-    type Key = (BigRational, BigRational, BigRational);
-    let mut keys: Vec<Key> = Vec::new();
-    if horizon.is_none() {
-        for &reward in &jobs {
-            let Ok((pair, _)) = row_rewards(reward, opts) else {
-                continue;
-            };
-            let absorbing = absorbing_reward(reward, &pair, opts);
-            let key = (pair.other, pair.expert, absorbing);
-            if !keys.contains(&key) {
-                keys.push(key);
-            }
-        }
-    }
+    let keys = if horizon.is_none() {
+        picture_keys(opts, &jobs)
+    } else {
+        Vec::new()
+    };
     let roots = crate::solve::parametric::RootCache::new();
     let pictures: Vec<Result<GammaPicture>> = keys
         .par_iter()

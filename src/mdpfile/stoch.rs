@@ -41,9 +41,6 @@ use crate::verify::{
     Witness,
 };
 
-/// The rewards of a row that decide its picture in gamma: (other, expert, absorbing).
-type Key = (BigRational, BigRational, BigRational);
-
 fn next_of(t: Target) -> Next {
     match t {
         Target::State(j) => Next::State(j),
@@ -95,8 +92,9 @@ fn first_policy(mask: &[u8]) -> Vec<usize> {
 /// An initial state from which the expert never succeeds.
 pub fn expert_masks(m: &FileMdp, mode: ExpertMode, gamma: &BigRational) -> Result<Vec<u8>> {
     let sm = stoch_mdp(m, |_, _| false);
-    let full = match &m.expert {
-        Expert::Default => {
+    let full = match super::det::given_masks(m) {
+        Some(full) => full,
+        None => {
             let term = TerminalValues {
                 values: [gamma.recip(), BigRational::zero(), BigRational::zero()],
             };
@@ -111,19 +109,8 @@ pub fn expert_masks(m: &FileMdp, mode: ExpertMode, gamma: &BigRational) -> Resul
                 })
                 .collect()
         }
-        Expert::Policy(p) => p.clone(),
-        Expert::Demonstrations(d) => {
-            let mut mask = vec![0u8; m.n_states()];
-            for &(s, a) in d {
-                mask[s as usize] |= 1 << a;
-            }
-            mask
-        }
     };
-    let first: Vec<u8> = full
-        .iter()
-        .map(|&x| if x == 0 { 0 } else { 1 << x.trailing_zeros() })
-        .collect();
+    let first = super::det::first_actions(&full);
     let [success, _] = stochastic::absorption(&sm, &first_policy(&first)).map_err(Error::Other)?;
     for (s0, _) in &m.initial {
         if success[*s0 as usize].is_zero() {
@@ -191,20 +178,7 @@ pub fn rows(opts: &Options, m: &FileMdp, progress: &(impl Fn(&str) + Sync)) -> R
     let (expert, base) = support(m, opts)?;
     let initial_states = m.initial_states.unwrap_or(m.initial.len());
     let jobs = jobs(opts);
-    // Rows with the same rewards have the same picture in gamma: each is analysed once.
-    let mut keys: Vec<Key> = Vec::new();
-    for &reward in &jobs {
-        if let Ok((pair, _)) = row_rewards(reward, opts) {
-            let key = (
-                pair.other.clone(),
-                pair.expert.clone(),
-                absorbing_reward(reward, &pair, opts),
-            );
-            if !keys.contains(&key) {
-                keys.push(key);
-            }
-        }
-    }
+    let keys = super::rows::picture_keys(opts, &jobs);
     let pictures: Vec<Picture> = keys
         .par_iter()
         .map(|(other, expert, absorbing)| {

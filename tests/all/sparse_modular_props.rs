@@ -110,25 +110,33 @@ proptest! {
     }
 }
 
+/// `I - M` as the sorted rows `sparse_modular::solve` takes (for two-state cycles: no
+/// self-loops).
+fn i_minus(rows: &[Row]) -> Vec<std::collections::BTreeMap<u32, BigRational>> {
+    rows.iter()
+        .enumerate()
+        .map(|(i, row)| {
+            let mut m = std::collections::BTreeMap::new();
+            m.insert(i as u32, BigRational::one());
+            for (j, v) in row {
+                m.insert(*j, -v.clone());
+            }
+            m
+        })
+        .collect()
+}
+
 /// A two-state cycle whose probabilities have denominators of about 4,000 bits: its solution
 /// is longer than `MAX_PRIMES` primes hold, so the modular method gives up and the rational
 /// elimination answers, equal to the dense one.
 #[test]
 fn a_solution_too_long_for_the_primes_falls_back_to_rational_elimination() {
-    let d = BigInt::from(3).pow(2600) + 1;
+    let d: BigInt = BigInt::from(3).pow(2600u32) + 1;
     let p = BigRational::new(&d - 1, d.clone());
     let q = BigRational::new(&d - 2, d.clone());
     let rows: Vec<Row> = vec![vec![(1, p)], vec![(0, q)]];
     let b = vec![BigRational::one(), BigRational::new(1.into(), 3.into())];
-    let mut a = Vec::new();
-    for (i, row) in rows.iter().enumerate() {
-        let mut m = std::collections::BTreeMap::new();
-        m.insert(i as u32, BigRational::one());
-        for (j, v) in row {
-            m.insert(*j, -v.clone());
-        }
-        a.push(m);
-    }
+    let a = i_minus(&rows);
     assert!(sparse_modular::solve(&a, &b).is_none());
     assert_eq!(solve(&rows, b.clone()).unwrap(), dense(&rows, &b));
     // A short one of the same shape does conclude.
@@ -136,15 +144,7 @@ fn a_solution_too_long_for_the_primes_falls_back_to_rational_elimination() {
         vec![(1, BigRational::new(1.into(), 2.into()))],
         vec![(0, BigRational::new(1.into(), 3.into()))],
     ];
-    let mut a = Vec::new();
-    for (i, row) in rows.iter().enumerate() {
-        let mut m = std::collections::BTreeMap::new();
-        m.insert(i as u32, BigRational::one());
-        for (j, v) in row {
-            m.insert(*j, -v.clone());
-        }
-        a.push(m);
-    }
+    let a = i_minus(&rows);
     assert_eq!(
         sparse_modular::solve(&a, &b).unwrap(),
         dense(&rows, &b)
