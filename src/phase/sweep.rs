@@ -144,10 +144,7 @@ pub fn circle<P: Solvable + ?Sized>(
             Ok(ComponentCircle {
                 up: chart(d, gamma, 1, ratio, initial)?,
                 down: chart(d, gamma, -1, ratio, initial)?,
-                poles: [
-                    pole(d, gamma, 1, initial)?,
-                    pole(d, gamma, -1, initial)?,
-                ],
+                poles: [pole(d, gamma, 1, initial)?, pole(d, gamma, -1, initial)?],
             })
         })
         .collect::<Result<Vec<_>>>()?;

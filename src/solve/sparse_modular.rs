@@ -36,7 +36,10 @@ pub const MAX_PRIMES: usize = 64;
 
 /// The exact `y` with `A y = r` (rows of `A` as sorted maps from column to entry), or `None`
 /// when the modular method did not conclude (see the module docs).
-pub fn solve(a_rows: &[BTreeMap<u32, BigRational>], rhs: &[BigRational]) -> Option<Vec<BigRational>> {
+pub fn solve(
+    a_rows: &[BTreeMap<u32, BigRational>],
+    rhs: &[BigRational],
+) -> Option<Vec<BigRational>> {
     let k = a_rows.len();
     let mut rows: Vec<Vec<(u32, BigInt)>> = Vec::with_capacity(k);
     let mut b: Vec<BigInt> = Vec::with_capacity(k);
@@ -185,7 +188,11 @@ fn reconstruct(a: &BigInt, m: &BigInt, bound: &BigInt) -> Option<(BigInt, BigInt
     if t1.is_zero() || t1.abs() > *bound || !r1.gcd(&t1).is_one() {
         return None;
     }
-    Some(if t1.is_negative() { (-r1, -t1) } else { (r1, t1) })
+    Some(if t1.is_negative() {
+        (-r1, -t1)
+    } else {
+        (r1, t1)
+    })
 }
 
 /// Whether the candidate solves the integer system exactly: every row's products with the

@@ -302,7 +302,13 @@ fn the_command_line_reads_and_writes_mdp_files() {
     // Bring-your-own discriminator tables are keyed by a task's pair ids: refused by name.
     let e = fails_with(
         &rb(&[
-            "verify", "--mdp", fs, "--reward-table", fs, "--table-kind", "reward",
+            "verify",
+            "--mdp",
+            fs,
+            "--reward-table",
+            fs,
+            "--table-kind",
+            "reward",
         ]),
         2,
         "drop --reward-table",

@@ -20,7 +20,9 @@ fn opts(gammas: &str, absorbing: Option<&str>, expert: ExpertMode) -> Options {
         absorbing: absorbing.map(|a| absorbing_arg(a).unwrap()),
         gammas: gammas_arg(gammas).unwrap(),
         thetas: thetas_arg("8").unwrap(),
-        directions: phase::direction::Direction::parse("1:-1").into_iter().collect(),
+        directions: phase::direction::Direction::parse("1:-1")
+            .into_iter()
+            .collect(),
         mdp: None,
     }
 }
@@ -92,7 +94,10 @@ fn a_two_action_file_matches_the_closed_form() {
     let j: serde_json::Value = serde_json::from_str(&text).unwrap();
     let t = &j["tasks"][0];
     assert_eq!(t["env"], "loop");
-    assert_eq!((t["states"].as_u64(), t["support_pairs"].as_u64()), (Some(1), Some(1)));
+    assert_eq!(
+        (t["states"].as_u64(), t["support_pairs"].as_u64()),
+        (Some(1), Some(1))
+    );
     // At gamma = 1/2 the tie is q / p = 1/2: the directions (-2:-1) and (2:1); going (success
     // 1) wins on the arc between them through (1:0), staying (success 0) on the other.
     let bp: Vec<(String, String, String, String)> = t["gamma_lines"][0]["breakpoints"]
@@ -103,8 +108,14 @@ fn a_two_action_file_matches_the_closed_form() {
             (
                 b["p"].as_str().unwrap().to_string(),
                 b["q"].as_str().unwrap().to_string(),
-                b["success_before"]["max_exact"].as_str().unwrap().to_string(),
-                b["success_after"]["max_exact"].as_str().unwrap().to_string(),
+                b["success_before"]["max_exact"]
+                    .as_str()
+                    .unwrap()
+                    .to_string(),
+                b["success_after"]["max_exact"]
+                    .as_str()
+                    .unwrap()
+                    .to_string(),
             )
         })
         .collect();
@@ -117,7 +128,12 @@ fn a_two_action_file_matches_the_closed_form() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|b| (b["q_over_p"]["numerator"].clone(), b["q_over_p"]["denominator"].clone()))
+        .map(|b| {
+            (
+                b["q_over_p"]["numerator"].clone(),
+                b["q_over_p"]["denominator"].clone(),
+            )
+        })
         .collect();
     assert_eq!(rays.len(), 2, "{rays:?}");
     for (n, d) in &rays {
@@ -144,7 +160,10 @@ fn a_two_action_file_matches_the_closed_form() {
         .unwrap();
     let th = line["thresholds"].as_array().unwrap();
     assert_eq!(th.len(), 1, "{th:?}");
-    assert!(th[0]["decimal"].as_str().unwrap().starts_with("0.5000"), "{th:?}");
+    assert!(
+        th[0]["decimal"].as_str().unwrap().starts_with("0.5000"),
+        "{th:?}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -161,12 +180,18 @@ fn what_a_file_cannot_have_is_a_one_line_error() {
     };
     let one_line = |args: &[&str], needle: &str| one_line_code(args, 2, needle);
     one_line(&["phase", "--mdp", f, "--env", "empty"], "drop --env");
-    one_line(&["phase", "--mdp", f, "--variant", "reference"], "drop --variant");
+    one_line(
+        &["phase", "--mdp", f, "--variant", "reference"],
+        "drop --variant",
+    );
     one_line(
         &["phase", "--mdp", f, "--svg", s(&dir), "--overlay", f],
         "drop --overlay",
     );
-    let slippery = concat!(env!("CARGO_MANIFEST_DIR"), "/results/beyond/frozenlake4x4-slippery.json");
+    let slippery = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/results/beyond/frozenlake4x4-slippery.json"
+    );
     let e = one_line(&["phase", "--mdp", slippery], "stochastic");
     assert!(e.contains("verify --mdp"), "{e}");
     let missing = dir.join("missing.json");

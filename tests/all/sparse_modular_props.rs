@@ -145,8 +145,5 @@ fn a_solution_too_long_for_the_primes_falls_back_to_rational_elimination() {
         vec![(0, BigRational::new(1.into(), 3.into()))],
     ];
     let a = i_minus(&rows);
-    assert_eq!(
-        sparse_modular::solve(&a, &b).unwrap(),
-        dense(&rows, &b)
-    );
+    assert_eq!(sparse_modular::solve(&a, &b).unwrap(), dense(&rows, &b));
 }
