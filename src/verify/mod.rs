@@ -300,23 +300,16 @@ fn oracle_row(
             .expect("every row's tasks are listed");
         &done[i]
     };
-    let Done::Eval(eval) = answer(Task::Eval(job.env, pair.clone(), absorbing.clone(), *g))
-    else {
+    let Done::Eval(eval) = answer(Task::Eval(job.env, pair.clone(), absorbing.clone(), *g)) else {
         unreachable!("an evaluation task answers with an evaluation")
     };
-    let eval = eval
-        .as_ref()
-        .map_err(same_error)?
-        .clone();
+    let eval = eval.as_ref().map_err(same_error)?.clone();
     let (picture, dac) = if opts.horizon == Horizon::Infinite {
         let Done::Picture(pic) = answer(Task::Picture(job.env, pair.clone(), absorbing.clone()))
         else {
             unreachable!("a picture task answers with a picture")
         };
-        let pic = pic
-            .as_ref()
-            .map_err(same_error)?
-            .clone();
+        let pic = pic.as_ref().map_err(same_error)?.clone();
         // Two independent exact answers at the run's gamma must agree.
         let at = pic.step.value_at(&opts.gamma);
         if at.min != eval.success_min || at.max != eval.success_max {
@@ -331,11 +324,7 @@ fn oracle_row(
             let Done::Dac(d) = answer(Task::Dac(job.env, pair.clone())) else {
                 unreachable!("a DAC task answers with windows")
             };
-            Some(
-                d.as_ref()
-                    .map_err(same_error)?
-                    .clone(),
-            )
+            Some(d.as_ref().map_err(same_error)?.clone())
         } else {
             None
         };

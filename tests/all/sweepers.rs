@@ -107,7 +107,11 @@ fn all_rows_do_not_depend_on_the_thread_count() {
             .unwrap();
         pool.install(|| {
             let mut o = Options::new(Gamma::new(q(99, 100)).unwrap());
-            o.envs = vec![EnvKind::GoToDoor, EnvKind::RedBlueDoors, EnvKind::DistShift1];
+            o.envs = vec![
+                EnvKind::GoToDoor,
+                EnvKind::RedBlueDoors,
+                EnvKind::DistShift1,
+            ];
             verify::output::json(&verify::run(&o, |_| {}).unwrap())
         })
     };

@@ -176,7 +176,13 @@ impl AffineSweeper {
     /// [`SolveError::Mdp`] for a malformed MDP or rewards of the wrong length.
     pub fn analyse(&mut self, mdp: &DetMdp) -> Result<ParamAnalysis, SolveError> {
         self.ar.begin_component();
-        sweep(mdp, &self.gamma, &self.rewards, &self.terminal, &mut self.ar)
+        sweep(
+            mdp,
+            &self.gamma,
+            &self.rewards,
+            &self.terminal,
+            &mut self.ar,
+        )
     }
 }
 
@@ -209,35 +215,41 @@ fn sweep(
             reward_values: values_at_zero,
             ..mdp.clone()
         };
-        solve(&at_zero, gamma, &terminal_at_zero, Method::FloatPolicyIteration)?
+        solve(
+            &at_zero,
+            gamma,
+            &terminal_at_zero,
+            Method::FloatPolicyIteration,
+        )?
     };
     let mut start_pi = GermPi::new(mdp, sol.policy, ar);
     start_pi.improve(mdp, ar);
     let start = interval(&start_pi, ar);
     // Each chain walks from the start interval's end outwards: at an end f, the policy
     // optimal up to f pivots on the germs beyond f into the one optimal beyond f.
-    let chain = |mut pi: GermPi, end: fn(&Interval) -> &Option<Frac>, side: Side, ar: &mut Arith| {
-        let mut out: Vec<(Frac, Vec<u8>, Vec<u8>)> = Vec::new(); // (point, at, beyond)
-        let mut cur = end(&start).clone();
-        let mut at_front = cur.as_ref().map(|f| mask_at(&pi, ar, na, f));
-        while let Some(f) = cur.take() {
-            let (at, vanishing) = at_front.take().expect("mask at the end");
-            ar.set_point(f.clone(), side);
-            pi.regerm(ar, &vanishing);
-            pi.improve(mdp, ar);
-            let iv = interval(&pi, ar);
-            debug_assert!(match side {
-                Side::Right =>
-                    iv.a.as_ref()
-                        .is_some_and(|a| a.cmp(&f) != Ordering::Greater),
-                Side::Left => iv.b.as_ref().is_some_and(|b| b.cmp(&f) != Ordering::Less),
-            });
-            cur = end(&iv).clone();
-            at_front = cur.as_ref().map(|e| mask_at(&pi, ar, na, e));
-            out.push((f, at, iv.zero_mask));
-        }
-        out
-    };
+    let chain =
+        |mut pi: GermPi, end: fn(&Interval) -> &Option<Frac>, side: Side, ar: &mut Arith| {
+            let mut out: Vec<(Frac, Vec<u8>, Vec<u8>)> = Vec::new(); // (point, at, beyond)
+            let mut cur = end(&start).clone();
+            let mut at_front = cur.as_ref().map(|f| mask_at(&pi, ar, na, f));
+            while let Some(f) = cur.take() {
+                let (at, vanishing) = at_front.take().expect("mask at the end");
+                ar.set_point(f.clone(), side);
+                pi.regerm(ar, &vanishing);
+                pi.improve(mdp, ar);
+                let iv = interval(&pi, ar);
+                debug_assert!(match side {
+                    Side::Right =>
+                        iv.a.as_ref()
+                            .is_some_and(|a| a.cmp(&f) != Ordering::Greater),
+                    Side::Left => iv.b.as_ref().is_some_and(|b| b.cmp(&f) != Ordering::Less),
+                });
+                cur = end(&iv).clone();
+                at_front = cur.as_ref().map(|e| mask_at(&pi, ar, na, e));
+                out.push((f, at, iv.zero_mask));
+            }
+            out
+        };
     // A chain from an infinite end is empty: only a chain that walks gets a copy of the
     // start policy (it is large), and the left one takes the original.
     let right = match start.b {

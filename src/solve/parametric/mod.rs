@@ -284,7 +284,11 @@ pub fn analyse_gamma_with(
 }
 
 /// The sweep of one (validated) component.
-fn sweep(mdp: &DetMdp, absorbing: &BigRational, sw: &mut Sweep) -> Result<ParamAnalysis, SolveError> {
+fn sweep(
+    mdp: &DetMdp,
+    absorbing: &BigRational,
+    sw: &mut Sweep,
+) -> Result<ParamAnalysis, SolveError> {
     let (mut pi, samples) = first_policy(mdp, absorbing, sw)?;
     let mut breakpoints: Vec<Breakpoint> = Vec::new();
     let mut pieces: Vec<Vec<u8>> = Vec::new();

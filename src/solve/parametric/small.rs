@@ -30,7 +30,8 @@ pub(super) fn step_into(out: &mut Vec<i64>, a: i64, l: usize, next: &[i64]) -> b
     let ok = if l == 0 {
         add(out, 0, a)
     } else {
-        a.checked_neg().is_some_and(|na| add(out, 0, a) && add(out, l, na))
+        a.checked_neg()
+            .is_some_and(|na| add(out, 0, a) && add(out, l, na))
     };
     trim(out);
     ok
