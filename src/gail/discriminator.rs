@@ -69,12 +69,26 @@ impl Discriminator {
         expert: bool,
         pair: impl Fn(usize) -> (&'a [u32], u8),
     ) -> DiscEval {
-        let (mut sd, mut sc) = (0.0, 0.0);
-        for j in 0..n {
-            let (f, a) = pair(j);
-            let h = self.logit(f, a);
+        DiscEval::of_logits(
+            (0..n).map(|j| {
+                let (f, a) = pair(j);
+                self.logit(f, a)
+            }),
+            expert,
+        )
+    }
+}
+
+impl DiscEval {
+    /// [`Discriminator::evaluate`] of pairs whose logits are `logits` (the same sums in the
+    /// same order, so the same bits), for a caller that needs the logits again.
+    #[inline]
+    pub fn of_logits(logits: impl Iterator<Item = f64>, expert: bool) -> DiscEval {
+        let (mut sd, mut sc, mut n) = (0.0, 0.0, 0usize);
+        for h in logits {
             sd += sigmoid(h);
             sc += correct(h, expert);
+            n += 1;
         }
         let n = n.max(1) as f64;
         DiscEval {
@@ -106,6 +120,26 @@ pub fn logit(params: &[f64], features: &[u32], action: u8) -> f64 {
         h += params[f as usize * N_ACTIONS + a];
     }
     h
+}
+
+/// How many pairs ahead [`loss_and_grad_with`] prefetches feature lists.
+const PREFETCH_AHEAD: usize = 8;
+
+/// Hint that `s` (a feature list, at most a few cache lines) is read soon: its first and
+/// last line are prefetched. Changes no value.
+#[inline(always)]
+pub fn prefetch_slice<T>(s: &[T]) {
+    #[cfg(target_arch = "x86_64")]
+    if let (Some(first), Some(last)) = (s.first(), s.last()) {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: a prefetch of a valid address has no effect on program state.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>((first as *const T).cast::<i8>());
+            _mm_prefetch::<_MM_HINT_T0>((last as *const T).cast::<i8>());
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = s;
 }
 
 /// Numerically stable log(1 + e^x).
@@ -159,7 +193,14 @@ pub fn loss_and_grad_with<X: ExpImpl>(
             continue;
         }
         buf.clear();
-        buf.extend(data.iter().map(|&(f, a)| [logit(params, f, a), 0.0]));
+        // The pairs were drawn at random from a few megabytes of feature lists: prefetching
+        // each list a few pairs ahead hides the cache miss its first read would wait on.
+        for (k, &(f, a)) in data.iter().enumerate() {
+            if let Some(&(ahead, _)) = data.get(k + PREFETCH_AHEAD) {
+                prefetch_slice(ahead);
+            }
+            buf.push([logit(params, f, a), 0.0]);
+        }
         for chunk in buf.chunks_mut(64) {
             let n = chunk.len();
             for (e, hb) in e.iter_mut().zip(chunk.iter()) {

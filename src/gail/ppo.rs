@@ -6,7 +6,6 @@
 //! clipping, Adam eps 1e-5, optional LR annealing (off by default: stable-baselines, the
 //! authors' stack, keeps 3e-4 constant). Orthogonal init does not apply (linear, zero init).
 
-use rand::seq::SliceRandom;
 use rand::Rng;
 
 use super::adam::{add_into_and_norm, clip_coef, Adam};
@@ -16,6 +15,7 @@ use super::simd::{ExpImpl, ScalarExp};
 use super::{GailConfig, N_ACTIONS};
 
 mod samples;
+pub mod shuffle;
 
 use samples::{Packed, Samples};
 
@@ -70,7 +70,7 @@ pub fn minibatch_loss_grad(
     cfg: &GailConfig,
     grad: &mut [f64],
 ) -> MinibatchStats {
-    let norm = AdvNorm::new(batch, mb, cfg);
+    let norm = AdvNorm::new(&batch.advantages, mb, cfg);
     let s = partial_loss_grad(params, batch, mb, mb.len(), norm, cfg, grad);
     s.scaled(1.0 / mb.len() as f64)
 }
@@ -88,8 +88,11 @@ struct AdvNorm {
 }
 
 impl AdvNorm {
+    /// The constants of minibatch `mb`, `advantages` the batch's advantage column (read
+    /// there, not from [`Packed`]'s records: the column is a quarter of a megabyte and stays
+    /// in cache, while the first read of each record in random order is a cache miss).
     #[inline(always)]
-    fn new(batch: &impl Samples, mb: &[usize], cfg: &GailConfig) -> Self {
+    fn new(advantages: &[f64], mb: &[usize], cfg: &GailConfig) -> Self {
         if !cfg.norm_adv {
             return Self {
                 mean: 0.0,
@@ -97,10 +100,10 @@ impl AdvNorm {
             };
         }
         let m = mb.len() as f64;
-        let mean = mb.iter().map(|&i| batch.advantage(i)).sum::<f64>() / m;
+        let mean = mb.iter().map(|&i| advantages[i]).sum::<f64>() / m;
         let var = mb
             .iter()
-            .map(|&i| (batch.advantage(i) - mean).powi(2))
+            .map(|&i| (advantages[i] - mean).powi(2))
             .sum::<f64>()
             / m;
         Self {
@@ -191,7 +194,26 @@ fn partial_loss_grad_with<X: ExpImpl, S: Samples>(
     scratch: &mut Vec<Forward>,
 ) -> MinibatchStats {
     forward_pass(x, params, batch, part, scratch);
-    let over_m = OverM::new(mb_len);
+    // One loop per form of the division by the minibatch size, so that neither pays for the
+    // other (a select of both costs two vector divisions per sample).
+    match OverM::new(mb_len) {
+        OverM::Times(k) => backward_pass(batch, part, norm, cfg, grad, scratch, |v| v * k),
+        OverM::Divide(m) => backward_pass(batch, part, norm, cfg, grad, scratch, |v| v / m),
+    }
+}
+
+/// Second pass over `part`: each sample's losses into the returned sums and its gradient
+/// scattered into `grad`, `over_m` dividing by the minibatch size.
+#[inline(always)]
+fn backward_pass<S: Samples>(
+    batch: &S,
+    part: &[usize],
+    norm: AdvNorm,
+    cfg: &GailConfig,
+    grad: &mut [f64],
+    scratch: &[Forward],
+    over_m: impl Fn(f64) -> f64 + Copy,
+) -> MinibatchStats {
     let mut s = MinibatchStats::default();
     let (rows, _) = grad.as_chunks_mut::<COLS>();
     let last = rows.len() - 1;
@@ -214,26 +236,19 @@ fn partial_loss_grad_with<X: ExpImpl, S: Samples>(
 /// Division by the minibatch size: `x / m` equals `x * (1 / m)` bit for bit when `m` is a
 /// power of two (both are the exact quotient rounded once); otherwise divide.
 #[derive(Clone, Copy)]
-struct OverM {
-    m: f64,
-    inv: Option<f64>,
+enum OverM {
+    Times(f64),
+    Divide(f64),
 }
 
 impl OverM {
     #[inline(always)]
     fn new(mb_len: usize) -> Self {
         let m = mb_len as f64;
-        Self {
-            m,
-            inv: mb_len.is_power_of_two().then(|| 1.0 / m),
-        }
-    }
-
-    #[inline(always)]
-    fn apply(self, v: f64) -> f64 {
-        match self.inv {
-            Some(k) => v * k,
-            None => v / self.m,
+        if mb_len.is_power_of_two() {
+            OverM::Times(1.0 / m)
+        } else {
+            OverM::Divide(m)
         }
     }
 }
@@ -281,7 +296,7 @@ fn sample_loss_grad<S: Samples>(
     i: usize,
     norm: AdvNorm,
     cfg: &GailConfig,
-    over_m: OverM,
+    over_m: impl Fn(f64) -> f64,
     s: &mut MinibatchStats,
 ) -> [f64; COLS] {
     let clip = cfg.clip_coef;
@@ -319,9 +334,9 @@ fn sample_loss_grad<S: Samples>(
     for b in 0..N_ACTIONS {
         let dlogp = f64::from(u8::from(b == a)) - probs[b];
         let dent = -probs[b] * (logp[b] + entropy);
-        d[b] = over_m.apply(dpg_dlogp * dlogp - cfg.ent_coef * dent);
+        d[b] = over_m(dpg_dlogp * dlogp - cfg.ent_coef * dent);
     }
-    d[N_ACTIONS] = over_m.apply(cfg.vf_coef * 0.5 * dv);
+    d[N_ACTIONS] = over_m(cfg.vf_coef * 0.5 * dv);
     d
 }
 
@@ -378,6 +393,8 @@ pub struct PpoScratch {
     shards: Vec<Vec<Row>>,
     forward: Vec<Forward>,
     packed: Packed,
+    /// The swap targets of [`shuffle::shuffle`].
+    targets: Vec<u32>,
 }
 
 /// One PPO update of `policy` on `batch`: `update_epochs` passes, each over a fresh random
@@ -422,10 +439,17 @@ pub fn ppo_update_with(
     let mut sum = MinibatchStats::default();
     let mut n = 0.0;
     for _epoch in 0..cfg.update_epochs {
-        b_inds.shuffle(rng);
+        shuffle::shuffle(&mut b_inds, rng, &mut scratch.targets);
         for mb_inds in b_inds.chunks_exact(minibatch_size) {
             let s =
-                crate::with_exp!(|x| minibatch_step(x, policy, optimizer, mb_inds, cfg, scratch));
+                crate::with_exp!(|x| minibatch_step(
+                x,
+                policy,
+                optimizer,
+                (&batch.advantages, mb_inds),
+                cfg,
+                scratch
+            ));
             sum.policy_loss += s.policy_loss;
             sum.value_loss += s.value_loss;
             sum.entropy += s.entropy;
@@ -451,12 +475,12 @@ fn minibatch_step<X: ExpImpl>(
     x: X,
     policy: &mut LinearPolicy,
     optimizer: &mut Adam,
-    mb: &[usize],
+    (advantages, mb): (&[f64], &[usize]),
     cfg: &GailConfig,
     scratch: &mut PpoScratch,
 ) -> MinibatchStats {
     let batch = &scratch.packed;
-    let norm = AdvNorm::new(batch, mb, cfg);
+    let norm = AdvNorm::new(advantages, mb, cfg);
     let part_len = mb.len().div_ceil(GRAD_SHARDS);
     let mut s = MinibatchStats::default();
     let mut used = 0;
@@ -509,7 +533,7 @@ fn sharded_loss_grad(
     shards: &mut [Vec<Row>],
 ) -> MinibatchStats {
     use super::policy::flat;
-    let norm = AdvNorm::new(batch, mb, cfg);
+    let norm = AdvNorm::new(&batch.advantages, mb, cfg);
     let part_len = mb.len().div_ceil(shards.len());
     let parts: Vec<MinibatchStats> = mb
         .chunks(part_len)

@@ -2,7 +2,6 @@
 
 use std::time::Instant;
 
-use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -12,6 +11,7 @@ use super::adam::Adam;
 use super::discriminator::{self, correct, sigmoid, DiscEval, Discriminator};
 use super::features::Demos;
 use super::policy::{self, LinearPolicy};
+use super::ppo::shuffle::shuffle;
 use super::ppo::{ppo_update_with, PpoScratch};
 use super::rollout::{gae_into, Batch, Segment, Worker, WrapperSpec};
 use super::{GailConfig, GailError, GailReward, LearnEnv, RewardSpec, N_ACTIONS};
@@ -234,6 +234,7 @@ pub fn train_with_checkpoints<E: LearnEnv>(
     let mut segments: Vec<Segment> = (0..cfg.num_envs).map(|_| Segment::default()).collect();
     let mut batch = Batch::default();
     let mut ppo_scratch = PpoScratch::default();
+    let mut expert_logits: Vec<f64> = Vec::new();
 
     let num_updates = cfg.num_updates(cfg.frames);
     let mut stats = Vec::with_capacity(num_updates as usize);
@@ -263,15 +264,15 @@ pub fn train_with_checkpoints<E: LearnEnv>(
             cfg,
             &mut padding_frames,
         );
-        let expert_eval = gail.map(|_| {
-            disc.evaluate(expert.len(), true, |j| {
-                (expert.features(j), expert.action(j))
-            })
-        });
+        // The expert pairs' logits once, for both their evaluation and their mean reward.
+        expert_logits.clear();
+        if gail.is_some() {
+            expert_logits
+                .extend((0..expert.len()).map(|j| disc.logit(expert.features(j), expert.action(j))));
+        }
+        let expert_eval = gail.map(|_| DiscEval::of_logits(expert_logits.iter().copied(), true));
         let reward_expert = gail.map(|g| {
-            let total: f64 = (0..expert.len())
-                .map(|j| (g.from_logit)(disc.logit(expert.features(j), expert.action(j))))
-                .sum();
+            let total: f64 = expert_logits.iter().map(|&h| (g.from_logit)(h)).sum();
             total / expert.len() as f64
         });
 
@@ -515,21 +516,29 @@ fn train_discriminator(
 }
 
 /// Draws indices 0..n without replacement, starting a new random permutation when one is used up.
+/// The permutations are rand's `SliceRandom::shuffle`'s, drawn by the faster
+/// [`super::ppo::shuffle::shuffle`] (the same permutation from the same random words).
 struct Sampler {
     perm: Vec<u32>,
     pos: usize,
+    targets: Vec<u32>,
 }
 
 impl Sampler {
     fn new(n: usize, rng: &mut impl Rng) -> Self {
         let mut perm: Vec<u32> = (0..n as u32).collect();
-        perm.shuffle(rng);
-        Self { perm, pos: 0 }
+        let mut targets = Vec::new();
+        shuffle(&mut perm, rng, &mut targets);
+        Self {
+            perm,
+            pos: 0,
+            targets,
+        }
     }
 
     fn next(&mut self, rng: &mut impl Rng) -> usize {
         if self.pos == self.perm.len() {
-            self.perm.shuffle(rng);
+            shuffle(&mut self.perm, rng, &mut self.targets);
             self.pos = 0;
         }
         self.pos += 1;

@@ -164,3 +164,47 @@ fn egocentric_offsets_follow_the_agent_frame() {
     assert_ne!(at((4, 2), 0), at((2, 4), 0));
     assert_eq!(at((4, 2), 0), at((2, 4), 3), "two to the right");
 }
+
+/// `features` scans only the cells some reachable state needs (it skips cells that are a
+/// wall, or nothing at all, in every reachable state): its output must be, in order, the
+/// kept features of the full scan (`virtual_indices`), on random states and on the terminal
+/// states random play ends in, of every env in both variants.
+#[test]
+fn features_equal_the_full_scan() {
+    for variant in [Variant::Paper, Variant::Reference] {
+        for kind in EnvKind::ALL {
+            let spec = EnvSpec::new(kind, variant);
+            let map = FeatureMap::for_spec(spec);
+            let mut rng = ChaCha8Rng::seed_from_u64(11);
+            let mut env = Env::new(spec);
+            env.reset(Some(rng.gen()));
+            let (mut checked, mut terminal) = (0, 0);
+            let mut f = Vec::new();
+            while checked < 20_000 {
+                f.clear();
+                map.features(&env.state, &mut f);
+                let full: Vec<u32> = map
+                    .virtual_indices(&env.state)
+                    .into_iter()
+                    .filter_map(|v| map.index_of(v))
+                    .collect();
+                assert_eq!(f, full, "{kind} {variant:?}: state {:?}", env.state);
+                checked += 1;
+                let o = env.step(Action::from_index(rng.gen_range(0..7)).unwrap());
+                if o.terminated || o.truncated {
+                    terminal += usize::from(o.terminated);
+                    f.clear();
+                    map.features(&env.state, &mut f);
+                    let full: Vec<u32> = map
+                        .virtual_indices(&env.state)
+                        .into_iter()
+                        .filter_map(|v| map.index_of(v))
+                        .collect();
+                    assert_eq!(f, full, "{kind} {variant:?}: terminal state");
+                    env.reset(Some(rng.gen()));
+                }
+            }
+            assert!(terminal > 0 || kind == EnvKind::RedBlueDoors, "{kind}: no terminal state met");
+        }
+    }
+}

@@ -104,6 +104,12 @@ pub struct FeatureMap {
     n_states: usize,
     /// Virtual features dropped because they are active in every reachable state.
     constant: Vec<usize>,
+    /// Every cell `(x, y, y * width + x)`, in scan order.
+    all_cells: Vec<(u8, u8, u16)>,
+    /// The cells [`Self::features`] scans: every cell but those that are a wall in every
+    /// reachable state or hold nothing (not even the agent) in every one, whose features
+    /// are all dropped and which count no key, door or object (see [`Self::new`]).
+    live_cells: Vec<(u8, u8, u16)>,
 }
 
 /// Summary of a feature map, for documentation and reports.
@@ -189,26 +195,48 @@ impl FeatureMap {
             group_sizes: [0; 4],
             n_states: 0,
             constant: Vec::new(),
+            all_cells: (0..height)
+                .flat_map(|y| (0..width).map(move |x| (x as u8, y as u8, (y * width + x) as u16)))
+                .collect(),
+            live_cells: Vec::new(),
         };
 
         // The env's object set, from its initial layouts.
         let mut keys = 0u8;
         let mut doors = 0u8;
+        // Cells that are a wall in every initial layout are a wall in every reachable state
+        // (no action makes or removes a wall).
+        let mut wall_everywhere = vec![true; cells];
         initial_states::for_each_initial_state(spec, |init| {
             let count = |k: u8| init.state.grid.cells.iter().filter(|c| c.kind == k).count() as u8;
             keys = keys.max(count(obj::KEY));
             doors = doors.max(count(obj::DOOR));
+            for (w, c) in wall_everywhere.iter_mut().zip(&init.state.grid.cells) {
+                *w &= c.kind == obj::WALL;
+            }
         });
         map.env_has_key = keys > 0;
         map.env_doors = doors;
 
-        // Count, per virtual feature, the reachable states where it is active.
+        // Count, per virtual feature, the reachable states where it is active. A wall cell
+        // of every state emits its wall slot and nothing else in each of them, so it is
+        // counted once at the end instead of scanned in every state.
+        let scanned: Vec<(u8, u8, u16)> = map
+            .all_cells
+            .iter()
+            .copied()
+            .filter(|&(_, _, cell)| !wall_everywhere[cell as usize])
+            .collect();
         let mut counts = vec![0u32; n_virtual];
         let mut n_states = 0usize;
         for_each_reachable_state(spec, |s| {
-            map.virtual_features(s, |v| counts[v] += 1);
+            map.virtual_features(s, &scanned, |v| counts[v] += 1);
             n_states += 1;
         });
+        let wall_slot = (obj::WALL - obj::WALL) as usize;
+        for (cell, _) in wall_everywhere.iter().enumerate().filter(|(_, &w)| w) {
+            counts[off[0] + cell * N_BASE_CLASSES + wall_slot] += n_states as u32;
+        }
         let mut next = 0u32;
         let mut group_sizes = [0usize; 4];
         for (v, &c) in counts.iter().enumerate() {
@@ -226,7 +254,31 @@ impl FeatureMap {
         map.n_features = next as usize;
         map.group_sizes = group_sizes;
         map.n_states = n_states;
+        map.live_cells = map.live_cells_of(&counts, n_states);
         map
+    }
+
+    /// The cells some reachable state needs scanned. A cell whose base class feature is
+    /// *wall* in all `n_states` states, or which has no base class feature in any (never
+    /// anything, never the agent), emits only dropped features (the wall slot is always
+    /// active, so constant) and is never a key, door or object: skipping it changes no
+    /// feature vector of a reachable state. Walls never change, and a state outside the
+    /// enumeration (a terminal one) differs from an enumerated one only by a move into a goal
+    /// or lava cell, which is live, so the skip holds there too (test
+    /// `features_equal_the_full_scan`).
+    fn live_cells_of(&self, counts: &[u32], n_states: usize) -> Vec<(u8, u8, u16)> {
+        let wall = (obj::WALL - obj::WALL) as usize;
+        self.all_cells
+            .iter()
+            .copied()
+            .filter(|&(_, _, cell)| {
+                let base = self.off[0] + cell as usize * N_BASE_CLASSES;
+                let slots = &counts[base..base + N_BASE_CLASSES];
+                let always_wall = slots[wall] as usize == n_states;
+                let never_anything = slots.iter().all(|&c| c == 0);
+                !(always_wall || never_anything)
+            })
+            .collect()
     }
 
     /// The env this map belongs to.
@@ -266,7 +318,7 @@ impl FeatureMap {
     /// The active *virtual* indices of `s` (before the reductions), for checks.
     pub fn virtual_indices(&self, s: &EnvState) -> Vec<usize> {
         let mut v = Vec::new();
-        self.virtual_features(s, |i| v.push(i));
+        self.virtual_features(s, &self.all_cells, |i| v.push(i));
         v
     }
 
@@ -310,7 +362,7 @@ impl FeatureMap {
     #[inline]
     pub fn features(&self, s: &EnvState, out: &mut Vec<u32>) {
         let remap = &self.remap;
-        self.virtual_features(s, |v| {
+        self.virtual_features(s, &self.live_cells, |v| {
             // Every state the env can reach was enumerated, so a feature the enumeration never
             // saw is never active: skipping an unknown one is the same as it being dropped.
             if let Some(&i) = remap.get(v) {
@@ -321,11 +373,13 @@ impl FeatureMap {
         });
     }
 
-    /// Calls `emit` with every active virtual index of `s` (see the module docs).
+    /// Calls `emit` with every active virtual index of `s` (see the module docs) that comes
+    /// from `cells` (scan order; the agent's, front and egocentric features from any cell).
     #[inline]
-    fn virtual_features(&self, s: &EnvState, mut emit: impl FnMut(usize)) {
-        let (w, h) = (self.width, self.height);
+    fn virtual_features(&self, s: &EnvState, cells: &[(u8, u8, u16)], mut emit: impl FnMut(usize)) {
+        let w = self.width;
         let (ax, ay) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
+        let agent_cell = ay * w + ax;
         let d = s.agent_dir as usize;
         let agent = Cell {
             kind: obj::AGENT,
@@ -336,37 +390,32 @@ impl FeatureMap {
         let mut objects: [(u8, u8, Cell); 16] = [(0, 0, Cell::EMPTY); 16];
         let mut n_obj = 0usize;
         let (mut keys, mut doors, mut open_doors) = (0u8, 0u8, 0u8);
-        for y in 0..h {
-            for x in 0..w {
-                let c = if (x, y) == (ax, ay) {
-                    agent
-                } else {
-                    s.grid.get(x, y)
-                };
-                if c.kind <= obj::EMPTY {
-                    continue;
+        let grid = &s.grid.cells[..w * self.height];
+        for &(x, y, cell) in cells {
+            let cell = cell as usize;
+            let c = if cell == agent_cell { agent } else { grid[cell] };
+            if c.kind <= obj::EMPTY {
+                continue;
+            }
+            // A. base one-hot.
+            emit(self.off[0] + cell * N_BASE_CLASSES + (c.kind - obj::WALL) as usize);
+            if self.colour_env && c.kind == obj::DOOR {
+                emit(self.off[1] + cell * N_COLOURS + c.color as usize);
+            }
+            if c.state > 0 {
+                emit(self.off[2] + cell * 3 + (c.state - 1) as usize);
+            }
+            match c.kind {
+                obj::KEY => keys += 1,
+                obj::DOOR => {
+                    doors += 1;
+                    open_doors += u8::from(c.state == crate::envs::grid::door::OPEN);
                 }
-                let cell = y * w + x;
-                // A. base one-hot.
-                emit(self.off[0] + cell * N_BASE_CLASSES + (c.kind - obj::WALL) as usize);
-                if self.colour_env && c.kind == obj::DOOR {
-                    emit(self.off[1] + cell * N_COLOURS + c.color as usize);
-                }
-                if c.state > 0 {
-                    emit(self.off[2] + cell * 3 + (c.state - 1) as usize);
-                }
-                match c.kind {
-                    obj::KEY => keys += 1,
-                    obj::DOOR => {
-                        doors += 1;
-                        open_doors += u8::from(c.state == crate::envs::grid::door::OPEN);
-                    }
-                    _ => {}
-                }
-                if self.obj_slot[c.kind as usize] != u8::MAX && n_obj < objects.len() {
-                    objects[n_obj] = (x as u8, y as u8, c);
-                    n_obj += 1;
-                }
+                _ => {}
+            }
+            if self.obj_slot[c.kind as usize] != u8::MAX && n_obj < objects.len() {
+                objects[n_obj] = (x, y, c);
+                n_obj += 1;
             }
         }
         let phase = usize::from(self.env_has_key && keys == 0)
