@@ -6,6 +6,7 @@
 //! clipping, Adam eps 1e-5, optional LR annealing (off by default: stable-baselines, the
 //! authors' stack, keeps 3e-4 constant). Orthogonal init does not apply (linear, zero init).
 
+use rand::seq::SliceRandom;
 use rand::Rng;
 
 use super::adam::{add_into_and_norm, clip_coef, Adam};
@@ -15,7 +16,6 @@ use super::simd::{ExpImpl, ScalarExp};
 use super::{GailConfig, N_ACTIONS};
 
 mod samples;
-pub mod shuffle;
 
 use samples::{Packed, Samples};
 
@@ -393,8 +393,6 @@ pub struct PpoScratch {
     shards: Vec<Vec<Row>>,
     forward: Vec<Forward>,
     packed: Packed,
-    /// The swap targets of [`shuffle::shuffle`].
-    targets: Vec<u32>,
 }
 
 /// One PPO update of `policy` on `batch`: `update_epochs` passes, each over a fresh random
@@ -439,10 +437,9 @@ pub fn ppo_update_with(
     let mut sum = MinibatchStats::default();
     let mut n = 0.0;
     for _epoch in 0..cfg.update_epochs {
-        shuffle::shuffle(&mut b_inds, rng, &mut scratch.targets);
+        b_inds.shuffle(rng);
         for mb_inds in b_inds.chunks_exact(minibatch_size) {
-            let s =
-                crate::with_exp!(|x| minibatch_step(
+            let s = crate::with_exp!(|x| minibatch_step(
                 x,
                 policy,
                 optimizer,

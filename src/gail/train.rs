@@ -2,6 +2,7 @@
 
 use std::time::Instant;
 
+use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -11,7 +12,6 @@ use super::adam::Adam;
 use super::discriminator::{self, correct, sigmoid, DiscEval, Discriminator};
 use super::features::Demos;
 use super::policy::{self, LinearPolicy};
-use super::ppo::shuffle::shuffle;
 use super::ppo::{ppo_update_with, PpoScratch};
 use super::rollout::{gae_into, Batch, Segment, Worker, WrapperSpec};
 use super::{GailConfig, GailError, GailReward, LearnEnv, RewardSpec, N_ACTIONS};
@@ -267,8 +267,9 @@ pub fn train_with_checkpoints<E: LearnEnv>(
         // The expert pairs' logits once, for both their evaluation and their mean reward.
         expert_logits.clear();
         if gail.is_some() {
-            expert_logits
-                .extend((0..expert.len()).map(|j| disc.logit(expert.features(j), expert.action(j))));
+            expert_logits.extend(
+                (0..expert.len()).map(|j| disc.logit(expert.features(j), expert.action(j))),
+            );
         }
         let expert_eval = gail.map(|_| DiscEval::of_logits(expert_logits.iter().copied(), true));
         let reward_expert = gail.map(|g| {
@@ -516,29 +517,21 @@ fn train_discriminator(
 }
 
 /// Draws indices 0..n without replacement, starting a new random permutation when one is used up.
-/// The permutations are rand's `SliceRandom::shuffle`'s, drawn by the faster
-/// [`super::ppo::shuffle::shuffle`] (the same permutation from the same random words).
 struct Sampler {
     perm: Vec<u32>,
     pos: usize,
-    targets: Vec<u32>,
 }
 
 impl Sampler {
     fn new(n: usize, rng: &mut impl Rng) -> Self {
         let mut perm: Vec<u32> = (0..n as u32).collect();
-        let mut targets = Vec::new();
-        shuffle(&mut perm, rng, &mut targets);
-        Self {
-            perm,
-            pos: 0,
-            targets,
-        }
+        perm.shuffle(rng);
+        Self { perm, pos: 0 }
     }
 
     fn next(&mut self, rng: &mut impl Rng) -> usize {
         if self.pos == self.perm.len() {
-            shuffle(&mut self.perm, rng, &mut self.targets);
+            self.perm.shuffle(rng);
             self.pos = 0;
         }
         self.pos += 1;

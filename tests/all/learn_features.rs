@@ -204,7 +204,10 @@ fn features_equal_the_full_scan() {
                     env.reset(Some(rng.gen()));
                 }
             }
-            assert!(terminal > 0 || kind == EnvKind::RedBlueDoors, "{kind}: no terminal state met");
+            assert!(
+                terminal > 0 || kind == EnvKind::RedBlueDoors,
+                "{kind}: no terminal state met"
+            );
         }
     }
 }

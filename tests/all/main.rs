@@ -40,7 +40,6 @@ mod phase;
 mod pictures;
 mod pixels;
 mod poly_props;
-mod ppo_shuffle;
 mod predict;
 mod predict_exact;
 mod predict_file;

@@ -393,7 +393,11 @@ impl FeatureMap {
         let grid = &s.grid.cells[..w * self.height];
         for &(x, y, cell) in cells {
             let cell = cell as usize;
-            let c = if cell == agent_cell { agent } else { grid[cell] };
+            let c = if cell == agent_cell {
+                agent
+            } else {
+                grid[cell]
+            };
             if c.kind <= obj::EMPTY {
                 continue;
             }
