@@ -26,7 +26,8 @@
 //! # Complexity
 //! Tabular O(|pairs|); linear O(Σ_s |features(s)| · |A|) (one gradient, one pass of scores).
 
-use super::disc::{linear_grad, linear_scores, Class};
+use super::disc::Class;
+use super::linear::Features;
 use super::mdp::GameMdp;
 
 /// A policy of the game (module docs).
@@ -35,6 +36,8 @@ pub struct Actor {
     class: Class,
     /// Tabular: one logit per pair; linear: `(n_inputs + 1) x A` weights, bias row last.
     pub params: Vec<f64>,
+    /// The linear class's flattened features (`None` for the tabular class).
+    feats: Option<Features>,
 }
 
 /// Softmax of each state's scores, per pair.
@@ -64,15 +67,25 @@ impl Actor {
         Actor {
             class,
             params: vec![0.0; n],
+            feats: (class == Class::Linear).then(|| Features::new(mdp)),
         }
     }
 
     /// Scores `z(s, a)` per pair.
     pub fn scores(&self, mdp: &GameMdp) -> Vec<f64> {
+        debug_assert!(self.feats.as_ref().is_none_or(|f| f.n_states() == mdp.n_states()));
         match self.class {
             Class::Tabular => self.params.clone(),
-            Class::Linear => linear_scores(mdp, &self.params),
+            Class::Linear => self.linear().scores(&self.params),
         }
+    }
+
+    fn linear(&self) -> &Features {
+        self.feats.as_ref().expect("a linear policy has its features")
+    }
+
+    fn linear_mut(&mut self) -> &mut Features {
+        self.feats.as_mut().expect("a linear policy has its features")
     }
 
     /// `π(a|s)` per pair.
@@ -145,8 +158,8 @@ impl Actor {
                 dz[k] = ds * probs[k] * (ratio[k] - 1.0);
             }
         }
-        let g = linear_grad(mdp, &dz);
-        let delta = linear_scores(mdp, &g);
+        let g = self.linear_mut().grad(&dz);
+        let delta = self.linear().scores(&g);
         let mut q = 0.0;
         for s in 0..mdp.n_states() {
             let r = s * a..(s + 1) * a;

@@ -18,6 +18,7 @@
 
 use rayon::prelude::*;
 
+use super::linear::Features;
 use super::mdp::GameMdp;
 use crate::gail::adam::Adam;
 use crate::gail::discriminator::{sigmoid, softplus};
@@ -45,73 +46,8 @@ impl Class {
 /// Pairs whose Adam steps the tabular discriminator interleaves.
 const GROUP: usize = 32;
 
-/// States per chunk of the linear sums.
-pub(crate) const CHUNK: usize = 2048;
-
-/// Linear scores `b_a + Σ_f W[f][a]` of every pair, from `(n_inputs + 1) x A` row-major
-/// parameters (bias row last).
-pub(crate) fn linear_scores(mdp: &GameMdp, w: &[f64]) -> Vec<f64> {
-    let a = mdp.n_actions;
-    let bias = mdp.n_inputs * a;
-    let chunks: Vec<Vec<f64>> = mdp
-        .features
-        .par_chunks(CHUNK)
-        .map(|fs| {
-            let mut out = Vec::with_capacity(fs.len() * a);
-            for f in fs {
-                let base = out.len();
-                out.extend_from_slice(&w[bias..bias + a]);
-                let row = &mut out[base..base + a];
-                for &i in f {
-                    for (h, x) in row.iter_mut().zip(&w[i as usize * a..(i as usize + 1) * a]) {
-                        *h += x;
-                    }
-                }
-            }
-            out
-        })
-        .collect();
-    chunks.concat()
-}
-
-/// The gradient `Σ_{s,a} d(s, a) ∂score(s, a)/∂w` of linear scores, for per-pair
-/// derivatives `d`.
-pub(crate) fn linear_grad(mdp: &GameMdp, d: &[f64]) -> Vec<f64> {
-    let a = mdp.n_actions;
-    let np = (mdp.n_inputs + 1) * a;
-    let bias = mdp.n_inputs * a;
-    let parts: Vec<Vec<f64>> = mdp
-        .features
-        .par_chunks(CHUNK)
-        .enumerate()
-        .map(|(c, fs)| {
-            let mut g = vec![0.0; np];
-            for (j, f) in fs.iter().enumerate() {
-                let s = c * CHUNK + j;
-                let ds = &d[s * a..(s + 1) * a];
-                if ds.iter().all(|&x| x == 0.0) {
-                    continue;
-                }
-                for (x, y) in g[bias..bias + a].iter_mut().zip(ds) {
-                    *x += y;
-                }
-                for &i in f {
-                    for (x, y) in g[i as usize * a..(i as usize + 1) * a].iter_mut().zip(ds) {
-                        *x += y;
-                    }
-                }
-            }
-            g
-        })
-        .collect();
-    let mut g = vec![0.0; np];
-    for p in parts {
-        for (x, y) in g.iter_mut().zip(p) {
-            *x += y;
-        }
-    }
-    g
-}
+/// States per chunk of the linear sums ([`super::linear`]).
+pub(crate) const CHUNK: usize = super::linear::CHUNK;
 
 /// The tabular discriminator's Adam moments (module docs of [`Disc::train`]).
 #[derive(Clone, Debug)]
@@ -132,6 +68,8 @@ pub struct Disc {
     tab: TabularAdam,
     /// Never trained (the constant rows): `h = 0`, `D = 1/2`.
     pub frozen: bool,
+    /// The linear class's flattened features (`None` for the tabular class).
+    feats: Option<Features>,
 }
 
 impl Disc {
@@ -153,15 +91,21 @@ impl Disc {
             adam,
             tab,
             frozen,
+            feats: (class == Class::Linear).then(|| Features::new(mdp)),
         }
     }
 
     /// The logit of every pair.
     pub fn logits(&self, mdp: &GameMdp) -> Vec<f64> {
+        debug_assert!(self.feats.as_ref().is_none_or(|f| f.n_states() == mdp.n_states()));
         match self.class {
             Class::Tabular => self.params.clone(),
-            Class::Linear => linear_scores(mdp, &self.params),
+            Class::Linear => self.linear().scores(&self.params),
         }
+    }
+
+    fn linear(&self) -> &Features {
+        self.feats.as_ref().expect("a linear discriminator has its features")
     }
 
     /// `steps` Adam steps of the logistic loss on the expert distribution `w_e` and the
@@ -174,25 +118,14 @@ impl Disc {
             self.train_tabular(mdp, w_e, w_l, steps);
             return true;
         }
-        let mut dh = vec![0.0; w_e.len()];
+        // The scores, the per-pair derivatives and their gradient in one sweep
+        // (`Features::disc_grad`, the doubles of the three apart).
+        let mut feats = self.feats.take().expect("a linear discriminator has its features");
         for _ in 0..steps {
-            let h = match self.class {
-                Class::Tabular => None,
-                Class::Linear => Some(linear_scores(mdp, &self.params)),
-            };
-            let h = h.as_deref().unwrap_or(&self.params);
-            // d/dh [e softplus(-h) + l softplus(h)] = e (sigmoid(h) - 1) + l sigmoid(h).
-            for k in 0..h.len() {
-                let (e, l) = (w_e[k], w_l[k]);
-                dh[k] = if e == 0.0 && l == 0.0 {
-                    0.0
-                } else {
-                    (e + l) * sigmoid(h[k]) - e
-                };
-            }
-            let grad = linear_grad(mdp, &dh);
+            let grad = feats.disc_grad(&self.params, w_e, w_l);
             self.adam.step(&mut self.params, &grad);
         }
+        self.feats = Some(feats);
         true
     }
 

@@ -17,6 +17,8 @@ pub mod disc;
 pub mod file;
 pub mod game;
 mod kernels;
+pub mod linear;
+pub mod sigmoid;
 pub mod mdp;
 pub mod occupancy;
 mod output;
