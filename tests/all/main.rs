@@ -42,6 +42,7 @@ mod pixels;
 mod poly_props;
 mod predict;
 mod predict_exact;
+mod predict_linear;
 mod predict_file;
 mod provenance;
 mod regression;
