@@ -42,19 +42,24 @@ pub struct Actor {
 
 /// Softmax of each state's scores, per pair.
 pub fn softmax_rows(z: &[f64], n_actions: usize) -> Vec<f64> {
-    let mut p = vec![0.0; z.len()];
-    for (zs, ps) in z.chunks(n_actions).zip(p.chunks_mut(n_actions)) {
-        let m = zs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    softmax_rows_in_place(z.to_vec(), n_actions)
+}
+
+/// [`softmax_rows`] on its own buffer (the same doubles: each score is read before its
+/// slot is written).
+fn softmax_rows_in_place(mut z: Vec<f64>, n_actions: usize) -> Vec<f64> {
+    for ps in z.chunks_mut(n_actions) {
+        let m = ps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut sum = 0.0;
-        for (x, y) in zs.iter().zip(ps.iter_mut()) {
-            *y = (x - m).exp();
+        for y in ps.iter_mut() {
+            *y = (*y - m).exp();
             sum += *y;
         }
         for y in ps.iter_mut() {
             *y /= sum;
         }
     }
-    p
+    z
 }
 
 impl Actor {
@@ -90,7 +95,7 @@ impl Actor {
 
     /// `π(a|s)` per pair.
     pub fn probs(&self, mdp: &GameMdp) -> Vec<f64> {
-        softmax_rows(&self.scores(mdp), mdp.n_actions)
+        softmax_rows_in_place(self.scores(mdp), mdp.n_actions)
     }
 
     /// One improvement step (module docs) for the current `probs`, the learner's pair

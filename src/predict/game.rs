@@ -101,9 +101,13 @@ pub struct GameOutcome {
     pub policy: Vec<f64>,
 }
 
-fn normalised(v: &[f64]) -> Vec<f64> {
+/// `v / Σ v`, in place.
+fn normalise(mut v: Vec<f64>) -> Vec<f64> {
     let t: f64 = v.iter().sum();
-    v.iter().map(|x| x / t).collect()
+    for x in v.iter_mut() {
+        *x /= t;
+    }
+    v
 }
 
 fn all_finite(v: &[f64]) -> bool {
@@ -114,7 +118,7 @@ fn all_finite(v: &[f64]) -> bool {
 /// with policy and discriminator of `class` (module docs).
 pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOutcome {
     let expert = pass(mdp, &mdp.expert_policy(), None, s.gamma);
-    let w_e = normalised(&expert.visits);
+    let w_e = normalise(expert.visits);
     let mut actor = Actor::new(mdp, class);
     let mut disc = Disc::new(
         mdp,
@@ -130,8 +134,10 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
     let mut stopped_at = None;
     let mut steps = 0;
     let mut w_l = Vec::new();
+    let mut rewards = Vec::with_capacity(logits.len());
     for k in 1..=s.budget {
-        let rewards: Vec<f64> = logits.iter().map(|&h| row.from_logit(h)).collect();
+        rewards.clear();
+        rewards.extend(logits.iter().map(|&h| row.from_logit(h)));
         let p = pass(mdp, &probs, Some(&rewards), s.gamma);
         curve.push(p.success);
         if !(all_finite(&p.qbar) && all_finite(&p.visits) && p.length > 0.0) {
@@ -139,7 +145,7 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
             stopped_at = Some(k);
             break;
         }
-        w_l = normalised(&p.visits);
+        w_l = normalise(p.visits);
         let std = actor.step(mdp, &probs, &w_l, &p.qbar, s.eta, s.clip);
         disc.train(mdp, &w_e, &w_l, s.disc_steps);
         steps = k;
@@ -174,7 +180,7 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
             .unwrap_or(f64::NAN)
     } else {
         let f = pass(mdp, &probs, None, s.gamma);
-        w_l = normalised(&f.visits);
+        w_l = normalise(f.visits);
         curve.push(f.success);
         f.success
     };

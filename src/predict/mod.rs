@@ -209,18 +209,30 @@ pub fn predict(plan: &Plan) -> Result<Prediction> {
     };
     let cells = longest_first(
         &jobs,
-        |&(env, budget, _, class)| {
+        |&(env, budget, row, class)| {
             let t = &tasks[&env];
             let m = match (class, &t.quotient) {
                 (Class::Tabular, Some((q, _))) => q,
                 _ => &t.real,
             };
-            let per_pair = m.horizon as f64 + plan.settings.disc_steps as f64;
-            m.n_pairs() as f64 * per_pair * budget as f64
+            m.n_pairs() as f64 * step_cost(m.horizon, row, class, &plan.settings) * budget as f64
         },
         play_cell,
     );
     finish(plan, cells)
+}
+
+/// A game step's estimated cost per pair, in units of one pair-step of a pass (for the
+/// order of the cells only: the `T`-step pass, then the discriminator's steps, none for a
+/// frozen one; a linear discriminator step (scores, sigmoid, gradient over the features)
+/// costs about eight pass pair-steps).
+fn step_cost(horizon: u32, row: RewardFn, class: Class, s: &Settings) -> f64 {
+    let disc = match (row.frozen_discriminator(), class) {
+        (true, _) => 0.0,
+        (false, Class::Tabular) => 1.0,
+        (false, Class::Linear) => 8.0,
+    };
+    horizon as f64 + disc * s.disc_steps as f64
 }
 
 /// `--mdp`'s file: every row and class on it (no oracle loop: that is the tasks' witness).
