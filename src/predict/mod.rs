@@ -3,9 +3,11 @@
 //!
 //! Read in this order: [`mdp::GameMdp`] (a finite MDP with the learner's features, generic),
 //! [`occupancy`] (exact visits, success and time-averaged action values within the step
-//! limit), [`disc`] (the discriminator on exact occupancies with the learner's loss and
-//! Adam), [`actor`] (the policy and its regularised step), [`game`] (the loop), [`task`] (a
-//! MiniGrid task as game MDPs), then [`predict`] (every cell of a grid) and [`command`].
+//! limit), [`linear`] (the linear classes' sums over the features) with [`sigmoid`] (the
+//! four-lane logistic function), [`disc`] (the discriminator on exact occupancies with the
+//! learner's loss and Adam), [`actor`] (the policy and its regularised step), [`game`] (the
+//! loop), [`task`] (a MiniGrid task as game MDPs), then [`predict`] (every cell of a grid)
+//! and [`command`].
 //!
 //! Every number is `f64`, computed exactly up to rounding from the exact initial distribution
 //! (guarantee `float`; nothing is sampled); sums run in a fixed order, so the output is
