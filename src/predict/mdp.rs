@@ -83,6 +83,8 @@ pub struct GameMdp {
     pub(crate) local: Vec<u32>,
     /// Each block's transition tables for the passes, in block order.
     pub(crate) tables: Vec<BlockTables>,
+    /// The absorbing state's block cut into parts, where exact ([`GameMdp::with_absorbing`]).
+    pub(crate) split: Option<AbsorbingSplit>,
 }
 
 /// A block's transitions in local indices, pair `k = x * nb + l` (action-major) for action
@@ -112,6 +114,22 @@ pub(crate) struct BlockTables {
     pub(crate) overflow: Vec<(u32, u32, u32)>,
 }
 
+/// The DAC absorbing state's block cut back into the blocks of the MDP without it: every
+/// step that ends an episode leads to the absorbing state, which joins all blocks into one,
+/// but the absorbing state only keeps its own mass and value, so the other states' masses
+/// and values are the parts' own, with the absorbing state's value at the sink slot
+/// (`super::occupancy` then adds the absorbing state's inflow and the successes in the
+/// joined block's order).
+#[derive(Clone, Debug)]
+pub(crate) struct AbsorbingSplit {
+    /// The joined block's index.
+    pub(crate) block: usize,
+    /// The parts, in order: their first local index in the joined block, their tables (a
+    /// step into the absorbing state goes to the sink) and their pairs into the absorbing
+    /// state, `(l, k)` local, in increasing `(l, x)`.
+    pub(crate) parts: Vec<(u32, BlockTables, Vec<(u32, u32)>)>,
+}
+
 /// A padding slot of [`BlockTables`].
 pub(crate) const NO_PAIR: u32 = u32::MAX;
 
@@ -120,7 +138,18 @@ const MAX_WIDTH: usize = 16;
 
 impl BlockTables {
     fn build(m: &GameMdp, states: &[u32]) -> BlockTables {
-        let (next, local, a) = (&m.next, &m.local, m.n_actions);
+        let local = &m.local;
+        BlockTables::build_mapped(m, states, |g| Some(local[g as usize]))
+    }
+
+    /// [`BlockTables::build`] with `local_of` giving a successor's local index, `None` for
+    /// the sink (an ended episode, or a state the tables leave out).
+    fn build_mapped(
+        m: &GameMdp,
+        states: &[u32],
+        local_of: impl Fn(u32) -> Option<u32>,
+    ) -> BlockTables {
+        let (next, a) = (&m.next, m.n_actions);
         let nb = states.len();
         let mut t = BlockTables {
             next: vec![nb as u32; nb * a],
@@ -132,8 +161,7 @@ impl BlockTables {
             for x in 0..a {
                 let k = x * nb + l;
                 let g = next[s as usize * a + x];
-                if g != END {
-                    let j = local[g as usize];
+                if let Some(j) = (g != END).then(|| local_of(g)).flatten() {
                     assert!((j as usize) < nb, "a successor outside its block (a bug)");
                     t.next[k] = j;
                     preds[j as usize].push((l as u32, k as u32));
@@ -254,6 +282,7 @@ impl GameMdp {
             blocks: Vec::new(),
             local: Vec::new(),
             tables: Vec::new(),
+            split: None,
         };
         m.cut_blocks();
         Ok(m)
@@ -328,8 +357,50 @@ impl GameMdp {
         m.multiplicity.push(1.0);
         m.absorbing = Some(abs);
         m.cut_blocks();
+        m.split = self.absorbing_split(&m, abs);
         m
     }
+
+    /// The absorbing state's block of `m` (this MDP with the absorbing state `abs`) cut into
+    /// this MDP's blocks, when they lie in it whole, in order, as consecutive runs of its
+    /// states before `abs` (its last state); `None` otherwise.
+    fn absorbing_split(&self, m: &GameMdp, abs: u32) -> Option<AbsorbingSplit> {
+        if self.absorbing.is_some() {
+            return None;
+        }
+        let block = m.blocks.iter().position(|b| b.last() == Some(&abs))?;
+        let joined = &m.blocks[block];
+        let mut owner = vec![0usize; self.n_states()];
+        for (i, b) in self.blocks.iter().enumerate() {
+            for &s in b {
+                owner[s as usize] = i;
+            }
+        }
+        let mut parts = Vec::new();
+        let mut at = 0usize;
+        while at + 1 < joined.len() {
+            let ob = &self.blocks[owner[joined[at] as usize]];
+            if joined.get(at..at + ob.len()) != Some(ob.as_slice()) {
+                return None;
+            }
+            let local = &self.local;
+            let tb = BlockTables::build_mapped(m, ob, |g| (g != abs).then(|| local[g as usize]));
+            let nb = ob.len();
+            let mut into = Vec::new();
+            for (l, &s) in ob.iter().enumerate() {
+                for x in 0..m.n_actions {
+                    if m.next[s as usize * m.n_actions + x] == abs {
+                        into.push((l as u32, (x * nb + l) as u32));
+                    }
+                }
+            }
+            parts.push((at as u32, tb, into));
+            at += nb;
+        }
+        (at + 1 == joined.len()).then_some(AbsorbingSplit { block, parts })
+    }
+
+
 
     /// The expert's policy as probabilities per pair: its action with probability 1, uniform
     /// where it has none (the absorbing state; states it never reaches do not matter).

@@ -13,6 +13,7 @@
 //! (guarantee `float`; nothing is sampled); sums run in a fixed order, so the output is
 //! bit-identical for every thread count.
 
+mod absorbing;
 pub mod actor;
 pub mod command;
 pub mod disc;

@@ -44,10 +44,10 @@ pub struct Pass {
     pub length: f64,
 }
 
-struct BlockOut {
-    visits: Vec<f64>,
-    qbar: Vec<f64>,
-    success: f64,
+pub(crate) struct BlockOut {
+    pub(crate) visits: Vec<f64>,
+    pub(crate) qbar: Vec<f64>,
+    pub(crate) success: f64,
 }
 
 /// Runs `policy` (`π(a|s)` per pair) on `mdp` within its step limit; with `rewards` (per
@@ -57,7 +57,11 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
         .blocks
         .par_iter()
         .zip(&mdp.tables)
-        .map(|(b, tb)| block_pass(mdp, (b, tb), policy, rewards, gamma))
+        .enumerate()
+        .map(|(i, (b, tb))| match &mdp.split {
+            Some(sp) if sp.block == i => super::absorbing::pass(mdp, b, sp, policy, rewards, gamma),
+            _ => block_pass(mdp, (b, tb), policy, rewards, gamma),
+        })
         .collect();
     let np = mdp.n_pairs();
     let a = mdp.n_actions;
@@ -90,16 +94,16 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
 /// The per-pass tables of one block: the policy in the block's action-major order, and
 /// gathered in the order of the block's predecessor slots, overflow and success lists
 /// ([`super::mdp::BlockTables`]).
-struct Local {
-    nb: usize,
-    pi: Vec<f64>,
-    slot_pi: Vec<f64>,
-    over_pi: Vec<f64>,
-    pi_succ: Vec<f64>,
-    succ_l: Vec<u32>,
+pub(crate) struct Local {
+    pub(crate) nb: usize,
+    pub(crate) pi: Vec<f64>,
+    pub(crate) slot_pi: Vec<f64>,
+    pub(crate) over_pi: Vec<f64>,
+    pub(crate) pi_succ: Vec<f64>,
+    pub(crate) succ_l: Vec<u32>,
 }
 
-fn local_tables(mdp: &GameMdp, tb: &BlockTables, states: &[u32], policy: &[f64]) -> Local {
+pub(crate) fn local_tables(mdp: &GameMdp, tb: &BlockTables, states: &[u32], policy: &[f64]) -> Local {
     let a = mdp.n_actions;
     let nb = states.len();
     let mut pi = vec![0.0; nb * a];
@@ -174,8 +178,10 @@ fn forward(
 
 /// The time-averaged action values (module docs) in the block's local, action-major order,
 /// from the forward masses `m` and their totals `mass` over `t`.
+/// `sink`: the sink slot's value `V_t` per `t` (`t_max + 1` of them; the absorbing state's,
+/// `super::absorbing`), else 0.
 #[allow(clippy::too_many_arguments)]
-fn backward(
+pub(crate) fn backward(
     mdp: &GameMdp,
     tb: &BlockTables,
     loc: &Local,
@@ -185,12 +191,16 @@ fn backward(
     gamma: f64,
     t_max: usize,
     simd: bool,
+    sink: Option<&[f64]>,
 ) -> Vec<f64> {
     let (a, nb) = (mdp.n_actions, loc.nb);
     let mut acc = vec![0.0; nb * a];
-    // Values with the sink slot `nb` at 0.
+    // Values with the sink slot `nb` at 0 (or `sink`'s).
     let (mut v_next, mut v_cur) = (vec![0.0; nb + 1], vec![0.0; nb + 1]);
     for t in (1..t_max).rev() {
+        if let Some(v) = sink {
+            v_next[nb] = v[t + 1];
+        }
         let mt = &m[t * nb..(t + 1) * nb];
         let vc = &mut v_cur[..nb];
         vc.fill(0.0);
@@ -211,6 +221,9 @@ fn backward(
         std::mem::swap(&mut v_next, &mut v_cur);
     }
     // t = 0, where Q_0 also stands in for never-visited states.
+    if let Some(v) = sink {
+        v_next[nb] = v[1];
+    }
     let mut out = vec![0.0; nb * a];
     for l in 0..nb {
         for x in 0..a {
@@ -226,7 +239,7 @@ fn backward(
 thread_local! {
     /// Each thread's forward masses, reused across passes (a block's `T x nb` doubles would
     /// otherwise be fresh pages every pass).
-    static MASSES: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    pub(crate) static MASSES: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 fn block_pass(
@@ -281,7 +294,7 @@ fn block_pass_in(
                     r[x * nb + l] = rw[s as usize * a + x];
                 }
             }
-            backward(mdp, tb, &loc, m, &mass, &r, gamma, t_max, simd)
+            backward(mdp, tb, &loc, m, &mass, &r, gamma, t_max, simd, None)
         }
     };
     BlockOut {
