@@ -78,7 +78,10 @@ impl Actor {
 
     /// Scores `z(s, a)` per pair.
     pub fn scores(&self, mdp: &GameMdp) -> Vec<f64> {
-        debug_assert!(self.feats.as_ref().is_none_or(|f| f.n_states() == mdp.n_states()));
+        debug_assert!(self
+            .feats
+            .as_ref()
+            .is_none_or(|f| f.n_states() == mdp.n_states()));
         match self.class {
             Class::Tabular => self.params.clone(),
             Class::Linear => self.linear().scores(&self.params),
@@ -86,11 +89,15 @@ impl Actor {
     }
 
     fn linear(&self) -> &Features {
-        self.feats.as_ref().expect("a linear policy has its features")
+        self.feats
+            .as_ref()
+            .expect("a linear policy has its features")
     }
 
     fn linear_mut(&mut self) -> &mut Features {
-        self.feats.as_mut().expect("a linear policy has its features")
+        self.feats
+            .as_mut()
+            .expect("a linear policy has its features")
     }
 
     /// `π(a|s)` per pair.

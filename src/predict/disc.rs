@@ -97,7 +97,10 @@ impl Disc {
 
     /// The logit of every pair.
     pub fn logits(&self, mdp: &GameMdp) -> Vec<f64> {
-        debug_assert!(self.feats.as_ref().is_none_or(|f| f.n_states() == mdp.n_states()));
+        debug_assert!(self
+            .feats
+            .as_ref()
+            .is_none_or(|f| f.n_states() == mdp.n_states()));
         match self.class {
             Class::Tabular => self.params.clone(),
             Class::Linear => self.linear().scores(&self.params),
@@ -105,7 +108,9 @@ impl Disc {
     }
 
     fn linear(&self) -> &Features {
-        self.feats.as_ref().expect("a linear discriminator has its features")
+        self.feats
+            .as_ref()
+            .expect("a linear discriminator has its features")
     }
 
     /// `steps` Adam steps of the logistic loss on the expert distribution `w_e` and the
@@ -120,7 +125,10 @@ impl Disc {
         }
         // The scores, the per-pair derivatives and their gradient in one sweep
         // (`Features::disc_grad`, the doubles of the three apart).
-        let mut feats = self.feats.take().expect("a linear discriminator has its features");
+        let mut feats = self
+            .feats
+            .take()
+            .expect("a linear discriminator has its features");
         for _ in 0..steps {
             let grad = feats.disc_grad(&self.params, w_e, w_l);
             self.adam.step(&mut self.params, &grad);

@@ -257,18 +257,16 @@ impl Features {
         let w = if self.simd { LANES } else { a };
         let mut g = vec![0.0; self.n_params()];
         // Each parameter's sum over the chunks is its own: rows in parallel.
-        g.par_chunks_mut(64 * a)
-            .enumerate()
-            .for_each(|(b, out)| {
-                for p in &parts {
-                    for (r, row) in out.chunks_mut(a).enumerate() {
-                        let src = &p[(b * 64 + r) * w..(b * 64 + r) * w + a];
-                        for (x, y) in row.iter_mut().zip(src) {
-                            *x += y;
-                        }
+        g.par_chunks_mut(64 * a).enumerate().for_each(|(b, out)| {
+            for p in &parts {
+                for (r, row) in out.chunks_mut(a).enumerate() {
+                    let src = &p[(b * 64 + r) * w..(b * 64 + r) * w + a];
+                    for (x, y) in row.iter_mut().zip(src) {
+                        *x += y;
                     }
                 }
-            });
+            }
+        });
         self.parts = parts;
         g
     }
@@ -348,7 +346,10 @@ mod avx2 {
     pub unsafe fn add_rows(g: &mut [f64], n_inputs: usize, f: &[u32], d: &[f64; LANES]) {
         debug_assert!(g.len() == (n_inputs + 1) * LANES);
         let p = g.as_mut_ptr();
-        let (dl, dh) = (_mm256_loadu_pd(d.as_ptr()), _mm256_loadu_pd(d.as_ptr().add(4)));
+        let (dl, dh) = (
+            _mm256_loadu_pd(d.as_ptr()),
+            _mm256_loadu_pd(d.as_ptr().add(4)),
+        );
         add_row(p.add(n_inputs * LANES), dl, dh);
         for &i in f {
             add_row(p.add(i as usize * LANES), dl, dh);

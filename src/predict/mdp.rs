@@ -400,8 +400,6 @@ impl GameMdp {
         (at + 1 == joined.len()).then_some(AbsorbingSplit { block, parts })
     }
 
-
-
     /// The expert's policy as probabilities per pair: its action with probability 1, uniform
     /// where it has none (the absorbing state; states it never reaches do not matter).
     pub fn expert_policy(&self) -> Vec<f64> {

@@ -21,10 +21,10 @@ pub mod file;
 pub mod game;
 mod kernels;
 pub mod linear;
-pub mod sigmoid;
 pub mod mdp;
 pub mod occupancy;
 mod output;
+pub mod sigmoid;
 pub mod task;
 
 use std::collections::BTreeMap;

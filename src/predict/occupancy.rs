@@ -103,7 +103,12 @@ pub(crate) struct Local {
     pub(crate) succ_l: Vec<u32>,
 }
 
-pub(crate) fn local_tables(mdp: &GameMdp, tb: &BlockTables, states: &[u32], policy: &[f64]) -> Local {
+pub(crate) fn local_tables(
+    mdp: &GameMdp,
+    tb: &BlockTables,
+    states: &[u32],
+    policy: &[f64],
+) -> Local {
     let a = mdp.n_actions;
     let nb = states.len();
     let mut pi = vec![0.0; nb * a];

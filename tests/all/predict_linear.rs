@@ -14,7 +14,13 @@ use rewardbias::predict::sigmoid::{sigmoid_in_place, vector_ok};
 /// `inputs` in a random order (so rows repeat within and across chunks).
 fn featured_mdp(rng: &mut ChaCha8Rng, n: usize, a: usize, inputs: usize) -> GameMdp {
     let next = (0..n * a)
-        .map(|k| if k % 5 == 4 { END } else { ((k / a + 1) % n) as u32 })
+        .map(|k| {
+            if k % 5 == 4 {
+                END
+            } else {
+                ((k / a + 1) % n) as u32
+            }
+        })
         .collect();
     let mut initial = vec![0.0; n];
     initial[0] = 1.0;
@@ -30,7 +36,17 @@ fn featured_mdp(rng: &mut ChaCha8Rng, n: usize, a: usize, inputs: usize) -> Game
             f
         })
         .collect();
-    GameMdp::new(a, next, vec![false; n * a], initial, 10, vec![None; n], features, inputs).unwrap()
+    GameMdp::new(
+        a,
+        next,
+        vec![false; n * a],
+        initial,
+        10,
+        vec![None; n],
+        features,
+        inputs,
+    )
+    .unwrap()
 }
 
 fn bits(v: &[f64]) -> Vec<u64> {
@@ -60,13 +76,21 @@ fn the_linear_kernels_give_the_bits_of_the_plain_sums() {
         let mut f = Features::new(&mdp);
         let np = (mdp.n_inputs + 1) * a;
         let w = spread(&mut rng, np);
-        assert_eq!(bits(&f.scores(&w)), bits(&scores_plain(&mdp, &w)), "scores, a = {a}");
+        assert_eq!(
+            bits(&f.scores(&w)),
+            bits(&scores_plain(&mdp, &w)),
+            "scores, a = {a}"
+        );
         // Whole states of zero derivatives (skipped) and zero entries among others.
         let mut d = spread(&mut rng, n * a);
         for s in (0..n).step_by(7) {
             d[s * a..(s + 1) * a].fill(0.0);
         }
-        assert_eq!(bits(&f.grad(&d)), bits(&grad_plain(&mdp, &d)), "gradient, a = {a}");
+        assert_eq!(
+            bits(&f.grad(&d)),
+            bits(&grad_plain(&mdp, &d)),
+            "gradient, a = {a}"
+        );
         // The discriminator's gradient, twice (the kept partials start at zero again).
         let (mut w_e, mut w_l) = (spread(&mut rng, n * a), spread(&mut rng, n * a));
         for k in 0..n * a {
@@ -91,8 +115,16 @@ fn the_linear_kernels_give_the_bits_of_the_plain_sums() {
             })
             .collect();
         let want = bits(&grad_plain(&mdp, &dh));
-        assert_eq!(bits(&f.disc_grad(&w, &w_e, &w_l)), want, "disc gradient, a = {a}");
-        assert_eq!(bits(&f.disc_grad(&w, &w_e, &w_l)), want, "disc gradient again, a = {a}");
+        assert_eq!(
+            bits(&f.disc_grad(&w, &w_e, &w_l)),
+            want,
+            "disc gradient, a = {a}"
+        );
+        assert_eq!(
+            bits(&f.disc_grad(&w, &w_e, &w_l)),
+            want,
+            "disc gradient again, a = {a}"
+        );
     }
 }
 
@@ -107,17 +139,34 @@ fn the_vector_sigmoid_gives_the_bits_of_the_scalar_one() {
         let s: u64 = if rng.gen_bool(0.5) { 1 << 63 } else { 0 };
         xs.push(f64::from_bits(s | e << 52 | m));
     }
-    xs.extend([0.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 745.2, -745.2, 1e-300]);
+    xs.extend([
+        0.0,
+        -0.0,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        745.2,
+        -745.2,
+        1e-300,
+    ]);
     // An odd length: the tail after the last group of four.
     xs.push(0.3);
     let mut ys = xs.clone();
     sigmoid_in_place(&mut ys);
     for (x, y) in xs.iter().zip(&ys) {
-        assert_eq!(sigmoid(*x).to_bits(), y.to_bits(), "sigmoid({x:e}) (vector path: {})", vector_ok());
+        assert_eq!(
+            sigmoid(*x).to_bits(),
+            y.to_bits(),
+            "sigmoid({x:e}) (vector path: {})",
+            vector_ok()
+        );
     }
     // On the processors and C library this project runs on, the fast path is the one taken.
     #[cfg(all(target_arch = "x86_64", target_env = "gnu"))]
     if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2") {
-        assert!(vector_ok(), "glibc's exp on an AVX2 + FMA processor is the sequence of predict::sigmoid");
+        assert!(
+            vector_ok(),
+            "glibc's exp on an AVX2 + FMA processor is the sequence of predict::sigmoid"
+        );
     }
 }
