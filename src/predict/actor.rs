@@ -26,7 +26,8 @@
 //! # Complexity
 //! Tabular O(|pairs|); linear O(Σ_s |features(s)| · |A|) (one gradient, one pass of scores).
 
-use super::disc::{linear_grad, linear_scores, Class};
+use super::disc::Class;
+use super::linear::Features;
 use super::mdp::GameMdp;
 
 /// A policy of the game (module docs).
@@ -35,23 +36,30 @@ pub struct Actor {
     class: Class,
     /// Tabular: one logit per pair; linear: `(n_inputs + 1) x A` weights, bias row last.
     pub params: Vec<f64>,
+    /// The linear class's flattened features (`None` for the tabular class).
+    feats: Option<Features>,
 }
 
 /// Softmax of each state's scores, per pair.
 pub fn softmax_rows(z: &[f64], n_actions: usize) -> Vec<f64> {
-    let mut p = vec![0.0; z.len()];
-    for (zs, ps) in z.chunks(n_actions).zip(p.chunks_mut(n_actions)) {
-        let m = zs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    softmax_rows_in_place(z.to_vec(), n_actions)
+}
+
+/// [`softmax_rows`] on its own buffer (the same doubles: each score is read before its
+/// slot is written).
+fn softmax_rows_in_place(mut z: Vec<f64>, n_actions: usize) -> Vec<f64> {
+    for ps in z.chunks_mut(n_actions) {
+        let m = ps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut sum = 0.0;
-        for (x, y) in zs.iter().zip(ps.iter_mut()) {
-            *y = (x - m).exp();
+        for y in ps.iter_mut() {
+            *y = (*y - m).exp();
             sum += *y;
         }
         for y in ps.iter_mut() {
             *y /= sum;
         }
     }
-    p
+    z
 }
 
 impl Actor {
@@ -64,20 +72,37 @@ impl Actor {
         Actor {
             class,
             params: vec![0.0; n],
+            feats: (class == Class::Linear).then(|| Features::new(mdp)),
         }
     }
 
     /// Scores `z(s, a)` per pair.
     pub fn scores(&self, mdp: &GameMdp) -> Vec<f64> {
+        debug_assert!(self
+            .feats
+            .as_ref()
+            .is_none_or(|f| f.n_states() == mdp.n_states()));
         match self.class {
             Class::Tabular => self.params.clone(),
-            Class::Linear => linear_scores(mdp, &self.params),
+            Class::Linear => self.linear().scores(&self.params),
         }
+    }
+
+    fn linear(&self) -> &Features {
+        self.feats
+            .as_ref()
+            .expect("a linear policy has its features")
+    }
+
+    fn linear_mut(&mut self) -> &mut Features {
+        self.feats
+            .as_mut()
+            .expect("a linear policy has its features")
     }
 
     /// `π(a|s)` per pair.
     pub fn probs(&self, mdp: &GameMdp) -> Vec<f64> {
-        softmax_rows(&self.scores(mdp), mdp.n_actions)
+        softmax_rows_in_place(self.scores(mdp), mdp.n_actions)
     }
 
     /// One improvement step (module docs) for the current `probs`, the learner's pair
@@ -145,8 +170,8 @@ impl Actor {
                 dz[k] = ds * probs[k] * (ratio[k] - 1.0);
             }
         }
-        let g = linear_grad(mdp, &dz);
-        let delta = linear_scores(mdp, &g);
+        let g = self.linear_mut().grad(&dz);
+        let delta = self.linear().scores(&g);
         let mut q = 0.0;
         for s in 0..mdp.n_states() {
             let r = s * a..(s + 1) * a;
