@@ -234,6 +234,7 @@ pub fn train_with_checkpoints<E: LearnEnv>(
     let mut segments: Vec<Segment> = (0..cfg.num_envs).map(|_| Segment::default()).collect();
     let mut batch = Batch::default();
     let mut ppo_scratch = PpoScratch::default();
+    let mut expert_logits: Vec<f64> = Vec::new();
 
     let num_updates = cfg.num_updates(cfg.frames);
     let mut stats = Vec::with_capacity(num_updates as usize);
@@ -263,15 +264,16 @@ pub fn train_with_checkpoints<E: LearnEnv>(
             cfg,
             &mut padding_frames,
         );
-        let expert_eval = gail.map(|_| {
-            disc.evaluate(expert.len(), true, |j| {
-                (expert.features(j), expert.action(j))
-            })
-        });
+        // The expert pairs' logits once, for both their evaluation and their mean reward.
+        expert_logits.clear();
+        if gail.is_some() {
+            expert_logits.extend(
+                (0..expert.len()).map(|j| disc.logit(expert.features(j), expert.action(j))),
+            );
+        }
+        let expert_eval = gail.map(|_| DiscEval::of_logits(expert_logits.iter().copied(), true));
         let reward_expert = gail.map(|g| {
-            let total: f64 = (0..expert.len())
-                .map(|j| (g.from_logit)(disc.logit(expert.features(j), expert.action(j))))
-                .sum();
+            let total: f64 = expert_logits.iter().map(|&h| (g.from_logit)(h)).sum();
             total / expert.len() as f64
         });
 
