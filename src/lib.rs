@@ -53,8 +53,6 @@ pub mod phase;
 pub mod predict;
 pub mod progress;
 pub mod provenance;
-#[cfg(feature = "python")]
-pub mod pyext;
 pub mod rational;
 pub mod rewards;
 pub mod solve;

@@ -9,11 +9,11 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 
-use crate::envs::{EnvKind, Variant};
-use crate::error::{Error, Result};
-use crate::rewards::RewardFn;
-use crate::verify;
-use crate::verify::command::{choice, Args};
+use rewardbias::envs::{EnvKind, Variant};
+use rewardbias::error::{Error, Result};
+use rewardbias::rewards::RewardFn;
+use rewardbias::verify;
+use rewardbias::verify::command::{choice, Args};
 
 /// `verify --format json` with these flags (`None` or left out: the command line's default);
 /// the JSON text (one object, as the command prints it without the trailing newline). Runs
@@ -78,7 +78,7 @@ pub(super) fn run_json(py: Python<'_>, a: &Args) -> PyResult<String> {
     let report = py
         .detach(|| match &a.mdp {
             None => verify::run(&opts, |_| {}),
-            Some(p) => crate::mdpfile::rows::run(&opts, p, |_| {}),
+            Some(p) => rewardbias::mdpfile::rows::run(&opts, p, |_| {}),
         })
         .map_err(super::to_py)?;
     Ok(verify::output::json(&report))
@@ -99,7 +99,7 @@ pub fn predict_json(
     scenario: Option<std::path::PathBuf>,
     mdp: Option<std::path::PathBuf>,
 ) -> PyResult<String> {
-    use crate::predict::command::ClassChoice;
+    use rewardbias::predict::command::ClassChoice;
     let class = match class_.as_str() {
         "tabular" => ClassChoice::Tabular,
         "linear" => ClassChoice::Linear,
@@ -113,17 +113,17 @@ pub fn predict_json(
     let variant = match variant {
         None => None,
         Some(v) => Some(
-            v.parse::<crate::envs::Variant>()
+            v.parse::<rewardbias::envs::Variant>()
                 .map_err(pyo3::exceptions::PyValueError::new_err)?,
         ),
     };
-    let args = crate::predict::command::Args {
+    let args = rewardbias::predict::command::Args {
         envs: env,
         rewards: reward,
         gamma,
         variant,
         class,
-        format: crate::predict::Format::Json,
+        format: rewardbias::predict::Format::Json,
         steps,
         scenario,
         output: None,
@@ -131,7 +131,10 @@ pub fn predict_json(
     };
     let plan = args.options().map_err(super::to_py)?.plan;
     let p = py
-        .detach(|| crate::predict::predict(&plan))
+        .detach(|| rewardbias::predict::predict(&plan))
         .map_err(super::to_py)?;
-    Ok(crate::predict::render(&p, crate::predict::Format::Json))
+    Ok(rewardbias::predict::render(
+        &p,
+        rewardbias::predict::Format::Json,
+    ))
 }

@@ -1,5 +1,5 @@
 //! RGB frames and the agent's view grid as numpy arrays, for the single and the vector env:
-//! thin bindings over [`crate::envs::pixels`], the frames written straight into arrays numpy
+//! thin bindings over [`rewardbias::envs::pixels`], the frames written straight into arrays numpy
 //! allocates.
 
 use numpy::ndarray::ArrayView3;
@@ -8,8 +8,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
-use crate::envs::pixels::{self, FrameOpts, MAX_TILE_SIZE};
-use crate::envs::Env;
+use rewardbias::envs::pixels::{self, FrameOpts, MAX_TILE_SIZE};
+use rewardbias::envs::Env;
 
 /// The options of `get_frame`, checked: a tile size outside 1..=256 is a `ValueError`.
 pub(super) fn opts(highlight: bool, tile_size: i64, agent_pov: bool) -> PyResult<FrameOpts> {
@@ -62,9 +62,9 @@ pub(super) fn frames<'py>(
         let out = rw.as_slice_mut().expect("a new C-contiguous array");
         let see = spec.kind.see_through_walls();
         // The env is not `Sync` (its observation cache); its state is.
-        let states: Vec<&crate::envs::EnvState> = envs.iter().map(|e| &e.state).collect();
+        let states: Vec<&rewardbias::envs::EnvState> = envs.iter().map(|e| &e.state).collect();
         let draw =
-            |(s, buf): (&&crate::envs::EnvState, &mut [u8])| pixels::get_frame(s, see, o, buf);
+            |(s, buf): (&&rewardbias::envs::EnvState, &mut [u8])| pixels::get_frame(s, see, o, buf);
         py.detach(|| match pool {
             None => states.iter().zip(out.chunks_mut(len)).for_each(draw),
             Some(p) => p.install(|| {
@@ -124,14 +124,14 @@ pub(super) fn _render_tile<'py>(
     tile_size: i64,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let o = opts(highlight, tile_size, false)?;
-    let cell = crate::envs::grid::Cell::decode([code.0, code.1, code.2])
-        .filter(|c| c.kind != crate::envs::grid::obj::AGENT)
+    let cell = rewardbias::envs::grid::Cell::decode([code.0, code.1, code.2])
+        .filter(|c| c.kind != rewardbias::envs::grid::obj::AGENT)
         .ok_or_else(|| PyValueError::new_err(format!("{code:?} is not an object encoding")))?;
     if agent_dir.is_some_and(|d| d > 3) {
         return Err(PyValueError::new_err("agent_dir must be 0..=3 or None"));
     }
     let key = pixels::tile::TileKey {
-        cell: (cell.kind > crate::envs::grid::obj::EMPTY).then_some(cell),
+        cell: (cell.kind > rewardbias::envs::grid::obj::EMPTY).then_some(cell),
         agent_dir,
         highlight,
         tile_size: o.tile_size,

@@ -1,6 +1,7 @@
-//! The Python extension module `rewardbias._core` (cargo feature `python`, built by maturin).
+//! The Python extension module `rewardbias._core`: the crate `rewardbias-python` of the
+//! workspace, over the `rewardbias` library, built by maturin (pyproject.toml).
 //!
-//! Thin bindings only: the envs of [`crate::envs`] stepped with their observations written
+//! Thin bindings only: the envs of [`rewardbias::envs`] stepped with their observations written
 //! straight into numpy arrays ([`single`], [`vector`]), `verify` and `phase` run through the
 //! command line's own option checks and JSON writers ([`analysis`], [`phase`]), and a task's
 //! state-action pairs as numpy arrays ([`pairs`]). The Python package around it
@@ -22,8 +23,8 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyType;
 
-use crate::envs::{Action, EnvKind, EnvSpec, Variant};
-use crate::error::Error;
+use rewardbias::envs::{Action, EnvKind, EnvSpec, Variant};
+use rewardbias::error::Error;
 
 /// The exception class raised for an action outside 0..=6 (set by the Python package to a
 /// subclass of both `ValueError` and `gymnasium.error.InvalidAction`).

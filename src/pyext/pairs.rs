@@ -6,9 +6,9 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::envs::obs::VIEW;
-use crate::envs::Action;
-use crate::mdp::pairs::{End, Pairs};
+use rewardbias::envs::obs::VIEW;
+use rewardbias::envs::Action;
+use rewardbias::mdp::pairs::{End, Pairs};
 
 /// What [`pairs_arrays`] computes without the GIL: the arrays as flat vectors.
 struct Flat {
@@ -30,7 +30,7 @@ struct Flat {
 fn flatten(p: &Pairs) -> Flat {
     let n = p.n_states();
     let (w, h) = p.spec().grid_size();
-    let crate::mdp::pairs::StateObservations {
+    let rewardbias::mdp::pairs::StateObservations {
         image,
         full_image,
         missions,
@@ -58,9 +58,13 @@ fn flatten(p: &Pairs) -> Flat {
         initial_p: p
             .initial_p
             .iter()
-            .map(|q| crate::rational::to_f64(q))
+            .map(|q| rewardbias::rational::to_f64(q))
             .collect(),
-        initial_p_exact: p.initial_p.iter().map(crate::rational::format).collect(),
+        initial_p_exact: p
+            .initial_p
+            .iter()
+            .map(rewardbias::rational::format)
+            .collect(),
         shortest: p.shortest.clone(),
         expert: (0..n as u32)
             .map(|s| p.first_expert(s).map_or(-1, |a| a as i8))

@@ -3,11 +3,11 @@
 
 use pyo3::prelude::*;
 
-use crate::envs::{EnvKind, Variant};
-use crate::error::{Error, Result};
-use crate::phase;
-use crate::phase::command::{Args, Format};
-use crate::verify::command::choice;
+use rewardbias::envs::{EnvKind, Variant};
+use rewardbias::error::{Error, Result};
+use rewardbias::phase;
+use rewardbias::phase::command::{Args, Format};
+use rewardbias::verify::command::choice;
 
 /// `phase --format json` with these flags (`None`: the command line's default); the JSON
 /// text. The flags fill `phase`'s own [`Args`], checked by its `options`. Runs without the GIL.

@@ -11,9 +11,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use pyo3::{intern, IntoPyObjectExt};
 
-use crate::envs::grid::{color, obj, Cell, Grid};
-use crate::envs::obs::{full_grid, OBS_LEN, VIEW};
-use crate::envs::{render, EnvKind, EnvSpec, EnvState, StepOutcome};
+use rewardbias::envs::grid::{color, obj, Cell, Grid};
+use rewardbias::envs::obs::{full_grid, OBS_LEN, VIEW};
+use rewardbias::envs::{render, EnvKind, EnvSpec, EnvState, StepOutcome};
 
 /// The mission strings a task can have, as Python strings made once; indexed by
 /// [`mission_key`].
@@ -54,7 +54,7 @@ pub(super) fn image_len(spec: EnvSpec, full_obs: bool) -> usize {
 
 /// Writes the observation image of `env` into `out` (of [`image_len`] bytes).
 #[inline(always)]
-pub(super) fn write_image(env: &crate::envs::Env, full_obs: bool, out: &mut [u8]) {
+pub(super) fn write_image(env: &rewardbias::envs::Env, full_obs: bool, out: &mut [u8]) {
     if full_obs {
         out.copy_from_slice(&full_grid(&env.state));
     } else {
@@ -77,7 +77,7 @@ pub(super) fn reward_object(py: Python<'_>, r: f64) -> PyResult<Py<PyAny>> {
 pub struct Env {
     // The env is Send but not Sync (its observation cache is a RefCell); `&mut self` methods
     // reach it through `Mutex::get_mut`, which takes no lock.
-    env: Mutex<crate::envs::Env>,
+    env: Mutex<rewardbias::envs::Env>,
     full_obs: bool,
     missions: Vec<Py<PyString>>,
     /// Bumped by every call that can change the state, so that Python views of the grid
@@ -88,7 +88,7 @@ pub struct Env {
 impl Env {
     fn obs<'py>(
         py: Python<'py>,
-        env: &crate::envs::Env,
+        env: &rewardbias::envs::Env,
         full_obs: bool,
         mission: &Py<PyString>,
     ) -> PyResult<Bound<'py, PyDict>> {
@@ -110,7 +110,7 @@ impl Env {
         Ok(d)
     }
 
-    fn env_mut(&mut self) -> &mut crate::envs::Env {
+    fn env_mut(&mut self) -> &mut rewardbias::envs::Env {
         self.env.get_mut().unwrap_or_else(|p| p.into_inner())
     }
 
@@ -161,7 +161,7 @@ impl Env {
     fn new(py: Python<'_>, name: &str, variant: &str, full_obs: bool) -> PyResult<Self> {
         let spec = super::spec_of(name, variant)?;
         Ok(Env {
-            env: Mutex::new(crate::envs::Env::new(spec)),
+            env: Mutex::new(rewardbias::envs::Env::new(spec)),
             full_obs,
             missions: missions(py, spec.kind),
             version: 0,

@@ -23,7 +23,7 @@ use chunk::{Chunk, Final, How};
 use modes::obs_mode;
 use rayon::prelude::*;
 
-use crate::envs::{Action, EnvSpec};
+use rewardbias::envs::{Action, EnvSpec};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub(super) enum Autoreset {
@@ -38,7 +38,7 @@ pub(super) enum Autoreset {
 /// N envs of one task.
 #[pyclass(module = "rewardbias._core")]
 pub struct VecEnv {
-    envs: Mutex<Vec<crate::envs::Env>>,
+    envs: Mutex<Vec<rewardbias::envs::Env>>,
     spec: EnvSpec,
     full_obs: bool,
     autoreset: Autoreset,
@@ -304,9 +304,9 @@ impl VecEnv {
         };
         let (iw, ih) = if full_obs { spec.grid_size() } else { (7, 7) };
         let per_thread = num_envs.div_ceil(num_threads);
-        let envs: Vec<crate::envs::Env> = (0..num_envs)
+        let envs: Vec<rewardbias::envs::Env> = (0..num_envs)
             .map(|_| {
-                let mut e = crate::envs::Env::new(spec);
+                let mut e = rewardbias::envs::Env::new(spec);
                 obs_mode(&mut e, spec.kind, per_thread);
                 e
             })

@@ -23,10 +23,10 @@ def test_the_binary_runs_after_the_wheel_is_built_and_installed():
     assert version == metadata.version("rewardbias") == rewardbias.__version__
 
 
-def test_the_extension_was_built_apart_from_the_binary():
-    # pyproject.toml has maturin build in target/python (a target dir of its own, under the
-    # checkout's target/ as cargo's `build.target-dir` is read from the project directory):
-    # the installed extension is that build's library.
-    built = REPO / "target" / "python" / "release" / "librewardbias.so"
+def test_the_extension_is_its_own_crate_beside_the_binary():
+    # pyproject.toml has maturin build the crate src/pyext (`rewardbias-python`) in the
+    # checkout's target dir, where it links the library the binary uses: the installed
+    # extension is that build's library, and the binary (checked above) still runs.
+    built = REPO / "target" / "release" / "librewardbias_python.so"
     assert built.exists(), f"{built} is missing: was the package installed with `pip install .`?"
     assert Path(_core.__file__).read_bytes() == built.read_bytes()

@@ -6,8 +6,8 @@
 
 use super::super::single::{mission_key, write_image};
 use super::Autoreset;
-use crate::envs::obs::OBS_LEN;
-use crate::envs::{Action, EnvKind, EnvSpec, Variant};
+use rewardbias::envs::obs::OBS_LEN;
+use rewardbias::envs::{Action, EnvKind, EnvSpec, Variant};
 
 /// SAME_STEP's record of an ended episode: (env, final image, final direction, mission key).
 pub(super) type Final = (usize, Vec<u8>, u8, usize);
@@ -23,7 +23,7 @@ pub(super) struct How {
 
 /// A run of envs with their slices of the outputs: what one thread steps.
 pub(super) struct Chunk<'a> {
-    pub(super) envs: &'a mut [crate::envs::Env],
+    pub(super) envs: &'a mut [rewardbias::envs::Env],
     pub(super) img: &'a mut [u8],
     pub(super) dir: &'a mut [i64],
     pub(super) rew: &'a mut [f64],

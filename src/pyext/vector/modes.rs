@@ -2,7 +2,7 @@
 //! uses when a thousand envs are stepped in turn on one thread (measured choices, figures
 //! in `docs/performance.md`).
 
-use crate::envs::EnvKind;
+use rewardbias::envs::EnvKind;
 
 /// Envs per thread from which observations without occlusion are computed from the grid
 /// directly (`Env::set_direct_see_through_obs`): each env's prepared grid no longer stays in
@@ -28,7 +28,7 @@ fn direct_see_through(envs_per_thread: usize) -> bool {
 /// misses per step with this core's 512 KB L2). Tasks with occlusion otherwise keep each
 /// env's own prepared grid (1.1x to 1.4x faster than direct at 1024 envs). Figures with
 /// Python: the README.
-pub(super) fn obs_mode(e: &mut crate::envs::Env, kind: EnvKind, envs_per_thread: usize) {
+pub(super) fn obs_mode(e: &mut rewardbias::envs::Env, kind: EnvKind, envs_per_thread: usize) {
     match kind {
         EnvKind::GoToDoor => e.set_overlay_see_through_obs(true),
         EnvKind::RedBlueDoors => e.set_shared_obs(true),
