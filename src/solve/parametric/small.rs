@@ -1,7 +1,7 @@
 //! The sweep's value and advantage numerators in machine words: the same integer
 //! polynomials as [`super::values`] computes with `BigInt`s, for the common case where every
 //! coefficient fits an `i64` (the oracle rows' rewards are small integers, so their
-//! numerators are sums of a few of them). Each operation works in `i128` and reports an
+//! numerators are sums of a few of them). Each operation uses checked `i64` arithmetic (`i128` for a division) and reports an
 //! overflow of `i64` by returning `false`; the caller then takes the `BigInt` path, so the
 //! result never depends on which path ran. Nothing here allocates once the scratch buffers
 //! have grown to the longest numerator.
@@ -141,7 +141,9 @@ mod tests {
         assert_eq!(out, vec![3, 1, -1]);
         assert!(step_into(&mut out, 2, 0, &[]));
         assert_eq!(out, vec![2]);
-        assert!(!step_into(&mut out, i64::MAX, 0, &[1]));
+        // MAX + x fits; MAX (1 - x) - 2x does not (its x coefficient is -MAX - 2).
+        assert!(step_into(&mut out, i64::MAX, 0, &[1]));
+        assert!(!step_into(&mut out, i64::MAX, 1, &[-2]));
         let mut p = vec![4, -6, -2];
         assert_eq!(normalize(&mut p), Some(true));
         assert_eq!(p, vec![-2, 3, 1]);
