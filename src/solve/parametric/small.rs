@@ -1,8 +1,9 @@
 //! The sweep's value and advantage numerators in machine words: the same integer
 //! polynomials as [`super::values`] computes with `BigInt`s, for the common case where every
 //! coefficient fits an `i64` (the oracle rows' rewards are small integers, so their
-//! numerators are sums of a few of them). Each operation uses checked `i64` arithmetic (`i128` for a division) and reports an
-//! overflow of `i64` by returning `false`; the caller then takes the `BigInt` path, so the
+//! numerators are sums of a few of them). Each operation uses checked `i64` arithmetic
+//! (`i128` for a division) and reports an overflow of `i64` by returning `false`; the
+//! caller then takes the `BigInt` path, so the
 //! result never depends on which path ran. Nothing here allocates once the scratch buffers
 //! have grown to the longest numerator.
 //!
