@@ -127,6 +127,7 @@ pub fn run(opts: &Options, progress: impl Fn(&str) + Sync) -> Result<Report> {
     let done = schedule::longest_first(
         &tasks,
         |t| t.cost(&preps),
+        Task::group,
         |t| t.run(opts, &preps, &roots, &progress),
     );
     let rows: Vec<Result<Row>> = jobs
@@ -213,6 +214,15 @@ impl Task {
             Task::Dac(e, ..) => (*e, 5),
         };
         preps[env].mdp.n_states() as u64 * weight
+    }
+
+    /// Pictures of one task share the root cache: kept apart, the later finds the earlier's
+    /// polynomials isolated ([`schedule`]).
+    fn group(&self) -> Option<u64> {
+        match self {
+            Task::Picture(e, ..) => Some(*e as u64),
+            Task::Eval(..) | Task::Dac(..) => None,
+        }
     }
 
     fn run(

@@ -11,7 +11,7 @@
 
 use std::cmp::Ordering;
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -52,9 +52,14 @@ impl PolyInfo {
 /// Root structures of advantage polynomials shared by many analyses (e.g. every component of
 /// a task, analysed in parallel): the same advantage polynomials recur across layouts, and a
 /// polynomial's roots do not depend on where it came from, so sharing never changes a result.
+///
+/// A polynomial is isolated once even when two threads meet it at the same time: the second
+/// waits for the first's answer. Two pictures of one task that run side by side (a row's
+/// and another's with related rewards) meet many of the same polynomials in the same order,
+/// and isolating each twice was most of what running them in parallel cost in CPU.
 #[derive(Default)]
 pub struct RootCache {
-    map: Mutex<HashMap<Poly, Arc<PolyInfo>, FxBuild>>,
+    map: Mutex<HashMap<Poly, Arc<OnceLock<Arc<PolyInfo>>>, FxBuild>>,
 }
 
 impl RootCache {
@@ -64,17 +69,15 @@ impl RootCache {
     }
 
     fn get(&self, p: &Poly) -> Arc<PolyInfo> {
-        if let Some(i) = self.map.lock().expect("cache lock").get(p) {
-            return i.clone();
-        }
-        // Isolate outside the lock; a concurrent duplicate computes the same value.
-        let info = Arc::new(poly_info(p));
-        self.map
-            .lock()
-            .expect("cache lock")
-            .entry(p.clone())
-            .or_insert(info)
-            .clone()
+        let cell = {
+            let mut map = self.map.lock().expect("cache lock");
+            match map.get(p) {
+                Some(c) => c.clone(),
+                None => map.entry(p.clone()).or_default().clone(),
+            }
+        };
+        // Isolated outside the map's lock, so other polynomials are not held up.
+        cell.get_or_init(|| Arc::new(poly_info(p))).clone()
     }
 }
 
