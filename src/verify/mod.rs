@@ -205,13 +205,14 @@ enum Done {
 }
 
 impl Task {
-    /// A rough cost, for the order only: the task's states times the kind's weight (a DAC
-    /// scan costs about twice a picture, a picture about three evaluations).
+    /// A rough cost, for the order only: the task's states times the kind's weight. The
+    /// largest pictures (DoorKey's `-log(1-D)` and `log D - log(1-D)`) cost about twice a DAC
+    /// scan and run one after the other (their [`Task::group`]), so pictures start first.
     fn cost(&self, preps: &[Prepared]) -> u64 {
         let (env, weight) = match self {
             Task::Eval(e, ..) => (*e, 1),
-            Task::Picture(e, ..) => (*e, 3),
-            Task::Dac(e, ..) => (*e, 5),
+            Task::Picture(e, ..) => (*e, 5),
+            Task::Dac(e, ..) => (*e, 4),
         };
         preps[env].mdp.n_states() as u64 * weight
     }
