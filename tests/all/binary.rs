@@ -39,6 +39,15 @@ pub fn fails_with(o: &Output, code: i32, needle: &str) -> String {
     e
 }
 
+/// The stderr of `o`, once it is checked to have failed with exit code `code` in one line that
+/// says every one of `needles` (the standard for bad input: one line naming the file and the fix).
+pub fn fails_in_one_line(o: &Output, code: i32, needles: &[&str]) -> String {
+    let e = fails_with(o, code, needles[0]);
+    assert!(needles.iter().all(|n| e.contains(n)), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    e
+}
+
 /// `rewardbias report DIR -o OUTPUT` against the committed paper table.
 pub fn report(dir: &Path, output: &Path) -> Output {
     let paper = format!("{}/scenarios/paper_table1.csv", env!("CARGO_MANIFEST_DIR"));

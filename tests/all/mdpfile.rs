@@ -11,7 +11,8 @@ use rewardbias::rewards::RewardFn;
 use rewardbias::solve::{stochastic, Next, TerminalValues};
 use rewardbias::verify::{self, output, ExpertMode, Options};
 
-use crate::binary::{fails_with, ok, rb, stdout};
+use crate::binary::{fails_in_one_line, fails_with, ok, rb, stdout};
+use crate::common::THREE_MDP;
 
 fn opts(gamma: BigRational, rewards: &[RewardFn]) -> Options {
     let mut o = Options::new(Gamma::new(gamma).unwrap());
@@ -52,17 +53,6 @@ fn every_task_round_trips_byte_for_byte() {
     }
 }
 
-/// s0: `safe` -> s1, `risky` -> success or failure (1/2 each); s1: success 2/3 or back to s0
-/// 1/3, or -> s2; s2: failure, or a self-loop.
-const THREE: &str = r#"{"format": "rewardbias-mdp/1", "name": "three",
- "actions": ["safe", "risky"],
- "initial": [[0, "1"]],
- "next": [
-  [1, [["success", "1/2"], ["failure", "1/2"]]],
-  [[["success", "2/3"], [0, "1/3"]], 2],
-  ["failure", 2]
- ]}"#;
-
 fn row_json(text: &str, gamma: BigRational, reward: RewardFn) -> serde_json::Value {
     let m = read::from_slice(text.as_bytes(), "three").unwrap();
     let rep = rows::run_mdp(&opts(gamma, &[reward]), m, "three", |_| {}).unwrap();
@@ -75,7 +65,7 @@ fn a_three_state_stochastic_mdp_matches_the_hand_computation() {
     // gamma = 1/2. Expert (success reward): risky at s0 (1/2 > safe's 4/11). Positive row
     // (expert pairs pay 1): v0 = max(1, v1 / 2) with v1 = 1 + v0 / 6, so v0 = 1 (risky):
     // success 1/2, failure 1/2, the witness `risky` with probability 1/2.
-    let r = row_json(THREE, q(1, 2), RewardFn::Positive);
+    let r = row_json(THREE_MDP, q(1, 2), RewardFn::Positive);
     assert_eq!(r["success_exact"], "1/2");
     assert_eq!(r["initial_value_exact"], "1");
     assert_eq!(r["outcomes"]["failure"], 0.5);
@@ -87,13 +77,13 @@ fn a_three_state_stochastic_mdp_matches_the_hand_computation() {
     assert!(r["thresholds"].is_array());
     // gamma = 9/10. Expert: safe at s0 (v0 = 0.6 / 0.73 = 60/73 > 1/2). Positive row:
     // v0 = 1 + 0.9 v1, v1 = 1 + 0.3 v0, so v0 = 1.9 / 0.73 = 190/73, and safe succeeds surely.
-    let r = row_json(THREE, q(9, 10), RewardFn::Positive);
+    let r = row_json(THREE_MDP, q(9, 10), RewardFn::Positive);
     assert_eq!(r["success_exact"], "1");
     assert_eq!(r["initial_value_exact"], "190/73");
     assert!(r["witness"].is_null());
     // A constant positive reward: live forever (s0 safe, s1 -> s2, s2 loops): success 0 and
     // the witness loops through s2.
-    let r = row_json(THREE, q(9, 10), RewardFn::ConstPositive);
+    let r = row_json(THREE_MDP, q(9, 10), RewardFn::ConstPositive);
     assert_eq!(r["success_exact"], "0");
     assert_eq!(r["outcomes"]["loop"], 1.0);
     assert_eq!(r["witness"]["end"], "loop");
@@ -300,7 +290,7 @@ fn the_command_line_reads_and_writes_mdp_files() {
         "drop --env",
     );
     // Bring-your-own discriminator tables are keyed by a task's pair ids: refused by name.
-    let e = fails_with(
+    fails_in_one_line(
         &rb(&[
             "verify",
             "--mdp",
@@ -311,11 +301,7 @@ fn the_command_line_reads_and_writes_mdp_files() {
             "reward",
         ]),
         2,
-        "drop --reward-table",
-    );
-    assert!(
-        e.contains("empty.json") && e.trim_end().lines().count() == 1,
-        "{e}"
+        &["drop --reward-table", "empty.json"],
     );
     // The equilibrium discriminator too (tests/all/mdpfile_equilibrium.rs).
     let a = stdout(&ok(rb(&[
@@ -335,14 +321,10 @@ fn the_command_line_reads_and_writes_mdp_files() {
     assert_eq!(a, b);
     let broken = dir.join("broken.json");
     std::fs::write(&broken, with("[[1], [\"success\"]]", r#"[[0, "2/3"]]"#, "")).unwrap();
-    let e = fails_with(
+    fails_in_one_line(
         &rb(&["verify", "--mdp", broken.to_str().unwrap()]),
         2,
-        "broken.json",
-    );
-    assert!(
-        e.contains("initial") && e.trim_end().lines().count() == 1,
-        "{e}"
+        &["broken.json", "initial"],
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

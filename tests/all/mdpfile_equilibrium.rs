@@ -10,6 +10,7 @@ use rewardbias::rewards::RewardFn;
 use rewardbias::verify::{self, output, Discriminator, Options};
 
 use crate::binary::{ok, rb, stdout};
+use crate::common::THREE_MDP;
 
 fn opts(gamma: BigRational, d_off: Option<BigRational>) -> Options {
     let mut o = Options::new(Gamma::new(gamma).unwrap());
@@ -41,17 +42,6 @@ fn every_task_round_trips_byte_for_byte_under_the_equilibrium_discriminator() {
     }
 }
 
-/// s0: `safe` -> s1, `risky` -> success or failure (1/2 each); s1: success 2/3 or back to s0
-/// 1/3, or -> s2; s2: failure, or a self-loop.
-const THREE: &str = r#"{"format": "rewardbias-mdp/1", "name": "three",
- "actions": ["safe", "risky"],
- "initial": [[0, "1"]],
- "next": [
-  [1, [["success", "1/2"], ["failure", "1/2"]]],
-  [[["success", "2/3"], [0, "1/3"]], 2],
-  ["failure", 2]
- ]}"#;
-
 /// The support never leaves s0 -> s1 and ends in success surely, without a cycle.
 const ACYCLIC: &str = r#"{"format": "rewardbias-mdp/1", "name": "acyclic",
  "initial": [[0, "1"]],
@@ -79,7 +69,7 @@ fn row<'a>(j: &'a serde_json::Value, reward: RewardFn) -> &'a serde_json::Value 
 fn a_stochastic_mdp_s_critical_d_off_match_the_hand_computation() {
     // gamma = 9/10; the expert (success reward) is `safe` in s0 and s1, s2 has none: the
     // support is {(s0, safe), (s1, safe)}, which cycles s0 -> s1 -> s0.
-    let j = rows_of(THREE, &opts(q(9, 10), None));
+    let j = rows_of(THREE_MDP, &opts(q(9, 10), None));
     // -log(1-D): p = 1, q = k in (0, 1) per unit. Keeping to the support is worth 190/73
     // from s0 (v0 = 1 + 0.9 v1, v1 = 1 + 0.3 v0); looping in s2 after `safe` is worth
     // 1 + 0.9 (k + 0.9 * 10 k) = 1 + 9 k. They tie at k = 13/73: below it the support
@@ -116,10 +106,10 @@ fn a_stochastic_mdp_s_critical_d_off_match_the_hand_computation() {
     assert_eq!(r["success_exact"], "0");
     assert_eq!(r["thresholds"][0]["decimal"], "0.500000000000");
     // At d_off = 1/5 (above both critical values, 0.1161 and 0.1646) and 1/10 (below both).
-    let j = rows_of(THREE, &opts(q(9, 10), Some(q(1, 5))));
+    let j = rows_of(THREE_MDP, &opts(q(9, 10), Some(q(1, 5))));
     assert_eq!(row(&j, RewardFn::Positive)["success_max"], 0.0);
     assert_eq!(row(&j, RewardFn::Negative)["success_min"], 0.5);
-    let j = rows_of(THREE, &opts(q(9, 10), Some(q(1, 10))));
+    let j = rows_of(THREE_MDP, &opts(q(9, 10), Some(q(1, 10))));
     assert_eq!(row(&j, RewardFn::Positive)["success_min"], 1.0);
     assert_eq!(row(&j, RewardFn::Negative)["success_min"], 1.0);
     assert_eq!(row(&j, RewardFn::Negative)["guarantee"], "exact");

@@ -12,16 +12,8 @@ use rewardbias::mdpfile::{npz, read, rows, write, FileMdp};
 use rewardbias::rational::{q, Gamma};
 use rewardbias::verify::{output, Discriminator, Options};
 
-use crate::binary::{fails_with, ok, rb, stdout};
-
-const THREE: &str = r#"{"format": "rewardbias-mdp/1", "name": "three",
- "actions": ["safe", "risky"],
- "initial": [[0, "1"]],
- "next": [
-  [1, [["success", "1/2"], ["failure", "1/2"]]],
-  [[["success", "2/3"], [0, "1/3"]], 2],
-  ["failure", 2]
- ]}"#;
+use crate::binary::{fails_in_one_line, ok, rb, stdout};
+use crate::common::THREE_MDP;
 
 fn verify_json(m: FileMdp, disc: Discriminator) -> String {
     let mut o = Options::new(Gamma::new(q(9, 10)).unwrap());
@@ -51,9 +43,9 @@ fn round_trip(text: &str) {
 
 #[test]
 fn json_and_npz_give_the_same_mdp_and_the_same_verify_output() {
-    round_trip(THREE);
+    round_trip(THREE_MDP);
     let with_expert = |e: &str| {
-        THREE.replace(
+        THREE_MDP.replace(
             r#""initial": [[0, "1"]],"#,
             &format!(r#""initial": [[0, "1"]], "expert": {e},"#),
         )
@@ -228,14 +220,10 @@ fn the_command_line_reads_and_writes_npz_files() {
     assert_eq!(run(&j), run(&z));
     let broken = dir.join("broken.npz");
     std::fs::write(&broken, archive(META, &without("initial_num"))).unwrap();
-    let e = fails_with(
+    fails_in_one_line(
         &rb(&["verify", "--mdp", broken.to_str().unwrap()]),
         2,
-        "broken.npz",
-    );
-    assert!(
-        e.contains("array `initial_num`: missing") && e.trim_end().lines().count() == 1,
-        "{e}"
+        &["broken.npz", "array `initial_num`: missing"],
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -264,3 +264,15 @@ pub fn tiny_config(updates: u64) -> GailConfig {
         ..GailConfig::default()
     }
 }
+
+/// A three-state stochastic MDP file, shared by the file-MDP suites. s0: `safe` -> s1, `risky`
+/// -> success or failure (1/2 each); s1: success 2/3 or back to s0 1/3, or -> s2; s2: failure,
+/// or a self-loop.
+pub const THREE_MDP: &str = r#"{"format": "rewardbias-mdp/1", "name": "three",
+ "actions": ["safe", "risky"],
+ "initial": [[0, "1"]],
+ "next": [
+  [1, [["success", "1/2"], ["failure", "1/2"]]],
+  [[["success", "2/3"], [0, "1/3"]], 2],
+  ["failure", 2]
+ ]}"#;
