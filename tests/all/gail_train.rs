@@ -4,8 +4,7 @@
 
 use clap::Parser;
 use rewardbias::gail::{
-    evaluate, train, Demos, GailConfig, GailError, GailReward, LearnEnv, RewardSpec, TrainResult,
-    UpdateStats,
+    evaluate, train, Demos, GailConfig, GailError, GailReward, LearnEnv, RewardSpec, UpdateStats,
 };
 use rewardbias::testing::toy::ToyGrid;
 
@@ -50,14 +49,6 @@ fn without_fps(stats: &[UpdateStats]) -> Vec<UpdateStats> {
         .collect()
 }
 
-fn run_in_pool(threads: usize, f: impl FnOnce() -> TrainResult + Send) -> TrainResult {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
-}
-
 #[test]
 fn ppo_learns_toy_grid_from_env_reward() {
     let res = train(&small_cfg(250_000), toy, RewardSpec::Env, &Demos::new(), 3).unwrap();
@@ -91,7 +82,7 @@ fn same_seed_is_bit_identical_with_one_and_two_threads() {
     let demos = toy().expert_demos(50, 7);
     for (frozen, absorbing) in [(false, false), (false, true)] {
         let run = |threads| {
-            run_in_pool(threads, || {
+            crate::common::on_threads(threads, || {
                 train(
                     &small_cfg(20_000),
                     toy,
@@ -110,7 +101,7 @@ fn same_seed_is_bit_identical_with_one_and_two_threads() {
     let env_runs: Vec<_> = [1, 2]
         .into_iter()
         .map(|t| {
-            run_in_pool(t, || {
+            crate::common::on_threads(t, || {
                 train(&small_cfg(20_000), toy, RewardSpec::Env, &Demos::new(), 9).unwrap()
             })
         })

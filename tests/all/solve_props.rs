@@ -233,11 +233,7 @@ fn thread_count_independence() {
         .collect();
     let gamma = Gamma::new(q(99, 100)).unwrap();
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        crate::common::on_threads(threads, || {
             solve_many(
                 &mdps,
                 &gamma,

@@ -101,11 +101,7 @@ proptest! {
 #[test]
 fn all_rows_do_not_depend_on_the_thread_count() {
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        crate::common::on_threads(threads, || {
             let mut o = Options::new(Gamma::new(q(99, 100)).unwrap());
             o.envs = vec![
                 EnvKind::GoToDoor,

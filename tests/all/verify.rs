@@ -307,11 +307,7 @@ fn blackwell_agrees_with_gamma_near_one() {
 #[test]
 fn verify_does_not_depend_on_the_thread_count() {
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        crate::common::on_threads(threads, || {
             let mut o = opts(EnvKind::DoorKey);
             o.rewards = vec![
                 RewardFn::Positive,

@@ -276,3 +276,13 @@ pub const THREE_MDP: &str = r#"{"format": "rewardbias-mdp/1", "name": "three",
   [[["success", "2/3"], [0, "1/3"]], 2],
   ["failure", 2]
  ]}"#;
+
+/// `f`'s result computed on a fresh rayon pool of `threads` threads (the determinism tests run
+/// the same work at several thread counts and compare).
+pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
