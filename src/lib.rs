@@ -33,12 +33,13 @@
 //! module's validated options) and `run(args)`; e.g. [`verify::command`], whose `Args` the
 //! Python package fills too. The flags several commands share are declared once beside
 //! their concept: [`rational::GammaArg`], [`envs::args`], [`verify::ExpertArg`],
-//! [`fsutil::MaybeOutput`], [`format::Format`]. [`cli`] only names the subcommands and
-//! dispatches.
+//! [`fsutil::MaybeOutput`], [`format::Format`]; their defaults without a command line come
+//! from [`cliargs::defaults`]. [`cli`] only names the subcommands and dispatches.
 #![warn(missing_docs)]
 
 pub mod bench;
 pub mod cli;
+pub mod cliargs;
 pub mod conform;
 pub mod envs;
 pub mod error;

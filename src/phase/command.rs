@@ -250,20 +250,9 @@ pub fn run(args: Args) -> Result<()> {
     crate::fsutil::write_or_print(args.output.as_deref(), text.as_bytes())
 }
 
-/// `phase` alone, to parse [`Args`] without the rest of the command line.
-#[derive(clap::Parser)]
-struct Alone {
-    #[command(flatten)]
-    args: Args,
-}
-
 impl Default for Args {
-    /// The command line's defaults: `rewardbias phase` with no flags (the Python package
-    /// starts from these and sets what it is given, so the defaults live only in [`Args`]).
+    /// The command line's defaults: `rewardbias phase` with no flags.
     fn default() -> Self {
-        use clap::Parser;
-        Alone::try_parse_from(["phase"])
-            .expect("phase parses without flags")
-            .args
+        crate::cliargs::defaults("phase")
     }
 }

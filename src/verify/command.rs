@@ -92,20 +92,10 @@ pub struct Args {
     pub mdp: Option<PathBuf>,
 }
 
-/// `verify` alone, to parse [`Args`] without the rest of the command line.
-#[derive(clap::Parser)]
-struct Alone {
-    #[command(flatten)]
-    args: Args,
-}
-
 impl Default for Args {
     /// The command line's defaults: `rewardbias verify` with no flags.
     fn default() -> Self {
-        use clap::Parser;
-        Alone::try_parse_from(["verify"])
-            .expect("verify parses without flags")
-            .args
+        crate::cliargs::defaults("verify")
     }
 }
 
