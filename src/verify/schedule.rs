@@ -95,3 +95,32 @@ where
         .map(|r| r.expect("every job ran once"))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Board;
+
+    #[test]
+    fn a_group_waits_while_other_work_waits_then_runs_anyway() {
+        // Jobs 0 and 1 share group 7; job 2 has none.
+        let group = |i: usize| [Some(7), Some(7), None][i];
+        let mut b = Board {
+            waiting: vec![Some(0), Some(1), Some(2)],
+            running: Vec::new(),
+        };
+        assert_eq!(b.take(&group), Some(0));
+        assert_eq!(b.take(&group), Some(2), "job 1 waits while job 0 runs");
+        assert_eq!(b.take(&group), Some(1), "nothing else left: job 1 runs anyway");
+        assert_eq!(b.take(&group), None);
+        b.finish(group(0));
+        b.finish(group(1));
+        assert!(!b.busy(7));
+    }
+
+    #[test]
+    fn results_come_back_in_the_items_order() {
+        let items: Vec<u64> = (0..20).collect();
+        let out = super::longest_first(&items, |&x| x % 7, |&x| Some(x % 3), |&x| x * 10);
+        assert_eq!(out, items.iter().map(|x| x * 10).collect::<Vec<_>>());
+    }
+}
