@@ -47,8 +47,6 @@ fn steps_per_sec(
             e
         })
         .collect();
-    let mut ended = vec![false; num_envs];
-    let mut img = vec![0u8; num_envs * OBS_LEN];
     // A cheap deterministic stream of actions (xorshift), 64 calls' worth.
     let mut x = 0x9e37_79b9_7f4a_7c15u64;
     let actions: Vec<Action> = (0..64 * num_envs)
@@ -61,36 +59,98 @@ fn steps_per_sec(
         .collect();
     let start = Instant::now();
     let cpu0 = cpu_seconds();
-    let mut calls = 0usize;
-    // Calls between two readings of the clock: about 4,096 steps, so that reading it (some
-    // 20 ns) costs under 0.1 % of the time even at one env; a multiple of 16 for `--calls`.
-    let per_check = (4096 / num_envs).max(1).next_multiple_of(16);
-    while start.elapsed() < budget && calls < max_calls {
-        for _ in 0..per_check.min(max_calls - calls) {
-            let acts = &actions[(calls % 64) * num_envs..][..num_envs];
-            for i in 0..num_envs {
-                let e = &mut envs[i];
-                if ended[i] {
-                    e.reset(None);
-                    ended[i] = false;
-                } else {
-                    let o = e.step(acts[i]);
-                    ended[i] = o.terminated || o.truncated;
-                }
-                let out: &mut [u8; OBS_LEN] = (&mut img[i * OBS_LEN..(i + 1) * OBS_LEN])
-                    .try_into()
-                    .expect("an OBS_LEN slice");
-                e.obs_image(out);
-            }
-            black_box(&img);
-            calls += 1;
-        }
-    }
+    // One copy of the loop per spec (one dispatch per measurement, not one a step), as the
+    // Python vector env has.
+    let calls = spec.specialise(
+        #[inline(always)]
+        |spec| match num_envs {
+            1 => one_env(spec, &mut envs[0], &actions, start, budget, max_calls),
+            _ => many_envs(spec, &mut envs, &actions, start, budget, max_calls),
+        },
+    );
     let n = (calls * num_envs) as f64;
     (
         n / start.elapsed().as_secs_f64(),
         n / (cpu_seconds() - cpu0),
     )
+}
+
+/// Calls between two readings of the clock at `num_envs` envs: about 4,096 steps, so that
+/// reading it (some 20 ns) costs under 0.1 % of the time even at one env; a multiple of 16
+/// for `--calls`.
+fn per_check(num_envs: usize) -> usize {
+    (4096 / num_envs).max(1).next_multiple_of(16)
+}
+
+/// The loop of [`steps_per_sec`] for one env (no per-env indexing), `spec` a constant; returns
+/// the calls made.
+#[inline(always)]
+fn one_env(
+    spec: EnvSpec,
+    e: &mut Env,
+    actions: &[Action],
+    start: Instant,
+    budget: Duration,
+    max_calls: usize,
+) -> usize {
+    let actions: &[Action; 64] = actions.try_into().expect("64 calls' actions");
+    let mut img = [0u8; OBS_LEN];
+    let (mut calls, mut ended) = (0usize, false);
+    let per_check = per_check(1);
+    while start.elapsed() < budget && calls < max_calls {
+        let n = per_check.min(max_calls - calls);
+        for k in calls..calls + n {
+            if ended {
+                e.reset(None);
+                ended = false;
+            } else {
+                let o = e.step_as(spec, actions[k % 64]);
+                ended = o.terminated || o.truncated;
+            }
+            e.obs_image_as(spec, &mut img);
+            black_box(&img);
+        }
+        calls += n;
+    }
+    calls
+}
+
+/// The loop of [`steps_per_sec`] for several envs stepped in turn, `spec` a constant;
+/// returns the calls made.
+#[inline(always)]
+fn many_envs(
+    spec: EnvSpec,
+    envs: &mut [Env],
+    actions: &[Action],
+    start: Instant,
+    budget: Duration,
+    max_calls: usize,
+) -> usize {
+    let num_envs = envs.len();
+    let mut ended = vec![false; num_envs];
+    let mut img = vec![0u8; num_envs * OBS_LEN];
+    let mut calls = 0usize;
+    let per_check = per_check(num_envs);
+    while start.elapsed() < budget && calls < max_calls {
+        for _ in 0..per_check.min(max_calls - calls) {
+            let acts = &actions[(calls % 64) * num_envs..][..num_envs];
+            let images = img.chunks_exact_mut(OBS_LEN);
+            for (((e, end), &a), out) in envs.iter_mut().zip(&mut ended).zip(acts).zip(images) {
+                if *end {
+                    e.reset(None);
+                    *end = false;
+                } else {
+                    let o = e.step_as(spec, a);
+                    *end = o.terminated || o.truncated;
+                }
+                let out: &mut [u8; OBS_LEN] = out.try_into().expect("an OBS_LEN chunk");
+                e.obs_image_as(spec, out);
+            }
+            black_box(&img);
+            calls += 1;
+        }
+    }
+    calls
 }
 
 fn main() {

@@ -29,7 +29,9 @@ pub struct BenchRow {
     pub resets_per_sec: f64,
 }
 
-/// Runs `f` in batches until `budget` has passed; returns calls per second.
+/// Runs `f` in batches until `budget` has passed; returns calls per second. (Inlined, so that
+/// a spec that is a constant in `f`'s caller stays one in `f`.)
+#[inline(always)]
 fn rate(budget: Duration, batch: u64, mut f: impl FnMut()) -> f64 {
     let start = Instant::now();
     let mut n = 0u64;
@@ -55,22 +57,38 @@ fn random_actions() -> Vec<Action> {
 }
 
 fn steps_per_sec(spec: EnvSpec, encode: bool, budget: Duration) -> f64 {
+    // One copy of the loop per spec: one dispatch per measurement, not one a step.
+    spec.specialise(
+        #[inline(always)]
+        |spec| steps_per_sec_as(spec, encode, budget),
+    )
+}
+
+/// [`steps_per_sec`] with `spec` a constant.
+#[inline(always)]
+fn steps_per_sec_as(spec: EnvSpec, encode: bool, budget: Duration) -> f64 {
     let mut env = Env::new(spec);
     env.reset(Some(0));
     let mut obs = [0u8; OBS_LEN];
     let actions = random_actions();
     let mut k = 0usize;
-    rate(budget, 1 << 16, || {
-        let out = env.step(actions[k & (ACTION_CYCLE - 1)]);
-        k = k.wrapping_add(1);
-        if encode {
-            env.obs_image(&mut obs);
-            black_box(&obs);
-        }
-        if out.terminated || out.truncated {
-            env.reset(None);
-        }
-    })
+    rate(
+        budget,
+        1 << 16,
+        // Inlined, or this closure is one body for every spec, taking it as a value.
+        #[inline(always)]
+        || {
+            let out = env.step_as(spec, actions[k & (ACTION_CYCLE - 1)]);
+            k = k.wrapping_add(1);
+            if encode {
+                env.obs_image_as(spec, &mut obs);
+                black_box(&obs);
+            }
+            if out.terminated || out.truncated {
+                env.reset(None);
+            }
+        },
+    )
 }
 
 /// Measures every spec for `seconds` per measurement.

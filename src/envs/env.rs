@@ -1,5 +1,6 @@
 //! [`Env`]: a task's state with the reference's layout RNG and the env's observation cache.
 
+use super::grid::Cell;
 use super::rng::NumpyRng;
 use super::{layout, obs, Action, EnvSpec, EnvState, StepOutcome};
 
@@ -73,19 +74,58 @@ impl Env {
     /// Applies an action.
     #[inline]
     pub fn step(&mut self, action: Action) -> StepOutcome {
-        self.state.step(self.spec, action)
+        let front = self.front_before(action);
+        let out = self.state.step(self.spec, action);
+        self.after_step(front);
+        out
     }
 
     /// [`Env::step`] for a caller that passes the env's spec as a constant (a loop
-    /// specialised per task, as the vector env's is), so that the task's rules fold in and the
-    /// step is inlined; any other spec is ignored (the env steps by its own).
+    /// specialised per task, as the vector env's is, or one inside [`EnvSpec::specialise`]),
+    /// so that the task's rules fold in and the step is inlined; any other spec is ignored
+    /// (the env steps by its own).
     #[inline(always)]
     pub fn step_as(&mut self, spec: EnvSpec, action: Action) -> StepOutcome {
         if spec == self.spec {
-            self.state.step_as(spec.kind, spec.variant, action)
+            let front = self.front_before(action);
+            let out = self.state.step_as(spec.kind, spec.variant, action);
+            self.after_step(front);
+            out
         } else {
             self.step(action)
         }
+    }
+
+    /// Before a step: the cell `action` may change (only pickup, drop and toggle change one,
+    /// and only the one in front of the agent), with its content.
+    #[inline(always)]
+    fn front_before(&self, action: Action) -> Option<(usize, Cell)> {
+        match action {
+            Action::Pickup | Action::Drop | Action::Toggle => self.front_cell(),
+            _ => None,
+        }
+    }
+
+    /// After a step: a cell it changed goes to the observation cache at once. Why: otherwise
+    /// the next observation finds the grid unlike the prepared one and scans every cell for
+    /// the change (`Cache::refresh`), about a tenth of a DoorKey step.
+    #[inline(always)]
+    fn after_step(&mut self, front: Option<(usize, Cell)>) {
+        if let Some((i, before)) = front {
+            if self.state.grid.cells[i] != before {
+                self.obs_cache.cell_changed(&self.state.grid, i);
+            }
+        }
+    }
+
+    /// The index and content of the cell in front of the agent, if it is inside the grid.
+    #[inline(always)]
+    fn front_cell(&self) -> Option<(usize, Cell)> {
+        let (fx, fy) = self.state.front_pos();
+        let g = &self.state.grid;
+        let inside = fx >= 0 && fy >= 0 && (fx as usize) < g.width && (fy as usize) < g.height;
+        let i = fy as usize * g.width + fx as usize;
+        (inside && i < g.cells.len()).then(|| (i, g.cells[i]))
     }
 
     /// The egocentric observation image, byte `(vx * 7 + vy) * 3 + c` (numpy's C order).
@@ -97,6 +137,23 @@ impl Env {
             self.spec.kind.see_through_walls(),
             out,
         )
+    }
+
+    /// [`Env::obs_image`] for a caller that passes the env's spec as a constant (see
+    /// [`Env::step_as`]), so that whether the task occludes folds in; any other spec is
+    /// ignored.
+    #[inline(always)]
+    pub fn obs_image_as(&self, spec: EnvSpec, out: &mut [u8; obs::OBS_LEN]) {
+        if spec == self.spec {
+            obs::egocentric_cached(
+                &self.obs_cache,
+                &self.state,
+                spec.kind.see_through_walls(),
+                out,
+            )
+        } else {
+            self.obs_image(out)
+        }
     }
 
     /// With `on`, observations of tasks without occlusion (Empty, DistShift, GoToDoor) are

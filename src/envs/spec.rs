@@ -179,6 +179,29 @@ impl EnvSpec {
     pub fn grid_size(self) -> (usize, usize) {
         self.kind.grid_size(self.variant)
     }
+
+    /// `f(self)` with `self` a constant: one copy of `f` per spec, so that a loop in `f`
+    /// that passes its spec to [`crate::envs::Env::step_as`] and
+    /// [`crate::envs::Env::obs_image_as`] dispatches once instead of once a step. Give `f`
+    /// `#[inline(always)]`, or the copies are one call that takes the spec as a value.
+    #[inline(always)]
+    pub fn specialise<R>(self, f: impl FnOnce(EnvSpec) -> R) -> R {
+        use EnvKind as K;
+        use Variant as V;
+        let with = |kind, variant| EnvSpec { kind, variant };
+        match (self.kind, self.variant) {
+            (K::Empty, V::Paper) => f(with(K::Empty, V::Paper)),
+            (K::Empty, V::Reference) => f(with(K::Empty, V::Reference)),
+            (K::DoorKey, V::Paper) => f(with(K::DoorKey, V::Paper)),
+            (K::DoorKey, V::Reference) => f(with(K::DoorKey, V::Reference)),
+            (K::DistShift1, V::Paper) => f(with(K::DistShift1, V::Paper)),
+            (K::DistShift1, V::Reference) => f(with(K::DistShift1, V::Reference)),
+            (K::GoToDoor, V::Paper) => f(with(K::GoToDoor, V::Paper)),
+            (K::GoToDoor, V::Reference) => f(with(K::GoToDoor, V::Reference)),
+            (K::RedBlueDoors, V::Paper) => f(with(K::RedBlueDoors, V::Paper)),
+            (K::RedBlueDoors, V::Reference) => f(with(K::RedBlueDoors, V::Reference)),
+        }
+    }
 }
 
 /// The 7 actions.

@@ -103,6 +103,15 @@ impl EnvCache {
 }
 
 impl EnvCache {
+    /// Cell `i` of `g` has just changed (a step's pickup, drop or toggle); see
+    /// [`Cache::cell_changed`].
+    #[inline]
+    pub(crate) fn cell_changed(&self, g: &Grid, i: usize) {
+        self.0.borrow_mut().cell_changed(g, i);
+    }
+}
+
+impl EnvCache {
     /// With `on`, prepared grids come from the thread's table of them ([`super::shared`]),
     /// shared by every env of the thread in this mode, instead of this cache. Why: with many
     /// envs stepped in turn, each env's own prepared grid leaves the core's caches before its
@@ -186,6 +195,22 @@ impl Cache {
             }
         }
         self.refresh(g, occluded)
+    }
+
+    /// Cell `i` of `g` has just changed: patched into the prepared grid now if the last call
+    /// hit it (so it mirrored `g` but for this cell), which spares the next call the scan for
+    /// the change. Only a shortcut: whatever the prepared grid holds, the next call compares it
+    /// with the whole grid.
+    #[inline]
+    pub(super) fn cell_changed(&mut self, g: &Grid, i: usize) {
+        if self.pending_seen > 0 {
+            return;
+        }
+        if let Some(p) = &mut self.prepared {
+            if (p.width, p.height) == (g.width, g.height) && i < g.cells.len() {
+                p.patch(i, g.cells[i]);
+            }
+        }
     }
 
     #[cold]

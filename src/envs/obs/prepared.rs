@@ -163,15 +163,21 @@ pub(super) fn from_prepared(
     let v0 = (r.alpha_max - (fx * ax + fy * ay)) as usize;
     let stride = 3 * r.v_len;
     // View column vx: row su + vx of the rotation, 21 bytes from column v0. (A local slice, so
-    // that the stores to `out` do not make the compiler reload the image's address.)
-    let image: &[u8] = &r.image;
-    let mut o = su * stride + 3 * v0;
+    // that the stores to `out` do not make the compiler reload the image's address, and one
+    // bounds check for the seven columns instead of two a column.)
+    let o = su * stride + 3 * v0;
+    let window: &[u8] = &r.image[o..o + (VIEW - 1) * stride + 21];
+    let column = |vx: usize| -> &[u8; 21] {
+        // Folds away: the callers' loops run `vx` over `0..VIEW`.
+        assert!(vx < VIEW);
+        // SAFETY: `vx <= 6`, so `vx * stride + 21 <= 6 * stride + 21 = window.len()`.
+        unsafe { &*window.as_ptr().add(vx * stride).cast::<[u8; 21]>() }
+    };
     if see_through {
-        for col in out.chunks_exact_mut(21) {
-            let src = &image[o..][..21];
+        for (vx, col) in out.chunks_exact_mut(21).enumerate() {
+            let src = column(vx);
             col[..16].copy_from_slice(&src[..16]);
             col[13..].copy_from_slice(&src[13..]);
-            o += stride;
         }
         return;
     }
@@ -194,7 +200,7 @@ pub(super) fn from_prepared(
         }
     };
     for (vx, col) in out.chunks_exact_mut(21).enumerate() {
-        let src = &image[o..][..21];
+        let src = column(vx);
         let mask = &COLUMN_MASKS[(visible >> (7 * vx)) as usize & 0x7f];
         // Bytes 0..16 as one 16-byte block (the loop is one vector `and`), then 13..21.
         let lo: &[u8; 16] = src[..16].try_into().expect("16");
@@ -205,6 +211,5 @@ pub(super) fn from_prepared(
         col[..16].copy_from_slice(&x);
         let hi = u64::from_le_bytes(src[13..21].try_into().expect("8")) & mask.hi;
         col[13..].copy_from_slice(&hi.to_le_bytes());
-        o += stride;
     }
 }
