@@ -330,3 +330,73 @@ fn interleaved_envs_observe_correctly() {
         );
     }
 }
+
+/// Where an edit of the state goes in [`env_cache_follows_steps_and_outside_edits`].
+#[derive(Clone, Copy, Debug)]
+enum Edit {
+    BeforeStep,
+    AfterStep,
+}
+
+proptest! {
+    #![proptest_config(config(400))]
+
+    /// An env's own observation cache, which a step that changes a cell patches at once
+    /// (`Env::step`), through such steps and through edits of `env.state.grid` by the caller
+    /// before or after a step (which only the observation's comparison of the whole grid can
+    /// see), by the general entry points and by the per-spec ones (`Env::step_as`,
+    /// `Env::obs_image_as` inside `EnvSpec::specialise`): every observation equals the
+    /// reference.
+    #[test]
+    fn env_cache_follows_steps_and_outside_edits(
+        spec in spec(),
+        seed in 0u64..1 << 32,
+        script in prop::collection::vec(
+            (
+                // Pickup, drop and toggle (the actions that change cells) twice as often.
+                prop_oneof![4 => 0usize..7, 3 => 3usize..6],
+                prop::option::weighted(
+                    0.08,
+                    (
+                        prop_oneof![Just(Edit::BeforeStep), Just(Edit::AfterStep)],
+                        any::<prop::sample::Index>(),
+                        any_cell(),
+                    ),
+                ),
+            ),
+            1..400,
+        ),
+    ) {
+        let mut env = Env::new(spec);
+        env.reset(Some(seed));
+        let mut img = [0u8; OBS_LEN];
+        for (t, (a, edit)) in script.into_iter().enumerate() {
+            let edit_now = |env: &mut Env, when: fn(Edit) -> bool| {
+                if let Some((e, i, c)) = edit {
+                    if when(e) {
+                        let n = env.state.grid.cells.len();
+                        env.state.grid.cells[i.index(n)] = c;
+                    }
+                }
+            };
+            edit_now(&mut env, |e| matches!(e, Edit::BeforeStep));
+            let action = Action::ALL[a];
+            let out = if t % 2 == 0 {
+                env.step(action)
+            } else {
+                spec.specialise(|s| env.step_as(s, action))
+            };
+            edit_now(&mut env, |e| matches!(e, Edit::AfterStep));
+            if out.terminated || out.truncated {
+                env.reset(None);
+            }
+            if t % 3 == 0 {
+                env.obs_image(&mut img);
+            } else {
+                spec.specialise(|s| env.obs_image_as(s, &mut img));
+            }
+            let want = reference_image(&env.state, spec.kind.see_through_walls());
+            prop_assert_eq!(img.to_vec(), want.to_vec(), "step {} of {:?}", t, spec);
+        }
+    }
+}
