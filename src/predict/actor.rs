@@ -38,16 +38,29 @@ pub struct Actor {
     pub params: Vec<f64>,
     /// The linear class's flattened features (`None` for the tabular class).
     feats: Option<Features>,
+    /// Per-pair buffers of [`Actor::step`], kept across game steps (fresh vectors of
+    /// |pairs| doubles are fresh pages every step).
+    scratch: Scratch,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    adv: Vec<f64>,
+    ratio: Vec<f64>,
+    dz: Vec<f64>,
+    delta: Vec<f64>,
 }
 
 /// Softmax of each state's scores, per pair.
 pub fn softmax_rows(z: &[f64], n_actions: usize) -> Vec<f64> {
-    softmax_rows_in_place(z.to_vec(), n_actions)
+    let mut z = z.to_vec();
+    softmax_rows_in_place(&mut z, n_actions);
+    z
 }
 
 /// [`softmax_rows`] on its own buffer (the same doubles: each score is read before its
 /// slot is written).
-fn softmax_rows_in_place(mut z: Vec<f64>, n_actions: usize) -> Vec<f64> {
+fn softmax_rows_in_place(z: &mut [f64], n_actions: usize) {
     for ps in z.chunks_mut(n_actions) {
         let m = ps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut sum = 0.0;
@@ -59,7 +72,6 @@ fn softmax_rows_in_place(mut z: Vec<f64>, n_actions: usize) -> Vec<f64> {
             *y /= sum;
         }
     }
-    z
 }
 
 impl Actor {
@@ -73,18 +85,29 @@ impl Actor {
             class,
             params: vec![0.0; n],
             feats: (class == Class::Linear).then(|| Features::new(mdp)),
+            scratch: Scratch::default(),
         }
     }
 
     /// Scores `z(s, a)` per pair.
     pub fn scores(&self, mdp: &GameMdp) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.scores_into(mdp, &mut out);
+        out
+    }
+
+    /// [`Actor::scores`] into `out` (a buffer kept across game steps).
+    fn scores_into(&self, mdp: &GameMdp, out: &mut Vec<f64>) {
         debug_assert!(self
             .feats
             .as_ref()
             .is_none_or(|f| f.n_states() == mdp.n_states()));
         match self.class {
-            Class::Tabular => self.params.clone(),
-            Class::Linear => self.linear().scores(&self.params),
+            Class::Tabular => {
+                out.clear();
+                out.extend_from_slice(&self.params);
+            }
+            Class::Linear => self.linear().scores_into(&self.params, out),
         }
     }
 
@@ -102,7 +125,15 @@ impl Actor {
 
     /// `π(a|s)` per pair.
     pub fn probs(&self, mdp: &GameMdp) -> Vec<f64> {
-        softmax_rows_in_place(self.scores(mdp), mdp.n_actions)
+        let mut out = Vec::new();
+        self.probs_into(mdp, &mut out);
+        out
+    }
+
+    /// [`Actor::probs`] into `out` (a buffer kept across game steps).
+    pub fn probs_into(&self, mdp: &GameMdp, out: &mut Vec<f64>) {
+        self.scores_into(mdp, out);
+        softmax_rows_in_place(out, mdp.n_actions);
     }
 
     /// One improvement step (module docs) for the current `probs`, the learner's pair
@@ -118,8 +149,25 @@ impl Actor {
         eta: f64,
         clip: f64,
     ) -> f64 {
-        let adv = advantages(mdp, probs, qbar);
-        let Some((ratio, kl)) = proximal_ratios(mdp, probs, d_l, &adv, eta, clip) else {
+        let mut sc = std::mem::take(&mut self.scratch);
+        let kl = self.step_with(mdp, probs, d_l, qbar, eta, clip, &mut sc);
+        self.scratch = sc;
+        kl
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn step_with(
+        &mut self,
+        mdp: &GameMdp,
+        probs: &[f64],
+        d_l: &[f64],
+        qbar: &[f64],
+        eta: f64,
+        clip: f64,
+        sc: &mut Scratch,
+    ) -> f64 {
+        advantages(mdp, probs, qbar, &mut sc.adv);
+        let Some(kl) = proximal_ratios(mdp, probs, d_l, &sc.adv, eta, clip, &mut sc.ratio) else {
             return 0.0;
         };
         if kl.is_nan() {
@@ -127,10 +175,15 @@ impl Actor {
         }
         match self.class {
             Class::Tabular => {
-                self.apply_tabular(mdp, &ratio);
+                self.apply_tabular(mdp, &sc.ratio);
                 kl
             }
-            Class::Linear => self.apply_linear(mdp, probs, d_l, &ratio, kl),
+            Class::Linear => {
+                let Scratch {
+                    ratio, dz, delta, ..
+                } = sc;
+                self.apply_linear(mdp, probs, d_l, ratio, kl, (dz, delta))
+            }
         }
     }
 
@@ -160,9 +213,11 @@ impl Actor {
         d_l: &[f64],
         ratio: &[f64],
         kl: f64,
+        (dz, delta): (&mut Vec<f64>, &mut Vec<f64>),
     ) -> f64 {
         let a = mdp.n_actions;
-        let mut dz = vec![0.0; ratio.len()];
+        dz.clear();
+        dz.resize(ratio.len(), 0.0);
         for s in 0..mdp.n_states() {
             let r = s * a..(s + 1) * a;
             let ds: f64 = d_l[r.clone()].iter().sum();
@@ -170,8 +225,8 @@ impl Actor {
                 dz[k] = ds * probs[k] * (ratio[k] - 1.0);
             }
         }
-        let g = self.linear_mut().grad(&dz);
-        let delta = self.linear().scores(&g);
+        let g = self.linear_mut().grad(dz);
+        self.linear().scores_into(&g, delta);
         let mut q = 0.0;
         for s in 0..mdp.n_states() {
             let r = s * a..(s + 1) * a;
@@ -203,9 +258,10 @@ impl Actor {
 }
 
 /// The advantages `A(s, a) = Q̄(s, a) - Σ_b π(b|s) Q̄(s, b)` per pair.
-fn advantages(mdp: &GameMdp, probs: &[f64], qbar: &[f64]) -> Vec<f64> {
+fn advantages(mdp: &GameMdp, probs: &[f64], qbar: &[f64], adv: &mut Vec<f64>) {
     let a = mdp.n_actions;
-    let mut adv = vec![0.0; qbar.len()];
+    adv.clear();
+    adv.resize(qbar.len(), 0.0);
     for s in 0..mdp.n_states() {
         let r = s * a..(s + 1) * a;
         let v: f64 = probs[r.clone()]
@@ -217,11 +273,11 @@ fn advantages(mdp: &GameMdp, probs: &[f64], qbar: &[f64]) -> Vec<f64> {
             adv[k] = qbar[k] - v;
         }
     }
-    adv
 }
 
 /// The advantages normalised as PPO's (`(A - mean) / (std + 1e-8)` under `d_l`) and every
-/// visited state's [`clipped_ratios`] (1 elsewhere), with the step's exact mean KL.
+/// visited state's [`clipped_ratios`] (1 elsewhere) into `ratio`, and the step's exact
+/// mean KL.
 /// `None`: nothing to improve (a zero spread, or a KL that is not positive); a NaN spread
 /// or KL comes back as `Some` with a NaN KL.
 fn proximal_ratios(
@@ -231,7 +287,8 @@ fn proximal_ratios(
     adv: &[f64],
     eta: f64,
     clip: f64,
-) -> Option<(Vec<f64>, f64)> {
+    ratio: &mut Vec<f64>,
+) -> Option<f64> {
     let a = mdp.n_actions;
     let mean: f64 = d_l.iter().zip(adv).map(|(w, x)| w * x).sum();
     let var: f64 = d_l
@@ -241,13 +298,14 @@ fn proximal_ratios(
         .sum();
     let std = var.sqrt();
     if std.is_nan() {
-        return Some((Vec::new(), f64::NAN));
+        return Some(f64::NAN);
     }
     if std == 0.0 {
         return None;
     }
     let inv = 1.0 / (std + 1e-8);
-    let mut ratio = vec![1.0; adv.len()];
+    ratio.clear();
+    ratio.resize(adv.len(), 1.0);
     let mut kl = 0.0;
     for s in 0..mdp.n_states() {
         let r = s * a..(s + 1) * a;
@@ -265,12 +323,12 @@ fn proximal_ratios(
         }
     }
     if kl.is_nan() {
-        return Some((ratio, f64::NAN));
+        return Some(f64::NAN);
     }
     if !(kl > 0.0) {
         return None;
     }
-    Some((ratio, kl))
+    Some(kl)
 }
 
 /// The ratios `r_a = π'(a) / π(a)` of one state's clipped proximal step: the maximiser of

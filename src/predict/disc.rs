@@ -97,13 +97,24 @@ impl Disc {
 
     /// The logit of every pair.
     pub fn logits(&self, mdp: &GameMdp) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.logits_into(mdp, &mut out);
+        out
+    }
+
+    /// [`Disc::logits`] into `out` (a buffer kept across game steps).
+    pub fn logits_into(&self, mdp: &GameMdp, out: &mut Vec<f64>) {
         debug_assert!(self
             .feats
             .as_ref()
             .is_none_or(|f| f.n_states() == mdp.n_states()));
+        out.clear();
         match self.class {
-            Class::Tabular => self.params.clone(),
-            Class::Linear => self.linear().scores(&self.params),
+            Class::Tabular => out.extend_from_slice(&self.params),
+            // A frozen discriminator's weights stay at +0, and every score sums only them
+            // from +0: each logit is +0.
+            Class::Linear if self.frozen => out.resize(mdp.n_pairs(), 0.0),
+            Class::Linear => self.linear().scores_into(&self.params, out),
         }
     }
 

@@ -26,7 +26,7 @@ use serde::Serialize;
 use super::actor::Actor;
 use super::disc::{Class, Disc};
 use super::mdp::GameMdp;
-use super::occupancy::pass;
+use super::occupancy::{pass, pass_into, Pass};
 use crate::gail::discriminator::sigmoid;
 use crate::rewards::RewardFn;
 
@@ -103,11 +103,15 @@ pub struct GameOutcome {
 
 /// `v / Σ v`, in place.
 fn normalise(mut v: Vec<f64>) -> Vec<f64> {
+    normalise_in_place(&mut v);
+    v
+}
+
+fn normalise_in_place(v: &mut [f64]) {
     let t: f64 = v.iter().sum();
     for x in v.iter_mut() {
         *x /= t;
     }
-    v
 }
 
 fn all_finite(v: &[f64]) -> bool {
@@ -135,22 +139,32 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
     let mut steps = 0;
     let mut w_l = Vec::new();
     let mut rewards = Vec::with_capacity(logits.len());
+    // Per-pair buffers kept across steps (fresh vectors of |pairs| doubles are fresh pages
+    // every step): the pass's, and the next policy and logits (swapped in).
+    let mut p = Pass {
+        visits: Vec::new(),
+        qbar: Vec::new(),
+        success: 0.0,
+        length: 0.0,
+    };
+    let (mut new_probs, mut new_logits) = (Vec::new(), Vec::new());
     for k in 1..=s.budget {
         rewards.clear();
         rewards.extend(logits.iter().map(|&h| row.from_logit(h)));
-        let p = pass(mdp, &probs, Some(&rewards), s.gamma);
+        pass_into(mdp, &probs, Some(&rewards), s.gamma, &mut p);
         curve.push(p.success);
         if !(all_finite(&p.qbar) && all_finite(&p.visits) && p.length > 0.0) {
             status = Some(Status::Diverged);
             stopped_at = Some(k);
             break;
         }
-        w_l = normalise(p.visits);
+        std::mem::swap(&mut w_l, &mut p.visits);
+        normalise_in_place(&mut w_l);
         let std = actor.step(mdp, &probs, &w_l, &p.qbar, s.eta, s.clip);
         disc.train(mdp, &w_e, &w_l, s.disc_steps);
         steps = k;
-        let new_probs = actor.probs(mdp);
-        let new_logits = disc.logits(mdp);
+        actor.probs_into(mdp, &mut new_probs);
+        disc.logits_into(mdp, &mut new_logits);
         if !(std.is_finite() && all_finite(&new_probs) && all_finite(&new_logits)) {
             status = Some(Status::Diverged);
             stopped_at = Some(k);
@@ -162,8 +176,8 @@ pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOut
             .zip(&logits)
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
-        probs = new_probs;
-        logits = new_logits;
+        std::mem::swap(&mut probs, &mut new_probs);
+        std::mem::swap(&mut logits, &mut new_logits);
         if moved <= FIXED_POINT_TOL && dh <= FIXED_POINT_TOL {
             status = Some(Status::FixedPoint);
             stopped_at = Some(k);

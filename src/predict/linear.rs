@@ -101,13 +101,22 @@ impl Features {
 
     /// The scores of every pair for weights `w` (module docs), per pair.
     pub fn scores(&self, w: &[f64]) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.scores_into(w, &mut out);
+        out
+    }
+
+    /// [`Features::scores`] into `out` (resized; every element written): a buffer kept
+    /// across game steps, as fresh ones of |pairs| doubles are fresh pages every step.
+    pub fn scores_into(&self, w: &[f64], out: &mut Vec<f64>) {
         let a = self.n_actions;
-        let mut out = vec![0.0; self.n_states() * a];
+        out.clear();
+        out.resize(self.n_states() * a, 0.0);
         if !self.simd {
             out.par_chunks_mut(CHUNK * a)
                 .enumerate()
                 .for_each(|(c, o)| self.scores_chunk_plain(w, c * CHUNK, o));
-            return out;
+            return;
         }
         let wp = self.padded(w);
         out.par_chunks_mut(CHUNK * a)
@@ -120,7 +129,6 @@ impl Features {
                     row.copy_from_slice(&h[..a]);
                 }
             });
-        out
     }
 
     fn scores_chunk_plain(&self, w: &[f64], s0: usize, out: &mut [f64]) {

@@ -53,6 +53,25 @@ pub(crate) struct BlockOut {
 /// Runs `policy` (`π(a|s)` per pair) on `mdp` within its step limit; with `rewards` (per
 /// pair) also the time-averaged action values at discount `gamma`.
 pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) -> Pass {
+    let mut out = Pass {
+        visits: Vec::new(),
+        qbar: Vec::new(),
+        success: 0.0,
+        length: 0.0,
+    };
+    pass_into(mdp, policy, rewards, gamma, &mut out);
+    out
+}
+
+/// [`pass`] into `out`, whose vectors are kept across game steps (fresh ones of |pairs|
+/// doubles are fresh pages every step); every field is overwritten.
+pub fn pass_into(
+    mdp: &GameMdp,
+    policy: &[f64],
+    rewards: Option<&[f64]>,
+    gamma: f64,
+    out: &mut Pass,
+) {
     let outs: Vec<BlockOut> = mdp
         .blocks
         .par_iter()
@@ -65,12 +84,13 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
         .collect();
     let np = mdp.n_pairs();
     let a = mdp.n_actions;
-    let mut visits = vec![0.0; np];
-    let mut qbar = if rewards.is_some() {
-        vec![0.0; np]
-    } else {
-        Vec::new()
-    };
+    let (visits, qbar) = (&mut out.visits, &mut out.qbar);
+    visits.clear();
+    visits.resize(np, 0.0);
+    qbar.clear();
+    if rewards.is_some() {
+        qbar.resize(np, 0.0);
+    }
     let mut success = 0.0;
     for (b, o) in mdp.blocks.iter().zip(outs) {
         for (l, &s) in b.iter().enumerate() {
@@ -82,13 +102,8 @@ pub fn pass(mdp: &GameMdp, policy: &[f64], rewards: Option<&[f64]>, gamma: f64) 
         }
         success += o.success;
     }
-    let length = visits.iter().sum();
-    Pass {
-        visits,
-        qbar,
-        success,
-        length,
-    }
+    out.length = visits.iter().sum();
+    out.success = success;
 }
 
 /// The per-pass tables of one block: the policy in the block's action-major order, and
