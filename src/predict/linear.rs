@@ -23,6 +23,7 @@ use rayon::prelude::*;
 use super::kernels;
 use super::mdp::GameMdp;
 use super::sigmoid::sigmoid_in_place;
+use super::transposed::ChunkRows;
 
 /// States per chunk of the sums (module docs).
 pub const CHUNK: usize = 2048;
@@ -30,10 +31,12 @@ pub const CHUNK: usize = 2048;
 thread_local! {
     /// Each thread's scores of one chunk in [`Features::disc_grad`], reused across calls.
     static SCRATCH: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Each thread's derivatives of one chunk, rows of [`LANES`] (the AVX2 gradient).
+    static DERIVS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Lanes of a padded weight row.
-const LANES: usize = 8;
+const LANES: usize = super::transposed::LANES;
 
 /// A game MDP's feature lists, flattened (`idx[off[s]..off[s + 1]]` are state `s`'s active
 /// inputs, in its order), with the sizes the sums need.
@@ -47,6 +50,9 @@ pub struct Features {
     /// The chunks' partial gradients, kept across calls (fresh ones every Adam step were
     /// most of the pages the game touched).
     parts: Vec<Vec<f64>>,
+    /// Each chunk's states by feature row (AVX2 only; built at the first
+    /// [`Features::disc_grad`], which sums its gradient by rows).
+    rows: Vec<ChunkRows>,
 }
 
 impl Features {
@@ -71,6 +77,7 @@ impl Features {
             n_inputs: mdp.n_inputs,
             simd: kernels::avx2() && mdp.n_actions <= LANES,
             parts: Vec::new(),
+            rows: Vec::new(),
         }
     }
 
@@ -190,6 +197,9 @@ impl Features {
         let a = self.n_actions;
         assert!(w_e.len() == self.n_states() * a && w_l.len() == w_e.len());
         let wp = self.simd.then(|| self.padded(w));
+        if self.simd && self.rows.is_empty() {
+            self.rows = self.chunk_rows();
+        }
         let mut parts = self.take_parts();
         let this = &*self;
         parts.par_iter_mut().enumerate().for_each(|(c, g)| {
@@ -211,6 +221,10 @@ impl Features {
                 }
                 // The same doubles as `sigmoid` of each score (`super::sigmoid`).
                 sigmoid_in_place(&mut h);
+                if wp.is_some() {
+                    this.sum_by_rows(c, states.start, &h, w_e, w_l, g);
+                    return;
+                }
                 let mut row = vec![0.0; a];
                 for (j, s) in states.enumerate() {
                     for x in 0..a {
@@ -227,6 +241,59 @@ impl Features {
             });
         });
         self.reduce(parts)
+    }
+
+    /// Every chunk's [`ChunkRows`].
+    fn chunk_rows(&self) -> Vec<ChunkRows> {
+        let n = self.n_states();
+        (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map_init(
+                || vec![0u32; self.n_inputs],
+                |count, c| {
+                    let s0 = c * CHUNK;
+                    ChunkRows::build(&self.off, &self.idx, s0, CHUNK.min(n - s0), count)
+                },
+            )
+            .collect()
+    }
+
+    /// Chunk `c`'s gradient partial `g` from its sigmoids `sig` (states from `s0`): the
+    /// derivatives of [`Features::disc_grad`] into rows of [`LANES`], summed by feature row
+    /// (`super::transposed`, the doubles of [`Features::add_state`] state by state).
+    #[allow(clippy::too_many_arguments)]
+    fn sum_by_rows(&self, c: usize, s0: usize, sig: &[f64], w_e: &[f64], w_l: &[f64], g: &mut [f64]) {
+        let a = self.n_actions;
+        let n = sig.len() / a;
+        DERIVS.with(|cell| {
+            // No chunk runs inside another on one thread (nothing here yields to rayon).
+            let mut d = cell.borrow_mut();
+            d.resize(n * LANES, 0.0);
+            for j in 0..n {
+                let k0 = (s0 + j) * a;
+                let row = &mut d[j * LANES..(j + 1) * LANES];
+                for x in 0..LANES {
+                    row[x] = if x >= a {
+                        0.0
+                    } else {
+                        let (e, l) = (w_e[k0 + x], w_l[k0 + x]);
+                        // d/dh [e softplus(-h) + l softplus(h)] = e (sigmoid(h) - 1) + l sigmoid(h).
+                        if e == 0.0 && l == 0.0 {
+                            0.0
+                        } else {
+                            (e + l) * sig[j * a + x] - e
+                        }
+                    };
+                }
+            }
+            // SAFETY: `simd` (AVX2 present) is the caller's condition; the chunk's rows were
+            // built for its `n` states over inputs below `n_inputs`, and `g` has
+            // `n_inputs + 1` rows of LANES (`take_parts`).
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                self.rows[c].sum_rows(&d, n, g, self.n_inputs)
+            };
+        });
     }
 
     /// Adds state `s`'s derivatives `ds` (one per action) to the bias row and its features'

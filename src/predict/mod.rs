@@ -26,6 +26,7 @@ pub mod occupancy;
 mod output;
 pub mod sigmoid;
 pub mod task;
+mod transposed;
 
 use std::collections::BTreeMap;
 

@@ -102,6 +102,11 @@ fn the_linear_kernels_give_the_bits_of_the_plain_sums() {
             if k % 11 == 0 {
                 (w_e[k], w_l[k]) = (0.0, 0.0);
             }
+            // Whole states without data (the plain sum skips them, the sum by rows adds
+            // their zeros).
+            if (k / a) % 13 == 5 {
+                (w_e[k], w_l[k]) = (0.0, 0.0);
+            }
         }
         let h = scores_plain(&mdp, &w);
         let dh: Vec<f64> = (0..n * a)
