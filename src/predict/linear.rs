@@ -262,7 +262,15 @@ impl Features {
     /// derivatives of [`Features::disc_grad`] into rows of [`LANES`], summed by feature row
     /// (`super::transposed`, the doubles of [`Features::add_state`] state by state).
     #[allow(clippy::too_many_arguments)]
-    fn sum_by_rows(&self, c: usize, s0: usize, sig: &[f64], w_e: &[f64], w_l: &[f64], g: &mut [f64]) {
+    fn sum_by_rows(
+        &self,
+        c: usize,
+        s0: usize,
+        sig: &[f64],
+        w_e: &[f64],
+        w_l: &[f64],
+        g: &mut [f64],
+    ) {
         let a = self.n_actions;
         let n = sig.len() / a;
         DERIVS.with(|cell| {

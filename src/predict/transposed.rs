@@ -39,7 +39,10 @@ impl ChunkRows {
         n: usize,
         count: &mut [u32],
     ) -> ChunkRows {
-        assert!(n <= u16::MAX as usize + 1, "a chunk too large for u16 indices");
+        assert!(
+            n <= u16::MAX as usize + 1,
+            "a chunk too large for u16 indices"
+        );
         let lists = &idx[off[s0] as usize..off[s0 + n] as usize];
         let mut touched: Vec<u32> = Vec::new();
         for &i in lists {
@@ -102,13 +105,13 @@ impl ChunkRows {
         let mut k = 0;
         while k + 4 <= self.rows.len() {
             let r = &self.rows[k..k + 4];
-            let b = [
-                begin,
+            let b = [begin, r[0].1 as usize, r[1].1 as usize, r[2].1 as usize];
+            let e = [
                 r[0].1 as usize,
                 r[1].1 as usize,
                 r[2].1 as usize,
+                r[3].1 as usize,
             ];
-            let e = [r[0].1 as usize, r[1].1 as usize, r[2].1 as usize, r[3].1 as usize];
             let len = [e[0] - b[0], e[1] - b[1], e[2] - b[2], e[3] - b[3]];
             let m = len[0].min(len[1]).min(len[2]).min(len[3]);
             let mut acc = [_mm256_setzero_pd(); 8];
