@@ -151,6 +151,19 @@ pub fn log_softmax_with<X: ExpImpl>(
     x: X,
     z: &[f64; N_ACTIONS],
 ) -> ([f64; N_ACTIONS], [f64; N_ACTIONS]) {
+    let (shifted, probs, s) = softmax_parts_with(x, z);
+    let ln_s = s.ln();
+    (shifted.map(|v| v - ln_s), probs)
+}
+
+/// [`log_softmax_with`] up to its one `ln`: the shifted scores `z - max z`, the
+/// probabilities, and the normaliser `s`, with `logp = shifted - ln s`. Lets a caller with
+/// many samples take the `ln`s four lanes at a time.
+#[inline(always)]
+pub fn softmax_parts_with<X: ExpImpl>(
+    x: X,
+    z: &[f64; N_ACTIONS],
+) -> ([f64; N_ACTIONS], [f64; N_ACTIONS], f64) {
     let m = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mut shifted = [0.0; 8];
     for a in 0..N_ACTIONS {
@@ -159,10 +172,9 @@ pub fn log_softmax_with<X: ExpImpl>(
     let e8 = x.exp8(shifted);
     let e: [f64; N_ACTIONS] = e8[..N_ACTIONS].try_into().unwrap();
     let s: f64 = e.iter().sum();
-    let (ln_s, inv_s) = (s.ln(), 1.0 / s);
-    let logp = z.map(|x| (x - m) - ln_s);
+    let inv_s = 1.0 / s;
     let probs = e.map(|x| x * inv_s);
-    (logp, probs)
+    (shifted[..N_ACTIONS].try_into().unwrap(), probs, s)
 }
 
 /// Draws an action from softmax(`logits`) by inverting the CDF at `u` in [0, 1); returns

@@ -10,7 +10,7 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 
 use super::adam::{add_into_and_norm, clip_coef, Adam};
-use super::policy::{flat_mut, forward, log_softmax_with, LinearPolicy, Row, COLS};
+use super::policy::{flat_mut, forward, softmax_parts_with, LinearPolicy, Row, COLS};
 use super::rollout::Batch;
 use super::simd::{ExpImpl, ScalarExp};
 use super::{GailConfig, N_ACTIONS};
@@ -165,7 +165,9 @@ fn partial_loss_grad(
 /// memory (~100 ns) with the ~20 ns of work per sample.
 const PREFETCH_AHEAD: usize = 8;
 
-/// What the forward pass of one sample leaves for its backward pass.
+/// What the forward pass of one sample leaves for its backward pass. Until
+/// [`finish_forward`] has taken the `ln`s, `logp` holds the shifted scores, `entropy` the
+/// softmax's normaliser and `ratio` the old log-probability.
 #[derive(Clone, Copy, Debug, Default)]
 struct Forward {
     logp: [f64; N_ACTIONS],
@@ -174,6 +176,7 @@ struct Forward {
     newvalue: f64,
     /// log pi_new(a) - log pi_old(a), then (after the batched exp) the ratio.
     ratio: f64,
+    action: u8,
 }
 
 /// [`partial_loss_grad`] in three passes over `part` (forward and softmax; the probability
@@ -253,8 +256,8 @@ impl OverM {
     }
 }
 
-/// First pass: each sample's scores, log-softmax, entropy and value into `scratch`, then the
-/// probability ratios' `exp` batched; the records are prefetched [`PREFETCH_AHEAD`] ahead.
+/// First pass: each sample's scores, softmax and value into `scratch`, then its `ln`,
+/// entropy and probability ratio batched; the records are prefetched [`PREFETCH_AHEAD`] ahead.
 #[inline(always)]
 fn forward_pass<X: ExpImpl, S: Samples>(
     x: X,
@@ -273,18 +276,17 @@ fn forward_pass<X: ExpImpl, S: Samples>(
         }
         let out = forward(params, batch.features(i));
         let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
-        let (logp, probs) = log_softmax_with(x, &logits);
-        let a = batch.action(i) as usize;
-        let entropy = -probs.iter().zip(&logp).map(|(p, l)| p * l).sum::<f64>();
+        let (shifted, probs, norm) = softmax_parts_with(x, &logits);
         scratch.push(Forward {
-            logp,
+            logp: shifted,
             probs,
-            entropy,
+            entropy: norm,
             newvalue: out[N_ACTIONS],
-            ratio: logp[a] - batch.logprob(i),
+            ratio: batch.logprob(i),
+            action: batch.action(i),
         });
     }
-    exp_ratios(x, scratch);
+    finish_forward(x, scratch);
 }
 
 /// Second pass, one sample: its clipped policy loss, value loss and entropy added to `s`,
@@ -371,14 +373,22 @@ fn value_loss_grad(newvalue: f64, ret: f64, old: f64, cfg: &GailConfig) -> (f64,
     }
 }
 
-/// Replaces each sample's log-ratio by its `exp`, four samples at a time.
+/// Completes each sample's log-softmax (its `ln`), entropy and probability ratio, the `ln`s
+/// and `exp`s four samples at a time.
 #[inline(always)]
-fn exp_ratios<X: ExpImpl>(x: X, scratch: &mut [Forward]) {
+fn finish_forward<X: ExpImpl>(x: X, scratch: &mut [Forward]) {
     let mut buf = [0.0; 64];
     for chunk in scratch.chunks_mut(64) {
         let n = chunk.len();
         for (b, f) in buf.iter_mut().zip(chunk.iter()) {
-            *b = f.ratio;
+            *b = f.entropy;
+        }
+        x.ln_slice(&mut buf[..n]);
+        for (b, f) in buf.iter_mut().zip(chunk.iter_mut()) {
+            let ln_s = *b;
+            f.logp = f.logp.map(|v| v - ln_s);
+            f.entropy = -f.probs.iter().zip(&f.logp).map(|(p, l)| p * l).sum::<f64>();
+            *b = f.logp[f.action as usize] - f.ratio;
         }
         x.exp_slice(&mut buf[..n]);
         for (b, f) in buf.iter().zip(chunk.iter_mut()) {

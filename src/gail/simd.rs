@@ -24,6 +24,8 @@ use std::sync::OnceLock;
 use num_bigint::{BigInt, BigUint, Sign};
 use num_traits::{One, ToPrimitive};
 
+pub mod ln;
+
 const TABLE_BITS: u32 = 7;
 const N: usize = 1 << TABLE_BITS;
 /// The constants of the algorithm, as bit patterns: N / ln 2, the rounding shift 1.5 * 2^52,
@@ -295,6 +297,8 @@ pub trait ExpImpl: Copy {
     fn exp8(self, x: [f64; 8]) -> [f64; 8];
     /// `exp` of every element, in place.
     fn exp_slice(self, x: &mut [f64]);
+    /// `ln` of every element, in place (bit-identical to `f64::ln`).
+    fn ln_slice(self, x: &mut [f64]);
 }
 
 /// `f64::exp`, one call per value.
@@ -311,6 +315,13 @@ impl ExpImpl for ScalarExp {
     fn exp_slice(self, x: &mut [f64]) {
         for v in x.iter_mut() {
             *v = v.exp();
+        }
+    }
+
+    #[inline(always)]
+    fn ln_slice(self, x: &mut [f64]) {
+        for v in x.iter_mut() {
+            *v = v.ln();
         }
     }
 }
@@ -350,6 +361,12 @@ impl ExpImpl for Avx2Exp {
     fn exp_slice(self, x: &mut [f64]) {
         // SAFETY: the token proves AVX2 and FMA.
         unsafe { avx2::exp_slice(x) }
+    }
+
+    #[inline(always)]
+    fn ln_slice(self, x: &mut [f64]) {
+        // The `ln` replica has its own self-check: the exp token does not vouch for it.
+        ln::ln_in_place(x)
     }
 }
 
