@@ -187,12 +187,21 @@ pub fn sample(logits: &[f64; N_ACTIONS], u: f64) -> (u8, f64) {
 /// [`sample`] with the softmax's `exp`s from `x` (the same bits whatever `x`).
 #[inline(always)]
 pub fn sample_with<X: ExpImpl>(x: X, logits: &[f64; N_ACTIONS], u: f64) -> (u8, f64) {
-    let (logp, probs) = log_softmax_with(x, logits);
+    let (a, shifted, s) = sample_parts_with(x, logits, u);
+    (a, shifted - s.ln())
+}
+
+/// [`sample_with`] up to its one `ln`: the action, its shifted score `z_a - max z` and the
+/// softmax's normaliser `s`, with log-probability `shifted - ln s`. Lets a caller with many
+/// steps take the `ln`s four lanes at a time.
+#[inline(always)]
+pub fn sample_parts_with<X: ExpImpl>(x: X, logits: &[f64; N_ACTIONS], u: f64) -> (u8, f64, f64) {
+    let (shifted, probs, s) = softmax_parts_with(x, logits);
     let mut cum = 0.0;
     for a in 0..N_ACTIONS {
         cum += probs[a];
         if u < cum {
-            return (a as u8, logp[a]);
+            return (a as u8, shifted[a], s);
         }
     }
     // Rounding left the total just below 1 and u above it: take the last positive-probability action.
@@ -200,5 +209,5 @@ pub fn sample_with<X: ExpImpl>(x: X, logits: &[f64; N_ACTIONS], u: f64) -> (u8, 
         .rev()
         .find(|&a| probs[a] > 0.0)
         .unwrap_or(N_ACTIONS - 1);
-    (a as u8, logp[a])
+    (a as u8, shifted[a], s)
 }

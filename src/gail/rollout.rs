@@ -73,6 +73,8 @@ pub struct Worker<E> {
     ep_len: u32,
     next_done: bool,
     scratch: Vec<u32>,
+    /// Each step's softmax normaliser, until the segment's `ln`s are taken together.
+    norms: Vec<f64>,
 }
 
 /// Settings of the env wrapper shared by all workers.
@@ -101,6 +103,7 @@ impl<E: LearnEnv> Worker<E> {
             ep_len: 0,
             next_done: true,
             scratch: Vec::new(),
+            norms: Vec::new(),
         }
     }
 
@@ -130,6 +133,7 @@ impl<E: LearnEnv> Worker<E> {
         seg: &mut Segment,
     ) {
         seg.clear();
+        self.norms.clear();
         for _ in 0..num_steps {
             // ALGO LOGIC: action logic
             let absorbing = self.absorbing;
@@ -143,9 +147,11 @@ impl<E: LearnEnv> Worker<E> {
             });
             let out = policy.forward(seg.obs.row(row));
             let logits: [f64; N_ACTIONS] = out[..N_ACTIONS].try_into().unwrap();
-            let (action, logprob) = policy::sample_with(x, &logits, self.rng.gen());
+            let (action, shifted, norm) = policy::sample_parts_with(x, &logits, self.rng.gen());
             seg.actions.push(action);
-            seg.logprobs.push(logprob);
+            // Completed below: `shifted - ln norm`, the `ln`s four steps at a time.
+            seg.logprobs.push(shifted);
+            self.norms.push(norm);
             seg.values.push(out[N_ACTIONS]);
             seg.dones.push(self.next_done);
 
@@ -153,6 +159,10 @@ impl<E: LearnEnv> Worker<E> {
             let (reward, done) = self.step(action, spec, &mut seg.episodes);
             seg.env_rewards.push(reward);
             self.next_done = done;
+        }
+        x.ln_slice(&mut self.norms);
+        for (l, ln_norm) in seg.logprobs.iter_mut().zip(&self.norms) {
+            *l -= *ln_norm;
         }
         self.scratch.clear();
         if self.absorbing {
