@@ -110,7 +110,11 @@ mod tests {
         };
         assert_eq!(b.take(&group), Some(0));
         assert_eq!(b.take(&group), Some(2), "job 1 waits while job 0 runs");
-        assert_eq!(b.take(&group), Some(1), "nothing else left: job 1 runs anyway");
+        assert_eq!(
+            b.take(&group),
+            Some(1),
+            "nothing else left: job 1 runs anyway"
+        );
         assert_eq!(b.take(&group), None);
         b.finish(group(0));
         b.finish(group(1));
