@@ -180,7 +180,8 @@ fn features_equal_the_full_scan() {
             env.reset(Some(rng.gen()));
             let (mut checked, mut terminal) = (0, 0);
             let mut f = Vec::new();
-            while checked < 20_000 {
+            // The scan's features and the full scan's kept ones, for the state now.
+            let mut both = |env: &Env| {
                 f.clear();
                 map.features(&env.state, &mut f);
                 let full: Vec<u32> = map
@@ -188,19 +189,17 @@ fn features_equal_the_full_scan() {
                     .into_iter()
                     .filter_map(|v| map.index_of(v))
                     .collect();
-                assert_eq!(f, full, "{kind} {variant:?}: state {:?}", env.state);
+                (f.clone(), full)
+            };
+            while checked < 20_000 {
+                let (scan, full) = both(&env);
+                assert_eq!(scan, full, "{kind} {variant:?}: state {:?}", env.state);
                 checked += 1;
                 let o = env.step(Action::from_index(rng.gen_range(0..7)).unwrap());
                 if o.terminated || o.truncated {
                     terminal += usize::from(o.terminated);
-                    f.clear();
-                    map.features(&env.state, &mut f);
-                    let full: Vec<u32> = map
-                        .virtual_indices(&env.state)
-                        .into_iter()
-                        .filter_map(|v| map.index_of(v))
-                        .collect();
-                    assert_eq!(f, full, "{kind} {variant:?}: terminal state");
+                    let (scan, full) = both(&env);
+                    assert_eq!(scan, full, "{kind} {variant:?}: terminal state");
                     env.reset(Some(rng.gen()));
                 }
             }
