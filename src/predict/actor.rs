@@ -246,8 +246,11 @@ impl Actor {
                 .sum();
             q += ds * (m2 - m1 * m1).max(0.0);
         }
-        if !(q > 0.0) {
-            return if q.is_nan() { f64::NAN } else { 0.0 };
+        if q.is_nan() {
+            return f64::NAN;
+        }
+        if q <= 0.0 {
+            return 0.0;
         }
         let alpha = (2.0 * kl / q).sqrt();
         for (w, x) in self.params.iter_mut().zip(&g) {
@@ -325,7 +328,8 @@ fn proximal_ratios(
     if kl.is_nan() {
         return Some(f64::NAN);
     }
-    if !(kl > 0.0) {
+    // Not NaN here, so not positive is at most 0.
+    if kl <= 0.0 {
         return None;
     }
     Some(kl)

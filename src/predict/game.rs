@@ -121,105 +121,157 @@ fn all_finite(v: &[f64]) -> bool {
 /// Plays the game of `row` on `mdp` (already with its absorbing state for the DAC rows)
 /// with policy and discriminator of `class` (module docs).
 pub fn play(mdp: &GameMdp, row: RewardFn, class: Class, s: &Settings) -> GameOutcome {
-    let expert = pass(mdp, &mdp.expert_policy(), None, s.gamma);
-    let w_e = normalise(expert.visits);
-    let mut actor = Actor::new(mdp, class);
-    let mut disc = Disc::new(
-        mdp,
-        class,
-        s.disc_learning_rate,
-        s.disc_adam_eps,
-        row.frozen_discriminator(),
-    );
-    let mut probs = actor.probs(mdp);
-    let mut logits = disc.logits(mdp);
-    let mut curve = Vec::with_capacity(s.budget as usize + 1);
-    let mut status = None;
-    let mut stopped_at = None;
-    let mut steps = 0;
-    let mut w_l = Vec::new();
-    let mut rewards = Vec::with_capacity(logits.len());
-    // Per-pair buffers kept across steps (fresh vectors of |pairs| doubles are fresh pages
-    // every step): the pass's, and the next policy and logits (swapped in).
-    let mut p = Pass {
-        visits: Vec::new(),
-        qbar: Vec::new(),
-        success: 0.0,
-        length: 0.0,
-    };
-    let (mut new_probs, mut new_logits) = (Vec::new(), Vec::new());
+    let mut g = Game::new(mdp, row, class, s);
+    let mut end = None;
     for k in 1..=s.budget {
-        rewards.clear();
-        rewards.extend(logits.iter().map(|&h| row.from_logit(h)));
-        pass_into(mdp, &probs, Some(&rewards), s.gamma, &mut p);
-        curve.push(p.success);
+        if let Some(status) = g.step(k) {
+            end = Some((status, k));
+            break;
+        }
+    }
+    g.finish(end)
+}
+
+/// A game in play: both players and the per-pair vectors kept across steps (fresh vectors
+/// of |pairs| doubles are fresh pages every step).
+struct Game<'a> {
+    mdp: &'a GameMdp,
+    row: RewardFn,
+    s: &'a Settings,
+    actor: Actor,
+    disc: Disc,
+    /// The expert's pair distribution.
+    w_e: Vec<f64>,
+    /// The learner's pair distribution of the last pass.
+    w_l: Vec<f64>,
+    probs: Vec<f64>,
+    logits: Vec<f64>,
+    rewards: Vec<f64>,
+    /// The pass's buffers.
+    p: Pass,
+    /// The next policy and logits, swapped in.
+    new_probs: Vec<f64>,
+    new_logits: Vec<f64>,
+    curve: Vec<f64>,
+    /// Game steps played.
+    steps: u64,
+}
+
+impl<'a> Game<'a> {
+    fn new(mdp: &'a GameMdp, row: RewardFn, class: Class, s: &'a Settings) -> Game<'a> {
+        let expert = pass(mdp, &mdp.expert_policy(), None, s.gamma);
+        let actor = Actor::new(mdp, class);
+        let disc = Disc::new(
+            mdp,
+            class,
+            s.disc_learning_rate,
+            s.disc_adam_eps,
+            row.frozen_discriminator(),
+        );
+        let probs = actor.probs(mdp);
+        let logits = disc.logits(mdp);
+        Game {
+            mdp,
+            row,
+            s,
+            actor,
+            disc,
+            w_e: normalise(expert.visits),
+            w_l: Vec::new(),
+            probs,
+            rewards: Vec::with_capacity(logits.len()),
+            logits,
+            p: Pass {
+                visits: Vec::new(),
+                qbar: Vec::new(),
+                success: 0.0,
+                length: 0.0,
+            },
+            new_probs: Vec::new(),
+            new_logits: Vec::new(),
+            curve: Vec::with_capacity(s.budget as usize + 1),
+            steps: 0,
+        }
+    }
+
+    /// Game step `k` (the learner's order, module docs); `Some` when the game ends there.
+    fn step(&mut self, k: u64) -> Option<Status> {
+        let (mdp, s, row) = (self.mdp, self.s, self.row);
+        self.rewards.clear();
+        self.rewards
+            .extend(self.logits.iter().map(|&h| row.from_logit(h)));
+        pass_into(mdp, &self.probs, Some(&self.rewards), s.gamma, &mut self.p);
+        self.curve.push(self.p.success);
+        let p = &mut self.p;
         if !(all_finite(&p.qbar) && all_finite(&p.visits) && p.length > 0.0) {
-            status = Some(Status::Diverged);
-            stopped_at = Some(k);
-            break;
+            return Some(Status::Diverged);
         }
-        std::mem::swap(&mut w_l, &mut p.visits);
-        normalise_in_place(&mut w_l);
-        let std = actor.step(mdp, &probs, &w_l, &p.qbar, s.eta, s.clip);
-        disc.train(mdp, &w_e, &w_l, s.disc_steps);
-        steps = k;
-        actor.probs_into(mdp, &mut new_probs);
-        disc.logits_into(mdp, &mut new_logits);
-        if !(std.is_finite() && all_finite(&new_probs) && all_finite(&new_logits)) {
-            status = Some(Status::Diverged);
-            stopped_at = Some(k);
-            break;
+        std::mem::swap(&mut self.w_l, &mut p.visits);
+        normalise_in_place(&mut self.w_l);
+        let std = self
+            .actor
+            .step(mdp, &self.probs, &self.w_l, &p.qbar, s.eta, s.clip);
+        self.disc.train(mdp, &self.w_e, &self.w_l, s.disc_steps);
+        self.steps = k;
+        self.actor.probs_into(mdp, &mut self.new_probs);
+        self.disc.logits_into(mdp, &mut self.new_logits);
+        if !(std.is_finite() && all_finite(&self.new_probs) && all_finite(&self.new_logits)) {
+            return Some(Status::Diverged);
         }
-        let moved = policy_moved(mdp, &w_l, &new_probs, &probs);
-        let dh = new_logits
+        let moved = policy_moved(mdp, &self.w_l, &self.new_probs, &self.probs);
+        let dh = self
+            .new_logits
             .iter()
-            .zip(&logits)
+            .zip(&self.logits)
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
-        std::mem::swap(&mut probs, &mut new_probs);
-        std::mem::swap(&mut logits, &mut new_logits);
-        if moved <= FIXED_POINT_TOL && dh <= FIXED_POINT_TOL {
-            status = Some(Status::FixedPoint);
-            stopped_at = Some(k);
-            break;
-        }
+        std::mem::swap(&mut self.probs, &mut self.new_probs);
+        std::mem::swap(&mut self.logits, &mut self.new_logits);
+        (moved <= FIXED_POINT_TOL && dh <= FIXED_POINT_TOL).then_some(Status::FixedPoint)
     }
-    let diverged = status == Some(Status::Diverged);
-    let success = if diverged {
-        curve
+
+    /// The outcome, after the game ended at `end` (a status and its step) or ran its budget.
+    fn finish(mut self, end: Option<(Status, u64)>) -> GameOutcome {
+        let (mdp, s) = (self.mdp, self.s);
+        let diverged = matches!(end, Some((Status::Diverged, _)));
+        let success = if diverged {
+            self.curve
+                .iter()
+                .rev()
+                .copied()
+                .find(|x| x.is_finite())
+                .unwrap_or(f64::NAN)
+        } else {
+            let f = pass(mdp, &self.probs, None, s.gamma);
+            self.w_l = normalise(f.visits);
+            self.curve.push(f.success);
+            f.success
+        };
+        let curve = self.curve;
+        let status = end.map_or_else(|| budget_status(&curve, s.budget), |(st, _)| st);
+        let settled_at = curve
             .iter()
-            .rev()
-            .copied()
-            .find(|x| x.is_finite())
-            .unwrap_or(f64::NAN)
-    } else {
-        let f = pass(mdp, &probs, None, s.gamma);
-        w_l = normalise(f.visits);
-        curve.push(f.success);
-        f.success
-    };
-    let status = status.unwrap_or_else(|| budget_status(&curve, s.budget));
-    let settled_at = curve
-        .iter()
-        .rposition(|x| (x - success).abs() > SETTLED_WITHIN)
-        .map_or(0, |i| i as u64 + 1);
-    if w_l.is_empty() {
-        w_l = vec![0.0; w_e.len()];
-    }
-    let (de, d_off) = mean_d(&logits, &w_e, &w_l);
-    GameOutcome {
-        success,
-        curve,
-        steps,
-        converged: matches!(status, Status::FixedPoint | Status::Settled),
-        status,
-        stopped_at,
-        settled_at,
-        d_expert: de,
-        disc_loss: disc.loss(mdp, &w_e, &w_l),
-        d_off,
-        logits,
-        policy: probs,
+            .rposition(|x| (x - success).abs() > SETTLED_WITHIN)
+            .map_or(0, |i| i as u64 + 1);
+        let mut w_l = self.w_l;
+        if w_l.is_empty() {
+            w_l = vec![0.0; self.w_e.len()];
+        }
+        let (de, d_off) = mean_d(&self.logits, &self.w_e, &w_l);
+        GameOutcome {
+            success,
+            curve,
+            steps: self.steps,
+            converged: matches!(status, Status::FixedPoint | Status::Settled),
+            status,
+            stopped_at: end.map(|(_, k)| k),
+            settled_at,
+            d_expert: de,
+            disc_loss: self.disc.loss(mdp, &self.w_e, &w_l),
+            d_off,
+            logits: self.logits,
+            policy: self.probs,
+        }
     }
 }
 

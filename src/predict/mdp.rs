@@ -85,6 +85,9 @@ pub struct GameMdp {
     pub(crate) tables: Vec<BlockTables>,
     /// The absorbing state's block cut into parts, where exact ([`GameMdp::with_absorbing`]).
     pub(crate) split: Option<AbsorbingSplit>,
+    /// The blocks in groups of twins ([`twin_groups`]), each group increasing, groups in
+    /// order of their first block.
+    pub(crate) groups: Vec<Vec<u32>>,
 }
 
 /// A block's transitions in local indices, pair `k = x * nb + l` (action-major) for action
@@ -127,8 +130,15 @@ pub(crate) struct AbsorbingSplit {
     /// The parts, in order: their first local index in the joined block, their tables (a
     /// step into the absorbing state goes to the sink) and their pairs into the absorbing
     /// state, `(l, k)` local, in increasing `(l, x)`.
-    pub(crate) parts: Vec<(u32, BlockTables, Vec<(u32, u32)>)>,
+    pub(crate) parts: Vec<Part>,
+    /// Per part: the first part it is a twin of ([`twin_of`], its pairs into the
+    /// absorbing state included), itself when none.
+    pub(crate) twin: Vec<u32>,
 }
+
+/// A part of an [`AbsorbingSplit`]: its first local index in the joined block, its tables,
+/// its pairs into the absorbing state.
+pub(crate) type Part = (u32, BlockTables, Vec<(u32, u32)>);
 
 /// A padding slot of [`BlockTables`].
 pub(crate) const NO_PAIR: u32 = u32::MAX;
@@ -186,6 +196,81 @@ impl BlockTables {
         }
         t
     }
+}
+
+impl BlockTables {
+    /// The tables the forward and backward passes read, all but the success list.
+    fn same_moves(&self, o: &BlockTables) -> bool {
+        self.next == o.next
+            && self.width == o.width
+            && self.slot_l == o.slot_l
+            && self.slot_k == o.slot_k
+            && self.overflow == o.overflow
+    }
+}
+
+/// Twins: blocks (or parts) whose passes are the same computation whenever the policy and
+/// rewards agree on their states, local index by local index: the same transitions in
+/// local indices (every table of [`BlockTables`] but the success list) and the same
+/// initial probabilities, bit for bit. GoToDoor's layouts that differ only by the mission
+/// are twins (the mission is not in the state's features, so a linear policy and
+/// discriminator agree on them too, bit for bit: the same feature lists in the same order).
+/// `same(i, j)` compares two items; `key(i)` hashes what it compares.
+///
+/// Returns, per item, the first item it is a twin of (itself when none).
+///
+/// # Complexity
+/// O(n) hashes and, per item, one comparison with each earlier representative of its hash
+/// (one, unless hashes collide).
+fn twin_of(n: usize, key: impl Fn(usize) -> u64, same: impl Fn(usize, usize) -> bool) -> Vec<u32> {
+    let mut reps: std::collections::HashMap<u64, Vec<u32>> = std::collections::HashMap::new();
+    let mut twin = Vec::with_capacity(n);
+    for i in 0..n {
+        let list = reps.entry(key(i)).or_default();
+        match list.iter().find(|&&r| same(r as usize, i)) {
+            Some(&r) => twin.push(r),
+            None => {
+                list.push(i as u32);
+                twin.push(i as u32);
+            }
+        }
+    }
+    twin
+}
+
+/// The groups of [`twin_of`]'s answer: each representative with its twins, increasing.
+fn twin_groups(twin: &[u32]) -> Vec<Vec<u32>> {
+    let mut at = vec![u32::MAX; twin.len()];
+    let mut groups: Vec<Vec<u32>> = Vec::new();
+    for (i, &r) in twin.iter().enumerate() {
+        if r as usize == i {
+            at[i] = groups.len() as u32;
+            groups.push(vec![i as u32]);
+        } else {
+            groups[at[r as usize] as usize].push(i as u32);
+        }
+    }
+    groups
+}
+
+/// A hash of a block's (or part's) moves and initial probabilities ([`twin_of`]).
+fn moves_key(tb: &BlockTables, initial: &[f64], states: &[u32]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    tb.next.hash(&mut h);
+    tb.width.hash(&mut h);
+    tb.slot_l.hash(&mut h);
+    for &s in states {
+        initial[s as usize].to_bits().hash(&mut h);
+    }
+    h.finish()
+}
+
+fn same_initial(initial: &[f64], a: &[u32], b: &[u32]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(&x, &y)| initial[x as usize].to_bits() == initial[y as usize].to_bits())
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
@@ -283,6 +368,7 @@ impl GameMdp {
             local: Vec::new(),
             tables: Vec::new(),
             split: None,
+            groups: Vec::new(),
         };
         m.cut_blocks();
         Ok(m)
@@ -333,6 +419,13 @@ impl GameMdp {
         }
         self.tables = blocks.iter().map(|b| BlockTables::build(self, b)).collect();
         self.blocks = blocks;
+        let (bs, ts, init) = (&self.blocks, &self.tables, &self.initial);
+        let twin = twin_of(
+            bs.len(),
+            |i| moves_key(&ts[i], init, &bs[i]),
+            |i, j| ts[i].same_moves(&ts[j]) && same_initial(init, &bs[i], &bs[j]),
+        );
+        self.groups = twin_groups(&twin);
     }
 
     /// The MDP of the DAC rows (protocol §3): one more state, the absorbing state (input
@@ -358,6 +451,14 @@ impl GameMdp {
         m.absorbing = Some(abs);
         m.cut_blocks();
         m.split = self.absorbing_split(&m, abs);
+        if let Some(b) = m.split.as_ref().map(|sp| sp.block as u32) {
+            // The joined block is passed part by part, on its own.
+            for g in m.groups.iter_mut() {
+                g.retain(|&x| x != b);
+            }
+            m.groups.retain(|g| !g.is_empty());
+            m.groups.push(vec![b]);
+        }
         m
     }
 
@@ -397,7 +498,24 @@ impl GameMdp {
             parts.push((at as u32, tb, into));
             at += nb;
         }
-        (at + 1 == joined.len()).then_some(AbsorbingSplit { block, parts })
+        if at + 1 != joined.len() {
+            return None;
+        }
+        let states = |i: usize| {
+            let (start, tb, _) = &parts[i];
+            let nb = tb.next.len() / m.n_actions;
+            &joined[*start as usize..*start as usize + nb]
+        };
+        let twin = twin_of(
+            parts.len(),
+            |i| moves_key(&parts[i].1, &m.initial, states(i)),
+            |i, j| {
+                parts[i].1.same_moves(&parts[j].1)
+                    && parts[i].2 == parts[j].2
+                    && same_initial(&m.initial, states(i), states(j))
+            },
+        );
+        Some(AbsorbingSplit { block, parts, twin })
     }
 
     /// The expert's policy as probabilities per pair: its action with probability 1, uniform

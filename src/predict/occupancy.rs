@@ -72,16 +72,22 @@ pub fn pass_into(
     gamma: f64,
     out: &mut Pass,
 ) {
-    let outs: Vec<BlockOut> = mdp
-        .blocks
+    let mut outs: Vec<Option<BlockOut>> = (0..mdp.n_blocks()).map(|_| None).collect();
+    let runs: Vec<Vec<u32>> = mdp
+        .groups
         .par_iter()
-        .zip(&mdp.tables)
-        .enumerate()
-        .map(|(i, (b, tb))| match &mdp.split {
-            Some(sp) if sp.block == i => super::absorbing::pass(mdp, b, sp, policy, rewards, gamma),
-            _ => block_pass(mdp, (b, tb), policy, rewards, gamma),
-        })
+        .flat_map_iter(|g| same_input_runs(mdp, g, policy, rewards))
         .collect();
+    let done: Vec<Vec<(u32, BlockOut)>> = runs
+        .par_iter()
+        .map(|g| group_pass(mdp, g, policy, rewards, gamma))
+        .collect();
+    for (i, o) in done.into_iter().flatten() {
+        outs[i as usize] = Some(o);
+    }
+    let outs = outs
+        .into_iter()
+        .map(|o| o.expect("every block is in one group"));
     let np = mdp.n_pairs();
     let a = mdp.n_actions;
     let (visits, qbar) = (&mut out.visits, &mut out.qbar);
@@ -104,6 +110,141 @@ pub fn pass_into(
     }
     out.length = visits.iter().sum();
     out.success = success;
+}
+
+/// A group of twin blocks ([`GameMdp::groups`]) cut into runs whose policy and rewards
+/// hash alike ([`inputs_key`]), each run increasing.
+fn same_input_runs(
+    mdp: &GameMdp,
+    group: &[u32],
+    policy: &[f64],
+    rewards: Option<&[f64]>,
+) -> Vec<Vec<u32>> {
+    let a = mdp.n_actions;
+    let mut keyed: Vec<(u64, u32)> = group
+        .iter()
+        .map(|&b| (inputs_key(a, &mdp.blocks[b as usize], policy, rewards), b))
+        .collect();
+    keyed.sort_unstable();
+    keyed
+        .chunk_by(|x, y| x.0 == y.0)
+        .map(|run| run.iter().map(|&(_, b)| b).collect())
+        .collect()
+}
+
+/// A hash of the policy's and the rewards' bits on `states`, in order.
+pub(crate) fn inputs_key(
+    n_actions: usize,
+    states: &[u32],
+    policy: &[f64],
+    rewards: Option<&[f64]>,
+) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for &s in states {
+        let r = s as usize * n_actions..(s as usize + 1) * n_actions;
+        for &p in &policy[r.clone()] {
+            p.to_bits().hash(&mut h);
+        }
+        if let Some(rw) = rewards {
+            for &x in &rw[r] {
+                x.to_bits().hash(&mut h);
+            }
+        }
+    }
+    h.finish()
+}
+
+/// The passes of a run of twin blocks ([`same_input_runs`]): the first block's pass,
+/// then each twin whose policy and rewards agree with the first's bit for bit, state by
+/// state, takes its visits and values and sums its own successes over the first's masses
+/// (the same computation on the same doubles as its own pass: twins have the same moves and
+/// initial probabilities); any other block runs its own pass.
+fn group_pass(
+    mdp: &GameMdp,
+    group: &[u32],
+    policy: &[f64],
+    rewards: Option<&[f64]>,
+    gamma: f64,
+) -> Vec<(u32, BlockOut)> {
+    if let Some(sp) = mdp.split.as_ref().filter(|sp| group == [sp.block as u32]) {
+        let states = &mdp.blocks[sp.block];
+        return vec![(
+            group[0],
+            super::absorbing::pass(mdp, states, sp, policy, rewards, gamma),
+        )];
+    }
+    let mut out = Vec::with_capacity(group.len());
+    MASSES.with(|cell| {
+        // No pass runs inside another on one thread (nothing below yields to rayon).
+        let mut m = cell.borrow_mut();
+        let rep = group[0] as usize;
+        let mut shared = None;
+        for &i in group {
+            let b = i as usize;
+            let (states, tb) = (&mdp.blocks[b][..], &mdp.tables[b]);
+            let need = mdp.horizon as usize * states.len();
+            if b == rep {
+                if m.len() < need {
+                    m.resize(need, 0.0);
+                }
+                let o = block_pass_in(mdp, states, tb, policy, rewards, gamma, &mut m[..need]);
+                out.push((i, o));
+                shared = Some(out.len() - 1);
+                continue;
+            }
+            let twin = shared.filter(|_| {
+                same_inputs(mdp.n_actions, &mdp.blocks[rep], states, policy)
+                    && rewards
+                        .is_none_or(|r| same_inputs(mdp.n_actions, &mdp.blocks[rep], states, r))
+            });
+            let o = match twin {
+                Some(at) => {
+                    let loc = local_tables(mdp, tb, states, policy);
+                    let success = successes(&loc, &m[..need], mdp.horizon as usize);
+                    let first = &out[at].1;
+                    BlockOut {
+                        visits: first.visits.clone(),
+                        qbar: first.qbar.clone(),
+                        success,
+                    }
+                }
+                None => {
+                    let mut own = vec![0.0; need];
+                    block_pass_in(mdp, states, tb, policy, rewards, gamma, &mut own)
+                }
+            };
+            out.push((i, o));
+        }
+    });
+    out
+}
+
+/// Whether the per-pair values `v` of the states `a` and `b` (`n_actions` each) agree bit
+/// for bit, state by state.
+pub(crate) fn same_inputs(n_actions: usize, a: &[u32], b: &[u32], v: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(&x, &y)| {
+            let (x, y) = (x as usize * n_actions, y as usize * n_actions);
+            v[x..x + n_actions]
+                .iter()
+                .zip(&v[y..y + n_actions])
+                .all(|(p, q)| p.to_bits() == q.to_bits())
+        })
+}
+
+/// The success within the limit from the forward masses `m`: per step, then per success
+/// pair in order (with DAC a success step leads on to the absorbing state).
+pub(crate) fn successes(loc: &Local, m: &[f64], t_max: usize) -> f64 {
+    let nb = loc.nb;
+    let mut success = 0.0;
+    for t in 0..t_max {
+        let cur = &m[t * nb..(t + 1) * nb];
+        for (&l, &p) in loc.succ_l.iter().zip(&loc.pi_succ) {
+            success += cur[l as usize] * p;
+        }
+    }
+    success
 }
 
 /// The per-pass tables of one block: the policy in the block's action-major order, and
@@ -154,12 +295,12 @@ pub(crate) fn local_tables(
     }
 }
 
-/// Writes the forward masses `m[t * nb + l]` for `t < T` and returns the success within the
-/// limit. Each target's mass is gathered from its predecessor pairs in increasing `(state,
-/// action)`, the order in which a scatter over the states and then the actions adds them,
-/// from 0: the same doubles. (A pair of a massless state, or a padding slot, adds `+0`,
-/// which changes no sum of non-negative terms, as the policy is finite.)
-fn forward(
+/// Writes the forward masses `m[t * nb + l]` for `t < T` of the block's `states`. Each
+/// target's mass is gathered from its predecessor pairs in increasing `(state, action)`, the
+/// order in which a scatter over the states and then the actions adds them, from 0: the same
+/// doubles. (A pair of a massless state, or a padding slot, adds `+0`, which changes no sum
+/// of non-negative terms, as the policy is finite.)
+pub(crate) fn propagate(
     mdp: &GameMdp,
     states: &[u32],
     tb: &BlockTables,
@@ -167,33 +308,24 @@ fn forward(
     m: &mut [f64],
     t_max: usize,
     simd: bool,
-) -> f64 {
+) {
     let nb = loc.nb;
     for (l, &s) in states.iter().enumerate() {
         m[l] = mdp.initial[s as usize];
     }
-    let mut success = 0.0;
-    for t in 0..t_max {
+    for t in 0..t_max.saturating_sub(1) {
         let (head, rest) = m[t * nb..].split_at_mut(nb);
-        let cur = &*head;
-        // Success is the step's own (with DAC it leads on to the absorbing state).
-        for (&l, &p) in loc.succ_l.iter().zip(&loc.pi_succ) {
-            success += cur[l as usize] * p;
+        let (cur, nxt) = (&*head, &mut rest[..nb]);
+        kernels::gather_sum(cur, &tb.slot_l, &loc.slot_pi, tb.width, nxt, simd);
+        for (&(j, l, _), &p) in tb.overflow.iter().zip(&loc.over_pi) {
+            nxt[j as usize] += cur[l as usize] * p;
         }
-        if t + 1 < t_max {
-            let nxt = &mut rest[..nb];
-            kernels::gather_sum(cur, &tb.slot_l, &loc.slot_pi, tb.width, nxt, simd);
-            for (&(j, l, _), &p) in tb.overflow.iter().zip(&loc.over_pi) {
-                nxt[j as usize] += cur[l as usize] * p;
-            }
-            for v in nxt.iter_mut() {
-                if *v < FLUSH {
-                    *v = 0.0;
-                }
+        for v in nxt.iter_mut() {
+            if *v < FLUSH {
+                *v = 0.0;
             }
         }
     }
-    success
 }
 
 /// The time-averaged action values (module docs) in the block's local, action-major order,
@@ -262,24 +394,6 @@ thread_local! {
     pub(crate) static MASSES: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-fn block_pass(
-    mdp: &GameMdp,
-    (states, tb): (&[u32], &BlockTables),
-    policy: &[f64],
-    rewards: Option<&[f64]>,
-    gamma: f64,
-) -> BlockOut {
-    MASSES.with(|cell| {
-        // No pass runs inside another on one thread (nothing below yields to rayon).
-        let mut m = cell.borrow_mut();
-        let need = mdp.horizon as usize * states.len();
-        if m.len() < need {
-            m.resize(need, 0.0);
-        }
-        block_pass_in(mdp, states, tb, policy, rewards, gamma, &mut m[..need])
-    })
-}
-
 fn block_pass_in(
     mdp: &GameMdp,
     states: &[u32],
@@ -294,26 +408,17 @@ fn block_pass_in(
     let loc = local_tables(mdp, tb, states, policy);
     let nb = loc.nb;
     let simd = kernels::avx2();
-    let success = forward(mdp, states, tb, &loc, m, t_max, simd);
+    propagate(mdp, states, tb, &loc, m, t_max, simd);
     let m = &*m;
-    let mut mass = vec![0.0; nb];
-    for t in 0..t_max {
-        for (acc, &x) in mass.iter_mut().zip(&m[t * nb..(t + 1) * nb]) {
-            *acc += x;
-        }
-    }
+    let success = successes(&loc, m, t_max);
+    let mass = totals(m, nb, t_max);
     let visits: Vec<f64> = (0..nb * a)
         .map(|k| mass[k / a] * loc.pi[(k % a) * nb + k / a])
         .collect();
     let qbar = match rewards {
         None => Vec::new(),
         Some(rw) => {
-            let mut r = vec![0.0; nb * a];
-            for (l, &s) in states.iter().enumerate() {
-                for x in 0..a {
-                    r[x * nb + l] = rw[s as usize * a + x];
-                }
-            }
+            let r = local_rewards(a, states, rw);
             backward(mdp, tb, &loc, m, &mass, &r, gamma, t_max, simd, None)
         }
     };
@@ -322,4 +427,27 @@ fn block_pass_in(
         qbar,
         success,
     }
+}
+
+/// Each state's forward masses `m` (`t_max` steps of `nb`) summed over `t`, in order.
+pub(crate) fn totals(m: &[f64], nb: usize, t_max: usize) -> Vec<f64> {
+    let mut mass = vec![0.0; nb];
+    for t in 0..t_max {
+        for (acc, &x) in mass.iter_mut().zip(&m[t * nb..(t + 1) * nb]) {
+            *acc += x;
+        }
+    }
+    mass
+}
+
+/// The rewards of `states` (per pair of `n_actions`) in the block's action-major order.
+pub(crate) fn local_rewards(n_actions: usize, states: &[u32], rw: &[f64]) -> Vec<f64> {
+    let nb = states.len();
+    let mut r = vec![0.0; nb * n_actions];
+    for (l, &s) in states.iter().enumerate() {
+        for x in 0..n_actions {
+            r[x * nb + l] = rw[s as usize * n_actions + x];
+        }
+    }
+    r
 }

@@ -149,4 +149,59 @@ impl ChunkRows {
             begin = end as usize;
         }
     }
+
+    /// [`ChunkRows::sum_rows`] with a row in one AVX-512 register: the same additions.
+    ///
+    /// # Safety
+    /// As [`ChunkRows::sum_rows`], with AVX-512 F present.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub(crate) unsafe fn sum_rows_wide(&self, d: &[f64], n: usize, g: &mut [f64], bias: usize) {
+        use std::arch::x86_64::*;
+        debug_assert!(d.len() >= n * LANES && (bias + 1) * LANES <= g.len());
+        let (dp, gp, st) = (d.as_ptr(), g.as_mut_ptr(), self.states.as_ptr());
+        let mut v = _mm512_setzero_pd();
+        for j in 0..n {
+            v = _mm512_add_pd(v, _mm512_loadu_pd(dp.add(j * LANES)));
+        }
+        _mm512_storeu_pd(gp.add(bias * LANES), v);
+        let mut begin = 0usize;
+        let mut k = 0;
+        // Eight rows at once: independent sums, so their additions overlap.
+        const R: usize = 8;
+        while k + R <= self.rows.len() {
+            let r = &self.rows[k..k + R];
+            let mut b = [0usize; R];
+            let mut e = [0usize; R];
+            for q in 0..R {
+                b[q] = if q == 0 { begin } else { r[q - 1].1 as usize };
+                e[q] = r[q].1 as usize;
+            }
+            let m = (0..R).map(|q| e[q] - b[q]).min().unwrap_or(0);
+            let mut acc = [_mm512_setzero_pd(); R];
+            for t in 0..m {
+                for q in 0..R {
+                    let p = dp.add(*st.add(b[q] + t) as usize * LANES);
+                    acc[q] = _mm512_add_pd(acc[q], _mm512_loadu_pd(p));
+                }
+            }
+            for q in 0..R {
+                let mut v = acc[q];
+                for t in b[q] + m..e[q] {
+                    v = _mm512_add_pd(v, _mm512_loadu_pd(dp.add(*st.add(t) as usize * LANES)));
+                }
+                _mm512_storeu_pd(gp.add(r[q].0 as usize * LANES), v);
+            }
+            begin = e[R - 1];
+            k += R;
+        }
+        for &(row, end) in &self.rows[k..] {
+            let mut v = _mm512_setzero_pd();
+            for t in begin..end as usize {
+                v = _mm512_add_pd(v, _mm512_loadu_pd(dp.add(*st.add(t) as usize * LANES)));
+            }
+            _mm512_storeu_pd(gp.add(row as usize * LANES), v);
+            begin = end as usize;
+        }
+    }
 }
