@@ -6,6 +6,9 @@
 //! keeps PyTorch's ordering. With a few thousand features x 8 outputs,
 //! a dense pass per minibatch costs a few percent of the sparse gradient work.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 /// Adam optimiser state for one flat parameter vector (`torch.optim.Adam` semantics:
 /// bias-corrected moments, `eps` added to the bias-corrected root of the second moment).
 #[derive(Clone, Debug)]
@@ -85,6 +88,18 @@ impl Adam {
         let n = params.len();
         let (m, v, grad) = (&mut self.m[..n], &mut self.v[..n], &mut grad[..n]);
         let consts = (b1, b2, step_size, eps);
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: AVX2 was detected.
+            unsafe {
+                if coef < 1.0 {
+                    avx2::adam_loop::<true>(params, grad, m, v, consts, coef);
+                } else {
+                    avx2::adam_loop::<false>(params, grad, m, v, consts, coef);
+                }
+            }
+            return;
+        }
         if coef < 1.0 {
             adam_loop(params, grad, m, v, consts, |g| g * coef);
         } else {
@@ -177,6 +192,48 @@ fn adam_loop(
     );
 }
 
+/// One element of [`adam_loop`]'s element-by-element case: by [`decayed_element`] when it
+/// applies, else by the formula.
+#[inline(always)]
+fn adam_element(
+    shortcut: &Decay,
+    (p, g, m, v): (&mut f64, &mut f64, &mut f64, &mut f64),
+    consts: (f64, f64, f64, f64),
+    scale: &impl Fn(f64) -> f64,
+) {
+    if !decayed_element(shortcut, p, g, m, v, consts.1) {
+        adam_plain(
+            std::slice::from_mut(p),
+            std::slice::from_mut(g),
+            std::slice::from_mut(m),
+            std::slice::from_mut(v),
+            consts,
+            scale,
+        );
+    }
+}
+
+/// When a parameter provably keeps its bits through the step: its new first moment is +0,
+/// its new second moment is neither negative nor NaN, and the step's constants are such that
+/// the update is +0.
+///
+/// With `step_size` finite and of positive sign, `step_size * (+0)` is +0; with `eps > 0`
+/// and `v >= 0`, `denom = sqrt(v) + eps` is positive (or +inf), so `(+0) / denom` is +0; and
+/// `p - (+0)` is `p` for every `p`, -0 and NaN included.
+#[derive(Clone, Copy)]
+struct Skip {
+    enabled: bool,
+}
+
+impl Skip {
+    #[inline(always)]
+    fn new(step_size: f64, eps: f64) -> Self {
+        Self {
+            enabled: step_size.is_sign_positive() && step_size.is_finite() && eps > 0.0,
+        }
+    }
+}
+
 #[inline(always)]
 fn is_subnormal_bits(x: f64) -> bool {
     let b = x.to_bits();
@@ -230,6 +287,35 @@ impl Decay {
             enabled: b1 > 0.0 && b1 < 1.0 && exp >= 1 && 1075 - exp < 100 && ratio_ok,
         }
     }
+
+    /// `round_half_even(b1 * n)` for a subnormal moment of mantissa `n` (see
+    /// [`decayed_element`]).
+    #[inline(always)]
+    fn decay(&self, n: u128) -> u128 {
+        let prod = self.mant * n;
+        let mut q = prod >> self.shift;
+        let rem = prod & ((1u128 << self.shift) - 1);
+        let half = 1u128 << (self.shift - 1);
+        if rem > half || (rem == half && q & 1 == 1) {
+            q += 1;
+        }
+        q
+    }
+
+    /// The largest `k` (at most 64) such that every subnormal moment of mantissa 1 to `k` is a
+    /// fixed point of the decay (`round_half_even(b1 * n) = n`: 1 to 4 at `b1` = 0.9, where
+    /// 0.9 n is within 1/2 of n); 0 when the shortcut is off. A row that gets no gradient
+    /// any more ends at such a moment and stays there.
+    #[inline(always)]
+    fn fixed_points(&self) -> u64 {
+        if !self.enabled {
+            return 0;
+        }
+        (1..=64u64)
+            .take_while(|&n| self.decay(u128::from(n)) == u128::from(n))
+            .last()
+            .unwrap_or(0)
+    }
 }
 
 /// The Adam step of one element whose first moment `m` is subnormal and whose gradient is
@@ -251,14 +337,7 @@ fn decayed_element(d: &Decay, p: &mut f64, g: &mut f64, m: &mut f64, v: &mut f64
     }
     let bits = m.to_bits();
     let sign = bits & (1 << 63);
-    let n = u128::from(bits & ((1 << 52) - 1));
-    let prod = d.mant * n;
-    let mut q = prod >> d.shift;
-    let rem = prod & ((1u128 << d.shift) - 1);
-    let half = 1u128 << (d.shift - 1);
-    if rem > half || (rem == half && q & 1 == 1) {
-        q += 1;
-    }
+    let q = d.decay(u128::from(bits & ((1 << 52) - 1)));
     *m = if q == 0 {
         // b1 * m rounded to a signed zero, plus (1 - b1) * (+0) = +0.
         f64::from_bits(sign) + 0.0

@@ -9,6 +9,7 @@
 mod common;
 
 mod absorbing_props;
+mod adam_kernel;
 mod binary;
 mod bounded_cert_props;
 mod byo_cli;
