@@ -1,6 +1,5 @@
 //! [`Env`]: a task's state with the reference's layout RNG and the env's observation cache.
 
-use super::grid::Cell;
 use super::rng::NumpyRng;
 use super::{layout, obs, Action, EnvSpec, EnvState, StepOutcome};
 
@@ -74,9 +73,8 @@ impl Env {
     /// Applies an action.
     #[inline]
     pub fn step(&mut self, action: Action) -> StepOutcome {
-        let front = self.front_before(action);
-        let out = self.state.step(self.spec, action);
-        self.after_step(front);
+        let (out, changed) = self.state.step_noting(self.spec, action);
+        self.after_step(changed);
         out
     }
 
@@ -87,45 +85,23 @@ impl Env {
     #[inline(always)]
     pub fn step_as(&mut self, spec: EnvSpec, action: Action) -> StepOutcome {
         if spec == self.spec {
-            let front = self.front_before(action);
-            let out = self.state.step_as(spec.kind, spec.variant, action);
-            self.after_step(front);
+            let (out, changed) = self.state.step_noting_as(spec.kind, spec.variant, action);
+            self.after_step(changed);
             out
         } else {
             self.step(action)
         }
     }
 
-    /// Before a step: the cell `action` may change (only pickup, drop and toggle change one,
-    /// and only the one in front of the agent), with its content.
+    /// After a step: the cell it changed (only pickup, drop and toggle change one, the one in
+    /// front of the agent) goes to the observation cache at once. Why: otherwise the next
+    /// observation finds the grid unlike the prepared one and scans every cell for the change
+    /// (`Cache::refresh`), about a tenth of a DoorKey step.
     #[inline(always)]
-    fn front_before(&self, action: Action) -> Option<(usize, Cell)> {
-        match action {
-            Action::Pickup | Action::Drop | Action::Toggle => self.front_cell(),
-            _ => None,
+    fn after_step(&mut self, changed: Option<usize>) {
+        if let Some(i) = changed {
+            self.obs_cache.cell_changed(&self.state.grid, i);
         }
-    }
-
-    /// After a step: a cell it changed goes to the observation cache at once. Why: otherwise
-    /// the next observation finds the grid unlike the prepared one and scans every cell for
-    /// the change (`Cache::refresh`), about a tenth of a DoorKey step.
-    #[inline(always)]
-    fn after_step(&mut self, front: Option<(usize, Cell)>) {
-        if let Some((i, before)) = front {
-            if self.state.grid.cells[i] != before {
-                self.obs_cache.cell_changed(&self.state.grid, i);
-            }
-        }
-    }
-
-    /// The index and content of the cell in front of the agent, if it is inside the grid.
-    #[inline(always)]
-    fn front_cell(&self) -> Option<(usize, Cell)> {
-        let (fx, fy) = self.state.front_pos();
-        let g = &self.state.grid;
-        let inside = fx >= 0 && fy >= 0 && (fx as usize) < g.width && (fy as usize) < g.height;
-        let i = fy as usize * g.width + fx as usize;
-        (inside && i < g.cells.len()).then(|| (i, g.cells[i]))
     }
 
     /// The egocentric observation image, byte `(vx * 7 + vy) * 3 + c` (numpy's C order).

@@ -100,34 +100,52 @@ impl EnvState {
     /// on nothing but `self`, the spec and the action: no step draws random numbers.
     #[inline]
     pub fn step(&mut self, spec: EnvSpec, action: Action) -> StepOutcome {
+        self.step_noting(spec, action).0
+    }
+
+    /// [`EnvState::step`], also returning the cell it changed (see
+    /// [`EnvState::step_noting_as`]).
+    #[inline]
+    pub(super) fn step_noting(
+        &mut self,
+        spec: EnvSpec,
+        action: Action,
+    ) -> (StepOutcome, Option<usize>) {
         // One copy of the dynamics per task and rules, each with its constants folded in.
         use EnvKind as K;
         use Variant as V;
         match (spec.kind, spec.variant) {
-            (K::Empty, V::Paper) => self.step_as(K::Empty, V::Paper, action),
-            (K::Empty, V::Reference) => self.step_as(K::Empty, V::Reference, action),
-            (K::DoorKey, V::Paper) => self.step_as(K::DoorKey, V::Paper, action),
-            (K::DoorKey, V::Reference) => self.step_as(K::DoorKey, V::Reference, action),
-            (K::DistShift1, V::Paper) => self.step_as(K::DistShift1, V::Paper, action),
-            (K::DistShift1, V::Reference) => self.step_as(K::DistShift1, V::Reference, action),
-            (K::GoToDoor, V::Paper) => self.step_as(K::GoToDoor, V::Paper, action),
-            (K::GoToDoor, V::Reference) => self.step_as(K::GoToDoor, V::Reference, action),
-            (K::RedBlueDoors, V::Paper) => self.step_as(K::RedBlueDoors, V::Paper, action),
-            (K::RedBlueDoors, V::Reference) => self.step_as(K::RedBlueDoors, V::Reference, action),
+            (K::Empty, V::Paper) => self.step_noting_as(K::Empty, V::Paper, action),
+            (K::Empty, V::Reference) => self.step_noting_as(K::Empty, V::Reference, action),
+            (K::DoorKey, V::Paper) => self.step_noting_as(K::DoorKey, V::Paper, action),
+            (K::DoorKey, V::Reference) => self.step_noting_as(K::DoorKey, V::Reference, action),
+            (K::DistShift1, V::Paper) => self.step_noting_as(K::DistShift1, V::Paper, action),
+            (K::DistShift1, V::Reference) => {
+                self.step_noting_as(K::DistShift1, V::Reference, action)
+            }
+            (K::GoToDoor, V::Paper) => self.step_noting_as(K::GoToDoor, V::Paper, action),
+            (K::GoToDoor, V::Reference) => self.step_noting_as(K::GoToDoor, V::Reference, action),
+            (K::RedBlueDoors, V::Paper) => self.step_noting_as(K::RedBlueDoors, V::Paper, action),
+            (K::RedBlueDoors, V::Reference) => {
+                self.step_noting_as(K::RedBlueDoors, V::Reference, action)
+            }
         }
     }
 
     /// [`EnvState::step`] for a task known at compile time (every call site passes
-    /// constants, so the step limit and the task's rules fold away). In three parts: what the
-    /// action does ([`EnvState::act`]), how the task's rules end the episode
-    /// ([`EnvState::task_end`]), and the step limit.
+    /// constants, so the step limit and the task's rules fold away), also returning the index
+    /// (row-major) of the grid cell the step changed, if any (a step changes at most the cell
+    /// in front of the agent). Why the cell: the env's observation cache takes the change from
+    /// here, where it is known, rather than from reading the front cell before and after the
+    /// step. In three parts: what the action does ([`EnvState::act`]), how the task's rules
+    /// end the episode ([`EnvState::task_end`]), and the step limit.
     #[inline(always)]
-    pub(super) fn step_as(
+    pub(super) fn step_noting_as(
         &mut self,
         kind: EnvKind,
         variant: Variant,
         action: Action,
-    ) -> StepOutcome {
+    ) -> (StepOutcome, Option<usize>) {
         let max_steps = EnvSpec::new(kind, variant).max_steps();
         self.step_count += 1;
         // During an episode the front cell is always inside the grid. Only after GoToDoor's
@@ -148,7 +166,7 @@ impl EnvState {
         } else {
             (false, false)
         };
-        let mut end = self.act(action, fwd, (fx as usize, fy as usize));
+        let (mut end, changed) = self.act(action, fwd, (fx as usize, fy as usize));
         self.task_end(
             kind,
             variant,
@@ -158,7 +176,7 @@ impl EnvState {
             &mut end,
         );
         let sc = self.step_count;
-        StepOutcome {
+        let out = StepOutcome {
             reward: if end.paid {
                 1.0 - 0.9 * (sc as f64 / max_steps as f64)
             } else {
@@ -166,15 +184,25 @@ impl EnvState {
             },
             terminated: end.terminated,
             truncated: sc >= max_steps,
-        }
+        };
+        (out, changed)
     }
 
     /// What `action` does to the agent and the grid, `fwd` being the cell in front at `f`:
-    /// the rules every task shares (reaching the goal pays, lava ends the episode).
+    /// the rules every task shares (reaching the goal pays, lava ends the episode). Also the
+    /// index of the cell it changed, if any (only `fwd`'s, which is then inside the grid:
+    /// outside cells read as walls, which no action changes).
     #[inline(always)]
-    fn act(&mut self, action: Action, fwd: Cell, f: (usize, usize)) -> Ending {
+    fn act(&mut self, action: Action, fwd: Cell, f: (usize, usize)) -> (Ending, Option<usize>) {
         let (fx, fy) = f;
         let mut end = Ending::default();
+        let mut changed = None;
+        let mut set = |grid: &mut Grid, c: Cell| {
+            grid.set(fx, fy, c);
+            if c != fwd {
+                changed = Some(fy * grid.width + fx);
+            }
+        };
         match action {
             Action::Left => self.agent_dir = (self.agent_dir + 3) % 4,
             Action::Right => self.agent_dir = (self.agent_dir + 1) % 4,
@@ -194,13 +222,13 @@ impl EnvState {
             Action::Pickup => {
                 if fwd.can_pickup() && self.carrying.is_none() {
                     self.carrying = Some(fwd);
-                    self.grid.set(fx, fy, Cell::EMPTY);
+                    set(&mut self.grid, Cell::EMPTY);
                 }
             }
             Action::Drop => {
                 if fwd.is_empty() {
                     if let Some(c) = self.carrying.take() {
-                        self.grid.set(fx, fy, c);
+                        set(&mut self.grid, c);
                     }
                 }
             }
@@ -214,15 +242,15 @@ impl EnvState {
                         door::OPEN => door::CLOSED,
                         _ => door::OPEN,
                     };
-                    self.grid.set(fx, fy, Cell::door(fwd.color, next));
+                    set(&mut self.grid, Cell::door(fwd.color, next));
                 }
                 // An empty box opens to nothing; no task here puts anything in a box.
-                obj::BOX => self.grid.set(fx, fy, Cell::EMPTY),
+                obj::BOX => set(&mut self.grid, Cell::EMPTY),
                 _ => {}
             },
             Action::Done => {}
         }
-        end
+        (end, changed)
     }
 
     /// The task's own ending rules after the action (GoToDoor's `done` and `toggle`,

@@ -85,7 +85,76 @@ pub(super) struct Prepared {
     /// pose rather than two keeps a thousand envs' caches small enough to stay in the CPU's
     /// caches.
     visible: Vec<u64>,
+    /// Bumped by every patch: an observation read from this prepared grid depends on nothing
+    /// but its bytes (the same since the last bump), the pose and the occlusion flag.
+    epoch: u64,
+    /// The last observations, by slot of their pose ([`recent_slot`]).
+    recent: [Recent; RECENT],
 }
+
+/// How many recent observations a prepared grid keeps (direct-mapped by pose): a random
+/// policy keeps its pose on about half of the steps (pickup, drop, toggle, done, a blocked
+/// forward) and comes back to a recent one on many others.
+const RECENT: usize = 8;
+
+/// One remembered observation (without the agent's own cell).
+#[derive(Clone, Debug)]
+struct Recent {
+    /// `epoch << 16 | (pose << 1 | see_through) + 1`; 0: nothing.
+    tag: u64,
+    image: [u8; OBS_LEN],
+}
+
+/// The slot of pose `(d, x, y)` among the [`RECENT`] ones: the poses one turn or one move
+/// apart get different slots.
+#[inline(always)]
+fn recent_slot(d: usize, x: usize, y: usize) -> usize {
+    (x + 3 * y + 5 * d) % RECENT
+}
+
+/// `*dst = *src` as ten 16-byte moves (the last two overlapping), inline. Why not `*dst =
+/// *src`: that is a call of `memcpy` (more than 128 bytes), which costs more than the copy.
+/// Straight-line integer moves, every load before any store, so that the compiler does not
+/// merge them back into that call.
+#[inline(always)]
+fn copy_image(dst: &mut [u8; OBS_LEN], src: &[u8; OBS_LEN]) {
+    #[inline(always)]
+    fn get(src: &[u8; OBS_LEN], o: usize) -> u128 {
+        u128::from_le_bytes(src[o..o + 16].try_into().expect("16"))
+    }
+    #[inline(always)]
+    fn put(dst: &mut [u8; OBS_LEN], o: usize, v: u128) {
+        dst[o..o + 16].copy_from_slice(&v.to_le_bytes());
+    }
+    let last = OBS_LEN - 16;
+    let (b0, b1, b2, b3, b4) = (
+        get(src, 0),
+        get(src, 16),
+        get(src, 32),
+        get(src, 48),
+        get(src, 64),
+    );
+    let (b5, b6, b7, b8, b9) = (
+        get(src, 80),
+        get(src, 96),
+        get(src, 112),
+        get(src, 128),
+        get(src, last),
+    );
+    put(dst, 0, b0);
+    put(dst, 16, b1);
+    put(dst, 32, b2);
+    put(dst, 48, b3);
+    put(dst, 64, b4);
+    put(dst, 80, b5);
+    put(dst, 96, b6);
+    put(dst, 112, b7);
+    put(dst, 128, b8);
+    put(dst, last, b9);
+}
+
+/// The largest epoch a tag can hold (then every remembered observation is forgotten).
+const MAX_EPOCH: u64 = (1 << 47) - 1;
 
 impl Prepared {
     pub(super) fn new(g: &Grid) -> Prepared {
@@ -96,6 +165,11 @@ impl Prepared {
             rotations: std::array::from_fn(|d| Rotation::new(d, g.width, g.height)),
             generation: 1,
             visible: vec![0; 4 * g.width * g.height],
+            epoch: 0,
+            recent: std::array::from_fn(|_| Recent {
+                tag: 0,
+                image: [0; OBS_LEN],
+            }),
         };
         for (i, &c) in g.cells.iter().enumerate() {
             p.patch(i, c);
@@ -106,6 +180,13 @@ impl Prepared {
     /// Sets cell `i` (row-major) to `c`; if that changes whether light passes there, every
     /// remembered sweep goes stale.
     pub(super) fn patch(&mut self, i: usize, c: Cell) {
+        self.epoch += 1;
+        if self.epoch > MAX_EPOCH {
+            for r in &mut self.recent {
+                r.tag = 0;
+            }
+            self.epoch = 0;
+        }
         let k = &mut self.key[3 * i..3 * i + 3];
         let was = see_behind(Cell {
             kind: k[0],
@@ -155,8 +236,16 @@ pub(super) fn from_prepared(
     out: &mut [u8; OBS_LEN],
 ) {
     let d = s.agent_dir as usize & 3;
+    let (x, y) = (s.agent_pos.0 as usize, s.agent_pos.1 as usize);
+    let pose = (d * p.height + y) * p.width + x;
+    let tag = p.epoch << 16 | ((pose << 1 | see_through as usize) + 1) as u64;
+    let slot = recent_slot(d, x, y);
+    if p.recent[slot].tag == tag {
+        copy_image(out, &p.recent[slot].image);
+        return;
+    }
     let r = &p.rotations[d];
-    let (ax, ay) = (s.agent_pos.0 as i32, s.agent_pos.1 as i32);
+    let (ax, ay) = (x as i32, y as i32);
     let (fx, fy) = DIR_TO_VEC[d];
     let (rx, ry) = (-fy, fx);
     let su = (rx * ax + ry * ay - r.sigma_min) as usize;
@@ -173,15 +262,25 @@ pub(super) fn from_prepared(
         // SAFETY: `vx <= 6`, so `vx * stride + 21 <= 6 * stride + 21 = window.len()`.
         unsafe { &*window.as_ptr().add(vx * stride).cast::<[u8; 21]>() }
     };
+    // Each column goes to `out` and to the slot: written twice rather than copied after,
+    // because a copy's 16-byte loads would straddle the columns' stores just made.
+    let recent = &mut p.recent[slot];
+    recent.tag = tag;
+    let kept = &mut recent.image;
     if see_through {
-        for (vx, col) in out.chunks_exact_mut(21).enumerate() {
+        for (vx, (col, keep)) in out
+            .chunks_exact_mut(21)
+            .zip(kept.chunks_exact_mut(21))
+            .enumerate()
+        {
             let src = column(vx);
             col[..16].copy_from_slice(&src[..16]);
             col[13..].copy_from_slice(&src[13..]);
+            keep[..16].copy_from_slice(&src[..16]);
+            keep[13..].copy_from_slice(&src[13..]);
         }
         return;
     }
-    let pose = (d * p.height + ay as usize) * p.width + ax as usize;
     let memo = p.visible[pose];
     let visible = match memo >> VISIBLE_BITS {
         g if g == p.generation => memo & ((1 << VISIBLE_BITS) - 1),
@@ -199,7 +298,11 @@ pub(super) fn from_prepared(
             visible
         }
     };
-    for (vx, col) in out.chunks_exact_mut(21).enumerate() {
+    for (vx, (col, keep)) in out
+        .chunks_exact_mut(21)
+        .zip(kept.chunks_exact_mut(21))
+        .enumerate()
+    {
         let src = column(vx);
         let mask = &COLUMN_MASKS[(visible >> (7 * vx)) as usize & 0x7f];
         // Bytes 0..16 as one 16-byte block (the loop is one vector `and`), then 13..21.
@@ -209,7 +312,9 @@ pub(super) fn from_prepared(
             x[k] = lo[k] & mask.lo[k];
         }
         col[..16].copy_from_slice(&x);
+        keep[..16].copy_from_slice(&x);
         let hi = u64::from_le_bytes(src[13..21].try_into().expect("8")) & mask.hi;
         col[13..].copy_from_slice(&hi.to_le_bytes());
+        keep[13..].copy_from_slice(&hi.to_le_bytes());
     }
 }
