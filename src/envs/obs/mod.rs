@@ -10,7 +10,8 @@
 //!   is 21 contiguous bytes, bordered with walls so the window never leaves it, and with its
 //!   transparency as one bit mask per view row. An observation is then seven 21-byte copies.
 //!   With occlusion, the sweep runs on the bit masks (below) and its result is remembered per
-//!   pose until transparency changes, and the copies are masked. The prepared grid is
+//!   pose until transparency changes, and the copies are masked. The last 8 observations are
+//!   remembered whole by pose until the next patch, so a pose seen again is one copy. The prepared grid is
 //!   compared with the whole grid on every call and patched when a few cells changed (a step
 //!   changes at most one); a grid that differs more (a new episode, another env stepped on the
 //!   same thread) is observed directly until that has cost as much as preparing it would (see

@@ -2,11 +2,14 @@
 //! rotated so that every view column is 21 contiguous bytes, bordered with walls so the window
 //! never leaves it, and with its transparency as one bit mask per view row. An observation is
 //! then seven 21-byte copies; with occlusion the sweep runs on the bit masks and its result is
-//! remembered per pose until transparency changes, and the copies are masked.
+//! remembered per pose until transparency changes, and the copies are masked. The last few
+//! observations are remembered whole, by pose, until the next patch: a pose seen again since
+//! is one 147-byte copy (a random policy keeps or regains its pose on most steps).
 //!
 //! # Complexity
-//! Building: O(W H) patches of 4 rotations each. Patching a cell: O(1). An observation:
-//! 7 copies of 21 bytes, plus a 7-lookup sweep when the pose's remembered one is stale.
+//! Building: O(W H) patches of 4 rotations each. Patching a cell: O(1). An observation: one
+//! 147-byte copy if remembered, else 7 copies of 21 bytes (stored twice: to the caller and to
+//! the memory), plus a 7-lookup sweep when the pose's remembered one is stale.
 
 use super::super::grid::{Cell, Grid, DIR_TO_VEC};
 use super::super::EnvState;
