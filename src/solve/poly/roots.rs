@@ -41,9 +41,48 @@ fn taylor_shift_1(c: &mut [BigInt]) {
 
 /// Descartes' bound on the roots in `(0, 1)` of `q`: variations of `(x+1)^d q(1/(x+1))`.
 pub(super) fn descartes_unit(q: &[BigInt]) -> usize {
+    if let Some(v) = descartes_unit_words(q) {
+        return v;
+    }
     let mut t: Vec<BigInt> = q.iter().rev().cloned().collect();
     taylor_shift_1(&mut t);
     variations(&t)
+}
+
+/// Coefficients up to which [`descartes_unit_words`] works in a buffer on the stack.
+const WORDS: usize = 48;
+
+/// [`descartes_unit`] in `i128` words, or `None` when a coefficient or a partial sum of the
+/// shift does not fit (then the `BigInt` path answers). Most advantage polynomials, and the
+/// first nodes of their bisection, have small coefficients: this is the same count with no
+/// allocation, and its every addition is checked, so the answer is the exact one.
+fn descartes_unit_words(q: &[BigInt]) -> Option<usize> {
+    let n = q.len();
+    if n > WORDS {
+        return None;
+    }
+    let mut buf = [0i128; WORDS];
+    let t = &mut buf[..n];
+    for (w, c) in t.iter_mut().zip(q.iter().rev()) {
+        *w = c.to_i128()?;
+    }
+    for i in 0..n {
+        for j in (i..n - 1).rev() {
+            t[j] = t[j].checked_add(t[j + 1])?;
+        }
+    }
+    let mut v = 0;
+    let mut last = 0i128;
+    for &x in t.iter() {
+        if x == 0 {
+            continue;
+        }
+        if last != 0 && (x < 0) != (last < 0) {
+            v += 1;
+        }
+        last = x;
+    }
+    Some(v)
 }
 
 /// Dyadic `num / 2^k`.
@@ -482,5 +521,51 @@ pub(super) fn format_fixed(n: &BigInt, digits: u32) -> String {
         format!("{sign}{int}")
     } else {
         format!("{sign}{int}.{frac}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bigint_count(q: &[BigInt]) -> usize {
+        let mut t: Vec<BigInt> = q.iter().rev().cloned().collect();
+        taylor_shift_1(&mut t);
+        variations(&t)
+    }
+
+    #[test]
+    fn word_descartes_counts_match_bigint_or_decline() {
+        // A fixed pseudo-random walk over degrees and coefficient sizes, past i64's edge
+        // (where the shift's sums overflow i128 and the words must decline).
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = || {
+            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            x
+        };
+        let (mut answered, mut declined) = (0, 0);
+        for round in 0..2000 {
+            let n = 2 + (next() % 40) as usize;
+            // Bits of a coefficient; past 63 a word's bits shifted up.
+            let bits = [3, 12, 40, 63, 110][round % 5];
+            let q: Vec<BigInt> = (0..n)
+                .map(|_| {
+                    let m = (next() >> (64 - bits.min(63))) as i64;
+                    let m = BigInt::from(if next() % 2 == 0 { m } else { -m });
+                    m << (bits - bits.min(63))
+                })
+                .collect();
+            match descartes_unit_words(&q) {
+                Some(v) => {
+                    assert_eq!(v, bigint_count(&q), "{q:?}");
+                    answered += 1;
+                }
+                None => declined += 1,
+            }
+        }
+        assert!(answered > 0 && declined > 0, "{answered} {declined}");
+        let huge = vec![BigInt::one() << 130usize, BigInt::from(-1)];
+        assert_eq!(descartes_unit_words(&huge), None);
+        assert_eq!(descartes_unit(&huge), bigint_count(&huge));
     }
 }
