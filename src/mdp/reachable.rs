@@ -188,6 +188,8 @@ fn classes_inner(
     let mut raw_poses: Vec<(usize, [u8; 6], u8, PoseMap)> = Vec::new();
     let mut n = 0usize;
     let mut raw_key = Vec::new();
+    let mut last: Option<(EnvState, usize)> = None;
+    let mut last_raw: (usize, Vec<u8>) = (usize::MAX, Vec::new());
     initial_states::for_each_initial_state(spec, |init| {
         n += 1;
         // With raw recording the raw layouts are counted exactly below; the key is only
@@ -206,22 +208,37 @@ fn classes_inner(
         key.agent_pos = (0, 0);
         key.agent_dir = 0;
         key.step_count = 0;
-        let c = match index.get(&key) {
-            Some(&c) => c,
-            None => {
-                index.insert(key.clone(), classes.len());
-                classes.push(LayoutClass {
-                    layout: key,
-                    poses: Vec::new(),
-                    merged: 0,
-                });
-                raw_layouts.push(FxMap::default());
-                pose_p.push(PoseMap::default());
-                classes.len() - 1
-            }
+        // The enumeration varies the agent's pose fastest, so most states repeat the last
+        // one's layout: an equality test then stands in for a hash look-up.
+        let c = match last.as_ref().filter(|(k, _)| *k == key) {
+            Some(&(_, c)) => c,
+            None => match index.get(&key) {
+                Some(&c) => {
+                    last = Some((key.clone(), c));
+                    c
+                }
+                None => {
+                    index.insert(key.clone(), classes.len());
+                    last = Some((key.clone(), classes.len()));
+                    classes.push(LayoutClass {
+                        layout: key,
+                        poses: Vec::new(),
+                        merged: 0,
+                    });
+                    raw_layouts.push(FxMap::default());
+                    pose_p.push(PoseMap::default());
+                    classes.len() - 1
+                }
+            },
         };
-        if !record_raw && !raw_layouts[c].contains_key(raw_key.as_slice()) {
-            raw_layouts[c].insert(raw_key.clone(), ());
+        // The same raw layout as the last state's (of the same class) is listed already.
+        let repeat = last_raw.0 == c && last_raw.1 == raw_key;
+        if !record_raw && !repeat {
+            if !raw_layouts[c].contains_key(raw_key.as_slice()) {
+                raw_layouts[c].insert(raw_key.clone(), ());
+            }
+            last_raw.0 = c;
+            last_raw.1.clone_from(&raw_key);
         }
         add_inverse(
             pose_p[c].entry(pose).or_insert((0, init.denominator)),
