@@ -208,8 +208,9 @@ fn classes_inner(
         key.agent_pos = (0, 0);
         key.agent_dir = 0;
         key.step_count = 0;
-        // The enumeration varies the agent's pose fastest, so most states repeat the last
-        // one's layout: an equality test then stands in for a hash look-up.
+        // The generators draw the agent's pose last (GoToDoor's reference rules: then the
+        // target), so most states repeat the last one's layout: an equality test then
+        // stands in for a hash look-up.
         let c = match last.as_ref().filter(|(k, _)| *k == key) {
             Some(&(_, c)) => c,
             None => match index.get(&key) {
