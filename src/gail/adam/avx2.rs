@@ -101,6 +101,19 @@ pub(super) unsafe fn adam_loop<const SCALED: bool>(
         );
         _mm256_movemask_pd(_mm256_castsi256_pd(ok)) == 0xf
     };
+    // Element `k < n` of the four slices, through the pointers, which alone access the slices
+    // in this loop.
+    let element = |k: usize| {
+        // SAFETY: k < n, and the four slices have length n.
+        unsafe {
+            (
+                &mut *pp.add(k),
+                &mut *gp.add(k),
+                &mut *mp.add(k),
+                &mut *vp.add(k),
+            )
+        }
+    };
     let chunks = n / 4;
     let mut live = [0u32; BLOCK];
     let mut c0 = 0;
@@ -128,16 +141,7 @@ pub(super) unsafe fn adam_loop<const SCALED: bool>(
             if _mm256_testz_si256(sub, sub) == 0 {
                 // A subnormal first moment: element by element, as the scalar loop does.
                 for k in i..i + 4 {
-                    // Through the pointers, which alone access the slices in this loop.
-                    let e = unsafe {
-                        (
-                            &mut *pp.add(k),
-                            &mut *gp.add(k),
-                            &mut *mp.add(k),
-                            &mut *vp.add(k),
-                        )
-                    };
-                    adam_element(&shortcut, e, consts, &scale);
+                    adam_element(&shortcut, element(k), consts, &scale);
                 }
                 continue;
             }
@@ -175,14 +179,6 @@ pub(super) unsafe fn adam_loop<const SCALED: bool>(
         c0 = c1;
     }
     for k in 4 * chunks..n {
-        let e = unsafe {
-            (
-                &mut *pp.add(k),
-                &mut *gp.add(k),
-                &mut *mp.add(k),
-                &mut *vp.add(k),
-            )
-        };
-        adam_element(&shortcut, e, consts, &scale);
+        adam_element(&shortcut, element(k), consts, &scale);
     }
 }
