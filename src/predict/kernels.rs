@@ -22,19 +22,6 @@ pub fn avx2() -> bool {
         false
     }
 }
-
-/// Whether AVX-512 (F) is present too: the linear sums' rows of 8 lanes in one register.
-pub fn avx512() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// Checks the index invariants the AVX2 gathers rely on.
 fn check(indices: &[u32], len: usize) {
     assert!(

@@ -47,9 +47,6 @@ pub struct Features {
     n_actions: usize,
     n_inputs: usize,
     simd: bool,
-    /// AVX-512 present as well: a padded row of [`LANES`] is one register (the same
-    /// additions lane by lane).
-    wide: bool,
     /// The chunks' partial gradients, kept across calls (fresh ones every Adam step were
     /// most of the pages the game touched).
     parts: Vec<Vec<f64>>,
@@ -79,7 +76,6 @@ impl Features {
             n_actions: mdp.n_actions,
             n_inputs: mdp.n_inputs,
             simd: kernels::avx2() && mdp.n_actions <= LANES,
-            wide: kernels::avx2() && kernels::avx512() && mdp.n_actions <= LANES,
             parts: Vec::new(),
             rows: Vec::new(),
         }
@@ -164,11 +160,7 @@ impl Features {
         // (checked by `GameMdp::new`), so every row read is inside `wp`.
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            if self.wide {
-                avx512::score(wp, self.n_inputs, f, h)
-            } else {
-                avx2::score(wp, self.n_inputs, f, h)
-            }
+            avx2::score(wp, self.n_inputs, f, h)
         };
     }
 
@@ -307,11 +299,7 @@ impl Features {
             // `n_inputs + 1` rows of LANES (`take_parts`).
             #[cfg(target_arch = "x86_64")]
             unsafe {
-                if self.wide {
-                    self.rows[c].sum_rows_wide(&d, n, g, self.n_inputs)
-                } else {
-                    self.rows[c].sum_rows(&d, n, g, self.n_inputs)
-                }
+                self.rows[c].sum_rows(&d, n, g, self.n_inputs)
             };
         });
     }
@@ -456,23 +444,5 @@ mod avx2 {
     unsafe fn add_row(r: *mut f64, dl: __m256d, dh: __m256d) {
         _mm256_storeu_pd(r, _mm256_add_pd(_mm256_loadu_pd(r), dl));
         _mm256_storeu_pd(r.add(4), _mm256_add_pd(_mm256_loadu_pd(r.add(4)), dh));
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-mod avx512 {
-    use super::LANES;
-    use std::arch::x86_64::*;
-
-    /// [`super::avx2::score`] with a row in one register.
-    #[target_feature(enable = "avx512f")]
-    pub unsafe fn score(wp: &[f64], n_inputs: usize, f: &[u32], h: &mut [f64; LANES]) {
-        debug_assert!(wp.len() == (n_inputs + 1) * LANES);
-        let p = wp.as_ptr();
-        let mut v = _mm512_loadu_pd(p.add(n_inputs * LANES));
-        for &i in f {
-            v = _mm512_add_pd(v, _mm512_loadu_pd(p.add(i as usize * LANES)));
-        }
-        _mm512_storeu_pd(h.as_mut_ptr(), v);
     }
 }
